@@ -1,0 +1,25 @@
+# One command to set up and run the demo, one to set up and run the tests.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint clean
+
+$(STAMP): pyproject.toml constraints-ci.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -c constraints-ci.txt -e ".[analysis,rl,opt,render,dev]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/mt-gym demo --out results/demo
+
+test: $(STAMP)
+	$(PY) -m pytest -n 2 -q
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check mt_gym baselines tests
+
+clean:
+	rm -rf $(VENV) results/demo .pytest_cache

@@ -1,0 +1,252 @@
+"""``AgonistAntagonist-v0``: the paper's plant as a Gymnasium environment."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from ..plant import PlantParams, exact_step
+from ..task import (
+    RewardWeights,
+    TerminationLimits,
+    is_terminated,
+    observation_bounds,
+    observation_scale,
+    step_cost,
+    to_observation,
+    validate_state,
+)
+from .config import EnvConfig
+from .rendering import Renderer
+
+__all__ = ["AgonistAntagonistEnv"]
+
+
+class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    r"""
+    ## Description
+
+    A mass ``M`` on a line, pushed by two Zajac (1989, case I) musculotendon actuators in an
+    agonist-antagonist pair, as in Salinas-Avila and Moreno-Valenzuela, "Switched Control of
+    Mechanical Systems by Using Musculotendon Actuators". The agent sets the two neural
+    excitations and must bring the position error ``x̃1 = xd - x1`` to zero. The dynamics are the
+    paper's eq. (14), exactly:
+
+    ```
+    d x̃1/dt = -x2
+    d x2/dt  = (F1 - F2 - Fv x2) / M                         eq. (8)
+    d F1/dt  =  k1 x2 + g1 a1 - b1 F1                         eq. (6), muscle 1
+    d F2/dt  = -k2 x2 + g2 a2 - b2 F2                         eq. (6), muscle 2
+    d ap/dt  = (c3p - c2p ap) up - c1p ap,  p = 1, 2          eq. (1)
+    ```
+
+    with ``k = 30 F0M/LsT``, ``b = 30 Vm/LsT``, ``g = 30 F0M Vm/LsT``, ``Vm = L0M/τc``,
+    ``β = τact/τdact``, ``c1 = β/τact``, ``c2 = (1-β)/τact``, ``c3 = 1/τact``. The excitations are
+    held constant over each control period and the state is advanced by the exact
+    zero-order-hold solution of eq. (14) (no numerical integrator). Open loop the plant is
+    unstable (eigenvalue near +19.2 1/s: the tendons act as a negative damper), and the
+    excitations are one-sided, so braking needs the antagonist.
+
+    ## Action Space
+
+    `Box(0.0, 1.0, (2,), float32)`, held for one control period. Finite values outside [0, 1]
+    are clipped; NaN, Inf or a wrong shape raise `ValueError` and leave the state untouched.
+
+    | Num | Action                        | Min | Max |
+    |-----|-------------------------------|-----|-----|
+    | 0   | excitation `u1` of actuator 1 | 0   | 1   |
+    | 1   | excitation `u2` of actuator 2 | 0   | 1   |
+
+    ## Observation Space
+
+    `Box(low, high, (6,), float32)`: the physical state divided by `env.unwrapped.obs_scale`
+    (also in the table), so `obs * obs_scale` recovers it. The float64 physical state is
+    `info["state"]`. Bounds are twice the termination limits, so only a terminal observation can
+    be clipped.
+
+    | Num | Observation              | Scale (default)     | Min | Max | Unit of state |
+    |-----|--------------------------|---------------------|-----|-----|---------------|
+    | 0   | error `x̃1 = xd - x1`     | `e_s` = 0.13515 m   | -2  | 2   | m             |
+    | 1   | velocity `x2`            | 1 m/s               | -10 | 10  | m/s           |
+    | 2   | tendon force `F1T`       | `F0M_1` = 101.58 N  | -10 | 10  | N             |
+    | 3   | tendon force `F2T`       | `F0M_2` = 101.58 N  | -10 | 10  | N             |
+    | 4   | activation `a1`          | 1                   | 0   | 1   | -             |
+    | 5   | activation `a2`          | 1                   | 0   | 1   | -             |
+
+    ## Rewards
+
+    `reward = -(w_e (x̃1/e_s)^2 + w_v (x2/1 m/s)^2 + w_u (u1^2 + u2^2))` on the state at the end
+    of the step, with `RewardWeights` (default `w_e = 1, w_v = 0.1, w_u = 0.01`), so every
+    non-terminal step's reward lies in `[-(w_e + 25 w_v + 2 w_u), 0]` (O(1)). A terminating
+    step is additionally charged `w_e` for every step left in the horizon, as if the error had
+    stayed at its bound: leaving the feasible range is never cheaper than staying in it.
+    `info` holds `cost_error`, `cost_velocity`, `cost_effort` and `cost_termination`.
+
+    ## Starting State
+
+    At rest (`x2 = F1 = F2 = a1 = a2 = 0`) with `x̃1 ~ U(-reset_error, reset_error)`,
+    `reset_error = 0.1 m` by default, drawn from `self.np_random`. `reset(options={"error": e})`
+    starts at rest with error `e` [m]; `reset(options={"state": x})` starts at the exact 6-state
+    `x` (SI units, activations in [0, 1], inside the termination limits).
+
+    ## Episode End
+
+    ### Termination
+    The mass leaves its feasible range (both fibre lengths within [0.5, 1.5] L0M: with the
+    default `L` and `xd`, `|x̃1| > 0.13515 m`), or the state diverges: `|x2| > 5 m/s`,
+    `|FpT| > 5 F0M_p` or a non-finite value (`TerminationLimits`).
+
+    ### Truncation
+    By Gymnasium's `TimeLimit` after `horizon` seconds: `max_episode_steps = 300` is registered
+    for the defaults (3 s at 10 ms). With another `control_dt` or `horizon`, pass
+    `max_episode_steps=env.unwrapped.max_episode_steps` to `gym.make`; the env warns at reset
+    when the `TimeLimit` of its spec disagrees with its horizon.
+
+    ## Arguments
+
+    ```python
+    import gymnasium as gym, mt_gym
+    env = gym.make("AgonistAntagonist-v0", control_dt=0.01, horizon=3.0)
+    ```
+
+    | Parameter            | Type                | Default              | Description |
+    |----------------------|---------------------|----------------------|-------------|
+    | `params`             | `PlantParams`       | paper's values       | plant (masses, muscles, `L`, `xd`) |
+    | `control_dt`         | float               | 0.01                 | control period [s] |
+    | `horizon`            | float               | 3.0                  | episode length [s] |
+    | `reward_weights`     | `RewardWeights`     | `(1.0, 0.1, 0.01)`   | cost weights |
+    | `termination_limits` | `TerminationLimits` | `(5.0, 5.0)`         | divergence limits |
+    | `reset_error`        | float               | 0.1                  | half-width of the start error [m] |
+    | `render_mode`        | str or None         | None                 | `"human"` or `"rgb_array"` |
+
+    ## Version History
+
+    * v0: Initial version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        params: PlantParams | None = None,
+        control_dt: float = 0.01,
+        horizon: float = 3.0,
+        reward_weights: RewardWeights | None = None,
+        termination_limits: TerminationLimits | None = None,
+        reset_error: float = 0.1,
+        render_mode: str | None = None,
+    ) -> None:
+        self.config = EnvConfig.create(
+            params, control_dt, horizon, reward_weights, termination_limits, reset_error
+        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        cfg = self.config
+        self._step_fn = exact_step(cfg.params, cfg.control_dt)
+        self.obs_scale = observation_scale(cfg.params)
+        self._obs_high = observation_bounds(cfg.termination_limits)
+        self.observation_space = spaces.Box(
+            np.where(np.arange(6) >= 4, 0.0, -self._obs_high).astype(np.float32),
+            self._obs_high.astype(np.float32),
+            dtype=np.float32,
+        )
+        self.action_space = spaces.Box(0.0, 1.0, (2,), dtype=np.float32)
+        self.state: NDArray[np.float64] | None = None
+        self.last_action = np.zeros(2)
+        self._elapsed_steps = 0
+        self._renderer: Renderer | None = None
+
+    @property
+    def params(self) -> PlantParams:
+        return self.config.params
+
+    @property
+    def control_dt(self) -> float:
+        return self.config.control_dt
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Number of control periods in the horizon."""
+        return self.config.max_episode_steps
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        self._warn_if_time_limit_disagrees()
+        self.state = self.config.initial_state(self.np_random, options)
+        self.last_action = np.zeros(2)
+        self._elapsed_steps = 0
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), {"state": self.state.copy()}
+
+    def step(
+        self, action: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        if self.state is None:
+            raise gym.error.ResetNeeded("Call reset before step.")
+        u = self.config.check_action(action)
+        self.state = self._step_fn(self.state, u)
+        self.last_action = u
+        self._elapsed_steps += 1
+        cfg = self.config
+        terminated = bool(is_terminated(self.state, cfg.params, cfg.termination_limits))
+        costs = step_cost(self.state, u, cfg.reward_weights, self.obs_scale)
+        info: dict[str, Any] = {key: float(value) for key, value in costs.items()}
+        info["cost_termination"] = (
+            cfg.termination_cost(self._elapsed_steps) if terminated else 0.0
+        )
+        info["state"] = self.state.copy()
+        reward = -(
+            info["cost_error"] + info["cost_velocity"] + info["cost_effort"]
+            + info["cost_termination"]
+        )
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), reward, terminated, False, info
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; create the env with "
+                'gym.make("AgonistAntagonist-v0", render_mode="rgb_array")'
+            )
+            return None
+        if self.state is None:
+            raise gym.error.ResetNeeded("Call reset before render.")
+        if self._renderer is None:
+            self._renderer = Renderer(self.params, self.render_mode, self.metadata["render_fps"])
+        return self._renderer.draw(self.state, self.last_action)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def _observation(self) -> NDArray[np.float32]:
+        return to_observation(self.state, self.obs_scale, self._obs_high)
+
+    def _warn_if_time_limit_disagrees(self) -> None:
+        limit = getattr(self.spec, "max_episode_steps", None)
+        if limit is not None and limit != self.max_episode_steps:
+            warnings.warn(
+                f"TimeLimit truncates after {limit} steps ({limit * self.control_dt:g} s) but the "
+                f"horizon is {self.config.horizon:g} s = {self.max_episode_steps} steps; pass "
+                f"max_episode_steps={self.max_episode_steps} to gym.make",
+                stacklevel=3,
+            )
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # pygame surfaces do not pickle
+        return state

@@ -1,0 +1,127 @@
+"""Validated settings shared by the single and the vector env, and the checks they apply."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..plant import PlantParams
+from ..task import RewardWeights, TerminationLimits, validate_state
+
+__all__ = ["EnvConfig"]
+
+_RESET_OPTIONS = ("error", "state")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything an env needs besides its random generator and render mode."""
+
+    params: PlantParams
+    control_dt: float
+    horizon: float
+    reward_weights: RewardWeights
+    termination_limits: TerminationLimits
+    reset_error: float
+
+    @classmethod
+    def create(
+        cls,
+        params: PlantParams | None = None,
+        control_dt: float = 0.01,
+        horizon: float = 3.0,
+        reward_weights: RewardWeights | None = None,
+        termination_limits: TerminationLimits | None = None,
+        reset_error: float = 0.1,
+    ) -> EnvConfig:
+        """Fill in defaults and validate; a bad value raises ValueError naming it."""
+        params = PlantParams() if params is None else params
+        for name, value, kind in (
+            ("params", params, PlantParams),
+            ("reward_weights", reward_weights, RewardWeights),
+            ("termination_limits", termination_limits, TerminationLimits),
+        ):
+            if value is not None and not isinstance(value, kind):
+                raise ValueError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
+        for name, value in (("control_dt", control_dt), ("horizon", horizon),
+                            ("reset_error", reset_error)):
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        steps = round(horizon / control_dt)
+        if steps < 1 or not math.isclose(steps * control_dt, horizon, rel_tol=1e-9):
+            raise ValueError(
+                f"horizon={horizon!r} s must be a whole number of control periods "
+                f"(control_dt={control_dt!r} s)"
+            )
+        lo, hi = params.error_range
+        if not reset_error < min(-lo, hi):
+            raise ValueError(
+                f"reset_error={reset_error!r} m must be smaller than the feasible error bound "
+                f"{min(-lo, hi)!r} m"
+            )
+        return cls(
+            params,
+            float(control_dt),
+            float(horizon),
+            RewardWeights() if reward_weights is None else reward_weights,
+            TerminationLimits() if termination_limits is None else termination_limits,
+            float(reset_error),
+        )
+
+    @property
+    def max_episode_steps(self) -> int:
+        return round(self.horizon / self.control_dt)
+
+    def termination_cost(self, elapsed_steps: int | NDArray[np.int_]) -> Any:
+        """Charge for terminating after ``elapsed_steps``: the error weight for each step left."""
+        return self.reward_weights.error * np.maximum(self.max_episode_steps - elapsed_steps, 0)
+
+    def initial_state(
+        self, rng: np.random.Generator, options: dict[str, Any] | None
+    ) -> NDArray[np.float64]:
+        """Start state for ``reset``; see the env docstring's Starting State."""
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+        unknown = set(options) - set(_RESET_OPTIONS)
+        if unknown:
+            raise ValueError(
+                f"unknown reset options {sorted(unknown)}; valid keys are {list(_RESET_OPTIONS)}"
+            )
+        if len(options) > 1:
+            raise ValueError('give at most one of the reset options "error" and "state"')
+        if "state" in options:
+            return validate_state(options["state"], self.params, self.termination_limits)
+        if "error" in options:
+            error = options["error"]
+            try:
+                error = float(error)
+            except (TypeError, ValueError):
+                raise ValueError(f'options["error"] must be a number, got {error!r}') from None
+            state = np.array([error, 0.0, 0.0, 0.0, 0.0, 0.0])
+            try:
+                return validate_state(state, self.params, self.termination_limits)
+            except ValueError:
+                raise ValueError(
+                    f'options["error"]={error!r} m must be finite and inside the feasible '
+                    f"error range {self.params.error_range} m"
+                ) from None
+        state = np.zeros(6)
+        state[0] = rng.uniform(-self.reset_error, self.reset_error)
+        return state
+
+    def check_action(self, action: Any, shape: tuple[int, ...] = (2,)) -> NDArray[np.float64]:
+        """``action`` as float64 clipped to [0, 1], or ValueError for a wrong shape or NaN/Inf."""
+        try:
+            u = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be numeric, got {action!r}") from None
+        if u.shape != shape:
+            raise ValueError(f"action must have shape {shape}, got {u.shape}")
+        if not np.isfinite(u).all():
+            raise ValueError(f"action must be finite, got {u.tolist()}")
+        return np.clip(u, 0.0, 1.0)

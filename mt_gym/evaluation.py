@@ -1,0 +1,94 @@
+"""One rollout function for every policy: analytic controllers and trained agents alike."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from .controllers.base import Policy
+
+__all__ = ["Trajectory", "rollout"]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One episode in physical units.
+
+    Attributes
+    ----------
+    times : ndarray, shape (n + 1,)
+        Sample instants [s].
+    states : ndarray, shape (n + 1, 6)
+        Physical states ``info["state"]`` at those instants.
+    actions : ndarray, shape (n, 2)
+        Excitations applied (after the env's clipping) over each control period.
+    rewards : ndarray, shape (n,)
+    terminated, truncated : bool
+    """
+
+    times: NDArray[np.float64]
+    states: NDArray[np.float64]
+    actions: NDArray[np.float64]
+    rewards: NDArray[np.float64]
+    terminated: bool
+    truncated: bool
+
+    @property
+    def control_dt(self) -> float:
+        return float(self.times[1] - self.times[0])
+
+    def settling_time(self, band: float = 1e-3) -> float:
+        """First time [s] after which ``|x̃1| <= band`` for the rest of the episode (``inf`` if
+        it ends outside the band)."""
+        outside = np.flatnonzero(np.abs(self.states[:, 0]) > band)
+        if outside.size == 0:
+            return 0.0
+        if outside[-1] == len(self.times) - 1:
+            return float("inf")
+        return float(self.times[outside[-1] + 1])
+
+    def ise(self, until: float | None = None) -> float:
+        """``∫ x̃1² dt`` [m² s], trapezoidal on the samples, up to ``until`` seconds."""
+        n = len(self.times) if until is None else int(np.searchsorted(self.times, until, "right"))
+        return float(np.trapezoid(self.states[:n, 0] ** 2, self.times[:n]))
+
+
+def rollout(
+    env: gym.Env,
+    policy: Policy,
+    *,
+    seed: int | None = None,
+    options: dict[str, Any] | None = None,
+    max_steps: int | None = None,
+) -> Trajectory:
+    """Run ``policy.predict`` (deterministic) in ``env`` for one episode.
+
+    A policy that declares the control period it needs (``check_control_period``) is told the
+    env's, and warns if the env is coarser.
+    """
+    control_dt = float(env.unwrapped.control_dt)
+    check = getattr(policy, "check_control_period", None)
+    if check is not None:
+        check(control_dt)
+    obs, info = env.reset(seed=seed, options=options)
+    states, actions, rewards = [info["state"]], [], []
+    terminated = truncated = False
+    while not (terminated or truncated) and (max_steps is None or len(actions) < max_steps):
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        states.append(info["state"])
+        actions.append(env.unwrapped.last_action.copy())
+        rewards.append(reward)
+    n = len(actions)
+    return Trajectory(
+        times=control_dt * np.arange(n + 1),
+        states=np.array(states),
+        actions=np.array(actions).reshape(n, 2),
+        rewards=np.array(rewards, dtype=np.float64),
+        terminated=bool(terminated),
+        truncated=bool(truncated),
+    )

@@ -1,0 +1,187 @@
+r"""The regulation task of the paper: observation scaling, reward, termination, start states.
+
+Gymnasium-free and integrator-free: the plant knows nothing of this module, the envs compose the
+two. Every function is batched over leading axes so that the single env and the vector env share
+it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .plant import PlantParams
+
+__all__ = [
+    "RewardWeights",
+    "TerminationLimits",
+    "observation_scale",
+    "observation_bounds",
+    "to_observation",
+    "from_observation",
+    "step_cost",
+    "is_terminated",
+    "validate_state",
+]
+
+#: Velocity [m/s] that scales ``x2`` in the observation and in the reward.
+VELOCITY_SCALE = 1.0
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    r"""Weights of the per-step cost; the reward is its negative.
+
+    .. math::
+
+        c_k = w_e \Big(\frac{\tilde x_1}{e_s}\Big)^2 + w_v \Big(\frac{x_2}{v_s}\Big)^2
+              + w_u (u_1^2 + u_2^2),
+
+    evaluated on the state reached at the end of the step, with ``e_s`` the error scale (the
+    feasible bound, 0.135 m by default) and ``v_s = 1 m/s``.
+
+    Parameters
+    ----------
+    error, velocity, effort : float
+        ``w_e``, ``w_v``, ``w_u`` [-], non-negative.
+    """
+
+    error: float = 1.0
+    velocity: float = 0.1
+    effort: float = 0.01
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not np.isfinite(value) or value < 0.0:
+                raise ValueError(f"RewardWeights.{f.name} must be finite and >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class TerminationLimits:
+    """Divergence limits beyond which an episode terminates (besides leaving the feasible range).
+
+    Parameters
+    ----------
+    max_speed : float
+        Largest ``|x2|`` [m/s].
+    max_force_ratio : float
+        Largest ``|F_pT| / F0M_p`` [-].
+    """
+
+    max_speed: float = 5.0
+    max_force_ratio: float = 5.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not np.isfinite(value) or value <= 0.0:
+                raise ValueError(
+                    f"TerminationLimits.{f.name} must be positive and finite, got {value!r}"
+                )
+
+
+def observation_scale(params: PlantParams) -> NDArray[np.float64]:
+    """Per-state divisors mapping the physical state to the observation, shape (6,).
+
+    ``(e_s [m], 1 [m/s], F0M_1 [N], F0M_2 [N], 1, 1)`` with ``e_s = max |feasible error|``, so
+    that in the feasible range the scaled error lies in [-1, 1].
+
+    Examples
+    --------
+    >>> observation_scale(PlantParams()).round(5).tolist()
+    [0.13515, 1.0, 101.58, 101.58, 1.0, 1.0]
+    """
+    lo, hi = params.error_range
+    return np.array(
+        [
+            max(-lo, hi),
+            VELOCITY_SCALE,
+            params.muscle1.max_isometric_force,
+            params.muscle2.max_isometric_force,
+            1.0,
+            1.0,
+        ]
+    )
+
+
+def observation_bounds(limits: TerminationLimits) -> NDArray[np.float64]:
+    """Upper bounds of the scaled observation; the lower bounds are their negatives except 0 for
+    the activations. Twice the termination limits, so that non-terminal observations lie well
+    inside and a terminal one is clipped only if it overshoots by a factor of two."""
+    return np.array(
+        [
+            2.0,
+            2.0 * limits.max_speed / VELOCITY_SCALE,
+            2.0 * limits.max_force_ratio,
+            2.0 * limits.max_force_ratio,
+            1.0,
+            1.0,
+        ]
+    )
+
+
+def to_observation(
+    state: ArrayLike, scale: NDArray[np.float64], high: NDArray[np.float64]
+) -> NDArray[np.float32]:
+    """Scaled float32 observation, clipped into the observation space (a no-op before
+    termination); non-finite entries, which only a diverged state can hold, map to the bound."""
+    low = np.where(np.arange(6) >= 4, 0.0, -high)
+    obs = np.nan_to_num(np.asarray(state) / scale, nan=0.0, posinf=np.inf, neginf=-np.inf)
+    return np.clip(obs, low, high).astype(np.float32)
+
+
+def from_observation(obs: ArrayLike, scale: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Physical state recovered from an observation (exact up to float32 rounding)."""
+    return np.asarray(obs, dtype=np.float64) * scale
+
+
+def step_cost(
+    state: ArrayLike, action: ArrayLike, weights: RewardWeights, scale: NDArray[np.float64]
+) -> dict[str, NDArray[np.float64]]:
+    """The three terms of the per-step cost of :class:`RewardWeights`, batched."""
+    state = np.asarray(state)
+    action = np.asarray(action)
+    return {
+        "cost_error": weights.error * (state[..., 0] / scale[0]) ** 2,
+        "cost_velocity": weights.velocity * (state[..., 1] / scale[1]) ** 2,
+        "cost_effort": weights.effort * (action**2).sum(axis=-1),
+    }
+
+
+def is_terminated(
+    state: ArrayLike, params: PlantParams, limits: TerminationLimits
+) -> NDArray[np.bool_]:
+    """True where the mass left its feasible range or the state diverged, batched."""
+    state = np.asarray(state)
+    lo, hi = params.error_range
+    f0 = np.array([params.muscle1.max_isometric_force, params.muscle2.max_isometric_force])
+    inside = (
+        (state[..., 0] >= lo)
+        & (state[..., 0] <= hi)
+        & (np.abs(state[..., 1]) <= limits.max_speed)
+        & np.all(np.abs(state[..., 2:4]) <= limits.max_force_ratio * f0, axis=-1)
+    )
+    return ~(inside & np.all(np.isfinite(state), axis=-1))
+
+
+def validate_state(
+    state: ArrayLike, params: PlantParams, limits: TerminationLimits
+) -> NDArray[np.float64]:
+    """A copy of ``state`` as float64 shape (6,), or ValueError saying what is wrong with it."""
+    x = np.array(state, dtype=np.float64)
+    if x.shape != (6,):
+        raise ValueError(f"state must have shape (6,), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"state must be finite, got {x.tolist()}")
+    if np.any(x[4:] < 0.0) or np.any(x[4:] > 1.0):
+        raise ValueError(f"activations state[4:6] must lie in [0, 1], got {x[4:].tolist()}")
+    if is_terminated(x, params, limits):
+        raise ValueError(
+            f"state {x.tolist()} is outside the non-terminal region (error range "
+            f"{params.error_range} m, |velocity| <= {limits.max_speed} m/s, "
+            f"|force| <= {limits.max_force_ratio} F0M)"
+        )
+    return x
