@@ -1,0 +1,117 @@
+"""Optimal solutions for many initial states, cached on disk so that nothing is solved twice.
+
+Each result is one ``.npz`` file named by the SHA-256 of its key: the initial state (exact
+float hex) and :meth:`OptimalControlProblem.cache_identity` (plant, control period, horizon,
+cost, limits, solver options, warm start). A file is written to a temporary name in the cache
+folder and moved into place with ``os.replace``, so an interrupted batch leaves only complete
+entries, and running it again resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .problem import OptimalControlProblem
+from .result import OptimalResult
+
+__all__ = ["cache_key", "solve_batch"]
+
+#: Bumped whenever the transcription changes what a key's solve returns.
+CACHE_VERSION = "1"
+
+
+def cache_key(problem: OptimalControlProblem, x0: ArrayLike) -> str:
+    """The JSON text that identifies one solve (its SHA-256 names the cache file)."""
+    state = [float(v).hex() for v in np.asarray(x0, dtype=np.float64).ravel()]
+    ident = {"version": CACHE_VERSION, "state": state, **problem.cache_identity()}
+    return json.dumps(ident, sort_keys=True)
+
+
+def _path(cache_dir: Path, key: str) -> Path:
+    return cache_dir / f"{hashlib.sha256(key.encode()).hexdigest()}.npz"
+
+
+def _load(path: Path, key: str) -> OptimalResult | None:
+    if not path.exists():
+        return None
+    try:
+        result, stored = OptimalResult.load(path)
+    except (OSError, ValueError, KeyError):
+        return None  # unreadable entry: solve again and overwrite it
+    return result if stored == key else None
+
+
+def _store(path: Path, key: str, result: OptimalResult) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        result.save(tmp, key)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def solve_batch(
+    initial_states: Iterable[ArrayLike],
+    problem: OptimalControlProblem | None = None,
+    *,
+    cache_dir: str | Path | None = None,
+    progress: bool = True,
+    retry_failed: bool = False,
+) -> list[OptimalResult]:
+    """Solve the optimal-control problem from each initial state, reusing cached solutions.
+
+    Parameters
+    ----------
+    initial_states : iterable of array_like, each shape (6,)
+        Physical start states.
+    problem : OptimalControlProblem, optional
+        Defaults to the benchmark's (default plant, 10 ms, :class:`~mt_gym.cost.BenchmarkCost`).
+    cache_dir : str or Path, optional
+        Folder of the cache; ``None`` disables it.
+    progress : bool
+        Show a tqdm progress bar.
+    retry_failed : bool
+        Solve again states whose cached result is a failure.
+
+    Returns
+    -------
+    list of OptimalResult
+        In the order of ``initial_states``; failed solves are included with ``success=False``.
+    """
+    problem = OptimalControlProblem() if problem is None else problem
+    states = [np.asarray(x, dtype=np.float64) for x in initial_states]
+    folder = None if cache_dir is None else Path(cache_dir)
+    iterator: Iterable[np.ndarray] = states
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(states, desc="optimal control", unit="state")
+        iterator = bar
+    results = []
+    solved = cached = 0
+    for x0 in iterator:
+        key = cache_key(problem, x0)
+        result = None if folder is None else _load(_path(folder, key), key)
+        if result is not None and (result.success or not retry_failed):
+            cached += 1
+        else:
+            result = problem.solve(x0)
+            solved += 1
+            if folder is not None:
+                _store(_path(folder, key), key, result)
+        results.append(result)
+        if bar is not None:
+            bar.set_postfix(solved=solved, cached=cached, failed=sum(not r.success for r in results))
+    return results

@@ -1,0 +1,143 @@
+"""Receding-horizon NMPC on the benchmark's transcription, behind ``predict()``."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..controllers.base import batched
+from ..controllers.lqr import ControlPeriodMismatchWarning, LQRWeights
+from ..cost import DEFAULT_EFFORT_WEIGHT, BenchmarkCost
+from ..plant import PlantParams
+from ..task import TerminationLimits, from_observation, is_terminated, observation_scale
+from .problem import OptimalControlProblem, SolverOptions
+from .result import OptimalResult
+
+__all__ = ["NMPCPolicy"]
+
+
+class NMPCPolicy:
+    r"""Nonlinear MPC: at every control period, solve the benchmark's optimal-control problem
+    over a shorter horizon from the observed state and apply the first excitation.
+
+    The problem is :class:`OptimalControlProblem` with the benchmark's stage cost (the same
+    ``e_ref`` and ``ρ``) over ``horizon`` seconds, built once. Each solve is warm-started from
+    the previous solution shifted by one period (the last excitation repeated), or from the
+    switched LQR at the start of an episode. If a solve fails, the switched LQR's excitation is
+    applied for that step and the failure is counted.
+
+    Parameters
+    ----------
+    horizon : float
+        Prediction horizon [s], a whole number of control periods.
+    params : PlantParams
+    control_dt : float
+        Control period [s]; the env must step at this period.
+    effort_weight : float
+        ``ρ`` of the benchmark cost.
+    limits : TerminationLimits
+    options : SolverOptions
+        IPOPT settings (a looser ``tol`` than the bound's default is enough here).
+
+    Attributes
+    ----------
+    solve_times : list of float
+        Wall time [s] of every solve so far, one per step and observation.
+    failures : int
+        Number of solves that failed (LQR fallback used).
+    last_result : OptimalResult or None
+        The latest solve.
+    """
+
+    def __init__(
+        self,
+        horizon: float = 0.3,
+        params: PlantParams | None = None,
+        control_dt: float = 0.01,
+        effort_weight: float = DEFAULT_EFFORT_WEIGHT,
+        limits: TerminationLimits | None = None,
+        options: SolverOptions | None = None,
+        warm_start_weights: LQRWeights | None = None,
+    ) -> None:
+        params = PlantParams() if params is None else params
+        base = BenchmarkCost.for_plant(params, effort_weight=effort_weight)
+        if not isinstance(horizon, (int, float)) or not math.isfinite(horizon) or horizon <= 0:
+            raise ValueError(f"NMPCPolicy.horizon must be positive and finite, got {horizon!r}")
+        cost = BenchmarkCost(
+            effort_weight, float(horizon), base.error_ref, base.termination_error
+        )
+        self.problem = OptimalControlProblem(
+            params=params,
+            control_dt=control_dt,
+            cost=cost,
+            limits=TerminationLimits() if limits is None else limits,
+            options=SolverOptions(tol=1e-6, max_iter=200) if options is None else options,
+            warm_start_weights=LQRWeights() if warm_start_weights is None else warm_start_weights,
+        )
+        self.control_dt = self.problem.control_dt
+        self._scale = observation_scale(params)
+        self.solve_times: list[float] = []
+        self.failures = 0
+        self.last_result: OptimalResult | None = None
+        self._previous: NDArray[np.float64] | None = None
+
+    def reset(self) -> None:
+        """Forget the warm start (the next solve starts from the LQR)."""
+        self._previous = None
+
+    def _act(self, x: NDArray[np.float64], warm: NDArray[np.float64] | None) -> OptimalResult:
+        t0 = time.perf_counter()
+        result = self.problem.solve(x, initial_guess=warm)
+        self.solve_times.append(time.perf_counter() - t0)
+        self.last_result = result
+        return result
+
+    def predict(
+        self,
+        observation: ArrayLike,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.float64], None]:
+        """Actions for env observations, with stable-baselines3's ``predict`` signature.
+
+        A batch of observations is solved one by one and without warm start memory (which
+        belongs to a single episode).
+        """
+        if episode_start is not None and np.any(episode_start):
+            self.reset()
+        obs, single = batched(observation)
+        states = from_observation(obs, self._scale)
+        actions = np.zeros((len(states), 2))
+        for i, x in enumerate(states):
+            if is_terminated(x, self.problem.params, self.problem.limits):
+                # Nothing to optimise from outside the non-terminal region: let the LQR act.
+                actions[i] = self.problem._lqr.excitation(x)
+                continue
+            warm = self._previous if single else None
+            result = self._act(x, warm)
+            if result.success:
+                actions[i] = result.excitations[0]
+                shifted = np.vstack((result.excitations[1:], result.excitations[-1:]))
+                self._previous = shifted if single else None
+            else:
+                self.failures += 1
+                actions[i] = self.problem._lqr.excitation(x)
+                self._previous = None
+        return (actions[0] if single else actions), None
+
+    def check_control_period(self, control_dt: float) -> None:
+        """Warn with :class:`~mt_gym.controllers.lqr.ControlPeriodMismatchWarning` unless the
+        env steps at this policy's control period."""
+        if not math.isclose(control_dt, self.control_dt, rel_tol=1e-9):
+            import warnings
+
+            warnings.warn(
+                f"NMPCPolicy predicts with a control period of {self.control_dt} s but the env "
+                f"steps at {control_dt} s",
+                ControlPeriodMismatchWarning,
+                stacklevel=2,
+            )
