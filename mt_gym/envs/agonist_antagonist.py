@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from typing import Any
 
 import gymnasium as gym
@@ -104,8 +103,9 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ### Truncation
     By Gymnasium's `TimeLimit` after `horizon` seconds: `max_episode_steps = 300` is registered
     for the defaults (3 s at 10 ms). With another `control_dt` or `horizon`, pass
-    `max_episode_steps=env.unwrapped.max_episode_steps` to `gym.make`; the env warns at reset
-    when the `TimeLimit` of its spec disagrees with its horizon.
+    `max_episode_steps=round(horizon / control_dt)` to `gym.make` as well (the `TimeLimit`
+    that `gym.make` adds is fixed by the registration; `env.unwrapped.max_episode_steps` gives
+    the number). The env itself never truncates.
 
     ## Arguments
 
@@ -182,7 +182,6 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        self._warn_if_time_limit_disagrees()
         self.state = self.config.initial_state(self.np_random, options)
         self.last_action = np.zeros(2)
         self._elapsed_steps = 0
@@ -235,16 +234,6 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def _observation(self) -> NDArray[np.float32]:
         return to_observation(self.state, self.obs_scale, self._obs_high)
-
-    def _warn_if_time_limit_disagrees(self) -> None:
-        limit = getattr(self.spec, "max_episode_steps", None)
-        if limit is not None and limit != self.max_episode_steps:
-            warnings.warn(
-                f"TimeLimit truncates after {limit} steps ({limit * self.control_dt:g} s) but the "
-                f"horizon is {self.config.horizon:g} s = {self.max_episode_steps} steps; pass "
-                f"max_episode_steps={self.max_episode_steps} to gym.make",
-                stacklevel=3,
-            )
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

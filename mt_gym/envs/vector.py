@@ -147,7 +147,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.last_action = u
         self.steps += 1
         terminated = is_terminated(self.state, cfg.params, cfg.termination_limits)
-        truncated = (self.steps >= self.max_episode_steps) & ~terminated
+        truncated = self.steps >= self.max_episode_steps  # as TimeLimit: even if terminated
         costs = step_cost(self.state, u, cfg.reward_weights, self.obs_scale)
         costs["cost_termination"] = np.where(terminated, cfg.termination_cost(self.steps), 0.0)
         reward = -sum(costs.values())

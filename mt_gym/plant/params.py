@@ -178,13 +178,13 @@ class PlantParams:
             if not isinstance(getattr(self, name), MusculotendonParams):
                 raise ValueError(f"PlantParams.{name} must be a MusculotendonParams")
         m1, m2 = self.muscle1, self.muscle2
+        _require_positive_finite(self)  # the given values, before defaults derive from them
         if self.target is None:
             object.__setattr__(self, "target", m1.optimal_fiber_length + m1.tendon_slack_length)
         if self.length is None:
             object.__setattr__(
                 self, "length", self.target + m2.optimal_fiber_length + m2.tendon_slack_length
             )
-        _require_positive_finite(self)
         lo, hi = self._x1_range()
         if not lo < hi:
             raise ValueError(

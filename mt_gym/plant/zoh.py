@@ -121,8 +121,11 @@ class ExactStep:
         neg_mu = -mu[..., None, :]
         psi = dt * np.exp(np.maximum(lam, neg_mu) * dt) * exprel(-np.abs(lam - neg_mu) * dt)
         drive = a_inf[..., None, :] * self._phi_lam[:, None] + a_gap[..., None, :] * psi
-        modes = self._exp_lam * (x[..., :4] @ self._V_inv_T) + (self._beta * drive).sum(axis=-1)
-        return np.concatenate((modes @ self._V_T, a_new), axis=-1)
+        # einsum rather than matmul: BLAS may round a row differently depending on the batch size,
+        # and sub-env i of the vector env must reproduce the single env bit for bit.
+        modes = self._exp_lam * np.einsum("...i,ij->...j", x[..., :4], self._V_inv_T)
+        modes += (self._beta * drive).sum(axis=-1)
+        return np.concatenate((np.einsum("...i,ij->...j", modes, self._V_T), a_new), axis=-1)
 
 
 @lru_cache(maxsize=128)

@@ -1,0 +1,60 @@
+"""Shared fixtures and independent references for the tests."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from scipy.linalg import expm, solve_discrete_are
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+#: Typical magnitudes (x̃1 [m], x2 [m/s], F1, F2 [N], a1, a2) used to scale deviations.
+TYPICAL = np.array([0.05, 0.05, 1.0, 1.0, 0.01, 0.01])
+
+
+def eq14_reference(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Eq. (14) written out term by term from the paper's printed numbers, independent of
+    mt_gym.plant (lengths used in metres, see PLANT_NOTES)."""
+    L0M, LsT, F0M, tau_c, t_act, t_dact, M, Fv = 0.2703, 0.0604, 101.58, 0.1, 0.015, 0.05, 3.8, 1.0
+    Vm = L0M / tau_c
+    beta = t_act / t_dact
+    c1, c2, c3 = beta / t_act, (1 - beta) / t_act, 1 / t_act
+    e, v, F1, F2, a1, a2 = x
+    return np.array(
+        [
+            -v,
+            (F1 - F2 - Fv * v) / M,
+            30 * F0M / LsT * v + 30 * F0M * Vm / LsT * a1 - 30 * Vm / LsT * F1,
+            -30 * F0M / LsT * v + 30 * F0M * Vm / LsT * a2 - 30 * Vm / LsT * F2,
+            (c3 - c2 * a1) * u[0] - c1 * a1,
+            (c3 - c2 * a2) * u[1] - c1 * a2,
+        ]
+    )
+
+
+def stabilising_gain(dt: float) -> np.ndarray:
+    """Discrete LQR gain on the signed excitation ``w = u1 - u2`` for the linearisation of
+    eq. (14) at the origin, computed with scipy only (a test-side reference feedback)."""
+    eps = 1e-6
+    Jx = np.column_stack(
+        [(eq14_reference(eps * e, np.zeros(2)) - eq14_reference(-eps * e, np.zeros(2))) / (2 * eps)
+         for e in np.eye(6)]
+    )
+    Bw = np.zeros((6, 1))
+    Bw[4, 0], Bw[5, 0] = 1 / 0.015, -1 / 0.015
+    aug = np.zeros((7, 7))
+    aug[:6, :6], aug[:6, 6:] = Jx, Bw
+    E = expm(aug * dt)
+    Ad, Bd = E[:6, :6], E[:6, 6:]
+    Q = np.diag(1.0 / TYPICAL**2)
+    R = np.array([[1e2]])
+    P = solve_discrete_are(Ad, Bd, Q, R)
+    return np.linalg.solve(R + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)
