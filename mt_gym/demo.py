@@ -8,7 +8,6 @@ import warnings
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
 
 from .controllers import CoarseControlPeriodWarning, SwitchedTanhPD
 from .evaluation import Trajectory, rollout

@@ -124,7 +124,7 @@ def test_bad_actions_raise_and_leave_the_state_untouched(bad, match):
 def test_terminates_when_leaving_the_feasible_range_and_charges_the_rest_of_the_horizon():
     env = make()
     env.reset(options={"error": 0.13})
-    for k in range(1, 300):
+    for k in range(1, 300):  # noqa: B007 (k is the step count after the loop)
         _, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0]))
         if terminated:
             break
@@ -182,8 +182,8 @@ def _episode(env, seed, actions):
 def test_same_seed_same_episode_and_pickle_deepcopy_roundtrip():
     actions = np.random.default_rng(0).uniform(0, 1, (50, 2)).astype(np.float32)
     env = make()
-    first = _episode(env, 5, actions)
-    np.testing.assert_array_equal(np.concatenate(first[1:]), np.concatenate(_episode(make(), 5, actions)[1:]))
+    first = np.concatenate(_episode(env, 5, actions)[1:])
+    np.testing.assert_array_equal(first, np.concatenate(_episode(make(), 5, actions)[1:]))
     env.reset(seed=9)
     env.step(actions[0])
     for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):

@@ -18,7 +18,6 @@ from ..task import (
     observation_scale,
     step_cost,
     to_observation,
-    validate_state,
 )
 from .config import EnvConfig
 from .rendering import Renderer

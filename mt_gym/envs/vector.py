@@ -134,9 +134,9 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.prev_done[mask] = False
         return self._observation(), {"state": self.state.copy()}
 
-    def step(
-        self, actions: NDArray[np.float32]
-    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+    def step(self, actions: NDArray[np.float32]) -> tuple[
+        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
+    ]:
         if not self._rngs:
             raise gym.error.ResetNeeded("Call reset before step.")
         cfg = self.config
@@ -173,7 +173,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             fps = self.metadata["render_fps"]
             self._renderers = [Renderer(self.params, "rgb_array", fps) for _ in range(self.num_envs)]
         return tuple(
-            r.draw(s, a) for r, s, a in zip(self._renderers, self.state, self.last_action)
+            r.draw(s, a) for r, s, a in zip(self._renderers, self.state, self.last_action, strict=True)
         )
 
     def close_extras(self, **kwargs: Any) -> None:
