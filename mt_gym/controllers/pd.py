@@ -32,12 +32,15 @@ class SwitchedTanhPD:
     so that ``u1, u2`` lie in [0, 1] by construction.
 
     The paper's gain table is missing from the seed text and only ``μ kp``, ``μ kv`` enter the
-    linearisation (22), so ``μ1 = μ2 = 1``. The default ``kp``, ``kv`` were chosen by the
-    paper's procedure: among gains that make ``A1`` and ``A2`` Hurwitz, the pair on a grid over
-    ``μkp ∈ [5e-4, 1e-2] 1/m``, ``μkv ∈ [0.22, 0.30] s/m`` whose linearised switched closed
-    loop (22) settles fastest to 1 mm from ``x̃1(0) = 0.05 m`` (maximising the worst-case decay
-    rate alone is degenerate: it drives ``kp`` to zero, where a triple pole appears and the
-    switched loop no longer settles). ``tests/test_pd.py`` re-runs that search.
+    linearisation (22), so ``μ1 = μ2 = 1``. The default ``kp``, ``kv`` are what
+    :func:`mt_gym.analysis.design_gains` returns (``tests/test_analysis.py`` re-runs it): the
+    paper's procedure of Hurwitz ``A1``, ``A2`` with the largest worst-case decay rate ``α``,
+    then a verified common quadratic Lyapunov function. Because ``α`` is nearly flat along its
+    ridge and its supremum (about 0.160 1/s) is approached only as ``μkp → 0``, where ``kv``
+    cancels the plant's negative damping and the position loop has no stiffness, the design
+    takes the largest ``μkp`` whose best ``α`` is within 5 % of that supremum, rounded to four
+    digits: ``α ≈ 0.152 1/s``, and the loop settles to 1 mm from ``x̃1(0) = 0.05 m`` in about
+    26 s (``mt-gym reproduce`` prints the eigenvalues and margins).
 
     The controller is designed in continuous time; sampled with a zero-order hold it is stable
     only for short control periods (about 1 ms), which :attr:`control_dt` declares.
@@ -59,11 +62,11 @@ class SwitchedTanhPD:
     --------
     >>> pd = SwitchedTanhPD()
     >>> pd.excitation([0.05, 0, 0, 0, 0, 0]).round(6).tolist()
-    [0.0001, 0.0]
+    [0.000142, 0.0]
     """
 
-    kp: float = 0.002
-    kv: float = 0.23
+    kp: float = 0.002844
+    kv: float = 0.2377
     mu1: float = 1.0
     mu2: float = 1.0
     control_dt: float = 1e-3

@@ -1,0 +1,296 @@
+r"""A common quadratic Lyapunov function of the switched loop (22), eqs. (20), (21), (25).
+
+The paper found ``V(x) = xᵀPx`` with SOSTOOLS; a quadratic ``V`` is the degree-2 case of that
+sum-of-squares program, i.e. the linear matrix inequalities
+
+.. math::
+
+    P \succ 0, \qquad A_i^\top P + P A_i \prec 0, \quad i = 1, 2.
+
+In the paper's units the problem is badly conditioned: forces are ~1e2 N, the error ~1e-2 m and
+the rates span 0.1 to 1362 1/s, so ``P`` has entries from 1e-8 to 1 (eq. 26). The LMI is
+therefore solved for the balanced matrices ``Ã_i = D^{-1} A_i D`` (``x = D z``, ``D`` diagonal),
+and the answer is checked afterwards with plain eigenvalues, not by the solver's status.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import eigh, eigvalsh, matrix_balance
+
+from .stability import decay_rate
+
+__all__ = [
+    "LyapunovCertificate",
+    "balancing_scale",
+    "common_lyapunov",
+    "verify_lyapunov",
+    "paper_lyapunov_matrix",
+]
+
+#: Eigenvalues are trusted only beyond this multiple of round-off, ``eps * ||M||``.
+ROUNDOFF_FACTOR = 1e4
+
+
+@dataclass(frozen=True)
+class LyapunovCertificate:
+    r"""Independent check that ``V(x) = xᵀPx`` is a common Lyapunov function of ``{A_i}``.
+
+    All margins are computed in the scaled coordinates ``z = D^{-1} x``, where
+    ``P̃ = D P D`` and ``Q̃_i = D (A_iᵀP + PA_i) D``; congruence keeps their signs.
+
+    Attributes
+    ----------
+    P : ndarray, shape (n, n)
+        ``P`` in physical coordinates (units make ``V`` dimensionless).
+    scale : ndarray, shape (n,)
+        Diagonal ``D`` [state units].
+    p_min_eig : float
+        ``λmin(P̃) / λmax(P̃)`` [-]; positive means ``P ≻ 0``.
+    lmi_max_eig : tuple of float
+        ``λmax(Q̃_i) / ||Q̃_i||₂`` for each ``A_i`` [-]; negative means ``A_iᵀP + PA_i ≺ 0``.
+    certified_decay_rate : float
+        Largest ``γ`` [1/s] with ``V̇ <= -2γV`` along every ``ẋ = A_i x``:
+        ``γ = -max_i λmax(P̃^{-1} Q̃_i) / 2``.
+    tolerance : float
+        Each margin must exceed this (relative) value for the certificate to hold [-].
+    solver_status : str
+        What the LMI solver said, for information only (``"given"`` for a supplied ``P``).
+    """
+
+    P: NDArray[np.float64]
+    scale: NDArray[np.float64]
+    p_min_eig: float
+    lmi_max_eig: tuple[float, ...]
+    certified_decay_rate: float
+    tolerance: float
+    solver_status: str
+
+    @property
+    def verified(self) -> bool:
+        """True only if ``P ≻ 0`` and every ``A_iᵀP + PA_i ≺ 0`` beyond :attr:`tolerance`."""
+        return bool(
+            np.all(np.isfinite(self.P))
+            and self.p_min_eig > self.tolerance
+            and all(m < -self.tolerance for m in self.lmi_max_eig)
+            and self.certified_decay_rate > 0.0
+        )
+
+    @property
+    def condition_number(self) -> float:
+        """``λmax(P̃) / λmin(P̃)`` [-] (``inf`` if ``P̃`` is not positive definite)."""
+        return 1.0 / self.p_min_eig if self.p_min_eig > 0.0 else float("inf")
+
+    def V(self, x: ArrayLike) -> NDArray[np.float64]:
+        """``V(x) = xᵀPx`` [-], batched over leading axes of ``x`` (..., n)."""
+        x = np.asarray(x, dtype=np.float64)
+        return np.einsum("...i,ij,...j->...", x, self.P, x)
+
+
+def balancing_scale(As: Sequence[ArrayLike]) -> NDArray[np.float64]:
+    """Diagonal ``D`` (powers of two) that balances the sum of ``|A_i|`` [state units].
+
+    Examples
+    --------
+    >>> balancing_scale([np.array([[-1.0, 1e4], [0.0, -2.0]])]).tolist()
+    [1024.0, 0.125]
+    """
+    total = sum(np.abs(np.asarray(A, dtype=np.float64)) for A in As)
+    _, (scale, _) = matrix_balance(total, permute=False, separate=True)
+    return np.asarray(scale, dtype=np.float64)
+
+
+def verify_lyapunov(
+    P: ArrayLike,
+    As: Sequence[ArrayLike],
+    *,
+    scale: ArrayLike | None = None,
+    tolerance: float | None = None,
+    solver_status: str = "given",
+) -> LyapunovCertificate:
+    r"""Check with plain eigenvalues whether ``xᵀPx`` is a common Lyapunov function, eqs. (20)-(21).
+
+    Parameters
+    ----------
+    P : array_like, shape (n, n)
+        Candidate matrix in physical coordinates; symmetrised before checking.
+    As : sequence of array_like, shape (n, n)
+        The subsystem matrices ``A_i``.
+    scale : array_like, shape (n,), optional
+        Diagonal scaling ``D`` used for the check; :func:`balancing_scale` by default.
+    tolerance : float, optional
+        Relative margin each eigenvalue must clear; ``ROUNDOFF_FACTOR * eps`` by default, so that
+        a sign is accepted only well beyond floating-point round-off.
+
+    Returns
+    -------
+    LyapunovCertificate
+
+    Examples
+    --------
+    >>> A = np.array([[-1.0, 0.0], [0.0, -2.0]])
+    >>> verify_lyapunov(np.eye(2), [A]).verified
+    True
+    >>> verify_lyapunov(np.diag([1.0, -1.0]), [A]).verified
+    False
+    """
+    As = [np.asarray(A, dtype=np.float64) for A in As]
+    P = np.asarray(P, dtype=np.float64)
+    P = 0.5 * (P + P.T)
+    D = balancing_scale(As) if scale is None else np.asarray(scale, dtype=np.float64)
+    tol = ROUNDOFF_FACTOR * np.finfo(float).eps if tolerance is None else float(tolerance)
+    Pt = D[:, None] * P * D[None, :]
+    if not np.all(np.isfinite(Pt)):
+        return LyapunovCertificate(P, D, -np.inf, (np.inf,) * len(As), -np.inf, tol, solver_status)
+    p_eigs = eigvalsh(Pt)
+    p_min = float(p_eigs[0] / max(abs(p_eigs[-1]), np.finfo(float).tiny))
+    lmi, rates = [], []
+    for A in As:
+        At = A * D[None, :] / D[:, None]
+        Qt = At.T @ Pt + Pt @ At
+        Qt = 0.5 * (Qt + Qt.T)
+        q = eigvalsh(Qt)
+        lmi.append(float(q[-1] / max(np.abs(q).max(), np.finfo(float).tiny)))
+        if p_min > 0.0:
+            rates.append(-0.5 * float(eigh(Qt, Pt, eigvals_only=True)[-1]))
+    gamma = min(rates) if len(rates) == len(As) else -np.inf
+    return LyapunovCertificate(P, D, p_min, tuple(lmi), gamma, tol, solver_status)
+
+
+def common_lyapunov(
+    As: Sequence[ArrayLike],
+    *,
+    decay_fraction: float = 0.5,
+    scale: ArrayLike | None = None,
+) -> LyapunovCertificate:
+    r"""Solve the LMI for a common quadratic Lyapunov function of ``ẋ = A_i x``, eq. (25).
+
+    In the scaled coordinates ``z = D^{-1}x`` the semidefinite program
+
+    .. math::
+
+        \min_{\tilde P, t}\ t \quad\text{s.t.}\quad
+        I \preceq \tilde P \preceq t I, \qquad
+        \tilde A_i^\top \tilde P + \tilde P \tilde A_i + 2\gamma \tilde P \preceq -I,
+
+    is solved with cvxpy/Clarabel for ``γ = decay_fraction · min_i decay(A_i)``; minimising the
+    condition number ``t`` keeps ``P`` away from singular. If that is infeasible it is retried
+    with ``γ = 0``. ``P = D^{-1} P̃ D^{-1}`` is then checked by :func:`verify_lyapunov`.
+
+    Parameters
+    ----------
+    As : sequence of array_like, shape (n, n)
+    decay_fraction : float
+        Fraction in [0, 1) of the worst subsystem decay rate asked of ``V`` [-].
+    scale : array_like, shape (n,), optional
+        Diagonal scaling ``D``; :func:`balancing_scale` by default.
+
+    Returns
+    -------
+    LyapunovCertificate
+        Check its :attr:`~LyapunovCertificate.verified`, never the solver status.
+
+    Raises
+    ------
+    ValueError
+        If ``decay_fraction`` is not in [0, 1).
+
+    Examples
+    --------
+    >>> A1 = np.array([[-1.0, 1.0], [0.0, -1.0]]); A2 = A1.T
+    >>> cert = common_lyapunov([A1, A2])
+    >>> cert.verified, round(cert.certified_decay_rate, 2) >= 0.25
+    (True, True)
+    """
+    import cvxpy as cp
+
+    if not 0.0 <= decay_fraction < 1.0:
+        raise ValueError(f"decay_fraction must lie in [0, 1), got {decay_fraction!r}")
+    As = [np.asarray(A, dtype=np.float64) for A in As]
+    n = As[0].shape[0]
+    D = balancing_scale(As) if scale is None else np.asarray(scale, dtype=np.float64)
+    Ats = [A * D[None, :] / D[:, None] for A in As]
+    # LMIs only mean something for Hurwitz subsystems; asking a decay of unstable ones is moot.
+    gammas = [decay_fraction * max(decay_rate(As), 0.0), 0.0] if decay_fraction > 0 else [0.0]
+    status = "not solved"
+    eye = np.eye(n)
+    for gamma in gammas:
+        Pt = cp.Variable((n, n), symmetric=True)
+        t = cp.Variable()
+        cons = [Pt >> eye, Pt << t * eye]
+        for At in Ats:
+            lmi = At.T @ Pt + Pt @ At + 2.0 * gamma * Pt
+            cons.append(0.5 * (lmi + lmi.T) << -eye)
+        prob = cp.Problem(cp.Minimize(t), cons)
+        try:
+            with warnings.catch_warnings():
+                # "inaccurate" is common on this badly scaled LMI; verify_lyapunov decides.
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                prob.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError as exc:
+            status = f"solver error: {exc}"
+            continue
+        status = str(prob.status)
+        if Pt.value is not None and status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            P = Pt.value / D[:, None] / D[None, :]
+            cert = verify_lyapunov(P, As, scale=D, solver_status=f"{status} (gamma={gamma:.4g})")
+            if cert.verified:
+                return cert
+    return LyapunovCertificate(np.full((n, n), np.nan), D, -np.inf, (np.inf,) * len(As),
+                               -np.inf, ROUNDOFF_FACTOR * np.finfo(float).eps, status)
+
+
+def paper_lyapunov_matrix(p36_sign: float = -1.0, p55: float = 0.82876) -> NDArray[np.float64]:
+    r"""``P`` of eq. (26), read from the damaged text as well as it allows.
+
+    The printed matrix lists ``2 P_ij`` off the diagonal. Two entries cannot be read
+    unambiguously: column 5 (so ``P_55``) is lost, and ``P_36`` is printed with a minus sign in
+    column 3 and a plus sign in row 3 of column 6. By the mirror symmetry of the two identical
+    actuators (``P_11..P_22`` and ``P_33 ≈ P_44`` match, ``P_35 = P_46``, ``P_36 = P_45``) the
+    readings ``P_55 = P_66 = 0.82876`` and ``P_36 = P_45 = -0.24376e-3/2`` are the default.
+
+    Parameters
+    ----------
+    p36_sign : float
+        Sign (+1 or -1) read for ``P_36`` (1-based indices, as in the paper) [-].
+    p55 : float
+        Value read for ``P_55`` [-].
+
+    Returns
+    -------
+    ndarray, shape (6, 6)
+
+    Examples
+    --------
+    >>> P = paper_lyapunov_matrix()
+    >>> bool(np.allclose(P, P.T)), float(round(P[0, 1], 5))
+    (True, -0.21327)
+    """
+    half = 0.5
+    P = np.zeros((6, 6))
+    upper = {
+        (0, 1): -0.42654 * half,
+        (0, 2): -0.85872e-4 * half,
+        (0, 3): 0.85872e-4 * half,
+        (0, 4): -0.56896 * half,
+        (0, 5): 0.56896 * half,
+        (1, 2): 0.18277e-3 * half,
+        (1, 3): -0.18277e-3 * half,
+        (1, 4): 1.229 * half,
+        (1, 5): -1.229 * half,
+        (2, 3): -0.44717e-7 * half,
+        (2, 4): 0.23565e-3 * half,
+        (2, 5): np.sign(p36_sign) * 0.24376e-3 * half,
+        (3, 4): -0.24376e-3 * half,
+        (3, 5): 0.23565e-3 * half,
+        (4, 5): -1.6516 * half,
+    }
+    for (i, j), v in upper.items():
+        P[i, j] = P[j, i] = v
+    P[np.diag_indices(6)] = [0.20831, 0.46856, 0.58872e-7, 0.58871e-7, p55, 0.82876]
+    return P

@@ -1,0 +1,152 @@
+r"""Gains, the linearised switched closed loop of eq. (22), and Hurwitz tests, eq. (24)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..plant import PlantParams
+from ..plant import closed_loop_matrices as _plant_closed_loop_matrices
+
+__all__ = [
+    "GainsLike",
+    "PDGains",
+    "closed_loop_matrices",
+    "spectral_abscissa",
+    "decay_rate",
+    "is_hurwitz",
+]
+
+
+class GainsLike(Protocol):
+    """Anything carrying the four gains of eqs. (15)-(17), e.g. :class:`PDGains` or
+    :class:`mt_gym.controllers.SwitchedTanhPD`."""
+
+    kp: float
+    kv: float
+    mu1: float
+    mu2: float
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """The gains of the switched tanh-PD, eqs. (15)-(17).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain [1/m].
+    kv : float
+        Derivative gain [s/m].
+    mu1, mu2 : float
+        ``tanh`` slopes of actuators 1 and 2 [-].
+
+    Raises
+    ------
+    ValueError
+        If a gain is not positive and finite; the message names the field.
+
+    Examples
+    --------
+    >>> PDGains(kp=0.01, kv=0.25).mu1
+    1.0
+    >>> PDGains(kp=-1.0, kv=0.25)
+    Traceback (most recent call last):
+    ...
+    ValueError: PDGains.kp must be positive and finite, got -1.0
+    """
+
+    kp: float
+    kv: float
+    mu1: float = 1.0
+    mu2: float = 1.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"PDGains.{f.name} must be positive and finite, got {value!r}")
+
+    @classmethod
+    def of(cls, gains: GainsLike) -> PDGains:
+        """The four gains of any :class:`GainsLike` object, validated."""
+        return cls(kp=gains.kp, kv=gains.kv, mu1=gains.mu1, mu2=gains.mu2)
+
+
+def closed_loop_matrices(
+    params: PlantParams, gains: GainsLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    r"""``A1``, ``A2`` of eq. (22), the switched loop (18) linearised at the origin.
+
+    .. math::
+
+        \dot x = \begin{cases} A_1 x & PD \ge 0 \\ A_2 x & PD < 0 \end{cases}, \qquad
+        A_1 = J + c_{31}\mu_1 e_5 (k_p, -k_v, 0, 0, 0, 0), \quad
+        A_2 = J - c_{32}\mu_2 e_6 (k_p, -k_v, 0, 0, 0, 0),
+
+    with ``J`` the Jacobian of eq. (14) at ``x = 0, u = 0``.
+
+    Parameters
+    ----------
+    params : PlantParams
+    gains : GainsLike
+        ``kp`` [1/m], ``kv`` [s/m], ``mu1``, ``mu2`` [-].
+
+    Returns
+    -------
+    A1, A2 : ndarray, shape (6, 6)
+        Rates in 1/s (mixed with N, m by the state units).
+
+    Examples
+    --------
+    >>> A1, A2 = closed_loop_matrices(PlantParams(), PDGains(kp=0.003, kv=0.24))
+    >>> A1[4, :2].round(4).tolist(), A2[5, :2].round(4).tolist()
+    ([0.2, -16.0], [-0.2, 16.0])
+    """
+    g = PDGains.of(gains)
+    return _plant_closed_loop_matrices(params, kp=g.kp, kv=g.kv, mu1=g.mu1, mu2=g.mu2)
+
+
+def _as_matrices(As: ArrayLike | Sequence[ArrayLike]) -> list[NDArray[np.float64]]:
+    arr = np.asarray(As, dtype=np.float64)
+    if arr.ndim == 2:
+        arr = arr[None]
+    if arr.ndim != 3 or arr.shape[1] != arr.shape[2]:
+        raise ValueError(f"expected a square matrix or a stack of them, got shape {arr.shape}")
+    return list(arr)
+
+
+def spectral_abscissa(As: ArrayLike | Sequence[ArrayLike]) -> float:
+    r"""Largest real part of the eigenvalues of one matrix or of several, eq. (24) [1/s].
+
+    .. math:: \alpha(A_1, \dots, A_N) = \max_i \max_j \Re\,\lambda_j(A_i)
+
+    Examples
+    --------
+    >>> spectral_abscissa([[[-1.0, 5.0], [0.0, -2.0]], [[-3.0, 0.0], [0.0, -0.5]]])
+    -0.5
+    """
+    return float(max(np.linalg.eigvals(A).real.max() for A in _as_matrices(As)))
+
+
+def decay_rate(As: ArrayLike | Sequence[ArrayLike]) -> float:
+    """Worst-case exponential decay rate ``-spectral_abscissa(As)`` [1/s]; positive if Hurwitz."""
+    return -spectral_abscissa(As)
+
+
+def is_hurwitz(As: ArrayLike | Sequence[ArrayLike], margin: float = 0.0) -> bool:
+    """True if every eigenvalue of every matrix has real part below ``-margin`` [1/s], eq. (24).
+
+    Examples
+    --------
+    >>> is_hurwitz([[0.0, 1.0], [-1.0, -0.1]])
+    True
+    >>> is_hurwitz([[0.0, 1.0], [-1.0, 0.1]])
+    False
+    """
+    return spectral_abscissa(As) < -margin
