@@ -74,7 +74,7 @@ class NMPCPolicy:
             control_dt=control_dt,
             cost=cost,
             limits=TerminationLimits() if limits is None else limits,
-            options=SolverOptions(tol=1e-6, max_iter=200) if options is None else options,
+            options=SolverOptions(tol=1e-6, max_iter=200, defect_tol=1e-5) if options is None else options,
             warm_start_weights=LQRWeights() if warm_start_weights is None else warm_start_weights,
         )
         self.control_dt = self.problem.control_dt

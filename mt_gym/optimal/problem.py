@@ -164,6 +164,9 @@ class OptimalControlProblem:
         nlp = {"x": ca.vertcat(ca.vec(U), ca.vec(Z)), "p": x0, "f": J, "g": ca.vec(defects)}
         opts = {
             "ipopt.tol": self.options.tol,
+            # The defects g are already scaled, so IPOPT's own feasibility test can be the one
+            # the result is checked against afterwards.
+            "ipopt.constr_viol_tol": 0.1 * self.options.defect_tol,
             "ipopt.max_iter": self.options.max_iter,
             "ipopt.max_cpu_time": self.options.max_cpu_time,
             "ipopt.print_level": self.options.print_level,
