@@ -10,6 +10,8 @@ import sys
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("mt_gym.demo", "roll out the paper's PD, print metrics, write a plot and a GIF"),
     "reproduce": ("mt_gym.analysis.reproduce", "reproduce the paper's analysis and Figs. 4-7"),
+    "train": ("mt_gym.rl.training", "train PPO or SAC (zoo hyperparameters) and export the agent"),
+    "benchmark": ("mt_gym.rl.benchmark", "score every controller on the held-out benchmark cases"),
 }
 
 

@@ -1,0 +1,23 @@
+# rl-baselines3-zoo format, read with yaml.safe_load by mt_gym.rl.hyperparams
+# (mappings instead of "dict(...)" strings; wrappers by name from mt_gym.rl.wrappers.WRAPPERS).
+AgonistAntagonist-v0:
+  n_envs: 8
+  n_timesteps: !!float 1.2e6
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: true}
+  env_kwargs:
+    # error and effort as in the benchmark cost J (rho = 0.01); no velocity penalty
+    reward_weights: {error: 1.0, velocity: 0.0, effort: 0.01}
+  env_wrapper:
+    - mt_gym.rl.wrappers.PrecisionReward: {band: 0.001, band_bonus: 0.05, abs_weight: 0.1}
+    - mt_gym.rl.wrappers.SignedExcitation
+  n_steps: 512
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, log_std_init: -1.0, ortho_init: true}

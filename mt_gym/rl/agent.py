@@ -1,0 +1,146 @@
+"""Trained agents behind ``predict()``: load one from its zoo-layout folder and evaluate it on
+the plain env like any analytic controller.
+
+Layout of an agent folder (rl-baselines3-zoo's)::
+
+    agents/{algo}/AgonistAntagonist-v0_{seed}/
+        AgonistAntagonist-v0.zip              SB3 model (policy in [-1, 1]² actions)
+        AgonistAntagonist-v0/config.yml       hyperparameters, arguments, versions, budget
+        AgonistAntagonist-v0/vecnormalize.pkl observation statistics (if normalised)
+        evaluations.npz                       validation curve during training
+
+Loading runs SB3's and pickle's deserialisers: load agents from trusted sources only (the
+zip and the ``.pkl`` can execute code, as for any SB3 model).
+"""
+
+from __future__ import annotations
+
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import ArrayLike, NDArray
+
+from . import ENV_ID
+
+__all__ = ["TrainedAgent", "load_agent", "agent_files", "ALGOS"]
+
+ALGOS = ("ppo", "sac")
+
+
+def agent_files(folder: str | Path, env_id: str = ENV_ID) -> dict[str, Path]:
+    """Paths of the files of an agent folder (see module docstring); they need not exist."""
+    folder = Path(folder)
+    return {
+        "model": folder / f"{env_id}.zip",
+        "config": folder / env_id / "config.yml",
+        "vecnormalize": folder / env_id / "vecnormalize.pkl",
+        "evaluations": folder / "evaluations.npz",
+    }
+
+
+@dataclass
+class TrainedAgent:
+    """An SB3 model with its observation normalisation and action rescaling, acting on the
+    plain env (observations as the env gives them, actions in ``[0, 1]²``).
+
+    Attributes
+    ----------
+    model : stable_baselines3 BaseAlgorithm
+    obs_mean, obs_var : ndarray or None
+        ``VecNormalize`` running statistics, or ``None`` without normalisation.
+    clip_obs, epsilon : float
+        ``VecNormalize`` settings.
+    name : str
+        Label used by the benchmark (``ppo-1``).
+    config : dict
+        The agent's ``config.yml`` (empty for an agent made from a live model).
+    """
+
+    model: Any
+    obs_mean: NDArray[np.float64] | None = None
+    obs_var: NDArray[np.float64] | None = None
+    clip_obs: float = 10.0
+    epsilon: float = 1e-8
+    name: str = "agent"
+    config: dict[str, Any] | None = None
+    signed: bool = False
+    """whether the policy acts through :class:`mt_gym.rl.wrappers.SignedExcitation`"""
+
+    @classmethod
+    def from_training(cls, model: Any, vec_normalize: Any | None, name: str = "agent",
+                      ) -> TrainedAgent:
+        """Wrap a live model and (a snapshot of) its ``VecNormalize`` statistics."""
+        signed = model.action_space.shape == (1,)
+        if vec_normalize is None or not getattr(vec_normalize, "norm_obs", False):
+            return cls(model, name=name, signed=signed)
+        rms = vec_normalize.obs_rms
+        return cls(model, np.array(rms.mean, dtype=np.float64), np.array(rms.var, np.float64),
+                   float(vec_normalize.clip_obs), float(vec_normalize.epsilon), name,
+                   signed=signed)
+
+    def normalize(self, observation: ArrayLike) -> NDArray[np.float32]:
+        """The observation as the policy saw it in training."""
+        obs = np.asarray(observation, dtype=np.float64)
+        if self.obs_mean is not None:
+            obs = np.clip((obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon),
+                          -self.clip_obs, self.clip_obs)
+        return obs.astype(np.float32)
+
+    def predict(
+        self,
+        observation: ArrayLike,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.float32], None]:
+        """Excitations in ``[0, 1]²`` for env observations (one or a batch), SB3's signature."""
+        action, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
+        if self.signed:
+            from .wrappers import SignedExcitation
+
+            u = SignedExcitation.excitations(action)
+        else:
+            u = np.clip(0.5 * (np.asarray(action, dtype=np.float64) + 1.0), 0.0, 1.0)
+        return u.astype(np.float32), None
+
+
+def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None) -> TrainedAgent:
+    """Load the agent stored in ``folder`` (zoo layout, module docstring), on the CPU.
+
+    Parameters
+    ----------
+    folder : str or Path
+        ``agents/{algo}/{env_id}_{seed}``.
+    env_id : str
+    name : str, optional
+        Label; defaults to ``{algo}-{seed}`` from the config.
+
+    Raises
+    ------
+    ValueError
+        If the folder lacks the model or its config, or the config names an unknown algorithm.
+    """
+    from stable_baselines3 import PPO, SAC
+
+    files = agent_files(folder, env_id)
+    for key in ("model", "config"):
+        if not files[key].is_file():
+            raise ValueError(f"agent folder {folder}: missing {key} file {files[key]}")
+    with open(files["config"], encoding="utf-8") as f:
+        config = yaml.safe_load(f)
+    algo = str(config.get("algo", "")).lower()
+    if algo not in ALGOS:
+        raise ValueError(f"agent folder {folder}: config algo {algo!r} is not one of {ALGOS}")
+    model = {"ppo": PPO, "sac": SAC}[algo].load(files["model"], device="cpu")
+    label = name if name is not None else f"{algo}-{config.get('seed', '?')}"
+    vn = None
+    if files["vecnormalize"].is_file():
+        with open(files["vecnormalize"], "rb") as f:
+            vn = pickle.load(f)  # noqa: S301 - trusted agent files, see module docstring
+    agent = TrainedAgent.from_training(model, vn, label)
+    agent.config = config
+    return agent

@@ -1,0 +1,179 @@
+"""Training callbacks: periodic validation on the fixed validation set, and checkpoints that
+``--resume`` continues from. Everything is written atomically."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from ..cost import BenchmarkCost
+from ..evaluation import rollout
+from .agent import TrainedAgent
+from .envs import make_eval_env
+from .io import atomic_path, write_text_atomic
+from .metrics import episode_metrics
+
+__all__ = ["ValidationCallback", "CheckpointCallback", "save_model_atomic",
+           "save_vecnormalize_atomic", "evaluate_agent"]
+
+
+def save_model_atomic(model: Any, path: str | Path) -> None:
+    """``model.save`` to ``path`` (``.zip``) through a temporary file."""
+    atomic_path(path, model.save)  # the temporary name has a suffix: SB3 keeps it as is
+
+
+def save_vecnormalize_atomic(venv: Any, path: str | Path) -> None:
+    """``VecNormalize.save`` to ``path`` through a temporary file (no-op for ``None``)."""
+    if venv is not None:
+        atomic_path(path, venv.save)
+
+
+def evaluate_agent(agent: TrainedAgent, states: np.ndarray, env_kwargs: dict[str, Any],
+                   cost: BenchmarkCost) -> dict[str, np.ndarray]:
+    """Roll ``agent`` out on the plain env from each state: return, length, ``J``, success."""
+    env = make_eval_env(env_kwargs)
+    out: dict[str, list[float]] = {"returns": [], "lengths": [], "costs": [], "successes": []}
+    try:
+        for x0 in states:
+            traj = rollout(env, agent, options={"state": x0})
+            m = episode_metrics(traj, cost)
+            out["returns"].append(float(traj.rewards.sum()))
+            out["lengths"].append(len(traj.actions))
+            out["costs"].append(m["J"])
+            out["successes"].append(m["success"])
+    finally:
+        env.close()
+    return {k: np.array(v) for k, v in out.items()}
+
+
+class ValidationCallback(BaseCallback):
+    """Every ``eval_freq`` env steps, score the deterministic policy on the validation states.
+
+    Logs ``eval/mean_J``, ``eval/success_rate`` and ``eval/mean_return`` (the plain env's
+    reward, unshaped), appends to ``evaluations.npz`` (zoo keys ``timesteps``, ``results``,
+    ``ep_lengths``, plus ``costs`` and ``successes``), and keeps the best policy so far
+    (highest success rate, then lowest mean ``J``) as ``best_model.zip`` with its
+    ``best_vecnormalize.pkl``.
+
+    Parameters
+    ----------
+    run_dir : Path
+        Folder of the run.
+    states : ndarray, shape (n, 6)
+        Validation initial states.
+    env_kwargs : dict
+        The run's env arguments (control period, horizon).
+    eval_freq : int
+        Env steps between evaluations (over all training envs).
+    cost : BenchmarkCost
+    """
+
+    def __init__(self, run_dir: Path, states: np.ndarray, env_kwargs: dict[str, Any],
+                 eval_freq: int, cost: BenchmarkCost, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.run_dir = Path(run_dir)
+        self.states = np.asarray(states)
+        self.env_kwargs = env_kwargs
+        self.eval_freq = int(eval_freq)
+        self.cost = cost
+        self.history: dict[str, list[Any]] = {"timesteps": [], "results": [], "ep_lengths": [],
+                                              "costs": [], "successes": []}
+        self.best: tuple[float, float] = (-math.inf, -math.inf)
+        self._last = 0
+
+    # -- state for --resume --------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        return {"history": {k: np.asarray(v).tolist() for k, v in self.history.items()},
+                "best": list(self.best), "last": self._last}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.history = {k: list(v) for k, v in state["history"].items()}
+        self.best = tuple(state["best"])  # type: ignore[assignment]
+        self._last = int(state["last"])
+
+    # -- callback ------------------------------------------------------------------------------
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self._last >= self.eval_freq:
+            self._last = self.num_timesteps
+            self.evaluate()
+        return True
+
+    def evaluate(self) -> dict[str, np.ndarray]:
+        vn = self.model.get_vec_normalize_env()
+        agent = TrainedAgent.from_training(self.model, vn)
+        res = evaluate_agent(agent, self.states, self.env_kwargs, self.cost)
+        h = self.history
+        h["timesteps"].append(self.num_timesteps)
+        h["results"].append(res["returns"].tolist())
+        h["ep_lengths"].append(res["lengths"].tolist())
+        h["costs"].append(res["costs"].tolist())
+        h["successes"].append(res["successes"].tolist())
+        mean_j, rate = float(res["costs"].mean()), float(res["successes"].mean())
+        self.logger.record("eval/mean_J", mean_j)
+        self.logger.record("eval/success_rate", rate)
+        self.logger.record("eval/mean_return", float(res["returns"].mean()))
+        self.logger.dump(self.num_timesteps)
+        self.save_evaluations(self.run_dir / "evaluations.npz")
+        score = (rate, -mean_j)
+        if score > self.best:
+            self.best = score
+            save_model_atomic(self.model, self.run_dir / "best_model.zip")
+            save_vecnormalize_atomic(vn, self.run_dir / "best_vecnormalize.pkl")
+            write_text_atomic(self.run_dir / "best.json", json.dumps(
+                {"timesteps": self.num_timesteps, "success_rate": rate, "mean_J": mean_j}))
+        if self.verbose:
+            print(f"[eval] t={self.num_timesteps} success={rate:.2f} mean J={mean_j:.5f}")
+        return res
+
+    def save_evaluations(self, path: Path) -> None:
+        h = self.history
+        arrays = {k: np.asarray(v, dtype=np.int64 if k in ("timesteps", "ep_lengths")
+                                else np.float64) for k, v in h.items()}
+
+        def write(tmp: str) -> None:
+            with open(tmp, "wb") as f:
+                np.savez(f, **arrays)
+
+        atomic_path(path, write)
+
+
+class CheckpointCallback(BaseCallback):
+    """Every ``save_freq`` env steps, save what ``--resume`` needs into ``run_dir/checkpoint``:
+    model, ``VecNormalize``, replay buffer (off-policy algorithms) and the validation state,
+    each file atomically and ``progress.json`` last, so a checkpoint is used only once complete.
+    """
+
+    def __init__(self, run_dir: Path, save_freq: int, validation: ValidationCallback,
+                 verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.folder = Path(run_dir) / "checkpoint"
+        self.save_freq = int(save_freq)
+        self.validation = validation
+        self._last = 0
+        self.wall_offset = 0.0  # wall time [s] of the run before this process (resume)
+        self._start = time.time()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self._last >= self.save_freq:
+            self._last = self.num_timesteps
+            self.save()
+        return True
+
+    def save(self) -> None:
+        f = self.folder
+        save_model_atomic(self.model, f / "model.zip")
+        save_vecnormalize_atomic(self.model.get_vec_normalize_env(), f / "vecnormalize.pkl")
+        if hasattr(self.model, "replay_buffer") and self.model.replay_buffer is not None:
+            atomic_path(f / "replay_buffer.pkl", self.model.save_replay_buffer)
+        state = {"num_timesteps": int(self.num_timesteps),
+                 "validation": copy.deepcopy(self.validation.state_dict()),
+                 "checkpoint_last": self._last,
+                 "wall_time": self.wall_offset + time.time() - self._start}
+        write_text_atomic(f / "progress.json", json.dumps(state))

@@ -1,0 +1,105 @@
+r"""Fixed sets of initial states: the training validation set and the held-out benchmark.
+
+Both are deterministic functions of a seed, documented here, and disjoint
+(``tests/test_benchmark.py`` checks it). States are physical (SI), in the paper's order
+``(x̃1 [m], x2 [m/s], F1T [N], F2T [N], a1, a2)``.
+
+Benchmark (:func:`benchmark_cases`, 60 cases by default)
+    * ``paper``: the paper's ``x̃1(0) = 0.05 m`` at rest;
+    * ``rest±e``: at rest with ``e`` in ±(2, 5, 10, 20, 35, 50, 75, 100, 120, 130) mm
+      except +50 mm (the paper's case), plus +0.8 mm inside the band: 20 cases from the
+      1 mm band to near the 135.15 mm termination bound;
+    * ``random-k``: the rest drawn from ``numpy.random.default_rng(seed)``: ``x̃1 ~ U(-0.12,
+      0.12) m``, ``x2 ~ U(-0.3, 0.3) m/s``, ``a1, a2 ~ U(0, 0.3)`` and tendon forces near their
+      isometric steady state, ``F_p = F0M a_p (1 + U(-0.2, 0.2))`` (eq. 6 with ``x2 = 0``:
+      ``F = g a / b = F0M a``).
+
+Validation (:func:`validation_states`, 12 states by default)
+    Drawn the same way from a different seed (``x̃1 ~ U(-0.1, 0.1)`` m, ``x2 ~ U(-0.2, 0.2)``,
+    activations in ``U(0, 0.2)``), plus rest starts at ±30 mm and ±80 mm, which no benchmark
+    case uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..plant import PlantParams
+from ..task import TerminationLimits, validate_state
+
+__all__ = ["BenchmarkCase", "benchmark_cases", "validation_states", "PAPER_ERROR",
+           "BENCHMARK_SEED", "VALIDATION_SEED"]
+
+PAPER_ERROR = 0.05
+BENCHMARK_SEED = 20260
+VALIDATION_SEED = 777
+_REST_ERRORS_MM = (2, 5, 10, 20, 35, 50, 75, 100, 120, 130)
+
+
+@dataclass(frozen=True)
+class BenchmarkCase:
+    """One initial state of the benchmark.
+
+    Attributes
+    ----------
+    name : str
+        ``paper``, ``rest+0.0200`` or ``random-07``.
+    state : ndarray, shape (6,)
+        Physical initial state.
+    """
+
+    name: str
+    state: NDArray[np.float64]
+
+
+def _random_states(rng: np.random.Generator, n: int, error: float, speed: float,
+                   activation: float, params: PlantParams) -> list[NDArray[np.float64]]:
+    f0 = np.array([params.muscle1.max_isometric_force, params.muscle2.max_isometric_force])
+    out = []
+    for _ in range(n):
+        a = rng.uniform(0.0, activation, 2)
+        x = np.array([rng.uniform(-error, error), rng.uniform(-speed, speed),
+                      *(f0 * a * (1.0 + rng.uniform(-0.2, 0.2, 2))), *a])
+        out.append(validate_state(x, params, TerminationLimits()))
+    return out
+
+
+def benchmark_cases(n_random: int = 39, seed: int = BENCHMARK_SEED,
+                    params: PlantParams | None = None) -> list[BenchmarkCase]:
+    """The held-out benchmark set of the module docstring: 1 + 20 + ``n_random`` cases.
+
+    Raises
+    ------
+    ValueError
+        If ``n_random`` is negative.
+    """
+    if isinstance(n_random, bool) or not isinstance(n_random, int) or n_random < 0:
+        raise ValueError(f"n_random must be a non-negative integer, got {n_random!r}")
+    params = PlantParams() if params is None else params
+    cases = [BenchmarkCase("paper", np.array([PAPER_ERROR, 0, 0, 0, 0, 0], dtype=float))]
+    for mm in _REST_ERRORS_MM:
+        for sign in (1, -1):
+            e = sign * mm * 1e-3
+            if np.isclose(e, PAPER_ERROR):
+                continue
+            cases.append(BenchmarkCase(f"rest{e:+.4f}", np.array([e, 0, 0, 0, 0, 0], float)))
+    # +50 mm is the paper's case; the 20th rest case starts inside the band
+    cases.append(BenchmarkCase("rest+0.0008", np.array([8e-4, 0, 0, 0, 0, 0], float)))
+    rng = np.random.default_rng(seed)
+    for k, x in enumerate(_random_states(rng, n_random, 0.12, 0.3, 0.3, params)):
+        cases.append(BenchmarkCase(f"random-{k:02d}", x))
+    return cases
+
+
+def validation_states(n_random: int = 8, seed: int = VALIDATION_SEED,
+                      params: PlantParams | None = None) -> NDArray[np.float64]:
+    """The training validation set of the module docstring, shape (4 + ``n_random``, 6)."""
+    if isinstance(n_random, bool) or not isinstance(n_random, int) or n_random < 0:
+        raise ValueError(f"n_random must be a non-negative integer, got {n_random!r}")
+    params = PlantParams() if params is None else params
+    rest = [np.array([e, 0, 0, 0, 0, 0], float) for e in (0.03, -0.03, 0.08, -0.08)]
+    rng = np.random.default_rng(seed)
+    return np.array(rest + _random_states(rng, n_random, 0.1, 0.2, 0.2, params))

@@ -1,0 +1,80 @@
+"""The env factory of the training pipeline.
+
+The wrapper stack of one training env, spelled out (CleanRL's ``make_env``)::
+
+    gym.make("AgonistAntagonist-v0", **env_kwargs)   # action space [0, 1]², TimeLimit
+    -> RescaleAction to [-1, 1]²                      # mt_gym.rl.wrappers.rescale_action
+    -> env_wrapper entries of the hyperparameter file, in order
+    -> stable_baselines3 Monitor                      # episode returns for the logs
+
+and, over the ``n_envs`` copies, SB3's ``DummyVecEnv`` and, if the file asks for it,
+``VecNormalize`` (its statistics are saved with the agent as ``vecnormalize.pkl``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from . import ENV_ID
+from .hyperparams import ZooHyperparams, make_env_kwargs
+from .wrappers import WRAPPERS, rescale_action
+
+__all__ = ["make_env", "make_training_vec_env", "make_eval_env"]
+
+
+def make_env(
+    hyperparams: ZooHyperparams,
+    seed: int,
+    index: int = 0,
+    monitor_dir: str | Path | None = None,
+) -> Callable[[], gym.Env]:
+    """A thunk building training env ``index`` (seeded ``seed + index`` on its first reset by
+    the vector env) with the wrapper stack of the module docstring."""
+
+    def thunk() -> gym.Env:
+        import mt_gym  # noqa: F401  (registers the id)
+        from stable_baselines3.common.monitor import Monitor
+
+        env = gym.make(hyperparams.env_id, **make_env_kwargs(hyperparams.env_kwargs))
+        env = rescale_action(env)
+        for name, kwargs in hyperparams.env_wrapper:
+            env = WRAPPERS[name](env, **kwargs)
+        filename = None if monitor_dir is None else str(Path(monitor_dir) / str(index))
+        env = Monitor(env, filename)
+        env.action_space.seed(seed + index)
+        return env
+
+    return thunk
+
+
+def make_training_vec_env(
+    hyperparams: ZooHyperparams,
+    seed: int,
+    monitor_dir: str | Path | None = None,
+) -> Any:
+    """``DummyVecEnv`` of ``n_envs`` training envs, seeded ``seed, seed + 1, …``, wrapped in
+    ``VecNormalize`` when the hyperparameters ask for it (not yet loaded from a run)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    venv = DummyVecEnv([make_env(hyperparams, seed, i, monitor_dir)
+                        for i in range(hyperparams.n_envs)])
+    venv.seed(seed)
+    if hyperparams.normalize is not None:
+        kwargs = dict(hyperparams.normalize)
+        kwargs.setdefault("gamma", float(hyperparams.algo_kwargs.get("gamma", 0.99)))
+        venv = VecNormalize(venv, **kwargs)
+    return venv
+
+
+def make_eval_env(env_kwargs: dict[str, Any] | None = None) -> gym.Env:
+    """The plain env (action space [0, 1]², default reward, no shaping) on which agents are
+    evaluated, with the control period, horizon and limits of ``env_kwargs``."""
+    import mt_gym  # noqa: F401
+
+    keep = ("control_dt", "horizon", "termination_limits")
+    kwargs = {k: v for k, v in (env_kwargs or {}).items() if k in keep}
+    return gym.make(ENV_ID, **make_env_kwargs(kwargs))

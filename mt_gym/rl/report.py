@@ -1,0 +1,386 @@
+"""The benchmark's outputs: csv, summary markdown and json, trajectories, plots, README block.
+
+Summary statistics (per controller *family*; the seeds of an algorithm form one family):
+
+* per run (one controller or one seed): success rate over the cases, and mean ± std over the
+  cases of every metric (settling time over the cases that settle, with their count);
+* per family with several seeds: the mean ± std over seeds of the per-seed values;
+* ``J / J*``: the ratio of a run's ``J`` to the optimal bound, case by case over the cases the
+  bound solved; its median and worst (largest) over the cases (for a family: the mean over seeds
+  of the per-seed median, and the worst over seeds of the per-seed worst).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..cost import BenchmarkCost
+from .cases import BenchmarkCase
+from .io import atomic_path, write_text_atomic
+from .metrics import METRICS
+
+if TYPE_CHECKING:
+    from .benchmark import BenchmarkArgs, ControllerRun
+
+__all__ = ["summarise", "write_outputs", "replace_block", "README_START", "README_END",
+           "FAMILY_ORDER"]
+
+README_START = "<!-- benchmark:start -->"
+README_END = "<!-- benchmark:end -->"
+FAMILY_ORDER = ("pd-1ms", "pd-10ms", "lqr", "ppo", "sac", "optimal")
+_LABELS = {"pd-1ms": "paper's PD, 1 ms", "pd-10ms": "paper's PD, 10 ms", "lqr": "switched LQR",
+           "ppo": "PPO", "sac": "SAC", "optimal": "optimal bound"}
+
+
+def _csv_text(runs: list[ControllerRun], cases: list[BenchmarkCase]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    state_cols = ["x1_0", "x2_0", "F1_0", "F2_0", "a1_0", "a2_0"]
+    writer.writerow(["controller", "family", "seed", "case", *state_cols, "control_dt",
+                     "status", "terminated", *METRICS])
+    states = {c.name: c.state for c in cases}
+    for run in runs:
+        for row in run.rows:
+            writer.writerow([run.name, run.family, "" if run.seed is None else run.seed,
+                             row["case"], *(repr(float(v)) for v in states[row["case"]]),
+                             repr(row["control_dt"]), row["status"],
+                             "" if row["terminated"] is None else int(row["terminated"]),
+                             *(repr(float(row[m])) for m in METRICS)])
+    return buf.getvalue()
+
+
+def _run_stats(run: ControllerRun, bound: dict[str, float]) -> dict[str, Any]:
+    ok = [r for r in run.rows if r["status"] == "ok"]
+    out: dict[str, Any] = {"name": run.name, "family": run.family, "seed": run.seed,
+                           "n_cases": len(run.rows), "n_ok": len(ok),
+                           "n_failed": sum(r["status"] == "failed" for r in run.rows),
+                           "n_missing": sum(r["status"] == "missing" for r in run.rows),
+                           "wall_time_s": run.wall_time}
+    if not ok:
+        return out
+    out["success_rate"] = float(np.mean([r["success"] for r in ok]))
+    out["terminated"] = int(sum(bool(r["terminated"]) for r in ok))
+    for m in METRICS[1:]:
+        values = np.array([r[m] for r in ok], dtype=float)
+        if m == "settling_time":
+            finite = values[np.isfinite(values)]
+            out["settling_time_n"] = int(finite.size)
+            values = finite
+        out[f"{m}_mean"] = float(values.mean()) if values.size else math.nan
+        out[f"{m}_std"] = float(values.std()) if values.size else math.nan
+    ratios = np.array([r["J"] / bound[r["case"]] for r in ok if r["case"] in bound])
+    if ratios.size:
+        out["ratio_median"] = float(np.median(ratios))
+        out["ratio_worst"] = float(ratios.max())
+        out["ratio_n"] = int(ratios.size)
+    return out
+
+
+def summarise(runs: list[ControllerRun]) -> dict[str, Any]:
+    """Per-run and per-family statistics (module docstring)."""
+    bound = {}
+    for run in runs:
+        if run.family == "optimal":
+            bound = {r["case"]: r["J"] for r in run.rows if r["status"] == "ok"}
+    per_run = [_run_stats(run, bound) for run in runs]
+    families: dict[str, dict[str, Any]] = {}
+    for fam in FAMILY_ORDER:
+        members = [s for s in per_run if s["family"] == fam and "success_rate" in s]
+        if not members:
+            continue
+        agg: dict[str, Any] = {"family": fam, "label": _LABELS[fam], "n_seeds": len(members),
+                               "runs": [s["name"] for s in members]}
+        keys = ["success_rate"] + [f"{m}_mean" for m in METRICS[1:]] + ["ratio_median"]
+        for key in keys:
+            vals = np.array([s.get(key, math.nan) for s in members], dtype=float)
+            agg[key] = float(np.mean(vals))
+            agg[key + "_seed_std"] = float(np.std(vals)) if len(members) > 1 else math.nan
+        # the spread over cases: of the single run, or the mean of the seeds' spreads
+        for m in METRICS[1:]:
+            agg[f"{m}_std"] = float(np.mean([s.get(f"{m}_std", math.nan) for s in members]))
+        worst = [s["ratio_worst"] for s in members if "ratio_worst" in s]
+        agg["ratio_worst"] = float(max(worst)) if worst else math.nan
+        agg["n_failed"] = int(sum(s["n_failed"] + s["n_missing"] for s in members))
+        agg["terminated"] = int(sum(s["terminated"] for s in members))
+        families[fam] = agg
+    return {"runs": per_run, "families": families, "bound_cases": len(bound)}
+
+
+def _fmt(x: float, digits: int = 4) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "–"
+    if math.isinf(x):
+        return "∞"
+    return f"{x:.{digits}g}"
+
+
+def _pm(fam: dict[str, Any], key: str, digits: int = 3) -> str:
+    mean, std = fam.get(f"{key}_mean", math.nan), fam.get(f"{key}_std", math.nan)
+    return f"{_fmt(mean, digits)} ± {_fmt(std, 2)}"
+
+
+def _table(summary: dict[str, Any]) -> str:
+    lines = ["| controller | seeds | success | mean J [s] | J / J* median | J / J* worst | "
+             "ISE [m²s] | IAE [m s] | settling [s] (n) | overshoot [mm] | effort [s] | "
+             "co-activation [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for fam in summary["families"].values():
+        seeds = fam["n_seeds"]
+        succ = f"{100 * fam['success_rate']:.0f} %"
+        if seeds > 1:
+            succ += f" ± {100 * fam['success_rate_seed_std']:.0f}"
+        jm = _pm(fam, "J")
+        if seeds > 1:
+            jm += f" (seeds ± {_fmt(fam['J_mean_seed_std'], 2)})"
+        settle_n = fam.get("settling_time_n", "")
+        lines.append(
+            f"| {fam['label']} | {seeds} | {succ} | {jm} | {_fmt(fam['ratio_median'], 3)} | "
+            f"{_fmt(fam['ratio_worst'], 3)} | {_pm(fam, 'ise')} | {_pm(fam, 'iae')} | "
+            f"{_fmt(fam['settling_time_mean'], 3)} | "
+            f"{_fmt(1e3 * fam['overshoot_mean'], 3)} | {_pm(fam, 'effort')} | "
+            f"{_pm(fam, 'coactivation')} |")
+        del settle_n
+    return "\n".join(lines)
+
+
+def _targets(summary: dict[str, Any]) -> list[str]:
+    fams = summary["families"]
+    out = []
+    pd = fams.get("pd-1ms")
+    lqr = fams.get("lqr")
+    opt = fams.get("optimal")
+    for algo in ("ppo", "sac"):
+        f = fams.get(algo)
+        if f is None:
+            out.append(f"* {algo.upper()}: no trained agents found.")
+            continue
+        parts = []
+        if pd is not None:
+            ok_s = f["success_rate"] >= pd["success_rate"]
+            ok_j = f["J_mean"] < pd["J_mean"]
+            parts.append(f"success {100 * f['success_rate']:.0f} % vs PD (1 ms) "
+                         f"{100 * pd['success_rate']:.0f} % ({'met' if ok_s else 'NOT met'}), "
+                         f"mean J {_fmt(f['J_mean'])} vs {_fmt(pd['J_mean'])} s "
+                         f"({'met' if ok_j else 'NOT met'})")
+        if lqr is not None:
+            parts.append(f"mean J / LQR mean J = {_fmt(f['J_mean'] / lqr['J_mean'], 3)}, success "
+                         f"{100 * f['success_rate']:.0f} % vs LQR "
+                         f"{100 * lqr['success_rate']:.0f} %")
+        if opt is not None and not math.isnan(f["ratio_median"]):
+            stretch = f["ratio_median"] <= 1.2 and lqr is not None and \
+                f["success_rate"] > lqr["success_rate"]
+            parts.append(f"J / J* median {_fmt(f['ratio_median'], 3)}, worst "
+                         f"{_fmt(f['ratio_worst'], 3)} (stretch goal ≤ 1.2 with more successes "
+                         f"than LQR: {'met' if stretch else 'not met'})")
+        out.append(f"* {algo.upper()} (mean over {f['n_seeds']} seeds): " + "; ".join(parts) + ".")
+    # best single seed, which is what a user loading one agent gets
+    best = [s for s in summary["runs"] if s["family"] in ("ppo", "sac") and "ratio_median" in s]
+    if best:
+        b = min(best, key=lambda s: (-s["success_rate"], s["ratio_median"]))
+        out.append(f"* Best single agent: {b['name']}, success {100 * b['success_rate']:.0f} %, "
+                   f"J / J* median {_fmt(b['ratio_median'], 3)}, worst {_fmt(b['ratio_worst'], 3)}.")
+    return out
+
+
+def _markdown(summary: dict[str, Any], n_cases: int, args: BenchmarkArgs, cost: BenchmarkCost,
+              images: dict[str, str] | None = None) -> str:
+    fams = summary["families"]
+    opt = fams.get("optimal")
+    bound_note = (f"optimal bound solved on {summary['bound_cases']} of {n_cases} cases"
+                  if opt is not None else "optimal bound not available (reported as missing)")
+    lines = [
+        f"{n_cases} held-out initial states (`mt_gym.rl.cases.benchmark_cases`, seed "
+        f"{args.seed}), every controller through `mt_gym.evaluation.rollout` over "
+        f"T = {cost.horizon:g} s, scored by `BenchmarkCost` J (ρ = {cost.effort_weight:g}, "
+        f"e_ref = {cost.error_ref:.5g} m); success = not terminated and |x̃1| < 1 mm over the "
+        f"last 0.5 s; {bound_note}. Mean ± std over cases; for PPO and SAC the mean over seeds "
+        "(± the std over seeds of the per-seed mean J). Settling time: mean over the cases "
+        "that settle. Generated by `mt-gym benchmark`.",
+        "",
+        _table(summary),
+        "",
+        *_targets(summary),
+    ]
+    if images:
+        lines += ["", *(f"![{k}]({v})" for k, v in images.items())]
+    return "\n".join(lines) + "\n"
+
+
+def replace_block(text: str, block: str) -> str:
+    """``text`` with everything between the benchmark markers replaced by ``block``.
+
+    Raises
+    ------
+    ValueError
+        If the markers are missing or out of order.
+    """
+    i, j = text.find(README_START), text.find(README_END)
+    if i < 0 or j < i:
+        raise ValueError(f"README markers {README_START} ... {README_END} not found in order")
+    return text[: i + len(README_START)] + "\n" + block + text[j:]
+
+
+def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> None:
+    arrays: dict[str, np.ndarray] = {}
+    for run in runs:
+        for case, traj in run.trajectories.items():
+            if traj is None or (which == "paper" and case != "paper"):
+                continue
+            prefix = f"{run.name}/{case}/"
+            arrays[prefix + "times"] = traj.times
+            arrays[prefix + "states"] = traj.states
+            arrays[prefix + "actions"] = traj.actions
+            arrays[prefix + "terminated"] = np.array(traj.terminated)
+
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+
+    atomic_path(path, write)
+
+
+def _savefig(fig: Any, path: Path) -> None:
+    atomic_path(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+
+
+def _plots(out: Path, runs: list[ControllerRun], agent_dirs: list[Path]) -> dict[str, Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colors = {"pd-1ms": "tab:blue", "pd-10ms": "tab:gray", "lqr": "tab:green",
+              "ppo": "tab:orange", "sac": "tab:purple", "optimal": "black"}
+    paths = {}
+    # 1. the paper's case: first seed of each algorithm
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    shown: set[str] = set()
+    for run in runs:
+        traj = run.trajectories.get("paper")
+        if traj is None or (run.family in ("ppo", "sac") and run.family in shown):
+            continue
+        shown.add(run.family)
+        style = "--" if run.family == "optimal" else "-"
+        kw = {"color": colors.get(run.family), "ls": style, "label": run.name, "lw": 1.2}
+        e = traj.states[:, 0] * 1e3
+        axes[0].plot(traj.times, np.clip(e, -140, 140), **kw)
+        axes[1].step(traj.times[:-1], traj.actions[:, 0], where="post", **kw)
+        axes[2].step(traj.times[:-1], traj.actions[:, 1], where="post", **kw)
+    axes[0].axhspan(-1, 1, color="0.9")
+    axes[0].set_ylabel("x̃1 [mm]")
+    axes[0].set_ylim(-60, 140)
+    axes[1].set_ylabel("u1")
+    axes[2].set_ylabel("u2")
+    axes[2].set_xlabel("t [s]")
+    axes[0].legend(fontsize=8, ncol=3)
+    axes[0].set_title("The paper's case, x̃1(0) = 0.05 m at rest (grey band: ±1 mm)")
+    fig.tight_layout()
+    paths["paper_case"] = out / "paper_case.png"
+    _savefig(fig, paths["paper_case"])
+    plt.close(fig)
+    # 2. J per case against the bound
+    bound = next((r for r in runs if r.family == "optimal"), None)
+    if bound is not None:
+        jstar = {r["case"]: r["J"] for r in bound.rows if r["status"] == "ok"}
+        fig, ax = plt.subplots(figsize=(7, 6))
+        labelled: set[str] = set()
+        for run in runs:
+            if run.family == "optimal":
+                continue
+            pts = [(jstar[r["case"]], r["J"]) for r in run.rows if r["case"] in jstar
+                   and r["status"] == "ok"]
+            if not pts:
+                continue
+            x, y = np.array(pts).T
+            ax.scatter(x, y, s=12, color=colors.get(run.family), alpha=0.7,
+                       label=None if run.family in labelled else _LABELS[run.family])
+            labelled.add(run.family)
+        if jstar:
+            lo, hi = min(jstar.values()), max(jstar.values())
+            grid = np.geomspace(lo, hi, 10)
+            ax.plot(grid, grid, "k-", lw=1, label="J = J*")
+            ax.plot(grid, 1.2 * grid, "k:", lw=1, label="J = 1.2 J*")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("optimal bound J* [s]")
+        ax.set_ylabel("J [s]")
+        ax.set_title("Benchmark cost per case against the optimal bound")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        paths["cost_vs_bound"] = out / "cost_vs_bound.png"
+        _savefig(fig, paths["cost_vs_bound"])
+        plt.close(fig)
+    # 3. learning curves from the shipped evaluations.npz
+    curves = [(p, p / "evaluations.npz") for p in agent_dirs if (p / "evaluations.npz").exists()]
+    if curves:
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        for folder, f in curves:
+            algo = folder.parent.name
+            with np.load(f) as d:
+                t, j, s = d["timesteps"], d["costs"].mean(axis=1), d["successes"].mean(axis=1)
+            kw = {"color": colors.get(algo), "alpha": 0.8, "lw": 1}
+            axes[0].plot(t, j, label=f"{algo} {folder.name.rsplit('_', 1)[1]}", **kw)
+            axes[1].plot(t, s, **kw)
+        axes[0].set_yscale("log")
+        axes[0].set_xlabel("env steps")
+        axes[0].set_ylabel("mean J on the validation set [s]")
+        axes[1].set_xlabel("env steps")
+        axes[1].set_ylabel("validation success rate")
+        axes[0].legend(fontsize=8)
+        fig.tight_layout()
+        paths["learning_curves"] = out / "learning_curves.png"
+        _savefig(fig, paths["learning_curves"])
+        plt.close(fig)
+    return paths
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_json_safe(v) for v in x]
+    return x
+
+
+def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: BenchmarkCost,
+                  args: BenchmarkArgs, agent_dirs: list[Path], wall_time: float,
+                  ) -> dict[str, Any]:
+    """Write every output of the benchmark (module docstring of :mod:`mt_gym.rl.benchmark`)."""
+    out = Path(args.out_dir)
+    summary = summarise(runs)
+    summary.update({"n_cases": len(cases), "wall_time_s": round(wall_time, 1),
+                    "cases": [c.name for c in cases]})
+    write_text_atomic(out / "benchmark.csv", _csv_text(runs, cases))
+    if args.save_trajectories != "none":
+        _save_trajectories(out / "trajectories.npz", runs, args.save_trajectories)
+    images = _plots(out, runs, agent_dirs)
+    write_text_atomic(out / "benchmark.md", "## Benchmark\n\n" + _markdown(
+        summary, len(cases), args, cost, {k: p.name for k, p in images.items()}))
+    write_text_atomic(out / "summary.json", json.dumps(_json_safe(summary), indent=1))
+    if args.readme:
+        readme = Path(args.readme)
+        rel = {k: _relative(p, readme.parent) for k, p in images.items()
+               if k in ("paper_case", "cost_vs_bound")}
+        block = _markdown(summary, len(cases), args, cost, rel)
+        block += ("\nReproduce: `mt-gym benchmark` (shipped agents, cached optima; "
+                  f"this run took {wall_time:.0f} s). Full table: "
+                  f"[{_relative(out / 'benchmark.md', readme.parent)}]"
+                  f"({_relative(out / 'benchmark.md', readme.parent)}).\n")
+        write_text_atomic(readme, replace_block(readme.read_text(encoding="utf-8"), block))
+    return summary
+
+
+def _relative(path: Path, base: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(base.resolve()))
+    except ValueError:
+        return str(path)

@@ -1,0 +1,269 @@
+"""``mt-gym train``: train PPO or SAC on ``AgonistAntagonist-v0`` and export the agent.
+
+A run lives in ``{runs_dir}/{env}__{algo}__{seed}__{unix time}/``: TensorBoard logs (``tb/``),
+``evaluations.npz`` (validation curve), ``best_model.zip``, ``checkpoint/`` (what ``--resume``
+continues from), ``final_model.zip`` and ``config.yml``. At the end the policy that did best
+on the validation set (:func:`mt_gym.rl.cases.validation_states`: highest success rate, then
+lowest mean benchmark cost) is exported in the zoo layout to
+``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`).
+
+Seeds: ``random``, ``numpy`` and ``torch`` (SB3's ``set_random_seed``), the algorithm, and the
+training envs (``seed + i`` for env ``i``). Torch runs on the CPU with ``threads`` threads.
+
+Run ``mt-gym train --help`` (or ``python baselines/train.py --help``) for the flags.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import json
+import platform
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..cost import BenchmarkCost
+from . import ENV_ID
+from .agent import ALGOS, agent_files
+from .cases import validation_states
+from .cli_args import parse_dataclass
+from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
+from .io import write_text_atomic
+
+__all__ = ["TrainArgs", "train", "main", "versions"]
+
+
+def _help(text: str) -> dict[str, str]:
+    return {"help": text}
+
+
+@dataclass
+class TrainArgs:
+    """Arguments of a training run (each field is a ``--flag``)."""
+
+    algo: str = field(default="ppo", metadata=_help("algorithm: ppo or sac"))
+    seed: int = field(default=1, metadata=_help("seed of numpy, torch, the algorithm, the envs"))
+    n_timesteps: int = field(default=0, metadata=_help(
+        "training budget [env steps]; 0 takes n_timesteps of the hyperparameter file"))
+    env_id: str = field(default=ENV_ID, metadata=_help("env id (key of the hyperparameter file)"))
+    hyperparams: str = field(default="", metadata=_help(
+        "zoo hyperparameter file; '' is agents/hyperparams/{algo}.yml"))
+    runs_dir: str = field(default="runs", metadata=_help("folder of the run folders"))
+    save_dir: str = field(default="agents", metadata=_help(
+        "the agent is exported to {save_dir}/{algo}/{env_id}_{seed}/; '' skips the export"))
+    eval_freq: int = field(default=20_000, metadata=_help(
+        "env steps between validations (0: only at the end)"))
+    n_validation: int = field(default=8, metadata=_help(
+        "random states of the validation set (besides 4 rest starts)"))
+    checkpoint_freq: int = field(default=50_000, metadata=_help(
+        "env steps between checkpoints (0: only at the end)"))
+    resume: str = field(default="", metadata=_help(
+        "run folder to continue, or 'latest' for the newest run of this env, algo and seed"))
+    progress: bool = field(default=True, metadata=_help("show a progress bar"))
+    tensorboard: bool = field(default=True, metadata=_help("write TensorBoard logs"))
+    threads: int = field(default=1, metadata=_help("torch CPU threads"))
+    verbose: int = field(default=0, metadata=_help("SB3 verbosity (0, 1, 2)"))
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+        for name in ("n_timesteps", "eval_freq", "checkpoint_freq", "n_validation"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if not isinstance(self.threads, int) or self.threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {self.threads!r}")
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and the libraries a run depends on."""
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    import mt_gym
+
+    return {"python": platform.python_version(), "mt_gym": mt_gym.__version__,
+            "stable_baselines3": str(stable_baselines3.__version__), "torch": str(torch.__version__),
+            "gymnasium": str(gymnasium.__version__), "numpy": str(np.__version__),
+            "platform": platform.platform()}
+
+
+def _algo_class(algo: str) -> Any:
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def _constructor_kwargs(hp: ZooHyperparams) -> dict[str, Any]:
+    """The algorithm's constructor arguments: schedules and activation names resolved, every
+    key checked against the constructor's signature."""
+    import torch.nn as nn
+
+    cls = _algo_class(hp.algo)
+    accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
+    kwargs = dict(hp.algo_kwargs)
+    unknown = sorted(set(kwargs) - accepted)
+    if unknown:
+        raise ValueError(f"{hp.algo} hyperparameters: unknown keys {unknown}")
+    lr = kwargs.get("learning_rate")
+    if isinstance(lr, str):
+        initial = float(lr[4:])
+        kwargs["learning_rate"] = lambda progress_remaining: progress_remaining * initial
+    if isinstance(kwargs.get("train_freq"), list):
+        kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    pk = dict(hp.policy_kwargs)
+    if "activation_fn" in pk:
+        name = str(pk["activation_fn"]).removeprefix("nn.")
+        name = ACTIVATIONS.get(name.lower(), name)
+        pk["activation_fn"] = getattr(nn, name)
+    kwargs["policy_kwargs"] = pk
+    return kwargs
+
+
+def _find_latest(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path:
+    runs = sorted(runs_dir.glob(f"{env_id}__{algo}__{seed}__*"),
+                  key=lambda p: int(p.name.rsplit("__", 1)[1]))
+    if not runs:
+        raise ValueError(f"resume='latest': no run of {env_id}/{algo}/seed {seed} in {runs_dir}")
+    return runs[-1]
+
+
+def _export(run_dir: Path, save_dir: Path, env_id: str) -> Path:
+    """Copy the best policy, its statistics, config and validation curve to the zoo layout."""
+    files = agent_files(save_dir, env_id)
+    files["config"].parent.mkdir(parents=True, exist_ok=True)
+    best = run_dir / "best_model.zip"
+    shutil.copyfile(best if best.exists() else run_dir / "final_model.zip", files["model"])
+    vn = run_dir / ("best_vecnormalize.pkl" if best.exists() else "final_vecnormalize.pkl")
+    if vn.exists():
+        shutil.copyfile(vn, files["vecnormalize"])
+    elif files["vecnormalize"].exists():
+        files["vecnormalize"].unlink()
+    shutil.copyfile(run_dir / "config.yml", files["config"])
+    if (run_dir / "evaluations.npz").exists():
+        shutil.copyfile(run_dir / "evaluations.npz", files["evaluations"])
+    return save_dir
+
+
+def train(args: TrainArgs, command: str = "") -> Path:
+    """Run (or resume) one training run; return its run folder.
+
+    ``command`` is recorded in ``config.yml`` (the command line that started the run).
+
+    Raises
+    ------
+    ValueError
+        For invalid arguments or hyperparameters (the message names the field).
+    """
+    import torch
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from .callbacks import (CheckpointCallback, ValidationCallback, save_model_atomic,
+                            save_vecnormalize_atomic)
+    from .envs import make_training_vec_env
+
+    torch.set_num_threads(args.threads)
+    hp_path = Path(args.hyperparams) if args.hyperparams else default_hyperparams_path(args.algo)
+    hp = load_hyperparams(hp_path, args.env_id, args.algo)
+    total = args.n_timesteps or hp.n_timesteps
+    runs_dir = Path(args.runs_dir)
+    resume_dir: Path | None = None
+    if args.resume:
+        resume_dir = (_find_latest(runs_dir, args.env_id, args.algo, args.seed)
+                      if args.resume == "latest" else Path(args.resume))
+        if not (resume_dir / "checkpoint" / "progress.json").is_file():
+            raise ValueError(f"resume: {resume_dir} has no complete checkpoint")
+    run_dir = resume_dir or runs_dir / f"{args.env_id}__{args.algo}__{args.seed}__{int(time.time())}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    set_random_seed(args.seed)
+    venv = make_training_vec_env(hp, args.seed, monitor_dir=None)
+    cls = _algo_class(args.algo)
+    cost = BenchmarkCost()
+    validation = ValidationCallback(
+        run_dir, validation_states(args.n_validation), hp.env_kwargs,
+        args.eval_freq or total + 1, cost, verbose=args.verbose)
+    done = 0
+    wall_before = 0.0
+    if resume_dir is not None:
+        ck = resume_dir / "checkpoint"
+        progress = json.loads((ck / "progress.json").read_text())
+        if isinstance(venv, VecNormalize):
+            venv = VecNormalize.load(str(ck / "vecnormalize.pkl"), venv.venv)
+        model = cls.load(ck / "model.zip", env=venv, device="cpu")
+        if (ck / "replay_buffer.pkl").exists():
+            model.load_replay_buffer(ck / "replay_buffer.pkl")
+        validation.load_state_dict(progress["validation"])
+        done = int(progress["num_timesteps"])
+        wall_before = float(progress.get("wall_time", 0.0))
+    else:
+        model = cls(hp.policy, venv, seed=args.seed, device="cpu", verbose=args.verbose,
+                    **_constructor_kwargs(hp))
+    if args.tensorboard:
+        model.set_logger(configure(str(run_dir / "tb"), ["tensorboard"]
+                                   + (["stdout"] if args.verbose else [])))
+    else:
+        model.set_logger(configure(None, ["stdout"] if args.verbose else []))
+    checkpoint = CheckpointCallback(run_dir, args.checkpoint_freq or total + 1, validation)
+    checkpoint._last = done
+    checkpoint.wall_offset = wall_before
+
+    config = {
+        "algo": args.algo, "env_id": args.env_id, "seed": args.seed,
+        "n_timesteps": total, "hyperparams_file": str(hp_path),
+        "hyperparams": hp.raw, "args": dataclasses.asdict(args),
+        "command": command,
+        "run_dir": str(run_dir), "versions": versions(),
+        "action_wrapper": "gymnasium.wrappers.RescaleAction to [-1, 1]",
+        "validation_states": validation.states.tolist(),
+        "resumed_from_timesteps": done if resume_dir is not None else None,
+    }
+    write_text_atomic(run_dir / "config.yml", yaml.safe_dump(config, sort_keys=False))
+    start = time.time()
+    remaining = max(total - done, 0)
+    if remaining > 0:
+        model.learn(remaining, callback=[validation, checkpoint], progress_bar=args.progress,
+                    reset_num_timesteps=resume_dir is None, tb_log_name="run")
+    wall = wall_before + time.time() - start
+    if not validation.history["timesteps"] or validation.history["timesteps"][-1] != \
+            model.num_timesteps:
+        validation.evaluate()
+    checkpoint.num_timesteps = model.num_timesteps
+    checkpoint.save()
+    save_model_atomic(model, run_dir / "final_model.zip")
+    save_vecnormalize_atomic(model.get_vec_normalize_env(), run_dir / "final_vecnormalize.pkl")
+    best = json.loads((run_dir / "best.json").read_text()) if (run_dir / "best.json").exists() \
+        else None
+    config.update({"trained_timesteps": int(model.num_timesteps), "wall_time_s": round(wall, 1),
+                   "exported": "best on validation" if best else "final", "best": best,
+                   "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None})
+    write_text_atomic(run_dir / "config.yml", yaml.safe_dump(config, sort_keys=False))
+    if args.save_dir:
+        _export(run_dir, Path(args.save_dir) / args.algo / f"{args.env_id}_{args.seed}",
+                args.env_id)
+    venv.close()
+    return run_dir
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``mt-gym train`` and ``baselines/train.py``."""
+    args = parse_dataclass(TrainArgs, argv, description=__doc__.splitlines()[0],
+                           prog="mt-gym train")
+    argv = sys.argv[1:] if argv is None else argv
+    run_dir = train(args, command=" ".join(["mt-gym", "train", *argv]))
+    print(f"run folder: {run_dir}")
+    if args.save_dir:
+        print(f"agent: {Path(args.save_dir) / args.algo / f'{args.env_id}_{args.seed}'}")
+    return 0
