@@ -56,8 +56,10 @@ _HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "agents" / "hyperparams
 
 
 def default_hyperparams_path(algo: str) -> Path:
-    """``agents/hyperparams/{algo}.yml`` of the repository this package is installed from."""
-    return _HYPERPARAMS_DIR / f"{algo}.yml"
+    """``agents/hyperparams/{algo}.yml`` of the repository this package is installed from
+    (editable install), else of the current folder."""
+    path = _HYPERPARAMS_DIR / f"{algo}.yml"
+    return path if path.is_file() else Path("agents", "hyperparams", f"{algo}.yml")
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,9 @@ def atomic_path(path: str | Path, write: Callable[[str], None]) -> None:
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make shared results unreadable
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -30,10 +30,15 @@ if TYPE_CHECKING:
     from .benchmark import BenchmarkArgs, ControllerRun
 
 __all__ = ["summarise", "write_outputs", "replace_block", "README_START", "README_END",
-           "FAMILY_ORDER"]
+           "AGENTS_START", "AGENTS_END", "QUICK_CASES", "FAMILY_ORDER", "agents_table"]
 
 README_START = "<!-- benchmark:start -->"
 README_END = "<!-- benchmark:end -->"
+AGENTS_START = "<!-- agents:start -->"
+AGENTS_END = "<!-- agents:end -->"
+#: The first cases of the benchmark on which ``tests/test_benchmark.py`` re-checks the shipped
+#: agents' success against ``agents/README.md``.
+QUICK_CASES = 8
 FAMILY_ORDER = ("pd-1ms", "pd-10ms", "lqr", "ppo", "sac", "optimal")
 _LABELS = {"pd-1ms": "paper's PD, 1 ms", "pd-10ms": "paper's PD, 10 ms", "lqr": "switched LQR",
            "ppo": "PPO", "sac": "SAC", "optimal": "optimal bound"}
@@ -213,18 +218,50 @@ def _markdown(summary: dict[str, Any], n_cases: int, args: BenchmarkArgs, cost: 
     return "\n".join(lines) + "\n"
 
 
-def replace_block(text: str, block: str) -> str:
-    """``text`` with everything between the benchmark markers replaced by ``block``.
+def replace_block(text: str, block: str, start: str = README_START, end: str = README_END) -> str:
+    """``text`` with everything between the markers ``start`` and ``end`` replaced by ``block``.
 
     Raises
     ------
     ValueError
         If the markers are missing or out of order.
     """
-    i, j = text.find(README_START), text.find(README_END)
+    i, j = text.find(start), text.find(end)
     if i < 0 or j < i:
-        raise ValueError(f"README markers {README_START} ... {README_END} not found in order")
-    return text[: i + len(README_START)] + "\n" + block + text[j:]
+        raise ValueError(f"markers {start} ... {end} not found in order")
+    return text[: i + len(start)] + "\n" + block + text[j:]
+
+
+def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
+                 agent_dirs: list[Path]) -> str:
+    """The shipped agents' budgets (from their ``config.yml``) and benchmark results, as the
+    markdown block of ``agents/README.md``."""
+    import yaml
+
+    stats = {s["name"]: s for s in summary["runs"]}
+    lines = [f"| agent | env steps | wall time [s] | steps/s | best validation (step, success, "
+             f"mean J) | benchmark success | success on the first {QUICK_CASES} cases | "
+             "mean J [s] | J / J* median |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    by_name = {r.name: r for r in runs}
+    for folder in agent_dirs:
+        cfg_path = folder / folder.name.rsplit("_", 1)[0] / "config.yml"
+        cfg = yaml.safe_load(cfg_path.read_text(encoding="utf-8"))
+        name = f"{cfg['algo']}-{cfg['seed']}"
+        run, st = by_name.get(name), stats.get(name, {})
+        if run is None:
+            continue
+        quick = [r["success"] for r in run.rows[:QUICK_CASES]]
+        best = cfg.get("best") or {}
+        lines.append(
+            f"| `{folder.parent.name}/{folder.name}` | {cfg.get('trained_timesteps', '?')} | "
+            f"{cfg.get('wall_time_s', '?')} | {cfg.get('steps_per_s', '?')} | "
+            f"{best.get('timesteps', '?')}, {100 * best.get('success_rate', math.nan):.0f} %, "
+            f"{_fmt(best.get('mean_J', math.nan))} | "
+            f"{sum(r['success'] for r in run.rows):.0f}/{len(run.rows)} | "
+            f"{sum(quick):.0f}/{len(quick)} | {_fmt(st.get('J_mean', math.nan))} | "
+            f"{_fmt(st.get('ratio_median', math.nan), 3)} |")
+    return "\n".join(lines) + "\n"
 
 
 def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> None:
@@ -287,8 +324,8 @@ def _plots(out: Path, runs: list[ControllerRun], agent_dirs: list[Path]) -> dict
     plt.close(fig)
     # 2. J per case against the bound
     bound = next((r for r in runs if r.family == "optimal"), None)
-    if bound is not None:
-        jstar = {r["case"]: r["J"] for r in bound.rows if r["status"] == "ok"}
+    jstar = {} if bound is None else {r["case"]: r["J"] for r in bound.rows if r["status"] == "ok"}
+    if jstar:
         fig, ax = plt.subplots(figsize=(7, 6))
         labelled: set[str] = set()
         for run in runs:
@@ -376,6 +413,13 @@ def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: B
                   f"[{_relative(out / 'benchmark.md', readme.parent)}]"
                   f"({_relative(out / 'benchmark.md', readme.parent)}).\n")
         write_text_atomic(readme, replace_block(readme.read_text(encoding="utf-8"), block))
+    agents_readme = Path(args.agents_dir) / "README.md" if args.agents_dir else None
+    if agents_readme is not None and agents_readme.is_file() and agent_dirs \
+            and not args.max_cases:
+        text = agents_readme.read_text(encoding="utf-8")
+        if AGENTS_START in text:
+            write_text_atomic(agents_readme, replace_block(
+                text, agents_table(runs, summary, agent_dirs), AGENTS_START, AGENTS_END))
     return summary
 
 

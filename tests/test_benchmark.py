@@ -1,0 +1,208 @@
+"""Benchmark: the case set, the metrics against independent sums, a 2-case end-to-end run with
+freshly trained tiny agents, and the shipped agents against ``agents/README.md``."""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mt_gym  # noqa: F401
+from mt_gym.cost import BenchmarkCost
+from mt_gym.evaluation import Trajectory, rollout
+from mt_gym.plant import PlantParams
+from mt_gym.rl.cases import benchmark_cases, validation_states
+from mt_gym.rl.metrics import METRICS, episode_metrics
+from mt_gym.task import TerminationLimits, validate_state
+
+pytest.importorskip("stable_baselines3")
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = "AgonistAntagonist-v0"
+
+
+# -- case set ------------------------------------------------------------------------------------
+
+def test_case_set_is_fixed_varied_valid_and_held_out():
+    cases = benchmark_cases()
+    states = np.array([c.state for c in cases])
+    assert len(cases) >= 50 and len({c.name for c in cases}) == len(cases)
+    np.testing.assert_array_equal(states, [c.state for c in benchmark_cases()])  # seeded
+    paper = next(c for c in cases if c.name == "paper")
+    np.testing.assert_array_equal(paper.state, [0.05, 0, 0, 0, 0, 0])
+    bound = max(-PlantParams().error_range[0], PlantParams().error_range[1])
+    assert np.abs(states[:, 0]).max() > 0.9 * bound and np.abs(states[:, 0]).min() < 1e-3
+    assert (np.abs(states[:, 1]) > 0.05).sum() >= 10  # moving starts
+    assert (states[:, 4:] > 0.05).any(axis=1).sum() >= 10  # active muscles
+    for x in states:
+        validate_state(x, PlantParams(), TerminationLimits())
+    val = validation_states()
+    dist = np.abs(states[:, None, :] - val[None, :, :]).max(axis=-1)
+    assert dist.min() > 1e-3  # no validation state is (near) a benchmark case
+
+
+# -- metrics against direct sums -----------------------------------------------------------------
+
+def test_metrics_match_independent_sums(rng):
+    h, n = 0.01, 300
+    t = h * np.arange(n + 1)
+    e = 0.04 * np.exp(-5 * t) * np.cos(9 * t)
+    states = np.zeros((n + 1, 6))
+    states[:, 0] = e
+    u = rng.uniform(0, 0.3, (n, 2))
+    traj = Trajectory(t, states, u, np.zeros(n), terminated=False, truncated=True)
+    m = episode_metrics(traj, BenchmarkCost())
+    trap = lambda y: float(np.sum(0.5 * (y[1:] + y[:-1]) * h))  # noqa: E731
+    assert m["ise"] == pytest.approx(trap(e**2), rel=1e-12)
+    assert m["iae"] == pytest.approx(trap(np.abs(e)), rel=1e-12)
+    assert m["effort"] == pytest.approx(h * float((u**2).sum()), rel=1e-12)
+    assert m["coactivation"] == pytest.approx(h * float(u.min(axis=1).sum()), rel=1e-12)
+    assert m["J"] == pytest.approx(trap(e**2) / 0.13515**2 + 0.01 * h * float((u**2).sum()),
+                                   rel=1e-4)
+    assert m["overshoot"] == pytest.approx(-e.min(), rel=1e-12)
+    last_out = np.flatnonzero(np.abs(e) > 1e-3)[-1]
+    assert m["settling_time"] == pytest.approx(t[last_out + 1])
+    assert m["success"] == 1.0
+    states2 = states.copy()
+    states2[-10, 0] = 2e-3  # out of the band inside the last 0.5 s
+    assert episode_metrics(Trajectory(t, states2, u, np.zeros(n), False, True),
+                           BenchmarkCost())["success"] == 0.0
+    with pytest.raises(ValueError, match="band"):
+        episode_metrics(traj, BenchmarkCost(), band=0.0)
+
+
+def test_terminated_episode_never_succeeds_and_pays_for_the_horizon():
+    env = gym.make(ENV)
+    traj = rollout(env, _Constant([1.0, 0.0]), options={"error": 0.05})
+    assert traj.terminated
+    m = episode_metrics(traj, BenchmarkCost())
+    assert m["success"] == 0.0 and math.isinf(m["settling_time"])
+    assert m["J"] > 0.9 * 3.0 * (1.0 - len(traj.actions) / 300)
+
+
+class _Constant:
+    def __init__(self, u):
+        self.u = np.asarray(u, np.float32)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return self.u.copy(), None
+
+
+# -- end to end ----------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def tiny_agents(tmp_path_factory):
+    from tests.test_training import train_tiny
+
+    root = tmp_path_factory.mktemp("tiny")
+    for algo in ("ppo", "sac"):
+        train_tiny(root / algo, algo, seed=7)
+    agents = root / "agents"
+    agents.mkdir()
+    for algo in ("ppo", "sac"):
+        (root / algo / "agents" / algo).rename(agents / algo)
+    return agents
+
+
+def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents):
+    from mt_gym.rl.benchmark import BenchmarkArgs, run_benchmark
+    from mt_gym.rl.report import README_END, README_START
+
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# x\n\n{README_START}\nold\n{README_END}\n\n## Layout\n")
+    out = tmp_path / "bench"
+    args = BenchmarkArgs(agents_dir=str(tiny_agents), out_dir=str(out), max_cases=2,
+                         optimal_cache=str(tmp_path / "cache"), readme=str(readme),
+                         save_trajectories="all", progress=False)
+    summary = run_benchmark(args)
+    for name in ("benchmark.csv", "benchmark.md", "summary.json", "trajectories.npz",
+                 "paper_case.png", "learning_curves.png"):
+        assert (out / name).stat().st_size > 0, name
+    rows = list(csv.DictReader((out / "benchmark.csv").open()))
+    names = {r["controller"] for r in rows}
+    assert {"pd-1ms", "pd-10ms", "lqr", "ppo-7", "sac-7", "optimal"} <= names
+    assert len(rows) == len(names) * 2 and summary["n_cases"] == 2
+    cost = BenchmarkCost()
+    traj = np.load(out / "trajectories.npz")
+    for r in rows:
+        if r["status"] != "ok":
+            assert r["controller"] == "optimal" and all(math.isnan(float(r[m])) for m in METRICS)
+            continue
+        for m in ("J", "ise", "iae", "effort", "coactivation", "overshoot"):
+            assert math.isfinite(float(r[m])), (r["controller"], m)
+        key = f"{r['controller']}/{r['case']}/"
+        t, x, u = traj[key + "times"], traj[key + "states"], traj[key + "actions"]
+        # recomputed from the saved trajectory, independently of the metrics module
+        ise = float(np.sum(0.5 * (x[1:, 0] ** 2 + x[:-1, 0] ** 2) * np.diff(t)))
+        assert float(r["ise"]) == pytest.approx(ise, rel=1e-9, abs=1e-15)
+        assert float(r["effort"]) == pytest.approx(float(np.diff(t) @ (u**2).sum(1)), rel=1e-9)
+        terminated = bool(traj[key + "terminated"])
+        assert float(r["J"]) == pytest.approx(cost.evaluate(x, u, t[1] - t[0], terminated))
+        assert t[-1] == pytest.approx(3.0) or terminated  # same physical horizon for all
+        final = np.abs(x[t >= 2.5 - 1e-9, 0])
+        assert float(r["success"]) == float(not terminated and bool(np.all(final < 1e-3)))
+        assert float(r["control_dt"]) == pytest.approx(1e-3 if r["controller"] == "pd-1ms"
+                                                       else 0.01)
+    text = readme.read_text()
+    assert "old" not in text and "| switched LQR |" in text and text.endswith("## Layout\n")
+
+
+def test_missing_optimal_bound_is_reported_not_invented(tmp_path, monkeypatch):
+    import sys
+
+    from mt_gym.rl.benchmark import BenchmarkArgs, run_benchmark
+
+    monkeypatch.setitem(sys.modules, "mt_gym.optimal", None)  # import fails
+    out = tmp_path / "bench"
+    with pytest.warns(UserWarning, match="optimal"):
+        summary = run_benchmark(BenchmarkArgs(agents_dir="", out_dir=str(out), max_cases=2,
+                                              readme="", save_trajectories="none",
+                                              progress=False))
+    rows = [r for r in csv.DictReader((out / "benchmark.csv").open())
+            if r["controller"] == "optimal"]
+    assert [r["status"] for r in rows] == ["missing", "missing"]
+    assert "optimal" not in summary["families"]
+    assert "not available" in (out / "benchmark.md").read_text()
+
+
+# -- shipped agents ------------------------------------------------------------------------------
+
+def _recorded_quick_success() -> dict[str, tuple[int, int]]:
+    text = (ROOT / "agents" / "README.md").read_text()
+    block = text.split("<!-- agents:start -->")[1].split("<!-- agents:end -->")[0]
+    out = {}
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        m = re.fullmatch(r"`(\w+)/AgonistAntagonist-v0_(\d+)`", cells[0]) if cells else None
+        if m:
+            k, n = cells[6].split("/")
+            out[f"{m[1]}/{ENV}_{m[2]}"] = (int(k), int(n))
+    return out
+
+
+SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{ENV}_*") if (p / f"{ENV}.zip").is_file())
+
+
+@pytest.mark.skipif(not SHIPPED, reason="no shipped agents")
+@pytest.mark.parametrize("folder", SHIPPED, ids=lambda p: f"{p.parent.name}-{p.name}")
+def test_shipped_agent_reproduces_its_recorded_success(folder):
+    import torch
+
+    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.report import QUICK_CASES
+
+    torch.set_num_threads(1)
+    recorded = _recorded_quick_success()[f"{folder.parent.name}/{folder.name}"]
+    assert recorded[1] == QUICK_CASES
+    agent = load_agent(folder)
+    assert (folder / f"{ENV}.zip").stat().st_size < 500_000
+    env = gym.make(ENV)
+    cost = BenchmarkCost()
+    wins = sum(episode_metrics(rollout(env, agent, options={"state": c.state}), cost)["success"]
+               for c in benchmark_cases()[:QUICK_CASES])
+    assert (int(wins), QUICK_CASES) == recorded

@@ -1,0 +1,216 @@
+"""Training pipeline: zoo hyperparameters, wrappers, a tiny PPO and SAC run, export, resume."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import mt_gym  # noqa: F401
+from mt_gym.rl.hyperparams import load_hyperparams, make_env_kwargs, parse_hyperparams
+from mt_gym.task import RewardWeights
+
+pytest.importorskip("stable_baselines3")
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = "AgonistAntagonist-v0"
+
+TINY = {
+    "ppo": {"n_envs": 2, "n_timesteps": 256, "policy": "MlpPolicy", "n_steps": 64,
+            "batch_size": 64, "n_epochs": 2, "normalize": {"norm_obs": True, "norm_reward": True},
+            "env_kwargs": {"reward_weights": {"error": 1.0, "velocity": 0.0, "effort": 0.01}},
+            "env_wrapper": [{"mt_gym.rl.wrappers.PrecisionReward": {"band_bonus": 0.05}},
+                            "mt_gym.rl.wrappers.SignedExcitation"],
+            "learning_rate": "lin_3e-4", "policy_kwargs": {"net_arch": [16], "activation_fn": "tanh"}},
+    "sac": {"n_envs": 1, "n_timesteps": 300, "policy": "MlpPolicy", "learning_starts": 100,
+            "batch_size": 32, "buffer_size": 1000, "normalize": {"norm_obs": True,
+                                                                  "norm_reward": False},
+            "policy_kwargs": {"net_arch": [16]}},
+}
+
+
+def tiny_file(tmp_path: Path, algo: str, **changes) -> Path:
+    section = {**TINY[algo], **changes}
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    path = tmp_path / f"{algo}.yml"
+    path.write_text(yaml.safe_dump({ENV: section}))
+    return path
+
+
+def train_tiny(tmp_path: Path, algo: str, seed: int = 3, **extra):
+    from mt_gym.rl.training import TrainArgs, train
+
+    hp = tiny_file(tmp_path, algo)
+    args = TrainArgs(algo=algo, seed=seed, hyperparams=str(hp), runs_dir=str(tmp_path / "runs"),
+                     save_dir=str(tmp_path / "agents"), eval_freq=128, checkpoint_freq=128,
+                     n_validation=1, progress=False, tensorboard=True, **extra)
+    return train(args, command="test")
+
+
+# -- hyperparameter files ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_shipped_hyperparameter_files_load_and_build_the_env(algo):
+    hp = load_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", ENV, algo)
+    assert hp.n_timesteps > 0 and hp.n_envs >= 1 and hp.policy == "MlpPolicy"
+    kwargs = make_env_kwargs(hp.env_kwargs)
+    assert isinstance(kwargs["reward_weights"], RewardWeights)
+    env = gym.make(ENV, **kwargs)
+    assert env.spec.max_episode_steps == kwargs["max_episode_steps"] == 300
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [({"n_envs": 0}, "n_envs"), ({"n_timesteps": 1.5}, "n_timesteps"),
+     ({"normalize": {"norm_obs": True, "bogus": 1}}, "normalize"),
+     ({"env_wrapper": ["os.system"]}, "env_wrapper"),
+     ({"env_kwargs": {"gravity": 9.8}}, "env_kwargs"),
+     ({"env_kwargs": {"reward_weights": {"error": -1.0}}}, "RewardWeights.error"),
+     ({"learning_rate": "cosine"}, "learning_rate"),
+     ({"policy_kwargs": {"activation_fn": "nn.Evil"}}, "activation_fn")],
+)
+def test_invalid_hyperparameters_raise_naming_the_field(change, field):
+    with pytest.raises(ValueError, match=field):
+        parse_hyperparams({ENV: {**TINY["ppo"], **change}}, ENV, "ppo")
+
+
+def test_missing_env_section_and_unsafe_yaml_are_refused(tmp_path):
+    with pytest.raises(ValueError, match="not found"):
+        parse_hyperparams({"CartPole-v1": TINY["ppo"]}, ENV, "ppo")
+    evil = tmp_path / "evil.yml"
+    evil.write_text(f"{ENV}: !!python/object/apply:os.system ['echo hacked']\n")
+    with pytest.raises(yaml.YAMLError):
+        load_hyperparams(evil, ENV, "ppo")
+
+
+# -- wrappers ------------------------------------------------------------------------------------
+
+def test_rescaled_and_signed_actions_reach_the_env_as_excitations():
+    from mt_gym.rl.wrappers import SignedExcitation, rescale_action
+
+    env = rescale_action(gym.make(ENV))
+    env.reset(seed=0)
+    env.step(np.array([-1.0, 0.5], dtype=np.float32))
+    np.testing.assert_allclose(env.unwrapped.last_action, [0.0, 0.75], atol=1e-7)
+    assert env.unwrapped.action_space == gym.spaces.Box(0, 1, (2,), np.float32)
+    signed = SignedExcitation(env)
+    signed.reset(seed=0)
+    for w, u in ((0.4, [0.4, 0.0]), (-0.3, [0.0, 0.3]), (0.0, [0.0, 0.0])):
+        signed.step(np.array([w], dtype=np.float32))
+        np.testing.assert_allclose(env.unwrapped.last_action, u, atol=1e-7)
+
+
+def test_precision_reward_adds_the_documented_terms():
+    from mt_gym.rl.wrappers import PrecisionReward
+
+    plain, shaped = gym.make(ENV), PrecisionReward(gym.make(ENV), band=2e-3, band_bonus=0.3,
+                                                   abs_weight=0.7)
+    plain.reset(options={"error": 1.5e-3})
+    shaped.reset(options={"error": 1.5e-3})
+    e_s = plain.unwrapped.obs_scale[0]
+    for u in ([0.0, 0.0], [0.05, 0.0], [0.0, 0.2]):
+        _, r0, *_, info = plain.step(np.array(u, np.float32))
+        _, r1, *_ = shaped.step(np.array(u, np.float32))
+        e = abs(info["state"][0])
+        assert r1 - r0 == pytest.approx(-0.7 * e / e_s + (0.3 if e < 2e-3 else 0.0), abs=1e-12)
+    with pytest.raises(ValueError, match="band"):
+        PrecisionReward(gym.make(ENV), band=0.0)
+
+
+# -- training runs -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_tiny_training_run_exports_a_loadable_agent(tmp_path, algo):
+    from mt_gym.evaluation import rollout
+    from mt_gym.rl.agent import agent_files, load_agent
+
+    run = train_tiny(tmp_path, algo)
+    assert run.name.startswith(f"{ENV}__{algo}__3__")
+    assert any((run / "tb").rglob("events.out.tfevents.*"))
+    files = agent_files(tmp_path / "agents" / algo / f"{ENV}_3")
+    for key in ("model", "config", "vecnormalize", "evaluations"):
+        assert files[key].is_file(), key
+    config = yaml.safe_load(files["config"].read_text())
+    assert config["algo"] == algo and config["seed"] == 3
+    assert config["trained_timesteps"] >= TINY[algo]["n_timesteps"]
+    assert {"torch", "stable_baselines3", "gymnasium"} <= set(config["versions"])
+    with np.load(files["evaluations"]) as d:
+        assert d["timesteps"][-1] == config["trained_timesteps"]
+        assert d["costs"].shape == d["successes"].shape == (len(d["timesteps"]), 5)
+        assert np.all(np.isfinite(d["costs"]))
+    agent = load_agent(files["model"].parent)
+    env = gym.make(ENV)
+    traj = rollout(env, agent, options={"error": 0.05})
+    assert traj.actions.shape[1] == 2
+    assert np.all((traj.actions >= 0) & (traj.actions <= 1))
+    # the loader reproduces the policy's own map: normalised obs -> policy action -> excitation
+    obs, _ = env.reset(options={"error": -0.02})
+    raw, _ = agent.model.predict(agent.normalize(obs), deterministic=True)
+    u, _ = agent.predict(obs)
+    if agent.signed:
+        expected = [max(raw[0], 0.0), max(-raw[0], 0.0)]
+    else:
+        expected = np.clip((np.asarray(raw) + 1) / 2, 0, 1)
+    np.testing.assert_allclose(u, expected, atol=1e-6)
+
+
+def test_same_seed_gives_the_same_policy_and_resume_continues(tmp_path):
+    import torch
+
+    from mt_gym.rl.agent import load_agent
+
+    run_a = train_tiny(tmp_path / "a", "ppo", seed=5)
+    run_b = train_tiny(tmp_path / "b", "ppo", seed=5)
+    pa = load_agent(tmp_path / "a" / "agents" / "ppo" / f"{ENV}_5").model.policy.state_dict()
+    pb = load_agent(tmp_path / "b" / "agents" / "ppo" / f"{ENV}_5").model.policy.state_dict()
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
+    assert run_a != run_b
+    # resume the first run to a larger budget: same folder, history kept and extended
+    from mt_gym.rl.training import TrainArgs, train
+
+    before = np.load(run_a / "evaluations.npz")["timesteps"].tolist()
+    args = TrainArgs(algo="ppo", seed=5, hyperparams=str(tmp_path / "a" / "ppo.yml"),
+                     runs_dir=str(tmp_path / "a" / "runs"), save_dir="", eval_freq=128,
+                     checkpoint_freq=128, n_validation=1, progress=False, tensorboard=False,
+                     n_timesteps=512, resume="latest")
+    assert train(args) == run_a
+    after = np.load(run_a / "evaluations.npz")["timesteps"].tolist()
+    assert after[: len(before)] == before and after[-1] >= 512 > before[-1]
+    config = yaml.safe_load((run_a / "config.yml").read_text())
+    assert config["resumed_from_timesteps"] == before[-1]
+
+
+@pytest.mark.parametrize(("field", "value"), [("algo", "dqn"), ("seed", -1),
+                                              ("n_timesteps", -5), ("threads", 0)])
+def test_invalid_train_arguments_raise_naming_the_field(field, value):
+    from mt_gym.rl.training import TrainArgs
+
+    with pytest.raises(ValueError, match=field):
+        TrainArgs(**{field: value})
+
+
+def test_resume_without_a_checkpoint_is_refused(tmp_path):
+    from mt_gym.rl.training import TrainArgs, train
+
+    with pytest.raises(ValueError, match="resume"):
+        train(TrainArgs(resume=str(tmp_path), progress=False))
+
+
+def test_light_rl_modules_do_not_import_torch():
+    code = ("import sys, mt_gym.rl, mt_gym.rl.cases, mt_gym.rl.metrics, mt_gym.rl.hyperparams, "
+            "mt_gym.rl.wrappers; print(sorted({'torch', 'stable_baselines3'} & set(sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_cli_lists_train_and_benchmark(capsys):
+    from mt_gym.cli import main
+
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "train" in out and "benchmark" in out
