@@ -160,7 +160,7 @@ def run_optimal(cases: list[BenchmarkCase], cost: BenchmarkCost, cache_dir: str 
             run.rows.append(_row(case, "missing", control_dt, None, None))
             run.trajectories[case.name] = None
         return run
-    for case, res in zip(cases, results):
+    for case, res in zip(cases, results, strict=True):
         if not res.success:
             run.rows.append(_row(case, "failed", control_dt, None, None))
             run.trajectories[case.name] = None

@@ -36,8 +36,9 @@ def make_env(
     the vector env) with the wrapper stack of the module docstring."""
 
     def thunk() -> gym.Env:
-        import mt_gym  # noqa: F401  (registers the id)
         from stable_baselines3.common.monitor import Monitor
+
+        import mt_gym  # noqa: F401  (registers the id)
 
         env = gym.make(hyperparams.env_id, **make_env_kwargs(hyperparams.env_kwargs))
         env = rescale_action(env)

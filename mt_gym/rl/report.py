@@ -261,6 +261,14 @@ def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
             f"{sum(r['success'] for r in run.rows):.0f}/{len(run.rows)} | "
             f"{sum(quick):.0f}/{len(quick)} | {_fmt(st.get('J_mean', math.nan))} | "
             f"{_fmt(st.get('ratio_median', math.nan), 3)} |")
+    configs = [yaml.safe_load((f / f.name.rsplit("_", 1)[0] / "config.yml").read_text(
+        encoding="utf-8")) for f in agent_dirs]
+    lines.append("")
+    for cfg in configs:
+        lines.append(f"* `{cfg['algo']}-{cfg['seed']}`: `{cfg.get('command', '?')}`")
+    seen = {json.dumps(c.get("versions", {}), sort_keys=True) for c in configs}
+    for v in sorted(seen):
+        lines.append("* versions: " + ", ".join(f"{k} {val}" for k, val in json.loads(v).items()))
     return "\n".join(lines) + "\n"
 
 

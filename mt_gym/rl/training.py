@@ -170,8 +170,7 @@ def train(args: TrainArgs, command: str = "") -> Path:
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from .callbacks import (CheckpointCallback, ValidationCallback, save_model_atomic,
-                            save_vecnormalize_atomic)
+    from .callbacks import CheckpointCallback, ValidationCallback, save_model_atomic, save_vecnormalize_atomic
     from .envs import make_training_vec_env
 
     torch.set_num_threads(args.threads)
