@@ -8,6 +8,7 @@ it.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -21,7 +22,8 @@ __all__ = [
     "observation_bounds",
     "to_observation",
     "from_observation",
-    "step_cost",
+    "cost_terms",
+    "TerminalRegion",
     "is_terminated",
     "validate_state",
 ]
@@ -138,33 +140,71 @@ def from_observation(obs: ArrayLike, scale: NDArray[np.float64]) -> NDArray[np.f
     return np.asarray(obs, dtype=np.float64) * scale
 
 
-def step_cost(
-    state: ArrayLike, action: ArrayLike, weights: RewardWeights, scale: NDArray[np.float64]
-) -> dict[str, NDArray[np.float64]]:
-    """The three terms of the per-step cost of :class:`RewardWeights`, batched."""
-    state = np.asarray(state)
-    action = np.asarray(action)
-    return {
-        "cost_error": weights.error * (state[..., 0] / scale[0]) ** 2,
-        "cost_velocity": weights.velocity * (state[..., 1] / scale[1]) ** 2,
-        "cost_effort": weights.effort * (action**2).sum(axis=-1),
-    }
+def cost_terms(
+    error: Any, velocity: Any, u1: Any, u2: Any, weights: RewardWeights, error_scale: float
+) -> tuple[Any, Any, Any]:
+    """``(cost_error, cost_velocity, cost_effort)`` of :class:`RewardWeights`.
+
+    Plain arithmetic, so it takes floats (the single env) or arrays (the vector env) alike.
+    """
+    return (
+        (weights.error / error_scale**2) * (error * error),
+        (weights.velocity / VELOCITY_SCALE**2) * (velocity * velocity),
+        weights.effort * (u1 * u1 + u2 * u2),
+    )
+
+
+@dataclass(frozen=True)
+class TerminalRegion:
+    """The non-terminal set: feasible error range and divergence limits, precomputed.
+
+    Attributes
+    ----------
+    error_low, error_high : float
+        Feasible range of ``x̃1`` [m].
+    max_speed : float
+        Largest ``|x2|`` [m/s].
+    max_force1, max_force2 : float
+        Largest ``|F1T|``, ``|F2T|`` [N].
+    """
+
+    error_low: float
+    error_high: float
+    max_speed: float
+    max_force1: float
+    max_force2: float
+
+    @classmethod
+    def of(cls, params: PlantParams, limits: TerminationLimits) -> TerminalRegion:
+        lo, hi = params.error_range
+        return cls(
+            lo,
+            hi,
+            limits.max_speed,
+            limits.max_force_ratio * params.muscle1.max_isometric_force,
+            limits.max_force_ratio * params.muscle2.max_isometric_force,
+        )
+
+    def contains(self, error: Any, velocity: Any, force1: Any, force2: Any) -> Any:
+        """True where the state is non-terminal; floats or arrays. A NaN fails every
+        comparison, so a diverged state is never inside."""
+        return (
+            (self.error_low <= error)
+            & (error <= self.error_high)
+            & (abs(velocity) <= self.max_speed)
+            & (abs(force1) <= self.max_force1)
+            & (abs(force2) <= self.max_force2)
+        )
 
 
 def is_terminated(
     state: ArrayLike, params: PlantParams, limits: TerminationLimits
 ) -> NDArray[np.bool_]:
-    """True where the mass left its feasible range or the state diverged, batched."""
-    state = np.asarray(state)
-    lo, hi = params.error_range
-    f0 = np.array([params.muscle1.max_isometric_force, params.muscle2.max_isometric_force])
-    inside = (
-        (state[..., 0] >= lo)
-        & (state[..., 0] <= hi)
-        & (np.abs(state[..., 1]) <= limits.max_speed)
-        & np.all(np.abs(state[..., 2:4]) <= limits.max_force_ratio * f0, axis=-1)
-    )
-    return ~(inside & np.all(np.isfinite(state), axis=-1))
+    """True where the mass left its feasible range or the state diverged, batched over
+    ``state`` of shape (..., 6)."""
+    x = np.asarray(state, dtype=np.float64)
+    inside = TerminalRegion.of(params, limits).contains(x[..., 0], x[..., 1], x[..., 2], x[..., 3])
+    return ~(inside & np.all(np.isfinite(x[..., 4:]), axis=-1))
 
 
 def validate_state(

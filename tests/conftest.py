@@ -58,3 +58,8 @@ def stabilising_gain(dt: float) -> np.ndarray:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+def relative_deviation(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest ``|a - b|`` relative to ``max(|b|, TYPICAL)``, component-wise: round-off size."""
+    return float(np.max(np.abs(np.asarray(a) - b) / np.maximum(np.abs(b), TYPICAL)))

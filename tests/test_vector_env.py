@@ -4,6 +4,8 @@ import pytest
 
 from mt_gym.envs import AgonistAntagonistVectorEnv
 
+from .conftest import relative_deviation
+
 
 def _singles(n, seed, **kwargs):
     envs = [gym.make("AgonistAntagonist-v0", **kwargs) for _ in range(n)]
@@ -25,7 +27,7 @@ def test_vector_env_equals_single_envs_across_autoresets():
     venv = AgonistAntagonistVectorEnv(num_envs=n, **kwargs)
     envs, single_obs = _singles(n, seed, **kwargs)
     obs, _ = venv.reset(seed=seed)
-    np.testing.assert_array_equal(obs, np.array(single_obs))
+    np.testing.assert_allclose(obs, np.array(single_obs), rtol=1e-6)  # float32 rounding
     rng = np.random.default_rng(0)
     needs_reset = np.zeros(n, dtype=bool)
     ends = {"terminated": 0, "truncated": 0}
@@ -40,8 +42,11 @@ def test_vector_env_equals_single_envs_across_autoresets():
                 r, te, tr = 0.0, False, False
             else:
                 o, r, te, tr, inf = env.step(actions[i])
-            np.testing.assert_array_equal(obs[i], o)
-            np.testing.assert_array_equal(info["state"][i], inf["state"])
+            # The single env evaluates the same exact map on floats, the vector env with matrix
+            # products: equal up to round-off, which the unstable open loop (+19 1/s) may grow
+            # by a few hundred over an episode of 0.3 s.
+            assert relative_deviation(info["state"][i], inf["state"]) < 1e-11
+            np.testing.assert_allclose(obs[i], o, rtol=1e-6, atol=1e-12)
             assert (rew[i], term[i], trunc[i]) == (pytest.approx(r, rel=1e-12, abs=1e-15), te, tr)
             needs_reset[i] = te or tr
             ends["terminated"] += te
@@ -52,8 +57,8 @@ def test_vector_env_equals_single_envs_across_autoresets():
 def test_seed_list_and_reset_mask():
     venv = AgonistAntagonistVectorEnv(num_envs=3)
     obs, _ = venv.reset(seed=[7, 8, 9])
-    single = gym.make("AgonistAntagonist-v0").reset(seed=8)[0]
-    np.testing.assert_array_equal(obs[1], single)
+    single = gym.make("AgonistAntagonist-v0").reset(seed=8)[1]["state"]
+    np.testing.assert_array_equal(venv.state[1], single)
     before = venv.state.copy()
     obs, _ = venv.reset(options={"reset_mask": np.array([False, True, False]), "error": 0.02})
     np.testing.assert_array_equal(venv.state[[0, 2]], before[[0, 2]])

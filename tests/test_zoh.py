@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 
 from mt_gym.plant import ExactStep, MusculotendonParams, PlantParams, exact_step, step
 
-from .conftest import TYPICAL, eq14_reference, stabilising_gain
+from .conftest import TYPICAL, eq14_reference, relative_deviation, stabilising_gain
 
 P = PlantParams()
 
@@ -35,16 +35,18 @@ def test_1000_steps_match_radau_within_1e_8_of_typical_magnitudes(dt):
     noise = rng.uniform(0.0, 0.1, (1000, 2))
     stepper = exact_step(P, dt)
     ours = np.array([0.04, -0.02, 5.0, 3.0, 0.2, 0.1])
-    ref = ours.copy()
-    worst = 0.0
+    ref, scalar = ours.copy(), ours.copy()
+    worst = worst_scalar = 0.0
     for k in range(1000):
         # Each trajectory computes its own excitation, so the closed loop keeps both bounded
         # and round-off is not amplified by the open-loop instability.
         ours = stepper(ours, _excitation(ours, K, noise[k]))
+        scalar = np.array(stepper.advance(tuple(scalar), *_excitation(scalar, K, noise[k])))
         ref = _radau(ref, _excitation(ref, K, noise[k]), dt)
         worst = max(worst, float(np.max(np.abs(ours - ref) / TYPICAL)))
+        worst_scalar = max(worst_scalar, float(np.max(np.abs(scalar - ref) / TYPICAL)))
     assert np.all(np.abs(ref[:2]) < [0.1, 1.0]), "trajectory should stay bounded"
-    assert worst <= 1e-8
+    assert worst <= 1e-8 and worst_scalar <= 1e-8
 
 
 def test_activation_follows_its_closed_form_exponential(rng):
@@ -64,7 +66,7 @@ def test_batched_step_equals_single_steps(rng):
     u = rng.uniform(0, 1, (64, 2))
     batched = step(x, u, 0.01, P)
     for i in (0, 17, 63):
-        np.testing.assert_array_equal(batched[i], step(x[i], u[i], 0.01, P))
+        assert relative_deviation(batched[i], step(x[i], u[i], 0.01, P)) < 1e-13
 
 
 def test_step_composes_for_constant_excitation(rng):
@@ -96,7 +98,10 @@ def test_exact_when_a_mechanical_mode_meets_the_activation_rate():
         ])
 
     sol = solve_ivp(field, (0, 0.01), x, method="Radau", rtol=1e-12, atol=1e-15 * TYPICAL)
-    assert np.max(np.abs(step(x, u, 0.01, p) - sol.y[:, -1]) / TYPICAL) < 1e-8
+    stepper = ExactStep(p, 0.01)
+    assert stepper._close_pairs, "the coincidence must be detected"
+    assert np.max(np.abs(stepper(x, u) - sol.y[:, -1]) / TYPICAL) < 1e-8
+    assert np.max(np.abs(np.array(stepper.advance(tuple(x), *u)) - sol.y[:, -1]) / TYPICAL) < 1e-8
 
 
 def test_long_steps_stay_finite_and_exact_in_relative_terms():
@@ -110,6 +115,18 @@ def test_rejects_bad_step_length():
     for bad in (0.0, -0.01, np.nan, np.inf):
         with pytest.raises(ValueError, match="dt"):
             ExactStep(P, bad)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.tuples(st.floats(-0.13, 0.13), st.floats(-3, 3), st.floats(-300, 300),
+                 st.floats(-300, 300), st.floats(0, 1), st.floats(0, 1)),
+       st.floats(0, 1), st.floats(0, 1), st.sampled_from([1e-4, 1e-3, 1e-2, 0.1]))
+def test_float_evaluation_equals_the_batched_one(x, u1, u2, dt):
+    stepper = exact_step(P, dt)
+    batched = stepper(np.array(x), np.array([u1, u2]))
+    scale = TYPICAL * max(1.0, float(np.max(np.abs(batched) / TYPICAL)))
+    np.testing.assert_array_less(np.abs(np.array(stepper.advance(x, u1, u2)) - batched) / scale,
+                                 1e-13)
 
 
 @settings(max_examples=60, deadline=None)

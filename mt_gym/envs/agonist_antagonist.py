@@ -12,11 +12,11 @@ from numpy.typing import NDArray
 from ..plant import PlantParams, exact_step
 from ..task import (
     RewardWeights,
+    TerminalRegion,
     TerminationLimits,
-    is_terminated,
+    cost_terms,
     observation_bounds,
     observation_scale,
-    step_cost,
     to_observation,
 )
 from .config import EnvConfig
@@ -159,8 +159,11 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             dtype=np.float32,
         )
         self.action_space = spaces.Box(0.0, 1.0, (2,), dtype=np.float32)
-        self.state: NDArray[np.float64] | None = None
-        self.last_action = np.zeros(2)
+        self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
+        self._error_scale = float(self.obs_scale[0])
+        self._obs_scale_tuple = tuple(self.obs_scale.tolist())
+        self._x: tuple[float, ...] = ()
+        self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         self._renderer: Renderer | None = None
 
@@ -177,41 +180,55 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """Number of control periods in the horizon."""
         return self.config.max_episode_steps
 
+    @property
+    def state(self) -> NDArray[np.float64] | None:
+        """Physical state (a copy), or None before the first reset."""
+        return np.array(self._x) if self._x else None
+
+    @property
+    def last_action(self) -> NDArray[np.float64]:
+        """Excitations applied over the last step, after clipping (zeros after reset)."""
+        return np.array(self._u)
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        self.state = self.config.initial_state(self.np_random, options)
-        self.last_action = np.zeros(2)
+        self._x = tuple(self.config.initial_state(self.np_random, options).tolist())
+        self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         if self.render_mode == "human":
             self.render()
-        return self._observation(), {"state": self.state.copy()}
+        return self._observation(False), {"state": np.array(self._x)}
 
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        if self.state is None:
+        if not self._x:
             raise gym.error.ResetNeeded("Call reset before step.")
-        u = self.config.check_action(action)
-        self.state = self._step_fn(self.state, u)
-        self.last_action = u
+        u1, u2 = self.config.check_action_pair(action)
+        # Python floats on the hot path: the same physics and task functions as the vector
+        # env, without numpy's per-call overhead on six numbers.
+        x = self._step_fn.advance(self._x, u1, u2)
+        self._x, self._u = x, (u1, u2)
         self._elapsed_steps += 1
         cfg = self.config
-        terminated = bool(is_terminated(self.state, cfg.params, cfg.termination_limits))
-        costs = step_cost(self.state, u, cfg.reward_weights, self.obs_scale)
-        info: dict[str, Any] = {key: float(value) for key, value in costs.items()}
-        info["cost_termination"] = (
-            cfg.termination_cost(self._elapsed_steps) if terminated else 0.0
+        terminated = not self._region.contains(x[0], x[1], x[2], x[3])
+        c_error, c_velocity, c_effort = cost_terms(
+            x[0], x[1], u1, u2, cfg.reward_weights, self._error_scale
         )
-        info["state"] = self.state.copy()
-        reward = -(
-            info["cost_error"] + info["cost_velocity"] + info["cost_effort"]
-            + info["cost_termination"]
-        )
+        c_termination = float(cfg.termination_cost(self._elapsed_steps)) if terminated else 0.0
+        info: dict[str, Any] = {
+            "cost_error": c_error,
+            "cost_velocity": c_velocity,
+            "cost_effort": c_effort,
+            "cost_termination": c_termination,
+            "state": np.array(x),
+        }
         if self.render_mode == "human":
             self.render()
-        return self._observation(), reward, terminated, False, info
+        reward = -(c_error + c_velocity + c_effort + c_termination)
+        return self._observation(terminated), reward, terminated, False, info
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -220,19 +237,25 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 'gym.make("AgonistAntagonist-v0", render_mode="rgb_array")'
             )
             return None
-        if self.state is None:
+        if not self._x:
             raise gym.error.ResetNeeded("Call reset before render.")
         if self._renderer is None:
             self._renderer = Renderer(self.params, self.render_mode, self.metadata["render_fps"])
-        return self._renderer.draw(self.state, self.last_action)
+        return self._renderer.draw(self.state, self._u)
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
 
-    def _observation(self) -> NDArray[np.float32]:
-        return to_observation(self.state, self.obs_scale, self._obs_high)
+    def _observation(self, clip: bool) -> NDArray[np.float32]:
+        if clip:  # only a terminal state can lie outside the observation space
+            return to_observation(np.array(self._x), self.obs_scale, self._obs_high)
+        s = self._obs_scale_tuple
+        x = self._x
+        return np.array(
+            (x[0] / s[0], x[1] / s[1], x[2] / s[2], x[3] / s[3], x[4], x[5]), dtype=np.float32
+        )
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

@@ -114,6 +114,16 @@ class EnvConfig:
         state[0] = rng.uniform(-self.reset_error, self.reset_error)
         return state
 
+    def check_action_pair(self, action: Any) -> tuple[float, float]:
+        """:meth:`check_action` for one action, returned as two Python floats."""
+        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
+            u1, u2 = action.tolist()
+            if not (math.isfinite(u1) and math.isfinite(u2)):
+                raise ValueError(f"action must be finite, got {[u1, u2]}")
+            return min(max(u1, 0.0), 1.0), min(max(u2, 0.0), 1.0)
+        u1, u2 = self.check_action(action).tolist()
+        return u1, u2
+
     def check_action(self, action: Any, shape: tuple[int, ...] = (2,)) -> NDArray[np.float64]:
         """``action`` as float64 clipped to [0, 1], or ValueError for a wrong shape or NaN/Inf."""
         try:
@@ -124,4 +134,7 @@ class EnvConfig:
             raise ValueError(f"action must have shape {shape}, got {u.shape}")
         if not np.isfinite(u).all():
             raise ValueError(f"action must be finite, got {u.tolist()}")
-        return np.clip(u, 0.0, 1.0)
+        if u is action:  # never clip the caller's array in place
+            u = u.copy()
+        np.maximum(u, 0.0, out=u)
+        return np.minimum(u, 1.0, out=u)

@@ -15,12 +15,11 @@ from numpy.typing import NDArray
 from ..plant import PlantParams, exact_step
 from ..task import (
     RewardWeights,
+    TerminalRegion,
     TerminationLimits,
-    is_terminated,
+    cost_terms,
     observation_bounds,
     observation_scale,
-    step_cost,
-    to_observation,
 )
 from .agonist_antagonist import AgonistAntagonistEnv
 from .config import EnvConfig
@@ -104,12 +103,21 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.single_action_space = spaces.Box(0.0, 1.0, (2,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.state = np.zeros((self.num_envs, 6))
+        self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
+        self._inv_scale32 = (1.0 / self.obs_scale).astype(np.float32)
+        # States are stored as columns (6, num_envs), the exact step's fast layout.
+        self._x = np.zeros((6, self.num_envs))
         self.last_action = np.zeros((self.num_envs, 2))
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = []
+        self._draws = _StartErrorDraws(self.config.reset_error)
         self._renderers: list[Renderer] | None = None
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """Physical states, shape (num_envs, 6) (a copy)."""
+        return self._x.T.copy()
 
     @property
     def params(self) -> PlantParams:
@@ -127,12 +135,18 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
             raise ValueError(f"reset_mask must be a bool array of shape ({self.num_envs},)")
         self._seed(seed)
-        for i in np.flatnonzero(mask):
-            self.state[i] = self.config.initial_state(self._rngs[i], options)
+        x = self._x.copy()
+        if options:  # explicit start states draw nothing, exactly as in the single env
+            for i in np.flatnonzero(mask):
+                x[:, i] = self.config.initial_state(self._rngs[i], options)
+        else:
+            x[:, mask] = 0.0
+            x[0, mask] = self._draws.take(np.flatnonzero(mask))
+        self._x = x
         self.last_action[mask] = 0.0
         self.steps[mask] = 0
         self.prev_done[mask] = False
-        return self._observation(), {"state": self.state.copy()}
+        return self._observation(np.zeros(self.num_envs, dtype=bool)), {"state": self._state_view()}
 
     def step(self, actions: NDArray[np.float32]) -> tuple[
         NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
@@ -141,29 +155,38 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             raise gym.error.ResetNeeded("Call reset before step.")
         cfg = self.config
         u = cfg.check_action(actions, (self.num_envs, 2))
-        restart = self.prev_done
+        restart = np.flatnonzero(self.prev_done)
         u[restart] = 0.0
-        self.state = self._step_fn(self.state, u)
-        self.last_action = u
+        u_rows = np.ascontiguousarray(u.T)
+        x = self._step_fn.advance_columns(self._x, u_rows)
         self.steps += 1
-        terminated = is_terminated(self.state, cfg.params, cfg.termination_limits)
+        terminated = ~self._region.contains(x[0], x[1], x[2], x[3])
         truncated = self.steps >= self.max_episode_steps  # as TimeLimit: even if terminated
-        costs = step_cost(self.state, u, cfg.reward_weights, self.obs_scale)
-        costs["cost_termination"] = np.where(terminated, cfg.termination_cost(self.steps), 0.0)
-        reward = -sum(costs.values())
-        if restart.any():
-            for i in np.flatnonzero(restart):
-                self.state[i] = cfg.initial_state(self._rngs[i], None)
-            self.last_action[restart] = 0.0
+        c_error, c_velocity, c_effort = cost_terms(
+            x[0], x[1], u_rows[0], u_rows[1], cfg.reward_weights, float(self.obs_scale[0])
+        )
+        c_termination = np.zeros(self.num_envs)
+        ended = np.flatnonzero(terminated)
+        c_termination[ended] = cfg.termination_cost(self.steps[ended])
+        reward = -(c_error + c_velocity + c_effort + c_termination)
+        if restart.size:  # NEXT_STEP autoreset of the sub-envs that ended on the last step
+            x[:, restart] = 0.0
+            x[0, restart] = self._draws.take(restart)
             self.steps[restart] = 0
             terminated[restart] = truncated[restart] = False
-            reward[restart] = 0.0
-            for value in costs.values():
+            for value in (reward, c_error, c_velocity, c_effort, c_termination):
                 value[restart] = 0.0
+        self._x = x
+        self.last_action = u
         self.prev_done = terminated | truncated
-        info: dict[str, Any] = dict(costs)
-        info["state"] = self.state.copy()
-        return self._observation(), reward, terminated, truncated, info
+        info: dict[str, Any] = {
+            "cost_error": c_error,
+            "cost_velocity": c_velocity,
+            "cost_effort": c_effort,
+            "cost_termination": c_termination,
+            "state": self._state_view(),
+        }
+        return self._observation(terminated), reward, terminated, truncated, info
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         if self.render_mode is None:
@@ -173,7 +196,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             fps = self.metadata["render_fps"]
             self._renderers = [Renderer(self.params, "rgb_array", fps) for _ in range(self.num_envs)]
         return tuple(
-            r.draw(s, a) for r, s, a in zip(self._renderers, self.state, self.last_action, strict=True)
+            r.draw(s, a) for r, s, a in zip(self._renderers, self._x.T, self.last_action, strict=True)
         )
 
     def close_extras(self, **kwargs: Any) -> None:
@@ -189,9 +212,59 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ValueError(f"expected {self.num_envs} seeds, got {len(seeds)}")
         self._rngs = [np.random.default_rng(s) for s in seeds]
+        self._draws.attach(self._rngs)
         self._np_random, self._np_random_seed = gym.utils.seeding.np_random(
             None if seed is None else seeds[0]
         )
 
-    def _observation(self) -> NDArray[np.float32]:
-        return to_observation(self.state, self.obs_scale, self._obs_high)
+    def _state_view(self) -> NDArray[np.float64]:
+        # Read-only (num_envs, 6) view: every step writes a new state array, so the view
+        # handed out stays valid, and nobody can change the env's state through it.
+        view = self._x.T
+        view.flags.writeable = False
+        return view
+
+    def _observation(self, terminated: NDArray[np.bool_]) -> NDArray[np.float32]:
+        # Cast first, then scale in float32: a third of the cost of scaling in float64, and
+        # the observation is float32 anyway.
+        obs = self._x.T.astype(np.float32)
+        obs *= self._inv_scale32
+        ended = np.flatnonzero(terminated)
+        if ended.size:  # only a terminal state can lie outside the observation space; it is
+            # one exact step from a non-terminal one, so finite (autoreset follows)
+            obs[ended] = np.clip(obs[ended], self.single_observation_space.low,
+                                 self.single_observation_space.high)
+        return obs
+
+
+class _StartErrorDraws:
+    """The default start errors ``U(-reset_error, reset_error)`` of every sub-env, drawn from its
+    own generator in blocks.
+
+    ``Generator.uniform(low, high, size=n)`` returns the same numbers as ``n`` successive scalar
+    calls, so sub-env ``i`` starts its episodes from exactly the errors that the single env
+    seeded alike draws one reset at a time, while the vector env makes one call per block.
+    """
+
+    BLOCK = 64
+
+    def __init__(self, reset_error: float) -> None:
+        self.reset_error = reset_error
+        self.rngs: list[np.random.Generator] = []
+        self.buffer = np.zeros((0, self.BLOCK))
+        self.used = np.zeros(0, dtype=np.int64)
+
+    def attach(self, rngs: list[np.random.Generator]) -> None:
+        self.rngs = rngs
+        self.buffer = np.zeros((len(rngs), self.BLOCK))
+        self.used = np.full(len(rngs), self.BLOCK, dtype=np.int64)
+
+    def take(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
+        """One fresh start error for each sub-env in ``index``."""
+        for i in index[self.used[index] == self.BLOCK]:
+            r = self.reset_error
+            self.buffer[i] = self.rngs[i].uniform(-r, r, size=self.BLOCK)
+            self.used[i] = 0
+        draws = self.buffer[index, self.used[index]]
+        self.used[index] += 1
+        return draws

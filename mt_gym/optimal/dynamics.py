@@ -17,6 +17,8 @@ The closed form and its precomputed eigen-decomposition are taken from the numpy
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
+from scipy.special import exprel
 
 from ..plant import PlantParams, exact_step
 
@@ -60,11 +62,10 @@ def casadi_step(params: PlantParams, dt: float) -> ca.Function:
     """
     st = exact_step(params, float(dt))
     h = st.dt
-    # Private, but these are exactly the constants the numpy step uses; copying them is the
-    # point (see the module docstring).
-    lam, V_T, V_inv_T, beta = st._lam, st._V_T, st._V_inv_T, st._beta
-    exp_lam, phi_lam = st._exp_lam, st._phi_lam
-    c1, c2, c3 = st._c1, st._c2, st._c3
+    lam, V, V_inv, beta = st.eigenvalues, st.eigenvectors, st.eigenvectors_inv, st.modal_input
+    exp_lam = np.exp(lam * h)
+    phi_lam = h * exprel(lam * h)
+    c1, c2, c3 = st.activation_rates
 
     x = ca.SX.sym("x", 6)
     u = ca.SX.sym("u", 2)
@@ -74,7 +75,7 @@ def casadi_step(params: PlantParams, dt: float) -> ca.Function:
     a_gap = [a0[j] - a_inf[j] for j in range(2)]
     a_new = [a_inf[j] + a_gap[j] * ca.exp(-mu[j] * h) for j in range(2)]
 
-    xi0 = ca.mtimes(V_inv_T.T, x[0:4])
+    xi0 = ca.mtimes(V_inv, x[0:4])
     modes = []
     for i in range(4):
         mode = exp_lam[i] * xi0[i]
@@ -82,7 +83,7 @@ def casadi_step(params: PlantParams, dt: float) -> ca.Function:
             psi = h * ca.exp(ca.fmax(lam[i], -mu[j]) * h) * _exprel(-ca.fabs(lam[i] + mu[j]) * h)
             mode += beta[i, j] * (a_inf[j] * phi_lam[i] + a_gap[j] * psi)
         modes.append(mode)
-    y_new = ca.mtimes(V_T.T, ca.vertcat(*modes))
+    y_new = ca.mtimes(V, ca.vertcat(*modes))
     return ca.Function(
         "exact_step", [x, u], [ca.vertcat(y_new, *a_new)], ["x", "u"], ["x_next"]
     )

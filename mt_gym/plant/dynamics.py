@@ -108,8 +108,11 @@ def dynamics(x: ArrayLike, u: ArrayLike, params: PlantParams) -> NDArray[np.floa
 
     Examples
     --------
-    >>> dynamics([0.05, 0, 0, 0, 0, 0], [1.0, 0.0], PlantParams()).round(4).tolist()
-    [-0.0, 0.0, 0.0, 0.0, 66.6667, 0.0]
+    At rest, full excitation of muscle 1 only raises its activation, at ``c3 = 1/τact``:
+
+    >>> xdot = dynamics([0.05, 0, 0, 0, 0, 0], [1.0, 0.0], PlantParams())
+    >>> round(float(xdot[4]), 4), bool(np.all(xdot[[0, 1, 2, 3, 5]] == 0))
+    (66.6667, True)
     """
     x = np.asarray(x, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)

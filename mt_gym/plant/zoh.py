@@ -8,28 +8,40 @@ state. Each activation obeys a scalar linear ODE with rate ``μ = c1 + c2 u`` an
 
 and the mechanical part ``y = (x̃1, x2, F1, F2)`` is the constant linear system
 ``ẏ = A y + B a(t)`` driven by that sum of a constant and an exponential. In the eigenbasis
-``A = V Λ V^{-1}`` every mode ``ξ_i`` integrates in closed form:
+``A = V Λ V^{-1}``, with ``β = V^{-1} B``, every mode integrates in closed form, and back in the
+original coordinates
 
 .. math::
 
-    \xi_i(h) = e^{\lambda_i h} \xi_i(0)
-        + \sum_j \beta_{ij} \Big[ a_{\infty j}\, h\, \mathrm{exprel}(\lambda_i h)
-        + (a_{0j} - a_{\infty j})\, h\, e^{\max(\lambda_i, -\mu_j) h}\,
-          \mathrm{exprel}(-|\lambda_i + \mu_j| h) \Big],
+    y(h) = A_d\, y(0) + C_\varphi\, a_\infty
+        + \sum_j (a_{0j} - a_{\infty j})\, W_j\, \psi_j,
+    \qquad \psi_{ji} = \int_0^h e^{\lambda_i (h - s)} e^{-\mu_j s}\, ds
+                     = \frac{e^{\lambda_i h} - e^{-\mu_j h}}{\lambda_i + \mu_j},
 
-with ``β = V^{-1} B`` and ``exprel(z) = (e^z - 1)/z``. Written this way no term overflows and the
-formula stays exact when a mode rate meets an activation rate. ``A`` is always diagonalisable with
-real eigenvalues for physical parameters: scaling each force by ``sqrt(k M)`` makes its
-``(x2, F1, F2)`` block symmetric, and that scaling is used for the eigen-decomposition so that
-the eigenvectors are well conditioned.
+with the constant matrices ``A_d = V e^{Λh} V^{-1}``,
+``C_φ = V diag(h exprel(λ h)) β`` and ``W_j = V diag(β_{:j})`` (``exprel(z) = (e^z - 1)/z``).
+Only ``e^{-μ_j h}`` and the eight ``ψ_{ji}`` depend on ``u``. Where a mode rate can come close to
+an activation rate for some ``u ∈ [0, 1]`` (never for the paper's values), the divided
+difference is replaced by its cancellation-free form
+``h e^{\max(λ_i, -μ_j) h} exprel(-|λ_i + μ_j| h)``.
 
-This is the only integrator of the package: the single env, the vector env and the analysis all
-call it. An explicit fixed-step Runge-Kutta would be unstable at 10 ms (tendon poles near
-``-1342 1/s``).
+``A`` is always diagonalisable with real eigenvalues for physical parameters: scaling each force
+by ``sqrt(k M)`` makes its ``(x2, F1, F2)`` block symmetric, and that scaling is used for the
+eigen-decomposition so that the eigenvectors are well conditioned.
+
+:class:`ExactStep` is the only integrator of the package: the single env, the vector env, the
+analysis and the optimal-control transcription all use its constants. It evaluates the map two
+ways, both from the same precomputed matrices: batched over arrays (one BLAS product per term,
+for the vector env and analysis) and on six Python floats (for the single env, where numpy's
+per-call overhead would dominate). ``tests/test_zoh.py`` checks both against scipy's Radau and
+against each other. An explicit fixed-step Runge-Kutta would be unstable at 10 ms (tendon poles
+near ``-1342 1/s``).
 """
 
 from __future__ import annotations
 
+import math
+from contextlib import nullcontext
 from functools import lru_cache
 
 import numpy as np
@@ -42,13 +54,13 @@ from .params import PlantParams
 __all__ = ["ExactStep", "exact_step", "step"]
 
 _MAX_EIGENVECTOR_CONDITION = 1e8
+#: Smallest ``|λ + μ| h`` for which the plain divided difference ``ψ`` loses no more than
+#: ``eps / 1e-3 ≈ 2e-13`` relative accuracy.
+_DIVIDED_DIFFERENCE_MARGIN = 1e-3
 
 
 class ExactStep:
     """Exact zero-order-hold transition ``x(t + h) = Φ_h(x(t), u)`` for fixed params and ``h``.
-
-    The eigen-decomposition and the ``u``-independent factors are computed once here; a call
-    costs a handful of vectorised array operations, whatever the batch size.
 
     Parameters
     ----------
@@ -56,11 +68,27 @@ class ExactStep:
     dt : float
         Hold period ``h`` [s], positive and finite.
 
+    Attributes
+    ----------
+    eigenvalues : ndarray, shape (4,)
+        ``λ`` of the mechanical matrix ``A`` of eq. (14) [1/s].
+    eigenvectors, eigenvectors_inv : ndarray, shape (4, 4)
+        ``V`` and ``V^{-1}``.
+    modal_input : ndarray, shape (4, 2)
+        ``β = V^{-1} B``, activations to modal force rates.
+    activation_rates : tuple of ndarray, shape (2,)
+        ``(c1, c2, c3)`` per muscle [1/s].
+
     Raises
     ------
     ValueError
         If ``dt`` is not positive and finite, or the parameters make ``A`` defective (a
         measure-zero case: the net mechanical damping exactly zero).
+
+    Notes
+    -----
+    The excitations must lie in [0, 1] (Zajac's model; the envs clip them). Both evaluations
+    of the map are exact to round-off there.
     """
 
     def __init__(self, params: PlantParams, dt: float) -> None:
@@ -87,13 +115,40 @@ class ExactStep:
         lam = eigvals.real
         V = scale[:, None] * W
         V_inv = np.linalg.inv(W) / scale[None, :]
-        self._lam = lam
-        self._V_T = np.ascontiguousarray(V.T)
-        self._V_inv_T = np.ascontiguousarray(V_inv.T)
-        self._beta = V_inv @ B
-        self._exp_lam = np.exp(lam * dt)
-        self._phi_lam = dt * exprel(lam * dt)
-        self._c1, self._c2, self._c3 = activation_rates(params)
+        beta = V_inv @ B
+        self.eigenvalues = lam
+        self.eigenvectors = V
+        self.eigenvectors_inv = V_inv
+        self.modal_input = beta
+        self.activation_rates = activation_rates(params)
+        c1, c2, c3 = self.activation_rates
+
+        exp_lam = np.exp(lam * dt)
+        self._exp_lam = exp_lam
+        self._A_d_T = np.ascontiguousarray(((V * exp_lam) @ V_inv).T)
+        self._C_phi_T = np.ascontiguousarray(((V * (dt * exprel(lam * dt))) @ beta).T)
+        # W[j, i, k] = V[k, i] β[i, j], flattened over (j, i) to contract with gap_j ψ_ji.
+        self._W_flat = np.ascontiguousarray(
+            np.einsum("ki,ij->jik", V, beta).reshape(8, 4)
+        )
+        # Pairs (j, i) whose rates can meet for some u in [0, 1]: -λ_i within the range of μ_j.
+        margin = _DIVIDED_DIFFERENCE_MARGIN / dt
+        self._close_pairs = [
+            (j, i)
+            for j in range(2)
+            for i in range(4)
+            if c1[j] - margin <= -lam[i] <= c1[j] + c2[j] + margin
+        ]
+        self._rate_columns = tuple(c[:, None] for c in (c1, c2, c3))
+        self._neg_h_c1, self._neg_h_c2 = -dt * c1[:, None], -dt * c2[:, None]
+        self._lam_column, self._exp_lam_column = lam[:, None], exp_lam[:, None]
+        # y(h) = [A_d | C_φ | W] (y, a∞, gap ψ): the whole map as one 4 x 14 matrix.
+        self._affine_map = np.hstack((self._A_d_T.T, self._C_phi_T.T, self._W_flat.T))
+        self._scalars = tuple(tuple(v.tolist()) for v in (lam, exp_lam, c1, c2, c3))
+
+    def _psi_stable(self, lam_i: float, mu_j: ArrayLike) -> NDArray[np.float64]:
+        h = self.dt
+        return h * np.exp(np.maximum(lam_i, -mu_j) * h) * exprel(-np.abs(lam_i + mu_j) * h)
 
     def __call__(self, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Advance ``x`` by one hold period with excitation ``u`` held constant.
@@ -103,7 +158,7 @@ class ExactStep:
         x : array_like, shape (..., 6)
             State in SI units.
         u : array_like, shape (..., 2)
-            Excitations; the closed form needs ``c1 + c2 u > 0`` (true on [0, 1]). No clipping.
+            Excitations in [0, 1]; not clipped here.
 
         Returns
         -------
@@ -111,21 +166,68 @@ class ExactStep:
         """
         x = np.asarray(x, dtype=np.float64)
         u = np.asarray(u, dtype=np.float64)
-        dt = self.dt
-        mu = self._c1 + self._c2 * u
-        a_inf = self._c3 * u / mu
-        a_gap = x[..., 4:] - a_inf
-        a_new = a_inf + a_gap * np.exp(-mu * dt)
+        batch = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        columns = np.broadcast_to(x, batch + (6,)).reshape(-1, 6).T
+        excitations = np.broadcast_to(u, batch + (2,)).reshape(-1, 2).T
+        return self.advance_columns(columns, excitations).T.reshape(batch + (6,))
 
-        lam = self._lam[:, None]
-        neg_mu = -mu[..., None, :]
-        psi = dt * np.exp(np.maximum(lam, neg_mu) * dt) * exprel(-np.abs(lam - neg_mu) * dt)
-        drive = a_inf[..., None, :] * self._phi_lam[:, None] + a_gap[..., None, :] * psi
-        # einsum rather than matmul: BLAS may round a row differently depending on the batch size,
-        # and sub-env i of the vector env must reproduce the single env bit for bit.
-        modes = self._exp_lam * np.einsum("...i,ij->...j", x[..., :4], self._V_inv_T)
-        modes += (self._beta * drive).sum(axis=-1)
-        return np.concatenate((np.einsum("...i,ij->...j", modes, self._V_T), a_new), axis=-1)
+    def advance_columns(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`__call__` on states stored as columns: ``x`` shape (6, n), ``u`` shape (2, n),
+        returning a new (6, n) array. Each row is contiguous, so every operation is a
+        vectorised loop over the n sub-envs or one small matrix product (the vector env's
+        layout)."""
+        c1, c2, c3 = self._rate_columns
+        lam = self._lam_column
+        exp_lam = self._exp_lam_column
+        mu = c1 + c2 * u
+        exp_mu = np.exp(self._neg_h_c1 + self._neg_h_c2 * u)
+        a_inf = c3 * u / mu
+        a_gap = x[4:] - a_inf
+        out = np.empty((6, x.shape[1]))
+        np.multiply(a_gap, exp_mu, out=out[4:])
+        out[4:] += a_inf
+        forced = np.empty((8, x.shape[1]))
+        for j in range(2):
+            psi = forced[4 * j : 4 * j + 4]
+            np.subtract(exp_lam, exp_mu[j], out=psi)
+            close = [i for j_close, i in self._close_pairs if j_close == j]
+            with np.errstate(invalid="ignore", divide="ignore") if close else nullcontext():
+                psi /= lam + mu[j]  # 0/0 where the rates meet, replaced just below
+            for i in close:
+                psi[i] = self._psi_stable(self.eigenvalues[i], mu[j])
+            psi *= a_gap[j]
+        y = out[:4]
+        np.matmul(self._A_d_T.T, x[:4], out=y)
+        y += self._C_phi_T.T @ a_inf
+        y += self._W_flat.T @ forced
+        return out
+
+    def advance(
+        self, x: tuple[float, ...] | list[float], u1: float, u2: float
+    ) -> tuple[float, float, float, float, float, float]:
+        """:meth:`__call__` for one state given as six Python floats and excitations ``u1, u2``
+        in [0, 1]; returns six floats. The same matrices, with the ``u``-dependent scalars
+        computed on floats to avoid numpy's per-call overhead (the single env's hot path)."""
+        lam, exp_lam, c1, c2, c3 = self._scalars
+        h = self.dt
+        y0, y1, y2, y3, a1, a2 = x
+        mu1 = c1[0] + c2[0] * u1
+        mu2 = c1[1] + c2[1] * u2
+        e1 = math.exp(-h * mu1)
+        e2 = math.exp(-h * mu2)
+        ai1 = c3[0] * u1 / mu1
+        ai2 = c3[1] * u2 / mu2
+        g1 = a1 - ai1
+        g2 = a2 - ai2
+        z = [y0, y1, y2, y3, ai1, ai2]
+        if self._close_pairs:
+            z += [g1 * float(self._psi_stable(lam[i], mu1)) for i in range(4)]
+            z += [g2 * float(self._psi_stable(lam[i], mu2)) for i in range(4)]
+        else:
+            z += [g1 * (exp_lam[i] - e1) / (lam[i] + mu1) for i in range(4)]
+            z += [g2 * (exp_lam[i] - e2) / (lam[i] + mu2) for i in range(4)]
+        y = (self._affine_map @ np.array(z)).tolist()
+        return (y[0], y[1], y[2], y[3], ai1 + g1 * e1, ai2 + g2 * e2)
 
 
 @lru_cache(maxsize=128)
@@ -142,7 +244,7 @@ def step(x: ArrayLike, u: ArrayLike, dt: float, params: PlantParams) -> NDArray[
     x : array_like, shape (..., 6)
         State ``(x̃1 [m], x2 [m/s], F1T [N], F2T [N], a1, a2)``.
     u : array_like, shape (..., 2)
-        Excitations held constant over the step.
+        Excitations in [0, 1], held constant over the step.
     dt : float
         Step length [s].
     params : PlantParams
