@@ -12,6 +12,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("mt_gym.analysis.reproduce", "reproduce the paper's analysis and Figs. 4-7"),
     "train": ("mt_gym.rl.training", "train PPO or SAC (zoo hyperparameters) and export the agent"),
     "benchmark": ("mt_gym.rl.benchmark", "score every controller on the held-out benchmark cases"),
+    "bench-env": ("mt_gym.speed", "measure env and training speed against Gymnasium's envs"),
 }
 
 

@@ -1,0 +1,63 @@
+"""Writing results: atomically, and into marked blocks of generated Markdown."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+__all__ = ["atomic_path", "write_text_atomic", "replace_marked_block"]
+
+
+def atomic_path(path: str | Path, write: Callable[[str], None]) -> None:
+    """Call ``write(tmp)`` on a temporary name beside ``path``, then move it onto ``path``, so
+    the file appears complete or not at all.
+
+    Parameters
+    ----------
+    path : str or Path
+        Destination; its folder is created if needed.
+    write : callable
+        Writes the whole file to the temporary path it is given.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make shared results unreadable
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+
+    atomic_path(path, write)
+
+
+def replace_marked_block(path: str | Path, name: str, block: str) -> None:
+    """Replace the text between ``<!-- name:start -->`` and ``<!-- name:end -->`` in ``path``.
+
+    Raises
+    ------
+    ValueError
+        If the file lacks the markers.
+    """
+    path = Path(path)
+    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
+    text = path.read_text(encoding="utf-8")
+    i, j = text.find(start), text.find(end)
+    if i < 0 or j < i:
+        raise ValueError(f"{path} lacks the markers {start} ... {end}")
+    write_text_atomic(path, text[: i + len(start)] + "\n" + block.strip() + "\n" + text[j:])

@@ -1,0 +1,259 @@
+"""``mt-gym bench-env``: how fast the env steps and trains, against Gymnasium's own envs.
+
+Every contestant runs in the same process, interleaved, for several repeats; the report gives
+the median steps/s of each and the median of the per-repeat ratios, since only ratios measured
+side by side mean anything on a shared machine. Results go to ``speed.json`` and ``speed.md``
+(atomically) and, with ``--update-readme``, to the README block ``<!-- speed:start -->``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .io import replace_marked_block, write_text_atomic
+from .plant import PlantParams, exact_step
+
+__all__ = ["SpeedArgs", "run", "main"]
+
+ENV_ID = "AgonistAntagonist-v0"
+
+
+@dataclass
+class SpeedArgs:
+    """Settings of one speed benchmark."""
+
+    out: Path = Path("results/speed")
+    """Output folder for speed.json and speed.md."""
+    repeats: int = 5
+    """Interleaved repeats per measurement; the report takes medians."""
+    single_steps: int = 20_000
+    """Steps per repeat of each single env."""
+    vector_sizes: tuple[int, ...] = (1, 64, 1024, 4096)
+    """Numbers of sub-envs for the vector-env comparison."""
+    vector_env_steps: int = 400_000
+    """Env-steps (sub-envs x steps) per repeat of each vector env; at least 20 steps."""
+    sync_max_envs: int = 1024
+    """Largest N at which SyncVectorEnv (one Python env per sub-env) is timed."""
+    train_sizes: tuple[int, ...] = (8, 64)
+    """Numbers of envs for the PPO training-throughput comparison (needs stable-baselines3)."""
+    train_steps: int = 16_384
+    """PPO timesteps per repeat of each training run."""
+    update_readme: Path | None = None
+    """README whose speed block is rewritten with the results."""
+    seed: int = 0
+    results: dict[str, Any] = field(default_factory=dict, repr=False)
+
+
+def _rate(n: int, run: Callable[[], None]) -> float:
+    start = time.perf_counter()
+    run()
+    return n / (time.perf_counter() - start)
+
+
+def _single_env(env_id: str, steps: int, seed: int, **kwargs: Any) -> Callable[[], float]:
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(1000)]
+
+    def run() -> None:
+        for k in range(steps):
+            _, _, terminated, truncated, _ = env.step(actions[k % 1000])
+            if terminated or truncated:
+                env.reset()
+
+    return lambda: _rate(steps, run)
+
+
+def _vector_env(make: Callable[[], Any], n_envs: int, env_steps: int, seed: int) -> Callable[[], float]:
+    venv = make()
+    venv.reset(seed=seed)
+    venv.action_space.seed(seed)
+    actions = [venv.action_space.sample() for _ in range(16)]
+    steps = max(env_steps // n_envs, 20)
+
+    def run() -> None:
+        for k in range(steps):
+            venv.step(actions[k % 16])
+
+    return lambda: _rate(steps * n_envs, run)
+
+
+def _raw_step(n_envs: int, env_steps: int, seed: int) -> Callable[[], float]:
+    """The exact step alone, in the vector env's column layout: the physics' own ceiling."""
+    stepper = exact_step(PlantParams(), 0.01)
+    rng = np.random.default_rng(seed)
+    x = np.zeros((6, n_envs))
+    x[0] = rng.uniform(-0.1, 0.1, n_envs)
+    u = rng.uniform(0, 1, (16, 2, n_envs))
+    steps = max(env_steps // n_envs, 20)
+
+    def run() -> None:
+        for k in range(steps):
+            stepper.advance_columns(x, u[k % 16])
+
+    return lambda: _rate(steps * n_envs, run)
+
+
+def _ppo(vec_env: Any, timesteps: int, seed: int) -> Callable[[], float]:
+    from stable_baselines3 import PPO
+
+    n = vec_env.num_envs
+    model = PPO("MlpPolicy", vec_env, n_steps=max(2048 // n, 16), batch_size=256, n_epochs=4,
+                seed=seed, device="cpu", verbose=0)
+    model.learn(total_timesteps=n * model.n_steps)  # warm-up: first rollout, first update
+    return lambda: _rate(timesteps, lambda: model.learn(timesteps, reset_num_timesteps=False))
+
+
+def _measure(contestants: dict[str, Callable[[], float]], repeats: int) -> dict[str, list[float]]:
+    rates: dict[str, list[float]] = {name: [] for name in contestants}
+    for _ in range(repeats):
+        for name, timed in contestants.items():
+            rates[name].append(timed())
+    return rates
+
+
+def _summary(rates: dict[str, list[float]], ours: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name, values in rates.items():
+        out[name] = {"median_steps_per_s": statistics.median(values), "repeats": values}
+        if name != ours:
+            ratios = [a / b for a, b in zip(rates[ours], values, strict=True)]
+            out[name]["ours_over_this"] = statistics.median(ratios)
+    return out
+
+
+def run(args: SpeedArgs) -> dict[str, Any]:
+    """Run every measurement of :class:`SpeedArgs` and write the report; returns the results."""
+    import torch
+
+    torch.set_num_threads(1)  # the comparison is of env cost, not of BLAS threads
+    results: dict[str, Any] = {
+        "machine": {"python": platform.python_version(), "numpy": np.__version__,
+                    "gymnasium": gym.__version__, "processor": platform.processor() or "unknown"},
+        "settings": {k: (str(v) if isinstance(v, Path) else v)
+                     for k, v in asdict(args).items() if k != "results"},
+    }
+    single = {
+        ENV_ID: _single_env(ENV_ID, args.single_steps, args.seed),
+        "Pendulum-v1": _single_env("Pendulum-v1", args.single_steps, args.seed),
+        "CartPole-v1": _single_env("CartPole-v1", args.single_steps, args.seed),
+    }
+    results["single"] = _summary(_measure(single, args.repeats), ENV_ID)
+
+    results["vector"] = {}
+    for n in args.vector_sizes:
+        contestants = {
+            f"{ENV_ID} native": _vector_env(lambda n=n: gym.make_vec(ENV_ID, num_envs=n), n,
+                                            args.vector_env_steps, args.seed),
+            "CartPoleVectorEnv": _vector_env(
+                lambda n=n: gym.make_vec("CartPole-v1", num_envs=n,
+                                         vectorization_mode="vector_entry_point"),
+                n, args.vector_env_steps, args.seed),
+            "raw exact step": _raw_step(n, args.vector_env_steps, args.seed),
+        }
+        if n <= args.sync_max_envs:
+            contestants[f"SyncVectorEnv({ENV_ID})"] = _vector_env(
+                lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), n,
+                min(args.vector_env_steps, 40 * n), args.seed)
+        results["vector"][str(n)] = _summary(
+            _measure(contestants, args.repeats), f"{ENV_ID} native")
+
+    results["training"] = {}
+    try:
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        from .envs.sb3_vec_env import SB3VecEnv
+    except ImportError:
+        results["training"] = "skipped: stable-baselines3 is not installed (extra rl)"
+    else:
+        bound = np.ones(2, dtype=np.float32)
+        for n in args.train_sizes:
+            contestants = {
+                "PPO on SB3VecEnv (native)": _ppo(SB3VecEnv(n, rescale_actions=True),
+                                                  args.train_steps, args.seed),
+                "PPO on DummyVecEnv": _ppo(DummyVecEnv([
+                    lambda: gym.wrappers.RescaleAction(gym.make(ENV_ID), -bound, bound)
+                ] * n), args.train_steps, args.seed),
+            }
+            results["training"][str(n)] = _summary(
+                _measure(contestants, args.repeats), "PPO on SB3VecEnv (native)")
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(args.out / "speed.json", json.dumps(results, indent=2) + "\n")
+    report = render_markdown(results)
+    write_text_atomic(args.out / "speed.md", report)
+    if args.update_readme is not None:
+        replace_marked_block(args.update_readme, "speed", report)
+    return results
+
+
+def _fmt(rate: float) -> str:
+    return f"{rate / 1e6:.2f}M" if rate >= 1e6 else f"{rate / 1e3:.1f}k"
+
+
+def render_markdown(results: dict[str, Any]) -> str:
+    """The report as Markdown tables (also the README block)."""
+    s = results["settings"]
+    lines = [
+        f"Measured by `mt-gym bench-env` ({s['repeats']} interleaved repeats, medians; "
+        f"Python {results['machine']['python']}, numpy {results['machine']['numpy']}, "
+        f"Gymnasium {results['machine']['gymnasium']}). Ratios are ours / theirs, the median "
+        "of the per-repeat ratios.",
+        "",
+        "| single env via `gym.make`, random actions | steps/s | ours / this |",
+        "|---|---|---|",
+    ]
+    for name, row in results["single"].items():
+        ratio = f"{row['ours_over_this']:.2f}" if "ours_over_this" in row else ""
+        lines.append(f"| {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
+    lines += ["", "| N | contestant | env-steps/s | ours / this |", "|---|---|---|---|"]
+    for n, table in results["vector"].items():
+        for name, row in table.items():
+            ratio = f"{row['ours_over_this']:.2f}" if "ours_over_this" in row else ""
+            lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
+    if isinstance(results["training"], dict):
+        lines += ["", "| N | PPO training | steps/s | ours / this |", "|---|---|---|---|"]
+        for n, table in results["training"].items():
+            for name, row in table.items():
+                ratio = f"{row['ours_over_this']:.2f}" if "ours_over_this" in row else ""
+                lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
+    else:
+        lines += ["", f"Training throughput {results['training']}."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="mt-gym bench-env", description=__doc__)
+    parser.add_argument("--out", type=Path, default=SpeedArgs.out)
+    parser.add_argument("--repeats", type=int, default=SpeedArgs.repeats)
+    parser.add_argument("--quick", action="store_true",
+                        help="tiny budgets (a smoke run, numbers meaningless)")
+    parser.add_argument("--update-readme", type=Path, default=None, metavar="README")
+    ns = parser.parse_args(argv)
+    args = SpeedArgs(out=ns.out, repeats=ns.repeats, update_readme=ns.update_readme)
+    if ns.quick:
+        args.repeats = min(args.repeats, 2)
+        args.single_steps, args.vector_sizes, args.vector_env_steps = 500, (1, 64), 2_000
+        args.sync_max_envs, args.train_sizes, args.train_steps = 64, (4,), 256
+    if args.repeats < 1:
+        parser.error("--repeats must be at least 1")
+    results = run(args)
+    print(render_markdown(results))
+    print(f"wrote {args.out / 'speed.json'} and {args.out / 'speed.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

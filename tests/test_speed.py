@@ -1,0 +1,29 @@
+import json
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from mt_gym.speed import main  # noqa: E402
+
+
+def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text("intro\n<!-- speed:start -->\nold\n<!-- speed:end -->\noutro\n")
+    assert main(["--quick", "--out", str(tmp_path / "speed"), "--update-readme", str(readme)]) == 0
+    results = json.loads((tmp_path / "speed" / "speed.json").read_text())
+    single = results["single"]
+    assert set(single) == {"AgonistAntagonist-v0", "Pendulum-v1", "CartPole-v1"}
+    for name in ("Pendulum-v1", "CartPole-v1"):
+        row = single[name]
+        assert len(row["repeats"]) == 2 and row["median_steps_per_s"] > 0
+        ours = single["AgonistAntagonist-v0"]["repeats"]
+        ratios = sorted(a / b for a, b in zip(ours, row["repeats"]))
+        assert row["ours_over_this"] == pytest.approx(sum(ratios) / 2)  # median of two
+    assert set(results["vector"]) == {"1", "64"}
+    assert "SyncVectorEnv(AgonistAntagonist-v0)" in results["vector"]["64"]
+    assert set(results["training"]["4"]) == {"PPO on SB3VecEnv (native)", "PPO on DummyVecEnv"}
+    md = (tmp_path / "speed" / "speed.md").read_text()
+    assert "CartPoleVectorEnv" in md and "Pendulum-v1" in md
+    text = readme.read_text()
+    assert "old" not in text and md.strip() in text and text.endswith("outro\n")
