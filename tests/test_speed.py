@@ -18,7 +18,7 @@ def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
         row = single[name]
         assert len(row["repeats"]) == 2 and row["median_steps_per_s"] > 0
         ours = single["AgonistAntagonist-v0"]["repeats"]
-        ratios = sorted(a / b for a, b in zip(ours, row["repeats"]))
+        ratios = sorted(a / b for a, b in zip(ours, row["repeats"], strict=True))
         assert row["ours_over_this"] == pytest.approx(sum(ratios) / 2)  # median of two
     assert set(results["vector"]) == {"1", "64"}
     assert "SyncVectorEnv(AgonistAntagonist-v0)" in results["vector"]["64"]
