@@ -78,7 +78,8 @@ def test_lmi_certificate_verified_for_default_gains(certificate):
     A1, _ = closed_loop_matrices(PARAMS, DEFAULT)
     for t in (0.5, 2.0, 10.0):
         xt = expm(A1 * t) @ x0
-        assert certificate.V(xt) <= certificate.V(x0) * np.exp(-2 * certificate.certified_decay_rate * t) * (1 + 1e-6)
+        bound = certificate.V(x0) * np.exp(-2 * certificate.certified_decay_rate * t)
+        assert certificate.V(xt) <= bound * (1 + 1e-6)
 
 
 def test_non_hurwitz_gain_reported_and_not_certified():
@@ -115,7 +116,7 @@ def test_root_locus_matches_eigenvalues():
         for gain in ("kp", "kv"):
             vals = values if gain == "kp" else values / DEFAULT.kp * DEFAULT.kv
             rl = root_locus(PARAMS, DEFAULT, region=region, gain=gain, values=vals)
-            for v, poles in zip(vals, rl.poles):
+            for v, poles in zip(vals, rl.poles, strict=True):
                 g = PDGains(**{**DEFAULT.__dict__, gain: float(v)})
                 ref = np.linalg.eigvals(closed_loop_matrices(PARAMS, g)[region - 1])
                 assert np.allclose(np.sort_complex(poles), np.sort_complex(ref), rtol=1e-6, atol=1e-6)

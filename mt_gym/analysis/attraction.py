@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-
 from scipy.optimize import minimize
 
 from ..plant import PlantParams, dynamics

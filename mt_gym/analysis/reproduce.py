@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..controllers import SwitchedTanhPD
+from ..io import replace_marked_block, write_text_atomic
 from ..plant import PlantParams
 from .attraction import check_by_simulation, estimate_region_of_attraction
 from .design import DECAY_TOLERANCE, design_gains
@@ -25,17 +26,9 @@ from .stability import PDGains, closed_loop_matrices, decay_rate, is_hurwitz
 
 __all__ = ["main", "update_readme"]
 
-START, END = "<!-- reproduce:start -->", "<!-- reproduce:end -->"
-
-
 def update_readme(readme: Path, block: str) -> None:
-    """Replace the text between the reproduce markers of ``readme`` by ``block``."""
-    text = readme.read_text(encoding="utf-8")
-    i, j = text.find(START), text.find(END)
-    if i < 0 or j < i:
-        raise ValueError(f"{readme} lacks the markers {START} ... {END}")
-    readme.write_text(text[: i + len(START)] + "\n" + block.strip() + "\n" + text[j:],
-                      encoding="utf-8")
+    """Replace the text between the ``reproduce`` markers of ``readme`` by ``block``."""
+    replace_marked_block(readme, "reproduce", block)
 
 
 def _fmt_eigs(A: np.ndarray) -> str:
@@ -89,7 +82,7 @@ def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max) -> lis
     ax.legend()
     save(fig, "fig7_lyapunov.png")
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-    for ax, rl in zip(axes, loci):
+    for ax, rl in zip(axes, loci, strict=True):
         p = rl.poles
         ax.plot(p.real, p.imag, ".", ms=1.5)
         ax.axvline(0.0, color="k", lw=0.6)
@@ -231,7 +224,7 @@ def main(argv: list[str] | None = None) -> int:
             f"- from 1.1 × a state where V̇ ≥ 0: V̇/V(0) = {sim['outside_initial_rate']:.3g} "
             f"1/s, V(T)/V(0) = {sim['outside_ratio']:.3g} (the estimate is conservative)")
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figs]
-    (out / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text_atomic(out / "report.md", "\n".join(lines) + "\n")
 
     if not args.no_readme and args.readme.exists():
         rel = os.path.relpath(out.resolve(), args.readme.resolve().parent)

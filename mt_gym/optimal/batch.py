@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..io import atomic_path
 from .problem import OptimalControlProblem
 from .result import OptimalResult
 
@@ -50,15 +49,7 @@ def _load(path: Path, key: str) -> OptimalResult | None:
 
 
 def _store(path: Path, key: str, result: OptimalResult) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        result.save(tmp, key)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    atomic_path(path, lambda tmp: result.save(tmp, key))
 
 
 def solve_batch(
