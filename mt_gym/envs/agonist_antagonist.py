@@ -6,7 +6,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
 from ..plant import PlantParams, exact_step
@@ -15,11 +14,10 @@ from ..task import (
     TerminalRegion,
     TerminationLimits,
     cost_terms,
-    observation_bounds,
     observation_scale,
     to_observation,
 )
-from .config import EnvConfig
+from .config import EnvConfig, check_render_mode, single_spaces
 from .rendering import Renderer
 
 __all__ = ["AgonistAntagonistEnv"]
@@ -143,22 +141,11 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.config = EnvConfig.create(
             params, control_dt, horizon, reward_weights, termination_limits, reset_error
         )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
-        self.render_mode = render_mode
+        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         cfg = self.config
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
         self.obs_scale = observation_scale(cfg.params)
-        self._obs_high = observation_bounds(cfg.termination_limits)
-        self.observation_space = spaces.Box(
-            np.where(np.arange(6) >= 4, 0.0, -self._obs_high).astype(np.float32),
-            self._obs_high.astype(np.float32),
-            dtype=np.float32,
-        )
-        self.action_space = spaces.Box(0.0, 1.0, (2,), dtype=np.float32)
+        self.observation_space, self.action_space = single_spaces(cfg)
         self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
         self._error_scale = float(self.obs_scale[0])
         self._obs_scale_tuple = tuple(self.obs_scale.tolist())
@@ -250,7 +237,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def _observation(self, clip: bool) -> NDArray[np.float32]:
         if clip:  # only a terminal state can lie outside the observation space
-            return to_observation(np.array(self._x), self.obs_scale, self._obs_high)
+            return to_observation(np.array(self._x), self.obs_scale, self.observation_space.high)
         s = self._obs_scale_tuple
         x = self._x
         return np.array(

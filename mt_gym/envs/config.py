@@ -7,12 +7,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from numpy.typing import NDArray
 
 from ..plant import PlantParams
-from ..task import RewardWeights, TerminationLimits, validate_state
+from ..task import RewardWeights, TerminationLimits, observation_bounds, validate_state
 
-__all__ = ["EnvConfig"]
+__all__ = ["EnvConfig", "check_render_mode", "single_spaces"]
 
 _RESET_OPTIONS = ("error", "state")
 
@@ -138,3 +139,18 @@ class EnvConfig:
             u = u.copy()
         np.maximum(u, 0.0, out=u)
         return np.minimum(u, 1.0, out=u)
+
+
+def single_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
+    """Observation and action space of one env (or sub-env) with ``config``."""
+    high = observation_bounds(config.termination_limits)
+    low = np.where(np.arange(6) >= 4, 0.0, -high)
+    observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+    return observation_space, spaces.Box(0.0, 1.0, (2,), dtype=np.float32)
+
+
+def check_render_mode(render_mode: str | None, allowed: list[str]) -> str | None:
+    """``render_mode`` if it is one of ``allowed`` or None, else ValueError."""
+    if render_mode is not None and render_mode not in allowed:
+        raise ValueError(f"render_mode must be one of {allowed} or None, got {render_mode!r}")
+    return render_mode

@@ -7,7 +7,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
@@ -18,11 +17,10 @@ from ..task import (
     TerminalRegion,
     TerminationLimits,
     cost_terms,
-    observation_bounds,
     observation_scale,
 )
 from .agonist_antagonist import AgonistAntagonistEnv
-from .config import EnvConfig
+from .config import EnvConfig, check_render_mode, single_spaces
 from .rendering import Renderer
 
 __all__ = ["AgonistAntagonistVectorEnv"]
@@ -86,21 +84,13 @@ class AgonistAntagonistVectorEnv(VectorEnv):
                 f"disagrees with horizon={horizon:g} s = {self.config.max_episode_steps} steps",
                 stacklevel=2,
             )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         self.num_envs = int(num_envs)
         self.max_episode_steps = int(max_episode_steps)
-        self.render_mode = render_mode
         cfg = self.config
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
         self.obs_scale = observation_scale(cfg.params)
-        self._obs_high = observation_bounds(cfg.termination_limits)
-        self.single_observation_space = spaces.Box(
-            np.where(np.arange(6) >= 4, 0.0, -self._obs_high).astype(np.float32),
-            self._obs_high.astype(np.float32),
-            dtype=np.float32,
-        )
-        self.single_action_space = spaces.Box(0.0, 1.0, (2,), dtype=np.float32)
+        self.single_observation_space, self.single_action_space = single_spaces(cfg)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
