@@ -46,6 +46,8 @@ def test_1000_steps_match_radau_within_1e_8_of_typical_magnitudes(dt):
         worst = max(worst, float(np.max(np.abs(ours - ref) / TYPICAL)))
         worst_scalar = max(worst_scalar, float(np.max(np.abs(scalar - ref) / TYPICAL)))
     assert np.all(np.abs(ref[:2]) < [0.1, 1.0]), "trajectory should stay bounded"
+    print(f"dt={dt}: worst scaled deviation from Radau {worst:.2e} (arrays), "
+          f"{worst_scalar:.2e} (floats)")  # shown with pytest -s
     assert worst <= 1e-8 and worst_scalar <= 1e-8
 
 
