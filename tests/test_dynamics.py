@@ -71,3 +71,24 @@ def test_eq22_is_the_jacobian_of_each_closed_loop_subsystem(gains):
 
     np.testing.assert_allclose(A1, _central_difference(f1, np.zeros(6), 1e-7), rtol=1e-7, atol=1e-6)
     np.testing.assert_allclose(A2, _central_difference(f2, np.zeros(6), 1e-7), rtol=1e-7, atol=1e-6)
+
+
+def _best_spectral_abscissa(params):
+    best = np.inf
+    for kp in np.geomspace(1e-6, 1e4, 40):
+        for kv in np.geomspace(1e-4, 1e4, 40):
+            A1, A2 = closed_loop_matrices(params, kp=kp, kv=kv)
+            best = min(best, max(np.linalg.eigvals(A).real.max() for A in (A1, A2)))
+    return best
+
+
+def test_lengths_read_as_centimetres_make_eq22_unstabilisable():
+    # PLANT_NOTES: with L0M, LsT literally in cm the tendons are 100x stiffer and no PD gains
+    # make A1, A2 Hurwitz (best spectral abscissa near +590 1/s); in metres they can.
+    from mt_gym.plant import MusculotendonParams
+
+    cm = MusculotendonParams(optimal_fiber_length=0.2703e-2, tendon_slack_length=0.0604e-2)
+    literal = PlantParams(muscle1=cm, muscle2=cm)
+    assert cm.stiffness == pytest.approx(100 * P.muscle1.stiffness)
+    assert _best_spectral_abscissa(literal) > 500.0
+    assert _best_spectral_abscissa(P) < 0.0
