@@ -13,6 +13,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "train": ("mt_gym.rl.training", "train PPO or SAC (zoo hyperparameters) and export the agent"),
     "benchmark": ("mt_gym.rl.benchmark", "score every controller on the held-out benchmark cases"),
     "bench-env": ("mt_gym.speed", "measure env and training speed against Gymnasium's envs"),
+    "sweep": ("mt_gym.sweep.cli", "seed grids and hyperparameter searches of training on Ray"),
 }
 
 

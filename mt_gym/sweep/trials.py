@@ -1,0 +1,270 @@
+"""The trials of a sweep, where they write, and one trial from training to evaluation.
+
+Layout of the results folder (one for the whole sweep)::
+
+    {results_dir}/
+      sweep.yml                                the sweep file as read
+      {variant}/hyperparams/{algo}.yml         grid: the zoo file its trials trained with
+      {variant}/runs/{env}__{algo}__{seed}__{time}/   grid: ordinary ``mt-gym train`` runs
+      {variant}/agents/{algo}/{env}_{seed}/    grid: ordinary exported agents (zoo layout)
+      {variant}/benchmark/                     grid: the benchmark's outputs over the seeds
+      search/{variant}__{algo}/{tune id}/{hyperparams,runs,agents}/   search trials
+      best/{variant}/{algo}.yml                search: the best configuration, zoo format
+      trials/{trial id}.json                   one record per trial (below)
+      sweep.md, sweep.json                     the summary
+      _tune/                                   Ray Tune's own experiment folders
+
+so ``mt-gym benchmark --agents-dir {results_dir}/{variant}/agents`` scores a grid's agents like
+shipped ones. A grid trial is ``{variant}__{algo}__{seed}``; a search trial
+``{variant}__{algo}__{tune id}``.
+
+A trial (:func:`run_trial`) writes the zoo file, runs :func:`mt_gym.rl.training.train`
+(continuing the newest checkpointed run of its env, algo and seed if there is one), then scores
+the exported agent on the benchmark cases with :func:`mt_gym.rl.benchmark.run_policy`. Its
+record ``trials/{id}.json`` (written atomically) has ``status``: ``running``, ``partial`` (a
+search trial between two reports), ``stopped`` (stopped early by the scheduler), ``ok`` or
+``failed`` (with ``error`` and ``traceback``); ``--resume`` skips the trials whose record is
+``ok`` or ``stopped``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..io import write_text_atomic
+from .config import SweepConfig
+
+__all__ = ["TrialSpec", "grid_trials", "search_trial", "run_trial", "record_path",
+           "load_records", "write_record", "DONE", "rungs"]
+
+#: Statuses of a finished trial: ``--resume`` does not run these again.
+DONE = ("ok", "stopped")
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """Everything a trial needs, picklable (sent to Ray's workers).
+
+    Attributes
+    ----------
+    trial_id : str
+    variant, algo, env_id : str
+    seed : int
+    section : dict
+        The zoo section it trains with.
+    trial_dir : str
+        Absolute folder holding ``hyperparams/``, ``runs/`` and ``agents/``.
+    params : dict
+        Searched zoo key -> value (empty in a grid).
+    tune_config : dict
+        The configuration Ray Tune sampled (empty in a grid).
+    """
+
+    trial_id: str
+    variant: str
+    algo: str
+    seed: int
+    env_id: str
+    section: dict[str, Any]
+    trial_dir: str
+    params: dict[str, Any] = field(default_factory=dict)
+    tune_config: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def agent_dir(self) -> Path:
+        """``{trial_dir}/agents/{algo}/{env_id}_{seed}``."""
+        return Path(self.trial_dir, "agents", self.algo, f"{self.env_id}_{self.seed}")
+
+
+def grid_trials(config: SweepConfig) -> list[TrialSpec]:
+    """The trials of a grid sweep: variants x algos x seeds, in that order."""
+    out = []
+    for variant in config.envs:
+        for algo in config.algos:
+            section = config.section(variant, algo)
+            for seed in config.seeds:
+                out.append(TrialSpec(f"{variant.name}__{algo}__{seed}", variant.name, algo, seed,
+                                     variant.env_id, section,
+                                     str(config.results_dir / variant.name)))
+    return out
+
+
+def search_trial(config: SweepConfig, variant_name: str, algo: str, tune_id: str,
+                 tune_config: dict[str, Any]) -> TrialSpec:
+    """The trial of one sampled configuration (trained with the sweep's first seed)."""
+    from .config import set_dotted
+    from .space import decode
+
+    assert config.search is not None
+    variant = next(v for v in config.envs if v.name == variant_name)
+    params = decode(config.search.space[algo], tune_config)
+    section = config.section(variant, algo)
+    for key, value in params.items():
+        set_dotted(section, key, value)
+    folder = config.results_dir / "search" / f"{variant.name}__{algo}" / tune_id
+    return TrialSpec(f"{variant.name}__{algo}__{tune_id}", variant.name, algo, config.seeds[0],
+                     variant.env_id, section, str(folder), params, dict(tune_config))
+
+
+def record_path(results_dir: str | Path, trial_id: str) -> Path:
+    """``{results_dir}/trials/{trial_id}.json``."""
+    return Path(results_dir, "trials", f"{trial_id}.json")
+
+
+def write_record(results_dir: str | Path, record: dict[str, Any]) -> None:
+    """Write a trial record atomically."""
+    write_text_atomic(record_path(results_dir, record["trial_id"]),
+                      json.dumps(record, indent=1, default=str))
+
+
+def load_records(results_dir: str | Path) -> dict[str, dict[str, Any]]:
+    """Trial id -> record, for every record in the results folder."""
+    out = {}
+    for path in sorted(Path(results_dir, "trials").glob("*.json")):
+        record = json.loads(path.read_text(encoding="utf-8"))
+        out[record["trial_id"]] = record
+    return out
+
+
+def rungs(n_timesteps: int, report_every: int) -> list[int]:
+    """Cumulative budgets at which a trial reports: every ``report_every`` steps and at the end.
+
+    Examples
+    --------
+    >>> rungs(1000, 400)
+    [400, 800, 1000]
+    >>> rungs(1000, 0)
+    [1000]
+    """
+    if report_every <= 0 or report_every >= n_timesteps:
+        return [n_timesteps]
+    out = list(range(report_every, n_timesteps, report_every))
+    return out + [n_timesteps]
+
+
+def _latest_checkpointed(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path | None:
+    runs = sorted(runs_dir.glob(f"{env_id}__{algo}__{seed}__*"),
+                  key=lambda p: int(p.name.rsplit("__", 1)[1]))
+    runs = [r for r in runs if (r / "checkpoint" / "progress.json").is_file()]
+    return runs[-1] if runs else None
+
+
+def _validation(run_dir: Path) -> dict[str, float]:
+    best = run_dir / "best.json"
+    if not best.is_file():
+        return {"validation_J": math.nan, "validation_success": math.nan}
+    data = json.loads(best.read_text(encoding="utf-8"))
+    return {"validation_J": float(data["mean_J"]), "validation_success": float(data["success_rate"]),
+            "validation_timesteps": int(data["timesteps"])}
+
+
+def evaluate(spec: TrialSpec, config: SweepConfig) -> list[dict[str, Any]]:
+    """Score the trial's exported agent on the benchmark cases: one row per case."""
+    from ..cost import BenchmarkCost
+    from ..rl.agent import load_agent
+    from ..rl.benchmark import run_policy
+    from ..rl.cases import benchmark_cases
+
+    ev = config.evaluation
+    cases = benchmark_cases(ev.n_random, ev.seed)
+    if ev.max_cases:
+        cases = cases[: ev.max_cases]
+    agent = load_agent(spec.agent_dir, spec.env_id)
+    dt = float((spec.section.get("env_kwargs") or {}).get("control_dt", 0.01))
+    run = run_policy(agent.name, spec.algo, agent, dt, cases, BenchmarkCost(), seed=spec.seed)
+    return run.rows
+
+
+def _mean(values: list[float]) -> float:
+    return float(sum(values) / len(values)) if values else math.nan
+
+
+def run_trial(spec: TrialSpec, config: SweepConfig,
+              report: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
+    """Train, evaluate and record one trial (module docstring); never raises for a failure
+    of the trial itself, which is recorded with its error instead.
+
+    Parameters
+    ----------
+    spec : TrialSpec
+    config : SweepConfig
+    report : callable, optional
+        Called with the metrics after each rung of a search trial (Ray Tune's ``report``);
+        the last call carries the final metrics.
+
+    Returns
+    -------
+    dict
+        The record, as written to ``trials/{trial_id}.json``.
+    """
+    from ..rl.training import TrainArgs, train
+
+    started = time.time()
+    record: dict[str, Any] = {
+        "trial_id": spec.trial_id, "status": "running", "variant": spec.variant,
+        "algo": spec.algo, "seed": spec.seed, "env_id": spec.env_id, "params": spec.params,
+        "tune_config": spec.tune_config, "trial_dir": spec.trial_dir,
+        "agent_dir": str(spec.agent_dir), "host": socket.gethostname(), "pid": os.getpid(),
+        "started": started}
+    write_record(config.results_dir, record)
+    try:
+        trial_dir = Path(spec.trial_dir)
+        hp_file = trial_dir / "hyperparams" / f"{spec.algo}.yml"
+        write_text_atomic(hp_file, yaml.safe_dump({spec.env_id: spec.section}, sort_keys=False))
+        runs_dir = trial_dir / "runs"
+        total = int(spec.section["n_timesteps"])
+        every = config.search.report_every if config.search is not None and spec.params else 0
+        steps = rungs(total, every)
+        run_dir = _latest_checkpointed(runs_dir, spec.env_id, spec.algo, spec.seed)
+        record["resumed_from"] = None if run_dir is None else str(run_dir)
+        t = config.train
+        for i, target in enumerate(steps):
+            args = TrainArgs(algo=spec.algo, seed=spec.seed, n_timesteps=target,
+                             env_id=spec.env_id, hyperparams=str(hp_file), runs_dir=str(runs_dir),
+                             save_dir=str(trial_dir / "agents"), eval_freq=t.eval_freq,
+                             n_validation=t.n_validation, checkpoint_freq=t.checkpoint_freq,
+                             resume=str(run_dir) if run_dir is not None else "", progress=False,
+                             tensorboard=t.tensorboard, threads=t.threads)
+            run_dir = train(args, command=f"mt-gym sweep {config.name}: trial {spec.trial_id}")
+            record.update({"run_dir": str(run_dir), "rung": i + 1, **_validation(run_dir)})
+            if i < len(steps) - 1:
+                record.update({"status": "partial", "timesteps": target})
+                write_record(config.results_dir, record)
+                if report is not None:
+                    report(_metrics(record, done=False))
+        train_cfg = yaml.safe_load((Path(run_dir) / "config.yml").read_text(encoding="utf-8"))
+        rows = evaluate(spec, config)
+        ok = [r for r in rows if r["status"] == "ok"]
+        record.update({
+            "status": "ok", "timesteps": int(train_cfg.get("trained_timesteps", total)),
+            "train_wall_time_s": train_cfg.get("wall_time_s"),
+            "benchmark_success": _mean([r["success"] for r in ok]),
+            "benchmark_J": _mean([r["J"] for r in ok]), "n_cases": len(rows), "rows": rows})
+    except Exception as exc:  # noqa: BLE001 - a failed trial is recorded, never fatal to others
+        record.update({"status": "failed", "error": f"{type(exc).__name__}: {exc}",
+                       "traceback": traceback.format_exc()})
+    record["finished"] = time.time()
+    record["wall_time_s"] = round(record["finished"] - started, 2)
+    write_record(config.results_dir, record)
+    if report is not None and record["status"] == "ok":
+        report(_metrics(record, done=True))
+    return record
+
+
+def _metrics(record: dict[str, Any], done: bool) -> dict[str, Any]:
+    keys = ("validation_J", "validation_success", "benchmark_J", "benchmark_success",
+            "timesteps")
+    out = {k: record[k] for k in keys if k in record}
+    out.update({"trial_id": record["trial_id"], "status": record["status"], "done_trial": done})
+    return out
