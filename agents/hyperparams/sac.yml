@@ -4,19 +4,20 @@ AgonistAntagonist-v0:
   n_envs: 1
   n_timesteps: !!float 1.2e5
   policy: MlpPolicy
-  normalize: {norm_obs: true, norm_reward: false}
+  normalize: {norm_obs: true, norm_reward: true}
   env_kwargs:
     reward_weights: {error: 1.0, velocity: 0.0, effort: 0.01}
   env_wrapper:
-    - mt_gym.rl.wrappers.PrecisionReward: {band: 0.001, band_bonus: 0.05, abs_weight: 0.1}
+    - mt_gym.rl.wrappers.PrecisionReward: {band: 0.001, band_bonus: 0.5, abs_weight: 1.0}
     - mt_gym.rl.wrappers.SignedExcitation
-  learning_rate: !!float 7.3e-4
+  learning_rate: !!float 3e-4
   buffer_size: 120000
   batch_size: 256
   learning_starts: 2000
   gamma: 0.99
-  tau: 0.01
+  tau: 0.005
   train_freq: 1
   gradient_steps: 1
   ent_coef: auto
+  target_entropy: -4.0
   policy_kwargs: {net_arch: [64, 64]}

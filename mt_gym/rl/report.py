@@ -181,9 +181,12 @@ def _targets(summary: dict[str, Any]) -> list[str]:
         if opt is not None and not math.isnan(f["ratio_median"]):
             stretch = f["ratio_median"] <= 1.2 and lqr is not None and \
                 f["success_rate"] > lqr["success_rate"]
+            why = ""
+            if not stretch and lqr is not None and lqr["success_rate"] >= 1.0:
+                why = ", and cannot be on this case set: the LQR succeeds on every case"
             parts.append(f"J / J* median {_fmt(f['ratio_median'], 3)}, worst "
                          f"{_fmt(f['ratio_worst'], 3)} (stretch goal ≤ 1.2 with more successes "
-                         f"than LQR: {'met' if stretch else 'not met'})")
+                         f"than LQR: {'met' if stretch else 'not met'}{why})")
         out.append(f"* {algo.upper()} (mean over {f['n_seeds']} seeds): " + "; ".join(parts) + ".")
     # best single seed, which is what a user loading one agent gets
     best = [s for s in summary["runs"] if s["family"] in ("ppo", "sac") and "ratio_median" in s]
