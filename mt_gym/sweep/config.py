@@ -211,11 +211,13 @@ def _known(name: str, value: dict[str, Any], keys: tuple[str, ...]) -> None:
 
 
 def _algo_map(name: str, value: Any, algos: tuple[str, ...]) -> dict[str, Any]:
+    """``value`` as algo -> entry, keys checked against the known algorithms (entries of
+    known algorithms the sweep does not run are kept and unused)."""
     out = _mapping(name, value)
     for algo in out:
-        if algo not in algos:
-            raise ValueError(f"{name}.{algo}: not one of the sweep's algos {list(algos)}")
-    return out
+        if algo not in ALGOS:
+            raise ValueError(f"{name}.{algo}: not one of the algorithms {list(ALGOS)}")
+    return {a: v for a, v in out.items() if a in algos}
 
 
 def _path(value: Any, name: str) -> Path:

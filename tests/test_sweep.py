@@ -1,0 +1,348 @@
+"""Sweeps on Ray (``mt-gym sweep``): the sweep file's validation, one trial without Ray, a
+2 algorithms x 2 seeds grid killed midway and resumed, and a search with a failing variant.
+
+The Ray runs go through the command line in their own process session, with timeouts; every
+process left in that session is ended by its id afterwards, so no Ray instance outlives a test.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "agents" / "sweeps" / "tiny.yaml"
+ENV = "AgonistAntagonist-v0"
+RAY_ENV = {"RAY_USAGE_STATS_ENABLED": "0", "RAY_USAGE_STATS_PROMPT_ENABLED": "0",
+           "RAY_AIR_NEW_OUTPUT": "0", "RAY_DISABLE_DOCKER_CPU_WARNING": "1",
+           "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1"}
+
+pytest.importorskip("stable_baselines3")
+
+
+def tiny_data(**changes) -> dict:
+    data = yaml.safe_load(TINY.read_text())
+    data.update(changes)
+    return data
+
+
+# -- the sweep file ------------------------------------------------------------------------------
+
+def test_importing_mt_gym_and_the_sweep_package_never_imports_ray():
+    code = ("import sys, mt_gym, mt_gym.cli, mt_gym.sweep, mt_gym.sweep.config, "
+            "mt_gym.sweep.trials, mt_gym.sweep.aggregate, mt_gym.sweep.runner, mt_gym.sweep.cli; "
+            "print('ray' in sys.modules, 'optuna' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         timeout=120)
+    assert out.stdout.split() == ["False", "False"]
+
+
+def test_shipped_sweep_files_load_into_their_trials():
+    from mt_gym.rl.hyperparams import parse_hyperparams
+    from mt_gym.sweep.config import load_sweep
+    from mt_gym.sweep.trials import grid_trials
+
+    example = load_sweep(ROOT / "agents" / "sweeps" / "example.yaml")
+    trials = grid_trials(example)
+    assert len(trials) == 2 * 3 * 2 and len({t.trial_id for t in trials}) == 12
+    assert example.n_timesteps == {"ppo": 1_200_000, "sac": 120_000}  # from the zoo files
+    effort = next(t for t in trials if t.variant == "effort-0.05" and t.algo == "sac")
+    hp = parse_hyperparams({ENV: effort.section}, ENV, "sac")
+    assert hp.env_kwargs["reward_weights"] == {"error": 1.0, "velocity": 0.0, "effort": 0.05}
+    tiny = load_sweep(TINY, results_dir="/tmp/x")
+    assert tiny.results_dir == Path("/tmp/x")
+    ppo = next(t for t in grid_trials(tiny) if t.algo == "ppo")
+    assert ppo.section["policy_kwargs"]["net_arch"] == [16]  # dotted override
+    assert ppo.section["policy_kwargs"]["activation_fn"] == "tanh"  # the rest kept
+    assert ppo.section["n_timesteps"] == 256
+    search = load_sweep(ROOT / "agents" / "sweeps" / "search.yaml")
+    assert search.search is not None and search.search.mode == "min"
+    assert set(search.search.space["ppo"]) >= {"learning_rate", "policy_kwargs.net_arch"}
+
+
+BAD_SEARCH = {"num_samples": 2, "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]}},
+                                          "sac": {"tau": {"uniform": [0.005, 0.02]}}}}
+
+
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [({"algos": ["a2c"]}, r"algos\[0\]"),
+     ({"algos": []}, "algos"),
+     ({"seeds": [1, 1]}, "seeds"),
+     ({"seeds": [-1]}, r"seeds\[0\]"),
+     ({"budget": 10}, "budget"),
+     ({"envs": [{"id": "Nope-v0"}]}, r"envs\[0\]\.id"),
+     ({"envs": [{"name": "a b"}]}, r"envs\[0\]\.name"),
+     ({"envs": [{"name": "x"}, {"name": "x"}]}, "envs"),
+     ({"envs": [{"kwargs": {"gravity": 9.8}}]}, "env_kwargs"),
+     ({"envs": [{"kwargs": {"reward_weights": {"effort": -1.0}}}]}, "RewardWeights.effort"),
+     ({"overrides": {"ppo": {"n_envs": 0}}}, "n_envs"),
+     ({"overrides": {"a2c": {}}}, "overrides.a2c"),
+     ({"hyperparams": {"ppo": "/nonexistent/ppo.yml"}}, "hyperparams.ppo"),
+     ({"n_timesteps": {"ppo": 1.5}}, "n_timesteps.ppo"),
+     ({"train": {"threads": 0}}, "train.threads"),
+     ({"train": {"tensorboard": "yes"}}, "train.tensorboard"),
+     ({"evaluation": {"cases": 3}}, "evaluation"),
+     ({"time_budget_s": -1}, "time_budget_s"),
+     ({"search": {**BAD_SEARCH, "metric": "benchmark_J"}}, "search.metric"),
+     ({"search": {**BAD_SEARCH, "space": {"ppo": BAD_SEARCH["space"]["ppo"]}}}, "search.space.sac"),
+     ({"search": {**BAD_SEARCH, "space": {**BAD_SEARCH["space"],
+                                          "ppo": {"learning_rate": {"normal": [0, 1]}}}}},
+      r"search\.space\.ppo\.learning_rate"),
+     ({"search": {**BAD_SEARCH, "space": {**BAD_SEARCH["space"],
+                                          "ppo": {"learning_rate": {"loguniform": [0, 1]}}}}},
+      "loguniform"),
+     ({"search": {**BAD_SEARCH, "space": {**BAD_SEARCH["space"],
+                                          "ppo": {"n_envs": {"choice": [0, 2]}}}}},
+      r"search\.space\.ppo\.n_envs"),
+     ({"search": {**BAD_SEARCH, "report_every": 10_000}}, "search.report_every")],
+)
+def test_invalid_sweep_fields_raise_naming_the_field(changes, field):
+    from mt_gym.sweep.config import parse_sweep
+
+    with pytest.raises(ValueError, match=field):
+        parse_sweep(tiny_data(**changes))
+
+
+def test_sweep_file_is_read_with_safe_load_only(tmp_path):
+    from mt_gym.sweep.config import load_sweep
+
+    evil = tmp_path / "evil.yaml"
+    evil.write_text("algos: !!python/object/apply:os.system ['echo hacked']\nseeds: [1]\n")
+    with pytest.raises(yaml.YAMLError):
+        load_sweep(evil)
+
+
+def test_search_space_samples_decode_to_zoo_values():
+    pytest.importorskip("ray")
+    from mt_gym.sweep.space import decode, tune_space
+
+    space = {"learning_rate": {"loguniform": [1e-4, 1e-3]}, "n_epochs": {"randint": [2, 4]},
+             "policy_kwargs.net_arch": {"choice": [[16], [8, 8]]},
+             "gamma": {"uniform": [0.9, 0.99]}}
+    domains = tune_space(space)
+    assert set(domains) == {"learning_rate", "n_epochs", "policy_kwargs__net_arch", "gamma"}
+    seen_arch, seen_epochs = set(), set()
+    for _ in range(200):
+        values = decode(space, {k: d.sample() for k, d in domains.items()})
+        assert 1e-4 <= values["learning_rate"] <= 1e-3 and 0.9 <= values["gamma"] <= 0.99
+        assert values["n_epochs"] in (2, 3, 4) and isinstance(values["n_epochs"], int)
+        seen_arch.add(tuple(values["policy_kwargs.net_arch"]))
+        seen_epochs.add(values["n_epochs"])
+    assert seen_arch == {(16,), (8, 8)} and seen_epochs == {2, 3, 4}  # inclusive bounds
+
+
+# -- one trial, without Ray ----------------------------------------------------------------------
+
+def test_a_failing_trial_is_recorded_with_its_error_and_does_not_raise(tmp_path):
+    from mt_gym.sweep.config import parse_sweep
+    from mt_gym.sweep.trials import grid_trials, load_records, run_trial
+
+    # PPO's constructor refuses a minibatch of one sample: valid YAML, invalid training
+    config = parse_sweep(tiny_data(algos=["ppo"], seeds=[1],
+                                   overrides={"ppo": {"batch_size": 1, "n_envs": 1}}),
+                         results_dir=tmp_path)
+    (spec,) = grid_trials(config)
+    record = run_trial(spec, config)
+    assert record["status"] == "failed" and "batch_size" in record["traceback"]
+    assert load_records(tmp_path)[spec.trial_id]["error"] == record["error"]
+    assert (tmp_path / "default" / "hyperparams" / "ppo.yml").is_file()
+
+
+def test_a_sweep_folder_with_trials_needs_resume(tmp_path):
+    pytest.importorskip("ray")
+    from mt_gym.sweep.config import parse_sweep
+    from mt_gym.sweep.runner import run_sweep
+    from mt_gym.sweep.trials import write_record
+
+    config = parse_sweep(tiny_data(), results_dir=tmp_path)
+    write_record(tmp_path, {"trial_id": "default__ppo__1", "status": "ok", "params": {}})
+    with pytest.raises(ValueError, match="resume"):
+        run_sweep(config)
+
+
+# -- Ray runs, through the command line ----------------------------------------------------------
+
+def _session_pids(sid: int) -> list[int]:
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if os.getsid(int(entry.name)) == sid:
+                    pids.append(int(entry.name))
+            except (ProcessLookupError, PermissionError):
+                continue
+    return pids
+
+
+def _end_session(proc: subprocess.Popen) -> None:
+    """End the command and every process it left in its session (Ray's), by their ids."""
+    for _ in range(50):
+        pids = _session_pids(proc.pid)
+        if not pids:
+            break
+        for pid in pids:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        time.sleep(0.1)
+    proc.wait(timeout=30)
+
+
+def _sweep(args: list[str], cwd: Path) -> subprocess.Popen:
+    env = {**os.environ, **RAY_ENV}
+    return subprocess.Popen([sys.executable, "-m", "mt_gym.cli", "sweep", *args,
+                             "--num-cpus", "2", "--no-dashboard"], cwd=cwd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+
+
+def _finish(proc: subprocess.Popen, timeout: float) -> str:
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _end_session(proc)
+        pytest.fail(f"sweep did not finish in {timeout} s:\n{proc.stdout.read()}")
+    _end_session(proc)
+    return out
+
+
+def _statuses(results: Path) -> dict[str, str]:
+    out = {}
+    for path in (results / "trials").glob("*.json"):
+        record = json.loads(path.read_text())  # complete: records are written atomically
+        out[record["trial_id"]] = record["status"]
+    return out
+
+
+def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_path):
+    pytest.importorskip("ray")
+    results = tmp_path / "sweep"
+    proc = _sweep([str(TINY), "--results-dir", str(results), "--max-concurrent", "1"], tmp_path)
+    deadline = time.monotonic() + 150
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if any(s == "ok" for s in _statuses(results).values()):
+                break
+            time.sleep(0.1)
+        assert proc.poll() is None, "the sweep ended before it could be killed:\n" + \
+            proc.stdout.read()
+        os.killpg(proc.pid, signal.SIGKILL)  # the command and Ray with it
+    finally:
+        _end_session(proc)
+    before = {k: json.loads((results / "trials" / f"{k}.json").read_text())
+              for k, s in _statuses(results).items() if s == "ok"}
+    assert 1 <= len(before) < 4
+    assert not (results / "sweep.md").exists()  # killed before the tables
+    runs_before = sorted(p.name for p in (results / "default" / "runs").iterdir())
+    models = {k: Path(r["run_dir"], "final_model.zip").stat().st_mtime_ns
+              for k, r in before.items()}
+
+    out = _finish(_sweep([str(TINY), "--results-dir", str(results), "--resume",
+                          "--max-concurrent", "2"], tmp_path), timeout=240)
+    assert f"{len(before)} already finished, {4 - len(before)} to run" in out, out
+    statuses = _statuses(results)
+    assert statuses == {f"default__{a}__{s}": "ok" for a in ("ppo", "sac") for s in (1, 2)}, out
+    for k, record in before.items():  # finished trials were not run again
+        assert json.loads((results / "trials" / f"{k}.json").read_text()) == record
+        assert Path(record["run_dir"], "final_model.zip").stat().st_mtime_ns == models[k]
+        assert f"started {k}" not in out
+    runs_after = sorted(p.name for p in (results / "default" / "runs").iterdir())
+    assert set(runs_before) <= set(runs_after)
+    for algo in ("ppo", "sac"):
+        for seed in (1, 2):  # one finished training run per trial, in the single-run layout
+            finished = [p for p in (results / "default" / "runs").glob(f"{ENV}__{algo}__{seed}__*")
+                        if (p / "final_model.zip").is_file()]
+            assert len(finished) == 1
+            assert (results / "default" / "agents" / algo / f"{ENV}_{seed}" / f"{ENV}.zip").is_file()
+
+    # the aggregated benchmark table: mean ± std over the two seeds of each algorithm
+    summary = json.loads((results / "default" / "benchmark" / "summary.json").read_text())
+    fams = summary["families"]
+    assert fams["ppo"]["n_seeds"] == 2 and fams["sac"]["n_seeds"] == 2
+    assert {"pd-1ms", "lqr"} <= set(fams)
+    records = [json.loads((results / "trials" / f"default__ppo__{s}.json").read_text())
+               for s in (1, 2)]
+    mean_j = sum(r["benchmark_J"] for r in records) / 2
+    assert fams["ppo"]["J_mean"] == pytest.approx(mean_j, rel=1e-12)
+    table = (results / "default" / "benchmark" / "benchmark.md").read_text()
+    assert "| PPO | 2 |" in table and "| SAC | 2 |" in table
+    sweep_md = (results / "sweep.md").read_text()
+    assert "| default | ppo | 2/2 |" in sweep_md and "| default | sac | 2/2 |" in sweep_md
+
+
+def test_search_with_a_failing_variant_reports_it_and_writes_the_best_zoo_file(tmp_path):
+    pytest.importorskip("ray")
+    pytest.importorskip("optuna")
+    from mt_gym.rl.hyperparams import load_hyperparams
+
+    data = tiny_data(
+        name="search", algos=["ppo"], seeds=[1], n_timesteps=256,
+        overrides={"ppo": tiny_data()["overrides"]["ppo"]},
+        envs=[{"name": "broken", "overrides": {"ppo": {"batch_size": 1, "n_envs": 1}}},
+              {"name": "default"}],
+        evaluation={"max_cases": 1, "references": False},
+        search={"num_samples": 2, "report_every": 128, "grace_period": 1, "seed": 3,
+                "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]},
+                                  "policy_kwargs.net_arch": {"choice": [[16], [8]]}}}})
+    config = tmp_path / "search.yaml"
+    config.write_text(yaml.safe_dump(data))
+    results = tmp_path / "out"
+    out = _finish(_sweep([str(config), "--results-dir", str(results)], tmp_path), timeout=240)
+    records = [json.loads(p.read_text()) for p in (results / "trials").glob("*.json")]
+    broken = [r for r in records if r["variant"] == "broken"]
+    good = [r for r in records if r["variant"] == "default"]
+    assert len(broken) == 2 and all(r["status"] == "failed" for r in broken), out
+    assert all("batch_size" in r["traceback"] for r in broken)
+    assert out.count("FAILED broken__ppo__") == 2, out
+    assert len(good) == 2 and all(r["status"] in ("ok", "stopped") for r in good), out
+    for r in good:  # the sampled values are what the trial trained with
+        hp = load_hyperparams(Path(r["trial_dir"], "hyperparams", "ppo.yml"), ENV, "ppo")
+        assert hp.algo_kwargs["learning_rate"] == pytest.approx(r["params"]["learning_rate"])
+        assert 1e-4 <= r["params"]["learning_rate"] <= 1e-3
+        assert hp.policy_kwargs["net_arch"] == r["params"]["policy_kwargs.net_arch"]
+    best = min((r for r in good if r["status"] == "ok"), key=lambda r: r["validation_J"],
+               default=None)
+    assert best is not None, out
+    best_file = results / "best" / "default" / "ppo.yml"
+    hp = load_hyperparams(best_file, ENV, "ppo")  # a zoo file the training reads as is
+    assert hp.algo_kwargs["learning_rate"] == pytest.approx(best["params"]["learning_rate"])
+    assert "Failed trials" in (results / "sweep.md").read_text()
+    assert "best validation_J" in out
+
+
+@pytest.mark.slow
+def test_the_same_sweep_runs_on_a_ray_cluster_started_with_ray_start(tmp_path):
+    """``ray start --head`` in its own session, then ``mt-gym sweep --address``."""
+    pytest.importorskip("ray")
+    ray_bin = Path(sys.executable).with_name("ray")
+    port = 6390 + os.getpid() % 500
+    env = {**os.environ, **RAY_ENV}
+    head = subprocess.Popen([str(ray_bin), "start", "--head", "--block", f"--port={port}",
+                             "--num-cpus=2", "--include-dashboard=false",
+                             "--disable-usage-stats"], cwd=tmp_path, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        time.sleep(15)
+        assert head.poll() is None
+        results = tmp_path / "sweep"
+        proc = subprocess.Popen([sys.executable, "-m", "mt_gym.cli", "sweep", str(TINY),
+                                 "--results-dir", str(results), "--address",
+                                 f"127.0.0.1:{port}"], cwd=tmp_path, env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                start_new_session=True)
+        out = _finish(proc, timeout=300)
+        assert "joined 127.0.0.1" in out, out
+        assert set(_statuses(results).values()) == {"ok"} and len(_statuses(results)) == 4
+    finally:
+        _end_session(head)
