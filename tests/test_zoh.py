@@ -139,3 +139,21 @@ def test_activations_stay_in_unit_interval_for_any_excitation_sequence(us, dt):
     for u in us:
         x = step(x, np.array(u), dt, P)
         assert np.all(x[4:] >= 0.0) and np.all(x[4:] <= 1.0)
+
+
+def test_force_response_adds_an_external_force_on_the_mass_exactly(rng):
+    stepper = exact_step(P, 0.01)
+    x = np.array([0.03, -0.05, 12.0, 7.0, 0.2, 0.4])
+    u = np.array([0.6, 0.1])
+    force = 2.5  # N, pushing x1 up, i.e. the error x̃1 = xd - x1 down
+
+    def pushed(t, y):
+        dy = eq14_reference(y, u)
+        dy[1] += force / 3.8
+        return dy
+
+    sol = solve_ivp(pushed, (0, 0.01), x, method="Radau", rtol=1e-12, atol=1e-15 * TYPICAL)
+    ours = stepper(x, u)
+    ours[:4] += stepper.force_response * force
+    assert relative_deviation(ours, sol.y[:, -1]) < 1e-10
+    assert stepper.force_response[0] < 0 < stepper.force_response[1]

@@ -142,6 +142,11 @@ class ExactStep:
         self._rate_columns = tuple(c[:, None] for c in (c1, c2, c3))
         self._neg_h_c1, self._neg_h_c2 = -dt * c1[:, None], -dt * c2[:, None]
         self._lam_column, self._exp_lam_column = lam[:, None], exp_lam[:, None]
+        #: Response of (x̃1, x2, F1, F2) after one period to a unit force [N] on the mass, held
+        #: over the period, pushing in the direction of increasing x1 (eq. 8 with an external
+        #: force): by linearity it adds ``force_response * force`` to any step.
+        self.force_response = (V * (dt * exprel(lam * dt))) @ (V_inv @ np.array(
+            [0.0, 1.0 / params.mass, 0.0, 0.0]))
         # y(h) = [A_d | C_φ | W] (y, a∞, gap ψ): the whole map as one 4 x 14 matrix.
         self._affine_map = np.hstack((self._A_d_T.T, self._C_phi_T.T, self._W_flat.T))
         self._scalars = tuple(tuple(v.tolist()) for v in (lam, exp_lam, c1, c2, c3))
