@@ -12,9 +12,12 @@ envs         the env factory of the training pipeline (wrapper stack, vector env
 cases        the validation set (training) and the held-out benchmark case set
 metrics      per-episode metrics in physical units
 agent        :func:`load_agent`: a shipped agent as an object with ``predict()``
+callbacks    validation on the fixed validation set, checkpoints for ``--resume``
 training     ``mt-gym train`` (``baselines/train.py``)
 benchmark    ``mt-gym benchmark`` (``baselines/benchmark.py``)
 report       the benchmark's csv, markdown, plots and README block
+cli_args     command-line flags from a typed ``Args`` dataclass
+io           atomic writes
 """
 
 ENV_ID = "AgonistAntagonist-v0"

@@ -3,7 +3,8 @@
 Summary statistics (per controller *family*; the seeds of an algorithm form one family):
 
 * per run (one controller or one seed): success rate over the cases, and mean ± std over the
-  cases of every metric (settling time over the cases that settle, with their count);
+  cases of every metric (settling time over the cases that settle, with their count); the
+  median over the cases of ``J / J_LQR``;
 * per family with several seeds: the mean ± std over seeds of the per-seed values;
 * ``J / J*``: the ratio of a run's ``J`` to the optimal bound, case by case over the cases the
   bound solved; its median and worst (largest) over the cases (for a family: the mean over seeds
@@ -61,7 +62,8 @@ def _csv_text(runs: list[ControllerRun], cases: list[BenchmarkCase]) -> str:
     return buf.getvalue()
 
 
-def _run_stats(run: ControllerRun, bound: dict[str, float]) -> dict[str, Any]:
+def _run_stats(run: ControllerRun, bound: dict[str, float],
+               lqr: dict[str, float] | None = None) -> dict[str, Any]:
     ok = [r for r in run.rows if r["status"] == "ok"]
     out: dict[str, Any] = {"name": run.name, "family": run.family, "seed": run.seed,
                            "n_cases": len(run.rows), "n_ok": len(ok),
@@ -80,6 +82,9 @@ def _run_stats(run: ControllerRun, bound: dict[str, float]) -> dict[str, Any]:
             values = finite
         out[f"{m}_mean"] = float(values.mean()) if values.size else math.nan
         out[f"{m}_std"] = float(values.std()) if values.size else math.nan
+    if lqr:
+        out["lqr_ratio_median"] = float(np.median([r["J"] / lqr[r["case"]] for r in ok
+                                                   if r["case"] in lqr]))
     ratios = np.array([r["J"] / bound[r["case"]] for r in ok if r["case"] in bound])
     if ratios.size:
         out["ratio_median"] = float(np.median(ratios))
@@ -94,7 +99,9 @@ def summarise(runs: list[ControllerRun]) -> dict[str, Any]:
     for run in runs:
         if run.family == "optimal":
             bound = {r["case"]: r["J"] for r in run.rows if r["status"] == "ok"}
-    per_run = [_run_stats(run, bound) for run in runs]
+    lqr = {r["case"]: r["J"] for run in runs if run.family == "lqr" for r in run.rows
+           if r["status"] == "ok"}
+    per_run = [_run_stats(run, bound, lqr) for run in runs]
     families: dict[str, dict[str, Any]] = {}
     for fam in FAMILY_ORDER:
         members = [s for s in per_run if s["family"] == fam and "success_rate" in s]
@@ -102,7 +109,8 @@ def summarise(runs: list[ControllerRun]) -> dict[str, Any]:
             continue
         agg: dict[str, Any] = {"family": fam, "label": _LABELS[fam], "n_seeds": len(members),
                                "runs": [s["name"] for s in members]}
-        keys = ["success_rate"] + [f"{m}_mean" for m in METRICS[1:]] + ["ratio_median"]
+        keys = (["success_rate"] + [f"{m}_mean" for m in METRICS[1:]]
+                + ["ratio_median", "lqr_ratio_median", "settling_time_n"])
         for key in keys:
             vals = np.array([s.get(key, math.nan) for s in members], dtype=float)
             agg[key] = float(np.mean(vals))
@@ -144,14 +152,12 @@ def _table(summary: dict[str, Any]) -> str:
         jm = _pm(fam, "J")
         if seeds > 1:
             jm += f" (seeds ± {_fmt(fam['J_mean_seed_std'], 2)})"
-        settle_n = fam.get("settling_time_n", "")
         lines.append(
             f"| {fam['label']} | {seeds} | {succ} | {jm} | {_fmt(fam['ratio_median'], 3)} | "
             f"{_fmt(fam['ratio_worst'], 3)} | {_pm(fam, 'ise')} | {_pm(fam, 'iae')} | "
-            f"{_fmt(fam['settling_time_mean'], 3)} | "
+            f"{_fmt(fam['settling_time_mean'], 3)} ({_fmt(fam['settling_time_n'], 3)}) | "
             f"{_fmt(1e3 * fam['overshoot_mean'], 3)} | {_pm(fam, 'effort')} | "
             f"{_pm(fam, 'coactivation')} |")
-        del settle_n
     return "\n".join(lines)
 
 
@@ -175,7 +181,8 @@ def _targets(summary: dict[str, Any]) -> list[str]:
                          f"mean J {_fmt(f['J_mean'])} vs {_fmt(pd['J_mean'])} s "
                          f"({'met' if ok_j else 'NOT met'})")
         if lqr is not None:
-            parts.append(f"mean J / LQR mean J = {_fmt(f['J_mean'] / lqr['J_mean'], 3)}, success "
+            parts.append(f"mean J / LQR mean J = {_fmt(f['J_mean'] / lqr['J_mean'], 3)}, median "
+                         f"over cases of J / J_LQR = {_fmt(f['lqr_ratio_median'], 3)}, success "
                          f"{100 * f['success_rate']:.0f} % vs LQR "
                          f"{100 * lqr['success_rate']:.0f} %")
         if opt is not None and not math.isnan(f["ratio_median"]):
