@@ -206,14 +206,14 @@ def _sweep(args: list[str], cwd: Path) -> subprocess.Popen:
                             start_new_session=True)
 
 
-def _finish(proc: subprocess.Popen, timeout: float) -> str:
+def _finish(proc: subprocess.Popen, timeout: float) -> tuple[int, str]:
     try:
         out, _ = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
         _end_session(proc)
         pytest.fail(f"sweep did not finish in {timeout} s:\n{proc.stdout.read()}")
     _end_session(proc)
-    return out
+    return proc.returncode, out
 
 
 def _statuses(results: Path) -> dict[str, str]:
@@ -246,9 +246,16 @@ def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_p
     runs_before = sorted(p.name for p in (results / "default" / "runs").iterdir())
     models = {k: Path(r["run_dir"], "final_model.zip").stat().st_mtime_ns
               for k, r in before.items()}
+    checkpointed = {}  # interrupted trainings with a checkpoint: resume must continue them
+    for run in sorted((results / "default" / "runs").iterdir()):
+        _, algo, seed, _ = run.name.split("__")
+        if (run / "checkpoint" / "progress.json").is_file() and \
+                f"default__{algo}__{seed}" not in before:
+            checkpointed[f"default__{algo}__{seed}"] = str(run)
 
-    out = _finish(_sweep([str(TINY), "--results-dir", str(results), "--resume",
-                          "--max-concurrent", "2"], tmp_path), timeout=240)
+    rc, out = _finish(_sweep([str(TINY), "--results-dir", str(results), "--resume",
+                              "--max-concurrent", "2"], tmp_path), timeout=240)
+    assert rc == 0, out
     assert f"{len(before)} already finished, {4 - len(before)} to run" in out, out
     statuses = _statuses(results)
     assert statuses == {f"default__{a}__{s}": "ok" for a in ("ppo", "sac") for s in (1, 2)}, out
@@ -256,6 +263,8 @@ def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_p
         assert json.loads((results / "trials" / f"{k}.json").read_text()) == record
         assert Path(record["run_dir"], "final_model.zip").stat().st_mtime_ns == models[k]
         assert f"started {k}" not in out
+    for k, run in checkpointed.items():
+        assert json.loads((results / "trials" / f"{k}.json").read_text())["resumed_from"] == run
     runs_after = sorted(p.name for p in (results / "default" / "runs").iterdir())
     assert set(runs_before) <= set(runs_after)
     for algo in ("ppo", "sac"):
@@ -297,7 +306,8 @@ def test_search_with_a_failing_variant_reports_it_and_writes_the_best_zoo_file(t
     config = tmp_path / "search.yaml"
     config.write_text(yaml.safe_dump(data))
     results = tmp_path / "out"
-    out = _finish(_sweep([str(config), "--results-dir", str(results)], tmp_path), timeout=240)
+    rc, out = _finish(_sweep([str(config), "--results-dir", str(results)], tmp_path), timeout=240)
+    assert rc == 1, out  # a trial failed; the others ran
     records = [json.loads(p.read_text()) for p in (results / "trials").glob("*.json")]
     broken = [r for r in records if r["variant"] == "broken"]
     good = [r for r in records if r["variant"] == "default"]
@@ -341,7 +351,8 @@ def test_the_same_sweep_runs_on_a_ray_cluster_started_with_ray_start(tmp_path):
                                  f"127.0.0.1:{port}"], cwd=tmp_path, env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                 start_new_session=True)
-        out = _finish(proc, timeout=300)
+        rc, out = _finish(proc, timeout=300)
+        assert rc == 0, out
         assert "joined 127.0.0.1" in out, out
         assert set(_statuses(results).values()) == {"ok"} and len(_statuses(results)) == 4
     finally:

@@ -77,8 +77,9 @@ def group_stats(records: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def write_best(config: SweepConfig, records: dict[str, dict[str, Any]]) -> dict[str, Path]:
-    """For a search: the best trial of each (variant, algo) by the search metric, written as a
-    zoo hyperparameter file ``best/{variant}/{algo}.yml`` (the section the trial trained with).
+    """For a search: the best trial of each (variant, algo) by the search metric among those
+    that ran their whole budget (not stopped early), written as a zoo hyperparameter file
+    ``best/{variant}/{algo}.yml`` (the section the trial trained with).
 
     Returns
     -------
@@ -91,7 +92,7 @@ def write_best(config: SweepConfig, records: dict[str, dict[str, Any]]) -> dict[
     for variant in config.envs:
         for algo in config.algos:
             group = [r for r in records.values() if r["variant"] == variant.name
-                     and r["algo"] == algo and r["params"] and r["status"] in ("ok", "stopped")
+                     and r["algo"] == algo and r["params"] and r["status"] == "ok"
                      and math.isfinite(r.get(config.search.metric, math.nan))]
             if not group:
                 continue

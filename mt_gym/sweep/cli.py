@@ -64,7 +64,8 @@ def parse_args(argv: list[str] | None) -> SweepArgs:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym sweep`` and ``baselines/sweep.py``."""
+    """Entry point of ``mt-gym sweep`` and ``baselines/sweep.py``: 0 when every trial finished
+    (or was stopped early by the scheduler), 1 when a trial failed (the others still ran)."""
     from .config import load_sweep
     from .runner import run_sweep
 
@@ -75,4 +76,4 @@ def main(argv: list[str] | None = None) -> int:
                         resume=args.resume, num_cpus=args.num_cpus, dashboard=args.dashboard,
                         readme=args.update_readme or None,
                         command=" ".join(["mt-gym", "sweep", *argv]))
-    return 0 if summary["n_trials"] else 1
+    return 1 if summary["failed"] or not summary["n_trials"] else 0

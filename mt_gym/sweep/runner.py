@@ -199,6 +199,7 @@ def _init_ray(address: str | None, num_cpus: int, dashboard: bool) -> bool:
     if ray.is_initialized():
         return False
     os.environ.setdefault("RAY_USAGE_STATS_PROMPT_ENABLED", "0")
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # Tune's own tables off: ours are below
     if address:
         context = ray.init(address=address, log_to_driver=False)
     else:
@@ -258,6 +259,7 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
     config.results_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(config.results_dir / "sweep.yml", yaml.safe_dump(config.raw, sort_keys=False))
     t0 = time.perf_counter()
+    load = os.getloadavg()[0]
     started = _init_ray(address, num_cpus, dashboard)
     try:
         cpus = ray.cluster_resources().get("CPU", 0)
@@ -273,7 +275,7 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
             ray.shutdown()
     meta = {"command": command or "mt-gym sweep", "ray": ray.__version__,
             "cpus": f"{cpus:g}", "nodes": nodes, "max_concurrent": max_concurrent or "unlimited",
-            "python": platform.python_version(),
+            "python": platform.python_version(), "load_average_at_start": f"{load:.2f}",
             "wall_time_s": round(time.perf_counter() - t0, 1)}
     summary = aggregate(config, meta, readme)
     status = summary["status"]
