@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml constraints-ci.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -c constraints-ci.txt -e ".[analysis,rl,opt,render,dev]"
+	$(PY) -m pip install --quiet -c constraints-ci.txt -e ".[analysis,rl,opt,render,dev,distributed]"
 	touch $(STAMP)
 
 demo: $(STAMP)
