@@ -343,8 +343,11 @@ def test_the_same_sweep_runs_on_a_ray_cluster_started_with_ray_start(tmp_path):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:
-        time.sleep(15)
-        assert head.poll() is None
+        deadline = time.monotonic() + 90
+        while subprocess.run([str(ray_bin), "status", f"--address=127.0.0.1:{port}"],
+                             env=env, capture_output=True, timeout=60).returncode != 0:
+            assert head.poll() is None and time.monotonic() < deadline, "ray start failed"
+            time.sleep(1)
         results = tmp_path / "sweep"
         proc = subprocess.Popen([sys.executable, "-m", "mt_gym.cli", "sweep", str(TINY),
                                  "--results-dir", str(results), "--address",

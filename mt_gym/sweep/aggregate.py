@@ -281,8 +281,10 @@ def readme_block(config: SweepConfig, summary: dict[str, Any], md: list[str],
         "The terminal shows the trials running, done and failed and the best score so far; a "
         "failed trial is listed with its error and the others go on. `--resume` skips the "
         "trials whose record is `ok` (or stopped early) and continues an interrupted training "
-        "from its last checkpoint. Ray's dashboard is served when Ray's dashboard packages are "
-        "installed (`pip install \"ray[default]\"`); its address is printed.",
+        "from its last checkpoint; `mt-gym benchmark --agents-dir RESULTS/{variant}/agents` "
+        "scores a grid's agents on all cases exactly as the shipped ones. Ray's dashboard is "
+        "served when Ray's dashboard packages are installed (`pip install "
+        "\"ray[default]\"`); its address is printed.",
         "",
         "On a cluster: start Ray on one machine with `ray start --head --port 6379`, join the "
         "others with `ray start --address HEAD:6379`, and run the same command anywhere on the "
@@ -292,11 +294,13 @@ def readme_block(config: SweepConfig, summary: dict[str, Any], md: list[str],
         "each trial writes its run where it runs.",
         "",
         f"Measured here: `{meta.get('command', 'mt-gym sweep')}`, "
-        f"{meta.get('cpus', '?')} CPUs, wall time {meta.get('wall_time_s', '?')} s for "
+        f"{meta.get('cpus', '?')} CPUs (load average {meta.get('load_average_at_start', '?')} "
+        f"at the start), wall time {meta.get('wall_time_s', '?')} s for "
         f"{summary['n_trials']} trials ({summary['status']['ok']} ok, "
         f"{summary['status']['failed']} failed). These are tiny budgets that check the "
         f"machinery, not trained agents. Results in `{rel}/`:",
         "",
     ]
-    body = [ln.replace("](", f"]({rel}/") if "benchmark.md](" in ln else ln for ln in md[2:]]
+    body = md[4:] if meta else md[2:]  # without the title and the line of ``meta``
+    body = [ln.replace("](", f"]({rel}/") if "benchmark.md](" in ln else ln for ln in body]
     return "\n".join(lines + body).rstrip() + "\n"
