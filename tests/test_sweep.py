@@ -360,3 +360,26 @@ def test_the_same_sweep_runs_on_a_ray_cluster_started_with_ray_start(tmp_path):
         assert set(_statuses(results).values()) == {"ok"} and len(_statuses(results)) == 4
     finally:
         _end_session(head)
+
+
+def test_readme_sweep_block_is_the_committed_output_of_the_sweep():
+    """The README's numbers are those ``mt-gym sweep ... --update-readme`` wrote from the
+    trial records in ``results/sweep/tiny/``."""
+    import numpy as np
+
+    results = ROOT / "results" / "sweep" / "tiny"
+    block = (ROOT / "README.md").read_text().split("<!-- sweep:start -->")[1] \
+        .split("<!-- sweep:end -->")[0]
+    summary = json.loads((results / "sweep.json").read_text())
+    assert (f"wall time {summary['meta']['wall_time_s']} s for {summary['n_trials']} trials"
+            in block)
+    assert summary["meta"]["command"] in block
+    rows = [ln for ln in (results / "sweep.md").read_text().splitlines()
+            if ln.startswith("| default |")]
+    assert len(rows) == 2 and all(row in block for row in rows)
+    records = [json.loads(p.read_text()) for p in (results / "trials").glob("*.json")]
+    for algo in ("ppo", "sac"):
+        j = [r["benchmark_J"] for r in records if r["algo"] == algo and r["status"] == "ok"]
+        assert len(j) == 2
+        assert f"| default | {algo} | 2/2 | " in block
+        assert f"{np.mean(j):.4g} ± {np.std(j):.2g}" in block

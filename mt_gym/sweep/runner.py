@@ -203,7 +203,8 @@ def _init_ray(address: str | None, num_cpus: int, dashboard: bool) -> bool:
     if address:
         context = ray.init(address=address, log_to_driver=False)
     else:
-        context = ray.init(num_cpus=num_cpus or None, log_to_driver=False,
+        # "local": a new Ray of our own, even where `ray start` runs one on this machine
+        context = ray.init(address="local", num_cpus=num_cpus or None, log_to_driver=False,
                            include_dashboard=None if dashboard else False)
     url = getattr(context, "dashboard_url", None)
     print(f"Ray {ray.__version__}: {'joined ' + address if address else 'started on this machine'}"
