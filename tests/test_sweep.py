@@ -374,6 +374,11 @@ def test_readme_sweep_block_is_the_committed_output_of_the_sweep():
     assert (f"wall time {summary['meta']['wall_time_s']} s for {summary['n_trials']} trials"
             in block)
     assert summary["meta"]["command"] in block
+    for path in sorted(results.parent.glob("*/sweep.json")):  # one measured row per sweep
+        meta = json.loads(path.read_text())["meta"]
+        row = next(ln for ln in block.splitlines() if ln.startswith(f"| `{path.parent.relative_to(ROOT)}/`"))
+        assert f"| `{meta['command']}` | {meta['address']} |" in row
+        assert f"| {meta['wall_time_s']} |" in row
     rows = [ln for ln in (results / "sweep.md").read_text().splitlines()
             if ln.startswith("| default |")]
     assert len(rows) == 2 and all(row in block for row in rows)

@@ -246,6 +246,23 @@ def _cost() -> Any:
     return BenchmarkCost()
 
 
+def _measurements(folder: Path, base: Path) -> list[str]:
+    """One table row per ``*/sweep.json`` in ``folder``: how each sweep ran."""
+    rows = []
+    for path in sorted(folder.glob("*/sweep.json")):
+        s = json.loads(path.read_text(encoding="utf-8"))
+        m = s.get("meta", {})
+        try:
+            where = path.parent.resolve().relative_to(base.resolve())
+        except ValueError:
+            where = path.parent
+        rows.append(f"| `{where}/` | `{m.get('command', '?')}` | {m.get('address', 'local')} | "
+                    f"{m.get('cpus', '?')} / {m.get('nodes', '?')} | "
+                    f"{m.get('load_average_at_start', '?')} | {m.get('wall_time_s', '?')} | "
+                    f"{s['status']['ok']} / {s['status']['failed']} |")
+    return rows
+
+
 def readme_block(config: SweepConfig, summary: dict[str, Any], md: list[str],
                  readme: Path) -> str:
     """The README's ``sweep`` section: how to run a sweep, and what this sweep measured."""
@@ -293,12 +310,17 @@ def readme_block(config: SweepConfig, summary: dict[str, Any], md: list[str],
         "and the results folder on a file system they all mount (as Ray Tune's storage), since "
         "each trial writes its run where it runs.",
         "",
-        f"Measured here: `{meta.get('command', 'mt-gym sweep')}`, "
-        f"{meta.get('cpus', '?')} CPUs (load average {meta.get('load_average_at_start', '?')} "
-        f"at the start), wall time {meta.get('wall_time_s', '?')} s for "
-        f"{summary['n_trials']} trials ({summary['status']['ok']} ok, "
-        f"{summary['status']['failed']} failed). These are tiny budgets that check the "
-        f"machinery, not trained agents. Results in `{rel}/`:",
+        "Measured here, on this machine (every sweep whose results lie beside this one; "
+        "the budgets are tiny: they time the machinery, the agents are not trained; a Ray "
+        "started by the sweep counts in its wall time, a joined one, started with `ray start "
+        "--head` on this machine, does not):",
+        "",
+        "| results | command | Ray | CPUs / nodes | load average at the start | wall time [s] | "
+        "trials ok / failed |",
+        "|---|---|---|---|---|---|---|",
+        *_measurements(config.results_dir.parent, readme.parent),
+        "",
+        f"`{rel}/` in detail:",
         "",
     ]
     body = md[4:] if meta else md[2:]  # without the title and the line of ``meta``

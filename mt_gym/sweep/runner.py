@@ -275,6 +275,7 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
         if started:
             ray.shutdown()
     meta = {"command": command or "mt-gym sweep", "ray": ray.__version__,
+            "address": f"joined {address}" if address else "started by the sweep",
             "cpus": f"{cpus:g}", "nodes": nodes, "max_concurrent": max_concurrent or "unlimited",
             "python": platform.python_version(), "load_average_at_start": f"{load:.2f}",
             "wall_time_s": round(time.perf_counter() - t0, 1)}
