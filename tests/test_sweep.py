@@ -371,14 +371,12 @@ def test_readme_sweep_block_is_the_committed_output_of_the_sweep():
     block = (ROOT / "README.md").read_text().split("<!-- sweep:start -->")[1] \
         .split("<!-- sweep:end -->")[0]
     summary = json.loads((results / "sweep.json").read_text())
-    assert (f"wall time {summary['meta']['wall_time_s']} s for {summary['n_trials']} trials"
-            in block)
-    assert summary["meta"]["command"] in block
+    assert summary["meta"]["command"] in block and summary["n_trials"] == 4
     for path in sorted(results.parent.glob("*/sweep.json")):  # one measured row per sweep
         meta = json.loads(path.read_text())["meta"]
         row = next(ln for ln in block.splitlines() if ln.startswith(f"| `{path.parent.relative_to(ROOT)}/`"))
         assert f"| `{meta['command']}` | {meta['address']} |" in row
-        assert f"| {meta['wall_time_s']} |" in row
+        assert f"| {meta['wall_time_s']} |" in row and f"| {meta['cpus']} / {meta['nodes']} |" in row
     rows = [ln for ln in (results / "sweep.md").read_text().splitlines()
             if ln.startswith("| default |")]
     assert len(rows) == 2 and all(row in block for row in rows)
