@@ -25,7 +25,6 @@ from .trials import (
     DONE,
     grid_trials,
     load_records,
-    record_path,
     run_trial,
     rungs,
     search_trial,
@@ -61,12 +60,16 @@ def _search_trainable(tune_config: dict[str, Any], config: SweepConfig, variant:
 
 
 def _error_of(config: SweepConfig, trial_id: str) -> str:
-    path = record_path(config.results_dir, trial_id)
-    if path.is_file():
-        import json
-
-        return str(json.loads(path.read_text(encoding="utf-8")).get("error", "error"))
-    return "error (no record: the worker died)"
+    """The error of a failed trial from its record; a trial whose process ended without
+    recording its failure (a worker that died) gets a failed record here."""
+    record = load_records(config.results_dir).get(trial_id)
+    if record is not None and record["status"] == "failed":
+        return str(record.get("error", "error"))
+    record = dict(record or {"trial_id": trial_id, "params": {}})
+    record.update({"status": "failed", "finished": time.time(),
+                   "error": "the trial's process ended without a result (worker died?)"})
+    write_record(config.results_dir, record)
+    return str(record["error"])
 
 
 def _mark_stopped(config: SweepConfig, trial_id: str) -> None:
@@ -75,22 +78,6 @@ def _mark_stopped(config: SweepConfig, trial_id: str) -> None:
     if record is not None and record["status"] == "partial":
         record["status"] = "stopped"
         record["finished"] = time.time()
-        write_record(config.results_dir, record)
-
-
-def _record_crashes(config: SweepConfig, results: Any, id_of: Any) -> None:
-    """A trial that errored without writing a failed record (its worker died): record it."""
-    records = load_records(config.results_dir)
-    for result in results:
-        if result.error is None:
-            continue
-        trial_id = id_of(result)
-        record = records.get(trial_id)
-        if record is not None and record["status"] == "failed":
-            continue
-        record = dict(record or {"trial_id": trial_id, "params": {}})
-        record.update({"status": "failed", "error": f"{type(result.error).__name__}: "
-                       f"{str(result.error).strip().splitlines()[-1] if str(result.error) else ''}"})
         write_record(config.results_dir, record)
 
 
@@ -127,8 +114,7 @@ def _run_grid(config: SweepConfig, max_concurrent: int) -> None:
         tune_config=tune.TuneConfig(max_concurrent_trials=max_concurrent or None,
                                     time_budget_s=config.time_budget_s or None),
         run_config=_run_config(config, "grid", [progress]))
-    results = tuner.fit()
-    _record_crashes(config, results, lambda r: str(r.config["trial_id"]))
+    tuner.fit()
 
 
 def _run_search(config: SweepConfig, variant: str, algo: str, max_concurrent: int) -> None:
@@ -187,9 +173,7 @@ def _run_search(config: SweepConfig, variant: str, algo: str, max_concurrent: in
                                     max_concurrent_trials=max_concurrent or None,
                                     time_budget_s=config.time_budget_s or None),
         run_config=_run_config(config, f"search_{variant}_{algo}", [progress]))
-    results = tuner.fit()
-    _record_crashes(config, results, lambda r: prefix + str(r.metrics.get("trial_id", "")
-                                                            or r.path.rsplit("_", 1)[-1]))
+    tuner.fit()
 
 
 def _init_ray(address: str | None, num_cpus: int, dashboard: bool) -> bool:
@@ -247,7 +231,11 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
         If the results folder holds trials and ``resume`` is false, or ``max_concurrent`` or
         ``num_cpus`` is negative.
     """
-    import ray
+    try:
+        import ray
+    except ImportError as exc:
+        raise ImportError("mt-gym sweep needs the extras rl and distributed: "
+                          "pip install -e \".[rl,distributed]\"") from exc
 
     from .aggregate import aggregate
 

@@ -22,9 +22,11 @@ A trial (:func:`run_trial`) writes the zoo file, runs :func:`mt_gym.rl.training.
 (continuing the newest checkpointed run of its env, algo and seed if there is one), then scores
 the exported agent on the benchmark cases with :func:`mt_gym.rl.benchmark.run_policy`. Its
 record ``trials/{id}.json`` (written atomically) has ``status``: ``running``, ``partial`` (a
-search trial between two reports), ``stopped`` (stopped early by the scheduler), ``ok`` or
-``failed`` (with ``error`` and ``traceback``); ``--resume`` skips the trials whose record is
-``ok`` or ``stopped``.
+search trial between two reports), ``stopped`` (stopped early by the scheduler), ``ok``,
+``failed`` (with ``error`` and ``traceback``) or ``interrupted`` (a search sample of an
+interrupted sweep, abandoned when it resumes). ``--resume`` skips the trials whose record is
+``ok`` or ``stopped``, runs a failed grid trial again, and continues an interrupted grid trial
+from its newest training checkpoint.
 """
 
 from __future__ import annotations
@@ -266,5 +268,6 @@ def _metrics(record: dict[str, Any], done: bool) -> dict[str, Any]:
     keys = ("validation_J", "validation_success", "benchmark_J", "benchmark_success",
             "timesteps")
     out = {k: record[k] for k in keys if k in record}
-    out.update({"trial_id": record["trial_id"], "status": record["status"], "done_trial": done})
+    out.update({"sweep_trial_id": record["trial_id"], "status": record["status"],
+                "done_trial": done})
     return out
