@@ -199,21 +199,31 @@ def _end_session(proc: subprocess.Popen) -> None:
 
 
 def _sweep(args: list[str], cwd: Path) -> subprocess.Popen:
+    """Start ``mt-gym sweep`` in its own session, its output into a file (no pipe to fill)."""
     env = {**os.environ, **RAY_ENV}
-    return subprocess.Popen([sys.executable, "-m", "mt_gym.cli", "sweep", *args,
+    log = open(cwd / f"sweep-{time.monotonic_ns()}.log", "w+")  # noqa: SIM115 - closed in _finish
+    proc = subprocess.Popen([sys.executable, "-m", "mt_gym.cli", "sweep", *args,
                              "--num-cpus", "2", "--no-dashboard"], cwd=cwd, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            stdout=log, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
+    proc.log = log  # type: ignore[attr-defined]
+    return proc
+
+
+def _output(proc: subprocess.Popen) -> str:
+    return Path(proc.log.name).read_text()  # type: ignore[attr-defined]
 
 
 def _finish(proc: subprocess.Popen, timeout: float) -> tuple[int, str]:
+    """Wait for the command (at most ``timeout`` s), end what it left, return status, output."""
     try:
-        out, _ = proc.communicate(timeout=timeout)
+        proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
         _end_session(proc)
-        pytest.fail(f"sweep did not finish in {timeout} s:\n{proc.stdout.read()}")
+        pytest.fail(f"sweep did not finish in {timeout} s:\n{_output(proc)}")
     _end_session(proc)
-    return proc.returncode, out
+    proc.log.close()  # type: ignore[attr-defined]
+    return proc.returncode, _output(proc)
 
 
 def _statuses(results: Path) -> dict[str, str]:
@@ -235,7 +245,7 @@ def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_p
                 break
             time.sleep(0.1)
         assert proc.poll() is None, "the sweep ended before it could be killed:\n" + \
-            proc.stdout.read()
+            _output(proc)
         os.killpg(proc.pid, signal.SIGKILL)  # the command and Ray with it
     finally:
         _end_session(proc)
@@ -349,12 +359,8 @@ def test_the_same_sweep_runs_on_a_ray_cluster_started_with_ray_start(tmp_path):
             assert head.poll() is None and time.monotonic() < deadline, "ray start failed"
             time.sleep(1)
         results = tmp_path / "sweep"
-        proc = subprocess.Popen([sys.executable, "-m", "mt_gym.cli", "sweep", str(TINY),
-                                 "--results-dir", str(results), "--address",
-                                 f"127.0.0.1:{port}"], cwd=tmp_path, env=env,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                start_new_session=True)
-        rc, out = _finish(proc, timeout=300)
+        rc, out = _finish(_sweep([str(TINY), "--results-dir", str(results), "--address",
+                                  f"127.0.0.1:{port}"], tmp_path), timeout=300)
         assert rc == 0, out
         assert "joined 127.0.0.1" in out, out
         assert set(_statuses(results).values()) == {"ok"} and len(_statuses(results)) == 4
