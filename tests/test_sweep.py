@@ -157,6 +157,39 @@ def test_a_failing_trial_is_recorded_with_its_error_and_does_not_raise(tmp_path)
     assert (tmp_path / "default" / "hyperparams" / "ppo.yml").is_file()
 
 
+def test_a_search_trial_reports_each_rung_from_one_uninterrupted_training_run(tmp_path):
+    import numpy as np
+
+    from mt_gym.sweep.config import parse_sweep
+    from mt_gym.sweep.trials import run_trial, rungs, search_trial
+
+    config = parse_sweep(tiny_data(
+        algos=["ppo"], seeds=[1], n_timesteps=384,
+        search={"num_samples": 1, "report_every": 128,
+                "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]}}}}),
+        results_dir=tmp_path)
+    spec = search_trial(config, "default", "ppo", "t0", {"learning_rate": 5e-4})
+    assert spec.section["learning_rate"] == 5e-4 and spec.seed == 1
+    reports: list[dict] = []
+    record = run_trial(spec, config, report=reports.append)
+    assert record["status"] == "ok", record.get("traceback")
+    assert [r["done_trial"] for r in reports] == [False, False, True]
+    boundaries = rungs(384, 128)[:-1]
+    assert all(r["timesteps"] >= b for r, b in zip(reports, boundaries, strict=False))
+    (run,) = (tmp_path / "search" / "default__ppo" / "t0" / "runs").iterdir()
+    train_cfg = yaml.safe_load((run / "config.yml").read_text())
+    assert train_cfg["resumed_from_timesteps"] is None  # one run: the lr schedule is intact
+    assert train_cfg["hyperparams"]["learning_rate"] == 5e-4
+    with np.load(run / "evaluations.npz") as d:  # best so far, by the training's rule
+        for rep in reports[:-1]:
+            upto = d["timesteps"] <= rep["timesteps"]
+            scores = [(s.mean(), -c.mean()) for s, c in zip(d["successes"][upto],
+                                                              d["costs"][upto], strict=True)]
+            assert rep["validation_J"] == pytest.approx(-max(scores)[1], rel=1e-12)
+    assert reports[-1]["validation_J"] == record["validation_J"]
+    assert "benchmark_J" in reports[-1]
+
+
 def test_a_sweep_folder_with_trials_needs_resume(tmp_path):
     pytest.importorskip("ray")
     from mt_gym.sweep.config import parse_sweep
@@ -330,12 +363,13 @@ def test_search_with_a_failing_variant_reports_it_and_writes_the_best_zoo_file(t
         assert hp.algo_kwargs["learning_rate"] == pytest.approx(r["params"]["learning_rate"])
         assert 1e-4 <= r["params"]["learning_rate"] <= 1e-3
         assert hp.policy_kwargs["net_arch"] == r["params"]["policy_kwargs.net_arch"]
-    best = min((r for r in good if r["status"] == "ok"), key=lambda r: r["validation_J"],
-               default=None)
-    assert best is not None, out
+    full = [r for r in good if r["status"] == "ok"]
+    assert full, out
+    lowest = min(r["validation_J"] for r in full)
     best_file = results / "best" / "default" / "ppo.yml"
     hp = load_hyperparams(best_file, ENV, "ppo")  # a zoo file the training reads as is
-    assert hp.algo_kwargs["learning_rate"] == pytest.approx(best["params"]["learning_rate"])
+    assert any(hp.algo_kwargs["learning_rate"] == pytest.approx(r["params"]["learning_rate"])
+               for r in full if r["validation_J"] == lowest)
     assert "Failed trials" in (results / "sweep.md").read_text()
     assert "best validation_J" in out
 

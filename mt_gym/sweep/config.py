@@ -33,7 +33,9 @@ optional (defaults in brackets)::
       metric: validation_J             # [validation_J] or validation_success
       searcher: optuna                 # [optuna] or random
       scheduler: asha                  # [asha] or none (asha: early stopping)
-      report_every: 20000              # [n_timesteps] env steps between reports (rungs)
+      report_every: 20000              # [n_timesteps] env steps between reports (rungs):
+                                       #   validation at least this often, and the best
+                                       #   validation score so far reported at each rung
       grace_period: 1                  # [1] rungs before asha may stop a trial
       reduction_factor: 2              # [2]
       seed: 0                          # [0] seed of the searcher

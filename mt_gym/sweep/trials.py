@@ -188,6 +188,66 @@ def evaluate(spec: TrialSpec, config: SweepConfig) -> list[dict[str, Any]]:
     return run.rows
 
 
+def _validation_curve(runs_dir: Path) -> tuple[list[int], list[tuple[float, float]]]:
+    """Timesteps of the validations so far and, at each, the best (success rate, mean J) up to
+    it by the training's rule (highest success rate, then lowest mean J)."""
+    files = sorted(runs_dir.glob("*/evaluations.npz"))
+    if not files:
+        return [], []
+    import numpy as np
+
+    with np.load(files[-1]) as d:
+        steps, costs, successes = d["timesteps"].tolist(), d["costs"], d["successes"]
+    best: list[tuple[float, float]] = []
+    score = (-math.inf, -math.inf)
+    for c, s in zip(costs, successes, strict=True):
+        score = max(score, (float(np.mean(s)), -float(np.mean(c))))
+        best.append((score[0], -score[1]))
+    return steps, best
+
+
+def _train_reporting(args: Any, command: str, spec: TrialSpec, boundaries: list[int],
+                     record: dict[str, Any], config: SweepConfig,
+                     report: Callable[[dict[str, Any]], None]) -> Path:
+    """One ordinary training run (in a thread) while this thread reports, at each of the
+    ``boundaries`` [env steps], the best validation score so far to the scheduler, which may
+    stop the trial there. Training in one piece keeps the learning-rate schedule as in a
+    single run."""
+    import threading
+
+    from ..rl.training import train
+
+    box: dict[str, Any] = {}
+
+    def work() -> None:
+        try:
+            box["run_dir"] = train(args, command=command)
+        except BaseException as exc:  # noqa: BLE001 - re-raised below, in the trial's thread
+            box["error"] = exc
+
+    thread = threading.Thread(target=work, name=f"train {spec.trial_id}", daemon=True)
+    thread.start()
+    runs_dir = Path(args.runs_dir)
+    k = 0
+    while True:
+        alive = thread.is_alive()
+        steps, best = _validation_curve(runs_dir)
+        for step, (rate, mean_j) in zip(steps, best, strict=True):
+            if k < len(boundaries) and step >= boundaries[k] and ("error" not in box):
+                k += 1
+                record.update({"status": "partial", "timesteps": step, "rung": k,
+                               "validation_J": mean_j, "validation_success": rate})
+                write_record(config.results_dir, record)
+                report(_metrics(record, done=False))
+        if not alive:
+            break
+        time.sleep(0.25)
+    thread.join()
+    if "error" in box:
+        raise box["error"]
+    return Path(box["run_dir"])
+
+
 def _mean(values: list[float]) -> float:
     return float(sum(values) / len(values)) if values else math.nan
 
@@ -227,24 +287,24 @@ def run_trial(spec: TrialSpec, config: SweepConfig,
         runs_dir = trial_dir / "runs"
         total = int(spec.section["n_timesteps"])
         every = config.search.report_every if config.search is not None and spec.params else 0
-        steps = rungs(total, every)
+        boundaries = rungs(total, every)[:-1] if report is not None else []
+        t = config.train
+        eval_freq = min(t.eval_freq, every) if every and t.eval_freq else (every or t.eval_freq)
         run_dir = _latest_checkpointed(runs_dir, spec.env_id, spec.algo, spec.seed)
         record["resumed_from"] = None if run_dir is None else str(run_dir)
-        t = config.train
-        for i, target in enumerate(steps):
-            args = TrainArgs(algo=spec.algo, seed=spec.seed, n_timesteps=target,
-                             env_id=spec.env_id, hyperparams=str(hp_file), runs_dir=str(runs_dir),
-                             save_dir=str(trial_dir / "agents"), eval_freq=t.eval_freq,
-                             n_validation=t.n_validation, checkpoint_freq=t.checkpoint_freq,
-                             resume=str(run_dir) if run_dir is not None else "", progress=False,
-                             tensorboard=t.tensorboard, threads=t.threads)
-            run_dir = train(args, command=f"mt-gym sweep {config.name}: trial {spec.trial_id}")
-            record.update({"run_dir": str(run_dir), "rung": i + 1, **_validation(run_dir)})
-            if i < len(steps) - 1:
-                record.update({"status": "partial", "timesteps": target})
-                write_record(config.results_dir, record)
-                if report is not None:
-                    report(_metrics(record, done=False))
+        args = TrainArgs(algo=spec.algo, seed=spec.seed, n_timesteps=total, env_id=spec.env_id,
+                         hyperparams=str(hp_file), runs_dir=str(runs_dir),
+                         save_dir=str(trial_dir / "agents"), eval_freq=eval_freq,
+                         n_validation=t.n_validation, checkpoint_freq=t.checkpoint_freq,
+                         resume=str(run_dir) if run_dir is not None else "", progress=False,
+                         tensorboard=t.tensorboard, threads=t.threads)
+        command = f"mt-gym sweep {config.name}: trial {spec.trial_id}"
+        if boundaries:
+            assert report is not None
+            run_dir = _train_reporting(args, command, spec, boundaries, record, config, report)
+        else:
+            run_dir = train(args, command=command)
+        record.update({"run_dir": str(run_dir), **_validation(run_dir)})
         train_cfg = yaml.safe_load((Path(run_dir) / "config.yml").read_text(encoding="utf-8"))
         rows = evaluate(spec, config)
         ok = [r for r in rows if r["status"] == "ok"]
