@@ -63,6 +63,14 @@ def test_shipped_sweep_files_load_into_their_trials():
     assert ppo.section["policy_kwargs"]["net_arch"] == [16]  # dotted override
     assert ppo.section["policy_kwargs"]["activation_fn"] == "tanh"  # the rest kept
     assert ppo.section["n_timesteps"] == 256
+    from mt_gym.sweep.config import parse_sweep
+
+    two = parse_sweep(tiny_data(n_timesteps={"ppo": 0, "sac": 200}, envs=[
+        {"name": "a"}, {"name": "b", "overrides": {"ppo": {"n_timesteps": 512}}}]))
+    budgets = {(t.variant, t.algo): t.section["n_timesteps"] for t in grid_trials(two)}
+    assert budgets == {("a", "ppo"): 1_200_000, ("b", "ppo"): 512, ("a", "sac"): 200,
+                       ("b", "sac"): 200}  # the zoo file's, a variant's override, the sweep's
+    assert two.n_timesteps == {"ppo": 1_200_000, "sac": 200}
     search = load_sweep(ROOT / "agents" / "sweeps" / "search.yaml")
     assert search.search is not None and search.search.mode == "min"
     assert set(search.search.space["ppo"]) >= {"learning_rate", "policy_kwargs.net_arch"}

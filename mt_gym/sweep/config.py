@@ -159,7 +159,10 @@ class SweepConfig:
     overrides : dict
         algo -> zoo key -> value (every variant).
     n_timesteps : dict
-        algo -> training budget [env steps] (resolved from the zoo file when 0).
+        algo -> the largest training budget of its trials [env steps] (from the zoo file
+        and the overrides where the sweep file gives none).
+    budgets : dict
+        algo -> the sweep file's ``n_timesteps`` (0: the zoo section's, after overrides).
     train, evaluation : TrainSettings, EvaluationSettings
     time_budget_s : float
         0 for none.
@@ -177,6 +180,7 @@ class SweepConfig:
     hyperparams: dict[str, Path]
     overrides: dict[str, dict[str, Any]]
     n_timesteps: dict[str, int]
+    budgets: dict[str, int]
     train: TrainSettings
     evaluation: EvaluationSettings
     time_budget_s: float = 0.0
@@ -186,7 +190,7 @@ class SweepConfig:
     def section(self, variant: EnvVariant, algo: str) -> dict[str, Any]:
         """The zoo section of ``algo`` on ``variant`` (file, overrides, env kwargs, budget)."""
         return zoo_section(self.hyperparams[algo], variant, algo,
-                           self.overrides.get(algo, {}), self.n_timesteps[algo])
+                           self.overrides.get(algo, {}), self.budgets[algo])
 
 
 # -- validation helpers --------------------------------------------------------------------------
@@ -468,6 +472,7 @@ def parse_sweep(data: Any, name: str = "sweep", results_dir: str | Path | None =
     return SweepConfig(
         name=name, results_dir=_path(str(results), "results_dir"), algos=algos, seeds=seeds,
         envs=envs, hyperparams=hyperparams, overrides=overrides, n_timesteps=resolved,
+        budgets=budgets,
         train=train, evaluation=evaluation, time_budget_s=float(time_budget), search=search,
         raw=copy.deepcopy(data))
 

@@ -150,7 +150,8 @@ def _run_search(config: SweepConfig, variant: str, algo: str, max_concurrent: in
         from ray.tune.search import BasicVariantGenerator
 
         searcher = BasicVariantGenerator(random_state=search.seed + len(done))
-    n_rungs = len(rungs(config.n_timesteps[algo], search.report_every))
+    env = next(v for v in config.envs if v.name == variant)
+    n_rungs = len(rungs(int(config.section(env, algo)["n_timesteps"]), search.report_every))
     scheduler = (ASHAScheduler(time_attr="training_iteration", max_t=n_rungs,
                                grace_period=min(search.grace_period, n_rungs),
                                reduction_factor=search.reduction_factor)
