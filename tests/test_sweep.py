@@ -434,3 +434,32 @@ def test_readme_sweep_block_is_the_committed_output_of_the_sweep():
         assert len(j) == 2
         assert f"| default | {algo} | 2/2 | " in block
         assert f"{np.mean(j):.4g} ± {np.std(j):.2g}" in block
+
+
+@pytest.mark.slow
+def test_a_resumed_search_keeps_its_finished_samples_and_runs_only_the_rest(tmp_path):
+    pytest.importorskip("ray")
+    pytest.importorskip("optuna")
+    data = tiny_data(
+        name="search", algos=["ppo"], seeds=[1], n_timesteps=256,
+        overrides={"ppo": tiny_data()["overrides"]["ppo"]},
+        evaluation={"max_cases": 1, "references": False},
+        search={"num_samples": 2, "report_every": 128, "seed": 1,
+                "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]}}}})
+    config = tmp_path / "search.yaml"
+    config.write_text(yaml.safe_dump(data))
+    results = tmp_path / "out"
+    rc, out = _finish(_sweep([str(config), "--results-dir", str(results)], tmp_path), 240)
+    assert rc == 0, out
+    first = {k: json.loads((results / "trials" / f"{k}.json").read_text())
+             for k in _statuses(results)}
+    assert len(first) == 2
+    data["search"]["num_samples"] = 3
+    config.write_text(yaml.safe_dump(data))
+    rc, out = _finish(_sweep([str(config), "--results-dir", str(results), "--resume"],
+                             tmp_path), 240)
+    assert rc == 0 and "3 samples, 2 already finished, 1 to run" in out, out
+    after = _statuses(results)
+    assert len(after) == 3 and set(first) < set(after)
+    for k, record in first.items():
+        assert json.loads((results / "trials" / f"{k}.json").read_text()) == record
