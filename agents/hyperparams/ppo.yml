@@ -8,6 +8,8 @@ AgonistAntagonist-v0:
   env_kwargs:
     # error and effort as in the benchmark cost J (rho = 0.01); no velocity penalty
     reward_weights: {error: 1.0, velocity: 0.0, effort: 0.01}
+    # rest starts up to 130 mm (the env's default 100 mm left PPO failing beyond it)
+    reset_error: 0.13
   env_wrapper:
     - mt_gym.rl.wrappers.PrecisionReward: {band: 0.001, band_bonus: 0.05, abs_weight: 0.1}
     - mt_gym.rl.wrappers.SignedExcitation
