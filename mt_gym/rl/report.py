@@ -384,6 +384,8 @@ def _plots(out: Path, runs: list[ControllerRun], agent_dirs: list[Path]) -> dict
             axes[0].plot(t, j, label=f"{algo} {folder.name.rsplit('_', 1)[1]}", **kw)
             axes[1].plot(t, s, **kw)
         axes[0].set_yscale("log")
+        for ax in axes:  # SAC's budget is a tenth of PPO's: a log axis shows both
+            ax.set_xscale("log")
         axes[0].set_xlabel("env steps")
         axes[0].set_ylabel("mean J on the validation set [s]")
         axes[1].set_xlabel("env steps")

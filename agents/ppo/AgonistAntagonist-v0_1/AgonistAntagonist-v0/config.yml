@@ -15,6 +15,7 @@ hyperparams:
       error: 1.0
       velocity: 0.0
       effort: 0.01
+    reset_error: 0.13
   env_wrapper:
   - mt_gym.rl.wrappers.PrecisionReward:
       band: 0.001
@@ -55,7 +56,7 @@ args:
   verbose: 0
 command: mt-gym train --algo ppo --seed 1 --hyperparams agents/hyperparams/ppo.yml
   --runs-dir /work/main/runs --save-dir /work/main/agents --no-progress
-run_dir: /work/main/runs/AgonistAntagonist-v0__ppo__1__1797211126
+run_dir: /work/main/runs/AgonistAntagonist-v0__ppo__1__1797214773
 versions:
   python: 3.11.7
   mt_gym: 0.1.0
@@ -140,10 +141,10 @@ validation_states:
   - 0.09254750675406709
 resumed_from_timesteps: null
 trained_timesteps: 1200128
-wall_time_s: 812.2
+wall_time_s: 370.8
 exported: best on validation
 best:
-  timesteps: 1200128
+  timesteps: 1200000
   success_rate: 1.0
-  mean_J: 0.010982971088554713
-steps_per_s: 1477.7
+  mean_J: 0.010529310044566155
+steps_per_s: 3236.2
