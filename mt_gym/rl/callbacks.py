@@ -15,9 +15,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from ..cost import BenchmarkCost
 from ..evaluation import rollout
+from ..io import atomic_path, write_text_atomic
 from .agent import TrainedAgent
 from .envs import make_eval_env
-from .io import atomic_path, write_text_atomic
 from .metrics import episode_metrics
 
 __all__ = ["ValidationCallback", "CheckpointCallback", "save_model_atomic",

@@ -23,8 +23,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..cost import BenchmarkCost
+from ..io import atomic_path, write_text_atomic
 from .cases import BenchmarkCase
-from .io import atomic_path, write_text_atomic
 from .metrics import METRICS
 
 if TYPE_CHECKING:
