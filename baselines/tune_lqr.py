@@ -24,8 +24,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +36,7 @@ import mt_gym
 from mt_gym.controllers import LQRWeights, SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
+from mt_gym.io import replace_marked_block, write_text_atomic
 from mt_gym.plant import PlantParams, exact_step
 from mt_gym.task import TerminationLimits, is_terminated
 
@@ -85,28 +84,6 @@ def parse_args(argv: list[str] | None = None) -> Args:
         else:
             parser.add_argument(f"--{f.name}", type=type(default), default=default)
     return Args(**vars(parser.parse_args(argv)))
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
-def replace_docs_section(path: Path, name: str, body: str) -> None:
-    """Replace the text between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` (appended if
-    absent)."""
-    begin, end = f"<!-- BEGIN {name} -->", f"<!-- END {name} -->"
-    text = path.read_text() if path.exists() else ""
-    block = f"{begin}\n{body.strip()}\n{end}"
-    if begin in text and end in text:
-        text = text[: text.index(begin)] + block + text[text.index(end) + len(end) :]
-    else:
-        text = text.rstrip() + "\n\n" + block + "\n"
-    write_atomic(path, text)
 
 
 def simulate(
@@ -233,11 +210,11 @@ def main(args: Args) -> dict:
         "wall_time_s": time.perf_counter() - t0,
     }
     out = Path(args.out_dir)
-    write_atomic(out / "tune_lqr.json", json.dumps(result, indent=1) + "\n")
+    write_text_atomic(out / "tune_lqr.json", json.dumps(result, indent=1) + "\n")
     summary = markdown(result)
-    write_atomic(out / "tune_lqr.md", summary)
+    write_text_atomic(out / "tune_lqr.md", summary)
     if args.docs:
-        replace_docs_section(Path(args.docs), DOCS_SECTION, summary)
+        replace_marked_block(Path(args.docs), DOCS_SECTION, summary)
     return result
 
 

@@ -183,7 +183,7 @@ def test_weight_search_around_the_defaults_picks_the_defaults(tmp_path):
     qv = [w.velocity / 10**0.25, w.velocity, w.velocity * 10**0.25]
     r = [w.effort / 10 ** (1 / 3), w.effort, w.effort * 10 ** (1 / 3)]
     docs = tmp_path / "controllers.md"
-    docs.write_text("# Controllers\n\n<!-- BEGIN tune_lqr -->\nold\n<!-- END tune_lqr -->\ntail\n")
+    docs.write_text("# Controllers\n\n<!-- tune_lqr:start -->\nold\n<!-- tune_lqr:end -->\ntail\n")
     args = tune.Args(velocity_weights=qv, effort_weights=r, out_dir=str(tmp_path / "lqr"),
                      docs=str(docs))
     result = tune.main(args)
