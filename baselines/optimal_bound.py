@@ -13,7 +13,6 @@ Run: ``python baselines/optimal_bound.py`` (about a minute); ``--help`` lists th
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import time
@@ -24,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 
 import mt_gym
+from mt_gym.cli_args import parse_dataclass
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
@@ -61,13 +61,7 @@ class Args:
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in dataclasses.fields(Args):
-        default = getattr(Args(), f.name)
-        kind = (lambda s: s.lower() in ("1", "true", "yes")) if isinstance(default, bool) \
-            else type(default)
-        parser.add_argument(f"--{f.name}", type=kind, default=default)
-    return Args(**vars(parser.parse_args(argv)))
+    return parse_dataclass(Args, argv, description=__doc__.splitlines()[0])
 
 
 def main(args: Args) -> dict:
@@ -135,7 +129,7 @@ def main(args: Args) -> dict:
     summary = markdown(result)
     write_text_atomic(out / "optimal_bound.md", summary)
     if args.docs:
-        replace_marked_block(Path(args.docs), DOCS_SECTION, summary)
+        replace_marked_block(Path(args.docs), DOCS_SECTION, summary, append=True)
     return result
 
 

@@ -21,7 +21,6 @@ Run: ``python baselines/tune_lqr.py`` (a few seconds); ``--help`` lists the argu
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import time
@@ -33,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import mt_gym
+from mt_gym.cli_args import parse_dataclass
 from mt_gym.controllers import LQRWeights, SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
@@ -76,14 +76,7 @@ class Args:
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in dataclasses.fields(Args):
-        default = getattr(Args(), f.name)
-        if isinstance(default, list):
-            parser.add_argument(f"--{f.name}", type=float, nargs="+", default=default)
-        else:
-            parser.add_argument(f"--{f.name}", type=type(default), default=default)
-    return Args(**vars(parser.parse_args(argv)))
+    return parse_dataclass(Args, argv, description=__doc__.splitlines()[0])
 
 
 def simulate(
@@ -214,7 +207,7 @@ def main(args: Args) -> dict:
     summary = markdown(result)
     write_text_atomic(out / "tune_lqr.md", summary)
     if args.docs:
-        replace_marked_block(Path(args.docs), DOCS_SECTION, summary)
+        replace_marked_block(Path(args.docs), DOCS_SECTION, summary, append=True)
     return result
 
 

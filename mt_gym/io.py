@@ -46,18 +46,31 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     atomic_path(path, write)
 
 
-def replace_marked_block(path: str | Path, name: str, block: str) -> None:
+def replace_marked_block(path: str | Path, name: str, block: str, append: bool = False) -> None:
     """Replace the text between ``<!-- name:start -->`` and ``<!-- name:end -->`` in ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+    name : str
+        Name in the markers.
+    block : str
+        New text between them.
+    append : bool
+        If the markers (or the file) are missing, append the marked block instead of failing.
 
     Raises
     ------
     ValueError
-        If the file lacks the markers.
+        If the file lacks the markers and ``append`` is False.
     """
     path = Path(path)
     start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
-    text = path.read_text(encoding="utf-8")
+    text = "" if append and not path.exists() else path.read_text(encoding="utf-8")
     i, j = text.find(start), text.find(end)
     if i < 0 or j < i:
-        raise ValueError(f"{path} lacks the markers {start} ... {end}")
+        if not append:
+            raise ValueError(f"{path} lacks the markers {start} ... {end}")
+        text = (text.rstrip() + "\n\n" if text.strip() else "") + f"{start}\n{end}\n"
+        i, j = text.find(start), text.find(end)
     write_text_atomic(path, text[: i + len(start)] + "\n" + block.strip() + "\n" + text[j:])

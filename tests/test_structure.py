@@ -35,3 +35,19 @@ def test_core_import_needs_only_numpy_scipy_gymnasium():
             "'pygame'} & set(m.split('.')[0] for m in sys.modules); print(sorted(heavy))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_replace_marked_block_replaces_or_appends(tmp_path):
+    from mt_gym.io import replace_marked_block
+
+    doc = tmp_path / "doc.md"
+    doc.write_text("head\n<!-- x:start -->\nold\n<!-- x:end -->\ntail\n")
+    replace_marked_block(doc, "x", "new")
+    assert doc.read_text() == "head\n<!-- x:start -->\nnew\n<!-- x:end -->\ntail\n"
+    with pytest.raises(ValueError, match="y:start"):
+        replace_marked_block(doc, "y", "other")
+    replace_marked_block(doc, "y", "other", append=True)
+    assert doc.read_text().endswith("tail\n\n<!-- y:start -->\nother\n<!-- y:end -->\n")
+    fresh = tmp_path / "new.md"
+    replace_marked_block(fresh, "z", "only", append=True)
+    assert fresh.read_text() == "<!-- z:start -->\nonly\n<!-- z:end -->\n"

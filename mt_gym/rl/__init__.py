@@ -16,7 +16,6 @@ callbacks    validation on the fixed validation set, checkpoints for ``--resume`
 training     ``mt-gym train`` (``baselines/train.py``)
 benchmark    ``mt-gym benchmark`` (``baselines/benchmark.py``)
 report       the benchmark's csv, markdown, plots and README block
-cli_args     command-line flags from a typed ``Args`` dataclass
 io           atomic writes
 """
 

@@ -32,13 +32,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from ..cli_args import parse_dataclass
 from ..controllers import SwitchedLQR, SwitchedTanhPD
 from ..controllers.pd import CoarseControlPeriodWarning
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory, rollout
 from . import ENV_ID
 from .cases import BENCHMARK_SEED, BenchmarkCase, benchmark_cases
-from .cli_args import parse_dataclass
 from .metrics import METRICS, episode_metrics
 
 __all__ = ["BenchmarkArgs", "ControllerRun", "run_benchmark", "main", "find_agents"]

@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ..cli_args import parse_dataclass
 from ..cost import BenchmarkCost
 from ..io import write_text_atomic
 from . import ENV_ID
 from .agent import ALGOS, agent_files
 from .cases import validation_states
-from .cli_args import parse_dataclass
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
 
 __all__ = ["TrainArgs", "train", "main", "versions"]

@@ -26,7 +26,8 @@ def parse_dataclass(cls: type[T], argv: list[str] | None, description: str = "",
     """Parse ``argv`` into an instance of the dataclass ``cls``.
 
     Booleans take ``--flag`` / ``--no-flag`` or ``--flag true|false``; the field types must be
-    ``bool``, ``int``, ``float`` or ``str`` (tuples of str take several values).
+    ``bool``, ``int``, ``float`` or ``str``, or tuples or lists of one of them (several values,
+    typed like the default's first element).
     """
     parser = argparse.ArgumentParser(prog=prog, description=description)
     defaults = cls()
@@ -39,10 +40,12 @@ def parse_dataclass(cls: type[T], argv: list[str] | None, description: str = "",
             parser.add_argument(flag, nargs="?", const=True, type=_bool, **kwargs)
             parser.add_argument("--no-" + f.name.replace("_", "-"), dest=f.name,
                                 action="store_false", help=argparse.SUPPRESS)
-        elif isinstance(default, tuple):
-            parser.add_argument(flag, nargs="*", type=str, **kwargs)
+        elif isinstance(default, (tuple, list)):
+            item = type(default[0]) if default else str
+            parser.add_argument(flag, nargs="*", type=item, **kwargs)
         else:
             parser.add_argument(flag, type=type(default), **kwargs)
     ns = vars(parser.parse_args(argv))
-    ns = {k: tuple(v) if isinstance(getattr(defaults, k), tuple) else v for k, v in ns.items()}
+    ns = {k: type(getattr(defaults, k))(v) if isinstance(getattr(defaults, k), (tuple, list))
+          else v for k, v in ns.items()}
     return cls(**ns)
