@@ -65,6 +65,8 @@ class SB3VecEnv(VecEnv):
         )
         super().__init__(venv.num_envs, venv.single_observation_space, action_space)
         self._actions: np.ndarray | None = None
+        self.step_info: dict[str, Any] = {}
+        self.step_terminated = np.zeros(self.num_envs, dtype=bool)
 
     def reset(self) -> np.ndarray:
         seeds = self._seeds
@@ -87,6 +89,9 @@ class SB3VecEnv(VecEnv):
             raise RuntimeError("step_async must be called before step_wait")
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         self._actions = None
+        # The native step's arrays before the same-step reset, for VecEnv wrappers that need the
+        # final state of an episode (mt_gym.rl.vec_wrappers).
+        self.step_info, self.step_terminated = info, terminated
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [
             {"TimeLimit.truncated": t} for t in (truncated & ~terminated).tolist()

@@ -9,6 +9,16 @@ The wrapper stack of one training env, spelled out (CleanRL's ``make_env``)::
 
 and, over the ``n_envs`` copies, SB3's ``DummyVecEnv`` and, if the file asks for it,
 ``VecNormalize`` (its statistics are saved with the agent as ``vecnormalize.pkl``).
+
+With ``n_envs >= NATIVE_MIN_ENVS`` the same stack is built on the native vector env instead,
+where it is faster (``mt-gym bench-env``: PPO through the adapter ran 1.1-1.3x DummyVecEnv's
+steps/s at 8 envs and 1.4-1.6x at 64, and slower at 1)::
+
+    SB3VecEnv(n_envs, rescale_actions=True, **env_kwargs)   # one batched exact step
+    -> vector versions of the env_wrapper entries          # mt_gym.rl.vec_wrappers
+    -> VecMonitor, VecNormalize
+
+Sub-env ``i`` is seeded ``seed + i`` either way, so both stacks see the same episodes.
 """
 
 from __future__ import annotations
@@ -23,7 +33,11 @@ from . import ENV_ID
 from .hyperparams import ZooHyperparams, make_env_kwargs
 from .wrappers import WRAPPERS, rescale_action
 
-__all__ = ["make_env", "make_training_vec_env", "make_eval_env"]
+__all__ = ["NATIVE_MIN_ENVS", "make_env", "make_training_vec_env", "make_eval_env",
+           "native_supported"]
+
+#: Fewest training envs for which the native vector env is the faster stack.
+NATIVE_MIN_ENVS = 8
 
 
 def make_env(
@@ -52,17 +66,48 @@ def make_env(
     return thunk
 
 
+def native_supported(hyperparams: ZooHyperparams) -> bool:
+    """Whether the training stack can be built on the native vector env."""
+    from .vec_wrappers import VEC_WRAPPERS
+
+    return hyperparams.env_id == ENV_ID and all(name in VEC_WRAPPERS
+                                                 for name, _ in hyperparams.env_wrapper)
+
+
+def _native_vec_env(hyperparams: ZooHyperparams, monitor_dir: str | Path | None) -> Any:
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from ..envs.sb3_vec_env import SB3VecEnv
+    from .vec_wrappers import VEC_WRAPPERS
+
+    venv = SB3VecEnv(hyperparams.n_envs, rescale_actions=True,
+                     **make_env_kwargs(hyperparams.env_kwargs))
+    for name, kwargs in hyperparams.env_wrapper:
+        venv = VEC_WRAPPERS[name](venv, **kwargs)
+    filename = None if monitor_dir is None else str(Path(monitor_dir) / "vec")
+    return VecMonitor(venv, filename)
+
+
 def make_training_vec_env(
     hyperparams: ZooHyperparams,
     seed: int,
     monitor_dir: str | Path | None = None,
+    native: bool | None = None,
 ) -> Any:
-    """``DummyVecEnv`` of ``n_envs`` training envs, seeded ``seed, seed + 1, …``, wrapped in
-    ``VecNormalize`` when the hyperparameters ask for it (not yet loaded from a run)."""
+    """The ``n_envs`` training envs, seeded ``seed, seed + 1, …``, wrapped in ``VecNormalize``
+    when the hyperparameters ask for it (not yet loaded from a run).
+
+    ``native=None`` picks the native vector env when it is supported and faster (module
+    docstring); True or False forces one stack."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    venv = DummyVecEnv([make_env(hyperparams, seed, i, monitor_dir)
-                        for i in range(hyperparams.n_envs)])
+    if native is None:
+        native = hyperparams.n_envs >= NATIVE_MIN_ENVS and native_supported(hyperparams)
+    if native:
+        venv = _native_vec_env(hyperparams, monitor_dir)
+    else:
+        venv = DummyVecEnv([make_env(hyperparams, seed, i, monitor_dir)
+                            for i in range(hyperparams.n_envs)])
     venv.seed(seed)
     if hyperparams.normalize is not None:
         kwargs = dict(hyperparams.normalize)

@@ -23,13 +23,14 @@ the band ``δ``. The benchmark scores with :class:`mt_gym.cost.BenchmarkCost`, n
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
-__all__ = ["PrecisionReward", "SignedExcitation", "WRAPPERS", "rescale_action"]
+__all__ = ["PrecisionReward", "PrecisionShaping", "SignedExcitation", "WRAPPERS", "rescale_action"]
 
 
 def rescale_action(env: gym.Env) -> RescaleAction:
@@ -60,13 +61,12 @@ class SignedExcitation(gym.ActionWrapper):
         return (2.0 * self.excitations(action) - 1.0).astype(np.float32)
 
 
-class PrecisionReward(gym.Wrapper):
-    r"""Adds ``-w_abs |x̃1|/e_s + b 1[|x̃1| < δ]`` to the reward (module docstring).
+@dataclass(frozen=True)
+class PrecisionShaping:
+    r"""``-w_abs |x̃1|/e_s + b 1[|x̃1| < δ]`` (module docstring), validated once.
 
     Parameters
     ----------
-    env : gym.Env
-        An ``AgonistAntagonist-v0`` env (or a wrapper of one): ``info["state"]`` is read.
     band : float
         ``δ`` [m], positive.
     band_bonus : float
@@ -80,26 +80,40 @@ class PrecisionReward(gym.Wrapper):
         For a negative or non-finite value, naming the argument.
     """
 
-    def __init__(self, env: gym.Env, band: float = 1e-3, band_bonus: float = 0.0,
-                 abs_weight: float = 0.0) -> None:
-        super().__init__(env)
-        for name, value, positive in (("band", band, True), ("band_bonus", band_bonus, False),
-                                      ("abs_weight", abs_weight, False)):
+    band: float = 1e-3
+    band_bonus: float = 0.0
+    abs_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name, positive in (("band", True), ("band_bonus", False), ("abs_weight", False)):
+            value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not math.isfinite(value) or value < 0 or (positive and value == 0):
                 kind = "positive" if positive else "non-negative"
                 raise ValueError(f"PrecisionReward.{name} must be {kind} and finite, got {value!r}")
-        self.band = float(band)
-        self.band_bonus = float(band_bonus)
-        self.abs_weight = float(abs_weight)
+
+    def __call__(self, error: Any, terminated: Any, error_scale: float) -> Any:
+        """The added reward for errors ``x̃1`` [m] after a step; floats or arrays, so that the
+        single-env wrapper and the native-vector-env path (:mod:`mt_gym.rl.vec_wrappers`)
+        share it."""
+        error = abs(error)
+        inside = (error < self.band) & ~np.asarray(terminated, dtype=bool)
+        return -self.abs_weight * error / error_scale + self.band_bonus * inside
+
+
+class PrecisionReward(gym.Wrapper):
+    """Adds :class:`PrecisionShaping` to the reward of an ``AgonistAntagonist-v0`` env (or a
+    wrapper of one), whose ``info["state"]`` it reads; arguments as :class:`PrecisionShaping`."""
+
+    def __init__(self, env: gym.Env, band: float = 1e-3, band_bonus: float = 0.0,
+                 abs_weight: float = 0.0) -> None:
+        super().__init__(env)
+        self.shaping = PrecisionShaping(band, band_bonus, abs_weight)
         self._error_scale = float(env.unwrapped.obs_scale[0])
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        error = abs(float(info["state"][0]))
-        shaping = -self.abs_weight * error / self._error_scale
-        if not terminated and error < self.band:
-            shaping += self.band_bonus
+        shaping = float(self.shaping(float(info["state"][0]), terminated, self._error_scale))
         info["reward_shaping"] = shaping
         return obs, float(reward) + shaping, terminated, truncated, info
 

@@ -1,0 +1,74 @@
+"""The training wrappers of :mod:`mt_gym.rl.wrappers` over the native vector env.
+
+:func:`mt_gym.rl.envs.make_training_vec_env` trains on
+:class:`mt_gym.envs.sb3_vec_env.SB3VecEnv` (one batched step for all envs) instead of
+``DummyVecEnv`` over single envs when that is faster; these ``VecEnvWrapper`` s then apply the
+same maps as the single-env wrappers, through the same functions, to all sub-envs at once.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+from ..envs.sb3_vec_env import SB3VecEnv
+from .wrappers import PrecisionShaping, SignedExcitation
+
+__all__ = ["VecPrecisionReward", "VecSignedExcitation", "VEC_WRAPPERS"]
+
+
+def _native(venv: VecEnv) -> SB3VecEnv:
+    inner = venv
+    while isinstance(inner, VecEnvWrapper):
+        inner = inner.venv
+    if not isinstance(inner, SB3VecEnv):
+        raise ValueError("the vector training wrappers need an SB3VecEnv underneath")
+    return inner
+
+
+class VecSignedExcitation(VecEnvWrapper):
+    """:class:`~mt_gym.rl.wrappers.SignedExcitation` for every sub-env: action ``w ∈ [-1, 1]``."""
+
+    def __init__(self, venv: VecEnv) -> None:
+        super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32))
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.venv.step_async((2.0 * SignedExcitation.excitations(actions) - 1.0).astype(np.float32))
+
+    def reset(self) -> Any:
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        return self.venv.step_wait()
+
+
+class VecPrecisionReward(VecEnvWrapper):
+    """:class:`~mt_gym.rl.wrappers.PrecisionReward` for every sub-env, on the final state of
+    each step (before the same-step reset), as the single-env wrapper sees it."""
+
+    def __init__(self, venv: VecEnv, **kwargs: Any) -> None:
+        super().__init__(venv)
+        self._native = _native(venv)
+        self._shaping = PrecisionShaping(**kwargs)
+        self._error_scale = float(self._native.venv.obs_scale[0])
+
+    def reset(self) -> Any:
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        obs, reward, dones, infos = self.venv.step_wait()
+        error = np.asarray(self._native.step_info["state"][:, 0])
+        shaping = self._shaping(error, self._native.step_terminated, self._error_scale)
+        for info, value in zip(infos, shaping.tolist(), strict=True):
+            info["reward_shaping"] = value
+        return obs, (reward + shaping).astype(np.float32), dones, infos
+
+
+#: Vector counterparts of :data:`mt_gym.rl.wrappers.WRAPPERS`, by the same names.
+VEC_WRAPPERS: dict[str, type[VecEnvWrapper]] = {
+    "mt_gym.rl.wrappers.PrecisionReward": VecPrecisionReward,
+    "mt_gym.rl.wrappers.SignedExcitation": VecSignedExcitation,
+}
