@@ -1,6 +1,6 @@
 # rl-baselines3-zoo format, read with yaml.safe_load by mt_gym.rl.hyperparams
 # (mappings instead of "dict(...)" strings; wrappers by name from mt_gym.rl.wrappers.WRAPPERS).
-AgonistAntagonist-v0:
+AgonistAntagonist-v0: &ppo_nominal
   n_envs: 8
   n_timesteps: !!float 1.2e6
   policy: MlpPolicy
@@ -23,3 +23,8 @@ AgonistAntagonist-v0:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, log_std_init: -1.0, ortho_init: true}
+
+# The same settings on the randomised plant (mt_gym.variants.ParameterRandomization defaults);
+# validation, and so the exported checkpoint, stays on the nominal plant.
+AgonistAntagonistRandomized-v0:
+  <<: *ppo_nominal

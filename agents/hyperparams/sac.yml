@@ -1,6 +1,6 @@
 # rl-baselines3-zoo format, read with yaml.safe_load by mt_gym.rl.hyperparams
 # (mappings instead of "dict(...)" strings; wrappers by name from mt_gym.rl.wrappers.WRAPPERS).
-AgonistAntagonist-v0:
+AgonistAntagonist-v0: &sac_nominal
   n_envs: 1
   n_timesteps: !!float 1.2e5
   policy: MlpPolicy
@@ -21,3 +21,8 @@ AgonistAntagonist-v0:
   ent_coef: auto
   target_entropy: -4.0
   policy_kwargs: {net_arch: [64, 64]}
+
+# The same settings on the randomised plant (mt_gym.variants.ParameterRandomization defaults);
+# validation, and so the exported checkpoint, stays on the nominal plant.
+AgonistAntagonistRandomized-v0:
+  <<: *sac_nominal

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -17,8 +18,10 @@ from ..task import (
     observation_scale,
     to_observation,
 )
+from ..variants import Disturbance, ParameterRandomization, Reference, Variants
 from .config import EnvConfig, check_render_mode, single_spaces
 from .rendering import Renderer
+from .variant_batch import VariantBatch
 
 __all__ = ["AgonistAntagonistEnv"]
 
@@ -137,15 +140,24 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         termination_limits: TerminationLimits | None = None,
         reset_error: float = 0.1,
         render_mode: str | None = None,
+        reference: Reference | dict[str, Any] | None = None,
+        randomization: ParameterRandomization | dict[str, Any] | bool | None = None,
+        disturbance: Disturbance | dict[str, Any] | None = None,
+        observation_noise: float | Sequence[float] = 0.0,
+        observation_delay: int = 0,
     ) -> None:
         self.config = EnvConfig.create(
             params, control_dt, horizon, reward_weights, termination_limits, reset_error
         )
         self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         cfg = self.config
+        self.variants = Variants.create(reference, randomization, disturbance,
+                                        observation_noise, observation_delay)
+        self._batch = VariantBatch(cfg, self.variants, 1) if self.variants.active else None
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
         self.obs_scale = observation_scale(cfg.params)
-        self.observation_space, self.action_space = single_spaces(cfg)
+        self.observation_space, self.action_space = single_spaces(
+            cfg, tracking=self.variants.reference is not None)
         self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
         self._error_scale = float(self.obs_scale[0])
         self._obs_scale_tuple = tuple(self.obs_scale.tolist())
@@ -156,7 +168,13 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     @property
     def params(self) -> PlantParams:
+        """The nominal plant: the design model, which also scales the observations."""
         return self.config.params
+
+    @property
+    def plant_params(self) -> PlantParams:
+        """The plant of the current episode (``params`` unless randomised)."""
+        return self.params if self._batch is None else self._batch.plants[0]
 
     @property
     def control_dt(self) -> float:
@@ -181,12 +199,16 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        self._x = tuple(self.config.initial_state(self.np_random, options).tolist())
+        if self._batch is None:
+            self._x = tuple(self.config.initial_state(self.np_random, options).tolist())
+        else:
+            self._batch.reset([0], [self.np_random], options)
+            self._x = tuple(self._batch.x[:, 0].tolist())
         self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         if self.render_mode == "human":
             self.render()
-        return self._observation(False), {"state": np.array(self._x)}
+        return self._observation(False), {"state": np.array(self._x), **self._variant_info()}
 
     def step(
         self, action: NDArray[np.float32]
@@ -194,16 +216,22 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if not self._x:
             raise gym.error.ResetNeeded("Call reset before step.")
         u1, u2 = self.config.check_action_pair(action)
-        # Python floats on the hot path: the same physics and task functions as the vector
-        # env, without numpy's per-call overhead on six numbers.
-        x = self._step_fn.advance(self._x, u1, u2)
+        cfg = self.config
+        if self._batch is None:
+            # Python floats on the hot path: the same physics and task functions as the vector
+            # env, without numpy's per-call overhead on six numbers.
+            x = self._step_fn.advance(self._x, u1, u2)
+            terminated = not self._region.contains(x[0], x[1], x[2], x[3])
+            c_error, c_velocity, c_effort = cost_terms(
+                x[0], x[1], u1, u2, cfg.reward_weights, self._error_scale
+            )
+        else:
+            columns, ended, costs = self._batch.step(np.array([[u1], [u2]]))
+            x = tuple(columns[:, 0].tolist())
+            terminated = bool(ended[0])
+            c_error, c_velocity, c_effort = (float(c[0]) for c in costs)
         self._x, self._u = x, (u1, u2)
         self._elapsed_steps += 1
-        cfg = self.config
-        terminated = not self._region.contains(x[0], x[1], x[2], x[3])
-        c_error, c_velocity, c_effort = cost_terms(
-            x[0], x[1], u1, u2, cfg.reward_weights, self._error_scale
-        )
         c_termination = float(cfg.termination_cost(self._elapsed_steps)) if terminated else 0.0
         info: dict[str, Any] = {
             "cost_error": c_error,
@@ -211,6 +239,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             "cost_effort": c_effort,
             "cost_termination": c_termination,
             "state": np.array(x),
+            **self._variant_info(),
         }
         if self.render_mode == "human":
             self.render()
@@ -235,7 +264,18 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._renderer.close()
             self._renderer = None
 
+    def _variant_info(self) -> dict[str, Any]:
+        if self._batch is None:
+            return {}
+        info = self._batch.info()
+        if "params" in info:
+            info["params"] = {key: float(values[0]) for key, values in info["params"].items()}
+        return {key: value if key == "params" else float(value[0]) for key, value in info.items()}
+
     def _observation(self, clip: bool) -> NDArray[np.float32]:
+        if self._batch is not None:  # noise can push a sensor past its bound: always clip
+            space = self.observation_space
+            return np.clip(self._batch.observation()[0], space.low, space.high).astype(np.float32)
         if clip:  # only a terminal state can lie outside the observation space
             return to_observation(np.array(self._x), self.obs_scale, self.observation_space.high)
         s = self._obs_scale_tuple

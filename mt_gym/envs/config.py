@@ -141,10 +141,18 @@ class EnvConfig:
         return np.minimum(u, 1.0, out=u)
 
 
-def single_spaces(config: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
-    """Observation and action space of one env (or sub-env) with ``config``."""
+#: Bounds of the tracking variant's reference entries: ``r / e_s`` and ``ṙ / (1 m/s)``.
+REFERENCE_BOUNDS = (2.0, 10.0)
+
+
+def single_spaces(config: EnvConfig, tracking: bool = False) -> tuple[spaces.Box, spaces.Box]:
+    """Observation and action space of one env (or sub-env) with ``config``; ``tracking`` adds
+    the reference offset and rate to the observation."""
     high = observation_bounds(config.termination_limits)
     low = np.where(np.arange(6) >= 4, 0.0, -high)
+    if tracking:
+        high = np.concatenate((high, REFERENCE_BOUNDS))
+        low = np.concatenate((low, np.negative(REFERENCE_BOUNDS)))
     observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
     return observation_space, spaces.Box(0.0, 1.0, (2,), dtype=np.float32)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -19,9 +20,11 @@ from ..task import (
     cost_terms,
     observation_scale,
 )
+from ..variants import Disturbance, ParameterRandomization, Reference, Variants
 from .agonist_antagonist import AgonistAntagonistEnv
 from .config import EnvConfig, check_render_mode, single_spaces
 from .rendering import Renderer
+from .variant_batch import VariantBatch
 
 __all__ = ["AgonistAntagonistVectorEnv"]
 
@@ -42,6 +45,11 @@ class AgonistAntagonistVectorEnv(VectorEnv):
 
     ``reset(options=...)`` takes the single env's options, applied to every sub-env, and
     ``options={"reset_mask": mask}`` (boolean, shape ``(num_envs,)``) resets only those sub-envs.
+
+    The task variants (tracking, randomisation, disturbances, sensing) work per sub-env, through
+    the same :class:`~mt_gym.envs.variant_batch.VariantBatch` as the single env: every sub-env
+    draws its own plant, reference and noise from its own generator, and ``info`` holds their
+    values as arrays over the sub-envs (``info["params"]`` a dict of arrays).
 
     Parameters
     ----------
@@ -70,6 +78,11 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         reset_error: float = 0.1,
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
+        reference: Reference | dict[str, Any] | None = None,
+        randomization: ParameterRandomization | dict[str, Any] | bool | None = None,
+        disturbance: Disturbance | dict[str, Any] | None = None,
+        observation_noise: float | Sequence[float] = 0.0,
+        observation_delay: int = 0,
     ) -> None:
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -90,7 +103,12 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         cfg = self.config
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
         self.obs_scale = observation_scale(cfg.params)
-        self.single_observation_space, self.single_action_space = single_spaces(cfg)
+        self.variants = Variants.create(reference, randomization, disturbance,
+                                        observation_noise, observation_delay)
+        self._batch = VariantBatch(cfg, self.variants, self.num_envs) if self.variants.active \
+            else None
+        self.single_observation_space, self.single_action_space = single_spaces(
+            cfg, tracking=self.variants.reference is not None)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
@@ -111,7 +129,13 @@ class AgonistAntagonistVectorEnv(VectorEnv):
 
     @property
     def params(self) -> PlantParams:
+        """The nominal plant: the design model, which also scales the observations."""
         return self.config.params
+
+    @property
+    def plant_params(self) -> list[PlantParams]:
+        """The plant of each sub-env's current episode (``params`` unless randomised)."""
+        return [self.params] * self.num_envs if self._batch is None else list(self._batch.plants)
 
     @property
     def control_dt(self) -> float:
@@ -125,6 +149,8 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
             raise ValueError(f"reset_mask must be a bool array of shape ({self.num_envs},)")
         self._seed(seed)
+        if self._batch is not None:
+            return self._reset_variants(mask, options)
         x = self._x.copy()
         if options:  # explicit start states draw nothing, exactly as in the single env
             for i in np.flatnonzero(mask):
@@ -145,6 +171,8 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             raise gym.error.ResetNeeded("Call reset before step.")
         cfg = self.config
         u = cfg.check_action(actions, (self.num_envs, 2))
+        if self._batch is not None:
+            return self._step_variants(u)
         restart = np.flatnonzero(self.prev_done)
         u[restart] = 0.0
         u_rows = np.ascontiguousarray(u.T)
@@ -177,6 +205,59 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             "state": self._state_view(),
         }
         return self._observation(terminated), reward, terminated, truncated, info
+
+    def _reset_variants(self, mask: NDArray[np.bool_], options: dict[str, Any]
+                        ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        batch = self._batch
+        assert batch is not None
+        slots = np.flatnonzero(mask)
+        batch.reset(slots, [self._rngs[i] for i in slots], options or None)
+        self._x = batch.x
+        self.steps = batch.steps
+        self.last_action[mask] = 0.0
+        self.prev_done[mask] = False
+        return self._variant_observation(), {"state": self._state_view(), **batch.info()}
+
+    def _step_variants(self, u: NDArray[np.float64]) -> tuple[
+        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
+    ]:
+        batch = self._batch
+        assert batch is not None
+        cfg = self.config
+        restart = np.flatnonzero(self.prev_done)
+        u[restart] = 0.0
+        u_rows = np.ascontiguousarray(u.T)
+        _, terminated, costs = batch.step(u_rows)
+        c_error, c_velocity, c_effort = costs
+        steps = batch.steps
+        truncated = steps >= self.max_episode_steps
+        c_termination = np.zeros(self.num_envs)
+        ended = np.flatnonzero(terminated)
+        c_termination[ended] = cfg.termination_cost(steps[ended])
+        reward = -(c_error + c_velocity + c_effort + c_termination)
+        if restart.size:  # NEXT_STEP autoreset, as in step()
+            batch.reset(restart, [self._rngs[i] for i in restart], None)
+            terminated[restart] = truncated[restart] = False
+            for value in (reward, c_error, c_velocity, c_effort, c_termination):
+                value[restart] = 0.0
+        self._x = batch.x
+        self.steps = batch.steps
+        self.last_action = u
+        self.prev_done = terminated | truncated
+        info: dict[str, Any] = {
+            "cost_error": c_error,
+            "cost_velocity": c_velocity,
+            "cost_effort": c_effort,
+            "cost_termination": c_termination,
+            "state": self._state_view(),
+            **batch.info(),
+        }
+        return self._variant_observation(), reward, terminated, truncated, info
+
+    def _variant_observation(self) -> NDArray[np.float32]:
+        assert self._batch is not None
+        space = self.single_observation_space
+        return np.clip(self._batch.observation(), space.low, space.high).astype(np.float32)
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         if self.render_mode is None:

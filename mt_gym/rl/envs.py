@@ -68,20 +68,23 @@ def make_env(
 
 def native_supported(hyperparams: ZooHyperparams) -> bool:
     """Whether the training stack can be built on the native vector env."""
+    from .. import ENV_IDS
     from .vec_wrappers import VEC_WRAPPERS
 
-    return hyperparams.env_id == ENV_ID and all(name in VEC_WRAPPERS
+    return hyperparams.env_id in ENV_IDS and all(name in VEC_WRAPPERS
                                                  for name, _ in hyperparams.env_wrapper)
 
 
 def _native_vec_env(hyperparams: ZooHyperparams, monitor_dir: str | Path | None) -> Any:
     from stable_baselines3.common.vec_env import VecMonitor
 
+    from .. import ENV_IDS
     from ..envs.sb3_vec_env import SB3VecEnv
     from .vec_wrappers import VEC_WRAPPERS
 
-    venv = SB3VecEnv(hyperparams.n_envs, rescale_actions=True,
-                     **make_env_kwargs(hyperparams.env_kwargs))
+    # the registered variant's kwargs, as gym.make would pass them to the single env
+    kwargs = {**ENV_IDS[hyperparams.env_id], **make_env_kwargs(hyperparams.env_kwargs)}
+    venv = SB3VecEnv(hyperparams.n_envs, rescale_actions=True, **kwargs)
     for name, kwargs in hyperparams.env_wrapper:
         venv = VEC_WRAPPERS[name](venv, **kwargs)
     filename = None if monitor_dir is None else str(Path(monitor_dir) / "vec")
@@ -117,8 +120,10 @@ def make_training_vec_env(
 
 
 def make_eval_env(env_kwargs: dict[str, Any] | None = None) -> gym.Env:
-    """The plain env (action space [0, 1]², default reward, no shaping) on which agents are
-    evaluated, with the control period, horizon and limits of ``env_kwargs``."""
+    """The plain env (action space [0, 1]², default reward, no shaping, no variant) on which
+    agents are evaluated, with the control period, horizon and limits of ``env_kwargs``.
+    Agents trained on a variant are validated here too, on the nominal plant, where every
+    agent is compared."""
     import mt_gym  # noqa: F401
 
     keep = ("control_dt", "horizon", "termination_limits")

@@ -51,7 +51,10 @@ PIPELINE_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", 
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU",
                "silu": "SiLU", "gelu": "GELU"}
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
-_ENV_KWARGS = ("control_dt", "horizon", "reset_error", "reward_weights", "termination_limits")
+_ENV_KWARGS = ("control_dt", "horizon", "reset_error", "reward_weights", "termination_limits",
+               # the task variants (mt_gym.variants), as mappings
+               "reference", "randomization", "disturbance", "observation_noise",
+               "observation_delay")
 _HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "agents" / "hyperparams"
 
 

@@ -1,0 +1,209 @@
+"""The task variants applied to ``n`` sub-envs stored as columns, for both envs.
+
+:class:`VariantBatch` composes the plant (:class:`~mt_gym.plant.ExactStep`, or
+:class:`~mt_gym.plant.StackedExactStep` when every sub-env has its own plant), the task
+functions of :mod:`mt_gym.task` and the specifications of :mod:`mt_gym.variants`. The single env
+uses it with ``n = 1`` and the vector env with ``n = num_envs``, so a variant is implemented once
+and both envs produce the same numbers from the same seeds. It has no autoreset and no notion
+of truncation; the envs add those as for the base task.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..plant import ExactStep, PlantParams, StackedExactStep, exact_step
+from ..task import VELOCITY_SCALE, TerminalRegion, cost_terms, observation_scale, validate_state
+from ..variants import NormalDraws, ReferenceSignal, Variants, parameter_values
+from .config import EnvConfig
+
+__all__ = ["VariantBatch"]
+
+
+class VariantBatch:
+    """State, plants, references and sensor history of ``n`` sub-envs with variants.
+
+    Parameters
+    ----------
+    config : EnvConfig
+        The nominal task (its ``params`` scale the observations and seed the randomisation).
+    variants : Variants
+    n : int
+        Number of sub-envs (columns).
+
+    Attributes
+    ----------
+    x : ndarray, shape (6, n)
+        True physical states (``x̃1`` relative to the moving target when tracking).
+    steps : ndarray, shape (n,)
+        Control periods since each sub-env's reset.
+    plants : list of PlantParams
+        Each sub-env's plant in this episode.
+    """
+
+    def __init__(self, config: EnvConfig, variants: Variants, n: int) -> None:
+        variants.check(config.params, config.reset_error)
+        self.config = config
+        self.variants = variants
+        self.n = n
+        self.obs_scale = observation_scale(config.params)
+        self.observation_dim = 6 if variants.reference is None else 8
+        self.x = np.zeros((6, n))
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.plants = [config.params] * n
+        nominal = exact_step(config.params, config.control_dt)
+        self._physics: ExactStep | StackedExactStep = nominal
+        self._force_response = nominal.force_response[:, None]
+        self._mass = np.full(n, config.params.mass)
+        region = TerminalRegion.of(config.params, config.termination_limits)
+        if variants.randomization is not None:
+            self._physics = StackedExactStep([nominal] * n)
+            self._force_response = self._physics.force_response
+            region = TerminalRegion(*(np.full(n, v) for v in vars(region).values()))
+            self.param_values = {k: np.full(n, v)
+                                 for k, v in parameter_values(config.params).items()}
+        self._region = region
+        if variants.reference is not None:
+            k = variants.reference.components
+            self.signal = ReferenceSignal(np.zeros(n), np.zeros(n), *np.zeros((3, n, k)))
+        self._noise = NormalDraws(n, variants.noise_width) if variants.noise_width else None
+        sensor = variants.sensor
+        self._noise_std = np.array(sensor.noise_std) if sensor is not None and sensor.noisy \
+            else None
+        delay = 0 if sensor is None else sensor.delay
+        self._measurements = np.zeros((delay + 1, n, 6))  # oldest first
+        self.disturbance_value = np.zeros(n)
+
+    def reset(self, slots: Sequence[int] | NDArray[np.intp], rngs: Sequence[np.random.Generator],
+              options: dict[str, Any] | None) -> None:
+        """Start a new episode in each slot, drawing from its env's ``rng`` in the documented
+        order: plant, start state, reference, noise seed."""
+        v, cfg = self.variants, self.config
+        self.x = self.x.copy()  # states handed out earlier (info["state"]) stay as they were
+        plants, steps = [], []
+        for i, rng in zip(slots, rngs, strict=True):
+            plant = cfg.params
+            if v.randomization is not None:
+                plant = v.randomization.sample(cfg.params, rng)
+                plants.append(plant)
+                steps.append(ExactStep(plant, cfg.control_dt))
+            self.plants[i] = plant
+            x = cfg.initial_state(rng, options)
+            if v.reference is not None:
+                self.signal.put([i], v.reference.sample(rng))
+            if self._noise is not None:
+                self._noise.start(int(i), rng)
+            self.x[:, i] = x
+        index = np.asarray(slots, dtype=np.intp)
+        if plants:
+            self._set_plants(index, plants, steps)
+        self.steps[index] = 0
+        self.disturbance_value[index] = 0.0
+        self._check_start(index, options)
+        self._measurements[:, index] = self._measure(index)
+
+    def step(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_],
+                                                    tuple[Any, Any, Any]]:
+        """Advance every sub-env by one period under excitations ``u`` (2, n).
+
+        Returns
+        -------
+        x : ndarray, shape (6, n)
+            The new true states (also :attr:`x`).
+        terminated : ndarray of bool, shape (n,)
+        costs : tuple of ndarray
+            ``(cost_error, cost_velocity, cost_effort)`` of :func:`mt_gym.task.cost_terms`.
+        """
+        v, cfg = self.variants, self.config
+        dt, k = cfg.control_dt, self.steps
+        x = self.x
+        normals = self._noise.take(np.arange(self.n)) if self._noise is not None else None
+        dist = v.disturbance
+        if dist is not None and dist.kind == "impulse":
+            hit = k == dist.impulse_step(dt)
+            self.disturbance_value = np.where(hit, dist.magnitude, 0.0)
+            if hit.any():
+                x = x.copy()
+                x[1] += self.disturbance_value / self._mass
+        x = self._physics.advance_columns(x, u)
+        if dist is not None and dist.kind != "impulse":
+            force = dist.force(k, dt, None if normals is None else normals[:, -1])
+            self.disturbance_value = force
+            x[:4] += self._force_response * force
+        r_next = 0.0
+        if v.reference is not None:
+            r_next = self.signal.offset((k + 1) * dt)
+            x[0] += r_next - self.signal.offset(k * dt)
+        self.x = x
+        self.steps = k + 1
+        terminated = ~self._region.contains(x[0] - r_next, x[1], x[2], x[3])
+        costs = cost_terms(x[0], x[1], u[0], u[1], cfg.reward_weights, float(self.obs_scale[0]))
+        sensor_noise = None if normals is None or self._noise_std is None else normals[:, :6]
+        self._measurements = np.roll(self._measurements, -1, axis=0)
+        self._measurements[-1] = self._measure(np.arange(self.n), sensor_noise)
+        return x, terminated, costs
+
+    def observation(self) -> NDArray[np.float64]:
+        """Observations of all sub-envs, shape (n, observation_dim), in float64 and not yet
+        clipped to the observation space (noise can push a sensor past its bound)."""
+        sensors = self._measurements[0]
+        if self.variants.reference is None:
+            return sensors.copy()
+        t = self.steps * self.config.control_dt
+        reference = np.column_stack((self.signal.offset(t) / self.obs_scale[0],
+                                     self.signal.rate(t) / VELOCITY_SCALE))
+        return np.hstack((sensors, reference))
+
+    def info(self) -> dict[str, Any]:
+        """The variant entries of ``info``, arrays of shape (n,)."""
+        v = self.variants
+        info: dict[str, Any] = {}
+        if v.randomization is not None:
+            info["params"] = {key: values.copy() for key, values in self.param_values.items()}
+        if v.reference is not None:
+            t = self.steps * self.config.control_dt
+            info["reference_offset"] = self.signal.offset(t)
+            info["reference_rate"] = self.signal.rate(t)
+        if v.disturbance is not None:
+            key = "disturbance_impulse" if v.disturbance.kind == "impulse" else "disturbance_force"
+            info[key] = self.disturbance_value.copy()
+        return info
+
+    def _set_plants(self, index: NDArray[np.intp], plants: list[PlantParams],
+                    steps: list[ExactStep]) -> None:
+        assert isinstance(self._physics, StackedExactStep)
+        self._physics.set(index, steps)
+        self._mass[index] = [p.mass for p in plants]
+        for i, plant in zip(index, plants, strict=True):
+            region = TerminalRegion.of(plant, self.config.termination_limits)
+            for name, value in vars(region).items():
+                getattr(self._region, name)[i] = value
+            for key, value in parameter_values(plant).items():
+                self.param_values[key][i] = value
+
+    def _check_start(self, index: NDArray[np.intp], options: dict[str, Any] | None) -> None:
+        # The nominal checks of initial_state hold for the nominal plant at a fixed target;
+        # an explicit start state must also be feasible for the drawn plant and reference.
+        if not options or "state" not in options and "error" not in options:
+            return
+        offset = 0.0 if self.variants.reference is None else self.signal.offset(
+            np.zeros(self.n))[index]
+        for i, r in zip(index, np.broadcast_to(offset, index.shape), strict=True):
+            shifted = self.x[:, i].copy()
+            shifted[0] -= r
+            validate_state(shifted, self.plants[i], self.config.termination_limits)
+
+    def _measure(self, index: NDArray[np.intp],
+                 noise: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """Sensor readings ``x / obs_scale (+ σ n)`` of ``index``, shape (len(index), 6)."""
+        m = self.x[:, index].T / self.obs_scale
+        if self._noise_std is not None:
+            if noise is None:  # a reset's own sample
+                assert self._noise is not None
+                noise = self._noise.take(index)[:, :6]
+            m += self._noise_std * noise
+        return m

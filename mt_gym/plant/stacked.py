@@ -1,0 +1,111 @@
+r"""The exact step of many plants at once: one :class:`ExactStep` per column, stacked.
+
+Domain randomisation gives every sub-env of a vector env its own parameters, so the constant
+matrices of the exact step (:mod:`mt_gym.plant.zoh`) differ per sub-env. :class:`StackedExactStep`
+keeps each sub-env's :class:`ExactStep` constants side by side and evaluates the same affine map
+
+.. math::
+
+    y(h) = [A_d \mid C_\varphi \mid W]\,(y(0),\ a_\infty,\ (a_{0j} - a_{\infty j})\,\psi_{ji}),
+
+column by column. The constants are those of :class:`ExactStep` (nothing is re-derived here);
+only the ``u``-dependent scalars are recomputed, with every divided difference ``ψ`` in its
+cancellation-free form
+
+.. math:: \psi_{ji} = h\, e^{\max(\lambda_i, -\mu_j) h}\, \mathrm{exprel}(-|\lambda_i + \mu_j| h),
+
+which equals ``(e^{λ_i h} - e^{-μ_j h}) / (λ_i + μ_j)`` identically and stays exact when a
+sampled plant puts a mode rate next to an activation rate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import exprel
+
+from .zoh import ExactStep
+
+__all__ = ["StackedExactStep"]
+
+
+class StackedExactStep:
+    """:meth:`ExactStep.advance_columns` with different parameters in every column.
+
+    Parameters
+    ----------
+    steps : sequence of ExactStep
+        One per column, all with the same hold period ``dt``.
+
+    Attributes
+    ----------
+    force_response : ndarray, shape (4, n)
+        :attr:`ExactStep.force_response` of each column [per N].
+    mass : ndarray, shape (n,)
+        ``M`` of each column [kg].
+
+    Raises
+    ------
+    ValueError
+        If ``steps`` is empty or the periods differ.
+
+    Examples
+    --------
+    >>> from mt_gym.plant import PlantParams, exact_step
+    >>> plants = [PlantParams(), PlantParams(mass=7.6)]
+    >>> stacked = StackedExactStep([exact_step(p, 0.01) for p in plants])
+    >>> x = np.tile([[0.05], [0.0], [0.0], [0.0], [0.0], [0.0]], (1, 2))
+    >>> u = np.array([[0.3, 0.3], [0.0, 0.0]])
+    >>> y = stacked.advance_columns(x, u)
+    >>> bool(np.allclose(y[:, 1], exact_step(plants[1], 0.01)(x[:, 1], u[:, 1]), rtol=1e-13))
+    True
+    """
+
+    def __init__(self, steps: Sequence[ExactStep]) -> None:
+        if len(steps) == 0:
+            raise ValueError("steps must hold at least one ExactStep")
+        self.dt = steps[0].dt
+        n = len(steps)
+        self._lam = np.empty((4, n))
+        self._rates = np.empty((3, 2, n))  # (c1, c2, c3) x muscle x column
+        self._affine = np.empty((n, 4, 14))
+        self.force_response = np.empty((4, n))
+        self.mass = np.empty(n)
+        self.set(np.arange(n), steps)
+
+    @property
+    def num_columns(self) -> int:
+        return self.mass.shape[0]
+
+    def set(self, index: Sequence[int] | NDArray[np.intp], steps: Sequence[ExactStep]) -> None:
+        """Replace the constants of columns ``index`` by those of ``steps`` (a sub-env reset)."""
+        for i, s in zip(index, steps, strict=True):
+            if s.dt != self.dt:
+                raise ValueError(f"every step must have dt={self.dt!r}, got {s.dt!r}")
+            self._lam[:, i] = s.eigenvalues
+            self._rates[:, :, i] = s.activation_rates
+            self._affine[i] = s._affine_map
+            self.force_response[:, i] = s.force_response
+            self.mass[i] = s.params.mass
+
+    def advance_columns(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Advance states ``x`` (6, n) under excitations ``u`` (2, n) in [0, 1] by one period,
+        column ``i`` with the plant of ``steps[i]``; returns a new (6, n) array."""
+        h = self.dt
+        c1, c2, c3 = self._rates
+        mu = c1 + c2 * u
+        a_inf = c3 * u / mu
+        a_gap = x[4:] - a_inf
+        lam = self._lam[None]  # (1, 4, n) against the muscles' (2, 1, n)
+        neg_mu = -mu[:, None]
+        psi = h * np.exp(np.maximum(lam, neg_mu) * h) * exprel(-np.abs(lam - neg_mu) * h)
+        z = np.empty((x.shape[1], 14, 1))
+        z[:, :4, 0] = x[:4].T
+        z[:, 4:6, 0] = a_inf.T
+        z[:, 6:, 0] = (psi * a_gap[:, None]).reshape(8, -1).T  # (j, i) order of ExactStep
+        out = np.empty_like(x)
+        out[:4] = np.matmul(self._affine, z)[:, :, 0].T
+        out[4:] = a_inf + a_gap * np.exp(-h * mu)
+        return out

@@ -1,0 +1,253 @@
+r"""Time-varying targets ``xd(t) = xd + r(t)`` for the tracking variant.
+
+The error state keeps the paper's definition ``x̃1 = xd(t) - x1``. Since ``x1`` enters eq. (14)
+only through ``x2 = ẋ1``, a moving target changes nothing in the plant; over one control period
+
+.. math:: \tilde x_1(t_{k+1}) = \Phi_h(x(t_k), u)_1 + r(t_{k+1}) - r(t_k)
+
+exactly, for any reference ``r``: the exact step plus the reference's increment.
+
+Every reference is one of three specifications, each of which draws a concrete
+:class:`ReferenceSignal` per episode (the random one from the env's ``np_random``):
+
+==========================  ==================================================================
+:class:`StepReference`      ``r(t) = A`` for ``t >= t_s``, 0 before
+:class:`SineReference`      ``r(t) = A sin(2π f t + φ)``
+:class:`RandomReference`    smooth random: a sum of ``K`` sinusoids with random frequencies in
+                            ``[f_min, f_max]``, phases and amplitude shares, ``|r| <= A``
+==========================  ==================================================================
+
+All of them are a :class:`ReferenceSignal`: a step plus a sum of sinusoids, evaluated on arrays
+so that a vector env holds one signal per sub-env.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "Reference",
+    "ReferenceSignal",
+    "StepReference",
+    "SineReference",
+    "RandomReference",
+    "as_reference",
+]
+
+
+@dataclass(frozen=True)
+class ReferenceSignal:
+    r"""``r(t) = s H(t - t_s) + Σ_k A_k sin(2π f_k t + φ_k)`` [m], for one or many sub-envs.
+
+    Parameters
+    ----------
+    step_size, step_time : ndarray, shape (n,)
+        ``s`` [m] and ``t_s`` [s].
+    amplitudes, frequencies, phases : ndarray, shape (n, K)
+        ``A_k`` [m], ``f_k`` [Hz], ``φ_k`` [rad].
+    """
+
+    step_size: NDArray[np.float64]
+    step_time: NDArray[np.float64]
+    amplitudes: NDArray[np.float64]
+    frequencies: NDArray[np.float64]
+    phases: NDArray[np.float64]
+
+    @classmethod
+    def single(cls, step_size: float = 0.0, step_time: float = 0.0,
+               amplitudes: ArrayLike = (), frequencies: ArrayLike = (),
+               phases: ArrayLike = ()) -> ReferenceSignal:
+        """One signal (``n = 1``)."""
+        return cls(np.array([step_size], float), np.array([step_time], float),
+                   np.atleast_1d(np.asarray(amplitudes, float))[None],
+                   np.atleast_1d(np.asarray(frequencies, float))[None],
+                   np.atleast_1d(np.asarray(phases, float))[None])
+
+    def offset(self, t: ArrayLike) -> NDArray[np.float64]:
+        """``r(t)`` [m] of every signal at its own time ``t`` (shape (n,))."""
+        t = np.asarray(t, float)
+        waves = self.amplitudes * np.sin(self._angle(t))
+        return np.where(t >= self.step_time, self.step_size, 0.0) + waves.sum(axis=-1)
+
+    def rate(self, t: ArrayLike) -> NDArray[np.float64]:
+        """``ṙ(t)`` [m/s], the step's jump excluded."""
+        t = np.asarray(t, float)
+        waves = (2 * np.pi) * self.frequencies * self.amplitudes * np.cos(self._angle(t))
+        return waves.sum(axis=-1)
+
+    def _angle(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        return (2 * np.pi) * self.frequencies * t[..., None] + self.phases
+
+    def take(self, index: ArrayLike) -> ReferenceSignal:
+        """The signals of sub-envs ``index``."""
+        return ReferenceSignal(*(getattr(self, f)[index] for f in _FIELDS))
+
+    def put(self, index: ArrayLike, other: ReferenceSignal) -> None:
+        """Overwrite the signals of sub-envs ``index`` with ``other`` (a sub-env reset)."""
+        for f in _FIELDS:
+            getattr(self, f)[index] = getattr(other, f)
+
+
+_FIELDS = ("step_size", "step_time", "amplitudes", "frequencies", "phases")
+
+
+class Reference:
+    """A specification that draws one :class:`ReferenceSignal` per episode."""
+
+    #: Number of sinusoids of every drawn signal (so that signals of sub-envs stack).
+    components: int = 0
+
+    @property
+    def max_offset(self) -> float:
+        """Largest ``|r(t)|`` [m] any drawn signal reaches."""
+        raise NotImplementedError
+
+    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
+        """One signal for one episode; may draw from ``rng``."""
+        raise NotImplementedError
+
+
+def _check(name: str, value: float, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise ValueError(f"{name} must be positive, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class StepReference(Reference):
+    """``r(t) = amplitude`` for ``t >= time``, 0 before: a set-point change.
+
+    Parameters
+    ----------
+    amplitude : float
+        Size of the step [m] (either sign).
+    time : float
+        Instant of the step [s], ``>= 0``.
+    """
+
+    amplitude: float = 0.03
+    time: float = 1.0
+
+    def __post_init__(self) -> None:
+        _check("StepReference.amplitude", self.amplitude)
+        if _check("StepReference.time", self.time) < 0:
+            raise ValueError(f"StepReference.time must be >= 0, got {self.time!r}")
+
+    @property
+    def max_offset(self) -> float:
+        return abs(self.amplitude)
+
+    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
+        return ReferenceSignal.single(self.amplitude, self.time)
+
+
+@dataclass(frozen=True)
+class SineReference(Reference):
+    """``r(t) = amplitude sin(2π frequency t + phase)``.
+
+    Parameters
+    ----------
+    amplitude : float
+        [m], positive.
+    frequency : float
+        [Hz], positive.
+    phase : float
+        [rad].
+
+    Examples
+    --------
+    >>> s = SineReference(amplitude=0.02, frequency=0.25).sample(np.random.default_rng(0))
+    >>> [round(float(v), 6) for v in (s.offset([1.0])[0], s.rate([0.0])[0])]
+    [0.02, 0.031416]
+    """
+
+    amplitude: float = 0.03
+    frequency: float = 0.2
+    phase: float = 0.0
+    components = 1
+
+    def __post_init__(self) -> None:
+        _check("SineReference.amplitude", self.amplitude, positive=True)
+        _check("SineReference.frequency", self.frequency, positive=True)
+        _check("SineReference.phase", self.phase)
+
+    @property
+    def max_offset(self) -> float:
+        return self.amplitude
+
+    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
+        return ReferenceSignal.single(0.0, 0.0, [self.amplitude], [self.frequency], [self.phase])
+
+
+@dataclass(frozen=True)
+class RandomReference(Reference):
+    """A smooth random reference, drawn per episode from the env's ``np_random``.
+
+    ``r(t) = Σ_k A w_k sin(2π f_k t + φ_k)`` with ``f_k ~ U(min_frequency, max_frequency)``,
+    ``φ_k ~ U(0, 2π)`` and shares ``w ~ Dirichlet(1, ..., 1)`` (so ``|r| <= A``), drawn in
+    that order.
+
+    Parameters
+    ----------
+    amplitude : float
+        ``A`` [m], positive.
+    min_frequency, max_frequency : float
+        Frequency range [Hz], ``0 < min <= max``.
+    components : int
+        ``K``, at least 1.
+    """
+
+    amplitude: float = 0.04
+    min_frequency: float = 0.1
+    max_frequency: float = 0.5
+    components: int = 3
+
+    def __post_init__(self) -> None:
+        _check("RandomReference.amplitude", self.amplitude, positive=True)
+        lo = _check("RandomReference.min_frequency", self.min_frequency, positive=True)
+        hi = _check("RandomReference.max_frequency", self.max_frequency, positive=True)
+        if lo > hi:
+            raise ValueError(f"RandomReference.min_frequency={lo!r} exceeds max_frequency={hi!r}")
+        if isinstance(self.components, bool) or not isinstance(self.components, int) \
+                or self.components < 1:
+            raise ValueError(f"RandomReference.components must be an integer >= 1, "
+                             f"got {self.components!r}")
+
+    @property
+    def max_offset(self) -> float:
+        return self.amplitude
+
+    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
+        k = self.components
+        frequencies = rng.uniform(self.min_frequency, self.max_frequency, k)
+        phases = rng.uniform(0.0, 2 * np.pi, k)
+        shares = rng.dirichlet(np.ones(k))
+        return ReferenceSignal.single(0.0, 0.0, self.amplitude * shares, frequencies, phases)
+
+
+_KINDS: dict[str, type[Reference]] = {
+    "step": StepReference, "sine": SineReference, "random": RandomReference}
+
+
+def as_reference(value: Reference | dict[str, Any] | None) -> Reference | None:
+    """``value`` as a :class:`Reference`: an instance, ``None``, or a mapping such as
+    ``{"kind": "sine", "amplitude": 0.02, "frequency": 0.2}`` (the form YAML files use)."""
+    if value is None or isinstance(value, Reference):
+        return value
+    if isinstance(value, dict):
+        fields = dict(value)
+        kind = fields.pop("kind", None)
+        if kind not in _KINDS:
+            raise ValueError(f"reference kind must be one of {sorted(_KINDS)}, got {kind!r}")
+        try:
+            return _KINDS[kind](**fields)
+        except TypeError as exc:
+            raise ValueError(f"reference: {exc}") from None
+    raise ValueError(f"reference must be a Reference, a mapping or None, got {value!r}")

@@ -1,0 +1,315 @@
+"""Task variants: exactness against Radau, reproducibility, ranges, vector/single agreement."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from scipy.integrate import solve_ivp
+
+import mt_gym
+from mt_gym.controllers import SwitchedLQR
+from mt_gym.envs import AgonistAntagonistEnv, AgonistAntagonistVectorEnv
+from mt_gym.plant import ExactStep, MusculotendonParams, PlantParams, StackedExactStep, dynamics
+from mt_gym.variants import (
+    Disturbance,
+    Fixed,
+    LogUniform,
+    ParameterRandomization,
+    RandomReference,
+    SineReference,
+    StepReference,
+    Uniform,
+)
+
+from .conftest import TYPICAL, relative_deviation
+
+P = PlantParams()
+DT = 0.01
+ALL_VARIANTS = dict(
+    reference=RandomReference(amplitude=0.02), randomization=ParameterRandomization(),
+    disturbance=Disturbance("noise", magnitude=3.0, start=0.2), observation_noise=0.01,
+    observation_delay=2, reset_error=0.08,
+)
+
+
+def _radau_step(x, u, params, dt=DT, force=0.0):
+    """One hold period of eq. (14) for ``params`` plus an external force, by Radau at rtol 1e-12.
+
+    With ``u`` held the field is affine, ``A x + b``, read off :func:`dynamics` (checked against
+    the paper's printed equations in test_dynamics) and handed to Radau with its Jacobian."""
+    b = dynamics(np.zeros(6), u, params)
+    b[1] += force / params.mass
+    A = np.column_stack([dynamics(e, u, params) - dynamics(np.zeros(6), u, params)
+                         for e in np.eye(6)])
+    sol = solve_ivp(lambda t, y: A @ y + b, (0.0, dt), x, method="Radau", rtol=1e-12,
+                    atol=1e-15 * TYPICAL, jac=A)
+    assert sol.success
+    return sol.y[:, -1]
+
+
+_LQR = SwitchedLQR()
+
+
+def _feedback(state):
+    """The switched LQR on the true state plus some co-activation: episodes stay in range and
+    both muscles are excited."""
+    return np.clip(_LQR.excitation(state) + 0.02, 0.0, 1.0).astype(np.float32)
+
+
+def test_stacked_step_matches_each_plants_exact_step_and_radau(rng):
+    r = ParameterRandomization()
+    plants = [r.sample(P, rng) for _ in range(6)]
+    stacked = StackedExactStep([ExactStep(p, DT) for p in plants])
+    x = np.column_stack([[rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2), rng.uniform(0, 30),
+                          rng.uniform(0, 30), *rng.uniform(0, 1, 2)] for _ in plants])
+    u = rng.uniform(0, 1, (2, len(plants)))
+    ours = stacked.advance_columns(x, u)
+    for i, p in enumerate(plants):
+        assert relative_deviation(ours[:, i], ExactStep(p, DT)(x[:, i], u[:, i])) < 1e-13
+        assert relative_deviation(ours[:, i], _radau_step(x[:, i], u[:, i], p)) < 1e-9
+    fresh = ExactStep(PlantParams(mass=9.0), DT)
+    stacked.set([2], [fresh])
+    assert relative_deviation(stacked.advance_columns(x, u)[:, 2], fresh(x[:, 2], u[:, 2])) < 1e-13
+
+
+def test_stacked_step_stays_exact_where_a_mode_meets_an_activation_rate():
+    # As in test_zoh: identical muscles with b = 40 1/s, and u1 = (b - c1)/c2 makes the rate of
+    # activation 1 equal to the decay rate of F1 + F2, so the plain divided difference is 0/0.
+    muscle = MusculotendonParams(tendon_slack_length=30 * (0.2703 / 0.1) / 40.0)
+    step = ExactStep(PlantParams(muscle1=muscle, muscle2=muscle), DT)
+    assert step._close_pairs, "the case must exercise the cancellation-free divided difference"
+    stacked = StackedExactStep([step])
+    x = np.array([[0.02], [0.0], [0.0], [0.0], [0.5], [0.2]])
+    u_meet = (40.0 - muscle.c1) / muscle.c2
+    for u1 in (u_meet, u_meet * (1 + 1e-9), 0.0, 1.0):
+        u = np.array([[u1], [0.3]])
+        ours = stacked.advance_columns(x, u)[:, 0]
+        assert np.all(np.isfinite(ours))
+        assert relative_deviation(ours, step(x[:, 0], u[:, 0])) < 1e-12
+
+
+def test_randomised_episode_is_exact_step_by_step_against_radau():
+    env = AgonistAntagonistEnv(randomization=True)
+    obs, info = env.reset(seed=3)
+    plant = env.plant_params
+    assert plant != P
+    x = info["state"]
+    for _ in range(60):
+        action = _feedback(x)
+        obs, _, terminated, _, info = env.step(action)
+        assert relative_deviation(info["state"], _radau_step(x, env.last_action, plant)) < 1e-9
+        x = info["state"]
+        assert not terminated
+
+
+def test_randomisation_is_reproducible_by_seed_within_its_ranges_and_reported():
+    dist = ParameterRandomization()
+    env = gym.make("AgonistAntagonistRandomized-v0")
+    draws = []
+    for seed in range(200):
+        _, info = env.reset(seed=seed)
+        draws.append(info["params"])
+        assert info["params"]["mass"] == env.unwrapped.plant_params.mass
+    again = [env.reset(seed=s)[1]["params"] for s in range(3)]
+    assert again == draws[:3]
+    assert draws[0] != draws[1]
+    factors = {k: np.array([d[k] for d in draws]) / v
+               for k, v in mt_gym.variants.parameter_values(P).items()}
+    for key, f in factors.items():
+        name = key.split(".")[-1]
+        low, high = getattr(dist, name).bounds
+        assert low - 1e-12 <= f.min() and f.max() <= high + 1e-12, key
+        assert f.max() - f.min() > 0.5 * (high - low), key  # the range is actually explored
+    assert np.all(np.abs(factors["muscle1.max_isometric_force"]
+                         - factors["muscle2.max_isometric_force"]) > 0) # muscles drawn apart
+    # log-uniform mass: as many halvings as doublings around the geometric middle
+    assert abs(np.mean(np.log(factors["mass"]) < np.log(np.sqrt(0.5 * 2.5))) - 0.5) < 0.1
+
+
+def test_distributions_and_mismatch():
+    rng = np.random.default_rng(0)
+    assert Fixed(2.0).sample(rng) == 2.0
+    assert 0.5 <= Uniform(0.5, 0.7).sample(rng) <= 0.7
+    assert 0.5 <= LogUniform(0.5, 2.0).sample(rng) <= 2.0
+    m = ParameterRandomization.mismatch(max_isometric_force=0.5, muscles=(1,))
+    p = m.sample(P, rng)
+    assert p.muscle1.max_isometric_force == 0.5 * P.muscle1.max_isometric_force
+    assert p.muscle2 == P.muscle2 and p.mass == P.mass and p.target == P.target
+
+
+@pytest.mark.parametrize("kind,magnitude", [("step", 4.0), ("noise", 3.0)])
+def test_disturbance_force_enters_the_dynamics_as_documented(kind, magnitude):
+    env = AgonistAntagonistEnv(disturbance=Disturbance(kind, magnitude, start=0.1, duration=0.3))
+    _, info = env.reset(seed=0, options={"error": 0.03})
+    x, forces = info["state"], []
+    for _k in range(50):
+        _, _, _, _, info = env.step(_feedback(x))
+        force = info["disturbance_force"]
+        forces.append(force)
+        assert relative_deviation(info["state"], _radau_step(x, env.last_action, P, force=force)) \
+            < 1e-9
+        x = info["state"]
+    forces = np.array(forces)
+    assert np.all(forces[:10] == 0) and np.all(forces[40:] == 0)  # acts over [0.1, 0.4) s
+    if kind == "step":
+        assert np.all(forces[10:40] == magnitude)
+    else:
+        assert np.all(forces[10:40] != 0) and np.std(forces[10:40]) > 0.3 * magnitude
+
+
+def test_impulse_is_a_velocity_jump_at_its_start():
+    env = AgonistAntagonistEnv(disturbance=Disturbance("impulse", magnitude=0.5, start=0.2))
+    _, info = env.reset(seed=0, options={"error": 0.02})
+    x = info["state"]
+    for k in range(30):
+        _, _, _, _, info = env.step(_feedback(x))
+        pushed = x.copy()
+        if k == 20:
+            assert info["disturbance_impulse"] == 0.5
+            pushed[1] += 0.5 / P.mass
+        else:
+            assert info["disturbance_impulse"] == 0.0
+        assert relative_deviation(info["state"], _radau_step(pushed, env.last_action, P)) < 1e-9
+        x = info["state"]
+
+
+@pytest.mark.parametrize("reference", [SineReference(0.03, 0.5, phase=0.3), StepReference(0.02, 0.155),
+                                       RandomReference(0.03)])
+def test_tracking_error_is_the_moving_target_minus_the_radau_position(reference):
+    env = AgonistAntagonistEnv(reference=reference, reset_error=0.05)
+    obs, info = env.reset(seed=1)
+    xd = P.target
+    x = info["state"]
+    for _k in range(40):
+        r_now = info["reference_offset"]
+        assert obs[6] == pytest.approx(r_now / env.obs_scale[0], rel=1e-6, abs=1e-7)
+        assert obs[7] == pytest.approx(info["reference_rate"], rel=1e-6, abs=1e-7)
+        obs, _, _, _, info = env.step(_feedback(x))
+        # integrate the position x1 itself, then form the error against the new target
+        physical = x.copy()
+        physical[0] = xd + r_now - x[0]  # x1
+        # in (x1, x2, ...) coordinates the first row of eq. (14) reads dx1/dt = +x2
+        flip = np.diag([-1.0, 1, 1, 1, 1, 1])
+        flipped = _radau_step(flip @ physical, env.last_action, P)
+        expected = flip @ flipped
+        expected[0] = xd + info["reference_offset"] - expected[0]
+        assert relative_deviation(info["state"], expected) < 1e-9
+        x = info["state"]
+
+
+def test_switched_lqr_tracks_a_slow_sinusoid_within_a_tenth_of_its_amplitude():
+    env = AgonistAntagonistEnv(reference=SineReference(amplitude=0.03, frequency=0.1),
+                               horizon=10.0)
+    lqr = _LQR
+    obs, info = env.reset(seed=0, options={"error": 0.0})
+    errors = []
+    for _ in range(1000):
+        action, _ = lqr.predict(obs[:6])  # the LQR regulates the tracking error itself
+        obs, _, terminated, _, info = env.step(action)
+        errors.append(info["state"][0])
+        assert not terminated
+    worst = np.max(np.abs(errors[100:]))  # after 1 s
+    print(f"LQR tracking 30 mm at 0.1 Hz: worst |error| after 1 s = {worst * 1e3:.3f} mm")
+    assert worst < 3e-3  # 10 % of the amplitude: the LQR has no feedforward of the rate
+
+
+def test_observation_noise_has_the_stated_std_and_delay_shifts_by_whole_periods():
+    sigma = 0.02
+    env = AgonistAntagonistEnv(observation_noise=sigma)
+    obs, info = env.reset(seed=0, options={"error": 0.05})
+    residuals = []
+    for _ in range(300):
+        residuals.append(obs - info["state"] / env.obs_scale)
+        obs, _, _, _, info = env.step(_feedback(info["state"]))
+    residuals = np.array(residuals)[:, :4]  # activations near 0 are clipped at the bound
+    assert np.all(np.abs(residuals.std(axis=0) / sigma - 1) < 0.15)
+    assert np.all(np.abs(residuals.mean(axis=0)) < 4 * sigma / np.sqrt(300))
+
+    delayed = AgonistAntagonistEnv(observation_delay=3)
+    obs, info = delayed.reset(seed=0, options={"error": 0.05})
+    clean = [np.float32(info["state"] / delayed.obs_scale)]
+    for k in range(20):
+        obs, _, _, _, info = delayed.step(_feedback(info["state"]))
+        clean.append(np.float32(info["state"] / delayed.obs_scale))
+        np.testing.assert_array_equal(obs, clean[max(k + 1 - 3, 0)])
+
+
+def test_vector_env_sub_envs_reproduce_single_envs_with_every_variant():
+    n, steps, seed = 3, 320, 11
+    venv = AgonistAntagonistVectorEnv(n, **ALL_VARIANTS)
+    singles = [AgonistAntagonistEnv(**ALL_VARIANTS) for _ in range(n)]
+    vobs, vinfo = venv.reset(seed=seed)
+    sobs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
+    np.testing.assert_array_equal(vobs, np.array(sobs))
+    rng = np.random.default_rng(0)
+    pending = [False] * n
+    ends = 0
+    for _ in range(steps):
+        actions = rng.uniform(0, 0.05, (n, 2)).astype(np.float32)
+        vobs, vrew, vterm, vtrunc, vinfo = venv.step(actions)
+        for i, env in enumerate(singles):
+            if pending[i]:  # NEXT_STEP autoreset: the vector env resets this sub-env now
+                obs, info = env.reset()
+                rew, term, trunc = 0.0, False, False
+                pending[i] = False
+            else:
+                obs, rew, term, _, info = env.step(actions[i])
+                trunc = env._elapsed_steps >= venv.max_episode_steps
+                pending[i] = term or trunc
+                ends += term or trunc
+            np.testing.assert_array_equal(vobs[i], obs)
+            assert vrew[i] == pytest.approx(rew, rel=1e-12, abs=1e-12)
+            assert (vterm[i], vtrunc[i]) == (term, trunc)
+            np.testing.assert_allclose(vinfo["state"][i], info["state"], rtol=1e-12, atol=1e-15)
+            assert vinfo["params"]["mass"][i] == info["params"]["mass"]
+            assert vinfo["disturbance_force"][i] == info["disturbance_force"]
+            assert vinfo["reference_offset"][i] == info["reference_offset"]
+    assert ends >= n, "the run must cross episode ends"
+
+
+def test_registered_variants_pass_the_checkers_and_vectorise():
+    for env_id in ("AgonistAntagonistTracking-v0", "AgonistAntagonistRandomized-v0"):
+        env = gym.make(env_id)
+        check_env(env.unwrapped, skip_render_check=True)
+        venv = gym.make_vec(env_id, num_envs=4, vectorization_mode="vector_entry_point")
+        obs, _ = venv.reset(seed=0)
+        assert obs.shape == (4,) + env.observation_space.shape
+        assert venv.single_observation_space == env.observation_space
+    assert gym.make("AgonistAntagonistTracking-v0").observation_space.shape == (8,)
+
+
+@pytest.mark.parametrize("kwargs,field", [
+    (dict(reference=SineReference(amplitude=0.1)), "reference max offset"),
+    (dict(reference={"kind": "square"}), "reference kind"),
+    (dict(reference={"kind": "sine", "amplitud": 0.1}), "reference"),
+    (dict(randomization={"mass": {"normal": [1, 2]}}), "randomization.mass"),
+    (dict(randomization={"weight": None}), "unknown field"),
+    (dict(randomization=ParameterRandomization(activation_time=Uniform(1.0, 4.0))),
+     "activation_time"),
+    (dict(disturbance={"kind": "kick", "magnitude": 1.0}), "Disturbance.kind"),
+    (dict(disturbance=dict(kind="noise", magnitude=-1.0)), "Disturbance.magnitude"),
+    (dict(observation_noise=-0.1), "observation_noise"),
+    (dict(observation_noise=(0.1, 0.1)), "observation_noise"),
+    (dict(observation_delay=-1), "observation_delay"),
+    (dict(observation_delay=1.5), "observation_delay"),
+])
+def test_invalid_variant_settings_raise_naming_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        AgonistAntagonistEnv(**kwargs)
+
+
+def test_variant_reset_mask_and_explicit_states_in_the_vector_env():
+    venv = AgonistAntagonistVectorEnv(4, randomization=True, observation_noise=0.01)
+    venv.reset(seed=0)
+    before = venv.plant_params
+    x_before = venv.state
+    mask = np.array([True, False, True, False])
+    _, info = venv.reset(options={"reset_mask": mask})
+    after = venv.plant_params
+    assert after[1] == before[1] and after[3] == before[3]
+    assert after[0] != before[0] and after[2] != before[2]
+    np.testing.assert_array_equal(venv.state[~mask], x_before[~mask])
+    venv.reset(options={"error": 0.04})
+    assert np.all(venv.state[:, 0] == 0.04)
