@@ -10,22 +10,25 @@ from mt_gym.envs.sb3_vec_env import SB3VecEnv  # noqa: E402
 from .conftest import relative_deviation  # noqa: E402
 
 KWARGS = dict(horizon=0.3, max_episode_steps=30, reset_error=0.12)
+VARIANTS = dict(randomization=True, observation_noise=0.01,
+                reference={"kind": "sine", "amplitude": 0.02, "frequency": 0.5}, reset_error=0.1)
 
 
-def _dummy(n, rescale):
+def _dummy(n, rescale, kwargs=KWARGS):
     def make():
-        env = gym.make("AgonistAntagonist-v0", **KWARGS)
+        env = gym.make("AgonistAntagonist-v0", **kwargs)
         bound = np.ones(2, dtype=np.float32)
         return gym.wrappers.RescaleAction(env, -bound, bound) if rescale else env
 
     return DummyVecEnv([make for _ in range(n)])
 
 
-@pytest.mark.parametrize("rescale", [False, True])
-def test_adapter_reproduces_dummy_vec_env_across_episode_ends(rescale):
+@pytest.mark.parametrize("rescale,variants", [(False, False), (True, False), (True, True)])
+def test_adapter_reproduces_dummy_vec_env_across_episode_ends(rescale, variants):
     n = 5
-    ours = SB3VecEnv(n, rescale_actions=rescale, full_info=True, **KWARGS)
-    ref = _dummy(n, rescale)
+    kwargs = {**KWARGS, **VARIANTS} if variants else KWARGS
+    ours = SB3VecEnv(n, rescale_actions=rescale, full_info=True, **kwargs)
+    ref = _dummy(n, rescale, kwargs)
     for venv in (ours, ref):
         venv.seed(42)
     np.testing.assert_allclose(ours.reset(), ref.reset(), rtol=1e-6)
@@ -49,6 +52,9 @@ def test_adapter_reproduces_dummy_vec_env_across_episode_ends(rescale):
                                            rtol=1e-6, atol=1e-12)
             assert relative_deviation(a["state"], b["state"]) < 1e-11
             assert a["cost_error"] == pytest.approx(b["cost_error"], rel=1e-9, abs=1e-15)
+            if variants:
+                assert a["params"] == b["params"]
+                assert a["reference_offset"] == pytest.approx(b["reference_offset"], rel=1e-12)
         ends += int(d1.sum())
     assert ends > 5
 

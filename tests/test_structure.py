@@ -8,7 +8,7 @@ import sys
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1] / "mt_gym"
-GYM_FREE = ["plant", "controllers", "analysis", "task.py", "cost.py"]
+GYM_FREE = ["plant", "controllers", "analysis", "variants", "task.py", "cost.py"]
 
 
 def _imports(path):

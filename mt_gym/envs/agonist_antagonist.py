@@ -76,6 +76,33 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | 3   | tendon force `F2T`       | `F0M_2` = 101.58 N  | -10 | 10  | N             |
     | 4   | activation `a1`          | 1                   | 0   | 1   | -             |
     | 5   | activation `a2`          | 1                   | 0   | 1   | -             |
+    | 6   | tracking only: `r(t)/e_s` | `e_s`              | -2  | 2   | m             |
+    | 7   | tracking only: `dr/dt`    | 1 m/s              | -10 | 10  | m/s           |
+
+    ## Variants
+
+    Keyword arguments, all off by default (then the env is exactly the paper's task). Each works
+    alone or with the others, in this env and in the vector env (per sub-env); see
+    `mt_gym.variants` for the exact definitions. The registered ids
+    `AgonistAntagonistTracking-v0` (`reference={"kind": "random"}, reset_error=0.05`) and
+    `AgonistAntagonistRandomized-v0` (`randomization=True`) are this class with those arguments.
+
+    * **Tracking**, `reference`: the target moves, `xd(t) = xd + r(t)`, with `r` a
+      `StepReference`, `SineReference` or `RandomReference` (smooth random, drawn per
+      episode). The error keeps the paper's definition `x̃1 = xd(t) - x1` (state and reward),
+      termination still applies to the position `x1`, and the observation gains `r/e_s` and
+      `dr/dt`. `info["reference_offset"]`, `info["reference_rate"]`.
+    * **Domain randomisation**, `randomization`: a `ParameterRandomization` (or `True` for its
+      defaults) scales `M`, `Fv` and each muscle's `F0M`, `τact`, `τdact`, `LsT` by factors
+      drawn at every reset from `np_random`; `ParameterRandomization.mismatch(mass=2.0)` gives a
+      fixed mismatch. `params` stays the nominal plant and scales the observations;
+      `env.unwrapped.plant_params` and `info["params"]` give the episode's plant.
+    * **External force** on the mass, `disturbance`: `Disturbance("impulse" | "step" |
+      "noise", magnitude, start, duration)`, held over each control period and added exactly to
+      the step. `info["disturbance_force"]` [N] or `info["disturbance_impulse"]` [N s].
+    * **Imperfect sensing**: `observation_noise` (Gaussian, σ in observation units, one value or
+      six) on the six sensor entries, and `observation_delay` (whole control periods) of them.
+      Noisy observations are clipped to the space; `info["state"]` stays the true state.
 
     ## Rewards
 
@@ -91,7 +118,10 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     At rest (`x2 = F1 = F2 = a1 = a2 = 0`) with `x̃1 ~ U(-reset_error, reset_error)`,
     `reset_error = 0.1 m` by default, drawn from `self.np_random`. `reset(options={"error": e})`
     starts at rest with error `e` [m]; `reset(options={"state": x})` starts at the exact 6-state
-    `x` (SI units, activations in [0, 1], inside the termination limits).
+    `x` (SI units, activations in [0, 1], inside the termination limits). With variants the
+    start error is relative to the target at `t = 0`, and a reset draws from `np_random`, in
+    this order: the plant, the start state, the reference, the seed of the episode's noise
+    stream (each only if its variant is on).
 
     ## Episode End
 
@@ -123,10 +153,16 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | `termination_limits` | `TerminationLimits` | `(5.0, 5.0)`         | divergence limits |
     | `reset_error`        | float               | 0.1                  | half-width of the start error [m] |
     | `render_mode`        | str or None         | None                 | `"human"` or `"rgb_array"` |
+    | `reference`          | `Reference`, dict   | None                 | tracking target `r(t)` |
+    | `randomization`      | `ParameterRandomization`, dict, bool | None | per-episode plant |
+    | `disturbance`        | `Disturbance`, dict | None                 | external force on the mass |
+    | `observation_noise`  | float or 6 floats   | 0.0                  | sensor noise σ (obs units) |
+    | `observation_delay`  | int                 | 0                    | sensor delay [periods] |
 
     ## Version History
 
-    * v0: Initial version.
+    * v0: Initial version. The variants are keyword arguments that default to off, so they
+      leave the v0 task unchanged.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

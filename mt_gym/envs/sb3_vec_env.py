@@ -98,6 +98,10 @@ class SB3VecEnv(VecEnv):
         ]
         if self.full_info:
             for key, value in info.items():
+                if isinstance(value, dict):  # a variant's info["params"]: a dict of arrays
+                    for i, d in enumerate(infos):
+                        d[key] = {name: float(v[i]) for name, v in value.items()}
+                    continue
                 for d, v in zip(infos, value, strict=True):
                     d[key] = v.copy() if key == "state" else float(v)
         ended = np.flatnonzero(dones)
