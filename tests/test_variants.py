@@ -313,3 +313,22 @@ def test_variant_reset_mask_and_explicit_states_in_the_vector_env():
     np.testing.assert_array_equal(venv.state[~mask], x_before[~mask])
     venv.reset(options={"error": 0.04})
     assert np.all(venv.state[:, 0] == 0.04)
+
+
+def test_rendering_a_tracking_env_draws_the_moving_target():
+    pytest.importorskip("pygame")
+    from mt_gym.envs.rendering import MARGIN, TARGET_COLOUR, WIDTH
+
+    env = AgonistAntagonistEnv(render_mode="rgb_array", reference=StepReference(0.05, 0.02),
+                               reset_error=0.05)
+    env.reset(seed=0, options={"error": 0.0})
+
+    def target_column():
+        frame = env.render()
+        return np.flatnonzero(np.all(frame == TARGET_COLOUR, axis=-1).any(axis=0)).mean()
+
+    before = target_column()
+    for _ in range(3):
+        env.step(np.zeros(2, np.float32))
+    shift_px = (target_column() - before) * P.length / (WIDTH - 2 * MARGIN)
+    assert shift_px == pytest.approx(0.05, abs=2 * P.length / (WIDTH - 2 * MARGIN))

@@ -293,7 +293,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             raise gym.error.ResetNeeded("Call reset before render.")
         if self._renderer is None:
             self._renderer = Renderer(self.params, self.render_mode, self.metadata["render_fps"])
-        return self._renderer.draw(self.state, self._u)
+        offset = 0.0 if self._batch is None else float(self._batch.reference_offsets()[0])
+        return self._renderer.draw(self.state, self._u, offset)
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -48,7 +48,9 @@ class Renderer:
         span = WIDTH - 2 * MARGIN
         return int(round(MARGIN + span * position / self.params.length))
 
-    def draw(self, state: NDArray[np.float64], action: NDArray[np.float64]) -> NDArray[np.uint8] | None:
+    def draw(self, state: NDArray[np.float64], action: NDArray[np.float64],
+             target_offset: float = 0.0) -> NDArray[np.uint8] | None:
+        """One frame; ``target_offset`` is ``r(t)`` [m] of a moving target (tracking)."""
         pg = self._pygame
         if self.font is None:
             pg.font.init()
@@ -56,14 +58,15 @@ class Renderer:
         surf = pg.Surface((WIDTH, HEIGHT))
         surf.fill(WHITE)
         p = self.params
-        x1 = p.target - float(state[0])
+        target_position = p.target + target_offset
+        x1 = target_position - float(state[0])
         left, right, mass = self._to_px(0.0), self._to_px(p.length), self._to_px(x1)
         for wall in (left, right):
             pg.draw.rect(surf, BLACK, (wall - 4, TRACK_Y - 40, 4 if wall == left else 4, 80))
         half = MASS_SIZE // 2
         self._actuator(surf, left, mass - half, p.muscle1.tendon_slack_length, state[4])
         self._actuator(surf, right, mass + half, p.muscle2.tendon_slack_length, state[5])
-        target = self._to_px(p.target)
+        target = self._to_px(target_position)
         for y in range(TRACK_Y - 50, TRACK_Y + 50, 8):
             pg.draw.line(surf, TARGET_COLOUR, (target, y), (target, y + 4), 2)
         pg.draw.line(surf, ERROR_COLOUR, (mass, TRACK_Y + 30), (target, TRACK_Y + 30), 3)

@@ -158,6 +158,12 @@ class VariantBatch:
                                      self.signal.rate(t) / VELOCITY_SCALE))
         return np.hstack((sensors, reference))
 
+    def reference_offsets(self) -> NDArray[np.float64]:
+        """``r(t)`` [m] of every sub-env now (zeros without tracking)."""
+        if self.variants.reference is None:
+            return np.zeros(self.n)
+        return self.signal.offset(self.steps * self.config.control_dt)
+
     def info(self) -> dict[str, Any]:
         """The variant entries of ``info``, arrays of shape (n,)."""
         v = self.variants

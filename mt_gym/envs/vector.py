@@ -266,8 +266,10 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         if self._renderers is None:
             fps = self.metadata["render_fps"]
             self._renderers = [Renderer(self.params, "rgb_array", fps) for _ in range(self.num_envs)]
+        offsets = np.zeros(self.num_envs) if self._batch is None else self._batch.reference_offsets()
         return tuple(
-            r.draw(s, a) for r, s, a in zip(self._renderers, self._x.T, self.last_action, strict=True)
+            r.draw(s, a, float(o))
+            for r, s, a, o in zip(self._renderers, self._x.T, self.last_action, offsets, strict=True)
         )
 
     def close_extras(self, **kwargs: Any) -> None:
