@@ -145,13 +145,18 @@ def cost_terms(
 ) -> tuple[Any, Any, Any]:
     """``(cost_error, cost_velocity, cost_effort)`` of :class:`RewardWeights`.
 
-    Plain arithmetic, so it takes floats (the single env) or arrays (the vector env) alike.
+    Plain arithmetic, so it takes floats (the single env) or arrays (the vector env) alike; the
+    augmented assignments work in place on the fresh products of arrays (no temporaries) and
+    rebind floats.
     """
-    return (
-        (weights.error / error_scale**2) * (error * error),
-        (weights.velocity / VELOCITY_SCALE**2) * (velocity * velocity),
-        weights.effort * (u1 * u1 + u2 * u2),
-    )
+    c_error = error * error
+    c_error *= weights.error / error_scale**2
+    c_velocity = velocity * velocity
+    c_velocity *= weights.velocity / VELOCITY_SCALE**2
+    c_effort = u1 * u1
+    c_effort += u2 * u2
+    c_effort *= weights.effort
+    return c_error, c_velocity, c_effort
 
 
 @dataclass(frozen=True)
@@ -187,14 +192,14 @@ class TerminalRegion:
 
     def contains(self, error: Any, velocity: Any, force1: Any, force2: Any) -> Any:
         """True where the state is non-terminal; floats or arrays. A NaN fails every
-        comparison, so a diverged state is never inside."""
-        return (
-            (self.error_low <= error)
-            & (error <= self.error_high)
-            & (abs(velocity) <= self.max_speed)
-            & (abs(force1) <= self.max_force1)
-            & (abs(force2) <= self.max_force2)
-        )
+        comparison, so a diverged state is never inside. The ``&=`` work in place on the fresh
+        comparison of arrays and rebind booleans."""
+        inside = self.error_low <= error
+        inside &= error <= self.error_high
+        inside &= abs(velocity) <= self.max_speed
+        inside &= abs(force1) <= self.max_force1
+        inside &= abs(force2) <= self.max_force2
+        return inside
 
 
 def is_terminated(

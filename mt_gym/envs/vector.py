@@ -94,7 +94,13 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
-        self._inv_scale32 = (1.0 / self.obs_scale).astype(np.float32)
+        self._obs_factors = [
+            (row, factor) for row, factor in enumerate((1.0 / self.obs_scale).astype(np.float32))
+            if factor != 1.0
+        ]
+        self._obs_low_column = self.single_observation_space.low[:, None]
+        self._obs_high_column = self.single_observation_space.high[:, None]
+        self._error_scale = float(self.obs_scale[0])
         # States are stored as columns (6, num_envs), the exact step's fast layout.
         self._x = np.zeros((6, self.num_envs))
         self.last_action = np.zeros((self.num_envs, 2))
@@ -145,29 +151,34 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             raise gym.error.ResetNeeded("Call reset before step.")
         cfg = self.config
         u = cfg.check_action(actions, (self.num_envs, 2))
-        restart = np.flatnonzero(self.prev_done)
-        u[restart] = 0.0
         u_rows = np.ascontiguousarray(u.T)
+        restart = np.flatnonzero(self.prev_done)
+        if restart.size:
+            u_rows[:, restart] = 0.0
         x = self._step_fn.advance_columns(self._x, u_rows)
         self.steps += 1
         terminated = ~self._region.contains(x[0], x[1], x[2], x[3])
         truncated = self.steps >= self.max_episode_steps  # as TimeLimit: even if terminated
         c_error, c_velocity, c_effort = cost_terms(
-            x[0], x[1], u_rows[0], u_rows[1], cfg.reward_weights, float(self.obs_scale[0])
+            x[0], x[1], u_rows[0], u_rows[1], cfg.reward_weights, self._error_scale
         )
         c_termination = np.zeros(self.num_envs)
         ended = np.flatnonzero(terminated)
-        c_termination[ended] = cfg.termination_cost(self.steps[ended])
-        reward = -(c_error + c_velocity + c_effort + c_termination)
+        reward = c_error + c_velocity
+        reward += c_effort
+        if ended.size:  # elsewhere c_termination is 0, and adding it would change nothing
+            c_termination[ended] = cfg.termination_cost(self.steps[ended])
+            reward += c_termination
+        np.negative(reward, out=reward)
         if restart.size:  # NEXT_STEP autoreset of the sub-envs that ended on the last step
-            x[:, restart] = 0.0
+            x[1:, restart] = 0.0
             x[0, restart] = self._draws.take(restart)
             self.steps[restart] = 0
             terminated[restart] = truncated[restart] = False
             for value in (reward, c_error, c_velocity, c_effort, c_termination):
                 value[restart] = 0.0
         self._x = x
-        self.last_action = u
+        self.last_action = u_rows.T
         self.prev_done = terminated | truncated
         info: dict[str, Any] = {
             "cost_error": c_error,
@@ -215,16 +226,18 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         return view
 
     def _observation(self, terminated: NDArray[np.bool_]) -> NDArray[np.float32]:
-        # Cast first, then scale in float32: a third of the cost of scaling in float64, and
-        # the observation is float32 anyway.
-        obs = self._x.T.astype(np.float32)
-        obs *= self._inv_scale32
-        ended = np.flatnonzero(terminated)
-        if ended.size:  # only a terminal state can lie outside the observation space; it is
-            # one exact step from a non-terminal one, so finite (autoreset follows)
-            obs[ended] = np.clip(obs[ended], self.single_observation_space.low,
-                                 self.single_observation_space.high)
-        return obs
+        # Cast the (6, num_envs) columns, then scale in float32 the rows whose scale is not 1
+        # (a factor 1 changes nothing): a third of the cost of scaling in float64, and the
+        # observation is float32 anyway. Returned transposed (Fortran order, as
+        # CartPoleVectorEnv's observation).
+        obs = self._x.astype(np.float32)
+        for row, factor in self._obs_factors:
+            obs[row] *= factor
+        if terminated.any():  # only a terminal state can lie outside the observation space, so
+            # clipping every sub-env changes only those; a terminal state is one exact step from
+            # a non-terminal one, so finite (autoreset follows)
+            np.clip(obs, self._obs_low_column, self._obs_high_column, out=obs)
+        return obs.T
 
 
 class _StartErrorDraws:
@@ -251,10 +264,12 @@ class _StartErrorDraws:
 
     def take(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
         """One fresh start error for each sub-env in ``index``."""
-        for i in index[self.used[index] == self.BLOCK]:
+        used = self.used[index]
+        spent = used == self.BLOCK
+        if spent.any():
             r = self.reset_error
-            self.buffer[i] = self.rngs[i].uniform(-r, r, size=self.BLOCK)
-            self.used[i] = 0
-        draws = self.buffer[index, self.used[index]]
-        self.used[index] += 1
-        return draws
+            for i in index[spent].tolist():
+                self.buffer[i] = self.rngs[i].uniform(-r, r, size=self.BLOCK)
+            used[spent] = 0
+        self.used[index] = used + 1
+        return self.buffer[index, used]

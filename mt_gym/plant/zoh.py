@@ -41,6 +41,7 @@ near ``-1342 1/s``).
 from __future__ import annotations
 
 import math
+import threading
 from contextlib import nullcontext
 from functools import lru_cache
 
@@ -57,6 +58,8 @@ _MAX_EIGENVECTOR_CONDITION = 1e8
 #: Smallest ``|λ + μ| h`` for which the plain divided difference ``ψ`` loses no more than
 #: ``eps / 1e-3 ≈ 2e-13`` relative accuracy.
 _DIVIDED_DIFFERENCE_MARGIN = 1e-3
+#: Largest batch whose scratch arrays :meth:`ExactStep.advance_columns` keeps (256 B a column).
+_MAX_WORKSPACE_COLUMNS = 1 << 16
 
 
 class ExactStep:
@@ -139,8 +142,7 @@ class ExactStep:
             for i in range(4)
             if c1[j] - margin <= -lam[i] <= c1[j] + c2[j] + margin
         ]
-        self._rate_columns = tuple(c[:, None] for c in (c1, c2, c3))
-        self._neg_h_c1, self._neg_h_c2 = -dt * c1[:, None], -dt * c2[:, None]
+        self._neg_h_c1, self._neg_h_c2 = (-dt * c1).tolist(), (-dt * c2).tolist()
         self._lam_column, self._exp_lam_column = lam[:, None], exp_lam[:, None]
         #: Response of (x̃1, x2, F1, F2) after one period to a unit force [N] on the mass, held
         #: over the period, pushing in the direction of increasing x1 (eq. 8 with an external
@@ -150,6 +152,7 @@ class ExactStep:
         # y(h) = [A_d | C_φ | W] (y, a∞, gap ψ): the whole map as one 4 x 14 matrix.
         self._affine_map = np.hstack((self._A_d_T.T, self._C_phi_T.T, self._W_flat.T))
         self._scalars = tuple(tuple(v.tolist()) for v in (lam, exp_lam, c1, c2, c3))
+        self._workspaces = threading.local()
 
     def _psi_stable(self, lam_i: float, mu_j: ArrayLike) -> NDArray[np.float64]:
         h = self.dt
@@ -181,31 +184,66 @@ class ExactStep:
         returning a new (6, n) array. Each row is contiguous, so every operation is a
         vectorised loop over the n sub-envs or one small matrix product (the vector env's
         layout)."""
-        c1, c2, c3 = self._rate_columns
-        lam = self._lam_column
-        exp_lam = self._exp_lam_column
-        mu = c1 + c2 * u
-        exp_mu = np.exp(self._neg_h_c1 + self._neg_h_c2 * u)
-        a_inf = c3 * u / mu
-        a_gap = x[4:] - a_inf
-        out = np.empty((6, x.shape[1]))
+        n = x.shape[1]
+        _, _, c1, c2, c3 = self._scalars
+        rates, a_gap, psi, denominator, product = self._workspace(n)
+        mu, exp_mu, a_inf = rates
+        # Row by row with Python-float rates: a contiguous row times a scalar is about twice as
+        # fast as a (2, 1) column broadcast against (2, n).
+        for j in range(2):
+            np.multiply(u[j], c2[j], out=mu[j])
+            mu[j] += c1[j]
+            np.multiply(u[j], self._neg_h_c2[j], out=exp_mu[j])
+            exp_mu[j] += self._neg_h_c1[j]
+            np.multiply(u[j], c3[j], out=a_inf[j])
+            a_inf[j] /= mu[j]
+        np.exp(exp_mu, out=exp_mu)
+        np.subtract(x[4:], a_inf, out=a_gap)
+        out = np.empty((6, n))
         np.multiply(a_gap, exp_mu, out=out[4:])
         out[4:] += a_inf
-        forced = np.empty((8, x.shape[1]))
+        # psi[j, i] = (e^{λ_i h} - e^{-μ_j h}) / (λ_i + μ_j), both muscles in one (2, 4, n) pass.
+        np.subtract(self._exp_lam_column, exp_mu[:, None, :], out=psi)
+        np.add(self._lam_column, mu[:, None, :], out=denominator)
+        with np.errstate(invalid="ignore", divide="ignore") if self._close_pairs else nullcontext():
+            psi /= denominator  # 0/0 where the rates meet, replaced just below
+        for j, i in self._close_pairs:
+            psi[j, i] = self._psi_stable(self.eigenvalues[i], mu[j])
+        # Row by row: a row times a row is faster than a_gap broadcast over the middle axis.
         for j in range(2):
-            psi = forced[4 * j : 4 * j + 4]
-            np.subtract(exp_lam, exp_mu[j], out=psi)
-            close = [i for j_close, i in self._close_pairs if j_close == j]
-            with np.errstate(invalid="ignore", divide="ignore") if close else nullcontext():
-                psi /= lam + mu[j]  # 0/0 where the rates meet, replaced just below
-            for i in close:
-                psi[i] = self._psi_stable(self.eigenvalues[i], mu[j])
-            psi *= a_gap[j]
+            for i in range(4):
+                psi[j, i] *= a_gap[j]
         y = out[:4]
         np.matmul(self._A_d_T.T, x[:4], out=y)
-        y += self._C_phi_T.T @ a_inf
-        y += self._W_flat.T @ forced
+        y += np.matmul(self._C_phi_T.T, a_inf, out=product)
+        y += np.matmul(self._W_flat.T, psi.reshape(8, n), out=product)
         return out
+
+    def _workspace(self, n: int) -> tuple[NDArray[np.float64], ...]:
+        """Scratch arrays of :meth:`advance_columns` for ``n`` columns, kept between calls.
+
+        Fresh temporaries of this size (up to 256 KiB each at n = 4096) go through malloc's
+        large-block path, which can hand pages back to the system and fault them in again on
+        every call, and start cold in the cache; reused ones stay hot. They are per thread
+        (numpy releases the GIL inside its loops, so threads must not share them), and only the
+        last ``n`` up to ``_MAX_WORKSPACE_COLUMNS`` is kept, so a huge batch holds no memory.
+        """
+        work = getattr(self._workspaces, "arrays", None)
+        if work is None or work[1].shape[1] != n:
+            work = (np.empty((3, 2, n)), np.empty((2, n)), np.empty((2, 4, n)),
+                    np.empty((2, 4, n)), np.empty((4, n)))
+            if n <= _MAX_WORKSPACE_COLUMNS:
+                self._workspaces.arrays = work
+        return work
+
+    def __getstate__(self) -> dict[str, object]:
+        state = self.__dict__.copy()
+        del state["_workspaces"]  # thread-local scratch: neither picklable nor worth copying
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._workspaces = threading.local()
 
     def advance(
         self, x: tuple[float, ...] | list[float], u1: float, u2: float
