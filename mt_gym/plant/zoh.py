@@ -31,7 +31,7 @@ eigen-decomposition so that the eigenvectors are well conditioned.
 
 :class:`ExactStep` is the only integrator of the package: the single env, the vector env, the
 analysis and the optimal-control transcription all use its constants. It evaluates the map two
-ways, both from the same precomputed matrices: batched over arrays (one BLAS product per term,
+ways, both from the same precomputed matrices: batched over arrays (one BLAS product a step,
 for the vector env and analysis) and on six Python floats (for the single env, where numpy's
 per-call overhead would dominate). ``tests/test_zoh.py`` checks both against scipy's Radau and
 against each other. An explicit fixed-step Runge-Kutta would be unstable at 10 ms (tendon poles
@@ -58,7 +58,7 @@ _MAX_EIGENVECTOR_CONDITION = 1e8
 #: Smallest ``|λ + μ| h`` for which the plain divided difference ``ψ`` loses no more than
 #: ``eps / 1e-3 ≈ 2e-13`` relative accuracy.
 _DIVIDED_DIFFERENCE_MARGIN = 1e-3
-#: Largest batch whose scratch arrays :meth:`ExactStep.advance_columns` keeps (256 B a column).
+#: Largest batch whose scratch arrays :meth:`ExactStep.advance_columns` keeps (224 B a column).
 _MAX_WORKSPACE_COLUMNS = 1 << 16
 
 
@@ -142,7 +142,6 @@ class ExactStep:
             for i in range(4)
             if c1[j] - margin <= -lam[i] <= c1[j] + c2[j] + margin
         ]
-        self._neg_h_c1, self._neg_h_c2 = (-dt * c1).tolist(), (-dt * c2).tolist()
         self._lam_column, self._exp_lam_column = lam[:, None], exp_lam[:, None]
         #: Response of (x̃1, x2, F1, F2) after one period to a unit force [N] on the mass, held
         #: over the period, pushing in the direction of increasing x1 (eq. 8 with an external
@@ -182,56 +181,55 @@ class ExactStep:
     def advance_columns(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         """:meth:`__call__` on states stored as columns: ``x`` shape (6, n), ``u`` shape (2, n),
         returning a new (6, n) array. Each row is contiguous, so every operation is a
-        vectorised loop over the n sub-envs or one small matrix product (the vector env's
-        layout)."""
+        vectorised loop over the n sub-envs, and the mechanical part is one (4, 14) x (14, n)
+        matrix product (the vector env's layout). The same formulas as :meth:`advance`."""
         n = x.shape[1]
         _, _, c1, c2, c3 = self._scalars
-        rates, a_gap, psi, denominator, product = self._workspace(n)
-        mu, exp_mu, a_inf = rates
+        z, rates, denominator = self._workspace(n)
+        mu, exp_mu, a_gap = rates
+        # z = (y, a∞, gap ψ) column by column, the right-hand side of the affine map.
+        z[:4] = x[:4]
+        a_inf = z[4:6]
         # Row by row with Python-float rates: a contiguous row times a scalar is about twice as
         # fast as a (2, 1) column broadcast against (2, n).
         for j in range(2):
             np.multiply(u[j], c2[j], out=mu[j])
             mu[j] += c1[j]
-            np.multiply(u[j], self._neg_h_c2[j], out=exp_mu[j])
-            exp_mu[j] += self._neg_h_c1[j]
             np.multiply(u[j], c3[j], out=a_inf[j])
-            a_inf[j] /= mu[j]
+        a_inf /= mu
+        np.multiply(mu, -self.dt, out=exp_mu)
         np.exp(exp_mu, out=exp_mu)
         np.subtract(x[4:], a_inf, out=a_gap)
         out = np.empty((6, n))
         np.multiply(a_gap, exp_mu, out=out[4:])
         out[4:] += a_inf
-        # psi[j, i] = (e^{λ_i h} - e^{-μ_j h}) / (λ_i + μ_j), both muscles in one (2, 4, n) pass.
-        np.subtract(self._exp_lam_column, exp_mu[:, None, :], out=psi)
-        np.add(self._lam_column, mu[:, None, :], out=denominator)
-        with np.errstate(invalid="ignore", divide="ignore") if self._close_pairs else nullcontext():
-            psi /= denominator  # 0/0 where the rates meet, replaced just below
-        for j, i in self._close_pairs:
-            psi[j, i] = self._psi_stable(self.eigenvalues[i], mu[j])
+        # gap_j ψ_ji = gap_j (e^{λ_i h} - e^{-μ_j h}) / (λ_i + μ_j), both muscles in (2, 4, n).
+        forced = z[6:].reshape(2, 4, n)
+        np.subtract(self._exp_lam_column, exp_mu[:, None, :], out=forced)
         # Row by row: a row times a row is faster than a_gap broadcast over the middle axis.
         for j in range(2):
             for i in range(4):
-                psi[j, i] *= a_gap[j]
-        y = out[:4]
-        np.matmul(self._A_d_T.T, x[:4], out=y)
-        y += np.matmul(self._C_phi_T.T, a_inf, out=product)
-        y += np.matmul(self._W_flat.T, psi.reshape(8, n), out=product)
+                forced[j, i] *= a_gap[j]
+        np.add(self._lam_column, mu[:, None, :], out=denominator)
+        with np.errstate(invalid="ignore", divide="ignore") if self._close_pairs else nullcontext():
+            forced /= denominator  # 0/0 where the rates meet, replaced just below
+        for j, i in self._close_pairs:
+            forced[j, i] = a_gap[j] * self._psi_stable(self.eigenvalues[i], mu[j])
+        np.matmul(self._affine_map, z, out=out[:4])
         return out
 
     def _workspace(self, n: int) -> tuple[NDArray[np.float64], ...]:
         """Scratch arrays of :meth:`advance_columns` for ``n`` columns, kept between calls.
 
-        Fresh temporaries of this size (up to 256 KiB each at n = 4096) go through malloc's
+        Fresh temporaries of this size (up to 448 KiB at n = 4096) go through malloc's
         large-block path, which can hand pages back to the system and fault them in again on
         every call, and start cold in the cache; reused ones stay hot. They are per thread
         (numpy releases the GIL inside its loops, so threads must not share them), and only the
         last ``n`` up to ``_MAX_WORKSPACE_COLUMNS`` is kept, so a huge batch holds no memory.
         """
         work = getattr(self._workspaces, "arrays", None)
-        if work is None or work[1].shape[1] != n:
-            work = (np.empty((3, 2, n)), np.empty((2, n)), np.empty((2, 4, n)),
-                    np.empty((2, 4, n)), np.empty((4, n)))
+        if work is None or work[0].shape[1] != n:
+            work = (np.empty((14, n)), np.empty((3, 2, n)), np.empty((2, 4, n)))
             if n <= _MAX_WORKSPACE_COLUMNS:
                 self._workspaces.arrays = work
         return work
