@@ -12,6 +12,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("mt_gym.analysis.reproduce", "reproduce the paper's analysis and Figs. 4-7"),
     "train": ("mt_gym.rl.training", "train PPO or SAC (zoo hyperparameters) and export the agent"),
     "benchmark": ("mt_gym.rl.benchmark", "score every controller on the held-out benchmark cases"),
+    "robustness": ("mt_gym.rl.robustness",
+                   "the benchmark's controllers under plant mismatch, noise, delay, a push, tracking"),
     "bench-env": ("mt_gym.speed", "measure env and training speed against Gymnasium's envs"),
     "sweep": ("mt_gym.sweep.cli", "seed grids and hyperparameter searches of training on Ray"),
 }

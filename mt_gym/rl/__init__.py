@@ -16,7 +16,9 @@ callbacks    validation on the fixed validation set, checkpoints for ``--resume`
 training     ``mt-gym train`` (``baselines/train.py``)
 benchmark    ``mt-gym benchmark`` (``baselines/benchmark.py``)
 report       the benchmark's csv, markdown, plots and README block
-io           atomic writes
+robustness   ``mt-gym robustness`` (``baselines/robustness.py``): the benchmark's controllers
+             under plant mismatch, sensor noise and delay, a push and a moving target
+vec_wrappers vector versions of the training wrappers, for the native vector env
 """
 
 ENV_ID = "AgonistAntagonist-v0"

@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import time
 import warnings
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +42,8 @@ from . import ENV_ID
 from .cases import BENCHMARK_SEED, BenchmarkCase, benchmark_cases
 from .metrics import METRICS, episode_metrics
 
-__all__ = ["BenchmarkArgs", "ControllerRun", "run_benchmark", "main", "find_agents"]
+__all__ = ["BenchmarkArgs", "ControllerRun", "run_benchmark", "run_policy", "main", "find_agents",
+           "make_env", "agent_control_dt"]
 
 
 def _help(text: str) -> dict[str, str]:
@@ -106,11 +108,21 @@ class ControllerRun:
     wall_time: float = 0.0
 
 
-def _make_env(control_dt: float, horizon: float) -> gym.Env:
+def make_env(control_dt: float, horizon: float, env_id: str = ENV_ID,
+             env_kwargs: Mapping[str, Any] | None = None) -> gym.Env:
+    """``gym.make(env_id, **env_kwargs)`` at ``control_dt`` over ``horizon``, with the
+    ``TimeLimit`` set to ``round(horizon / control_dt)`` steps."""
     import mt_gym  # noqa: F401
 
-    return gym.make(ENV_ID, control_dt=control_dt, horizon=horizon,
-                    max_episode_steps=round(horizon / control_dt))
+    return gym.make(env_id, control_dt=control_dt, horizon=horizon,
+                    max_episode_steps=round(horizon / control_dt), **dict(env_kwargs or {}))
+
+
+def agent_control_dt(agent: Any) -> float:
+    """The control period an agent was trained at (its config's ``env_kwargs``, else 10 ms)."""
+    cfg = agent.config or {}
+    return float(((cfg.get("hyperparams") or {}).get("env_kwargs") or {})
+                 .get("control_dt", 0.01))
 
 
 def _row(case: BenchmarkCase, status: str, control_dt: float,
@@ -124,19 +136,36 @@ def _row(case: BenchmarkCase, status: str, control_dt: float,
 
 def run_policy(name: str, family: str, policy: Any, control_dt: float,
                cases: list[BenchmarkCase], cost: BenchmarkCost,
-               seed: int | None = None) -> ControllerRun:
-    """Roll ``policy`` out from every case on the plain env at ``control_dt``."""
+               seed: int | None = None, *, env_id: str = ENV_ID,
+               env_kwargs: Mapping[str, Any] | None = None,
+               wrapper: Callable[[gym.Env], gym.Env] | None = None,
+               episode_seeds: Sequence[int] | None = None,
+               keep_trajectories: bool = True) -> ControllerRun:
+    """Roll ``policy`` out from every case at ``control_dt``.
+
+    By default on the plain env, unseeded (it draws nothing from a given start state). The
+    keywords select another task: ``gym.make(env_id, **env_kwargs)`` (:func:`make_env`), then
+    ``wrapper(env)``; the ``k``-th case's reset is seeded with ``episode_seeds[k]`` (so a variant
+    that draws, such as sensor noise, reproduces). ``seed`` is the controller's (training) seed,
+    a label. ``keep_trajectories=False`` keeps only the metrics.
+    """
+    if episode_seeds is not None and len(episode_seeds) != len(cases):
+        raise ValueError(f"episode_seeds has {len(episode_seeds)} seeds for {len(cases)} cases")
     run = ControllerRun(name, family, seed)
-    env = _make_env(control_dt, cost.horizon)
+    env = make_env(control_dt, cost.horizon, env_id, env_kwargs)
+    if wrapper is not None:
+        env = wrapper(env)
     start = time.perf_counter()
     try:
-        for case in cases:
+        for k, case in enumerate(cases):
+            reset_seed = None if episode_seeds is None else int(episode_seeds[k])
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", CoarseControlPeriodWarning)
-                traj = rollout(env, policy, options={"state": case.state})
+                traj = rollout(env, policy, seed=reset_seed, options={"state": case.state})
             metrics = episode_metrics(traj, cost)
             run.rows.append(_row(case, "ok", control_dt, metrics, traj.terminated))
-            run.trajectories[case.name] = traj
+            if keep_trajectories:
+                run.trajectories[case.name] = traj
     finally:
         env.close()
     run.wall_time = time.perf_counter() - start
@@ -224,8 +253,7 @@ def run_benchmark(args: BenchmarkArgs) -> dict[str, Any]:
         for folder in agent_dirs:
             agent = load_agent(folder)
             cfg = agent.config or {}
-            dt = float(((cfg.get("hyperparams") or {}).get("env_kwargs") or {})
-                       .get("control_dt", 0.01))
+            dt = agent_control_dt(agent)
             runs.append(run_policy(agent.name, str(cfg["algo"]), agent, dt, cases, cost,
                                    seed=int(cfg["seed"])))
             log(f"{agent.name} done")

@@ -1,0 +1,36 @@
+"""Score the benchmark's controllers under plant mismatch, sensing errors, a push and tracking,
+and write ``results/robustness/``.
+
+A thin CleanRL-style script over :mod:`mt_gym.rl.robustness` (the same code as
+``mt-gym robustness``); the typed :class:`Args` below are the command-line flags. What runs::
+
+    cases        mt_gym.rl.cases.benchmark_cases(): the benchmark's 60 initial states; case k's
+                 reset seeded with k
+    conditions   nominal, mass x 2, F0M x 0.5 (muscle 1, both), tau x 1.5, sensor noise, one
+                 period of delay, a 0.5 N s push, sine tracking: AgonistAntagonist-v0 kwargs,
+                 tabled in mt_gym/rl/robustness.py
+    controllers  paper's PD at 1 ms, switched LQR, every agent in agents/{ppo,sac}/ for
+                 AgonistAntagonist-v0 and AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})
+    evaluation   mt_gym.evaluation.rollout, 3 s at the controller's period, BenchmarkCost J
+    outputs      robustness.csv, robustness.md, summary.json, robustness.png, the README block;
+                 per-result cache in results/robustness/cache/ (--resume)
+
+Examples::
+
+    python baselines/robustness.py
+    python baselines/robustness.py --resume
+    python baselines/robustness.py --max-cases 5 --conditions nominal noise --readme '' \\
+        --out-dir /tmp/robust
+"""
+
+from __future__ import annotations
+
+import sys
+
+from mt_gym.rl.robustness import RobustnessArgs as Args
+from mt_gym.rl.robustness import main
+
+__all__ = ["Args", "main"]
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))

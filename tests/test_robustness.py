@@ -1,0 +1,242 @@
+"""Robustness benchmark: the condition table builds valid envs that really change the task, a
+quick end-to-end run writes well-formed outputs, ``--resume`` skips finished work, and noisy
+episodes reproduce from their seeds whatever the order."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mt_gym  # noqa: F401
+from mt_gym import variants
+from mt_gym.controllers import SwitchedLQR
+from mt_gym.cost import BenchmarkCost
+from mt_gym.rl import robustness as rb
+from mt_gym.rl.benchmark import make_env, run_policy
+from mt_gym.rl.cases import benchmark_cases
+from mt_gym.rl.metrics import METRICS
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _env(name: str, control_dt: float = 0.01):
+    env = make_env(control_dt, 3.0, env_kwargs=rb.CONDITIONS[name].env_kwargs)
+    return rb.base_observation(env)
+
+
+# -- the condition table -------------------------------------------------------------------------
+
+def test_condition_table_builds_valid_envs_for_every_case():
+    assert rb.CONDITION_NAMES[0] == "nominal" and len(rb.CONDITION_NAMES) >= 9
+    cases = benchmark_cases()
+    namespace = vars(variants)
+    for name, cond in rb.CONDITIONS.items():
+        assert f"``{name}``" in rb.__doc__  # documented in the module's table
+        # the tables' source text is the condition itself
+        text = cond.kwargs_text()
+        assert eval(f"dict({'' if text == '{}' else text})", namespace) == cond.env_kwargs  # noqa: S307
+        env = _env(name)
+        assert env.observation_space.shape == (6,)
+        assert env.unwrapped.max_episode_steps == 300
+        for k, case in enumerate(cases):
+            obs, info = env.reset(seed=k, options={"state": case.state})
+            assert obs.shape == (6,) and env.observation_space.contains(obs)
+            np.testing.assert_array_equal(info["state"], case.state)
+        env.close()
+
+
+def test_conditions_change_the_plant_and_tracking_keeps_six_observations():
+    nominal = mt_gym.PlantParams()
+    env = _env("mass-x2")
+    env.reset(seed=0, options={"error": 0.05})
+    assert env.unwrapped.plant_params.mass == 7.6 and env.unwrapped.params.mass == 3.8
+    env = _env("f0m1-x0.5")
+    env.reset(seed=0, options={"error": 0.05})
+    p = env.unwrapped.plant_params
+    assert p.muscle1.max_isometric_force == 0.5 * nominal.muscle1.max_isometric_force
+    assert p.muscle2.max_isometric_force == nominal.muscle2.max_isometric_force
+    env = _env("tau-x1.5")
+    env.reset(seed=0, options={"error": 0.05})
+    p = env.unwrapped.plant_params
+    assert p.muscle2.activation_time == pytest.approx(1.5 * nominal.muscle2.activation_time)
+    assert p.muscle1.deactivation_time == pytest.approx(1.5 * nominal.muscle1.deactivation_time)
+    raw = make_env(0.01, 3.0, env_kwargs=rb.CONDITIONS["tracking"].env_kwargs)
+    assert raw.observation_space.shape == (8,)
+    wrapped = rb.base_observation(raw)
+    assert isinstance(wrapped, rb.BaseObservation) and wrapped.observation_space.shape == (6,)
+    np.testing.assert_array_equal(wrapped.observation_space.high, raw.observation_space.high[:6])
+    obs, info = wrapped.reset(seed=0, options={"state": np.zeros(6)})
+    for _ in range(50):
+        obs, _, terminated, _, info = wrapped.step(np.zeros(2, np.float32))
+    assert obs.shape == (6,) and not terminated
+    # at rest on the fixed target, the error is the reference's offset: 0.02 sin(π/2 · 0.5 s)
+    assert info["state"][0] == pytest.approx(0.02 * math.sin(math.pi / 4), rel=1e-9)
+    assert obs[0] == pytest.approx(info["state"][0] / raw.unwrapped.obs_scale[0], rel=1e-5)
+    assert rb.base_observation(_env("nominal").unwrapped).observation_space.shape == (6,)
+
+
+# -- end to end ----------------------------------------------------------------------------------
+
+def _readme(tmp_path: Path) -> Path:
+    readme = tmp_path / "README.md"
+    readme.write_text("# x\n\n<!-- robustness:start -->\nSTALE-BLOCK\n<!-- robustness:end -->\n\n## After\n")
+    return readme
+
+
+def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
+    from mt_gym.cli import main
+
+    out, readme = tmp_path / "robust", _readme(tmp_path)
+    assert main(["robustness", "--agents-dir", "", "--conditions", "noise", "nominal",
+                 "--max-cases", "2", "--out-dir", str(out), "--readme", str(readme),
+                 "--no-progress"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 4
+    with open(out / "robustness.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * 2 * 2  # controllers x conditions x cases
+    assert [(r["controller"], r["condition"]) for r in rows[::2]] == [
+        ("pd-1ms", "nominal"), ("pd-1ms", "noise"), ("lqr", "nominal"), ("lqr", "noise")]
+    assert [r["case"] for r in rows[:2]] == ["paper", "rest+0.0020"]
+    assert {r["episode_seed"] for r in rows} == {"0", "1"}
+    assert {r["control_dt"] for r in rows if r["controller"] == "pd-1ms"} == {"0.001"}
+    assert {r["control_dt"] for r in rows if r["controller"] == "lqr"} == {"0.01"}
+    for r in rows:
+        assert r["status"] == "ok" and r["success"] in ("0.0", "1.0")
+        assert all(not math.isnan(float(r[m])) for m in METRICS)
+    lqr_nominal = [r for r in rows if r["controller"] == "lqr" and r["condition"] == "nominal"]
+    assert all(r["success"] == "1.0" for r in lqr_nominal)
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["conditions"]) == ["nominal", "noise"]
+    assert list(summary["families"]) == ["pd-1ms", "lqr"]
+    for c in summary["controllers"].values():
+        for st in c["conditions"].values():
+            assert 0 <= st["success_rate"] <= 1 and st["J_mean"] > 0 and st["n_cases"] == 2
+    assert summary["families"]["lqr"]["conditions"]["nominal"]["success_rate"] == 1.0
+    assert summary["n_cases"] == 2 and summary["n_reused"] == 0
+
+    md = (out / "robustness.md").read_text()
+    assert "| switched LQR | 1 | 100 % · " in md and "`noise`" in md
+    assert "observation_noise=0.003" in md and "![robustness](robustness.png)" in md
+    png = (out / "robustness.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    text = readme.read_text()
+    assert "STALE-BLOCK" not in text and text.startswith("# x\n") and text.endswith("## After\n")
+    assert "| paper's PD, 1 ms | 1 |" in text and "robust/robustness.png" in text
+    assert len(list((out / "cache").glob("*.json"))) == 4
+
+
+def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, monkeypatch):
+    calls: list[str] = []
+    real = rb.run_policy
+
+    def counting(name, *args, **kwargs):
+        calls.append(f"{name}/{kwargs['env_kwargs']}")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(rb, "run_policy", counting)
+    monkeypatch.setattr(rb, "_plot", lambda path, summary: None)  # tested above
+    base = dict(agents_dir="", controllers=("lqr",), max_cases=2, readme="", progress=False)
+    out = tmp_path / "a"
+    rb.run_robustness(rb.RobustnessArgs(conditions=("noise",), out_dir=str(out), **base))
+    assert len(calls) == 1
+    summary = rb.run_robustness(rb.RobustnessArgs(conditions=("nominal", "noise"),
+                                                  out_dir=str(out), resume=True, **base))
+    assert len(calls) == 2 and summary["n_reused"] == 1  # only nominal was run
+    first = (out / "robustness.csv").read_text()
+
+    def fail(*args, **kwargs):
+        raise AssertionError("resume recomputed a finished result")
+
+    monkeypatch.setattr(rb, "run_policy", fail)
+    summary = rb.run_robustness(rb.RobustnessArgs(conditions=("noise", "nominal"),
+                                                  out_dir=str(out), resume=True, **base))
+    assert summary["n_reused"] == 2 and (out / "robustness.csv").read_text() == first
+
+    # a fresh run in the other order gives the same csv
+    monkeypatch.setattr(rb, "run_policy", counting)
+    fresh = tmp_path / "b"
+    rb.run_robustness(rb.RobustnessArgs(conditions=("nominal", "noise"), out_dir=str(fresh),
+                                        **base))
+    assert (fresh / "robustness.csv").read_text() == first
+    # a stale entry (other cases) is recomputed, not reused
+    n = len(calls)
+    summary = rb.run_robustness(rb.RobustnessArgs(conditions=("nominal",), out_dir=str(out),
+                                                  resume=True, **{**base, "max_cases": 1}))
+    assert len(calls) == n + 1 and summary["n_reused"] == 0
+
+
+def test_sensor_noise_reproduces_from_the_episode_seeds():
+    cases = benchmark_cases()[:3]
+    cost, lqr = BenchmarkCost(), SwitchedLQR()
+    kwargs = rb.CONDITIONS["noise"].env_kwargs
+
+    def rows(cases, seeds, env_kwargs=kwargs):
+        run = run_policy("lqr", "lqr", lqr, 0.01, cases, cost, env_kwargs=env_kwargs,
+                         episode_seeds=seeds, keep_trajectories=False)
+        return {r["case"]: r for r in run.rows}
+
+    a = rows(cases, [0, 1, 2])
+    assert rows(cases, [0, 1, 2]) == a
+    assert rows(cases[::-1], [2, 1, 0]) == a  # per case, not per position in the run
+    other = rows(cases, [5, 6, 7])
+    assert all(other[c.name]["J"] != a[c.name]["J"] for c in cases)
+    clean = rows(cases, [0, 1, 2], env_kwargs={})
+    assert all(clean[c.name]["J"] != a[c.name]["J"] for c in cases)  # the noise is on
+
+
+def test_randomised_agents_are_found_and_named(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    src = ROOT / "agents" / "ppo" / "AgonistAntagonist-v0_1"
+    if not (src / "AgonistAntagonist-v0.zip").is_file():
+        pytest.skip("no shipped PPO agent")
+    rid = rb.RANDOMIZED_ENV_ID
+    dst = tmp_path / "agents" / "ppo" / f"{rid}_1"
+    (dst / rid).mkdir(parents=True)
+    shutil.copy(src / "AgonistAntagonist-v0.zip", dst / f"{rid}.zip")
+    for name in ("config.yml", "vecnormalize.pkl"):
+        if (src / "AgonistAntagonist-v0" / name).is_file():
+            shutil.copy(src / "AgonistAntagonist-v0" / name, dst / rid / name)
+    args = rb.RobustnessArgs(agents_dir=str(tmp_path / "agents"), controllers=("ppo-rand",),
+                             conditions=("nominal",), max_cases=1, readme="", progress=False,
+                             out_dir=str(tmp_path / "out"))
+    specs = rb.controller_specs(args)
+    assert [(s.name, s.family, s.seed, s.control_dt) for s in specs] == [
+        ("ppo-rand-1", "ppo-rand", 1, 0.01)]
+    cases = benchmark_cases()[:1]
+    res = rb._Result(specs[0], rb.CONDITIONS["nominal"], rb._run_unit(
+        specs[0], rb.CONDITIONS["nominal"], cases, BenchmarkCost())["rows"], 0.0, False)
+    summary = rb.summarise([res], [rb.CONDITIONS["nominal"]])
+    assert list(summary["controllers"]) == ["ppo-rand-1"]
+    assert "| PPO, randomised plant | 1 | " in rb.family_table(summary)
+    assert "ppo not found vs ppo-rand" in rb._comparison_sentence(
+        rb.summarise([res, rb._Result(specs[0], rb.CONDITIONS["noise"], res.rows, 0.0, False)],
+                     [rb.CONDITIONS["nominal"], rb.CONDITIONS["noise"]]), "agents")
+
+
+def test_randomized_agents_table_reads_the_configs_and_summarises_the_mismatches(tmp_path):
+    folder = tmp_path / "ppo" / f"{rb.RANDOMIZED_ENV_ID}_2" / rb.RANDOMIZED_ENV_ID
+    folder.mkdir(parents=True)
+    (folder / "config.yml").write_text(
+        "trained_timesteps: 1000\nwall_time_s: 12.5\ncommand: mt-gym train --seed 2\n"
+        "best: {timesteps: 800, success_rate: 1.0, mean_J: 0.02}\n", encoding="utf-8")
+    conditions = {"nominal": {"success_rate": 1.0, "J_mean": 0.02},
+                  "mass-x2": {"success_rate": 0.5, "J_mean": 0.1},
+                  "tau-x1.5": {"success_rate": 0.0, "J_mean": 0.3},
+                  "noise": {"success_rate": 0.0, "J_mean": 9.0}}
+    summary = {"conditions": dict.fromkeys(conditions),
+               "controllers": {"lqr": {"family": "lqr", "seed": None, "conditions": conditions},
+                               "ppo-rand-2": {"family": "ppo-rand", "seed": 2,
+                                              "conditions": conditions}}}
+    table = rb.randomized_agents_table(summary, str(tmp_path))
+    row = next(line for line in table.splitlines() if line.startswith("| `ppo/"))
+    # success 100 % nominal; over mass-x2 and tau-x1.5 only: 25 % and mean J 0.2
+    assert row == (f"| `ppo/{rb.RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | 800, 100 %, 0.02 | 100 % | "
+                   "25 % | 0.2 |")
+    assert "lqr" not in table and "* `ppo-rand-2`: `mt-gym train --seed 2`" in table
