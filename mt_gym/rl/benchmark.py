@@ -39,7 +39,7 @@ from ..controllers.pd import CoarseControlPeriodWarning
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory, rollout
 from . import ENV_ID
-from .cases import BENCHMARK_SEED, BenchmarkCase, benchmark_cases
+from .cases import BENCHMARK_SEED, BenchmarkCase, first_cases
 from .metrics import METRICS, episode_metrics
 
 __all__ = ["BenchmarkArgs", "ControllerRun", "run_benchmark", "run_policy", "main", "find_agents",
@@ -226,9 +226,7 @@ def run_benchmark(args: BenchmarkArgs) -> dict[str, Any]:
     from .report import write_outputs
 
     cost = BenchmarkCost()
-    cases = benchmark_cases(args.n_random, args.seed)
-    if args.max_cases:
-        cases = cases[: args.max_cases]
+    cases = first_cases(args.n_random, args.seed, args.max_cases)
     t0 = time.perf_counter()
     runs: list[ControllerRun] = []
 

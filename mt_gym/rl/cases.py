@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from ..plant import PlantParams
 from ..task import TerminationLimits, validate_state
 
-__all__ = ["BenchmarkCase", "benchmark_cases", "validation_states", "PAPER_ERROR",
+__all__ = ["BenchmarkCase", "benchmark_cases", "first_cases", "validation_states", "PAPER_ERROR",
            "BENCHMARK_SEED", "VALIDATION_SEED"]
 
 PAPER_ERROR = 0.05
@@ -92,6 +92,14 @@ def benchmark_cases(n_random: int = 39, seed: int = BENCHMARK_SEED,
     for k, x in enumerate(_random_states(rng, n_random, 0.12, 0.3, 0.3, params)):
         cases.append(BenchmarkCase(f"random-{k:02d}", x))
     return cases
+
+
+def first_cases(n_random: int = 39, seed: int = BENCHMARK_SEED, max_cases: int = 0,
+                ) -> list[BenchmarkCase]:
+    """The first ``max_cases`` of :func:`benchmark_cases` (all of them for 0): a benchmark's
+    quick mode scores a prefix of the full case list."""
+    cases = benchmark_cases(n_random, seed)
+    return cases[:max_cases] if max_cases else cases
 
 
 def validation_states(n_random: int = 8, seed: int = VALIDATION_SEED,

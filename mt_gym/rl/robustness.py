@@ -79,7 +79,7 @@ from ..io import replace_marked_block, write_text_atomic
 from ..variants import Disturbance, Fixed, ParameterRandomization, SineReference
 from . import ENV_ID
 from .benchmark import agent_control_dt, find_agents, run_policy
-from .cases import BENCHMARK_SEED, BenchmarkCase, benchmark_cases
+from .cases import BENCHMARK_SEED, BenchmarkCase, first_cases
 from .metrics import METRICS
 
 __all__ = ["Condition", "CONDITIONS", "CONDITION_NAMES", "RANDOMIZED_ENV_ID", "BaseObservation",
@@ -714,9 +714,7 @@ def run_robustness(args: RobustnessArgs) -> dict[str, Any]:
         The summary (also ``summary.json``).
     """
     cost = BenchmarkCost()
-    cases = benchmark_cases(args.n_random, args.seed)
-    if args.max_cases:
-        cases = cases[: args.max_cases]
+    cases = first_cases(args.n_random, args.seed, args.max_cases)
     conditions = [CONDITIONS[n] for n in CONDITION_NAMES if n in set(args.conditions)]
     out = Path(args.out_dir)
     t0 = time.perf_counter()
