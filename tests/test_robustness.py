@@ -240,3 +240,31 @@ def test_randomized_agents_table_reads_the_configs_and_summarises_the_mismatches
     assert row == (f"| `ppo/{rb.RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | 800, 100 %, 0.02 | 100 % | "
                    "25 % | 0.2 |")
     assert "lqr" not in table and "* `ppo-rand-2`: `mt-gym train --seed 2`" in table
+
+
+RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{rb.RANDOMIZED_ENV_ID}_*")
+                            if (p / f"{rb.RANDOMIZED_ENV_ID}.zip").is_file())
+
+
+@pytest.mark.skipif(not RANDOMIZED_SHIPPED, reason="no shipped randomised-plant agents")
+@pytest.mark.parametrize("folder", RANDOMIZED_SHIPPED, ids=lambda p: f"{p.parent.name}-{p.name}")
+def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
+    import torch
+
+    from mt_gym.rl.agent import load_agent
+
+    torch.set_num_threads(1)
+    agent = load_agent(folder, rb.RANDOMIZED_ENV_ID)
+    name = f"{folder.parent.name}-rand-{folder.name.rsplit('_', 1)[1]}"
+    with open(ROOT / "results" / "robustness" / "robustness.csv", encoding="utf-8") as f:
+        committed = {(r["condition"], r["case"]): r for r in csv.DictReader(f)
+                     if r["controller"] == name}
+    cases = benchmark_cases()[:3]
+    for condition in ("nominal", "f0m-x0.5"):
+        run = run_policy(name, "rand", agent, 0.01, cases, BenchmarkCost(),
+                         env_kwargs=rb.CONDITIONS[condition].env_kwargs,
+                         wrapper=rb.base_observation, episode_seeds=[0, 1, 2])
+        for case, row in zip(cases, run.rows, strict=True):
+            ref = committed[(condition, case.name)]
+            assert row["success"] == float(ref["success"])
+            assert row["J"] == pytest.approx(float(ref["J"]), rel=1e-6)
