@@ -166,6 +166,8 @@ CONDITIONS: dict[str, Condition] = {c.name: c for c in (
               "tracking 0.02 sin(π t / 2) m"),
 )}
 CONDITION_NAMES: tuple[str, ...] = tuple(CONDITIONS)
+#: The conditions that change the plant, over which the randomised agents are summarised.
+MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")
 
 
 class BaseObservation(gym.ObservationWrapper):
@@ -461,7 +463,36 @@ def _comparison_sentence(summary: dict[str, Any], agents_dir: str) -> str:
         where = f"in `{agents_dir}`" if agents_dir else "(no agents folder given)"
         return f"No trained agents {where}: nothing to compare."
     return (f"Mean success over the {n} non-nominal conditions (mean over seeds, then over "
-            f"conditions): " + "; ".join(parts) + ".")
+            f"conditions): " + "; ".join(parts) + "." + _mismatch_sentence(summary))
+
+
+#: Nominal success from which a seed counts as having learned the task.
+LEARNED_NOMINAL = 0.9
+
+
+def _mismatch_sentence(summary: dict[str, Any]) -> str:
+    """Success over the plant mismatches of the seeds that learned the nominal task: what
+    training on the randomised plant is for, without the seeds that failed to train."""
+    mismatch = [c for c in MISMATCH_CONDITIONS if c in summary["conditions"]]
+    if not mismatch or "nominal" not in summary["conditions"]:
+        return ""
+    parts = []
+    for fam in FAMILY_ORDER:
+        if fam in ("pd-1ms", "lqr"):
+            continue
+        runs = [c for c in summary["controllers"].values() if c["family"] == fam]
+        learned = [c for c in runs
+                   if c["conditions"]["nominal"].get("success_rate", 0.0) >= LEARNED_NOMINAL]
+        if runs:
+            rates = [np.mean([c["conditions"][m]["success_rate"] for m in mismatch])
+                     for c in learned]
+            rate = f"{100 * np.mean(rates):.0f} %" if rates else "–"
+            parts.append(f"{fam} {rate} ({len(learned)} of {len(runs)} seeds)")
+    if not parts:
+        return ""
+    return (f" Over the plant mismatches ({', '.join(f'`{m}`' for m in mismatch)}), counting "
+            f"only the seeds with at least {100 * LEARNED_NOMINAL:.0f} % nominal success: "
+            + "; ".join(parts) + ".")
 
 
 def _notes(summary: dict[str, Any]) -> list[str]:
@@ -623,10 +654,6 @@ def _plot(path: Path, summary: dict[str, Any]) -> None:
     fig.suptitle("Robustness: controllers x conditions (success in %, and mean J)", fontsize=11)
     _savefig(fig, path)
     plt.close(fig)
-
-
-#: The conditions that change the plant, over which the randomised agents are summarised.
-MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")
 
 
 def randomized_agents_table(summary: dict[str, Any], agents_dir: str) -> str:
