@@ -143,6 +143,7 @@ class ExactStep:
             if c1[j] - margin <= -lam[i] <= c1[j] + c2[j] + margin
         ]
         self._lam_column, self._exp_lam_column = lam[:, None], exp_lam[:, None]
+        self._rate_columns = tuple(c[:, None] for c in (c1, c2, c3))
         #: Response of (x̃1, x2, F1, F2) after one period to a unit force [N] on the mass, held
         #: over the period, pushing in the direction of increasing x1 (eq. 8 with an external
         #: force): by linearity it adds ``force_response * force`` to any step.
@@ -184,18 +185,17 @@ class ExactStep:
         vectorised loop over the n sub-envs, and the mechanical part is one (4, 14) x (14, n)
         matrix product (the vector env's layout). The same formulas as :meth:`advance`."""
         n = x.shape[1]
-        _, _, c1, c2, c3 = self._scalars
+        c1, c2, c3 = self._rate_columns
         z, rates, denominator = self._workspace(n)
         mu, exp_mu, a_gap = rates
         # z = (y, a∞, gap ψ) column by column, the right-hand side of the affine map.
         z[:4] = x[:4]
         a_inf = z[4:6]
-        # Row by row with Python-float rates: a contiguous row times a scalar is about twice as
-        # fast as a (2, 1) column broadcast against (2, n).
-        for j in range(2):
-            np.multiply(u[j], c2[j], out=mu[j])
-            mu[j] += c1[j]
-            np.multiply(u[j], c3[j], out=a_inf[j])
+        # Whole-array broadcasts, not loops over rows: at small n (training with a few envs)
+        # the number of numpy calls is the cost.
+        np.multiply(u, c2, out=mu)
+        mu += c1
+        np.multiply(u, c3, out=a_inf)
         a_inf /= mu
         np.multiply(mu, -self.dt, out=exp_mu)
         np.exp(exp_mu, out=exp_mu)
@@ -206,10 +206,7 @@ class ExactStep:
         # gap_j ψ_ji = gap_j (e^{λ_i h} - e^{-μ_j h}) / (λ_i + μ_j), both muscles in (2, 4, n).
         forced = z[6:].reshape(2, 4, n)
         np.subtract(self._exp_lam_column, exp_mu[:, None, :], out=forced)
-        # Row by row: a row times a row is faster than a_gap broadcast over the middle axis.
-        for j in range(2):
-            for i in range(4):
-                forced[j, i] *= a_gap[j]
+        forced *= a_gap[:, None, :]
         np.add(self._lam_column, mu[:, None, :], out=denominator)
         with np.errstate(invalid="ignore", divide="ignore") if self._close_pairs else nullcontext():
             forced /= denominator  # 0/0 where the rates meet, replaced just below
