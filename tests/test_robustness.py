@@ -18,6 +18,7 @@ from mt_gym import variants
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.rl import robustness as rb
+from mt_gym.rl import robustness_report as rr
 from mt_gym.rl.benchmark import make_env, run_policy
 from mt_gym.rl.cases import benchmark_cases
 from mt_gym.rl.metrics import METRICS
@@ -141,7 +142,7 @@ def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, mon
         return real(name, *args, **kwargs)
 
     monkeypatch.setattr(rb, "run_policy", counting)
-    monkeypatch.setattr(rb, "_plot", lambda path, summary: None)  # tested above
+    monkeypatch.setattr(rr, "_plot", lambda path, summary: None)  # tested above
     base = dict(agents_dir="", controllers=("lqr",), max_cases=2, readme="", progress=False)
     out = tmp_path / "a"
     rb.run_robustness(rb.RobustnessArgs(conditions=("noise",), out_dir=str(out), **base))
@@ -210,13 +211,13 @@ def test_randomised_agents_are_found_and_named(tmp_path):
     assert [(s.name, s.family, s.seed, s.control_dt) for s in specs] == [
         ("ppo-rand-1", "ppo-rand", 1, 0.01)]
     cases = benchmark_cases()[:1]
-    res = rb._Result(specs[0], rb.CONDITIONS["nominal"], rb._run_unit(
+    res = rb.Result(specs[0], rb.CONDITIONS["nominal"], rb._run_unit(
         specs[0], rb.CONDITIONS["nominal"], cases, BenchmarkCost())["rows"], 0.0, False)
-    summary = rb.summarise([res], [rb.CONDITIONS["nominal"]])
+    summary = rr.summarise([res], [rb.CONDITIONS["nominal"]])
     assert list(summary["controllers"]) == ["ppo-rand-1"]
-    assert "| PPO, randomised plant | 1 | " in rb.family_table(summary)
-    assert "ppo not found vs ppo-rand" in rb._comparison_sentence(
-        rb.summarise([res, rb._Result(specs[0], rb.CONDITIONS["noise"], res.rows, 0.0, False)],
+    assert "| PPO, randomised plant | 1 | " in rr.family_table(summary)
+    assert "ppo not found vs ppo-rand" in rr._comparison_sentence(
+        rr.summarise([res, rb.Result(specs[0], rb.CONDITIONS["noise"], res.rows, 0.0, False)],
                      [rb.CONDITIONS["nominal"], rb.CONDITIONS["noise"]]), "agents")
 
 
@@ -234,7 +235,7 @@ def test_randomized_agents_table_reads_the_configs_and_summarises_the_mismatches
                "controllers": {"lqr": {"family": "lqr", "seed": None, "conditions": conditions},
                                "ppo-rand-2": {"family": "ppo-rand", "seed": 2,
                                               "conditions": conditions}}}
-    table = rb.randomized_agents_table(summary, str(tmp_path))
+    table = rr.randomized_agents_table(summary, str(tmp_path))
     row = next(line for line in table.splitlines() if line.startswith("| `ppo/"))
     # success 100 % nominal; over mass-x2 and tau-x1.5 only: 25 % and mean J 0.2
     assert row == (f"| `ppo/{rb.RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | 800, 100 %, 0.02 | 100 % | "

@@ -18,6 +18,7 @@ benchmark    ``mt-gym benchmark`` (``baselines/benchmark.py``)
 report       the benchmark's csv, markdown, plots and README block
 robustness   ``mt-gym robustness`` (``baselines/robustness.py``): the benchmark's controllers
              under plant mismatch, sensor noise and delay, a push and a moving target
+robustness_report  its summaries, tables, heatmap and README blocks
 vec_wrappers vector versions of the training wrappers, for the native vector env
 """
 

@@ -1,0 +1,393 @@
+"""The robustness benchmark's statistics and outputs: per-controller and per-family summaries,
+the markdown tables, the heatmap, the csv and the README blocks (:mod:`mt_gym.rl.robustness`
+runs the episodes)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..cost import BenchmarkCost
+from ..io import replace_marked_block, write_text_atomic
+from .cases import BenchmarkCase
+from .metrics import METRICS
+from .robustness import (
+    FAMILY_ORDER,
+    LABELS,
+    MISMATCH_CONDITIONS,
+    RANDOMIZED_ENV_ID,
+    Condition,
+    Result,
+    RobustnessArgs,
+)
+
+__all__ = ["unit_stats", "format_number", "summarise", "family_table", "controller_table", "condition_table",
+           "randomized_agents_table", "write_outputs"]
+
+# -- statistics ----------------------------------------------------------------------------------
+
+def unit_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    ok = [r for r in rows if r["status"] == "ok"]
+    out: dict[str, Any] = {"n_cases": len(rows), "n_ok": len(ok)}
+    if not ok:
+        return out
+    j = np.array([r["J"] for r in ok], dtype=float)
+    settle = np.array([r["settling_time"] for r in ok], dtype=float)
+    settle = settle[np.isfinite(settle)]
+    out.update({
+        "success_rate": float(np.mean([r["success"] for r in ok])),
+        "J_mean": float(j.mean()), "J_median": float(np.median(j)), "J_max": float(j.max()),
+        "terminated": int(sum(bool(r["terminated"]) for r in ok)),
+        "ise_mean": float(np.mean([r["ise"] for r in ok])),
+        "settling_time_mean": float(settle.mean()) if settle.size else math.nan,
+        "settling_time_n": int(settle.size),
+    })
+    return out
+
+
+def summarise(results: list[Result], conditions: list[Condition]) -> dict[str, Any]:
+    """Per controller and condition, per family (mean and std over seeds), and the comparison of
+    the randomised agents with the nominal ones."""
+    controllers: dict[str, dict[str, Any]] = {}
+    for res in results:
+        c = controllers.setdefault(res.spec.name, {
+            "family": res.spec.family, "seed": res.spec.seed,
+            "control_dt": res.spec.control_dt, "conditions": {}})
+        c["conditions"][res.condition.name] = unit_stats(res.rows)
+    families: dict[str, dict[str, Any]] = {}
+    for fam in FAMILY_ORDER:
+        members = [n for n, c in controllers.items() if c["family"] == fam]
+        if not members:
+            continue
+        per_cond = {}
+        for cond in conditions:
+            stats = [controllers[n]["conditions"].get(cond.name, {}) for n in members]
+            agg: dict[str, Any] = {}
+            for key in ("success_rate", "J_mean", "J_median"):
+                vals = np.array([s.get(key, math.nan) for s in stats], dtype=float)
+                agg[key] = float(vals.mean())
+                agg[key + "_seed_std"] = float(vals.std()) if len(members) > 1 else math.nan
+            agg["terminated"] = int(sum(s.get("terminated", 0) for s in stats))
+            per_cond[cond.name] = agg
+        families[fam] = {"label": LABELS[fam], "n_seeds": len(members), "runs": members,
+                         "conditions": per_cond}
+    return {"conditions": {c.name: {"env_kwargs": c.kwargs_text(), "description": c.description}
+                           for c in conditions},
+            "controllers": controllers, "families": families,
+            "comparison": _comparison(families, conditions)}
+
+
+def _comparison(families: dict[str, Any], conditions: list[Condition]) -> dict[str, Any]:
+    """Mean over the non-nominal conditions of each family's success rate and mean J."""
+    others = [c.name for c in conditions if c.name != "nominal"]
+    out: dict[str, Any] = {"conditions": others, "families": {}}
+    if not others:
+        return out
+    for fam, f in families.items():
+        out["families"][fam] = {
+            "success_rate": float(np.mean([f["conditions"][c]["success_rate"] for c in others])),
+            "J_mean": float(np.mean([f["conditions"][c]["J_mean"] for c in others])),
+        }
+    return out
+
+
+def format_number(x: float | None, digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "–"
+    if math.isinf(x):
+        return "∞"
+    return f"{x:.{digits}g}"
+
+
+def _comparison_sentence(summary: dict[str, Any], agents_dir: str) -> str:
+    comp = summary["comparison"]
+    fams = comp["families"]
+    n = len(comp["conditions"])
+    if not n:
+        return "No non-nominal condition was run: nothing to compare."
+    parts = []
+    for algo in ("ppo", "sac"):
+        nom, rand = fams.get(algo), fams.get(f"{algo}-rand")
+        if nom is None and rand is None:
+            continue
+
+        def text(f: dict[str, Any] | None) -> str:
+            return "not found" if f is None else \
+                f"{f['success_rate']:.2f} (mean J {format_number(f['J_mean'])} s)"
+
+        parts.append(f"{algo} {text(nom)} vs {algo}-rand {text(rand)}")
+    if not parts:
+        where = f"in `{agents_dir}`" if agents_dir else "(no agents folder given)"
+        return f"No trained agents {where}: nothing to compare."
+    return (f"Mean success over the {n} non-nominal conditions (mean over seeds, then over "
+            f"conditions): " + "; ".join(parts) + "." + _mismatch_sentence(summary))
+
+
+#: Nominal success from which a seed counts as having learned the task.
+LEARNED_NOMINAL = 0.9
+
+
+def _mismatch_sentence(summary: dict[str, Any]) -> str:
+    """Success over the plant mismatches of the seeds that learned the nominal task: what
+    training on the randomised plant is for, without the seeds that failed to train."""
+    mismatch = [c for c in MISMATCH_CONDITIONS if c in summary["conditions"]]
+    if not mismatch or "nominal" not in summary["conditions"]:
+        return ""
+    parts = []
+    for fam in FAMILY_ORDER:
+        if fam in ("pd-1ms", "lqr"):
+            continue
+        runs = [c for c in summary["controllers"].values() if c["family"] == fam]
+        learned = [c for c in runs
+                   if c["conditions"]["nominal"].get("success_rate", 0.0) >= LEARNED_NOMINAL]
+        if runs:
+            rates = [np.mean([c["conditions"][m]["success_rate"] for m in mismatch])
+                     for c in learned]
+            rate = f"{100 * np.mean(rates):.0f} %" if rates else "–"
+            parts.append(f"{fam} {rate} ({len(learned)} of {len(runs)} seeds)")
+    if not parts:
+        return ""
+    return (f" Over the plant mismatches ({', '.join(f'`{m}`' for m in mismatch)}), counting "
+            f"only the seeds with at least {100 * LEARNED_NOMINAL:.0f} % nominal success: "
+            + "; ".join(parts) + ".")
+
+
+def _notes(summary: dict[str, Any]) -> list[str]:
+    """Generated remarks: conditions under which no controller succeeds, and controllers that
+    fail the nominal task."""
+    out = []
+    ctrl = summary["controllers"]
+    for cond in summary["conditions"]:
+        rates = [c["conditions"][cond].get("success_rate", math.nan) for c in ctrl.values()
+                 if cond in c["conditions"]]
+        if rates and all(r == 0 for r in rates):
+            out.append(f"No controller succeeds under `{cond}` (every episode ends outside the "
+                       "1 mm band): compare J there.")
+    if "nominal" in summary["conditions"]:
+        weak = [n for n, c in ctrl.items()
+                if c["conditions"].get("nominal", {}).get("success_rate", 1.0) < 0.5]
+        if weak:
+            out.append("Below 50 % success on the nominal task already: "
+                       + ", ".join(f"`{n}`" for n in weak) + ".")
+    return out
+
+
+# -- outputs -------------------------------------------------------------------------------------
+
+def _csv_text(results: list[Result], cases: list[BenchmarkCase]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    state_cols = ["x1_0", "x2_0", "F1_0", "F2_0", "a1_0", "a2_0"]
+    writer.writerow(["controller", "family", "seed", "condition", "case", "episode_seed",
+                     *state_cols, "control_dt", "status", "terminated", *METRICS])
+    index = {c.name: k for k, c in enumerate(cases)}
+    for res in results:
+        s = res.spec
+        for row in res.rows:
+            k = index[row["case"]]
+            writer.writerow([s.name, s.family, "" if s.seed is None else s.seed,
+                             res.condition.name, row["case"], k,
+                             *(repr(float(v)) for v in cases[k].state),
+                             repr(float(row["control_dt"])), row["status"],
+                             "" if row["terminated"] is None else int(row["terminated"]),
+                             *(repr(float(row[m])) for m in METRICS)])
+    return buf.getvalue()
+
+
+def _cell(stats: dict[str, Any]) -> str:
+    if "success_rate" not in stats or math.isnan(stats["success_rate"]):
+        return "–"
+    return f"{100 * stats['success_rate']:.0f} % · {format_number(stats['J_mean'])}"
+
+
+def family_table(summary: dict[str, Any]) -> str:
+    """Markdown: one row per family, ``success % · mean J [s]`` per condition."""
+    names = list(summary["conditions"])
+    lines = ["| controller | seeds | " + " | ".join(f"`{c}`" for c in names) + " |",
+             "|---|---|" + "---|" * len(names)]
+    for fam in summary["families"].values():
+        cells = [_cell(fam["conditions"][c]) for c in names]
+        lines.append(f"| {fam['label']} | {fam['n_seeds']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def controller_table(summary: dict[str, Any]) -> str:
+    """Markdown: one row per controller (each seed), ``success % · mean J [s]`` per condition."""
+    names = list(summary["conditions"])
+    lines = ["| controller | dt [ms] | " + " | ".join(f"`{c}`" for c in names) + " |",
+             "|---|---|" + "---|" * len(names)]
+    for name, c in summary["controllers"].items():
+        cells = [_cell(c["conditions"].get(k, {})) for k in names]
+        lines.append(f"| {name} | {1e3 * c['control_dt']:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def condition_table(summary: dict[str, Any]) -> str:
+    lines = ["| condition | env kwargs | what changes |", "|---|---|---|"]
+    for name, c in summary["conditions"].items():
+        lines.append(f"| `{name}` | `{c['env_kwargs']}` | {c['description']} |")
+    return "\n".join(lines)
+
+
+def _intro(n_cases: int, cost: BenchmarkCost) -> str:
+    return (f"The benchmark's controllers on its first {n_cases} held-out cases under plant "
+            "mismatch, sensor noise and delay, a push and a moving target (`mt_gym.rl.robustness`"
+            "; each condition is a set of `AgonistAntagonist-v0` kwargs). Each controller at its "
+            f"own control period over T = {cost.horizon:g} s, case k's reset seeded with k; cells: "
+            "success rate (not terminated and |x̃1| < 1 mm over the last 0.5 s) · mean "
+            "`BenchmarkCost` J [s] over the cases; for several seeds the mean over seeds. "
+            "`-rand`: agents trained on `AgonistAntagonistRandomized-v0` (mass, Fv, F0M, τ and "
+            "LsT drawn per episode). Generated by `mt-gym robustness`.")
+
+
+def _bullets(summary: dict[str, Any]) -> list[str]:
+    notes = _notes(summary)
+    return ["", *(f"* {n}" for n in notes)] if notes else []
+
+
+def _markdown(summary: dict[str, Any], n_cases: int, cost: BenchmarkCost, agents_dir: str,
+              image: str | None) -> str:
+    lines = ["## Robustness", "", _intro(n_cases, cost), "", "### Conditions", "",
+             condition_table(summary), "", "### Per family", "", family_table(summary), "",
+             _comparison_sentence(summary, agents_dir), *_bullets(summary), "",
+             "### Per controller", "",
+             controller_table(summary)]
+    if image:
+        lines += ["", f"![robustness]({image})"]
+    return "\n".join(lines) + "\n"
+
+
+def _plot(path: Path, summary: dict[str, Any]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    from .report import _savefig
+
+    rows = list(summary["controllers"])
+    cols = list(summary["conditions"])
+    succ = np.full((len(rows), len(cols)), np.nan)
+    jm = np.full_like(succ, np.nan)
+    for i, name in enumerate(rows):
+        for j, cond in enumerate(cols):
+            st = summary["controllers"][name]["conditions"].get(cond, {})
+            succ[i, j] = 100 * st.get("success_rate", np.nan)
+            jm[i, j] = st.get("J_mean", np.nan)
+    width = max(8.0, 1.9 + 0.85 * len(cols))
+    height = 1.2 + 0.42 * len(rows)
+    fig, axes = plt.subplots(1, 2, figsize=(2 * width * 0.6, height), constrained_layout=True)
+    finite = jm[np.isfinite(jm) & (jm > 0)]
+    lo, hi = (finite.min(), finite.max()) if finite.size else (1e-3, 1.0)
+    if hi <= lo:
+        hi = lo * 10
+    panels = ((axes[0], succ, "success rate [%]", plt.get_cmap("RdYlGn"), None),
+              (axes[1], jm, "mean J [s] (log colour)", plt.get_cmap("viridis_r"),
+               LogNorm(lo, hi)))
+    for ax, data, title, cmap, norm in panels:
+        if norm is None:
+            im = ax.imshow(data, cmap=cmap, vmin=0.0, vmax=100.0, aspect="auto")
+        else:
+            im = ax.imshow(np.where(data > 0, data, np.nan), cmap=cmap, norm=norm, aspect="auto")
+        ax.set_xticks(range(len(cols)), cols, rotation=40, ha="right", fontsize=8)
+        ax.set_yticks(range(len(rows)), rows, fontsize=8)
+        ax.set_title(title, fontsize=10)
+        fig.colorbar(im, ax=ax, shrink=0.8)
+        for i in range(len(rows)):
+            for j in range(len(cols)):
+                v = data[i, j]
+                if not np.isfinite(v):
+                    text = "–"
+                elif norm is None:
+                    text = f"{v:.0f}"
+                else:
+                    text = format_number(float(v), 2)
+                level = 0.5 if not np.isfinite(v) else (v / 100 if norm is None else norm(v))
+                rgba = cmap(level)
+                dark = 0.299 * rgba[0] + 0.587 * rgba[1] + 0.114 * rgba[2] < 0.5
+                ax.text(j, i, text, ha="center", va="center", fontsize=7,
+                        color="white" if dark else "black")
+    fig.suptitle("Robustness: controllers x conditions (success in %, and mean J)", fontsize=11)
+    _savefig(fig, path)
+    plt.close(fig)
+
+
+def randomized_agents_table(summary: dict[str, Any], agents_dir: str) -> str:
+    """The agents trained on the randomised plant: their budgets (``config.yml``) and results
+    here, as the ``randomized-agents`` block of ``agents/README.md``."""
+    import yaml
+
+    mismatch = [c for c in MISMATCH_CONDITIONS if c in summary["conditions"]]
+    lines = ["| agent | env steps | wall time [s] | best validation, nominal plant (step, "
+             "success, mean J) | success, nominal | mean success, plant mismatches | "
+             "mean J [s], plant mismatches |", "|---|---|---|---|---|---|---|"]
+    commands = []
+    for name, c in summary["controllers"].items():
+        if not c["family"].endswith("-rand"):
+            continue
+        algo = c["family"].removesuffix("-rand")
+        folder = Path(agents_dir, algo, f"{RANDOMIZED_ENV_ID}_{c['seed']}")
+        cfg = yaml.safe_load((folder / RANDOMIZED_ENV_ID / "config.yml").read_text(
+            encoding="utf-8"))
+        best = cfg.get("best") or {}
+        conds = c["conditions"]
+        nominal = conds.get("nominal", {}).get("success_rate", math.nan)
+        succ = [conds[m].get("success_rate", math.nan) for m in mismatch if m in conds]
+        cost = [conds[m].get("J_mean", math.nan) for m in mismatch if m in conds]
+        lines.append(
+            f"| `{algo}/{folder.name}` | {cfg.get('trained_timesteps', '?')} | "
+            f"{cfg.get('wall_time_s', '?')} | {best.get('timesteps', '?')}, "
+            f"{100 * best.get('success_rate', math.nan):.0f} %, {format_number(best.get('mean_J'))} | "
+            f"{100 * nominal:.0f} % | {100 * np.mean(succ) if succ else math.nan:.0f} % | "
+            f"{format_number(float(np.mean(cost))) if cost else '–'} |")
+        commands.append(f"* `{name}`: `{cfg.get('command', '?')}`")
+    if not commands:
+        return "No agent trained on the randomised plant was found.\n"
+    return "\n".join(lines + ["", f"Plant mismatches: {', '.join(mismatch)}.", ""] + commands) \
+        + "\n"
+
+
+def write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions: list[Condition],
+                  cost: BenchmarkCost, args: RobustnessArgs, wall_time: float) -> dict[str, Any]:
+    """Write every output of the module docstring and return the summary."""
+    from .report import _json_safe, _relative
+
+    out = Path(args.out_dir)
+    summary = summarise(results, conditions)
+    reused = sum(r.cached for r in results)
+    summary.update({"n_cases": len(cases), "cases": [c.name for c in cases],
+                    "wall_time_s": round(wall_time, 1), "n_results": len(results),
+                    "n_reused": reused,
+                    "compute_time_s": round(sum(r.wall_time for r in results), 1)})
+    write_text_atomic(out / "robustness.csv", _csv_text(results, cases))
+    png = out / "robustness.png"
+    _plot(png, summary)
+    write_text_atomic(out / "robustness.md", _markdown(summary, len(cases), cost,
+                                                       args.agents_dir, png.name))
+    write_text_atomic(out / "summary.json", json.dumps(_json_safe(summary), indent=1))
+    if args.readme:
+        readme = Path(args.readme)
+        md = _relative(out / "robustness.md", readme.parent)
+        reuse = f", {reused} of {len(results)} results reused from the cache" if reused else ""
+        block = "\n".join([
+            "## Robustness: mismatch, noise, delay, a push, tracking", "",
+            _intro(len(cases), cost), "", family_table(summary), "",
+            _comparison_sentence(summary, args.agents_dir), *_bullets(summary), "",
+            f"![robustness]({_relative(png, readme.parent)})", "",
+            f"Conditions, per-seed table: [{md}]({md}). Reproduce: `mt-gym robustness` (this "
+            f"run took {wall_time:.0f} s{reuse}; the rollouts {summary['compute_time_s']:.0f} s "
+            "in all; `--resume` reuses finished results)."])
+        replace_marked_block(readme, "robustness", block)
+    agents_readme = Path(args.agents_dir, "README.md") if args.agents_dir else None
+    if agents_readme is not None and agents_readme.is_file() and not args.max_cases \
+            and "<!-- randomized-agents:start -->" in agents_readme.read_text(encoding="utf-8"):
+        replace_marked_block(agents_readme, "randomized-agents",
+                             randomized_agents_table(summary, args.agents_dir))
+    return summary
