@@ -7,9 +7,14 @@ import argparse
 import dataclasses
 from typing import Any, TypeVar
 
-__all__ = ["parse_dataclass"]
+__all__ = ["parse_dataclass", "flag_help"]
 
 T = TypeVar("T")
+
+
+def flag_help(text: str) -> dict[str, str]:
+    """``field(metadata=flag_help("..."))``: the help text :func:`parse_dataclass` shows."""
+    return {"help": text}
 
 
 def _bool(text: str) -> bool:

@@ -33,7 +33,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..cli_args import parse_dataclass
+from ..cli_args import flag_help, parse_dataclass
 from ..controllers import SwitchedLQR, SwitchedTanhPD
 from ..controllers.pd import CoarseControlPeriodWarning
 from ..cost import BenchmarkCost
@@ -46,30 +46,26 @@ __all__ = ["BenchmarkArgs", "ControllerRun", "run_benchmark", "run_policy", "mai
            "make_env", "agent_control_dt"]
 
 
-def _help(text: str) -> dict[str, str]:
-    return {"help": text}
-
-
 @dataclass
 class BenchmarkArgs:
     """Arguments of the benchmark (each field is a ``--flag``)."""
 
-    agents_dir: str = field(default="agents", metadata=_help(
+    agents_dir: str = field(default="agents", metadata=flag_help(
         "folder with {algo}/{env}_{seed}/ agents ('' for none)"))
-    algos: tuple[str, ...] = field(default=("ppo", "sac"), metadata=_help("agent algorithms"))
-    out_dir: str = field(default="results/benchmark", metadata=_help("output folder"))
-    optimal_cache: str = field(default="results/benchmark/optimal_cache", metadata=_help(
+    algos: tuple[str, ...] = field(default=("ppo", "sac"), metadata=flag_help("agent algorithms"))
+    out_dir: str = field(default="results/benchmark", metadata=flag_help("output folder"))
+    optimal_cache: str = field(default="results/benchmark/optimal_cache", metadata=flag_help(
         "cache of the optimal-control solutions"))
-    optimal: bool = field(default=True, metadata=_help("include the optimal-control bound"))
-    readme: str = field(default="README.md", metadata=_help(
+    optimal: bool = field(default=True, metadata=flag_help("include the optimal-control bound"))
+    readme: str = field(default="README.md", metadata=flag_help(
         "README whose benchmark block is rewritten ('' to skip)"))
-    n_random: int = field(default=39, metadata=_help("random cases (besides the 21 fixed)"))
-    seed: int = field(default=BENCHMARK_SEED, metadata=_help("seed of the random cases"))
-    max_cases: int = field(default=0, metadata=_help("use only the first N cases (0: all)"))
-    save_trajectories: str = field(default="paper", metadata=_help(
+    n_random: int = field(default=39, metadata=flag_help("random cases (besides the 21 fixed)"))
+    seed: int = field(default=BENCHMARK_SEED, metadata=flag_help("seed of the random cases"))
+    max_cases: int = field(default=0, metadata=flag_help("use only the first N cases (0: all)"))
+    save_trajectories: str = field(default="paper", metadata=flag_help(
         "trajectories to save: paper, all or none"))
-    progress: bool = field(default=True, metadata=_help("show progress"))
-    threads: int = field(default=1, metadata=_help("torch CPU threads"))
+    progress: bool = field(default=True, metadata=flag_help("show progress"))
+    threads: int = field(default=1, metadata=flag_help("torch CPU threads"))
 
     def __post_init__(self) -> None:
         if self.save_trajectories not in ("paper", "all", "none"):

@@ -70,7 +70,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cli_args import parse_dataclass
+from ..cli_args import flag_help, parse_dataclass
 from ..controllers import SwitchedLQR, SwitchedTanhPD
 from ..cost import BenchmarkCost
 from ..io import write_text_atomic
@@ -220,33 +220,29 @@ class ControllerSpec:
         return self._policy
 
 
-def _help(text: str) -> dict[str, str]:
-    return {"help": text}
-
-
 @dataclass
 class RobustnessArgs:
     """Arguments of the robustness benchmark (each field is a ``--flag``)."""
 
-    agents_dir: str = field(default="agents", metadata=_help(
+    agents_dir: str = field(default="agents", metadata=flag_help(
         "folder with {algo}/{env}_{seed}/ agents ('' for none)"))
-    algos: tuple[str, ...] = field(default=("ppo", "sac"), metadata=_help("agent algorithms"))
-    randomized: bool = field(default=True, metadata=_help(
+    algos: tuple[str, ...] = field(default=("ppo", "sac"), metadata=flag_help("agent algorithms"))
+    randomized: bool = field(default=True, metadata=flag_help(
         f"also the agents trained on {RANDOMIZED_ENV_ID} ({{algo}}-rand-{{seed}})"))
-    controllers: tuple[str, ...] = field(default=(), metadata=_help(
+    controllers: tuple[str, ...] = field(default=(), metadata=flag_help(
         "only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"))
-    conditions: tuple[str, ...] = field(default=CONDITION_NAMES, metadata=_help(
+    conditions: tuple[str, ...] = field(default=CONDITION_NAMES, metadata=flag_help(
         "conditions to run (module docstring)"))
-    out_dir: str = field(default="results/robustness", metadata=_help("output folder"))
-    readme: str = field(default="README.md", metadata=_help(
+    out_dir: str = field(default="results/robustness", metadata=flag_help("output folder"))
+    readme: str = field(default="README.md", metadata=flag_help(
         "README whose robustness block is rewritten ('' to skip)"))
-    n_random: int = field(default=39, metadata=_help("random cases (besides the 21 fixed)"))
-    seed: int = field(default=BENCHMARK_SEED, metadata=_help("seed of the random cases"))
-    max_cases: int = field(default=0, metadata=_help("use only the first N cases (0: all)"))
-    resume: bool = field(default=False, metadata=_help(
+    n_random: int = field(default=39, metadata=flag_help("random cases (besides the 21 fixed)"))
+    seed: int = field(default=BENCHMARK_SEED, metadata=flag_help("seed of the random cases"))
+    max_cases: int = field(default=0, metadata=flag_help("use only the first N cases (0: all)"))
+    resume: bool = field(default=False, metadata=flag_help(
         "reuse the (controller, condition) results of {out_dir}/cache/ whose key matches"))
-    progress: bool = field(default=True, metadata=_help("show progress"))
-    threads: int = field(default=1, metadata=_help("torch CPU threads"))
+    progress: bool = field(default=True, metadata=flag_help("show progress"))
+    threads: int = field(default=1, metadata=flag_help("torch CPU threads"))
 
     def __post_init__(self) -> None:
         for name in ("n_random", "max_cases"):

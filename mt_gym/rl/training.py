@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..cli_args import parse_dataclass
+from ..cli_args import flag_help, parse_dataclass
 from ..cost import BenchmarkCost
 from ..io import write_text_atomic
 from . import ENV_ID
@@ -40,36 +40,32 @@ from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, 
 __all__ = ["TrainArgs", "train", "main", "versions"]
 
 
-def _help(text: str) -> dict[str, str]:
-    return {"help": text}
-
-
 @dataclass
 class TrainArgs:
     """Arguments of a training run (each field is a ``--flag``)."""
 
-    algo: str = field(default="ppo", metadata=_help("algorithm: ppo or sac"))
-    seed: int = field(default=1, metadata=_help("seed of numpy, torch, the algorithm, the envs"))
-    n_timesteps: int = field(default=0, metadata=_help(
+    algo: str = field(default="ppo", metadata=flag_help("algorithm: ppo or sac"))
+    seed: int = field(default=1, metadata=flag_help("seed of numpy, torch, the algorithm, the envs"))
+    n_timesteps: int = field(default=0, metadata=flag_help(
         "training budget [env steps]; 0 takes n_timesteps of the hyperparameter file"))
-    env_id: str = field(default=ENV_ID, metadata=_help("env id (key of the hyperparameter file)"))
-    hyperparams: str = field(default="", metadata=_help(
+    env_id: str = field(default=ENV_ID, metadata=flag_help("env id (key of the hyperparameter file)"))
+    hyperparams: str = field(default="", metadata=flag_help(
         "zoo hyperparameter file; '' is agents/hyperparams/{algo}.yml"))
-    runs_dir: str = field(default="runs", metadata=_help("folder of the run folders"))
-    save_dir: str = field(default="agents", metadata=_help(
+    runs_dir: str = field(default="runs", metadata=flag_help("folder of the run folders"))
+    save_dir: str = field(default="agents", metadata=flag_help(
         "the agent is exported to {save_dir}/{algo}/{env_id}_{seed}/; '' skips the export"))
-    eval_freq: int = field(default=20_000, metadata=_help(
+    eval_freq: int = field(default=20_000, metadata=flag_help(
         "env steps between validations (0: only at the end)"))
-    n_validation: int = field(default=8, metadata=_help(
+    n_validation: int = field(default=8, metadata=flag_help(
         "random states of the validation set (besides 4 rest starts)"))
-    checkpoint_freq: int = field(default=50_000, metadata=_help(
+    checkpoint_freq: int = field(default=50_000, metadata=flag_help(
         "env steps between checkpoints (0: only at the end)"))
-    resume: str = field(default="", metadata=_help(
+    resume: str = field(default="", metadata=flag_help(
         "run folder to continue, or 'latest' for the newest run of this env, algo and seed"))
-    progress: bool = field(default=True, metadata=_help("show a progress bar"))
-    tensorboard: bool = field(default=True, metadata=_help("write TensorBoard logs"))
-    threads: int = field(default=1, metadata=_help("torch CPU threads"))
-    verbose: int = field(default=0, metadata=_help("SB3 verbosity (0, 1, 2)"))
+    progress: bool = field(default=True, metadata=flag_help("show a progress bar"))
+    tensorboard: bool = field(default=True, metadata=flag_help("write TensorBoard logs"))
+    threads: int = field(default=1, metadata=flag_help("torch CPU threads"))
+    verbose: int = field(default=0, metadata=flag_help("SB3 verbosity (0, 1, 2)"))
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:

@@ -13,29 +13,27 @@ import argparse
 import sys
 from dataclasses import dataclass, field, fields
 
+from ..cli_args import flag_help
+
 __all__ = ["SweepArgs", "parse_args", "main"]
-
-
-def _help(text: str) -> dict[str, str]:
-    return {"help": text}
 
 
 @dataclass
 class SweepArgs:
     """Arguments of ``mt-gym sweep`` (``config`` is positional, the others ``--flags``)."""
 
-    config: str = field(default="", metadata=_help("the sweep file (YAML)"))
-    address: str = field(default="", metadata=_help(
+    config: str = field(default="", metadata=flag_help("the sweep file (YAML)"))
+    address: str = field(default="", metadata=flag_help(
         "a running Ray cluster: 'auto' or ray://HOST:10001 ('' starts Ray on this machine)"))
-    max_concurrent: int = field(default=0, metadata=_help("trials at once (0: as CPUs allow)"))
-    resume: bool = field(default=False, metadata=_help(
+    max_concurrent: int = field(default=0, metadata=flag_help("trials at once (0: as CPUs allow)"))
+    resume: bool = field(default=False, metadata=flag_help(
         "continue the sweep of the results folder without rerunning finished trials"))
-    results_dir: str = field(default="", metadata=_help(
+    results_dir: str = field(default="", metadata=flag_help(
         "results folder ('' takes the sweep file's results_dir)"))
-    num_cpus: int = field(default=0, metadata=_help("CPUs of a Ray started here (0: all)"))
-    dashboard: bool = field(default=True, metadata=_help(
+    num_cpus: int = field(default=0, metadata=flag_help("CPUs of a Ray started here (0: all)"))
+    dashboard: bool = field(default=True, metadata=flag_help(
         "serve Ray's dashboard when its packages are installed"))
-    update_readme: str = field(default="", metadata=_help(
+    update_readme: str = field(default="", metadata=flag_help(
         "README whose sweep block is regenerated from the results ('' to skip)"))
 
     def __post_init__(self) -> None:
