@@ -192,8 +192,9 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._batch = VariantBatch(cfg, self.variants, 1) if self.variants.active else None
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
         self.obs_scale = observation_scale(cfg.params)
-        self.observation_space, self.action_space = single_spaces(
-            cfg, tracking=self.variants.reference is not None)
+        self.observation_space, self.action_space = single_spaces(cfg)
+        if self._batch is not None:
+            self.observation_space = self._batch.observation_space
         self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
         self._error_scale = float(self.obs_scale[0])
         self._obs_scale_tuple = tuple(self.obs_scale.tolist())
@@ -304,15 +305,12 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def _variant_info(self) -> dict[str, Any]:
         if self._batch is None:
             return {}
-        info = self._batch.info()
-        if "params" in info:
-            info["params"] = {key: float(values[0]) for key, values in info["params"].items()}
-        return {key: value if key == "params" else float(value[0]) for key, value in info.items()}
+        return {key: {name: float(v[0]) for name, v in value.items()} if key == "params"
+                else float(value[0]) for key, value in self._batch.info().items()}
 
     def _observation(self, clip: bool) -> NDArray[np.float32]:
-        if self._batch is not None:  # noise can push a sensor past its bound: always clip
-            space = self.observation_space
-            return np.clip(self._batch.observation()[0], space.low, space.high).astype(np.float32)
+        if self._batch is not None:
+            return self._batch.observation()[0]
         if clip:  # only a terminal state can lie outside the observation space
             return to_observation(np.array(self._x), self.obs_scale, self.observation_space.high)
         s = self._obs_scale_tuple

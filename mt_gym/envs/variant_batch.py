@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from ..plant import ExactStep, PlantParams, StackedExactStep, exact_step
 from ..task import VELOCITY_SCALE, TerminalRegion, cost_terms, observation_scale, validate_state
 from ..variants import NormalDraws, ReferenceSignal, Variants, parameter_values
-from .config import EnvConfig
+from .config import EnvConfig, single_spaces
 
 __all__ = ["VariantBatch"]
 
@@ -51,7 +51,8 @@ class VariantBatch:
         self.variants = variants
         self.n = n
         self.obs_scale = observation_scale(config.params)
-        self.observation_dim = 6 if variants.reference is None else 8
+        #: The single observation space: 6 sensor entries, plus 2 reference ones when tracking.
+        self.observation_space, _ = single_spaces(config, tracking=variants.reference is not None)
         self.x = np.zeros((6, n))
         self.steps = np.zeros(n, dtype=np.int64)
         self.plants = [config.params] * n
@@ -147,16 +148,16 @@ class VariantBatch:
         self._measurements[-1] = self._measure(np.arange(self.n), sensor_noise)
         return x, terminated, costs
 
-    def observation(self) -> NDArray[np.float64]:
-        """Observations of all sub-envs, shape (n, observation_dim), in float64 and not yet
-        clipped to the observation space (noise can push a sensor past its bound)."""
-        sensors = self._measurements[0]
-        if self.variants.reference is None:
-            return sensors.copy()
-        t = self.steps * self.config.control_dt
-        reference = np.column_stack((self.signal.offset(t) / self.obs_scale[0],
-                                     self.signal.rate(t) / VELOCITY_SCALE))
-        return np.hstack((sensors, reference))
+    def observation(self) -> NDArray[np.float32]:
+        """Observations of all sub-envs, shape (n,) + ``observation_space.shape``, clipped to
+        the space (noise can push a sensor past its bound)."""
+        obs = self._measurements[0]
+        if self.variants.reference is not None:
+            t = self.steps * self.config.control_dt
+            obs = np.column_stack((obs, self.signal.offset(t) / self.obs_scale[0],
+                                   self.signal.rate(t) / VELOCITY_SCALE))
+        space = self.observation_space
+        return np.clip(obs, space.low, space.high).astype(np.float32)
 
     def reference_offsets(self) -> NDArray[np.float64]:
         """``r(t)`` [m] of every sub-env now (zeros without tracking)."""

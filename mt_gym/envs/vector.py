@@ -107,8 +107,9 @@ class AgonistAntagonistVectorEnv(VectorEnv):
                                         observation_noise, observation_delay)
         self._batch = VariantBatch(cfg, self.variants, self.num_envs) if self.variants.active \
             else None
-        self.single_observation_space, self.single_action_space = single_spaces(
-            cfg, tracking=self.variants.reference is not None)
+        self.single_observation_space, self.single_action_space = single_spaces(cfg)
+        if self._batch is not None:
+            self.single_observation_space = self._batch.observation_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
@@ -231,7 +232,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.steps = batch.steps
         self.last_action[mask] = 0.0
         self.prev_done[mask] = False
-        return self._variant_observation(), {"state": self._state_view(), **batch.info()}
+        return batch.observation(), {"state": self._state_view(), **batch.info()}
 
     def _step_variants(self, u: NDArray[np.float64]) -> tuple[
         NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
@@ -255,12 +256,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.prev_done = terminated | truncated
         info["state"] = self._state_view()
         info.update(batch.info())
-        return self._variant_observation(), reward, terminated, truncated, info
-
-    def _variant_observation(self) -> NDArray[np.float32]:
-        assert self._batch is not None
-        space = self.single_observation_space
-        return np.clip(self._batch.observation(), space.low, space.high).astype(np.float32)
+        return batch.observation(), reward, terminated, truncated, info
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         if self.render_mode is None:
