@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -332,3 +334,18 @@ def test_rendering_a_tracking_env_draws_the_moving_target():
         env.step(np.zeros(2, np.float32))
     shift_px = (target_column() - before) * P.length / (WIDTH - 2 * MARGIN)
     assert shift_px == pytest.approx(0.05, abs=2 * P.length / (WIDTH - 2 * MARGIN))
+
+
+def test_error_bound_is_the_narrowest_over_all_drawable_tendon_slack_lengths():
+    r = ParameterRandomization(tendon_slack_length=Uniform(0.5, 1.5))
+    grid = np.linspace(0.5, 1.5, 21)
+    brute = min(
+        PlantParams(muscle1=replace(P.muscle1, tendon_slack_length=f1 * P.muscle1.tendon_slack_length),
+                    muscle2=replace(P.muscle2, tendon_slack_length=f2 * P.muscle2.tendon_slack_length),
+                    length=P.length, target=P.target).error_bound
+        for f1 in grid for f2 in grid)
+    assert r.error_bound(P) == pytest.approx(brute, rel=1e-12)
+    assert len(r.tendon_corners(P)) == 4
+    one = ParameterRandomization.mismatch(tendon_slack_length=1.5, muscles=(1,))
+    assert len(one.tendon_corners(P)) == 1
+    assert one.tendon_corners(P)[0].muscle2 == P.muscle2

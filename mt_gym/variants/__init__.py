@@ -103,13 +103,7 @@ class Variants:
         bound = params.error_bound
         if self.randomization is not None:
             self.randomization.check(params)
-            for end in (0, 1):
-                dist = self.randomization.tendon_slack_length
-                factor = 1.0 if dist is None else dist.bounds[end]
-                per_muscle = {m: {"tendon_slack_length": factor}
-                              for m in self.randomization.muscles}
-                plant = ParameterRandomization._apply(params, 1.0, 1.0, per_muscle)
-                bound = min(bound, plant.error_bound)
+            bound = self.randomization.error_bound(params)
         offset = 0.0 if self.reference is None else self.reference.max_offset
         if not reset_error + offset < bound:
             what = "reference max offset + reset_error" if offset else "reset_error"

@@ -172,27 +172,46 @@ class ParameterRandomization:
     def check(self, nominal: PlantParams) -> None:
         """ValueError naming the field if some factor in range gives an invalid plant.
 
-        The plant is valid for all factors in the ranges iff it is at the corners that matter:
-        ``τact < τdact`` is checked at the largest ``τact`` and smallest ``τdact``; feasibility
-        of the target at both extremes of ``LsT``.
+        Only two constraints can fail: ``τact < τdact``, checked at the largest ``τact`` and
+        smallest ``τdact``, and the feasibility of the target, which depends on the tendon
+        slack lengths alone and is checked at every corner of their ranges
+        (:meth:`tendon_corners`).
         """
-        def extreme(dist: Distribution | None, end: int) -> float:
-            return 1.0 if dist is None else dist.bounds[end]
-
         for muscle in self.muscles:
             m = _muscle(nominal, muscle)
-            t_act = m.activation_time * extreme(self.activation_time, 1)
-            t_dact = m.deactivation_time * extreme(self.deactivation_time, 0)
+            t_act = m.activation_time * _end(self.activation_time, 1)
+            t_dact = m.deactivation_time * _end(self.deactivation_time, 0)
             if not t_act < t_dact:
                 raise ValueError(
                     f"ParameterRandomization.activation_time/deactivation_time: muscle {muscle} "
                     f"can draw tau_act={t_act:g} s >= tau_dact={t_dact:g} s")
-        for end in (0, 1):
-            factors = {name: extreme(getattr(self, name), end) for name in _MUSCLE_FIELDS}
-            try:
-                self._apply(nominal, 1.0, 1.0, {m: factors for m in self.muscles})
-            except ValueError as exc:
-                raise ValueError(f"ParameterRandomization.tendon_slack_length: {exc}") from None
+        self.tendon_corners(nominal)
+
+    def tendon_corners(self, nominal: PlantParams) -> list[PlantParams]:
+        """The plants at every combination of the ends of each randomised muscle's ``LsT``
+        range (other factors nominal): the feasible range of ``x̃1``, a concave function of
+        the slack lengths, is narrowest at one of them.
+
+        Raises
+        ------
+        ValueError
+            If one of them leaves the target infeasible.
+        """
+        ends = sorted(set(_end(self.tendon_slack_length, e) for e in (0, 1)))
+        corners = []
+        for f1 in ends if 1 in self.muscles else [1.0]:
+            for f2 in ends if 2 in self.muscles else [1.0]:
+                factors = {1: {"tendon_slack_length": f1}, 2: {"tendon_slack_length": f2}}
+                try:
+                    corners.append(self._apply(nominal, 1.0, 1.0, factors))
+                except ValueError as exc:
+                    raise ValueError(f"ParameterRandomization.tendon_slack_length: {exc}") from None
+        return corners
+
+    def error_bound(self, nominal: PlantParams) -> float:
+        """The smallest :attr:`~mt_gym.plant.PlantParams.error_bound` [m] of any plant this
+        randomisation can draw from ``nominal``."""
+        return min(p.error_bound for p in self.tendon_corners(nominal))
 
     def sample(self, nominal: PlantParams, rng: np.random.Generator) -> PlantParams:
         """The plant of one episode (draw order in the class docstring)."""
@@ -217,6 +236,11 @@ class ParameterRandomization:
                 m, **{name: getattr(m, name) * factors.get(name, 1.0) for name in _MUSCLE_FIELDS})
         return PlantParams(mass=nominal.mass * mass, viscosity=nominal.viscosity * viscosity,
                            length=nominal.length, target=nominal.target, **muscles)
+
+
+def _end(dist: Distribution | None, end: int) -> float:
+    """The low (``end = 0``) or high (1) factor of ``dist``; 1 for a nominal field."""
+    return 1.0 if dist is None else dist.bounds[end]
 
 
 def _muscle(params: PlantParams, muscle: int) -> MusculotendonParams:
