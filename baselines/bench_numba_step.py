@@ -36,29 +36,43 @@ class Args:
     """Interleaved rounds of the whole-step comparison (medians are reported)."""
 
 
-def compiled_kernel():
+def _column_step():
+    """The exact step of one sub-env (column ``k``) as compiled code, shared by both kernels."""
     import numba
 
+    @numba.njit(inline="always")
+    def column_step(M, lam, E, c1, c2, c3, h, x, k, u0, u1, z, out):  # noqa: N803 (the maths)
+        for r in range(4):
+            z[r] = x[r, k]
+        for j, uj in ((0, u0), (1, u1)):
+            mu = c1[j] + c2[j] * uj
+            e = math.exp(-h * mu)
+            a_inf = c3[j] * uj / mu
+            gap = x[4 + j, k] - a_inf
+            z[4 + j] = a_inf
+            out[4 + j, k] = a_inf + gap * e
+            for i in range(4):
+                z[6 + 4 * j + i] = gap * (E[i] - e) / (lam[i] + mu)
+        for r in range(4):
+            s = 0.0
+            for m in range(14):
+                s += M[r, m] * z[m]
+            out[r, k] = s
+
+    return column_step
+
+
+def compiled_kernel():
+    """The exact step of every column, as the numpy column step computes it."""
+    import numba
+
+    column_step = _column_step()
+
     @numba.njit
-    def advance(M, lam, E, c1, c2, c3, h, x, u, out):  # noqa: N803 (the maths' names)
+    def advance(M, lam, E, c1, c2, c3, h, x, u, out):  # noqa: N803
         z = np.empty(14)
         for k in range(x.shape[1]):
-            for r in range(4):
-                z[r] = x[r, k]
-            for j in range(2):
-                mu = c1[j] + c2[j] * u[j, k]
-                e = math.exp(-h * mu)
-                a_inf = c3[j] * u[j, k] / mu
-                gap = x[4 + j, k] - a_inf
-                z[4 + j] = a_inf
-                out[4 + j, k] = a_inf + gap * e
-                for i in range(4):
-                    z[6 + 4 * j + i] = gap * (E[i] - e) / (lam[i] + mu)
-            for r in range(4):
-                s = 0.0
-                for m in range(14):
-                    s += M[r, m] * z[m]
-                out[r, k] = s
+            column_step(M, lam, E, c1, c2, c3, h, x, k, u[0, k], u[1, k], z, out)
 
     return advance
 
@@ -67,27 +81,15 @@ def fused_kernel():
     """The step plus the task's per-sub-env work in one loop."""
     import numba
 
+    column_step = _column_step()
+
     @numba.njit
-    def step(M, lam, E, c, h, x, u, out, obs, inv_scale, region, weights, reward, ended):  # noqa: N803
+    def step(M, lam, E, c1, c2, c3, h, x, u, out, obs, inv_scale, region, weights,  # noqa: N803
+             reward, ended):
         z = np.empty(14)
         for k in range(x.shape[1]):
             u0, u1 = min(max(u[k, 0], 0.0), 1.0), min(max(u[k, 1], 0.0), 1.0)
-            for r in range(4):
-                z[r] = x[r, k]
-            for j, uj in ((0, u0), (1, u1)):
-                mu = c[0, j] + c[1, j] * uj
-                e = math.exp(-h * mu)
-                a_inf = c[2, j] * uj / mu
-                gap = x[4 + j, k] - a_inf
-                z[4 + j] = a_inf
-                out[4 + j, k] = a_inf + gap * e
-                for i in range(4):
-                    z[6 + 4 * j + i] = gap * (E[i] - e) / (lam[i] + mu)
-            for r in range(4):
-                s = 0.0
-                for m in range(14):
-                    s += M[r, m] * z[m]
-                out[r, k] = s
+            column_step(M, lam, E, c1, c2, c3, h, x, k, u0, u1, z, out)
             err, v = out[0, k], out[1, k]
             ended[k] = not (region[0] <= err <= region[1] and abs(v) <= region[2]
                             and abs(out[2, k]) <= region[3] and abs(out[3, k]) <= region[4])
@@ -99,6 +101,13 @@ def fused_kernel():
     return step
 
 
+def _constants(step):
+    """The exact step's constants in the kernels' argument order."""
+    return (np.ascontiguousarray(step._affine_map), step.eigenvalues.copy(),
+            np.exp(step.eigenvalues * step.dt),
+            *(np.ascontiguousarray(c) for c in step.activation_rates), step.dt)
+
+
 def whole_step_comparison(args: Args) -> None:
     n, p = args.num_envs, PlantParams()
     step = exact_step(p, 0.01)
@@ -108,8 +117,7 @@ def whole_step_comparison(args: Args) -> None:
     x = np.zeros((6, n))
     x[0] = rng.uniform(-0.1, 0.1, n)
     w, region = RewardWeights(), TerminalRegion.of(p, TerminationLimits())
-    consts = (np.ascontiguousarray(step._affine_map), step.eigenvalues.copy(),
-              np.exp(step.eigenvalues * step.dt), np.array(step.activation_rates), step.dt)
+    consts = _constants(step)
     task = (1.0 / observation_scale(p), np.array(list(vars(region).values())),
             np.array([w.error / p.error_bound**2, w.velocity, w.effort]))
     kernel = fused_kernel()
@@ -157,9 +165,7 @@ def main(args: Args) -> None:
     u = rng.uniform(0, 1, (2, args.num_envs))
     out = np.empty_like(x)
     kernel = compiled_kernel()
-    consts = (np.ascontiguousarray(step._affine_map), step.eigenvalues.copy(),
-              np.exp(step.eigenvalues * step.dt), *(np.ascontiguousarray(c) for c in
-                                                    step.activation_rates), step.dt)
+    consts = _constants(step)
     kernel(*consts, x, u, out)
     deviation = np.max(np.abs(out - step.advance_columns(x, u)))
     numpy_us = timeit.timeit(lambda: step.advance_columns(x, u), number=args.repeats)
