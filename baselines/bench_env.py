@@ -4,7 +4,7 @@ CartPoleVectorEnv, and PPO training through the native vector env against DummyV
     python baselines/bench_env.py --update-readme README.md      # same as `mt-gym bench-env`
 """
 
-from mt_gym.speed import main
+from mt_gym.cli.bench_env import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

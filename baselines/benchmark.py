@@ -1,9 +1,9 @@
 """Score every controller on the held-out benchmark cases and write ``results/benchmark/``.
 
-A thin CleanRL-style script over :mod:`mt_gym.rl.benchmark` (the same code as
+A thin CleanRL-style script over :mod:`mt_gym.benchmark` (the same code as
 ``mt-gym benchmark``); the typed :class:`Args` below are the command-line flags. What runs::
 
-    cases        mt_gym.rl.cases.benchmark_cases(): 60 seeded initial states (paper's 5 cm case,
+    cases        mt_gym.benchmark.benchmark_cases(): 60 seeded initial states (paper's 5 cm case,
                  rest errors from 0.8 to 130 mm, random moving/active starts)
     controllers  paper's PD at 1 ms and at 10 ms, switched LQR, every agent in agents/{ppo,sac}/,
                  the optimal-control bound (CasADi, cached in results/benchmark/optimal_cache)
@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import sys
 
-from mt_gym.rl.benchmark import BenchmarkArgs as Args
-from mt_gym.rl.benchmark import main
+from mt_gym.benchmark import BenchmarkConfig as Args
+from mt_gym.cli.benchmark import main
 
 __all__ = ["Args", "main"]
 

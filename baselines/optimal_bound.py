@@ -23,11 +23,11 @@ import gymnasium as gym
 import numpy as np
 
 import mt_gym
-from mt_gym.cli_args import parse_dataclass
+from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
-from mt_gym.io import replace_marked_block, write_text_atomic
+from mt_gym.files import replace_marked_block, write_text_atomic
 from mt_gym.optimal import NMPCPolicy, OptimalControlProblem, solve_batch
 from mt_gym.plant import PlantParams
 

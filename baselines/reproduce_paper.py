@@ -1,45 +1,25 @@
-"""Reproduce the paper's analysis and Figs. 4-7 (thin wrapper around ``mt-gym reproduce``).
+"""Reproduce the paper's analysis and Figs. 4-7 (the same code as ``mt-gym reproduce``).
 
-Usage: ``python baselines/reproduce_paper.py [--out results/paper] [--quick]``.
+Usage: ``python baselines/reproduce_paper.py [--out results/paper] [--quick]``; the typed
+:class:`Args` below are the command-line flags.
 """
 
 from __future__ import annotations
 
-import argparse
-from dataclasses import dataclass, fields
-from pathlib import Path
+import sys
 
-from mt_gym.analysis.reproduce import main as reproduce
+from mt_gym.analysis.reproduce import ReproduceConfig as Args
+from mt_gym.analysis.reproduce import reproduce
+from mt_gym.cli.reproduce import main
 
-
-@dataclass
-class Args:
-    out: Path = Path("results/paper")
-    """folder for the PNGs and report.md"""
-    quick: bool = False
-    """short simulations and coarse sampling (smoke test)"""
-    readme: Path = Path("README.md")
-    """README whose reproduce block is rewritten"""
-    no_readme: bool = False
-    """leave the README alone"""
-
-
-def parse_args(argv: list[str] | None = None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__)
-    for f in fields(Args):
-        flag = "--" + f.name.replace("_", "-")
-        if f.type in (bool, "bool"):
-            parser.add_argument(flag, action="store_true")
-        else:
-            parser.add_argument(flag, type=Path, default=f.default)
-    return Args(**vars(parser.parse_args(argv)))
+__all__ = ["Args", "main", "run"]
 
 
 def run(args: Args) -> int:
-    argv = ["--out", str(args.out), "--readme", str(args.readme)]
-    argv += ["--quick"] * args.quick + ["--no-readme"] * args.no_readme
-    return reproduce(argv)
+    """Run the reproduction with ``args``; 0 on success."""
+    reproduce(args)
+    return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(run(parse_args()))
+    raise SystemExit(main(sys.argv[1:]))

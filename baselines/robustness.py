@@ -1,10 +1,10 @@
 """Score the benchmark's controllers under plant mismatch, sensing errors, a push and tracking,
 and write ``results/robustness/``.
 
-A thin CleanRL-style script over :mod:`mt_gym.rl.robustness` (the same code as
+A thin CleanRL-style script over :mod:`mt_gym.benchmark.robustness` (the same code as
 ``mt-gym robustness``); the typed :class:`Args` below are the command-line flags. What runs::
 
-    cases        mt_gym.rl.cases.benchmark_cases(): the benchmark's 60 initial states; case k's
+    cases        mt_gym.benchmark.benchmark_cases(): the benchmark's 60 initial states; case k's
                  reset seeded with k
     conditions   nominal, mass x 2, F0M x 0.5 (muscle 1, both), tau x 1.5, sensor noise, one
                  period of delay, a 0.5 N s push, sine tracking: AgonistAntagonist-v0 kwargs,
@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import sys
 
-from mt_gym.rl.robustness import RobustnessArgs as Args
-from mt_gym.rl.robustness import main
+from mt_gym.benchmark.robustness import RobustnessConfig as Args
+from mt_gym.cli.robustness import main
 
 __all__ = ["Args", "main"]
 

@@ -7,7 +7,7 @@ typed :class:`Args` below are the command-line flags (``config`` positional). Wh
                  algos x seeds x env variants, budgets, optionally a search space
     Ray          started on this machine, or a running cluster with --address auto|ray://HOST:10001
     one trial    the ordinary training run (mt_gym.rl.training.train, zoo file written per trial)
-                 -> the benchmark's evaluation of the exported agent (mt_gym.rl.benchmark.run_policy)
+                 -> the benchmark's evaluation of the exported agent (mt_gym.benchmark.episodes.run_policy)
     search       Ray Tune with an Optuna searcher and ASHA early stopping on the validation set
     outputs      {results_dir}/: the runs and agents in the single-run layout, trials/*.json,
                  {variant}/benchmark/ (the benchmark table over the seeds), sweep.md, best/
@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import sys
 
-from mt_gym.sweep.cli import SweepArgs as Args
-from mt_gym.sweep.cli import main
+from mt_gym.cli.sweep import SweepFlags as Args
+from mt_gym.cli.sweep import main
 
 __all__ = ["Args", "main"]
 

@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import sys
 
-from mt_gym.rl.training import TrainArgs as Args
-from mt_gym.rl.training import main
+from mt_gym.cli.train import main
+from mt_gym.rl.training import TrainConfig as Args
 
 __all__ = ["Args", "main"]
 

@@ -32,11 +32,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 import mt_gym
-from mt_gym.cli_args import parse_dataclass
+from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import LQRWeights, SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
-from mt_gym.io import replace_marked_block, write_text_atomic
+from mt_gym.files import replace_marked_block, write_text_atomic
 from mt_gym.plant import PlantParams, exact_step
 from mt_gym.task import TerminationLimits, is_terminated
 

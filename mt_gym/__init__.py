@@ -1,16 +1,39 @@
 """mt_gym: Gymnasium environments for neural-excitation control of musculotendon mechanics.
 
+The names a user needs: the registered ids (:data:`ENV_IDS`), :func:`rollout` (one episode of
+any policy), :class:`BenchmarkCost` (the cost ``J``), :func:`benchmark_cases`, the paper's
+:class:`SwitchedTanhPD` and the :class:`SwitchedLQR`, and :func:`load_agent` (a shipped agent;
+imported lazily, it needs the ``rl`` extra).
+
 Importing the package registers ``AgonistAntagonist-v0`` (the paper's regulation task) and two
 of its variants: ``AgonistAntagonistTracking-v0`` (a smooth random target ``xd(t)``) and
 ``AgonistAntagonistRandomized-v0`` (plant parameters drawn per episode).
 """
 
+from typing import Any
+
 from gymnasium.envs.registration import register, registry
 
+from .benchmark.cases import benchmark_cases
+from .controllers import SwitchedLQR, SwitchedTanhPD
+from .cost import BenchmarkCost
+from .evaluation import Trajectory, rollout
 from .plant import MusculotendonParams, PlantParams
 
 __version__ = "0.1.0"
-__all__ = ["MusculotendonParams", "PlantParams", "__version__"]
+__all__ = ["ENV_IDS", "BenchmarkCost", "MusculotendonParams", "PlantParams", "SwitchedLQR",
+           "SwitchedTanhPD", "Trajectory", "__version__", "benchmark_cases", "load_agent",
+           "rollout"]
+
+
+def __getattr__(name: str) -> Any:
+    """``mt_gym.load_agent``, imported on first use: it needs the ``rl`` extra (torch), which
+    ``import mt_gym`` never imports."""
+    if name == "load_agent":
+        from .rl.agent import load_agent
+
+        return load_agent
+    raise AttributeError(f"module 'mt_gym' has no attribute {name!r}")
 
 DEFAULT_MAX_EPISODE_STEPS = 300  # 3 s horizon at the default 10 ms control period
 

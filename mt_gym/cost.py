@@ -46,6 +46,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .checks import require_positive
 from .plant import PlantParams
 
 if TYPE_CHECKING:
@@ -143,8 +144,7 @@ class BenchmarkCost:
         ValueError
             If ``control_dt`` is not positive or the horizon is not a whole number of periods.
         """
-        if not math.isfinite(control_dt) or control_dt <= 0.0:
-            raise ValueError(f"control_dt must be positive and finite, got {control_dt!r}")
+        require_positive("control_dt", control_dt)
         n = round(self.horizon / control_dt)
         if n < 1 or not math.isclose(n * control_dt, self.horizon, rel_tol=1e-9):
             raise ValueError(

@@ -1,4 +1,4 @@
-"""``mt-gym bench-env``: how fast the env steps and trains, against Gymnasium's own envs.
+"""How fast the env steps and trains (``mt-gym bench-env``), the env steps and trains, against Gymnasium's own envs.
 
 Every contestant runs in the same process, interleaved, for several repeats; the report gives
 the median steps/s of each and the median of the per-repeat ratios, since only ratios measured
@@ -8,7 +8,6 @@ side by side mean anything on a shared machine. Results go to ``speed.json`` and
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import statistics
@@ -21,10 +20,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .io import replace_marked_block, write_text_atomic
+from .files import replace_marked_block, write_text_atomic
 from .plant import PlantParams, exact_step
 
-__all__ = ["SpeedArgs", "run", "main"]
+__all__ = ["SpeedArgs", "run"]
 
 ENV_ID = "AgonistAntagonist-v0"
 
@@ -174,7 +173,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
     try:
         from stable_baselines3.common.vec_env import DummyVecEnv
 
-        from .envs.sb3_vec_env import SB3VecEnv
+        from .rl.sb3_vec_env import SB3VecEnv
     except ImportError:
         results["training"] = "skipped: stable-baselines3 is not installed (extra rl)"
     else:
@@ -232,28 +231,3 @@ def render_markdown(results: dict[str, Any]) -> str:
     else:
         lines += ["", f"Training throughput {results['training']}."]
     return "\n".join(lines) + "\n"
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="mt-gym bench-env", description=__doc__)
-    parser.add_argument("--out", type=Path, default=SpeedArgs.out)
-    parser.add_argument("--repeats", type=int, default=SpeedArgs.repeats)
-    parser.add_argument("--quick", action="store_true",
-                        help="tiny budgets (a smoke run, numbers meaningless)")
-    parser.add_argument("--update-readme", type=Path, default=None, metavar="README")
-    ns = parser.parse_args(argv)
-    args = SpeedArgs(out=ns.out, repeats=ns.repeats, update_readme=ns.update_readme)
-    if ns.quick:
-        args.repeats = min(args.repeats, 2)
-        args.single_steps, args.vector_sizes, args.vector_env_steps = 500, (1, 64), 2_000
-        args.sync_max_envs, args.train_sizes, args.train_steps = 64, (4,), 256
-    if args.repeats < 1:
-        parser.error("--repeats must be at least 1")
-    results = run(args)
-    print(render_markdown(results))
-    print(f"wrote {args.out / 'speed.json'} and {args.out / 'speed.md'}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .checks import require_positive_fields
 from .plant import PlantParams
 
 __all__ = [
@@ -77,12 +78,7 @@ class TerminationLimits:
     max_force_ratio: float = 5.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not np.isfinite(value) or value <= 0.0:
-                raise ValueError(
-                    f"TerminationLimits.{f.name} must be positive and finite, got {value!r}"
-                )
+        require_positive_fields(self)
 
 
 def observation_scale(params: PlantParams) -> NDArray[np.float64]:

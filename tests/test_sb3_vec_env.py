@@ -5,7 +5,7 @@ import pytest
 sb3 = pytest.importorskip("stable_baselines3")
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
-from mt_gym.envs.sb3_vec_env import SB3VecEnv  # noqa: E402
+from mt_gym.rl.sb3_vec_env import SB3VecEnv  # noqa: E402
 
 from .conftest import relative_deviation  # noqa: E402
 

@@ -38,7 +38,7 @@ def test_core_import_needs_only_numpy_scipy_gymnasium():
 
 
 def test_replace_marked_block_replaces_or_appends(tmp_path):
-    from mt_gym.io import replace_marked_block
+    from mt_gym.files import replace_marked_block
 
     doc = tmp_path / "doc.md"
     doc.write_text("head\n<!-- x:start -->\nold\n<!-- x:end -->\ntail\n")

@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from mt_gym.rl.envs import NATIVE_MIN_ENVS, make_training_vec_env, native_supported  # noqa: E402
+from mt_gym.rl.env_factory import NATIVE_MIN_ENVS, make_training_vec_env, native_supported  # noqa: E402
 from mt_gym.rl.hyperparams import load_hyperparams  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

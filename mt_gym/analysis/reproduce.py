@@ -1,20 +1,21 @@
-"""``mt-gym reproduce``: the paper's analysis, Figs. 4-7 and the report, from one command.
+"""The paper's analysis, Figs. 4-7 and the report in one call, :func:`reproduce` (the
+computation behind ``mt-gym reproduce``).
 
-Writes PNGs and ``report.md`` into ``--out`` (``results/paper/`` by default) and rewrites the
+Writes PNGs and ``report.md`` into ``out`` (``results/paper/`` by default) and rewrites the
 README block between ``<!-- reproduce:start -->`` and ``<!-- reproduce:end -->``.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..controllers import SwitchedTanhPD
-from ..io import replace_marked_block, write_text_atomic
+from ..files import replace_marked_block, write_text_atomic
 from ..plant import PlantParams
 from .attraction import check_by_simulation, estimate_region_of_attraction
 from .design import DECAY_TOLERANCE, design_gains
@@ -24,12 +25,21 @@ from .sampled import max_stable_period, sampled_spectral_radius
 from .simulate import simulate_linear, simulate_nonlinear
 from .stability import PDGains, closed_loop_matrices, decay_rate, is_hurwitz
 
-__all__ = ["main", "update_readme"]
+__all__ = ["ReproduceConfig", "reproduce"]
 
-def update_readme(readme: Path, block: str) -> None:
-    """Replace the text between the ``reproduce`` markers of ``readme`` by ``block``."""
-    replace_marked_block(readme, "reproduce", block)
 
+@dataclass
+class ReproduceConfig:
+    """Settings of :func:`reproduce` (the flags of ``mt-gym reproduce``)."""
+
+    out: str | Path = "results/paper"
+    """folder for the PNGs and report.md"""
+    quick: bool = False
+    """short simulations and coarse sampling (a smoke test)"""
+    readme: str | Path = "README.md"
+    """README whose reproduce block is rewritten"""
+    no_readme: bool = False
+    """leave the README alone"""
 
 def _fmt_eigs(A: np.ndarray) -> str:
     eigs = np.sort_complex(np.linalg.eigvals(A))
@@ -101,19 +111,14 @@ def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max) -> lis
     return names
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the reproduction; returns 0 on success (the CLI's exit status)."""
-    ap = argparse.ArgumentParser(prog="mt-gym reproduce", description=__doc__)
-    ap.add_argument("--out", type=Path, default=Path("results/paper"), help="output folder")
-    ap.add_argument("--quick", action="store_true", help="short simulations, coarse sampling")
-    ap.add_argument("--readme", type=Path, default=Path("README.md"),
-                    help="README whose reproduce block is rewritten")
-    ap.add_argument("--no-readme", action="store_true", help="leave the README alone")
-    args = ap.parse_args(argv)
+def reproduce(config: ReproduceConfig) -> list[str]:
+    """Run the reproduction and write its outputs (module docstring); return the figure files.
+    """
     warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-    out: Path = args.out
+    out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
-    quick = args.quick
+    quick = config.quick
+    readme = Path(config.readme)
 
     params = PlantParams()
     pd = SwitchedTanhPD(params=params)
@@ -226,8 +231,8 @@ def main(argv: list[str] | None = None) -> int:
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figs]
     write_text_atomic(out / "report.md", "\n".join(lines) + "\n")
 
-    if not args.no_readme and args.readme.exists():
-        rel = os.path.relpath(out.resolve(), args.readme.resolve().parent)
+    if not config.no_readme and readme.exists():
+        rel = os.path.relpath(out.resolve(), readme.resolve().parent)
         block = [
             "## Reproducing the paper",
             "",
@@ -246,10 +251,5 @@ def main(argv: list[str] | None = None) -> int:
             f"{roa.max_error * 100:.3g} cm)",
             "",
         ] + [f"![{f}]({rel}/{f})" for f in figs]
-        update_readme(args.readme, "\n".join(block))
-    print(f"wrote {len(figs)} figures and report.md to {out}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+        replace_marked_block(readme, "reproduce", "\n".join(block))
+    return figs

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
+from ..checks import require_positive
 from ..plant import PlantParams, jacobian
 from .stability import GainsLike, PDGains
 
@@ -41,8 +42,7 @@ def discretized_closed_loop(
     >>> bool(np.allclose((Ad1 - np.eye(6)) / 1e-7, A1, rtol=1e-3, atol=1e-2))
     True
     """
-    if not np.isfinite(dt) or dt <= 0.0:
-        raise ValueError(f"dt must be positive and finite, got {dt!r}")
+    require_positive("dt", dt)
     g = PDGains.of(gains)
     Jx, Ju = jacobian(np.zeros(6), np.zeros(2), params)
     M = np.zeros((8, 8))

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
+from ..checks import require_positive
 from ..plant import PlantParams, dynamics, jacobian
 from .stability import GainsLike, PDGains, closed_loop_matrices
 
@@ -78,8 +79,7 @@ def _simulate(
     n_samples: int,
     max_switches: int,
 ) -> SwitchedTrajectory:
-    if not np.isfinite(t_final) or t_final <= 0.0:
-        raise ValueError(f"t_final must be positive and finite, got {t_final!r}")
+    require_positive("t_final", t_final)
     x = np.asarray(x0, dtype=np.float64).copy()
     if x.shape != (6,):
         raise ValueError(f"x0 must have shape (6,), got {x.shape}")

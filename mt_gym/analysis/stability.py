@@ -2,14 +2,14 @@ r"""Gains, the linearised switched closed loop of eq. (22), and Hurwitz tests, e
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import require_positive_fields
 from ..plant import PlantParams
 from ..plant import closed_loop_matrices as _plant_closed_loop_matrices
 
@@ -35,16 +35,9 @@ class GainsLike(Protocol):
 
 @dataclass(frozen=True)
 class PDGains:
-    """The gains of the switched tanh-PD, eqs. (15)-(17).
-
-    Parameters
-    ----------
-    kp : float
-        Proportional gain [1/m].
-    kv : float
-        Derivative gain [s/m].
-    mu1, mu2 : float
-        ``tanh`` slopes of actuators 1 and 2 [-].
+    """The gains of the switched tanh-PD, eqs. (15)-(17), without a default: ``kp`` [1/m],
+    ``kv`` [s/m], ``mu1``, ``mu2`` [-] as in :class:`mt_gym.controllers.SwitchedTanhPD`, whose
+    gains :meth:`of` copies.
 
     Raises
     ------
@@ -67,10 +60,7 @@ class PDGains:
     mu2: float = 1.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f"PDGains.{f.name} must be positive and finite, got {value!r}")
+        require_positive_fields(self)
 
     @classmethod
     def of(cls, gains: GainsLike) -> PDGains:

@@ -1,12 +1,17 @@
-"""The one policy interface: stable-baselines3's ``predict``."""
+"""The one policy interface, stable-baselines3's ``predict``, and the one ``predict`` of every
+controller that acts on the physical state (:class:`StateFeedback`)."""
 
 from __future__ import annotations
 
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Policy"]
+from ..plant import PlantParams
+from ..task import from_observation, observation_scale
+
+__all__ = ["Policy", "StateFeedback"]
 
 
 @runtime_checkable
@@ -33,3 +38,45 @@ def batched(observation: Any) -> tuple[np.ndarray, bool]:
     obs = np.asarray(observation, dtype=np.float64)
     single = obs.ndim == 1
     return (obs[None] if single else obs), single
+
+
+class StateFeedback:
+    """Base of the controllers that act on the physical state: one :meth:`predict` for all.
+
+    :meth:`predict` maps env observations back to physical states with the observation scale
+    of :attr:`params` (eq. (14)'s units), and returns :meth:`feedback` of that batch in
+    :attr:`action_dtype`; ``episode_start`` true calls :meth:`reset`. A subclass defines
+    :meth:`excitation` (a pure state feedback: the switched PD, the LQR) or overrides
+    :meth:`feedback` (a controller with memory: the NMPC).
+    """
+
+    #: dtype of the actions :meth:`predict` returns (float64 where replays must be exact).
+    action_dtype: type = np.float32
+    params: PlantParams
+
+    def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
+        """Excitations ``(u1, u2)`` for physical states, batched: (..., 6) -> (..., 2)."""
+        raise NotImplementedError
+
+    def feedback(self, states: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+        """Excitations for a batch of physical states (shape (n, 6)); ``single`` says the batch
+        is one observation of one episode."""
+        return self.excitation(states)
+
+    def reset(self) -> None:
+        """Forget what the controller remembers of an episode (nothing by default)."""
+
+    def predict(
+        self,
+        observation: ArrayLike,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[Any], None]:
+        """Actions for env observations (one or a batch), with SB3's ``predict`` signature."""
+        if episode_start is not None and np.any(episode_start):
+            self.reset()
+        obs, single = batched(observation)
+        states = from_observation(obs, observation_scale(self.params))
+        u = np.asarray(self.feedback(states, single)).astype(self.action_dtype)
+        return (u[0] if single else u), None

@@ -36,9 +36,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm, solve_discrete_are
 
+from ..checks import require_positive
 from ..plant import PlantParams
-from ..task import from_observation, observation_scale
-from .base import batched
+from ..task import observation_scale
+from .base import StateFeedback
 
 __all__ = [
     "ControlPeriodMismatchWarning",
@@ -95,8 +96,7 @@ def difference_model(
     >>> round(float(np.abs(np.linalg.eigvals(Ad)).max()), 4)  # exp(19.24 * 0.01)
     1.2121
     """
-    if not math.isfinite(control_dt) or control_dt <= 0.0:
-        raise ValueError(f"control_dt must be positive and finite, got {control_dt!r}")
+    require_positive("control_dt", control_dt)
     m1, m2 = params.muscle1, params.muscle2
     k = m1.stiffness + m2.stiffness
     b = 0.5 * (m1.force_decay_rate + m2.force_decay_rate)
@@ -203,7 +203,7 @@ def lqr_gain(
 
 
 @dataclass(frozen=True)
-class SwitchedLQR:
+class SwitchedLQR(StateFeedback):
     r"""Switched full-state feedback on the signed excitation (module docstring).
 
     The default weights are the result of the search in ``baselines/tune_lqr.py`` (see
@@ -244,11 +244,8 @@ class SwitchedLQR:
             raise ValueError(f"SwitchedLQR.weights must be LQRWeights, got {self.weights!r}")
         if not isinstance(self.params, PlantParams):
             raise ValueError(f"SwitchedLQR.params must be PlantParams, got {self.params!r}")
-        dt = self.control_dt
-        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) \
-                or dt <= 0.0:
-            raise ValueError(f"SwitchedLQR.control_dt must be positive and finite, got {dt!r}")
-        object.__setattr__(self, "control_dt", float(dt))
+        object.__setattr__(self, "control_dt",
+                           require_positive("SwitchedLQR.control_dt", self.control_dt))
         K, _ = lqr_gain(self.params, self.control_dt, self.weights)
         K.setflags(write=False)
         object.__setattr__(self, "gain", K)
@@ -266,19 +263,6 @@ class SwitchedLQR:
         """Eigenvalues of ``Ad - Bd K`` (discrete time, unsaturated) of the difference model."""
         Ad, Bd = difference_model(self.params, self.control_dt)
         return np.linalg.eigvals(Ad - Bd @ self.gain)
-
-    def predict(
-        self,
-        observation: ArrayLike,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray[np.float32], None]:
-        """Actions for env observations, with stable-baselines3's ``predict`` signature."""
-        obs, single = batched(observation)
-        u = self.excitation(from_observation(obs, observation_scale(self.params)))
-        u = u.astype(np.float32)
-        return (u[0] if single else u), None
 
     def check_control_period(self, control_dt: float) -> None:
         """Warn with :class:`ControlPeriodMismatchWarning` unless ``control_dt`` is the design

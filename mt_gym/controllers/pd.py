@@ -3,14 +3,14 @@ r"""The paper's switched tanh-PD, eqs. (15)-(17)."""
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import require_positive_fields
 from ..plant import PlantParams
-from ..task import from_observation, observation_scale
-from .base import batched
+from .base import StateFeedback
 
 __all__ = ["SwitchedTanhPD", "CoarseControlPeriodWarning"]
 
@@ -20,7 +20,7 @@ class CoarseControlPeriodWarning(UserWarning):
 
 
 @dataclass(frozen=True)
-class SwitchedTanhPD:
+class SwitchedTanhPD(StateFeedback):
     r"""Switched saturated PD on the neural excitations, eqs. (15)-(17).
 
     .. math::
@@ -73,10 +73,7 @@ class SwitchedTanhPD:
     params: PlantParams = field(default_factory=PlantParams)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, float) and (not np.isfinite(value) or value <= 0.0):
-                raise ValueError(f"SwitchedTanhPD.{f.name} must be positive and finite, got {value!r}")
+        require_positive_fields(self)
 
     def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
         """Continuous-time feedback ``u(x)`` on the physical state, batched: (..., 6) -> (..., 2)."""
@@ -90,18 +87,6 @@ class SwitchedTanhPD:
         """Switching region of eq. (18): 1 where ``PD >= 0``, else 2."""
         x = np.asarray(state, dtype=np.float64)
         return np.where(self.kp * x[..., 0] - self.kv * x[..., 1] >= 0.0, 1, 2)
-
-    def predict(
-        self,
-        observation: ArrayLike,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray[np.float32], None]:
-        """Actions for env observations, with stable-baselines3's ``predict`` signature."""
-        obs, single = batched(observation)
-        u = self.excitation(from_observation(obs, observation_scale(self.params))).astype(np.float32)
-        return (u[0] if single else u), None
 
     def check_control_period(self, control_dt: float) -> None:
         """Warn with :class:`CoarseControlPeriodWarning` if ``control_dt`` exceeds

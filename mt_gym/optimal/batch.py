@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..io import atomic_path
+from ..files import atomic_path
 from .problem import OptimalControlProblem
 from .result import OptimalResult
 

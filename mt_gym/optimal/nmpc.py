@@ -6,20 +6,21 @@ import math
 import time
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from ..controllers.base import batched
+from ..checks import require_positive
+from ..controllers.base import StateFeedback
 from ..controllers.lqr import ControlPeriodMismatchWarning, LQRWeights
 from ..cost import DEFAULT_EFFORT_WEIGHT, BenchmarkCost
 from ..plant import PlantParams
-from ..task import TerminationLimits, from_observation, is_terminated, observation_scale
+from ..task import TerminationLimits, is_terminated
 from .problem import OptimalControlProblem, SolverOptions
 from .result import OptimalResult
 
 __all__ = ["NMPCPolicy"]
 
 
-class NMPCPolicy:
+class NMPCPolicy(StateFeedback):
     r"""Nonlinear MPC: at every control period, solve the benchmark's optimal-control problem
     over a shorter horizon from the observed state and apply the first excitation.
 
@@ -52,6 +53,8 @@ class NMPCPolicy:
         The latest solve.
     """
 
+    action_dtype = np.float64  # the solver's excitations, unrounded
+
     def __init__(
         self,
         horizon: float = 0.3,
@@ -64,8 +67,7 @@ class NMPCPolicy:
     ) -> None:
         params = PlantParams() if params is None else params
         base = BenchmarkCost.for_plant(params, effort_weight=effort_weight)
-        if not isinstance(horizon, (int, float)) or not math.isfinite(horizon) or horizon <= 0:
-            raise ValueError(f"NMPCPolicy.horizon must be positive and finite, got {horizon!r}")
+        require_positive("NMPCPolicy.horizon", horizon)
         cost = BenchmarkCost(
             effort_weight, float(horizon), base.error_ref, base.termination_error
         )
@@ -78,7 +80,6 @@ class NMPCPolicy:
             warm_start_weights=LQRWeights() if warm_start_weights is None else warm_start_weights,
         )
         self.control_dt = self.problem.control_dt
-        self._scale = observation_scale(params)
         self.solve_times: list[float] = []
         self.failures = 0
         self.last_result: OptimalResult | None = None
@@ -95,22 +96,14 @@ class NMPCPolicy:
         self.last_result = result
         return result
 
-    def predict(
-        self,
-        observation: ArrayLike,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray[np.float64], None]:
-        """Actions for env observations, with stable-baselines3's ``predict`` signature.
+    @property
+    def params(self) -> PlantParams:
+        """The plant the problem is built on (its observation scale maps observations back)."""
+        return self.problem.params
 
-        A batch of observations is solved one by one and without warm start memory (which
-        belongs to a single episode).
-        """
-        if episode_start is not None and np.any(episode_start):
-            self.reset()
-        obs, single = batched(observation)
-        states = from_observation(obs, self._scale)
+    def feedback(self, states: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+        """The first excitation of each state's solve. A batch of observations is solved one by
+        one and without warm start memory (which belongs to a single episode)."""
         actions = np.zeros((len(states), 2))
         for i, x in enumerate(states):
             if is_terminated(x, self.problem.params, self.problem.limits):
@@ -127,7 +120,7 @@ class NMPCPolicy:
                 self.failures += 1
                 actions[i] = self.problem._lqr.excitation(x)
                 self._previous = None
-        return (actions[0] if single else actions), None
+        return actions
 
     def check_control_period(self, control_dt: float) -> None:
         """Warn with :class:`~mt_gym.controllers.lqr.ControlPeriodMismatchWarning` unless the

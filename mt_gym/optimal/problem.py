@@ -22,7 +22,6 @@ constraints; the initial state is a parameter, so one built solver serves every 
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -30,6 +29,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import require_positive_fields
 from ..controllers.lqr import LQRWeights, SwitchedLQR
 from ..cost import BenchmarkCost
 from ..plant import PlantParams, exact_step
@@ -70,10 +70,7 @@ class SolverOptions:
     print_level: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("tol", "max_cpu_time", "state_margin", "defect_tol"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"SolverOptions.{name} must be positive and finite, got {value!r}")
+        require_positive_fields(self, ("tol", "max_cpu_time", "state_margin", "defect_tol"))
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ValueError(f"SolverOptions.max_iter must be a positive int, got {self.max_iter!r}")
         if not isinstance(self.print_level, int) or not 0 <= self.print_level <= 12:

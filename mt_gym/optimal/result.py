@@ -150,13 +150,8 @@ class SequencePolicy:
     def reset(self) -> None:
         self._k = 0
 
-    def predict(
-        self,
-        observation: ArrayLike,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray[np.float64], None]:
+    def predict(self, observation: ArrayLike, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[NDArray[np.float64], None]:
         """The next excitation (float64, so that replay is exact), for one observation."""
         if episode_start is not None and np.any(episode_start):
             self._k = 0

@@ -8,8 +8,9 @@ paper's design procedure works. The numbers are therefore used as printed, in me
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
+
+from ..checks import require_positive_fields
 
 __all__ = ["MusculotendonParams", "PlantParams", "TENDON_STIFFNESS_FACTOR"]
 
@@ -21,16 +22,6 @@ TENDON_STIFFNESS_FACTOR = 30.0
 #: flat; outside this range that idealisation has no physiological meaning, so the mass is said to
 #: leave its feasible range there.
 FIBRE_LENGTH_RANGE = (0.5, 1.5)
-
-
-def _require_positive_finite(obj: object) -> None:
-    for f in fields(obj):  # type: ignore[arg-type]
-        value = getattr(obj, f.name)
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(
-                    f"{type(obj).__name__}.{f.name} must be positive and finite, got {value!r}"
-                )
 
 
 @dataclass(frozen=True)
@@ -78,7 +69,7 @@ class MusculotendonParams:
     deactivation_time: float = 0.050
 
     def __post_init__(self) -> None:
-        _require_positive_finite(self)
+        require_positive_fields(self)
         if not self.beta < 1.0:
             raise ValueError(
                 "MusculotendonParams.deactivation_time must exceed activation_time so that "
@@ -178,7 +169,7 @@ class PlantParams:
             if not isinstance(getattr(self, name), MusculotendonParams):
                 raise ValueError(f"PlantParams.{name} must be a MusculotendonParams")
         m1, m2 = self.muscle1, self.muscle2
-        _require_positive_finite(self)  # the given values, before defaults derive from them
+        require_positive_fields(self)  # the given values, before defaults derive from them
         if self.target is None:
             object.__setattr__(self, "target", m1.optimal_fiber_length + m1.tendon_slack_length)
         if self.length is None:

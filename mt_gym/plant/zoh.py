@@ -49,6 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import exprel
 
+from ..checks import require_positive
 from .dynamics import activation_rates, mechanical_matrices
 from .params import PlantParams
 
@@ -95,9 +96,7 @@ class ExactStep:
     """
 
     def __init__(self, params: PlantParams, dt: float) -> None:
-        dt = float(dt)
-        if not np.isfinite(dt) or dt <= 0.0:
-            raise ValueError(f"dt must be positive and finite, got {dt!r}")
+        dt = require_positive("dt", dt)
         self.params = params
         self.dt = dt
         A, B = mechanical_matrices(params)

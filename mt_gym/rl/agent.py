@@ -1,13 +1,7 @@
-"""Trained agents behind ``predict()``: load one from its zoo-layout folder and evaluate it on
-the plain env like any analytic controller.
-
-Layout of an agent folder (rl-baselines3-zoo's)::
-
-    agents/{algo}/AgonistAntagonist-v0_{seed}/
-        AgonistAntagonist-v0.zip              SB3 model (policy in [-1, 1]² actions)
-        AgonistAntagonist-v0/config.yml       hyperparameters, arguments, versions, budget
-        AgonistAntagonist-v0/vecnormalize.pkl observation statistics (if normalised)
-        evaluations.npz                       validation curve during training
+"""Trained agents behind ``predict()``: load one from its zoo-layout folder
+(:mod:`mt_gym.rl.zoo`) and evaluate it on the plain env like any analytic controller. A
+:class:`TrainedAgent` is what the benchmark's agent hook takes
+(:class:`mt_gym.benchmark.agents.ScoredAgent`).
 
 Loading runs SB3's and pickle's deserialisers: load agents from trusted sources only (the
 zip and the ``.pkl`` can execute code, as for any SB3 model).
@@ -16,30 +10,23 @@ zip and the ``.pkl`` can execute code, as for any SB3 model).
 from __future__ import annotations
 
 import pickle
-from dataclasses import dataclass
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
 from . import ENV_ID
+from .zoo import ALGOS, agent_files, find_agent_dirs
 
-__all__ = ["TrainedAgent", "load_agent", "agent_files", "ALGOS"]
+if TYPE_CHECKING:
+    from ..benchmark.robustness import RobustnessConfig
 
-ALGOS = ("ppo", "sac")
-
-
-def agent_files(folder: str | Path, env_id: str = ENV_ID) -> dict[str, Path]:
-    """Paths of the files of an agent folder (see module docstring); they need not exist."""
-    folder = Path(folder)
-    return {
-        "model": folder / f"{env_id}.zip",
-        "config": folder / env_id / "config.yml",
-        "vecnormalize": folder / env_id / "vecnormalize.pkl",
-        "evaluations": folder / "evaluations.npz",
-    }
+__all__ = ["TrainedAgent", "load_agent", "load_agents", "robustness_agents"]
 
 
 @dataclass
@@ -69,6 +56,8 @@ class TrainedAgent:
     config: dict[str, Any] | None = None
     signed: bool = False
     """whether the policy acts through :class:`mt_gym.rl.wrappers.SignedExcitation`"""
+    files: dict[str, Path] = field(default_factory=dict)
+    """the files of its folder (:func:`mt_gym.rl.zoo.agent_files`; empty for a live model)"""
 
     @classmethod
     def from_training(cls, model: Any, vec_normalize: Any | None, name: str = "agent",
@@ -90,13 +79,8 @@ class TrainedAgent:
                           -self.clip_obs, self.clip_obs)
         return obs.astype(np.float32)
 
-    def predict(
-        self,
-        observation: ArrayLike,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray[np.float32], None]:
+    def predict(self, observation: ArrayLike, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
         """Excitations in ``[0, 1]²`` for env observations (one or a batch), SB3's signature."""
         action, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
         if self.signed:
@@ -143,4 +127,53 @@ def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None
             vn = pickle.load(f)  # noqa: S301 - trusted agent files, see module docstring
     agent = TrainedAgent.from_training(model, vn, label)
     agent.config = config
+    agent.files = files
     return agent
+
+
+def load_agents(root: str | Path, algos: tuple[str, ...] = ALGOS, env_id: str = ENV_ID,
+                threads: int | None = None, select: Callable[[str, str], bool] | None = None,
+                skip_broken: bool = False) -> list[TrainedAgent]:
+    """Every agent of ``algos`` for ``env_id`` found under ``root`` (zoo layout), by algorithm
+    then seed: the benchmark's agent hook. ``root`` '' gives none.
+
+    Parameters
+    ----------
+    threads : int, optional
+        torch's CPU threads, set once some agent is found.
+    select : callable, optional
+        ``select(algo, seed)`` (the seed as in the folder name): load only those.
+    skip_broken : bool
+        Warn about and skip a folder that fails to load (e.g. an agent still exporting).
+    """
+    folders = find_agent_dirs(root, algos, env_id) if root else []
+    if select is not None:
+        folders = [f for f in folders if select(f.parent.name, f.name.rsplit("_", 1)[1])]
+    if folders and threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
+    agents = []
+    for folder in folders:
+        try:
+            agents.append(load_agent(folder, env_id))
+        except (ValueError, OSError, KeyError) as exc:
+            if not skip_broken:
+                raise
+            warnings.warn(f"skipping agent {folder}: {exc!r}", stacklevel=2)
+    return agents
+
+
+def robustness_agents(config: RobustnessConfig) -> dict[str, list[TrainedAgent]]:
+    """The agents ``config`` selects for the robustness benchmark, per env id: those of the
+    nominal plant and, with ``config.randomized``, those of the randomised one."""
+    from ..benchmark.robustness.conditions import RANDOMIZED_ENV_ID
+
+    env_ids = [ENV_ID] + ([RANDOMIZED_ENV_ID] if config.randomized else [])
+    out = {}
+    for env_id in env_ids:
+        suffix = "-rand" if env_id == RANDOMIZED_ENV_ID else ""
+        out[env_id] = load_agents(
+            config.agents_dir, config.algos, env_id, threads=config.threads, skip_broken=True,
+            select=lambda algo, seed, s=suffix: config.selects(f"{algo}{s}-{seed}", algo + s))
+    return out

@@ -14,11 +14,10 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from ..cost import BenchmarkCost
-from ..evaluation import rollout
-from ..io import atomic_path, write_text_atomic
+from ..benchmark.episodes import score_states
+from ..files import atomic_path, write_text_atomic
 from .agent import TrainedAgent
-from .envs import make_eval_env
-from .metrics import episode_metrics
+from .env_factory import make_eval_env
 
 __all__ = ["ValidationCallback", "CheckpointCallback", "save_model_atomic",
            "save_vecnormalize_atomic", "evaluate_agent"]
@@ -37,20 +36,13 @@ def save_vecnormalize_atomic(venv: Any, path: str | Path) -> None:
 
 def evaluate_agent(agent: TrainedAgent, states: np.ndarray, env_kwargs: dict[str, Any],
                    cost: BenchmarkCost) -> dict[str, np.ndarray]:
-    """Roll ``agent`` out on the plain env from each state: return, length, ``J``, success."""
+    """Roll ``agent`` out on the plain env from each state: return, length, ``J``, success
+    (scored by :func:`mt_gym.benchmark.episodes.score_states`)."""
     env = make_eval_env(env_kwargs)
-    out: dict[str, list[float]] = {"returns": [], "lengths": [], "costs": [], "successes": []}
     try:
-        for x0 in states:
-            traj = rollout(env, agent, options={"state": x0})
-            m = episode_metrics(traj, cost)
-            out["returns"].append(float(traj.rewards.sum()))
-            out["lengths"].append(len(traj.actions))
-            out["costs"].append(m["J"])
-            out["successes"].append(m["success"])
+        return score_states(agent, states, env, cost)
     finally:
         env.close()
-    return {k: np.array(v) for k, v in out.items()}
 
 
 class ValidationCallback(BaseCallback):

@@ -3,7 +3,7 @@
 A run lives in ``{runs_dir}/{env}__{algo}__{seed}__{unix time}/``: TensorBoard logs (``tb/``),
 ``evaluations.npz`` (validation curve), ``best_model.zip``, ``checkpoint/`` (what ``--resume``
 continues from), ``final_model.zip`` and ``config.yml``. At the end the policy that did best
-on the validation set (:func:`mt_gym.rl.cases.validation_states`: highest success rate, then
+on the validation set (:func:`mt_gym.benchmark.cases.validation_states`: highest success rate, then
 lowest mean benchmark cost) is exported in the zoo layout to
 ``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`).
 
@@ -20,64 +20,67 @@ import inspect
 import json
 import platform
 import shutil
-import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from ..cli_args import flag_help, parse_dataclass
+from ..checks import require_non_negative_int, require_positive_int
+from ..benchmark.cases import validation_states
 from ..cost import BenchmarkCost
-from ..io import write_text_atomic
+from ..files import write_text_atomic
 from . import ENV_ID
-from .agent import ALGOS, agent_files
-from .cases import validation_states
+from .zoo import ALGOS, agent_dir, agent_files, run_dirs
+from .zoo import run_dir as run_dir_of
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
 
-__all__ = ["TrainArgs", "train", "main", "versions"]
+__all__ = ["TrainConfig", "train", "versions"]
 
 
 @dataclass
-class TrainArgs:
-    """Arguments of a training run (each field is a ``--flag``)."""
+class TrainConfig:
+    """Settings of a training run, :func:`train` (the flags of ``mt-gym train``)."""
 
-    algo: str = field(default="ppo", metadata=flag_help("algorithm: ppo or sac"))
-    seed: int = field(default=1, metadata=flag_help("seed of numpy, torch, the algorithm, the envs"))
-    n_timesteps: int = field(default=0, metadata=flag_help(
-        "training budget [env steps]; 0 takes n_timesteps of the hyperparameter file"))
-    env_id: str = field(default=ENV_ID, metadata=flag_help("env id (key of the hyperparameter file)"))
-    hyperparams: str = field(default="", metadata=flag_help(
-        "zoo hyperparameter file; '' is agents/hyperparams/{algo}.yml"))
-    runs_dir: str = field(default="runs", metadata=flag_help("folder of the run folders"))
-    save_dir: str = field(default="agents", metadata=flag_help(
-        "the agent is exported to {save_dir}/{algo}/{env_id}_{seed}/; '' skips the export"))
-    eval_freq: int = field(default=20_000, metadata=flag_help(
-        "env steps between validations (0: only at the end)"))
-    n_validation: int = field(default=8, metadata=flag_help(
-        "random states of the validation set (besides 4 rest starts)"))
-    checkpoint_freq: int = field(default=50_000, metadata=flag_help(
-        "env steps between checkpoints (0: only at the end)"))
-    resume: str = field(default="", metadata=flag_help(
-        "run folder to continue, or 'latest' for the newest run of this env, algo and seed"))
-    progress: bool = field(default=True, metadata=flag_help("show a progress bar"))
-    tensorboard: bool = field(default=True, metadata=flag_help("write TensorBoard logs"))
-    threads: int = field(default=1, metadata=flag_help("torch CPU threads"))
-    verbose: int = field(default=0, metadata=flag_help("SB3 verbosity (0, 1, 2)"))
+    algo: str = "ppo"
+    """algorithm: ppo or sac"""
+    seed: int = 1
+    """seed of numpy, torch, the algorithm, the envs"""
+    n_timesteps: int = 0
+    """training budget [env steps]; 0 takes n_timesteps of the hyperparameter file"""
+    env_id: str = ENV_ID
+    """env id (key of the hyperparameter file)"""
+    hyperparams: str = ""
+    """zoo hyperparameter file; '' is agents/hyperparams/{algo}.yml"""
+    runs_dir: str = "runs"
+    """folder of the run folders"""
+    save_dir: str = "agents"
+    """the agent is exported to {save_dir}/{algo}/{env_id}_{seed}/; '' skips the export"""
+    eval_freq: int = 20_000
+    """env steps between validations (0: only at the end)"""
+    n_validation: int = 8
+    """random states of the validation set (besides 4 rest starts)"""
+    checkpoint_freq: int = 50_000
+    """env steps between checkpoints (0: only at the end)"""
+    resume: str = ""
+    """run folder to continue, or 'latest' for the newest run of this env, algo and seed"""
+    progress: bool = True
+    """show a progress bar"""
+    tensorboard: bool = True
+    """write TensorBoard logs"""
+    threads: int = 1
+    """torch CPU threads"""
+    verbose: int = 0
+    """SB3 verbosity (0, 1, 2)"""
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
-        for name in ("n_timesteps", "eval_freq", "checkpoint_freq", "n_validation"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
-        if not isinstance(self.threads, int) or self.threads < 1:
-            raise ValueError(f"threads must be a positive integer, got {self.threads!r}")
+        for name in ("n_timesteps", "eval_freq", "checkpoint_freq", "n_validation", "seed"):
+            require_non_negative_int(name, getattr(self, name))
+        require_positive_int("threads", self.threads)
 
 
 def versions() -> dict[str, str]:
@@ -127,8 +130,7 @@ def _constructor_kwargs(hp: ZooHyperparams) -> dict[str, Any]:
 
 
 def _find_latest(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path:
-    runs = sorted(runs_dir.glob(f"{env_id}__{algo}__{seed}__*"),
-                  key=lambda p: int(p.name.rsplit("__", 1)[1]))
+    runs = run_dirs(runs_dir, env_id, algo, seed)
     if not runs:
         raise ValueError(f"resume='latest': no run of {env_id}/{algo}/seed {seed} in {runs_dir}")
     return runs[-1]
@@ -151,7 +153,7 @@ def _export(run_dir: Path, save_dir: Path, env_id: str) -> Path:
     return save_dir
 
 
-def train(args: TrainArgs, command: str = "") -> Path:
+def train(args: TrainConfig, command: str = "") -> Path:
     """Run (or resume) one training run; return its run folder.
 
     ``command`` is recorded in ``config.yml`` (the command line that started the run).
@@ -167,7 +169,7 @@ def train(args: TrainArgs, command: str = "") -> Path:
     from stable_baselines3.common.vec_env import VecNormalize
 
     from .callbacks import CheckpointCallback, ValidationCallback, save_model_atomic, save_vecnormalize_atomic
-    from .envs import make_training_vec_env
+    from .env_factory import make_training_vec_env
 
     torch.set_num_threads(args.threads)
     hp_path = Path(args.hyperparams) if args.hyperparams else default_hyperparams_path(args.algo)
@@ -180,7 +182,7 @@ def train(args: TrainArgs, command: str = "") -> Path:
                       if args.resume == "latest" else Path(args.resume))
         if not (resume_dir / "checkpoint" / "progress.json").is_file():
             raise ValueError(f"resume: {resume_dir} has no complete checkpoint")
-    run_dir = resume_dir or runs_dir / f"{args.env_id}__{args.algo}__{args.seed}__{int(time.time())}"
+    run_dir = resume_dir or run_dir_of(runs_dir, args.env_id, args.algo, args.seed, int(time.time()))
     run_dir.mkdir(parents=True, exist_ok=True)
 
     set_random_seed(args.seed)
@@ -246,19 +248,6 @@ def train(args: TrainArgs, command: str = "") -> Path:
                    "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None})
     write_text_atomic(run_dir / "config.yml", yaml.safe_dump(config, sort_keys=False))
     if args.save_dir:
-        _export(run_dir, Path(args.save_dir) / args.algo / f"{args.env_id}_{args.seed}",
-                args.env_id)
+        _export(run_dir, agent_dir(args.save_dir, args.algo, args.env_id, args.seed), args.env_id)
     venv.close()
     return run_dir
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym train`` and ``baselines/train.py``."""
-    args = parse_dataclass(TrainArgs, argv, description=__doc__.splitlines()[0],
-                           prog="mt-gym train")
-    argv = sys.argv[1:] if argv is None else argv
-    run_dir = train(args, command=" ".join(["mt-gym", "train", *argv]))
-    print(f"run folder: {run_dir}")
-    if args.save_dir:
-        print(f"agent: {Path(args.save_dir) / args.algo / f'{args.env_id}_{args.seed}'}")
-    return 0

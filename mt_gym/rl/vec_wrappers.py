@@ -1,7 +1,7 @@
 """The training wrappers of :mod:`mt_gym.rl.wrappers` over the native vector env.
 
-:func:`mt_gym.rl.envs.make_training_vec_env` trains on
-:class:`mt_gym.envs.sb3_vec_env.SB3VecEnv` (one batched step for all envs) instead of
+:func:`mt_gym.rl.env_factory.make_training_vec_env` trains on
+:class:`mt_gym.rl.sb3_vec_env.SB3VecEnv` (one batched step for all envs) instead of
 ``DummyVecEnv`` over single envs when that is faster; these ``VecEnvWrapper`` s then apply the
 same maps as the single-env wrappers, through the same functions, to all sub-envs at once.
 """
@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from ..envs.sb3_vec_env import SB3VecEnv
+from .sb3_vec_env import SB3VecEnv
 from .wrappers import PrecisionShaping, SignedExcitation
 
 __all__ = ["VecPrecisionReward", "VecSignedExcitation", "VEC_WRAPPERS"]

@@ -4,7 +4,7 @@
 A sweep file (:mod:`mt_gym.sweep.config`) lists algorithms, seeds, env variants, budgets and
 optionally a search space over the zoo hyperparameters. Every trial is the ordinary
 ``mt-gym train`` run (:func:`mt_gym.rl.training.train`) followed by the benchmark's
-evaluation of the exported agent (:func:`mt_gym.rl.benchmark.run_policy`); the trials run on
+evaluation of the exported agent (:func:`mt_gym.benchmark.episodes.run_policy`); the trials run on
 Ray, embedded on this machine by default or on a running cluster (``--address``).
 
 ``import mt_gym`` never imports this package, and no module of it imports ray at import time:

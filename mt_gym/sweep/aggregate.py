@@ -2,7 +2,7 @@
 ``sweep.json``, and the README block.
 
 For a grid, the seeds of each algorithm of a variant are one family of the benchmark's report
-(:func:`mt_gym.rl.report.write_outputs`): ``{variant}/benchmark/benchmark.md`` is the
+(:func:`mt_gym.benchmark.report.write_outputs`): ``{variant}/benchmark/benchmark.md`` is the
 benchmark table (mean ± std over seeds) of the sweep's agents, next to the paper's PD and the
 switched LQR on the same cases (and the optimal bound when the sweep names a cache of it), with
 no extra step. For a search, ``sweep.md`` ranks the sampled configurations of each (variant,
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..io import replace_marked_block, write_text_atomic
+from ..files import replace_marked_block, write_text_atomic
 from .config import SweepConfig
 from .trials import load_records
 
@@ -27,28 +27,23 @@ __all__ = ["aggregate", "reference_runs", "write_best", "readme_block", "group_s
 
 
 def _cases(config: SweepConfig) -> list[Any]:
-    from ..rl.cases import benchmark_cases
+    from ..benchmark.cases import first_cases
 
     ev = config.evaluation
-    cases = benchmark_cases(ev.n_random, ev.seed)
-    return cases[: ev.max_cases] if ev.max_cases else cases
+    return first_cases(ev.n_random, ev.seed, ev.max_cases)
 
 
 def reference_runs(config: SweepConfig, cases: list[Any]) -> list[Any]:
     """The paper's PD (1 ms and 10 ms), the switched LQR and, with ``optimal_cache``, the
-    optimal bound on the sweep's cases, as :class:`mt_gym.rl.benchmark.ControllerRun`."""
-    from ..controllers import SwitchedLQR, SwitchedTanhPD
+    optimal bound on the sweep's cases, as :class:`mt_gym.benchmark.ControllerRun`."""
+    from ..benchmark.episodes import run_optimal
+    from ..benchmark.references import reference_runs
     from ..cost import BenchmarkCost
-    from ..rl.benchmark import run_optimal, run_policy
 
     cost = BenchmarkCost()
     runs = []
     if config.evaluation.references:
-        pd = SwitchedTanhPD()
-        runs += [run_policy("pd-1ms", "pd-1ms", pd, pd.control_dt, cases, cost),
-                 run_policy("pd-10ms", "pd-10ms", pd, 0.01, cases, cost)]
-        lqr = SwitchedLQR()
-        runs.append(run_policy("lqr", "lqr", lqr, lqr.control_dt, cases, cost))
+        runs += reference_runs(cases, cost)
     if config.evaluation.optimal_cache:
         runs.append(run_optimal(cases, cost, config.evaluation.optimal_cache, progress=False))
     return runs
@@ -180,8 +175,9 @@ def aggregate(config: SweepConfig, meta: dict[str, Any] | None = None,
     dict
         The summary (also ``sweep.json``).
     """
-    from ..rl.benchmark import BenchmarkArgs, ControllerRun
-    from ..rl.report import write_outputs
+    from ..benchmark import BenchmarkConfig, ControllerRun
+    from ..benchmark.report import write_outputs
+    from ..rl.zoo import read_agent_info
 
     meta = dict(meta or {})
     records = load_records(config.results_dir)
@@ -208,12 +204,13 @@ def aggregate(config: SweepConfig, meta: dict[str, Any] | None = None,
             runs = list(refs) + [ControllerRun(f"{r['algo']}-{r['seed']}", r["algo"], r["seed"],
                                                rows=r["rows"]) for r in ok]
             out = config.results_dir / variant.name / "benchmark"
-            args = BenchmarkArgs(agents_dir="", out_dir=str(out), readme="",
-                                 optimal=bool(config.evaluation.optimal_cache),
-                                 n_random=config.evaluation.n_random, seed=config.evaluation.seed,
-                                 max_cases=config.evaluation.max_cases, save_trajectories="none",
-                                 progress=False)
-            write_outputs(runs, cases, _cost(), args, [Path(r["agent_dir"]) for r in ok],
+            settings = BenchmarkConfig(
+                agents_dir="", out_dir=str(out), readme="",
+                optimal=bool(config.evaluation.optimal_cache), n_random=config.evaluation.n_random,
+                seed=config.evaluation.seed, max_cases=config.evaluation.max_cases,
+                save_trajectories="none", progress=False)
+            agents = [read_agent_info(r["agent_dir"], variant.env_id) for r in ok]
+            write_outputs(runs, cases, _cost(), settings, agents,
                           wall_time=sum(r["wall_time_s"] for r in ok))
             md.append(f"* {variant.name}: the benchmark table "
                       f"[{variant.name}/benchmark/benchmark.md]({variant.name}/benchmark/"

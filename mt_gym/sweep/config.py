@@ -16,13 +16,13 @@ optional (defaults in brackets)::
     overrides:                         # {algo: {zoo key: value}}, for every variant;
       ppo: {n_envs: 4}                 #   a dotted key sets a nested value
     n_timesteps: 200000                # [0: the zoo file's] an int or {algo: int}
-    train:                             # arguments of mt_gym.rl.training.TrainArgs
+    train:                             # arguments of mt_gym.rl.training.TrainConfig
       eval_freq: 20000                 # [20000]
       checkpoint_freq: 50000           # [50000]
       n_validation: 8                  # [8]
       threads: 1                       # [1] torch threads (and CPUs) per trial
       tensorboard: true                # [true]
-    evaluation:                        # the benchmark's cases (mt_gym.rl.cases)
+    evaluation:                        # the benchmark's cases (mt_gym.benchmark.cases)
       n_random: 39                     # [39]
       max_cases: 0                     # [0: all]
       references: true                 # [true] the PD and the LQR in the aggregated tables
@@ -63,17 +63,17 @@ from typing import Any
 import yaml
 
 from ..rl import ENV_ID
-from ..rl.agent import ALGOS
-from ..rl.cases import BENCHMARK_SEED
+from ..rl.zoo import ALGOS
+from ..benchmark.cases import BENCHMARK_SEED
 from ..rl.hyperparams import default_hyperparams_path, parse_hyperparams
 from .space import check_space
 
 __all__ = ["EnvVariant", "TrainSettings", "EvaluationSettings", "SearchSettings", "SweepConfig",
-           "load_sweep", "parse_sweep", "set_dotted", "zoo_section", "METRICS"]
+           "load_sweep", "parse_sweep", "set_dotted", "zoo_section", "SEARCH_METRICS"]
 
 #: Search metrics and their direction: the validation set of the training pipeline, never
 #: the held-out benchmark cases (a search that picks on them would overfit the benchmark).
-METRICS = {"validation_J": "min", "validation_success": "max"}
+SEARCH_METRICS = {"validation_J": "min", "validation_success": "max"}
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _TOP = ("name", "results_dir", "algos", "seeds", "envs", "hyperparams", "overrides",
         "n_timesteps", "train", "evaluation", "time_budget_s", "search")
@@ -102,7 +102,7 @@ class EnvVariant:
 
 @dataclass(frozen=True)
 class TrainSettings:
-    """Arguments of :class:`mt_gym.rl.training.TrainArgs` shared by every trial."""
+    """Arguments of :class:`mt_gym.rl.training.TrainConfig` shared by every trial."""
 
     eval_freq: int = 20_000
     checkpoint_freq: int = 50_000
@@ -139,7 +139,7 @@ class SearchSettings:
     @property
     def mode(self) -> str:
         """``min`` or ``max``: the direction of :attr:`metric`."""
-        return METRICS[self.metric]
+        return SEARCH_METRICS[self.metric]
 
 
 @dataclass(frozen=True)
@@ -369,8 +369,8 @@ def _search(value: Any, algos: tuple[str, ...], budgets: dict[str, int]) -> Sear
             raise ValueError(f"search.space.{algo}: every algo of the sweep needs a search space")
         check_space(space[algo], f"search.space.{algo}")
     metric = data.get("metric", "validation_J")
-    if metric not in METRICS:
-        raise ValueError(f"search.metric must be one of {list(METRICS)}, got {metric!r}")
+    if metric not in SEARCH_METRICS:
+        raise ValueError(f"search.metric must be one of {list(SEARCH_METRICS)}, got {metric!r}")
     searcher = data.get("searcher", "optuna")
     if searcher not in ("optuna", "random"):
         raise ValueError(f"search.searcher must be 'optuna' or 'random', got {searcher!r}")

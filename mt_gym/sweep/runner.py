@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from ..io import write_text_atomic
+from ..files import write_text_atomic
 from .config import SweepConfig
 from .progress import ProgressState, make_progress
 from .trials import (

@@ -20,7 +20,7 @@ shipped ones. A grid trial is ``{variant}__{algo}__{seed}``; a search trial
 
 A trial (:func:`run_trial`) writes the zoo file, runs :func:`mt_gym.rl.training.train`
 (continuing the newest checkpointed run of its env, algo and seed if there is one), then scores
-the exported agent on the benchmark cases with :func:`mt_gym.rl.benchmark.run_policy`. Its
+the exported agent on the benchmark cases with :func:`mt_gym.benchmark.episodes.run_policy`. Its
 record ``trials/{id}.json`` (written atomically) has ``status``: ``running``, ``partial`` (a
 search trial between two reports), ``stopped`` (stopped early by the scheduler), ``ok``,
 ``failed`` (with ``error`` and ``traceback``) or ``interrupted`` (a search sample of an
@@ -44,7 +44,8 @@ from typing import Any
 
 import yaml
 
-from ..io import write_text_atomic
+from ..files import write_text_atomic
+from ..rl.zoo import agent_dir, run_dirs
 from .config import SweepConfig
 
 __all__ = ["TrialSpec", "grid_trials", "search_trial", "run_trial", "record_path",
@@ -86,7 +87,7 @@ class TrialSpec:
     @property
     def agent_dir(self) -> Path:
         """``{trial_dir}/agents/{algo}/{env_id}_{seed}``."""
-        return Path(self.trial_dir, "agents", self.algo, f"{self.env_id}_{self.seed}")
+        return agent_dir(Path(self.trial_dir, "agents"), self.algo, self.env_id, self.seed)
 
 
 def grid_trials(config: SweepConfig) -> list[TrialSpec]:
@@ -156,9 +157,7 @@ def rungs(n_timesteps: int, report_every: int) -> list[int]:
 
 
 def _latest_checkpointed(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path | None:
-    runs = sorted(runs_dir.glob(f"{env_id}__{algo}__{seed}__*"),
-                  key=lambda p: int(p.name.rsplit("__", 1)[1]))
-    runs = [r for r in runs if (r / "checkpoint" / "progress.json").is_file()]
+    runs = [r for r in run_dirs(runs_dir, env_id, algo, seed) if (r / "checkpoint" / "progress.json").is_file()]
     return runs[-1] if runs else None
 
 
@@ -173,18 +172,17 @@ def _validation(run_dir: Path) -> dict[str, float]:
 
 def evaluate(spec: TrialSpec, config: SweepConfig) -> list[dict[str, Any]]:
     """Score the trial's exported agent on the benchmark cases: one row per case."""
+    from ..benchmark.agents import agent_control_dt
+    from ..benchmark.cases import first_cases
+    from ..benchmark.episodes import run_policy
     from ..cost import BenchmarkCost
     from ..rl.agent import load_agent
-    from ..rl.benchmark import run_policy
-    from ..rl.cases import benchmark_cases
 
     ev = config.evaluation
-    cases = benchmark_cases(ev.n_random, ev.seed)
-    if ev.max_cases:
-        cases = cases[: ev.max_cases]
+    cases = first_cases(ev.n_random, ev.seed, ev.max_cases)
     agent = load_agent(spec.agent_dir, spec.env_id)
-    dt = float((spec.section.get("env_kwargs") or {}).get("control_dt", 0.01))
-    run = run_policy(agent.name, spec.algo, agent, dt, cases, BenchmarkCost(), seed=spec.seed)
+    run = run_policy(agent.name, spec.algo, agent, agent_control_dt(agent), cases,
+                     BenchmarkCost(), seed=spec.seed)
     return run.rows
 
 
@@ -270,7 +268,7 @@ def run_trial(spec: TrialSpec, config: SweepConfig,
     dict
         The record, as written to ``trials/{trial_id}.json``.
     """
-    from ..rl.training import TrainArgs, train
+    from ..rl.training import TrainConfig, train
 
     started = time.time()
     record: dict[str, Any] = {
@@ -292,12 +290,12 @@ def run_trial(spec: TrialSpec, config: SweepConfig,
         eval_freq = min(t.eval_freq, every) if every and t.eval_freq else (every or t.eval_freq)
         run_dir = _latest_checkpointed(runs_dir, spec.env_id, spec.algo, spec.seed)
         record["resumed_from"] = None if run_dir is None else str(run_dir)
-        args = TrainArgs(algo=spec.algo, seed=spec.seed, n_timesteps=total, env_id=spec.env_id,
-                         hyperparams=str(hp_file), runs_dir=str(runs_dir),
-                         save_dir=str(trial_dir / "agents"), eval_freq=eval_freq,
-                         n_validation=t.n_validation, checkpoint_freq=t.checkpoint_freq,
-                         resume=str(run_dir) if run_dir is not None else "", progress=False,
-                         tensorboard=t.tensorboard, threads=t.threads)
+        args = TrainConfig(algo=spec.algo, seed=spec.seed, n_timesteps=total, env_id=spec.env_id,
+                           hyperparams=str(hp_file), runs_dir=str(runs_dir),
+                           save_dir=str(trial_dir / "agents"), eval_freq=eval_freq,
+                           n_validation=t.n_validation, checkpoint_freq=t.checkpoint_freq,
+                           resume=str(run_dir) if run_dir is not None else "", progress=False,
+                           tensorboard=t.tensorboard, threads=t.threads)
         command = f"mt-gym sweep {config.name}: trial {spec.trial_id}"
         if boundaries:
             assert report is not None

@@ -12,12 +12,12 @@ the task, not the muscles.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 
+from ..checks import require_positive, require_positive_fields
 from ..plant import MusculotendonParams, PlantParams
 
 __all__ = [
@@ -37,9 +37,7 @@ class Fixed:
     value: float
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.value, (int, float)) and math.isfinite(self.value)
-                and self.value > 0):
-            raise ValueError(f"Fixed.value must be positive and finite, got {self.value!r}")
+        require_positive("Fixed.value", self.value)
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -58,10 +56,7 @@ class Uniform:
 
     def __post_init__(self) -> None:
         name = type(self).__name__
-        for v in (self.low, self.high):
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} bounds must be positive and finite, got "
-                                 f"({self.low!r}, {self.high!r})")
+        require_positive_fields(self, ("low", "high"))
         if self.low > self.high:
             raise ValueError(f"{name}.low={self.low!r} exceeds high={self.high!r}")
 

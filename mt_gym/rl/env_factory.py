@@ -33,14 +33,14 @@ from . import ENV_ID
 from .hyperparams import ZooHyperparams, make_env_kwargs
 from .wrappers import WRAPPERS, rescale_action
 
-__all__ = ["NATIVE_MIN_ENVS", "make_env", "make_training_vec_env", "make_eval_env",
+__all__ = ["NATIVE_MIN_ENVS", "make_training_env", "make_training_vec_env", "make_eval_env",
            "native_supported"]
 
 #: Fewest training envs for which the native vector env is the faster stack.
 NATIVE_MIN_ENVS = 8
 
 
-def make_env(
+def make_training_env(
     hyperparams: ZooHyperparams,
     seed: int,
     index: int = 0,
@@ -79,7 +79,7 @@ def _native_vec_env(hyperparams: ZooHyperparams, monitor_dir: str | Path | None)
     from stable_baselines3.common.vec_env import VecMonitor
 
     from .. import ENV_IDS
-    from ..envs.sb3_vec_env import SB3VecEnv
+    from .sb3_vec_env import SB3VecEnv
     from .vec_wrappers import VEC_WRAPPERS
 
     # the registered variant's kwargs, as gym.make would pass them to the single env
@@ -109,7 +109,7 @@ def make_training_vec_env(
     if native:
         venv = _native_vec_env(hyperparams, monitor_dir)
     else:
-        venv = DummyVecEnv([make_env(hyperparams, seed, i, monitor_dir)
+        venv = DummyVecEnv([make_training_env(hyperparams, seed, i, monitor_dir)
                             for i in range(hyperparams.n_envs)])
     venv.seed(seed)
     if hyperparams.normalize is not None:

@@ -3,14 +3,32 @@ control period; prints metrics, writes a plot and a GIF."""
 
 from __future__ import annotations
 
-import argparse
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import gymnasium as gym
 
-from .controllers import CoarseControlPeriodWarning, SwitchedTanhPD
-from .evaluation import Trajectory, rollout
+from ..benchmark.episodes import make_scoring_env
+from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD
+from ..evaluation import Trajectory, rollout
+from .args import parse_dataclass
+
+__all__ = ["DemoConfig", "main"]
+
+
+@dataclass
+class DemoConfig:
+    """The flags of ``mt-gym demo``."""
+
+    out: str = "results/demo"
+    """output folder"""
+    error: float = 0.05
+    """initial error [m]"""
+    horizon: float = 30.0
+    """episode length [s]"""
+    no_gif: bool = False
+    """skip the GIF"""
 
 
 def _summary(name: str, traj: Trajectory) -> str:
@@ -22,36 +40,34 @@ def _summary(name: str, traj: Trajectory) -> str:
     )
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="mt-gym demo", description=__doc__)
-    parser.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder")
-    parser.add_argument("--error", type=float, default=0.05, help="initial error [m]")
-    parser.add_argument("--horizon", type=float, default=30.0, help="episode length [s]")
-    parser.add_argument("--no-gif", action="store_true", help="skip the GIF")
-    args = parser.parse_args(argv)
-
+def pd_runs(error: float, horizon: float) -> dict[str, Trajectory]:
+    """The paper's PD from ``x̃1(0) = error`` at the 1 ms it needs and at the env's 10 ms."""
     pd = SwitchedTanhPD()
     runs: dict[str, Trajectory] = {}
     for dt in (pd.control_dt, 0.01):
-        env = gym.make(
-            "AgonistAntagonist-v0",
-            control_dt=dt,
-            horizon=args.horizon,
-            max_episode_steps=round(args.horizon / dt),
-        )
+        env = make_scoring_env(dt, horizon)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", CoarseControlPeriodWarning)
-            runs[f"PD at {dt * 1e3:g} ms"] = rollout(env, pd, options={"error": args.error})
+            runs[f"PD at {dt * 1e3:g} ms"] = rollout(env, pd, options={"error": error})
         env.close()
+    return runs
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``mt-gym demo``."""
+    config = parse_dataclass(DemoConfig, argv, prog="mt-gym demo",
+                             description=(__doc__ or "").splitlines()[0])
+    pd = SwitchedTanhPD()
+    runs = pd_runs(config.error, config.horizon)
     print(f"Switched tanh-PD (kp={pd.kp}, kv={pd.kv}, mu1={pd.mu1}, mu2={pd.mu2}), "
-          f"x~1(0) = {args.error} m")
+          f"x~1(0) = {config.error} m")
     for name, traj in runs.items():
         print(_summary(name, traj))
-
-    args.out.mkdir(parents=True, exist_ok=True)
-    _plot(runs, args.out / "pd_rollout.png")
-    if not args.no_gif:
-        _gif(pd, args.error, args.out / "pd_rollout.gif")
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _plot(runs, out / "pd_rollout.png")
+    if not config.no_gif:
+        _gif(pd, config.error, out / "pd_rollout.gif")
     return 0
 
 
@@ -106,7 +122,3 @@ def _gif(pd: SwitchedTanhPD, error: float, path: Path, seconds: float = 10.0) ->
         env.close()
     frames[0].save(path, save_all=True, append_images=frames[1:], duration=100, loop=0)
     print(f"wrote {path} ({len(frames)} frames, one frame per 0.1 s, real time)")
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -23,20 +23,22 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..cost import BenchmarkCost
-from ..io import atomic_path, write_text_atomic
+from ..files import atomic_path, replace_marked_block, save_figure, write_text_atomic
+from .agents import AgentFiles, agent_folder
 from .cases import BenchmarkCase
-from .metrics import METRICS
+from .config import BenchmarkConfig
+from .metrics import METRIC_NAMES
+from .tables import format_number, json_safe, relative_link
 
 if TYPE_CHECKING:
-    from .benchmark import BenchmarkArgs, ControllerRun
+    from .episodes import ControllerRun
 
-__all__ = ["summarise", "write_outputs", "replace_block", "README_START", "README_END",
-           "AGENTS_START", "AGENTS_END", "QUICK_CASES", "FAMILY_ORDER", "agents_table"]
+__all__ = ["summarise", "write_outputs", "agents_table"]
 
-README_START = "<!-- benchmark:start -->"
-README_END = "<!-- benchmark:end -->"
-AGENTS_START = "<!-- agents:start -->"
-AGENTS_END = "<!-- agents:end -->"
+#: The README blocks this report rewrites: ``<!-- benchmark:start -->`` ... in the README,
+#: ``<!-- agents:start -->`` ... in ``{agents_dir}/README.md``.
+README_BLOCK = "benchmark"
+AGENTS_BLOCK = "agents"
 #: The first cases of the benchmark on which ``tests/test_benchmark.py`` re-checks the shipped
 #: agents' success against ``agents/README.md``.
 QUICK_CASES = 8
@@ -50,7 +52,7 @@ def _csv_text(runs: list[ControllerRun], cases: list[BenchmarkCase]) -> str:
     writer = csv.writer(buf, lineterminator="\n")
     state_cols = ["x1_0", "x2_0", "F1_0", "F2_0", "a1_0", "a2_0"]
     writer.writerow(["controller", "family", "seed", "case", *state_cols, "control_dt",
-                     "status", "terminated", *METRICS])
+                     "status", "terminated", *METRIC_NAMES])
     states = {c.name: c.state for c in cases}
     for run in runs:
         for row in run.rows:
@@ -58,7 +60,7 @@ def _csv_text(runs: list[ControllerRun], cases: list[BenchmarkCase]) -> str:
                              row["case"], *(repr(float(v)) for v in states[row["case"]]),
                              repr(row["control_dt"]), row["status"],
                              "" if row["terminated"] is None else int(row["terminated"]),
-                             *(repr(float(row[m])) for m in METRICS)])
+                             *(repr(float(row[m])) for m in METRIC_NAMES)])
     return buf.getvalue()
 
 
@@ -74,7 +76,7 @@ def _run_stats(run: ControllerRun, bound: dict[str, float],
         return out
     out["success_rate"] = float(np.mean([r["success"] for r in ok]))
     out["terminated"] = int(sum(bool(r["terminated"]) for r in ok))
-    for m in METRICS[1:]:
+    for m in METRIC_NAMES[1:]:
         values = np.array([r[m] for r in ok], dtype=float)
         if m == "settling_time":
             finite = values[np.isfinite(values)]
@@ -109,14 +111,14 @@ def summarise(runs: list[ControllerRun]) -> dict[str, Any]:
             continue
         agg: dict[str, Any] = {"family": fam, "label": _LABELS[fam], "n_seeds": len(members),
                                "runs": [s["name"] for s in members]}
-        keys = (["success_rate"] + [f"{m}_mean" for m in METRICS[1:]]
+        keys = (["success_rate"] + [f"{m}_mean" for m in METRIC_NAMES[1:]]
                 + ["ratio_median", "lqr_ratio_median", "settling_time_n"])
         for key in keys:
             vals = np.array([s.get(key, math.nan) for s in members], dtype=float)
             agg[key] = float(np.mean(vals))
             agg[key + "_seed_std"] = float(np.std(vals)) if len(members) > 1 else math.nan
         # the spread over cases: of the single run, or the mean of the seeds' spreads
-        for m in METRICS[1:]:
+        for m in METRIC_NAMES[1:]:
             agg[f"{m}_std"] = float(np.mean([s.get(f"{m}_std", math.nan) for s in members]))
         worst = [s["ratio_worst"] for s in members if "ratio_worst" in s]
         agg["ratio_worst"] = float(max(worst)) if worst else math.nan
@@ -126,17 +128,9 @@ def summarise(runs: list[ControllerRun]) -> dict[str, Any]:
     return {"runs": per_run, "families": families, "bound_cases": len(bound)}
 
 
-def _fmt(x: float, digits: int = 4) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "–"
-    if math.isinf(x):
-        return "∞"
-    return f"{x:.{digits}g}"
-
-
 def _pm(fam: dict[str, Any], key: str, digits: int = 3) -> str:
     mean, std = fam.get(f"{key}_mean", math.nan), fam.get(f"{key}_std", math.nan)
-    return f"{_fmt(mean, digits)} ± {_fmt(std, 2)}"
+    return f"{format_number(mean, digits)} ± {format_number(std, 2)}"
 
 
 def _table(summary: dict[str, Any]) -> str:
@@ -151,12 +145,12 @@ def _table(summary: dict[str, Any]) -> str:
             succ += f" ± {100 * fam['success_rate_seed_std']:.0f}"
         jm = _pm(fam, "J")
         if seeds > 1:
-            jm += f" (seeds ± {_fmt(fam['J_mean_seed_std'], 2)})"
+            jm += f" (seeds ± {format_number(fam['J_mean_seed_std'], 2)})"
         lines.append(
-            f"| {fam['label']} | {seeds} | {succ} | {jm} | {_fmt(fam['ratio_median'], 3)} | "
-            f"{_fmt(fam['ratio_worst'], 3)} | {_pm(fam, 'ise')} | {_pm(fam, 'iae')} | "
-            f"{_fmt(fam['settling_time_mean'], 3)} ({_fmt(fam['settling_time_n'], 3)}) | "
-            f"{_fmt(1e3 * fam['overshoot_mean'], 3)} | {_pm(fam, 'effort')} | "
+            f"| {fam['label']} | {seeds} | {succ} | {jm} | {format_number(fam['ratio_median'], 3)} | "
+            f"{format_number(fam['ratio_worst'], 3)} | {_pm(fam, 'ise')} | {_pm(fam, 'iae')} | "
+            f"{format_number(fam['settling_time_mean'], 3)} ({format_number(fam['settling_time_n'], 3)}) | "
+            f"{format_number(1e3 * fam['overshoot_mean'], 3)} | {_pm(fam, 'effort')} | "
             f"{_pm(fam, 'coactivation')} |")
     return "\n".join(lines)
 
@@ -178,11 +172,11 @@ def _targets(summary: dict[str, Any]) -> list[str]:
             ok_j = f["J_mean"] < pd["J_mean"]
             parts.append(f"success {100 * f['success_rate']:.0f} % vs PD (1 ms) "
                          f"{100 * pd['success_rate']:.0f} % ({'met' if ok_s else 'NOT met'}), "
-                         f"mean J {_fmt(f['J_mean'])} vs {_fmt(pd['J_mean'])} s "
+                         f"mean J {format_number(f['J_mean'], 4)} vs {format_number(pd['J_mean'], 4)} s "
                          f"({'met' if ok_j else 'NOT met'})")
         if lqr is not None:
-            parts.append(f"mean J / LQR mean J = {_fmt(f['J_mean'] / lqr['J_mean'], 3)}, median "
-                         f"over cases of J / J_LQR = {_fmt(f['lqr_ratio_median'], 3)}, success "
+            parts.append(f"mean J / LQR mean J = {format_number(f['J_mean'] / lqr['J_mean'], 3)}, median "
+                         f"over cases of J / J_LQR = {format_number(f['lqr_ratio_median'], 3)}, success "
                          f"{100 * f['success_rate']:.0f} % vs LQR "
                          f"{100 * lqr['success_rate']:.0f} %")
         if opt is not None and not math.isnan(f["ratio_median"]):
@@ -191,8 +185,8 @@ def _targets(summary: dict[str, Any]) -> list[str]:
             why = ""
             if not stretch and lqr is not None and lqr["success_rate"] >= 1.0:
                 why = ", and cannot be on this case set: the LQR succeeds on every case"
-            parts.append(f"J / J* median {_fmt(f['ratio_median'], 3)}, worst "
-                         f"{_fmt(f['ratio_worst'], 3)} (stretch goal ≤ 1.2 with more successes "
+            parts.append(f"J / J* median {format_number(f['ratio_median'], 3)}, worst "
+                         f"{format_number(f['ratio_worst'], 3)} (stretch goal ≤ 1.2 with more successes "
                          f"than LQR: {'met' if stretch else 'not met'}{why})")
         out.append(f"* {algo.upper()} (mean over {f['n_seeds']} seeds): " + "; ".join(parts) + ".")
     # best single seed, which is what a user loading one agent gets
@@ -200,19 +194,19 @@ def _targets(summary: dict[str, Any]) -> list[str]:
     if best:
         b = min(best, key=lambda s: (-s["success_rate"], s["ratio_median"]))
         out.append(f"* Best single agent: {b['name']}, success {100 * b['success_rate']:.0f} %, "
-                   f"J / J* median {_fmt(b['ratio_median'], 3)}, worst {_fmt(b['ratio_worst'], 3)}.")
+                   f"J / J* median {format_number(b['ratio_median'], 3)}, worst {format_number(b['ratio_worst'], 3)}.")
     return out
 
 
-def _markdown(summary: dict[str, Any], n_cases: int, args: BenchmarkArgs, cost: BenchmarkCost,
+def _markdown(summary: dict[str, Any], n_cases: int, config: BenchmarkConfig, cost: BenchmarkCost,
               images: dict[str, str] | None = None) -> str:
     fams = summary["families"]
     opt = fams.get("optimal")
     bound_note = (f"optimal bound solved on {summary['bound_cases']} of {n_cases} cases"
                   if opt is not None else "optimal bound not available (reported as missing)")
     lines = [
-        f"{n_cases} held-out initial states (`mt_gym.rl.cases.benchmark_cases`, seed "
-        f"{args.seed}), every controller through `mt_gym.evaluation.rollout` over "
+        f"{n_cases} held-out initial states (`mt_gym.benchmark.benchmark_cases`, seed "
+        f"{config.seed}), every controller through `mt_gym.evaluation.rollout` over "
         f"T = {cost.horizon:g} s, scored by `BenchmarkCost` J (ρ = {cost.effort_weight:g}, "
         f"e_ref = {cost.error_ref:.5g} m); success = not terminated and |x̃1| < 1 mm over the "
         f"last 0.5 s; {bound_note}. Mean ± std over cases; for PPO and SAC the mean over seeds "
@@ -228,35 +222,19 @@ def _markdown(summary: dict[str, Any], n_cases: int, args: BenchmarkArgs, cost: 
     return "\n".join(lines) + "\n"
 
 
-def replace_block(text: str, block: str, start: str = README_START, end: str = README_END) -> str:
-    """``text`` with everything between the markers ``start`` and ``end`` replaced by ``block``.
-
-    Raises
-    ------
-    ValueError
-        If the markers are missing or out of order.
-    """
-    i, j = text.find(start), text.find(end)
-    if i < 0 or j < i:
-        raise ValueError(f"markers {start} ... {end} not found in order")
-    return text[: i + len(start)] + "\n" + block + text[j:]
-
-
 def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
-                 agent_dirs: list[Path]) -> str:
+                 agents: list[AgentFiles]) -> str:
     """The shipped agents' budgets (from their ``config.yml``) and benchmark results, as the
     markdown block of ``agents/README.md``."""
-    import yaml
-
     stats = {s["name"]: s for s in summary["runs"]}
     lines = [f"| agent | env steps | wall time [s] | steps/s | best validation (step, success, "
              f"mean J) | benchmark success | success on the first {QUICK_CASES} cases | "
              "mean J [s] | J / J* median |",
              "|---|---|---|---|---|---|---|---|---|"]
     by_name = {r.name: r for r in runs}
-    for folder in agent_dirs:
-        cfg_path = folder / folder.name.rsplit("_", 1)[0] / "config.yml"
-        cfg = yaml.safe_load(cfg_path.read_text(encoding="utf-8"))
+    configs = [dict(agent.config or {}) for agent in agents]
+    for agent, cfg in zip(agents, configs, strict=True):
+        folder = agent_folder(agent)
         name = f"{cfg['algo']}-{cfg['seed']}"
         run, st = by_name.get(name), stats.get(name, {})
         if run is None:
@@ -267,12 +245,10 @@ def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
             f"| `{folder.parent.name}/{folder.name}` | {cfg.get('trained_timesteps', '?')} | "
             f"{cfg.get('wall_time_s', '?')} | {cfg.get('steps_per_s', '?')} | "
             f"{best.get('timesteps', '?')}, {100 * best.get('success_rate', math.nan):.0f} %, "
-            f"{_fmt(best.get('mean_J', math.nan))} | "
+            f"{format_number(best.get('mean_J', math.nan), 4)} | "
             f"{sum(r['success'] for r in run.rows):.0f}/{len(run.rows)} | "
-            f"{sum(quick):.0f}/{len(quick)} | {_fmt(st.get('J_mean', math.nan))} | "
-            f"{_fmt(st.get('ratio_median', math.nan), 3)} |")
-    configs = [yaml.safe_load((f / f.name.rsplit("_", 1)[0] / "config.yml").read_text(
-        encoding="utf-8")) for f in agent_dirs]
+            f"{sum(quick):.0f}/{len(quick)} | {format_number(st.get('J_mean', math.nan), 4)} | "
+            f"{format_number(st.get('ratio_median', math.nan), 3)} |")
     lines.append("")
     for cfg in configs:
         lines.append(f"* `{cfg['algo']}-{cfg['seed']}`: `{cfg.get('command', '?')}`")
@@ -301,11 +277,7 @@ def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> Non
     atomic_path(path, write)
 
 
-def _savefig(fig: Any, path: Path) -> None:
-    atomic_path(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
-
-
-def _plots(out: Path, runs: list[ControllerRun], agent_dirs: list[Path]) -> dict[str, Path]:
+def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> dict[str, Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -338,7 +310,7 @@ def _plots(out: Path, runs: list[ControllerRun], agent_dirs: list[Path]) -> dict
     axes[0].set_title("The paper's case, x̃1(0) = 0.05 m at rest (grey band: ±1 mm)")
     fig.tight_layout()
     paths["paper_case"] = out / "paper_case.png"
-    _savefig(fig, paths["paper_case"])
+    save_figure(fig, paths["paper_case"])
     plt.close(fig)
     # 2. J per case against the bound
     bound = next((r for r in runs if r.family == "optimal"), None)
@@ -370,10 +342,11 @@ def _plots(out: Path, runs: list[ControllerRun], agent_dirs: list[Path]) -> dict
         ax.legend(fontsize=8)
         fig.tight_layout()
         paths["cost_vs_bound"] = out / "cost_vs_bound.png"
-        _savefig(fig, paths["cost_vs_bound"])
+        save_figure(fig, paths["cost_vs_bound"])
         plt.close(fig)
     # 3. learning curves from the shipped evaluations.npz
-    curves = [(p, p / "evaluations.npz") for p in agent_dirs if (p / "evaluations.npz").exists()]
+    curves = [(agent_folder(a), Path(a.files["evaluations"])) for a in agents
+              if Path(a.files["evaluations"]).exists()]
     if curves:
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
         for folder, f in curves:
@@ -393,58 +366,40 @@ def _plots(out: Path, runs: list[ControllerRun], agent_dirs: list[Path]) -> dict
         axes[0].legend(fontsize=8)
         fig.tight_layout()
         paths["learning_curves"] = out / "learning_curves.png"
-        _savefig(fig, paths["learning_curves"])
+        save_figure(fig, paths["learning_curves"])
         plt.close(fig)
     return paths
 
 
-def _json_safe(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_json_safe(v) for v in x]
-    return x
-
-
 def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: BenchmarkCost,
-                  args: BenchmarkArgs, agent_dirs: list[Path], wall_time: float,
+                  config: BenchmarkConfig, agents: list[AgentFiles], wall_time: float,
                   ) -> dict[str, Any]:
-    """Write every output of the benchmark (module docstring of :mod:`mt_gym.rl.benchmark`)."""
-    out = Path(args.out_dir)
+    """Write every output of the benchmark (module docstring of :mod:`mt_gym.benchmark.run`):
+    in ``config.out_dir``, the README block of ``config.readme`` (unless ''), and the agents
+    block of ``{config.agents_dir}/README.md`` on a full run with agents."""
+    out = Path(config.out_dir)
     summary = summarise(runs)
     summary.update({"n_cases": len(cases), "wall_time_s": round(wall_time, 1),
                     "cases": [c.name for c in cases]})
     write_text_atomic(out / "benchmark.csv", _csv_text(runs, cases))
-    if args.save_trajectories != "none":
-        _save_trajectories(out / "trajectories.npz", runs, args.save_trajectories)
-    images = _plots(out, runs, agent_dirs)
+    if config.save_trajectories != "none":
+        _save_trajectories(out / "trajectories.npz", runs, config.save_trajectories)
+    images = _plots(out, runs, agents)
     write_text_atomic(out / "benchmark.md", "## Benchmark\n\n" + _markdown(
-        summary, len(cases), args, cost, {k: p.name for k, p in images.items()}))
-    write_text_atomic(out / "summary.json", json.dumps(_json_safe(summary), indent=1))
-    if args.readme:
-        readme = Path(args.readme)
-        rel = {k: _relative(p, readme.parent) for k, p in images.items()
+        summary, len(cases), config, cost, {k: p.name for k, p in images.items()}))
+    write_text_atomic(out / "summary.json", json.dumps(json_safe(summary), indent=1))
+    if config.readme:
+        readme = Path(config.readme)
+        rel = {k: relative_link(p, readme.parent) for k, p in images.items()
                if k in ("paper_case", "cost_vs_bound")}
-        block = _markdown(summary, len(cases), args, cost, rel)
+        block = _markdown(summary, len(cases), config, cost, rel)
+        md = relative_link(out / "benchmark.md", readme.parent)
         block += ("\nReproduce: `mt-gym benchmark` (shipped agents, cached optima; "
-                  f"this run took {wall_time:.0f} s). Full table: "
-                  f"[{_relative(out / 'benchmark.md', readme.parent)}]"
-                  f"({_relative(out / 'benchmark.md', readme.parent)}).\n")
-        write_text_atomic(readme, replace_block(readme.read_text(encoding="utf-8"), block))
-    agents_readme = Path(args.agents_dir) / "README.md" if args.agents_dir else None
-    if agents_readme is not None and agents_readme.is_file() and agent_dirs \
-            and not args.max_cases:
-        text = agents_readme.read_text(encoding="utf-8")
-        if AGENTS_START in text:
-            write_text_atomic(agents_readme, replace_block(
-                text, agents_table(runs, summary, agent_dirs), AGENTS_START, AGENTS_END))
+                  f"this run took {wall_time:.0f} s). Full table: [{md}]({md}).\n")
+        replace_marked_block(readme, README_BLOCK, block)
+    agents_readme = Path(config.agents_dir) / "README.md" if config.agents_dir else None
+    if agents_readme is not None and agents_readme.is_file() and agents \
+            and not config.max_cases:
+        if f"<!-- {AGENTS_BLOCK}:start -->" in agents_readme.read_text(encoding="utf-8"):
+            replace_marked_block(agents_readme, AGENTS_BLOCK, agents_table(runs, summary, agents))
     return summary
-
-
-def _relative(path: Path, base: Path) -> str:
-    try:
-        return str(path.resolve().relative_to(base.resolve()))
-    except ValueError:
-        return str(path)

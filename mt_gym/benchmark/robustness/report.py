@@ -1,6 +1,6 @@
 """The robustness benchmark's statistics and outputs: per-controller and per-family summaries,
-the markdown tables, the heatmap, the csv and the README blocks (:mod:`mt_gym.rl.robustness`
-runs the episodes)."""
+the markdown tables, the heatmap, the csv and the README blocks (:mod:`.run` runs the
+episodes; this module never imports it)."""
 
 from __future__ import annotations
 
@@ -9,30 +9,26 @@ import io
 import json
 import math
 from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from ..cost import BenchmarkCost
-from ..io import replace_marked_block, write_text_atomic
-from .cases import BenchmarkCase
-from .metrics import METRICS
-from .robustness import (
-    FAMILY_ORDER,
-    LABELS,
-    MISMATCH_CONDITIONS,
-    RANDOMIZED_ENV_ID,
-    Condition,
-    Result,
-    RobustnessArgs,
-)
+from ...cost import BenchmarkCost
+from ...files import replace_marked_block, save_figure, write_text_atomic
+from ..cases import BenchmarkCase
+from ..metrics import METRIC_NAMES
+from ..tables import format_number, json_safe, relative_link
+from .conditions import FAMILY_ORDER, LABELS, MISMATCH_CONDITIONS, Condition
+from .config import Result, RobustnessConfig
 
-__all__ = ["unit_stats", "format_number", "summarise", "family_table", "controller_table", "condition_table",
-           "randomized_agents_table", "write_outputs"]
+__all__ = ["summarise", "write_outputs"]
 
 # -- statistics ----------------------------------------------------------------------------------
 
 def unit_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Success rate, mean, median and largest J, terminations, mean ISE and settling time of
+    one controller under one condition (its ``ok`` rows)."""
     ok = [r for r in rows if r["status"] == "ok"]
     out: dict[str, Any] = {"n_cases": len(rows), "n_ok": len(ok)}
     if not ok:
@@ -95,14 +91,6 @@ def _comparison(families: dict[str, Any], conditions: list[Condition]) -> dict[s
             "J_mean": float(np.mean([f["conditions"][c]["J_mean"] for c in others])),
         }
     return out
-
-
-def format_number(x: float | None, digits: int = 3) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "–"
-    if math.isinf(x):
-        return "∞"
-    return f"{x:.{digits}g}"
 
 
 def _comparison_sentence(summary: dict[str, Any], agents_dir: str) -> str:
@@ -185,7 +173,7 @@ def _csv_text(results: list[Result], cases: list[BenchmarkCase]) -> str:
     writer = csv.writer(buf, lineterminator="\n")
     state_cols = ["x1_0", "x2_0", "F1_0", "F2_0", "a1_0", "a2_0"]
     writer.writerow(["controller", "family", "seed", "condition", "case", "episode_seed",
-                     *state_cols, "control_dt", "status", "terminated", *METRICS])
+                     *state_cols, "control_dt", "status", "terminated", *METRIC_NAMES])
     index = {c.name: k for k, c in enumerate(cases)}
     for res in results:
         s = res.spec
@@ -196,7 +184,7 @@ def _csv_text(results: list[Result], cases: list[BenchmarkCase]) -> str:
                              *(repr(float(v)) for v in cases[k].state),
                              repr(float(row["control_dt"])), row["status"],
                              "" if row["terminated"] is None else int(row["terminated"]),
-                             *(repr(float(row[m])) for m in METRICS)])
+                             *(repr(float(row[m])) for m in METRIC_NAMES)])
     return buf.getvalue()
 
 
@@ -237,7 +225,7 @@ def condition_table(summary: dict[str, Any]) -> str:
 
 def _intro(n_cases: int, cost: BenchmarkCost) -> str:
     return (f"The benchmark's controllers on its first {n_cases} held-out cases under plant "
-            "mismatch, sensor noise and delay, a push and a moving target (`mt_gym.rl.robustness`"
+            "mismatch, sensor noise and delay, a push and a moving target (`mt_gym.benchmark.robustness`"
             "; each condition is a set of `AgonistAntagonist-v0` kwargs). Each controller at its "
             f"own control period over T = {cost.horizon:g} s, case k's reset seeded with k; cells: "
             "success rate (not terminated and |x̃1| < 1 mm over the last 0.5 s) · mean "
@@ -269,8 +257,6 @@ def _plot(path: Path, summary: dict[str, Any]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
-
-    from .report import _savefig
 
     rows = list(summary["controllers"])
     cols = list(summary["conditions"])
@@ -315,15 +301,15 @@ def _plot(path: Path, summary: dict[str, Any]) -> None:
                 ax.text(j, i, text, ha="center", va="center", fontsize=7,
                         color="white" if dark else "black")
     fig.suptitle("Robustness: controllers x conditions (success in %, and mean J)", fontsize=11)
-    _savefig(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
-def randomized_agents_table(summary: dict[str, Any], agents_dir: str) -> str:
-    """The agents trained on the randomised plant: their budgets (``config.yml``) and results
-    here, as the ``randomized-agents`` block of ``agents/README.md``."""
-    import yaml
-
+def randomized_agents_table(summary: dict[str, Any],
+                            agents: dict[str, tuple[Mapping[str, Any], Path]]) -> str:
+    """The agents trained on the randomised plant: their budgets (``agents``: controller name
+    -> its ``config.yml`` and folder) and results here, as the ``randomized-agents`` block of
+    ``agents/README.md``."""
     mismatch = [c for c in MISMATCH_CONDITIONS if c in summary["conditions"]]
     lines = ["| agent | env steps | wall time [s] | best validation, nominal plant (step, "
              "success, mean J) | success, nominal | mean success, plant mismatches | "
@@ -333,9 +319,7 @@ def randomized_agents_table(summary: dict[str, Any], agents_dir: str) -> str:
         if not c["family"].endswith("-rand"):
             continue
         algo = c["family"].removesuffix("-rand")
-        folder = Path(agents_dir, algo, f"{RANDOMIZED_ENV_ID}_{c['seed']}")
-        cfg = yaml.safe_load((folder / RANDOMIZED_ENV_ID / "config.yml").read_text(
-            encoding="utf-8"))
+        cfg, folder = agents[name]
         best = cfg.get("best") or {}
         conds = c["conditions"]
         nominal = conds.get("nominal", {}).get("success_rate", math.nan)
@@ -355,11 +339,10 @@ def randomized_agents_table(summary: dict[str, Any], agents_dir: str) -> str:
 
 
 def write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions: list[Condition],
-                  cost: BenchmarkCost, args: RobustnessArgs, wall_time: float) -> dict[str, Any]:
-    """Write every output of the module docstring and return the summary."""
-    from .report import _json_safe, _relative
-
-    out = Path(args.out_dir)
+                  cost: BenchmarkCost, config: RobustnessConfig, wall_time: float,
+                  ) -> dict[str, Any]:
+    """Write every output of :mod:`mt_gym.benchmark.robustness` and return the summary."""
+    out = Path(config.out_dir)
     summary = summarise(results, conditions)
     reused = sum(r.cached for r in results)
     summary.update({"n_cases": len(cases), "cases": [c.name for c in cases],
@@ -370,24 +353,26 @@ def write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions:
     png = out / "robustness.png"
     _plot(png, summary)
     write_text_atomic(out / "robustness.md", _markdown(summary, len(cases), cost,
-                                                       args.agents_dir, png.name))
-    write_text_atomic(out / "summary.json", json.dumps(_json_safe(summary), indent=1))
-    if args.readme:
-        readme = Path(args.readme)
-        md = _relative(out / "robustness.md", readme.parent)
+                                                       config.agents_dir, png.name))
+    write_text_atomic(out / "summary.json", json.dumps(json_safe(summary), indent=1))
+    if config.readme:
+        readme = Path(config.readme)
+        md = relative_link(out / "robustness.md", readme.parent)
         reuse = f", {reused} of {len(results)} results reused from the cache" if reused else ""
         block = "\n".join([
             "## Robustness: mismatch, noise, delay, a push, tracking", "",
             _intro(len(cases), cost), "", family_table(summary), "",
-            _comparison_sentence(summary, args.agents_dir), *_bullets(summary), "",
-            f"![robustness]({_relative(png, readme.parent)})", "",
+            _comparison_sentence(summary, config.agents_dir), *_bullets(summary), "",
+            f"![robustness]({relative_link(png, readme.parent)})", "",
             f"Conditions, per-seed table: [{md}]({md}). Reproduce: `mt-gym robustness` (this "
             f"run took {wall_time:.0f} s{reuse}; the rollouts {summary['compute_time_s']:.0f} s "
             "in all; `--resume` reuses finished results)."])
         replace_marked_block(readme, "robustness", block)
-    agents_readme = Path(args.agents_dir, "README.md") if args.agents_dir else None
-    if agents_readme is not None and agents_readme.is_file() and not args.max_cases \
+    agents_readme = Path(config.agents_dir, "README.md") if config.agents_dir else None
+    if agents_readme is not None and agents_readme.is_file() and not config.max_cases \
             and "<!-- randomized-agents:start -->" in agents_readme.read_text(encoding="utf-8"):
+        agents = {r.spec.name: (r.spec.config or {}, r.spec.folder) for r in results
+                  if r.spec.folder is not None}
         replace_marked_block(agents_readme, "randomized-agents",
-                             randomized_agents_table(summary, args.agents_dir))
+                             randomized_agents_table(summary, agents))
     return summary

@@ -25,15 +25,16 @@ import math
 
 import numpy as np
 
+from ..checks import require_positive
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory
 
-__all__ = ["METRICS", "SUCCESS_BAND", "SUCCESS_WINDOW", "episode_metrics"]
+__all__ = ["METRIC_NAMES", "SUCCESS_BAND", "SUCCESS_WINDOW", "episode_metrics"]
 
 SUCCESS_BAND = 1e-3
 SUCCESS_WINDOW = 0.5
 #: Metric names, in the order of the csv columns.
-METRICS = ("success", "J", "ise", "iae", "settling_time", "overshoot", "effort", "coactivation")
+METRIC_NAMES = ("success", "J", "ise", "iae", "settling_time", "overshoot", "effort", "coactivation")
 
 
 def episode_metrics(
@@ -65,8 +66,7 @@ def episode_metrics(
     ValueError
         For a non-positive ``band`` or a ``window`` outside ``(0, T]``.
     """
-    if not (math.isfinite(band) and band > 0):
-        raise ValueError(f"band must be positive and finite, got {band!r}")
+    require_positive("band", band)
     if not (math.isfinite(window) and 0 < window <= cost.horizon):
         raise ValueError(f"window must lie in (0, {cost.horizon}], got {window!r}")
     t = trajectory.times

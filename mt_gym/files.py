@@ -1,4 +1,5 @@
-"""Writing results: atomically, and into marked blocks of generated Markdown."""
+"""Writing results: atomically (text, figures, any file), and into marked blocks of generated
+Markdown (the one writer of ``<!-- name:start -->`` ... ``<!-- name:end -->`` blocks)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,9 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-__all__ = ["atomic_path", "write_text_atomic", "replace_marked_block"]
+__all__ = ["atomic_path", "write_text_atomic", "save_figure", "replace_marked_block"]
 
 
 def atomic_path(path: str | Path, write: Callable[[str], None]) -> None:
@@ -44,6 +46,11 @@ def write_text_atomic(path: str | Path, text: str) -> None:
             f.write(text)
 
     atomic_path(path, write)
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> None:
+    """A matplotlib figure as a PNG at ``path``, atomically."""
+    atomic_path(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
 
 
 def replace_marked_block(path: str | Path, name: str, block: str, append: bool = False) -> None:

@@ -1,0 +1,58 @@
+"""The narrow hook through which trained agents enter the benchmark.
+
+The benchmark never loads a model itself (that needs torch and stable-baselines3, the ``rl``
+extra): the command line loads the agents with :func:`mt_gym.rl.agent.load_agents` and hands
+them over as objects of the :class:`ScoredAgent` protocol, which
+:class:`mt_gym.rl.agent.TrainedAgent` implements. A test may hand over any object with these
+attributes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+__all__ = ["AgentFiles", "ScoredAgent", "agent_control_dt", "agent_folder"]
+
+
+@runtime_checkable
+class AgentFiles(Protocol):
+    """What the reports read of an agent folder (:class:`mt_gym.rl.zoo.AgentInfo`).
+
+    Attributes
+    ----------
+    name : str
+        Label in the tables (``ppo-1``); the robustness benchmark relabels agents of the
+        randomised plant ``ppo-rand-1``.
+    config : mapping or None
+        The agent's ``config.yml``: ``algo``, ``seed``, ``hyperparams.env_kwargs`` (the control
+        period), the training budget shown in ``agents/README.md``.
+    files : mapping
+        ``model``, ``vecnormalize``, ``evaluations`` -> paths (they need not exist): the cache
+        fingerprint and the learning curves read them.
+    """
+
+    name: str
+    config: Mapping[str, Any] | None
+    files: Mapping[str, Path]
+
+
+@runtime_checkable
+class ScoredAgent(AgentFiles, Protocol):
+    """An agent the benchmark can roll out: :class:`AgentFiles` with SB3's ``predict``."""
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]: ...
+
+
+def agent_control_dt(agent: ScoredAgent) -> float:
+    """The control period an agent was trained at (its config's ``env_kwargs``, else 10 ms)."""
+    cfg = agent.config or {}
+    return float(((cfg.get("hyperparams") or {}).get("env_kwargs") or {})
+                 .get("control_dt", 0.01))
+
+
+def agent_folder(agent: AgentFiles) -> Path:
+    """The agent's folder (the one holding its model)."""
+    return Path(agent.files["model"]).parent

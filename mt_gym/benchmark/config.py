@@ -1,0 +1,47 @@
+"""The benchmark's settings: one typed object, read by the runner and the report alike."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..checks import require_non_negative_int
+from .cases import BENCHMARK_SEED
+
+__all__ = ["BenchmarkConfig"]
+
+
+@dataclass
+class BenchmarkConfig:
+    """Settings of :func:`mt_gym.benchmark.run_benchmark` (the flags of ``mt-gym benchmark``)."""
+
+    agents_dir: str = "agents"
+    """folder with {algo}/{env}_{seed}/ agents ('' for none)"""
+    algos: tuple[str, ...] = ("ppo", "sac")
+    """agent algorithms"""
+    out_dir: str = "results/benchmark"
+    """output folder"""
+    optimal_cache: str = "results/benchmark/optimal_cache"
+    """cache of the optimal-control solutions"""
+    optimal: bool = True
+    """include the optimal-control bound"""
+    readme: str = "README.md"
+    """README whose benchmark block is rewritten ('' to skip)"""
+    n_random: int = 39
+    """random cases (besides the 21 fixed)"""
+    seed: int = BENCHMARK_SEED
+    """seed of the random cases"""
+    max_cases: int = 0
+    """use only the first N cases (0: all)"""
+    save_trajectories: str = "paper"
+    """trajectories to save: paper, all or none"""
+    progress: bool = True
+    """show progress"""
+    threads: int = 1
+    """torch CPU threads (for the agents)"""
+
+    def __post_init__(self) -> None:
+        if self.save_trajectories not in ("paper", "all", "none"):
+            raise ValueError("save_trajectories must be 'paper', 'all' or 'none', got "
+                             f"{self.save_trajectories!r}")
+        for name in ("n_random", "max_cases"):
+            require_non_negative_int(name, getattr(self, name))

@@ -1,0 +1,32 @@
+"""The analytic reference controllers every benchmark scores the agents against."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from ..controllers import Policy, SwitchedLQR, SwitchedTanhPD
+from ..cost import BenchmarkCost
+from .cases import BenchmarkCase
+from .episodes import ControllerRun, run_policy
+
+__all__ = ["reference_controllers", "reference_runs"]
+
+
+def reference_controllers() -> list[tuple[str, Policy, float]]:
+    """``(name, policy, control_dt)`` of the references, in table order: the paper's PD at the
+    1 ms it needs (``pd-1ms``) and at the env's 10 ms (``pd-10ms``), and the switched LQR at
+    10 ms (``lqr``)."""
+    pd, lqr = SwitchedTanhPD(), SwitchedLQR()
+    return [("pd-1ms", pd, pd.control_dt), ("pd-10ms", pd, 0.01), ("lqr", lqr, lqr.control_dt)]
+
+
+def reference_runs(cases: list[BenchmarkCase], cost: BenchmarkCost,
+                   log: Callable[[str], Any] | None = None) -> list[ControllerRun]:
+    """Every reference of :func:`reference_controllers` on ``cases``."""
+    runs = []
+    for name, policy, dt in reference_controllers():
+        runs.append(run_policy(name, name, policy, dt, cases, cost))
+        if log is not None:
+            log(f"{name} done")
+    return runs

@@ -1,0 +1,122 @@
+"""The robustness benchmark's conditions (the table of :mod:`mt_gym.benchmark.robustness`), its
+controller families, and the wrapper that shows 6-entry controllers a variant's observation."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
+
+__all__ = ["Condition", "CONDITIONS", "BaseObservation", "base_observation"]
+
+RANDOMIZED_ENV_ID = "AgonistAntagonistRandomized-v0"
+#: The benchmark's references run here (the PD at 10 ms diverges on the nominal task already).
+ROBUSTNESS_REFERENCES = ("pd-1ms", "lqr")
+FAMILY_ORDER = ("pd-1ms", "lqr", "ppo", "ppo-rand", "sac", "sac-rand")
+LABELS = {"pd-1ms": "paper's PD, 1 ms", "lqr": "switched LQR", "ppo": "PPO",
+           "ppo-rand": "PPO, randomised plant", "sac": "SAC", "sac-rand": "SAC, randomised plant"}
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One test condition: keyword arguments of ``AgonistAntagonist-v0`` (module docstring).
+
+    Attributes
+    ----------
+    name : str
+        Short name (a csv value, a ``--conditions`` choice, part of a cache file name).
+    env_kwargs : dict
+        Passed to ``gym.make`` besides ``control_dt``, ``horizon`` and ``max_episode_steps``.
+    description : str
+        What changes, for the tables.
+    """
+
+    name: str
+    env_kwargs: dict[str, Any]
+    description: str
+
+    def kwargs_text(self) -> str:
+        """The env kwargs as short Python source (``{}`` for none; fields at their defaults
+        left out), for the tables."""
+        if not self.env_kwargs:
+            return "{}"
+        return ", ".join(f"{k}={_source(v)}" for k, v in self.env_kwargs.items())
+
+    def key(self) -> str:
+        """The env kwargs in full (``repr``), for the cache key."""
+        return repr(sorted(self.env_kwargs.items()))
+
+
+def _source(value: Any) -> str:
+    """``value`` as Python source: a fixed mismatch as ``ParameterRandomization.mismatch(...)``,
+    another dataclass with the fields that differ from their defaults, the rest by ``repr``."""
+    if not dataclasses.is_dataclass(value) or isinstance(value, type):
+        return repr(value)
+    changed = []
+    for f in dataclasses.fields(value):
+        v = getattr(value, f.name)
+        has_default = f.default is not dataclasses.MISSING
+        if not has_default or v != f.default:
+            changed.append((f.name, v))
+    if isinstance(value, ParameterRandomization):
+        given = [(f.name, getattr(value, f.name)) for f in dataclasses.fields(value)
+                 if f.name != "muscles" and getattr(value, f.name) is not None]
+        if all(isinstance(v, Fixed) for _, v in given):
+            args = [f"{k}={v.value!r}" for k, v in given]
+            if value.muscles != (1, 2):
+                args.append(f"muscles={value.muscles!r}")
+            return f"ParameterRandomization.mismatch({', '.join(args)})"
+    return f"{type(value).__name__}({', '.join(f'{k}={v!r}' for k, v in changed)})"
+
+
+_mismatch = ParameterRandomization.mismatch
+#: The conditions of the module docstring, in table order.
+CONDITIONS: dict[str, Condition] = {c.name: c for c in (
+    Condition("nominal", {}, "the benchmark's task"),
+    Condition("mass-x2", {"randomization": _mismatch(mass=2.0)}, "mass x 2 (7.6 kg)"),
+    Condition("f0m1-x0.5", {"randomization": _mismatch(max_isometric_force=0.5, muscles=(1,))},
+              "F0M x 0.5, muscle 1"),
+    Condition("f0m-x0.5", {"randomization": _mismatch(max_isometric_force=0.5)},
+              "F0M x 0.5, both muscles"),
+    Condition("tau-x1.5", {"randomization": _mismatch(activation_time=1.5,
+                                                      deactivation_time=1.5)},
+              "τact, τdact x 1.5"),
+    Condition("noise", {"observation_noise": 0.003},
+              "sensor noise σ = 0.003 (0.4 mm, 3 mm/s, 0.3 N)"),
+    Condition("delay", {"observation_delay": 1}, "observation delayed one control period"),
+    Condition("push", {"disturbance": Disturbance("impulse", magnitude=0.5, start=1.5)},
+              "0.5 N s push at 1.5 s"),
+    Condition("tracking", {"reference": SineReference(amplitude=0.02, frequency=0.25)},
+              "tracking 0.02 sin(π t / 2) m"),
+)}
+CONDITION_NAMES: tuple[str, ...] = tuple(CONDITIONS)
+#: The conditions that change the plant, over which the randomised agents are summarised.
+MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")
+
+
+class BaseObservation(gym.ObservationWrapper):
+    """The six base entries ``obs[..., :6]`` of a variant's observation (the tracking variant
+    appends the reference's two), for controllers and agents made for the 6-entry task."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        assert isinstance(space, gym.spaces.Box)
+        self.observation_space = gym.spaces.Box(space.low[..., :6], space.high[..., :6],
+                                                dtype=space.dtype)
+
+    def observation(self, observation: NDArray[np.float32]) -> NDArray[np.float32]:
+        return observation[..., :6]
+
+
+def base_observation(env: gym.Env) -> gym.Env:
+    """``env`` wrapped in :class:`BaseObservation` if its observations have more than 6 entries,
+    else ``env`` itself."""
+    shape = env.observation_space.shape
+    return BaseObservation(env) if shape is not None and shape[-1] > 6 else env

@@ -1,0 +1,108 @@
+"""The robustness benchmark's settings and the records its runner and its report share."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ...checks import require_non_negative_int
+from ..cases import BENCHMARK_SEED
+from .conditions import CONDITION_NAMES, CONDITIONS, Condition
+
+__all__ = ["RobustnessConfig", "ControllerSpec", "Result"]
+
+
+@dataclass
+class ControllerSpec:
+    """A controller to evaluate, loaded lazily (an agent is loaded once, for all conditions).
+
+    Attributes
+    ----------
+    name, family : str
+        ``ppo-rand-2`` / ``ppo-rand``, ``lqr`` / ``lqr``, ...
+    control_dt : float
+    load : callable
+        Returns the policy (an object with ``predict``).
+    seed : int or None
+        Training seed of an agent.
+    fingerprint : str
+        Identifies the controller's parameters or model files, for the cache key.
+    config : mapping or None
+        An agent's ``config.yml`` (its budget, for the tables).
+    folder : Path or None
+        An agent's folder.
+    """
+
+    name: str
+    family: str
+    control_dt: float
+    load: Callable[[], Any]
+    seed: int | None = None
+    fingerprint: str = ""
+    config: Mapping[str, Any] | None = None
+    folder: Path | None = None
+    _policy: Any = field(default=None, repr=False)
+
+    def policy(self) -> Any:
+        if self._policy is None:
+            self._policy = self.load()
+        return self._policy
+
+
+@dataclass
+class RobustnessConfig:
+    """Settings of :func:`mt_gym.benchmark.robustness.run_robustness` (the flags of
+    ``mt-gym robustness``)."""
+
+    agents_dir: str = "agents"
+    """folder with {algo}/{env}_{seed}/ agents ('' for none)"""
+    algos: tuple[str, ...] = ("ppo", "sac")
+    """agent algorithms"""
+    randomized: bool = True
+    """also the agents trained on AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})"""
+    controllers: tuple[str, ...] = ()
+    """only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"""
+    conditions: tuple[str, ...] = CONDITION_NAMES
+    """conditions to run (the table of mt_gym.benchmark.robustness)"""
+    out_dir: str = "results/robustness"
+    """output folder"""
+    readme: str = "README.md"
+    """README whose robustness block is rewritten ('' to skip)"""
+    n_random: int = 39
+    """random cases (besides the 21 fixed)"""
+    seed: int = BENCHMARK_SEED
+    """seed of the random cases"""
+    max_cases: int = 0
+    """use only the first N cases (0: all)"""
+    resume: bool = False
+    """reuse the (controller, condition) results of {out_dir}/cache/ whose key matches"""
+    progress: bool = True
+    """show progress"""
+    threads: int = 1
+    """torch CPU threads (for the agents)"""
+
+    def __post_init__(self) -> None:
+        for name in ("n_random", "max_cases"):
+            require_non_negative_int(name, getattr(self, name))
+        if not self.conditions:
+            raise ValueError("conditions: give at least one")
+        unknown = [c for c in self.conditions if c not in CONDITIONS]
+        if unknown:
+            raise ValueError(f"unknown conditions {unknown}; choose from {list(CONDITIONS)}")
+
+    def selects(self, name: str, family: str) -> bool:
+        """Whether ``--controllers`` selects the controller ``name`` of ``family``."""
+        return not self.controllers or name in self.controllers or family in self.controllers
+
+
+@dataclass
+class Result:
+    """One controller under one condition: its rows, and whether they came from the cache."""
+
+    spec: ControllerSpec
+    condition: Condition
+    rows: list[dict[str, Any]]
+    wall_time: float
+    cached: bool

@@ -1,0 +1,172 @@
+"""Running the robustness benchmark: controller specs, the per-(controller, condition) cache,
+and :func:`run_robustness` (the table and the outputs: :mod:`mt_gym.benchmark.robustness`)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...cost import BenchmarkCost
+from ...files import write_text_atomic
+from ..agents import ScoredAgent, agent_control_dt, agent_folder
+from ..cases import BenchmarkCase, first_cases
+from ..episodes import ENV_ID, run_policy
+from ..references import reference_controllers
+from ..tables import format_number
+from .conditions import (
+    CONDITION_NAMES,
+    CONDITIONS,
+    FAMILY_ORDER,
+    RANDOMIZED_ENV_ID,
+    ROBUSTNESS_REFERENCES,
+    Condition,
+    base_observation,
+)
+from .config import ControllerSpec, Result, RobustnessConfig
+from .report import unit_stats, write_outputs
+
+__all__ = ["run_robustness", "controller_specs"]
+
+CACHE_VERSION = 1
+
+
+# -- controllers ---------------------------------------------------------------------------------
+
+def _digest(*parts: bytes | str) -> str:
+    h = hashlib.sha256()
+    for part in parts:
+        h.update(part.encode() if isinstance(part, str) else part)
+        h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
+    """An agent of ``env_id`` as a spec, relabelled ``{algo}-rand-{seed}`` for the randomised
+    plant's; its fingerprint digests its model and normalisation files."""
+    cfg = agent.config or {}
+    algo, seed = str(cfg["algo"]), int(cfg["seed"])
+    family = f"{algo}-rand" if env_id == RANDOMIZED_ENV_ID else algo
+    name = f"{family}-{seed}"
+    agent.name = name
+    files = agent.files
+    blobs = [Path(files[k]).read_bytes() for k in ("model", "vecnormalize")
+             if Path(files[k]).is_file()]
+    return ControllerSpec(name, family, agent_control_dt(agent), lambda: agent, seed,
+                          _digest(env_id, *blobs), config=cfg, folder=agent_folder(agent))
+
+
+def reference_specs(config: RobustnessConfig) -> list[ControllerSpec]:
+    """The analytic references of the module docstring that ``config`` selects."""
+    specs = [ControllerSpec(name, name, dt, lambda policy=policy: policy,
+                            fingerprint=_digest(repr(policy)))
+             for name, policy, dt in reference_controllers() if name in ROBUSTNESS_REFERENCES]
+    return [s for s in specs if config.selects(s.name, s.family)]
+
+
+def controller_specs(config: RobustnessConfig,
+                     agents: Mapping[str, Sequence[ScoredAgent]] | None = None,
+                     ) -> list[ControllerSpec]:
+    """The controllers of the module docstring that ``config`` selects, in table order:
+    the references, then the ``agents`` given per env id (``AgonistAntagonist-v0`` and
+    ``AgonistAntagonistRandomized-v0``), by family then seed."""
+    agent_specs = [_agent_spec(agent, env_id) for env_id, group in (agents or {}).items()
+                   for agent in group]
+    agent_specs = [s for s in agent_specs if config.selects(s.name, s.family)]
+    order = {f: i for i, f in enumerate(FAMILY_ORDER)}
+    agent_specs.sort(key=lambda s: (order.get(s.family, len(order)), s.seed or 0))
+    return reference_specs(config) + agent_specs
+
+
+# -- running and caching -------------------------------------------------------------------------
+
+def _cases_digest(cases: list[BenchmarkCase]) -> str:
+    return _digest(*(c.name for c in cases), *(np.asarray(c.state, np.float64).tobytes()
+                                               for c in cases))
+
+
+def _cache_key(spec: ControllerSpec, cond: Condition, cases: list[BenchmarkCase],
+               cost: BenchmarkCost) -> dict[str, Any]:
+    return {"version": CACHE_VERSION, "controller": spec.name, "family": spec.family,
+            "seed": spec.seed, "fingerprint": spec.fingerprint, "control_dt": spec.control_dt,
+            "env_id": ENV_ID, "condition": cond.name, "env_kwargs": cond.key(),
+            "cases": _cases_digest(cases), "n_cases": len(cases), "episode_seeds": "index",
+            "cost": repr(cost)}
+
+
+def _cache_path(out_dir: Path, spec: ControllerSpec, cond: Condition) -> Path:
+    return out_dir / "cache" / f"{spec.name}__{cond.name}.json"
+
+
+def _load_cached(path: Path, key: dict[str, Any]) -> dict[str, Any] | None:
+    try:
+        entry = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return entry if isinstance(entry, dict) and entry.get("key") == key else None
+
+
+def _run_unit(spec: ControllerSpec, cond: Condition, cases: list[BenchmarkCase],
+              cost: BenchmarkCost) -> dict[str, Any]:
+    """One controller under one condition on every case: the cache entry's ``rows``."""
+    run = run_policy(spec.name, spec.family, spec.policy(), spec.control_dt, cases, cost,
+                     seed=spec.seed, env_kwargs=cond.env_kwargs, wrapper=base_observation,
+                     episode_seeds=list(range(len(cases))), keep_trajectories=False)
+    return {"rows": run.rows, "wall_time_s": run.wall_time}
+
+
+# -- entry points --------------------------------------------------------------------------------
+
+def run_robustness(config: RobustnessConfig,
+                   agents: Mapping[str, Sequence[ScoredAgent]] | None = None) -> dict[str, Any]:
+    """Run every selected controller under every selected condition and write the outputs.
+
+    Parameters
+    ----------
+    config : RobustnessConfig
+    agents : mapping, optional
+        Env id -> the trained agents of that env (the hook through which
+        :func:`mt_gym.rl.agent.load_agents` hands them over; none by default).
+
+    Returns
+    -------
+    dict
+        The summary (also ``summary.json``).
+    """
+    cost = BenchmarkCost()
+    cases = first_cases(config.n_random, config.seed, config.max_cases)
+    conditions = [CONDITIONS[n] for n in CONDITION_NAMES if n in set(config.conditions)]
+    out = Path(config.out_dir)
+    t0 = time.perf_counter()
+
+    def log(text: str) -> None:
+        if config.progress:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {text}", flush=True)
+
+    specs = controller_specs(config, agents)
+    log(f"{len(specs)} controllers x {len(conditions)} conditions x {len(cases)} cases")
+    results: list[Result] = []
+    for spec in specs:
+        for cond in conditions:
+            key = _cache_key(spec, cond, cases, cost)
+            path = _cache_path(out, spec, cond)
+            entry = _load_cached(path, key) if config.resume else None
+            cached = entry is not None
+            if entry is None:
+                entry = {"key": key, **_run_unit(spec, cond, cases, cost)}
+                write_text_atomic(path, json.dumps(entry))
+            results.append(Result(spec, cond, entry["rows"], float(entry["wall_time_s"]),
+                                   cached))
+            st = unit_stats(entry["rows"])
+            log(f"{spec.name} x {cond.name}: success {st.get('success_rate', math.nan):.2f}, "
+                f"mean J {format_number(st.get('J_mean'))}" + (" (cached)" if cached else ""))
+    summary = write_outputs(results, cases, conditions, cost, config,
+                            wall_time=time.perf_counter() - t0)
+    log(f"outputs written to {out}")
+    return summary

@@ -1,0 +1,75 @@
+"""``mt-gym benchmark``: every controller on every held-out case, one cost, one table.
+
+Controllers (all through :func:`mt_gym.evaluation.rollout` on the plain env, 3 s horizon, scored
+by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episode_metrics`):
+
+* ``pd-1ms``: the paper's switched tanh-PD at the control period it needs (1 ms, 3000 steps);
+* ``pd-10ms``: the same PD sampled at the env's 10 ms (it diverges);
+* ``lqr``: the switched LQR at 10 ms;
+* ``ppo-{seed}``, ``sac-{seed}``: the agents handed over (``mt-gym benchmark`` loads every agent
+  found in ``{agents_dir}/{algo}/{env}_{seed}/`` with :func:`mt_gym.rl.agent.load_agents`);
+* ``optimal``: the optimal-control bound (:func:`mt_gym.benchmark.episodes.run_optimal`, cached
+  in ``optimal_cache``). A failed solve, or a missing CasADi, is reported as ``failed`` /
+  ``missing``, never as a number.
+
+Outputs in ``out_dir`` (each written atomically): ``benchmark.csv`` (one row per controller x
+case), ``benchmark.md`` (summary), ``summary.json``, ``trajectories.npz`` (the paper's case, or
+all cases with ``--save-trajectories all``), ``paper_case.png``, ``cost_vs_bound.png``,
+``learning_curves.png``; and the README block between ``<!-- benchmark:start -->`` and
+``<!-- benchmark:end -->``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from ..cost import BenchmarkCost
+from .agents import ScoredAgent, agent_control_dt
+from .cases import first_cases
+from .config import BenchmarkConfig
+from .episodes import run_optimal, run_policy
+from .references import reference_runs
+from .report import write_outputs
+
+__all__ = ["run_benchmark"]
+
+
+def run_benchmark(config: BenchmarkConfig,
+                  agents: Sequence[ScoredAgent] = ()) -> dict[str, Any]:
+    """Run every controller on every case and write the outputs (module docstring).
+
+    Parameters
+    ----------
+    config : BenchmarkConfig
+    agents : sequence of ScoredAgent
+        The trained agents to score besides the references (the hook through which
+        :func:`mt_gym.rl.agent.load_agents` hands them over; none by default).
+
+    Returns
+    -------
+    dict
+        The summary (also ``summary.json``).
+    """
+    cost = BenchmarkCost()
+    cases = first_cases(config.n_random, config.seed, config.max_cases)
+    t0 = time.perf_counter()
+
+    def log(text: str) -> None:
+        if config.progress:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {text}", flush=True)
+
+    runs = reference_runs(cases, cost, log)
+    for agent in agents:
+        cfg = agent.config or {}
+        runs.append(run_policy(agent.name, str(cfg["algo"]), agent, agent_control_dt(agent),
+                               cases, cost, seed=int(cfg["seed"])))
+        log(f"{agent.name} done")
+    if config.optimal:
+        runs.append(run_optimal(cases, cost, config.optimal_cache, progress=config.progress))
+        log("optimal done")
+    summary = write_outputs(runs, cases, cost, config, list(agents),
+                            wall_time=time.perf_counter() - t0)
+    log(f"outputs written to {config.out_dir}")
+    return summary

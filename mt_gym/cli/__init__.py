@@ -1,0 +1,40 @@
+"""The ``mt-gym`` command: one subcommand per job, each a module of :mod:`mt_gym.cli` with
+``main(argv)``. The command-line layer is the only one that parses arguments
+(:mod:`mt_gym.cli.args`); the libraries take typed config objects."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+__all__ = ["main"]
+
+#: subcommand -> (module with ``main(argv) -> int``, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("mt_gym.cli.demo", "roll out the paper's PD, print metrics, write a plot and a GIF"),
+    "reproduce": ("mt_gym.cli.reproduce", "reproduce the paper's analysis and Figs. 4-7"),
+    "train": ("mt_gym.cli.train", "train PPO or SAC (zoo hyperparameters) and export the agent"),
+    "benchmark": ("mt_gym.cli.benchmark", "score every controller on the held-out benchmark cases"),
+    "robustness": ("mt_gym.cli.robustness",
+                   "the benchmark's controllers under plant mismatch, noise, delay, a push, tracking"),
+    "bench-env": ("mt_gym.cli.bench_env", "measure env and training speed against Gymnasium's envs"),
+    "sweep": ("mt_gym.cli.sweep", "seed grids and hyperparameter searches of training on Ray"),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``mt-gym``: dispatch to the subcommand's ``main``."""
+    argv = sys.argv[1:] if argv is None else argv
+    parser = argparse.ArgumentParser(prog="mt-gym", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (_, help_text) in SUBCOMMANDS.items():
+        sub.add_parser(name, help=help_text, add_help=False)
+    if not argv or argv[0] in ("-h", "--help"):
+        parser.print_help()
+        return 0 if argv else 2
+    command, rest = argv[0], argv[1:]
+    if command not in SUBCOMMANDS:
+        parser.error(f"unknown command {command!r}; choose from {', '.join(SUBCOMMANDS)}")
+    module = importlib.import_module(SUBCOMMANDS[command][0])
+    return int(module.main(rest) or 0)

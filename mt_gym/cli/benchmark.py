@@ -1,0 +1,25 @@
+"""``mt-gym benchmark``: every controller on every held-out case, one cost, one table
+(:mod:`mt_gym.benchmark.run`)."""
+
+from __future__ import annotations
+
+import json
+
+from ..benchmark import BenchmarkConfig, run_benchmark
+from .args import parse_dataclass
+
+__all__ = ["main"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``mt-gym benchmark`` and ``baselines/benchmark.py``."""
+    config = parse_dataclass(BenchmarkConfig, argv, prog="mt-gym benchmark",
+                             description=(__doc__ or "").splitlines()[0])
+    agents = []
+    if config.agents_dir:
+        from ..rl.agent import load_agents
+
+        agents = load_agents(config.agents_dir, config.algos, threads=config.threads)
+    summary = run_benchmark(config, agents)
+    print(json.dumps({k: summary[k] for k in ("n_cases", "wall_time_s")}, indent=None))
+    return 0

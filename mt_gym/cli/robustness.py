@@ -1,0 +1,26 @@
+"""``mt-gym robustness``: the benchmark's controllers under plant mismatch, imperfect sensing,
+a push and a moving target (:mod:`mt_gym.benchmark.robustness`)."""
+
+from __future__ import annotations
+
+import json
+
+from ..benchmark.robustness import RobustnessConfig, run_robustness
+from .args import parse_dataclass
+
+__all__ = ["main"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``mt-gym robustness`` and ``baselines/robustness.py``."""
+    config = parse_dataclass(RobustnessConfig, argv, prog="mt-gym robustness",
+                             description=(__doc__ or "").splitlines()[0])
+    agents = {}
+    if config.agents_dir:
+        from ..rl.agent import robustness_agents
+
+        agents = robustness_agents(config)
+    summary = run_robustness(config, agents)
+    print(json.dumps({k: summary[k] for k in ("n_cases", "n_results", "n_reused",
+                                              "wall_time_s")}))
+    return 0
