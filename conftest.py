@@ -8,7 +8,7 @@ _EXTRA_MODULES = {
     "cvxpy": ["mt_gym/analysis/*"],
     "control": ["mt_gym/analysis/*"],
     "matplotlib": ["mt_gym/analysis/*"],
-    "stable_baselines3": ["mt_gym/rl/*", "mt_gym/envs/sb3_vec_env.py"],
+    "stable_baselines3": ["mt_gym/rl/*"],
     "torch": ["mt_gym/rl/*"],
 }
 

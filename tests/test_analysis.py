@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import ast
 import subprocess
 import sys
 import warnings
@@ -43,17 +42,6 @@ warnings.filterwarnings("ignore", message="Solution may be inaccurate")
 @pytest.fixture(scope="module")
 def certificate():
     return common_lyapunov(closed_loop_matrices(PARAMS, DEFAULT))
-
-
-def test_analysis_sources_do_not_import_gymnasium():
-    for path in (ROOT / "mt_gym" / "analysis").glob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text())):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module]
-            assert not any(n.split(".")[0] == "gymnasium" for n in names), path
 
 
 def test_import_mt_gym_does_not_import_analysis():

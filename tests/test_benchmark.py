@@ -1,5 +1,6 @@
-"""Benchmark: the case set, the metrics against independent sums, a 2-case end-to-end run with
-freshly trained tiny agents, and the shipped agents against ``agents/README.md``."""
+"""Benchmark: the case set, the metrics against independent sums, the agent hook with a
+torch-free agent, a 2-case end-to-end run with freshly trained tiny agents, and the shipped
+agents against ``agents/README.md``. Only the tests with trained agents need the ``rl`` extra."""
 
 from __future__ import annotations
 
@@ -16,11 +17,11 @@ import mt_gym  # noqa: F401
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import Trajectory, rollout
 from mt_gym.plant import PlantParams
-from mt_gym.rl.cases import benchmark_cases, validation_states
-from mt_gym.rl.metrics import METRICS, episode_metrics
+from mt_gym.benchmark import BenchmarkConfig, run_benchmark
+from mt_gym.benchmark.cases import benchmark_cases, validation_states
+from mt_gym.benchmark.metrics import METRIC_NAMES, episode_metrics
+from mt_gym.benchmark.report import QUICK_CASES
 from mt_gym.task import TerminationLimits, validate_state
-
-pytest.importorskip("stable_baselines3")
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AgonistAntagonist-v0"
@@ -95,8 +96,36 @@ class _Constant:
 
 # -- end to end ----------------------------------------------------------------------------------
 
+class _HookAgent(_Constant):
+    """A torch-free agent through the benchmark's hook: a constant policy with a config."""
+
+    def __init__(self, u, seed, folder):
+        super().__init__(u)
+        self.name = f"ppo-{seed}"
+        self.config = {"algo": "ppo", "seed": seed,
+                       "hyperparams": {"env_kwargs": {"control_dt": 0.02}}}
+        self.files = {"model": folder / f"{ENV}.zip", "evaluations": folder / "evaluations.npz"}
+
+
+def test_agents_enter_through_the_hook_without_the_rl_extra(tmp_path):
+    agent = _HookAgent([0.0, 0.0], 4, tmp_path / "ppo" / f"{ENV}_4")
+    out = tmp_path / "bench"
+    summary = run_benchmark(BenchmarkConfig(agents_dir="", out_dir=str(out), max_cases=2,
+                                            optimal=False, readme="", save_trajectories="none",
+                                            progress=False), [agent])
+    rows = [r for r in csv.DictReader((out / "benchmark.csv").open()) if r["controller"] == "ppo-4"]
+    assert [r["case"] for r in rows] == ["paper", "rest+0.0020"]
+    assert {r["family"] for r in rows} == {"ppo"} and {r["control_dt"] for r in rows} == {"0.02"}
+    # zero excitation: the error is never corrected, so J is the uncontrolled plant's
+    env = gym.make(ENV, control_dt=0.02, horizon=3.0, max_episode_steps=150)
+    ref = episode_metrics(rollout(env, _Constant([0.0, 0.0]), options={"state": benchmark_cases()[0].state}),
+                          BenchmarkCost())
+    assert float(rows[0]["J"]) == ref["J"] and summary["families"]["ppo"]["n_seeds"] == 1
+
+
 @pytest.fixture(scope="module")
 def tiny_agents(tmp_path_factory):
+    pytest.importorskip("stable_baselines3")
     from tests.test_training import train_tiny
 
     root = tmp_path_factory.mktemp("tiny")
@@ -110,16 +139,15 @@ def tiny_agents(tmp_path_factory):
 
 
 def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents):
-    from mt_gym.rl.benchmark import BenchmarkArgs, run_benchmark
-    from mt_gym.rl.report import README_END, README_START
+    from mt_gym.rl.agent import load_agents
 
     readme = tmp_path / "README.md"
-    readme.write_text(f"# x\n\n{README_START}\nold\n{README_END}\n\n## Layout\n")
+    readme.write_text("# x\n\n<!-- benchmark:start -->\nold\n<!-- benchmark:end -->\n\n## Layout\n")
     out = tmp_path / "bench"
-    args = BenchmarkArgs(agents_dir=str(tiny_agents), out_dir=str(out), max_cases=2,
-                         optimal_cache=str(tmp_path / "cache"), readme=str(readme),
-                         save_trajectories="all", progress=False)
-    summary = run_benchmark(args)
+    config = BenchmarkConfig(agents_dir=str(tiny_agents), out_dir=str(out), max_cases=2,
+                             optimal_cache=str(tmp_path / "cache"), readme=str(readme),
+                             save_trajectories="all", progress=False)
+    summary = run_benchmark(config, load_agents(config.agents_dir, config.algos))
     for name in ("benchmark.csv", "benchmark.md", "summary.json", "trajectories.npz",
                  "paper_case.png", "learning_curves.png"):
         assert (out / name).stat().st_size > 0, name
@@ -131,7 +159,7 @@ def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents)
     traj = np.load(out / "trajectories.npz")
     for r in rows:
         if r["status"] != "ok":
-            assert r["controller"] == "optimal" and all(math.isnan(float(r[m])) for m in METRICS)
+            assert r["controller"] == "optimal" and all(math.isnan(float(r[m])) for m in METRIC_NAMES)
             continue
         for m in ("J", "ise", "iae", "effort", "coactivation", "overshoot"):
             assert math.isfinite(float(r[m])), (r["controller"], m)
@@ -155,12 +183,10 @@ def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents)
 def test_missing_optimal_bound_is_reported_not_invented(tmp_path, monkeypatch):
     import sys
 
-    from mt_gym.rl.benchmark import BenchmarkArgs, run_benchmark
-
     monkeypatch.setitem(sys.modules, "mt_gym.optimal", None)  # import fails
     out = tmp_path / "bench"
     with pytest.warns(UserWarning, match="optimal"):
-        summary = run_benchmark(BenchmarkArgs(agents_dir="", out_dir=str(out), max_cases=2,
+        summary = run_benchmark(BenchmarkConfig(agents_dir="", out_dir=str(out), max_cases=2,
                                               readme="", save_trajectories="none",
                                               progress=False))
     rows = [r for r in csv.DictReader((out / "benchmark.csv").open())
@@ -194,7 +220,6 @@ def test_shipped_agent_reproduces_its_recorded_success(folder):
     import torch
 
     from mt_gym.rl.agent import load_agent
-    from mt_gym.rl.report import QUICK_CASES
 
     torch.set_num_threads(1)
     recorded = _recorded_quick_success()[f"{folder.parent.name}/{folder.name}"]

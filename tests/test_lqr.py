@@ -1,7 +1,6 @@
 """Switched LQR: its model against the exact step, stability of the sampled 6-state loop in both
 switching regions, behaviour in the env, and the weight search that picked its defaults."""
 
-import ast
 import importlib.util
 import json
 import sys
@@ -158,13 +157,6 @@ def test_invalid_controller_arguments_raise():
         SwitchedLQR(control_dt=0.0)
     with pytest.raises(ValueError, match="no stabilising|does not stabilise"):
         SwitchedLQR(LQRWeights(error=0.0))  # the error mode is then undetectable
-
-
-def test_controllers_do_not_import_gymnasium():
-    tree = ast.parse((ROOT / "mt_gym/controllers/lqr.py").read_text())
-    names = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-    names |= {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
-    assert not any(n.split(".")[0] in ("gymnasium", "casadi", "control") for n in names)
 
 
 def _tune_module():

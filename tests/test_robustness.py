@@ -17,28 +17,31 @@ import mt_gym  # noqa: F401
 from mt_gym import variants
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
-from mt_gym.rl import robustness as rb
-from mt_gym.rl import robustness_report as rr
-from mt_gym.rl.benchmark import make_env, run_policy
-from mt_gym.rl.cases import benchmark_cases
-from mt_gym.rl.metrics import METRICS
+from mt_gym.benchmark import robustness
+from mt_gym.benchmark.cases import benchmark_cases
+from mt_gym.benchmark.episodes import make_scoring_env, run_policy
+from mt_gym.benchmark.metrics import METRIC_NAMES
+from mt_gym.benchmark.robustness import conditions as rc
+from mt_gym.benchmark.robustness import report as rr
+from mt_gym.benchmark.robustness import run as rb
+from mt_gym.benchmark.robustness.config import Result, RobustnessConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _env(name: str, control_dt: float = 0.01):
-    env = make_env(control_dt, 3.0, env_kwargs=rb.CONDITIONS[name].env_kwargs)
-    return rb.base_observation(env)
+    env = make_scoring_env(control_dt, 3.0, env_kwargs=rc.CONDITIONS[name].env_kwargs)
+    return rc.base_observation(env)
 
 
 # -- the condition table -------------------------------------------------------------------------
 
 def test_condition_table_builds_valid_envs_for_every_case():
-    assert rb.CONDITION_NAMES[0] == "nominal" and len(rb.CONDITION_NAMES) >= 9
+    assert rc.CONDITION_NAMES[0] == "nominal" and len(rc.CONDITION_NAMES) >= 9
     cases = benchmark_cases()
     namespace = vars(variants)
-    for name, cond in rb.CONDITIONS.items():
-        assert f"``{name}``" in rb.__doc__  # documented in the module's table
+    for name, cond in rc.CONDITIONS.items():
+        assert f"``{name}``" in robustness.__doc__  # documented in the module's table
         # the tables' source text is the condition itself
         text = cond.kwargs_text()
         assert eval(f"dict({'' if text == '{}' else text})", namespace) == cond.env_kwargs  # noqa: S307
@@ -67,10 +70,10 @@ def test_conditions_change_the_plant_and_tracking_keeps_six_observations():
     p = env.unwrapped.plant_params
     assert p.muscle2.activation_time == pytest.approx(1.5 * nominal.muscle2.activation_time)
     assert p.muscle1.deactivation_time == pytest.approx(1.5 * nominal.muscle1.deactivation_time)
-    raw = make_env(0.01, 3.0, env_kwargs=rb.CONDITIONS["tracking"].env_kwargs)
+    raw = make_scoring_env(0.01, 3.0, env_kwargs=rc.CONDITIONS["tracking"].env_kwargs)
     assert raw.observation_space.shape == (8,)
-    wrapped = rb.base_observation(raw)
-    assert isinstance(wrapped, rb.BaseObservation) and wrapped.observation_space.shape == (6,)
+    wrapped = rc.base_observation(raw)
+    assert isinstance(wrapped, rc.BaseObservation) and wrapped.observation_space.shape == (6,)
     np.testing.assert_array_equal(wrapped.observation_space.high, raw.observation_space.high[:6])
     obs, info = wrapped.reset(seed=0, options={"state": np.zeros(6)})
     for _ in range(50):
@@ -79,7 +82,7 @@ def test_conditions_change_the_plant_and_tracking_keeps_six_observations():
     # at rest on the fixed target, the error is the reference's offset: 0.02 sin(π/2 · 0.5 s)
     assert info["state"][0] == pytest.approx(0.02 * math.sin(math.pi / 4), rel=1e-9)
     assert obs[0] == pytest.approx(info["state"][0] / raw.unwrapped.obs_scale[0], rel=1e-5)
-    assert rb.base_observation(_env("nominal").unwrapped).observation_space.shape == (6,)
+    assert rc.base_observation(_env("nominal").unwrapped).observation_space.shape == (6,)
 
 
 # -- end to end ----------------------------------------------------------------------------------
@@ -109,7 +112,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     assert {r["control_dt"] for r in rows if r["controller"] == "lqr"} == {"0.01"}
     for r in rows:
         assert r["status"] == "ok" and r["success"] in ("0.0", "1.0")
-        assert all(not math.isnan(float(r[m])) for m in METRICS)
+        assert all(not math.isnan(float(r[m])) for m in METRIC_NAMES)
     lqr_nominal = [r for r in rows if r["controller"] == "lqr" and r["condition"] == "nominal"]
     assert all(r["success"] == "1.0" for r in lqr_nominal)
 
@@ -145,9 +148,9 @@ def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, mon
     monkeypatch.setattr(rr, "_plot", lambda path, summary: None)  # tested above
     base = dict(agents_dir="", controllers=("lqr",), max_cases=2, readme="", progress=False)
     out = tmp_path / "a"
-    rb.run_robustness(rb.RobustnessArgs(conditions=("noise",), out_dir=str(out), **base))
+    rb.run_robustness(RobustnessConfig(conditions=("noise",), out_dir=str(out), **base))
     assert len(calls) == 1
-    summary = rb.run_robustness(rb.RobustnessArgs(conditions=("nominal", "noise"),
+    summary = rb.run_robustness(RobustnessConfig(conditions=("nominal", "noise"),
                                                   out_dir=str(out), resume=True, **base))
     assert len(calls) == 2 and summary["n_reused"] == 1  # only nominal was run
     first = (out / "robustness.csv").read_text()
@@ -156,19 +159,19 @@ def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, mon
         raise AssertionError("resume recomputed a finished result")
 
     monkeypatch.setattr(rb, "run_policy", fail)
-    summary = rb.run_robustness(rb.RobustnessArgs(conditions=("noise", "nominal"),
+    summary = rb.run_robustness(RobustnessConfig(conditions=("noise", "nominal"),
                                                   out_dir=str(out), resume=True, **base))
     assert summary["n_reused"] == 2 and (out / "robustness.csv").read_text() == first
 
     # a fresh run in the other order gives the same csv
     monkeypatch.setattr(rb, "run_policy", counting)
     fresh = tmp_path / "b"
-    rb.run_robustness(rb.RobustnessArgs(conditions=("nominal", "noise"), out_dir=str(fresh),
+    rb.run_robustness(RobustnessConfig(conditions=("nominal", "noise"), out_dir=str(fresh),
                                         **base))
     assert (fresh / "robustness.csv").read_text() == first
     # a stale entry (other cases) is recomputed, not reused
     n = len(calls)
-    summary = rb.run_robustness(rb.RobustnessArgs(conditions=("nominal",), out_dir=str(out),
+    summary = rb.run_robustness(RobustnessConfig(conditions=("nominal",), out_dir=str(out),
                                                   resume=True, **{**base, "max_cases": 1}))
     assert len(calls) == n + 1 and summary["n_reused"] == 0
 
@@ -176,7 +179,7 @@ def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, mon
 def test_sensor_noise_reproduces_from_the_episode_seeds():
     cases = benchmark_cases()[:3]
     cost, lqr = BenchmarkCost(), SwitchedLQR()
-    kwargs = rb.CONDITIONS["noise"].env_kwargs
+    kwargs = rc.CONDITIONS["noise"].env_kwargs
 
     def rows(cases, seeds, env_kwargs=kwargs):
         run = run_policy("lqr", "lqr", lqr, 0.01, cases, cost, env_kwargs=env_kwargs,
@@ -197,32 +200,34 @@ def test_randomised_agents_are_found_and_named(tmp_path):
     src = ROOT / "agents" / "ppo" / "AgonistAntagonist-v0_1"
     if not (src / "AgonistAntagonist-v0.zip").is_file():
         pytest.skip("no shipped PPO agent")
-    rid = rb.RANDOMIZED_ENV_ID
+    rid = rc.RANDOMIZED_ENV_ID
     dst = tmp_path / "agents" / "ppo" / f"{rid}_1"
     (dst / rid).mkdir(parents=True)
     shutil.copy(src / "AgonistAntagonist-v0.zip", dst / f"{rid}.zip")
     for name in ("config.yml", "vecnormalize.pkl"):
         if (src / "AgonistAntagonist-v0" / name).is_file():
             shutil.copy(src / "AgonistAntagonist-v0" / name, dst / rid / name)
-    args = rb.RobustnessArgs(agents_dir=str(tmp_path / "agents"), controllers=("ppo-rand",),
+    args = RobustnessConfig(agents_dir=str(tmp_path / "agents"), controllers=("ppo-rand",),
                              conditions=("nominal",), max_cases=1, readme="", progress=False,
                              out_dir=str(tmp_path / "out"))
-    specs = rb.controller_specs(args)
+    from mt_gym.rl.agent import robustness_agents
+
+    specs = rb.controller_specs(args, robustness_agents(args))
     assert [(s.name, s.family, s.seed, s.control_dt) for s in specs] == [
         ("ppo-rand-1", "ppo-rand", 1, 0.01)]
     cases = benchmark_cases()[:1]
-    res = rb.Result(specs[0], rb.CONDITIONS["nominal"], rb._run_unit(
-        specs[0], rb.CONDITIONS["nominal"], cases, BenchmarkCost())["rows"], 0.0, False)
-    summary = rr.summarise([res], [rb.CONDITIONS["nominal"]])
+    res = Result(specs[0], rc.CONDITIONS["nominal"], rb._run_unit(
+        specs[0], rc.CONDITIONS["nominal"], cases, BenchmarkCost())["rows"], 0.0, False)
+    summary = rr.summarise([res], [rc.CONDITIONS["nominal"]])
     assert list(summary["controllers"]) == ["ppo-rand-1"]
     assert "| PPO, randomised plant | 1 | " in rr.family_table(summary)
     assert "ppo not found vs ppo-rand" in rr._comparison_sentence(
-        rr.summarise([res, rb.Result(specs[0], rb.CONDITIONS["noise"], res.rows, 0.0, False)],
-                     [rb.CONDITIONS["nominal"], rb.CONDITIONS["noise"]]), "agents")
+        rr.summarise([res, Result(specs[0], rc.CONDITIONS["noise"], res.rows, 0.0, False)],
+                     [rc.CONDITIONS["nominal"], rc.CONDITIONS["noise"]]), "agents")
 
 
-def test_randomized_agents_table_reads_the_configs_and_summarises_the_mismatches(tmp_path):
-    folder = tmp_path / "ppo" / f"{rb.RANDOMIZED_ENV_ID}_2" / rb.RANDOMIZED_ENV_ID
+def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches(tmp_path):
+    folder = tmp_path / "ppo" / f"{rc.RANDOMIZED_ENV_ID}_2" / rc.RANDOMIZED_ENV_ID
     folder.mkdir(parents=True)
     (folder / "config.yml").write_text(
         "trained_timesteps: 1000\nwall_time_s: 12.5\ncommand: mt-gym train --seed 2\n"
@@ -235,16 +240,19 @@ def test_randomized_agents_table_reads_the_configs_and_summarises_the_mismatches
                "controllers": {"lqr": {"family": "lqr", "seed": None, "conditions": conditions},
                                "ppo-rand-2": {"family": "ppo-rand", "seed": 2,
                                               "conditions": conditions}}}
-    table = rr.randomized_agents_table(summary, str(tmp_path))
+    import yaml
+
+    agents = {"ppo-rand-2": (yaml.safe_load((folder / "config.yml").read_text()), folder.parent)}
+    table = rr.randomized_agents_table(summary, agents)
     row = next(line for line in table.splitlines() if line.startswith("| `ppo/"))
     # success 100 % nominal; over mass-x2 and tau-x1.5 only: 25 % and mean J 0.2
-    assert row == (f"| `ppo/{rb.RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | 800, 100 %, 0.02 | 100 % | "
+    assert row == (f"| `ppo/{rc.RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | 800, 100 %, 0.02 | 100 % | "
                    "25 % | 0.2 |")
     assert "lqr" not in table and "* `ppo-rand-2`: `mt-gym train --seed 2`" in table
 
 
-RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{rb.RANDOMIZED_ENV_ID}_*")
-                            if (p / f"{rb.RANDOMIZED_ENV_ID}.zip").is_file())
+RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{rc.RANDOMIZED_ENV_ID}_*")
+                            if (p / f"{rc.RANDOMIZED_ENV_ID}.zip").is_file())
 
 
 @pytest.mark.skipif(not RANDOMIZED_SHIPPED, reason="no shipped randomised-plant agents")
@@ -255,7 +263,7 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
     from mt_gym.rl.agent import load_agent
 
     torch.set_num_threads(1)
-    agent = load_agent(folder, rb.RANDOMIZED_ENV_ID)
+    agent = load_agent(folder, rc.RANDOMIZED_ENV_ID)
     name = f"{folder.parent.name}-rand-{folder.name.rsplit('_', 1)[1]}"
     with open(ROOT / "results" / "robustness" / "robustness.csv", encoding="utf-8") as f:
         committed = {(r["condition"], r["case"]): r for r in csv.DictReader(f)
@@ -263,8 +271,8 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
     cases = benchmark_cases()[:3]
     for condition in ("nominal", "f0m-x0.5"):
         run = run_policy(name, "rand", agent, 0.01, cases, BenchmarkCost(),
-                         env_kwargs=rb.CONDITIONS[condition].env_kwargs,
-                         wrapper=rb.base_observation, episode_seeds=[0, 1, 2])
+                         env_kwargs=rc.CONDITIONS[condition].env_kwargs,
+                         wrapper=rc.base_observation, episode_seeds=[0, 1, 2])
         for case, row in zip(cases, run.rows, strict=True):
             ref = committed[(condition, case.name)]
             assert row["success"] == float(ref["success"])

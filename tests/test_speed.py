@@ -4,7 +4,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from mt_gym.speed import main  # noqa: E402
+from mt_gym.cli.bench_env import main  # noqa: E402
 
 
 def test_quick_bench_env_writes_a_well_formed_report(tmp_path):

@@ -1,4 +1,10 @@
-"""The layering of the package: physics and controllers know nothing of gymnasium."""
+"""The layering of the package, checked on the source: imports run one way, there are no
+import circles, the physics and the controllers know nothing of gymnasium, only the command
+line parses arguments, and the light packages import no heavy extra.
+
+One walker (:func:`_imports`) reads every module's imports, the lazy ones inside functions
+included; the rules are parametrised over the modules.
+"""
 
 import ast
 import pathlib
@@ -8,33 +14,134 @@ import sys
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1] / "mt_gym"
-GYM_FREE = ["plant", "controllers", "analysis", "variants", "task.py", "cost.py"]
+
+#: Layer of each unit (top-level module or package of mt_gym), bottom first: a module may import
+#: its own unit and units of a lower layer only (imports run downwards, STYLE.md).
+LAYERS = [
+    {"checks", "files"},
+    {"plant"},
+    {"task"},
+    {"variants", "controllers"},
+    {"evaluation"},
+    {"cost"},
+    {"envs"},
+    {"analysis", "optimal"},
+    {"benchmark"},
+    {"rl"},
+    {"sweep", "speed"},
+    {"cli"},
+]
+RANK = {unit: k for k, layer in enumerate(LAYERS) for unit in layer}
+MODULES = sorted(p for p in ROOT.rglob("*.py") if p != ROOT / "__init__.py")
+GYM_FREE = ("plant", "controllers", "analysis", "variants", "task", "cost", "checks", "files")
 
 
-def _imports(path):
-    tree = ast.parse(path.read_text())
+def _name(path: pathlib.Path) -> str:
+    parts = path.relative_to(ROOT.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: pathlib.Path):
+    """``(module name, line)`` of every import in ``path`` (in functions and TYPE_CHECKING
+    blocks too), relative ones resolved."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = _name(path).split(".") if path.name == "__init__.py" else _name(path).split(".")[:-1]
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            yield from (a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            yield node.module
+            yield from ((a.name, node.lineno) for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package[: len(package) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            for a in node.names:  # ``from . import x``: x may be a module
+                sub = f"{base}.{a.name}"
+                yield (sub if _is_module(sub) else base), node.lineno
 
 
-@pytest.mark.parametrize("part", GYM_FREE)
-def test_no_gymnasium_import(part):
-    target = ROOT / part
-    files = [target] if target.is_file() else sorted(target.rglob("*.py"))
-    for f in files:
-        bad = [m for m in _imports(f) if m.split(".")[0] in ("gymnasium", "gym")]
-        assert not bad, f"{f.relative_to(ROOT)} imports {bad}"
+def _is_module(name: str) -> bool:
+    path = ROOT.parent.joinpath(*name.split("."))
+    return path.with_suffix(".py").is_file() or (path / "__init__.py").is_file()
 
 
-def test_core_import_needs_only_numpy_scipy_gymnasium():
-    code = ("import sys, mt_gym, mt_gym.envs, mt_gym.controllers; "
-            "heavy = {'torch', 'stable_baselines3', 'control', 'cvxpy', 'casadi', 'matplotlib', "
-            "'pygame'} & set(m.split('.')[0] for m in sys.modules); print(sorted(heavy))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+def _unit(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if parts[0] == "mt_gym" and len(parts) > 1 else None
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: _name(p))
+def test_imports_run_downwards(path):
+    own = _unit(_name(path))
+    assert own in RANK, f"{own} has no layer in LAYERS"
+    for module, line in _imports(path):
+        unit = _unit(module)
+        if unit is None or unit == own:
+            continue
+        assert RANK.get(unit, -1) < RANK[own], (
+            f"{_name(path)}:{line} imports {module} ({unit} is not below {own})")
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: _name(p))
+def test_layer_rules(path):
+    name, heavy = _name(path), set()
+    tops = {m.split(".")[0] for m, _ in _imports(path)}
+    if _unit(name) in GYM_FREE:
+        heavy |= {"gymnasium", "gym"}
+    if _unit(name) != "cli":  # the libraries take config objects; only the CLI parses
+        heavy |= {"argparse"}
+    if _unit(name) == "benchmark":  # agents come in through the hook, not by loading models
+        heavy |= {"torch", "stable_baselines3", "yaml"}
+    assert not tops & heavy, f"{name} imports {sorted(tops & heavy)}"
+    if _unit(name) == "rl":  # rl trains and loads; scoring and reports are the benchmark's
+        bad = {m for m, _ in _imports(path)} & {"mt_gym.benchmark.report",
+                                                "mt_gym.benchmark.metrics", "matplotlib"}
+        assert not bad, f"{name} imports {sorted(bad)}"
+
+
+def test_no_import_circles():
+    """Not even through a lazy or a TYPE_CHECKING import (a report never imports its runner);
+    the root facade ``mt_gym``, which re-exports from below, is left out."""
+    graph = {_name(p): {m for m, _ in _imports(p)
+                        if m.startswith("mt_gym.") and m != _name(p)} for p in MODULES}
+    state: dict[str, int] = {}
+
+    def visit(node, stack):
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                cycle = stack[stack.index(nxt):] + [nxt]
+                raise AssertionError("import circle: " + " -> ".join(cycle))
+            if nxt in graph and nxt not in state:
+                visit(nxt, [*stack, nxt])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+
+
+@pytest.mark.parametrize(("code", "absent"), [
+    ("import mt_gym, mt_gym.envs, mt_gym.controllers",
+     {"torch", "stable_baselines3", "control", "cvxpy", "casadi", "matplotlib", "pygame", "yaml"}),
+    ("import mt_gym.benchmark, mt_gym.benchmark.robustness", {"torch", "stable_baselines3"}),
+    ("import mt_gym.cli, mt_gym.cli.benchmark, mt_gym.cli.robustness", {"torch"}),
+])
+def test_light_imports_stay_light(code, absent):
+    probe = f"import sys; {code}; print(sorted(set({sorted(absent)!r}) & set(m.split('.')[0] for m in sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_lazy_load_agent_and_curated_api():
+    import mt_gym
+
+    assert set(mt_gym.__all__) >= {"ENV_IDS", "rollout", "BenchmarkCost", "benchmark_cases",
+                                   "SwitchedTanhPD", "SwitchedLQR", "load_agent"}
+    code = "import sys, mt_gym; mt_gym.load_agent; print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"  # lazily imported, and loading imports torch only
+    with pytest.raises(AttributeError, match="no attribute"):
+        mt_gym.not_a_name  # noqa: B018
 
 
 def test_replace_marked_block_replaces_or_appends(tmp_path):
@@ -51,3 +158,22 @@ def test_replace_marked_block_replaces_or_appends(tmp_path):
     fresh = tmp_path / "new.md"
     replace_marked_block(fresh, "z", "only", append=True)
     assert fresh.read_text() == "<!-- z:start -->\nonly\n<!-- z:end -->\n"
+
+
+def test_every_flag_has_help_from_its_docstring():
+    from mt_gym.analysis.reproduce import ReproduceConfig
+    from mt_gym.benchmark import BenchmarkConfig
+    from mt_gym.benchmark.robustness import RobustnessConfig
+    from mt_gym.cli.args import attribute_docs
+    from mt_gym.cli.bench_env import BenchEnvFlags
+    from mt_gym.cli.demo import DemoConfig
+    from mt_gym.cli.sweep import SweepFlags
+    from mt_gym.rl.training import TrainConfig
+
+    import dataclasses
+
+    for cls in (BenchmarkConfig, RobustnessConfig, TrainConfig, SweepFlags, DemoConfig,
+                BenchEnvFlags, ReproduceConfig):
+        docs = attribute_docs(cls)
+        missing = [f.name for f in dataclasses.fields(cls) if f.init and not docs.get(f.name)]
+        assert not missing, f"{cls.__name__}: no docstring for {missing}"

@@ -38,7 +38,7 @@ def tiny_data(**changes) -> dict:
 
 def test_importing_mt_gym_and_the_sweep_package_never_imports_ray():
     code = ("import sys, mt_gym, mt_gym.cli, mt_gym.sweep, mt_gym.sweep.config, "
-            "mt_gym.sweep.trials, mt_gym.sweep.aggregate, mt_gym.sweep.runner, mt_gym.sweep.cli; "
+            "mt_gym.sweep.trials, mt_gym.sweep.aggregate, mt_gym.sweep.runner, mt_gym.cli.sweep; "
             "print('ray' in sys.modules, 'optuna' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          timeout=120)

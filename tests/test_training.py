@@ -43,10 +43,10 @@ def tiny_file(tmp_path: Path, algo: str, **changes) -> Path:
 
 
 def train_tiny(tmp_path: Path, algo: str, seed: int = 3, **extra):
-    from mt_gym.rl.training import TrainArgs, train
+    from mt_gym.rl.training import TrainConfig, train
 
     hp = tiny_file(tmp_path, algo)
-    args = TrainArgs(algo=algo, seed=seed, hyperparams=str(hp), runs_dir=str(tmp_path / "runs"),
+    args = TrainConfig(algo=algo, seed=seed, hyperparams=str(hp), runs_dir=str(tmp_path / "runs"),
                      save_dir=str(tmp_path / "agents"), eval_freq=128, checkpoint_freq=128,
                      n_validation=1, progress=False, tensorboard=True, **extra)
     return train(args, command="test")
@@ -127,12 +127,13 @@ def test_precision_reward_adds_the_documented_terms():
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_tiny_training_run_exports_a_loadable_agent(tmp_path, algo):
     from mt_gym.evaluation import rollout
-    from mt_gym.rl.agent import agent_files, load_agent
+    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.zoo import agent_files
 
     run = train_tiny(tmp_path, algo)
     assert run.name.startswith(f"{ENV}__{algo}__3__")
     assert any((run / "tb").rglob("events.out.tfevents.*"))
-    files = agent_files(tmp_path / "agents" / algo / f"{ENV}_3")
+    files = agent_files(tmp_path / "agents" / algo / f"{ENV}_3", ENV)
     for key in ("model", "config", "vecnormalize", "evaluations"):
         assert files[key].is_file(), key
     config = yaml.safe_load(files["config"].read_text())
@@ -171,10 +172,10 @@ def test_same_seed_gives_the_same_policy_and_resume_continues(tmp_path):
     assert all(torch.equal(pa[k], pb[k]) for k in pa)
     assert run_a != run_b
     # resume the first run to a larger budget: same folder, history kept and extended
-    from mt_gym.rl.training import TrainArgs, train
+    from mt_gym.rl.training import TrainConfig, train
 
     before = np.load(run_a / "evaluations.npz")["timesteps"].tolist()
-    args = TrainArgs(algo="ppo", seed=5, hyperparams=str(tmp_path / "a" / "ppo.yml"),
+    args = TrainConfig(algo="ppo", seed=5, hyperparams=str(tmp_path / "a" / "ppo.yml"),
                      runs_dir=str(tmp_path / "a" / "runs"), save_dir="", eval_freq=128,
                      checkpoint_freq=128, n_validation=1, progress=False, tensorboard=False,
                      n_timesteps=512, resume="latest")
@@ -188,22 +189,22 @@ def test_same_seed_gives_the_same_policy_and_resume_continues(tmp_path):
 @pytest.mark.parametrize(("field", "value"), [("algo", "dqn"), ("seed", -1),
                                               ("n_timesteps", -5), ("threads", 0)])
 def test_invalid_train_arguments_raise_naming_the_field(field, value):
-    from mt_gym.rl.training import TrainArgs
+    from mt_gym.rl.training import TrainConfig
 
     with pytest.raises(ValueError, match=field):
-        TrainArgs(**{field: value})
+        TrainConfig(**{field: value})
 
 
 def test_resume_without_a_checkpoint_is_refused(tmp_path):
-    from mt_gym.rl.training import TrainArgs, train
+    from mt_gym.rl.training import TrainConfig, train
 
     with pytest.raises(ValueError, match="resume"):
-        train(TrainArgs(resume=str(tmp_path), progress=False))
+        train(TrainConfig(resume=str(tmp_path), progress=False))
 
 
 def test_light_rl_modules_do_not_import_torch():
-    code = ("import sys, mt_gym.rl, mt_gym.rl.cases, mt_gym.rl.metrics, mt_gym.rl.hyperparams, "
-            "mt_gym.rl.wrappers; print(sorted({'torch', 'stable_baselines3'} & set(sys.modules)))")
+    code = ("import sys, mt_gym.rl, mt_gym.rl.zoo, mt_gym.rl.hyperparams, mt_gym.rl.wrappers, "
+            "mt_gym.benchmark, mt_gym.cli.benchmark, mt_gym.cli.train; print(sorted({'torch', 'stable_baselines3'} & set(sys.modules)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 
