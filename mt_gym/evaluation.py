@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .controllers.base import Policy
+from .task import integral_squared_error, settling_time
 
 __all__ = ["Trajectory", "rollout"]
 
@@ -44,17 +45,11 @@ class Trajectory:
     def settling_time(self, band: float = 1e-3) -> float:
         """First time [s] after which ``|x̃1| <= band`` for the rest of the episode (``inf`` if
         it ends outside the band)."""
-        outside = np.flatnonzero(np.abs(self.states[:, 0]) > band)
-        if outside.size == 0:
-            return 0.0
-        if outside[-1] == len(self.times) - 1:
-            return float("inf")
-        return float(self.times[outside[-1] + 1])
+        return settling_time(self.times, self.states[:, 0], band)
 
     def ise(self, until: float | None = None) -> float:
         """``∫ x̃1² dt`` [m² s], trapezoidal on the samples, up to ``until`` seconds."""
-        n = len(self.times) if until is None else int(np.searchsorted(self.times, until, "right"))
-        return float(np.trapezoid(self.states[:n, 0] ** 2, self.times[:n]))
+        return integral_squared_error(self.times, self.states[:, 0], until)
 
 
 def rollout(

@@ -1,4 +1,4 @@
-"""How fast the env steps and trains (``mt-gym bench-env``), the env steps and trains, against Gymnasium's own envs.
+"""How fast the env steps and trains, against Gymnasium's own envs (``mt-gym bench-env``).
 
 Every contestant runs in the same process, interleaved, for several repeats; the report gives
 the median steps/s of each and the median of the per-repeat ratios, since only ratios measured

@@ -226,3 +226,23 @@ def validate_state(
             f"|force| <= {limits.max_force_ratio} F0M)"
         )
     return x
+
+
+def settling_time(times: NDArray[np.float64], error: NDArray[np.float64],
+                  band: float = 1e-3) -> float:
+    """First of ``times`` [s] after which ``|error| <= band`` [m] to the end (``inf`` if the
+    signal ends outside the band, 0 if it never leaves it)."""
+    outside = np.flatnonzero(np.abs(error) > band)
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == len(times) - 1:
+        return float("inf")
+    return float(times[outside[-1] + 1])
+
+
+def integral_squared_error(times: NDArray[np.float64], error: NDArray[np.float64],
+                           until: float | None = None) -> float:
+    """``∫ error² dt`` [m² s] by the trapezoidal rule on the samples, up to ``until`` [s]."""
+    n = len(times) if until is None else int(np.searchsorted(times, until, "right"))
+    return float(np.trapezoid(error[:n] ** 2, times[:n]))
+

@@ -17,7 +17,7 @@ TYPICAL = np.array([0.05, 0.05, 1.0, 1.0, 0.01, 0.01])
 
 def eq14_reference(x: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Eq. (14) written out term by term from the paper's printed numbers, independent of
-    mt_gym.plant (lengths used in metres, see PLANT_NOTES)."""
+    mt_gym.plant (lengths used in metres, see the module docstring of mt_gym/plant/params.py)."""
     L0M, LsT, F0M, tau_c, t_act, t_dact, M, Fv = 0.2703, 0.0604, 101.58, 0.1, 0.015, 0.05, 3.8, 1.0
     Vm = L0M / tau_c
     beta = t_act / t_dact

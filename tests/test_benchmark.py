@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 import mt_gym  # noqa: F401
-from mt_gym.cost import BenchmarkCost
-from mt_gym.evaluation import Trajectory, rollout
-from mt_gym.plant import PlantParams
 from mt_gym.benchmark import BenchmarkConfig, run_benchmark
 from mt_gym.benchmark.cases import benchmark_cases, validation_states
 from mt_gym.benchmark.metrics import METRIC_NAMES, episode_metrics
 from mt_gym.benchmark.report import QUICK_CASES
+from mt_gym.cost import BenchmarkCost
+from mt_gym.evaluation import Trajectory, rollout
+from mt_gym.plant import PlantParams
 from mt_gym.task import TerminationLimits, validate_state
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -83,8 +83,8 @@ def _best_spectral_abscissa(params):
 
 
 def test_lengths_read_as_centimetres_make_eq22_unstabilisable():
-    # PLANT_NOTES: with L0M, LsT literally in cm the tendons are 100x stiffer and no PD gains
-    # make A1, A2 Hurwitz (best spectral abscissa near +590 1/s); in metres they can.
+    # units note of mt_gym/plant/params.py: with L0M, LsT literally in cm the tendons are 100x
+    # stiffer and no PD gains make A1, A2 Hurwitz (best spectral abscissa near +590 1/s); in metres they can.
     from mt_gym.plant import MusculotendonParams
 
     cm = MusculotendonParams(optimal_fiber_length=0.2703e-2, tendon_slack_length=0.0604e-2)

@@ -15,7 +15,8 @@ def test_defaults_match_the_paper_and_plant_notes():
     assert m.stiffness == pytest.approx(30 * 101.58 / 0.0604)
     assert m.force_decay_rate == pytest.approx(30 * vm / 0.0604)
     assert m.force_rate_per_activation == pytest.approx(30 * 101.58 * vm / 0.0604)
-    # PLANT_NOTES: k ≈ 50 454 N/m, b ≈ 1342.5 1/s, g ≈ 136 376 N/s, c = 20, 46.67, 66.67 1/s
+    # by hand from eq. (6) and the printed numbers: k ≈ 50 454 N/m, b ≈ 1342.5 1/s,
+    # g ≈ 136 376 N/s, c = 20, 46.67, 66.67 1/s
     assert round(m.stiffness) == 50454 and round(m.force_rate_per_activation) == 136376
     assert m.force_decay_rate == pytest.approx(1342.5, abs=0.1)
     assert (m.c1, m.c2, m.c3) == pytest.approx((20.0, 46.6667, 66.6667), abs=1e-4)

@@ -15,8 +15,6 @@ import pytest
 
 import mt_gym  # noqa: F401
 from mt_gym import variants
-from mt_gym.controllers import SwitchedLQR
-from mt_gym.cost import BenchmarkCost
 from mt_gym.benchmark import robustness
 from mt_gym.benchmark.cases import benchmark_cases
 from mt_gym.benchmark.episodes import make_scoring_env, run_policy
@@ -25,6 +23,8 @@ from mt_gym.benchmark.robustness import conditions as rc
 from mt_gym.benchmark.robustness import report as rr
 from mt_gym.benchmark.robustness import run as rb
 from mt_gym.benchmark.robustness.config import Result, RobustnessConfig
+from mt_gym.controllers import SwitchedLQR
+from mt_gym.cost import BenchmarkCost
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -127,7 +127,8 @@ def test_no_import_circles():
     ("import mt_gym.cli, mt_gym.cli.benchmark, mt_gym.cli.robustness", {"torch"}),
 ])
 def test_light_imports_stay_light(code, absent):
-    probe = f"import sys; {code}; print(sorted(set({sorted(absent)!r}) & set(m.split('.')[0] for m in sys.modules)))"
+    loaded = "set(m.split('.')[0] for m in sys.modules)"
+    probe = f"import sys; {code}; print(sorted(set({sorted(absent)!r}) & {loaded}))"
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 
@@ -161,6 +162,8 @@ def test_replace_marked_block_replaces_or_appends(tmp_path):
 
 
 def test_every_flag_has_help_from_its_docstring():
+    import dataclasses
+
     from mt_gym.analysis.reproduce import ReproduceConfig
     from mt_gym.benchmark import BenchmarkConfig
     from mt_gym.benchmark.robustness import RobustnessConfig
@@ -169,8 +172,6 @@ def test_every_flag_has_help_from_its_docstring():
     from mt_gym.cli.demo import DemoConfig
     from mt_gym.cli.sweep import SweepFlags
     from mt_gym.rl.training import TrainConfig
-
-    import dataclasses
 
     for cls in (BenchmarkConfig, RobustnessConfig, TrainConfig, SweepFlags, DemoConfig,
                 BenchEnvFlags, ReproduceConfig):

@@ -204,7 +204,8 @@ def test_resume_without_a_checkpoint_is_refused(tmp_path):
 
 def test_light_rl_modules_do_not_import_torch():
     code = ("import sys, mt_gym.rl, mt_gym.rl.zoo, mt_gym.rl.hyperparams, mt_gym.rl.wrappers, "
-            "mt_gym.benchmark, mt_gym.cli.benchmark, mt_gym.cli.train; print(sorted({'torch', 'stable_baselines3'} & set(sys.modules)))")
+            "mt_gym.benchmark, mt_gym.cli.benchmark, mt_gym.cli.train; "
+            "print(sorted({'torch', 'stable_baselines3'} & set(sys.modules)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 

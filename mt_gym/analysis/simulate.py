@@ -16,6 +16,7 @@ from scipy.integrate import solve_ivp
 
 from ..checks import require_positive
 from ..plant import PlantParams, dynamics, jacobian
+from ..task import integral_squared_error, settling_time
 from .stability import GainsLike, PDGains, closed_loop_matrices
 
 __all__ = ["SwitchedTrajectory", "simulate_nonlinear", "simulate_linear"]
@@ -52,17 +53,11 @@ class SwitchedTrajectory:
 
     def settling_time(self, band: float = 1e-3) -> float:
         """First time [s] after which ``|x̃1| <= band`` [m] to the end (``inf`` if never)."""
-        outside = np.flatnonzero(np.abs(self.x[:, 0]) > band)
-        if outside.size == 0:
-            return 0.0
-        if outside[-1] == len(self.t) - 1:
-            return float("inf")
-        return float(self.t[outside[-1] + 1])
+        return settling_time(self.t, self.x[:, 0], band)
 
     def ise(self, until: float | None = None) -> float:
         """``∫ x̃1² dt`` [m² s] by the trapezoidal rule, up to ``until`` [s] (all by default)."""
-        n = len(self.t) if until is None else int(np.searchsorted(self.t, until, "right"))
-        return float(np.trapezoid(self.x[:n, 0] ** 2, self.t[:n]))
+        return integral_squared_error(self.t, self.x[:, 0], until)
 
 
 def _pd(g: PDGains, x: NDArray[np.float64]) -> NDArray[np.float64]:

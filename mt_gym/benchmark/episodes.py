@@ -26,6 +26,21 @@ from .metrics import METRIC_NAMES, episode_metrics
 
 __all__ = ["ControllerRun", "make_scoring_env", "run_policy", "run_optimal", "score_states"]
 
+
+class ProgressLog:
+    """Timestamped progress lines on stdout (``[  12.3 s] text``), silent when disabled."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled, self.start = enabled, time.perf_counter()
+
+    def elapsed(self) -> float:
+        """Seconds since the log was made."""
+        return time.perf_counter() - self.start
+
+    def __call__(self, text: str) -> None:
+        if self.enabled:
+            print(f"[{self.elapsed():6.1f} s] {text}", flush=True)
+
 #: The env every controller is scored on unless a condition says otherwise.
 ENV_ID = "AgonistAntagonist-v0"
 

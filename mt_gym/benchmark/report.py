@@ -194,7 +194,8 @@ def _targets(summary: dict[str, Any]) -> list[str]:
     if best:
         b = min(best, key=lambda s: (-s["success_rate"], s["ratio_median"]))
         out.append(f"* Best single agent: {b['name']}, success {100 * b['success_rate']:.0f} %, "
-                   f"J / J* median {format_number(b['ratio_median'], 3)}, worst {format_number(b['ratio_worst'], 3)}.")
+                   f"J / J* median {format_number(b['ratio_median'], 3)}, "
+                   f"worst {format_number(b['ratio_worst'], 3)}.")
     return out
 
 

@@ -21,7 +21,6 @@ all cases with ``--save-trajectories all``), ``paper_case.png``, ``cost_vs_bound
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -29,7 +28,7 @@ from ..cost import BenchmarkCost
 from .agents import ScoredAgent, agent_control_dt
 from .cases import first_cases
 from .config import BenchmarkConfig
-from .episodes import run_optimal, run_policy
+from .episodes import ProgressLog, run_optimal, run_policy
 from .references import reference_runs
 from .report import write_outputs
 
@@ -47,18 +46,10 @@ def run_benchmark(config: BenchmarkConfig,
         The trained agents to score besides the references (the hook through which
         :func:`mt_gym.rl.agent.load_agents` hands them over; none by default).
 
-    Returns
-    -------
-    dict
-        The summary (also ``summary.json``).
+    Returns the summary (also ``summary.json``).
     """
-    cost = BenchmarkCost()
+    cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
-    t0 = time.perf_counter()
-
-    def log(text: str) -> None:
-        if config.progress:
-            print(f"[{time.perf_counter() - t0:6.1f} s] {text}", flush=True)
 
     runs = reference_runs(cases, cost, log)
     for agent in agents:
@@ -70,6 +61,6 @@ def run_benchmark(config: BenchmarkConfig,
         runs.append(run_optimal(cases, cost, config.optimal_cache, progress=config.progress))
         log("optimal done")
     summary = write_outputs(runs, cases, cost, config, list(agents),
-                            wall_time=time.perf_counter() - t0)
+                            wall_time=log.elapsed())
     log(f"outputs written to {config.out_dir}")
     return summary

@@ -3,6 +3,8 @@ controller that acts on the physical state (:class:`StateFeedback`)."""
 
 from __future__ import annotations
 
+import math
+import warnings
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -11,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..plant import PlantParams
 from ..task import from_observation, observation_scale
 
-__all__ = ["Policy", "StateFeedback"]
+__all__ = ["Policy", "StateFeedback", "ControlPeriodMismatchWarning"]
 
 
 @runtime_checkable
@@ -80,3 +82,15 @@ class StateFeedback:
         states = from_observation(obs, observation_scale(self.params))
         u = np.asarray(self.feedback(states, single)).astype(self.action_dtype)
         return (u[0] if single else u), None
+
+
+class ControlPeriodMismatchWarning(UserWarning):
+    """A discrete-time controller runs at a control period other than its design period."""
+
+
+def warn_unless_period(what: str, design_dt: float, control_dt: float, fix: str = "") -> None:
+    """Warn with :class:`ControlPeriodMismatchWarning` (``"{what} but the env steps at
+    {control_dt} s{fix}"``) unless ``control_dt`` is ``design_dt`` up to round-off."""
+    if not math.isclose(control_dt, design_dt, rel_tol=1e-9):
+        warnings.warn(f"{what} but the env steps at {control_dt} s{fix}",
+                      ControlPeriodMismatchWarning, stacklevel=3)

@@ -29,7 +29,6 @@ one matrix product.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -39,7 +38,7 @@ from scipy.linalg import expm, solve_discrete_are
 from ..checks import require_positive
 from ..plant import PlantParams
 from ..task import observation_scale
-from .base import StateFeedback
+from .base import ControlPeriodMismatchWarning, StateFeedback, warn_unless_period
 
 __all__ = [
     "ControlPeriodMismatchWarning",
@@ -59,10 +58,6 @@ DIFFERENCE_MAP = np.array(
         [0.0, 0.0, 0.0, 0.0, 1.0, -1.0],
     ]
 )
-
-
-class ControlPeriodMismatchWarning(UserWarning):
-    """A discrete-time controller runs at a control period other than its design period."""
 
 
 def difference_coordinates(state: ArrayLike) -> NDArray[np.float64]:
@@ -267,10 +262,6 @@ class SwitchedLQR(StateFeedback):
     def check_control_period(self, control_dt: float) -> None:
         """Warn with :class:`ControlPeriodMismatchWarning` unless ``control_dt`` is the design
         period :attr:`control_dt` (up to round-off)."""
-        if not math.isclose(control_dt, self.control_dt, rel_tol=1e-9):
-            warnings.warn(
-                f"SwitchedLQR was designed for a control period of {self.control_dt} s but the "
-                f"env steps at {control_dt} s; create it with SwitchedLQR(control_dt={control_dt})",
-                ControlPeriodMismatchWarning,
-                stacklevel=2,
-            )
+        warn_unless_period(f"SwitchedLQR was designed for a control period of {self.control_dt} s",
+                           self.control_dt, control_dt,
+                           f"; create it with SwitchedLQR(control_dt={control_dt})")

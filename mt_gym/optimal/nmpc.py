@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..checks import require_positive
-from ..controllers.base import StateFeedback
-from ..controllers.lqr import ControlPeriodMismatchWarning, LQRWeights
+from ..controllers.base import StateFeedback, warn_unless_period
+from ..controllers.lqr import LQRWeights
 from ..cost import DEFAULT_EFFORT_WEIGHT, BenchmarkCost
 from ..plant import PlantParams
 from ..task import TerminationLimits, is_terminated
@@ -125,12 +124,5 @@ class NMPCPolicy(StateFeedback):
     def check_control_period(self, control_dt: float) -> None:
         """Warn with :class:`~mt_gym.controllers.lqr.ControlPeriodMismatchWarning` unless the
         env steps at this policy's control period."""
-        if not math.isclose(control_dt, self.control_dt, rel_tol=1e-9):
-            import warnings
-
-            warnings.warn(
-                f"NMPCPolicy predicts with a control period of {self.control_dt} s but the env "
-                f"steps at {control_dt} s",
-                ControlPeriodMismatchWarning,
-                stacklevel=2,
-            )
+        warn_unless_period(f"NMPCPolicy predicts with a control period of {self.control_dt} s",
+                           self.control_dt, control_dt)

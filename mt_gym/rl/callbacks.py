@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from ..cost import BenchmarkCost
 from ..benchmark.episodes import score_states
+from ..cost import BenchmarkCost
 from ..files import atomic_path, write_text_atomic
 from .agent import TrainedAgent
 from .env_factory import make_eval_env

@@ -28,14 +28,14 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..checks import require_non_negative_int, require_positive_int
 from ..benchmark.cases import validation_states
+from ..checks import require_non_negative_int, require_positive_int
 from ..cost import BenchmarkCost
 from ..files import write_text_atomic
 from . import ENV_ID
+from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
 from .zoo import ALGOS, agent_dir, agent_files, run_dirs
 from .zoo import run_dir as run_dir_of
-from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
 
 __all__ = ["TrainConfig", "train", "versions"]
 

@@ -62,10 +62,10 @@ from typing import Any
 
 import yaml
 
-from ..rl import ENV_ID
-from ..rl.zoo import ALGOS
 from ..benchmark.cases import BENCHMARK_SEED
+from ..rl import ENV_ID
 from ..rl.hyperparams import default_hyperparams_path, parse_hyperparams
+from ..rl.zoo import ALGOS
 from .space import check_space
 
 __all__ = ["EnvVariant", "TrainSettings", "EvaluationSettings", "SearchSettings", "SweepConfig",

@@ -157,7 +157,8 @@ def rungs(n_timesteps: int, report_every: int) -> list[int]:
 
 
 def _latest_checkpointed(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path | None:
-    runs = [r for r in run_dirs(runs_dir, env_id, algo, seed) if (r / "checkpoint" / "progress.json").is_file()]
+    runs = [r for r in run_dirs(runs_dir, env_id, algo, seed)
+            if (r / "checkpoint" / "progress.json").is_file()]
     return runs[-1] if runs else None
 
 

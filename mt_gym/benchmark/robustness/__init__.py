@@ -1,5 +1,5 @@
-"""The robustness benchmark (``mt-gym robustness``): the benchmark's controllers under plant mismatch, imperfect sensing, a
-push and a moving target.
+"""The robustness benchmark (``mt-gym robustness``): the benchmark's controllers under plant
+mismatch, imperfect sensing, a push and a moving target.
 
 Every controller of :mod:`mt_gym.benchmark.run` except the optimal bound and the PD at 10 ms
 (``pd-1ms``, ``lqr``, ``ppo-{seed}``, ``sac-{seed}``) and the agents trained on the randomised

@@ -6,7 +6,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -17,7 +16,7 @@ from ...cost import BenchmarkCost
 from ...files import write_text_atomic
 from ..agents import ScoredAgent, agent_control_dt, agent_folder
 from ..cases import BenchmarkCase, first_cases
-from ..episodes import ENV_ID, run_policy
+from ..episodes import ENV_ID, ProgressLog, run_policy
 from ..references import reference_controllers
 from ..tables import format_number
 from .conditions import (
@@ -131,23 +130,15 @@ def run_robustness(config: RobustnessConfig,
     ----------
     config : RobustnessConfig
     agents : mapping, optional
-        Env id -> the trained agents of that env (the hook through which
-        :func:`mt_gym.rl.agent.load_agents` hands them over; none by default).
+        Env id -> its trained agents (:func:`mt_gym.rl.agent.robustness_agents`), as in
+        :func:`mt_gym.benchmark.run_benchmark`.
 
-    Returns
-    -------
-    dict
-        The summary (also ``summary.json``).
+    Returns the summary (also ``summary.json``).
     """
-    cost = BenchmarkCost()
+    cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
     conditions = [CONDITIONS[n] for n in CONDITION_NAMES if n in set(config.conditions)]
     out = Path(config.out_dir)
-    t0 = time.perf_counter()
-
-    def log(text: str) -> None:
-        if config.progress:
-            print(f"[{time.perf_counter() - t0:6.1f} s] {text}", flush=True)
 
     specs = controller_specs(config, agents)
     log(f"{len(specs)} controllers x {len(conditions)} conditions x {len(cases)} cases")
@@ -167,6 +158,6 @@ def run_robustness(config: RobustnessConfig,
             log(f"{spec.name} x {cond.name}: success {st.get('success_rate', math.nan):.2f}, "
                 f"mean J {format_number(st.get('J_mean'))}" + (" (cached)" if cached else ""))
     summary = write_outputs(results, cases, conditions, cost, config,
-                            wall_time=time.perf_counter() - t0)
+                            wall_time=log.elapsed())
     log(f"outputs written to {out}")
     return summary
