@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -11,15 +10,13 @@ from numpy.typing import NDArray
 
 from ..plant import PlantParams, exact_step
 from ..task import (
-    RewardWeights,
     TerminalRegion,
-    TerminationLimits,
     cost_terms,
     observation_scale,
     to_observation,
 )
-from ..variants import Disturbance, ParameterRandomization, Reference, Variants
-from .config import EnvConfig, check_render_mode, single_spaces
+from ..variants import Variants
+from .config import EnvConfig, EnvKwargs, check_render_mode, single_spaces
 from .rendering import Renderer
 from .variant_batch import VariantBatch
 
@@ -167,28 +164,13 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
-    def __init__(
-        self,
-        params: PlantParams | None = None,
-        control_dt: float = 0.01,
-        horizon: float = 3.0,
-        reward_weights: RewardWeights | None = None,
-        termination_limits: TerminationLimits | None = None,
-        reset_error: float = 0.1,
-        render_mode: str | None = None,
-        reference: Reference | dict[str, Any] | None = None,
-        randomization: ParameterRandomization | dict[str, Any] | bool | None = None,
-        disturbance: Disturbance | dict[str, Any] | None = None,
-        observation_noise: float | Sequence[float] = 0.0,
-        observation_delay: int = 0,
-    ) -> None:
-        self.config = EnvConfig.create(
-            params, control_dt, horizon, reward_weights, termination_limits, reset_error
-        )
-        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
+    def __init__(self, **kwargs: Any) -> None:
+        """Keyword arguments: :class:`~mt_gym.envs.config.EnvKwargs` (the Arguments table)."""
+        kw = EnvKwargs.of(kwargs)
+        self.config = EnvConfig.create(kw)
+        self.render_mode = check_render_mode(kw.render_mode, self.metadata["render_modes"])
         cfg = self.config
-        self.variants = Variants.create(reference, randomization, disturbance,
-                                        observation_noise, observation_delay)
+        self.variants = Variants.create(kw)
         self._batch = VariantBatch(cfg, self.variants, 1) if self.variants.active else None
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
         self.obs_scale = observation_scale(cfg.params)

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -12,10 +13,47 @@ from numpy.typing import NDArray
 
 from ..plant import PlantParams
 from ..task import RewardWeights, TerminationLimits, observation_bounds, validate_state
+from ..variants import VariantKwargs
 
-__all__ = ["EnvConfig", "check_render_mode", "single_spaces"]
+__all__ = ["EnvKwargs", "EnvConfig", "check_render_mode", "single_spaces"]
 
 _RESET_OPTIONS = ("error", "state")
+
+
+@dataclass(frozen=True)
+class EnvKwargs(VariantKwargs):
+    """The keyword arguments of ``AgonistAntagonist-v0``, typed once: both envs, ``gym.make``
+    and the ``env_kwargs`` of hyperparameter files take these (the variant ones come from
+    :class:`mt_gym.variants.VariantKwargs`). The env docstring's Arguments table documents
+    them."""
+
+    params: PlantParams | None = None
+    """plant parameters (default: the paper's)"""
+    control_dt: float = 0.01
+    """control period [s]"""
+    horizon: float = 3.0
+    """episode length [s], a whole number of control periods"""
+    reward_weights: RewardWeights | None = None
+    """weights of the reward's error, velocity and effort terms"""
+    termination_limits: TerminationLimits | None = None
+    """speed and force bounds of the non-terminal region"""
+    reset_error: float = 0.1
+    """half-width [m] of the uniform initial error"""
+    render_mode: str | None = None
+    """``"human"``, ``"rgb_array"`` or None"""
+
+    @classmethod
+    def of(cls, kwargs: Mapping[str, Any]) -> EnvKwargs:
+        """From keyword arguments; an unknown key raises ValueError naming the valid ones."""
+        unknown = sorted(set(kwargs) - set(cls.names()))
+        if unknown:
+            raise ValueError(f"unknown env keyword arguments {unknown}; valid: {list(cls.names())}")
+        return cls(**kwargs)
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """Every keyword argument's name."""
+        return tuple(f.name for f in fields(cls))
 
 
 @dataclass(frozen=True)
@@ -30,17 +68,11 @@ class EnvConfig:
     reset_error: float
 
     @classmethod
-    def create(
-        cls,
-        params: PlantParams | None = None,
-        control_dt: float = 0.01,
-        horizon: float = 3.0,
-        reward_weights: RewardWeights | None = None,
-        termination_limits: TerminationLimits | None = None,
-        reset_error: float = 0.1,
-    ) -> EnvConfig:
+    def create(cls, kwargs: EnvKwargs) -> EnvConfig:
         """Fill in defaults and validate; a bad value raises ValueError naming it."""
-        params = PlantParams() if params is None else params
+        params = PlantParams() if kwargs.params is None else kwargs.params
+        control_dt, horizon, reset_error = kwargs.control_dt, kwargs.horizon, kwargs.reset_error
+        reward_weights, termination_limits = kwargs.reward_weights, kwargs.termination_limits
         for name, value, kind in (
             ("params", params, PlantParams),
             ("reward_weights", reward_weights, RewardWeights),

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -14,15 +13,13 @@ from numpy.typing import NDArray
 
 from ..plant import PlantParams, exact_step
 from ..task import (
-    RewardWeights,
     TerminalRegion,
-    TerminationLimits,
     cost_terms,
     observation_scale,
 )
-from ..variants import Disturbance, ParameterRandomization, Reference, Variants
+from ..variants import Variants
 from .agonist_antagonist import AgonistAntagonistEnv
-from .config import EnvConfig, check_render_mode, single_spaces
+from .config import EnvConfig, EnvKwargs, check_render_mode, single_spaces
 from .rendering import Renderer
 from .variant_batch import VariantBatch
 
@@ -70,25 +67,16 @@ class AgonistAntagonistVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        params: PlantParams | None = None,
-        control_dt: float = 0.01,
-        horizon: float = 3.0,
-        reward_weights: RewardWeights | None = None,
-        termination_limits: TerminationLimits | None = None,
-        reset_error: float = 0.1,
-        render_mode: str | None = None,
         max_episode_steps: int | None = None,
-        reference: Reference | dict[str, Any] | None = None,
-        randomization: ParameterRandomization | dict[str, Any] | bool | None = None,
-        disturbance: Disturbance | dict[str, Any] | None = None,
-        observation_noise: float | Sequence[float] = 0.0,
-        observation_delay: int = 0,
+        **kwargs: Any,
     ) -> None:
+        """``num_envs`` sub-envs, each a :class:`AgonistAntagonistEnv` with ``kwargs``
+        (:class:`~mt_gym.envs.config.EnvKwargs`)."""
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-        self.config = EnvConfig.create(
-            params, control_dt, horizon, reward_weights, termination_limits, reset_error
-        )
+        kw = EnvKwargs.of(kwargs)
+        self.config = EnvConfig.create(kw)
+        control_dt, horizon = self.config.control_dt, self.config.horizon
         if max_episode_steps is None:
             max_episode_steps = self.config.max_episode_steps
         elif max_episode_steps != self.config.max_episode_steps:
@@ -97,14 +85,13 @@ class AgonistAntagonistVectorEnv(VectorEnv):
                 f"disagrees with horizon={horizon:g} s = {self.config.max_episode_steps} steps",
                 stacklevel=2,
             )
-        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
+        self.render_mode = check_render_mode(kw.render_mode, self.metadata["render_modes"])
         self.num_envs = int(num_envs)
         self.max_episode_steps = int(max_episode_steps)
         cfg = self.config
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
         self.obs_scale = observation_scale(cfg.params)
-        self.variants = Variants.create(reference, randomization, disturbance,
-                                        observation_noise, observation_delay)
+        self.variants = Variants.create(kw)
         self._batch = VariantBatch(cfg, self.variants, self.num_envs) if self.variants.active \
             else None
         self.single_observation_space, self.single_action_space = single_spaces(cfg)

@@ -32,6 +32,7 @@ from typing import Any
 
 import yaml
 
+from ..envs.config import EnvKwargs
 from ..task import RewardWeights, TerminationLimits
 
 __all__ = [
@@ -51,10 +52,9 @@ PIPELINE_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", 
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU",
                "silu": "SiLU", "gelu": "GELU"}
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
-_ENV_KWARGS = ("control_dt", "horizon", "reset_error", "reward_weights", "termination_limits",
-               # the task variants (mt_gym.variants), as mappings
-               "reference", "randomization", "disturbance", "observation_noise",
-               "observation_delay")
+#: The env keyword arguments a file may set: all of :class:`~mt_gym.envs.config.EnvKwargs` but
+#: the plant parameters and the render mode (the variants as mappings).
+_ENV_KWARGS = tuple(k for k in EnvKwargs.names() if k not in ("params", "render_mode"))
 _HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "agents" / "hyperparams"
 
 

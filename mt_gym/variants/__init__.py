@@ -33,6 +33,7 @@ from .sensing import NormalDraws, SensorModel
 
 __all__ = [
     "Variants",
+    "VariantKwargs",
     "Reference",
     "ReferenceSignal",
     "StepReference",
@@ -47,6 +48,24 @@ __all__ = [
     "SensorModel",
     "NormalDraws",
 ]
+
+
+@dataclass(frozen=True)
+class VariantKwargs:
+    """The env keyword arguments that select a task variant, as given: instances, or the
+    mappings YAML files hold (:class:`mt_gym.envs.config.EnvKwargs` adds the plant and task
+    ones)."""
+
+    reference: Reference | dict[str, Any] | None = None
+    """tracking target ``xd + r(t)`` (a :class:`Reference` or ``{"kind": ...}``)"""
+    randomization: ParameterRandomization | dict[str, Any] | bool | None = None
+    """plant parameters drawn per episode (``True``: the default ranges)"""
+    disturbance: Disturbance | dict[str, Any] | None = None
+    """external force on the mass"""
+    observation_noise: float | Sequence[float] = 0.0
+    """standard deviation of the sensor noise, in observation units"""
+    observation_delay: int = 0
+    """sensor delay in control periods"""
 
 
 @dataclass(frozen=True)
@@ -71,18 +90,11 @@ class Variants:
     sensor: SensorModel | None = None
 
     @classmethod
-    def create(
-        cls,
-        reference: Reference | dict[str, Any] | None = None,
-        randomization: ParameterRandomization | dict[str, Any] | bool | None = None,
-        disturbance: Disturbance | dict[str, Any] | None = None,
-        observation_noise: float | Sequence[float] = 0.0,
-        observation_delay: int = 0,
-    ) -> Variants:
+    def create(cls, kwargs: VariantKwargs) -> Variants:
         """From the env's keyword arguments (instances, or the mappings YAML files hold)."""
-        return cls(as_reference(reference), as_randomization(randomization),
-                   as_disturbance(disturbance), SensorModel.create(observation_noise,
-                                                                   observation_delay))
+        return cls(as_reference(kwargs.reference), as_randomization(kwargs.randomization),
+                   as_disturbance(kwargs.disturbance),
+                   SensorModel.create(kwargs.observation_noise, kwargs.observation_delay))
 
     @property
     def active(self) -> bool:
