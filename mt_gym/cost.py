@@ -60,11 +60,6 @@ DEFAULT_EFFORT_WEIGHT = 0.01
 DEFAULT_HORIZON = 3.0
 
 
-def _largest_feasible_error(params: PlantParams) -> float:
-    lo, hi = params.error_range
-    return max(-lo, hi)
-
-
 @dataclass(frozen=True)
 class BenchmarkCost:
     r"""The benchmark cost ``J`` of the module docstring.
@@ -106,7 +101,7 @@ class BenchmarkCost:
         default = None
         for name in ("error_ref", "termination_error"):
             if getattr(self, name) is None:
-                default = _largest_feasible_error(PlantParams()) if default is None else default
+                default = PlantParams().error_scale if default is None else default
                 object.__setattr__(self, name, default)
         for f in fields(self):
             value = getattr(self, f.name)
@@ -128,7 +123,7 @@ class BenchmarkCost:
     ) -> BenchmarkCost:
         """The cost whose ``e_ref`` and ``e_term`` are the largest feasible ``|x̃1|`` of
         ``params`` [m]."""
-        e = _largest_feasible_error(params)
+        e = params.error_scale
         return cls(effort_weight, horizon, error_ref=e, termination_error=e)
 
     @property

@@ -92,10 +92,9 @@ def observation_scale(params: PlantParams) -> NDArray[np.float64]:
     >>> observation_scale(PlantParams()).round(5).tolist()
     [0.13515, 1.0, 101.58, 101.58, 1.0, 1.0]
     """
-    lo, hi = params.error_range
     return np.array(
         [
-            max(-lo, hi),
+            params.error_scale,
             VELOCITY_SCALE,
             params.muscle1.max_isometric_force,
             params.muscle2.max_isometric_force,

@@ -72,6 +72,7 @@ def test_asymmetric_geometry_gives_asymmetric_error_range():
     assert lo == pytest.approx(0.36 - (0.0604 + 1.5 * 0.2703))
     assert hi == pytest.approx(0.36 - (0.0604 + 0.5 * 0.2703))
     assert p.error_bound == pytest.approx(min(-lo, hi))
+    assert p.error_scale == pytest.approx(max(-lo, hi)) and p.error_scale > p.error_bound
 
 
 def test_params_are_frozen_and_hashable():

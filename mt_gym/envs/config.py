@@ -90,11 +90,10 @@ class EnvConfig:
                 f"horizon={horizon!r} s must be a whole number of control periods "
                 f"(control_dt={control_dt!r} s)"
             )
-        lo, hi = params.error_range
-        if not reset_error < min(-lo, hi):
+        if not reset_error < params.error_bound:
             raise ValueError(
                 f"reset_error={reset_error!r} m must be smaller than the feasible error bound "
-                f"{min(-lo, hi)!r} m"
+                f"{params.error_bound!r} m"
             )
         return cls(
             params,

@@ -211,3 +211,10 @@ class PlantParams:
         """Largest ``|x̃1|`` [m] that is feasible on both sides of the target."""
         lo, hi = self.error_range
         return min(-lo, hi)
+
+    @property
+    def error_scale(self) -> float:
+        """Largest feasible ``|x̃1|`` [m] on either side of the target: the error's
+        observation scale and the benchmark cost's ``e_ref``."""
+        lo, hi = self.error_range
+        return max(-lo, hi)
