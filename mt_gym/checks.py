@@ -11,7 +11,7 @@ import math
 import numbers
 from typing import Any
 
-__all__ = ["require_positive", "require_positive_fields", "require_non_negative_int", "require_positive_int"]
+__all__: list[str] = []  # internal to the package
 
 
 def _is_real(value: Any) -> bool:

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_path", "write_text_atomic", "save_figure", "replace_marked_block"]
+__all__ = ["replace_marked_block", "write_text_atomic"]
 
 
 def atomic_path(path: str | Path, write: Callable[[str], None]) -> None:

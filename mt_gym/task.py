@@ -16,18 +16,9 @@ from numpy.typing import ArrayLike, NDArray
 from .checks import require_positive_fields
 from .plant import PlantParams
 
-__all__ = [
-    "RewardWeights",
-    "TerminationLimits",
-    "observation_scale",
-    "observation_bounds",
-    "to_observation",
-    "from_observation",
-    "cost_terms",
-    "TerminalRegion",
-    "is_terminated",
-    "validate_state",
-]
+__all__ = ["RewardWeights", "TerminationLimits", "from_observation", "integral_squared_error",
+           "is_terminated", "observation_scale", "settling_time", "to_observation",
+           "validate_state"]
 
 #: Velocity [m/s] that scales ``x2`` in the observation and in the reward.
 VELOCITY_SCALE = 1.0

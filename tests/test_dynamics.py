@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from mt_gym.controllers import SwitchedTanhPD
-from mt_gym.plant import PlantParams, closed_loop_matrices, dynamics, jacobian
+from mt_gym.plant import PlantParams, dynamics, jacobian, pd_linearization
 
 from .conftest import eq14_reference
 
@@ -61,7 +61,7 @@ def test_jacobian_equals_central_differences(x, u):
 @pytest.mark.parametrize("gains", [dict(kp=0.002, kv=0.23), dict(kp=0.03, kv=0.4, mu1=2.0, mu2=0.5)])
 def test_eq22_is_the_jacobian_of_each_closed_loop_subsystem(gains):
     pd = SwitchedTanhPD(**gains)
-    A1, A2 = closed_loop_matrices(P, **gains)
+    A1, A2 = pd_linearization(P, **gains)
 
     def f1(x):  # subsystem 1 of eq. (18): u1 = tanh(mu1 PD), u2 = 0, as a smooth field
         return dynamics(x, [np.tanh(pd.mu1 * (pd.kp * x[0] - pd.kv * x[1])), 0.0], P)
@@ -77,7 +77,7 @@ def _best_spectral_abscissa(params):
     best = np.inf
     for kp in np.geomspace(1e-6, 1e4, 40):
         for kv in np.geomspace(1e-4, 1e4, 40):
-            A1, A2 = closed_loop_matrices(params, kp=kp, kv=kv)
+            A1, A2 = pd_linearization(params, kp=kp, kv=kv)
             best = min(best, max(np.linalg.eigvals(A).real.max() for A in (A1, A2)))
     return best
 

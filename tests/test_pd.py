@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 
 from mt_gym.controllers import CoarseControlPeriodWarning, Policy, SwitchedTanhPD
 from mt_gym.evaluation import rollout
-from mt_gym.plant import PlantParams, closed_loop_matrices, dynamics
+from mt_gym.plant import PlantParams, dynamics, pd_linearization
 
 from .conftest import eq14_reference
 
@@ -40,7 +40,7 @@ def test_predict_has_the_sb3_signature_and_batches():
 
 def test_default_gains_make_both_linearisations_hurwitz():
     pd = SwitchedTanhPD()
-    for A in closed_loop_matrices(PlantParams(), kp=pd.kp, kv=pd.kv, mu1=pd.mu1, mu2=pd.mu2):
+    for A in pd_linearization(PlantParams(), kp=pd.kp, kv=pd.kv, mu1=pd.mu1, mu2=pd.mu2):
         assert np.linalg.eigvals(A).real.max() < 0
 
 

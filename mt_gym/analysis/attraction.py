@@ -25,12 +25,7 @@ from .lyapunov import LyapunovCertificate
 from .simulate import simulate_nonlinear
 from .stability import GainsLike, PDGains
 
-__all__ = [
-    "RegionOfAttraction",
-    "check_by_simulation",
-    "estimate_region_of_attraction",
-    "lyapunov_rate",
-]
+__all__ = ["RegionOfAttraction", "check_by_simulation", "estimate_region_of_attraction"]
 
 
 @dataclass(frozen=True)

@@ -29,8 +29,7 @@ from ..plant import PlantParams
 from .lyapunov import LyapunovCertificate, common_lyapunov
 from .stability import PDGains, closed_loop_matrices, spectral_abscissa
 
-__all__ = ["GainDesign", "design_gains", "ridge_decay_rate", "DECAY_TOLERANCE",
-           "SIGNIFICANT_DIGITS"]
+__all__ = ["GainDesign", "design_gains", "ridge_decay_rate"]
 
 #: Fraction of the best worst-case decay rate that the design may give up for stiffness.
 DECAY_TOLERANCE = 0.05

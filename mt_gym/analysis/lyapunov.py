@@ -25,13 +25,7 @@ from scipy.linalg import eigh, eigvalsh, matrix_balance
 
 from .stability import decay_rate
 
-__all__ = [
-    "LyapunovCertificate",
-    "balancing_scale",
-    "common_lyapunov",
-    "verify_lyapunov",
-    "paper_lyapunov_matrix",
-]
+__all__ = ["LyapunovCertificate", "common_lyapunov", "verify_lyapunov", "paper_lyapunov_matrix"]
 
 #: Eigenvalues are trusted only beyond this multiple of round-off, ``eps * ||M||``.
 ROUNDOFF_FACTOR = 1e4

@@ -10,8 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..checks import require_positive_fields
-from ..plant import PlantParams
-from ..plant import closed_loop_matrices as _plant_closed_loop_matrices
+from ..plant import PlantParams, pd_linearization
 
 __all__ = [
     "GainsLike",
@@ -99,7 +98,7 @@ def closed_loop_matrices(
     ([0.2, -16.0], [-0.2, 16.0])
     """
     g = PDGains.of(gains)
-    return _plant_closed_loop_matrices(params, kp=g.kp, kv=g.kv, mu1=g.mu1, mu2=g.mu2)
+    return pd_linearization(params, kp=g.kp, kv=g.kv, mu1=g.mu1, mu2=g.mu2)
 
 
 def _as_matrices(As: ArrayLike | Sequence[ArrayLike]) -> list[NDArray[np.float64]]:

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["AgentFiles", "ScoredAgent", "agent_control_dt", "agent_folder"]
+__all__ = ["ScoredAgent", "agent_control_dt"]
 
 
 @runtime_checkable

@@ -30,8 +30,7 @@ from numpy.typing import NDArray
 from ..plant import PlantParams
 from ..task import TerminationLimits, validate_state
 
-__all__ = ["BenchmarkCase", "benchmark_cases", "first_cases", "validation_states", "PAPER_ERROR",
-           "BENCHMARK_SEED", "VALIDATION_SEED"]
+__all__ = ["BenchmarkCase", "benchmark_cases", "first_cases", "validation_states"]
 
 PAPER_ERROR = 0.05
 BENCHMARK_SEED = 20260

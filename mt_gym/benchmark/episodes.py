@@ -24,7 +24,7 @@ from ..evaluation import Trajectory, rollout
 from .cases import BenchmarkCase
 from .metrics import METRIC_NAMES, episode_metrics
 
-__all__ = ["ControllerRun", "make_scoring_env", "run_policy", "run_optimal", "score_states"]
+__all__ = ["ControllerRun", "make_scoring_env", "run_policy", "run_optimal"]
 
 
 class ProgressLog:

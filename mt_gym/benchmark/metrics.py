@@ -29,7 +29,7 @@ from ..checks import require_positive
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory
 
-__all__ = ["METRIC_NAMES", "SUCCESS_BAND", "SUCCESS_WINDOW", "episode_metrics"]
+__all__ = ["METRIC_NAMES", "episode_metrics"]
 
 SUCCESS_BAND = 1e-3
 SUCCESS_WINDOW = 0.5

@@ -33,7 +33,7 @@ from .tables import format_number, json_safe, relative_link
 if TYPE_CHECKING:
     from .episodes import ControllerRun
 
-__all__ = ["summarise", "write_outputs", "agents_table"]
+__all__ = ["write_outputs"]
 
 #: The README blocks this report rewrites: ``<!-- benchmark:start -->`` ... in the README,
 #: ``<!-- agents:start -->`` ... in ``{agents_dir}/README.md``.

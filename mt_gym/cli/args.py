@@ -16,7 +16,7 @@ import textwrap
 from functools import cache
 from typing import Any, TypeVar
 
-__all__ = ["parse_dataclass", "attribute_docs", "positional"]
+__all__ = ["parse_dataclass"]
 
 T = TypeVar("T")
 

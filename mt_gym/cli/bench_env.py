@@ -9,7 +9,7 @@ from pathlib import Path
 from ..checks import require_positive_int
 from .args import parse_dataclass
 
-__all__ = ["BenchEnvFlags", "main"]
+__all__ = ["main"]
 
 
 @dataclass

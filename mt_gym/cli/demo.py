@@ -14,7 +14,7 @@ from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD
 from ..evaluation import Trajectory, rollout
 from .args import parse_dataclass
 
-__all__ = ["DemoConfig", "main"]
+__all__ = ["main"]
 
 
 @dataclass

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from ..checks import require_non_negative_int
 from .args import parse_dataclass, positional
 
-__all__ = ["SweepFlags", "main"]
+__all__ = ["main"]
 
 
 @dataclass

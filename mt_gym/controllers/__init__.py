@@ -1,7 +1,8 @@
 """Reference controllers (numpy only), all behind the ``predict()`` policy interface."""
 
-from .base import Policy
+from .base import ControlPeriodMismatchWarning, Policy, StateFeedback
 from .lqr import LQRWeights, SwitchedLQR
 from .pd import CoarseControlPeriodWarning, SwitchedTanhPD
 
-__all__ = ["CoarseControlPeriodWarning", "LQRWeights", "Policy", "SwitchedLQR", "SwitchedTanhPD"]
+__all__ = ["CoarseControlPeriodWarning", "ControlPeriodMismatchWarning", "LQRWeights", "Policy",
+           "StateFeedback", "SwitchedLQR", "SwitchedTanhPD"]

@@ -40,14 +40,7 @@ from ..plant import PlantParams
 from ..task import observation_scale
 from .base import ControlPeriodMismatchWarning, StateFeedback, warn_unless_period
 
-__all__ = [
-    "ControlPeriodMismatchWarning",
-    "LQRWeights",
-    "SwitchedLQR",
-    "difference_coordinates",
-    "difference_model",
-    "lqr_gain",
-]
+__all__ = ["ControlPeriodMismatchWarning", "LQRWeights", "SwitchedLQR", "lqr_gain"]
 
 #: Rows map ``(x̃1, x2, F1, F2, a1, a2)`` to ``z = (x̃1, x2, F1 - F2, a1 - a2)``.
 DIFFERENCE_MAP = np.array(

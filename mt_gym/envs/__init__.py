@@ -1,7 +1,7 @@
 """Gymnasium environments composed of :mod:`mt_gym.plant` and :mod:`mt_gym.task`."""
 
 from .agonist_antagonist import AgonistAntagonistEnv
-from .config import EnvConfig
+from .config import EnvKwargs
 from .vector import AgonistAntagonistVectorEnv
 
-__all__ = ["AgonistAntagonistEnv", "AgonistAntagonistVectorEnv", "EnvConfig"]
+__all__ = ["AgonistAntagonistEnv", "AgonistAntagonistVectorEnv", "EnvKwargs"]

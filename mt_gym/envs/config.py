@@ -15,7 +15,7 @@ from ..plant import PlantParams
 from ..task import RewardWeights, TerminationLimits, observation_bounds, validate_state
 from ..variants import VariantKwargs
 
-__all__ = ["EnvKwargs", "EnvConfig", "check_render_mode", "single_spaces"]
+__all__ = ["EnvKwargs"]
 
 _RESET_OPTIONS = ("error", "state")
 

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from ..plant import PlantParams
 
-__all__ = ["Renderer"]
+__all__: list[str] = []  # internal to the package
 
 WIDTH, HEIGHT = 600, 200
 MARGIN = 30

@@ -18,10 +18,13 @@ from numpy.typing import NDArray
 
 from ..plant import ExactStep, PlantParams, StackedExactStep, exact_step
 from ..task import VELOCITY_SCALE, TerminalRegion, cost_terms, observation_scale, validate_state
-from ..variants import NormalDraws, ReferenceSignal, Variants, parameter_values
+from ..variants import Variants
+from ..variants.randomization import parameter_values
+from ..variants.reference import ReferenceSignal
+from ..variants.sensing import NormalDraws
 from .config import EnvConfig, single_spaces
 
-__all__ = ["VariantBatch"]
+__all__: list[str] = []  # internal to the package
 
 
 class VariantBatch:

@@ -24,12 +24,5 @@ from .nmpc import NMPCPolicy
 from .problem import OptimalControlProblem, SolverOptions
 from .result import OptimalResult, SequencePolicy
 
-__all__ = [
-    "NMPCPolicy",
-    "OptimalControlProblem",
-    "OptimalResult",
-    "SequencePolicy",
-    "SolverOptions",
-    "casadi_step",
-    "solve_batch",
-]
+__all__ = ["NMPCPolicy", "OptimalControlProblem", "OptimalResult", "SequencePolicy",
+           "SolverOptions", "casadi_step", "solve_batch"]

@@ -21,7 +21,7 @@ from ..files import atomic_path
 from .problem import OptimalControlProblem
 from .result import OptimalResult
 
-__all__ = ["cache_key", "solve_batch"]
+__all__ = ["solve_batch"]
 
 #: Bumped whenever the transcription changes what a key's solve returns.
 CACHE_VERSION = "1"

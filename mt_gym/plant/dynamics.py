@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .params import PlantParams
 
-__all__ = ["STATE_NAMES", "STATE_UNITS", "dynamics", "mechanical_matrices", "activation_rates"]
+__all__ = ["STATE_NAMES", "STATE_UNITS", "dynamics"]
 
 STATE_NAMES = ("error", "velocity", "force1", "force2", "activation1", "activation2")
 STATE_UNITS = ("m", "m/s", "N", "N", "1", "1")

@@ -8,7 +8,7 @@ from numpy.typing import ArrayLike, NDArray
 from .dynamics import activation_rates, mechanical_matrices
 from .params import PlantParams
 
-__all__ = ["jacobian", "closed_loop_matrices"]
+__all__ = ["jacobian", "pd_linearization"]
 
 
 def jacobian(
@@ -35,7 +35,7 @@ def jacobian(
     return Jx, Ju
 
 
-def closed_loop_matrices(
+def pd_linearization(
     params: PlantParams, *, kp: float, kv: float, mu1: float = 1.0, mu2: float = 1.0
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     r"""``A1``, ``A2`` of eq. (22): the switched tanh-PD closed loop linearised at the origin.
@@ -67,7 +67,7 @@ def closed_loop_matrices(
 
     Examples
     --------
-    >>> A1, A2 = closed_loop_matrices(PlantParams(), kp=0.0045, kv=0.25)
+    >>> A1, A2 = pd_linearization(PlantParams(), kp=0.0045, kv=0.25)
     >>> A1[4, :2].round(4).tolist(), A2[5, :2].round(4).tolist()
     ([0.3, -16.6667], [-0.3, 16.6667])
     """

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from ..checks import require_positive_fields
 
-__all__ = ["MusculotendonParams", "PlantParams", "TENDON_STIFFNESS_FACTOR"]
+__all__ = ["MusculotendonParams", "PlantParams"]
 
 #: Zajac's (1989) linear tendon stiffness in normalised units: ``k̃T = 30 L0M / LsT``.
 TENDON_STIFFNESS_FACTOR = 30.0

@@ -26,7 +26,7 @@ from .zoo import ALGOS, agent_files, find_agent_dirs
 if TYPE_CHECKING:
     from ..benchmark.robustness import RobustnessConfig
 
-__all__ = ["TrainedAgent", "load_agent", "load_agents", "robustness_agents"]
+__all__ = ["TrainedAgent", "load_agent", "load_agents"]
 
 
 @dataclass

@@ -19,8 +19,7 @@ from ..files import atomic_path, write_text_atomic
 from .agent import TrainedAgent
 from .env_factory import make_eval_env
 
-__all__ = ["ValidationCallback", "CheckpointCallback", "save_model_atomic",
-           "save_vecnormalize_atomic", "evaluate_agent"]
+__all__ = ["ValidationCallback", "CheckpointCallback"]
 
 
 def save_model_atomic(model: Any, path: str | Path) -> None:

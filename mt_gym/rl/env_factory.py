@@ -33,8 +33,7 @@ from . import ENV_ID
 from .hyperparams import ZooHyperparams, make_env_kwargs
 from .wrappers import WRAPPERS, rescale_action
 
-__all__ = ["NATIVE_MIN_ENVS", "make_training_env", "make_training_vec_env", "make_eval_env",
-           "native_supported"]
+__all__ = ["make_training_env", "make_training_vec_env", "make_eval_env"]
 
 #: Fewest training envs for which the native vector env is the faster stack.
 NATIVE_MIN_ENVS = 8

@@ -35,15 +35,7 @@ import yaml
 from ..envs.config import EnvKwargs
 from ..task import RewardWeights, TerminationLimits
 
-__all__ = [
-    "ACTIVATIONS",
-    "PIPELINE_KEYS",
-    "ZooHyperparams",
-    "default_hyperparams_path",
-    "load_hyperparams",
-    "parse_hyperparams",
-    "make_env_kwargs",
-]
+__all__ = ["ZooHyperparams", "load_hyperparams", "parse_hyperparams", "make_env_kwargs"]
 
 #: Keys the pipeline consumes; all others are constructor arguments of the algorithm.
 PIPELINE_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs",

@@ -37,7 +37,7 @@ from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, 
 from .zoo import ALGOS, agent_dir, agent_files, run_dirs
 from .zoo import run_dir as run_dir_of
 
-__all__ = ["TrainConfig", "train", "versions"]
+__all__ = ["TrainConfig", "train"]
 
 
 @dataclass

@@ -17,7 +17,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from .sb3_vec_env import SB3VecEnv
 from .wrappers import PrecisionShaping, SignedExcitation
 
-__all__ = ["VecPrecisionReward", "VecSignedExcitation", "VEC_WRAPPERS"]
+__all__ = ["VecPrecisionReward", "VecSignedExcitation"]
 
 
 def _native(venv: VecEnv) -> SB3VecEnv:

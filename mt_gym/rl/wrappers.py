@@ -30,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
-__all__ = ["PrecisionReward", "PrecisionShaping", "SignedExcitation", "WRAPPERS", "rescale_action"]
+__all__ = ["PrecisionReward", "PrecisionShaping", "SignedExcitation", "rescale_action"]
 
 
 def rescale_action(env: gym.Env) -> RescaleAction:

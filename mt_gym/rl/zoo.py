@@ -22,8 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ALGOS", "AgentInfo", "agent_dir", "agent_files", "find_agent_dirs", "read_agent_info",
-           "run_dir", "run_dirs"]
+__all__ = ["AgentInfo", "agent_dir", "agent_files", "find_agent_dirs", "read_agent_info"]
 
 #: The algorithms of the shipped agents and of ``mt-gym train``.
 ALGOS = ("ppo", "sac")

@@ -23,7 +23,7 @@ from ..files import replace_marked_block, write_text_atomic
 from .config import SweepConfig
 from .trials import load_records
 
-__all__ = ["aggregate", "reference_runs", "write_best", "readme_block", "group_stats"]
+__all__ = ["aggregate"]
 
 
 def _cases(config: SweepConfig) -> list[Any]:

@@ -68,8 +68,7 @@ from ..rl.hyperparams import default_hyperparams_path, parse_hyperparams
 from ..rl.zoo import ALGOS
 from .space import check_space
 
-__all__ = ["EnvVariant", "TrainSettings", "EvaluationSettings", "SearchSettings", "SweepConfig",
-           "load_sweep", "parse_sweep", "set_dotted", "zoo_section", "SEARCH_METRICS"]
+__all__ = ["SweepConfig", "load_sweep", "parse_sweep"]
 
 #: Search metrics and their direction: the validation set of the training pipeline, never
 #: the held-out benchmark cases (a search that picks on them would overfit the benchmark).

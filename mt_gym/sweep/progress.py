@@ -10,7 +10,7 @@ import time
 from collections.abc import Callable
 from typing import IO, Any
 
-__all__ = ["ProgressState", "make_progress"]
+__all__: list[str] = []  # internal to the package
 
 
 class ProgressState:

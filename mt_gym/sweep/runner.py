@@ -31,7 +31,7 @@ from .trials import (
     write_record,
 )
 
-__all__ = ["run_sweep", "TrialFailed"]
+__all__ = ["run_sweep"]
 
 
 class TrialFailed(RuntimeError):

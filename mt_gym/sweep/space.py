@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["DISTRIBUTIONS", "check_space", "tune_space", "decode", "param_name"]
+__all__ = ["tune_space"]
 
 DISTRIBUTIONS = ("uniform", "loguniform", "randint", "choice")
 

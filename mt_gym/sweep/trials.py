@@ -48,8 +48,7 @@ from ..files import write_text_atomic
 from ..rl.zoo import agent_dir, run_dirs
 from .config import SweepConfig
 
-__all__ = ["TrialSpec", "grid_trials", "search_trial", "run_trial", "record_path",
-           "load_records", "write_record", "DONE", "rungs"]
+__all__ = ["TrialSpec", "load_records", "run_trial"]
 
 #: Statuses of a finished trial: ``--resume`` does not run these again.
 DONE = ("ok", "stopped")

@@ -24,30 +24,15 @@ from .randomization import (
 from .reference import (
     RandomReference,
     Reference,
-    ReferenceSignal,
     SineReference,
     StepReference,
     as_reference,
 )
-from .sensing import NormalDraws, SensorModel
+from .sensing import SensorModel
 
-__all__ = [
-    "Variants",
-    "VariantKwargs",
-    "Reference",
-    "ReferenceSignal",
-    "StepReference",
-    "SineReference",
-    "RandomReference",
-    "ParameterRandomization",
-    "Fixed",
-    "Uniform",
-    "LogUniform",
-    "parameter_values",
-    "Disturbance",
-    "SensorModel",
-    "NormalDraws",
-]
+__all__ = ["VariantKwargs", "Reference", "StepReference", "SineReference", "RandomReference",
+           "ParameterRandomization", "Fixed", "Uniform", "LogUniform", "Disturbance",
+           "parameter_values"]
 
 
 @dataclass(frozen=True)

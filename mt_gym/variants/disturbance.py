@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Disturbance", "as_disturbance"]
+__all__ = ["Disturbance"]
 
 _KINDS = ("impulse", "step", "noise")
 

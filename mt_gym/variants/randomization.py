@@ -20,14 +20,7 @@ import numpy as np
 from ..checks import require_positive, require_positive_fields
 from ..plant import MusculotendonParams, PlantParams
 
-__all__ = [
-    "Fixed",
-    "Uniform",
-    "LogUniform",
-    "ParameterRandomization",
-    "parameter_values",
-    "as_randomization",
-]
+__all__ = ["Fixed", "Uniform", "LogUniform", "ParameterRandomization"]
 
 
 @dataclass(frozen=True)

@@ -30,14 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = [
-    "Reference",
-    "ReferenceSignal",
-    "StepReference",
-    "SineReference",
-    "RandomReference",
-    "as_reference",
-]
+__all__ = ["Reference", "StepReference", "SineReference", "RandomReference"]
 
 
 @dataclass(frozen=True)

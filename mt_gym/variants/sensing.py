@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["SensorModel", "NormalDraws"]
+__all__: list[str] = []  # internal to the package
 
 
 @dataclass(frozen=True)

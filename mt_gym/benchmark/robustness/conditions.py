@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
 
-__all__ = ["Condition", "CONDITIONS", "BaseObservation", "base_observation"]
+__all__ = ["Condition", "CONDITIONS", "base_observation"]
 
 RANDOMIZED_ENV_ID = "AgonistAntagonistRandomized-v0"
 #: The benchmark's references run here (the PD at 10 ms diverges on the nominal task already).

@@ -11,7 +11,7 @@ from ...checks import require_non_negative_int
 from ..cases import BENCHMARK_SEED
 from .conditions import CONDITION_NAMES, CONDITIONS, Condition
 
-__all__ = ["RobustnessConfig", "ControllerSpec", "Result"]
+__all__ = ["RobustnessConfig"]
 
 
 @dataclass

@@ -22,7 +22,7 @@ from ..tables import format_number, json_safe, relative_link
 from .conditions import FAMILY_ORDER, LABELS, MISMATCH_CONDITIONS, Condition
 from .config import Result, RobustnessConfig
 
-__all__ = ["summarise", "write_outputs"]
+__all__ = ["write_outputs"]
 
 # -- statistics ----------------------------------------------------------------------------------
 

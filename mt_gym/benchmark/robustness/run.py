@@ -31,7 +31,7 @@ from .conditions import (
 from .config import ControllerSpec, Result, RobustnessConfig
 from .report import unit_stats, write_outputs
 
-__all__ = ["run_robustness", "controller_specs"]
+__all__ = ["run_robustness"]
 
 CACHE_VERSION = 1
 
