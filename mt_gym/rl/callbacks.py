@@ -18,6 +18,7 @@ from ..cost import BenchmarkCost
 from ..files import atomic_path, write_text_atomic
 from .agent import TrainedAgent
 from .env_factory import make_eval_env
+from .zoo import checkpoint_files, run_files
 
 __all__ = ["ValidationCallback", "CheckpointCallback"]
 
@@ -111,13 +112,14 @@ class ValidationCallback(BaseCallback):
         self.logger.record("eval/success_rate", rate)
         self.logger.record("eval/mean_return", float(res["returns"].mean()))
         self.logger.dump(self.num_timesteps)
-        self.save_evaluations(self.run_dir / "evaluations.npz")
+        files = run_files(self.run_dir)
+        self.save_evaluations(files["evaluations"])
         score = (rate, -mean_j)
         if score > self.best:
             self.best = score
-            save_model_atomic(self.model, self.run_dir / "best_model.zip")
-            save_vecnormalize_atomic(vn, self.run_dir / "best_vecnormalize.pkl")
-            write_text_atomic(self.run_dir / "best.json", json.dumps(
+            save_model_atomic(self.model, files["best_model"])
+            save_vecnormalize_atomic(vn, files["best_vecnormalize"])
+            write_text_atomic(files["best"], json.dumps(
                 {"timesteps": self.num_timesteps, "success_rate": rate, "mean_J": mean_j}))
         if self.verbose:
             print(f"[eval] t={self.num_timesteps} success={rate:.2f} mean J={mean_j:.5f}")
@@ -144,7 +146,7 @@ class CheckpointCallback(BaseCallback):
     def __init__(self, run_dir: Path, save_freq: int, validation: ValidationCallback,
                  verbose: int = 0) -> None:
         super().__init__(verbose)
-        self.folder = Path(run_dir) / "checkpoint"
+        self.files = checkpoint_files(run_dir)
         self.save_freq = int(save_freq)
         self.validation = validation
         self._last = 0
@@ -158,13 +160,13 @@ class CheckpointCallback(BaseCallback):
         return True
 
     def save(self) -> None:
-        f = self.folder
-        save_model_atomic(self.model, f / "model.zip")
-        save_vecnormalize_atomic(self.model.get_vec_normalize_env(), f / "vecnormalize.pkl")
+        f = self.files
+        save_model_atomic(self.model, f["model"])
+        save_vecnormalize_atomic(self.model.get_vec_normalize_env(), f["vecnormalize"])
         if hasattr(self.model, "replay_buffer") and self.model.replay_buffer is not None:
-            atomic_path(f / "replay_buffer.pkl", self.model.save_replay_buffer)
+            atomic_path(f["replay_buffer"], self.model.save_replay_buffer)
         state = {"num_timesteps": int(self.num_timesteps),
                  "validation": copy.deepcopy(self.validation.state_dict()),
                  "checkpoint_last": self._last,
                  "wall_time": self.wall_offset + time.time() - self._start}
-        write_text_atomic(f / "progress.json", json.dumps(state))
+        write_text_atomic(f["progress"], json.dumps(state))

@@ -34,7 +34,7 @@ from ..cost import BenchmarkCost
 from ..files import write_text_atomic
 from . import ENV_ID
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
-from .zoo import ALGOS, agent_dir, agent_files, run_dirs
+from .zoo import ALGOS, agent_dir, agent_files, checkpoint_files, run_dirs, run_files
 from .zoo import run_dir as run_dir_of
 
 __all__ = ["TrainConfig", "train"]
@@ -138,18 +138,18 @@ def _find_latest(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path:
 
 def _export(run_dir: Path, save_dir: Path, env_id: str) -> Path:
     """Copy the best policy, its statistics, config and validation curve to the zoo layout."""
-    files = agent_files(save_dir, env_id)
+    files, run = agent_files(save_dir, env_id), run_files(run_dir)
     files["config"].parent.mkdir(parents=True, exist_ok=True)
-    best = run_dir / "best_model.zip"
-    shutil.copyfile(best if best.exists() else run_dir / "final_model.zip", files["model"])
-    vn = run_dir / ("best_vecnormalize.pkl" if best.exists() else "final_vecnormalize.pkl")
+    best = run["best_model"].exists()
+    shutil.copyfile(run["best_model"] if best else run["final_model"], files["model"])
+    vn = run["best_vecnormalize"] if best else run["final_vecnormalize"]
     if vn.exists():
         shutil.copyfile(vn, files["vecnormalize"])
     elif files["vecnormalize"].exists():
         files["vecnormalize"].unlink()
-    shutil.copyfile(run_dir / "config.yml", files["config"])
-    if (run_dir / "evaluations.npz").exists():
-        shutil.copyfile(run_dir / "evaluations.npz", files["evaluations"])
+    shutil.copyfile(run["config"], files["config"])
+    if run["evaluations"].exists():
+        shutil.copyfile(run["evaluations"], files["evaluations"])
     return save_dir
 
 
@@ -180,7 +180,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
     if args.resume:
         resume_dir = (_find_latest(runs_dir, args.env_id, args.algo, args.seed)
                       if args.resume == "latest" else Path(args.resume))
-        if not (resume_dir / "checkpoint" / "progress.json").is_file():
+        if not checkpoint_files(resume_dir)["progress"].is_file():
             raise ValueError(f"resume: {resume_dir} has no complete checkpoint")
     run_dir = resume_dir or run_dir_of(runs_dir, args.env_id, args.algo, args.seed, int(time.time()))
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -195,13 +195,13 @@ def train(args: TrainConfig, command: str = "") -> Path:
     done = 0
     wall_before = 0.0
     if resume_dir is not None:
-        ck = resume_dir / "checkpoint"
-        progress = json.loads((ck / "progress.json").read_text())
+        ck = checkpoint_files(resume_dir)
+        progress = json.loads(ck["progress"].read_text())
         if isinstance(venv, VecNormalize):
-            venv = VecNormalize.load(str(ck / "vecnormalize.pkl"), venv.venv)
-        model = cls.load(ck / "model.zip", env=venv, device="cpu")
-        if (ck / "replay_buffer.pkl").exists():
-            model.load_replay_buffer(ck / "replay_buffer.pkl")
+            venv = VecNormalize.load(str(ck["vecnormalize"]), venv.venv)
+        model = cls.load(ck["model"], env=venv, device="cpu")
+        if ck["replay_buffer"].exists():
+            model.load_replay_buffer(ck["replay_buffer"])
         validation.load_state_dict(progress["validation"])
         done = int(progress["num_timesteps"])
         wall_before = float(progress.get("wall_time", 0.0))
@@ -209,7 +209,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
         model = cls(hp.policy, venv, seed=args.seed, device="cpu", verbose=args.verbose,
                     **_constructor_kwargs(hp))
     if args.tensorboard:
-        model.set_logger(configure(str(run_dir / "tb"), ["tensorboard"]
+        model.set_logger(configure(str(run_files(run_dir)["tb"]), ["tensorboard"]
                                    + (["stdout"] if args.verbose else [])))
     else:
         model.set_logger(configure(None, ["stdout"] if args.verbose else []))
@@ -227,7 +227,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
         "validation_states": validation.states.tolist(),
         "resumed_from_timesteps": done if resume_dir is not None else None,
     }
-    write_text_atomic(run_dir / "config.yml", yaml.safe_dump(config, sort_keys=False))
+    write_text_atomic(run_files(run_dir)["config"], yaml.safe_dump(config, sort_keys=False))
     start = time.time()
     remaining = max(total - done, 0)
     if remaining > 0:
@@ -239,14 +239,14 @@ def train(args: TrainConfig, command: str = "") -> Path:
         validation.evaluate()
     checkpoint.num_timesteps = model.num_timesteps
     checkpoint.save()
-    save_model_atomic(model, run_dir / "final_model.zip")
-    save_vecnormalize_atomic(model.get_vec_normalize_env(), run_dir / "final_vecnormalize.pkl")
-    best = json.loads((run_dir / "best.json").read_text()) if (run_dir / "best.json").exists() \
-        else None
+    run = run_files(run_dir)
+    save_model_atomic(model, run["final_model"])
+    save_vecnormalize_atomic(model.get_vec_normalize_env(), run["final_vecnormalize"])
+    best = json.loads(run["best"].read_text()) if run["best"].exists() else None
     config.update({"trained_timesteps": int(model.num_timesteps), "wall_time_s": round(wall, 1),
                    "exported": "best on validation" if best else "final", "best": best,
                    "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None})
-    write_text_atomic(run_dir / "config.yml", yaml.safe_dump(config, sort_keys=False))
+    write_text_atomic(run_files(run_dir)["config"], yaml.safe_dump(config, sort_keys=False))
     if args.save_dir:
         _export(run_dir, agent_dir(args.save_dir, args.algo, args.env_id, args.seed), args.env_id)
     venv.close()

@@ -8,10 +8,15 @@ Agent folder::
         {env_id}/vecnormalize.pkl    observation statistics (if normalised)
         evaluations.npz              validation curve during training
 
-Run folder (``mt-gym train``)::
+Run folder (``mt-gym train``, :func:`run_files`)::
 
     {runs_dir}/{env_id}__{algo}__{seed}__{unix time}/
-        config.yml, evaluations.npz, best_model.zip, checkpoint/, final_model.zip, tb/
+        config.yml                          the run's arguments, budget and result
+        evaluations.npz                     validation curve
+        best_model.zip, best_vecnormalize.pkl, best.json    best on validation so far
+        final_model.zip, final_vecnormalize.pkl             at the end of the budget
+        checkpoint/model.zip, vecnormalize.pkl, replay_buffer.pkl, progress.json
+        tb/                                 TensorBoard logs
 
 Reading an agent's ``config.yml`` needs only PyYAML (``yaml.safe_load``), no torch.
 """
@@ -22,7 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["AgentInfo", "agent_dir", "agent_files", "find_agent_dirs", "read_agent_info"]
+__all__ = ["AgentInfo", "agent_dir", "agent_files", "find_agent_dirs", "read_agent_info",
+           "run_files", "checkpoint_files"]
 
 #: The algorithms of the shipped agents and of ``mt-gym train``.
 ALGOS = ("ppo", "sac")
@@ -94,6 +100,24 @@ def read_agent_info(folder: str | Path, env_id: str) -> AgentInfo:
 def run_dir(runs_dir: str | Path, env_id: str, algo: str, seed: int, start: int) -> Path:
     """``{runs_dir}/{env_id}__{algo}__{seed}__{start}`` (``start``: unix time)."""
     return Path(runs_dir, f"{env_id}__{algo}__{seed}__{start}")
+
+
+def run_files(run_dir: str | Path) -> dict[str, Path]:
+    """Paths of the files of a run folder (module docstring); they need not exist."""
+    run_dir = Path(run_dir)
+    names = {"config": "config.yml", "evaluations": "evaluations.npz",
+             "best_model": "best_model.zip", "best_vecnormalize": "best_vecnormalize.pkl",
+             "best": "best.json", "final_model": "final_model.zip",
+             "final_vecnormalize": "final_vecnormalize.pkl", "checkpoint": "checkpoint",
+             "tb": "tb"}
+    return {key: run_dir / name for key, name in names.items()}
+
+
+def checkpoint_files(run_dir: str | Path) -> dict[str, Path]:
+    """Paths of the files of a run's checkpoint (what ``--resume`` continues from)."""
+    folder = run_files(run_dir)["checkpoint"]
+    return {"model": folder / "model.zip", "vecnormalize": folder / "vecnormalize.pkl",
+            "replay_buffer": folder / "replay_buffer.pkl", "progress": folder / "progress.json"}
 
 
 def run_dirs(runs_dir: str | Path, env_id: str, algo: str, seed: int) -> list[Path]:

@@ -45,7 +45,7 @@ from typing import Any
 import yaml
 
 from ..files import write_text_atomic
-from ..rl.zoo import agent_dir, run_dirs
+from ..rl.zoo import agent_dir, checkpoint_files, run_dirs, run_files
 from .config import SweepConfig
 
 __all__ = ["TrialSpec", "load_records", "run_trial"]
@@ -157,12 +157,12 @@ def rungs(n_timesteps: int, report_every: int) -> list[int]:
 
 def _latest_checkpointed(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path | None:
     runs = [r for r in run_dirs(runs_dir, env_id, algo, seed)
-            if (r / "checkpoint" / "progress.json").is_file()]
+            if checkpoint_files(r)["progress"].is_file()]
     return runs[-1] if runs else None
 
 
 def _validation(run_dir: Path) -> dict[str, float]:
-    best = run_dir / "best.json"
+    best = run_files(run_dir)["best"]
     if not best.is_file():
         return {"validation_J": math.nan, "validation_success": math.nan}
     data = json.loads(best.read_text(encoding="utf-8"))
@@ -303,7 +303,7 @@ def run_trial(spec: TrialSpec, config: SweepConfig,
         else:
             run_dir = train(args, command=command)
         record.update({"run_dir": str(run_dir), **_validation(run_dir)})
-        train_cfg = yaml.safe_load((Path(run_dir) / "config.yml").read_text(encoding="utf-8"))
+        train_cfg = yaml.safe_load(run_files(run_dir)["config"].read_text(encoding="utf-8"))
         rows = evaluate(spec, config)
         ok = [r for r in rows if r["status"] == "ok"]
         record.update({
