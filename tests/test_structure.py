@@ -75,7 +75,10 @@ def test_imports_run_downwards(path):
     assert own in RANK, f"{own} has no layer in LAYERS"
     for module, line in _imports(path):
         unit = _unit(module)
-        if unit is None or unit == own:
+        if unit is None:
+            continue
+        assert _is_module(module), f"{_name(path)}:{line} imports {module}, which does not exist"
+        if unit == own:
             continue
         assert RANK.get(unit, -1) < RANK[own], (
             f"{_name(path)}:{line} imports {module} ({unit} is not below {own})")

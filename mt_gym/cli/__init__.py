@@ -26,7 +26,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym``: dispatch to the subcommand's ``main``."""
     argv = sys.argv[1:] if argv is None else argv
-    parser = argparse.ArgumentParser(prog="mt-gym", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="mt-gym", description="mt_gym's commands; `mt-gym COMMAND --help` lists a command's flags.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (_, help_text) in SUBCOMMANDS.items():
         sub.add_parser(name, help=help_text, add_help=False)

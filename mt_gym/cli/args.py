@@ -57,7 +57,7 @@ def _bool(text: str) -> bool:
 
 
 def _build(cls: type, description: str, prog: str | None) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=prog, description=description,
+    parser = argparse.ArgumentParser(prog=prog, description=description.replace("``", ""),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     defaults = cls()
     docs = attribute_docs(cls)
@@ -65,7 +65,7 @@ def _build(cls: type, description: str, prog: str | None) -> argparse.ArgumentPa
         if not f.init:
             continue
         default = getattr(defaults, f.name)
-        text = docs.get(f.name, "")
+        text = docs.get(f.name, "").replace("``", "")
         if f.metadata.get("positional"):
             parser.add_argument(f.name, help=text)
             continue

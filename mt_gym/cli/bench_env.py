@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     from ..speed import SpeedArgs, render_markdown, run
 
     flags = parse_dataclass(BenchEnvFlags, argv, prog="mt-gym bench-env",
-                            description=(__doc__ or "").splitlines()[0])
+                            description=__doc__ or "")
     args = SpeedArgs(out=Path(flags.out), repeats=flags.repeats,
                      update_readme=Path(flags.update_readme) if flags.update_readme else None)
     if flags.quick:

@@ -14,7 +14,7 @@ __all__ = ["main"]
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym benchmark`` and ``baselines/benchmark.py``."""
     config = parse_dataclass(BenchmarkConfig, argv, prog="mt-gym benchmark",
-                             description=(__doc__ or "").splitlines()[0])
+                             description=__doc__ or "")
     agents = []
     if config.agents_dir:
         from ..rl.agent import load_agents

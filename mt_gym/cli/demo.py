@@ -56,7 +56,7 @@ def pd_runs(error: float, horizon: float) -> dict[str, Trajectory]:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym demo``."""
     config = parse_dataclass(DemoConfig, argv, prog="mt-gym demo",
-                             description=(__doc__ or "").splitlines()[0])
+                             description=__doc__ or "")
     pd = SwitchedTanhPD()
     runs = pd_runs(config.error, config.horizon)
     print(f"Switched tanh-PD (kp={pd.kp}, kv={pd.kv}, mu1={pd.mu1}, mu2={pd.mu2}), "

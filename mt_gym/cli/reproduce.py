@@ -15,7 +15,7 @@ def main(argv: list[str] | None = None) -> int:
     from ..analysis.reproduce import ReproduceConfig, reproduce
 
     config = parse_dataclass(ReproduceConfig, argv, prog="mt-gym reproduce",
-                             description=(__doc__ or "").splitlines()[0])
+                             description=__doc__ or "")
     figs = reproduce(config)
     print(f"wrote {len(figs)} figures and report.md to {Path(config.out)}")
     return 0

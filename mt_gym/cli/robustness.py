@@ -14,7 +14,7 @@ __all__ = ["main"]
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym robustness`` and ``baselines/robustness.py``."""
     config = parse_dataclass(RobustnessConfig, argv, prog="mt-gym robustness",
-                             description=(__doc__ or "").splitlines()[0])
+                             description=__doc__ or "")
     agents = {}
     if config.agents_dir:
         from ..rl.agent import robustness_agents

@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
 
     argv = sys.argv[1:] if argv is None else argv
     args = parse_dataclass(SweepFlags, argv, prog="mt-gym sweep",
-                           description=(__doc__ or "").splitlines()[0])
+                           description=__doc__ or "")
     config = load_sweep(args.config, results_dir=args.results_dir or None)
     summary = run_sweep(config, address=args.address or None, max_concurrent=args.max_concurrent,
                         resume=args.resume, num_cpus=args.num_cpus, dashboard=args.dashboard,

@@ -18,7 +18,7 @@ def main(argv: list[str] | None = None) -> int:
 
     argv = sys.argv[1:] if argv is None else argv
     config = parse_dataclass(TrainConfig, argv, prog="mt-gym train",
-                             description=(__doc__ or "").splitlines()[0])
+                             description=__doc__ or "")
     run_dir = train(config, command=" ".join(["mt-gym", "train", *argv]))
     print(f"run folder: {run_dir}")
     if config.save_dir:

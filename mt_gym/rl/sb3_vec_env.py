@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from .vector import AgonistAntagonistVectorEnv
+from ..envs.vector import AgonistAntagonistVectorEnv
 
 __all__ = ["SB3VecEnv"]
 
