@@ -217,7 +217,7 @@ SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{ENV}_*") if (p / f"{ENV}
 @pytest.mark.skipif(not SHIPPED, reason="no shipped agents")
 @pytest.mark.parametrize("folder", SHIPPED, ids=lambda p: f"{p.parent.name}-{p.name}")
 def test_shipped_agent_reproduces_its_recorded_success(folder):
-    import torch
+    torch = pytest.importorskip("torch")  # loading a shipped agent needs the rl extra
 
     from mt_gym.rl.agent import load_agent
 

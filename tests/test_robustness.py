@@ -258,7 +258,7 @@ RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{rc.RANDOMIZED
 @pytest.mark.skipif(not RANDOMIZED_SHIPPED, reason="no shipped randomised-plant agents")
 @pytest.mark.parametrize("folder", RANDOMIZED_SHIPPED, ids=lambda p: f"{p.parent.name}-{p.name}")
 def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
-    import torch
+    torch = pytest.importorskip("torch")  # loading a shipped agent needs the rl extra
 
     from mt_gym.rl.agent import load_agent
 
