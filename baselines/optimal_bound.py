@@ -14,40 +14,28 @@ Run: ``python baselines/optimal_bound.py`` (about a minute); ``--help`` lists th
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import mt_gym
+from mt_gym.benchmark.cases import RestStarts
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
-from mt_gym.files import replace_marked_block, write_text_atomic
+from mt_gym.files import write_json_and_markdown
 from mt_gym.optimal import NMPCPolicy, OptimalControlProblem, solve_batch
 from mt_gym.plant import PlantParams
+from mt_gym.task import settling_time
 
 DOCS_SECTION = "optimal_bound"
 
 
 @dataclass
-class Args:
-    control_dt: float = 0.01
-    """control period [s]"""
-    horizon: float = 3.0
-    """benchmark horizon [s]"""
-    effort_cost: float = 0.01
-    """``ρ`` of the benchmark cost"""
-    start_range: float = 0.1
-    """half-width of the benchmark's start errors [m]"""
-    n_starts: int = 20
-    """number of benchmark start errors"""
-    paper_error: float = 0.05
-    """the paper's initial error [m]"""
+class Args(RestStarts):
     nmpc_horizon: float = 0.5
     """NMPC prediction horizon [s] (0 skips the NMPC run)"""
     cache_dir: str = "results/optimal/cache"
@@ -69,8 +57,7 @@ def main(args: Args) -> dict:
     params = PlantParams()
     cost = BenchmarkCost.for_plant(params, effort_weight=args.effort_cost, horizon=args.horizon)
     steps = cost.steps(args.control_dt)
-    cells = (np.arange(args.n_starts) + 0.5) / args.n_starts
-    errors = [*(args.start_range * (2.0 * cells - 1.0)).tolist(), args.paper_error]
+    errors = [*args.rest_errors().tolist(), args.paper_error]
     starts = [np.array([e, 0.0, 0.0, 0.0, 0.0, 0.0]) for e in errors]
 
     problem = OptimalControlProblem(params=params, control_dt=args.control_dt, cost=cost)
@@ -91,7 +78,7 @@ def main(args: Args) -> dict:
                 "optimal_status": opt.status,
                 "optimal_iterations": opt.iterations,
                 "optimal_solve_time": opt.solve_time,
-                "optimal_settling_time": _settling(opt.states[:, 0], args.control_dt),
+                "optimal_settling_time": settling_time(opt.times, opt.states[:, 0]),
                 "lqr_cost": cost.of_trajectory(traj),
                 "lqr_settling_time": traj.settling_time(),
             }
@@ -124,20 +111,9 @@ def main(args: Args) -> dict:
             "solve_time_max": float(times.max()),
         }
     result["wall_time_s"] = time.perf_counter() - t0
-    out = Path(args.out_dir)
-    write_text_atomic(out / "optimal_bound.json", json.dumps(result, indent=1) + "\n")
-    summary = markdown(result)
-    write_text_atomic(out / "optimal_bound.md", summary)
-    if args.docs:
-        replace_marked_block(Path(args.docs), DOCS_SECTION, summary, append=True)
+    write_json_and_markdown(args.out_dir, "optimal_bound", result, markdown(result), args.docs,
+                            DOCS_SECTION)
     return result
-
-
-def _settling(errors: np.ndarray, dt: float, band: float = 1e-3) -> float:
-    outside = np.flatnonzero(np.abs(errors) > band)
-    if outside.size == 0:
-        return 0.0
-    return float("inf") if outside[-1] == len(errors) - 1 else float((outside[-1] + 1) * dt)
 
 
 def _fmt(value: float | None, spec: str = ".5f") -> str:

@@ -22,29 +22,28 @@ Run: ``python baselines/tune_lqr.py`` (a few seconds); ``--help`` lists the argu
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
 import mt_gym
+from mt_gym.benchmark.cases import RestStarts
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import LQRWeights, SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
-from mt_gym.files import replace_marked_block, write_text_atomic
+from mt_gym.files import write_json_and_markdown
 from mt_gym.plant import PlantParams, exact_step
-from mt_gym.task import TerminationLimits, is_terminated
+from mt_gym.task import TerminationLimits, is_terminated, settling_time
 
 DOCS_SECTION = "tune_lqr"
 
 
 @dataclass
-class Args:
+class Args(RestStarts):
     velocity_weights: list[float] = field(
         default_factory=lambda: [0.0, *np.logspace(-2, 2, 17).round(6).tolist()]
     )
@@ -53,22 +52,10 @@ class Args:
         default_factory=lambda: np.logspace(-3, 2, 16).round(6).tolist()
     )
     """grid of ``r`` (weight of ``w²``)"""
-    control_dt: float = 0.01
-    """control period of the design and of the simulation [s]"""
-    horizon: float = 3.0
-    """benchmark horizon [s]"""
-    effort_cost: float = 0.01
-    """``ρ`` of the benchmark cost"""
-    start_range: float = 0.1
-    """half-width of the benchmark's start errors [m] (the env's ``reset_error``)"""
-    n_starts: int = 20
-    """number of benchmark start errors"""
     n_probe: int = 54
     """number of region-of-attraction probes over the feasible range"""
     settle_band: float = 1e-3
     """|x̃1| [m] within which a run must end to count as converged"""
-    paper_error: float = 0.05
-    """the paper's initial error [m] (Sec. III-F)"""
     out_dir: str = "results/lqr"
     """where the json and md results go"""
     docs: str = "docs/controllers.md"
@@ -115,21 +102,13 @@ def converged(
     return (term_step == 0) & (np.abs(states[:, -1, 0]) <= band)
 
 
-def settling_time(errors: NDArray[np.float64], dt: float, band: float) -> float:
-    outside = np.flatnonzero(np.abs(errors) > band)
-    if outside.size == 0:
-        return 0.0
-    return float("inf") if outside[-1] == len(errors) - 1 else float((outside[-1] + 1) * dt)
-
-
 def main(args: Args) -> dict:
     t0 = time.perf_counter()
     params = PlantParams()
     limits = TerminationLimits()
     cost = BenchmarkCost.for_plant(params, effort_weight=args.effort_cost, horizon=args.horizon)
     steps = cost.steps(args.control_dt)
-    cells = (np.arange(args.n_starts) + 0.5) / args.n_starts
-    starts = args.start_range * (2.0 * cells - 1.0)
+    starts = args.rest_errors()
     bound = params.error_bound
     half = (np.arange(args.n_probe // 2) + 1) / (args.n_probe // 2) * bound * (1 - 1e-6)
     probes = np.concatenate((-half[::-1], half))
@@ -163,7 +142,7 @@ def main(args: Args) -> dict:
                     "covers_feasible_range": bool(failing.size == 0),
                     "paper_case_cost": float(J[-1]),
                     "paper_case_settling_time": settling_time(
-                        X[-1, :, 0], args.control_dt, args.settle_band
+                        args.control_dt * np.arange(len(X[-1])), X[-1, :, 0], args.settle_band
                     ),
                 }
             )
@@ -202,12 +181,8 @@ def main(args: Args) -> dict:
         "rows": rows,
         "wall_time_s": time.perf_counter() - t0,
     }
-    out = Path(args.out_dir)
-    write_text_atomic(out / "tune_lqr.json", json.dumps(result, indent=1) + "\n")
-    summary = markdown(result)
-    write_text_atomic(out / "tune_lqr.md", summary)
-    if args.docs:
-        replace_marked_block(Path(args.docs), DOCS_SECTION, summary, append=True)
+    write_json_and_markdown(args.out_dir, "tune_lqr", result, markdown(result), args.docs,
+                            DOCS_SECTION)
     return result
 
 

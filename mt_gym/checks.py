@@ -34,6 +34,20 @@ def require_positive(name: str, value: Any) -> float:
     return float(value)
 
 
+def require_non_negative(name: str, value: Any) -> float:
+    """``float(value)`` if it is a real number, finite and >= 0, else a ``ValueError`` that
+    names ``name`` (NumPy scalars count as numbers; booleans do not).
+
+    >>> require_non_negative("weight", -1)
+    Traceback (most recent call last):
+    ...
+    ValueError: weight must be finite and >= 0, got -1
+    """
+    if not _is_real(value) or not math.isfinite(value) or value < 0:
+        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    return float(value)
+
+
 def require_positive_fields(obj: Any, names: tuple[str, ...] | None = None) -> None:
     """:func:`require_positive` on the fields ``names`` of the dataclass ``obj`` (default: every
     field whose value is neither ``None`` nor a nested dataclass), each named

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .checks import require_positive
+from .checks import require_non_negative, require_positive
 from .plant import PlantParams
 
 if TYPE_CHECKING:
@@ -104,14 +104,8 @@ class BenchmarkCost:
                 default = PlantParams().error_scale if default is None else default
                 object.__setattr__(self, name, default)
         for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"BenchmarkCost.{f.name} must be a number, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
-            bad = value < 0.0 if f.name == "effort_weight" else value <= 0.0
-            if not math.isfinite(value) or bad:
-                kind = "finite and >= 0" if f.name == "effort_weight" else "positive and finite"
-                raise ValueError(f"BenchmarkCost.{f.name} must be {kind}, got {value!r}")
+            check = require_non_negative if f.name == "effort_weight" else require_positive
+            object.__setattr__(self, f.name, check(f"BenchmarkCost.{f.name}", getattr(self, f.name)))
 
     @classmethod
     def for_plant(

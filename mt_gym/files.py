@@ -53,6 +53,20 @@ def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> None:
     atomic_path(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
 
 
+def write_json_and_markdown(out_dir: str | Path, stem: str, result: Any, markdown: str,
+                            docs: str | Path = "", section: str = "") -> None:
+    """``{out_dir}/{stem}.json`` (``result``) and ``{out_dir}/{stem}.md`` (``markdown``),
+    atomically, and ``markdown`` into the marked ``section`` of the file ``docs`` (appended if
+    the markers are missing; ``docs`` '' skips it)."""
+    import json
+
+    out = Path(out_dir)
+    write_text_atomic(out / f"{stem}.json", json.dumps(result, indent=1) + "\n")
+    write_text_atomic(out / f"{stem}.md", markdown)
+    if docs:
+        replace_marked_block(Path(docs), section or stem, markdown, append=True)
+
+
 def replace_marked_block(path: str | Path, name: str, block: str, append: bool = False) -> None:
     """Replace the text between ``<!-- name:start -->`` and ``<!-- name:end -->`` in ``path``.
 

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .checks import require_positive_fields
+from .checks import require_non_negative, require_positive_fields
 from .plant import PlantParams
 
 __all__ = ["RewardWeights", "TerminationLimits", "from_observation", "integral_squared_error",
@@ -48,9 +48,7 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"RewardWeights.{f.name} must be finite and >= 0, got {value!r}")
+            require_non_negative(f"RewardWeights.{f.name}", getattr(self, f.name))
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from ..plant import PlantParams
 from ..task import TerminationLimits, validate_state
 
-__all__ = ["BenchmarkCase", "benchmark_cases", "first_cases", "validation_states"]
+__all__ = ["BenchmarkCase", "RestStarts", "benchmark_cases", "first_cases", "validation_states"]
 
 PAPER_ERROR = 0.05
 BENCHMARK_SEED = 20260
@@ -99,6 +99,37 @@ def first_cases(n_random: int = 39, seed: int = BENCHMARK_SEED, max_cases: int =
     quick mode scores a prefix of the full case list."""
     cases = benchmark_cases(n_random, seed)
     return cases[:max_cases] if max_cases else cases
+
+
+@dataclass
+class RestStarts:
+    """The rest starts of the controller studies (``baselines/tune_lqr.py``,
+    ``baselines/optimal_bound.py``): the midpoints of ``n_starts`` equal cells of
+    ``[-start_range, start_range]`` and the paper's case, scored by the benchmark cost with
+    ``ρ = effort_cost`` over ``horizon`` at ``control_dt``. Each field is a flag of those
+    scripts."""
+
+    control_dt: float = 0.01
+    """control period of the design and of the simulation [s]"""
+    horizon: float = 3.0
+    """benchmark horizon [s]"""
+    effort_cost: float = 0.01
+    """``ρ`` of the benchmark cost"""
+    start_range: float = 0.1
+    """half-width of the benchmark's start errors [m] (the env's ``reset_error``)"""
+    n_starts: int = 20
+    """number of benchmark start errors"""
+    paper_error: float = PAPER_ERROR
+    """the paper's initial error [m] (Sec. III-F)"""
+
+    def rest_errors(self) -> NDArray[np.float64]:
+        """The ``n_starts`` start errors [m], cell midpoints (the paper's case not included).
+
+        >>> RestStarts(start_range=0.1, n_starts=4).rest_errors().round(3).tolist()
+        [-0.075, -0.025, 0.025, 0.075]
+        """
+        cells = (np.arange(self.n_starts) + 0.5) / self.n_starts
+        return self.start_range * (2.0 * cells - 1.0)
 
 
 def validation_states(n_random: int = 8, seed: int = VALIDATION_SEED,

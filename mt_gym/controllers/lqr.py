@@ -28,14 +28,13 @@ one matrix product.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm, solve_discrete_are
 
-from ..checks import require_positive
+from ..checks import require_non_negative, require_positive
 from ..plant import PlantParams
 from ..task import observation_scale
 from .base import ControlPeriodMismatchWarning, StateFeedback, warn_unless_period
@@ -136,11 +135,8 @@ class LQRWeights:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            bad = value <= 0.0 if f.name == "effort" else value < 0.0
-            if isinstance(value, bool) or not math.isfinite(value) or bad:
-                kind = "positive" if f.name == "effort" else "non-negative"
-                raise ValueError(f"LQRWeights.{f.name} must be {kind} and finite, got {value!r}")
+            check = require_positive if f.name == "effort" else require_non_negative
+            check(f"LQRWeights.{f.name}", getattr(self, f.name))
 
     def matrices(self, params: PlantParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``Q`` (4x4) and ``R`` (1x1) in physical units of ``z`` and ``w``."""
