@@ -35,8 +35,6 @@ def __getattr__(name: str) -> Any:
         return load_agent
     raise AttributeError(f"module 'mt_gym' has no attribute {name!r}")
 
-DEFAULT_MAX_EPISODE_STEPS = 300  # 3 s horizon at the default 10 ms control period
-
 #: Registered ids and their keyword arguments (mappings, as YAML files would give them).
 ENV_IDS = {
     "AgonistAntagonist-v0": {},
@@ -50,8 +48,9 @@ for _id, _kwargs in ENV_IDS.items():
     if _id not in registry:
         register(
             id=_id,
-            entry_point="mt_gym.envs:AgonistAntagonistEnv",
+            # the env in a TimeLimit derived from its horizon: no fixed max_episode_steps that a
+            # non-default horizon or control_dt could silently disagree with
+            entry_point="mt_gym.envs:make_env_with_horizon",
             vector_entry_point="mt_gym.envs:AgonistAntagonistVectorEnv",
-            max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
             kwargs=_kwargs,
         )

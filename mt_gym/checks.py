@@ -2,7 +2,13 @@
 
 The messages name the field (``SwitchedLQR.control_dt must be positive and finite, got -1``),
 so that a bad value in a config file or on the command line says what to fix. This module
-imports only the standard library, so that every package, the plant included, can use it.
+imports only the standard library and NumPy, so that every package, the plant included, can
+use it.
+
+Real numbers are Python's and NumPy's integer and floating types. ``bool`` (an ``int`` to
+Python), complex numbers, strings and masked arrays are refused everywhere: converting them
+silently (``True`` as a 1 s period, a complex action without its imaginary part, ``"0.5"``
+parsed) would simulate something the caller did not mean.
 """
 
 from __future__ import annotations
@@ -11,16 +17,48 @@ import math
 import numbers
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 __all__: list[str] = []  # internal to the package
 
 
 def _is_real(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _real(name: str, value: Any) -> float:
+    """``value`` as a Python float, or ValueError if it is no real number. A NumPy float of
+    fewer than 64 bits becomes the float of its shortest decimal form: it holds only 3 or 7
+    digits, so ``np.float32(0.01)`` means 0.01, not 0.009999999776 (which would make a 3 s
+    horizon no whole number of 10 ms periods)."""
+    if not _is_real(value):
+        raise ValueError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+    if isinstance(value, np.floating) and value.itemsize < 8:
+        return float(str(value))
+    return float(value)
+
+
+def require_finite(name: str, value: Any) -> float:
+    """``value`` as a Python float if it is a finite real number, else a ``ValueError`` that
+    names ``name``.
+
+    >>> require_finite("options['error']", np.float32(0.05))
+    0.05
+    >>> require_finite("options['error']", "0.05")
+    Traceback (most recent call last):
+    ...
+    ValueError: options['error'] must be a real number, got '0.05' (str)
+    """
+    number = _real(name, value)
+    if not math.isfinite(number):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return number
 
 
 def require_positive(name: str, value: Any) -> float:
-    """``float(value)`` if it is a real number, finite and > 0, else a ``ValueError`` that names
-    ``name``. NumPy scalars count as numbers; booleans do not.
+    """``value`` as a Python float if it is a real number, finite and > 0, else a
+    ``ValueError`` that names ``name``. NumPy scalars count as numbers; booleans do not.
 
     >>> require_positive("dt", 0.01)
     0.01
@@ -29,9 +67,10 @@ def require_positive(name: str, value: Any) -> float:
     ...
     ValueError: dt must be positive and finite, got 0.0
     """
-    if not _is_real(value) or not math.isfinite(value) or value <= 0:
+    number = _real(name, value)
+    if not (math.isfinite(number) and number > 0):
         raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return float(value)
+    return number
 
 
 def require_non_negative(name: str, value: Any) -> float:
@@ -43,23 +82,52 @@ def require_non_negative(name: str, value: Any) -> float:
     ...
     ValueError: weight must be finite and >= 0, got -1
     """
-    if not _is_real(value) or not math.isfinite(value) or value < 0:
+    number = _real(name, value)
+    if not (math.isfinite(number) and number >= 0):
         raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-    return float(value)
+    return number
 
 
 def require_positive_fields(obj: Any, names: tuple[str, ...] | None = None) -> None:
     """:func:`require_positive` on the fields ``names`` of the dataclass ``obj`` (default: every
     field whose value is neither ``None`` nor a nested dataclass), each named
-    ``Type.field`` in the message."""
+    ``Type.field`` in the message. Each field is set to the Python float checked, so that a
+    dataclass built from NumPy scalars equals (and serialises to JSON like) one built from
+    floats."""
     import dataclasses
 
     kind = type(obj).__name__
-    for name in names or tuple(f.name for f in dataclasses.fields(obj)):
+    for name in names or tuple(f.name for f in dataclasses.fields(obj) if f.init):
         value = getattr(obj, name)
         if names is None and (value is None or dataclasses.is_dataclass(value)):
             continue
-        require_positive(f"{kind}.{name}", value)
+        object.__setattr__(obj, name, require_positive(f"{kind}.{name}", value))
+
+
+def require_real_array(name: str, value: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """``value`` as a new float64 array of ``shape`` with finite entries, or a ``ValueError``
+    naming ``name``: booleans, complex numbers, strings, objects and masked arrays are refused,
+    not converted."""
+    if isinstance(value, np.ma.MaskedArray):
+        raise ValueError(f"{name} must be a plain array, got a masked array (fill it first)")
+    if isinstance(value, np.ndarray):
+        array = value
+    else:
+        try:
+            array = np.asarray(value, dtype=object)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be an array of real numbers, got {value!r}") from None
+        if not all(_is_real(v) for v in array.ravel()):
+            raise ValueError(f"{name} must hold real numbers only, got {value!r}")
+        array = array.astype(np.float64) if array.size else np.zeros(array.shape)
+    if array.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must hold real numbers, got dtype {array.dtype}")
+    if array.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {array.shape}")
+    out = np.array(array, dtype=np.float64)  # a copy: never the caller's array
+    if not np.isfinite(out).all():
+        raise ValueError(f"{name} must be finite, got {out.tolist()}")
+    return out
 
 
 def require_non_negative_int(name: str, value: Any) -> int:

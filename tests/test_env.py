@@ -26,7 +26,9 @@ def make(**kwargs):
 def test_registration_and_spaces():
     env = make()
     spec = gym.spec("AgonistAntagonist-v0")
-    assert spec.max_episode_steps == env.unwrapped.max_episode_steps == 300
+    # no fixed count is registered: the entry point's HorizonLimit derives it from the horizon
+    assert spec.max_episode_steps is None
+    assert env.spec.max_episode_steps == env.unwrapped.max_episode_steps == 300
     assert spec.vector_entry_point == "mt_gym.envs:AgonistAntagonistVectorEnv"
     assert env.action_space == gym.spaces.Box(0.0, 1.0, (2,), np.float32)
     assert env.observation_space.dtype == np.float32 and env.observation_space.shape == (6,)
@@ -111,7 +113,7 @@ def test_finite_out_of_range_actions_are_clipped():
 
 @pytest.mark.parametrize("bad, match", [
     (np.array([np.nan, 0.0]), "finite"), (np.array([0.0, np.inf]), "finite"),
-    (np.zeros(3), "shape"), (np.zeros((1, 2)), "shape"), ("up", "numeric"),
+    (np.zeros(3), "shape"), (np.zeros((1, 2)), "shape"), ("up", "real numbers"),
 ])
 def test_bad_actions_raise_and_leave_the_state_untouched(bad, match):
     env = make()

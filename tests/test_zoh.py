@@ -106,11 +106,16 @@ def test_exact_when_a_mechanical_mode_meets_the_activation_rate():
     assert np.max(np.abs(np.array(stepper.advance(tuple(x), *u)) - sol.y[:, -1]) / TYPICAL) < 1e-8
 
 
-def test_long_steps_stay_finite_and_exact_in_relative_terms():
+def test_long_steps_stay_finite_up_to_the_stated_limit_and_are_refused_past_it():
+    # The limit is where the unstable mode grows by 1e8 in one period: ln(1e8) / λ_max.
+    limit = np.log(1e8) / ExactStep(P, 0.01).eigenvalues.max()
+    assert 0.95 < limit < 0.96  # the 0.9575 s stated in the docstring, for the paper's values
     x = np.array([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
-    for dt in (0.5, 5.0):
-        y = step(x, [0.3, 0.0], dt, P)
-        assert np.all(np.isfinite(y))
+    for dt in (0.5, 0.999 * limit):
+        assert np.all(np.isfinite(step(x, [0.3, 0.0], dt, P)))
+    for dt in (1.001 * limit, 5.0, 1e3):
+        with pytest.raises(ValueError, match="dt <= 0.9575 s"):
+            ExactStep(P, dt)
 
 
 def test_rejects_bad_step_length():

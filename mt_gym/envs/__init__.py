@@ -2,6 +2,8 @@
 
 from .agonist_antagonist import AgonistAntagonistEnv
 from .config import EnvKwargs
+from .time_limit import HorizonLimit, make_env_with_horizon
 from .vector import AgonistAntagonistVectorEnv
 
-__all__ = ["AgonistAntagonistEnv", "AgonistAntagonistVectorEnv", "EnvKwargs"]
+__all__ = ["AgonistAntagonistEnv", "AgonistAntagonistVectorEnv", "EnvKwargs", "HorizonLimit",
+           "make_env_with_horizon"]

@@ -128,11 +128,14 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     `|FpT| > 5 F0M_p` or a non-finite value (`TerminationLimits`).
 
     ### Truncation
-    By Gymnasium's `TimeLimit` after `horizon` seconds: `max_episode_steps = 300` is registered
-    for the defaults (3 s at 10 ms). With another `control_dt` or `horizon`, pass
-    `max_episode_steps=round(horizon / control_dt)` to `gym.make` as well (the `TimeLimit`
-    that `gym.make` adds is fixed by the registration; `env.unwrapped.max_episode_steps` gives
-    the number). The env itself never truncates.
+    After `horizon` seconds, `round(horizon / control_dt)` steps (300 for the defaults: 3 s at
+    10 ms), by `mt_gym.envs.HorizonLimit`: a `TimeLimit` whose count the registered ids derive
+    from the env's own `horizon` and `control_dt` (their entry point wraps the env in it), so
+    `gym.make("AgonistAntagonist-v0", control_dt=0.001, horizon=0.5)` truncates after 500
+    steps and `env.spec.max_episode_steps` says so. There is no need to pass
+    `max_episode_steps`; if you do, Gymnasium adds its own `TimeLimit` outside, which can only
+    shorten the episode (the vector env, which receives the number itself, refuses one that
+    disagrees with the horizon). The env itself never truncates.
 
     ## Arguments
 

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from ..checks import require_finite, require_positive, require_real_array
 from ..plant import PlantParams
 from ..task import RewardWeights, TerminationLimits, observation_bounds, validate_state
 from ..variants import VariantKwargs
@@ -18,6 +21,7 @@ from ..variants import VariantKwargs
 __all__ = ["EnvKwargs"]
 
 _RESET_OPTIONS = ("error", "state")
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -70,20 +74,17 @@ class EnvConfig:
     @classmethod
     def create(cls, kwargs: EnvKwargs) -> EnvConfig:
         """Fill in defaults and validate; a bad value raises ValueError naming it."""
-        params = PlantParams() if kwargs.params is None else kwargs.params
-        control_dt, horizon, reset_error = kwargs.control_dt, kwargs.horizon, kwargs.reset_error
+        params = PlantParams() if kwargs.params is None else \
+            as_dataclass("params", kwargs.params, PlantParams)
         reward_weights, termination_limits = kwargs.reward_weights, kwargs.termination_limits
-        for name, value, kind in (
-            ("params", params, PlantParams),
-            ("reward_weights", reward_weights, RewardWeights),
-            ("termination_limits", termination_limits, TerminationLimits),
-        ):
-            if value is not None and not isinstance(value, kind):
-                raise ValueError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
-        for name, value in (("control_dt", control_dt), ("horizon", horizon),
-                            ("reset_error", reset_error)):
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        if reward_weights is not None:
+            reward_weights = as_dataclass("reward_weights", reward_weights, RewardWeights)
+        if termination_limits is not None:
+            termination_limits = as_dataclass("termination_limits", termination_limits,
+                                              TerminationLimits)
+        control_dt = require_positive("control_dt", kwargs.control_dt)
+        horizon = require_positive("horizon", kwargs.horizon)
+        reset_error = require_positive("reset_error", kwargs.reset_error)
         steps = round(horizon / control_dt)
         if steps < 1 or not math.isclose(steps * control_dt, horizon, rel_tol=1e-9):
             raise ValueError(
@@ -108,6 +109,18 @@ class EnvConfig:
     def max_episode_steps(self) -> int:
         return round(self.horizon / self.control_dt)
 
+    def check_time_limit(self, max_episode_steps: Any) -> int:
+        """``max_episode_steps`` if it is the horizon's number of control periods, else
+        ValueError: the horizon and the time limit are one fact, so they may never disagree."""
+        steps = self.max_episode_steps
+        if max_episode_steps is not None and max_episode_steps != steps:
+            raise ValueError(
+                f"max_episode_steps={max_episode_steps!r} disagrees with horizon={self.horizon:g} s"
+                f" = {steps} control periods of {self.control_dt:g} s: pass "
+                f"max_episode_steps={steps} (or horizon={self.horizon:g}) to gym.make as well"
+            )
+        return steps
+
     def termination_cost(self, elapsed_steps: int | NDArray[np.int_]) -> Any:
         """Charge for terminating after ``elapsed_steps``: the error weight for each step left."""
         return self.reward_weights.error * np.maximum(self.max_episode_steps - elapsed_steps, 0)
@@ -127,13 +140,10 @@ class EnvConfig:
         if len(options) > 1:
             raise ValueError('give at most one of the reset options "error" and "state"')
         if "state" in options:
-            return validate_state(options["state"], self.params, self.termination_limits)
+            state = require_real_array('options["state"]', options["state"], (6,))
+            return validate_state(state, self.params, self.termination_limits)
         if "error" in options:
-            error = options["error"]
-            try:
-                error = float(error)
-            except (TypeError, ValueError):
-                raise ValueError(f'options["error"] must be a number, got {error!r}') from None
+            error = require_finite('options["error"]', options["error"])
             state = np.array([error, 0.0, 0.0, 0.0, 0.0, 0.0])
             try:
                 return validate_state(state, self.params, self.termination_limits)
@@ -148,6 +158,7 @@ class EnvConfig:
 
     def check_action_pair(self, action: Any) -> tuple[float, float]:
         """:meth:`check_action` for one action, returned as two Python floats."""
+        # The common case (a float array from a policy) without the general checks' cost.
         if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
             u1, u2 = action.tolist()
             if not (math.isfinite(u1) and math.isfinite(u2)):
@@ -157,23 +168,39 @@ class EnvConfig:
         return u1, u2
 
     def check_action(self, action: Any, shape: tuple[int, ...] = (2,)) -> NDArray[np.float64]:
-        """``action`` as float64 clipped to [0, 1], or ValueError for a wrong shape or NaN/Inf."""
-        try:
-            u = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be numeric, got {action!r}") from None
-        if u.shape != shape:
-            raise ValueError(f"action must have shape {shape}, got {u.shape}")
-        if not np.isfinite(u).all():
-            raise ValueError(f"action must be finite, got {u.tolist()}")
-        if u is action:  # never clip the caller's array in place
-            u = u.copy()
+        """``action`` as a new float64 array clipped to [0, 1], or ValueError for a wrong shape,
+        NaN/Inf, or entries that are not real numbers (booleans, complex numbers, strings,
+        masked arrays: ``mt_gym.checks.require_real_array``)."""
+        u = require_real_array("action", action, shape)
         np.maximum(u, 0.0, out=u)
         return np.minimum(u, 1.0, out=u)
 
 
 #: Bounds of the tracking variant's reference entries: ``r / e_s`` and ``ṙ / (1 m/s)``.
 REFERENCE_BOUNDS = (2.0, 10.0)
+
+
+def as_dataclass(name: str, value: Any, cls: type[_T]) -> _T:
+    """``value`` as a ``cls``: an instance, or a mapping of its fields (nested dataclass fields
+    as mappings too), the form YAML files and ``dataclasses.asdict`` (an env spec's JSON) give.
+
+    Raises ValueError naming ``name`` and the field for an unknown field or a wrong type."""
+    if isinstance(value, cls):
+        return value
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{name} must be a {cls.__name__} or a mapping of its fields, "
+                         f"got {type(value).__name__}")
+    hints = typing.get_type_hints(cls)
+    init_fields = {f.name for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
+    kwargs: dict[str, Any] = {}
+    for key, item in value.items():
+        if key not in init_fields:
+            raise ValueError(f"{name}: unknown field {key!r}; valid: {sorted(init_fields)}")
+        hint = hints.get(key)
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+            item = as_dataclass(f"{name}.{key}", item, hint)
+        kwargs[key] = item
+    return cls(**kwargs)
 
 
 def single_spaces(config: EnvConfig, tracking: bool = False) -> tuple[spaces.Box, spaces.Box]:

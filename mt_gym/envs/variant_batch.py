@@ -50,6 +50,10 @@ class VariantBatch:
 
     def __init__(self, config: EnvConfig, variants: Variants, n: int) -> None:
         variants.check(config.params, config.reset_error)
+        if variants.sensor is not None and variants.sensor.delay > config.max_episode_steps:
+            raise ValueError(f"observation_delay={variants.sensor.delay} exceeds the episode's "
+                             f"{config.max_episode_steps} control periods: the agent would "
+                             f"never observe the episode")
         self.config = config
         self.variants = variants
         self.n = n
@@ -60,6 +64,15 @@ class VariantBatch:
         self.steps = np.zeros(n, dtype=np.int64)
         self.plants = [config.params] * n
         nominal = exact_step(config.params, config.control_dt)
+        if variants.randomization is not None:
+            for plant in variants.randomization.mechanical_corners(config.params):
+                try:
+                    ExactStep(plant, config.control_dt)
+                except ValueError as exc:
+                    raise ValueError(f"randomization reaches a plant the exact step cannot "
+                                     f"simulate (mass {plant.mass:g} kg, F0M "
+                                     f"{plant.muscle1.max_isometric_force:g}/"
+                                     f"{plant.muscle2.max_isometric_force:g} N): {exc}") from None
         self._physics: ExactStep | StackedExactStep = nominal
         self._force_response = nominal.force_response[:, None]
         self._mass = np.full(n, config.params.mass)

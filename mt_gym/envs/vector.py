@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from typing import Any
 
 import gymnasium as gym
@@ -53,7 +52,9 @@ class AgonistAntagonistVectorEnv(VectorEnv):
     num_envs : int
         Number of sub-envs.
     max_episode_steps : int or None
-        Truncation step count; ``None`` gives ``round(horizon / control_dt)``.
+        Truncation step count: ``round(horizon / control_dt)``, which ``None`` gives; any other
+        value raises ``ValueError`` (``gym.make_vec`` passes the registered 300, so a
+        non-default horizon needs ``max_episode_steps`` as well).
     **kwargs
         As :class:`AgonistAntagonistEnv`.
     """
@@ -76,15 +77,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         kw = EnvKwargs.of(kwargs)
         self.config = EnvConfig.create(kw)
-        control_dt, horizon = self.config.control_dt, self.config.horizon
-        if max_episode_steps is None:
-            max_episode_steps = self.config.max_episode_steps
-        elif max_episode_steps != self.config.max_episode_steps:
-            warnings.warn(
-                f"max_episode_steps={max_episode_steps} ({max_episode_steps * control_dt:g} s) "
-                f"disagrees with horizon={horizon:g} s = {self.config.max_episode_steps} steps",
-                stacklevel=2,
-            )
+        max_episode_steps = self.config.check_time_limit(max_episode_steps)
         self.render_mode = check_render_mode(kw.render_mode, self.metadata["render_modes"])
         self.num_envs = int(num_envs)
         self.max_episode_steps = int(max_episode_steps)

@@ -56,6 +56,10 @@ from .params import PlantParams
 __all__ = ["ExactStep", "exact_step", "step"]
 
 _MAX_EIGENVECTOR_CONDITION = 1e8
+#: Largest growth ``e^{λ_max h}`` of the unstable mode over one period: past it an error of one
+#: ulp in the state becomes more than 1e-8 of it within a step, so the step is still exact in
+#: form but no longer meaningful in float64 (with the paper's values, ``h`` up to 0.9575 s).
+_MAX_GROWTH_PER_PERIOD = 1e8
 #: Smallest ``|λ + μ| h`` for which the plain divided difference ``ψ`` loses no more than
 #: ``eps / 1e-3 ≈ 2e-13`` relative accuracy.
 _DIVIDED_DIFFERENCE_MARGIN = 1e-3
@@ -86,8 +90,11 @@ class ExactStep:
     Raises
     ------
     ValueError
-        If ``dt`` is not positive and finite, or the parameters make ``A`` defective (a
-        measure-zero case: the net mechanical damping exactly zero).
+        If ``dt`` is not positive and finite, if the parameters make ``A`` (nearly) defective
+        (the net mechanical damping zero, or parameters many orders of magnitude away from
+        physiological ones), or if the unstable mode grows by more than ``1e8`` over one
+        period (float64 keeps no meaning past that: with the paper's values ``dt`` must not
+        exceed 0.9575 s).
 
     Notes
     -----
@@ -112,8 +119,11 @@ class ExactStep:
         if np.abs(eigvals.imag).max() > 1e-9 * np.abs(eigvals).max():
             raise ValueError("mechanical matrix has complex eigenvalues; parameters unphysical")
         W = W.real
-        if np.linalg.cond(W) > _MAX_EIGENVECTOR_CONDITION:
-            raise ValueError("mechanical matrix is (nearly) defective for these parameters")
+        if not np.linalg.cond(W) <= _MAX_EIGENVECTOR_CONDITION:
+            raise ValueError(
+                "the mechanical matrix of eq. (14) is (nearly) defective for these parameters "
+                "(mass, viscosity, F0M, LsT, L0M/τc): its eigenvectors are ill-conditioned, so "
+                "no exact step can be computed in float64; use physiological values")
         lam = eigvals.real
         V = scale[:, None] * W
         V_inv = np.linalg.inv(W) / scale[None, :]
@@ -125,7 +135,15 @@ class ExactStep:
         self.activation_rates = activation_rates(params)
         c1, c2, c3 = self.activation_rates
 
-        exp_lam = np.exp(lam * dt)
+        with np.errstate(over="ignore"):  # an overflow is refused just below
+            exp_lam = np.exp(lam * dt)
+        if not exp_lam.max() <= _MAX_GROWTH_PER_PERIOD:
+            raise ValueError(
+                f"dt={dt!r} s is too long for these parameters: the unstable mode "
+                f"(λ = {lam.max():.4g} 1/s) grows by {exp_lam.max():.3g} over one period, "
+                f"beyond the {_MAX_GROWTH_PER_PERIOD:g} at which float64 loses its meaning; "
+                f"use dt <= {math.floor(1e4 * math.log(_MAX_GROWTH_PER_PERIOD) / lam.max()) / 1e4:g} s"
+            )
         self._exp_lam = exp_lam
         self._A_d_T = np.ascontiguousarray(((V * exp_lam) @ V_inv).T)
         self._C_phi_T = np.ascontiguousarray(((V * (dt * exprel(lam * dt))) @ beta).T)

@@ -22,6 +22,7 @@ start ``t_k = k h`` satisfies ``start <= t_k < start + duration``.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -101,7 +102,7 @@ def as_disturbance(value: Disturbance | dict[str, Any] | None) -> Disturbance | 
     (``{"kind": "impulse", "magnitude": 1.5, "start": 0.5}``, the form YAML files use)."""
     if value is None or isinstance(value, Disturbance):
         return value
-    if isinstance(value, dict):
+    if isinstance(value, Mapping):
         try:
             return Disturbance(**value)
         except TypeError as exc:

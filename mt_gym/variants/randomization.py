@@ -12,7 +12,8 @@ the task, not the muscles.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -28,6 +29,9 @@ class Fixed:
     """The factor ``value``, every episode (draws nothing)."""
 
     value: float
+    #: Name of the distribution in mappings (and in ``dataclasses.asdict``, so that an env
+    #: spec's JSON form makes the same distribution again).
+    kind: str = field(default="fixed", init=False, repr=False)
 
     def __post_init__(self) -> None:
         require_positive("Fixed.value", self.value)
@@ -46,6 +50,7 @@ class Uniform:
 
     low: float
     high: float
+    kind: str = field(default="uniform", init=False, repr=False)
 
     def __post_init__(self) -> None:
         name = type(self).__name__
@@ -64,6 +69,8 @@ class Uniform:
 @dataclass(frozen=True)
 class LogUniform(Uniform):
     """A factor whose logarithm is ``~ U(log low, log high)``: as likely halved as doubled."""
+
+    kind: str = field(default="loguniform", init=False, repr=False)
 
     def sample(self, rng: np.random.Generator) -> float:
         return float(np.exp(rng.uniform(np.log(self.low), np.log(self.high))))
@@ -196,6 +203,26 @@ class ParameterRandomization:
                     raise ValueError(f"ParameterRandomization.tendon_slack_length: {exc}") from None
         return corners
 
+    def mechanical_corners(self, nominal: PlantParams) -> list[PlantParams]:
+        """The plants at every combination of the ends of the ranges that enter the mechanical
+        matrix of eq. (14): mass, viscosity and each randomised muscle's ``F0M`` and ``LsT``
+        (time constants nominal). The envs build an exact step for each at construction, so
+        that a range reaching a plant the step cannot simulate fails there, not mid-training."""
+        def ends(dist: Distribution | None) -> list[float]:
+            return sorted({_end(dist, 0), _end(dist, 1)})
+
+        corners = []
+        per_muscle_ends = [(f, t) for f in ends(self.max_isometric_force)
+                           for t in ends(self.tendon_slack_length)]
+        for mass in ends(self.mass):
+            for viscosity in ends(self.viscosity):
+                for f1, t1 in per_muscle_ends if 1 in self.muscles else [(1.0, 1.0)]:
+                    for f2, t2 in per_muscle_ends if 2 in self.muscles else [(1.0, 1.0)]:
+                        factors = {1: {"max_isometric_force": f1, "tendon_slack_length": t1},
+                                   2: {"max_isometric_force": f2, "tendon_slack_length": t2}}
+                        corners.append(self._apply(nominal, mass, viscosity, factors))
+        return corners
+
     def error_bound(self, nominal: PlantParams) -> float:
         """The smallest :attr:`~mt_gym.plant.PlantParams.error_bound` [m] of any plant this
         randomisation can draw from ``nominal``."""
@@ -250,38 +277,66 @@ def parameter_values(params: PlantParams) -> dict[str, float]:
 _DISTRIBUTIONS = {"fixed": Fixed, "uniform": Uniform, "loguniform": LogUniform}
 
 
-def as_randomization(value: ParameterRandomization | dict[str, Any] | bool | None,
+def as_randomization(value: ParameterRandomization | Mapping[str, Any] | bool | None,
                      ) -> ParameterRandomization | None:
     """``value`` as a :class:`ParameterRandomization`: an instance, ``None``/``False`` (none),
     ``True`` (the defaults), or a mapping as YAML files write it, e.g.
-    ``{"mass": {"loguniform": [0.5, 2.0]}, "viscosity": null, "muscles": [1]}``; fields that a
-    mapping leaves out keep their defaults."""
+    ``{"mass": {"loguniform": [0.5, 2.0]}, "viscosity": null, "muscles": [1]}`` (a
+    distribution may also be written ``{"kind": "loguniform", "low": 0.5, "high": 2.0}``, the
+    form of ``dataclasses.asdict``); fields that a mapping leaves out keep their defaults. An
+    empty mapping is refused: it would silently mean the full default randomisation."""
     if value is None or value is False:
         return None
     if value is True:
         return ParameterRandomization()
     if isinstance(value, ParameterRandomization):
         return value
-    if not isinstance(value, dict):
+    if not isinstance(value, Mapping):
         raise ValueError(f"randomization must be a ParameterRandomization, a mapping, a bool or "
                          f"None, got {value!r}")
+    if not value:
+        raise ValueError("randomization={} names no factor: pass True for the default ranges, "
+                         "or a mapping of the factors to draw")
     known = {f.name for f in fields(ParameterRandomization)}
     kwargs: dict[str, Any] = {}
     for name, spec in value.items():
         if name not in known:
             raise ValueError(f"randomization: unknown field {name!r}; valid: {sorted(known)}")
         if name == "muscles":
-            kwargs[name] = tuple(spec)
+            try:
+                kwargs[name] = tuple(spec)
+            except TypeError:
+                raise ValueError(f"randomization.muscles must be a list such as [1, 2], "
+                                 f"got {spec!r}") from None
         elif spec is None or isinstance(spec, (Fixed, Uniform)):
             kwargs[name] = spec
-        elif isinstance(spec, dict) and len(spec) == 1:
-            (kind, args), = spec.items()
-            if kind not in _DISTRIBUTIONS:
-                raise ValueError(f"randomization.{name}: distribution must be one of "
-                                 f"{sorted(_DISTRIBUTIONS)}, got {kind!r}")
-            args = args if isinstance(args, (list, tuple)) else [args]
-            kwargs[name] = _DISTRIBUTIONS[kind](*args)
         else:
-            raise ValueError(f"randomization.{name} must be null or a one-key mapping such as "
-                             f"{{uniform: [0.5, 1.5]}}, got {spec!r}")
+            kwargs[name] = _distribution(name, spec)
     return ParameterRandomization(**kwargs)
+
+
+def _distribution(name: str, spec: Any) -> Fixed | Uniform:
+    """A factor distribution from ``{kind: args}`` or ``{"kind": kind, **fields}``."""
+    if isinstance(spec, Mapping) and "kind" in spec:
+        spec_fields = {k: v for k, v in spec.items() if k != "kind"}
+        kind = spec["kind"]
+        make = _DISTRIBUTIONS.get(kind)
+        if make is not None:
+            try:
+                return make(**spec_fields)
+            except TypeError as exc:
+                raise ValueError(f"randomization.{name}: {exc}") from None
+    elif isinstance(spec, Mapping) and len(spec) == 1:
+        (kind, args), = spec.items()
+        make = _DISTRIBUTIONS.get(kind)
+        if make is not None:
+            args = args if isinstance(args, (list, tuple)) else [args]
+            try:
+                return make(*args)
+            except TypeError as exc:
+                raise ValueError(f"randomization.{name}: {exc}") from None
+    else:
+        raise ValueError(f"randomization.{name} must be null or a one-key mapping such as "
+                         f"{{uniform: [0.5, 1.5]}}, got {spec!r}")
+    raise ValueError(f"randomization.{name}: distribution must be one of "
+                     f"{sorted(_DISTRIBUTIONS)}, got {kind!r}")

@@ -24,7 +24,8 @@ so that a vector env holds one signal per sub-env.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -127,6 +128,9 @@ class StepReference(Reference):
 
     amplitude: float = 0.03
     time: float = 1.0
+    #: Name of the specification in mappings (and in ``dataclasses.asdict``, so that an env
+    #: spec's JSON form makes the same reference again).
+    kind: str = field(default="step", init=False, repr=False)
 
     def __post_init__(self) -> None:
         _check("StepReference.amplitude", self.amplitude)
@@ -164,6 +168,7 @@ class SineReference(Reference):
     amplitude: float = 0.03
     frequency: float = 0.2
     phase: float = 0.0
+    kind: str = field(default="sine", init=False, repr=False)
     components = 1
 
     def __post_init__(self) -> None:
@@ -201,6 +206,7 @@ class RandomReference(Reference):
     min_frequency: float = 0.1
     max_frequency: float = 0.5
     components: int = 3
+    kind: str = field(default="random", init=False, repr=False)
 
     def __post_init__(self) -> None:
         _check("RandomReference.amplitude", self.amplitude, positive=True)
@@ -229,12 +235,13 @@ _KINDS: dict[str, type[Reference]] = {
     "step": StepReference, "sine": SineReference, "random": RandomReference}
 
 
-def as_reference(value: Reference | dict[str, Any] | None) -> Reference | None:
+def as_reference(value: Reference | Mapping[str, Any] | None) -> Reference | None:
     """``value`` as a :class:`Reference`: an instance, ``None``, or a mapping such as
-    ``{"kind": "sine", "amplitude": 0.02, "frequency": 0.2}`` (the form YAML files use)."""
+    ``{"kind": "sine", "amplitude": 0.02, "frequency": 0.2}`` (the form YAML files use, and
+    ``dataclasses.asdict`` gives)."""
     if value is None or isinstance(value, Reference):
         return value
-    if isinstance(value, dict):
+    if isinstance(value, Mapping):
         fields = dict(value)
         kind = fields.pop("kind", None)
         if kind not in _KINDS:
