@@ -6,15 +6,20 @@ fixes ``μ1 = μ2 = 1`` and searches ``(kp, kv)``. The criterion is the worst-ca
 
 .. math:: \alpha(k_p, k_v) = -\max_{i=1,2} \max_j \Re\,\lambda_j(A_i(k_p, k_v)).
 
-Maximising ``α`` alone is ill-posed here: along the ridge ``α*(kp) = max_kv α(kp, kv)`` it is
-nearly flat (about 0.15 to 0.16 1/s for ``μkp`` from 1e-5 to 3e-3 1/m), and its supremum is
-approached as ``μkp → 0``, where ``kv`` just cancels the plant's negative damping and the slow
-pole is the ratio of two vanishing numbers: a position stiffness so weak that a 1 mN force
-disturbance would hold the mass centimetres off target. So
-the design takes the *largest* ``μkp`` whose ridge decay rate is within :data:`DECAY_TOLERANCE`
-of the best, with its best ``kv``: a near-optimal decay rate and the stiffest position loop.
-The result is rounded to :data:`SIGNIFICANT_DIGITS` digits, as a printed gain table would be,
-and kept only if a common quadratic Lyapunov function is verified for it.
+Maximising ``α`` alone is a poor design rule here, although ``α`` has a true maximum. The
+trace of ``A1`` does not depend on the gains and the three fast poles barely move, so the three
+slow poles sum to about ``-0.48`` 1/s whatever the gains; hence ``α <= 0.48 / 3``, with equality
+only when the three slow poles share one real part. :func:`maximise_decay_rate` finds that
+maximum, about 0.1602 1/s at ``μkp`` of a few 1e-6 1/m, on a ridge that is flat to 1e-4 from
+2.5e-6 to 3e-5 1/m (so the location of the peak is ill-determined; its value is not). Below it
+``α`` falls to 0 as ``μkp → 0``: the product of the slow poles is proportional to ``μkp``, and
+``α³`` is at most that product (0.07 1/s at ``μkp = 1e-6``, 0.02 at 1e-7). At the peak the
+position stiffness is so weak that a 1 mN force disturbance would hold the mass centimetres off
+target. So the design takes the *largest* ``μkp`` whose ridge decay rate ``α*(kp) =
+max_kv α(kp, kv)`` is within :data:`DECAY_TOLERANCE` of the best, with its best ``kv``: a
+near-optimal decay rate and the stiffest position loop. The result is rounded to
+:data:`SIGNIFICANT_DIGITS` digits, as a printed gain table would be, and kept only if a common
+quadratic Lyapunov function is verified for it.
 """
 
 from __future__ import annotations
@@ -23,14 +28,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import brentq, minimize, minimize_scalar
 
 from ..plant import PlantParams
 from .lyapunov import LyapunovCertificate, common_lyapunov
-from .stability import PDGains, closed_loop_matrices, spectral_abscissa
+from .stability import PDGains, closed_loop_matrices, slow_poles, spectral_abscissa
 
-__all__ = ["GainDesign", "design_gains", "ridge_decay_rate", "DECAY_TOLERANCE",
-           "SIGNIFICANT_DIGITS"]
+__all__ = ["GainDesign", "DecayRateMaximum", "design_gains", "maximise_decay_rate",
+           "ridge_decay_rate", "DECAY_TOLERANCE", "SIGNIFICANT_DIGITS"]
 
 #: Fraction of the best worst-case decay rate that the design may give up for stiffness.
 DECAY_TOLERANCE = 0.05
@@ -49,7 +54,8 @@ class GainDesign:
     decay_rate : float
         Worst-case decay rate ``α`` of ``A1``, ``A2`` at :attr:`gains` [1/s].
     best_decay_rate : float
-        Largest ``α`` found anywhere in the search box [1/s].
+        Largest ``α`` found anywhere in the search box [1/s]: the maximum of ``α``, attained
+        inside the box (see :func:`maximise_decay_rate`).
     best_gains : PDGains
         Where :attr:`best_decay_rate` is attained (not rounded).
     certificate : LyapunovCertificate
@@ -101,6 +107,96 @@ def ridge_decay_rate(
     if -res.fun > rates[j]:
         return float(res.x), float(-res.fun)
     return float(kvs[j]), float(rates[j])
+
+
+@dataclass(frozen=True)
+class DecayRateMaximum:
+    """Result of :func:`maximise_decay_rate`.
+
+    Attributes
+    ----------
+    gains : PDGains
+        Where the worst-case decay rate of ``A1``, ``A2`` is largest (``μ1 = μ2 = 1``).
+    decay_rate : float
+        That largest rate ``α`` [1/s].
+    slow_pole_sum : float
+        Sum of the three slow poles of ``A1`` at :attr:`gains` [1/s]; ``α <= -sum / 3``.
+    kp_probe : ndarray
+        ``μkp`` values [1/m] below (and at) the maximiser where the ridge is evaluated.
+    ridge_rate : ndarray
+        ``α*(kp) = max_kv α(kp, kv)`` [1/s] at each :attr:`kp_probe`.
+    slow_pole_product : ndarray
+        ``|λ1 λ2 λ3|`` of the slow poles [1/s³] on the ridge at each :attr:`kp_probe`;
+        ``α³ <= |λ1 λ2 λ3|``, so ``α → 0`` as the product does.
+    """
+
+    gains: PDGains
+    decay_rate: float
+    slow_pole_sum: float
+    kp_probe: NDArray[np.float64]
+    ridge_rate: NDArray[np.float64]
+    slow_pole_product: NDArray[np.float64]
+
+
+def maximise_decay_rate(
+    params: PlantParams | None = None,
+    *,
+    kp_range: tuple[float, float] = (1e-8, 1e-2),
+    kv_range: tuple[float, float] = (0.1, 0.8),
+    n_kp: int = 41,
+    kp_probe: tuple[float, ...] = (1e-8, 1e-7, 1e-6),
+) -> DecayRateMaximum:
+    r"""The maximum over ``(μkp, μkv)`` of the worst-case decay rate ``α`` of ``A1``, ``A2``.
+
+    ``α*(kp) = max_kv α(kp, kv)`` (:func:`ridge_decay_rate`) is evaluated on a log grid of
+    ``n_kp`` points over ``kp_range`` and refined with bounded Brent search in ``log kp`` around
+    the best grid point. The maximum is interior: ``α*`` falls to 0 at both ends (module
+    docstring).
+
+    Parameters
+    ----------
+    params : PlantParams, optional
+    kp_range, kv_range : (float, float)
+        Search box [1/m], [s/m].
+    n_kp : int
+        Grid points in ``kp``.
+    kp_probe : tuple of float
+        Small ``μkp`` [1/m] at which the ridge is reported, to show the fall to 0.
+
+    Returns
+    -------
+    DecayRateMaximum
+
+    Raises
+    ------
+    ValueError
+        If the maximum lies on the edge of ``kp_range`` (widen it).
+    """
+    params = PlantParams() if params is None else params
+    kp_grid = np.geomspace(*kp_range, n_kp)
+    rates = np.array([ridge_decay_rate(params, kp, kv_range)[1] for kp in kp_grid])
+    i = int(np.argmax(rates))
+    if i in (0, n_kp - 1):
+        raise ValueError(f"the decay rate is largest at the edge of kp_range={kp_range!r}")
+    res = minimize_scalar(lambda u: -ridge_decay_rate(params, float(np.exp(u)), kv_range)[1],
+                          bounds=(np.log(kp_grid[i - 1]), np.log(kp_grid[i + 1])),
+                          method="bounded", options={"xatol": 1e-5})
+    kp = float(np.exp(res.x)) if -res.fun > rates[i] else float(kp_grid[i])
+    kv, rate = ridge_decay_rate(params, kp, kv_range)
+    # α is not smooth at the peak (three real parts meet there), so the nested 1-D searches
+    # stop a little short; a joint simplex search from their answer polishes it.
+    polish = minimize(lambda z: -_rate(params, float(np.exp(z[0])), float(z[1])),
+                      [np.log(kp), kv], method="Nelder-Mead",
+                      options={"xatol": 1e-9, "fatol": 1e-12, "maxiter": 2000})
+    if -polish.fun > rate:
+        kp, kv, rate = float(np.exp(polish.x[0])), float(polish.x[1]), float(-polish.fun)
+    gains = PDGains(kp=kp, kv=kv)
+    probe = np.array([*kp_probe, kp])
+    ridge = [ridge_decay_rate(params, float(k), kv_range) for k in probe]
+    products = [float(np.abs(np.prod(slow_poles(params, PDGains(kp=float(k), kv=v)))))
+                for k, (v, _) in zip(probe, ridge, strict=True)]
+    return DecayRateMaximum(gains, rate, float(slow_poles(params, gains).real.sum()), probe,
+                            np.array([r for _, r in ridge]), np.array(products))
 
 
 def design_gains(

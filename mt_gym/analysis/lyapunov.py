@@ -29,6 +29,7 @@ __all__ = [
     "LyapunovCertificate",
     "balancing_scale",
     "common_lyapunov",
+    "max_certified_decay",
     "verify_lyapunov",
     "paper_lyapunov_matrix",
 ]
@@ -167,6 +168,7 @@ def common_lyapunov(
     *,
     decay_fraction: float = 0.5,
     scale: ArrayLike | None = None,
+    fallback: bool = True,
 ) -> LyapunovCertificate:
     r"""Solve the LMI for a common quadratic Lyapunov function of ``ẋ = A_i x``, eq. (25).
 
@@ -180,7 +182,7 @@ def common_lyapunov(
 
     is solved with cvxpy/Clarabel for ``γ = decay_fraction · min_i decay(A_i)``; minimising the
     condition number ``t`` keeps ``P`` away from singular. If that is infeasible it is retried
-    with ``γ = 0``. ``P = D^{-1} P̃ D^{-1}`` is then checked by :func:`verify_lyapunov`.
+    with ``γ = 0`` (unless ``fallback`` is false). ``P = D^{-1} P̃ D^{-1}`` is then checked by :func:`verify_lyapunov`.
 
     Parameters
     ----------
@@ -189,6 +191,8 @@ def common_lyapunov(
         Fraction in [0, 1) of the worst subsystem decay rate asked of ``V`` [-].
     scale : array_like, shape (n,), optional
         Diagonal scaling ``D``; :func:`balancing_scale` by default.
+    fallback : bool
+        Retry with ``γ = 0`` if the requested decay cannot be certified.
 
     Returns
     -------
@@ -216,7 +220,9 @@ def common_lyapunov(
     D = balancing_scale(As) if scale is None else np.asarray(scale, dtype=np.float64)
     Ats = [A * D[None, :] / D[:, None] for A in As]
     # LMIs only mean something for Hurwitz subsystems; asking a decay of unstable ones is moot.
-    gammas = [decay_fraction * max(decay_rate(As), 0.0), 0.0] if decay_fraction > 0 else [0.0]
+    gammas = [decay_fraction * max(decay_rate(As), 0.0)]
+    if fallback and decay_fraction > 0:
+        gammas.append(0.0)
     status = "not solved"
     eye = np.eye(n)
     for gamma in gammas:
@@ -243,6 +249,60 @@ def common_lyapunov(
                 return cert
     return LyapunovCertificate(np.full((n, n), np.nan), D, -np.inf, (np.inf,) * len(As),
                                -np.inf, ROUNDOFF_FACTOR * np.finfo(float).eps, status)
+
+
+def max_certified_decay(
+    As: Sequence[ArrayLike],
+    *,
+    rtol: float = 1e-4,
+    scale: ArrayLike | None = None,
+) -> LyapunovCertificate:
+    r"""The verified common Lyapunov function of largest certified decay rate ``γ``.
+
+    Bisects the ``decay_fraction`` of :func:`common_lyapunov` in ``[0, 1)`` until the bracket
+    is narrower than ``rtol``, keeping the verified certificate of largest
+    :attr:`~LyapunovCertificate.certified_decay_rate`. No quadratic ``V`` can certify more than
+    the worst decay rate ``α`` of the ``A_i`` (``V̇ <= -2γV`` along an eigenvector forces
+    ``Re λ <= -γ``), so ``γ / α`` is at most 1. For eq. (22) the supremum is ``α`` itself: in
+    difference coordinates (:func:`~mt_gym.analysis.stability.difference_form`) both ``A_i``
+    are one LTI system ``A_z`` feeding the sums, which decay on their own at 20 and 1342.6
+    1/s, so ``V = zᵀP_z z + ε σᵀP_σ σ`` with ``P_z`` a Lyapunov matrix of ``A_z + γI`` and
+    ``ε`` small certifies every ``γ < α``. The bisection ends where the LMI's conditioning
+    (``P`` nearly singular as ``γ → α``) stops the solver.
+
+    Parameters
+    ----------
+    As : sequence of array_like, shape (n, n)
+    rtol : float
+        Width of the final bracket of ``decay_fraction`` [-].
+    scale : array_like, shape (n,), optional
+        Diagonal scaling ``D``; :func:`balancing_scale` by default.
+
+    Returns
+    -------
+    LyapunovCertificate
+        Not verified if no ``γ >= 0`` could be certified.
+
+    Examples
+    --------
+    >>> A = np.array([[-1.0, 0.0], [0.0, -2.0]])
+    >>> round(max_certified_decay([A]).certified_decay_rate, 2)
+    1.0
+    """
+    best = common_lyapunov(As, decay_fraction=0.0, scale=scale)
+    if not best.verified:
+        return best
+    lo, hi = 0.0, 1.0
+    while hi - lo > rtol:
+        mid = 0.5 * (lo + hi)
+        cert = common_lyapunov(As, decay_fraction=mid, scale=scale, fallback=False)
+        if cert.verified:
+            lo = mid
+            if cert.certified_decay_rate > best.certified_decay_rate:
+                best = cert
+        else:
+            hi = mid
+    return best
 
 
 def paper_lyapunov_matrix(p36_sign: float = -1.0, p55: float = 0.82876) -> NDArray[np.float64]:

@@ -20,7 +20,24 @@ __all__ = [
     "spectral_abscissa",
     "decay_rate",
     "is_hurwitz",
+    "DIFFERENCE_SUM_MAP",
+    "difference_form",
+    "reduced_model",
+    "slow_poles",
 ]
+
+#: Rows map ``x = (x̃1, x2, F1, F2, a1, a2)`` to ``(x̃1, x2, F1 - F2, a1 - a2, F1 + F2, a1 + a2)``:
+#: the difference coordinates of the switched loop, then the sums.
+DIFFERENCE_SUM_MAP = np.array(
+    [
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, -1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 1.0, -1.0],
+        [0.0, 0.0, 1.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 1.0, 1.0],
+    ]
+)
 
 
 class GainsLike(Protocol):
@@ -150,3 +167,59 @@ def is_hurwitz(As: ArrayLike | Sequence[ArrayLike], margin: float = 0.0) -> bool
     False
     """
     return spectral_abscissa(As) < -margin
+
+
+
+def difference_form(A: ArrayLike) -> NDArray[np.float64]:
+    r"""``T A T^{-1}`` with ``T`` = :data:`DIFFERENCE_SUM_MAP`: a matrix of eq. (22) in the
+    coordinates (differences ``z``, sums ``σ``).
+
+    For identical actuators and ``μ1 = μ2`` both ``A1`` and ``A2`` take the block-triangular form
+
+    .. math:: T A_i T^{-1} = \begin{bmatrix} A_z & 0 \\ \pm C & A_\sigma \end{bmatrix},
+
+    with the same ``A_z`` (``u1 - u2 = μ PD`` in both regions) and the same ``A_σ`` (the sums
+    decay on their own, at ``c1`` and ``b``); only the sign of the coupling into the sums
+    changes with the region.
+
+    Examples
+    --------
+    >>> A1, A2 = closed_loop_matrices(PlantParams(), PDGains(kp=3e-3, kv=0.24))
+    >>> Z1, Z2 = difference_form(A1), difference_form(A2)
+    >>> bool(np.allclose(Z1[:4, :4], Z2[:4, :4]) and np.allclose(Z1[:4, 4:], 0.0))
+    True
+    """
+    T = DIFFERENCE_SUM_MAP
+    return T @ np.asarray(A, dtype=np.float64) @ np.linalg.inv(T)
+
+
+def reduced_model(params: PlantParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    r"""The 4-state difference model of eq. (14) at the origin, ``ż = A_z z + b w``.
+
+    ``z = (x̃1, x2, F1 - F2, a1 - a2)`` and ``w = u1 - u2``, obtained from the Jacobians of eq.
+    (14) by :data:`DIFFERENCE_SUM_MAP` (exact for identical actuators). Any feedback
+    ``w = -K z`` on it, the PD's ``K = -μ (kp, -kv, 0, 0)`` included, is eq. (22)'s difference
+    block.
+
+    Returns
+    -------
+    A : ndarray, shape (4, 4)
+    b : ndarray, shape (4,)
+    """
+    from ..plant import jacobian
+
+    Jx, Ju = jacobian(np.zeros(6), np.zeros(2), params)
+    T = DIFFERENCE_SUM_MAP
+    full = T @ Jx @ np.linalg.inv(T)
+    return full[:4, :4], (T @ Ju[:, 0])[:4]
+
+
+def slow_poles(params: PlantParams, gains: GainsLike) -> NDArray[np.complex128]:
+    """The three eigenvalues of ``A1`` nearest the imaginary axis [1/s], sorted by real part.
+
+    The other three are fast (about ``-20``, ``-1342.6`` and ``-1362``) and nearly gain-free:
+    ``trace A1`` does not depend on the gains, so the slow poles sum to nearly the same number
+    whatever the gains.
+    """
+    eigs = np.linalg.eigvals(closed_loop_matrices(params, gains)[0])
+    return eigs[np.argsort(eigs.real)][-3:]

@@ -12,7 +12,14 @@ from ..plant import PlantParams
 from ..task import from_observation, observation_scale
 from .base import batched
 
-__all__ = ["SwitchedTanhPD", "CoarseControlPeriodWarning"]
+__all__ = ["SwitchedTanhPD", "CoarseControlPeriodWarning", "PRESETS"]
+
+#: Named ``(kp [1/m], kv [s/m])`` of the switched tanh-PD (``μ1 = μ2 = 1``); see
+#: :class:`SwitchedTanhPD`. ``tests/test_analysis.py`` re-derives each from its analysis.
+PRESETS: dict[str, tuple[float, float]] = {
+    "design": (0.002844, 0.2377),
+    "p26": (0.001971, 0.2300),
+}
 
 
 class CoarseControlPeriodWarning(UserWarning):
@@ -32,15 +39,22 @@ class SwitchedTanhPD:
     so that ``u1, u2`` lie in [0, 1] by construction.
 
     The paper's gain table is missing from the seed text and only ``μ kp``, ``μ kv`` enter the
-    linearisation (22), so ``μ1 = μ2 = 1``. The default ``kp``, ``kv`` are what
-    :func:`mt_gym.analysis.design_gains` returns (``tests/test_analysis.py`` re-runs it): the
-    paper's procedure of Hurwitz ``A1``, ``A2`` with the largest worst-case decay rate ``α``,
-    then a verified common quadratic Lyapunov function. Because ``α`` is nearly flat along its
-    ridge and its supremum (about 0.160 1/s) is approached only as ``μkp → 0``, where ``kv``
-    cancels the plant's negative damping and the position loop has no stiffness, the design
-    takes the largest ``μkp`` whose best ``α`` is within 5 % of that supremum, rounded to four
-    digits: ``α ≈ 0.152 1/s``, and the loop settles to 1 mm from ``x̃1(0) = 0.05 m`` in about
-    26 s (``mt-gym reproduce`` prints the eigenvalues and margins).
+    linearisation (22), so ``μ1 = μ2 = 1``. Two gain sets are shipped in :data:`PRESETS`
+    (:meth:`from_preset`):
+
+    * ``"design"`` (the default): what :func:`mt_gym.analysis.design_gains` returns
+      (``tests/test_analysis.py`` re-runs it), the paper's procedure of Hurwitz ``A1``, ``A2``
+      with a large worst-case decay rate ``α``, then a verified common quadratic Lyapunov
+      function. ``α`` has a true maximum, about 0.160 1/s at ``μkp`` of a few 1e-6 1/m, on a
+      ridge so flat that it buys almost no decay for a position loop with no stiffness (and
+      ``α`` falls to 0 as ``μkp → 0``); so the design takes the largest ``μkp`` whose best
+      ``α`` is within 5 % of that maximum, rounded to four digits: ``α ≈ 0.152 1/s``, and the
+      loop settles to 1 mm from ``x̃1(0) = 0.05 m`` in about 26 s.
+    * ``"p26"``: the gains that the paper's own Lyapunov matrix ``P`` of eq. (26) comes closest
+      to certifying (:func:`mt_gym.analysis.paper_p.paper_p_gains`, the centre of the narrow
+      band it points to, rounded to four digits): probably near the lost gains.
+
+    ``mt-gym reproduce`` prints the eigenvalues and margins of both.
 
     The controller is designed in continuous time; sampled with a zero-order hold it is stable
     only for short control periods (about 1 ms), which :attr:`control_dt` declares.
@@ -65,8 +79,8 @@ class SwitchedTanhPD:
     [0.000142, 0.0]
     """
 
-    kp: float = 0.002844
-    kv: float = 0.2377
+    kp: float = PRESETS["design"][0]
+    kv: float = PRESETS["design"][1]
     mu1: float = 1.0
     mu2: float = 1.0
     control_dt: float = 1e-3
@@ -77,6 +91,26 @@ class SwitchedTanhPD:
             value = getattr(self, f.name)
             if isinstance(value, float) and (not np.isfinite(value) or value <= 0.0):
                 raise ValueError(f"SwitchedTanhPD.{f.name} must be positive and finite, got {value!r}")
+
+    @classmethod
+    def from_preset(cls, name: str, **kwargs: object) -> SwitchedTanhPD:
+        """The controller with the gains of :data:`PRESETS` ``[name]``; other fields from
+        ``kwargs``.
+
+        Examples
+        --------
+        >>> SwitchedTanhPD.from_preset("p26").kv
+        0.23
+        >>> SwitchedTanhPD.from_preset("best")
+        Traceback (most recent call last):
+        ...
+        ValueError: unknown SwitchedTanhPD preset 'best'; choose one of ['design', 'p26']
+        """
+        if name not in PRESETS:
+            raise ValueError(f"unknown SwitchedTanhPD preset {name!r}; choose one of "
+                             f"{sorted(PRESETS)}")
+        kp, kv = PRESETS[name]
+        return cls(kp=kp, kv=kv, **kwargs)  # type: ignore[arg-type]
 
     def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
         """Continuous-time feedback ``u(x)`` on the physical state, batched: (..., 6) -> (..., 2)."""
