@@ -13,6 +13,12 @@ with ``K = μ_i (kp, -kv, 0, 0, 0, 0)``, ``s_1 = +1`` (``u1 = μ1 PD``), ``s_2 =
 stable in region ``i`` iff the spectral radius ``ρ`` of that matrix is below 1. For identical
 actuators and ``μ1 = μ2`` both regions drive ``(x̃1, x2, F1 - F2, a1 - a2)`` identically, so
 ``max_i ρ_i < 1`` is also sufficient for the switched sampled loop.
+
+Past the limit the linearisation diverges, but the nonlinear sampled loop need not:
+:func:`sampled_response` runs the PD on eq. (14) through the exact zero-order-hold step and
+shows that just above the limit it settles onto a bounded oscillation, and that it leaves the
+feasible range only at much longer periods. A finite simulation from a large error can therefore
+look stable (the error still shrinks) somewhat above the limit.
 """
 
 from __future__ import annotations
@@ -21,10 +27,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
-from ..plant import PlantParams, jacobian
+from dataclasses import dataclass
+
+from ..plant import PlantParams, exact_step, jacobian
 from .stability import GainsLike, PDGains
 
-__all__ = ["discretized_closed_loop", "sampled_spectral_radius", "max_stable_period"]
+__all__ = ["SampledResponse", "discretized_closed_loop", "max_stable_period",
+           "sampled_response", "sampled_spectral_radius"]
 
 
 def discretized_closed_loop(
@@ -99,3 +108,103 @@ def max_stable_period(
         else:
             hi = mid
     return float(lo)
+
+
+@dataclass(frozen=True)
+class SampledResponse:
+    """Result of :func:`sampled_response`: the sampled PD on eq. (14) from several starts.
+
+    Attributes
+    ----------
+    dt : float
+        Control period [s].
+    initial_errors : ndarray, shape (m,)
+        ``x̃1(0)`` [m] of each start (at rest otherwise).
+    t_final : float
+        Simulated time [s].
+    exit_time : ndarray, shape (m,)
+        First sample time [s] at which ``x̃1`` left the feasible range (``inf`` if never).
+    tail_amplitude : ndarray, shape (m,)
+        ``max |x̃1|`` [m] over the last :attr:`tail` seconds (``nan`` after an exit).
+    tail : float
+        Length of that final window [s].
+    """
+
+    dt: float
+    initial_errors: NDArray[np.float64]
+    t_final: float
+    exit_time: NDArray[np.float64]
+    tail_amplitude: NDArray[np.float64]
+    tail: float
+
+
+def sampled_response(
+    params: PlantParams,
+    gains: GainsLike,
+    dt: float,
+    initial_errors: tuple[float, ...] = (1e-3, 0.05),
+    t_final: float = 300.0,
+    tail: float = 30.0,
+) -> SampledResponse:
+    r"""Run the switched tanh-PD, eqs. (15)-(17), on eq. (14) with a zero-order hold of ``dt``.
+
+    The excitation is computed from the sampled state and held for ``dt``; the plant advances
+    by its exact step (:class:`mt_gym.plant.ExactStep`), all starts at once, column-wise. A
+    start is stopped when ``x̃1`` leaves the feasible range ``params.error_range`` (where the
+    env terminates).
+
+    Parameters
+    ----------
+    params : PlantParams
+    gains : GainsLike
+    dt : float
+        Control period [s].
+    initial_errors : tuple of float
+        ``x̃1(0)`` [m] of the starts, each at rest with no force or activation.
+    t_final : float
+        Simulated time [s].
+    tail : float
+        Window [s] at the end over which the oscillation amplitude is measured.
+
+    Returns
+    -------
+    SampledResponse
+
+    Examples
+    --------
+    >>> r = sampled_response(PlantParams(), PDGains(kp=2.844e-3, kv=0.2377), 0.01, (0.05,), 10.0,
+    ...                      tail=1.0)
+    >>> bool(3.0 < r.exit_time[0] < 5.0)
+    True
+    """
+    if not np.isfinite(t_final) or t_final <= 0.0 or not 0.0 < tail <= t_final:
+        raise ValueError(f"need 0 < tail <= t_final, got tail={tail!r}, t_final={t_final!r}")
+    g = PDGains.of(gains)
+    step = exact_step(params, float(dt))
+    lo, hi = params.error_range
+    m = len(initial_errors)
+    x = np.zeros((6, m))
+    x[0] = initial_errors
+    n = int(round(t_final / dt))
+    n_tail = max(int(round(tail / dt)), 1)
+    exit_time = np.full(m, np.inf)
+    amplitude = np.zeros(m)
+    alive = np.ones(m, dtype=bool)
+    u = np.zeros((2, m))
+    for k in range(n):
+        pd = g.kp * x[0] - g.kv * x[1]
+        u[0] = np.where(pd >= 0.0, np.tanh(g.mu1 * pd), 0.0)
+        u[1] = np.where(pd >= 0.0, 0.0, -np.tanh(g.mu2 * pd))
+        x = step.advance_columns(x, u)
+        out = alive & ~((x[0] >= lo) & (x[0] <= hi))
+        if out.any():
+            exit_time[out] = (k + 1) * dt
+            alive &= ~out
+            x[:, ~alive] = 0.0  # parked at the origin so that nothing overflows
+            if not alive.any():
+                break
+        if k >= n - n_tail:
+            amplitude = np.maximum(amplitude, np.abs(x[0]))
+    amplitude[~alive] = np.nan
+    return SampledResponse(float(dt), np.asarray(initial_errors, dtype=np.float64),
+                           float(t_final), exit_time, amplitude, float(tail))
