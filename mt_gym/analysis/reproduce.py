@@ -17,12 +17,15 @@ from ..controllers import SwitchedTanhPD
 from ..io import replace_marked_block, write_text_atomic
 from ..plant import PlantParams
 from .attraction import check_by_simulation, estimate_region_of_attraction
-from .design import DECAY_TOLERANCE, design_gains
-from .lyapunov import paper_lyapunov_matrix, verify_lyapunov
+from .centimetres import PLACED_POLES, centimetre_reading
+from .design import DECAY_TOLERANCE, design_gains, maximise_decay_rate
+from .lyapunov import max_certified_decay, paper_lyapunov_matrix, verify_lyapunov
+from .paper_p import BAND_FACTOR, lyapunov_violation, paper_p_gains
 from .root_locus import root_locus
-from .sampled import max_stable_period, sampled_spectral_radius
+from .sampled import max_stable_period, past_the_limit, sampled_spectral_radius
 from .simulate import simulate_linear, simulate_nonlinear
-from .stability import PDGains, closed_loop_matrices, decay_rate, is_hurwitz
+from .stability import (PDGains, closed_loop_matrices, decay_rate, difference_form, is_hurwitz,
+                        slow_poles)
 
 __all__ = ["main", "update_readme"]
 
@@ -48,6 +51,7 @@ def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max) -> lis
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     names = []
 
@@ -96,6 +100,11 @@ def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max) -> lis
     ax.axvline(h_max * 1e3, ls="--", color="C3", label=f"limit {h_max*1e3:.3g} ms")
     ax.set(xlabel="control period h [ms]", ylabel="spectral radius ρ [-]",
            title="Sampled-data (ZOH) closed loop", ylim=(0.9995, 1.0005))
+    # Plain decimal ticks: the default log labels (2×10⁻¹, 3×10⁻¹, ...) overlap.
+    ticks = [t for t in (0.2, 0.5, 1.0, 2.0, 5.0) if hs[0] * 1e3 <= t <= hs[-1] * 1e3]
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.ticklabel_format(axis="y", useOffset=False)
     ax.legend()
     save(fig, "sampled_data.png")
     return names
@@ -126,6 +135,15 @@ def main(argv: list[str] | None = None) -> int:
 
         cert = common_lyapunov([A1, A2])
     paper = {s: verify_lyapunov(paper_lyapunov_matrix(s), [A1, A2]) for s in (-1.0, 1.0)}
+    peak = maximise_decay_rate(params)
+    best_cert = max_certified_decay([A1, A2])
+    Z1, Z2 = difference_form(A1), difference_form(A2)
+    p26 = paper_p_gains(params)
+    p26_pd = SwitchedTanhPD.from_preset("p26", params=params)
+    p26_As = closed_loop_matrices(params, p26_pd)
+    p26_h = max_stable_period(params, p26_pd)
+    cm = centimetre_reading(params)
+    past = past_the_limit(params, gains, quick=quick)
     loci = [root_locus(params, gains, region=r, gain="kp") for r in (1, 2)]
     h_max = max_stable_period(params, gains)
     hs = np.geomspace(2e-4, 5e-3, 40 if quick else 120)
@@ -164,11 +182,29 @@ def main(argv: list[str] | None = None) -> int:
         f"- `design_gains()`: kp = {design.gains.kp:g}, kv = {design.gains.kv:g} "
         f"(default matches design: {design.gains == gains}); worst-case decay rate "
         f"{design.decay_rate:.4f} 1/s, within {DECAY_TOLERANCE:.0%} (before rounding) of the "
-        f"supremum {design.best_decay_rate:.4f} 1/s approached at kp = {design.best_gains.kp:.3g}, "
-        f"kv = {design.best_gains.kv:.4g}",
+        f"maximum {peak.decay_rate:.5f} 1/s (below)",
+        f"- Preset `SwitchedTanhPD.from_preset(\"p26\")`: kp = {p26_pd.kp:g} 1/m, "
+        f"kv = {p26_pd.kv:g} s/m, the gains the P of eq. (26) points to (below); worst-case "
+        f"decay rate {decay_rate(p26_As):.4f} 1/s, largest stable ZOH period "
+        f"{p26_h * 1e3:.3f} ms",
         f"- Root locus in kp (kv fixed): A1, A2 Hurwitz for kp in "
         f"[{kp_int[0]:.3g}, {kp_int[1]:.3g}] 1/m on the swept range" if kp_int else
         "- Root locus in kp: never Hurwitz on the swept range",
+        "",
+        "## The best decay rate is a maximum",
+        f"- The worst-case decay rate α of A1, A2 peaks at **{peak.decay_rate:.5f} 1/s**, at "
+        f"kp ≈ {peak.gains.kp:.2g} 1/m, kv = {peak.gains.kv:.4f} s/m (`maximise_decay_rate`); "
+        "the peak is flat, so its location is ill-determined and its value is not.",
+        f"- The three slow poles sum to {peak.slow_pole_sum:.4f} 1/s there and to "
+        f"{slow_poles(params, gains).real.sum():.4f} 1/s at the default gains (trace A1 does "
+        "not depend on the gains and the three fast poles barely move), and α ≤ −(sum)/3 at "
+        "any gains, with equality only when the three share one real part: "
+        f"−(sum)/3 = {-peak.slow_pole_sum / 3:.5f} 1/s at the peak.",
+        "- α falls to 0 as kp → 0, because α³ ≤ |λ1 λ2 λ3| ∝ kp: on the ridge "
+        "α*(kp) = max over kv of α, "
+        + "; ".join(f"α*({k:.0e}) = {r:.4f} 1/s (|λ1λ2λ3|^(1/3) = {p ** (1 / 3):.4f})"
+                    for k, r, p in zip(peak.kp_probe[:-1], peak.ridge_rate[:-1],
+                                       peak.slow_pole_product[:-1], strict=True)),
         "",
         "## Eigenvalues of eq. (22) [1/s]",
         f"- A1: {_fmt_eigs(A1)}",
@@ -187,19 +223,81 @@ def main(argv: list[str] | None = None) -> int:
         "",
         _matrix_md(cert.P),
         "",
+        "### The largest certified decay rate",
+        f"- Bisecting the LMI's decay (`max_certified_decay`): V̇ ≤ −2γV is certified for "
+        f"**γ = {best_cert.certified_decay_rate:.5f} 1/s** (verified: {best_cert.verified}), "
+        f"{best_cert.certified_decay_rate / decay_rate([A1, A2]):.4f} of the worst-case decay "
+        f"rate {decay_rate([A1, A2]):.5f} 1/s; no quadratic V can certify more than that rate. "
+        "The γ above, asked at half the rate, is valid but far from the best.",
+        "- Why it reaches the decay rate: in the coordinates (x̃1, x2, F1−F2, a1−a2, F1+F2, "
+        "a1+a2) A1 and A2 share the difference block (max |Δ| = "
+        f"{np.abs(Z1[:4, :4] - Z2[:4, :4]).max():.1e}; u1 − u2 = μ PD in both regions), the sums "
+        f"do not feed the differences (max entry {max(np.abs(Z1[:4, 4:]).max(), np.abs(Z2[:4, 4:]).max()):.1e}) "
+        "and decay on their own (eigenvalues "
+        + ", ".join(f"{e:.6g}" for e in np.sort(np.linalg.eigvals(Z1[4:, 4:]).real))
+        + " 1/s). So (22) is one LTI system with a stable add-on, and "
+        "V = zᵀP_z z + ε σᵀP_σ σ certifies every γ below its decay rate as ε → 0; the LMI stops "
+        "short of the rate only because P becomes singular there.",
+        "",
         "### The damaged P of eq. (26)",
     ]
-    for s, c in paper.items():
+    for sign, c in paper.items():
         lines.append(
-            f"- reading P36 sign {'-' if s < 0 else '+'}, P55 = 0.82876: certifies the default "
+            f"- reading P36 sign {'-' if sign < 0 else '+'}, P55 = 0.82876: certifies the default "
             f"gains: **{c.verified}** (λmin(P̃)/λmax = {c.p_min_eig:.3e}, λmax(Q̃i)/‖Q̃i‖ = "
             + ", ".join(f"{v:.3e}" for v in c.lmi_max_eig) + ")")
+    default_violation = lyapunov_violation(params, gains, p26.P)
     lines += [
+        "- The actuators' mirror symmetry forces P36 = P45 = −0.24376e-3/2 and P55 = P66 = "
+        f"0.82876; with them P is positive definite (eigenvalues "
+        + ", ".join(f"{e:.3g}" for e in p26.p_eigenvalues) + ").",
+        "- Its Lyapunov condition is linear in (kp, kv), so λ(kp, kv) = max_i λmax(A_iᵀP + PA_i) "
+        "is convex (`paper_p_gains`). Its minimum is "
+        f"**{p26.least_violation:+.3e}** > 0: no gains satisfy it exactly. It comes closest "
+        f"(within {BAND_FACTOR:g}× of that minimum) on a narrow band: kv = "
+        f"{p26.kv_band[0]:.5f} to {p26.kv_band[1]:.5f} s/m, kp = {p26.kp_band[0]:.2e} to "
+        f"{p26.kp_band[1]:.2e} 1/m; at its centre kp = {p26.gains.kp:.4g}, kv = "
+        f"{p26.gains.kv:.5f}, λ = {p26.violation:+.3e} (relative to ‖A_iᵀP + PA_i‖: "
+        f"{p26.relative:+.3e}). At the default gains λ = {default_violation:+.3e} (relative "
+        f"{lyapunov_violation(params, gains, p26.P, relative=True):+.3e}), "
+        f"{default_violation / p26.least_violation:.3g} times farther.",
+        f"- The preset `p26` (kp = {p26_pd.kp:g}, kv = {p26_pd.kv:g}, the centre rounded to four "
+        f"digits) has λ = {lyapunov_violation(params, p26_pd, p26.P):+.3e}; it is probably near "
+        "the paper's lost gains, and the benchmark runs it beside the default design.",
         "",
         "## Sampled-data limit (zero-order hold)",
         f"- largest stable control period: **{h_max * 1e3:.3f} ms**",
         f"- spectral radius at the PD's declared control_dt = {pd.control_dt * 1e3:g} ms: "
         f"{rho_ctrl:.8f} (decay rate {-np.log(rho_ctrl) / pd.control_dt:.4f} 1/s)",
+        "- Past the limit the loop oscillates before it diverges (the PD on eq. (14) through the "
+        "exact ZOH step, `past_the_limit`; a finite simulation from 5 cm can look stable just "
+        "above the limit):",
+        "",
+        "| period [ms] | simulated [s] | from x̃1(0) [mm] | leaves the feasible range after [s] "
+        "| max \\|x̃1\\| over the last tenth [mm] |",
+        "|---|---|---|---|---|",
+    ]
+    for run in past:
+        for e0, t_exit, amp in zip(run.initial_errors, run.exit_time, run.tail_amplitude,
+                                   strict=True):
+            lines.append(f"| {run.dt * 1e3:g} | {run.t_final:g} | {e0 * 1e3:g} | "
+                         f"{'never' if np.isinf(t_exit) else f'{t_exit:.2f}'} | "
+                         f"{'—' if np.isnan(amp) else f'{amp * 1e3:.3g}'} |")
+    lines += [
+        "",
+        "## Lengths read in centimetres (`centimetre_reading`)",
+        "- Read literally (L0M, LsT in cm) the tendons are 100× stiffer and **no PD gains "
+        "stabilise (22)**: the closed-loop characteristic polynomial of the difference block has "
+        f"the gain-free coefficient {cm.negative_gain_free:.3e} (of λ²; {cm.metre_coefficient:.4g} "
+        "read in metres), and a polynomial with a negative coefficient has a root in the right "
+        "half-plane whatever kp, kv.",
+        f"- The reduced 4-state model (x̃1, x2, F1−F2, a1−a2) with input u1 − u2 is nonetheless "
+        f"controllable (controllability rank {cm.controllability_rank}; smallest/largest singular "
+        f"value {cm.controllability_sv_ratio:.1e} after balancing), so full-state feedback can "
+        f"stabilise it: a placed gain gives closed-loop poles "
+        + ", ".join(f"{p.real:.4g}" for p in cm.placed_poles)
+        + f" 1/s (asked: {', '.join(f'{p:g}' for p in PLACED_POLES)}). Hence the package reads "
+        "the lengths in metres, where the paper's PD procedure works.",
         "",
         f"## Simulation from x̃1(0) = 0.05 m, {t_final:g} s",
     ]
@@ -236,10 +334,15 @@ def main(argv: list[str] | None = None) -> int:
             "",
             f"- default gains kp = {gains.kp:g} 1/m, kv = {gains.kv:g} s/m, μ1 = μ2 = 1; "
             f"worst-case decay rate of A1, A2: {decay_rate([A1, A2]):.4f} 1/s",
-            f"- common Lyapunov function verified: {cert.verified} (γ = "
-            f"{cert.certified_decay_rate:.4f} 1/s); the P of eq. (26) certifies these gains: "
-            f"{any(c.verified for c in paper.values())}",
-            f"- largest stable ZOH control period: {h_max * 1e3:.3f} ms",
+            f"- worst-case decay rate maximum over all gains: {peak.decay_rate:.5f} 1/s (not a "
+            "limit as kp → 0, where it falls to 0)",
+            f"- common Lyapunov function verified: {best_cert.verified}, certified decay up to "
+            f"γ = {best_cert.certified_decay_rate:.4f} 1/s (the decay rate is the supremum); the "
+            f"P of eq. (26) certifies no gains (least violation {p26.least_violation:+.2e}), "
+            f"closest near kp = {p26_pd.kp:g}, kv = {p26_pd.kv:g} (preset `p26`)",
+            f"- largest stable ZOH control period: {h_max * 1e3:.3f} ms; above it the loop "
+            "settles onto a bounded oscillation and leaves the feasible range only at longer "
+            "periods (see the report)",
             f"- from x̃1(0) = 5 cm: settling to 1 mm in {nl.settling_time():.2f} s along (18), "
             f"{lin.settling_time():.2f} s along (22); ISE {nl.ise():.3e} m² s",
             f"- region of attraction estimate: V ≤ {roa.level:.4g} (|x̃1| ≤ "

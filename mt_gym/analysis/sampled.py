@@ -32,8 +32,13 @@ from dataclasses import dataclass
 from ..plant import PlantParams, exact_step, jacobian
 from .stability import GainsLike, PDGains
 
-__all__ = ["SampledResponse", "discretized_closed_loop", "max_stable_period",
-           "sampled_response", "sampled_spectral_radius"]
+__all__ = ["PAST_LIMIT_RUNS", "SampledResponse", "discretized_closed_loop", "max_stable_period",
+           "past_the_limit", "sampled_response", "sampled_spectral_radius"]
+
+#: ``(control period [s], simulated time [s], quick simulated time [s])`` of
+#: :func:`past_the_limit`: just above the limit, well above it, and where the loop diverges.
+PAST_LIMIT_RUNS = ((1.5e-3, 900.0, 30.0), (2e-3, 300.0, 30.0), (5e-3, 60.0, 20.0),
+                   (1e-2, 60.0, 20.0))
 
 
 def discretized_closed_loop(
@@ -208,3 +213,14 @@ def sampled_response(
     amplitude[~alive] = np.nan
     return SampledResponse(float(dt), np.asarray(initial_errors, dtype=np.float64),
                            float(t_final), exit_time, amplitude, float(tail))
+
+
+def past_the_limit(params: PlantParams, gains: GainsLike, *, quick: bool = False,
+                   initial_errors: tuple[float, ...] = (1e-3, 0.05)) -> list[SampledResponse]:
+    """:func:`sampled_response` at each period of :data:`PAST_LIMIT_RUNS`, over its simulated
+    time (the short one with ``quick``), the amplitude measured over the last tenth."""
+    runs = []
+    for dt, t_full, t_quick in PAST_LIMIT_RUNS:
+        t_final = t_quick if quick else t_full
+        runs.append(sampled_response(params, gains, dt, initial_errors, t_final, t_final / 10))
+    return runs
