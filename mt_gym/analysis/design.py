@@ -7,11 +7,13 @@ fixes ``μ1 = μ2 = 1`` and searches ``(kp, kv)``. The criterion is the worst-ca
 .. math:: \alpha(k_p, k_v) = -\max_{i=1,2} \max_j \Re\,\lambda_j(A_i(k_p, k_v)).
 
 Maximising ``α`` alone is a poor design rule here, although ``α`` has a true maximum. The
-trace of ``A1`` does not depend on the gains and the three fast poles barely move, so the three
-slow poles sum to about ``-0.48`` 1/s whatever the gains; hence ``α <= 0.48 / 3``, with equality
-only when the three slow poles share one real part. :func:`maximise_decay_rate` finds that
-maximum, about 0.1602 1/s at ``μkp`` of a few 1e-6 1/m, on a ridge that is flat to 1e-4 from
-2.5e-6 to 3e-5 1/m (so the location of the peak is ill-determined; its value is not). Below it
+trace of ``A1`` does not depend on the gains and the three fast poles move by tenths of 1/s
+only, so the three slow poles sum to nearly the same number whatever the gains (between about
+``-0.51`` and ``-0.38`` 1/s for ``μkv`` from 0.2 to 0.3 s/m, ``-0.48`` near the peak); hence
+``α <= -sum / 3``, with equality only when the three slow poles share one real part. :func:`maximise_decay_rate` finds that
+maximum, about 0.1602 1/s at ``μkp`` near 1e-5 1/m; the peak is sharp in ``μkv`` (to be
+tuned to better than 1e-6 s/m) and flat in ``μkp``, so its location is ill-determined and its
+value is not. Below it
 ``α`` falls to 0 as ``μkp → 0``: the product of the slow poles is proportional to ``μkp``, and
 ``α³`` is at most that product (0.07 1/s at ``μkp = 1e-6``, 0.02 at 1e-7). At the peak the
 position stiffness is so weak that a 1 mN force disturbance would hold the mass centimetres off
