@@ -8,6 +8,10 @@
   excitations in [0, 1]² by multiple shooting and IPOPT, warm-started from the switched LQR;
   :class:`OptimalResult` is what a solve returns.
 * :func:`solve_batch`: many initial states, with a progress bar and an atomic disk cache.
+* :func:`solve_multistart`, :class:`MultiStart`: several initial guesses per state, the best
+  kept and every guess's cost recorded. The "bound" ``J*`` is the best local optimum IPOPT
+  finds for a non-convex problem; nothing proves it global, and the multi-start spread says how
+  far apart the local optima it finds lie.
 * :class:`NMPCPolicy`: the same transcription on a receding horizon, behind ``predict()``.
 """
 
@@ -20,11 +24,13 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
 
 from .batch import solve_batch
 from .dynamics import casadi_step
+from .multistart import MultiStart, solve_multistart
 from .nmpc import NMPCPolicy
 from .problem import OptimalControlProblem, SolverOptions
 from .result import OptimalResult, SequencePolicy
 
 __all__ = [
+    "MultiStart",
     "NMPCPolicy",
     "OptimalControlProblem",
     "OptimalResult",
@@ -32,4 +38,5 @@ __all__ = [
     "SolverOptions",
     "casadi_step",
     "solve_batch",
+    "solve_multistart",
 ]

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..io import atomic_path
+from .multistart import MultiStart, solve_multistart
 from .problem import OptimalControlProblem
 from .result import OptimalResult
 
@@ -27,10 +28,14 @@ __all__ = ["cache_key", "solve_batch"]
 CACHE_VERSION = "1"
 
 
-def cache_key(problem: OptimalControlProblem, x0: ArrayLike) -> str:
-    """The JSON text that identifies one solve (its SHA-256 names the cache file)."""
+def cache_key(problem: OptimalControlProblem, x0: ArrayLike,
+              multistart: MultiStart | None = None) -> str:
+    """The JSON text that identifies one solve (its SHA-256 names the cache file); a
+    multi-start solve adds its :class:`MultiStart` (single solves keep their keys)."""
     state = [float(v).hex() for v in np.asarray(x0, dtype=np.float64).ravel()]
     ident = {"version": CACHE_VERSION, "state": state, **problem.cache_identity()}
+    if multistart is not None:
+        ident["multistart"] = repr(multistart)
     return json.dumps(ident, sort_keys=True)
 
 
@@ -59,6 +64,7 @@ def solve_batch(
     cache_dir: str | Path | None = None,
     progress: bool = True,
     retry_failed: bool = False,
+    multistart: MultiStart | None = None,
 ) -> list[OptimalResult]:
     """Solve the optimal-control problem from each initial state, reusing cached solutions.
 
@@ -74,6 +80,10 @@ def solve_batch(
         Show a tqdm progress bar.
     retry_failed : bool
         Solve again states whose cached result is a failure.
+    multistart : MultiStart, optional
+        Solve each state from several initial guesses (:func:`solve_multistart`) and keep the
+        best; each result then records every guess's cost in ``start_costs``. ``None``: one
+        solve warm-started from the switched LQR.
 
     Returns
     -------
@@ -93,12 +103,13 @@ def solve_batch(
     results = []
     solved = cached = 0
     for x0 in iterator:
-        key = cache_key(problem, x0)
+        key = cache_key(problem, x0, multistart)
         result = None if folder is None else _load(_path(folder, key), key)
         if result is not None and (result.success or not retry_failed):
             cached += 1
         else:
-            result = problem.solve(x0)
+            result = (problem.solve(x0) if multistart is None
+                      else solve_multistart(problem, x0, multistart))
             solved += 1
             if folder is not None:
                 _store(_path(folder, key), key, result)

@@ -53,6 +53,9 @@ class OptimalResult:
     max_defect : float
         Largest shooting defect ``|Φ_h(x_k, u_k) - x_{k+1}|`` by the numpy step, divided by the
         observation scale [-].
+    start_costs : dict or None
+        For a multi-start solve (:func:`mt_gym.optimal.solve_multistart`), the cost each
+        initial guess reached (``None`` where it failed); ``None`` for a single solve.
     """
 
     initial_state: NDArray[np.float64]
@@ -66,6 +69,7 @@ class OptimalResult:
     solve_time: float
     objective: float
     max_defect: float
+    start_costs: dict[str, float | None] | None = None
 
     @property
     def times(self) -> NDArray[np.float64]:
@@ -94,6 +98,8 @@ class OptimalResult:
             "max_defect": self.max_defect,
             "key": key,
         }
+        if self.start_costs is not None:
+            meta["start_costs"] = self.start_costs
         with open(path, "wb") as f:
             np.savez(
                 f,

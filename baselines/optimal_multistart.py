@@ -1,0 +1,156 @@
+"""Multi-start check of the optimal-control "bound" J* on the benchmark's cases.
+
+J* is the best local optimum IPOPT finds for a non-convex problem, warm-started from the switched
+LQR; nothing proves it global. This script solves every benchmark case again from several
+initial guesses (``mt_gym.optimal.MultiStart``: the LQR rollout, zero excitation, the NMPC's
+closed-loop excitations and random sequences), reports the spread between the local optima each
+reached, compares the best with the benchmark's J* (the single LQR-started solve of
+``results/benchmark/optimal_cache``) and with the best benchmarked controller of
+``results/benchmark/benchmark.csv``. Solutions are cached under ``cache_dir`` (a rerun resumes).
+Writes ``multistart.json`` and ``multistart.md`` into ``out_dir``, atomically.
+
+Run: ``python baselines/optimal_multistart.py`` (about 15 s a case on one core, 60 cases);
+``--help`` lists the arguments; ``--max-cases 2 --horizon 0.2`` is a smoke run.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mt_gym.cli_args import flag_help, parse_dataclass
+from mt_gym.cost import BenchmarkCost
+from mt_gym.io import write_text_atomic
+from mt_gym.optimal import MultiStart, OptimalControlProblem, solve_batch
+from mt_gym.rl.cases import BENCHMARK_SEED, first_cases
+
+
+@dataclass
+class Args:
+    """Arguments of the multi-start check (each field is a ``--flag``)."""
+
+    horizon: float = field(default=3.0, metadata=flag_help("benchmark horizon [s]"))
+    control_dt: float = field(default=0.01, metadata=flag_help("control period [s]"))
+    n_random_cases: int = field(default=39, metadata=flag_help("random benchmark cases"))
+    max_cases: int = field(default=0, metadata=flag_help("only the first N cases (0: all)"))
+    nmpc_horizon: float = field(default=0.3, metadata=flag_help(
+        "horizon of the NMPC start [s] (0: none)"))
+    n_random: int = field(default=3, metadata=flag_help("random excitation starts per case"))
+    seed: int = field(default=0, metadata=flag_help("seed of the random starts"))
+    cache_dir: str = field(default="results/optimal/cache/multistart", metadata=flag_help(
+        "cache of the multi-start solutions"))
+    bound_cache: str = field(default="results/benchmark/optimal_cache", metadata=flag_help(
+        "cache of the benchmark's single-start J* (read; a missing entry is solved there)"))
+    benchmark_csv: str = field(default="results/benchmark/benchmark.csv", metadata=flag_help(
+        "benchmark table whose controllers are compared with J* ('' to skip)"))
+    out_dir: str = field(default="results/benchmark", metadata=flag_help("output folder"))
+    progress: bool = field(default=True, metadata=flag_help("show progress"))
+
+
+def _controller_costs(path: str) -> dict[str, dict[str, float]]:
+    """``case -> controller -> J`` of the non-optimal rows of a benchmark CSV."""
+    out: dict[str, dict[str, float]] = {}
+    if not path or not Path(path).is_file():
+        return out
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            if row["family"] != "optimal" and row["status"] == "ok":
+                out.setdefault(row["case"], {})[row["controller"]] = float(row["J"])
+    return out
+
+
+def main(args: Args) -> dict:
+    t0 = time.perf_counter()
+    cost = BenchmarkCost(horizon=args.horizon)
+    cases = first_cases(args.n_random_cases, BENCHMARK_SEED, args.max_cases)
+    problem = OptimalControlProblem(control_dt=args.control_dt, cost=cost)
+    starts = MultiStart(nmpc_horizon=args.nmpc_horizon, n_random=args.n_random, seed=args.seed)
+    states = [c.state for c in cases]
+    multi = solve_batch(states, problem, cache_dir=args.cache_dir or None,
+                        progress=args.progress, multistart=starts)
+    single = solve_batch(states, problem, cache_dir=args.bound_cache or None,
+                         progress=args.progress)
+    controllers = _controller_costs(args.benchmark_csv) if args.horizon == 3.0 else {}
+    rows = []
+    for case, m, s in zip(cases, multi, single, strict=True):
+        reached = [c for c in (m.start_costs or {}).values() if c is not None]
+        others = controllers.get(case.name, {})
+        best_controller = min(others, key=others.get) if others else None
+        rows.append({
+            "case": case.name,
+            "start_costs": m.start_costs,
+            "n_failed_starts": sum(c is None for c in (m.start_costs or {}).values()),
+            "best": m.cost,
+            "worst": max(reached) if reached else None,
+            "spread": (max(reached) - min(reached)) / min(reached) if reached else None,
+            "bound": s.cost,
+            "best_below_bound": (s.cost - m.cost) / s.cost
+            if m.cost is not None and s.cost is not None else None,
+            "best_controller": best_controller,
+            "best_controller_cost": others.get(best_controller) if best_controller else None,
+        })
+    ok = [r for r in rows if r["spread"] is not None]
+    result = {
+        "args": dataclasses.asdict(args),
+        "starts": repr(starts),
+        "rows": rows,
+        "n_cases": len(rows),
+        "max_spread": max((r["spread"] for r in ok), default=None),
+        "max_best_below_bound": max((r["best_below_bound"] for r in rows
+                                     if r["best_below_bound"] is not None), default=None),
+        "n_controller_below_bound": sum(
+            1 for r in rows if r["best_controller_cost"] is not None and r["bound"] is not None
+            and r["best_controller_cost"] < r["bound"]),
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    out = Path(args.out_dir)
+    write_text_atomic(out / "multistart.json", json.dumps(result, indent=1) + "\n")
+    write_text_atomic(out / "multistart.md", markdown(result))
+    return result
+
+
+def _f(value: float | None, spec: str = ".6g") -> str:
+    return "failed" if value is None or (isinstance(value, float) and math.isnan(value)) \
+        else format(value, spec)
+
+
+def markdown(result: dict) -> str:
+    a, rows = result["args"], result["rows"]
+    names = list(rows[0]["start_costs"]) if rows and rows[0]["start_costs"] else []
+    lines = [
+        "### Multi-start check of the optimal-control bound (`baselines/optimal_multistart.py`)",
+        "",
+        "J* is the best local optimum IPOPT finds for a non-convex problem, warm-started from "
+        "the switched LQR: nothing proves it global. Each of the "
+        f"{result['n_cases']} benchmark cases (horizon {a['horizon']} s, control period "
+        f"{a['control_dt']} s) was solved again from {len(names)} initial guesses "
+        f"({', '.join(names)}; `{result['starts']}`).",
+        "",
+        f"* Largest spread between the local optima of one case, (worst − best)/best: "
+        f"{_f(result['max_spread'], '.2e')}.",
+        f"* Largest improvement of the best start over the benchmark's J*, (J* − best)/J*: "
+        f"{_f(result['max_best_below_bound'], '.2e')} (negative: J* is the best).",
+        f"* Cases where a benchmarked controller scores below J*: "
+        f"{result['n_controller_below_bound']}.",
+        "",
+        "| case | J* [s] | best start [s] | spread | (J* − best)/J* | best controller | its J [s] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['case']} | {_f(r['bound'])} | {_f(r['best'])} | {_f(r['spread'], '.1e')} | "
+            f"{_f(r['best_below_bound'], '.1e')} | {r['best_controller'] or '—'} | "
+            f"{'—' if r['best_controller_cost'] is None else _f(r['best_controller_cost'])} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main(parse_dataclass(Args, None, description=__doc__.splitlines()[0],
+                         prog="baselines/optimal_multistart.py"))
