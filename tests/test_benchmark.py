@@ -125,7 +125,7 @@ def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents)
         assert (out / name).stat().st_size > 0, name
     rows = list(csv.DictReader((out / "benchmark.csv").open()))
     names = {r["controller"] for r in rows}
-    assert {"pd-1ms", "pd-10ms", "lqr", "ppo-7", "sac-7", "optimal"} <= names
+    assert {"pd-1ms", "pd-p26-1ms", "pd-10ms", "lqr", "ppo-7", "sac-7", "optimal"} <= names
     assert len(rows) == len(names) * 2 and summary["n_cases"] == 2
     cost = BenchmarkCost()
     traj = np.load(out / "trajectories.npz")
@@ -146,10 +146,11 @@ def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents)
         assert t[-1] == pytest.approx(3.0) or terminated  # same physical horizon for all
         final = np.abs(x[t >= 2.5 - 1e-9, 0])
         assert float(r["success"]) == float(not terminated and bool(np.all(final < 1e-3)))
-        assert float(r["control_dt"]) == pytest.approx(1e-3 if r["controller"] == "pd-1ms"
-                                                       else 0.01)
+        assert float(r["control_dt"]) == pytest.approx(
+            1e-3 if r["controller"] in ("pd-1ms", "pd-p26-1ms") else 0.01)
     text = readme.read_text()
     assert "old" not in text and "| switched LQR |" in text and text.endswith("## Layout\n")
+    assert "| paper's PD, P (26) gains, 1 ms |" in text and "nothing proves it global" in text
 
 
 def test_missing_optimal_bound_is_reported_not_invented(tmp_path, monkeypatch):

@@ -234,3 +234,78 @@ def test_optimal_bound_script_smoke(tmp_path):
     assert "Optimal-control bound" in (tmp_path / "doc.md").read_text()
     # Starts ±0.05 m and the paper's 0.05 m: the repeated state shares one cache entry.
     assert len(list((tmp_path / "cache").glob("*.npz"))) == 2
+
+
+# -- the bound is a best local optimum: multi-start checks ------------------------------------
+
+
+def test_multistart_keeps_the_best_and_records_every_start(short_problem):
+    from mt_gym.optimal import MultiStart, solve_multistart
+
+    x0 = np.array([0.05, 0, 0, 0, 0, 0])
+    starts = MultiStart(nmpc_horizon=0.05, n_random=2, seed=3)
+    best = solve_multistart(short_problem, x0, starts)
+    assert best.success and set(best.start_costs) == {"lqr", "zero", "nmpc", "random-0",
+                                                        "random-1"}
+    reached = [c for c in best.start_costs.values() if c is not None]
+    assert best.cost == min(reached)
+    # The LQR start is the plain solve, and every local optimum found agrees with it closely.
+    assert best.start_costs["lqr"] == pytest.approx(short_problem.solve(x0).cost, rel=1e-12)
+    assert (max(reached) - min(reached)) / min(reached) < 1e-6
+    # Independent check of optimality: no random feasible sequence does better.
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        U = rng.uniform(0, 1, best.excitations.shape)
+        with np.errstate(all="ignore"):
+            X = short_problem.rollout(x0, U)
+        if np.all(np.isfinite(X)):
+            assert short_problem.cost.evaluate(X, U, DT) >= best.cost
+    with pytest.raises(ValueError, match="n_random"):
+        MultiStart(n_random=-1)
+    with pytest.raises(ValueError, match="no initial guess"):
+        MultiStart(lqr=False, zero=False, nmpc_horizon=0, n_random=0)
+
+
+def test_multistart_batch_is_cached_apart_from_single_solves(tmp_path, short_problem):
+    from mt_gym.optimal import MultiStart, OptimalResult
+
+    starts = MultiStart(nmpc_horizon=0.0, n_random=1)
+    x = [np.array([0.02, 0, 0, 0, 0, 0])]
+    assert cache_key(short_problem, x[0]) != cache_key(short_problem, x[0], starts)
+    (first,) = solve_batch(x, short_problem, cache_dir=tmp_path, progress=False,
+                           multistart=starts)
+    (single,) = solve_batch(x, short_problem, cache_dir=tmp_path, progress=False)
+    assert len(list(tmp_path.glob("*.npz"))) == 2
+    assert single.start_costs is None and set(first.start_costs) == {"lqr", "zero", "random-0"}
+    loaded, _ = OptimalResult.load(next(p for p in tmp_path.glob("*.npz")
+                                        if OptimalResult.load(p)[0].start_costs))
+    assert loaded.start_costs == first.start_costs
+
+
+def test_no_benchmarked_controller_scores_below_the_bound(tmp_path):
+    """Every controller row of the committed benchmark against the committed J* per case, and
+    J* against its cached solve (copied, so that nothing under results/ is written)."""
+    import csv
+    import shutil
+    from pathlib import Path
+
+    from mt_gym.rl.cases import benchmark_cases
+
+    root = Path(__file__).resolve().parents[1] / "results/benchmark"
+    with open(root / "benchmark.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    bound = {r["case"]: float(r["J"]) for r in rows if r["family"] == "optimal"}
+    cases = benchmark_cases()
+    assert set(bound) == {c.name for c in cases}
+    checked = 0
+    for r in rows:
+        if r["family"] != "optimal" and r["status"] == "ok":
+            assert float(r["J"]) >= bound[r["case"]] * (1 - 1e-9), (r["controller"], r["case"])
+            checked += 1
+    assert checked >= 3 * len(cases)
+    cache = tmp_path / "cache"
+    shutil.copytree(root / "optimal_cache", cache)
+    results = solve_batch([c.state for c in cases], OptimalControlProblem(), cache_dir=cache,
+                          progress=False)
+    for case, res in zip(cases, results, strict=True):
+        assert res.success and res.cost == pytest.approx(bound[case.name], rel=1e-9)

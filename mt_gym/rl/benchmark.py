@@ -4,11 +4,14 @@ Controllers (all through :func:`mt_gym.evaluation.rollout` on the plain env, 3 s
 by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.rl.metrics.episode_metrics`):
 
 * ``pd-1ms``: the paper's switched tanh-PD at the control period it needs (1 ms, 3000 steps);
+* ``pd-p26-1ms``: the same PD with the gains the paper's P of eq. (26) points to
+  (``SwitchedTanhPD.from_preset("p26")``), at 1 ms;
 * ``pd-10ms``: the same PD sampled at the env's 10 ms (it diverges);
 * ``lqr``: the switched LQR at 10 ms;
 * ``ppo-{seed}``, ``sac-{seed}``: every agent found in ``{agents_dir}/{algo}/{env}_{seed}/``;
-* ``optimal``: the optimal-control bound (:func:`mt_gym.optimal.solve_batch`, cached in
-  ``optimal_cache``). It is the solver's trajectory (each 10 ms interval re-checked with the
+* ``optimal``: the optimal-control bound J* (:func:`mt_gym.optimal.solve_batch`, cached in
+  ``optimal_cache``): the best local optimum IPOPT finds for a non-convex problem,
+  warm-started from the switched LQR, not a proven global minimum. It is the solver's trajectory (each 10 ms interval re-checked with the
   numpy exact step), not an env rollout: replaying an open-loop sequence through the unstable
   plant would amplify round-off by ``exp(19.2 t)``. A failed solve, or a missing CasADi, is
   reported as ``failed`` / ``missing``, never as a number.
@@ -230,9 +233,10 @@ def run_benchmark(args: BenchmarkArgs) -> dict[str, Any]:
         if args.progress:
             print(f"[{time.perf_counter() - t0:6.1f} s] {text}", flush=True)
 
-    pd = SwitchedTanhPD()
-    for name, dt in (("pd-1ms", pd.control_dt), ("pd-10ms", 0.01)):
-        runs.append(run_policy(name, name, pd, dt, cases, cost))
+    pd, p26 = SwitchedTanhPD(), SwitchedTanhPD.from_preset("p26")
+    for name, policy, dt in (("pd-1ms", pd, pd.control_dt), ("pd-p26-1ms", p26, p26.control_dt),
+                             ("pd-10ms", pd, 0.01)):
+        runs.append(run_policy(name, name, policy, dt, cases, cost))
         log(f"{name} done")
     lqr = SwitchedLQR()
     runs.append(run_policy("lqr", "lqr", lqr, lqr.control_dt, cases, cost))

@@ -40,8 +40,9 @@ AGENTS_END = "<!-- agents:end -->"
 #: The first cases of the benchmark on which ``tests/test_benchmark.py`` re-checks the shipped
 #: agents' success against ``agents/README.md``.
 QUICK_CASES = 8
-FAMILY_ORDER = ("pd-1ms", "pd-10ms", "lqr", "ppo", "sac", "optimal")
-_LABELS = {"pd-1ms": "paper's PD, 1 ms", "pd-10ms": "paper's PD, 10 ms", "lqr": "switched LQR",
+FAMILY_ORDER = ("pd-1ms", "pd-p26-1ms", "pd-10ms", "lqr", "ppo", "sac", "optimal")
+_LABELS = {"pd-1ms": "paper's PD, 1 ms", "pd-p26-1ms": "paper's PD, P (26) gains, 1 ms",
+           "pd-10ms": "paper's PD, 10 ms", "lqr": "switched LQR",
            "ppo": "PPO", "sac": "SAC", "optimal": "optimal bound"}
 
 
@@ -208,7 +209,11 @@ def _markdown(summary: dict[str, Any], n_cases: int, args: BenchmarkArgs, cost: 
               images: dict[str, str] | None = None) -> str:
     fams = summary["families"]
     opt = fams.get("optimal")
-    bound_note = (f"optimal bound solved on {summary['bound_cases']} of {n_cases} cases"
+    bound_note = (f"optimal bound J* solved on {summary['bound_cases']} of {n_cases} cases (J* is "
+                  "the best local optimum IPOPT finds for a non-convex problem, warm-started "
+                  "from the switched LQR: no controller scores below it, but nothing proves it "
+                  "global; `baselines/optimal_multistart.py` reports the spread over several "
+                  "starts)"
                   if opt is not None else "optimal bound not available (reported as missing)")
     lines = [
         f"{n_cases} held-out initial states (`mt_gym.rl.cases.benchmark_cases`, seed "
@@ -311,7 +316,8 @@ def _plots(out: Path, runs: list[ControllerRun], agent_dirs: list[Path]) -> dict
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colors = {"pd-1ms": "tab:blue", "pd-10ms": "tab:gray", "lqr": "tab:green",
+    colors = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
+              "lqr": "tab:green",
               "ppo": "tab:orange", "sac": "tab:purple", "optimal": "black"}
     paths = {}
     # 1. the paper's case: first seed of each algorithm
