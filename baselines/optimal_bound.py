@@ -149,7 +149,9 @@ def markdown(result: dict) -> str:
     lines = [
         "### Optimal-control bound (`baselines/optimal_bound.py`)",
         "",
-        f"Exact discrete-time optimum (IPOPT, multiple shooting, excitations held over "
+        f"Best local optimum IPOPT finds for the exact discrete-time problem (non-convex, "
+        f"warm-started from the switched LQR, not proven global; multiple shooting, "
+        f"excitations held over "
         f"{a['control_dt']} s, bounds [0, 1]², horizon {a['horizon']} s, `ρ = "
         f"{a['effort_cost']}`) against the default switched LQR run through the env, same cost.",
         "",

@@ -15,6 +15,11 @@ that IPOPT's tolerances cannot leave a replayed trajectory on the wrong side of 
 non-terminating trajectory is never charged more than a terminating one by the cost's rule, so
 restricting the search to 𝒳 loses nothing for the benchmark's starts.
 
+The problem is non-convex, so IPOPT returns a local optimum near its initial guess (the
+switched LQR's rollout by default): the benchmark's "bound" ``J*`` is the best local optimum
+found, not a proven global minimum (:func:`mt_gym.optimal.solve_multistart` tries several
+guesses and records the spread).
+
 The states ``x_1 … x_N`` are decision variables (divided by the observation scale, so that
 errors, speeds and forces are all O(1) for IPOPT), with the shooting defects as equality
 constraints; the initial state is a parameter, so one built solver serves every start.
