@@ -101,7 +101,7 @@ def test_default_gains_are_what_design_returns():
     assert d.gains == DEFAULT
     assert d.certificate.verified
     assert d.decay_rate > 0.9 * d.best_decay_rate
-    # The supremum really is approached at small kp: the design gave up decay for stiffness.
+    # The maximum lies at small kp: the design gave up decay for stiffness.
     assert d.best_gains.kp < DEFAULT.kp
 
 
@@ -226,6 +226,18 @@ def test_reproduce_end_to_end(tmp_path):
         assert (out / name).stat().st_size > 1000
     report = (out / "report.md").read_text()
     assert "verified: **True**" in report and "largest stable control period" in report
+    # The corrected statements, with the numbers the analysis functions compute.
+    from mt_gym.analysis import (centimetre_reading, max_certified_decay, maximise_decay_rate,
+                                 paper_p_gains)
+
+    assert "## The best decay rate is a maximum" in report
+    assert f"peaks at **{maximise_decay_rate(PARAMS).decay_rate:.5f} 1/s**" in report
+    best = max_certified_decay(closed_loop_matrices(PARAMS, DEFAULT))
+    assert f"**γ = {best.certified_decay_rate:.5f} 1/s**" in report
+    assert f"Its minimum is **{paper_p_gains(PARAMS).least_violation:+.3e}** > 0" in report
+    assert "no PD gains stabilise (22)" in report and "unstabilis" not in report
+    assert f"gain-free coefficient {centimetre_reading(PARAMS).negative_gain_free:.3e}" in report
+    assert "| 10 | 20 | 50 | 3.83 | — |" in report  # leaves the feasible range at 10 ms
     text = readme.read_text()
     assert text.startswith("head\n") and text.endswith("tail\n") and "old" not in text
     assert "Reproducing the paper" in text and "out/fig4_position_error.png" in text

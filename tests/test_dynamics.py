@@ -82,9 +82,10 @@ def _best_spectral_abscissa(params):
     return best
 
 
-def test_lengths_read_as_centimetres_make_eq22_unstabilisable():
+def test_lengths_read_as_centimetres_no_pd_gains_stabilise_eq22():
     # PLANT_NOTES: with L0M, LsT literally in cm the tendons are 100x stiffer and no PD gains
-    # make A1, A2 Hurwitz (best spectral abscissa near +590 1/s); in metres they can.
+    # make A1, A2 Hurwitz (best spectral abscissa near +590 1/s); in metres they can. (Full-state
+    # feedback could stabilise the cm reading: tests/test_analysis_exact.py.)
     from mt_gym.plant import MusculotendonParams
 
     cm = MusculotendonParams(optimal_fiber_length=0.2703e-2, tendon_slack_length=0.0604e-2)
