@@ -194,10 +194,12 @@ def main(argv: list[str] | None = None) -> int:
         "## The best decay rate is a maximum",
         f"- The worst-case decay rate α of A1, A2 peaks at **{peak.decay_rate:.5f} 1/s**, at "
         f"kp ≈ {peak.gains.kp:.2g} 1/m, kv = {peak.gains.kv:.4f} s/m (`maximise_decay_rate`); "
-        "the peak is flat, so its location is ill-determined and its value is not.",
+        "the peak is sharp in kv and flat in kp, so its location is ill-determined and its "
+        "value is not.",
         f"- The three slow poles sum to {peak.slow_pole_sum:.4f} 1/s there and to "
         f"{slow_poles(params, gains).real.sum():.4f} 1/s at the default gains (trace A1 does "
-        "not depend on the gains and the three fast poles barely move), and α ≤ −(sum)/3 at "
+        "not depend on the gains and the three fast poles move by tenths of 1/s only), and "
+        "α ≤ −(sum)/3 at "
         "any gains, with equality only when the three share one real part: "
         f"−(sum)/3 = {-peak.slow_pole_sum / 3:.5f} 1/s at the peak.",
         "- α falls to 0 as kp → 0, because α³ ≤ |λ1 λ2 λ3| ∝ kp: on the ridge "
