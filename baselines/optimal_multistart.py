@@ -23,8 +23,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from mt_gym.cli_args import flag_help, parse_dataclass
 from mt_gym.cost import BenchmarkCost
 from mt_gym.io import write_text_atomic

@@ -227,8 +227,7 @@ def test_reproduce_end_to_end(tmp_path):
     report = (out / "report.md").read_text()
     assert "verified: **True**" in report and "largest stable control period" in report
     # The corrected statements, with the numbers the analysis functions compute.
-    from mt_gym.analysis import (centimetre_reading, max_certified_decay, maximise_decay_rate,
-                                 paper_p_gains)
+    from mt_gym.analysis import centimetre_reading, max_certified_decay, maximise_decay_rate, paper_p_gains
 
     assert "## The best decay rate is a maximum" in report
     assert f"peaks at **{maximise_decay_rate(PARAMS).decay_rate:.5f} 1/s**" in report

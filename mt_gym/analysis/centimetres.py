@@ -16,7 +16,8 @@ polynomial with a negative coefficient has a root in the right half-plane, whate
 ``kv`` (of any sign). The sums of the two actuators contribute only the stable factor
 ``(λ + c1)(λ + b)``. The reduced model is nonetheless controllable from ``w``, so full-state
 feedback on ``(x̃1, x2, F1 - F2, a1 - a2)`` can stabilise it: :func:`centimetre_reading` places
-the closed-loop poles at ``-1, -2, -3, -4`` 1/s. The cm reading is not unstabilisable; it is beyond the reach of a PD.
+the closed-loop poles at ``-1, -2, -3, -4`` 1/s. The cm reading is not unstabilisable; it is
+beyond the reach of a PD.
 """
 
 from __future__ import annotations

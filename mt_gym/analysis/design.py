@@ -10,12 +10,12 @@ Maximising ``α`` alone is a poor design rule here, although ``α`` has a true m
 trace of ``A1`` does not depend on the gains and the three fast poles move by tenths of 1/s
 only, so the three slow poles sum to nearly the same number whatever the gains (between about
 ``-0.51`` and ``-0.38`` 1/s for ``μkv`` from 0.2 to 0.3 s/m, ``-0.48`` near the peak); hence
-``α <= -sum / 3``, with equality only when the three slow poles share one real part. :func:`maximise_decay_rate` finds that
-maximum, about 0.1602 1/s at ``μkp`` near 1e-5 1/m; the peak is sharp in ``μkv`` (to be
-tuned to better than 1e-6 s/m) and flat in ``μkp``, so its location is ill-determined and its
-value is not. Below it
-``α`` falls to 0 as ``μkp → 0``: the product of the slow poles is proportional to ``μkp``, and
-``α³`` is at most that product (0.07 1/s at ``μkp = 1e-6``, 0.02 at 1e-7). At the peak the
+``α <= -sum / 3``, with equality only when the three slow poles share one real part.
+:func:`maximise_decay_rate` finds that maximum, about 0.1602 1/s at ``μkp`` near 1e-5 1/m; the
+peak is sharp in ``μkv`` (to be tuned to better than 1e-6 s/m) and flat in ``μkp``, so its
+location is ill-determined and its value is not. Below it ``α`` falls to 0 as ``μkp → 0``: the
+product of the slow poles is proportional to ``μkp``, and ``α³`` is at most that product (0.07
+1/s at ``μkp = 1e-6``, 0.02 at 1e-7). At the peak the
 position stiffness is so weak that a 1 mN force disturbance would hold the mass centimetres off
 target. So the design takes the *largest* ``μkp`` whose ridge decay rate ``α*(kp) =
 max_kv α(kp, kv)`` is within :data:`DECAY_TOLERANCE` of the best, with its best ``kv``: a

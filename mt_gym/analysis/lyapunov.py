@@ -182,7 +182,8 @@ def common_lyapunov(
 
     is solved with cvxpy/Clarabel for ``γ = decay_fraction · min_i decay(A_i)``; minimising the
     condition number ``t`` keeps ``P`` away from singular. If that is infeasible it is retried
-    with ``γ = 0`` (unless ``fallback`` is false). ``P = D^{-1} P̃ D^{-1}`` is then checked by :func:`verify_lyapunov`.
+    with ``γ = 0`` (unless ``fallback`` is false). ``P = D^{-1} P̃ D^{-1}`` is then checked by
+    :func:`verify_lyapunov`.
 
     Parameters
     ----------

@@ -24,8 +24,7 @@ from .paper_p import BAND_FACTOR, lyapunov_violation, paper_p_gains
 from .root_locus import root_locus
 from .sampled import max_stable_period, past_the_limit, sampled_spectral_radius
 from .simulate import simulate_linear, simulate_nonlinear
-from .stability import (PDGains, closed_loop_matrices, decay_rate, difference_form, is_hurwitz,
-                        slow_poles)
+from .stability import PDGains, closed_loop_matrices, decay_rate, difference_form, is_hurwitz, slow_poles
 
 __all__ = ["main", "update_readme"]
 
@@ -234,7 +233,8 @@ def main(argv: list[str] | None = None) -> int:
         "- Why it reaches the decay rate: in the coordinates (x̃1, x2, F1−F2, a1−a2, F1+F2, "
         "a1+a2) A1 and A2 share the difference block (max |Δ| = "
         f"{np.abs(Z1[:4, :4] - Z2[:4, :4]).max():.1e}; u1 − u2 = μ PD in both regions), the sums "
-        f"do not feed the differences (max entry {max(np.abs(Z1[:4, 4:]).max(), np.abs(Z2[:4, 4:]).max()):.1e}) "
+        "do not feed the differences (max entry "
+        f"{max(np.abs(Z1[:4, 4:]).max(), np.abs(Z2[:4, 4:]).max()):.1e}) "
         "and decay on their own (eigenvalues "
         + ", ".join(f"{e:.6g}" for e in np.sort(np.linalg.eigvals(Z1[4:, 4:]).real))
         + " 1/s). So (22) is one LTI system with a stable add-on, and "
@@ -251,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
     default_violation = lyapunov_violation(params, gains, p26.P)
     lines += [
         "- The actuators' mirror symmetry forces P36 = P45 = −0.24376e-3/2 and P55 = P66 = "
-        f"0.82876; with them P is positive definite (eigenvalues "
+        "0.82876; with them P is positive definite (eigenvalues "
         + ", ".join(f"{e:.3g}" for e in p26.p_eigenvalues) + ").",
         "- Its Lyapunov condition is linear in (kp, kv), so λ(kp, kv) = max_i λmax(A_iᵀP + PA_i) "
         "is convex (`paper_p_gains`). Its minimum is "

@@ -23,11 +23,11 @@ look stable (the error still shrinks) somewhat above the limit.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
-
-from dataclasses import dataclass
 
 from ..plant import PlantParams, exact_step, jacobian
 from .stability import GainsLike, PDGains

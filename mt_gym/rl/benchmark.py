@@ -11,7 +11,8 @@ by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.rl.metrics.episode_metri
 * ``ppo-{seed}``, ``sac-{seed}``: every agent found in ``{agents_dir}/{algo}/{env}_{seed}/``;
 * ``optimal``: the optimal-control bound J* (:func:`mt_gym.optimal.solve_batch`, cached in
   ``optimal_cache``): the best local optimum IPOPT finds for a non-convex problem,
-  warm-started from the switched LQR, not a proven global minimum. It is the solver's trajectory (each 10 ms interval re-checked with the
+  warm-started from the switched LQR, not a proven global minimum. It is the solver's
+  trajectory (each 10 ms interval re-checked with the
   numpy exact step), not an env rollout: replaying an open-loop sequence through the unstable
   plant would amplify round-off by ``exp(19.2 t)``. A failed solve, or a missing CasADi, is
   reported as ``failed`` / ``missing``, never as a number.
