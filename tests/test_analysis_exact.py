@@ -165,6 +165,7 @@ def test_mirror_reading_of_P26_is_positive_definite_and_the_other_is_not(p26):
     assert np.all(p26.p_eigenvalues > 0)
 
 
+@pytest.mark.filterwarnings("ignore:Solution may be inaccurate")
 def test_P26_least_violation_agrees_with_an_sdp(p26):
     """min t s.t. A_i(kp, kv)ᵀP + P A_i(kp, kv) ≼ t I: the same convex problem, by cvxpy."""
     import cvxpy as cp
