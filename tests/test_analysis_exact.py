@@ -264,6 +264,25 @@ def test_just_above_the_limit_the_linearisation_diverges_but_the_loop_stays_boun
     assert np.all(r.tail_amplitude < 0.05)
 
 
+def test_well_above_the_limit_but_below_5ms_the_loop_leaves_the_range_as_the_env_does():
+    """3 ms: a bounded oscillation no longer; the env terminates at the same step."""
+    import gymnasium as gym
+
+    import mt_gym  # noqa: F401
+    from mt_gym.controllers.pd import CoarseControlPeriodWarning
+    from mt_gym.evaluation import rollout
+
+    r = sampled_response(PARAMS, DEFAULT, 3e-3, (0.05,), t_final=60.0, tail=1.0)
+    env = gym.make("AgonistAntagonist-v0", control_dt=3e-3, horizon=60.0,
+                   max_episode_steps=20000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CoarseControlPeriodWarning)
+        traj = rollout(env, SwitchedTanhPD(), options={"state": np.array([0.05, 0, 0, 0, 0, 0.0])})
+    assert traj.terminated
+    assert r.exit_time[0] == pytest.approx(traj.times[-1], abs=1e-9)
+    assert 20.0 < r.exit_time[0] < 60.0
+
+
 @pytest.mark.slow
 def test_bounded_oscillation_at_2ms_is_the_same_from_1mm_and_5cm():
     r = sampled_response(PARAMS, DEFAULT, 2e-3, (1e-3, 0.05), t_final=300.0, tail=30.0)

@@ -45,7 +45,7 @@ def _matrix_md(M: np.ndarray) -> str:
                       "|" + "---|" * M.shape[1]] + rows)
 
 
-def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max) -> list[str]:
+def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max, past) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -97,6 +97,18 @@ def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max) -> lis
     ax.axhline(1.0, color="k", lw=0.6)
     ax.axvline(control_dt * 1e3, ls=":", color="C2", label=f"declared control_dt {control_dt*1e3:g} ms")
     ax.axvline(h_max * 1e3, ls="--", color="C3", label=f"limit {h_max*1e3:.3g} ms")
+    # Between the limit and the first period at which the nonlinear loop left the feasible
+    # range, it settled onto a bounded oscillation instead (past_the_limit).
+    diverged = [run.dt for run in past if np.isfinite(run.exit_time).any()]
+    bounded = [run.dt for run in past if not np.isfinite(run.exit_time).any()
+               and (not diverged or run.dt < min(diverged))]
+    if bounded:
+        ax.axvspan(h_max * 1e3, max(bounded) * 1e3, color="C3", alpha=0.12,
+                   label=f"PD on eq. (14): bounded oscillation (simulated to "
+                         f"{max(bounded) * 1e3:g} ms)")
+    if diverged:
+        ax.axvline(min(diverged) * 1e3, ls="-.", color="C3",
+                   label=f"leaves the feasible range from {min(diverged) * 1e3:g} ms")
     ax.set(xlabel="control period h [ms]", ylabel="spectral radius ρ [-]",
            title="Sampled-data (ZOH) closed loop", ylim=(0.9995, 1.0005))
     # Plain decimal ticks: the default log labels (2×10⁻¹, 3×10⁻¹, ...) overlap.
@@ -104,7 +116,7 @@ def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max) -> lis
     ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
     ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.ticklabel_format(axis="y", useOffset=False)
-    ax.legend()
+    ax.legend(fontsize=8, loc="upper left")
     save(fig, "sampled_data.png")
     return names
 
@@ -157,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
                                            if quick else {}))
     sim = check_by_simulation(params, gains, cert, roa, **(
         {"n_inside": 1, "t_final": 3.0} if quick else {"n_inside": 3, "t_final": 30.0}))
-    figs = _figures(out, nl, lin, cert, loci, hs, rhos, pd.control_dt, h_max)
+    figs = _figures(out, nl, lin, cert, loci, hs, rhos, pd.control_dt, h_max, past)
 
     m = params.muscle1
     kp_int = loci[0].hurwitz_interval()
@@ -272,8 +284,9 @@ def main(argv: list[str] | None = None) -> int:
         f"- spectral radius at the PD's declared control_dt = {pd.control_dt * 1e3:g} ms: "
         f"{rho_ctrl:.8f} (decay rate {-np.log(rho_ctrl) / pd.control_dt:.4f} 1/s)",
         "- Past the limit the loop oscillates before it diverges (the PD on eq. (14) through the "
-        "exact ZOH step, `past_the_limit`; a finite simulation from 5 cm can look stable just "
-        "above the limit):",
+        "exact ZOH step, `past_the_limit`): just above the limit it settles onto a bounded "
+        "oscillation, from both starts, so a finite simulation from 5 cm can look stable there; "
+        "only at longer periods does it leave the feasible range:",
         "",
         "| period [ms] | simulated [s] | from x̃1(0) [mm] | leaves the feasible range after [s] "
         "| max \\|x̃1\\| over the last tenth [mm] |",

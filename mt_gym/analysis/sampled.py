@@ -36,8 +36,10 @@ __all__ = ["PAST_LIMIT_RUNS", "SampledResponse", "discretized_closed_loop", "max
            "past_the_limit", "sampled_response", "sampled_spectral_radius"]
 
 #: ``(control period [s], simulated time [s], quick simulated time [s])`` of
-#: :func:`past_the_limit`: just above the limit, well above it, and where the loop diverges.
-PAST_LIMIT_RUNS = ((1.5e-3, 900.0, 30.0), (2e-3, 300.0, 30.0), (5e-3, 60.0, 20.0),
+#: :func:`past_the_limit`: just above the limit, up to where the loop starts to diverge
+#: (between 2.5 and 2.75 ms for the default gains), and beyond.
+PAST_LIMIT_RUNS = ((1.5e-3, 900.0, 30.0), (2e-3, 300.0, 30.0), (2.5e-3, 300.0, 30.0),
+                   (2.75e-3, 300.0, 30.0), (3e-3, 300.0, 60.0), (5e-3, 60.0, 20.0),
                    (1e-2, 60.0, 20.0))
 
 
