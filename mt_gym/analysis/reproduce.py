@@ -284,9 +284,10 @@ def main(argv: list[str] | None = None) -> int:
         f"- spectral radius at the PD's declared control_dt = {pd.control_dt * 1e3:g} ms: "
         f"{rho_ctrl:.8f} (decay rate {-np.log(rho_ctrl) / pd.control_dt:.4f} 1/s)",
         "- Past the limit the loop oscillates before it diverges (the PD on eq. (14) through the "
-        "exact ZOH step, `past_the_limit`): just above the limit it settles onto a bounded "
-        "oscillation, from both starts, so a finite simulation from 5 cm can look stable there; "
-        "only at longer periods does it leave the feasible range:",
+        "exact ZOH step, `past_the_limit`): just above the limit it stays bounded, and from 2 ms "
+        "on it settles onto the same oscillation from both starts (at 1.5 ms the approach takes "
+        "longer than the run), so a finite simulation from 5 cm can look stable there; only at "
+        "longer periods does it leave the feasible range:",
         "",
         "| period [ms] | simulated [s] | from x̃1(0) [mm] | leaves the feasible range after [s] "
         "| max \\|x̃1\\| over the last tenth [mm] |",
