@@ -261,6 +261,9 @@ def main(argv: list[str] | None = None) -> int:
             f"gains: **{c.verified}** (λmin(P̃)/λmax = {c.p_min_eig:.3e}, λmax(Q̃i)/‖Q̃i‖ = "
             + ", ".join(f"{v:.3e}" for v in c.lmi_max_eig) + ")")
     default_violation = lyapunov_violation(params, gains, p26.P)
+    settled = ", ".join(f"{run.dt * 1e3:g}" for run in past
+                        if np.all(np.isfinite(run.tail_amplitude))
+                        and np.ptp(run.tail_amplitude) < 0.01 * run.tail_amplitude.max())
     lines += [
         "- The actuators' mirror symmetry forces P36 = P45 = −0.24376e-3/2 and P55 = P66 = "
         "0.82876; with them P is positive definite (eigenvalues "
@@ -284,10 +287,11 @@ def main(argv: list[str] | None = None) -> int:
         f"- spectral radius at the PD's declared control_dt = {pd.control_dt * 1e3:g} ms: "
         f"{rho_ctrl:.8f} (decay rate {-np.log(rho_ctrl) / pd.control_dt:.4f} 1/s)",
         "- Past the limit the loop oscillates before it diverges (the PD on eq. (14) through the "
-        "exact ZOH step, `past_the_limit`): just above the limit it stays bounded, and from 2 ms "
-        "on it settles onto the same oscillation from both starts (at 1.5 ms the approach takes "
-        "longer than the run), so a finite simulation from 5 cm can look stable there; only at "
-        "longer periods does it leave the feasible range:",
+        "exact ZOH step, `past_the_limit`): just above the limit it stays bounded"
+        + (f", and at {settled} ms it settles onto the same oscillation (within 1 %) from both "
+           "starts" if settled else " (these runs are too short to settle)")
+        + ", so a finite simulation from 5 cm can look stable there; only at longer periods "
+        "does it leave the feasible range:",
         "",
         "| period [ms] | simulated [s] | from x̃1(0) [mm] | leaves the feasible range after [s] "
         "| max \\|x̃1\\| over the last tenth [mm] |",
