@@ -25,9 +25,9 @@ from pathlib import Path
 
 from mt_gym.cli_args import flag_help, parse_dataclass
 from mt_gym.cost import BenchmarkCost
-from mt_gym.io import write_text_atomic
+from mt_gym.files import write_text_atomic
 from mt_gym.optimal import MultiStart, OptimalControlProblem, solve_batch
-from mt_gym.rl.cases import BENCHMARK_SEED, first_cases
+from mt_gym.benchmark.cases import BENCHMARK_SEED, first_cases
 
 
 @dataclass

@@ -1,14 +1,14 @@
 """Score the benchmark's controllers under plant mismatch, sensing errors, a push and tracking,
 and write ``results/robustness/``.
 
-A thin CleanRL-style script over :mod:`mt_gym.rl.robustness` (the same code as
+A thin CleanRL-style script over :mod:`mt_gym.benchmark.robustness` (the same code as
 ``mt-gym robustness``); the typed :class:`Args` below are the command-line flags. What runs::
 
-    cases        mt_gym.rl.cases.benchmark_cases(): the benchmark's 60 initial states; case k's
+    cases        mt_gym.benchmark.benchmark_cases(): the benchmark's 60 initial states; case k's
                  reset seeded with k
     conditions   nominal, mass x 2, F0M x 0.5 (muscle 1, both), tau x 1.5, sensor noise, one
                  period of delay, a 0.5 N s push, sine tracking: AgonistAntagonist-v0 kwargs,
-                 tabled in mt_gym/rl/robustness.py
+                 tabled in mt_gym/benchmark/robustness/__init__.py
     controllers  paper's PD at 1 ms, switched LQR, every agent in agents/{ppo,sac}/ for
                  AgonistAntagonist-v0 and AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})
     evaluation   mt_gym.evaluation.rollout, 3 s at the controller's period, BenchmarkCost J
@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import sys
 
-from mt_gym.rl.robustness import RobustnessArgs as Args
-from mt_gym.rl.robustness import main
+from mt_gym.benchmark.robustness import RobustnessConfig as Args
+from mt_gym.cli.robustness import main
 
 __all__ = ["Args", "main"]
 

@@ -46,22 +46,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .checks import require_non_negative, require_positive
 from .plant import PlantParams
 
 if TYPE_CHECKING:
     from .evaluation import Trajectory
 
-__all__ = ["BenchmarkCost", "DEFAULT_EFFORT_WEIGHT", "DEFAULT_HORIZON"]
+__all__ = ["BenchmarkCost"]
 
 #: ``ρ`` [-]: the env's default effort-to-error weight ratio (``w_u / w_e = 0.01``).
 DEFAULT_EFFORT_WEIGHT = 0.01
 #: ``T`` [s]: the env's default horizon.
 DEFAULT_HORIZON = 3.0
-
-
-def _largest_feasible_error(params: PlantParams) -> float:
-    lo, hi = params.error_range
-    return max(-lo, hi)
 
 
 @dataclass(frozen=True)
@@ -105,17 +101,11 @@ class BenchmarkCost:
         default = None
         for name in ("error_ref", "termination_error"):
             if getattr(self, name) is None:
-                default = _largest_feasible_error(PlantParams()) if default is None else default
+                default = PlantParams().error_scale if default is None else default
                 object.__setattr__(self, name, default)
         for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"BenchmarkCost.{f.name} must be a number, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
-            bad = value < 0.0 if f.name == "effort_weight" else value <= 0.0
-            if not math.isfinite(value) or bad:
-                kind = "finite and >= 0" if f.name == "effort_weight" else "positive and finite"
-                raise ValueError(f"BenchmarkCost.{f.name} must be {kind}, got {value!r}")
+            check = require_non_negative if f.name == "effort_weight" else require_positive
+            object.__setattr__(self, f.name, check(f"BenchmarkCost.{f.name}", getattr(self, f.name)))
 
     @classmethod
     def for_plant(
@@ -127,7 +117,7 @@ class BenchmarkCost:
     ) -> BenchmarkCost:
         """The cost whose ``e_ref`` and ``e_term`` are the largest feasible ``|x̃1|`` of
         ``params`` [m]."""
-        e = _largest_feasible_error(params)
+        e = params.error_scale
         return cls(effort_weight, horizon, error_ref=e, termination_error=e)
 
     @property
@@ -143,8 +133,7 @@ class BenchmarkCost:
         ValueError
             If ``control_dt`` is not positive or the horizon is not a whole number of periods.
         """
-        if not math.isfinite(control_dt) or control_dt <= 0.0:
-            raise ValueError(f"control_dt must be positive and finite, got {control_dt!r}")
+        require_positive("control_dt", control_dt)
         n = round(self.horizon / control_dt)
         if n < 1 or not math.isclose(n * control_dt, self.horizon, rel_tol=1e-9):
             raise ValueError(

@@ -13,20 +13,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .checks import require_non_negative, require_positive_fields
 from .plant import PlantParams
 
-__all__ = [
-    "RewardWeights",
-    "TerminationLimits",
-    "observation_scale",
-    "observation_bounds",
-    "to_observation",
-    "from_observation",
-    "cost_terms",
-    "TerminalRegion",
-    "is_terminated",
-    "validate_state",
-]
+__all__ = ["RewardWeights", "TerminationLimits", "from_observation", "integral_squared_error",
+           "is_terminated", "observation_scale", "settling_time", "to_observation",
+           "validate_state"]
 
 #: Velocity [m/s] that scales ``x2`` in the observation and in the reward.
 VELOCITY_SCALE = 1.0
@@ -56,9 +48,7 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"RewardWeights.{f.name} must be finite and >= 0, got {value!r}")
+            require_non_negative(f"RewardWeights.{f.name}", getattr(self, f.name))
 
 
 @dataclass(frozen=True)
@@ -77,12 +67,7 @@ class TerminationLimits:
     max_force_ratio: float = 5.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not np.isfinite(value) or value <= 0.0:
-                raise ValueError(
-                    f"TerminationLimits.{f.name} must be positive and finite, got {value!r}"
-                )
+        require_positive_fields(self)
 
 
 def observation_scale(params: PlantParams) -> NDArray[np.float64]:
@@ -96,10 +81,9 @@ def observation_scale(params: PlantParams) -> NDArray[np.float64]:
     >>> observation_scale(PlantParams()).round(5).tolist()
     [0.13515, 1.0, 101.58, 101.58, 1.0, 1.0]
     """
-    lo, hi = params.error_range
     return np.array(
         [
-            max(-lo, hi),
+            params.error_scale,
             VELOCITY_SCALE,
             params.muscle1.max_isometric_force,
             params.muscle2.max_isometric_force,
@@ -230,3 +214,23 @@ def validate_state(
             f"|force| <= {limits.max_force_ratio} F0M)"
         )
     return x
+
+
+def settling_time(times: NDArray[np.float64], error: NDArray[np.float64],
+                  band: float = 1e-3) -> float:
+    """First of ``times`` [s] after which ``|error| <= band`` [m] to the end (``inf`` if the
+    signal ends outside the band, 0 if it never leaves it)."""
+    outside = np.flatnonzero(np.abs(error) > band)
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == len(times) - 1:
+        return float("inf")
+    return float(times[outside[-1] + 1])
+
+
+def integral_squared_error(times: NDArray[np.float64], error: NDArray[np.float64],
+                           until: float | None = None) -> float:
+    """``∫ error² dt`` [m² s] by the trapezoidal rule on the samples, up to ``until`` [s]."""
+    n = len(times) if until is None else int(np.searchsorted(times, until, "right"))
+    return float(np.trapezoid(error[:n] ** 2, times[:n]))
+

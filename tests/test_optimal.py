@@ -289,7 +289,7 @@ def test_no_benchmarked_controller_scores_below_the_bound(tmp_path):
     import shutil
     from pathlib import Path
 
-    from mt_gym.rl.cases import benchmark_cases
+    from mt_gym.benchmark.cases import benchmark_cases
 
     root = Path(__file__).resolve().parents[1] / "results/benchmark"
     with open(root / "benchmark.csv", newline="") as f:

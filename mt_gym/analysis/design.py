@@ -37,7 +37,7 @@ from .lyapunov import LyapunovCertificate, common_lyapunov
 from .stability import PDGains, closed_loop_matrices, slow_poles, spectral_abscissa
 
 __all__ = ["GainDesign", "DecayRateMaximum", "design_gains", "maximise_decay_rate",
-           "ridge_decay_rate", "DECAY_TOLERANCE", "SIGNIFICANT_DIGITS"]
+           "ridge_decay_rate"]
 
 #: Fraction of the best worst-case decay rate that the design may give up for stiffness.
 DECAY_TOLERANCE = 0.05

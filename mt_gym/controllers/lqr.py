@@ -28,26 +28,18 @@ one matrix product.
 
 from __future__ import annotations
 
-import math
-import warnings
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm, solve_discrete_are
 
+from ..checks import require_non_negative, require_positive
 from ..plant import PlantParams
-from ..task import from_observation, observation_scale
-from .base import batched
+from ..task import observation_scale
+from .base import ControlPeriodMismatchWarning, StateFeedback, warn_unless_period
 
-__all__ = [
-    "ControlPeriodMismatchWarning",
-    "LQRWeights",
-    "SwitchedLQR",
-    "difference_coordinates",
-    "difference_model",
-    "lqr_gain",
-]
+__all__ = ["ControlPeriodMismatchWarning", "LQRWeights", "SwitchedLQR", "lqr_gain"]
 
 #: Rows map ``(x̃1, x2, F1, F2, a1, a2)`` to ``z = (x̃1, x2, F1 - F2, a1 - a2)``.
 DIFFERENCE_MAP = np.array(
@@ -58,10 +50,6 @@ DIFFERENCE_MAP = np.array(
         [0.0, 0.0, 0.0, 0.0, 1.0, -1.0],
     ]
 )
-
-
-class ControlPeriodMismatchWarning(UserWarning):
-    """A discrete-time controller runs at a control period other than its design period."""
 
 
 def difference_coordinates(state: ArrayLike) -> NDArray[np.float64]:
@@ -95,8 +83,7 @@ def difference_model(
     >>> round(float(np.abs(np.linalg.eigvals(Ad)).max()), 4)  # exp(19.24 * 0.01)
     1.2121
     """
-    if not math.isfinite(control_dt) or control_dt <= 0.0:
-        raise ValueError(f"control_dt must be positive and finite, got {control_dt!r}")
+    require_positive("control_dt", control_dt)
     m1, m2 = params.muscle1, params.muscle2
     k = m1.stiffness + m2.stiffness
     b = 0.5 * (m1.force_decay_rate + m2.force_decay_rate)
@@ -148,11 +135,8 @@ class LQRWeights:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            bad = value <= 0.0 if f.name == "effort" else value < 0.0
-            if isinstance(value, bool) or not math.isfinite(value) or bad:
-                kind = "positive" if f.name == "effort" else "non-negative"
-                raise ValueError(f"LQRWeights.{f.name} must be {kind} and finite, got {value!r}")
+            check = require_positive if f.name == "effort" else require_non_negative
+            check(f"LQRWeights.{f.name}", getattr(self, f.name))
 
     def matrices(self, params: PlantParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``Q`` (4x4) and ``R`` (1x1) in physical units of ``z`` and ``w``."""
@@ -203,7 +187,7 @@ def lqr_gain(
 
 
 @dataclass(frozen=True)
-class SwitchedLQR:
+class SwitchedLQR(StateFeedback):
     r"""Switched full-state feedback on the signed excitation (module docstring).
 
     The default weights are the result of the search in ``baselines/tune_lqr.py`` (see
@@ -244,11 +228,8 @@ class SwitchedLQR:
             raise ValueError(f"SwitchedLQR.weights must be LQRWeights, got {self.weights!r}")
         if not isinstance(self.params, PlantParams):
             raise ValueError(f"SwitchedLQR.params must be PlantParams, got {self.params!r}")
-        dt = self.control_dt
-        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) \
-                or dt <= 0.0:
-            raise ValueError(f"SwitchedLQR.control_dt must be positive and finite, got {dt!r}")
-        object.__setattr__(self, "control_dt", float(dt))
+        object.__setattr__(self, "control_dt",
+                           require_positive("SwitchedLQR.control_dt", self.control_dt))
         K, _ = lqr_gain(self.params, self.control_dt, self.weights)
         K.setflags(write=False)
         object.__setattr__(self, "gain", K)
@@ -267,26 +248,9 @@ class SwitchedLQR:
         Ad, Bd = difference_model(self.params, self.control_dt)
         return np.linalg.eigvals(Ad - Bd @ self.gain)
 
-    def predict(
-        self,
-        observation: ArrayLike,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray[np.float32], None]:
-        """Actions for env observations, with stable-baselines3's ``predict`` signature."""
-        obs, single = batched(observation)
-        u = self.excitation(from_observation(obs, observation_scale(self.params)))
-        u = u.astype(np.float32)
-        return (u[0] if single else u), None
-
     def check_control_period(self, control_dt: float) -> None:
         """Warn with :class:`ControlPeriodMismatchWarning` unless ``control_dt`` is the design
         period :attr:`control_dt` (up to round-off)."""
-        if not math.isclose(control_dt, self.control_dt, rel_tol=1e-9):
-            warnings.warn(
-                f"SwitchedLQR was designed for a control period of {self.control_dt} s but the "
-                f"env steps at {control_dt} s; create it with SwitchedLQR(control_dt={control_dt})",
-                ControlPeriodMismatchWarning,
-                stacklevel=2,
-            )
+        warn_unless_period(f"SwitchedLQR was designed for a control period of {self.control_dt} s",
+                           self.control_dt, control_dt,
+                           f"; create it with SwitchedLQR(control_dt={control_dt})")

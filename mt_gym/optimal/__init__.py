@@ -29,14 +29,5 @@ from .nmpc import NMPCPolicy
 from .problem import OptimalControlProblem, SolverOptions
 from .result import OptimalResult, SequencePolicy
 
-__all__ = [
-    "MultiStart",
-    "NMPCPolicy",
-    "OptimalControlProblem",
-    "OptimalResult",
-    "SequencePolicy",
-    "SolverOptions",
-    "casadi_step",
-    "solve_batch",
-    "solve_multistart",
-]
+__all__ = ["MultiStart", "NMPCPolicy", "OptimalControlProblem", "OptimalResult", "SequencePolicy",
+           "SolverOptions", "casadi_step", "solve_batch", "solve_multistart"]

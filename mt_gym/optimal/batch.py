@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..io import atomic_path
+from ..files import atomic_path
 from .multistart import MultiStart, solve_multistart
 from .problem import OptimalControlProblem
 from .result import OptimalResult
 
-__all__ = ["cache_key", "solve_batch"]
+__all__ = ["solve_batch"]
 
 #: Bumped whenever the transcription changes what a key's solve returns.
 CACHE_VERSION = "1"

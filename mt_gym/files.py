@@ -1,4 +1,5 @@
-"""Writing results: atomically, and into marked blocks of generated Markdown."""
+"""Writing results: atomically (text, figures, any file), and into marked blocks of generated
+Markdown (the one writer of ``<!-- name:start -->`` ... ``<!-- name:end -->`` blocks)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,9 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-__all__ = ["atomic_path", "write_text_atomic", "replace_marked_block"]
+__all__ = ["replace_marked_block", "write_text_atomic"]
 
 
 def atomic_path(path: str | Path, write: Callable[[str], None]) -> None:
@@ -44,6 +46,25 @@ def write_text_atomic(path: str | Path, text: str) -> None:
             f.write(text)
 
     atomic_path(path, write)
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> None:
+    """A matplotlib figure as a PNG at ``path``, atomically."""
+    atomic_path(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
+
+
+def write_json_and_markdown(out_dir: str | Path, stem: str, result: Any, markdown: str,
+                            docs: str | Path = "", section: str = "") -> None:
+    """``{out_dir}/{stem}.json`` (``result``) and ``{out_dir}/{stem}.md`` (``markdown``),
+    atomically, and ``markdown`` into the marked ``section`` of the file ``docs`` (appended if
+    the markers are missing; ``docs`` '' skips it)."""
+    import json
+
+    out = Path(out_dir)
+    write_text_atomic(out / f"{stem}.json", json.dumps(result, indent=1) + "\n")
+    write_text_atomic(out / f"{stem}.md", markdown)
+    if docs:
+        replace_marked_block(Path(docs), section or stem, markdown, append=True)
 
 
 def replace_marked_block(path: str | Path, name: str, block: str, append: bool = False) -> None:
