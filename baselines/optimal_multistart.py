@@ -20,36 +20,44 @@ import dataclasses
 import json
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-from mt_gym.cli_args import flag_help, parse_dataclass
+from mt_gym.benchmark.cases import BENCHMARK_SEED, first_cases
+from mt_gym.cli.args import parse_dataclass
 from mt_gym.cost import BenchmarkCost
 from mt_gym.files import write_text_atomic
 from mt_gym.optimal import MultiStart, OptimalControlProblem, solve_batch
-from mt_gym.benchmark.cases import BENCHMARK_SEED, first_cases
 
 
 @dataclass
 class Args:
     """Arguments of the multi-start check (each field is a ``--flag``)."""
 
-    horizon: float = field(default=3.0, metadata=flag_help("benchmark horizon [s]"))
-    control_dt: float = field(default=0.01, metadata=flag_help("control period [s]"))
-    n_random_cases: int = field(default=39, metadata=flag_help("random benchmark cases"))
-    max_cases: int = field(default=0, metadata=flag_help("only the first N cases (0: all)"))
-    nmpc_horizon: float = field(default=0.3, metadata=flag_help(
-        "horizon of the NMPC start [s] (0: none)"))
-    n_random: int = field(default=3, metadata=flag_help("random excitation starts per case"))
-    seed: int = field(default=0, metadata=flag_help("seed of the random starts"))
-    cache_dir: str = field(default="results/optimal/cache/multistart", metadata=flag_help(
-        "cache of the multi-start solutions"))
-    bound_cache: str = field(default="results/benchmark/optimal_cache", metadata=flag_help(
-        "cache of the benchmark's single-start J* (read; a missing entry is solved there)"))
-    benchmark_csv: str = field(default="results/benchmark/benchmark.csv", metadata=flag_help(
-        "benchmark table whose controllers are compared with J* ('' to skip)"))
-    out_dir: str = field(default="results/benchmark", metadata=flag_help("output folder"))
-    progress: bool = field(default=True, metadata=flag_help("show progress"))
+    horizon: float = 3.0
+    """benchmark horizon [s]"""
+    control_dt: float = 0.01
+    """control period [s]"""
+    n_random_cases: int = 39
+    """random benchmark cases"""
+    max_cases: int = 0
+    """only the first N cases (0: all)"""
+    nmpc_horizon: float = 0.3
+    """horizon of the NMPC start [s] (0: none)"""
+    n_random: int = 3
+    """random excitation starts per case"""
+    seed: int = 0
+    """seed of the random starts"""
+    cache_dir: str = "results/optimal/cache/multistart"
+    """cache of the multi-start solutions"""
+    bound_cache: str = "results/benchmark/optimal_cache"
+    """cache of the benchmark's single-start J* (read; a missing entry is solved there)"""
+    benchmark_csv: str = "results/benchmark/benchmark.csv"
+    """benchmark table whose controllers are compared with J* ('' to skip)"""
+    out_dir: str = "results/benchmark"
+    """output folder"""
+    progress: bool = True
+    """show progress"""
 
 
 def _controller_costs(path: str) -> dict[str, dict[str, float]]:

@@ -12,8 +12,8 @@ by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episod
   found in ``{agents_dir}/{algo}/{env}_{seed}/`` with :func:`mt_gym.rl.agent.load_agents`);
 * ``optimal``: the optimal-control bound J* (:func:`mt_gym.benchmark.episodes.run_optimal`,
   cached in ``optimal_cache``): the best local optimum IPOPT finds for a non-convex problem,
-  warm-started from the switched LQR, not a proven global minimum. A failed solve, or a missing CasADi, is reported as ``failed`` /
-  ``missing``, never as a number.
+  warm-started from the switched LQR, not a proven global minimum. A failed solve, or a
+  missing CasADi, is reported as ``failed`` / ``missing``, never as a number.
 
 Outputs in ``out_dir`` (each written atomically): ``benchmark.csv`` (one row per controller x
 case), ``benchmark.md`` (summary), ``summary.json``, ``trajectories.npz`` (the paper's case, or
