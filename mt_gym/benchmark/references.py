@@ -15,10 +15,12 @@ __all__ = ["reference_controllers", "reference_runs"]
 
 def reference_controllers() -> list[tuple[str, Policy, float]]:
     """``(name, policy, control_dt)`` of the references, in table order: the paper's PD at the
-    1 ms it needs (``pd-1ms``) and at the env's 10 ms (``pd-10ms``), and the switched LQR at
-    10 ms (``lqr``)."""
-    pd, lqr = SwitchedTanhPD(), SwitchedLQR()
-    return [("pd-1ms", pd, pd.control_dt), ("pd-10ms", pd, 0.01), ("lqr", lqr, lqr.control_dt)]
+    1 ms it needs (``pd-1ms``), the same PD with the gains the paper's P of eq. (26) points to
+    (``pd-p26-1ms``, ``SwitchedTanhPD.from_preset("p26")``), the default PD at the env's 10 ms
+    (``pd-10ms``), and the switched LQR at 10 ms (``lqr``)."""
+    pd, p26, lqr = SwitchedTanhPD(), SwitchedTanhPD.from_preset("p26"), SwitchedLQR()
+    return [("pd-1ms", pd, pd.control_dt), ("pd-p26-1ms", p26, p26.control_dt),
+            ("pd-10ms", pd, 0.01), ("lqr", lqr, lqr.control_dt)]
 
 
 def reference_runs(cases: list[BenchmarkCase], cost: BenchmarkCost,

@@ -42,8 +42,9 @@ AGENTS_BLOCK = "agents"
 #: The first cases of the benchmark on which ``tests/test_benchmark.py`` re-checks the shipped
 #: agents' success against ``agents/README.md``.
 QUICK_CASES = 8
-FAMILY_ORDER = ("pd-1ms", "pd-10ms", "lqr", "ppo", "sac", "optimal")
-_LABELS = {"pd-1ms": "paper's PD, 1 ms", "pd-10ms": "paper's PD, 10 ms", "lqr": "switched LQR",
+FAMILY_ORDER = ("pd-1ms", "pd-p26-1ms", "pd-10ms", "lqr", "ppo", "sac", "optimal")
+_LABELS = {"pd-1ms": "paper's PD, 1 ms", "pd-p26-1ms": "paper's PD, P (26) gains, 1 ms",
+           "pd-10ms": "paper's PD, 10 ms", "lqr": "switched LQR",
            "ppo": "PPO", "sac": "SAC", "optimal": "optimal bound"}
 
 
@@ -203,7 +204,11 @@ def _markdown(summary: dict[str, Any], n_cases: int, config: BenchmarkConfig, co
               images: dict[str, str] | None = None) -> str:
     fams = summary["families"]
     opt = fams.get("optimal")
-    bound_note = (f"optimal bound solved on {summary['bound_cases']} of {n_cases} cases"
+    bound_note = (f"optimal bound J* solved on {summary['bound_cases']} of {n_cases} cases (J* is "
+                  "the best local optimum IPOPT finds for a non-convex problem, warm-started "
+                  "from the switched LQR: no controller scores below it, but nothing proves it "
+                  "global; `baselines/optimal_multistart.py` reports the spread over several "
+                  "starts)"
                   if opt is not None else "optimal bound not available (reported as missing)")
     lines = [
         f"{n_cases} held-out initial states (`mt_gym.benchmark.benchmark_cases`, seed "
@@ -284,7 +289,8 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colors = {"pd-1ms": "tab:blue", "pd-10ms": "tab:gray", "lqr": "tab:green",
+    colors = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
+              "lqr": "tab:green",
               "ppo": "tab:orange", "sac": "tab:purple", "optimal": "black"}
     paths = {}
     # 1. the paper's case: first seed of each algorithm

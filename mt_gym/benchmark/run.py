@@ -4,13 +4,16 @@ Controllers (all through :func:`mt_gym.evaluation.rollout` on the plain env, 3 s
 by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episode_metrics`):
 
 * ``pd-1ms``: the paper's switched tanh-PD at the control period it needs (1 ms, 3000 steps);
+* ``pd-p26-1ms``: the same PD with the gains the paper's P of eq. (26) points to
+  (``SwitchedTanhPD.from_preset("p26")``), at 1 ms;
 * ``pd-10ms``: the same PD sampled at the env's 10 ms (it diverges);
 * ``lqr``: the switched LQR at 10 ms;
 * ``ppo-{seed}``, ``sac-{seed}``: the agents handed over (``mt-gym benchmark`` loads every agent
   found in ``{agents_dir}/{algo}/{env}_{seed}/`` with :func:`mt_gym.rl.agent.load_agents`);
-* ``optimal``: the optimal-control bound (:func:`mt_gym.benchmark.episodes.run_optimal`, cached
-  in ``optimal_cache``). A failed solve, or a missing CasADi, is reported as ``failed`` /
-  ``missing``, never as a number.
+* ``optimal``: the optimal-control bound J* (:func:`mt_gym.benchmark.episodes.run_optimal`,
+  cached in ``optimal_cache``): the best local optimum IPOPT finds for a non-convex problem,
+  warm-started from the switched LQR, not a proven global minimum. A failed solve, or a
+  missing CasADi, is reported as ``failed`` / ``missing``, never as a number.
 
 Outputs in ``out_dir`` (each written atomically): ``benchmark.csv`` (one row per controller x
 case), ``benchmark.md`` (summary), ``summary.json``, ``trajectories.npz`` (the paper's case, or
