@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..task import observation_scale
 from .problem import OptimalControlProblem
 from .result import OptimalResult
 
@@ -77,7 +78,7 @@ def nmpc_guess(problem: OptimalControlProblem, x0: ArrayLike,
     policy = NMPCPolicy(horizon=horizon, params=problem.params, control_dt=problem.control_dt,
                         effort_weight=problem.cost.effort_weight, limits=problem.limits,
                         warm_start_weights=problem.warm_start_weights)
-    scale = policy._scale
+    scale = observation_scale(problem.params)
     x = np.asarray(x0, dtype=np.float64)
     us = []
     for k in range(problem.steps):
