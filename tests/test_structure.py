@@ -126,8 +126,10 @@ def test_no_import_circles():
 @pytest.mark.parametrize(("code", "absent"), [
     ("import mt_gym, mt_gym.envs, mt_gym.controllers",
      {"torch", "stable_baselines3", "control", "cvxpy", "casadi", "matplotlib", "pygame", "yaml"}),
-    ("import mt_gym.benchmark, mt_gym.benchmark.robustness", {"torch", "stable_baselines3"}),
-    ("import mt_gym.cli, mt_gym.cli.benchmark, mt_gym.cli.robustness", {"torch"}),
+    ("import mt_gym.benchmark, mt_gym.benchmark.robustness, mt_gym.benchmark.certify",
+     {"torch", "stable_baselines3"}),
+    ("import mt_gym.cli, mt_gym.cli.benchmark, mt_gym.cli.robustness, mt_gym.cli.certify",
+     {"torch"}),
 ])
 def test_light_imports_stay_light(code, absent):
     loaded = "set(m.split('.')[0] for m in sys.modules)"
@@ -169,6 +171,7 @@ def test_every_flag_has_help_from_its_docstring():
 
     from mt_gym.analysis.reproduce import ReproduceConfig
     from mt_gym.benchmark import BenchmarkConfig
+    from mt_gym.benchmark.certify import CertifyConfig
     from mt_gym.benchmark.robustness import RobustnessConfig
     from mt_gym.cli.args import attribute_docs
     from mt_gym.cli.bench_env import BenchEnvFlags
@@ -176,8 +179,8 @@ def test_every_flag_has_help_from_its_docstring():
     from mt_gym.cli.sweep import SweepFlags
     from mt_gym.rl.training import TrainConfig
 
-    for cls in (BenchmarkConfig, RobustnessConfig, TrainConfig, SweepFlags, DemoConfig,
-                BenchEnvFlags, ReproduceConfig):
+    for cls in (BenchmarkConfig, RobustnessConfig, CertifyConfig, TrainConfig, SweepFlags,
+                DemoConfig, BenchEnvFlags, ReproduceConfig):
         docs = attribute_docs(cls)
         missing = [f.name for f in dataclasses.fields(cls) if f.init and not docs.get(f.name)]
         assert not missing, f"{cls.__name__}: no docstring for {missing}"

@@ -5,6 +5,9 @@ decay-rate maximum, a common quadratic Lyapunov function (eqs. 20-21, 25) and th
 it certifies, what the damaged P of eq. (26) says about the gains, the sampled-data limit and
 the loop past it, the lengths read in cm, a region-of-attraction estimate of eq. (18), and the
 simulations behind Figs. 4-7. ``mt-gym reproduce`` runs it all.
+:func:`~mt_gym.analysis.certify.certify` gives the same kind of certificate (sampled loop,
+discrete-time Lyapunov function) for any controller behind ``predict()``; ``mt-gym certify``
+runs it on every shipped controller.
 
 Importing :mod:`mt_gym` never imports this package; python-control, cvxpy and matplotlib are
 imported only by the functions that need them.
@@ -12,9 +15,11 @@ imported only by the functions that need them.
 
 from .attraction import RegionOfAttraction, check_by_simulation, estimate_region_of_attraction
 from .centimetres import CentimetreReading, centimetre_reading
+from .certify import Certificate, SampledRegion
 from .design import DecayRateMaximum, GainDesign, design_gains, maximise_decay_rate
 from .lyapunov import (
     LyapunovCertificate,
+    common_discrete_lyapunov,
     common_lyapunov,
     max_certified_decay,
     paper_lyapunov_matrix,
@@ -57,14 +62,17 @@ __all__ = [
     "reduced_model",
     "sampled_response",
     "slow_poles",
+    "Certificate",
     "GainDesign",
     "LyapunovCertificate",
     "PDGains",
     "RegionOfAttraction",
     "RootLocus",
+    "SampledRegion",
     "SwitchedTrajectory",
     "check_by_simulation",
     "closed_loop_matrices",
+    "common_discrete_lyapunov",
     "common_lyapunov",
     "decay_rate",
     "design_gains",

@@ -25,7 +25,8 @@ from .lyapunov import LyapunovCertificate
 from .simulate import simulate_nonlinear
 from .stability import GainsLike, PDGains
 
-__all__ = ["RegionOfAttraction", "check_by_simulation", "estimate_region_of_attraction"]
+__all__ = ["RegionOfAttraction", "check_by_simulation", "ellipsoid_points",
+           "estimate_region_of_attraction"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,40 @@ class RegionOfAttraction:
     first_violation: NDArray[np.float64] | None
     max_error: float
     n_samples: int
+
+
+def ellipsoid_points(
+    P: NDArray[np.float64],
+    scale: NDArray[np.float64],
+    level: float,
+    directions: NDArray[np.float64],
+    center: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64]:
+    r"""States ``x = x* + √c D L^{-⊤} w`` with ``V(x - x*) = (x - x*)ᵀP(x - x*) = c |w|²``.
+
+    ``P̃ = D P D = L Lᵀ`` (Cholesky in the balanced coordinates, which keeps it well
+    conditioned), so unit ``w`` land exactly on the level set ``V = c`` and ``|w| < 1`` inside.
+
+    Parameters
+    ----------
+    P : ndarray, shape (n, n)
+        Positive definite.
+    scale : ndarray, shape (n,)
+        Diagonal balancing ``D``.
+    level : float
+        ``c``.
+    directions : ndarray, shape (m, n) or (n,)
+        ``w``.
+    center : ndarray, shape (n,), optional
+        ``x*``; the origin by default.
+
+    Returns
+    -------
+    ndarray, shape (m, n)
+    """
+    L = np.linalg.cholesky(scale[:, None] * P * scale[None, :])
+    x = np.sqrt(level) * np.linalg.solve(L.T, np.atleast_2d(directions).T).T * scale[None, :]
+    return x if center is None else x + center
 
 
 def lyapunov_rate(
@@ -105,7 +140,6 @@ def estimate_region_of_attraction(
     if not certificate.verified:
         raise ValueError("certificate must be verified to estimate a region of attraction")
     P, D = certificate.P, certificate.scale
-    L = np.linalg.cholesky(D[:, None] * P * D[None, :])
     if levels is None:
         v0 = float(P[0, 0]) * 0.05**2
         levels = v0 * np.geomspace(1e-8, 1e8, 33)
@@ -114,8 +148,7 @@ def estimate_region_of_attraction(
     w /= np.linalg.norm(w, axis=1, keepdims=True)
 
     def to_state(c: float, w: NDArray[np.float64]) -> NDArray[np.float64]:
-        # V(to_state(c, w)) = c |w|^2 exactly.
-        return np.sqrt(c) * np.linalg.solve(L.T, np.atleast_2d(w).T).T * D[None, :]
+        return ellipsoid_points(P, D, c, w)
 
     def violation(c: float) -> NDArray[np.float64] | None:
         # Random directions miss thin sets where V̇ >= 0, so the worst ones are also pushed
@@ -168,12 +201,10 @@ def check_by_simulation(
     ``outside_ratio`` (``V(t_final)/V(0)`` from it; the estimate is conservative, so this may
     still be below 1).
     """
-    P, D = certificate.P, certificate.scale
-    L = np.linalg.cholesky(D[:, None] * P * D[None, :])
     rng = np.random.default_rng(seed)
     w = rng.standard_normal((n_inside, 6))
     w /= np.linalg.norm(w, axis=1, keepdims=True)
-    starts = np.sqrt(0.9 * roa.level) * np.linalg.solve(L.T, w.T).T * D[None, :]
+    starts = ellipsoid_points(certificate.P, certificate.scale, 0.9 * roa.level, w)
     monotone, ratios = [], []
     for x0 in starts:
         tr = simulate_nonlinear(params, gains, x0, t_final, n_samples=601)
@@ -184,7 +215,7 @@ def check_by_simulation(
     if roa.first_violation is not None:
         x0 = 1.1 * roa.first_violation
         V0 = float(certificate.V(x0))
-        out["outside_initial_rate"] = float(lyapunov_rate(params, gains, P, x0) / V0)
+        out["outside_initial_rate"] = float(lyapunov_rate(params, gains, certificate.P, x0) / V0)
         tr = simulate_nonlinear(params, gains, x0, t_final, n_samples=601)
         out["outside_ratio"] = float(certificate.V(tr.x[-1]) / V0)
     return out

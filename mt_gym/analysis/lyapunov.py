@@ -11,13 +11,17 @@ In the paper's units the problem is badly conditioned: forces are ~1e2 N, the er
 the rates span 0.1 to 1362 1/s, so ``P`` has entries from 1e-8 to 1 (eq. 26). The LMI is
 therefore solved for the balanced matrices ``Ã_i = D^{-1} A_i D`` (``x = D z``, ``D`` diagonal),
 and the answer is checked afterwards with plain eigenvalues, not by the solver's status.
+
+The same holds for a sampled loop ``x_{k+1} = A_i x_k`` with period ``h`` (``dt``), where the
+inequalities are ``A_iᵀPA_i - ρ²P ≺ 0``: :func:`common_discrete_lyapunov` finds the smallest
+``ρ`` by bisection and :func:`verify_lyapunov` with ``dt`` checks it.
 """
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,8 +29,8 @@ from scipy.linalg import eigh, eigvalsh, matrix_balance
 
 from .stability import decay_rate
 
-__all__ = ["LyapunovCertificate", "common_lyapunov", "max_certified_decay", "verify_lyapunov",
-           "paper_lyapunov_matrix"]
+__all__ = ["LyapunovCertificate", "common_discrete_lyapunov", "common_lyapunov",
+           "max_certified_decay", "verify_lyapunov", "paper_lyapunov_matrix"]
 
 #: Eigenvalues are trusted only beyond this multiple of round-off, ``eps * ||M||``.
 ROUNDOFF_FACTOR = 1e4
@@ -37,7 +41,8 @@ class LyapunovCertificate:
     r"""Independent check that ``V(x) = xᵀPx`` is a common Lyapunov function of ``{A_i}``.
 
     All margins are computed in the scaled coordinates ``z = D^{-1} x``, where
-    ``P̃ = D P D`` and ``Q̃_i = D (A_iᵀP + PA_i) D``; congruence keeps their signs.
+    ``P̃ = D P D`` and ``Q̃_i = D (A_iᵀP + PA_i) D`` (``D (A_iᵀPA_i - P) D`` for a sampled loop,
+    :attr:`dt` set); congruence keeps their signs.
 
     Attributes
     ----------
@@ -51,11 +56,14 @@ class LyapunovCertificate:
         ``λmax(Q̃_i) / ||Q̃_i||₂`` for each ``A_i`` [-]; negative means ``A_iᵀP + PA_i ≺ 0``.
     certified_decay_rate : float
         Largest ``γ`` [1/s] with ``V̇ <= -2γV`` along every ``ẋ = A_i x``:
-        ``γ = -max_i λmax(P̃^{-1} Q̃_i) / 2``.
+        ``γ = -max_i λmax(P̃^{-1} Q̃_i) / 2``; for a sampled loop the largest ``γ`` with
+        ``V(x_{k+1}) <= e^{-2γh} V(x_k)``: ``γ = -ln max_i λmax(P̃^{-1} Ã_iᵀP̃Ã_i) / (2h)``.
     tolerance : float
         Each margin must exceed this (relative) value for the certificate to hold [-].
     solver_status : str
         What the LMI solver said, for information only (``"given"`` for a supplied ``P``).
+    dt : float or None
+        Sampling period ``h`` [s] of discrete-time ``A_i``; ``None`` for continuous time.
     """
 
     P: NDArray[np.float64]
@@ -65,6 +73,7 @@ class LyapunovCertificate:
     certified_decay_rate: float
     tolerance: float
     solver_status: str
+    dt: float | None = None
 
     @property
     def verified(self) -> bool:
@@ -75,6 +84,13 @@ class LyapunovCertificate:
             and all(m < -self.tolerance for m in self.lmi_max_eig)
             and self.certified_decay_rate > 0.0
         )
+
+    @property
+    def contraction(self) -> float:
+        """Certified ``max_i sqrt(V(A_i x) / V(x))`` [-], ``e^{-γh}``, of a sampled loop."""
+        if self.dt is None:
+            raise ValueError("contraction is defined for a discrete-time certificate (dt set)")
+        return float(np.exp(-self.certified_decay_rate * self.dt))
 
     @property
     def condition_number(self) -> float:
@@ -100,6 +116,11 @@ def balancing_scale(As: Sequence[ArrayLike]) -> NDArray[np.float64]:
     return np.asarray(scale, dtype=np.float64)
 
 
+def _default_scale(As: Sequence[NDArray[np.float64]], dt: float | None) -> NDArray[np.float64]:
+    # A sampled A_i is close to I; its generator (A_i - I)/h carries the scales to balance.
+    return balancing_scale(As if dt is None else [A - np.eye(A.shape[0]) for A in As])
+
+
 def verify_lyapunov(
     P: ArrayLike,
     As: Sequence[ArrayLike],
@@ -107,6 +128,7 @@ def verify_lyapunov(
     scale: ArrayLike | None = None,
     tolerance: float | None = None,
     solver_status: str = "given",
+    dt: float | None = None,
 ) -> LyapunovCertificate:
     r"""Check with plain eigenvalues whether ``xᵀPx`` is a common Lyapunov function, eqs. (20)-(21).
 
@@ -121,6 +143,9 @@ def verify_lyapunov(
     tolerance : float, optional
         Relative margin each eigenvalue must clear; ``ROUNDOFF_FACTOR * eps`` by default, so that
         a sign is accepted only well beyond floating-point round-off.
+    dt : float, optional
+        Sampling period [s] if the ``A_i`` are discrete-time (``x_{k+1} = A_i x_k``); the test
+        is then ``A_iᵀPA_i - P ≺ 0``.
 
     Returns
     -------
@@ -133,28 +158,38 @@ def verify_lyapunov(
     True
     >>> verify_lyapunov(np.diag([1.0, -1.0]), [A]).verified
     False
+    >>> c = verify_lyapunov(np.eye(2), [np.diag([0.5, -0.25])], dt=0.1)
+    >>> c.verified, round(c.contraction, 6)
+    (True, 0.5)
     """
     As = [np.asarray(A, dtype=np.float64) for A in As]
     P = np.asarray(P, dtype=np.float64)
     P = 0.5 * (P + P.T)
-    D = balancing_scale(As) if scale is None else np.asarray(scale, dtype=np.float64)
+    if dt is not None and (not np.isfinite(dt) or dt <= 0.0):
+        raise ValueError(f"dt must be positive and finite, got {dt!r}")
+    D = _default_scale(As, dt) if scale is None else np.asarray(scale, dtype=np.float64)
     tol = ROUNDOFF_FACTOR * np.finfo(float).eps if tolerance is None else float(tolerance)
     Pt = D[:, None] * P * D[None, :]
     if not np.all(np.isfinite(Pt)):
-        return LyapunovCertificate(P, D, -np.inf, (np.inf,) * len(As), -np.inf, tol, solver_status)
+        return LyapunovCertificate(P, D, -np.inf, (np.inf,) * len(As), -np.inf, tol,
+                                   solver_status, dt)
     p_eigs = eigvalsh(Pt)
     p_min = float(p_eigs[0] / max(abs(p_eigs[-1]), np.finfo(float).tiny))
     lmi, rates = [], []
     for A in As:
         At = A * D[None, :] / D[:, None]
-        Qt = At.T @ Pt + Pt @ At
+        Qt = At.T @ Pt + Pt @ At if dt is None else At.T @ Pt @ At - Pt
         Qt = 0.5 * (Qt + Qt.T)
         q = eigvalsh(Qt)
         lmi.append(float(q[-1] / max(np.abs(q).max(), np.finfo(float).tiny)))
         if p_min > 0.0:
-            rates.append(-0.5 * float(eigh(Qt, Pt, eigvals_only=True)[-1]))
+            top = float(eigh(Qt, Pt, eigvals_only=True)[-1])
+            if dt is None:
+                rates.append(-0.5 * top)
+            else:  # λmax(P̃⁻¹ÃᵀP̃Ã) = 1 + top, the factor V(Ax)/V(x) at worst
+                rates.append(-0.5 * float(np.log1p(top)) / dt if top > -1.0 else np.inf)
     gamma = min(rates) if len(rates) == len(As) else -np.inf
-    return LyapunovCertificate(P, D, p_min, tuple(lmi), gamma, tol, solver_status)
+    return LyapunovCertificate(P, D, p_min, tuple(lmi), gamma, tol, solver_status, dt)
 
 
 def common_lyapunov(
@@ -297,6 +332,119 @@ def max_certified_decay(
                 best = cert
         else:
             hi = mid
+    return best
+
+
+def common_discrete_lyapunov(
+    As: Sequence[ArrayLike],
+    dt: float,
+    *,
+    scale: ArrayLike | None = None,
+    n_bisect: int = 14,
+    decay: float | None = None,
+) -> LyapunovCertificate:
+    r"""Common quadratic Lyapunov function of ``x_{k+1} = A_i x_k`` with the largest decay.
+
+    In the scaled coordinates ``z = D^{-1}x`` the feasibility problem
+
+    .. math::
+
+        \min_{\tilde P, t}\ t \quad\text{s.t.}\quad
+        I \preceq \tilde P \preceq t I, \qquad
+        \big(\tilde A_i^\top \tilde P \tilde A_i - e^{-2\gamma h} \tilde P\big) / h \preceq -I,
+
+    the discrete analogue of :func:`common_lyapunov` (to first order in ``h`` the same LMI), is
+    solved with cvxpy/Clarabel for ``γ = 0`` and then bisected on ``γ`` in
+    ``[0, -ln max_i ρ(A_i) / h)``, a ``γ`` counting as feasible only if the solver's ``P``
+    passes :func:`verify_lyapunov`. The best verified ``P`` is returned; its decay rate is
+    the one the eigenvalue check certifies, not the bisection's ``γ``.
+
+    Parameters
+    ----------
+    As : sequence of array_like, shape (n, n)
+        Discrete-time closed-loop matrices.
+    dt : float
+        Sampling period ``h`` [s].
+    scale : array_like, shape (n,), optional
+        Diagonal scaling ``D``; by default :func:`balancing_scale` of the ``A_i - I``.
+    n_bisect : int
+        Bisection steps on ``γ``.
+    decay : float, optional
+        Solve for this ``γ`` [1/s] only, without bisection (a better-conditioned ``P`` than the
+        fastest one, e.g. for a region estimate).
+
+    Returns
+    -------
+    LyapunovCertificate
+        With :attr:`~LyapunovCertificate.dt` set; not verified if no ``γ >= 0`` was feasible
+        (some ``A_i`` not Schur, or no common quadratic function).
+
+    Examples
+    --------
+    >>> A1 = np.array([[0.9, 0.1], [0.0, 0.9]]); A2 = A1.T
+    >>> cert = common_discrete_lyapunov([A1, A2], 0.01)
+    >>> cert.verified, bool(0.9 < cert.contraction < 1.0)
+    (True, True)
+    """
+    import cvxpy as cp
+
+    if not np.isfinite(dt) or dt <= 0.0:
+        raise ValueError(f"dt must be positive and finite, got {dt!r}")
+    As = [np.asarray(A, dtype=np.float64) for A in As]
+    n = As[0].shape[0]
+    D = _default_scale(As, dt) if scale is None else np.asarray(scale, dtype=np.float64)
+    Ats = [A * D[None, :] / D[:, None] for A in As]
+    radius = max(float(np.abs(np.linalg.eigvals(A)).max()) for A in As)
+    eye = np.eye(n)
+    failed = LyapunovCertificate(np.full((n, n), np.nan), D, -np.inf, (np.inf,) * len(As),
+                                 -np.inf, ROUNDOFF_FACTOR * np.finfo(float).eps, "not solved", dt)
+
+    status = "not solved"
+
+    def solve(gamma: float) -> LyapunovCertificate | None:
+        nonlocal status
+        Pt = cp.Variable((n, n), symmetric=True)
+        t = cp.Variable()
+        rho2 = float(np.exp(-2.0 * gamma * dt))
+        cons = [Pt >> eye, Pt << t * eye]
+        for At in Ats:
+            lmi = (At.T @ Pt @ At - rho2 * Pt) / dt
+            cons.append(0.5 * (lmi + lmi.T) << -eye)
+        prob = cp.Problem(cp.Minimize(t), cons)
+        try:
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                prob.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError as exc:
+            status = f"solver error: {exc}"
+            return None
+        status = str(prob.status)
+        if Pt.value is None or prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            return None
+        cert = verify_lyapunov(Pt.value / D[:, None] / D[None, :], As, scale=D, dt=dt,
+                               solver_status=f"{prob.status} (gamma={gamma:.6g})")
+        if not cert.verified:
+            status = f"{prob.status} but the eigenvalue check failed"
+        return cert if cert.verified else None
+
+    if radius >= 1.0:
+        return replace(failed, solver_status=f"not solved: spectral radius {radius:.6g} >= 1")
+    if decay is not None:
+        return solve(float(decay)) or replace(failed, solver_status=f"{status} at gamma = "
+                                                                    f"{decay:.6g}")
+    best = solve(0.0)
+    if best is None:
+        return replace(failed, solver_status=f"{status} at gamma = 0")
+    lo, hi = 0.0, -np.log(radius) / dt
+    for _ in range(n_bisect):
+        mid = 0.5 * (lo + hi)
+        cert = solve(mid)
+        if cert is None:
+            hi = mid
+        else:
+            lo = mid
+            if cert.certified_decay_rate > best.certified_decay_rate:
+                best = cert
     return best
 
 

@@ -18,6 +18,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "benchmark": ("mt_gym.cli.benchmark", "score every controller on the held-out benchmark cases"),
     "robustness": ("mt_gym.cli.robustness",
                    "the benchmark's controllers under plant mismatch, noise, delay, a push, tracking"),
+    "certify": ("mt_gym.cli.certify",
+                "stability certificate of every controller: equilibrium, modes, Lyapunov, region"),
     "bench-env": ("mt_gym.cli.bench_env", "measure env and training speed against Gymnasium's envs"),
     "sweep": ("mt_gym.cli.sweep", "seed grids and hyperparameter searches of training on Ray"),
 }

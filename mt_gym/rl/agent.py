@@ -91,6 +91,35 @@ class TrainedAgent:
             u = np.clip(0.5 * (np.asarray(action, dtype=np.float64) + 1.0), 0.0, 1.0)
         return u.astype(np.float32), None
 
+    def signed_excitation_gradient(self, observation: ArrayLike) -> NDArray[np.float64]:
+        """``∂w/∂obs`` of the signed excitation ``w = u1 - u2`` that :meth:`predict` applies
+        to one env observation, by torch autograd through the same maps: the normalisation
+        (:meth:`normalize`, with its clip), the deterministic policy (PPO's Gaussian mean,
+        SAC's ``tanh``-squashed mean) and the action clip to ``[-1, 1]``.
+
+        Raises
+        ------
+        ValueError
+            For an agent without the signed action (:attr:`signed` false).
+        """
+        import torch
+
+        if not self.signed:
+            raise ValueError(f"{self.name}: signed_excitation_gradient needs a signed agent "
+                             "(one action w, mt_gym.rl.wrappers.SignedExcitation)")
+        policy = self.model.policy
+        policy.set_training_mode(False)
+        obs = torch.tensor(np.asarray(observation, dtype=np.float32).reshape(1, -1),
+                           requires_grad=True)
+        x = obs
+        if self.obs_mean is not None:
+            mean = torch.as_tensor(self.obs_mean, dtype=torch.float32)
+            std = torch.sqrt(torch.as_tensor(self.obs_var + self.epsilon, dtype=torch.float32))
+            x = torch.clamp((x - mean) / std, -self.clip_obs, self.clip_obs)
+        w = torch.clamp(policy._predict(x, deterministic=True)[..., 0], -1.0, 1.0)
+        (grad,) = torch.autograd.grad(w.sum(), obs)
+        return grad.detach().numpy()[0].astype(np.float64)
+
 
 def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None) -> TrainedAgent:
     """Load the agent stored in ``folder`` (zoo layout, module docstring), on the CPU.

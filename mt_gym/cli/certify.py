@@ -1,0 +1,33 @@
+"""``mt-gym certify``: the stability certificate of every controller: equilibrium, linear modes,
+a common Lyapunov function and a sampled region of attraction (:mod:`mt_gym.benchmark.certify`)."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from ..benchmark.certify import CertifyConfig, run_certify
+from .args import parse_dataclass
+
+__all__ = ["main"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``mt-gym certify``."""
+    config = parse_dataclass(CertifyConfig, argv, prog="mt-gym certify",
+                             description=__doc__ or "")
+    existing = config.occupied_outputs()
+    if existing and not config.overwrite:  # before loading any agent
+        print(f"mt-gym certify: error: out_dir {config.out_dir} already holds "
+              f"{', '.join(existing)}; pass --overwrite to replace them", file=sys.stderr)
+        return 2
+    agents = {}
+    if config.agents_dir:
+        from ..rl.agent import robustness_agents
+
+        agents = robustness_agents(config.robustness_config())
+    summary = run_certify(config, agents)
+    n = sum(r["certified"] for r in summary["controllers"])
+    print(json.dumps({"certified": n, "controllers": len(summary["controllers"]),
+                      "wall_time_s": summary["wall_time_s"]}))
+    return 0
