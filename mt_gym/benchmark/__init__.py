@@ -25,6 +25,7 @@ run         :func:`run_benchmark`
 report      csv, markdown, json, plots and README blocks (never imports the runner)
 tables      the one number formatter of the tables
 robustness  the controllers under plant mismatch, noise, delay, a push and a moving target
+certify     the stability certificate of each controller, as a table and a figure
 """
 
 from .cases import BenchmarkCase, benchmark_cases, validation_states
