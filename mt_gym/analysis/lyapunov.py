@@ -20,8 +20,9 @@ inequalities are ``A_iᵀPA_i - ρ²P ≺ 0``: :func:`common_discrete_lyapunov` 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -192,6 +193,35 @@ def verify_lyapunov(
     return LyapunovCertificate(P, D, p_min, tuple(lmi), gamma, tol, solver_status, dt)
 
 
+def _solve_lmi(Ats: Sequence[NDArray[np.float64]],
+               lmi: Callable[[NDArray[np.float64], Any], Any]) -> tuple[Any, str]:
+    """The balanced ``P̃`` with ``I <= P̃ <= t I``, ``t`` least, such that
+    ``sym(lmi(Ã_i, P̃)) <= -I`` for every ``Ã_i`` (Clarabel), or ``None``; and the solver
+    status. The caller verifies ``P`` with plain eigenvalues, never trusting the status."""
+    import cvxpy as cp
+
+    n = Ats[0].shape[0]
+    eye = np.eye(n)
+    Pt = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    cons = [Pt >> eye, Pt << t * eye]
+    for At in Ats:
+        expr = lmi(At, Pt)
+        cons.append(0.5 * (expr + expr.T) << -eye)
+    prob = cp.Problem(cp.Minimize(t), cons)
+    try:
+        with warnings.catch_warnings():
+            # "inaccurate" is common on these badly scaled LMIs; the eigenvalue check decides.
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        return None, f"solver error: {exc}"
+    status = str(prob.status)
+    if Pt.value is None or prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        return None, status
+    return Pt.value, status
+
+
 def common_lyapunov(
     As: Sequence[ArrayLike],
     *,
@@ -241,8 +271,6 @@ def common_lyapunov(
     >>> cert.verified, round(cert.certified_decay_rate, 2) >= 0.25
     (True, True)
     """
-    import cvxpy as cp
-
     if not 0.0 <= decay_fraction < 1.0:
         raise ValueError(f"decay_fraction must lie in [0, 1), got {decay_fraction!r}")
     As = [np.asarray(A, dtype=np.float64) for A in As]
@@ -254,26 +282,10 @@ def common_lyapunov(
     if fallback and decay_fraction > 0:
         gammas.append(0.0)
     status = "not solved"
-    eye = np.eye(n)
     for gamma in gammas:
-        Pt = cp.Variable((n, n), symmetric=True)
-        t = cp.Variable()
-        cons = [Pt >> eye, Pt << t * eye]
-        for At in Ats:
-            lmi = At.T @ Pt + Pt @ At + 2.0 * gamma * Pt
-            cons.append(0.5 * (lmi + lmi.T) << -eye)
-        prob = cp.Problem(cp.Minimize(t), cons)
-        try:
-            with warnings.catch_warnings():
-                # "inaccurate" is common on this badly scaled LMI; verify_lyapunov decides.
-                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-                prob.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError as exc:
-            status = f"solver error: {exc}"
-            continue
-        status = str(prob.status)
-        if Pt.value is not None and status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-            P = Pt.value / D[:, None] / D[None, :]
+        Pt, status = _solve_lmi(Ats, lambda At, Pt, g=gamma: At.T @ Pt + Pt @ At + 2.0 * g * Pt)
+        if Pt is not None:
+            P = Pt / D[:, None] / D[None, :]
             cert = verify_lyapunov(P, As, scale=D, solver_status=f"{status} (gamma={gamma:.4g})")
             if cert.verified:
                 return cert
@@ -386,8 +398,6 @@ def common_discrete_lyapunov(
     >>> cert.verified, bool(0.9 < cert.contraction < 1.0)
     (True, True)
     """
-    import cvxpy as cp
-
     if not np.isfinite(dt) or dt <= 0.0:
         raise ValueError(f"dt must be positive and finite, got {dt!r}")
     As = [np.asarray(A, dtype=np.float64) for A in As]
@@ -395,7 +405,6 @@ def common_discrete_lyapunov(
     D = _default_scale(As, dt) if scale is None else np.asarray(scale, dtype=np.float64)
     Ats = [A * D[None, :] / D[:, None] for A in As]
     radius = max(float(np.abs(np.linalg.eigvals(A)).max()) for A in As)
-    eye = np.eye(n)
     failed = LyapunovCertificate(np.full((n, n), np.nan), D, -np.inf, (np.inf,) * len(As),
                                  -np.inf, ROUNDOFF_FACTOR * np.finfo(float).eps, "not solved", dt)
 
@@ -403,28 +412,14 @@ def common_discrete_lyapunov(
 
     def solve(gamma: float) -> LyapunovCertificate | None:
         nonlocal status
-        Pt = cp.Variable((n, n), symmetric=True)
-        t = cp.Variable()
         rho2 = float(np.exp(-2.0 * gamma * dt))
-        cons = [Pt >> eye, Pt << t * eye]
-        for At in Ats:
-            lmi = (At.T @ Pt @ At - rho2 * Pt) / dt
-            cons.append(0.5 * (lmi + lmi.T) << -eye)
-        prob = cp.Problem(cp.Minimize(t), cons)
-        try:
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-                prob.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError as exc:
-            status = f"solver error: {exc}"
+        Pt, status = _solve_lmi(Ats, lambda At, Pt: (At.T @ Pt @ At - rho2 * Pt) / dt)
+        if Pt is None:
             return None
-        status = str(prob.status)
-        if Pt.value is None or prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-            return None
-        cert = verify_lyapunov(Pt.value / D[:, None] / D[None, :], As, scale=D, dt=dt,
-                               solver_status=f"{prob.status} (gamma={gamma:.6g})")
+        cert = verify_lyapunov(Pt / D[:, None] / D[None, :], As, scale=D, dt=dt,
+                               solver_status=f"{status} (gamma={gamma:.6g})")
         if not cert.verified:
-            status = f"{prob.status} but the eigenvalue check failed"
+            status = f"{status} but the eigenvalue check failed"
         return cert if cert.verified else None
 
     if radius >= 1.0:
