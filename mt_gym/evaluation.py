@@ -63,7 +63,9 @@ def rollout(
     """Run ``policy.predict`` (deterministic) in ``env`` for one episode.
 
     A policy that declares the control period it needs (``check_control_period``) is told the
-    env's, and warns if the env is coarser.
+    env's, and warns if the env is coarser. The first ``predict`` call gets
+    ``episode_start=[True]`` and the others ``[False]`` (SB3's convention), so that a stateful
+    controller such as :class:`mt_gym.controllers.DelayCompensatedLQR` starts afresh.
     """
     control_dt = float(env.unwrapped.control_dt)
     check = getattr(policy, "check_control_period", None)
@@ -73,7 +75,8 @@ def rollout(
     states, actions, rewards = [info["state"]], [], []
     terminated = truncated = False
     while not (terminated or truncated) and (max_steps is None or len(actions) < max_steps):
-        action, _ = policy.predict(obs, deterministic=True)
+        start = np.array([not actions])
+        action, _ = policy.predict(obs, episode_start=start, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
         states.append(info["state"])
         actions.append(env.unwrapped.last_action.copy())

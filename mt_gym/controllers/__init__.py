@@ -3,6 +3,8 @@
 from .base import ControlPeriodMismatchWarning, Policy, StateFeedback
 from .lqr import LQRWeights, SwitchedLQR
 from .pd import CoarseControlPeriodWarning, SwitchedTanhPD
+from .predictor import DelayCompensatedLQR
+from .tracking import TrackingLQR
 
-__all__ = ["CoarseControlPeriodWarning", "ControlPeriodMismatchWarning", "LQRWeights", "Policy",
-           "StateFeedback", "SwitchedLQR", "SwitchedTanhPD"]
+__all__ = ["CoarseControlPeriodWarning", "ControlPeriodMismatchWarning", "DelayCompensatedLQR",
+           "LQRWeights", "Policy", "StateFeedback", "SwitchedLQR", "SwitchedTanhPD", "TrackingLQR"]

@@ -1,0 +1,179 @@
+r"""A switched LQR with reference feed-forward, for the tracking variant.
+
+With a moving target ``xd(t) = xd + r(t)`` the error ``x̃1 = xd(t) - x1`` of the difference
+model of :mod:`mt_gym.controllers.lqr` gains the reference's increment over each period
+(:mod:`mt_gym.variants.reference`), exactly:
+
+.. math:: z_{k+1} = A_d z_k + B_d w_k + e_1 (r_{k+1} - r_k).
+
+The reference is modelled as the state ``v = (r, ṙ)`` of an exosystem ``v_{k+1} = S v_k``: a
+sinusoid of a design frequency ``ω`` (``S`` the exact rotation over ``h``), or for ``ω = 0`` a
+constant-rate ramp (``S = [[1, h], [0, 1]]``). The tracking env observes ``v`` itself (entries
+6 and 7: ``r/e_s`` and ``ṙ``). The regulator equations (Francis; discrete time)
+
+.. math:: \Pi S = A_d \Pi + B_d \Gamma + e_1 c (S - I), \qquad e_1^\top \Pi = 0,
+          \qquad c = (1, 0),
+
+give the steady motion ``z = Π v``, ``w = Γ v`` along which the error stays exactly zero, and
+the controller is the LQR around it,
+
+.. math:: w = \Gamma v - K (z - \Pi v) = -K z + (\Gamma + K \Pi) v,
+
+split into ``u1 = clip(w, 0, 1)``, ``u2 = clip(-w, 0, 1)`` as :class:`SwitchedLQR` does. On the
+linear model a reference of the design kind is tracked with an error that decays with the LQR's
+closed-loop eigenvalues; any other one with the error of the closed loop's response to the
+part of ``Δr`` the exosystem does not predict (``tests/test_tracking.py`` checks both against the
+env). On a 6-entry observation (no reference) it is :class:`SwitchedLQR`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..checks import require_non_negative
+from ..plant import PlantParams
+from ..task import VELOCITY_SCALE, from_observation, observation_scale
+from .base import StateFeedback, batched
+from .lqr import SwitchedLQR, difference_model
+
+__all__ = ["TrackingLQR", "exosystem", "regulator_gains"]
+
+
+def exosystem(frequency: float, control_dt: float) -> NDArray[np.float64]:
+    r"""``S`` with ``(r, ṙ)_{k+1} = S (r, ṙ)_k`` for ``r = A sin(ω t + φ)``, ``ω = 2π f``:
+
+    .. math:: S = \begin{bmatrix} \cos ωh & \sin(ωh)/ω \\ -ω \sin ωh & \cos ωh \end{bmatrix},
+
+    and its limit ``[[1, h], [0, 1]]`` (a ramp) for ``f = 0``."""
+    w, h = 2.0 * math.pi * frequency, control_dt
+    if w == 0.0:
+        return np.array([[1.0, h], [0.0, 1.0]])
+    c, s = math.cos(w * h), math.sin(w * h)
+    return np.array([[c, s / w], [-w * s, c]])
+
+
+def regulator_gains(Ad: NDArray[np.float64], Bd: NDArray[np.float64],
+                    S: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``Π`` (4, 2) and ``Γ`` (1, 2) solving the regulator equations of the module docstring.
+
+    Raises
+    ------
+    ValueError
+        If they have no unique solution (an exosystem mode at a transmission zero).
+    """
+    rhs = np.zeros((4, 2))
+    rhs[0] = np.array([1.0, 0.0]) @ (S - np.eye(2))
+    # unknowns: Π rows 1..3 (its row 0 is zero: no error) and Γ, eight in all
+    columns = []
+    for j in range(8):
+        theta = np.zeros(8)
+        theta[j] = 1.0
+        Pi = np.vstack((np.zeros((1, 2)), theta[:6].reshape(3, 2)))
+        Gamma = theta[6:].reshape(1, 2)
+        columns.append((Pi @ S - Ad @ Pi - Bd @ Gamma).ravel())
+    M = np.array(columns).T
+    if np.linalg.cond(M) > 1e12:
+        raise ValueError("the regulator equations have no unique solution for this exosystem")
+    theta = np.linalg.solve(M, rhs.ravel())
+    Pi = np.vstack((np.zeros((1, 2)), theta[:6].reshape(3, 2)))
+    return Pi, theta[6:].reshape(1, 2)
+
+
+@dataclass(frozen=True)
+class TrackingLQR(StateFeedback):
+    """:class:`SwitchedLQR` with the reference feed-forward of the module docstring.
+
+    A :class:`~mt_gym.controllers.StateFeedback` whose :meth:`excitation` is the LQR's (no
+    reference); :meth:`predict` adds the feed-forward where the observation carries the
+    reference (8 entries).
+
+    Parameters
+    ----------
+    frequency : float
+        Design frequency ``f`` [Hz] of the reference model, non-negative; 0 (the default)
+        models the reference as a ramp at its observed rate, which needs no knowledge of the
+        reference beyond ``(r, ṙ)``.
+    lqr : SwitchedLQR
+        The feedback, its plant and control period.
+
+    Attributes
+    ----------
+    feedforward : ndarray, shape (2,)
+        ``Γ + K Π``, ``w`` per unit of ``(r [m], ṙ [m/s])``.
+
+    Examples
+    --------
+    >>> ctrl = TrackingLQR()
+    >>> still = [0, 0, 0, 0, 0, 0]
+    >>> float(ctrl.predict(np.array(still + [0.0, 0.0]))[0][0])   # on target, target at rest
+    0.0
+    >>> bool(ctrl.predict(np.array(still + [0.0, 0.05]))[0][0] > 0)   # target moving away
+    True
+    """
+
+    frequency: float = 0.0
+    lqr: SwitchedLQR = field(default_factory=SwitchedLQR)
+    feedforward: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "frequency",
+                           require_non_negative("TrackingLQR.frequency", self.frequency))
+        if not isinstance(self.lqr, SwitchedLQR):
+            raise ValueError(f"TrackingLQR.lqr must be a SwitchedLQR, got {self.lqr!r}")
+        Pi, Gamma = self.regulator()
+        ff = (Gamma + self.lqr.gain @ Pi)[0]
+        ff.setflags(write=False)
+        object.__setattr__(self, "feedforward", ff)
+
+    @property
+    def params(self) -> PlantParams:
+        """Design plant (the LQR's): its observation scale maps observations back to states."""
+        return self.lqr.params
+
+    @property
+    def control_dt(self) -> float:
+        """Design control period [s] (the LQR's)."""
+        return self.lqr.control_dt
+
+    def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
+        """The LQR's excitation for physical states (..., 6), without a reference."""
+        return self.lqr.excitation(state)
+
+    def regulator(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``Π``, ``Γ`` of the design (:func:`regulator_gains`)."""
+        Ad, Bd = difference_model(self.lqr.params, self.lqr.control_dt)
+        return regulator_gains(Ad, Bd, exosystem(self.frequency, self.lqr.control_dt))
+
+    def signed_excitation(self, state: ArrayLike, reference: ArrayLike) -> NDArray[np.float64]:
+        """``w = -K z + (Γ + KΠ) v`` for physical states (..., 6) and ``v = (r [m], ṙ [m/s])``
+        (..., 2)."""
+        return self.lqr.signed_excitation(state) + np.asarray(reference) @ self.feedforward
+
+    def predict(
+        self,
+        observation: ArrayLike,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.float32], None]:
+        """Actions for env observations (8 entries with the reference, or 6 without), with
+        stable-baselines3's ``predict`` signature."""
+        obs, single = batched(observation)
+        if obs.shape[1] < 8:
+            return super().predict(observation, state, episode_start, deterministic)
+        scale = observation_scale(self.lqr.params)
+        x = from_observation(obs[:, :6], scale)
+        v = np.column_stack((obs[:, 6] * scale[0], obs[:, 7] * VELOCITY_SCALE))
+        w = self.signed_excitation(x, v)
+        u = np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
+        u = u.astype(self.action_dtype)
+        return (u[0] if single else u), None
+
+    def check_control_period(self, control_dt: float) -> None:
+        """Warn as :class:`SwitchedLQR` does if ``control_dt`` is not the design period."""
+        self.lqr.check_control_period(control_dt)
+
