@@ -100,16 +100,17 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     assert main(["robustness", "--agents-dir", "", "--conditions", "noise", "nominal",
                  "--max-cases", "2", "--out-dir", str(out), "--readme", str(readme),
                  "--no-progress"]) == 0
-    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 4
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 8
     with open(out / "robustness.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 2 * 2 * 2  # controllers x conditions x cases
+    assert len(rows) == 4 * 2 * 2  # controllers x conditions x cases
     assert [(r["controller"], r["condition"]) for r in rows[::2]] == [
-        ("pd-1ms", "nominal"), ("pd-1ms", "noise"), ("lqr", "nominal"), ("lqr", "noise")]
+        (c, cond) for c in ("pd-1ms", "lqr", "lqr-delay", "lqr-track")
+        for cond in ("nominal", "noise")]
     assert [r["case"] for r in rows[:2]] == ["paper", "rest+0.0020"]
     assert {r["episode_seed"] for r in rows} == {"0", "1"}
     assert {r["control_dt"] for r in rows if r["controller"] == "pd-1ms"} == {"0.001"}
-    assert {r["control_dt"] for r in rows if r["controller"] == "lqr"} == {"0.01"}
+    assert {r["control_dt"] for r in rows if r["controller"].startswith("lqr")} == {"0.01"}
     for r in rows:
         assert r["status"] == "ok" and r["success"] in ("0.0", "1.0")
         assert all(not math.isnan(float(r[m])) for m in METRIC_NAMES)
@@ -118,7 +119,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
 
     summary = json.loads((out / "summary.json").read_text())
     assert list(summary["conditions"]) == ["nominal", "noise"]
-    assert list(summary["families"]) == ["pd-1ms", "lqr"]
+    assert list(summary["families"]) == ["pd-1ms", "lqr", "lqr-delay", "lqr-track"]
     for c in summary["controllers"].values():
         for st in c["conditions"].values():
             assert 0 <= st["success_rate"] <= 1 and st["J_mean"] > 0 and st["n_cases"] == 2
@@ -133,7 +134,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     text = readme.read_text()
     assert "STALE-BLOCK" not in text and text.startswith("# x\n") and text.endswith("## After\n")
     assert "| paper's PD, 1 ms | 1 |" in text and "robust/robustness.png" in text
-    assert len(list((out / "cache").glob("*.json"))) == 4
+    assert len(list((out / "cache").glob("*.json"))) == 8
 
 
 def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, monkeypatch):
@@ -174,6 +175,43 @@ def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, mon
     summary = rb.run_robustness(RobustnessConfig(conditions=("nominal",), out_dir=str(out),
                                                   resume=True, **{**base, "max_cases": 1}))
     assert len(calls) == n + 1 and summary["n_reused"] == 0
+
+
+# -- the LQR told what a condition adds ----------------------------------------------------------
+
+def _informed_rows(name: str, condition: str, cases) -> list[dict]:
+    spec = next(s for s in rb.controller_specs(RobustnessConfig(agents_dir="")) if s.name == name)
+    return rb._run_unit(spec, rc.CONDITIONS[condition], cases, BenchmarkCost())["rows"]
+
+
+def test_delay_predictor_is_the_lqr_without_delay_and_undoes_the_delay():
+    # the paper's case, and two the delayed LQR terminates on (rest+0.1000, random-08)
+    cases = [benchmark_cases()[k] for k in (0, 14, 29)]
+    spec = next(s for s in rb.informed_specs(RobustnessConfig()) if s.name == "lqr-delay")
+    assert spec.policy(rc.CONDITIONS["delay"]).delay == 1
+    assert spec.policy(rc.CONDITIONS["nominal"]).delay == 0
+    lqr = {c: _informed_rows("lqr", c, cases) for c in ("nominal", "noise", "delay")}
+    for c in ("nominal", "noise"):  # no delay: the same actions, so the same rows
+        assert _informed_rows("lqr-delay", c, cases) == lqr[c]
+    delayed = _informed_rows("lqr-delay", "delay", cases)
+    assert [r["terminated"] for r in lqr["delay"]] == [False, True, True]
+    # with the predictor the delayed loop is the undelayed one (tests/test_predictor.py)
+    assert [r["success"] for r in delayed] == [1.0, 1.0, 1.0]
+    for d, n in zip(delayed, lqr["nominal"], strict=True):
+        assert d["J"] == pytest.approx(n["J"], rel=1e-5)
+
+
+def test_tracking_lqr_sees_the_reference_and_is_the_lqr_elsewhere():
+    cases = benchmark_cases()[:3] + [benchmark_cases()[14]]
+    spec = next(s for s in rb.informed_specs(RobustnessConfig()) if s.name == "lqr-track")
+    assert spec.full_observation and not rb.reference_specs(RobustnessConfig())[1].full_observation
+    for c in ("nominal", "delay"):
+        assert _informed_rows("lqr-track", c, cases) == _informed_rows("lqr", c, cases)
+    track = _informed_rows("lqr-track", "tracking", cases)
+    blind = _informed_rows("lqr", "tracking", cases)
+    assert [r["success"] for r in track] == [1.0] * 4  # the 1 mm band on every case
+    assert [r["success"] for r in blind] == [0.0] * 4  # the LQR lags the target by more
+    assert all(t["ise"] < b["ise"] for t, b in zip(track, blind, strict=True))
 
 
 def test_sensor_noise_reproduces_from_the_episode_seeds():

@@ -18,9 +18,17 @@ __all__ = ["Condition", "CONDITIONS", "base_observation"]
 RANDOMIZED_ENV_ID = "AgonistAntagonistRandomized-v0"
 #: The benchmark's references run here (the PD at 10 ms diverges on the nominal task already).
 ROBUSTNESS_REFERENCES = ("pd-1ms", "lqr")
-FAMILY_ORDER = ("pd-1ms", "lqr", "ppo", "ppo-rand", "sac", "sac-rand")
-LABELS = {"pd-1ms": "paper's PD, 1 ms", "lqr": "switched LQR", "ppo": "PPO",
-           "ppo-rand": "PPO, randomised plant", "sac": "SAC", "sac-rand": "SAC, randomised plant"}
+#: The LQR given what a condition adds (:func:`mt_gym.benchmark.robustness.run.informed_specs`):
+#: a predictor over the condition's observation delay, and the reference's feed-forward.
+INFORMED_REFERENCES = ("lqr-delay", "lqr-track")
+#: Every analytic family (none of them is trained).
+ANALYTIC_FAMILIES = (*ROBUSTNESS_REFERENCES, *INFORMED_REFERENCES)
+FAMILY_ORDER = (*ANALYTIC_FAMILIES, "ppo", "ppo-rand", "sac", "sac-rand")
+LABELS = {"pd-1ms": "paper's PD, 1 ms", "lqr": "switched LQR",
+          "lqr-delay": "switched LQR + delay predictor (the LQR where there is no delay)",
+          "lqr-track": "tracking LQR, ramp feed-forward (the LQR where there is no reference)",
+          "ppo": "PPO", "ppo-rand": "PPO, randomised plant", "sac": "SAC",
+          "sac-rand": "SAC, randomised plant"}
 
 
 @dataclass(frozen=True)
@@ -47,6 +55,11 @@ class Condition:
         if not self.env_kwargs:
             return "{}"
         return ", ".join(f"{k}={_source(v)}" for k, v in self.env_kwargs.items())
+
+    @property
+    def observation_delay(self) -> int:
+        """The condition's ``observation_delay`` [control periods] (0 where it sets none)."""
+        return int(self.env_kwargs.get("observation_delay", 0))
 
     def key(self) -> str:
         """The env kwargs in full (``repr``), for the cache key."""

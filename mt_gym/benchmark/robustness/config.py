@@ -33,6 +33,13 @@ class ControllerSpec:
         An agent's ``config.yml`` (its budget, for the tables).
     folder : Path or None
         An agent's folder.
+    for_condition : callable or None
+        Makes the policy for a condition (a controller told what the condition changes, such
+        as its delay), instead of ``load``; ``fingerprint`` then identifies the recipe and the
+        condition's kwargs in the cache key the rest.
+    full_observation : bool
+        Whether the policy sees a variant's whole observation (the tracking variant's 8
+        entries); otherwise it sees the 6 base ones (:func:`.conditions.base_observation`).
     """
 
     name: str
@@ -43,9 +50,15 @@ class ControllerSpec:
     fingerprint: str = ""
     config: Mapping[str, Any] | None = None
     folder: Path | None = None
+    for_condition: Callable[[Condition], Any] | None = None
+    full_observation: bool = False
     _policy: Any = field(default=None, repr=False)
 
-    def policy(self) -> Any:
+    def policy(self, condition: Condition | None = None) -> Any:
+        """The policy to run under ``condition``: made for it where ``for_condition`` is set,
+        else loaded once (by ``load``) for every condition."""
+        if self.for_condition is not None and condition is not None:
+            return self.for_condition(condition)
         if self._policy is None:
             self._policy = self.load()
         return self._policy

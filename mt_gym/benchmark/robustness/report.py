@@ -19,7 +19,7 @@ from ...files import replace_marked_block, save_figure, write_text_atomic
 from ..cases import BenchmarkCase
 from ..metrics import METRIC_NAMES
 from ..tables import format_number, json_safe, relative_link
-from .conditions import FAMILY_ORDER, LABELS, MISMATCH_CONDITIONS, Condition
+from .conditions import ANALYTIC_FAMILIES, FAMILY_ORDER, LABELS, MISMATCH_CONDITIONS, Condition
 from .config import Result, RobustnessConfig
 
 __all__ = ["write_outputs"]
@@ -129,7 +129,7 @@ def _mismatch_sentence(summary: dict[str, Any]) -> str:
         return ""
     parts = []
     for fam in FAMILY_ORDER:
-        if fam in ("pd-1ms", "lqr"):
+        if fam in ANALYTIC_FAMILIES:
             continue
         runs = [c for c in summary["controllers"].values() if c["family"] == fam]
         learned = [c for c in runs

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ...controllers import DelayCompensatedLQR, SwitchedLQR, TrackingLQR
 from ...cost import BenchmarkCost
 from ...files import write_text_atomic
 from ..agents import ScoredAgent, agent_control_dt, agent_folder
@@ -69,18 +70,44 @@ def reference_specs(config: RobustnessConfig) -> list[ControllerSpec]:
     return [s for s in specs if config.selects(s.name, s.family)]
 
 
+def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
+    """The switched LQR given the information a condition adds, that ``config`` selects:
+
+    * ``lqr-delay``: :class:`DelayCompensatedLQR` with ``delay`` the condition's
+      ``observation_delay``, so the plain LQR (the same actions) where there is no delay;
+    * ``lqr-track``: :class:`TrackingLQR` (ramp feed-forward) on the whole observation, so
+      under ``tracking`` it sees the reference's entries and elsewhere (6 entries) it is the
+      plain LQR.
+
+    The cache key's condition kwargs hold the delay; the fingerprints the LQR's design.
+    """
+    lqr = SwitchedLQR()
+    track = TrackingLQR(lqr=lqr)
+    specs = [
+        ControllerSpec("lqr-delay", "lqr-delay", lqr.control_dt,
+                       lambda: DelayCompensatedLQR(delay=0, lqr=lqr),
+                       fingerprint=_digest("DelayCompensatedLQR(delay=observation_delay)",
+                                           repr(lqr)),
+                       for_condition=lambda cond: DelayCompensatedLQR(cond.observation_delay,
+                                                                      lqr)),
+        ControllerSpec("lqr-track", "lqr-track", track.control_dt, lambda: track,
+                       fingerprint=_digest(repr(track)), full_observation=True),
+    ]
+    return [s for s in specs if config.selects(s.name, s.family)]
+
+
 def controller_specs(config: RobustnessConfig,
                      agents: Mapping[str, Sequence[ScoredAgent]] | None = None,
                      ) -> list[ControllerSpec]:
     """The controllers of the module docstring that ``config`` selects, in table order:
-    the references, then the ``agents`` given per env id (``AgonistAntagonist-v0`` and
+    the references, the informed LQRs (:func:`informed_specs`), then the ``agents`` given per env id (``AgonistAntagonist-v0`` and
     ``AgonistAntagonistRandomized-v0``), by family then seed."""
     agent_specs = [_agent_spec(agent, env_id) for env_id, group in (agents or {}).items()
                    for agent in group]
     agent_specs = [s for s in agent_specs if config.selects(s.name, s.family)]
     order = {f: i for i, f in enumerate(FAMILY_ORDER)}
     agent_specs.sort(key=lambda s: (order.get(s.family, len(order)), s.seed or 0))
-    return reference_specs(config) + agent_specs
+    return reference_specs(config) + informed_specs(config) + agent_specs
 
 
 # -- running and caching -------------------------------------------------------------------------
@@ -114,8 +141,9 @@ def _load_cached(path: Path, key: dict[str, Any]) -> dict[str, Any] | None:
 def _run_unit(spec: ControllerSpec, cond: Condition, cases: list[BenchmarkCase],
               cost: BenchmarkCost) -> dict[str, Any]:
     """One controller under one condition on every case: the cache entry's ``rows``."""
-    run = run_policy(spec.name, spec.family, spec.policy(), spec.control_dt, cases, cost,
-                     seed=spec.seed, env_kwargs=cond.env_kwargs, wrapper=base_observation,
+    run = run_policy(spec.name, spec.family, spec.policy(cond), spec.control_dt, cases, cost,
+                     seed=spec.seed, env_kwargs=cond.env_kwargs,
+                     wrapper=None if spec.full_observation else base_observation,
                      episode_seeds=list(range(len(cases))), keep_trajectories=False)
     return {"rows": run.rows, "wall_time_s": run.wall_time}
 
