@@ -68,6 +68,18 @@ class StateFeedback:
     def reset(self) -> None:
         """Forget what the controller remembers of an episode (nothing by default)."""
 
+    def start_episodes(self, episode_start: NDArray[np.bool_] | None, n: int) -> None:
+        """SB3's ``episode_start`` (one flag per row of a batch of ``n``, or None): by default
+        any true flag calls :meth:`reset`; a controller with per-row memory clears those rows."""
+        if episode_start is not None and np.any(episode_start):
+            self.reset()
+
+    def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[Any]:
+        """Excitations for a batch of env observations (n, 6): :meth:`feedback` of the physical
+        states; a controller that reads more of the observation (a reference) overrides it."""
+        return self.feedback(from_observation(observations, observation_scale(self.params)),
+                             single)
+
     def predict(
         self,
         observation: ArrayLike,
@@ -76,12 +88,36 @@ class StateFeedback:
         deterministic: bool = True,
     ) -> tuple[NDArray[Any], None]:
         """Actions for env observations (one or a batch), with SB3's ``predict`` signature."""
-        if episode_start is not None and np.any(episode_start):
-            self.reset()
         obs, single = batched(observation)
-        states = from_observation(obs, observation_scale(self.params))
-        u = np.asarray(self.feedback(states, single)).astype(self.action_dtype)
+        self.start_episodes(None if episode_start is None else np.asarray(episode_start, bool),
+                            len(obs))
+        u = np.asarray(self.act(obs, single)).astype(self.action_dtype)
         return (u[0] if single else u), None
+
+
+class LQRVariant(StateFeedback):
+    """A :class:`StateFeedback` built on a :class:`~mt_gym.controllers.SwitchedLQR` (its
+    ``lqr`` field): the design plant, control period and undelayed feedback are the LQR's."""
+
+    lqr: Any
+
+    @property
+    def params(self) -> PlantParams:
+        """Design plant (the LQR's): its observation scale maps observations back to states."""
+        return self.lqr.params
+
+    @property
+    def control_dt(self) -> float:
+        """Design control period [s] (the LQR's)."""
+        return self.lqr.control_dt
+
+    def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
+        """The LQR's excitation for physical states (..., 6)."""
+        return self.lqr.excitation(state)
+
+    def check_control_period(self, control_dt: float) -> None:
+        """Warn as :class:`~mt_gym.controllers.SwitchedLQR` does at another period."""
+        self.lqr.check_control_period(control_dt)
 
 
 class ControlPeriodMismatchWarning(UserWarning):

@@ -25,21 +25,21 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..checks import require_non_negative_int
-from ..plant import PlantParams, exact_step
+from ..plant import exact_step
 from ..task import from_observation, observation_scale
-from .base import StateFeedback, batched
+from .base import LQRVariant, batched
 from .lqr import SwitchedLQR
 
 __all__ = ["DelayCompensatedLQR"]
 
 
 @dataclass
-class DelayCompensatedLQR(StateFeedback):
+class DelayCompensatedLQR(LQRVariant):
     """:class:`SwitchedLQR` on the state predicted over ``delay`` periods (module docstring).
 
     A :class:`~mt_gym.controllers.StateFeedback` whose :meth:`feedback` remembers the actions of
-    each episode of the batch; :meth:`predict` keeps SB3's per-row ``episode_start``, which
-    clears the history of those rows only.
+    each episode of the batch; SB3's per-row ``episode_start`` clears the history of those
+    rows only (:meth:`start_episodes`).
 
     Parameters
     ----------
@@ -70,23 +70,18 @@ class DelayCompensatedLQR(StateFeedback):
         self._step = exact_step(self.lqr.params, self.lqr.control_dt)
         self._scale = observation_scale(self.lqr.params)
 
-    @property
-    def params(self) -> PlantParams:
-        """Design plant (the LQR's): its observation scale maps observations back to states."""
-        return self.lqr.params
-
-    @property
-    def control_dt(self) -> float:
-        """Design control period [s] (the LQR's)."""
-        return self.lqr.control_dt
-
     def reset(self, n: int = 1) -> None:
         """Forget the past actions of ``n`` episodes (a new episode in each)."""
         self._history = [[] for _ in range(n)]
 
-    def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
-        """The undelayed feedback :meth:`SwitchedLQR.excitation`, applied to ``x̂_k``."""
-        return self.lqr.excitation(state)
+    def start_episodes(self, episode_start: NDArray[np.bool_] | None, n: int) -> None:
+        """Clear the history of the rows whose ``episode_start`` is true; without it the first
+        call, or a call with a new batch size, starts new episodes."""
+        if len(self._history) != n:
+            self.reset(n)
+        if episode_start is not None:
+            for i in np.flatnonzero(np.broadcast_to(episode_start, (n,))):
+                self._history[i] = []
 
     def _predicted(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """``x̂_k`` from the observed physical states ``x_{k-d}`` (n, 6) and the history."""
@@ -115,29 +110,3 @@ class DelayCompensatedLQR(StateFeedback):
                 past.append(u[i].astype(np.float64))  # what the env applies (float32, in [0, 1])
                 del past[:-self.delay]
         return u
-
-    def predict(
-        self,
-        observation: ArrayLike,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray[np.float32], None]:
-        """Actions for env observations, with stable-baselines3's ``predict`` signature.
-
-        ``episode_start`` (bool per observation) clears the history of those episodes; without
-        it the first call, or a call with a new batch size, starts new episodes.
-        """
-        obs, single = batched(observation)
-        n = len(obs)
-        if len(self._history) != n:
-            self.reset(n)
-        if episode_start is not None:
-            for i in np.flatnonzero(np.broadcast_to(np.asarray(episode_start, bool), (n,))):
-                self._history[i] = []
-        # the episode starts are handled per row above, so the base class must not reset
-        return super().predict(observation, state, None, deterministic)
-
-    def check_control_period(self, control_dt: float) -> None:
-        """The predictor steps at the design period: warn as :class:`SwitchedLQR` does."""
-        self.lqr.check_control_period(control_dt)

@@ -35,9 +35,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..checks import require_non_negative
-from ..plant import PlantParams
 from ..task import VELOCITY_SCALE, from_observation, observation_scale
-from .base import StateFeedback, batched
+from .base import LQRVariant
 from .lqr import SwitchedLQR, difference_model
 
 __all__ = ["TrackingLQR", "exosystem", "regulator_gains"]
@@ -84,12 +83,12 @@ def regulator_gains(Ad: NDArray[np.float64], Bd: NDArray[np.float64],
 
 
 @dataclass(frozen=True)
-class TrackingLQR(StateFeedback):
+class TrackingLQR(LQRVariant):
     """:class:`SwitchedLQR` with the reference feed-forward of the module docstring.
 
     A :class:`~mt_gym.controllers.StateFeedback` whose :meth:`excitation` is the LQR's (no
-    reference); :meth:`predict` adds the feed-forward where the observation carries the
-    reference (8 entries).
+    reference); :meth:`act` adds the feed-forward where the observation carries the reference
+    (8 entries).
 
     Parameters
     ----------
@@ -129,20 +128,6 @@ class TrackingLQR(StateFeedback):
         ff.setflags(write=False)
         object.__setattr__(self, "feedforward", ff)
 
-    @property
-    def params(self) -> PlantParams:
-        """Design plant (the LQR's): its observation scale maps observations back to states."""
-        return self.lqr.params
-
-    @property
-    def control_dt(self) -> float:
-        """Design control period [s] (the LQR's)."""
-        return self.lqr.control_dt
-
-    def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
-        """The LQR's excitation for physical states (..., 6), without a reference."""
-        return self.lqr.excitation(state)
-
     def regulator(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``Π``, ``Γ`` of the design (:func:`regulator_gains`)."""
         Ad, Bd = difference_model(self.lqr.params, self.lqr.control_dt)
@@ -153,27 +138,14 @@ class TrackingLQR(StateFeedback):
         (..., 2)."""
         return self.lqr.signed_excitation(state) + np.asarray(reference) @ self.feedforward
 
-    def predict(
-        self,
-        observation: ArrayLike,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray[np.float32], None]:
-        """Actions for env observations (8 entries with the reference, or 6 without), with
-        stable-baselines3's ``predict`` signature."""
-        obs, single = batched(observation)
-        if obs.shape[1] < 8:
-            return super().predict(observation, state, episode_start, deterministic)
+    def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+        """Excitations for env observations: with the reference's entries (8), the LQR plus the
+        feed-forward; with 6, the plain LQR."""
+        if observations.shape[1] < 8:
+            return super().act(observations, single)
         scale = observation_scale(self.lqr.params)
-        x = from_observation(obs[:, :6], scale)
-        v = np.column_stack((obs[:, 6] * scale[0], obs[:, 7] * VELOCITY_SCALE))
+        x = from_observation(observations[:, :6], scale)
+        v = np.column_stack((observations[:, 6] * scale[0], observations[:, 7] * VELOCITY_SCALE))
         w = self.signed_excitation(x, v)
-        u = np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
-        u = u.astype(self.action_dtype)
-        return (u[0] if single else u), None
-
-    def check_control_period(self, control_dt: float) -> None:
-        """Warn as :class:`SwitchedLQR` does if ``control_dt`` is not the design period."""
-        self.lqr.check_control_period(control_dt)
+        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
 

@@ -100,8 +100,9 @@ def controller_specs(config: RobustnessConfig,
                      agents: Mapping[str, Sequence[ScoredAgent]] | None = None,
                      ) -> list[ControllerSpec]:
     """The controllers of the module docstring that ``config`` selects, in table order:
-    the references, the informed LQRs (:func:`informed_specs`), then the ``agents`` given per env id (``AgonistAntagonist-v0`` and
-    ``AgonistAntagonistRandomized-v0``), by family then seed."""
+    the references, the informed LQRs (:func:`informed_specs`), then the ``agents`` given per
+    env id (``AgonistAntagonist-v0`` and ``AgonistAntagonistRandomized-v0``), by family then
+    seed."""
     agent_specs = [_agent_spec(agent, env_id) for env_id, group in (agents or {}).items()
                    for agent in group]
     agent_specs = [s for s in agent_specs if config.selects(s.name, s.family)]
