@@ -9,8 +9,8 @@ import pytest
 import mt_gym  # noqa: F401  (registers the env)
 from mt_gym.controllers import DelayCompensatedLQR, SwitchedLQR
 from mt_gym.evaluation import rollout
-from mt_gym.task import observation_scale
 from mt_gym.plant import PlantParams
+from mt_gym.task import observation_scale
 
 SCALE = observation_scale(PlantParams())
 START = {"state": np.array([0.08, 0.1, 3.0, 1.0, 0.05, 0.02])}
