@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from ..plant import PlantParams, exact_step
+from ..plant import PlantParams, compiled, exact_step
 from ..task import (
     RewardWeights,
     TerminalRegion,
@@ -20,10 +20,13 @@ from ..task import (
 )
 from ..variants import Disturbance, ParameterRandomization, Reference, Variants
 from .config import EnvConfig, check_render_mode, single_spaces
+from .fused import FusedTask
 from .rendering import Renderer
 from .variant_batch import VariantBatch
 
 __all__ = ["AgonistAntagonistEnv"]
+
+_NO_RESTART = np.zeros(1, dtype=bool)
 
 
 class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -191,6 +194,9 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                                         observation_noise, observation_delay)
         self._batch = VariantBatch(cfg, self.variants, 1) if self.variants.active else None
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
+        module = compiled.kernel() if self._batch is None else None
+        # The compiled step where built, as the vector env: the same bits in both envs.
+        self._fused = None if module is None else FusedTask(cfg, module, 1)
         self.obs_scale = observation_scale(cfg.params)
         self.observation_space, self.action_space = single_spaces(cfg)
         if self._batch is not None:
@@ -199,6 +205,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._error_scale = float(self.obs_scale[0])
         self._obs_scale_tuple = tuple(self.obs_scale.tolist())
         self._x: tuple[float, ...] = ()
+        self._column = np.zeros((6, 1))  # self._x as the kernel's column
         self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         self._renderer: Renderer | None = None
@@ -241,6 +248,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         else:
             self._batch.reset([0], [self.np_random], options)
             self._x = tuple(self._batch.x[:, 0].tolist())
+        self._column = np.array(self._x)[:, None]
         self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         if self.render_mode == "human":
@@ -252,6 +260,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         if not self._x:
             raise gym.error.ResetNeeded("Call reset before step.")
+        if self._fused is not None:
+            return self._step_fused(action)
         u1, u2 = self.config.check_action_pair(action)
         cfg = self.config
         if self._batch is None:
@@ -282,6 +292,36 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self.render()
         reward = -(c_error + c_velocity + c_effort + c_termination)
         return self._observation(terminated), reward, terminated, False, info
+
+    def _step_fused(
+        self, action: Any
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """:meth:`step` of the plain task through the compiled kernel, one column of the vector
+        env's loop: the same reward, termination and ``info``."""
+        fused = self._fused
+        assert fused is not None
+        a = fused.actions(action)
+        x, obs, costs, _, ended = fused.step(self._column, a, _NO_RESTART)
+        self._column = x
+        self._x = x_tuple = tuple(x[:, 0].tolist())
+        u1, u2 = a.tolist()
+        self._u = (min(max(u1, 0.0), 1.0), min(max(u2, 0.0), 1.0))
+        self._elapsed_steps += 1
+        terminated = bool(ended[0])
+        c_error, c_velocity, c_effort = costs[:, 0].tolist()
+        c_termination = float(self.config.termination_cost(self._elapsed_steps)) \
+            if terminated else 0.0
+        info: dict[str, Any] = {
+            "cost_error": c_error,
+            "cost_velocity": c_velocity,
+            "cost_effort": c_effort,
+            "cost_termination": c_termination,
+            "state": np.array(x_tuple),
+        }
+        if self.render_mode == "human":
+            self.render()
+        reward = -(c_error + c_velocity + c_effort + c_termination)
+        return obs[:, 0], reward, terminated, False, info
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..plant import ExactStep, PlantParams, StackedExactStep, exact_step
+from ..plant import ExactStep, PlantParams, StackedExactStep, compiled, exact_step
 from ..task import VELOCITY_SCALE, TerminalRegion, cost_terms, observation_scale, validate_state
 from ..variants import NormalDraws, ReferenceSignal, Variants, parameter_values
 from .config import EnvConfig, single_spaces
@@ -34,6 +34,8 @@ class VariantBatch:
     variants : Variants
     n : int
         Number of sub-envs (columns).
+    threads : int
+        Threads of the compiled exact step (:func:`mt_gym.plant.compiled.advance_columns`).
 
     Attributes
     ----------
@@ -45,11 +47,12 @@ class VariantBatch:
         Each sub-env's plant in this episode.
     """
 
-    def __init__(self, config: EnvConfig, variants: Variants, n: int) -> None:
+    def __init__(self, config: EnvConfig, variants: Variants, n: int, threads: int = 1) -> None:
         variants.check(config.params, config.reset_error)
         self.config = config
         self.variants = variants
         self.n = n
+        self.threads = threads
         self.obs_scale = observation_scale(config.params)
         #: The single observation space: 6 sensor entries, plus 2 reference ones when tracking.
         self.observation_space, _ = single_spaces(config, tracking=variants.reference is not None)
@@ -130,7 +133,7 @@ class VariantBatch:
             if hit.any():
                 x = x.copy()
                 x[1] += self.disturbance_value / self._mass
-        x = self._physics.advance_columns(x, u)
+        x = compiled.advance_columns(self._physics, x, u, self.threads)
         if dist is not None and dist.kind != "impulse":
             force = dist.force(k, dt, None if normals is None else normals[:, -1])
             self.disturbance_value = force

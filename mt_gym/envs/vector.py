@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from ..plant import PlantParams, exact_step
+from ..plant import PlantParams, compiled, exact_step
 from ..task import (
     RewardWeights,
     TerminalRegion,
@@ -23,6 +23,7 @@ from ..task import (
 from ..variants import Disturbance, ParameterRandomization, Reference, Variants
 from .agonist_antagonist import AgonistAntagonistEnv
 from .config import EnvConfig, check_render_mode, single_spaces
+from .fused import FusedTask
 from .rendering import Renderer
 from .variant_batch import VariantBatch
 
@@ -51,12 +52,19 @@ class AgonistAntagonistVectorEnv(VectorEnv):
     draws its own plant, reference and noise from its own generator, and ``info`` holds their
     values as arrays over the sub-envs (``info["params"]`` a dict of arrays).
 
+    The step runs in the compiled kernel (:mod:`mt_gym.plant.compiled`) where it is built,
+    else in numpy; both give the same numbers to round-off, and on either path the single env
+    uses the same one.
+
     Parameters
     ----------
     num_envs : int
         Number of sub-envs.
     max_episode_steps : int or None
         Truncation step count; ``None`` gives ``round(horizon / control_dt)``.
+    num_threads : int
+        Threads of the compiled step (OpenMP; at most one per thousand sub-envs is used). The
+        results do not depend on it. Ignored by the numpy step.
     **kwargs
         As :class:`AgonistAntagonistEnv`.
     """
@@ -83,9 +91,13 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         disturbance: Disturbance | dict[str, Any] | None = None,
         observation_noise: float | Sequence[float] = 0.0,
         observation_delay: int = 0,
+        num_threads: int = 1,
     ) -> None:
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if isinstance(num_threads, bool) or not isinstance(num_threads, (int, np.integer)) \
+                or num_threads < 1:
+            raise ValueError(f"num_threads must be a positive integer, got {num_threads!r}")
         self.config = EnvConfig.create(
             params, control_dt, horizon, reward_weights, termination_limits, reset_error
         )
@@ -105,24 +117,25 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.obs_scale = observation_scale(cfg.params)
         self.variants = Variants.create(reference, randomization, disturbance,
                                         observation_noise, observation_delay)
-        self._batch = VariantBatch(cfg, self.variants, self.num_envs) if self.variants.active \
-            else None
+        self.num_threads = int(num_threads)
+        self._batch = VariantBatch(cfg, self.variants, self.num_envs, self.num_threads) \
+            if self.variants.active else None
+        module = compiled.kernel() if self._batch is None else None
+        self._fused = None if module is None else FusedTask(cfg, module, self.num_envs,
+                                                            self.num_threads)
         self.single_observation_space, self.single_action_space = single_spaces(cfg)
         if self._batch is not None:
             self.single_observation_space = self._batch.observation_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
-        self._obs_factors = [
-            (row, factor) for row, factor in enumerate((1.0 / self.obs_scale).astype(np.float32))
-            if factor != 1.0
-        ]
         self._obs_low_column = self.single_observation_space.low[:, None]
         self._obs_high_column = self.single_observation_space.high[:, None]
         self._error_scale = float(self.obs_scale[0])
         # States are stored as columns (6, num_envs), the exact step's fast layout.
         self._x = np.zeros((6, self.num_envs))
         self.last_action = np.zeros((self.num_envs, 2))
+        self._pending_action: tuple[NDArray[np.floating], NDArray[np.intp]] | None = None
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = []
@@ -133,6 +146,22 @@ class AgonistAntagonistVectorEnv(VectorEnv):
     def state(self) -> NDArray[np.float64]:
         """Physical states, shape (num_envs, 6) (a copy)."""
         return self._x.T.copy()
+
+    @property
+    def last_action(self) -> NDArray[np.float64]:
+        """Excitations applied over the last step, after clipping, shape (num_envs, 2); zeros
+        after a reset and on an autoreset step."""
+        if self._pending_action is not None:
+            a, restart = self._pending_action
+            self._pending_action = None
+            self._last_action = np.clip(a, 0.0, 1.0).astype(np.float64)
+            self._last_action[restart] = 0.0
+        return self._last_action
+
+    @last_action.setter
+    def last_action(self, value: NDArray[np.float64]) -> None:
+        self._pending_action = None
+        self._last_action = value
 
     @property
     def params(self) -> PlantParams:
@@ -176,6 +205,8 @@ class AgonistAntagonistVectorEnv(VectorEnv):
     ]:
         if not self._rngs:
             raise gym.error.ResetNeeded("Call reset before step.")
+        if self._fused is not None:
+            return self._step_fused(actions)
         cfg = self.config
         u = cfg.check_action(actions, (self.num_envs, 2))
         if self._batch is not None:
@@ -199,6 +230,39 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.prev_done = terminated | truncated
         info["state"] = self._state_view()
         return self._observation(terminated), reward, terminated, truncated, info
+
+    def _step_fused(self, actions: Any) -> tuple[
+        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
+    ]:
+        """:meth:`step` of the plain task through the compiled kernel: the same flags, reward,
+        autoreset and ``info``, with the step, termination, costs and observation of
+        :class:`~mt_gym.envs.fused.FusedTask`."""
+        fused = self._fused
+        assert fused is not None
+        a = fused.actions(actions)
+        x, obs, costs, reward, terminated = fused.step(self._x, a, self.prev_done)
+        self.steps += 1
+        truncated = self.steps >= self.max_episode_steps
+        c_termination = np.zeros(self.num_envs)
+        ended = np.flatnonzero(terminated)
+        if ended.size:
+            c_termination[ended] = self.config.termination_cost(self.steps[ended])
+            reward[ended] -= c_termination[ended]  # = -(costs + charge), as the single env
+        restart = np.flatnonzero(self.prev_done)
+        if restart.size:  # NEXT_STEP autoreset of the sub-envs that ended on the last step
+            terminated[restart] = truncated[restart] = False
+            reward[restart] = costs[:, restart] = c_termination[restart] = 0.0
+            x[1:, restart] = 0.0
+            x[0, restart] = self._draws.take(restart)
+            self.steps[restart] = 0
+            obs[:, restart] = 0.0
+            obs[0, restart] = x[0, restart] / self.obs_scale[0]  # the single env's reset obs
+        self._x = x
+        self._pending_action = (a.copy(), restart)  # clipped only if last_action is read
+        self.prev_done = terminated | truncated
+        info = {"cost_error": costs[0], "cost_velocity": costs[1], "cost_effort": costs[2],
+                "cost_termination": c_termination, "state": self._state_view()}
+        return obs.T, reward, terminated, truncated, info
 
     def _reward(self, costs: tuple[Any, Any, Any], terminated: NDArray[np.bool_],
                 truncated: NDArray[np.bool_], restart: NDArray[np.intp],
@@ -297,13 +361,9 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         return view
 
     def _observation(self, terminated: NDArray[np.bool_]) -> NDArray[np.float32]:
-        # Cast the (6, num_envs) columns, then scale in float32 the rows whose scale is not 1
-        # (a factor 1 changes nothing): a third of the cost of scaling in float64, and the
-        # observation is float32 anyway. Returned transposed (Fortran order, as
-        # CartPoleVectorEnv's observation).
-        obs = self._x.astype(np.float32)
-        for row, factor in self._obs_factors:
-            obs[row] *= factor
+        # Divided in float64 and cast, as the single env and the compiled kernel do. Returned
+        # transposed (Fortran order, as CartPoleVectorEnv's observation).
+        obs = (self._x / self.obs_scale[:, None]).astype(np.float32)
         if terminated.any():  # only a terminal state can lie outside the observation space, so
             # clipping every sub-env changes only those; a terminal state is one exact step from
             # a non-terminal one, so finite (autoreset follows)

@@ -69,8 +69,10 @@ class StackedExactStep:
         self.dt = steps[0].dt
         n = len(steps)
         self._lam = np.empty((4, n))
+        self._exp_lam = np.empty((4, n))
         self._rates = np.empty((3, 2, n))  # (c1, c2, c3) x muscle x column
         self._affine = np.empty((n, 4, 14))
+        self._affine_columns = np.empty((56, n))  # the same, one row per entry (compiled.py)
         self.force_response = np.empty((4, n))
         self.mass = np.empty(n)
         self.set(np.arange(n), steps)
@@ -85,10 +87,18 @@ class StackedExactStep:
             if s.dt != self.dt:
                 raise ValueError(f"every step must have dt={self.dt!r}, got {s.dt!r}")
             self._lam[:, i] = s.eigenvalues
+            self._exp_lam[:, i] = s._exp_lam
             self._rates[:, :, i] = s.activation_rates
             self._affine[i] = s._affine_map
+            self._affine_columns[:, i] = s._affine_map.ravel()
             self.force_response[:, i] = s.force_response
             self.mass[i] = s.params.mass
+
+    def kernel_arrays(self) -> tuple[NDArray[np.float64], ...]:
+        """``(λ (4, n), e^{λh} (4, n), rates (6, n), map (56, n))``: the constants laid out for
+        the compiled kernel (:mod:`mt_gym.plant.compiled`), each row contiguous over columns."""
+        n = self.num_columns
+        return self._lam, self._exp_lam, self._rates.reshape(6, n), self._affine_columns
 
     def advance_columns(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         """Advance states ``x`` (6, n) under excitations ``u`` (2, n) in [0, 1] by one period,

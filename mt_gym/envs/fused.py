@@ -1,0 +1,114 @@
+"""The paper's task (no variants) stepped by the compiled kernel, for the single and the vector env.
+
+One loop over the sub-envs (``task_column`` in ``mt_gym/plant/_kernel_core.h``) clips the
+actions, takes the exact step, and evaluates termination, the cost terms of
+:func:`mt_gym.task.cost_terms`, the reward without the termination charge, and the float32
+observation, in the order of operations of the single env. The constants come from the same
+:class:`~mt_gym.plant.ExactStep`, :class:`~mt_gym.task.TerminalRegion`, reward weights and
+observation scale as the numpy path. Both envs call it, the single env with one column, so a
+sub-env of the vector env reproduces the single env bit for bit.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..plant import compiled, exact_step
+from ..task import VELOCITY_SCALE, TerminalRegion, observation_bounds, observation_scale
+from .config import EnvConfig
+
+__all__ = ["FusedTask"]
+
+_FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
+class FusedTask:
+    """The compiled step of ``n`` sub-envs of the plain task.
+
+    Parameters
+    ----------
+    config : EnvConfig
+    module : module
+        :func:`mt_gym.plant.compiled.kernel`.
+    n : int
+        Number of sub-envs.
+    threads : int
+        OpenMP threads of the loop.
+    """
+
+    def __init__(self, config: EnvConfig, module: ModuleType, n: int, threads: int = 1) -> None:
+        params = config.params
+        scale = observation_scale(params)
+        region = TerminalRegion.of(params, config.termination_limits)
+        w = config.reward_weights
+        error_scale = float(scale[0])
+        # _kernel_core.h, T_*: the factors exactly as cost_terms computes them
+        task = np.concatenate((
+            scale[:4],
+            [region.error_low, region.error_high, region.max_speed, region.max_force1,
+             region.max_force2],
+            [w.error / error_scale**2, w.velocity / VELOCITY_SCALE**2, w.effort],
+            observation_bounds(config.termination_limits),
+        ))
+        self.constants = np.concatenate((compiled.pack(exact_step(params, config.control_dt)),
+                                         task))
+        self.config = config
+        self.n = n
+        self.threads = int(threads)
+        self._module = module
+        self._shape = (n, 2) if n > 1 else (2,)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        del state["_module"]  # a module does not pickle; the copy loads it again
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        module = compiled.kernel()
+        if module is None:
+            raise RuntimeError("this env was pickled with mt_gym's compiled kernel, which is not "
+                               "available here; make the env again instead")
+        self._module = module
+
+    def actions(self, action: Any) -> NDArray[np.floating]:
+        """``action`` as the kernel reads it: a float32 or float64 C-contiguous array of the
+        env's action shape is passed as it is (the kernel clips it and checks it is finite);
+        anything else goes through :meth:`EnvConfig.check_action`."""
+        if (type(action) is np.ndarray and action.shape == self._shape
+                and action.dtype in _FLOAT_TYPES and action.flags.c_contiguous):
+            return action
+        return self.config.check_action(action, self._shape)
+
+    def step(self, x: NDArray[np.float64], actions: NDArray[np.floating],
+             restart: NDArray[np.bool_]) -> tuple[NDArray[Any], ...]:
+        """One period of every sub-env from states ``x`` (6, n) under ``actions`` (from
+        :meth:`actions`; ignored, as zeros, where ``restart``).
+
+        Returns
+        -------
+        x, obs, costs, reward, terminated
+            New states (6, n); float32 observations (6, n), clipped to the space where
+            terminated; ``(cost_error, cost_velocity, cost_effort)`` (3, n); the reward without
+            the termination charge (n,); termination flags (n,).
+
+        Raises
+        ------
+        ValueError
+            If an action is not finite (nothing is changed).
+        """
+        n = self.n
+        y = np.empty((6, n))
+        obs = np.empty((6, n), dtype=np.float32)
+        costs = np.empty((3, n))
+        reward = np.empty(n)
+        terminated = np.empty(n, dtype=bool)
+        if not self._module.task_step(self.constants, x, actions, restart, y, obs, costs, reward,
+                                      terminated, n, self.threads):
+            self.config.check_action(actions, self._shape)  # raises the env's usual error
+            raise ValueError(f"action must be finite, got {actions.tolist()}")
+        return y, obs, costs, reward, terminated

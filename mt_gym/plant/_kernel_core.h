@@ -1,0 +1,239 @@
+/* The exact zero-order-hold step of eq. (14) and the regulation task on it, one sub-env per
+ * column: the loops of the compiled kernel (_kernel.c) and of the benchmark's reference
+ * (mt_gym/speed_reference.c), which include this file with different compiler flags.
+ *
+ * Every constant comes from mt_gym.plant.zoh.ExactStep (packed by mt_gym/plant/compiled.py);
+ * nothing of the physics is derived here. The formulas and their order of operations are those
+ * of ExactStep.advance_columns, so the two agree to round-off (the tests check 1e-12 relative
+ * over 1000 steps).
+ *
+ * Bit-for-bit rules: the loops use only IEEE +, -, *, / and comparisons (no contraction into
+ * FMA: built with -ffp-contract=off) and the exponential below, which is plain arithmetic, so
+ * the vectorised body and the scalar remainder of a loop compute the same bits, whichever
+ * instruction set the loop was compiled for. A column gives the same result alone (n = 1, the
+ * single env) as inside a batch (the vector env).
+ */
+#ifndef MT_GYM_KERNEL_CORE_H
+#define MT_GYM_KERNEL_CORE_H
+
+#include <stdint.h>
+#include <string.h>
+
+/* Forced: each loop must see its whole body to vectorise it. */
+#define KERNEL_INLINE static inline __attribute__((always_inline))
+
+/* Layout of the packed constants of one plant (ExactStep), doubles. */
+enum {
+    P_H = 0,        /* hold period h [s] */
+    P_LAM = 1,      /* eigenvalues λ_i, 4 */
+    P_EXPLAM = 5,   /* e^{λ_i h}, 4 */
+    P_C1 = 9,       /* activation rates c1, c2, c3 per muscle, 2 each */
+    P_C2 = 11,
+    P_C3 = 13,
+    P_MAP = 15,     /* the affine map [A_d | C_φ | W], 4 x 14 row-major */
+    P_SIZE = 71,
+};
+
+/* Layout of the task constants that follow the plant's (mt_gym/envs/fused.py). */
+enum {
+    T_SCALE = 0,    /* observation divisors of x̃1, x2, F1, F2 */
+    T_REGION = 4,   /* error_low, error_high, max_speed, max_force1, max_force2 */
+    T_WEIGHT = 9,   /* w_e / e_s^2, w_v / v_s^2, w_u */
+    T_HIGH = 12,    /* upper observation bounds, 6 (lower: -high, activations 0) */
+    T_SIZE = 18,
+};
+
+#ifndef KERNEL_EXP
+/* e^x for x in [-708, 708] (clamped there: beyond, e^x is below 3.4e-308 or overflows), to
+ * about 1 ulp: x = k ln2 + r with |r| <= ln2/2 (Cody and Waite's two-part ln2, exact
+ * products), e^r by its Taylor series to r^13 (truncation below 5e-18 relative), times 2^k
+ * built in the exponent bits. Arithmetic only, so it vectorises with no maths library. */
+KERNEL_INLINE double kernel_exp(double x)
+{
+    const double shifter = 0x1.8p52;
+    x = x < -708.0 ? -708.0 : x;
+    x = x > 708.0 ? 708.0 : x;
+    double t = x * 0x1.71547652b82fep0 + shifter;   /* round(x / ln2) in the low bits */
+    double k = t - shifter;
+    double r = (x - k * 0x1.62e42fee00000p-1) - k * 0x1.a39ef35793c76p-33;
+    double p = 1.0 / 6227020800.0;                   /* 1/13! */
+    p = p * r + 1.0 / 479001600.0;
+    p = p * r + 1.0 / 39916800.0;
+    p = p * r + 1.0 / 3628800.0;
+    p = p * r + 1.0 / 362880.0;
+    p = p * r + 1.0 / 40320.0;
+    p = p * r + 1.0 / 5040.0;
+    p = p * r + 1.0 / 720.0;
+    p = p * r + 1.0 / 120.0;
+    p = p * r + 1.0 / 24.0;
+    p = p * r + 1.0 / 6.0;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
+    int64_t bits;
+    memcpy(&bits, &t, sizeof bits);
+    bits = (bits - 0x4338000000000000LL + 1023) << 52;   /* k + 1023 in the exponent field */
+    double scale;
+    memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
+}
+#define KERNEL_EXP kernel_exp
+#endif
+
+/* g_j ψ_ji, with ψ_ji = ∫_0^h e^{λ_i (h - s)} e^{-μ_j s} ds = (e^{λ h} - e^{-μ h}) / (λ + μ),
+ * given both exponentials: the quotient as ExactStep.advance_columns evaluates it. Where
+ * |λ + μ| h < 0.1 the quotient cancels (up to 1e-15 relative error at the threshold; ExactStep
+ * switches at 1e-3); there *near is set, and with `stable` its equal
+ * h e^{max(λ, -μ) h} exprel(-|λ + μ| h) of zoh.py is used instead, exprel(z) = (e^z - 1) / z by
+ * its Taylor series to z^10 (truncation below 3e-18 there). Elsewhere both give the same bits,
+ * so a column's result does not depend on whether its loop ran with `stable`. */
+KERNEL_INLINE double gap_psi(double h, double lam, double elam, double mu, double emu, double g,
+                             const int stable, int *near)
+{
+    double d = lam + mu;
+    double quotient = (elam - emu) * g / d;
+    double z = (d < 0.0 ? d : -d) * h;
+    int close = z > -0.1;
+    *near += close ? 1 : 0;  /* a sum: AVX-512 gcc reduces ints, not its mask bits */
+    if (!stable)
+        return quotient;
+    double p = 1.0 / 39916800.0;                    /* 1/11! */
+    p = p * z + 1.0 / 3628800.0;
+    p = p * z + 1.0 / 362880.0;
+    p = p * z + 1.0 / 40320.0;
+    p = p * z + 1.0 / 5040.0;
+    p = p * z + 1.0 / 720.0;
+    p = p * z + 1.0 / 120.0;
+    p = p * z + 1.0 / 24.0;
+    p = p * z + 1.0 / 6.0;
+    p = p * z + 0.5;
+    p = p * z + 1.0;
+    double series = g * (h * (lam > -mu ? elam : emu) * p);
+    return close ? series : quotient;
+}
+
+#define DOT14(A, s)                                                                         \
+    (A[0 * (s)] * z0 + A[1 * (s)] * z1 + A[2 * (s)] * z2 + A[3 * (s)] * z3 + A[4 * (s)] * z4 \
+     + A[5 * (s)] * z5 + A[6 * (s)] * z6 + A[7 * (s)] * z7 + A[8 * (s)] * z8                 \
+     + A[9 * (s)] * z9 + A[10 * (s)] * z10 + A[11 * (s)] * z11 + A[12 * (s)] * z12           \
+     + A[13 * (s)] * z13)
+
+/* One column of ExactStep.advance_columns (stacked = 0: constants in P) or of
+ * StackedExactStep.advance_columns (stacked = 1: every constant per column, rows ld apart: lam
+ * and e^{λ h} (4, ld), rates c1, c2, c3 x muscle (6, ld), map (56, ld); P holds h only):
+ * x (6, ld) -> y (6, ld) at column i, under u1, u2 in [0, 1]. `stacked` and `stable` are
+ * constants at every call, so each loop is compiled without a branch (a branch would stop it
+ * vectorising); see gap_psi for `stable`. */
+KERNEL_INLINE void plant_column(const double *restrict P, const double *restrict lam_c,
+                                const double *restrict elam_c, const double *restrict rates,
+                                const double *restrict map, const double *restrict x,
+                                double *restrict y, long ld, long i, double u1, double u2,
+                                const int stacked, const int stable, int *near)
+{
+    const double h = P[P_H];
+    double l[4], el[4], c1[2], c2[2], c3[2];
+    const double *M;
+    long s;
+    if (stacked) {
+        for (int k = 0; k < 4; k++) {
+            l[k] = lam_c[k * ld + i];
+            el[k] = elam_c[k * ld + i];
+        }
+        for (int j = 0; j < 2; j++) {
+            c1[j] = rates[j * ld + i];
+            c2[j] = rates[(2 + j) * ld + i];
+            c3[j] = rates[(4 + j) * ld + i];
+        }
+        M = map + i;
+        s = ld;
+    } else {
+        for (int k = 0; k < 4; k++) {
+            l[k] = P[P_LAM + k];
+            el[k] = P[P_EXPLAM + k];
+        }
+        for (int j = 0; j < 2; j++) {
+            c1[j] = P[P_C1 + j];
+            c2[j] = P[P_C2 + j];
+            c3[j] = P[P_C3 + j];
+        }
+        M = P + P_MAP;
+        s = 1;
+    }
+    double mu1 = u1 * c2[0] + c1[0];
+    double mu2 = u2 * c2[1] + c1[1];
+    double ai1 = (u1 * c3[0]) / mu1;
+    double ai2 = (u2 * c3[1]) / mu2;
+    double e1 = KERNEL_EXP(mu1 * -h);
+    double e2 = KERNEL_EXP(mu2 * -h);
+    double g1 = x[4 * ld + i] - ai1;
+    double g2 = x[5 * ld + i] - ai2;
+    double z0 = x[i], z1 = x[ld + i], z2 = x[2 * ld + i], z3 = x[3 * ld + i];
+    double z4 = ai1, z5 = ai2;
+    double z6, z7, z8, z9, z10, z11, z12, z13;
+    z6 = gap_psi(h, l[0], el[0], mu1, e1, g1, stable, near);
+    z7 = gap_psi(h, l[1], el[1], mu1, e1, g1, stable, near);
+    z8 = gap_psi(h, l[2], el[2], mu1, e1, g1, stable, near);
+    z9 = gap_psi(h, l[3], el[3], mu1, e1, g1, stable, near);
+    z10 = gap_psi(h, l[0], el[0], mu2, e2, g2, stable, near);
+    z11 = gap_psi(h, l[1], el[1], mu2, e2, g2, stable, near);
+    z12 = gap_psi(h, l[2], el[2], mu2, e2, g2, stable, near);
+    z13 = gap_psi(h, l[3], el[3], mu2, e2, g2, stable, near);
+    y[i] = DOT14((M), s);
+    y[ld + i] = DOT14((M + 14 * s), s);
+    y[2 * ld + i] = DOT14((M + 28 * s), s);
+    y[3 * ld + i] = DOT14((M + 42 * s), s);
+    y[4 * ld + i] = ai1 + g1 * e1;
+    y[5 * ld + i] = ai2 + g2 * e2;
+}
+
+KERNEL_INLINE double clip01(double a)
+{
+    a = a < 0.0 ? 0.0 : a;
+    return a > 1.0 ? 1.0 : a;
+}
+
+/* One sub-env of the plain task (the single env's step): clip the action, step, termination,
+ * cost terms, reward without the termination charge, float32 observation (clipped to its
+ * space only when terminated, as the single env does). Returns 1 where the action is not
+ * finite (a * 0 is NaN), else 0, for the caller's check. P: plant then task constants. */
+KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x,
+                                 double a1, double a2, int restart, double *restrict y,
+                                 float *restrict obs, double *restrict costs,
+                                 double *restrict reward, unsigned char *restrict term,
+                                 long ld, long i, const int stable, int *near)
+{
+    const double *T = P + P_SIZE;
+    int bad = (a1 * 0.0 == 0.0) & (a2 * 0.0 == 0.0) ? 0 : 1;
+    double keep = (double)(1 - restart);  /* not a byte compare: AVX-512F has none */
+    double u1 = clip01(a1) * keep;
+    double u2 = clip01(a2) * keep;
+    plant_column(P, NULL, NULL, NULL, NULL, x, y, ld, i, u1, u2, 0, stable, near);
+    double e = y[i], v = y[ld + i], f1 = y[2 * ld + i], f2 = y[3 * ld + i];
+    double va = v < 0.0 ? -v : v, f1a = f1 < 0.0 ? -f1 : f1, f2a = f2 < 0.0 ? -f2 : f2;
+    int inside = (T[T_REGION] <= e) & (e <= T[T_REGION + 1]) & (va <= T[T_REGION + 2])
+                 & (f1a <= T[T_REGION + 3]) & (f2a <= T[T_REGION + 4]);
+    term[i] = (unsigned char)!inside;
+    /* cost_terms of mt_gym.task, same order */
+    double ce = e * e;
+    ce *= T[T_WEIGHT];
+    double cv = v * v;
+    cv *= T[T_WEIGHT + 1];
+    double cu = u1 * u1;
+    cu += u2 * u2;
+    cu *= T[T_WEIGHT + 2];
+    costs[i] = ce;
+    costs[ld + i] = cv;
+    costs[2 * ld + i] = cu;
+    reward[i] = -((ce + cv) + cu);
+    for (int r = 0; r < 6; r++) {
+        double o = r < 4 ? y[r * ld + i] / T[T_SCALE + r] : y[r * ld + i];
+        double hi = T[T_HIGH + r], lo = r < 4 ? -hi : 0.0;
+        double c = o != o ? 0.0 : o;  /* to_observation: a diverged entry maps to its bound */
+        c = c < lo ? lo : c;
+        c = c > hi ? hi : c;
+        obs[r * ld + i] = (float)(inside ? o : c);
+    }
+    return bad;
+}
+
+#endif

@@ -1,0 +1,124 @@
+"""The compiled exact step, where it is built, and the numpy step otherwise.
+
+``mt_gym.plant._kernel`` (C: ``_kernel.c`` and ``_kernel_core.h`` next to this file, built by
+``pip install`` where a C compiler is found) evaluates the same affine map as
+:meth:`ExactStep.advance_columns <mt_gym.plant.zoh.ExactStep.advance_columns>` and
+:meth:`StackedExactStep.advance_columns <mt_gym.plant.stacked.StackedExactStep.advance_columns>`,
+from the constants of the same :class:`~mt_gym.plant.zoh.ExactStep` (packed here, derived
+nowhere else), in one vectorised loop over the columns, optionally on several threads. The
+numpy methods stay the reference and the fallback: without the kernel, or with the environment
+variable ``MT_GYM_KERNEL=numpy``, :func:`advance_columns` is those methods, and the first call
+without a built kernel warns once.
+
+The two agree to round-off (``tests/test_compiled.py``: 1e-12 relative over 1000 steps); they
+are not bit-identical, since the kernel's exponential and its order of summation in the affine
+map are its own. Every column's result is the same whatever the batch and the instruction set,
+so a sub-env of the vector env and the single env give the same bits on either path as long as
+both use the same one.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+import weakref
+from types import ModuleType
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .stacked import StackedExactStep
+from .zoh import ExactStep
+
+__all__ = ["ENV_VAR", "advance_columns", "kernel", "pack", "status"]
+
+#: Environment variable: ``numpy`` makes every env use the numpy step even where the kernel is
+#: built (the tests run the envs both ways).
+ENV_VAR = "MT_GYM_KERNEL"
+
+try:
+    from . import _kernel as _module
+except ImportError as error:  # not built: no compiler at install time, or the build failed
+    _module: ModuleType | None = None
+    _import_error: ImportError | None = error
+else:
+    _import_error = None
+
+_warned = False
+_packed: weakref.WeakKeyDictionary[ExactStep, NDArray[np.float64]] = weakref.WeakKeyDictionary()
+
+
+def kernel() -> ModuleType | None:
+    """The compiled module, or None where the numpy step is to be used: ``MT_GYM_KERNEL=numpy``,
+    or the kernel is not built (then a ``RuntimeWarning`` says so, once per process)."""
+    global _warned
+    if os.environ.get(ENV_VAR, "").strip().lower() == "numpy":
+        return None
+    if _module is None and not _warned:
+        _warned = True
+        warnings.warn(
+            f"mt_gym's compiled kernel is not built ({_import_error}); using the numpy step, "
+            "several times slower. Reinstall with a C compiler (gcc) to build it.",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    return _module
+
+
+def status() -> str:
+    """One line saying which step the envs use and why (for reports and ``bench-env``)."""
+    if os.environ.get(ENV_VAR, "").strip().lower() == "numpy":
+        return f"numpy step ({ENV_VAR}=numpy)"
+    if _module is None:
+        return f"numpy step (compiled kernel not built: {_import_error})"
+    info = _module.info()
+    threads = f"OpenMP, up to {info['max_threads']} threads" if info["openmp"] else "no OpenMP"
+    return f"compiled kernel ({threads})"
+
+
+def pack(step: ExactStep) -> NDArray[np.float64]:
+    """The constants of ``step`` in the kernel's layout (``_kernel_core.h``, ``P_*``), cached."""
+    packed = _packed.get(step)
+    if packed is None:
+        lam, exp_lam, c1, c2, c3 = step._scalars
+        packed = np.concatenate(([step.dt], lam, exp_lam, c1, c2, c3, step._affine_map.ravel()))
+        packed.flags.writeable = False
+        _packed[step] = packed
+    return packed
+
+
+def advance_columns(physics: ExactStep | StackedExactStep, x: NDArray[np.float64],
+                    u: NDArray[np.float64], threads: int = 1) -> NDArray[np.float64]:
+    """``physics.advance_columns(x, u)``, compiled where the kernel is built.
+
+    Parameters
+    ----------
+    physics : ExactStep or StackedExactStep
+    x : ndarray, shape (6, n)
+    u : ndarray, shape (2, n)
+        Excitations in [0, 1].
+    threads : int
+        OpenMP threads for the compiled loop (ignored by numpy; the kernel uses one thread per
+        thousand columns at most).
+
+    Returns
+    -------
+    ndarray, shape (6, n)
+        A new array.
+    """
+    module = kernel()
+    if module is None:
+        return physics.advance_columns(x, u)
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    n = x.shape[1]
+    if x.shape != (6, n) or u.shape != (2, n):
+        raise ValueError(f"x must have shape (6, n) and u (2, n), got {x.shape} and {u.shape}")
+    out = np.empty((6, n))
+    if isinstance(physics, StackedExactStep):
+        if physics.num_columns != n:
+            raise ValueError(f"physics has {physics.num_columns} columns, x has {n}")
+        module.stacked_step(physics.dt, *physics.kernel_arrays(), x, u, out, n, threads)
+    else:
+        module.plant_step(pack(physics), x, u, out, n, threads)
+    return out
