@@ -26,7 +26,8 @@ from .variant_batch import VariantBatch
 
 __all__ = ["AgonistAntagonistEnv"]
 
-_NO_RESTART = np.zeros(1, dtype=bool)
+# The kernel's autoreset and truncation, unused here (reset and TimeLimit do them)
+_NO_RESTART, _NO_START, _NO_LIMIT = np.zeros(1, dtype=bool), np.zeros(1), 2**62
 
 
 class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -206,6 +207,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._obs_scale_tuple = tuple(self.obs_scale.tolist())
         self._x: tuple[float, ...] = ()
         self._column = np.zeros((6, 1))  # self._x as the kernel's column
+        self._steps = np.zeros(1, dtype=np.int64)  # the kernel's step count (unused)
         self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         self._renderer: Renderer | None = None
@@ -301,7 +303,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         fused = self._fused
         assert fused is not None
         a = fused.actions(action)
-        x, obs, costs, _, ended = fused.step(self._column, a, _NO_RESTART)
+        x, obs, costs, _, ended, _ = fused.step(self._column, a, _NO_RESTART, _NO_START,
+                                                self._steps, _NO_LIMIT)
         self._column = x
         self._x = x_tuple = tuple(x[:, 0].tolist())
         u1, u2 = a.tolist()

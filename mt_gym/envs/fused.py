@@ -85,16 +85,19 @@ class FusedTask:
         return self.config.check_action(action, self._shape)
 
     def step(self, x: NDArray[np.float64], actions: NDArray[np.floating],
-             restart: NDArray[np.bool_]) -> tuple[NDArray[Any], ...]:
+             restart: NDArray[np.bool_], start: NDArray[np.float64], steps: NDArray[np.int64],
+             limit: int) -> tuple[NDArray[Any], ...]:
         """One period of every sub-env from states ``x`` (6, n) under ``actions`` (from
-        :meth:`actions`; ignored, as zeros, where ``restart``).
+        :meth:`actions`), counting ``steps`` (n,) up in place and truncating at ``limit``; the
+        sub-envs in ``restart`` instead start again at rest from the errors ``start`` (n,), as
+        the vector env's NEXT_STEP autoreset, with zero costs, reward and flags.
 
         Returns
         -------
-        x, obs, costs, reward, terminated
+        x, obs, costs, reward, terminated, truncated
             New states (6, n); float32 observations (6, n), clipped to the space where
             terminated; ``(cost_error, cost_velocity, cost_effort)`` (3, n); the reward without
-            the termination charge (n,); termination flags (n,).
+            the termination charge (n,); the flags (n,).
 
         Raises
         ------
@@ -107,8 +110,12 @@ class FusedTask:
         costs = np.empty((3, n))
         reward = np.empty(n)
         terminated = np.empty(n, dtype=bool)
-        if not self._module.task_step(self.constants, x, actions, restart, y, obs, costs, reward,
-                                      terminated, n, self.threads):
+        truncated = np.empty(n, dtype=bool)
+        counted = steps.copy()
+        if not self._module.task_step(self.constants, x, actions, restart, start, counted, limit,
+                                      y, obs, costs, reward, terminated, truncated, n,
+                                      self.threads):
             self.config.check_action(actions, self._shape)  # raises the env's usual error
             raise ValueError(f"action must be finite, got {actions.tolist()}")
-        return y, obs, costs, reward, terminated
+        steps[:] = counted
+        return y, obs, costs, reward, terminated, truncated

@@ -140,6 +140,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = []
         self._draws = _StartErrorDraws(self.config.reset_error)
+        self._start = np.zeros(self.num_envs)  # start errors of the autoresets, for the kernel
         self._renderers: list[Renderer] | None = None
 
     @property
@@ -240,23 +241,19 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         fused = self._fused
         assert fused is not None
         a = fused.actions(actions)
-        x, obs, costs, reward, terminated = fused.step(self._x, a, self.prev_done)
-        self.steps += 1
-        truncated = self.steps >= self.max_episode_steps
+        restart = np.flatnonzero(self.prev_done)
+        start = self._start
+        if restart.size:
+            start[restart] = self._draws.peek(restart)
+        x, obs, costs, reward, terminated, truncated = fused.step(
+            self._x, a, self.prev_done, start, self.steps, self.max_episode_steps)
+        if restart.size:
+            self._draws.advance(restart)
         c_termination = np.zeros(self.num_envs)
         ended = np.flatnonzero(terminated)
         if ended.size:
             c_termination[ended] = self.config.termination_cost(self.steps[ended])
             reward[ended] -= c_termination[ended]  # = -(costs + charge), as the single env
-        restart = np.flatnonzero(self.prev_done)
-        if restart.size:  # NEXT_STEP autoreset of the sub-envs that ended on the last step
-            terminated[restart] = truncated[restart] = False
-            reward[restart] = costs[:, restart] = c_termination[restart] = 0.0
-            x[1:, restart] = 0.0
-            x[0, restart] = self._draws.take(restart)
-            self.steps[restart] = 0
-            obs[:, restart] = 0.0
-            obs[0, restart] = x[0, restart] / self.obs_scale[0]  # the single env's reset obs
         self._x = x
         self._pending_action = (a.copy(), restart)  # clipped only if last_action is read
         self.prev_done = terminated | truncated
@@ -395,12 +392,23 @@ class _StartErrorDraws:
 
     def take(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
         """One fresh start error for each sub-env in ``index``."""
+        errors = self.peek(index)
+        self.advance(index)
+        return errors
+
+    def peek(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
+        """The errors that :meth:`take` would return, without using them up (a step that
+        raises must draw nothing)."""
         used = self.used[index]
         spent = used == self.BLOCK
         if spent.any():
             r = self.reset_error
             for i in index[spent].tolist():
                 self.buffer[i] = self.rngs[i].uniform(-r, r, size=self.BLOCK)
+            self.used[index[spent]] = 0
             used[spent] = 0
-        self.used[index] = used + 1
         return self.buffer[index, used]
+
+    def advance(self, index: NDArray[np.intp]) -> None:
+        """Use up the errors that :meth:`peek` returned."""
+        self.used[index] += 1

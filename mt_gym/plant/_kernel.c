@@ -16,13 +16,10 @@
 #endif
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(MT_GYM_NO_CLONES)
-#define CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-/* gcc 12 does not vectorise the task loop for AVX-512F alone (its byte operations need
- * AVX-512BW, which target_clones cannot ask for without naming one CPU) */
-#define TASK_CLONES __attribute__((target_clones("avx2", "default")))
+/* the x86-64 micro-architecture levels: AVX-512 (F, BW, DQ, VL), AVX2, SSE2 */
+#define CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define CLONES
-#define TASK_CLONES
 #endif
 
 /* ---- loops over a range of columns [0, n) of arrays whose rows are ld apart ----
@@ -50,21 +47,24 @@ PLANT_RANGE(plant_range, 0)
 PLANT_RANGE(stacked_range, 1)
 
 /* actions: (n, 2) row-major, float32 or float64; returns 1 if one is not finite */
+#define TASK_ARGS                                                                            \
+    const double *restrict P, const double *restrict x, const unsigned char *restrict restart, \
+        const double *restrict start, int64_t *restrict steps, int64_t limit,                \
+        double *restrict y, float *restrict obs, double *restrict costs,                     \
+        double *restrict reward, unsigned char *restrict term, unsigned char *restrict trunc, \
+        long ld, long n
 #define TASK_RANGE(NAME, ATYPE)                                                              \
-    TASK_CLONES static int NAME(const double *restrict P, const double *restrict x,               \
-                           const ATYPE *restrict a, const unsigned char *restrict restart,    \
-                           double *restrict y, float *restrict obs, double *restrict costs,   \
-                           double *restrict reward, unsigned char *restrict term, long ld,    \
-                           long n)                                                           \
+    CLONES static int NAME(const ATYPE *restrict a, TASK_ARGS)                          \
     {                                                                                        \
         int bad = 0, near = 0;                                                               \
         _Pragma("GCC ivdep") for (long i = 0; i < n; i++) bad +=                             \
-            task_column(P, x, (double)a[2 * i], (double)a[2 * i + 1], restart[i], y, obs,    \
-                        costs, reward, term, ld, i, 0, &near);                               \
+            task_column(P, x, (double)a[2 * i], (double)a[2 * i + 1], restart[i], start[i],  \
+                        steps, limit, y, obs, costs, reward, term, trunc, ld, i, 0, &near);  \
         if (near) {                                                                          \
             _Pragma("GCC ivdep") for (long i = 0; i < n; i++) bad +=                         \
-                task_column(P, x, (double)a[2 * i], (double)a[2 * i + 1], restart[i], y,     \
-                            obs, costs, reward, term, ld, i, 1, &near);                      \
+                task_column(P, x, (double)a[2 * i], (double)a[2 * i + 1], restart[i],        \
+                            start[i], steps, limit, y, obs, costs, reward, term, trunc, ld, \
+                            i, 1, &near);                                                    \
         }                                                                                    \
         return bad;                                                                          \
     }
@@ -100,7 +100,7 @@ static int clamp_threads(int threads, long n)
 /* ---- argument helpers ---- */
 
 typedef struct {
-    Py_buffer views[12];
+    Py_buffer views[16];
     int count;
 } Buffers;
 
@@ -208,15 +208,16 @@ static PyObject *py_stacked_step(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-/* task_step(constants, x, actions, restart, y, obs, costs, reward, terminated, n, threads)
- * -> True if every action is finite (else the outputs are garbage and must be dropped). */
+/* task_step(constants, x, actions, restart, start, steps, limit, out, obs, costs, reward,
+ *           terminated, truncated, n, threads) -> True if every action is finite (else the
+ * outputs, steps included, are garbage and must be dropped). */
 static PyObject *py_task_step(PyObject *self, PyObject *args)
 {
-    PyObject *po, *xo, *ao, *ro, *yo, *oo, *co, *wo, *to;
-    Py_ssize_t n;
+    PyObject *po, *xo, *ao, *ro, *so, *ko, *yo, *oo, *co, *wo, *to, *tro;
+    Py_ssize_t n, limit;
     int threads;
-    if (!PyArg_ParseTuple(args, "OOOOOOOOOni", &po, &xo, &ao, &ro, &yo, &oo, &co, &wo, &to, &n,
-                          &threads))
+    if (!PyArg_ParseTuple(args, "OOOOOOnOOOOOOni", &po, &xo, &ao, &ro, &so, &ko, &limit, &yo,
+                          &oo, &co, &wo, &to, &tro, &n, &threads))
         return NULL;
     Buffers b = {.count = 0};
     const double *P = get(&b, po, P_SIZE + T_SIZE, 8, 0, "constants");
@@ -229,12 +230,15 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
         a = NULL;
     }
     const unsigned char *restart = a ? get(&b, ro, n, 1, 0, "restart") : NULL;
-    double *y = restart ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
+    const double *start = restart ? get(&b, so, n, 8, 0, "start") : NULL;
+    int64_t *steps = start ? get(&b, ko, n, 8, 1, "steps") : NULL;
+    double *y = steps ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
     float *obs = y ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
     double *costs = obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
     double *reward = costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
     unsigned char *term = reward ? get(&b, to, n, 1, 1, "terminated") : NULL;
-    if (!term) {
+    unsigned char *trunc = term ? get(&b, tro, n, 1, 1, "truncated") : NULL;
+    if (!trunc) {
         release(&b);
         return NULL;
     }
@@ -243,8 +247,10 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
     threads = clamp_threads(threads, n);
     Py_BEGIN_ALLOW_THREADS
     if (threads == 1) {
-        bad = f32 ? task_range_f32(P, x, a, restart, y, obs, costs, reward, term, n, n)
-                  : task_range_f64(P, x, a, restart, y, obs, costs, reward, term, n, n);
+        bad = f32 ? task_range_f32(a, P, x, restart, start, steps, limit, y, obs, costs, reward,
+                                   term, trunc, n, n)
+                  : task_range_f64(a, P, x, restart, start, steps, limit, y, obs, costs, reward,
+                                   term, trunc, n, n);
     } else {
 #ifdef _OPENMP
 #pragma omp parallel num_threads(threads) reduction(| : bad)
@@ -252,13 +258,13 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
             long lo, m = chunk_bounds(n, threads, omp_get_thread_num(), &lo);
             if (m > 0) {
                 if (f32)
-                    bad |= task_range_f32(P, x + lo, (const float *)a + 2 * lo, restart + lo,
-                                          y + lo, obs + lo, costs + lo, reward + lo, term + lo,
-                                          n, m);
+                    bad |= task_range_f32((const float *)a + 2 * lo, P, x + lo, restart + lo,
+                                          start + lo, steps + lo, limit, y + lo, obs + lo,
+                                          costs + lo, reward + lo, term + lo, trunc + lo, n, m);
                 else
-                    bad |= task_range_f64(P, x + lo, (const double *)a + 2 * lo, restart + lo,
-                                          y + lo, obs + lo, costs + lo, reward + lo, term + lo,
-                                          n, m);
+                    bad |= task_range_f64((const double *)a + 2 * lo, P, x + lo, restart + lo,
+                                          start + lo, steps + lo, limit, y + lo, obs + lo,
+                                          costs + lo, reward + lo, term + lo, trunc + lo, n, m);
             }
         }
 #endif
@@ -285,8 +291,9 @@ static PyMethodDef methods[] = {
     {"stacked_step", py_stacked_step, METH_VARARGS,
      "stacked_step(h, lam, exp_lam, rates, map, x, u, out, n, threads): StackedExactStep.advance_columns."},
     {"task_step", py_task_step, METH_VARARGS,
-     "task_step(constants, x, actions, restart, out, obs, costs, reward, terminated, n, threads)"
-     " -> bool: the plain task's step; False if an action is not finite."},
+     "task_step(constants, x, actions, restart, start, steps, limit, out, obs, costs, reward, "
+     "terminated, truncated, n, threads) -> bool: the plain task's step; False if an action "
+     "is not finite."},
     {"info", py_info, METH_NOARGS, "Build facts: OpenMP and its thread count."},
     {NULL, NULL, 0, NULL},
 };

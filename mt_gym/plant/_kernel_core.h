@@ -192,15 +192,21 @@ KERNEL_INLINE double clip01(double a)
     return a > 1.0 ? 1.0 : a;
 }
 
-/* One sub-env of the plain task (the single env's step): clip the action, step, termination,
- * cost terms, reward without the termination charge, float32 observation (clipped to its
- * space only when terminated, as the single env does). Returns 1 where the action is not
- * finite (a * 0 is NaN), else 0, for the caller's check. P: plant then task constants. */
+/* One sub-env of the plain task, as the vector env steps it: clip the action, take the exact
+ * step, count the step, then termination, truncation after `limit` steps, the cost terms of
+ * mt_gym.task.cost_terms in their order, the reward without the termination charge, and the
+ * float32 observation (clipped to its space only when terminated, as the single env does).
+ * Where `restart` (NEXT_STEP autoreset) the step is discarded: the column restarts at rest from
+ * the error `start`, with zero costs, reward and flags, and its step count 0. Returns 1 where
+ * an action is not finite (a * 0 is NaN), else 0, for the caller's check. P: plant then task
+ * constants. */
 KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x,
-                                 double a1, double a2, int restart, double *restrict y,
-                                 float *restrict obs, double *restrict costs,
-                                 double *restrict reward, unsigned char *restrict term,
-                                 long ld, long i, const int stable, int *near)
+                              double a1, double a2, int restart, double start,
+                              int64_t *restrict steps, int64_t limit, double *restrict y,
+                              float *restrict obs, double *restrict costs,
+                              double *restrict reward, unsigned char *restrict term,
+                              unsigned char *restrict trunc, long ld, long i, const int stable,
+                              int *near)
 {
     const double *T = P + P_SIZE;
     int bad = (a1 * 0.0 == 0.0) & (a2 * 0.0 == 0.0) ? 0 : 1;
@@ -208,12 +214,15 @@ KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x
     double u1 = clip01(a1) * keep;
     double u2 = clip01(a2) * keep;
     plant_column(P, NULL, NULL, NULL, NULL, x, y, ld, i, u1, u2, 0, stable, near);
+    int64_t k = (steps[i] + 1) * (1 - restart);
+    steps[i] = k;
     double e = y[i], v = y[ld + i], f1 = y[2 * ld + i], f2 = y[3 * ld + i];
     double va = v < 0.0 ? -v : v, f1a = f1 < 0.0 ? -f1 : f1, f2a = f2 < 0.0 ? -f2 : f2;
     int inside = (T[T_REGION] <= e) & (e <= T[T_REGION + 1]) & (va <= T[T_REGION + 2])
                  & (f1a <= T[T_REGION + 3]) & (f2a <= T[T_REGION + 4]);
+    inside |= restart;
     term[i] = (unsigned char)!inside;
-    /* cost_terms of mt_gym.task, same order */
+    trunc[i] = (unsigned char)(k >= limit);  /* as TimeLimit: even if terminated */
     double ce = e * e;
     ce *= T[T_WEIGHT];
     double cv = v * v;
@@ -221,10 +230,13 @@ KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x
     double cu = u1 * u1;
     cu += u2 * u2;
     cu *= T[T_WEIGHT + 2];
-    costs[i] = ce;
-    costs[ld + i] = cv;
-    costs[2 * ld + i] = cu;
-    reward[i] = -((ce + cv) + cu);
+    costs[i] = restart ? 0.0 : ce;
+    costs[ld + i] = restart ? 0.0 : cv;
+    costs[2 * ld + i] = restart ? 0.0 : cu;
+    reward[i] = restart ? 0.0 : -((ce + cv) + cu);
+    y[i] = restart ? start : e;
+    for (int r = 1; r < 6; r++)
+        y[r * ld + i] = restart ? 0.0 : y[r * ld + i];
     for (int r = 0; r < 6; r++) {
         double o = r < 4 ? y[r * ld + i] / T[T_SCALE + r] : y[r * ld + i];
         double hi = T[T_HIGH + r], lo = r < 4 ? -hi : 0.0;
