@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from .io import replace_marked_block, write_text_atomic
-from .plant import PlantParams, exact_step
+from .plant import PlantParams, compiled, exact_step
 
 __all__ = ["SpeedArgs", "run", "main"]
 
@@ -45,6 +45,10 @@ class SpeedArgs:
     """Env-steps (sub-envs x steps) per repeat of each vector env; at least 20 steps."""
     sync_max_envs: int = 1024
     """Largest N at which SyncVectorEnv (one Python env per sub-env) is timed."""
+    thread_envs: int = 65536
+    """N of the two-threads-against-one comparison of the native vector env."""
+    variant_envs: int = 4096
+    """N of the every-variant-on against plain comparison."""
     train_sizes: tuple[int, ...] = (8, 64)
     """Numbers of envs for the PPO training-throughput comparison (needs stable-baselines3)."""
     train_steps: int = 16_384
@@ -106,6 +110,49 @@ def _raw_step(n_envs: int, env_steps: int, seed: int) -> Callable[[], float]:
     return lambda: _rate(steps * n_envs, run)
 
 
+#: Every variant of the env on at once (the registered tracking task's start error, so that the
+#: reference fits in the feasible range).
+ALL_VARIANTS: dict[str, Any] = {
+    "reset_error": 0.05, "reference": {"kind": "random"}, "randomization": True,
+    "disturbance": {"kind": "noise", "magnitude": 1.0}, "observation_noise": 0.01,
+    "observation_delay": 2,
+}
+
+
+def _reference_loop(n_envs: int, env_steps: int, seed: int, threads: int = 1
+                    ) -> Callable[[], float] | None:
+    """The compiled task loop of the vector env run back to back in C, no Python between the
+    steps (``reference_loop`` in ``mt_gym/plant/_kernel.c``): the fastest this exact step and
+    task run on this machine, against which the env's own rate is a fraction. None without the
+    compiled kernel."""
+    module = compiled.kernel()
+    if module is None:
+        return None
+    from .envs.fused import FusedTask
+    from .envs.vector import AgonistAntagonistVectorEnv
+
+    env = AgonistAntagonistVectorEnv(n_envs)
+    fused = FusedTask(env.config, module, n_envs, threads)
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(-0.1, 0.1, n_envs)
+    x = np.zeros((6, n_envs))
+    x[0] = start
+    y = np.zeros((6, n_envs))
+    actions = rng.uniform(0, 1, (16, n_envs, 2)).astype(np.float32)
+    restart, steps = np.zeros(n_envs, dtype=bool), np.zeros(n_envs, dtype=np.int64)
+    obs = np.empty((6, n_envs), dtype=np.float32)
+    costs, reward = np.empty((3, n_envs)), np.empty(n_envs)
+    terminated, truncated = np.empty(n_envs, dtype=bool), np.empty(n_envs, dtype=bool)
+    count = max(env_steps // n_envs, 20)
+
+    def run() -> None:
+        module.reference_loop(fused.constants, x, y, actions, restart, start, steps,
+                              env.max_episode_steps, obs, costs, reward, terminated, truncated,
+                              n_envs, count, threads)
+
+    return lambda: _rate(count * n_envs, run)
+
+
 def _ppo(vec_env: Any, timesteps: int, seed: int) -> Callable[[], float]:
     from stable_baselines3 import PPO
 
@@ -131,6 +178,7 @@ def _summary(rates: dict[str, list[float]], ours: str) -> dict[str, Any]:
         if name != ours:
             ratios = [a / b for a, b in zip(rates[ours], values, strict=True)]
             out[name]["ours_over_this"] = statistics.median(ratios)
+            out[name]["ratio_range"] = [min(ratios), max(ratios)]
     return out
 
 
@@ -141,7 +189,8 @@ def run(args: SpeedArgs) -> dict[str, Any]:
     torch.set_num_threads(1)  # the comparison is of env cost, not of BLAS threads
     results: dict[str, Any] = {
         "machine": {"python": platform.python_version(), "numpy": np.__version__,
-                    "gymnasium": gym.__version__, "processor": platform.processor() or "unknown"},
+                    "gymnasium": gym.__version__, "processor": platform.processor() or "unknown",
+                    "step": compiled.status()},
         "settings": {k: (str(v) if isinstance(v, Path) else v)
                      for k, v in asdict(args).items() if k != "results"},
     }
@@ -163,12 +212,35 @@ def run(args: SpeedArgs) -> dict[str, Any]:
                 n, args.vector_env_steps, args.seed),
             "raw exact step": _raw_step(n, args.vector_env_steps, args.seed),
         }
+        limit = _reference_loop(n, args.vector_env_steps, args.seed)
+        if limit is not None:
+            contestants["fused C loop (limit)"] = limit
         if n <= args.sync_max_envs:
             contestants[f"SyncVectorEnv({ENV_ID})"] = _vector_env(
                 lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), n,
                 min(args.vector_env_steps, 40 * n), args.seed)
         results["vector"][str(n)] = _summary(
             _measure(contestants, args.repeats), f"{ENV_ID} native")
+
+    n = args.thread_envs
+    threads = {
+        f"{ENV_ID} native, {k} thread{'s' if k > 1 else ''}": _vector_env(
+            lambda k=k: gym.make_vec(ENV_ID, num_envs=n, num_threads=k), n,
+            args.vector_env_steps * 4, args.seed)
+        for k in (2, 1)
+    }
+    results["threads"] = {str(n): _summary(_measure(threads, args.repeats), next(iter(threads)))}
+
+    n = args.variant_envs
+    variants = {
+        f"{ENV_ID} native, every variant on": _vector_env(
+            lambda: gym.make_vec(ENV_ID, num_envs=n, **ALL_VARIANTS), n,
+            args.vector_env_steps // 4, args.seed),
+        f"{ENV_ID} native, plain": _vector_env(
+            lambda: gym.make_vec(ENV_ID, num_envs=n), n, args.vector_env_steps, args.seed),
+    }
+    results["variants"] = {str(n): _summary(_measure(variants, args.repeats),
+                                            next(iter(variants)))}
 
     results["training"] = {}
     try:
@@ -199,6 +271,15 @@ def run(args: SpeedArgs) -> dict[str, Any]:
     return results
 
 
+def _ratio(row: dict[str, Any]) -> str:
+    """The median ratio and, after several repeats, the range of the per-repeat ratios."""
+    if "ours_over_this" not in row:
+        return ""
+    low, high = row.get("ratio_range", (row["ours_over_this"],) * 2)
+    spread = f" ({low:.2f}–{high:.2f})" if len(row["repeats"]) > 1 else ""
+    return f"{row['ours_over_this']:.2f}{spread}"
+
+
 def _fmt(rate: float) -> str:
     return f"{rate / 1e6:.2f}M" if rate >= 1e6 else f"{rate / 1e3:.1f}k"
 
@@ -209,25 +290,31 @@ def render_markdown(results: dict[str, Any]) -> str:
     lines = [
         f"Measured by `mt-gym bench-env` ({s['repeats']} interleaved repeats, medians; "
         f"Python {results['machine']['python']}, numpy {results['machine']['numpy']}, "
-        f"Gymnasium {results['machine']['gymnasium']}). Ratios are ours / theirs, the median "
-        "of the per-repeat ratios.",
+        f"Gymnasium {results['machine']['gymnasium']}; {results['machine']['step']}). Ratios "
+        "are ours / theirs: the median of the per-repeat ratios (their range).",
         "",
         "| single env via `gym.make`, random actions | steps/s | ours / this |",
         "|---|---|---|",
     ]
     for name, row in results["single"].items():
-        ratio = f"{row['ours_over_this']:.2f}" if "ours_over_this" in row else ""
+        ratio = _ratio(row)
         lines.append(f"| {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
     lines += ["", "| N | contestant | env-steps/s | ours / this |", "|---|---|---|---|"]
     for n, table in results["vector"].items():
         for name, row in table.items():
-            ratio = f"{row['ours_over_this']:.2f}" if "ours_over_this" in row else ""
+            ratio = _ratio(row)
             lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
+    for key, title in (("threads", "OpenMP threads"), ("variants", "variants")):
+        lines += ["", f"| N | {title} | env-steps/s | ours / this |", "|---|---|---|---|"]
+        for n, table in results[key].items():
+            for name, row in table.items():
+                ratio = _ratio(row)
+                lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
     if isinstance(results["training"], dict):
         lines += ["", "| N | PPO training | steps/s | ours / this |", "|---|---|---|---|"]
         for n, table in results["training"].items():
             for name, row in table.items():
-                ratio = f"{row['ours_over_this']:.2f}" if "ours_over_this" in row else ""
+                ratio = _ratio(row)
                 lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
     else:
         lines += ["", f"Training throughput {results['training']}."]
@@ -247,6 +334,7 @@ def main(argv: list[str] | None = None) -> int:
         args.repeats = min(args.repeats, 2)
         args.single_steps, args.vector_sizes, args.vector_env_steps = 500, (1, 64), 2_000
         args.sync_max_envs, args.train_sizes, args.train_steps = 64, (4,), 256
+        args.thread_envs, args.variant_envs = 2048, 64
     if args.repeats < 1:
         parser.error("--repeats must be at least 1")
     results = run(args)

@@ -26,8 +26,6 @@ from .variant_batch import VariantBatch
 
 __all__ = ["AgonistAntagonistEnv"]
 
-# The kernel's autoreset and truncation, unused here (reset and TimeLimit do them)
-_NO_RESTART, _NO_START, _NO_LIMIT = np.zeros(1, dtype=bool), np.zeros(1), 2**62
 
 
 class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -197,7 +195,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
         module = compiled.kernel() if self._batch is None else None
         # The compiled step where built, as the vector env: the same bits in both envs.
-        self._fused = None if module is None else FusedTask(cfg, module, 1)
+        self._fused = None if module is None else FusedTask(cfg, module, 1, action_shape=(2,))
         self.obs_scale = observation_scale(cfg.params)
         self.observation_space, self.action_space = single_spaces(cfg)
         if self._batch is not None:
@@ -206,8 +204,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._error_scale = float(self.obs_scale[0])
         self._obs_scale_tuple = tuple(self.obs_scale.tolist())
         self._x: tuple[float, ...] = ()
-        self._column = np.zeros((6, 1))  # self._x as the kernel's column
-        self._steps = np.zeros(1, dtype=np.int64)  # the kernel's step count (unused)
+        self._column = np.zeros(6)  # self._x as the kernel's column
+        self._spare = np.zeros(6)
         self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         self._renderer: Renderer | None = None
@@ -250,7 +248,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         else:
             self._batch.reset([0], [self.np_random], options)
             self._x = tuple(self._batch.x[:, 0].tolist())
-        self._column = np.array(self._x)[:, None]
+        self._column = np.array(self._x)
         self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         if self.render_mode == "human":
@@ -303,15 +301,13 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         fused = self._fused
         assert fused is not None
         a = fused.actions(action)
-        x, obs, costs, _, ended, _ = fused.step(self._column, a, _NO_RESTART, _NO_START,
-                                                self._steps, _NO_LIMIT)
-        self._column = x
-        self._x = x_tuple = tuple(x[:, 0].tolist())
+        x, obs = self._spare, np.empty(6, dtype=np.float32)
+        c_error, c_velocity, c_effort, terminated = fused.step_one(self._column, a, x, obs)
+        self._spare, self._column = self._column, x  # two buffers in turn: no allocation
+        self._x = x_tuple = tuple(x.tolist())
         u1, u2 = a.tolist()
         self._u = (min(max(u1, 0.0), 1.0), min(max(u2, 0.0), 1.0))
         self._elapsed_steps += 1
-        terminated = bool(ended[0])
-        c_error, c_velocity, c_effort = costs[:, 0].tolist()
         c_termination = float(self.config.termination_cost(self._elapsed_steps)) \
             if terminated else 0.0
         info: dict[str, Any] = {
@@ -324,7 +320,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self.render_mode == "human":
             self.render()
         reward = -(c_error + c_velocity + c_effort + c_termination)
-        return obs[:, 0], reward, terminated, False, info
+        return obs, reward, terminated, False, info
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:

@@ -38,9 +38,12 @@ class FusedTask:
         Number of sub-envs.
     threads : int
         OpenMP threads of the loop.
+    action_shape : tuple of int or None
+        Shape of the env's action: ``(n, 2)`` by default, ``(2,)`` for the single env.
     """
 
-    def __init__(self, config: EnvConfig, module: ModuleType, n: int, threads: int = 1) -> None:
+    def __init__(self, config: EnvConfig, module: ModuleType, n: int, threads: int = 1,
+                 action_shape: tuple[int, ...] | None = None) -> None:
         params = config.params
         scale = observation_scale(params)
         region = TerminalRegion.of(params, config.termination_limits)
@@ -48,7 +51,7 @@ class FusedTask:
         error_scale = float(scale[0])
         # _kernel_core.h, T_*: the factors exactly as cost_terms computes them
         task = np.concatenate((
-            scale[:4],
+            1.0 / scale[:4],
             [region.error_low, region.error_high, region.max_speed, region.max_force1,
              region.max_force2],
             [w.error / error_scale**2, w.velocity / VELOCITY_SCALE**2, w.effort],
@@ -60,7 +63,7 @@ class FusedTask:
         self.n = n
         self.threads = int(threads)
         self._module = module
-        self._shape = (n, 2) if n > 1 else (2,)
+        self._shape = (n, 2) if action_shape is None else action_shape
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -84,6 +87,18 @@ class FusedTask:
             return action
         return self.config.check_action(action, self._shape)
 
+    def step_one(self, x: NDArray[np.float64], action: NDArray[np.floating],
+                 out: NDArray[np.float64], obs: NDArray[np.float32]
+                 ) -> tuple[float, float, float, bool]:
+        """:meth:`step` of one sub-env (``n = 1``) with no autoreset or truncation, into ``out``
+        (6,) and ``obs`` (6,); returns ``(cost_error, cost_velocity, cost_effort,
+        terminated)``. The same loop as :meth:`step`, so the same bits."""
+        result = self._module.task_one(self.constants, x, action, out, obs)
+        if result is None:
+            self.config.check_action(action, self._shape)  # raises the env's usual error
+            raise ValueError(f"action must be finite, got {action.tolist()}")
+        return result
+
     def step(self, x: NDArray[np.float64], actions: NDArray[np.floating],
              restart: NDArray[np.bool_], start: NDArray[np.float64], steps: NDArray[np.int64],
              limit: int) -> tuple[NDArray[Any], ...]:
@@ -96,7 +111,8 @@ class FusedTask:
         -------
         x, obs, costs, reward, terminated, truncated
             New states (6, n); float32 observations (6, n), clipped to the space where
-            terminated; ``(cost_error, cost_velocity, cost_effort)`` (3, n); the reward without
+            terminated, with the error of a restart (row 0) to be divided by the caller as its
+            reset does; ``(cost_error, cost_velocity, cost_effort)`` (3, n); the reward without
             the termination charge (n,); the flags (n,).
 
         Raises
@@ -111,9 +127,9 @@ class FusedTask:
         reward = np.empty(n)
         terminated = np.empty(n, dtype=bool)
         truncated = np.empty(n, dtype=bool)
-        counted = steps.copy()
-        if not self._module.task_step(self.constants, x, actions, restart, start, counted, limit,
-                                      y, obs, costs, reward, terminated, truncated, n,
+        counted = np.empty(n, dtype=np.int64)
+        if not self._module.task_step(self.constants, x, actions, restart, start, steps, counted,
+                                      limit, y, obs, costs, reward, terminated, truncated, n,
                                       self.threads):
             self.config.check_action(actions, self._shape)  # raises the env's usual error
             raise ValueError(f"action must be finite, got {actions.tolist()}")

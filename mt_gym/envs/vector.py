@@ -249,6 +249,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             self._x, a, self.prev_done, start, self.steps, self.max_episode_steps)
         if restart.size:
             self._draws.advance(restart)
+            obs[0, restart] = x[0, restart] / self.obs_scale[0]  # the single env's reset obs
         c_termination = np.zeros(self.num_envs)
         ended = np.flatnonzero(terminated)
         if ended.size:

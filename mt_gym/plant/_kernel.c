@@ -36,10 +36,13 @@
         _Pragma("GCC ivdep") for (long i = 0; i < n; i++)                                    \
             plant_column(P, lam, elam, rates, map, x, y, ld, i, u[i], u[ld + i], STACKED, 0, \
                          &near);                                                             \
-        if (near) {                                                                          \
-            _Pragma("GCC ivdep") for (long i = 0; i < n; i++)                                \
+        for (long i = 0; near && i < n; i++) { /* rare: redo the columns with close rates */ \
+            int close = 0;                                                                   \
+            plant_column(P, lam, elam, rates, map, x, y, ld, i, u[i], u[ld + i], STACKED, 0, \
+                         &close);                                                            \
+            if (close)                                                                       \
                 plant_column(P, lam, elam, rates, map, x, y, ld, i, u[i], u[ld + i],         \
-                             STACKED, 1, &near);                                             \
+                             STACKED, 1, &close);                                            \
         }                                                                                    \
     }
 /* one plant (P), and per-column plants (P: h only) */
@@ -49,22 +52,23 @@ PLANT_RANGE(stacked_range, 1)
 /* actions: (n, 2) row-major, float32 or float64; returns 1 if one is not finite */
 #define TASK_ARGS                                                                            \
     const double *restrict P, const double *restrict x, const unsigned char *restrict restart, \
-        const double *restrict start, int64_t *restrict steps, int64_t limit,                \
-        double *restrict y, float *restrict obs, double *restrict costs,                     \
-        double *restrict reward, unsigned char *restrict term, unsigned char *restrict trunc, \
-        long ld, long n
+        const double *restrict start, const int64_t *restrict steps,                         \
+        int64_t *restrict steps_out, int64_t limit, double *restrict y, float *restrict obs, \
+        double *restrict costs, double *restrict reward, unsigned char *restrict term,       \
+        unsigned char *restrict trunc, long ld, long n
+#define TASK_COLUMN(i, STABLE, NEAR)                                                         \
+    task_column(P, x, (double)a[2 * (i)], (double)a[2 * (i) + 1], restart[i], start[i], steps, \
+                steps_out, limit, y, obs, costs, reward, term, trunc, ld, i, STABLE, NEAR)
 #define TASK_RANGE(NAME, ATYPE)                                                              \
-    CLONES static int NAME(const ATYPE *restrict a, TASK_ARGS)                          \
+    CLONES static int NAME(const ATYPE *restrict a, TASK_ARGS)                               \
     {                                                                                        \
         int bad = 0, near = 0;                                                               \
-        _Pragma("GCC ivdep") for (long i = 0; i < n; i++) bad +=                             \
-            task_column(P, x, (double)a[2 * i], (double)a[2 * i + 1], restart[i], start[i],  \
-                        steps, limit, y, obs, costs, reward, term, trunc, ld, i, 0, &near);  \
-        if (near) {                                                                          \
-            _Pragma("GCC ivdep") for (long i = 0; i < n; i++) bad +=                         \
-                task_column(P, x, (double)a[2 * i], (double)a[2 * i + 1], restart[i],        \
-                            start[i], steps, limit, y, obs, costs, reward, term, trunc, ld, \
-                            i, 1, &near);                                                    \
+        _Pragma("GCC ivdep") for (long i = 0; i < n; i++) bad += TASK_COLUMN(i, 0, &near);   \
+        for (long i = 0; near && i < n; i++) { /* rare: redo the columns with close rates */ \
+            int close = 0;                                                                   \
+            TASK_COLUMN(i, 0, &close);                                                       \
+            if (close)                                                                       \
+                TASK_COLUMN(i, 1, &close);                                                   \
         }                                                                                    \
         return bad;                                                                          \
     }
@@ -208,16 +212,16 @@ static PyObject *py_stacked_step(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-/* task_step(constants, x, actions, restart, start, steps, limit, out, obs, costs, reward,
- *           terminated, truncated, n, threads) -> True if every action is finite (else the
+/* task_step(constants, x, actions, restart, start, steps, steps_out, limit, out, obs, costs,
+ *           reward, terminated, truncated, n, threads) -> True if every action is finite (else the
  * outputs, steps included, are garbage and must be dropped). */
 static PyObject *py_task_step(PyObject *self, PyObject *args)
 {
-    PyObject *po, *xo, *ao, *ro, *so, *ko, *yo, *oo, *co, *wo, *to, *tro;
+    PyObject *po, *xo, *ao, *ro, *so, *ko, *ko2, *yo, *oo, *co, *wo, *to, *tro;
     Py_ssize_t n, limit;
     int threads;
-    if (!PyArg_ParseTuple(args, "OOOOOOnOOOOOOni", &po, &xo, &ao, &ro, &so, &ko, &limit, &yo,
-                          &oo, &co, &wo, &to, &tro, &n, &threads))
+    if (!PyArg_ParseTuple(args, "OOOOOOOnOOOOOOni", &po, &xo, &ao, &ro, &so, &ko, &ko2, &limit,
+                          &yo, &oo, &co, &wo, &to, &tro, &n, &threads))
         return NULL;
     Buffers b = {.count = 0};
     const double *P = get(&b, po, P_SIZE + T_SIZE, 8, 0, "constants");
@@ -231,8 +235,9 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
     }
     const unsigned char *restart = a ? get(&b, ro, n, 1, 0, "restart") : NULL;
     const double *start = restart ? get(&b, so, n, 8, 0, "start") : NULL;
-    int64_t *steps = start ? get(&b, ko, n, 8, 1, "steps") : NULL;
-    double *y = steps ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
+    const int64_t *steps = start ? get(&b, ko, n, 8, 0, "steps") : NULL;
+    int64_t *steps_out = steps ? get(&b, ko2, n, 8, 1, "steps_out") : NULL;
+    double *y = steps_out ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
     float *obs = y ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
     double *costs = obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
     double *reward = costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
@@ -247,10 +252,10 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
     threads = clamp_threads(threads, n);
     Py_BEGIN_ALLOW_THREADS
     if (threads == 1) {
-        bad = f32 ? task_range_f32(a, P, x, restart, start, steps, limit, y, obs, costs, reward,
-                                   term, trunc, n, n)
-                  : task_range_f64(a, P, x, restart, start, steps, limit, y, obs, costs, reward,
-                                   term, trunc, n, n);
+        bad = f32 ? task_range_f32(a, P, x, restart, start, steps, steps_out, limit, y, obs,
+                                   costs, reward, term, trunc, n, n)
+                  : task_range_f64(a, P, x, restart, start, steps, steps_out, limit, y, obs,
+                                   costs, reward, term, trunc, n, n);
     } else {
 #ifdef _OPENMP
 #pragma omp parallel num_threads(threads) reduction(| : bad)
@@ -259,11 +264,13 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
             if (m > 0) {
                 if (f32)
                     bad |= task_range_f32((const float *)a + 2 * lo, P, x + lo, restart + lo,
-                                          start + lo, steps + lo, limit, y + lo, obs + lo,
+                                          start + lo, steps + lo, steps_out + lo, limit, y + lo,
+                                          obs + lo,
                                           costs + lo, reward + lo, term + lo, trunc + lo, n, m);
                 else
                     bad |= task_range_f64((const double *)a + 2 * lo, P, x + lo, restart + lo,
-                                          start + lo, steps + lo, limit, y + lo, obs + lo,
+                                          start + lo, steps + lo, steps_out + lo, limit, y + lo,
+                                          obs + lo,
                                           costs + lo, reward + lo, term + lo, trunc + lo, n, m);
             }
         }
@@ -274,6 +281,108 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
     if (!bad)
         Py_RETURN_TRUE;
     Py_RETURN_FALSE;
+}
+
+/* task_one(constants, x, action, out, obs) -> (cost_error, cost_velocity, cost_effort,
+ * terminated), or None if the action is not finite: task_step for one column and no autoreset,
+ * through the same loop (the single env's step, without allocating numpy arrays). */
+static PyObject *py_task_one(PyObject *self, PyObject *args)
+{
+    PyObject *po, *xo, *ao, *yo, *oo;
+    if (!PyArg_ParseTuple(args, "OOOOO", &po, &xo, &ao, &yo, &oo))
+        return NULL;
+    Buffers b = {.count = 0};
+    const double *P = get(&b, po, P_SIZE + T_SIZE, 8, 0, "constants");
+    const double *x = P ? get(&b, xo, 6, 8, 0, "x") : NULL;
+    Py_buffer *av = &b.views[b.count];
+    const void *a = x ? get(&b, ao, 2, 0, 0, "action") : NULL;
+    if (a && !(av->itemsize == 4 && av->format && av->format[0] == 'f')
+        && !(av->itemsize == 8 && av->format && av->format[0] == 'd')) {
+        PyErr_SetString(PyExc_ValueError, "action: expected float32 or float64");
+        a = NULL;
+    }
+    double *y = a ? get(&b, yo, 6, 8, 1, "out") : NULL;
+    float *obs = y ? get(&b, oo, 6, 4, 1, "obs") : NULL;
+    if (!obs) {
+        release(&b);
+        return NULL;
+    }
+    unsigned char restart = 0, term, trunc;
+    double start = 0.0, costs[3], reward;
+    int64_t steps = 0, steps_out;
+    int bad = av->itemsize == 4
+                  ? task_range_f32(a, P, x, &restart, &start, &steps, &steps_out, INT64_MAX, y,
+                                   obs, costs, &reward, &term, &trunc, 1, 1)
+                  : task_range_f64(a, P, x, &restart, &start, &steps, &steps_out, INT64_MAX, y,
+                                   obs, costs, &reward, &term, &trunc, 1, 1);
+    release(&b);
+    if (bad)
+        Py_RETURN_NONE;
+    return Py_BuildValue("(dddO)", costs[0], costs[1], costs[2], term ? Py_True : Py_False);
+}
+
+/* reference_loop(constants, x, y, actions, restart, start, steps, limit, obs, costs, reward,
+ *                terminated, truncated, n, count, threads): `count` steps of the plain task in
+ * one C loop, no Python between them (the machine's limit that bench-env compares the env
+ * with): actions (16, n, 2) float32 used in turn, x and y (6, n) swapped every step, restart
+ * = terminated | truncated of the step before, from the errors `start`. */
+static PyObject *py_reference_loop(PyObject *self, PyObject *args)
+{
+    PyObject *po, *xo, *yo, *ao, *ro, *so, *ko, *oo, *co, *wo, *to, *tro;
+    Py_ssize_t n, limit, count;
+    int threads;
+    if (!PyArg_ParseTuple(args, "OOOOOOOnOOOOOnni", &po, &xo, &yo, &ao, &ro, &so, &ko, &limit,
+                          &oo, &co, &wo, &to, &tro, &n, &count, &threads))
+        return NULL;
+    Buffers b = {.count = 0};
+    const double *P = get(&b, po, P_SIZE + T_SIZE, 8, 0, "constants");
+    double *x = P ? get(&b, xo, 6 * n, 8, 1, "x") : NULL;
+    double *y = x ? get(&b, yo, 6 * n, 8, 1, "y") : NULL;
+    const float *a = y ? get(&b, ao, 32 * n, 4, 0, "actions") : NULL;
+    unsigned char *restart = a ? get(&b, ro, n, 1, 1, "restart") : NULL;
+    const double *start = restart ? get(&b, so, n, 8, 0, "start") : NULL;
+    int64_t *steps = start ? get(&b, ko, n, 8, 1, "steps") : NULL;
+    float *obs = steps ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
+    double *costs = obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
+    double *reward = costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
+    unsigned char *term = reward ? get(&b, to, n, 1, 1, "terminated") : NULL;
+    unsigned char *trunc = term ? get(&b, tro, n, 1, 1, "truncated") : NULL;
+    int64_t *spare = trunc ? PyMem_RawMalloc(n * sizeof(int64_t)) : NULL;
+    if (!spare) {
+        release(&b);
+        return trunc ? PyErr_NoMemory() : NULL;
+    }
+    threads = clamp_threads(threads, n);
+    Py_BEGIN_ALLOW_THREADS
+#ifdef _OPENMP
+#pragma omp parallel num_threads(threads) if (threads > 1)
+#endif
+    {
+        long lo = 0, m = n;
+#ifdef _OPENMP
+        if (threads > 1)
+            m = chunk_bounds(n, threads, omp_get_thread_num(), &lo);
+#endif
+        double *from = x, *to_ = y;
+        int64_t *count_from = steps, *count_to = spare;
+        for (Py_ssize_t k = 0; k < count && m > 0; k++) {
+            task_range_f32(a + (k % 16) * 2 * n + 2 * lo, P, from + lo, restart + lo, start + lo,
+                           count_from + lo, count_to + lo, limit, to_ + lo, obs + lo, costs + lo,
+                           reward + lo, term + lo, trunc + lo, n, m);
+            for (long i = lo; i < lo + m; i++)
+                restart[i] = term[i] | trunc[i];
+            double *t = from;
+            from = to_;
+            to_ = t;
+            int64_t *c = count_from;
+            count_from = count_to;
+            count_to = c;
+        }
+    }
+    Py_END_ALLOW_THREADS
+    PyMem_RawFree(spare);
+    release(&b);
+    Py_RETURN_NONE;
 }
 
 static PyObject *py_info(PyObject *self, PyObject *noargs)
@@ -291,9 +400,16 @@ static PyMethodDef methods[] = {
     {"stacked_step", py_stacked_step, METH_VARARGS,
      "stacked_step(h, lam, exp_lam, rates, map, x, u, out, n, threads): StackedExactStep.advance_columns."},
     {"task_step", py_task_step, METH_VARARGS,
-     "task_step(constants, x, actions, restart, start, steps, limit, out, obs, costs, reward, "
+     "task_step(constants, x, actions, restart, start, steps, steps_out, limit, out, obs, "
+     "costs, reward, "
      "terminated, truncated, n, threads) -> bool: the plain task's step; False if an action "
      "is not finite."},
+    {"task_one", py_task_one, METH_VARARGS,
+     "task_one(constants, x, action, out, obs) -> (cost_error, cost_velocity, cost_effort, "
+     "terminated) or None if the action is not finite: one column of task_step."},
+    {"reference_loop", py_reference_loop, METH_VARARGS,
+     "reference_loop(constants, x, y, actions, restart, start, steps, limit, obs, costs, reward,"
+     " terminated, truncated, n, count, threads): count task steps in one C loop."},
     {"info", py_info, METH_NOARGS, "Build facts: OpenMP and its thread count."},
     {NULL, NULL, 0, NULL},
 };

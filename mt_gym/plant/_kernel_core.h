@@ -36,7 +36,7 @@ enum {
 
 /* Layout of the task constants that follow the plant's (mt_gym/envs/fused.py). */
 enum {
-    T_SCALE = 0,    /* observation divisors of x̃1, x2, F1, F2 */
+    T_SCALE = 0,    /* reciprocals of the observation scales of x̃1, x2, F1, F2 */
     T_REGION = 4,   /* error_low, error_high, max_speed, max_force1, max_force2 */
     T_WEIGHT = 9,   /* w_e / e_s^2, w_v / v_s^2, w_u */
     T_HIGH = 12,    /* upper observation bounds, 6 (lower: -high, activations 0) */
@@ -83,15 +83,15 @@ KERNEL_INLINE double kernel_exp(double x)
 /* g_j ψ_ji, with ψ_ji = ∫_0^h e^{λ_i (h - s)} e^{-μ_j s} ds = (e^{λ h} - e^{-μ h}) / (λ + μ),
  * given both exponentials: the quotient as ExactStep.advance_columns evaluates it. Where
  * |λ + μ| h < 0.1 the quotient cancels (up to 1e-15 relative error at the threshold; ExactStep
- * switches at 1e-3); there *near is set, and with `stable` its equal
+ * switches at 1e-3); there *near counts it, and with `stable` its equal
  * h e^{max(λ, -μ) h} exprel(-|λ + μ| h) of zoh.py is used instead, exprel(z) = (e^z - 1) / z by
- * its Taylor series to z^10 (truncation below 3e-18 there). Elsewhere both give the same bits,
- * so a column's result does not depend on whether its loop ran with `stable`. */
+ * its Taylor series to z^10 (truncation below 3e-18 there), and true divisions elsewhere. */
 KERNEL_INLINE double gap_psi(double h, double lam, double elam, double mu, double emu, double g,
-                             const int stable, int *near)
+                             double inv_d, const int stable, int *near)
 {
     double d = lam + mu;
-    double quotient = (elam - emu) * g / d;
+    /* inv_d = 1 / d from one shared division (plant_column) where no rates are close */
+    double quotient = stable ? (elam - emu) * g / d : (elam - emu) * g * inv_d;
     double z = (d < 0.0 ? d : -d) * h;
     int close = z > -0.1;
     *near += close ? 1 : 0;  /* a sum: AVX-512 gcc reduces ints, not its mask bits */
@@ -161,8 +161,27 @@ KERNEL_INLINE void plant_column(const double *restrict P, const double *restrict
     }
     double mu1 = u1 * c2[0] + c1[0];
     double mu2 = u2 * c2[1] + c1[1];
-    double ai1 = (u1 * c3[0]) / mu1;
-    double ai2 = (u2 * c3[1]) / mu2;
+    double inv1[5], inv2[5];  /* 1 / (λ_k + μ_j), k < 4, and 1 / μ_j */
+    if (!stable) {  /* ten quotients from two divisions: divisions are the loop's slowest step */
+        double d[4], p01, p23, q;
+        for (int k = 0; k < 4; k++)
+            d[k] = l[k] + mu1;
+        p01 = d[0] * d[1], p23 = d[2] * d[3], q = 1.0 / (p01 * p23 * mu1);
+        inv1[4] = p01 * p23 * q, q *= mu1;
+        inv1[0] = d[1] * p23 * q, inv1[1] = d[0] * p23 * q;
+        inv1[2] = p01 * d[3] * q, inv1[3] = p01 * d[2] * q;
+        for (int k = 0; k < 4; k++)
+            d[k] = l[k] + mu2;
+        p01 = d[0] * d[1], p23 = d[2] * d[3], q = 1.0 / (p01 * p23 * mu2);
+        inv2[4] = p01 * p23 * q, q *= mu2;
+        inv2[0] = d[1] * p23 * q, inv2[1] = d[0] * p23 * q;
+        inv2[2] = p01 * d[3] * q, inv2[3] = p01 * d[2] * q;
+    } else {
+        for (int k = 0; k < 5; k++)
+            inv1[k] = inv2[k] = 0.0;  /* unused: true divisions */
+    }
+    double ai1 = stable ? (u1 * c3[0]) / mu1 : (u1 * c3[0]) * inv1[4];
+    double ai2 = stable ? (u2 * c3[1]) / mu2 : (u2 * c3[1]) * inv2[4];
     double e1 = KERNEL_EXP(mu1 * -h);
     double e2 = KERNEL_EXP(mu2 * -h);
     double g1 = x[4 * ld + i] - ai1;
@@ -170,14 +189,14 @@ KERNEL_INLINE void plant_column(const double *restrict P, const double *restrict
     double z0 = x[i], z1 = x[ld + i], z2 = x[2 * ld + i], z3 = x[3 * ld + i];
     double z4 = ai1, z5 = ai2;
     double z6, z7, z8, z9, z10, z11, z12, z13;
-    z6 = gap_psi(h, l[0], el[0], mu1, e1, g1, stable, near);
-    z7 = gap_psi(h, l[1], el[1], mu1, e1, g1, stable, near);
-    z8 = gap_psi(h, l[2], el[2], mu1, e1, g1, stable, near);
-    z9 = gap_psi(h, l[3], el[3], mu1, e1, g1, stable, near);
-    z10 = gap_psi(h, l[0], el[0], mu2, e2, g2, stable, near);
-    z11 = gap_psi(h, l[1], el[1], mu2, e2, g2, stable, near);
-    z12 = gap_psi(h, l[2], el[2], mu2, e2, g2, stable, near);
-    z13 = gap_psi(h, l[3], el[3], mu2, e2, g2, stable, near);
+    z6 = gap_psi(h, l[0], el[0], mu1, e1, g1, inv1[0], stable, near);
+    z7 = gap_psi(h, l[1], el[1], mu1, e1, g1, inv1[1], stable, near);
+    z8 = gap_psi(h, l[2], el[2], mu1, e1, g1, inv1[2], stable, near);
+    z9 = gap_psi(h, l[3], el[3], mu1, e1, g1, inv1[3], stable, near);
+    z10 = gap_psi(h, l[0], el[0], mu2, e2, g2, inv2[0], stable, near);
+    z11 = gap_psi(h, l[1], el[1], mu2, e2, g2, inv2[1], stable, near);
+    z12 = gap_psi(h, l[2], el[2], mu2, e2, g2, inv2[2], stable, near);
+    z13 = gap_psi(h, l[3], el[3], mu2, e2, g2, inv2[3], stable, near);
     y[i] = DOT14((M), s);
     y[ld + i] = DOT14((M + 14 * s), s);
     y[2 * ld + i] = DOT14((M + 28 * s), s);
@@ -202,7 +221,8 @@ KERNEL_INLINE double clip01(double a)
  * constants. */
 KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x,
                               double a1, double a2, int restart, double start,
-                              int64_t *restrict steps, int64_t limit, double *restrict y,
+                              const int64_t *restrict steps, int64_t *restrict steps_out,
+                              int64_t limit, double *restrict y,
                               float *restrict obs, double *restrict costs,
                               double *restrict reward, unsigned char *restrict term,
                               unsigned char *restrict trunc, long ld, long i, const int stable,
@@ -215,7 +235,7 @@ KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x
     double u2 = clip01(a2) * keep;
     plant_column(P, NULL, NULL, NULL, NULL, x, y, ld, i, u1, u2, 0, stable, near);
     int64_t k = (steps[i] + 1) * (1 - restart);
-    steps[i] = k;
+    steps_out[i] = k;
     double e = y[i], v = y[ld + i], f1 = y[2 * ld + i], f2 = y[3 * ld + i];
     double va = v < 0.0 ? -v : v, f1a = f1 < 0.0 ? -f1 : f1, f2a = f2 < 0.0 ? -f2 : f2;
     int inside = (T[T_REGION] <= e) & (e <= T[T_REGION + 1]) & (va <= T[T_REGION + 2])
@@ -237,13 +257,15 @@ KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x
     y[i] = restart ? start : e;
     for (int r = 1; r < 6; r++)
         y[r * ld + i] = restart ? 0.0 : y[r * ld + i];
+    double o[6];
+    for (int r = 0; r < 6; r++)  /* a restart's error: the caller divides it, as reset does */
+        o[r] = r < 4 ? y[r * ld + i] * T[T_SCALE + r] : y[r * ld + i];
     for (int r = 0; r < 6; r++) {
-        double o = r < 4 ? y[r * ld + i] / T[T_SCALE + r] : y[r * ld + i];
         double hi = T[T_HIGH + r], lo = r < 4 ? -hi : 0.0;
-        double c = o != o ? 0.0 : o;  /* to_observation: a diverged entry maps to its bound */
+        double c = o[r] != o[r] ? 0.0 : o[r];  /* to_observation: a diverged entry maps to its bound */
         c = c < lo ? lo : c;
         c = c > hi ? hi : c;
-        obs[r * ld + i] = (float)(inside ? o : c);
+        obs[r * ld + i] = (float)(inside ? o[r] : c);
     }
     return bad;
 }
