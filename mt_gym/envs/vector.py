@@ -378,18 +378,23 @@ class _StartErrorDraws:
     seeded alike draws one reset at a time, while the vector env makes one call per block.
     """
 
-    BLOCK = 64
+    #: Draws kept in all, over the sub-envs: a block per sub-env of 16 to 256 draws (8 MiB).
+    BUFFER = 1 << 20
 
     def __init__(self, reset_error: float) -> None:
         self.reset_error = reset_error
         self.rngs: list[np.random.Generator] = []
-        self.buffer = np.zeros((0, self.BLOCK))
+        self.block = 16
+        self.buffer = np.zeros((0, self.block))
         self.used = np.zeros(0, dtype=np.int64)
 
     def attach(self, rngs: list[np.random.Generator]) -> None:
         self.rngs = rngs
-        self.buffer = np.zeros((len(rngs), self.BLOCK))
-        self.used = np.full(len(rngs), self.BLOCK, dtype=np.int64)
+        # Refilling a block is one generator call: large blocks make it rare (an episode under
+        # random actions lasts about ten steps, so thousands of sub-envs restart every step).
+        self.block = max(16, min(256, self.BUFFER // max(len(rngs), 1)))
+        self.buffer = np.zeros((len(rngs), self.block))
+        self.used = np.full(len(rngs), self.block, dtype=np.int64)
 
     def take(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
         """One fresh start error for each sub-env in ``index``."""
@@ -401,11 +406,11 @@ class _StartErrorDraws:
         """The errors that :meth:`take` would return, without using them up (a step that
         raises must draw nothing)."""
         used = self.used[index]
-        spent = used == self.BLOCK
+        spent = used >= self.block
         if spent.any():
             r = self.reset_error
             for i in index[spent].tolist():
-                self.buffer[i] = self.rngs[i].uniform(-r, r, size=self.BLOCK)
+                self.buffer[i] = self.rngs[i].uniform(-r, r, size=self.block)
             self.used[index[spent]] = 0
             used[spent] = 0
         return self.buffer[index, used]

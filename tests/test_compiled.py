@@ -1,0 +1,213 @@
+"""The compiled kernel against the numpy step (its reference), and the fallback without it."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from mt_gym.controllers import SwitchedLQR
+from mt_gym.envs import AgonistAntagonistEnv, AgonistAntagonistVectorEnv
+from mt_gym.plant import ExactStep, PlantParams, StackedExactStep, compiled, exact_step
+from mt_gym.variants import ParameterRandomization
+
+from .conftest import TYPICAL
+
+needs_kernel = pytest.mark.skipif(compiled._module is None, reason="compiled kernel not built")
+
+#: Every variant on (the tracking task's start error, so that the reference fits).
+ALL_VARIANTS = dict(reset_error=0.05, reference={"kind": "random"}, randomization=True,
+                    disturbance={"kind": "noise", "magnitude": 1.0}, observation_noise=0.01,
+                    observation_delay=2)
+
+
+def _use_numpy(monkeypatch, numpy):
+    if numpy:
+        monkeypatch.setenv(compiled.ENV_VAR, "numpy")
+    else:
+        monkeypatch.delenv(compiled.ENV_VAR, raising=False)
+
+
+def _deviation(a, b):
+    """Largest relative difference of two (…, 6) state arrays, entry by entry, relative to
+    the larger magnitude (or the typical size of the entry, where both are smaller)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return float(np.max(np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), TYPICAL)))
+
+
+@needs_kernel
+def test_compiled_column_steps_match_numpy_at_every_step_of_1000():
+    # One step from the same states, along a 1000-step trajectory (the trajectories themselves
+    # are compared through the envs below): the two evaluations agree to a few ulp.
+    rng = np.random.default_rng(3)
+    n = 257  # not a multiple of any vector width: the scalar remainder is checked too
+    nominal = exact_step(PlantParams(), 0.01)
+    plants = [ParameterRandomization().sample(PlantParams(), rng) for _ in range(n)]
+    stacked = StackedExactStep([ExactStep(p, 0.01) for p in plants])
+    for physics in (nominal, stacked):
+        x = np.zeros((6, n))
+        x[0] = rng.uniform(-0.1, 0.1, n)
+        worst = 0.0
+        for _ in range(1000):
+            u = rng.uniform(0, 1, (2, n))
+            y, yc = physics.advance_columns(x, u), compiled.advance_columns(physics, x, u)
+            worst = max(worst, _deviation(y.T, yc.T))
+            # a column that leaves the non-terminal region restarts at rest, as an autoreset
+            x = y
+            far = (np.abs(x[0]) > 0.135) | (np.abs(x[1]) > 5.0) | (np.abs(x[2:4]) > 500.0).any(0)
+            x[:, far] = 0.0
+            x[0, far] = rng.uniform(-0.1, 0.1, int(far.sum()))
+        assert worst < 1e-13, (type(physics).__name__, worst)
+
+
+#: Episode length of the comparisons [s]. Two evaluations of the exact step that differ by
+#: round-off (~1e-15 a step) drift apart at the open loop's unstable rate (+19 1/s) for as long
+#: as an episode lasts; 0.2 s bounds that growth to e^3.8 ≈ 46, and 1000 steps then hold about
+#: fifty episodes per sub-env, with terminations, truncations and autoresets.
+_EPISODE = 0.2
+
+
+def _run(env_factory, numpy, monkeypatch, steps, actions_of):
+    _use_numpy(monkeypatch, numpy)
+    env = env_factory()
+    obs, info = env.reset(seed=11)
+    states, rewards, flags = [info["state"].copy()], [], []
+    rng = np.random.default_rng(5)
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(actions_of(rng, obs))
+        states.append(info["state"].copy())
+        rewards.append(np.copy(reward))
+        flags.append((np.copy(terminated), np.copy(truncated)))
+    return np.array(states), np.array(rewards), flags
+
+
+@needs_kernel
+@pytest.mark.parametrize("kwargs", [{}, ALL_VARIANTS], ids=["plain", "all-variants"])
+def test_compiled_vector_env_matches_numpy_over_1000_steps_with_autoresets(monkeypatch, kwargs):
+    n = 16
+
+    def make():
+        return AgonistAntagonistVectorEnv(n, horizon=_EPISODE, **kwargs)
+
+    def actions(rng, obs):
+        return rng.uniform(0, 1, (n, 2)).astype(np.float32)
+
+    runs = [_run(make, numpy, monkeypatch, 1000, actions) for numpy in (False, True)]
+    (xc, rc, fc), (xn, rn, fn) = runs
+    assert all(np.array_equal(a, b) for pc, pn in zip(fc, fn, strict=True)
+               for a, b in zip(pc, pn, strict=True))  # the same ends, so the same autoresets
+    assert sum(int(t.sum()) for t, _ in fc) > 50  # many autoresets
+    assert _deviation(xc, xn) < 1e-12
+    np.testing.assert_allclose(rc, rn, rtol=1e-12, atol=1e-14)
+
+
+@needs_kernel
+@pytest.mark.parametrize("kwargs", [{}, ALL_VARIANTS], ids=["plain", "all-variants"])
+def test_compiled_single_env_matches_numpy_over_1000_steps(monkeypatch, kwargs):
+    def make():
+        return AgonistAntagonistEnv(horizon=_EPISODE, **kwargs)
+
+    def actions(rng, obs):
+        return rng.uniform(0, 1, 2).astype(np.float32)
+
+    def run(numpy):
+        _use_numpy(monkeypatch, numpy)
+        env, rng = make(), np.random.default_rng(5)
+        states = [env.reset(seed=2)[1]["state"]]
+        for _ in range(1000):
+            _, _, terminated, _, info = env.step(actions(rng, None))
+            states.append(info["state"])
+            if terminated or len(states) % 20 == 0:  # the horizon, as TimeLimit would
+                states.append(env.reset()[1]["state"])
+        return np.array(states)
+
+    compiled_states, numpy_states = run(False), run(True)
+    assert compiled_states.shape == numpy_states.shape
+    assert _deviation(compiled_states, numpy_states) < 1e-12
+
+
+def _lqr_closed_loop(numpy, monkeypatch, n=8, steps=600, **kwargs):
+    """Sub-env i of the vector env and the single env seeded i under the same LQR, both
+    fed actions computed from their own observations, across autoresets."""
+    _use_numpy(monkeypatch, numpy)
+    lqr = SwitchedLQR()
+    venv = AgonistAntagonistVectorEnv(n, horizon=0.5, reset_error=0.12, **kwargs)
+    envs = [gym.make("AgonistAntagonist-v0", horizon=0.5, max_episode_steps=50,
+                     reset_error=0.12, **kwargs) for _ in range(n)]
+    obs, info = venv.reset(seed=0)
+    single = [e.reset(seed=i) for i, e in enumerate(envs)]
+    single_obs = np.array([o for o, _ in single])
+    worst = {"obs": 0, "state": 0.0}
+    done = np.zeros(n, dtype=bool)
+    for _ in range(steps):
+        obs_mismatch = int(np.count_nonzero(obs != single_obs))
+        worst["obs"] = max(worst["obs"], obs_mismatch)
+        actions = np.array([lqr.predict(o)[0] for o in obs])
+        single_actions = np.array([lqr.predict(o)[0] for o in single_obs])
+        obs, _, term, trunc, info = venv.step(actions)
+        rows = []
+        for i, e in enumerate(envs):
+            if done[i]:
+                rows.append(e.reset()[0])
+            else:
+                o, _, te, tr, inf = e.step(single_actions[i])
+                rows.append(o)
+                worst["state"] = max(worst["state"], _deviation(info["state"][i], inf["state"]))
+                assert (term[i], trunc[i]) == (te, tr)
+        single_obs = np.array(rows)
+        done = term | trunc
+    return worst
+
+
+@needs_kernel
+@pytest.mark.parametrize("kwargs", [{}, {"observation_noise": 0.01, "randomization": True}],
+                         ids=["plain", "variants"])
+def test_compiled_vector_env_reproduces_the_single_env_bit_for_bit_under_lqr(monkeypatch, kwargs):
+    worst = _lqr_closed_loop(False, monkeypatch, **kwargs)
+    assert worst == {"obs": 0, "state": 0.0}
+
+
+def test_numpy_vector_env_follows_the_single_env_to_round_off_under_lqr(monkeypatch):
+    # The numpy path evaluates the same map with matrix products in the vector env and on
+    # floats in the single env: one step agrees to round-off, but where a float32 observation
+    # rounds the other way the LQR's action differs by a float32 ulp, and closed-loop states
+    # drift apart by up to about 1e-8 relative here (the README states this).
+    worst = _lqr_closed_loop(True, monkeypatch)
+    assert 0 < worst["state"] < 1e-6
+
+
+def test_without_the_kernel_the_envs_fall_back_to_numpy_and_say_so_once(monkeypatch):
+    monkeypatch.delenv(compiled.ENV_VAR, raising=False)
+    monkeypatch.setattr(compiled, "_module", None)
+    monkeypatch.setattr(compiled, "_import_error", ImportError("test: not built"))
+    monkeypatch.setattr(compiled, "_warned", False)
+    with pytest.warns(RuntimeWarning, match="compiled kernel is not built"):
+        venv = AgonistAntagonistVectorEnv(4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # once per process: no second warning
+        env = AgonistAntagonistEnv()
+    assert venv._fused is None and env._fused is None
+    assert "numpy step" in compiled.status()
+    obs, _ = venv.reset(seed=0)
+    obs, reward, *_ = venv.step(np.full((4, 2), 0.5, dtype=np.float32))
+    assert obs.shape == (4, 6) and np.all(np.isfinite(reward))
+    env.reset(seed=0)
+    x = env.unwrapped.state
+    action = np.array([0.3, 0.0], dtype=np.float32)
+    env.step(action)
+    np.testing.assert_allclose(env.unwrapped.state, exact_step(PlantParams(), 0.01)(x, action),
+                               rtol=1e-14, atol=1e-18)
+
+
+def test_the_kernel_step_is_the_same_for_float32_and_float64_actions_and_threads(monkeypatch):
+    _use_numpy(monkeypatch, False)
+    out = []
+    for dtype, threads in ((np.float32, 1), (np.float64, 1), (np.float32, 2)):
+        venv = AgonistAntagonistVectorEnv(3000, num_threads=threads)
+        venv.reset(seed=1)
+        a = np.random.default_rng(0).uniform(-0.5, 1.5, (3000, 2)).astype(np.float32)
+        obs, reward, term, _, info = venv.step(a.astype(dtype))
+        out.append((obs, reward, term, info["state"].copy()))
+    for other in out[1:]:
+        for a, b in zip(out[0], other, strict=True):
+            np.testing.assert_array_equal(a, b)
