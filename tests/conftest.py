@@ -63,3 +63,16 @@ def rng() -> np.random.Generator:
 def relative_deviation(a: np.ndarray, b: np.ndarray) -> float:
     """Largest ``|a - b|`` relative to ``max(|b|, TYPICAL)``, component-wise: round-off size."""
     return float(np.max(np.abs(np.asarray(a) - b) / np.maximum(np.abs(b), TYPICAL)))
+
+
+@pytest.fixture(params=["compiled", "numpy"])
+def kernel_mode(request, monkeypatch):
+    """Run a test with the compiled kernel (where built) and with the numpy step forced by
+    ``MT_GYM_KERNEL=numpy``, the fallback."""
+    from mt_gym.plant import compiled
+
+    if request.param == "numpy":
+        monkeypatch.setenv(compiled.ENV_VAR, "numpy")
+    else:
+        monkeypatch.delenv(compiled.ENV_VAR, raising=False)
+    return request.param

@@ -18,6 +18,9 @@ from mt_gym.task import RewardWeights
 
 from .conftest import relative_deviation
 
+# Every test here runs with the compiled kernel and with the numpy fallback.
+pytestmark = pytest.mark.usefixtures("kernel_mode")
+
 
 def make(**kwargs):
     return gym.make("AgonistAntagonist-v0", **kwargs)

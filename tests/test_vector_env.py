@@ -6,6 +6,9 @@ from mt_gym.envs import AgonistAntagonistVectorEnv
 
 from .conftest import relative_deviation
 
+# Every test here runs with the compiled kernel and with the numpy fallback.
+pytestmark = pytest.mark.usefixtures("kernel_mode")
+
 
 def _singles(n, seed, **kwargs):
     envs = [gym.make("AgonistAntagonist-v0", **kwargs) for _ in range(n)]
