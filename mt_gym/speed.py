@@ -215,6 +215,10 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         limit = _reference_loop(n, args.vector_env_steps, args.seed)
         if limit is not None:
             contestants["fused C loop (limit)"] = limit
+        if n >= 4096:
+            contestants[f"{ENV_ID} native, 2 threads"] = _vector_env(
+                lambda n=n: gym.make_vec(ENV_ID, num_envs=n, num_threads=2), n,
+                args.vector_env_steps, args.seed)
         if n <= args.sync_max_envs:
             contestants[f"SyncVectorEnv({ENV_ID})"] = _vector_env(
                 lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), n,
