@@ -211,3 +211,29 @@ def test_the_kernel_step_is_the_same_for_float32_and_float64_actions_and_threads
     for other in out[1:]:
         for a, b in zip(out[0], other, strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+@needs_kernel
+def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate():
+    # A light, heavily damped mass puts a mode at -59.6 1/s, inside the activation rates'
+    # range [20, 66.7] 1/s: at u1 = u* the divided difference is 0/0 and both paths switch to
+    # its series form nearby (the kernel redoes those columns; the others keep their bits).
+    import dataclasses
+
+    plant = dataclasses.replace(PlantParams(), mass=0.35784594803763853, viscosity=100.0)
+    step = ExactStep(plant, 0.01)
+    assert step._close_pairs
+    c1, c2, _ = step.activation_rates
+    u_star = (-step.eigenvalues[1] - c1[0]) / c2[0]
+    u1 = np.concatenate((np.linspace(0, 1, 101), u_star + np.array([-1e-3, -1e-9, 0, 1e-9])))
+    n = u1.size
+    x = np.tile(np.array([[0.05], [0.1], [3.0], [1.0], [0.2], [0.4]]), (1, n))
+    u = np.vstack((u1, np.full(n, 0.3)))
+    numpy_step = step.advance_columns(x, u)
+    compiled_step = compiled.advance_columns(step, x, u)
+    assert np.all(np.isfinite(compiled_step))
+    assert _deviation(numpy_step.T, compiled_step.T) < 1e-13
+    # each column alone gives the bits it has in the batch
+    for i in (0, 50, n - 2, n - 1):
+        alone = compiled.advance_columns(step, x[:, i:i + 1], u[:, i:i + 1])
+        np.testing.assert_array_equal(alone[:, 0], compiled_step[:, i])

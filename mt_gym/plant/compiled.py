@@ -71,8 +71,7 @@ def status() -> str:
         return f"numpy step ({ENV_VAR}=numpy)"
     if _module is None:
         return f"numpy step (compiled kernel not built: {_import_error})"
-    info = _module.info()
-    threads = f"OpenMP, up to {info['max_threads']} threads" if info["openmp"] else "no OpenMP"
+    threads = "OpenMP threads" if _module.info()["openmp"] else "one thread, no OpenMP"
     return f"compiled kernel ({threads})"
 
 
