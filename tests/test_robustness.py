@@ -249,8 +249,15 @@ RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{rb.RANDOMIZED
 
 @pytest.mark.skipif(not RANDOMIZED_SHIPPED, reason="no shipped randomised-plant agents")
 @pytest.mark.parametrize("folder", RANDOMIZED_SHIPPED, ids=lambda p: f"{p.parent.name}-{p.name}")
-def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
+def test_shipped_randomised_agent_reproduces_the_committed_results(folder, monkeypatch):
     import torch
+
+    from mt_gym.plant import compiled
+
+    # The committed results were computed with the numpy step. The compiled one agrees with it
+    # to round-off a step, but these agents' closed loops under mismatch amplify round-off (up
+    # to 10 % in J for two SAC agents), so they are reproduced with the step that made them.
+    monkeypatch.setenv(compiled.ENV_VAR, "numpy")
 
     from mt_gym.rl.agent import load_agent
 
