@@ -391,7 +391,7 @@ class _StartErrorDraws:
     def attach(self, rngs: list[np.random.Generator]) -> None:
         self.rngs = rngs
         # Refilling a block is one generator call: large blocks make it rare (an episode under
-        # random actions lasts about ten steps, so thousands of sub-envs restart every step).
+        # random actions lasts a few tens of steps, so hundreds of sub-envs restart every step).
         self.block = max(16, min(256, self.BUFFER // max(len(rngs), 1)))
         self.buffer = np.zeros((len(rngs), self.block))
         self.used = np.full(len(rngs), self.block, dtype=np.int64)
