@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from ..plant import PlantParams, exact_step
+from ..plant import PlantParams, compiled, exact_step
 from ..task import (
     TerminalRegion,
     cost_terms,
@@ -17,10 +17,12 @@ from ..task import (
 )
 from ..variants import Variants
 from .config import EnvConfig, EnvKwargs, check_render_mode, single_spaces
+from .fused import FusedTask
 from .rendering import Renderer
 from .variant_batch import VariantBatch
 
 __all__ = ["AgonistAntagonistEnv"]
+
 
 
 class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -176,6 +178,9 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.variants = Variants.create(kw)
         self._batch = VariantBatch(cfg, self.variants, 1) if self.variants.active else None
         self._step_fn = exact_step(cfg.params, cfg.control_dt)
+        module = compiled.kernel() if self._batch is None else None
+        # The compiled step where built, as the vector env: the same bits in both envs.
+        self._fused = None if module is None else FusedTask(cfg, module, 1, action_shape=(2,))
         self.obs_scale = observation_scale(cfg.params)
         self.observation_space, self.action_space = single_spaces(cfg)
         if self._batch is not None:
@@ -184,6 +189,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._error_scale = float(self.obs_scale[0])
         self._obs_scale_tuple = tuple(self.obs_scale.tolist())
         self._x: tuple[float, ...] = ()
+        self._column = np.zeros(6)  # self._x as the kernel's column
+        self._spare = np.zeros(6)
         self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         self._renderer: Renderer | None = None
@@ -226,6 +233,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         else:
             self._batch.reset([0], [self.np_random], options)
             self._x = tuple(self._batch.x[:, 0].tolist())
+        self._column = np.array(self._x)
         self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         if self.render_mode == "human":
@@ -237,6 +245,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         if not self._x:
             raise gym.error.ResetNeeded("Call reset before step.")
+        if self._fused is not None:
+            return self._step_fused(action)
         u1, u2 = self.config.check_action_pair(action)
         cfg = self.config
         if self._batch is None:
@@ -267,6 +277,35 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self.render()
         reward = -(c_error + c_velocity + c_effort + c_termination)
         return self._observation(terminated), reward, terminated, False, info
+
+    def _step_fused(
+        self, action: Any
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """:meth:`step` of the plain task through the compiled kernel, one column of the vector
+        env's loop: the same reward, termination and ``info``."""
+        fused = self._fused
+        assert fused is not None
+        a = fused.actions(action)
+        x, obs = self._spare, np.empty(6, dtype=np.float32)
+        c_error, c_velocity, c_effort, terminated = fused.step_one(self._column, a, x, obs)
+        self._spare, self._column = self._column, x  # two buffers in turn: no allocation
+        self._x = x_tuple = tuple(x.tolist())
+        u1, u2 = a.tolist()
+        self._u = (min(max(u1, 0.0), 1.0), min(max(u2, 0.0), 1.0))
+        self._elapsed_steps += 1
+        c_termination = float(self.config.termination_cost(self._elapsed_steps)) \
+            if terminated else 0.0
+        info: dict[str, Any] = {
+            "cost_error": c_error,
+            "cost_velocity": c_velocity,
+            "cost_effort": c_effort,
+            "cost_termination": c_termination,
+            "state": np.array(x_tuple),
+        }
+        if self.render_mode == "human":
+            self.render()
+        reward = -(c_error + c_velocity + c_effort + c_termination)
+        return obs, reward, terminated, False, info
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
