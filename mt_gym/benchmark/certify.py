@@ -2,8 +2,9 @@
 
 Certifies (:func:`mt_gym.analysis.certify.certify`, one code path for all) the controllers of
 the robustness benchmark (:func:`mt_gym.benchmark.robustness.run.controller_specs`): the
-paper's PD at its 1 ms period, the switched LQR and the trained agents given through the hook
-of :func:`run_certify` (``mt-gym certify`` loads those of ``{agents_dir}/{algo}/{env}_{seed}/``,
+paper's PD at its 1 ms period, the switched LQR (not its delay-compensated and tracking
+variants, which on the nominal plant are the LQR itself) and the trained agents given through
+the hook of :func:`run_certify` (``mt-gym certify`` loads those of ``{agents_dir}/{algo}/{env}_{seed}/``,
 trained on the plain and on the randomised plant, with
 :func:`mt_gym.rl.agent.robustness_agents`). An agent's policy gradient comes from the agent
 itself (its ``signed_excitation_gradient``, torch autograd for a
@@ -38,6 +39,7 @@ from ..checks import require_non_negative_int
 from ..files import replace_marked_block, save_figure, write_text_atomic
 from .agents import ScoredAgent
 from .robustness import RobustnessConfig
+from .robustness.conditions import INFORMED_REFERENCES
 from .robustness.run import controller_specs
 from .tables import format_number, json_safe, relative_link
 
@@ -108,6 +110,8 @@ def certify_controllers(config: CertifyConfig,
     """``(name, family, Certificate, seconds)`` for every controller (module docstring)."""
     out = []
     for spec in controller_specs(config.robustness_config(), agents):
+        if spec.name in INFORMED_REFERENCES:
+            continue  # on the nominal plant they are the LQR itself: one certificate
         start = time.perf_counter()
         policy = spec.policy()
         with warnings.catch_warnings():
