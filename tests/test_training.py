@@ -90,19 +90,40 @@ def test_missing_env_section_and_unsafe_yaml_are_refused(tmp_path):
 
 # -- wrappers ------------------------------------------------------------------------------------
 
-def test_rescaled_and_signed_actions_reach_the_env_as_excitations():
-    from mt_gym.rl.wrappers import SignedExcitation, rescale_action
+def test_action_wrappers_map_onto_the_plain_env_on_their_own():
+    from mt_gym.rl.wrappers import SignedExcitation, SymmetricExcitation
 
-    env = rescale_action(gym.make(ENV))
-    env.reset(seed=0)
-    env.step(np.array([-1.0, 0.5], dtype=np.float32))
-    np.testing.assert_allclose(env.unwrapped.last_action, [0.0, 0.75], atol=1e-7)
-    assert env.unwrapped.action_space == gym.spaces.Box(0, 1, (2,), np.float32)
-    signed = SignedExcitation(env)
+    sym = SymmetricExcitation(gym.make(ENV))
+    sym.reset(seed=0)
+    sym.step(np.array([-1.0, 0.5], dtype=np.float32))
+    np.testing.assert_array_equal(sym.unwrapped.last_action, [0.0, 0.75])
+    assert sym.unwrapped.action_space == gym.spaces.Box(0, 1, (2,), np.float32)
+    assert sym.action_space == gym.spaces.Box(-1, 1, (2,), np.float32)
+    signed = SignedExcitation(gym.make(ENV))
     signed.reset(seed=0)
-    for w, u in ((0.4, [0.4, 0.0]), (-0.3, [0.0, 0.3]), (0.0, [0.0, 0.0])):
+    for w in (0.4, -0.3, 0.0, 1.0, -1.0):
         signed.step(np.array([w], dtype=np.float32))
-        np.testing.assert_allclose(env.unwrapped.last_action, u, atol=1e-7)
+        u = np.float32(w)
+        np.testing.assert_array_equal(signed.unwrapped.last_action,
+                                      np.array([max(u, 0), max(-u, 0)], np.float32))
+
+
+def test_signed_excitation_keeps_the_shipped_agents_map():
+    """The self-contained wrapper gives the excitations the shipped agents were scored with
+    (TrainedAgent's map, float32) exactly, and those they were trained with (the former
+    SignedExcitation returning 2u - 1 under RescaleAction) to float32 round-off."""
+    from gymnasium.wrappers import RescaleAction
+
+    from mt_gym.rl.wrappers import SignedExcitation
+
+    w = np.random.default_rng(0).uniform(-1.2, 1.2, (500, 1)).astype(np.float32)
+    scored = np.stack((np.clip(w[:, 0].astype(np.float64), 0, 1),
+                       np.clip(-w[:, 0].astype(np.float64), 0, 1)), axis=-1).astype(np.float32)
+    new = np.array([SignedExcitation(gym.make(ENV)).action(a) for a in w])
+    np.testing.assert_array_equal(new, scored)
+    rescale = RescaleAction(gym.make(ENV), np.full(2, -1.0, np.float32), np.ones(2, np.float32))
+    trained = np.array([rescale.action((2.0 * s - 1.0).astype(np.float32)) for s in scored])
+    np.testing.assert_allclose(new, trained, rtol=0, atol=1.2e-7)
 
 
 def test_precision_reward_adds_the_documented_terms():
@@ -134,9 +155,10 @@ def test_tiny_training_run_exports_a_loadable_agent(tmp_path, algo):
     assert run.name.startswith(f"{ENV}__{algo}__3__")
     assert any((run / "tb").rglob("events.out.tfevents.*"))
     files = agent_files(tmp_path / "agents" / algo / f"{ENV}_3", ENV)
-    for key in ("model", "config", "vecnormalize", "evaluations"):
+    for key in ("model", "config", "args", "command", "record", "vecnormalize",
+                "vecnormalize_npz", "evaluations"):
         assert files[key].is_file(), key
-    config = yaml.safe_load(files["config"].read_text())
+    config = yaml.safe_load(files["record"].read_text())
     assert config["algo"] == algo and config["seed"] == 3
     assert config["trained_timesteps"] >= TINY[algo]["n_timesteps"]
     assert {"torch", "stable_baselines3", "gymnasium"} <= set(config["versions"])
@@ -153,10 +175,10 @@ def test_tiny_training_run_exports_a_loadable_agent(tmp_path, algo):
     obs, _ = env.reset(options={"error": -0.02})
     raw, _ = agent.model.predict(agent.normalize(obs), deterministic=True)
     u, _ = agent.predict(obs)
-    if agent.signed:
+    if "mt_gym.rl.wrappers.SignedExcitation" in agent.env_wrapper:
         expected = [max(raw[0], 0.0), max(-raw[0], 0.0)]
     else:
-        expected = np.clip((np.asarray(raw) + 1) / 2, 0, 1)
+        expected = np.clip(raw, 0, 1)  # no action wrapper: the policy acts in [0, 1]²
     np.testing.assert_allclose(u, expected, atol=1e-6)
 
 

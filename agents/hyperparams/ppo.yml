@@ -1,5 +1,8 @@
-# rl-baselines3-zoo format, read with yaml.safe_load by mt_gym.rl.hyperparams
-# (mappings instead of "dict(...)" strings; wrappers by name from mt_gym.rl.wrappers.WRAPPERS).
+# rl-baselines3-zoo format: `python -m rl_zoo3.train --algo ALGO --env ENV_ID --gym-packages mt_gym
+# -conf agents/hyperparams/ALGO.yml` trains on it unchanged, and so does `mt-gym train`, which reads
+# it with yaml.safe_load and parses policy_kwargs without eval (mt_gym.rl.hyperparams). The
+# env_wrapper list is the whole wrapper stack (SignedExcitation maps the policy's w in [-1, 1]
+# onto the excitations).
 AgonistAntagonist-v0: &ppo_nominal
   n_envs: 8
   n_timesteps: !!float 1.2e6
@@ -22,7 +25,7 @@ AgonistAntagonist-v0: &ppo_nominal
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, log_std_init: -1.0, ortho_init: true}
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.0, ortho_init=True)"
 
 # The same settings on the randomised plant (mt_gym.variants.ParameterRandomization defaults);
 # validation, and so the exported checkpoint, stays on the nominal plant.

@@ -1,5 +1,8 @@
-# rl-baselines3-zoo format, read with yaml.safe_load by mt_gym.rl.hyperparams
-# (mappings instead of "dict(...)" strings; wrappers by name from mt_gym.rl.wrappers.WRAPPERS).
+# rl-baselines3-zoo format: `python -m rl_zoo3.train --algo ALGO --env ENV_ID --gym-packages mt_gym
+# -conf agents/hyperparams/ALGO.yml` trains on it unchanged, and so does `mt-gym train`, which reads
+# it with yaml.safe_load and parses policy_kwargs without eval (mt_gym.rl.hyperparams). The
+# env_wrapper list is the whole wrapper stack (SignedExcitation maps the policy's w in [-1, 1]
+# onto the excitations).
 AgonistAntagonist-v0: &sac_nominal
   n_envs: 1
   n_timesteps: !!float 1.2e5
@@ -20,7 +23,7 @@ AgonistAntagonist-v0: &sac_nominal
   gradient_steps: 1
   ent_coef: auto
   target_entropy: -4.0
-  policy_kwargs: {net_arch: [64, 64]}
+  policy_kwargs: "dict(net_arch=[64, 64])"
 
 # The same settings on the randomised plant (mt_gym.variants.ParameterRandomization defaults);
 # validation, and so the exported checkpoint, stays on the nominal plant.

@@ -3,13 +3,22 @@
 :class:`TrainedAgent` is what the benchmark's agent hook takes
 (:class:`mt_gym.benchmark.agents.ScoredAgent`).
 
-Loading runs SB3's and pickle's deserialisers: load agents from trusted sources only (the
-zip and the ``.pkl`` can execute code, as for any SB3 model).
+Loading executes nothing from the agent's files: the model is read with
+:func:`mt_gym.rl.safe_load.load_model` (no unpickling), the normalisation statistics from
+``vecnormalize.npz`` (plain arrays) and the record with ``yaml.safe_load``. A folder that has
+only the pickled ``vecnormalize.pkl`` (rl-baselines3-zoo's, which can run code when read) loads
+from the shipped ``agents/`` only, or with ``trust_pickles=True`` (``--trust-pickles``); convert
+such a folder once with ``python baselines/zoo_export.py FOLDER`` instead.
+
+:func:`agent_env` builds the env an agent was trained on for plain SB3::
+
+    env = agent_env("agents/ppo/AgonistAntagonist-v0_1")
+    model = PPO.load("agents/ppo/AgonistAntagonist-v0_1/AgonistAntagonist-v0.zip")
+    mean, std = evaluate_policy(model, env, n_eval_episodes=10)
 """
 
 from __future__ import annotations
 
-import pickle
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -17,16 +26,22 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import yaml
 from numpy.typing import ArrayLike, NDArray
 
 from . import ENV_ID
-from .zoo import ALGOS, agent_files, find_agent_dirs
+from .zoo import ALGOS, agent_files, find_agent_dirs, read_record, shipped_agents_dir
 
 if TYPE_CHECKING:
     from ..benchmark.robustness import RobustnessConfig
 
-__all__ = ["TrainedAgent", "load_agent", "load_agents"]
+__all__ = ["TrainedAgent", "load_agent", "load_agents", "agent_env"]
+
+
+def _wrapper_names(hyperparams: dict[str, Any] | None) -> tuple[str, ...]:
+    """The wrapper names of a hyperparameter section's ``env_wrapper`` (validated)."""
+    from .hyperparams import _wrappers
+
+    return tuple(name for name, _ in _wrappers((hyperparams or {}).get("env_wrapper")))
 
 
 @dataclass
@@ -44,7 +59,10 @@ class TrainedAgent:
     name : str
         Label used by the benchmark (``ppo-1``).
     config : dict
-        The agent's ``config.yml`` (empty for an agent made from a live model).
+        The agent's training record (``mt_gym.yml``; ``None`` for a live model).
+    env_wrapper : tuple of str
+        The ``env_wrapper`` names it was trained with; their action wrapper
+        (:func:`mt_gym.rl.wrappers.action_map`) maps the policy's actions to excitations.
     """
 
     model: Any
@@ -54,22 +72,26 @@ class TrainedAgent:
     epsilon: float = 1e-8
     name: str = "agent"
     config: dict[str, Any] | None = None
-    signed: bool = False
-    """whether the policy acts through :class:`mt_gym.rl.wrappers.SignedExcitation`"""
+    env_wrapper: tuple[str, ...] = ()
     files: dict[str, Path] = field(default_factory=dict)
     """the files of its folder (:func:`mt_gym.rl.zoo.agent_files`; empty for a live model)"""
 
     @classmethod
     def from_training(cls, model: Any, vec_normalize: Any | None, name: str = "agent",
-                      ) -> TrainedAgent:
-        """Wrap a live model and (a snapshot of) its ``VecNormalize`` statistics."""
-        signed = model.action_space.shape == (1,)
+                      env_wrapper: tuple[str, ...] = ()) -> TrainedAgent:
+        """Wrap a live model, (a snapshot of) its ``VecNormalize`` statistics and the
+        ``env_wrapper`` names of its training env."""
         if vec_normalize is None or not getattr(vec_normalize, "norm_obs", False):
-            return cls(model, name=name, signed=signed)
+            return cls(model, name=name, env_wrapper=tuple(env_wrapper))
         rms = vec_normalize.obs_rms
         return cls(model, np.array(rms.mean, dtype=np.float64), np.array(rms.var, np.float64),
                    float(vec_normalize.clip_obs), float(vec_normalize.epsilon), name,
-                   signed=signed)
+                   env_wrapper=tuple(env_wrapper))
+
+    def __post_init__(self) -> None:
+        from .wrappers import action_map
+
+        self._action_map = action_map(self.env_wrapper)
 
     def normalize(self, observation: ArrayLike) -> NDArray[np.float32]:
         """The observation as the policy saw it in training."""
@@ -83,17 +105,21 @@ class TrainedAgent:
                 deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
         """Excitations in ``[0, 1]²`` for env observations (one or a batch), SB3's signature."""
         action, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
-        if self.signed:
-            from .wrappers import SignedExcitation
-
-            u = SignedExcitation.excitations(action)
-        else:
-            u = np.clip(0.5 * (np.asarray(action, dtype=np.float64) + 1.0), 0.0, 1.0)
-        return u.astype(np.float32), None
+        return np.asarray(self._action_map(action), dtype=np.float32), None
 
 
-def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None) -> TrainedAgent:
-    """Load the agent stored in ``folder`` (zoo layout, module docstring), on the CPU.
+def _is_shipped(folder: Path) -> bool:
+    try:
+        folder.resolve().relative_to(shipped_agents_dir().resolve())
+    except ValueError:
+        return False
+    return True
+
+
+def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None,
+               trust_pickles: bool = False) -> TrainedAgent:
+    """Load the agent stored in ``folder`` (zoo layout, :mod:`mt_gym.rl.zoo`), on the CPU,
+    without executing code from its files (module docstring).
 
     Parameters
     ----------
@@ -101,39 +127,157 @@ def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None
         ``agents/{algo}/{env_id}_{seed}``.
     env_id : str
     name : str, optional
-        Label; defaults to ``{algo}-{seed}`` from the config.
+        Label; defaults to ``{algo}-{seed}`` from the record.
+    trust_pickles : bool
+        Allow unpickling: ``vecnormalize.pkl`` when the folder has no ``vecnormalize.npz``,
+        and SB3's own loader when the zip holds an entry :func:`~mt_gym.rl.safe_load.load_model`
+        cannot rebuild. Pickles can run any code; the shipped ``agents/`` are trusted anyway.
 
     Raises
     ------
     ValueError
-        If the folder lacks the model or its config, or the config names an unknown algorithm.
+        If the folder lacks the model or its record, or the record names an unknown algorithm.
+    mt_gym.rl.safe_load.UnsafeAgentError
+        If loading would need unpickling and ``trust_pickles`` is off (the message says how to
+        convert the folder or opt in).
     """
-    from stable_baselines3 import PPO, SAC
+    from .safe_load import UnsafeAgentError, load_model, load_normalization
 
+    folder = Path(folder)
     files = agent_files(folder, env_id)
-    for key in ("model", "config"):
-        if not files[key].is_file():
-            raise ValueError(f"agent folder {folder}: missing {key} file {files[key]}")
-    with open(files["config"], encoding="utf-8") as f:
-        config = yaml.safe_load(f)
+    if not files["model"].is_file():
+        raise ValueError(f"agent folder {folder}: missing model file {files['model']}")
+    config = read_record(folder, env_id)
     algo = str(config.get("algo", "")).lower()
     if algo not in ALGOS:
-        raise ValueError(f"agent folder {folder}: config algo {algo!r} is not one of {ALGOS}")
-    model = {"ppo": PPO, "sac": SAC}[algo].load(files["model"], device="cpu")
-    label = name if name is not None else f"{algo}-{config.get('seed', '?')}"
-    vn = None
-    if files["vecnormalize"].is_file():
+        raise ValueError(f"agent folder {folder}: record algo {algo!r} is not one of {ALGOS}")
+    trusted = trust_pickles or _is_shipped(folder)
+    advice = (f"convert it once with `python baselines/zoo_export.py {folder}` if you trust "
+              f"it, or pass trust_pickles=True (--trust-pickles)")
+    try:
+        model = load_model(files["model"], algo)
+    except UnsafeAgentError as exc:
+        if not trust_pickles:
+            raise UnsafeAgentError(f"agent folder {folder}: {exc}; loading it would unpickle "
+                                   f"code from the zip: pass trust_pickles=True "
+                                   f"(--trust-pickles) if you trust it") from None
+        from stable_baselines3 import PPO, SAC
+
+        model = {"ppo": PPO, "sac": SAC}[algo].load(files["model"], device="cpu")
+    stats = None
+    if files["vecnormalize_npz"].is_file():
+        stats = load_normalization(files["vecnormalize_npz"])
+    elif files["vecnormalize"].is_file():
+        if not trusted:
+            raise UnsafeAgentError(
+                f"agent folder {folder}: its normalisation is only in {files['vecnormalize'].name}"
+                f", a pickle, which can run code when read; {advice}")
+        import pickle
+
         with open(files["vecnormalize"], "rb") as f:
-            vn = pickle.load(f)  # noqa: S301 - trusted agent files, see module docstring
-    agent = TrainedAgent.from_training(model, vn, label)
+            vn = pickle.load(f)  # noqa: S301 - trusted: shipped or opted in
+        stats = {"obs_mean": vn.obs_rms.mean, "obs_var": vn.obs_rms.var,
+                 "clip_obs": vn.clip_obs, "epsilon": vn.epsilon} if vn.norm_obs else None
+    label = name if name is not None else f"{algo}-{config.get('seed', '?')}"
+    wrappers = _wrapper_names(config.get("hyperparams"))
+    if stats is None:
+        agent = TrainedAgent(model, name=label, env_wrapper=wrappers)
+    else:
+        agent = TrainedAgent(model, np.array(stats["obs_mean"], np.float64),
+                             np.array(stats["obs_var"], np.float64), float(stats["clip_obs"]),
+                             float(stats["epsilon"]), label, env_wrapper=wrappers)
     agent.config = config
     agent.files = files
     return agent
 
 
+def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | None = None,
+              score: bool = False) -> Any:
+    """The env an agent was trained on, for plain SB3: ``gym.make`` of its env id with its
+    ``env_kwargs`` and ``env_wrapper`` list, in a ``DummyVecEnv``, under ``VecNormalize``
+    with the agent's statistics (from ``vecnormalize.npz``; ``training=False``,
+    ``norm_reward=False``) when it was trained with normalisation.
+
+    With ``score=True`` (implied by ``cases``) the reward is the benchmark's instead: the
+    reward shaping wrappers are left out and :class:`mt_gym.cost.BenchmarkCost` scores each
+    step, so an episode's return is ``-J`` (:class:`mt_gym.benchmark.cost_reward.CostReward`),
+    on the plain env of :func:`mt_gym.rl.env_factory.make_eval_env` where the benchmark
+    scores every agent.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The agent folder, ``agents/{algo}/{env_id}_{seed}``.
+    cases : array_like, optional
+        Initial states ``(n, 6)``: reset ``i`` starts from ``cases[i % n]`` (the benchmark's
+        cases, :func:`mt_gym.benchmark.cases.first_cases`).
+    env_id : str, optional
+        The env id of the folder's files; defaults to the folder name's (``{env_id}_{seed}``).
+    score : bool
+        Benchmark reward (see above).
+
+    Examples
+    --------
+    >>> from stable_baselines3 import PPO                                    # doctest: +SKIP
+    >>> from stable_baselines3.common.evaluation import evaluate_policy      # doctest: +SKIP
+    >>> folder = "agents/ppo/AgonistAntagonist-v0_1"                         # doctest: +SKIP
+    >>> model = PPO.load(f"{folder}/AgonistAntagonist-v0.zip")               # doctest: +SKIP
+    >>> evaluate_policy(model, agent_env(folder), n_eval_episodes=5)         # doctest: +SKIP
+    """
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    import mt_gym  # noqa: F401  (registers the ids)
+
+    from .env_factory import make_eval_env
+    from .hyperparams import make_env_kwargs
+    from .safe_load import load_normalization
+    from .wrappers import ACTION_WRAPPERS, WRAPPERS
+
+    folder = Path(folder)
+    env_id = env_id or folder.name.rsplit("_", 1)[0]
+    files = agent_files(folder, env_id)
+    record = read_record(folder, env_id)
+    hp = record.get("hyperparams") or {}
+    from .hyperparams import _wrappers
+
+    wrappers = _wrappers(hp.get("env_wrapper"))
+    score = score or cases is not None
+    states = None if cases is None else np.atleast_2d(np.asarray(cases, dtype=np.float64))
+
+    def thunk() -> gym.Env:
+        from stable_baselines3.common.monitor import Monitor
+
+        if score:
+            from ..benchmark.cost_reward import CostReward
+
+            env: gym.Env = CostReward(make_eval_env(hp.get("env_kwargs")), states)
+            chosen = [(n, k) for n, k in wrappers if n in ACTION_WRAPPERS]
+        else:
+            env = gym.make(env_id, **make_env_kwargs(hp.get("env_kwargs") or {}))
+            chosen = wrappers
+        for wrapper, kwargs in chosen:
+            env = WRAPPERS[wrapper](env, **kwargs)
+        # Monitor rounds episode returns to 1e-6, too coarse for J (~1e-2): not when scoring
+        return env if score else Monitor(env)
+
+    venv = DummyVecEnv([thunk])
+    if files["vecnormalize_npz"].is_file():
+        stats = load_normalization(files["vecnormalize_npz"])
+        if stats is not None:
+            venv = VecNormalize(venv, training=False, norm_obs=True, norm_reward=False,
+                                clip_obs=float(stats["clip_obs"]), epsilon=float(stats["epsilon"]))
+            venv.obs_rms.mean, venv.obs_rms.var = stats["obs_mean"], stats["obs_var"]
+            venv.obs_rms.count = float(stats["obs_count"])
+    elif files["vecnormalize"].is_file():
+        raise ValueError(f"agent folder {folder}: no vecnormalize.npz; convert it with "
+                         f"python baselines/zoo_export.py {folder}")
+    return venv
+
+
 def load_agents(root: str | Path, algos: tuple[str, ...] = ALGOS, env_id: str = ENV_ID,
                 threads: int | None = None, select: Callable[[str, str], bool] | None = None,
-                skip_broken: bool = False) -> list[TrainedAgent]:
+                skip_broken: bool = False, trust_pickles: bool = False) -> list[TrainedAgent]:
     """Every agent of ``algos`` for ``env_id`` found under ``root`` (zoo layout), by algorithm
     then seed: the benchmark's agent hook. ``root`` '' gives none.
 
@@ -144,8 +288,13 @@ def load_agents(root: str | Path, algos: tuple[str, ...] = ALGOS, env_id: str = 
     select : callable, optional
         ``select(algo, seed)`` (the seed as in the folder name): load only those.
     skip_broken : bool
-        Warn about and skip a folder that fails to load (e.g. an agent still exporting).
+        Warn about and skip a folder that fails to load (e.g. an agent still exporting); a
+        folder refused as unsafe is never skipped silently.
+    trust_pickles : bool
+        As :func:`load_agent`.
     """
+    from .safe_load import UnsafeAgentError
+
     folders = find_agent_dirs(root, algos, env_id) if root else []
     if select is not None:
         folders = [f for f in folders if select(f.parent.name, f.name.rsplit("_", 1)[1])]
@@ -156,9 +305,9 @@ def load_agents(root: str | Path, algos: tuple[str, ...] = ALGOS, env_id: str = 
     agents = []
     for folder in folders:
         try:
-            agents.append(load_agent(folder, env_id))
+            agents.append(load_agent(folder, env_id, trust_pickles=trust_pickles))
         except (ValueError, OSError, KeyError) as exc:
-            if not skip_broken:
+            if not skip_broken or isinstance(exc, UnsafeAgentError):
                 raise
             warnings.warn(f"skipping agent {folder}: {exc!r}", stacklevel=2)
     return agents
@@ -175,5 +324,6 @@ def robustness_agents(config: RobustnessConfig) -> dict[str, list[TrainedAgent]]
         suffix = "-rand" if env_id == RANDOMIZED_ENV_ID else ""
         out[env_id] = load_agents(
             config.agents_dir, config.algos, env_id, threads=config.threads, skip_broken=True,
+            trust_pickles=config.trust_pickles,
             select=lambda algo, seed, s=suffix: config.selects(f"{algo}{s}-{seed}", algo + s))
     return out

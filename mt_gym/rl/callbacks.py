@@ -29,9 +29,15 @@ def save_model_atomic(model: Any, path: str | Path) -> None:
 
 
 def save_vecnormalize_atomic(venv: Any, path: str | Path) -> None:
-    """``VecNormalize.save`` to ``path`` through a temporary file (no-op for ``None``)."""
+    """``VecNormalize.save`` to ``path`` (``.pkl``, for rl-baselines3-zoo and ``--resume``) and
+    its statistics as plain arrays next to it (``.npz``, what mt_gym's loader reads), each
+    through a temporary file (no-op for ``None``)."""
     if venv is not None:
+        from .safe_load import save_normalization
+
         atomic_path(path, venv.save)
+        npz = Path(path).with_suffix(".npz")
+        atomic_path(npz, lambda tmp: save_normalization(venv, tmp))
 
 
 def evaluate_agent(agent: TrainedAgent, states: np.ndarray, env_kwargs: dict[str, Any],
@@ -65,11 +71,16 @@ class ValidationCallback(BaseCallback):
     eval_freq : int
         Env steps between evaluations (over all training envs).
     cost : BenchmarkCost
+    env_wrapper : tuple of str
+        The training env's wrapper names (their action map turns the policy's actions into
+        excitations, :class:`mt_gym.rl.agent.TrainedAgent`).
     """
 
     def __init__(self, run_dir: Path, states: np.ndarray, env_kwargs: dict[str, Any],
-                 eval_freq: int, cost: BenchmarkCost, verbose: int = 0) -> None:
+                 eval_freq: int, cost: BenchmarkCost, verbose: int = 0,
+                 env_wrapper: tuple[str, ...] = ()) -> None:
         super().__init__(verbose)
+        self.env_wrapper = tuple(env_wrapper)
         self.run_dir = Path(run_dir)
         self.states = np.asarray(states)
         self.env_kwargs = env_kwargs
@@ -99,7 +110,7 @@ class ValidationCallback(BaseCallback):
 
     def evaluate(self) -> dict[str, np.ndarray]:
         vn = self.model.get_vec_normalize_env()
-        agent = TrainedAgent.from_training(self.model, vn)
+        agent = TrainedAgent.from_training(self.model, vn, env_wrapper=self.env_wrapper)
         res = evaluate_agent(agent, self.states, self.env_kwargs, self.cost)
         h = self.history
         h["timesteps"].append(self.num_timesteps)

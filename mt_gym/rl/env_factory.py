@@ -3,8 +3,8 @@
 The wrapper stack of one training env, spelled out (CleanRL's ``make_env``)::
 
     gym.make("AgonistAntagonist-v0", **env_kwargs)   # action space [0, 1]², TimeLimit
-    -> RescaleAction to [-1, 1]²                      # mt_gym.rl.wrappers.rescale_action
-    -> env_wrapper entries of the hyperparameter file, in order
+    -> env_wrapper entries of the hyperparameter file, in order (nothing else: the action
+       wrapper, e.g. SignedExcitation, is one of them, as rl-baselines3-zoo builds it)
     -> stable_baselines3 Monitor                      # episode returns for the logs
 
 and, over the ``n_envs`` copies, SB3's ``DummyVecEnv`` and, if the file asks for it,
@@ -14,7 +14,7 @@ With ``n_envs >= NATIVE_MIN_ENVS`` the same stack is built on the native vector 
 where it is faster (``mt-gym bench-env``: PPO through the adapter ran 1.1-1.3x DummyVecEnv's
 steps/s at 8 envs and 1.4-1.6x at 64, and slower at 1)::
 
-    SB3VecEnv(n_envs, rescale_actions=True, **env_kwargs)   # one batched exact step
+    SB3VecEnv(n_envs, **env_kwargs)                         # one batched exact step
     -> vector versions of the env_wrapper entries          # mt_gym.rl.vec_wrappers
     -> VecMonitor, VecNormalize
 
@@ -31,7 +31,7 @@ import gymnasium as gym
 
 from . import ENV_ID
 from .hyperparams import ZooHyperparams, make_env_kwargs
-from .wrappers import WRAPPERS, rescale_action
+from .wrappers import WRAPPERS
 
 __all__ = ["make_training_env", "make_training_vec_env", "make_eval_env"]
 
@@ -54,7 +54,6 @@ def make_training_env(
         import mt_gym  # noqa: F401  (registers the id)
 
         env = gym.make(hyperparams.env_id, **make_env_kwargs(hyperparams.env_kwargs))
-        env = rescale_action(env)
         for name, kwargs in hyperparams.env_wrapper:
             env = WRAPPERS[name](env, **kwargs)
         filename = None if monitor_dir is None else str(Path(monitor_dir) / str(index))
@@ -83,7 +82,7 @@ def _native_vec_env(hyperparams: ZooHyperparams, monitor_dir: str | Path | None)
 
     # the registered variant's kwargs, as gym.make would pass them to the single env
     kwargs = {**ENV_IDS[hyperparams.env_id], **make_env_kwargs(hyperparams.env_kwargs)}
-    venv = SB3VecEnv(hyperparams.n_envs, rescale_actions=True, **kwargs)
+    venv = SB3VecEnv(hyperparams.n_envs, **kwargs)
     for name, kwargs in hyperparams.env_wrapper:
         venv = VEC_WRAPPERS[name](venv, **kwargs)
     filename = None if monitor_dir is None else str(Path(monitor_dir) / "vec")

@@ -1,6 +1,8 @@
 """rl-baselines3-zoo hyperparameter files: ``agents/hyperparams/{algo}.yml`` keyed by env id.
 
-A file maps an env id to its settings, as in the zoo::
+A file maps an env id to its settings, exactly as the zoo reads them, so that
+``python -m rl_zoo3.train --gym-packages mt_gym -conf agents/hyperparams/ppo.yml`` trains on it
+unchanged::
 
     AgonistAntagonist-v0:
       n_envs: 8
@@ -9,17 +11,21 @@ A file maps an env id to its settings, as in the zoo::
       normalize: {norm_obs: true, norm_reward: true}
       env_wrapper:
         - mt_gym.rl.wrappers.PrecisionReward: {band: 0.001, band_bonus: 0.1}
+        - mt_gym.rl.wrappers.SignedExcitation
       env_kwargs:
         reward_weights: {error: 1.0, velocity: 0.0, effort: 0.01}
-      policy_kwargs: {net_arch: [64, 64], activation_fn: tanh}
+      policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
       learning_rate: lin_3e-4
       n_steps: 512
 
-Everything not listed in :data:`PIPELINE_KEYS` goes to the algorithm's constructor. Unlike the
-zoo, nothing is evaluated: the file is read with ``yaml.safe_load``, ``normalize`` and
-``policy_kwargs`` are mappings (not ``"dict(...)"`` strings), ``activation_fn`` is a name
-(``tanh``, ``relu``, ...), and ``env_wrapper`` names only wrappers of
-:data:`mt_gym.rl.wrappers.WRAPPERS`, so a hyperparameter file cannot run code.
+Everything not listed in :data:`PIPELINE_KEYS` goes to the algorithm's constructor. The zoo
+``eval`` s ``policy_kwargs`` (and a string ``normalize``); mt_gym reads the file with
+``yaml.safe_load`` and parses those strings with
+:func:`mt_gym.rl.zoo_format.parse_python_kwargs` (literals, ``dict(...)`` and
+``nn.<activation>`` only; a plain mapping with ``activation_fn: tanh`` is accepted too), and
+``env_wrapper`` may name only wrappers of :data:`mt_gym.rl.wrappers.WRAPPERS`, so a
+hyperparameter file cannot run code. The wrappers are the whole stack: nothing is added
+implicitly (:mod:`mt_gym.rl.env_factory`).
 """
 
 from __future__ import annotations
@@ -47,14 +53,14 @@ _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma"
 #: The env keyword arguments a file may set: all of :class:`~mt_gym.envs.config.EnvKwargs` but
 #: the plant parameters and the render mode (the variants as mappings).
 _ENV_KWARGS = tuple(k for k in EnvKwargs.names() if k not in ("params", "render_mode"))
-_HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "agents" / "hyperparams"
 
 
 def default_hyperparams_path(algo: str) -> Path:
-    """``agents/hyperparams/{algo}.yml`` of the repository this package is installed from
-    (editable install), else of the current folder."""
-    path = _HYPERPARAMS_DIR / f"{algo}.yml"
-    return path if path.is_file() else Path("agents", "hyperparams", f"{algo}.yml")
+    """``hyperparams/{algo}.yml`` of the shipped agents (package data,
+    :func:`mt_gym.rl.zoo.shipped_agents_dir`), wherever the package is installed."""
+    from .zoo import shipped_agents_dir
+
+    return shipped_agents_dir() / "hyperparams" / f"{algo}.yml"
 
 
 @dataclass(frozen=True)
@@ -74,11 +80,11 @@ class ZooHyperparams:
         ``VecNormalize`` keyword arguments, or ``None`` for no normalisation.
     env_wrapper : list of (str, dict)
         Wrapper names of :data:`mt_gym.rl.wrappers.WRAPPERS` and their keyword arguments,
-        applied in order after the action rescaling.
+        applied in order over the plain env (the whole stack: nothing implicit).
     env_kwargs : dict
         ``gym.make`` keyword arguments as written in the file (plain YAML values).
     policy_kwargs : dict
-        As written in the file (``activation_fn`` a name).
+        As written in the file, a zoo string parsed to a mapping (``activation_fn`` a name).
     algo_kwargs : dict
         Everything else, for the algorithm's constructor (``learning_rate`` may be
         ``"lin_<float>"``: linear decay to 0).
@@ -107,6 +113,10 @@ def _positive_int(name: str, value: Any) -> int:
 
 
 def _normalize(value: Any) -> dict[str, Any] | None:
+    if isinstance(value, str):  # the zoo's Python form, "dict(norm_obs=True, ...)"
+        from .zoo_format import parse_python_kwargs
+
+        value = parse_python_kwargs(value, "normalize")
     if value is None or value is False:
         return None
     if value is True:
@@ -139,12 +149,19 @@ def _wrappers(value: Any) -> list[tuple[str, dict[str, Any]]]:
         if not isinstance(kwargs, dict):
             raise ValueError(f"env_wrapper {name!r} arguments must be a mapping, got {kwargs!r}")
         out.append((name, dict(kwargs)))
+    from .wrappers import action_map
+
+    action_map([name for name, _ in out])  # at most one action wrapper
     return out
 
 
 def _policy_kwargs(value: Any) -> dict[str, Any]:
     if value is None:
         return {}
+    if isinstance(value, str):  # the zoo's Python form, "dict(net_arch=[64], ...)"
+        from .zoo_format import parse_python_kwargs
+
+        value = parse_python_kwargs(value, "policy_kwargs")
     if not isinstance(value, dict):
         raise ValueError(f"policy_kwargs must be a mapping, got {value!r}")
     act = value.get("activation_fn")

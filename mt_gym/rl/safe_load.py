@@ -135,11 +135,12 @@ def load_model(path: str | Path, algo: str) -> Any:
 def save_normalization(vec_normalize: Any, path: str | Path) -> None:
     """``VecNormalize``'s observation statistics and settings as plain arrays (``.npz``)."""
     rms = vec_normalize.obs_rms
-    np.savez(path, obs_mean=np.asarray(rms.mean, np.float64),
-             obs_var=np.asarray(rms.var, np.float64), obs_count=np.float64(rms.count),
-             clip_obs=np.float64(vec_normalize.clip_obs),
-             epsilon=np.float64(vec_normalize.epsilon),
-             norm_obs=np.bool_(vec_normalize.norm_obs))
+    with open(path, "wb") as f:  # a file object: np.savez would append .npz to a temporary name
+        np.savez(f, obs_mean=np.asarray(rms.mean, np.float64),
+                 obs_var=np.asarray(rms.var, np.float64), obs_count=np.float64(rms.count),
+                 clip_obs=np.float64(vec_normalize.clip_obs),
+                 epsilon=np.float64(vec_normalize.epsilon),
+                 norm_obs=np.bool_(vec_normalize.norm_obs))
 
 
 def load_normalization(path: str | Path) -> dict[str, Any] | None:

@@ -34,7 +34,7 @@ from ..cost import BenchmarkCost
 from ..files import write_text_atomic
 from . import ENV_ID
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
-from .zoo import ALGOS, agent_dir, agent_files, checkpoint_files, run_dirs, run_files
+from .zoo import ALGOS, agent_dir, agent_files, checkpoint_files, run_dirs, run_files, write_zoo_files
 from .zoo import run_dir as run_dir_of
 
 __all__ = ["TrainConfig", "train"]
@@ -136,18 +136,21 @@ def _find_latest(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path:
     return runs[-1]
 
 
-def _export(run_dir: Path, save_dir: Path, env_id: str) -> Path:
-    """Copy the best policy, its statistics, config and validation curve to the zoo layout."""
+def _export(run_dir: Path, save_dir: Path, env_id: str, record: dict[str, Any]) -> Path:
+    """Copy the best policy, its statistics (``.pkl`` and ``.npz``) and validation curve to
+    the zoo layout, and write the zoo's files and the record (:mod:`mt_gym.rl.zoo`)."""
     files, run = agent_files(save_dir, env_id), run_files(run_dir)
     files["config"].parent.mkdir(parents=True, exist_ok=True)
     best = run["best_model"].exists()
     shutil.copyfile(run["best_model"] if best else run["final_model"], files["model"])
     vn = run["best_vecnormalize"] if best else run["final_vecnormalize"]
-    if vn.exists():
-        shutil.copyfile(vn, files["vecnormalize"])
-    elif files["vecnormalize"].exists():
-        files["vecnormalize"].unlink()
-    shutil.copyfile(run["config"], files["config"])
+    for src, dst in ((vn, files["vecnormalize"]),
+                     (vn.with_suffix(".npz"), files["vecnormalize_npz"])):
+        if src.exists():
+            shutil.copyfile(src, dst)
+        elif dst.exists():
+            dst.unlink()
+    write_zoo_files(save_dir, env_id, record)
     if run["evaluations"].exists():
         shutil.copyfile(run["evaluations"], files["evaluations"])
     return save_dir
@@ -191,7 +194,8 @@ def train(args: TrainConfig, command: str = "") -> Path:
     cost = BenchmarkCost()
     validation = ValidationCallback(
         run_dir, validation_states(args.n_validation), hp.env_kwargs,
-        args.eval_freq or total + 1, cost, verbose=args.verbose)
+        args.eval_freq or total + 1, cost, verbose=args.verbose,
+        env_wrapper=tuple(name for name, _ in hp.env_wrapper))
     done = 0
     wall_before = 0.0
     if resume_dir is not None:
@@ -223,7 +227,6 @@ def train(args: TrainConfig, command: str = "") -> Path:
         "hyperparams": hp.raw, "args": dataclasses.asdict(args),
         "command": command,
         "run_dir": str(run_dir), "versions": versions(),
-        "action_wrapper": "gymnasium.wrappers.RescaleAction to [-1, 1]",
         "validation_states": validation.states.tolist(),
         "resumed_from_timesteps": done if resume_dir is not None else None,
     }
@@ -248,6 +251,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
                    "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None})
     write_text_atomic(run_files(run_dir)["config"], yaml.safe_dump(config, sort_keys=False))
     if args.save_dir:
-        _export(run_dir, agent_dir(args.save_dir, args.algo, args.env_id, args.seed), args.env_id)
+        _export(run_dir, agent_dir(args.save_dir, args.algo, args.env_id, args.seed), args.env_id,
+                config)
     venv.close()
     return run_dir

@@ -15,9 +15,9 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from .sb3_vec_env import SB3VecEnv
-from .wrappers import PrecisionShaping, SignedExcitation
+from .wrappers import PrecisionShaping, SignedExcitation, SymmetricExcitation
 
-__all__ = ["VecPrecisionReward", "VecSignedExcitation"]
+__all__ = ["VecPrecisionReward", "VecSignedExcitation", "VecSymmetricExcitation"]
 
 
 def _native(venv: VecEnv) -> SB3VecEnv:
@@ -36,7 +36,24 @@ class VecSignedExcitation(VecEnvWrapper):
         super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32))
 
     def step_async(self, actions: np.ndarray) -> None:
-        self.venv.step_async((2.0 * SignedExcitation.excitations(actions) - 1.0).astype(np.float32))
+        self.venv.step_async(SignedExcitation.excitations(actions))
+
+    def reset(self) -> Any:
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        return self.venv.step_wait()
+
+
+class VecSymmetricExcitation(VecEnvWrapper):
+    """:class:`~mt_gym.rl.wrappers.SymmetricExcitation` for every sub-env: action
+    ``a ∈ [-1, 1]²``."""
+
+    def __init__(self, venv: VecEnv) -> None:
+        super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32))
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.venv.step_async(SymmetricExcitation.excitations(actions))
 
     def reset(self) -> Any:
         return self.venv.reset()
@@ -71,4 +88,5 @@ class VecPrecisionReward(VecEnvWrapper):
 VEC_WRAPPERS: dict[str, type[VecEnvWrapper]] = {
     "mt_gym.rl.wrappers.PrecisionReward": VecPrecisionReward,
     "mt_gym.rl.wrappers.SignedExcitation": VecSignedExcitation,
+    "mt_gym.rl.wrappers.SymmetricExcitation": VecSymmetricExcitation,
 }

@@ -1,13 +1,18 @@
 r"""Wrappers of the training pipeline only; the env itself and the benchmark never use them.
 
-* :func:`rescale_action`: Gymnasium's ``RescaleAction`` to ``[-1, 1]²``, the range SB3's
-  Gaussian (PPO) and squashed-Gaussian (SAC) policies are built for. The env's action space
-  stays ``[0, 1]²``; :class:`mt_gym.rl.agent.TrainedAgent` maps the policy's actions back, so
-  a shipped agent acts on the plain env.
-* :class:`SignedExcitation`: an optional one-dimensional action ``w ∈ [-1, 1]``, the signed
-  excitation of the switched controllers, ``u1 = max(w, 0)``, ``u2 = max(-w, 0)``: the centre
-  of the action space is "both muscles off" (the rest equilibrium) instead of ``u1 = u2 = 0.5``,
-  and the policy cannot co-activate (which costs effort and, in this model, buys nothing).
+The action wrappers map a policy's action in ``[-1, 1]^k`` (the range SB3's Gaussian (PPO)
+and squashed-Gaussian (SAC) policies are built for) onto the env's excitations in ``[0, 1]²``,
+each on its own, over the plain env: a hyperparameter file lists the one it wants in
+``env_wrapper`` and nothing is added implicitly, so rl-baselines3-zoo, plain SB3
+(:func:`mt_gym.rl.agent.agent_env`) and :class:`mt_gym.rl.agent.TrainedAgent` (through
+:func:`action_map`) build the same env from the same list.
+
+* :class:`SymmetricExcitation`: ``a ∈ [-1, 1]²`` -> ``u = (a + 1) / 2``, Gymnasium's
+  ``RescaleAction`` to ``[-1, 1]²``.
+* :class:`SignedExcitation`: a one-dimensional action ``w ∈ [-1, 1]``, the signed excitation
+  of the switched controllers, ``u1 = max(w, 0)``, ``u2 = max(-w, 0)``: the centre of the
+  action space is "both muscles off" (the rest equilibrium) instead of ``u1 = u2 = 0.5``, and
+  the policy cannot co-activate (which costs effort and, in this model, buys nothing).
 * :class:`PrecisionReward`: reward shaping for the 1 mm success band.
 
 Why shaping: the env's error term ``w_e (x̃1/0.13515 m)²`` is 5.5e-5 at 1 mm, so the quadratic
@@ -23,6 +28,7 @@ the band ``δ``. The benchmark scores with :class:`mt_gym.cost.BenchmarkCost`, n
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,22 +36,29 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
-__all__ = ["PrecisionReward", "PrecisionShaping", "SignedExcitation", "rescale_action"]
+__all__ = ["PrecisionReward", "PrecisionShaping", "SignedExcitation", "SymmetricExcitation",
+           "action_map"]
 
 
-def rescale_action(env: gym.Env) -> RescaleAction:
-    """``env`` with actions in ``[-1, 1]²`` mapped affinely onto its ``[0, 1]²``."""
-    low = np.full(env.action_space.shape, -1.0, dtype=np.float32)
-    return RescaleAction(env, low, -low)
+class SymmetricExcitation(RescaleAction):
+    """Action ``a ∈ [-1, 1]²`` -> excitations ``u = (a + 1) / 2`` (Gymnasium's
+    ``RescaleAction``); :meth:`excitations` is the same map on arrays."""
+
+    def __init__(self, env: gym.Env) -> None:
+        low = np.full(env.action_space.shape, -1.0, dtype=np.float32)
+        super().__init__(env, low, -low)
+
+    @staticmethod
+    def excitations(a: Any) -> np.ndarray:
+        """``clip((a + 1) / 2, 0, 1)``, batched over leading axes, in float32 as the env
+        receives it."""
+        a = np.asarray(a, dtype=np.float32)
+        return np.clip(0.5 * (a + np.float32(1.0)), 0.0, 1.0).astype(np.float32)
 
 
 class SignedExcitation(gym.ActionWrapper):
-    """Action ``w ∈ [-1, 1]`` -> excitations ``(max(w, 0), max(-w, 0))``.
-
-    Applied over :func:`rescale_action`, so it returns the ``[-1, 1]²`` action that wrapper maps
-    onto ``[0, 1]²``; :meth:`excitations` is the composite map that
-    :class:`mt_gym.rl.agent.TrainedAgent` applies to a trained policy's actions.
-    """
+    """Action ``w ∈ [-1, 1]`` -> excitations ``(max(w, 0), max(-w, 0))`` in ``[0, 1]²``, over
+    the plain env; :meth:`excitations` is the same map on arrays."""
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
@@ -53,12 +66,13 @@ class SignedExcitation(gym.ActionWrapper):
 
     @staticmethod
     def excitations(w: Any) -> np.ndarray:
-        """``(u1, u2) = (clip(w, 0, 1), clip(-w, 0, 1))``, batched over leading axes."""
+        """``(u1, u2) = (clip(w, 0, 1), clip(-w, 0, 1))`` in float32, batched over leading
+        axes."""
         w = np.asarray(w, dtype=np.float64)[..., 0]
-        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
+        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1).astype(np.float32)
 
     def action(self, action: Any) -> np.ndarray:
-        return (2.0 * self.excitations(action) - 1.0).astype(np.float32)
+        return self.excitations(action)
 
 
 @dataclass(frozen=True)
@@ -122,4 +136,27 @@ class PrecisionReward(gym.Wrapper):
 WRAPPERS: dict[str, type[gym.Wrapper]] = {
     "mt_gym.rl.wrappers.PrecisionReward": PrecisionReward,
     "mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
+    "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation,
 }
+#: The action wrappers among :data:`WRAPPERS`: policy action -> excitations.
+ACTION_WRAPPERS = {"mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
+                   "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation}
+
+
+def action_map(wrapper_names: list[str] | tuple[str, ...]) -> Callable[[Any], np.ndarray]:
+    """The map from a policy's actions to the env's excitations that the ``env_wrapper``
+    entries ``wrapper_names`` apply (at most one action wrapper; none: the actions are the
+    excitations, clipped to ``[0, 1]`` as the env's action space).
+
+    Raises
+    ------
+    ValueError
+        If more than one action wrapper is listed.
+    """
+    found = [ACTION_WRAPPERS[n] for n in wrapper_names if n in ACTION_WRAPPERS]
+    if len(found) > 1:
+        raise ValueError(f"env_wrapper lists {len(found)} action wrappers; at most one of "
+                         f"{sorted(ACTION_WRAPPERS)} may be used")
+    if found:
+        return found[0].excitations
+    return lambda a: np.clip(np.asarray(a, dtype=np.float32), 0.0, 1.0)

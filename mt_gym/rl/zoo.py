@@ -1,12 +1,25 @@
 """The folder layout of runs and agents (rl-baselines3-zoo's), written down once.
 
-Agent folder::
+Agent folder, rl-baselines3-zoo's own layout (``rl_zoo3.enjoy -f {root} --exp-id {seed}``
+plays it, and the zoo's hub tooling can publish it) plus mt_gym's files::
 
     {root}/{algo}/{env_id}_{seed}/
-        {env_id}.zip                 SB3 model (policy in [-1, 1]² actions)
-        {env_id}/config.yml          hyperparameters, arguments, versions, budget
-        {env_id}/vecnormalize.pkl    observation statistics (if normalised)
+        {env_id}.zip                 SB3 model (its action space is the policy's, [-1, 1]^k)
+        {env_id}/config.yml          the zoo's: the hyperparameters (env_wrapper, normalize,
+                                     env_kwargs, policy_kwargs in its string form), sorted
+        {env_id}/args.yml            the zoo's: the arguments of its train.py
+        {env_id}/command.txt         the zoo's: the command that trained the agent
+        {env_id}/vecnormalize.pkl    the zoo's: observation statistics (a pickle; if normalised)
+        {env_id}/vecnormalize.npz    mt_gym's: the same statistics as plain arrays
+        {env_id}/mt_gym.yml          mt_gym's training record: algorithm, seed, hyperparameters,
+                                     command, versions, wall time, validation states, best step
         evaluations.npz              validation curve during training
+
+mt_gym's loader (:func:`mt_gym.rl.agent.load_agent`) reads ``mt_gym.yml``, the zip (without
+unpickling) and ``vecnormalize.npz``; the zoo reads ``config.yml``, ``args.yml``, the zip and
+``vecnormalize.pkl``. :func:`write_zoo_files` writes the zoo's files from the record, and
+:func:`convert_agent_folder` brings a folder of the older layout (the record in ``config.yml``,
+no ``.npz``) to this one: ``python baselines/zoo_export.py agents``.
 
 Run folder (``mt-gym train``, :func:`run_files`)::
 
@@ -18,20 +31,32 @@ Run folder (``mt-gym train``, :func:`run_files`)::
         checkpoint/model.zip, vecnormalize.pkl, replay_buffer.pkl, progress.json
         tb/                                 TensorBoard logs
 
-Reading an agent's ``config.yml`` needs only PyYAML (``yaml.safe_load``), no torch.
+Reading an agent's record needs only PyYAML (``yaml.safe_load``), no torch.
 """
 
 from __future__ import annotations
 
+import importlib.resources
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 __all__ = ["AgentInfo", "agent_dir", "agent_files", "find_agent_dirs", "read_agent_info",
-           "run_files", "checkpoint_files"]
+           "run_files", "checkpoint_files", "shipped_agents_dir", "write_zoo_files",
+           "convert_agent_folder", "zoo_hyperparams"]
 
 #: The algorithms of the shipped agents and of ``mt-gym train``.
 ALGOS = ("ppo", "sac")
+
+
+def shipped_agents_dir() -> Path:
+    """The shipped ``agents/`` folder (hyperparameter files, sweep files, trained agents):
+    the package data ``mt_gym.agents`` of an installed wheel or editable install, else the
+    ``agents/`` folder of the source tree this module is imported from."""
+    try:
+        return Path(str(importlib.resources.files("mt_gym.agents")))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parents[2] / "agents"
 
 
 def agent_dir(root: str | Path, algo: str, env_id: str, seed: int) -> Path:
@@ -42,10 +67,15 @@ def agent_dir(root: str | Path, algo: str, env_id: str, seed: int) -> Path:
 def agent_files(folder: str | Path, env_id: str) -> dict[str, Path]:
     """Paths of the files of an agent folder (module docstring); they need not exist."""
     folder = Path(folder)
+    stats = folder / env_id
     return {
         "model": folder / f"{env_id}.zip",
-        "config": folder / env_id / "config.yml",
-        "vecnormalize": folder / env_id / "vecnormalize.pkl",
+        "config": stats / "config.yml",
+        "args": stats / "args.yml",
+        "command": stats / "command.txt",
+        "vecnormalize": stats / "vecnormalize.pkl",
+        "vecnormalize_npz": stats / "vecnormalize.npz",
+        "record": stats / "mt_gym.yml",
         "evaluations": folder / "evaluations.npz",
     }
 
@@ -70,7 +100,7 @@ class AgentInfo:
     name : str
         ``{algo}-{seed}``.
     config : dict
-        Its ``config.yml``.
+        Its training record (``mt_gym.yml``).
     files : dict
         :func:`agent_files`.
     """
@@ -80,21 +110,129 @@ class AgentInfo:
     files: dict[str, Path]
 
 
+def read_record(folder: str | Path, env_id: str) -> dict[str, Any]:
+    """An agent folder's training record: ``mt_gym.yml``, or, in a folder of the older layout,
+    ``config.yml`` (which held it); read with ``yaml.safe_load``.
+
+    Raises
+    ------
+    ValueError
+        If the folder has neither, or the file is not a mapping with ``algo`` and ``seed``.
+    """
+    import yaml
+
+    files = agent_files(folder, env_id)
+    path = files["record"] if files["record"].is_file() else files["config"]
+    if not path.is_file():
+        raise ValueError(f"agent folder {folder}: missing training record {files['record']}")
+    try:
+        record = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not a training record ({exc}); convert the folder with "
+                         f"python baselines/zoo_export.py") from None
+    if not isinstance(record, dict) or not {"algo", "seed"} <= set(record):
+        raise ValueError(f"{path}: not a training record (needs algo and seed)")
+    return record
+
+
 def read_agent_info(folder: str | Path, env_id: str) -> AgentInfo:
     """The :class:`AgentInfo` of ``folder``.
 
     Raises
     ------
     ValueError
-        If the folder has no config file.
+        If the folder has no training record (:func:`read_record`).
     """
+    record = read_record(folder, env_id)
+    return AgentInfo(f"{record.get('algo', '?')}-{record.get('seed', '?')}", record,
+                     agent_files(folder, env_id))
+
+
+def zoo_hyperparams(section: dict[str, Any]) -> dict[str, Any]:
+    """A hyperparameter section as rl-baselines3-zoo writes it to ``config.yml``:
+    ``policy_kwargs`` in its Python string form (a mapping with ``activation_fn: tanh``, as
+    older mt_gym files had it, is converted), everything else as written."""
+    from .hyperparams import ACTIVATIONS
+    from .zoo_format import python_kwargs_source
+
+    out = dict(section)
+    pk = out.get("policy_kwargs")
+    if isinstance(pk, dict):
+        pk = dict(pk)
+        act = pk.get("activation_fn")
+        if isinstance(act, str):
+            name = act.removeprefix("nn.")
+            pk["activation_fn"] = ACTIVATIONS.get(name.lower(), name)
+        out["policy_kwargs"] = python_kwargs_source(pk)
+    return out
+
+
+def zoo_args(record: dict[str, Any]) -> dict[str, Any]:
+    """The ``args.yml`` rl-baselines3-zoo's ``train.py`` would have written for the run of
+    ``record``: its arguments (:data:`mt_gym.rl.zoo_format.ZOO_TRAIN_ARGS`) with the run's
+    algorithm, env, seed, budget, hyperparameter file and folders."""
+    from .zoo_format import ZOO_TRAIN_ARGS
+
+    args = record.get("args") or {}
+    out = dict(ZOO_TRAIN_ARGS)
+    out.update(algo=record["algo"], env=record.get("env_id", args.get("env_id")),
+               seed=int(record["seed"]), gym_packages=["mt_gym"],
+               conf_file=record.get("hyperparams_file"),
+               n_timesteps=int(args.get("n_timesteps") or -1),
+               log_folder=str(args.get("save_dir") or out["log_folder"]),
+               eval_freq=int(args.get("eval_freq", out["eval_freq"])),
+               progress=bool(args.get("progress", out["progress"])),
+               verbose=int(args.get("verbose", out["verbose"])))
+    return out
+
+
+def write_zoo_files(folder: str | Path, env_id: str, record: dict[str, Any]) -> None:
+    """Write the zoo's ``config.yml``, ``args.yml`` and ``command.txt`` and mt_gym's
+    ``mt_gym.yml`` of an agent folder from its training record (atomically, each)."""
     import yaml
 
+    from ..files import write_text_atomic
+    from .zoo_format import dump_zoo_yaml
+
     files = agent_files(folder, env_id)
-    if not files["config"].is_file():
-        raise ValueError(f"agent folder {folder}: missing config file {files['config']}")
-    config = yaml.safe_load(files["config"].read_text(encoding="utf-8"))
-    return AgentInfo(f"{config.get('algo', '?')}-{config.get('seed', '?')}", config, files)
+    files["config"].parent.mkdir(parents=True, exist_ok=True)
+    dump_zoo_yaml(zoo_hyperparams(record["hyperparams"]), files["config"])
+    dump_zoo_yaml(zoo_args(record), files["args"])
+    write_text_atomic(files["command"], str(record.get("command", "")) + "\n")
+    write_text_atomic(files["record"], yaml.safe_dump(record, sort_keys=False))
+
+
+def convert_agent_folder(folder: str | Path, env_id: str) -> bool:
+    """Bring an agent folder to the layout of the module docstring; return whether anything
+    changed. Idempotent.
+
+    A folder of the older layout has mt_gym's record in ``config.yml``: it moves to
+    ``mt_gym.yml`` and the zoo's files are written from it. A missing ``vecnormalize.npz`` is
+    written from ``vecnormalize.pkl``, which means unpickling it: run this only on agent
+    folders you trust (your own training output, the shipped agents).
+    """
+    from .zoo_format import load_zoo_yaml
+
+    files = agent_files(folder, env_id)
+    changed = False
+    if not files["record"].is_file():
+        record = read_record(folder, env_id)  # the older layout: the record in config.yml
+        write_zoo_files(folder, env_id, record)
+        changed = True
+    elif not (files["config"].is_file() and files["args"].is_file()):
+        write_zoo_files(folder, env_id, read_record(folder, env_id))
+        changed = True
+    load_zoo_yaml(files["config"])  # readable by the zoo's format
+    if files["vecnormalize"].is_file() and not files["vecnormalize_npz"].is_file():
+        import pickle
+
+        from .safe_load import save_normalization
+
+        with open(files["vecnormalize"], "rb") as f:
+            vec_normalize = pickle.load(f)  # noqa: S301 - trusted folders only, see docstring
+        save_normalization(vec_normalize, files["vecnormalize_npz"])
+        changed = True
+    return changed
 
 
 def run_dir(runs_dir: str | Path, env_id: str, algo: str, seed: int, start: int) -> Path:

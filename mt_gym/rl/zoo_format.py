@@ -21,10 +21,25 @@ from typing import Any
 import yaml
 
 __all__ = ["ZooLoader", "dump_zoo_yaml", "load_zoo_yaml", "parse_python_kwargs",
-           "python_kwargs_source", "ACTIVATION_CLASSES"]
+           "python_kwargs_source", "ACTIVATION_CLASSES", "ZOO_TRAIN_ARGS"]
 
 #: ``torch.nn`` activation classes a ``policy_kwargs`` string may name (``nn.Tanh``).
 ACTIVATION_CLASSES = ("Tanh", "ReLU", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid", "Softplus")
+#: The arguments of rl-baselines3-zoo 2.9's ``train.py`` with their defaults, as its
+#: ``args.yml`` lists them (``tests/test_zoo.py`` checks the key set against a real zoo run).
+ZOO_TRAIN_ARGS: dict[str, Any] = {
+    "algo": "ppo", "conf_file": None, "device": "auto", "env": "CartPole-v1",
+    "env_kwargs": None, "eval_env_kwargs": None, "eval_episodes": 5, "eval_freq": 25000,
+    "gym_packages": [], "hyperparams": None, "log_folder": "logs", "log_interval": -1,
+    "max_total_trials": None, "n_eval_envs": 1, "n_evaluations": None, "n_jobs": 1,
+    "n_startup_trials": 10, "n_timesteps": -1, "n_trials": 500, "no_optim_plots": False,
+    "num_threads": -1, "optimization_log_path": None, "optimize_hyperparameters": False,
+    "progress": False, "pruner": "median", "sampler": "tpe", "save_freq": -1,
+    "save_replay_buffer": False, "seed": -1, "storage": None, "study_name": None,
+    "tensorboard_log": "", "track": False, "trained_agent": "", "trial_id": None,
+    "truncate_last_trajectory": True, "uuid": False, "vec_env": "dummy", "verbose": 1,
+    "wandb_entity": None, "wandb_group": None, "wandb_project_name": "sb3", "wandb_tags": [],
+}
 _ORDERED_DICT_TAG = "tag:yaml.org,2002:python/object/apply:collections.OrderedDict"
 
 
@@ -62,8 +77,10 @@ def load_zoo_yaml(path: str | Path) -> Any:
 def dump_zoo_yaml(data: dict[str, Any], path: str | Path) -> None:
     """Write ``data`` as the zoo does: an ``OrderedDict`` with sorted keys (its
     ``ExperimentManager._save_config``), so that ``rl_zoo3.enjoy`` reads it."""
+    from ..files import write_text_atomic
+
     ordered = OrderedDict((key, data[key]) for key in sorted(data))
-    Path(path).write_text(yaml.dump(ordered), encoding="utf-8")
+    write_text_atomic(path, yaml.dump(ordered))
 
 
 def parse_python_kwargs(source: str, field: str) -> dict[str, Any]:
