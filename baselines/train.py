@@ -4,7 +4,7 @@ A thin CleanRL-style script over :mod:`mt_gym.rl.training` (the same code as ``m
 the typed :class:`Args` below are the command-line flags; the pipeline, step by step::
 
     hyperparameters  agents/hyperparams/{algo}.yml, section AgonistAntagonist-v0 (yaml.safe_load)
-    env stack        gym.make(env_id, **env_kwargs) -> RescaleAction to [-1, 1]² -> env_wrapper
+    env stack        gym.make(env_id, **env_kwargs) -> the env_wrapper list (nothing implicit)
                      -> Monitor, n_envs copies in a DummyVecEnv (seeds seed + i), VecNormalize
     seeds            random, numpy, torch (SB3 set_random_seed), the algorithm, the envs
     logging          TensorBoard under runs/{env}__{algo}__{seed}__{time}/tb, a progress bar
