@@ -38,6 +38,9 @@ class BenchmarkConfig:
     """show progress"""
     threads: int = 1
     """torch CPU threads (for the agents)"""
+    trust_pickles: bool = False
+    """allow agents whose files need unpickling (only vecnormalize.pkl, no .npz, or a model
+    entry that only a pickle holds): pickles can run code, so only for folders you trust"""
 
     def __post_init__(self) -> None:
         if self.save_trajectories not in ("paper", "all", "none"):

@@ -19,7 +19,8 @@ def main(argv: list[str] | None = None) -> int:
     if config.agents_dir:
         from ..rl.agent import load_agents
 
-        agents = load_agents(config.agents_dir, config.algos, threads=config.threads)
+        agents = load_agents(config.agents_dir, config.algos, threads=config.threads,
+                             trust_pickles=config.trust_pickles)
     summary = run_benchmark(config, agents)
     print(json.dumps({k: summary[k] for k in ("n_cases", "wall_time_s")}, indent=None))
     return 0
