@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml constraints-ci.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -c constraints-ci.txt -e ".[analysis,rl,opt,render,dev,distributed]"
+	$(PY) -m pip install --quiet -c constraints-ci.txt -e ".[analysis,rl,zoo,opt,render,dev,distributed]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -17,6 +17,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 -q
+	PYTHON=$(abspath $(PY)) tests/packaging/check_wheel.sh
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check mt_gym baselines tests

@@ -25,15 +25,20 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym``: dispatch to the subcommand's ``main``."""
+    from .. import __version__
+
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(
         prog="mt-gym", description="mt_gym's commands; `mt-gym COMMAND --help` lists a command's flags.")
+    parser.add_argument("--version", action="version", version=f"mt-gym {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (_, help_text) in SUBCOMMANDS.items():
         sub.add_parser(name, help=help_text, add_help=False)
     if not argv or argv[0] in ("-h", "--help"):
         parser.print_help()
         return 0 if argv else 2
+    if argv[0] == "--version":
+        parser.parse_args(argv[:1])  # prints the version and exits 0
     command, rest = argv[0], argv[1:]
     if command not in SUBCOMMANDS:
         parser.error(f"unknown command {command!r}; choose from {', '.join(SUBCOMMANDS)}")
