@@ -230,7 +230,7 @@ def _markdown(summary: dict[str, Any], n_cases: int, config: BenchmarkConfig, co
 
 def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
                  agents: list[AgentFiles]) -> str:
-    """The shipped agents' budgets (from their ``config.yml``) and benchmark results, as the
+    """The shipped agents' budgets (from their record, ``mt_gym.yml``) and benchmark results, as the
     markdown block of ``agents/README.md``."""
     stats = {s["name"]: s for s in summary["runs"]}
     lines = [f"| agent | env steps | wall time [s] | steps/s | best validation (step, success, "
