@@ -204,7 +204,7 @@ def test_randomised_agents_are_found_and_named(tmp_path):
     dst = tmp_path / "agents" / "ppo" / f"{rid}_1"
     (dst / rid).mkdir(parents=True)
     shutil.copy(src / "AgonistAntagonist-v0.zip", dst / f"{rid}.zip")
-    for name in ("config.yml", "vecnormalize.pkl"):
+    for name in ("config.yml", "args.yml", "mt_gym.yml", "vecnormalize.pkl", "vecnormalize.npz"):
         if (src / "AgonistAntagonist-v0" / name).is_file():
             shutil.copy(src / "AgonistAntagonist-v0" / name, dst / rid / name)
     args = RobustnessConfig(agents_dir=str(tmp_path / "agents"), controllers=("ppo-rand",),

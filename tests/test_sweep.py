@@ -61,7 +61,7 @@ def test_shipped_sweep_files_load_into_their_trials():
     assert tiny.results_dir == Path("/tmp/x")
     ppo = next(t for t in grid_trials(tiny) if t.algo == "ppo")
     assert ppo.section["policy_kwargs"]["net_arch"] == [16]  # dotted override
-    assert ppo.section["policy_kwargs"]["activation_fn"] == "tanh"  # the rest kept
+    assert ppo.section["policy_kwargs"]["activation_fn"] == "Tanh"  # the rest kept, parsed
     assert ppo.section["n_timesteps"] == 256
     from mt_gym.sweep.config import parse_sweep
 

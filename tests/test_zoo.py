@@ -106,6 +106,24 @@ def test_zoo_trains_on_the_shipped_hyperparameter_file(tmp_path, algo, params):
     ours = load_hyperparams(conf, ENV, algo)
     assert config["env_wrapper"] == ours.raw["env_wrapper"]
     assert config["policy_kwargs"] == ours.raw["policy_kwargs"]
+    # mt_gym loads what the zoo trained: its only statistics are the pickle, so it needs the
+    # opt-in until converted; the converter adds mt_gym's files and keeps the zoo's
+    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.safe_load import UnsafeAgentError
+    from mt_gym.rl.zoo import convert_agent_folder
+
+    folder = files["model"].parent
+    with pytest.raises(UnsafeAgentError, match="trust-pickles"):
+        load_agent(folder)
+    trusted = load_agent(folder, trust_pickles=True)
+    before = {k: files[k].read_bytes() for k in ("config", "args", "command")}
+    assert convert_agent_folder(folder, ENV) is True
+    assert {k: files[k].read_bytes() for k in before} == before
+    agent = load_agent(folder)
+    assert agent.name == f"{algo}-4"
+    np.testing.assert_array_equal(agent.obs_mean, trusted.obs_mean)
+    obs = np.full(6, 0.1, np.float32)
+    np.testing.assert_array_equal(agent.predict(obs)[0], trusted.predict(obs)[0])
 
 
 @pytest.mark.parametrize(("algo", "env_id", "exp_id"), [("ppo", ENV, "1"), ("sac", RAND, "2")])

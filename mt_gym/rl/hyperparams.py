@@ -40,6 +40,7 @@ import yaml
 
 from ..envs.config import EnvKwargs
 from ..task import RewardWeights, TerminationLimits
+from .zoo_format import ACTIVATIONS as _ACTIVATIONS
 
 __all__ = ["ZooHyperparams", "load_hyperparams", "parse_hyperparams", "make_env_kwargs"]
 
@@ -47,8 +48,7 @@ __all__ = ["ZooHyperparams", "load_hyperparams", "parse_hyperparams", "make_env_
 PIPELINE_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs",
                  "policy_kwargs")
 #: Names accepted for ``policy_kwargs.activation_fn`` -> ``torch.nn`` class name.
-ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU",
-               "silu": "SiLU", "gelu": "GELU"}
+ACTIVATIONS = _ACTIVATIONS
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 #: The env keyword arguments a file may set: all of :class:`~mt_gym.envs.config.EnvKwargs` but
 #: the plant parameters and the render mode (the variants as mappings).

@@ -111,8 +111,10 @@ class AgentInfo:
 
 
 def read_record(folder: str | Path, env_id: str) -> dict[str, Any]:
-    """An agent folder's training record: ``mt_gym.yml``, or, in a folder of the older layout,
-    ``config.yml`` (which held it); read with ``yaml.safe_load``.
+    """An agent folder's training record: ``mt_gym.yml``; in a folder that rl-baselines3-zoo
+    trained, the algorithm, env, seed, hyperparameters and command of its ``args.yml``,
+    ``config.yml`` and ``command.txt``; in a folder of mt_gym's older layout, ``config.yml``
+    (which held it). Read with ``yaml.safe_load`` (:class:`~mt_gym.rl.zoo_format.ZooLoader`).
 
     Raises
     ------
@@ -123,6 +125,14 @@ def read_record(folder: str | Path, env_id: str) -> dict[str, Any]:
 
     files = agent_files(folder, env_id)
     path = files["record"] if files["record"].is_file() else files["config"]
+    if path == files["config"] and files["args"].is_file():  # trained by rl-baselines3-zoo
+        from .zoo_format import load_zoo_yaml
+
+        args = load_zoo_yaml(files["args"])
+        command = files["command"].read_text(encoding="utf-8").strip() \
+            if files["command"].is_file() else ""
+        return {"algo": args["algo"], "env_id": args["env"], "seed": args["seed"],
+                "hyperparams": load_zoo_yaml(files["config"]), "command": command}
     if not path.is_file():
         raise ValueError(f"agent folder {folder}: missing training record {files['record']}")
     try:
@@ -152,8 +162,7 @@ def zoo_hyperparams(section: dict[str, Any]) -> dict[str, Any]:
     """A hyperparameter section as rl-baselines3-zoo writes it to ``config.yml``:
     ``policy_kwargs`` in its Python string form (a mapping with ``activation_fn: tanh``, as
     older mt_gym files had it, is converted), everything else as written."""
-    from .hyperparams import ACTIVATIONS
-    from .zoo_format import python_kwargs_source
+    from .zoo_format import ACTIVATIONS, python_kwargs_source
 
     out = dict(section)
     pk = out.get("policy_kwargs")
@@ -216,8 +225,15 @@ def convert_agent_folder(folder: str | Path, env_id: str) -> bool:
     files = agent_files(folder, env_id)
     changed = False
     if not files["record"].is_file():
-        record = read_record(folder, env_id)  # the older layout: the record in config.yml
-        write_zoo_files(folder, env_id, record)
+        record = read_record(folder, env_id)
+        if files["args"].is_file():  # trained by rl-baselines3-zoo: keep its files as they are
+            import yaml
+
+            from ..files import write_text_atomic
+
+            write_text_atomic(files["record"], yaml.safe_dump(record, sort_keys=False))
+        else:  # mt_gym's older layout: the record in config.yml
+            write_zoo_files(folder, env_id, record)
         changed = True
     elif not (files["config"].is_file() and files["args"].is_file()):
         write_zoo_files(folder, env_id, read_record(folder, env_id))

@@ -25,6 +25,8 @@ __all__ = ["ZooLoader", "dump_zoo_yaml", "load_zoo_yaml", "parse_python_kwargs",
 
 #: ``torch.nn`` activation classes a ``policy_kwargs`` string may name (``nn.Tanh``).
 ACTIVATION_CLASSES = ("Tanh", "ReLU", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid", "Softplus")
+#: Lower-case names a plain-mapping ``policy_kwargs.activation_fn`` may give -> the class name.
+ACTIVATIONS = {**{c.lower(): c for c in ACTIVATION_CLASSES}, "leaky_relu": "LeakyReLU"}
 #: The arguments of rl-baselines3-zoo 2.9's ``train.py`` with their defaults, as its
 #: ``args.yml`` lists them (``tests/test_zoo.py`` checks the key set against a real zoo run).
 ZOO_TRAIN_ARGS: dict[str, Any] = {

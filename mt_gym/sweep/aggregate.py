@@ -93,7 +93,11 @@ def write_best(config: SweepConfig, records: dict[str, dict[str, Any]]) -> dict[
                 continue
             best = min(group, key=lambda r: sign * r[config.search.metric])
             hp = Path(best["trial_dir"], "hyperparams", f"{algo}.yml")
-            section = yaml.safe_load(hp.read_text(encoding="utf-8"))
+            from ..rl.zoo import zoo_hyperparams
+
+            # policy_kwargs in the zoo's string form, so rl_zoo3.train reads the file too
+            section = {env_id: zoo_hyperparams(s) for env_id, s in
+                       yaml.safe_load(hp.read_text(encoding="utf-8")).items()}
             path = config.results_dir / "best" / variant.name / f"{algo}.yml"
             header = (f"# best of {len(group)} trials of sweep {config.name!r} by "
                       f"{config.search.metric} = {best[config.search.metric]:.6g} "

@@ -247,6 +247,10 @@ def set_dotted(section: dict[str, Any], key: str, value: Any) -> None:
         child = node.get(part)
         if child is None:
             child = node[part] = {}
+        if isinstance(child, str):  # the zoo's Python form, "dict(net_arch=[64], ...)"
+            from ..rl.zoo_format import parse_python_kwargs
+
+            child = node[part] = parse_python_kwargs(child, part)
         if not isinstance(child, dict):
             raise ValueError(f"{key}: {part} is not a mapping in the zoo section")
         node = child
