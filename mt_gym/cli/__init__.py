@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
 
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(
-        prog="mt-gym", description="mt_gym's commands; `mt-gym COMMAND --help` lists a command's flags.")
+        prog="mt-gym", description="mt_gym's commands; 'mt-gym COMMAND --help' lists a command's flags.")
     parser.add_argument("--version", action="version", version=f"mt-gym {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (_, help_text) in SUBCOMMANDS.items():

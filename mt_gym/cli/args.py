@@ -12,6 +12,7 @@ import argparse
 import ast
 import dataclasses
 import inspect
+import re
 import textwrap
 from functools import cache
 from typing import Any, TypeVar
@@ -47,6 +48,20 @@ def attribute_docs(cls: type) -> dict[str, str]:
     return docs
 
 
+_ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
+
+
+def plain_text(text: str) -> str:
+    """Docstring text as a terminal shows it: Sphinx roles (``:mod:`x```) reduced to their
+    target, double backquotes dropped, a literal-block ``::`` shown as ``:``.
+
+    >>> plain_text("see (:mod:`mt_gym.rl.training`), ``--seed``; Examples::")
+    'see (mt_gym.rl.training), --seed; Examples:'
+    """
+    text = _ROLE.sub(r"\1", text).replace("``", "")
+    return re.sub(r"::$", ":", text, flags=re.MULTILINE)
+
+
 def _bool(text: str) -> bool:
     lowered = text.lower()
     if lowered in ("1", "true", "yes", "on"):
@@ -57,7 +72,7 @@ def _bool(text: str) -> bool:
 
 
 def _build(cls: type, description: str, prog: str | None) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=prog, description=description.replace("``", ""),
+    parser = argparse.ArgumentParser(prog=prog, description=plain_text(description),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     defaults = cls()
     docs = attribute_docs(cls)
@@ -65,7 +80,7 @@ def _build(cls: type, description: str, prog: str | None) -> argparse.ArgumentPa
         if not f.init:
             continue
         default = getattr(defaults, f.name)
-        text = docs.get(f.name, "").replace("``", "")
+        text = plain_text(docs.get(f.name, ""))
         if f.metadata.get("positional"):
             parser.add_argument(f.name, help=text)
             continue

@@ -15,11 +15,25 @@ wrappers     the training-only wrappers (action rescaling to [-1, 1], precision 
 vec_wrappers vector versions of the training wrappers, for the native vector env
 sb3_vec_env  the native vector env behind SB3's ``VecEnv`` interface
 env_factory  the env factory of the training pipeline (wrapper stack, vector env, VecNormalize)
-agent        :func:`load_agent`: a shipped agent as an object with ``predict()``
+agent        :func:`load_agent`: a shipped agent as an object with ``predict()`` (nothing
+             unpickled); :func:`agent_env`: its training env, for plain SB3
+zoo_format   rl-baselines3-zoo's YAML and Python-string formats, read without running code
+safe_load    SB3 model zips and normalisation statistics without unpickling
 callbacks    validation on the fixed validation set, checkpoints for ``--resume``
 training     :func:`mt_gym.rl.training.train` (``mt-gym train``)
 """
 
+from typing import Any
+
 ENV_ID = "AgonistAntagonist-v0"
 
-__all__: list[str] = []
+__all__ = ["agent_env", "load_agent"]
+
+
+def __getattr__(name: str) -> Any:
+    """``mt_gym.rl.agent_env`` and ``mt_gym.rl.load_agent``, imported on first use."""
+    if name in __all__:
+        from . import agent
+
+        return getattr(agent, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
