@@ -8,7 +8,8 @@ The wrapper stack of one training env, spelled out (CleanRL's ``make_env``)::
     -> stable_baselines3 Monitor                      # episode returns for the logs
 
 and, over the ``n_envs`` copies, SB3's ``DummyVecEnv`` and, if the file asks for it,
-``VecNormalize`` (its statistics are saved with the agent as ``vecnormalize.pkl``).
+``VecNormalize`` (its statistics are saved with the agent as ``vecnormalize.pkl`` for the zoo
+and ``vecnormalize.npz`` for mt_gym's loader).
 
 With ``n_envs >= NATIVE_MIN_ENVS`` the same stack is built on the native vector env instead,
 where it is faster (``mt-gym bench-env``: PPO through the adapter ran 1.1-1.3x DummyVecEnv's

@@ -26,8 +26,8 @@ Run folder (``mt-gym train``, :func:`run_files`)::
     {runs_dir}/{env_id}__{algo}__{seed}__{unix time}/
         config.yml                          the run's arguments, budget and result
         evaluations.npz                     validation curve
-        best_model.zip, best_vecnormalize.pkl, best.json    best on validation so far
-        final_model.zip, final_vecnormalize.pkl             at the end of the budget
+        best_model.zip, best_vecnormalize.pkl/.npz, best.json    best on validation so far
+        final_model.zip, final_vecnormalize.pkl/.npz             at the end of the budget
         checkpoint/model.zip, vecnormalize.pkl, replay_buffer.pkl, progress.json
         tb/                                 TensorBoard logs
 
