@@ -82,6 +82,25 @@ def test_old_layout_folder_converts_to_the_zoo_layout(tmp_path):
     np.testing.assert_array_equal(converted.obs_var, shipped.obs_var)
 
 
+def test_conversion_makes_the_older_implicit_rescaling_explicit():
+    """Older mt-gym train put RescaleAction to [-1, 1]² under the env_wrapper list; a policy
+    with no action wrapper of its own gets SymmetricExcitation, the same map."""
+    import copy
+
+    from mt_gym.rl.zoo import explicit_action_wrapper, read_record, zoo_hyperparams
+
+    record = read_record(AGENTS / "ppo" / f"{ENV}_1", ENV)
+    assert record["action_wrapper"] == "gymnasium.wrappers.RescaleAction to [-1, 1]"
+    assert explicit_action_wrapper(record) == record  # SignedExcitation: already explicit
+    two_d = copy.deepcopy(record)
+    two_d["hyperparams"]["env_wrapper"] = two_d["hyperparams"]["env_wrapper"][:1]
+    fixed = explicit_action_wrapper(two_d)
+    assert fixed["hyperparams"]["env_wrapper"] == ["mt_gym.rl.wrappers.SymmetricExcitation",
+                                                   *two_d["hyperparams"]["env_wrapper"]]
+    assert zoo_hyperparams(fixed["hyperparams"])["env_wrapper"][0] == \
+        "mt_gym.rl.wrappers.SymmetricExcitation"
+
+
 # -- rl-baselines3-zoo ---------------------------------------------------------------------------
 
 @pytest.mark.parametrize(("algo", "params"), [

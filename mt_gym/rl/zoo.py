@@ -211,6 +211,32 @@ def write_zoo_files(folder: str | Path, env_id: str, record: dict[str, Any]) -> 
     write_text_atomic(files["record"], yaml.safe_dump(record, sort_keys=False))
 
 
+#: The older ``mt-gym train`` put this rescaling under the ``env_wrapper`` list implicitly.
+_IMPLICIT_RESCALE = "gymnasium.wrappers.RescaleAction to [-1, 1]"
+
+
+def explicit_action_wrapper(record: dict[str, Any]) -> dict[str, Any]:
+    """A record of the older ``mt-gym train``, which rescaled actions from ``[-1, 1]²``
+    under the ``env_wrapper`` list without listing it (``action_wrapper`` in the record), with
+    that map made explicit: a policy without an action wrapper of its own gets
+    ``SymmetricExcitation``, the same map, as its first wrapper. (``SignedExcitation`` over
+    that rescaling is the self-contained ``SignedExcitation`` of now.)"""
+    import copy
+
+    from .wrappers import ACTION_WRAPPERS
+
+    if record.get("action_wrapper") != _IMPLICIT_RESCALE:
+        return record
+    record = copy.deepcopy(record)
+    hp = record.setdefault("hyperparams", {})
+    entries = hp.get("env_wrapper") or []
+    entries = entries if isinstance(entries, list) else [entries]
+    names = [e if isinstance(e, str) else next(iter(e)) for e in entries]
+    if not any(n in ACTION_WRAPPERS for n in names):
+        hp["env_wrapper"] = ["mt_gym.rl.wrappers.SymmetricExcitation", *entries]
+    return record
+
+
 def convert_agent_folder(folder: str | Path, env_id: str) -> bool:
     """Bring an agent folder to the layout of the module docstring; return whether anything
     changed. Idempotent.
@@ -233,7 +259,7 @@ def convert_agent_folder(folder: str | Path, env_id: str) -> bool:
 
             write_text_atomic(files["record"], yaml.safe_dump(record, sort_keys=False))
         else:  # mt_gym's older layout: the record in config.yml
-            write_zoo_files(folder, env_id, record)
+            write_zoo_files(folder, env_id, explicit_action_wrapper(record))
         changed = True
     elif not (files["config"].is_file() and files["args"].is_file()):
         write_zoo_files(folder, env_id, read_record(folder, env_id))
