@@ -23,17 +23,6 @@ callbacks    validation on the fixed validation set, checkpoints for ``--resume`
 training     :func:`mt_gym.rl.training.train` (``mt-gym train``)
 """
 
-from typing import Any
-
 ENV_ID = "AgonistAntagonist-v0"
 
-__all__ = ["agent_env", "load_agent"]
-
-
-def __getattr__(name: str) -> Any:
-    """``mt_gym.rl.agent_env`` and ``mt_gym.rl.load_agent``, imported on first use."""
-    if name in __all__:
-        from . import agent
-
-        return getattr(agent, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__all__: list[str] = []
