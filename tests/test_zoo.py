@@ -37,11 +37,12 @@ def zoo(module: str, *args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 # -- the layout ----------------------------------------------------------------------------------
 
-def test_twelve_shipped_agents_are_in_the_zoo_layout_and_conversion_is_idempotent():
+def test_every_shipped_agent_is_in_the_zoo_layout_and_conversion_is_idempotent():
     from mt_gym.rl.zoo import agent_files, convert_agent_folder, read_record, zoo_hyperparams
     from mt_gym.rl.zoo_format import ZOO_TRAIN_ARGS, load_zoo_yaml
 
-    assert len(SHIPPED) == 12
+    assert {f.parent.name for f, _ in SHIPPED} == {"ppo", "sac"}
+    assert {env for _, env in SHIPPED} == {ENV, RAND}
     for folder, env_id in SHIPPED:
         files = agent_files(folder, env_id)
         for key in ("model", "config", "args", "command", "record", "vecnormalize",

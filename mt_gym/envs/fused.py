@@ -1,0 +1,137 @@
+"""The paper's task (no variants) stepped by the compiled kernel, for the single and the vector env.
+
+One loop over the sub-envs (``task_column`` in ``mt_gym/plant/_kernel_core.h``) clips the
+actions, takes the exact step, and evaluates termination, the cost terms of
+:func:`mt_gym.task.cost_terms`, the reward without the termination charge, and the float32
+observation, in the order of operations of the single env. The constants come from the same
+:class:`~mt_gym.plant.ExactStep`, :class:`~mt_gym.task.TerminalRegion`, reward weights and
+observation scale as the numpy path. Both envs call it, the single env with one column, so a
+sub-env of the vector env reproduces the single env bit for bit.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..plant import compiled, exact_step
+from ..task import VELOCITY_SCALE, TerminalRegion, observation_bounds, observation_scale
+from .config import EnvConfig
+
+__all__ = ["FusedTask"]
+
+_FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
+class FusedTask:
+    """The compiled step of ``n`` sub-envs of the plain task.
+
+    Parameters
+    ----------
+    config : EnvConfig
+    module : module
+        :func:`mt_gym.plant.compiled.kernel`.
+    n : int
+        Number of sub-envs.
+    threads : int
+        OpenMP threads of the loop.
+    action_shape : tuple of int or None
+        Shape of the env's action: ``(n, 2)`` by default, ``(2,)`` for the single env.
+    """
+
+    def __init__(self, config: EnvConfig, module: ModuleType, n: int, threads: int = 1,
+                 action_shape: tuple[int, ...] | None = None) -> None:
+        params = config.params
+        scale = observation_scale(params)
+        region = TerminalRegion.of(params, config.termination_limits)
+        w = config.reward_weights
+        error_scale = float(scale[0])
+        # _kernel_core.h, T_*: the factors exactly as cost_terms computes them
+        task = np.concatenate((
+            1.0 / scale[:4],
+            [region.error_low, region.error_high, region.max_speed, region.max_force1,
+             region.max_force2],
+            [w.error / error_scale**2, w.velocity / VELOCITY_SCALE**2, w.effort],
+            observation_bounds(config.termination_limits),
+        ))
+        self.constants = np.concatenate((compiled.pack(exact_step(params, config.control_dt)),
+                                         task))
+        self.config = config
+        self.n = n
+        self.threads = int(threads)
+        self._module = module
+        self._shape = (n, 2) if action_shape is None else action_shape
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        del state["_module"]  # a module does not pickle; the copy loads it again
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        module = compiled.kernel()
+        if module is None:
+            raise RuntimeError("this env was pickled with mt_gym's compiled kernel, which is not "
+                               "available here; make the env again instead")
+        self._module = module
+
+    def actions(self, action: Any) -> NDArray[np.floating]:
+        """``action`` as the kernel reads it: a float32 or float64 C-contiguous array of the
+        env's action shape is passed as it is (the kernel clips it and checks it is finite);
+        anything else goes through :meth:`EnvConfig.check_action`."""
+        if (type(action) is np.ndarray and action.shape == self._shape
+                and action.dtype in _FLOAT_TYPES and action.flags.c_contiguous):
+            return action
+        return self.config.check_action(action, self._shape)
+
+    def step_one(self, x: NDArray[np.float64], action: NDArray[np.floating],
+                 out: NDArray[np.float64], obs: NDArray[np.float32]
+                 ) -> tuple[float, float, float, bool]:
+        """:meth:`step` of one sub-env (``n = 1``) with no autoreset or truncation, into ``out``
+        (6,) and ``obs`` (6,); returns ``(cost_error, cost_velocity, cost_effort,
+        terminated)``. The same loop as :meth:`step`, so the same bits."""
+        result = self._module.task_one(self.constants, x, action, out, obs)
+        if result is None:
+            self.config.check_action(action, self._shape)  # raises the env's usual error
+            raise ValueError(f"action must be finite, got {action.tolist()}")
+        return result
+
+    def step(self, x: NDArray[np.float64], actions: NDArray[np.floating],
+             restart: NDArray[np.bool_], start: NDArray[np.float64], steps: NDArray[np.int64],
+             limit: int) -> tuple[NDArray[Any], ...]:
+        """One period of every sub-env from states ``x`` (6, n) under ``actions`` (from
+        :meth:`actions`), counting ``steps`` (n,) up in place and truncating at ``limit``; the
+        sub-envs in ``restart`` instead start again at rest from the errors ``start`` (n,), as
+        the vector env's NEXT_STEP autoreset, with zero costs, reward and flags.
+
+        Returns
+        -------
+        x, obs, costs, reward, terminated, truncated
+            New states (6, n); float32 observations (6, n), clipped to the space where
+            terminated, with the error of a restart (row 0) to be divided by the caller as its
+            reset does; ``(cost_error, cost_velocity, cost_effort)`` (3, n); the reward without
+            the termination charge (n,); the flags (n,).
+
+        Raises
+        ------
+        ValueError
+            If an action is not finite (nothing is changed).
+        """
+        n = self.n
+        y = np.empty((6, n))
+        obs = np.empty((6, n), dtype=np.float32)
+        costs = np.empty((3, n))
+        reward = np.empty(n)
+        terminated = np.empty(n, dtype=bool)
+        truncated = np.empty(n, dtype=bool)
+        counted = np.empty(n, dtype=np.int64)
+        if not self._module.task_step(self.constants, x, actions, restart, start, steps, counted,
+                                      limit, y, obs, costs, reward, terminated, truncated, n,
+                                      self.threads):
+            self.config.check_action(actions, self._shape)  # raises the env's usual error
+            raise ValueError(f"action must be finite, got {actions.tolist()}")
+        steps[:] = counted
+        return y, obs, costs, reward, terminated, truncated
