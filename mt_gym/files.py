@@ -1,15 +1,28 @@
-"""Writing results: atomically (text, figures, any file), and into marked blocks of generated
-Markdown (the one writer of ``<!-- name:start -->`` ... ``<!-- name:end -->`` blocks)."""
+"""Writing results: atomically (text, figures, any file, whole folders), into marked blocks of
+generated Markdown (the one writer of ``<!-- name:start -->`` ... ``<!-- name:end -->``
+blocks), into folders created exclusively, and under a lock where several processes may write
+one set of outputs.
+
+Every command writes by default under :data:`RESULTS_ROOT` in the current folder, never into
+the committed ``results/``, ``agents/`` or the README: that takes an explicit flag
+(``--out-dir``, ``--save-dir``, ``--update-readme``).
+"""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["replace_marked_block", "write_text_atomic"]
+__all__ = ["RESULTS_ROOT", "replace_marked_block", "write_text_atomic", "replace_folder",
+           "make_unique_dir", "locked"]
+
+#: The folder (relative to the current one) under which every command writes by default.
+RESULTS_ROOT = "mt_gym-results"
 
 
 def atomic_path(path: str | Path, write: Callable[[str], None]) -> None:
@@ -95,3 +108,87 @@ def replace_marked_block(path: str | Path, name: str, block: str, append: bool =
         text = (text.rstrip() + "\n\n" if text.strip() else "") + f"{start}\n{end}\n"
         i, j = text.find(start), text.find(end)
     write_text_atomic(path, text[: i + len(start)] + "\n" + block.strip() + "\n" + text[j:])
+
+
+def replace_folder(folder: str | Path, fill: Callable[[Path], None], force: bool = False) -> Path:
+    """Create ``folder`` complete or not at all: ``fill(tmp)`` writes its files into a fresh
+    temporary folder beside it, which is then renamed onto ``folder``.
+
+    Parameters
+    ----------
+    folder : str or Path
+    fill : callable
+        Writes every file of the folder into the path it is given.
+    force : bool
+        Replace an existing ``folder`` (moved aside first, deleted once the new one is in
+        place); without it an existing folder is refused.
+
+    Raises
+    ------
+    FileExistsError
+        If ``folder`` exists and ``force`` is False (the message names the flag).
+    """
+    folder = Path(folder)
+    if folder.exists() and not force:
+        raise FileExistsError(f"{folder} exists; pass --force to replace it")
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}.", suffix=".tmp"))
+    old: Path | None = None
+    try:
+        fill(tmp)
+        os.chmod(tmp, 0o777 & ~_umask())
+        if folder.exists():
+            old = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}.", suffix=".old"))
+            os.rmdir(old)
+            os.replace(folder, old)
+        os.replace(tmp, folder)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        if old is not None and old.exists():
+            shutil.rmtree(old)
+    return folder
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+def make_unique_dir(parent: str | Path, stem: str) -> Path:
+    """Create and return a new folder ``{parent}/{stem}__{n}``, ``n`` the current time in
+    nanoseconds, raised until the name is free: ``mkdir`` without ``exist_ok`` is atomic, so two
+    processes never get the same folder."""
+    parent = Path(parent)
+    parent.mkdir(parents=True, exist_ok=True)
+    import time
+
+    n = time.time_ns()
+    while True:
+        path = parent / f"{stem}__{n}"
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            n += 1
+
+
+@contextlib.contextmanager
+def locked(folder: str | Path, name: str = ".lock") -> Iterator[None]:
+    """Hold an exclusive advisory lock (``fcntl.flock``) on ``{folder}/{name}`` while the block
+    runs, so that the outputs written in it all come from one process. Without ``fcntl``
+    (Windows) the block runs unlocked."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield
+        return
+    with open(folder / name, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)

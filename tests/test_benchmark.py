@@ -111,7 +111,7 @@ def test_agents_enter_through_the_hook_without_the_rl_extra(tmp_path):
     agent = _HookAgent([0.0, 0.0], 4, tmp_path / "ppo" / f"{ENV}_4")
     out = tmp_path / "bench"
     summary = run_benchmark(BenchmarkConfig(agents_dir="", out_dir=str(out), max_cases=2,
-                                            optimal=False, readme="", save_trajectories="none",
+                                            optimal=False, update_readme="", save_trajectories="none",
                                             progress=False), [agent])
     rows = [r for r in csv.DictReader((out / "benchmark.csv").open()) if r["controller"] == "ppo-4"]
     assert [r["case"] for r in rows] == ["paper", "rest+0.0020"]
@@ -145,7 +145,7 @@ def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents)
     readme.write_text("# x\n\n<!-- benchmark:start -->\nold\n<!-- benchmark:end -->\n\n## Layout\n")
     out = tmp_path / "bench"
     config = BenchmarkConfig(agents_dir=str(tiny_agents), out_dir=str(out), max_cases=2,
-                             optimal_cache=str(tmp_path / "cache"), readme=str(readme),
+                             optimal_cache=str(tmp_path / "cache"), update_readme=str(readme),
                              save_trajectories="all", progress=False)
     summary = run_benchmark(config, load_agents(config.agents_dir, config.algos))
     for name in ("benchmark.csv", "benchmark.md", "summary.json", "trajectories.npz",
@@ -188,7 +188,7 @@ def test_missing_optimal_bound_is_reported_not_invented(tmp_path, monkeypatch):
     out = tmp_path / "bench"
     with pytest.warns(UserWarning, match="optimal"):
         summary = run_benchmark(BenchmarkConfig(agents_dir="", out_dir=str(out), max_cases=2,
-                                              readme="", save_trajectories="none",
+                                              update_readme="", save_trajectories="none",
                                               progress=False))
     rows = [r for r in csv.DictReader((out / "benchmark.csv").open())
             if r["controller"] == "optimal"]

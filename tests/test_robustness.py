@@ -98,7 +98,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
 
     out, readme = tmp_path / "robust", _readme(tmp_path)
     assert main(["robustness", "--agents-dir", "", "--conditions", "noise", "nominal",
-                 "--max-cases", "2", "--out-dir", str(out), "--readme", str(readme),
+                 "--max-cases", "2", "--out-dir", str(out), "--update-readme", str(readme),
                  "--no-progress"]) == 0
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 4
     with open(out / "robustness.csv", newline="") as f:
@@ -146,7 +146,7 @@ def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, mon
 
     monkeypatch.setattr(rb, "run_policy", counting)
     monkeypatch.setattr(rr, "_plot", lambda path, summary: None)  # tested above
-    base = dict(agents_dir="", controllers=("lqr",), max_cases=2, readme="", progress=False)
+    base = dict(agents_dir="", controllers=("lqr",), max_cases=2, update_readme="", progress=False)
     out = tmp_path / "a"
     rb.run_robustness(RobustnessConfig(conditions=("noise",), out_dir=str(out), **base))
     assert len(calls) == 1
@@ -208,7 +208,7 @@ def test_randomised_agents_are_found_and_named(tmp_path):
         if (src / "AgonistAntagonist-v0" / name).is_file():
             shutil.copy(src / "AgonistAntagonist-v0" / name, dst / rid / name)
     args = RobustnessConfig(agents_dir=str(tmp_path / "agents"), controllers=("ppo-rand",),
-                             conditions=("nominal",), max_cases=1, readme="", progress=False,
+                             conditions=("nominal",), max_cases=1, update_readme="", progress=False,
                              out_dir=str(tmp_path / "out"))
     from mt_gym.rl.agent import robustness_agents
 

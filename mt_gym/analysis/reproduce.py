@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..controllers import SwitchedTanhPD
-from ..files import replace_marked_block, write_text_atomic
+from ..files import RESULTS_ROOT, replace_marked_block, write_text_atomic
 from ..plant import PlantParams
 from .attraction import check_by_simulation, estimate_region_of_attraction
 from .centimetres import PLACED_POLES, centimetre_reading
@@ -34,12 +34,12 @@ __all__ = ["ReproduceConfig", "reproduce"]
 class ReproduceConfig:
     """Settings of :func:`reproduce` (the flags of ``mt-gym reproduce``)."""
 
-    out: str | Path = "results/paper"
-    """folder for the PNGs and report.md"""
+    out: str | Path = f"{RESULTS_ROOT}/paper"
+    """folder for the PNGs and report.md (results/paper holds the committed ones)"""
     quick: bool = False
     """short simulations and coarse sampling (a smoke test)"""
-    readme: str | Path = "README.md"
-    """README whose reproduce block is rewritten"""
+    readme: str | Path = ""
+    """README whose reproduce block is rewritten ('' to leave it alone)"""
     no_readme: bool = False
     """leave the README alone"""
 
@@ -349,12 +349,13 @@ def reproduce(config: ReproduceConfig) -> list[str]:
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figs]
     write_text_atomic(out / "report.md", "\n".join(lines) + "\n")
 
-    if not config.no_readme and readme.exists():
+    if config.readme and not config.no_readme and readme.exists():
         rel = os.path.relpath(out.resolve(), readme.resolve().parent)
         block = [
             "## Reproducing the paper",
             "",
-            f"`mt-gym reproduce{' --quick' if quick else ''}` regenerates this section, the "
+            f"`mt-gym reproduce{' --quick' if quick else ''} --out results/paper --readme "
+            "README.md` regenerates this section, the "
             f"figures and [the full report]({rel}/report.md).",
             "",
             f"- default gains kp = {gains.kp:g} 1/m, kv = {gains.kv:g} s/m, μ1 = μ2 = 1; "

@@ -13,7 +13,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["ScoredAgent", "agent_control_dt"]
+__all__ = ["ScoredAgent", "agent_control_dt", "require_agents_dir"]
+
+
+def require_agents_dir(agents_dir: str) -> None:
+    """Refuse an ``--agents-dir`` that is not a folder, before any work starts ('' means
+    no agents and passes)."""
+    if agents_dir and not Path(agents_dir).is_dir():
+        raise ValueError(f"agents_dir: no folder {agents_dir!r}; give the folder of the "
+                         "{algo}/{env}_{seed}/ agents, or --agents-dir '' to score none")
 
 
 @runtime_checkable

@@ -5,9 +5,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
+from ..files import RESULTS_ROOT
 from .cases import BENCHMARK_SEED
 
-__all__ = ["BenchmarkConfig"]
+__all__ = ["BenchmarkConfig", "AGENT_ALGOS", "check_algos"]
+
+#: The algorithms of the agents the benchmarks load (those ``mt-gym train`` trains).
+AGENT_ALGOS = ("ppo", "sac")
+
+
+def check_algos(algos: tuple[str, ...]) -> None:
+    """Refuse an algorithm the benchmarks cannot load (``--algos a2c``)."""
+    unknown = [a for a in algos if a not in AGENT_ALGOS]
+    if unknown:
+        raise ValueError(f"algos: {unknown} not among the agents' algorithms {list(AGENT_ALGOS)}")
 
 
 @dataclass
@@ -15,17 +26,18 @@ class BenchmarkConfig:
     """Settings of :func:`mt_gym.benchmark.run_benchmark` (the flags of ``mt-gym benchmark``)."""
 
     agents_dir: str = "agents"
-    """folder with {algo}/{env}_{seed}/ agents ('' for none)"""
-    algos: tuple[str, ...] = ("ppo", "sac")
+    """folder with {algo}/{env}_{seed}/ agents ('' for none); it must hold at least one"""
+    algos: tuple[str, ...] = AGENT_ALGOS
     """agent algorithms"""
-    out_dir: str = "results/benchmark"
-    """output folder"""
-    optimal_cache: str = "results/benchmark/optimal_cache"
-    """cache of the optimal-control solutions"""
+    out_dir: str = f"{RESULTS_ROOT}/benchmark"
+    """output folder (results/benchmark holds the committed outputs)"""
+    optimal_cache: str = f"{RESULTS_ROOT}/optimal_cache"
+    """cache of the optimal-control solutions (results/benchmark/optimal_cache: the committed)"""
     optimal: bool = True
     """include the optimal-control bound"""
-    readme: str = "README.md"
-    """README whose benchmark block is rewritten ('' to skip)"""
+    update_readme: str = ""
+    """README whose benchmark block is rewritten, and then also {agents_dir}/README.md's
+    agents table ('' to leave both alone)"""
     n_random: int = 39
     """random cases (besides the 21 fixed)"""
     seed: int = BENCHMARK_SEED
@@ -45,3 +57,4 @@ class BenchmarkConfig:
                              f"{self.save_trajectories!r}")
         for name in ("n_random", "max_cases"):
             require_non_negative_int(name, getattr(self, name))
+        check_algos(self.algos)

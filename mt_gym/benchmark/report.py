@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..cost import BenchmarkCost
-from ..files import atomic_path, replace_marked_block, save_figure, write_text_atomic
+from ..files import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
 from .agents import AgentFiles, agent_folder
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
@@ -382,8 +382,17 @@ def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: B
                   config: BenchmarkConfig, agents: list[AgentFiles], wall_time: float,
                   ) -> dict[str, Any]:
     """Write every output of the benchmark (module docstring of :mod:`mt_gym.benchmark.run`):
-    in ``config.out_dir``, the README block of ``config.readme`` (unless ''), and the agents
-    block of ``{config.agents_dir}/README.md`` on a full run with agents."""
+    in ``config.out_dir``; with ``config.update_readme``, its benchmark block and, on a full
+    run with agents, the agents block of ``{config.agents_dir}/README.md``. The files are
+    written under the folder's lock (:func:`mt_gym.files.locked`): two benchmarks into one
+    folder leave the complete outputs of one of them, never a mixture."""
+    with locked(config.out_dir):
+        return _write_outputs(runs, cases, cost, config, agents, wall_time)
+
+
+def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: BenchmarkCost,
+                   config: BenchmarkConfig, agents: list[AgentFiles], wall_time: float,
+                   ) -> dict[str, Any]:
     out = Path(config.out_dir)
     summary = summarise(runs)
     summary.update({"n_cases": len(cases), "wall_time_s": round(wall_time, 1),
@@ -395,16 +404,19 @@ def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: B
     write_text_atomic(out / "benchmark.md", "## Benchmark\n\n" + _markdown(
         summary, len(cases), config, cost, {k: p.name for k, p in images.items()}))
     write_text_atomic(out / "summary.json", json.dumps(json_safe(summary), indent=1))
-    if config.readme:
-        readme = Path(config.readme)
+    if config.update_readme:
+        readme = Path(config.update_readme)
         rel = {k: relative_link(p, readme.parent) for k, p in images.items()
                if k in ("paper_case", "cost_vs_bound")}
         block = _markdown(summary, len(cases), config, cost, rel)
         md = relative_link(out / "benchmark.md", readme.parent)
-        block += ("\nReproduce: `mt-gym benchmark` (shipped agents, cached optima; "
+        block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --optimal-cache "
+                  "results/benchmark/optimal_cache --update-readme README.md` (shipped agents, "
+                  "cached optima; "
                   f"this run took {wall_time:.0f} s). Full table: [{md}]({md}).\n")
         replace_marked_block(readme, README_BLOCK, block)
-    agents_readme = Path(config.agents_dir) / "README.md" if config.agents_dir else None
+    agents_readme = (Path(config.agents_dir) / "README.md"
+                     if config.agents_dir and config.update_readme else None)
     if agents_readme is not None and agents_readme.is_file() and agents \
             and not config.max_cases:
         if f"<!-- {AGENTS_BLOCK}:start -->" in agents_readme.read_text(encoding="utf-8"):

@@ -1,6 +1,8 @@
 """The ``mt-gym`` command: one subcommand per job, each a module of :mod:`mt_gym.cli` with
 ``main(argv)``. The command-line layer is the only one that parses arguments
-(:mod:`mt_gym.cli.args`); the libraries take typed config objects."""
+(:mod:`mt_gym.cli.args`); the libraries take typed config objects. A command that fails prints
+one line on stderr (:mod:`mt_gym.cli.errors`) and exits with status 2; ``mt-gym --debug
+COMMAND ...`` shows the traceback instead."""
 
 from __future__ import annotations
 
@@ -25,9 +27,13 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym``: dispatch to the subcommand's ``main``."""
-    argv = sys.argv[1:] if argv is None else argv
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(
         prog="mt-gym", description="mt_gym's commands; `mt-gym COMMAND --help` lists a command's flags.")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of a failed command (before COMMAND)")
+    debug = bool(argv) and argv[0] == "--debug"
+    argv = argv[1:] if debug else argv
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (_, help_text) in SUBCOMMANDS.items():
         sub.add_parser(name, help=help_text, add_help=False)
@@ -37,5 +43,13 @@ def main(argv: list[str] | None = None) -> int:
     command, rest = argv[0], argv[1:]
     if command not in SUBCOMMANDS:
         parser.error(f"unknown command {command!r}; choose from {', '.join(SUBCOMMANDS)}")
-    module = importlib.import_module(SUBCOMMANDS[command][0])
-    return int(module.main(rest) or 0)
+    try:
+        module = importlib.import_module(SUBCOMMANDS[command][0])
+        return int(module.main(rest) or 0)
+    except Exception as exc:  # noqa: BLE001 - every failure becomes one line, unless --debug
+        if debug:
+            raise
+        from .errors import EXIT_ERROR, one_line
+
+        print(f"mt-gym {command}: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_ERROR

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..checks import require_positive_int
+from ..files import RESULTS_ROOT
 from .args import parse_dataclass
 
 __all__ = ["main"]
@@ -16,7 +17,7 @@ __all__ = ["main"]
 class BenchEnvFlags:
     """The flags of ``mt-gym bench-env`` (the full settings are :class:`mt_gym.speed.SpeedArgs`)."""
 
-    out: str = "results/speed"
+    out: str = f"{RESULTS_ROOT}/speed"
     """output folder for speed.json and speed.md"""
     repeats: int = 5
     """interleaved repeats per measurement; the report takes medians"""

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 from ..benchmark import BenchmarkConfig, run_benchmark
+from ..benchmark.agents import require_agents_dir
 from .args import parse_dataclass
 
 __all__ = ["main"]
@@ -15,11 +16,16 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym benchmark`` and ``baselines/benchmark.py``."""
     config = parse_dataclass(BenchmarkConfig, argv, prog="mt-gym benchmark",
                              description=__doc__ or "")
+    require_agents_dir(config.agents_dir)
     agents = []
     if config.agents_dir:
         from ..rl.agent import load_agents
 
         agents = load_agents(config.agents_dir, config.algos, threads=config.threads)
+        if not agents:
+            raise ValueError(f"agents_dir: no {'/'.join(config.algos)} agent in "
+                             f"{config.agents_dir!r} ({{algo}}/AgonistAntagonist-v0_{{seed}}/); "
+                             "--agents-dir '' scores the references only")
     summary = run_benchmark(config, agents)
     print(json.dumps({k: summary[k] for k in ("n_cases", "wall_time_s")}, indent=None))
     return 0

@@ -12,6 +12,7 @@ import gymnasium as gym
 from ..benchmark.episodes import make_scoring_env
 from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD
 from ..evaluation import Trajectory, rollout
+from ..files import RESULTS_ROOT
 from .args import parse_dataclass
 
 __all__ = ["main"]
@@ -21,7 +22,7 @@ __all__ = ["main"]
 class DemoConfig:
     """The flags of ``mt-gym demo``."""
 
-    out: str = "results/demo"
+    out: str = f"{RESULTS_ROOT}/demo"
     """output folder"""
     error: float = 0.05
     """initial error [m]"""

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+from ..benchmark.agents import require_agents_dir
 from ..benchmark.robustness import RobustnessConfig, run_robustness
 from .args import parse_dataclass
 
@@ -15,6 +16,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym robustness`` and ``baselines/robustness.py``."""
     config = parse_dataclass(RobustnessConfig, argv, prog="mt-gym robustness",
                              description=__doc__ or "")
+    require_agents_dir(config.agents_dir)
     agents = {}
     if config.agents_dir:
         from ..rl.agent import robustness_agents

@@ -1,11 +1,19 @@
 """``mt-gym train``: train PPO or SAC on ``AgonistAntagonist-v0`` and export the agent.
 
-A run lives in ``{runs_dir}/{env}__{algo}__{seed}__{unix time}/``: TensorBoard logs (``tb/``),
+A run lives in ``{runs_dir}/{env}__{algo}__{seed}__{n}/`` (``n``: the start in nanoseconds, the
+folder created exclusively, so two runs never share one): TensorBoard logs (``tb/``),
 ``evaluations.npz`` (validation curve), ``best_model.zip``, ``checkpoint/`` (what ``--resume``
 continues from), ``final_model.zip`` and ``config.yml``. At the end the policy that did best
 on the validation set (:func:`mt_gym.benchmark.cases.validation_states`: highest success rate, then
 lowest mean benchmark cost) is exported in the zoo layout to
-``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`).
+``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`): written into a temporary
+folder and renamed into place, so it is complete or absent, all its files from one step; an
+existing agent folder is replaced only with ``--force``. By default runs and agents go under
+``mt_gym-results/`` in the current folder, never into the shipped ``agents/``.
+
+Resume (``--resume``) continues a run only with the run's own algorithm, env, seed,
+hyperparameters (the budget may grow) and normalisation, and refuses otherwise, naming the
+difference; a finished run is reported as such and left unchanged.
 
 Seeds: ``random``, ``numpy`` and ``torch`` (SB3's ``set_random_seed``), the algorithm, and the
 training envs (``seed + i`` for env ``i``). Torch runs on the CPU with ``threads`` threads.
@@ -20,6 +28,7 @@ import inspect
 import json
 import platform
 import shutil
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,11 +40,10 @@ import yaml
 from ..benchmark.cases import validation_states
 from ..checks import require_non_negative_int, require_positive_int
 from ..cost import BenchmarkCost
-from ..files import write_text_atomic
+from ..files import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
 from . import ENV_ID
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
 from .zoo import ALGOS, agent_dir, agent_files, checkpoint_files, run_dirs, run_files
-from .zoo import run_dir as run_dir_of
 
 __all__ = ["TrainConfig", "train"]
 
@@ -54,10 +62,12 @@ class TrainConfig:
     """env id (key of the hyperparameter file)"""
     hyperparams: str = ""
     """zoo hyperparameter file; '' is agents/hyperparams/{algo}.yml"""
-    runs_dir: str = "runs"
+    runs_dir: str = f"{RESULTS_ROOT}/runs"
     """folder of the run folders"""
-    save_dir: str = "agents"
+    save_dir: str = f"{RESULTS_ROOT}/agents"
     """the agent is exported to {save_dir}/{algo}/{env_id}_{seed}/; '' skips the export"""
+    force: bool = False
+    """replace an existing agent folder {save_dir}/{algo}/{env_id}_{seed}/"""
     eval_freq: int = 20_000
     """env steps between validations (0: only at the end)"""
     n_validation: int = 8
@@ -136,21 +146,65 @@ def _find_latest(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path:
     return runs[-1]
 
 
-def _export(run_dir: Path, save_dir: Path, env_id: str) -> Path:
-    """Copy the best policy, its statistics, config and validation curve to the zoo layout."""
-    files, run = agent_files(save_dir, env_id), run_files(run_dir)
-    files["config"].parent.mkdir(parents=True, exist_ok=True)
-    best = run["best_model"].exists()
-    shutil.copyfile(run["best_model"] if best else run["final_model"], files["model"])
-    vn = run["best_vecnormalize"] if best else run["final_vecnormalize"]
-    if vn.exists():
-        shutil.copyfile(vn, files["vecnormalize"])
-    elif files["vecnormalize"].exists():
-        files["vecnormalize"].unlink()
-    shutil.copyfile(run["config"], files["config"])
-    if run["evaluations"].exists():
-        shutil.copyfile(run["evaluations"], files["evaluations"])
-    return save_dir
+def _export(run_dir: Path, save_dir: Path, env_id: str, force: bool = False) -> Path:
+    """Copy the best policy, its statistics, config and validation curve to the zoo layout,
+    into a fresh folder renamed onto ``save_dir`` (:func:`mt_gym.files.replace_folder`): the
+    model and its statistics are always the same step's, never a stale file left beside."""
+    run = run_files(run_dir)
+
+    def fill(folder: Path) -> None:
+        files = agent_files(folder, env_id)
+        files["config"].parent.mkdir(parents=True, exist_ok=True)
+        best = run["best_model"].exists()
+        shutil.copyfile(run["best_model"] if best else run["final_model"], files["model"])
+        vn = run["best_vecnormalize"] if best else run["final_vecnormalize"]
+        if vn.exists():
+            shutil.copyfile(vn, files["vecnormalize"])
+        shutil.copyfile(run["config"], files["config"])
+        if run["evaluations"].exists():
+            shutil.copyfile(run["evaluations"], files["evaluations"])
+
+    return replace_folder(save_dir, fill, force=force)
+
+
+#: What a resume must share with the run it continues (the budget may differ).
+_RESUME_FIELDS = ("algo", "env_id", "seed")
+
+
+def _resume_mismatch(stored: dict[str, Any], algo: str, env_id: str, seed: int,
+                     hp: ZooHyperparams, n_validation: int) -> str:
+    """'' when a resume with these settings continues the run whose ``config.yml`` is
+    ``stored``, else the differences, named."""
+    given = {"algo": algo, "env_id": env_id, "seed": seed}
+    diffs = [f"{k}: the run has {stored.get(k)!r}, this command {given[k]!r}"
+             for k in _RESUME_FIELDS if stored.get(k) != given[k]]
+    if diffs:  # another algorithm or env: its hyperparameters differ for that reason alone
+        return "; ".join(diffs)
+    old = {k: v for k, v in (stored.get("hyperparams") or {}).items() if k != "n_timesteps"}
+    new = {k: v for k, v in hp.raw.items() if k != "n_timesteps"}
+    for key in sorted(set(old) | set(new)):
+        if old.get(key) != new.get(key):
+            what = "normalisation (normalize)" if key == "normalize" else f"hyperparameter {key}"
+            diffs.append(f"{what}: the run has {old.get(key)!r}, this command {new.get(key)!r}")
+    n_old = len(stored.get("validation_states") or []) - 4
+    if stored.get("validation_states") is not None and n_old != n_validation:
+        diffs.append(f"n_validation: the run has {n_old}, this command {n_validation}")
+    return "; ".join(diffs)
+
+
+def _check_resume(resume_dir: Path, args: TrainConfig, hp: ZooHyperparams, total: int) -> bool:
+    """Refuse a resume that would not continue ``resume_dir`` (``ValueError`` naming the
+    difference); return whether the run has already trained its budget ``total``."""
+    cfg_path = run_files(resume_dir)["config"]
+    if not cfg_path.is_file():
+        raise ValueError(f"resume: {resume_dir} is not a run folder (no {cfg_path.name})")
+    stored = yaml.safe_load(cfg_path.read_text(encoding="utf-8")) or {}
+    mismatch = _resume_mismatch(stored, args.algo, args.env_id, args.seed, hp, args.n_validation)
+    if mismatch:
+        raise ValueError(f"resume: {resume_dir} cannot be continued with other settings "
+                         f"({mismatch}); resume with the run's settings or start a new run")
+    trained = stored.get("trained_timesteps")
+    return trained is not None and int(trained) >= total
 
 
 def train(args: TrainConfig, command: str = "") -> Path:
@@ -176,14 +230,23 @@ def train(args: TrainConfig, command: str = "") -> Path:
     hp = load_hyperparams(hp_path, args.env_id, args.algo)
     total = args.n_timesteps or hp.n_timesteps
     runs_dir = Path(args.runs_dir)
+    target = agent_dir(args.save_dir, args.algo, args.env_id, args.seed) if args.save_dir else None
     resume_dir: Path | None = None
     if args.resume:
         resume_dir = (_find_latest(runs_dir, args.env_id, args.algo, args.seed)
                       if args.resume == "latest" else Path(args.resume))
+        if _check_resume(resume_dir, args, hp, total):
+            print(f"{resume_dir} has already trained its {total} steps: nothing to do",
+                  file=sys.stderr)
+            if target is not None and not target.exists():
+                _export(resume_dir, target, args.env_id)
+            return resume_dir
         if not checkpoint_files(resume_dir)["progress"].is_file():
             raise ValueError(f"resume: {resume_dir} has no complete checkpoint")
-    run_dir = resume_dir or run_dir_of(runs_dir, args.env_id, args.algo, args.seed, int(time.time()))
-    run_dir.mkdir(parents=True, exist_ok=True)
+    if target is not None and target.exists() and not args.force:
+        raise ValueError(f"the agent folder {target} exists; pass --force to replace it, or "
+                         "--save-dir another folder")
+    run_dir = resume_dir or make_unique_dir(runs_dir, f"{args.env_id}__{args.algo}__{args.seed}")
 
     set_random_seed(args.seed)
     venv = make_training_vec_env(hp, args.seed, monitor_dir=None)
@@ -214,6 +277,8 @@ def train(args: TrainConfig, command: str = "") -> Path:
     else:
         model.set_logger(configure(None, ["stdout"] if args.verbose else []))
     checkpoint = CheckpointCallback(run_dir, args.checkpoint_freq or total + 1, validation)
+    for callback in (validation, checkpoint):  # also used below when learn() has nothing to do
+        callback.init_callback(model)
     checkpoint._last = done
     checkpoint.wall_offset = wall_before
 
@@ -234,6 +299,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
         model.learn(remaining, callback=[validation, checkpoint], progress_bar=args.progress,
                     reset_num_timesteps=resume_dir is None, tb_log_name="run")
     wall = wall_before + time.time() - start
+    validation.num_timesteps = model.num_timesteps
     if not validation.history["timesteps"] or validation.history["timesteps"][-1] != \
             model.num_timesteps:
         validation.evaluate()
@@ -247,7 +313,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
                    "exported": "best on validation" if best else "final", "best": best,
                    "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None})
     write_text_atomic(run_files(run_dir)["config"], yaml.safe_dump(config, sort_keys=False))
-    if args.save_dir:
-        _export(run_dir, agent_dir(args.save_dir, args.algo, args.env_id, args.seed), args.env_id)
+    if target is not None:
+        _export(run_dir, target, args.env_id, force=args.force)
     venv.close()
     return run_dir

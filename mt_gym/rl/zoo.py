@@ -10,7 +10,7 @@ Agent folder::
 
 Run folder (``mt-gym train``, :func:`run_files`)::
 
-    {runs_dir}/{env_id}__{algo}__{seed}__{unix time}/
+    {runs_dir}/{env_id}__{algo}__{seed}__{start [ns]}/   created exclusively (files.make_unique_dir)
         config.yml                          the run's arguments, budget and result
         evaluations.npz                     validation curve
         best_model.zip, best_vecnormalize.pkl, best.json    best on validation so far
@@ -95,11 +95,6 @@ def read_agent_info(folder: str | Path, env_id: str) -> AgentInfo:
         raise ValueError(f"agent folder {folder}: missing config file {files['config']}")
     config = yaml.safe_load(files["config"].read_text(encoding="utf-8"))
     return AgentInfo(f"{config.get('algo', '?')}-{config.get('seed', '?')}", config, files)
-
-
-def run_dir(runs_dir: str | Path, env_id: str, algo: str, seed: int, start: int) -> Path:
-    """``{runs_dir}/{env_id}__{algo}__{seed}__{start}`` (``start``: unix time)."""
-    return Path(runs_dir, f"{env_id}__{algo}__{seed}__{start}")
 
 
 def run_files(run_dir: str | Path) -> dict[str, Path]:

@@ -205,7 +205,7 @@ def aggregate(config: SweepConfig, meta: dict[str, Any] | None = None,
                                                rows=r["rows"]) for r in ok]
             out = config.results_dir / variant.name / "benchmark"
             settings = BenchmarkConfig(
-                agents_dir="", out_dir=str(out), readme="",
+                agents_dir="", out_dir=str(out), update_readme="",
                 optimal=bool(config.evaluation.optimal_cache), n_random=config.evaluation.n_random,
                 seed=config.evaluation.seed, max_cases=config.evaluation.max_cases,
                 save_trajectories="none", progress=False)

@@ -4,7 +4,7 @@ A sweep file is YAML, read with ``yaml.safe_load``; every field but ``algos`` an
 optional (defaults in brackets)::
 
     name: example                      # [the file's stem] names the Ray experiments
-    results_dir: runs/sweeps/example   # [runs/sweeps/{name}] the one results folder
+    results_dir: runs/sweeps/example   # [mt_gym-results/sweeps/{name}] the one results folder
     algos: [ppo, sac]                  # algorithms of mt_gym.rl (ppo, sac)
     seeds: [1, 2, 3]                   # training seeds
     envs:                              # [one variant "default" of AgonistAntagonist-v0]
@@ -63,6 +63,7 @@ from typing import Any
 import yaml
 
 from ..benchmark.cases import BENCHMARK_SEED
+from ..files import RESULTS_ROOT
 from ..rl import ENV_ID
 from ..rl.hyperparams import default_hyperparams_path, parse_hyperparams
 from ..rl.zoo import ALGOS
@@ -467,7 +468,7 @@ def parse_sweep(data: Any, name: str = "sweep", results_dir: str | Path | None =
                     parse_hyperparams({probe.env_id: section}, probe.env_id, algo)
                 except ValueError as exc:
                     raise ValueError(f"search.space.{algo}.{key} ({kind}): {exc}") from None
-    results = results_dir if results_dir else data.get("results_dir", f"runs/sweeps/{name}")
+    results = results_dir if results_dir else data.get("results_dir", f"{RESULTS_ROOT}/sweeps/{name}")
     return SweepConfig(
         name=name, results_dir=_path(str(results), "results_dir"), algos=algos, seeds=seeds,
         envs=envs, hyperparams=hyperparams, overrides=overrides, n_timesteps=resolved,

@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ...checks import require_non_negative_int
+from ...files import RESULTS_ROOT
 from ..cases import BENCHMARK_SEED
-from .conditions import CONDITION_NAMES, CONDITIONS, Condition
+from ..config import AGENT_ALGOS, check_algos
+from .conditions import CONDITION_NAMES, CONDITIONS, FAMILY_ORDER, Condition
 
 __all__ = ["RobustnessConfig"]
+
+#: A family of the table, or one agent of an agent family (``ppo-rand-2``).
+_CONTROLLER_NAME = re.compile("|".join(
+    [re.escape(f) for f in FAMILY_ORDER]
+    + [re.escape(f) + r"-\d+" for f in FAMILY_ORDER if f.split("-")[0] in AGENT_ALGOS]))
 
 
 @dataclass
@@ -57,8 +65,8 @@ class RobustnessConfig:
     ``mt-gym robustness``)."""
 
     agents_dir: str = "agents"
-    """folder with {algo}/{env}_{seed}/ agents ('' for none)"""
-    algos: tuple[str, ...] = ("ppo", "sac")
+    """folder with {algo}/{env}_{seed}/ agents ('' for none); it must hold at least one"""
+    algos: tuple[str, ...] = AGENT_ALGOS
     """agent algorithms"""
     randomized: bool = True
     """also the agents trained on AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})"""
@@ -66,10 +74,11 @@ class RobustnessConfig:
     """only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"""
     conditions: tuple[str, ...] = CONDITION_NAMES
     """conditions to run (the table of mt_gym.benchmark.robustness)"""
-    out_dir: str = "results/robustness"
-    """output folder"""
-    readme: str = "README.md"
-    """README whose robustness block is rewritten ('' to skip)"""
+    out_dir: str = f"{RESULTS_ROOT}/robustness"
+    """output folder (results/robustness holds the committed outputs)"""
+    update_readme: str = ""
+    """README whose robustness block is rewritten, and then also {agents_dir}/README.md's
+    randomized-agents table ('' to leave both alone)"""
     n_random: int = 39
     """random cases (besides the 21 fixed)"""
     seed: int = BENCHMARK_SEED
@@ -86,6 +95,11 @@ class RobustnessConfig:
     def __post_init__(self) -> None:
         for name in ("n_random", "max_cases"):
             require_non_negative_int(name, getattr(self, name))
+        check_algos(self.algos)
+        bogus = [c for c in self.controllers if not _CONTROLLER_NAME.fullmatch(c)]
+        if bogus:
+            raise ValueError(f"controllers: {bogus} name no controller; give families "
+                             f"{list(FAMILY_ORDER)} or agents such as ppo-1, ppo-rand-2")
         if not self.conditions:
             raise ValueError("conditions: give at least one")
         unknown = [c for c in self.conditions if c not in CONDITIONS]

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ...cost import BenchmarkCost
-from ...files import replace_marked_block, save_figure, write_text_atomic
+from ...files import locked, replace_marked_block, save_figure, write_text_atomic
 from ..cases import BenchmarkCase
 from ..metrics import METRIC_NAMES
 from ..tables import format_number, json_safe, relative_link
@@ -341,7 +341,16 @@ def randomized_agents_table(summary: dict[str, Any],
 def write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions: list[Condition],
                   cost: BenchmarkCost, config: RobustnessConfig, wall_time: float,
                   ) -> dict[str, Any]:
-    """Write every output of :mod:`mt_gym.benchmark.robustness` and return the summary."""
+    """Write every output of :mod:`mt_gym.benchmark.robustness` and return the summary (under
+    the folder's lock, as :func:`mt_gym.benchmark.report.write_outputs`); the README blocks
+    only with ``config.update_readme``."""
+    with locked(config.out_dir):
+        return _write_outputs(results, cases, conditions, cost, config, wall_time)
+
+
+def _write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions: list[Condition],
+                   cost: BenchmarkCost, config: RobustnessConfig, wall_time: float,
+                   ) -> dict[str, Any]:
     out = Path(config.out_dir)
     summary = summarise(results, conditions)
     reused = sum(r.cached for r in results)
@@ -355,8 +364,8 @@ def write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions:
     write_text_atomic(out / "robustness.md", _markdown(summary, len(cases), cost,
                                                        config.agents_dir, png.name))
     write_text_atomic(out / "summary.json", json.dumps(json_safe(summary), indent=1))
-    if config.readme:
-        readme = Path(config.readme)
+    if config.update_readme:
+        readme = Path(config.update_readme)
         md = relative_link(out / "robustness.md", readme.parent)
         reuse = f", {reused} of {len(results)} results reused from the cache" if reused else ""
         block = "\n".join([
@@ -364,11 +373,13 @@ def write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions:
             _intro(len(cases), cost), "", family_table(summary), "",
             _comparison_sentence(summary, config.agents_dir), *_bullets(summary), "",
             f"![robustness]({relative_link(png, readme.parent)})", "",
-            f"Conditions, per-seed table: [{md}]({md}). Reproduce: `mt-gym robustness` (this "
+            f"Conditions, per-seed table: [{md}]({md}). Reproduce: `mt-gym robustness --out-dir "
+            "results/robustness --update-readme README.md` (this "
             f"run took {wall_time:.0f} s{reuse}; the rollouts {summary['compute_time_s']:.0f} s "
             "in all; `--resume` reuses finished results)."])
         replace_marked_block(readme, "robustness", block)
-    agents_readme = Path(config.agents_dir, "README.md") if config.agents_dir else None
+    agents_readme = (Path(config.agents_dir, "README.md")
+                     if config.agents_dir and config.update_readme else None)
     if agents_readme is not None and agents_readme.is_file() and not config.max_cases \
             and "<!-- randomized-agents:start -->" in agents_readme.read_text(encoding="utf-8"):
         agents = {r.spec.name: (r.spec.config or {}, r.spec.folder) for r in results

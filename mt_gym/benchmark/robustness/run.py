@@ -80,7 +80,14 @@ def controller_specs(config: RobustnessConfig,
     agent_specs = [s for s in agent_specs if config.selects(s.name, s.family)]
     order = {f: i for i, f in enumerate(FAMILY_ORDER)}
     agent_specs.sort(key=lambda s: (order.get(s.family, len(order)), s.seed or 0))
-    return reference_specs(config) + agent_specs
+    specs = reference_specs(config) + agent_specs
+    unmatched = [c for c in config.controllers
+                 if not any(c in (s.name, s.family) for s in specs)]
+    if unmatched:
+        raise ValueError(f"controllers: no controller {unmatched} among those found "
+                         f"({[s.name for s in specs]}; agents from --agents-dir "
+                         f"{config.agents_dir!r})")
+    return specs
 
 
 # -- running and caching -------------------------------------------------------------------------
