@@ -2,15 +2,19 @@
 
 Each result is one ``.npz`` file named by the SHA-256 of its key: the initial state (exact
 float hex) and :meth:`OptimalControlProblem.cache_identity` (plant, control period, horizon,
-cost, limits, solver options, warm start). A file is written to a temporary name in the cache
-folder and moved into place with ``os.replace``, so an interrupted batch leaves only complete
-entries, and running it again resumes where it stopped.
+cost, limits, solver options, warm start), and it stores that key, its format and a checksum
+(:mod:`mt_gym.optimal.result`). A file is written to a temporary name in the cache folder and
+moved into place with ``os.replace``, so an interrupted batch leaves only complete entries, and
+running it again resumes where it stopped. An entry that cannot be read, fails its checksum or
+holds another key is reported (a warning naming the file), solved again and replaced; the other
+entries are unaffected.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -44,13 +48,20 @@ def _path(cache_dir: Path, key: str) -> Path:
 
 
 def _load(path: Path, key: str) -> OptimalResult | None:
+    """The cached result of ``key``, or ``None`` (absent, or damaged: reported) to solve."""
     if not path.exists():
         return None
     try:
         result, stored = OptimalResult.load(path)
-    except (OSError, ValueError, KeyError):
-        return None  # unreadable entry: solve again and overwrite it
-    return result if stored == key else None
+    except Exception as exc:  # noqa: BLE001 - a bad zip raises many types; any is a bad entry
+        warnings.warn(f"optimal cache: {path} is damaged ({type(exc).__name__}: {exc}); "
+                      "solving it again and replacing it", stacklevel=3)
+        return None
+    if stored != key:
+        warnings.warn(f"optimal cache: {path} holds another key; solving it again and "
+                      "replacing it", stacklevel=3)
+        return None
+    return result
 
 
 def _store(path: Path, key: str, result: OptimalResult) -> None:

@@ -1,7 +1,14 @@
-"""What an optimal-control solve returns, its on-disk form, and a policy that replays it."""
+"""What an optimal-control solve returns, its on-disk form, and a policy that replays it.
+
+On disk (``.npz``, :meth:`OptimalResult.save`) a result carries its cache key, the file format
+(:data:`FILE_FORMAT`) and a SHA-256 of its arrays and metadata, verified on load; files of
+format 1 (no checksum, written before it existed) are still read, checked by the CRC-32 that
+the ``.npz`` (a zip) stores per array.
+"""
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,7 +17,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["OptimalResult", "SequencePolicy"]
+__all__ = ["OptimalResult", "SequencePolicy", "FILE_FORMAT"]
+
+#: Version of the ``.npz`` layout: 2 adds ``format`` and ``checksum`` to the metadata.
+FILE_FORMAT = 2
+
+
+def _checksum(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> str:
+    """SHA-256 of the arrays (name, dtype, shape, bytes) and the metadata but the checksum."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    h.update(json.dumps({k: v for k, v in meta.items() if k != "checksum"},
+                        sort_keys=True).encode())
+    return h.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -97,33 +119,39 @@ class OptimalResult:
             "objective": self.objective,
             "max_defect": self.max_defect,
             "key": key,
+            "format": FILE_FORMAT,
         }
         if self.start_costs is not None:
             meta["start_costs"] = self.start_costs
+        arrays = {"initial_state": np.asarray(self.initial_state),
+                  "excitations": np.asarray(self.excitations), "states": np.asarray(self.states)}
+        meta["checksum"] = _checksum(arrays, meta)
         with open(path, "wb") as f:
-            np.savez(
-                f,
-                initial_state=self.initial_state,
-                excitations=self.excitations,
-                states=self.states,
-                meta=np.array(json.dumps(meta)),
-            )
+            np.savez(f, **arrays, meta=np.array(json.dumps(meta)))
 
     @classmethod
     def load(cls, path: str | Path) -> tuple[OptimalResult, str]:
-        """The result stored at ``path`` and the cache key it was saved with."""
+        """The result stored at ``path`` and the cache key it was saved with.
+
+        Raises
+        ------
+        ValueError
+            If the checksum does not match or the format is unknown (a truncated or
+            damaged zip raises ``zipfile.BadZipFile``, ``EOFError`` or ``OSError``).
+        """
         with np.load(path, allow_pickle=False) as data:
             meta: dict[str, Any] = json.loads(str(data["meta"]))
-            key = meta.pop("key")
-            return (
-                cls(
-                    initial_state=data["initial_state"],
-                    excitations=data["excitations"],
-                    states=data["states"],
-                    **meta,
-                ),
-                key,
-            )
+            arrays = {k: data[k] for k in ("initial_state", "excitations", "states")}
+        fmt = meta.pop("format", 1)
+        if fmt != 1:
+            if fmt != FILE_FORMAT:
+                raise ValueError(f"{path}: file format {fmt!r}, this version reads "
+                                 f"{FILE_FORMAT}")
+            if meta.get("checksum") != _checksum(arrays, {**meta, "format": fmt}):
+                raise ValueError(f"{path}: checksum mismatch (damaged content)")
+        meta.pop("checksum", None)
+        key = meta.pop("key")
+        return cls(**arrays, **meta), key
 
 
 class SequencePolicy:

@@ -1,11 +1,20 @@
 """Running the robustness benchmark: controller specs, the per-(controller, condition) cache,
-and :func:`run_robustness` (the table and the outputs: :mod:`mt_gym.benchmark.robustness`)."""
+and :func:`run_robustness` (the table and the outputs: :mod:`mt_gym.benchmark.robustness`).
+
+A cache entry (``{out_dir}/cache/{controller}__{condition}.json``, written atomically) holds
+its key (:func:`_cache_key`: everything its rows depend on), the entry format
+(:data:`ENTRY_FORMAT`) and a SHA-256 of its content; with ``--resume`` an entry is reused only
+when all three check and it has one row per case. Any other entry (unreadable, cut short,
+edited, of an older format or another key) is reported with a warning, recomputed and
+replaced; the other entries are unaffected.
+"""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -33,7 +42,10 @@ from .report import unit_stats, write_outputs
 
 __all__ = ["run_robustness"]
 
+#: Part of every key: bumped when what a key's rows hold changes.
 CACHE_VERSION = 1
+#: Layout of an entry: 2 adds ``format`` and ``checksum``.
+ENTRY_FORMAT = 2
 
 
 # -- controllers ---------------------------------------------------------------------------------
@@ -110,12 +122,49 @@ def _cache_path(out_dir: Path, spec: ControllerSpec, cond: Condition) -> Path:
     return out_dir / "cache" / f"{spec.name}__{cond.name}.json"
 
 
+def _entry_checksum(entry: dict[str, Any]) -> str:
+    body = {k: v for k, v in entry.items() if k != "checksum"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def _make_entry(key: dict[str, Any], unit: dict[str, Any]) -> dict[str, Any]:
+    entry = {"key": key, "format": ENTRY_FORMAT, **unit}
+    entry["checksum"] = _entry_checksum(entry)
+    return entry
+
+
+def _entry_problem(entry: Any, key: dict[str, Any]) -> str:
+    """'' when ``entry`` is a sound cache entry for ``key``, else what is wrong with it."""
+    if not isinstance(entry, dict):
+        return "not a mapping"
+    if entry.get("format") != ENTRY_FORMAT:
+        return f"format {entry.get('format', 1)!r}, expected {ENTRY_FORMAT}"
+    if entry.get("checksum") != _entry_checksum(entry):
+        return "checksum mismatch (content edited or damaged)"
+    if entry.get("key") != key:
+        return "another key (controller, condition, cases or cost changed)"
+    rows = entry.get("rows")
+    if not isinstance(rows, list) or len(rows) != key["n_cases"] \
+            or "wall_time_s" not in entry:
+        return f"{len(rows) if isinstance(rows, list) else 'no'} rows for {key['n_cases']} cases"
+    return ""
+
+
 def _load_cached(path: Path, key: dict[str, Any]) -> dict[str, Any] | None:
+    """The sound entry at ``path`` for ``key``, or ``None``: absent, or bad (reported)."""
+    if not path.exists():
+        return None
     try:
         entry = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError) as exc:
+        problem = f"unreadable ({type(exc).__name__}: {exc})"
+    else:
+        problem = _entry_problem(entry, key)
+    if problem:
+        warnings.warn(f"robustness cache: {path}: {problem}; recomputing and replacing it",
+                      stacklevel=2)
         return None
-    return entry if isinstance(entry, dict) and entry.get("key") == key else None
+    return entry
 
 
 def _run_unit(spec: ControllerSpec, cond: Condition, cases: list[BenchmarkCase],
@@ -157,7 +206,7 @@ def run_robustness(config: RobustnessConfig,
             entry = _load_cached(path, key) if config.resume else None
             cached = entry is not None
             if entry is None:
-                entry = {"key": key, **_run_unit(spec, cond, cases, cost)}
+                entry = _make_entry(key, _run_unit(spec, cond, cases, cost))
                 write_text_atomic(path, json.dumps(entry))
             results.append(Result(spec, cond, entry["rows"], float(entry["wall_time_s"]),
                                    cached))
