@@ -125,7 +125,7 @@ def test_sweep_file_is_read_with_safe_load_only(tmp_path):
 
     evil = tmp_path / "evil.yaml"
     evil.write_text("algos: !!python/object/apply:os.system ['echo hacked']\nseeds: [1]\n")
-    with pytest.raises(yaml.YAMLError):
+    with pytest.raises(ValueError, match="evil.yaml: not valid YAML"):
         load_sweep(evil)
 
 

@@ -84,7 +84,7 @@ def test_missing_env_section_and_unsafe_yaml_are_refused(tmp_path):
         parse_hyperparams({"CartPole-v1": TINY["ppo"]}, ENV, "ppo")
     evil = tmp_path / "evil.yml"
     evil.write_text(f"{ENV}: !!python/object/apply:os.system ['echo hacked']\n")
-    with pytest.raises(yaml.YAMLError):
+    with pytest.raises(ValueError, match="evil.yml: not valid YAML"):
         load_hyperparams(evil, ENV, "ppo")
 
 

@@ -217,7 +217,7 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
             ok = False
         if not ok:
             raise ValueError(f"learning_rate must be a number or 'lin_<float>', got {lr!r}")
-    return ZooHyperparams(
+    hp = ZooHyperparams(
         env_id=env_id,
         algo=algo,
         n_envs=_positive_int("n_envs", section.get("n_envs", 1)),
@@ -230,10 +230,24 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
         algo_kwargs=algo_kwargs,
         raw=raw,
     )
+    from .hp_checks import check_values
+
+    try:
+        check_values(hp)  # the values, before any work starts
+    except ValueError as exc:
+        raise ValueError(f"{env_id}: {exc}") from None
+    return hp
 
 
 def load_hyperparams(path: str | Path, env_id: str, algo: str) -> ZooHyperparams:
-    """Read ``path`` with ``yaml.safe_load`` and validate its ``env_id`` section."""
+    """Read ``path`` with ``yaml.safe_load`` and validate its ``env_id`` section; an error
+    names the file and the field."""
     with open(path, encoding="utf-8") as f:
-        data = yaml.safe_load(f)
-    return parse_hyperparams(data, env_id, algo)
+        try:
+            data = yaml.safe_load(f)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+    try:
+        return parse_hyperparams(data, env_id, algo)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None

@@ -171,15 +171,15 @@ def _export(run_dir: Path, save_dir: Path, env_id: str, force: bool = False) -> 
 _RESUME_FIELDS = ("algo", "env_id", "seed")
 
 
-def _resume_mismatch(stored: dict[str, Any], algo: str, env_id: str, seed: int,
-                     hp: ZooHyperparams, n_validation: int) -> str:
-    """'' when a resume with these settings continues the run whose ``config.yml`` is
-    ``stored``, else the differences, named."""
-    given = {"algo": algo, "env_id": env_id, "seed": seed}
-    diffs = [f"{k}: the run has {stored.get(k)!r}, this command {given[k]!r}"
-             for k in _RESUME_FIELDS if stored.get(k) != given[k]]
-    if diffs:  # another algorithm or env: its hyperparameters differ for that reason alone
+def _resume_mismatch(stored: dict[str, Any], args: TrainConfig,
+                     hp: ZooHyperparams | None) -> str:
+    """'' when a resume with ``args`` (and, once read, the hyperparameters ``hp``) continues
+    the run whose ``config.yml`` is ``stored``, else the differences, named."""
+    diffs = [f"{k}: the run has {stored.get(k)!r}, this command {getattr(args, k)!r}"
+             for k in _RESUME_FIELDS if stored.get(k) != getattr(args, k)]
+    if diffs or hp is None:  # another algorithm or env: other hyperparameters for that alone
         return "; ".join(diffs)
+    n_validation = args.n_validation
     old = {k: v for k, v in (stored.get("hyperparams") or {}).items() if k != "n_timesteps"}
     new = {k: v for k, v in hp.raw.items() if k != "n_timesteps"}
     for key in sorted(set(old) | set(new)):
@@ -192,19 +192,18 @@ def _resume_mismatch(stored: dict[str, Any], algo: str, env_id: str, seed: int,
     return "; ".join(diffs)
 
 
-def _check_resume(resume_dir: Path, args: TrainConfig, hp: ZooHyperparams, total: int) -> bool:
+def _check_resume(resume_dir: Path, args: TrainConfig, hp: ZooHyperparams | None) -> dict[str, Any]:
     """Refuse a resume that would not continue ``resume_dir`` (``ValueError`` naming the
-    difference); return whether the run has already trained its budget ``total``."""
+    difference; ``hp`` None checks the arguments only); return the run's ``config.yml``."""
     cfg_path = run_files(resume_dir)["config"]
     if not cfg_path.is_file():
         raise ValueError(f"resume: {resume_dir} is not a run folder (no {cfg_path.name})")
     stored = yaml.safe_load(cfg_path.read_text(encoding="utf-8")) or {}
-    mismatch = _resume_mismatch(stored, args.algo, args.env_id, args.seed, hp, args.n_validation)
+    mismatch = _resume_mismatch(stored, args, hp)
     if mismatch:
         raise ValueError(f"resume: {resume_dir} cannot be continued with other settings "
                          f"({mismatch}); resume with the run's settings or start a new run")
-    trained = stored.get("trained_timesteps")
-    return trained is not None and int(trained) >= total
+    return stored
 
 
 def train(args: TrainConfig, command: str = "") -> Path:
@@ -226,16 +225,19 @@ def train(args: TrainConfig, command: str = "") -> Path:
     from .env_factory import make_training_vec_env
 
     torch.set_num_threads(args.threads)
-    hp_path = Path(args.hyperparams) if args.hyperparams else default_hyperparams_path(args.algo)
-    hp = load_hyperparams(hp_path, args.env_id, args.algo)
-    total = args.n_timesteps or hp.n_timesteps
     runs_dir = Path(args.runs_dir)
-    target = agent_dir(args.save_dir, args.algo, args.env_id, args.seed) if args.save_dir else None
     resume_dir: Path | None = None
     if args.resume:
         resume_dir = (_find_latest(runs_dir, args.env_id, args.algo, args.seed)
                       if args.resume == "latest" else Path(args.resume))
-        if _check_resume(resume_dir, args, hp, total):
+        _check_resume(resume_dir, args, None)  # before reading another algorithm's file
+    hp_path = Path(args.hyperparams) if args.hyperparams else default_hyperparams_path(args.algo)
+    hp = load_hyperparams(hp_path, args.env_id, args.algo)
+    total = args.n_timesteps or hp.n_timesteps
+    target = agent_dir(args.save_dir, args.algo, args.env_id, args.seed) if args.save_dir else None
+    if resume_dir is not None:
+        trained = _check_resume(resume_dir, args, hp).get("trained_timesteps")
+        if trained is not None and int(trained) >= total:
             print(f"{resume_dir} has already trained its {total} steps: nothing to do",
                   file=sys.stderr)
             if target is not None and not target.exists():

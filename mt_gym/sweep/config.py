@@ -487,6 +487,12 @@ def load_sweep(path: str | Path, results_dir: str | Path | None = None) -> Sweep
     """
     path = Path(path)
     with open(path, encoding="utf-8") as f:
-        data = yaml.safe_load(f)
-    return parse_sweep(data, name=path.stem, results_dir=results_dir)
+        try:
+            data = yaml.safe_load(f)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+    try:
+        return parse_sweep(data, name=path.stem, results_dir=results_dir)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
 

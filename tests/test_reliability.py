@@ -1,0 +1,496 @@
+"""Reliability (issue 13): commands fail loudly, lose nothing, and never reuse a damaged result.
+
+The tests are named by what they guard, and ``baselines/reliability.py`` counts them by name
+for the README's Reliability section:
+
+* ``test_data_loss_*``: a command must not modify or lose files it was not asked to
+  (reproductions 1-4 of the issue);
+* ``test_silent_*``: a damaged cache entry, a mismatched resume or a bad config must never give
+  a result (reproductions 5-7);
+* ``test_cli_error_*``: a bad input is one line on stderr naming the problem, exit status 2
+  (reproduction 10); each parametrised case is one input tried;
+* ``test_fault_*``: ``kill -9`` in the middle of a command, then the command again.
+
+Every training here is tiny (PPO, 1-2 envs, a few hundred steps, an 8-unit network).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import mt_gym  # noqa: F401
+from mt_gym.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = "AgonistAntagonist-v0"
+#: The issue's tiny.yml.
+TINY = {"n_envs": 1, "n_timesteps": 256, "policy": "MlpPolicy", "n_steps": 64, "batch_size": 64,
+        "n_epochs": 1, "normalize": {"norm_obs": True, "norm_reward": True},
+        "policy_kwargs": {"net_arch": [8]}}
+SUBPROCESS_ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
+
+
+def tiny_file(folder: Path, **changes) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "tiny.yml"
+    path.write_text(yaml.safe_dump({ENV: {**TINY, **changes}}))
+    return path
+
+
+def train_args(tmp: Path, hp: Path, *extra: str) -> list[str]:
+    return ["train", "--hyperparams", str(hp), "--runs-dir", str(tmp / "runs"),
+            "--save-dir", str(tmp / "agents"), "--eval-freq", "128", "--checkpoint-freq", "128",
+            "--n-validation", "1", "--no-progress", "--no-tensorboard", *extra]
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file under ``folder`` -> its bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+def cli(args: list[str], cwd: Path | None = None, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mt_gym.cli", *args], cwd=cwd or ROOT,
+                          env=SUBPROCESS_ENV, capture_output=True, text=True, timeout=300, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    """One finished tiny PPO run with its exported agent: (folder, run folder, hyperparams)."""
+    pytest.importorskip("stable_baselines3")
+    tmp = tmp_path_factory.mktemp("finished")
+    hp = tiny_file(tmp)
+    assert main(train_args(tmp, hp)) == 0
+    (run,) = (tmp / "runs").iterdir()
+    return tmp, run, hp
+
+
+# -- data loss (reproductions 1-4) ----------------------------------------------------------------
+
+def test_data_loss_1_train_by_default_never_writes_into_agents_and_never_overwrites(
+        tmp_path, monkeypatch, finished_run):
+    from mt_gym.rl.training import TrainConfig
+
+    defaults = TrainConfig()
+    assert Path(defaults.save_dir).parts[0] == "mt_gym-results"
+    assert Path(defaults.runs_dir).parts[0] == "mt_gym-results"
+    # an existing agent folder is refused before any training, and left as it was
+    tmp, _, hp = finished_run
+    before = snapshot(tmp / "agents")
+    runs_before = sorted((tmp / "runs").iterdir())
+    with pytest.raises(ValueError, match="exists; pass --force"):
+        from mt_gym.rl.training import train
+
+        train(TrainConfig(hyperparams=str(hp), runs_dir=str(tmp / "runs"),
+                          save_dir=str(tmp / "agents"), progress=False))
+    assert snapshot(tmp / "agents") == before
+    assert sorted((tmp / "runs").iterdir()) == runs_before  # no run folder started
+
+
+def test_data_loss_2_benchmark_and_robustness_leave_readme_and_results_alone(tmp_path,
+                                                                              monkeypatch):
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- benchmark:start -->\n60 cases\n<!-- benchmark:end -->\n"
+                      "<!-- robustness:start -->\nold\n<!-- robustness:end -->\n")
+    committed = tmp_path / "results" / "benchmark" / "benchmark.csv"
+    committed.parent.mkdir(parents=True)
+    committed.write_text("580 lines\n")
+    before = snapshot(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    assert main(["benchmark", "--max-cases", "1", "--agents-dir", "", "--no-optimal",
+                 "--save-trajectories", "none", "--no-progress"]) == 0
+    assert main(["robustness", "--max-cases", "1", "--agents-dir", "", "--controllers", "lqr",
+                 "--conditions", "nominal", "--no-progress"]) == 0
+    after = snapshot(tmp_path)
+    assert {k: v for k, v in after.items() if not k.startswith("mt_gym-results")} == before
+    assert (tmp_path / "mt_gym-results" / "benchmark" / "benchmark.csv").is_file()
+    assert (tmp_path / "mt_gym-results" / "robustness" / "robustness.csv").is_file()
+
+
+def test_data_loss_3_run_folders_are_unique_and_exports_complete_or_absent(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from mt_gym.files import make_unique_dir, replace_folder
+
+    with ThreadPoolExecutor(8) as pool:  # many starts in the same second, and nanosecond
+        folders = list(pool.map(lambda _: make_unique_dir(tmp_path, "run"), range(64)))
+    assert len(set(folders)) == 64 and all(f.is_dir() for f in folders)
+
+    target = tmp_path / "agent"
+    replace_folder(target, lambda d: (d / "model.zip").write_text("step 512"))
+
+    def crash(folder: Path) -> None:
+        (folder / "model.zip").write_text("step 1536")
+        raise KeyboardInterrupt  # interrupted between the model and its statistics
+
+    with pytest.raises(KeyboardInterrupt):
+        replace_folder(target, crash, force=True)
+    assert snapshot(target) == {"model.zip": b"step 512"}
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+    with pytest.raises(FileExistsError, match="--force"):
+        replace_folder(target, lambda d: None)
+
+
+def test_data_loss_4_resuming_a_finished_run_says_so_and_changes_nothing(finished_run, capsys):
+    tmp, run, hp = finished_run
+    before, agent = snapshot(run), snapshot(tmp / "agents")
+    assert yaml.safe_load((run / "config.yml").read_text())["trained_timesteps"] == 256
+    capsys.readouterr()
+    assert main(train_args(tmp, hp, "--resume", str(run))) == 0
+    assert "already trained its 256 steps: nothing to do" in capsys.readouterr().err
+    assert snapshot(run) == before and snapshot(tmp / "agents") == agent
+
+
+def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
+    """An agent exported over one trained with normalisation has no statistics left over."""
+    from mt_gym.rl.training import _export
+    from mt_gym.rl.zoo import agent_files, run_files
+
+    run = run_files(tmp_path / "run")
+    run["config"].parent.mkdir()
+    run["best_model"].write_text("model of step 1536")
+    run["config"].write_text("algo: ppo\n")
+    dest = tmp_path / "agent"
+    stale = agent_files(dest, ENV)["vecnormalize"]
+    stale.parent.mkdir(parents=True)
+    stale.write_text("statistics of step 512")
+    _export(run["config"].parent, dest, ENV, force=True)
+    assert not stale.exists()
+    assert agent_files(dest, ENV)["model"].read_text() == "model of step 1536"
+
+
+# -- silent wrong results (reproductions 5-7) -----------------------------------------------------
+
+class CountingProblem:
+    """An optimal-control problem whose solve is a closed form, counting its calls (the cache
+    under test is the same whatever computes the entries)."""
+
+    def __init__(self) -> None:
+        self.solved: list[float] = []
+
+    def cache_identity(self) -> dict[str, str]:
+        return {"problem": "counting"}
+
+    def solve(self, x0):
+        from mt_gym.optimal.result import OptimalResult
+
+        self.solved.append(float(x0[0]))
+        u = np.full((3, 2), 0.5) * x0[0]
+        return OptimalResult(initial_state=np.asarray(x0), excitations=u,
+                             states=np.tile(x0, (4, 1)), control_dt=0.01, cost=float(x0[0]),
+                             success=True, status="Solve_Succeeded", iterations=1,
+                             solve_time=0.0, objective=float(x0[0]), max_defect=0.0)
+
+
+def _damage_npz(path: Path) -> None:
+    """Same metadata (so the same key and checksum), other excitations."""
+    with np.load(path) as d:
+        arrays = {k: d[k] for k in d.files}
+    arrays["excitations"] = arrays["excitations"] + 0.1
+    with open(path, "wb") as f:
+        np.savez(f, **arrays)
+
+
+@pytest.mark.parametrize("damage", ["truncate", "edit", "empty"])
+def test_silent_5_a_damaged_optimal_cache_entry_is_reported_recomputed_and_alone(tmp_path,
+                                                                                 damage):
+    from mt_gym.optimal import solve_batch
+
+    states = [np.array([s, 0, 0, 0, 0, 0.0]) for s in (0.01, 0.02, 0.03)]
+    problem = CountingProblem()
+    first = solve_batch(states, problem, cache_dir=tmp_path, progress=False)
+    files = sorted(tmp_path.glob("*.npz"))
+    assert len(problem.solved) == 3 and len(files) == 3
+    victim = next(f for f in files if f.read_bytes() and
+                  np.load(f)["initial_state"][0] == 0.02)
+    others = {f: f.read_bytes() for f in files if f != victim}
+    if damage == "truncate":
+        victim.write_bytes(victim.read_bytes()[: victim.stat().st_size // 2])
+    elif damage == "edit":
+        _damage_npz(victim)
+    else:
+        victim.write_bytes(b"")
+    with pytest.warns(UserWarning, match=f"{victim.name} is damaged"):
+        again = solve_batch(states, problem, cache_dir=tmp_path, progress=False)
+    assert problem.solved == [0.01, 0.02, 0.03, 0.02]  # only the bad entry was solved again
+    assert [r.cost for r in again] == [r.cost for r in first]
+    assert np.array_equal(again[1].excitations, first[1].excitations)
+    assert {f: f.read_bytes() for f in others} == others
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # replaced: the third run reads every entry cleanly
+        solve_batch(states, problem, cache_dir=tmp_path, progress=False)
+    assert len(problem.solved) == 4
+
+
+@pytest.mark.parametrize("damage", ["cut_rows", "edit_J", "truncate", "old_format"])
+def test_silent_5_a_damaged_robustness_cache_entry_is_reported_recomputed_and_alone(
+        tmp_path, monkeypatch, damage):
+    from mt_gym.benchmark.robustness import report as rr
+    from mt_gym.benchmark.robustness import run as rb
+    from mt_gym.benchmark.robustness.config import RobustnessConfig
+
+    monkeypatch.setattr(rr, "_plot", lambda path, summary: None)  # not under test
+    base = dict(agents_dir="", controllers=("lqr",), conditions=("nominal", "noise"),
+                max_cases=2, progress=False, out_dir=str(tmp_path))
+    rb.run_robustness(RobustnessConfig(**base))
+    csv = (tmp_path / "robustness.csv").read_text()
+    victim, other = tmp_path / "cache" / "lqr__nominal.json", tmp_path / "cache" / "lqr__noise.json"
+    other_bytes = other.read_bytes()
+    entry = json.loads(victim.read_text())
+    if damage == "cut_rows":  # the issue's reproduction: 2 rows cut to 1
+        entry["rows"] = entry["rows"][:1]
+        victim.write_text(json.dumps(entry))
+    elif damage == "edit_J":
+        entry["rows"][0]["J"] *= 2
+        victim.write_text(json.dumps(entry))
+    elif damage == "truncate":
+        victim.write_text(victim.read_text()[:100])
+    else:  # an entry written before checksums
+        del entry["format"], entry["checksum"]
+        victim.write_text(json.dumps(entry))
+    with pytest.warns(UserWarning, match="lqr__nominal.json"):
+        summary = rb.run_robustness(RobustnessConfig(**base, resume=True))
+    assert summary["n_reused"] == 1  # the sound entry only
+    assert (tmp_path / "robustness.csv").read_text() == csv
+    assert other.read_bytes() == other_bytes
+    replaced = json.loads(victim.read_text())
+    assert rb._entry_problem(replaced, replaced["key"]) == ""  # sound again
+
+
+@pytest.mark.parametrize(
+    ("flags", "field"),
+    [(["--algo", "sac"], "algo: the run has 'ppo'"),
+     (["--seed", "7"], "seed: the run has 1"),
+     ({"normalize": False}, "normalisation"),
+     ({"n_epochs": 3}, "hyperparameter n_epochs"),
+     (["--n-validation", "2"], "n_validation")])
+def test_silent_6_a_resume_with_other_settings_is_refused_naming_the_difference(
+        finished_run, tmp_path, capsys, flags, field):
+    tmp, run, hp = finished_run
+    if isinstance(flags, dict):
+        hp, flags = tiny_file(tmp_path, **flags), []
+    before = snapshot(run)
+    assert main(train_args(tmp, hp, "--resume", str(run), "--n-timesteps", "512", *flags)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot be continued" in err and field in err, err
+    assert snapshot(run) == before
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [({"normalize": {"clip_obs": -1}}, "normalize.clip_obs must be a positive number"),
+     ({"normalize": {"clip_reward": 0}}, "normalize.clip_reward"),
+     ({"n_epochs": -2}, "n_epochs must be an integer >= 1"),
+     ({"n_epoch": 2}, "unknown keys ['n_epoch']"),
+     ({"batch_size": 0}, "batch_size"), ({"gamma": 1.5}, "gamma"),
+     ({"learning_rate": -1e-3}, "learning_rate"), ({"n_steps": 1}, "n_steps x n_envs"),
+     ({"gae_lambda": "high"}, "gae_lambda"), ({"clip_range": 0}, "clip_range"),
+     ({"policy_kwargs": {"net_arch": [0]}}, "net_arch"),
+     ({"policy_kwargs": {"net_arch": [8], "bogus": 1}}, "policy_kwargs.unknown keys"),
+     ({"policy": "CnnPolicy"}, "policy must be 'MlpPolicy'"),
+     ({"env_kwargs": {"control_dt": True}}, "env_kwargs"),
+     ({"env_kwargs": {"control_dt": 10.0}}, "env_kwargs"),
+     ({"env_wrapper": [{"mt_gym.rl.wrappers.PrecisionReward": {"bandd": 1}}]}, "PrecisionReward"),
+     ({"tensorboard_log": "/tmp"}, "unknown keys ['tensorboard_log']")])
+def test_silent_7_a_bad_hyperparameter_file_fails_naming_file_and_field(tmp_path, change, field):
+    from mt_gym.rl.hyperparams import load_hyperparams
+
+    path = tiny_file(tmp_path, **change)
+    with pytest.raises(ValueError) as info:
+        load_hyperparams(path, ENV, "ppo")
+    assert str(path) in str(info.value) and field in str(info.value), info.value
+
+
+@pytest.mark.parametrize(("override", "field"),
+                         [({"n_epochs": -2}, "n_epochs"), ({"bogus_key": 1}, "bogus_key"),
+                          ({"normalize": {"clip_obs": -1}}, "clip_obs")])
+def test_silent_7_a_bad_sweep_file_fails_before_ray_naming_file_and_field(tmp_path, override,
+                                                                          field):
+    from mt_gym.sweep.config import load_sweep
+
+    data = yaml.safe_load((ROOT / "agents" / "sweeps" / "tiny.yaml").read_text())
+    data["overrides"]["ppo"].update(override)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError) as info:
+        load_sweep(path)
+    assert str(path) in str(info.value) and field in str(info.value), info.value
+
+
+# -- CLI errors (reproduction 10; and 7's commands that scored nothing) ---------------------------
+
+#: Bad inputs to the commands: (argv, a word the one-line error must contain).
+CLI_BAD_INPUTS = [
+    (["benchmark", "--agents-dir", "/nonexistent"], "/nonexistent"),
+    (["benchmark", "--algos", "a2c"], "a2c"),
+    (["robustness", "--controllers", "bogus"], "bogus"),
+    (["robustness", "--agents-dir", "", "--controllers", "ppo-9"], "ppo-9"),
+    (["robustness", "--agents-dir", "/nonexistent"], "/nonexistent"),
+    (["robustness", "--algos", "a2c"], "a2c"),
+    (["train", "--hyperparams", "/nonexistent.yml"], "/nonexistent.yml"),
+    (["train", "--resume", "/nonexistent-run"], "/nonexistent-run"),
+    (["sweep", "/nonexistent.yaml"], "/nonexistent.yaml"),
+    (["benchmark", "--agents-dir", "{empty}"], "no ppo/sac agent"),
+    (["train", "--hyperparams", "{bad_yaml}"], "not valid YAML"),
+    (["train", "--hyperparams", "{clip}"], "clip_obs"),
+    (["sweep", "{bad_sweep}"], "n_epochs"),
+]
+
+
+@pytest.mark.parametrize(("argv", "word"), CLI_BAD_INPUTS)
+def test_cli_error_is_one_line_naming_the_problem_with_status_2(tmp_path, capsys, argv, word):
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "bad.yml").write_text(f"{ENV}: [unclosed\n")
+    sweep = yaml.safe_load((ROOT / "agents" / "sweeps" / "tiny.yaml").read_text())
+    sweep["overrides"]["ppo"]["n_epochs"] = -2
+    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sweep))
+    names = {"empty": tmp_path / "empty", "bad_yaml": tmp_path / "bad.yml",
+             "clip": tiny_file(tmp_path, normalize={"clip_obs": -1}),
+             "bad_sweep": tmp_path / "sweep.yaml"}
+    argv = [a.format(**names) for a in argv]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    err = captured.err
+    assert err.count("\n") == 1 and err.startswith(f"mt-gym {argv[0]}: error: "), err
+    assert word in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("blocked", "argv", "fix"),
+                         [("yaml", ["train", "--n-timesteps", "1"], 'pip install "mt_gym[rl]"'),
+                          ("matplotlib", ["benchmark", "--agents-dir", "", "--max-cases", "1",
+                                          "--no-optimal", "--no-progress", "--out-dir", "{tmp}"],
+                           'pip install "mt_gym[analysis]"')])
+def test_cli_error_missing_extra_names_the_pip_install(tmp_path, blocked, argv, fix):
+    code = ("import sys; sys.modules[%r] = None\nfrom mt_gym.cli import main\n"
+            "sys.exit(main(%r))" % (blocked, [a.format(tmp=tmp_path) for a in argv]))
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=SUBPROCESS_ENV,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and fix in proc.stderr, proc.stderr
+
+
+def test_cli_error_debug_shows_the_traceback():
+    proc = cli(["--debug", "benchmark", "--agents-dir", "/nonexistent"])
+    assert proc.returncode == 1 and "Traceback" in proc.stderr and "/nonexistent" in proc.stderr
+    proc = cli(["benchmark", "--agents-dir", "/nonexistent"])
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+# -- faults: kill -9, then again -------------------------------------------------------------------
+
+def _kill_when(proc: subprocess.Popen, ready, timeout: float = 120) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None and not ready():
+        time.sleep(0.05)
+    assert proc.poll() is None, "the command ended before it could be killed:\n" + \
+        proc.communicate()[1]
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+
+
+def _popen(args: list[str], cwd: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "mt_gym.cli", *args], cwd=cwd,
+                            env=SUBPROCESS_ENV, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def test_fault_training_killed_then_resumed_trains_exactly_its_budget(tmp_path):
+    """kill -9 after a checkpoint; ``--resume latest`` continues from it to the budget. (The
+    weights are not those of an uninterrupted run: SB3 starts new episodes at a resume.)"""
+    pytest.importorskip("stable_baselines3")
+    hp = tiny_file(tmp_path, n_timesteps=1024)
+    proc = _popen(train_args(tmp_path, hp), tmp_path)
+    progress = lambda: list((tmp_path / "runs").glob("*/checkpoint/progress.json"))  # noqa: E731
+    _kill_when(proc, lambda: bool(progress()))
+    (run,) = (tmp_path / "runs").iterdir()
+    ck = json.loads((run / "checkpoint" / "progress.json").read_text())  # complete after kill
+    assert 0 < ck["num_timesteps"] < 1024
+    assert not (tmp_path / "agents").exists()  # no half-exported agent
+    done = cli(train_args(tmp_path, hp, "--resume", "latest"), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert [p.name for p in (tmp_path / "runs").iterdir()] == [run.name]
+    config = yaml.safe_load((run / "config.yml").read_text())
+    assert config["trained_timesteps"] == 1024
+    assert config["resumed_from_timesteps"] >= ck["num_timesteps"]
+    with np.load(run / "evaluations.npz") as ev:
+        steps = ev["timesteps"].tolist()
+    assert steps == sorted(set(steps)) and steps[-1] == 1024  # no validation lost or repeated
+    from mt_gym.rl.agent import load_agent
+
+    agent = load_agent(tmp_path / "agents" / "ppo" / f"{ENV}_1", ENV)
+    assert agent.config["trained_timesteps"] == 1024
+
+
+def test_fault_robustness_killed_then_resumed_equals_an_uninterrupted_run(tmp_path):
+    args = ["robustness", "--agents-dir", "", "--controllers", "lqr", "pd-1ms",
+            "--conditions", "nominal", "noise", "--max-cases", "2", "--no-progress"]
+    out = tmp_path / "killed"
+    proc = _popen([*args, "--out-dir", str(out)], tmp_path)
+    _kill_when(proc, lambda: len(list((out / "cache").glob("*.json"))) >= 1)
+    assert not (out / "robustness.csv").exists()
+    resumed = cli([*args, "--out-dir", str(out), "--resume"], cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads(resumed.stdout.strip().splitlines()[-1])["n_reused"] >= 1
+    fresh = cli([*args, "--out-dir", str(tmp_path / "fresh")], cwd=tmp_path)
+    assert fresh.returncode == 0, fresh.stderr
+    assert (out / "robustness.csv").read_text() == \
+        (tmp_path / "fresh" / "robustness.csv").read_text()
+
+
+def test_fault_benchmark_killed_then_run_again_equals_an_uninterrupted_run(tmp_path):
+    args = ["benchmark", "--agents-dir", "", "--no-optimal", "--max-cases", "2",
+            "--save-trajectories", "none", "--no-progress"]
+    out = tmp_path / "killed"
+    proc = _popen([*args, "--out-dir", str(out)], tmp_path)
+    started = time.monotonic()
+    _kill_when(proc, lambda: time.monotonic() - started > 4)
+    assert not (out / "benchmark.csv").exists() or \
+        (out / "benchmark.csv").read_text().count("\n") > 1  # complete or absent, never partial
+    again = cli([*args, "--out-dir", str(out)], cwd=tmp_path)
+    fresh = cli([*args, "--out-dir", str(tmp_path / "fresh")], cwd=tmp_path)
+    assert again.returncode == fresh.returncode == 0, again.stderr + fresh.stderr
+    assert (out / "benchmark.csv").read_text() == \
+        (tmp_path / "fresh" / "benchmark.csv").read_text()
+
+
+def test_fault_two_concurrent_trainings_into_one_folder_both_complete(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    hp = tiny_file(tmp_path)
+    procs = [_popen(train_args(tmp_path / "shared", hp, "--seed", "1", "--save-dir",
+                               str(tmp_path / "shared" / f"agents{i}")), tmp_path)
+             for i in range(2)]
+    errs = [p.communicate(timeout=300)[1] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], errs
+    runs = sorted((tmp_path / "shared" / "runs").iterdir())
+    assert len(runs) == 2  # same env, algo, seed and second: two folders
+    for run in runs:
+        assert yaml.safe_load((run / "config.yml").read_text())["trained_timesteps"] == 256
+        assert (run / "final_model.zip").is_file()
+    for i in range(2):
+        assert (tmp_path / "shared" / f"agents{i}" / "ppo" / f"{ENV}_1" / f"{ENV}.zip").is_file()
+
+
+def test_fault_two_concurrent_benchmarks_into_one_folder_leave_one_complete_set(tmp_path):
+    args = ["benchmark", "--agents-dir", "", "--no-optimal", "--max-cases", "1",
+            "--no-progress", "--out-dir", str(tmp_path / "out")]
+    procs = [_popen(args, tmp_path) for _ in range(2)]
+    errs = [p.communicate(timeout=300)[1] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], errs
+    fresh = cli([*args[:-1], str(tmp_path / "fresh")], cwd=tmp_path)
+    assert fresh.returncode == 0, fresh.stderr
+    for name in ("benchmark.csv", "benchmark.md"):
+        assert (tmp_path / "out" / name).read_text() == (tmp_path / "fresh" / name).read_text()
+    assert not [p for p in (tmp_path / "out").iterdir() if p.name.endswith(".tmp")]
+    shutil.rmtree(tmp_path / "out")
