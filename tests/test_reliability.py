@@ -331,7 +331,9 @@ def test_silent_7_a_bad_sweep_file_fails_before_ray_naming_file_and_field(tmp_pa
 
 # -- CLI errors (reproduction 10; and 7's commands that scored nothing) ---------------------------
 
-#: Bad inputs to the commands: (argv, a word the one-line error must contain).
+#: Bad inputs to the commands: (argv, a word the error line must contain). A value that a
+#: command's config refuses is an argparse usage error (usage line, then the error line);
+#: any other error is the error line alone.
 CLI_BAD_INPUTS = [
     (["benchmark", "--agents-dir", "/nonexistent"], "/nonexistent"),
     (["benchmark", "--algos", "a2c"], "a2c"),
@@ -360,11 +362,15 @@ def test_cli_error_is_one_line_naming_the_problem_with_status_2(tmp_path, capsys
              "clip": tiny_file(tmp_path, normalize={"clip_obs": -1}),
              "bad_sweep": tmp_path / "sweep.yaml"}
     argv = [a.format(**names) for a in argv]
-    assert main(argv) == 2
-    captured = capsys.readouterr()
-    err = captured.err
-    assert err.count("\n") == 1 and err.startswith(f"mt-gym {argv[0]}: error: "), err
-    assert word in err and "Traceback" not in err
+    try:
+        status = main(argv)
+    except SystemExit as exc:  # a flag the config refuses: argparse's usage, then the line
+        status = exc.code
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert status == 2 and lines[-1].startswith(f"mt-gym {argv[0]}: error: "), err
+    assert len(lines) == 1 or lines[0].startswith("usage: "), err
+    assert word in lines[-1] and "Traceback" not in err
 
 
 @pytest.mark.parametrize(("blocked", "argv", "fix"),
@@ -373,8 +379,9 @@ def test_cli_error_is_one_line_naming_the_problem_with_status_2(tmp_path, capsys
                                           "--no-optimal", "--no-progress", "--out-dir", "{tmp}"],
                            'pip install "mt_gym[analysis]"')])
 def test_cli_error_missing_extra_names_the_pip_install(tmp_path, blocked, argv, fix):
-    code = ("import sys; sys.modules[%r] = None\nfrom mt_gym.cli import main\n"
-            "sys.exit(main(%r))" % (blocked, [a.format(tmp=tmp_path) for a in argv]))
+    argv = [a.format(tmp=tmp_path) for a in argv]
+    code = (f"import sys; sys.modules[{blocked!r}] = None\nfrom mt_gym.cli import main\n"
+            f"sys.exit(main({argv!r}))")
     proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=SUBPROCESS_ENV,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2, proc.stderr
@@ -393,7 +400,7 @@ def test_cli_error_debug_shows_the_traceback():
 def _kill_when(proc: subprocess.Popen, ready, timeout: float = 120) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None and not ready():
-        time.sleep(0.05)
+        time.sleep(0.01)
     assert proc.poll() is None, "the command ended before it could be killed:\n" + \
         proc.communicate()[1]
     os.kill(proc.pid, signal.SIGKILL)
@@ -454,15 +461,14 @@ def test_fault_benchmark_killed_then_run_again_equals_an_uninterrupted_run(tmp_p
             "--save-trajectories", "none", "--no-progress"]
     out = tmp_path / "killed"
     proc = _popen([*args, "--out-dir", str(out)], tmp_path)
-    started = time.monotonic()
-    _kill_when(proc, lambda: time.monotonic() - started > 4)
-    assert not (out / "benchmark.csv").exists() or \
-        (out / "benchmark.csv").read_text().count("\n") > 1  # complete or absent, never partial
+    _kill_when(proc, lambda: (out / ".lock").exists())  # killed while writing its outputs
+    killed = {p.name: p.read_text() for p in out.glob("benchmark.*")}
     again = cli([*args, "--out-dir", str(out)], cwd=tmp_path)
     fresh = cli([*args, "--out-dir", str(tmp_path / "fresh")], cwd=tmp_path)
     assert again.returncode == fresh.returncode == 0, again.stderr + fresh.stderr
-    assert (out / "benchmark.csv").read_text() == \
-        (tmp_path / "fresh" / "benchmark.csv").read_text()
+    expected = {p.name: p.read_text() for p in (tmp_path / "fresh").glob("benchmark.*")}
+    assert all(killed[name] == expected[name] for name in killed)  # complete or absent
+    assert {p.name: p.read_text() for p in out.glob("benchmark.*")} == expected
 
 
 def test_fault_two_concurrent_trainings_into_one_folder_both_complete(tmp_path):
