@@ -1,4 +1,5 @@
-"""Score every controller on the held-out benchmark cases and write ``results/benchmark/``.
+"""Score every controller on the held-out benchmark cases (outputs in
+``mt_gym-results/benchmark/`` unless ``--out-dir`` says otherwise).
 
 A thin CleanRL-style script over :mod:`mt_gym.benchmark` (the same code as
 ``mt-gym benchmark``); the typed :class:`Args` below are the command-line flags. What runs::
@@ -9,12 +10,15 @@ A thin CleanRL-style script over :mod:`mt_gym.benchmark` (the same code as
                  the optimal-control bound (CasADi, cached in results/benchmark/optimal_cache)
     evaluation   mt_gym.evaluation.rollout on the plain env, 3 s, BenchmarkCost J + metrics
     outputs      benchmark.csv, benchmark.md, summary.json, trajectories.npz, three plots,
-                 the README block and the table of agents/README.md, all written atomically
+                 all written atomically; with --update-readme README.md also the README block
+                 and the table of agents/README.md
 
 Examples::
 
-    python baselines/benchmark.py
-    python baselines/benchmark.py --max-cases 5 --readme '' --out-dir /tmp/bench
+    python baselines/benchmark.py --max-cases 5 --out-dir /tmp/bench
+    # regenerate the committed outputs and the README's table:
+    python baselines/benchmark.py --out-dir results/benchmark \
+        --optimal-cache results/benchmark/optimal_cache --update-readme README.md
 """
 
 from __future__ import annotations

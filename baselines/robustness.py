@@ -1,5 +1,5 @@
 """Score the benchmark's controllers under plant mismatch, sensing errors, a push and tracking,
-and write ``results/robustness/``.
+(outputs in ``mt_gym-results/robustness/`` unless ``--out-dir`` says otherwise).
 
 A thin CleanRL-style script over :mod:`mt_gym.benchmark.robustness` (the same code as
 ``mt-gym robustness``); the typed :class:`Args` below are the command-line flags. What runs::
@@ -12,15 +12,15 @@ A thin CleanRL-style script over :mod:`mt_gym.benchmark.robustness` (the same co
     controllers  paper's PD at 1 ms, switched LQR, every agent in agents/{ppo,sac}/ for
                  AgonistAntagonist-v0 and AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})
     evaluation   mt_gym.evaluation.rollout, 3 s at the controller's period, BenchmarkCost J
-    outputs      robustness.csv, robustness.md, summary.json, robustness.png, the README block;
-                 per-result cache in results/robustness/cache/ (--resume)
+    outputs      robustness.csv, robustness.md, summary.json, robustness.png (in
+                 mt_gym-results/robustness/ by default), the README block with --update-readme;
+                 per-result cache in {out_dir}/cache/ (--resume)
 
 Examples::
 
-    python baselines/robustness.py
-    python baselines/robustness.py --resume
-    python baselines/robustness.py --max-cases 5 --conditions nominal noise --readme '' \\
-        --out-dir /tmp/robust
+    python baselines/robustness.py --out-dir results/robustness --update-readme README.md
+    python baselines/robustness.py --out-dir results/robustness --resume
+    python baselines/robustness.py --max-cases 5 --conditions nominal noise --out-dir /tmp/robust
 """
 
 from __future__ import annotations
