@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..controllers import SwitchedTanhPD
-from ..files import RESULTS_ROOT, replace_marked_block, write_text_atomic
+from ..files import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
 from ..plant import PlantParams
 from .attraction import check_by_simulation, estimate_region_of_attraction
 from .centimetres import PLACED_POLES, centimetre_reading
@@ -66,7 +66,7 @@ def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max, past) 
 
     def save(fig, name):
         fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
+        save_figure(fig, out / name, dpi=110)
         plt.close(fig)
         names.append(name)
 

@@ -12,7 +12,7 @@ import gymnasium as gym
 from ..benchmark.episodes import make_scoring_env
 from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD
 from ..evaluation import Trajectory, rollout
-from ..files import RESULTS_ROOT
+from ..files import RESULTS_ROOT, atomic_path, save_figure
 from .args import parse_dataclass
 
 __all__ = ["main"]
@@ -93,7 +93,7 @@ def _plot(runs: dict[str, Trajectory], path: Path) -> None:
     axes[2].set_xlabel("time [s]")
     axes[0].legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
     print(f"wrote {path}")
 
@@ -121,5 +121,6 @@ def _gif(pd: SwitchedTanhPD, error: float, path: Path, seconds: float = 10.0) ->
         return
     finally:
         env.close()
-    frames[0].save(path, save_all=True, append_images=frames[1:], duration=100, loop=0)
+    atomic_path(path, lambda tmp: frames[0].save(tmp, format="GIF", save_all=True,
+                                                 append_images=frames[1:], duration=100, loop=0))
     print(f"wrote {path} ({len(frames)} frames, one frame per 0.1 s, real time)")

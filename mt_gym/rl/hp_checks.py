@@ -143,8 +143,10 @@ def _fields(where: str, values: dict[str, Any], checks: dict[str, Check]) -> Non
             raise ValueError(f"{where}{key} must be {need}, got {value!r}")
 
 
-def check_values(hp: Any) -> None:
-    """Check the values of a parsed section (a :class:`~mt_gym.rl.hyperparams.ZooHyperparams`).
+def check_values(hp: Any, gym_kwargs: dict[str, Any]) -> None:
+    """Check the values of a parsed section (a :class:`~mt_gym.rl.hyperparams.ZooHyperparams`)
+    whose ``env_kwargs`` give the ``gym.make`` arguments ``gym_kwargs``
+    (:func:`~mt_gym.rl.hyperparams.make_env_kwargs`).
 
     Raises
     ------
@@ -170,20 +172,19 @@ def check_values(hp: Any) -> None:
         n = int(hp.algo_kwargs.get("n_steps", 2048)) * hp.n_envs
         if n < 2:
             raise ValueError(f"n_steps x n_envs must be > 1 (PPO's advantage normalisation), got {n}")
-    _check_env(hp)
+    _check_env(hp, gym_kwargs)
 
 
-def _check_env(hp: Any) -> None:
+def _check_env(hp: Any, gym_kwargs: dict[str, Any]) -> None:
     """Build the env of the file's ``env_kwargs``, then its wrappers, once."""
     import gymnasium as gym
 
     import mt_gym  # noqa: F401 - registers the env ids
 
-    from .hyperparams import make_env_kwargs
     from .wrappers import WRAPPERS, rescale_action
 
     try:
-        env = gym.make(hp.env_id, **make_env_kwargs(hp.env_kwargs))
+        env = gym.make(hp.env_id, **gym_kwargs)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"env_kwargs: {exc}") from None
     try:

@@ -207,7 +207,7 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
     env_kwargs = section.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"env_kwargs must be a mapping, got {env_kwargs!r}")
-    make_env_kwargs(env_kwargs)  # validate now, not at the first env
+    gym_kwargs = make_env_kwargs(env_kwargs)  # validate now, not at the first env
     algo_kwargs = {k: v for k, v in section.items() if k not in PIPELINE_KEYS}
     lr = algo_kwargs.get("learning_rate")
     if isinstance(lr, str):
@@ -233,7 +233,7 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
     from .hp_checks import check_values
 
     try:
-        check_values(hp)  # the values, before any work starts
+        check_values(hp, gym_kwargs)  # the values, before any work starts
     except ValueError as exc:
         raise ValueError(f"{env_id}: {exc}") from None
     return hp
