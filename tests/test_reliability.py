@@ -155,12 +155,14 @@ def test_data_loss_4_resuming_a_finished_run_says_so_and_changes_nothing(finishe
 
 def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
     """An agent exported over one trained with normalisation has no statistics left over."""
+    from mt_gym.rl.callbacks import best_digests
     from mt_gym.rl.training import _export
     from mt_gym.rl.zoo import agent_files, run_files
 
     run = run_files(tmp_path / "run")
     run["config"].parent.mkdir()
     run["best_model"].write_text("model of step 1536")
+    run["best"].write_text(json.dumps({"timesteps": 1536, "sha256": best_digests(run)}))
     run["config"].write_text("algo: ppo\n")
     dest = tmp_path / "agent"
     stale = agent_files(dest, ENV)["vecnormalize"]
@@ -169,6 +171,28 @@ def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
     _export(run["config"].parent, dest, ENV, force=True)
     assert not stale.exists()
     assert agent_files(dest, ENV)["model"].read_text() == "model of step 1536"
+
+
+def test_data_loss_4_a_best_pair_cut_by_a_kill_is_not_exported_together(tmp_path, capsys):
+    """Killed after the new best model, before its statistics: the export takes the final
+    model and its own statistics, never a model of one step with statistics of another."""
+    from mt_gym.rl.callbacks import best_digests
+    from mt_gym.rl.training import _export
+    from mt_gym.rl.zoo import agent_files, run_files
+
+    run = run_files(tmp_path / "run")
+    run["config"].parent.mkdir()
+    run["best_model"].write_text("model of step 512")
+    run["best_vecnormalize"].write_text("statistics of step 512")
+    run["best"].write_text(json.dumps({"timesteps": 512, "sha256": best_digests(run)}))
+    run["best_model"].write_text("model of step 1024")  # ... and the kill
+    run["final_model"].write_text("model of step 1536")
+    run["final_vecnormalize"].write_text("statistics of step 1536")
+    run["config"].write_text("algo: ppo\n")
+    files = agent_files(_export(run["config"].parent, tmp_path / "agent", ENV), ENV)
+    assert files["model"].read_text() == "model of step 1536"
+    assert files["vecnormalize"].read_text() == "statistics of step 1536"
+    assert "not from one step" in capsys.readouterr().err
 
 
 # -- silent wrong results (reproductions 5-7) -----------------------------------------------------

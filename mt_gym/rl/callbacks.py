@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import copy
+import hashlib
 import json
 import math
 import time
@@ -32,6 +33,13 @@ def save_vecnormalize_atomic(venv: Any, path: str | Path) -> None:
     """``VecNormalize.save`` to ``path`` through a temporary file (no-op for ``None``)."""
     if venv is not None:
         atomic_path(path, venv.save)
+
+
+def best_digests(files: dict[str, Path]) -> dict[str, str | None]:
+    """SHA-256 of the run's ``best_model`` and ``best_vecnormalize`` files (``None``: absent),
+    recorded in ``best.json`` so that the export can tell whether they are one step's."""
+    return {key: hashlib.sha256(files[key].read_bytes()).hexdigest() if files[key].is_file()
+            else None for key in ("best_model", "best_vecnormalize")}
 
 
 def evaluate_agent(agent: TrainedAgent, states: np.ndarray, env_kwargs: dict[str, Any],
@@ -119,8 +127,10 @@ class ValidationCallback(BaseCallback):
             self.best = score
             save_model_atomic(self.model, files["best_model"])
             save_vecnormalize_atomic(vn, files["best_vecnormalize"])
+            # last, with the digests of the pair: a kill between the two files is detectable
             write_text_atomic(files["best"], json.dumps(
-                {"timesteps": self.num_timesteps, "success_rate": rate, "mean_J": mean_j}))
+                {"timesteps": self.num_timesteps, "success_rate": rate, "mean_J": mean_j,
+                 "sha256": best_digests(files)}))
         if self.verbose:
             print(f"[eval] t={self.num_timesteps} success={rate:.2f} mean J={mean_j:.5f}")
         return res

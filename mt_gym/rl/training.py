@@ -151,11 +151,14 @@ def _export(run_dir: Path, save_dir: Path, env_id: str, force: bool = False) -> 
     into a fresh folder renamed onto ``save_dir`` (:func:`mt_gym.files.replace_folder`): the
     model and its statistics are always the same step's, never a stale file left beside."""
     run = run_files(run_dir)
+    best = _best_is_one_step(run_dir)
+    if run["best_model"].exists() and not best:
+        print(f"{run_dir}: the best model and its statistics are not from one step (the run "
+              "was interrupted between them); exporting the final ones", file=sys.stderr)
 
     def fill(folder: Path) -> None:
         files = agent_files(folder, env_id)
         files["config"].parent.mkdir(parents=True, exist_ok=True)
-        best = run["best_model"].exists()
         shutil.copyfile(run["best_model"] if best else run["final_model"], files["model"])
         vn = run["best_vecnormalize"] if best else run["final_vecnormalize"]
         if vn.exists():
@@ -165,6 +168,20 @@ def _export(run_dir: Path, save_dir: Path, env_id: str, force: bool = False) -> 
             shutil.copyfile(run["evaluations"], files["evaluations"])
 
     return replace_folder(save_dir, fill, force=force)
+
+
+def _best_is_one_step(run_dir: Path) -> bool:
+    """Whether the run has a best model whose statistics are the same step's: ``best.json``
+    (written after the pair) records their digests (runs from before it: trusted)."""
+    from .callbacks import best_digests
+
+    run = run_files(run_dir)
+    if not run["best_model"].exists():
+        return False
+    if not run["best"].is_file():
+        return False
+    recorded = json.loads(run["best"].read_text(encoding="utf-8")).get("sha256")
+    return recorded is None or recorded == best_digests(run)
 
 
 #: What a resume must share with the run it continues (the budget may differ).
@@ -312,7 +329,8 @@ def train(args: TrainConfig, command: str = "") -> Path:
     save_vecnormalize_atomic(model.get_vec_normalize_env(), run["final_vecnormalize"])
     best = json.loads(run["best"].read_text()) if run["best"].exists() else None
     config.update({"trained_timesteps": int(model.num_timesteps), "wall_time_s": round(wall, 1),
-                   "exported": "best on validation" if best else "final", "best": best,
+                   "exported": "best on validation" if _best_is_one_step(run_dir) else "final",
+                   "best": best,
                    "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None})
     write_text_atomic(run_files(run_dir)["config"], yaml.safe_dump(config, sort_keys=False))
     if target is not None:
