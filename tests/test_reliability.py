@@ -17,6 +17,7 @@ Every training here is tiny (PPO, 1-2 envs, a few hundred steps, an 8-unit netwo
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import signal
@@ -29,6 +30,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import mt_gym  # noqa: F401
 from mt_gym.cli import main
@@ -151,6 +154,29 @@ def test_data_loss_4_resuming_a_finished_run_says_so_and_changes_nothing(finishe
     assert main(train_args(tmp, hp, "--resume", str(run))) == 0
     assert "already trained its 256 steps: nothing to do" in capsys.readouterr().err
     assert snapshot(run) == before and snapshot(tmp / "agents") == agent
+
+
+def test_data_loss_4_a_sweep_trial_whose_training_finished_resumes_without_training(tmp_path):
+    """Killed after its training finished but before its record said so: the trial is run
+    again (as ``--resume`` does), continues the finished run without training, and is ok."""
+    pytest.importorskip("stable_baselines3")
+    from mt_gym.sweep.config import parse_sweep
+    from mt_gym.sweep.trials import grid_trials, run_trial
+
+    data = yaml.safe_load((ROOT / "agents" / "sweeps" / "tiny.yaml").read_text())
+    data.update(algos=["ppo"], seeds=[1], n_timesteps={"ppo": 128})
+    data["evaluation"]["references"] = False
+    config = parse_sweep(data, results_dir=tmp_path)
+    (spec,) = grid_trials(config)
+    first = run_trial(spec, config)
+    assert first["status"] == "ok", first.get("traceback")
+    run = Path(first["run_dir"])
+    before = snapshot(run)
+    again = run_trial(spec, config)  # the record is rewritten; the run is not
+    assert again["status"] == "ok", again.get("traceback")
+    assert again["run_dir"] == first["run_dir"] and again["resumed_from"] == str(run)
+    assert snapshot(run) == before
+    assert again["benchmark_J"] == first["benchmark_J"]
 
 
 def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
@@ -335,6 +361,48 @@ def test_silent_7_a_bad_hyperparameter_file_fails_naming_file_and_field(tmp_path
     with pytest.raises(ValueError) as info:
         load_hyperparams(path, ENV, "ppo")
     assert str(path) in str(info.value) and field in str(info.value), info.value
+
+
+_KEYS = ["n_epochs", "batch_size", "n_steps", "gamma", "gae_lambda", "clip_range", "ent_coef",
+         "vf_coef", "max_grad_norm", "learning_rate", "target_kl", "n_envs",
+         "normalize.clip_obs", "normalize.clip_reward", "normalize.gamma",
+         "policy_kwargs.net_arch", "policy_kwargs.log_std_init", "env_kwargs.control_dt",
+         "env_kwargs.horizon", "bogus"]
+_VALUES = st.one_of(st.integers(-3, 300), st.floats(-2, 400), st.sampled_from(
+    [math.nan, math.inf, -math.inf, True, False, None, "", "lin_1e-3", "1e-3", "auto"]),
+    st.lists(st.integers(-2, 20), max_size=3))
+
+
+@settings(max_examples=60, deadline=None)
+@given(changes=st.dictionaries(st.sampled_from(_KEYS), _VALUES, min_size=1, max_size=3))
+def test_silent_7_any_hyperparameter_values_fail_naming_a_field_or_build_the_algorithm(changes):
+    """Property over hyperparameter sections: each is refused with an error naming one of the
+    fields changed, or PPO is built from it (no error left for inside the training)."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
+    from mt_gym.rl.env_factory import make_training_vec_env
+    from mt_gym.rl.hyperparams import parse_hyperparams
+    from mt_gym.rl.training import _constructor_kwargs
+
+    section = json.loads(json.dumps(TINY))
+    for key, value in changes.items():
+        head, _, tail = key.partition(".")
+        if tail:
+            section.setdefault(head, {})[tail] = value
+        else:
+            section[head] = value
+    try:
+        hp = parse_hyperparams({ENV: section}, ENV, "ppo")
+    except ValueError as exc:
+        named = {k.rpartition(".")[2] for k in changes} | {k.partition(".")[0] for k in changes}
+        assert any(name in str(exc) for name in named), (changes, str(exc))
+        return
+    venv = make_training_vec_env(hp, 0)
+    try:
+        PPO(hp.policy, venv, seed=0, device="cpu", **_constructor_kwargs(hp))
+    finally:
+        venv.close()
 
 
 @pytest.mark.parametrize(("override", "field"),

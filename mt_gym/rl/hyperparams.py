@@ -32,6 +32,7 @@ from typing import Any
 
 import yaml
 
+from ..checks import require_positive
 from ..envs.config import EnvKwargs
 from ..task import RewardWeights, TerminationLimits
 
@@ -177,8 +178,8 @@ def make_env_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
                 out[key] = kind(**value)
             except TypeError as exc:
                 raise ValueError(f"env_kwargs.{key}: {exc}") from None
-    control_dt = float(out.get("control_dt", 0.01))
-    horizon = float(out.get("horizon", 3.0))
+    control_dt = require_positive("env_kwargs.control_dt", out.get("control_dt", 0.01))
+    horizon = require_positive("env_kwargs.horizon", out.get("horizon", 3.0))
     out["max_episode_steps"] = max(1, round(horizon / control_dt))
     return out
 
