@@ -40,6 +40,7 @@ ENV = "AgonistAntagonist-v0"
     (dict(control_dt=0.01 + 0j), "control_dt must be a real number"),
     (dict(horizon=np.bool_(True)), "horizon must be a real number"),
     (dict(control_dt=10.0, horizon=10.0), "dt <= 0.9575 s"),
+    (dict(control_dt=5e-324), "control_dt=5e-324 s is too small"),  # found by hypothesis
     (dict(control_dt=1000.0, horizon=1000.0), "dt <= 0.9575 s"),
     (dict(params=PlantParams(mass=3.8e-9)), "too long"),
     (dict(params=PlantParams(muscle1=MusculotendonParams(max_isometric_force=1e14))), "too long"),
@@ -206,7 +207,7 @@ def test_any_env_kwargs_raise_valueerror_or_simulate_finitely(control_dt, reset_
     try:
         dt = float(control_dt)
         steps = max(1, round(0.1 / dt)) if math.isfinite(dt) and dt > 0 else 1
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # 0.1 / 5e-324 is inf
         steps = 1
     try:
         env = gym.make(ENV, control_dt=control_dt, reset_error=reset_error,

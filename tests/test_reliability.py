@@ -179,6 +179,19 @@ def test_data_loss_4_a_sweep_trial_whose_training_finished_resumes_without_train
     assert again["benchmark_J"] == first["benchmark_J"]
 
 
+def test_silent_6_a_checkpoint_cut_by_a_kill_is_not_resumed_from(finished_run, tmp_path,
+                                                                 capsys):
+    """Killed between the checkpoint's model and its statistics: resume refuses to mix them."""
+    tmp, run, hp = finished_run
+    copy = tmp_path / run.name
+    shutil.copytree(run, copy)
+    (copy / "checkpoint" / "vecnormalize.pkl").write_bytes(b"statistics of another step")
+    before = snapshot(copy)
+    assert main(train_args(tmp_path, hp, "--resume", str(copy), "--n-timesteps", "512")) == 2
+    assert "mixes steps" in capsys.readouterr().err
+    assert snapshot(copy) == before
+
+
 def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
     """An agent exported over one trained with normalisation has no statistics left over."""
     from mt_gym.rl.callbacks import best_digests

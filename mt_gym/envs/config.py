@@ -85,7 +85,10 @@ class EnvConfig:
         control_dt = require_positive("control_dt", kwargs.control_dt)
         horizon = require_positive("horizon", kwargs.horizon)
         reset_error = require_positive("reset_error", kwargs.reset_error)
-        steps = round(horizon / control_dt)
+        ratio = horizon / control_dt
+        if not math.isfinite(ratio):  # a subnormal period: no whole count of steps
+            raise ValueError(f"control_dt={control_dt!r} s is too small for horizon={horizon!r} s")
+        steps = round(ratio)
         if steps < 1 or not math.isclose(steps * control_dt, horizon, rel_tol=1e-9):
             raise ValueError(
                 f"horizon={horizon!r} s must be a whole number of control periods "

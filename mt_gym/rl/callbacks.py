@@ -35,11 +35,20 @@ def save_vecnormalize_atomic(venv: Any, path: str | Path) -> None:
         atomic_path(path, venv.save)
 
 
-def best_digests(files: dict[str, Path]) -> dict[str, str | None]:
-    """SHA-256 of the run's ``best_model`` and ``best_vecnormalize`` files (``None``: absent),
-    recorded in ``best.json`` so that the export can tell whether they are one step's."""
+def digests(files: dict[str, Path], keys: tuple[str, ...]) -> dict[str, str | None]:
+    """SHA-256 of the files ``files[key]`` (``None``: absent): recorded after a set of files
+    is written, so that a reader can tell whether they are all one step's."""
     return {key: hashlib.sha256(files[key].read_bytes()).hexdigest() if files[key].is_file()
-            else None for key in ("best_model", "best_vecnormalize")}
+            else None for key in keys}
+
+
+def best_digests(files: dict[str, Path]) -> dict[str, str | None]:
+    """:func:`digests` of the run's best model and its statistics (``best.json``)."""
+    return digests(files, ("best_model", "best_vecnormalize"))
+
+
+#: The checkpoint's files whose digests ``progress.json`` records.
+CHECKPOINT_KEYS = ("model", "vecnormalize", "replay_buffer")
 
 
 def evaluate_agent(agent: TrainedAgent, states: np.ndarray, env_kwargs: dict[str, Any],
@@ -150,7 +159,8 @@ class ValidationCallback(BaseCallback):
 class CheckpointCallback(BaseCallback):
     """Every ``save_freq`` env steps, save what ``--resume`` needs into ``run_dir/checkpoint``:
     model, ``VecNormalize``, replay buffer (off-policy algorithms) and the validation state,
-    each file atomically and ``progress.json`` last, so a checkpoint is used only once complete.
+    each file atomically and ``progress.json`` last, with the digests of the others, so a
+    checkpoint is used only once complete and only with files of its own step.
     """
 
     def __init__(self, run_dir: Path, save_freq: int, validation: ValidationCallback,
@@ -178,5 +188,6 @@ class CheckpointCallback(BaseCallback):
         state = {"num_timesteps": int(self.num_timesteps),
                  "validation": copy.deepcopy(self.validation.state_dict()),
                  "checkpoint_last": self._last,
-                 "wall_time": self.wall_offset + time.time() - self._start}
+                 "wall_time": self.wall_offset + time.time() - self._start,
+                 "sha256": digests(f, CHECKPOINT_KEYS)}
         write_text_atomic(f["progress"], json.dumps(state))

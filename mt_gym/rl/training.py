@@ -171,14 +171,13 @@ def _export(run_dir: Path, save_dir: Path, env_id: str, force: bool = False) -> 
 
 
 def _best_is_one_step(run_dir: Path) -> bool:
-    """Whether the run has a best model whose statistics are the same step's: ``best.json``
-    (written after the pair) records their digests (runs from before it: trusted)."""
+    """Whether the run has a best model whose statistics are the same step's: ``best.json``,
+    written after the pair, records their digests (one without digests, written before they
+    were recorded, is trusted; a best model without ``best.json`` is not)."""
     from .callbacks import best_digests
 
     run = run_files(run_dir)
-    if not run["best_model"].exists():
-        return False
-    if not run["best"].is_file():
+    if not (run["best_model"].exists() and run["best"].is_file()):
         return False
     recorded = json.loads(run["best"].read_text(encoding="utf-8")).get("sha256")
     return recorded is None or recorded == best_digests(run)
@@ -238,7 +237,14 @@ def train(args: TrainConfig, command: str = "") -> Path:
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from .callbacks import CheckpointCallback, ValidationCallback, save_model_atomic, save_vecnormalize_atomic
+    from .callbacks import (
+        CHECKPOINT_KEYS,
+        CheckpointCallback,
+        ValidationCallback,
+        digests,
+        save_model_atomic,
+        save_vecnormalize_atomic,
+    )
     from .env_factory import make_training_vec_env
 
     torch.set_num_threads(args.threads)
@@ -279,6 +285,10 @@ def train(args: TrainConfig, command: str = "") -> Path:
     if resume_dir is not None:
         ck = checkpoint_files(resume_dir)
         progress = json.loads(ck["progress"].read_text())
+        recorded = progress.get("sha256")
+        if recorded is not None and recorded != digests(ck, CHECKPOINT_KEYS):
+            raise ValueError(f"resume: the checkpoint of {resume_dir} mixes steps (interrupted "
+                             "while it was written); start a new run")
         if isinstance(venv, VecNormalize):
             venv = VecNormalize.load(str(ck["vecnormalize"]), venv.venv)
         model = cls.load(ck["model"], env=venv, device="cpu")
