@@ -4,9 +4,11 @@ Runs ``tests/test_reliability.py`` (commands, caches, files, faults) and
 ``tests/test_input_validation.py`` (env arguments, actions, reset options) under pytest and
 counts the test cases by what they guard (the test names, see ``tests/test_reliability.py``):
 
-* bad inputs tried: the env-input cases, the command-line cases (``test_cli_error_*``) and the
-  bad config files (``test_silent_7_*``); clear errors: those of them that pass (the error is
-  raised, names the field, and for the commands is one line with exit status 2);
+* bad inputs tried: the env-input cases that feed bad input (named ``*refuse*`` or
+  ``*raise*``), the command-line cases (``test_cli_error_*``) and the bad config files
+  (``test_silent_7_*``); clear errors: those of them that pass (the error is raised, names the
+  field, and for the commands is one line with exit status 2); the ``*_any_*`` cases among them
+  are hypothesis properties, each over many generated inputs;
 * silent wrong results: failing ``test_silent_5_*``/``test_silent_6_*`` cases (a damaged cache
   entry reused, a mismatched resume accepted); target 0;
 * data-loss cases: failing ``test_data_loss_*``/``test_fault_*`` cases (a file modified or lost,
@@ -50,7 +52,7 @@ class Args:
 def kind(classname: str, name: str) -> str:
     """What a test case guards (module docstring)."""
     if classname.endswith("test_input_validation"):
-        return "env input"
+        return "env input" if "refuse" in name or "raise" in name else "other"
     for prefix, what in (("test_cli_error_", "command input"), ("test_silent_7_", "config file"),
                          ("test_silent_", "silent result"), ("test_data_loss_", "data loss"),
                          ("test_fault_", "data loss")):
@@ -87,6 +89,8 @@ def figures(cases: list[dict[str, str]]) -> dict[str, int]:
             "silent_wrong_results": count(("silent result",), "failed"),
             "data_loss_guards": count(("data loss",)),
             "data_loss_cases": count(("data loss",), "failed"),
+            "properties": sum(c["kind"] in inputs and "_any_" in c["name"] for c in cases),
+            "other": count(("other",)),
             "skipped": sum(c["outcome"] == "skipped" for c in cases), "n_cases": len(cases)}
 
 
@@ -101,8 +105,9 @@ def markdown(f: dict[str, int]) -> str:
         f"{f['data_loss_guards']} | {f['data_loss_cases']} data-loss cases |",
         "",
         f"Counted by `python baselines/reliability.py` over the {f['n_cases']} test cases of "
-        f"`{FILES[0]}` and `{FILES[1]}` ({f['skipped']} skipped; three of the env-input cases "
-        "are hypothesis properties, each over many generated inputs)."])
+        f"`{FILES[0]}` and `{FILES[1]}` ({f['skipped']} skipped; {f['properties']} of the "
+        "bad-input cases are hypothesis properties, each over many generated inputs; "
+        f"{f['other']} other cases check accepted inputs and the specs)."])
 
 
 def main(argv: list[str] | None = None) -> int:
