@@ -104,7 +104,8 @@ def markdown(f: dict[str, int]) -> str:
         f"| default outputs, overwrites, concurrent runs, kill -9 then resume | "
         f"{f['data_loss_guards']} | {f['data_loss_cases']} data-loss cases |",
         "",
-        f"Counted by `python baselines/reliability.py` over the {f['n_cases']} test cases of "
+        "Counted by `python baselines/reliability.py --out-dir results/reliability "
+        f"--update-readme README.md` over the {f['n_cases']} test cases of "
         f"`{FILES[0]}` and `{FILES[1]}` ({f['skipped']} skipped; {f['properties']} of the "
         "bad-input cases are hypothesis properties, each over many generated inputs; "
         f"{f['other']} other cases check accepted inputs and the specs)."])

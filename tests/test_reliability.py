@@ -605,3 +605,30 @@ def test_fault_two_concurrent_benchmarks_into_one_folder_leave_one_complete_set(
         assert (tmp_path / "out" / name).read_text() == (tmp_path / "fresh" / name).read_text()
     assert not [p for p in (tmp_path / "out").iterdir() if p.name.endswith(".tmp")]
     shutil.rmtree(tmp_path / "out")
+
+
+# -- the README's figures -------------------------------------------------------------------------
+
+def test_readme_reliability_block_is_the_committed_output_of_the_count():
+    """The README's Reliability figures are those ``baselines/reliability.py --out-dir
+    results/reliability --update-readme README.md`` counted, and its record lists every test
+    case of this file by name (a case added since would be missing from it)."""
+    import importlib.util
+    import inspect
+
+    spec = importlib.util.spec_from_file_location("baselines_reliability",
+                                                  ROOT / "baselines" / "reliability.py")
+    script = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("baselines_reliability", script)  # dataclasses look it up
+    spec.loader.exec_module(script)
+    record = json.loads((ROOT / "results" / "reliability" / "reliability.json").read_text())
+    assert script.figures(record["cases"]) == record["figures"]
+    assert record["figures"]["silent_wrong_results"] == record["figures"]["data_loss_cases"] == 0
+    readme = (ROOT / "README.md").read_text()
+    block = readme.split("<!-- reliability:start -->\n")[1].split("\n<!-- reliability:end -->")[0]
+    assert block == script.markdown(record["figures"])
+    recorded = {c["name"].split("[")[0] for c in record["cases"]}
+    here = {name for name, _ in inspect.getmembers(sys.modules[__name__], inspect.isfunction)
+            if name.startswith("test_")
+            and name != "test_readme_reliability_block_is_the_committed_output_of_the_count"}
+    assert here <= recorded, here - recorded
