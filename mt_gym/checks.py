@@ -90,16 +90,18 @@ def require_non_negative(name: str, value: Any) -> float:
 
 def require_positive_fields(obj: Any, names: tuple[str, ...] | None = None) -> None:
     """:func:`require_positive` on the fields ``names`` of the dataclass ``obj`` (default: every
-    field whose value is neither ``None`` nor a nested dataclass), each named
-    ``Type.field`` in the message. Each field is set to the Python float checked, so that a
-    dataclass built from NumPy scalars equals (and serialises to JSON like) one built from
-    floats."""
+    field but a nested dataclass, and but ``None`` where ``None`` is the field's default, i.e.
+    "derive it"), each named ``Type.field`` in the message. Each field is set to the Python
+    float checked, so that a dataclass built from NumPy scalars equals (and serialises to JSON
+    like) one built from floats."""
     import dataclasses
 
     kind = type(obj).__name__
+    optional = {f.name for f in dataclasses.fields(obj) if f.default is None}
     for name in names or tuple(f.name for f in dataclasses.fields(obj) if f.init):
         value = getattr(obj, name)
-        if names is None and (value is None or dataclasses.is_dataclass(value)):
+        if names is None and ((value is None and name in optional)
+                              or dataclasses.is_dataclass(value)):
             continue
         object.__setattr__(obj, name, require_positive(f"{kind}.{name}", value))
 

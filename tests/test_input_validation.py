@@ -41,6 +41,7 @@ ENV = "AgonistAntagonist-v0"
     (dict(horizon=np.bool_(True)), "horizon must be a real number"),
     (dict(control_dt=10.0, horizon=10.0), "dt <= 0.9575 s"),
     (dict(control_dt=5e-324), "control_dt=5e-324 s is too small"),  # found by hypothesis
+    (dict(params={"mass": None}), "PlantParams.mass must be a real number"),  # hypothesis
     (dict(control_dt=1000.0, horizon=1000.0), "dt <= 0.9575 s"),
     (dict(params=PlantParams(mass=3.8e-9)), "too long"),
     (dict(params=PlantParams(muscle1=MusculotendonParams(max_isometric_force=1e14))), "too long"),
