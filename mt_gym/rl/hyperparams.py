@@ -38,6 +38,7 @@ from typing import Any
 
 import yaml
 
+from ..checks import require_positive
 from ..envs.config import EnvKwargs
 from ..task import RewardWeights, TerminationLimits
 from .zoo_format import ACTIVATIONS as _ACTIVATIONS
@@ -194,8 +195,8 @@ def make_env_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
                 out[key] = kind(**value)
             except TypeError as exc:
                 raise ValueError(f"env_kwargs.{key}: {exc}") from None
-    control_dt = float(out.get("control_dt", 0.01))
-    horizon = float(out.get("horizon", 3.0))
+    control_dt = require_positive("env_kwargs.control_dt", out.get("control_dt", 0.01))
+    horizon = require_positive("env_kwargs.horizon", out.get("horizon", 3.0))
     out["max_episode_steps"] = max(1, round(horizon / control_dt))
     return out
 
@@ -224,7 +225,7 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
     env_kwargs = section.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"env_kwargs must be a mapping, got {env_kwargs!r}")
-    make_env_kwargs(env_kwargs)  # validate now, not at the first env
+    gym_kwargs = make_env_kwargs(env_kwargs)  # validate now, not at the first env
     algo_kwargs = {k: v for k, v in section.items() if k not in PIPELINE_KEYS}
     lr = algo_kwargs.get("learning_rate")
     if isinstance(lr, str):
@@ -234,7 +235,7 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
             ok = False
         if not ok:
             raise ValueError(f"learning_rate must be a number or 'lin_<float>', got {lr!r}")
-    return ZooHyperparams(
+    hp = ZooHyperparams(
         env_id=env_id,
         algo=algo,
         n_envs=_positive_int("n_envs", section.get("n_envs", 1)),
@@ -247,10 +248,24 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
         algo_kwargs=algo_kwargs,
         raw=raw,
     )
+    from .hp_checks import check_values
+
+    try:
+        check_values(hp, gym_kwargs)  # the values, before any work starts
+    except ValueError as exc:
+        raise ValueError(f"{env_id}: {exc}") from None
+    return hp
 
 
 def load_hyperparams(path: str | Path, env_id: str, algo: str) -> ZooHyperparams:
-    """Read ``path`` with ``yaml.safe_load`` and validate its ``env_id`` section."""
+    """Read ``path`` with ``yaml.safe_load`` and validate its ``env_id`` section; an error
+    names the file and the field."""
     with open(path, encoding="utf-8") as f:
-        data = yaml.safe_load(f)
-    return parse_hyperparams(data, env_id, algo)
+        try:
+            data = yaml.safe_load(f)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+    try:
+        return parse_hyperparams(data, env_id, algo)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None

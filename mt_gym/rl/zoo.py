@@ -23,7 +23,7 @@ no ``.npz``) to this one: ``python baselines/zoo_export.py agents``.
 
 Run folder (``mt-gym train``, :func:`run_files`)::
 
-    {runs_dir}/{env_id}__{algo}__{seed}__{unix time}/
+    {runs_dir}/{env_id}__{algo}__{seed}__{start [ns]}/   created exclusively (files.make_unique_dir)
         config.yml                          the run's arguments, budget and result
         evaluations.npz                     validation curve
         best_model.zip, best_vecnormalize.pkl/.npz, best.json    best on validation so far
@@ -275,11 +275,6 @@ def convert_agent_folder(folder: str | Path, env_id: str) -> bool:
         save_normalization(vec_normalize, files["vecnormalize_npz"])
         changed = True
     return changed
-
-
-def run_dir(runs_dir: str | Path, env_id: str, algo: str, seed: int, start: int) -> Path:
-    """``{runs_dir}/{env_id}__{algo}__{seed}__{start}`` (``start``: unix time)."""
-    return Path(runs_dir, f"{env_id}__{algo}__{seed}__{start}")
 
 
 def run_files(run_dir: str | Path) -> dict[str, Path]:
