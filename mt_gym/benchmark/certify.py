@@ -36,7 +36,7 @@ import numpy as np
 
 from ..analysis.certify import SETTLE_FROM, SETTLE_TIME, Certificate, certify
 from ..checks import require_non_negative_int
-from ..files import replace_marked_block, save_figure, write_text_atomic
+from ..files import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
 from .agents import ScoredAgent
 from .robustness import RobustnessConfig
 from .robustness.conditions import INFORMED_REFERENCES
@@ -52,7 +52,7 @@ OUTPUTS = ("certify.md", "certify.png", "summary.json")
 class CertifyConfig:
     """Settings of :func:`run_certify` (the flags of ``mt-gym certify``)."""
 
-    out_dir: str = "results/certify"
+    out_dir: str = f"{RESULTS_ROOT}/certify"
     """output folder"""
     agents_dir: str = "agents"
     """folder with {algo}/{env}_{seed}/ agents ('' for none)"""

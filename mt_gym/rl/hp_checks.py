@@ -181,14 +181,13 @@ def _check_env(hp: Any, gym_kwargs: dict[str, Any]) -> None:
 
     import mt_gym  # noqa: F401 - registers the env ids
 
-    from .wrappers import WRAPPERS, rescale_action
+    from .wrappers import WRAPPERS
 
     try:
         env = gym.make(hp.env_id, **gym_kwargs)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"env_kwargs: {exc}") from None
-    try:
-        env = rescale_action(env)  # the training stack's order (mt_gym.rl.env_factory)
+    try:  # the training stack: exactly the file's wrappers, in order (mt_gym.rl.env_factory)
         for name, kwargs in hp.env_wrapper:
             try:
                 env = WRAPPERS[name](env, **kwargs)

@@ -257,14 +257,19 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
     return hp
 
 
+def read_yaml(path: str | Path) -> Any:
+    """``yaml.safe_load`` of the file ``path``; invalid YAML raises ValueError naming it."""
+    with open(path, encoding="utf-8") as f:
+        try:
+            return yaml.safe_load(f)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+
+
 def load_hyperparams(path: str | Path, env_id: str, algo: str) -> ZooHyperparams:
     """Read ``path`` with ``yaml.safe_load`` and validate its ``env_id`` section; an error
     names the file and the field."""
-    with open(path, encoding="utf-8") as f:
-        try:
-            data = yaml.safe_load(f)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+    data = read_yaml(path)
     try:
         return parse_hyperparams(data, env_id, algo)
     except ValueError as exc:

@@ -29,14 +29,19 @@ def _native(venv: VecEnv) -> SB3VecEnv:
     return inner
 
 
-class VecSignedExcitation(VecEnvWrapper):
-    """:class:`~mt_gym.rl.wrappers.SignedExcitation` for every sub-env: action ``w ∈ [-1, 1]``."""
+class _VecActionMap(VecEnvWrapper):
+    """A single-env action wrapper's map (its static ``excitations``) for every sub-env."""
+
+    #: The single-env wrapper whose map this applies, and the size of its action.
+    wrapper: Any = None
+    size = 0
 
     def __init__(self, venv: VecEnv) -> None:
-        super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32))
+        super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (self.size,),
+                                                           dtype=np.float32))
 
     def step_async(self, actions: np.ndarray) -> None:
-        self.venv.step_async(SignedExcitation.excitations(actions))
+        self.venv.step_async(self.wrapper.excitations(actions))
 
     def reset(self) -> Any:
         return self.venv.reset()
@@ -45,21 +50,17 @@ class VecSignedExcitation(VecEnvWrapper):
         return self.venv.step_wait()
 
 
-class VecSymmetricExcitation(VecEnvWrapper):
+class VecSignedExcitation(_VecActionMap):
+    """:class:`~mt_gym.rl.wrappers.SignedExcitation` for every sub-env: action ``w ∈ [-1, 1]``."""
+
+    wrapper, size = SignedExcitation, 1
+
+
+class VecSymmetricExcitation(_VecActionMap):
     """:class:`~mt_gym.rl.wrappers.SymmetricExcitation` for every sub-env: action
     ``a ∈ [-1, 1]²``."""
 
-    def __init__(self, venv: VecEnv) -> None:
-        super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32))
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self.venv.step_async(SymmetricExcitation.excitations(actions))
-
-    def reset(self) -> Any:
-        return self.venv.reset()
-
-    def step_wait(self) -> Any:
-        return self.venv.step_wait()
+    wrapper, size = SymmetricExcitation, 2
 
 
 class VecPrecisionReward(VecEnvWrapper):

@@ -65,7 +65,7 @@ import yaml
 from ..benchmark.cases import BENCHMARK_SEED
 from ..files import RESULTS_ROOT
 from ..rl import ENV_ID
-from ..rl.hyperparams import default_hyperparams_path, parse_hyperparams
+from ..rl.hyperparams import default_hyperparams_path, parse_hyperparams, read_yaml
 from ..rl.zoo import ALGOS
 from .space import check_space
 
@@ -490,11 +490,7 @@ def load_sweep(path: str | Path, results_dir: str | Path | None = None) -> Sweep
         For an invalid field (named in the message).
     """
     path = Path(path)
-    with open(path, encoding="utf-8") as f:
-        try:
-            data = yaml.safe_load(f)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+    data = read_yaml(path)
     try:
         return parse_sweep(data, name=path.stem, results_dir=results_dir)
     except ValueError as exc:
