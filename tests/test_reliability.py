@@ -192,6 +192,10 @@ def test_silent_6_a_checkpoint_cut_by_a_kill_is_not_resumed_from(finished_run, t
     assert snapshot(copy) == before
 
 
+#: The training record an export writes into the agent folder (rl.zoo.write_zoo_files).
+RECORD = {"algo": "ppo", "env_id": ENV, "seed": 1, "hyperparams": {"policy": "MlpPolicy"}}
+
+
 def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
     """An agent exported over one trained with normalisation has no statistics left over."""
     from mt_gym.rl.callbacks import best_digests
@@ -207,7 +211,7 @@ def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
     stale = agent_files(dest, ENV)["vecnormalize"]
     stale.parent.mkdir(parents=True)
     stale.write_text("statistics of step 512")
-    _export(run["config"].parent, dest, ENV, force=True)
+    _export(run["config"].parent, dest, ENV, RECORD, force=True)
     assert not stale.exists()
     assert agent_files(dest, ENV)["model"].read_text() == "model of step 1536"
 
@@ -228,7 +232,7 @@ def test_data_loss_4_a_best_pair_cut_by_a_kill_is_not_exported_together(tmp_path
     run["final_model"].write_text("model of step 1536")
     run["final_vecnormalize"].write_text("statistics of step 1536")
     run["config"].write_text("algo: ppo\n")
-    files = agent_files(_export(run["config"].parent, tmp_path / "agent", ENV), ENV)
+    files = agent_files(_export(run["config"].parent, tmp_path / "agent", ENV, RECORD), ENV)
     assert files["model"].read_text() == "model of step 1536"
     assert files["vecnormalize"].read_text() == "statistics of step 1536"
     assert "not from one step" in capsys.readouterr().err

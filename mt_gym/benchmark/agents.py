@@ -13,7 +13,12 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["ScoredAgent", "agent_control_dt", "require_agents_dir"]
+__all__ = ["ScoredAgent", "agent_control_dt", "require_agents_dir", "SHIPPED_AGENTS"]
+
+#: The ``agents_dir`` that names the agents installed with mt_gym (the package data
+#: ``mt_gym.agents``, the repository's ``agents/`` in a checkout): the commands' default, so
+#: that they score the shipped agents from any folder.
+SHIPPED_AGENTS = "shipped"
 
 
 def require_agents_dir(agents_dir: str) -> None:

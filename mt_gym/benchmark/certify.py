@@ -37,7 +37,7 @@ import numpy as np
 from ..analysis.certify import SETTLE_FROM, SETTLE_TIME, Certificate, certify
 from ..checks import require_non_negative_int
 from ..files import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
-from .agents import ScoredAgent
+from .agents import SHIPPED_AGENTS, ScoredAgent
 from .robustness import RobustnessConfig
 from .robustness.conditions import INFORMED_REFERENCES
 from .robustness.run import controller_specs
@@ -54,8 +54,9 @@ class CertifyConfig:
 
     out_dir: str = f"{RESULTS_ROOT}/certify"
     """output folder"""
-    agents_dir: str = "agents"
-    """folder with {algo}/{env}_{seed}/ agents ('' for none)"""
+    agents_dir: str = SHIPPED_AGENTS
+    """folder with {algo}/{env}_{seed}/ agents: 'shipped' for those installed with mt_gym,
+    '' for none"""
     controllers: tuple[str, ...] = ()
     """only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"""
     benchmark_dir: str = "results/benchmark"

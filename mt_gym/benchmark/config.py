@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
 from ..files import RESULTS_ROOT
+from .agents import SHIPPED_AGENTS
 from .cases import BENCHMARK_SEED
 
 __all__ = ["BenchmarkConfig", "AGENT_ALGOS", "check_algos"]
@@ -25,8 +26,9 @@ def check_algos(algos: tuple[str, ...]) -> None:
 class BenchmarkConfig:
     """Settings of :func:`mt_gym.benchmark.run_benchmark` (the flags of ``mt-gym benchmark``)."""
 
-    agents_dir: str = "agents"
-    """folder with {algo}/{env}_{seed}/ agents ('' for none); it must hold at least one"""
+    agents_dir: str = SHIPPED_AGENTS
+    """folder with {algo}/{env}_{seed}/ agents: 'shipped' for those installed with mt_gym,
+    '' for none; it must hold at least one"""
     algos: tuple[str, ...] = AGENT_ALGOS
     """agent algorithms"""
     out_dir: str = f"{RESULTS_ROOT}/benchmark"

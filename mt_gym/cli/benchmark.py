@@ -3,10 +3,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 from ..benchmark import BenchmarkConfig, run_benchmark
 from ..benchmark.agents import require_agents_dir
+from ..rl.zoo import resolve_agents_dir
 from .args import parse_dataclass
 
 __all__ = ["main"]
@@ -16,6 +18,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym benchmark`` and ``baselines/benchmark.py``."""
     config = parse_dataclass(BenchmarkConfig, argv, prog="mt-gym benchmark",
                              description=__doc__ or "")
+    config = dataclasses.replace(config, agents_dir=resolve_agents_dir(config.agents_dir))
     require_agents_dir(config.agents_dir)
     agents = []
     if config.agents_dir:

@@ -49,6 +49,14 @@ __all__ = ["AgentInfo", "agent_dir", "agent_files", "find_agent_dirs", "read_age
 ALGOS = ("ppo", "sac")
 
 
+def resolve_agents_dir(agents_dir: str) -> str:
+    """``agents_dir``, or :func:`shipped_agents_dir` for
+    :data:`~mt_gym.benchmark.agents.SHIPPED_AGENTS` (the commands' default)."""
+    from ..benchmark.agents import SHIPPED_AGENTS
+
+    return str(shipped_agents_dir()) if agents_dir == SHIPPED_AGENTS else agents_dir
+
+
 def shipped_agents_dir() -> Path:
     """The shipped ``agents/`` folder (hyperparameter files, sweep files, trained agents):
     the package data ``mt_gym.agents`` of an installed wheel or editable install, else the

@@ -10,6 +10,7 @@ from typing import Any
 
 from ...checks import require_non_negative_int
 from ...files import RESULTS_ROOT
+from ..agents import SHIPPED_AGENTS
 from ..cases import BENCHMARK_SEED
 from ..config import AGENT_ALGOS, check_algos
 from .conditions import CONDITION_NAMES, CONDITIONS, FAMILY_ORDER, Condition
@@ -77,8 +78,9 @@ class RobustnessConfig:
     """Settings of :func:`mt_gym.benchmark.robustness.run_robustness` (the flags of
     ``mt-gym robustness``)."""
 
-    agents_dir: str = "agents"
-    """folder with {algo}/{env}_{seed}/ agents ('' for none); it must hold at least one"""
+    agents_dir: str = SHIPPED_AGENTS
+    """folder with {algo}/{env}_{seed}/ agents: 'shipped' for those installed with mt_gym,
+    '' for none; it must hold at least one"""
     algos: tuple[str, ...] = AGENT_ALGOS
     """agent algorithms"""
     randomized: bool = True
