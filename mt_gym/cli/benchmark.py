@@ -3,23 +3,17 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 
 from ..benchmark import BenchmarkConfig, run_benchmark
-from ..benchmark.agents import require_agents_dir
-from ..rl.zoo import resolve_agents_dir
-from .args import parse_dataclass
+from .scoring import parse_scoring_config
 
 __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym benchmark`` and ``baselines/benchmark.py``."""
-    config = parse_dataclass(BenchmarkConfig, argv, prog="mt-gym benchmark",
-                             description=__doc__ or "")
-    config = dataclasses.replace(config, agents_dir=resolve_agents_dir(config.agents_dir))
-    require_agents_dir(config.agents_dir)
+    config = parse_scoring_config(BenchmarkConfig, argv, "mt-gym benchmark", __doc__ or "")
     agents = []
     if config.agents_dir:
         from ..rl.agent import load_agents

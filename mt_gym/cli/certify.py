@@ -3,22 +3,18 @@ a common Lyapunov function and a sampled region of attraction (:mod:`mt_gym.benc
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 
 from ..benchmark.certify import CertifyConfig, run_certify
-from ..rl.zoo import resolve_agents_dir
-from .args import parse_dataclass
+from .scoring import parse_scoring_config
 
 __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym certify``."""
-    config = parse_dataclass(CertifyConfig, argv, prog="mt-gym certify",
-                             description=__doc__ or "")
-    config = dataclasses.replace(config, agents_dir=resolve_agents_dir(config.agents_dir))
+    config = parse_scoring_config(CertifyConfig, argv, "mt-gym certify", __doc__ or "")
     existing = config.occupied_outputs()
     if existing and not config.overwrite:  # before loading any agent
         print(f"mt-gym certify: error: out_dir {config.out_dir} already holds "
