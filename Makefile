@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml setup.py constraints-ci.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/mt-gym demo --out results/demo
+	$(VENV)/bin/mt-gym demo
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 -q
@@ -23,4 +23,4 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check mt_gym baselines tests
 
 clean:
-	rm -rf $(VENV) results/demo .pytest_cache
+	rm -rf $(VENV) mt_gym-results/demo .pytest_cache

@@ -21,6 +21,7 @@ from mt_gym.optimal import (  # noqa: E402
     OptimalResult,
     SolverOptions,
     casadi_step,
+    load_cached,
     solve_batch,
 )
 from mt_gym.optimal.batch import cache_key  # noqa: E402
@@ -159,6 +160,32 @@ def test_batch_caches_atomically_and_does_not_resolve(tmp_path, short_problem, m
         assert a.cost == b.cost and a.status == b.status
         np.testing.assert_array_equal(a.excitations, b.excitations)
         np.testing.assert_array_equal(a.states, b.states)
+
+
+def test_load_cached_reads_without_solving_or_writing(tmp_path, short_problem, monkeypatch):
+    starts = [np.array([e, 0, 0, 0, 0, 0]) for e in (0.02, -0.06)]
+    (first,) = solve_batch(starts[:1], short_problem, cache_dir=tmp_path, progress=False)
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("load_cached solved")
+
+    monkeypatch.setattr(short_problem, "solve", no_solve)
+    files = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    got = load_cached(starts, short_problem, cache_dir=tmp_path)
+    assert got[1] is None and got[0].cost == first.cost
+    np.testing.assert_array_equal(got[0].excitations, first.excitations)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == files
+    # another problem has other keys: nothing found
+    other = OptimalControlProblem(cost=BenchmarkCost(horizon=SHORT, effort_weight=0.02))
+    assert load_cached(starts[:1], other, cache_dir=tmp_path) == [None]
+    # a damaged entry is reported and left alone; a missing folder is not created
+    (path,) = tmp_path.glob("*.npz")
+    path.write_bytes(files[path.name][:200])
+    with pytest.warns(UserWarning, match="damaged.*treated as not cached"):
+        assert load_cached(starts[:1], short_problem, cache_dir=tmp_path) == [None]
+    assert path.read_bytes() == files[path.name][:200]
+    assert load_cached(starts, short_problem, cache_dir=tmp_path / "none") == [None, None]
+    assert not (tmp_path / "none").exists()
 
 
 def test_cache_key_changes_with_state_horizon_cost_and_params(short_problem):

@@ -1,4 +1,4 @@
-"""Running a policy, or the optimal-control bound, over a set of cases: one row per case.
+"""Running a policy, or the optimal-control reference J*, over a set of cases: one row per case.
 
 Every controller goes through :func:`mt_gym.evaluation.rollout` on an env made by
 :func:`make_scoring_env` and is scored by :func:`mt_gym.benchmark.metrics.episode_metrics`; the
@@ -21,10 +21,11 @@ import numpy as np
 from ..controllers import CoarseControlPeriodWarning, Policy
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory, rollout
+from .agents import ScoredAgent, agent_control_dt
 from .cases import BenchmarkCase
 from .metrics import METRIC_NAMES, episode_metrics
 
-__all__ = ["ControllerRun", "make_scoring_env", "run_policy", "run_optimal"]
+__all__ = ["ControllerRun", "make_scoring_env", "run_agent", "run_policy", "run_optimal"]
 
 
 class ProgressLog:
@@ -129,29 +130,45 @@ def run_policy(name: str, family: str, policy: Policy, control_dt: float,
     return run
 
 
+def run_agent(agent: ScoredAgent, cases: list[BenchmarkCase],
+              cost: BenchmarkCost) -> ControllerRun:
+    """:func:`run_policy` of a handed-over agent at the control period it was trained at,
+    labelled by its name, its algorithm (the family) and its training seed."""
+    cfg = agent.config or {}
+    return run_policy(agent.name, str(cfg["algo"]), agent, agent_control_dt(agent), cases, cost,
+                      seed=int(cfg["seed"]))
+
+
 def run_optimal(cases: list[BenchmarkCase], cost: BenchmarkCost, cache_dir: str | Path,
-                control_dt: float = 0.01, progress: bool = True) -> ControllerRun:
-    """The optimal-control bound on every case (``failed`` / ``missing`` where unavailable).
+                control_dt: float = 0.01, progress: bool = True,
+                solve_missing: bool = True) -> ControllerRun:
+    """The optimal-control reference ``J*`` on every case (``failed`` / ``missing`` where
+    unavailable): the best local optimum IPOPT finds for a non-convex problem, warm-started
+    from the switched LQR, not a proven global minimum (:mod:`mt_gym.optimal.problem`).
 
     It is the solver's trajectory (each 10 ms interval re-checked with the numpy exact step),
     not an env rollout: replaying an open-loop sequence through the unstable plant would
-    amplify round-off by ``exp(19.2 t)``.
+    amplify round-off by ``exp(19.2 t)``. ``solve_missing=False`` only reads ``cache_dir``
+    (:func:`mt_gym.optimal.load_cached`): a case it lacks is ``missing``, nothing is solved and
+    the cache is left as it is.
     """
     run = ControllerRun("optimal", "optimal")
     start = time.perf_counter()
     try:
-        from ..optimal import OptimalControlProblem, solve_batch
+        from ..optimal import OptimalControlProblem, load_cached, solve_batch
 
         problem = OptimalControlProblem(control_dt=control_dt, cost=cost)
-        results = solve_batch([c.state for c in cases], problem, cache_dir=cache_dir,
-                              progress=progress)
+        states = [c.state for c in cases]
+        results = (solve_batch(states, problem, cache_dir=cache_dir, progress=progress)
+                   if solve_missing else load_cached(states, problem, cache_dir=cache_dir))
     except Exception as exc:  # noqa: BLE001 - any failure of the bound is reported, not hidden
-        warnings.warn(f"optimal-control bound unavailable: {exc!r}", stacklevel=2)
-        for case in cases:
+        warnings.warn(f"optimal-control reference unavailable: {exc!r}", stacklevel=2)
+        results = [None] * len(cases)
+    for case, res in zip(cases, results, strict=True):
+        if res is None:
             run.rows.append(_row(case, "missing", control_dt, None, None))
             run.trajectories[case.name] = None
-        return run
-    for case, res in zip(cases, results, strict=True):
+            continue
         if not res.success:
             run.rows.append(_row(case, "failed", control_dt, None, None))
             run.trajectories[case.name] = None

@@ -33,7 +33,7 @@ from .tables import format_number, json_safe, relative_link
 if TYPE_CHECKING:
     from .episodes import ControllerRun
 
-__all__ = ["write_outputs"]
+__all__ = ["write_outputs", "plot_paper_case"]
 
 #: The README blocks this report rewrites: ``<!-- benchmark:start -->`` ... in the README,
 #: ``<!-- agents:start -->`` ... in ``{agents_dir}/README.md``.
@@ -283,17 +283,19 @@ def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> Non
     atomic_path(path, write)
 
 
-def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> dict[str, Path]:
+#: Line colours of the controller families in the figures.
+COLORS = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
+          "lqr": "tab:green", "ppo": "tab:orange", "sac": "tab:purple", "optimal": "black"}
+
+
+def plot_paper_case(runs: list[ControllerRun], path: Path) -> Path:
+    """The error and both excitations of every run on the paper's case (the first seed of each
+    algorithm; the optimal reference dashed) as a PNG at ``path``, atomically; returns it."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colors = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
-              "lqr": "tab:green",
-              "ppo": "tab:orange", "sac": "tab:purple", "optimal": "black"}
-    paths = {}
-    # 1. the paper's case: first seed of each algorithm
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     shown: set[str] = set()
     for run in runs:
@@ -302,7 +304,7 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
             continue
         shown.add(run.family)
         style = "--" if run.family == "optimal" else "-"
-        kw = {"color": colors.get(run.family), "ls": style, "label": run.name, "lw": 1.2}
+        kw = {"color": COLORS.get(run.family), "ls": style, "label": run.name, "lw": 1.2}
         e = traj.states[:, 0] * 1e3
         axes[0].plot(traj.times, np.clip(e, -140, 140), **kw)
         axes[1].step(traj.times[:-1], traj.actions[:, 0], where="post", **kw)
@@ -316,9 +318,20 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
     axes[0].legend(fontsize=8, ncol=3)
     axes[0].set_title("The paper's case, x̃1(0) = 0.05 m at rest (grey band: ±1 mm)")
     fig.tight_layout()
-    paths["paper_case"] = out / "paper_case.png"
-    save_figure(fig, paths["paper_case"])
+    save_figure(fig, path)
     plt.close(fig)
+    return path
+
+
+def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> dict[str, Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = {}
+    # 1. the paper's case: first seed of each algorithm
+    paths["paper_case"] = plot_paper_case(runs, out / "paper_case.png")
     # 2. J per case against the bound
     bound = next((r for r in runs if r.family == "optimal"), None)
     jstar = {} if bound is None else {r["case"]: r["J"] for r in bound.rows if r["status"] == "ok"}
@@ -333,7 +346,7 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
             if not pts:
                 continue
             x, y = np.array(pts).T
-            ax.scatter(x, y, s=12, color=colors.get(run.family), alpha=0.7,
+            ax.scatter(x, y, s=12, color=COLORS.get(run.family), alpha=0.7,
                        label=None if run.family in labelled else _LABELS[run.family])
             labelled.add(run.family)
         if jstar:
@@ -360,7 +373,7 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
             algo = folder.parent.name
             with np.load(f) as d:
                 t, j, s = d["timesteps"], d["costs"].mean(axis=1), d["successes"].mean(axis=1)
-            kw = {"color": colors.get(algo), "alpha": 0.8, "lw": 1}
+            kw = {"color": COLORS.get(algo), "alpha": 0.8, "lw": 1}
             axes[0].plot(t, j, label=f"{algo} {folder.name.rsplit('_', 1)[1]}", **kw)
             axes[1].plot(t, s, **kw)
         axes[0].set_yscale("log")

@@ -10,7 +10,7 @@ by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episod
 * ``lqr``: the switched LQR at 10 ms;
 * ``ppo-{seed}``, ``sac-{seed}``: the agents handed over (``mt-gym benchmark`` loads every agent
   found in ``{agents_dir}/{algo}/{env}_{seed}/`` with :func:`mt_gym.rl.agent.load_agents`);
-* ``optimal``: the optimal-control bound J* (:func:`mt_gym.benchmark.episodes.run_optimal`,
+* ``optimal``: the optimal-control reference J* (:func:`mt_gym.benchmark.episodes.run_optimal`,
   cached in ``optimal_cache``): the best local optimum IPOPT finds for a non-convex problem,
   warm-started from the switched LQR, not a proven global minimum. A failed solve, or a
   missing CasADi, is reported as ``failed`` / ``missing``, never as a number.
@@ -28,10 +28,10 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..cost import BenchmarkCost
-from .agents import ScoredAgent, agent_control_dt
+from .agents import ScoredAgent
 from .cases import first_cases
 from .config import BenchmarkConfig
-from .episodes import ProgressLog, run_optimal, run_policy
+from .episodes import ProgressLog, run_agent, run_optimal
 from .references import reference_runs
 from .report import write_outputs
 
@@ -56,9 +56,7 @@ def run_benchmark(config: BenchmarkConfig,
 
     runs = reference_runs(cases, cost, log)
     for agent in agents:
-        cfg = agent.config or {}
-        runs.append(run_policy(agent.name, str(cfg["algo"]), agent, agent_control_dt(agent),
-                               cases, cost, seed=int(cfg["seed"])))
+        runs.append(run_agent(agent, cases, cost))
         log(f"{agent.name} done")
     if config.optimal:
         runs.append(run_optimal(cases, cost, config.optimal_cache, progress=config.progress))

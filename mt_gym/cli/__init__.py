@@ -14,7 +14,7 @@ __all__ = ["main"]
 
 #: subcommand -> (module with ``main(argv) -> int``, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("mt_gym.cli.demo", "roll out the paper's PD, print metrics, write a plot and a GIF"),
+    "demo": ("mt_gym.cli.demo", "the paper's case: PD, LQR, an agent and J* side by side (table, plot, GIF)"),
     "reproduce": ("mt_gym.cli.reproduce", "reproduce the paper's analysis and Figs. 4-7"),
     "train": ("mt_gym.cli.train", "train PPO or SAC (zoo hyperparameters) and export the agent"),
     "benchmark": ("mt_gym.cli.benchmark", "score every controller on the held-out benchmark cases"),

@@ -1,18 +1,24 @@
-"""``mt-gym demo``: the paper's switched tanh-PD in the env, at a stable and at the default
-control period; prints metrics, writes a plot and a GIF."""
+"""``mt-gym demo``: the paper's case side by side, scored as the benchmark scores it: the
+paper's PD at the 1 ms it needs, the switched LQR, a shipped agent and the optimal-control
+reference J* (read from the committed cache; the best local optimum IPOPT found, not a proven
+global minimum). Prints the table, writes the figure and an animation, and shows the PD at
+1 ms against the env's 10 ms over a longer horizon (:mod:`mt_gym.benchmark.paper_case`)."""
 
 from __future__ import annotations
 
+import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-import gymnasium as gym
-
+from ..benchmark.agents import SHIPPED_AGENTS, ScoredAgent
+from ..benchmark.cases import PAPER_ERROR
 from ..benchmark.episodes import make_scoring_env
+from ..benchmark.paper_case import paper_case_runs, paper_case_table
+from ..checks import require_positive
 from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD
 from ..evaluation import Trajectory, rollout
-from ..files import RESULTS_ROOT, atomic_path, save_figure
+from ..files import RESULTS_ROOT, save_figure
 from .args import parse_dataclass
 
 __all__ = ["main"]
@@ -23,22 +29,42 @@ class DemoConfig:
     """The flags of ``mt-gym demo``."""
 
     out: str = f"{RESULTS_ROOT}/demo"
-    """output folder"""
-    error: float = 0.05
-    """initial error [m]"""
+    """output folder (results/demo holds the committed copies that the README shows)"""
+    agents_dir: str = SHIPPED_AGENTS
+    """folder of the agent: 'shipped' for those installed with mt_gym"""
+    agent: str = "ppo/AgonistAntagonist-v0_1"
+    """agent shown, {algo}/{env}_{seed} in agents_dir (ppo-1: the best nominal PPO seed in
+    results/benchmark); '' for none"""
+    optimal_cache: str = "results/benchmark/optimal_cache"
+    """cache of mt_gym.optimal that J* is read from, never written ('' leaves J* out)"""
     horizon: float = 30.0
-    """episode length [s]"""
+    """length of the PD's 1 ms against 10 ms comparison [s]"""
     no_gif: bool = False
-    """skip the GIF"""
+    """skip the animation"""
+
+    def __post_init__(self) -> None:
+        require_positive("horizon", self.horizon)
 
 
-def _summary(name: str, traj: Trajectory) -> str:
-    end = "terminated" if traj.terminated else "ran to the horizon"
-    return (
-        f"{name:<28} {end:<18} final |error| {1e3 * abs(traj.states[-1, 0]):8.3f} mm   "
-        f"settling(1 mm) {traj.settling_time():7.2f} s   ISE(0-3 s) {traj.ise(3.0):.3e} m^2 s   "
-        f"max u1 {traj.actions[:, 0].max():.4f}  max u2 {traj.actions[:, 1].max():.4f}"
-    )
+def _load_agent(config: DemoConfig) -> list[ScoredAgent]:
+    """The agent of ``config`` (none, with a one-line note, without the ``rl`` extra)."""
+    if not config.agent:
+        return []
+    try:
+        from ..rl.agent import load_agent
+        from ..rl.zoo import resolve_agents_dir
+    except ImportError as exc:
+        print(f"no agent row: {exc.name or exc} is not installed (pip install 'mt_gym[rl]')")
+        return []
+    folder = Path(resolve_agents_dir(config.agents_dir), config.agent)
+    if not folder.is_dir():
+        raise ValueError(f"agent: no agent folder {str(folder)!r}; give {{algo}}/{{env}}_{{seed}} "
+                         f"of agents_dir, or --agent '' to show none")
+    try:
+        return [load_agent(folder)]
+    except ImportError as exc:
+        print(f"no agent row: {exc.name or exc} is not installed (pip install 'mt_gym[rl]')")
+        return []
 
 
 def pd_runs(error: float, horizon: float) -> dict[str, Trajectory]:
@@ -54,33 +80,67 @@ def pd_runs(error: float, horizon: float) -> dict[str, Trajectory]:
     return runs
 
 
+def _summary(name: str, traj: Trajectory) -> str:
+    end = (f"terminated after {traj.times[-1]:.2f} s" if traj.terminated
+           else f"final |x~1| {1e3 * abs(traj.states[-1, 0]):.3f} mm")
+    return f"  {name:<12} {end}, settling (1 mm) {traj.settling_time():.2f} s"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym demo``."""
-    config = parse_dataclass(DemoConfig, argv, prog="mt-gym demo",
-                             description=__doc__ or "")
-    pd = SwitchedTanhPD()
-    runs = pd_runs(config.error, config.horizon)
-    print(f"Switched tanh-PD (kp={pd.kp}, kv={pd.kv}, mu1={pd.mu1}, mu2={pd.mu2}), "
-          f"x~1(0) = {config.error} m")
-    for name, traj in runs.items():
-        print(_summary(name, traj))
+    start = time.perf_counter()
+    config = parse_dataclass(DemoConfig, argv, prog="mt-gym demo", description=__doc__ or "")
     out = Path(config.out)
+    runs = paper_case_runs(_load_agent(config), config.optimal_cache)
+    print(f"The paper's case, x~1(0) = {PAPER_ERROR} m at rest, scored by the benchmark "
+          "(BenchmarkCost over 3 s; success: |x~1| < 1 mm over the last 0.5 s):")
+    print(paper_case_table(runs))
+    status = {r.family: r.rows[0]["status"] for r in runs}.get("optimal")
+    if status == "ok":
+        print("J*: the best local optimum IPOPT found for this non-convex problem (read from "
+              f"{config.optimal_cache}), not a proven global minimum.")
+    elif status is not None:
+        print(f"J*: not in {config.optimal_cache!r} (`mt-gym benchmark` solves and caches it)")
+    long = pd_runs(PAPER_ERROR, config.horizon)
+    print(f"The paper's PD over {config.horizon:g} s: stable at the 1 ms it needs, not at the "
+          "env's 10 ms:")
+    for name, traj in long.items():
+        print(_summary(name, traj))
     out.mkdir(parents=True, exist_ok=True)
-    _plot(runs, out / "pd_rollout.png")
+    try:
+        from ..benchmark.report import plot_paper_case
+
+        print(f"wrote {plot_paper_case(runs, out / 'paper_case.png')}")
+        _plot_pd(long, out / "pd_rollout.png")
+    except ImportError as exc:
+        print(f"no figures: {exc.name or exc} is not installed (pip install 'mt_gym[analysis]')")
     if not config.no_gif:
-        _gif(pd, config.error, out / "pd_rollout.gif")
+        _animate(runs, out / "paper_case.gif")
+    print(f"done in {time.perf_counter() - start:.1f} s")
     return 0
 
 
-def _plot(runs: dict[str, Trajectory], path: Path) -> None:
-    try:
-        import matplotlib
+def _animate(runs: list, path: Path) -> None:
+    from gymnasium.error import DependencyNotInstalled
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("matplotlib not installed (pip install 'mt_gym[analysis]'): no plot")
+    from ..benchmark.animation import animate_trajectories
+
+    trajs = {r.name: r.trajectories["paper"] for r in runs if r.trajectories.get("paper")}
+    try:
+        n = animate_trajectories(trajs, path)
+    except (ImportError, DependencyNotInstalled) as exc:
+        print(f"no animation: {exc} (pip install 'mt_gym[render]' pillow)")
         return
+    print(f"wrote {path} ({n} frames, one per 25 ms of the episodes, played 4 times slower "
+          "than real time)")
+
+
+def _plot_pd(runs: dict[str, Trajectory], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for name, traj in runs.items():
         axes[0].plot(traj.times, 1e3 * traj.states[:, 0], label=name)
@@ -96,31 +156,3 @@ def _plot(runs: dict[str, Trajectory], path: Path) -> None:
     save_figure(fig, path, dpi=100)
     plt.close(fig)
     print(f"wrote {path}")
-
-
-def _gif(pd: SwitchedTanhPD, error: float, path: Path, seconds: float = 10.0) -> None:
-    try:
-        from PIL import Image
-
-        env = gym.make(
-            "AgonistAntagonist-v0", control_dt=pd.control_dt, horizon=seconds,
-            max_episode_steps=round(seconds / pd.control_dt), render_mode="rgb_array",
-        )
-    except ImportError:
-        print("pillow not installed: no GIF")
-        return
-    obs, _ = env.reset(options={"error": error})
-    frames, every = [], round(0.1 / pd.control_dt)
-    try:
-        for k in range(round(seconds / pd.control_dt)):
-            if k % every == 0:
-                frames.append(Image.fromarray(env.render()))
-            obs, *_ = env.step(pd.predict(obs)[0])
-    except gym.error.DependencyNotInstalled as e:
-        print(f"{e}: no GIF")
-        return
-    finally:
-        env.close()
-    atomic_path(path, lambda tmp: frames[0].save(tmp, format="GIF", save_all=True,
-                                                 append_images=frames[1:], duration=100, loop=0))
-    print(f"wrote {path} ({len(frames)} frames, one frame per 0.1 s, real time)")

@@ -26,7 +26,7 @@ from .multistart import MultiStart, solve_multistart
 from .problem import OptimalControlProblem
 from .result import OptimalResult
 
-__all__ = ["solve_batch"]
+__all__ = ["load_cached", "solve_batch"]
 
 #: Bumped whenever the transcription changes what a key's solve returns.
 CACHE_VERSION = "1"
@@ -47,21 +47,45 @@ def _path(cache_dir: Path, key: str) -> Path:
     return cache_dir / f"{hashlib.sha256(key.encode()).hexdigest()}.npz"
 
 
-def _load(path: Path, key: str) -> OptimalResult | None:
-    """The cached result of ``key``, or ``None`` (absent, or damaged: reported) to solve."""
+def _load(path: Path, key: str, then: str = "solving it again and replacing it",
+          ) -> OptimalResult | None:
+    """The cached result of ``key``, or ``None`` (absent, or damaged: reported, saying what
+    happens ``then``)."""
     if not path.exists():
         return None
     try:
         result, stored = OptimalResult.load(path)
     except Exception as exc:  # noqa: BLE001 - a bad zip raises many types; any is a bad entry
-        warnings.warn(f"optimal cache: {path} is damaged ({type(exc).__name__}: {exc}); "
-                      "solving it again and replacing it", stacklevel=3)
+        warnings.warn(f"optimal cache: {path} is damaged ({type(exc).__name__}: {exc}); {then}",
+                      stacklevel=3)
         return None
     if stored != key:
-        warnings.warn(f"optimal cache: {path} holds another key; solving it again and "
-                      "replacing it", stacklevel=3)
+        warnings.warn(f"optimal cache: {path} holds another key; {then}", stacklevel=3)
         return None
     return result
+
+
+def load_cached(
+    initial_states: Iterable[ArrayLike],
+    problem: OptimalControlProblem | None = None,
+    *,
+    cache_dir: str | Path,
+    multistart: MultiStart | None = None,
+) -> list[OptimalResult | None]:
+    """The cached solutions of :func:`solve_batch` for each initial state, solving and
+    writing nothing: ``None`` where the cache has no valid entry (a damaged one is reported).
+
+    For a reader that must not modify the cache (``mt-gym demo`` reads the committed
+    ``results/benchmark/optimal_cache``) or cannot wait for IPOPT. The arguments are those of
+    :func:`solve_batch`; an entry is found only for the same problem, state and multi-start.
+    """
+    problem = OptimalControlProblem() if problem is None else problem
+    folder = Path(cache_dir)
+    out = []
+    for x0 in initial_states:
+        key = cache_key(problem, np.asarray(x0, dtype=np.float64), multistart)
+        out.append(_load(_path(folder, key), key, then="treated as not cached"))
+    return out
 
 
 def _store(path: Path, key: str, result: OptimalResult) -> None:

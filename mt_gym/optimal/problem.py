@@ -27,6 +27,7 @@ constraints; the initial state is a parameter, so one built solver serves every 
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 
@@ -132,7 +133,6 @@ class OptimalControlProblem:
         self._step = exact_step(self.params, self.control_dt)
         self._lqr = SwitchedLQR(self.warm_start_weights, self.control_dt, self.params)
         self._lbx, self._ubx = self._bounds()
-        self._solver = self._build()
 
     # -- transcription -------------------------------------------------------------------------
 
@@ -151,6 +151,12 @@ class OptimalControlProblem:
         lbx = np.concatenate((np.zeros(2 * n), np.tile(x_lo / self._scale, n)))
         ubx = np.concatenate((np.ones(2 * n), np.tile(x_hi / self._scale, n)))
         return lbx, ubx
+
+    @functools.cached_property
+    def _solver(self) -> ca.Function:
+        """IPOPT on the transcription, built at the first solve: reading a cached solution
+        needs only :meth:`cache_identity`."""
+        return self._build()
 
     def _build(self) -> ca.Function:
         n, h, S = self.steps, self.control_dt, self._scale
