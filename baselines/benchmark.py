@@ -7,7 +7,7 @@ A thin CleanRL-style script over :mod:`mt_gym.benchmark` (the same code as
     cases        mt_gym.benchmark.benchmark_cases(): 60 seeded initial states (paper's 5 cm case,
                  rest errors from 0.8 to 130 mm, random moving/active starts)
     controllers  paper's PD at 1 ms and at 10 ms, switched LQR, every agent in agents/{ppo,sac}/,
-                 the optimal-control bound (CasADi, cached in results/benchmark/optimal_cache)
+                 J*, the best local optimum IPOPT finds (CasADi, cached in results/benchmark/optimal_cache)
     evaluation   mt_gym.evaluation.rollout on the plain env, 3 s, BenchmarkCost J + metrics
     outputs      benchmark.csv, benchmark.md, summary.json, trajectories.npz, three plots,
                  all written atomically; with --update-readme README.md also the README block

@@ -1,4 +1,5 @@
-"""The optimal-control bound on the benchmark's starts, next to the switched LQR (and NMPC).
+"""The optimal-control "bound" J* on the benchmark's starts, next to the switched LQR (and NMPC):
+the best local optimum IPOPT finds for a non-convex problem, not a proven global minimum.
 
 For rest starts at the midpoints of ``n_starts`` equal cells of ``[-start_range, start_range]``
 (the benchmark's starts, as in ``baselines/tune_lqr.py``) and the paper's 5 cm case, the script

@@ -1,6 +1,7 @@
 r"""The benchmark cost ``J``: one definition, in physical units, for every controller.
 
-Analytic controllers, trained agents and the optimal-control bound (:mod:`mt_gym.optimal`) are
+Analytic controllers, trained agents and the optimal-control reference ``J*``
+(:mod:`mt_gym.optimal`: the best local optimum IPOPT finds, not a proven global minimum) are
 all scored by :meth:`BenchmarkCost.evaluate`, and the optimal-control problem minimises the
 same :meth:`BenchmarkCost.stage`. It does not depend on the env's reward shaping
 (:class:`mt_gym.task.RewardWeights`).

@@ -1,6 +1,7 @@
 """The benchmark: held-out cases, per-episode metrics, every controller (the paper's PD, the
-switched LQR, trained agents, the optimal-control bound) run over the cases and scored by one
-cost, and the report; the robustness benchmark is :mod:`mt_gym.benchmark.robustness`.
+switched LQR, trained agents, the optimal-control reference J*: the best local optimum IPOPT
+finds, not a proven global minimum) run over the cases and scored by one cost, and the report;
+the robustness benchmark is :mod:`mt_gym.benchmark.robustness`.
 
 It needs neither torch nor stable-baselines3: trained agents come in through the hook of
 :mod:`mt_gym.benchmark.agents` (``mt-gym benchmark`` loads them with
@@ -17,12 +18,14 @@ Modules
 -------
 cases       the held-out benchmark cases and the training validation states
 metrics     per-episode metrics in physical units
-episodes    running a policy, or the optimal bound, over cases (:class:`ControllerRun`)
+episodes    running a policy, or J*, over cases (:class:`ControllerRun`)
 references  the analytic reference controllers
 agents      the hook through which trained agents enter
 config      :class:`BenchmarkConfig`
 run         :func:`run_benchmark`
 report      csv, markdown, json, plots and README blocks (never imports the runner)
+paper_case  the paper's case side by side (``mt-gym demo``)
+animation   episodes animated side by side (a GIF)
 tables      the one number formatter of the tables
 robustness  the controllers under plant mismatch, noise, delay, a push and a moving target
 certify     the stability certificate of each controller, as a table and a figure

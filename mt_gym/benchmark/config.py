@@ -36,7 +36,7 @@ class BenchmarkConfig:
     optimal_cache: str = f"{RESULTS_ROOT}/optimal_cache"
     """cache of the optimal-control solutions (results/benchmark/optimal_cache: the committed)"""
     optimal: bool = True
-    """include the optimal-control bound"""
+    """include J*, the optimal-control reference (the best local optimum IPOPT finds)"""
     update_readme: str = ""
     """README whose benchmark block is rewritten, and then also {agents_dir}/README.md's
     agents table ('' to leave both alone)"""

@@ -6,9 +6,10 @@ Summary statistics (per controller *family*; the seeds of an algorithm form one 
   cases of every metric (settling time over the cases that settle, with their count); the
   median over the cases of ``J / J_LQR``;
 * per family with several seeds: the mean ± std over seeds of the per-seed values;
-* ``J / J*``: the ratio of a run's ``J`` to the optimal bound, case by case over the cases the
-  bound solved; its median and worst (largest) over the cases (for a family: the mean over seeds
-  of the per-seed median, and the worst over seeds of the per-seed worst).
+* ``J / J*``: the ratio of a run's ``J`` to the optimal-control reference ``J*`` (the best local
+  optimum IPOPT finds, not a proven global minimum), case by case over the cases it solved;
+  its median and worst (largest) over the cases (for a family: the mean over seeds of the
+  per-seed median, and the worst over seeds of the per-seed worst).
 """
 
 from __future__ import annotations

@@ -43,7 +43,7 @@ class OptimalResult:
     the numpy :class:`mt_gym.plant.ExactStep` (``max_defect``), and ``cost`` is
     :meth:`mt_gym.cost.BenchmarkCost.evaluate` of it. Replaying :attr:`excitations` open loop
     reproduces it only over short horizons: the plant is unstable (+19.2 1/s), so open loop
-    any round-off grows like ``exp(19.2 t)``; realising the bound over the full horizon needs
+    any round-off grows like ``exp(19.2 t)``; realising ``J*`` over the full horizon needs
     feedback (:class:`mt_gym.optimal.NMPCPolicy`). A failed solve keeps its last iterate for
     diagnosis but has ``cost = None``.
 

@@ -4,9 +4,10 @@
 For a grid, the seeds of each algorithm of a variant are one family of the benchmark's report
 (:func:`mt_gym.benchmark.report.write_outputs`): ``{variant}/benchmark/benchmark.md`` is the
 benchmark table (mean ± std over seeds) of the sweep's agents, next to the paper's PD and the
-switched LQR on the same cases (and the optimal bound when the sweep names a cache of it), with
-no extra step. For a search, ``sweep.md`` ranks the sampled configurations of each (variant,
-algo) by the search metric and ``best/{variant}/{algo}.yml`` is the best one in zoo format.
+switched LQR on the same cases (and J*, the optimal-control reference, when the sweep names a
+cache of it), with no extra step. For a search, ``sweep.md`` ranks the sampled configurations
+of each (variant, algo) by the search metric and ``best/{variant}/{algo}.yml`` is the best one
+in zoo format.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ def _cases(config: SweepConfig) -> list[Any]:
 
 def reference_runs(config: SweepConfig, cases: list[Any]) -> list[Any]:
     """The paper's PD (1 ms and 10 ms), the switched LQR and, with ``optimal_cache``, the
-    optimal bound on the sweep's cases, as :class:`mt_gym.benchmark.ControllerRun`."""
+    optimal-control reference J* on the sweep's cases, as :class:`mt_gym.benchmark.ControllerRun`."""
     from ..benchmark.episodes import run_optimal
     from ..benchmark.references import reference_runs
     from ..cost import BenchmarkCost
