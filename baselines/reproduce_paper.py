@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import sys
 
-from mt_gym.analysis.reproduce import ReproduceConfig as Args
-from mt_gym.analysis.reproduce import reproduce
+from mt_gym.cli.reproduce import ReproduceConfig as Args
 from mt_gym.cli.reproduce import main
+from mt_gym.cli.reproduce import run as reproduce
 
 __all__ = ["Args", "main", "run"]
 

@@ -95,6 +95,14 @@ def test_layer_rules(path):
     if _unit(name) == "benchmark":  # agents come in through the hook, not by loading models
         heavy |= {"torch", "stable_baselines3", "yaml"}
     assert not tops & heavy, f"{name} imports {sorted(tops & heavy)}"
+    if _unit(name) == "analysis":  # maths without I/O: the commands write what it returns
+        bad = ({m for m, _ in _imports(path)} & {"mt_gym.files"}) | (tops & {"matplotlib"})
+        assert not bad, f"{name} imports {sorted(bad)}"
+        calls = {node.func.id if isinstance(node.func, ast.Name) else node.func.attr
+                 for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+                 if isinstance(node, ast.Call) and isinstance(node.func, (ast.Name, ast.Attribute))}
+        writes = calls & {"open", "print", "write_text", "write_bytes", "savefig", "mkdir", "save"}
+        assert not writes, f"{name} calls {sorted(writes)}"
     if _unit(name) == "rl":  # rl trains and loads; scoring and reports are the benchmark's
         bad = {m for m, _ in _imports(path)} & {"mt_gym.benchmark.report",
                                                 "mt_gym.benchmark.metrics", "matplotlib"}
@@ -169,13 +177,13 @@ def test_replace_marked_block_replaces_or_appends(tmp_path):
 def test_every_flag_has_help_from_its_docstring():
     import dataclasses
 
-    from mt_gym.analysis.reproduce import ReproduceConfig
     from mt_gym.benchmark import BenchmarkConfig
     from mt_gym.benchmark.certify import CertifyConfig
     from mt_gym.benchmark.robustness import RobustnessConfig
     from mt_gym.cli.args import attribute_docs
     from mt_gym.cli.bench_env import BenchEnvFlags
     from mt_gym.cli.demo import DemoConfig
+    from mt_gym.cli.reproduce import ReproduceConfig
     from mt_gym.cli.sweep import SweepFlags
     from mt_gym.rl.training import TrainConfig
 

@@ -9,8 +9,11 @@ simulations behind Figs. 4-7. ``mt-gym reproduce`` runs it all.
 discrete-time Lyapunov function) for any controller behind ``predict()``; ``mt-gym certify``
 runs it on every shipped controller.
 
-Importing :mod:`mt_gym` never imports this package; python-control, cvxpy and matplotlib are
-imported only by the functions that need them.
+It computes and returns data, and writes nothing (no files, no figures):
+:func:`~mt_gym.analysis.reproduce.reproduce` returns every number of the paper's reproduction and
+:mod:`mt_gym.cli.paper_report` writes the report and the figures. Importing :mod:`mt_gym` never
+imports this package; python-control and cvxpy are imported only by the functions that need
+them.
 """
 
 from .attraction import RegionOfAttraction, check_by_simulation, estimate_region_of_attraction

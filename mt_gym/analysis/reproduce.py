@@ -1,145 +1,136 @@
-"""The paper's analysis, Figs. 4-7 and the report in one call, :func:`reproduce` (the
-computation behind ``mt-gym reproduce``).
-
-Writes PNGs and ``report.md`` into ``out`` (``results/paper/`` by default) and rewrites the
-README block between ``<!-- reproduce:start -->`` and ``<!-- reproduce:end -->``.
+"""The paper's analysis in one call, :func:`reproduce`: every number and trajectory behind
+``mt-gym reproduce``'s report and Figs. 4-7, returned as a :class:`Reproduction`. It writes
+nothing; the report, the figures and the README block are written by
+:mod:`mt_gym.cli.paper_report`.
 """
 
 from __future__ import annotations
 
-import os
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..controllers import SwitchedTanhPD
-from ..files import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
 from ..plant import PlantParams
-from .attraction import check_by_simulation, estimate_region_of_attraction
-from .centimetres import PLACED_POLES, centimetre_reading
-from .design import DECAY_TOLERANCE, design_gains, maximise_decay_rate
-from .lyapunov import max_certified_decay, paper_lyapunov_matrix, verify_lyapunov
-from .paper_p import BAND_FACTOR, lyapunov_violation, paper_p_gains
-from .root_locus import root_locus
-from .sampled import max_stable_period, past_the_limit, sampled_spectral_radius
-from .simulate import simulate_linear, simulate_nonlinear
+from .attraction import RegionOfAttraction, check_by_simulation, estimate_region_of_attraction
+from .centimetres import CentimetreReading, centimetre_reading
+from .design import DecayRateMaximum, GainDesign, design_gains, maximise_decay_rate
+from .lyapunov import LyapunovCertificate, max_certified_decay, paper_lyapunov_matrix, verify_lyapunov
+from .paper_p import PaperPGains, lyapunov_violation, paper_p_gains
+from .root_locus import RootLocus, root_locus
+from .sampled import SampledResponse, max_stable_period, past_the_limit, sampled_spectral_radius
+from .simulate import SwitchedTrajectory, simulate_linear, simulate_nonlinear
 from .stability import PDGains, closed_loop_matrices, decay_rate, difference_form, is_hurwitz, slow_poles
 
-__all__ = ["ReproduceConfig", "reproduce"]
+__all__ = ["Reproduction", "reproduce"]
 
 
-@dataclass
-class ReproduceConfig:
-    """Settings of :func:`reproduce` (the flags of ``mt-gym reproduce``)."""
+@dataclass(frozen=True)
+class Reproduction:
+    """Everything :func:`reproduce` computes, for the default plant and the default PD.
 
-    out: str | Path = f"{RESULTS_ROOT}/paper"
-    """folder for the PNGs and report.md (results/paper holds the committed ones)"""
-    quick: bool = False
-    """short simulations and coarse sampling (a smoke test)"""
-    readme: str | Path = ""
-    """README whose reproduce block is rewritten ('' to leave it alone)"""
-    no_readme: bool = False
-    """leave the README alone"""
-
-def _fmt_eigs(A: np.ndarray) -> str:
-    eigs = np.sort_complex(np.linalg.eigvals(A))
-    return ", ".join(f"{e.real:.4g}{e.imag:+.4g}j" if abs(e.imag) > 0 else f"{e.real:.6g}"
-                     for e in eigs)
-
-
-def _matrix_md(M: np.ndarray) -> str:
-    rows = ["| " + " | ".join(f"{v:.5g}" for v in row) + " |" for row in M]
-    return "\n".join(["| " + " | ".join(f"x{k + 1}" for k in range(M.shape[1])) + " |",
-                      "|" + "---|" * M.shape[1]] + rows)
-
-
-def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max, past) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import matplotlib.ticker
-
-    names = []
-
-    def save(fig, name):
-        fig.tight_layout()
-        save_figure(fig, out / name, dpi=110)
-        plt.close(fig)
-        names.append(name)
-
-    fig, ax = plt.subplots(figsize=(6, 3.2))
-    ax.plot(nl.t, nl.x[:, 0] * 100, "--", label="nonlinear (18)")
-    ax.plot(lin.t, lin.x[:, 0] * 100, label="linearised (22)")
-    ax.set(xlabel="t [s]", ylabel="x̃1 [cm]", title="Fig. 4: position error")
-    ax.legend()
-    save(fig, "fig4_position_error.png")
-    for k, name in ((0, "fig5_u1.png"), (1, "fig6_u2.png")):
-        fig, ax = plt.subplots(figsize=(6, 3.2))
-        ax.plot(nl.t, nl.u[:, k], "--", label="nonlinear (18)")
-        ax.plot(lin.t, lin.u[:, k], label="linearised (22)")
-        ax.set(xlabel="t [s]", ylabel=f"u{k + 1} [-]",
-               title=f"Fig. {5 + k}: excitation u{k + 1}")
-        ax.legend()
-        save(fig, name)
-    fig, ax = plt.subplots(figsize=(6, 3.2))
-    ax.semilogy(nl.t, cert.V(nl.x), "--", label="V along (18)")
-    ax.semilogy(lin.t, cert.V(lin.x), label="V along (22)")
-    for ts in nl.switch_times:
-        ax.axvline(ts, ls="--", lw=0.6, color="C0")
-    for ts in lin.switch_times:
-        ax.axvline(ts, lw=0.6, color="C1", alpha=0.6)
-    ax.set(xlabel="t [s]", ylabel="V(x) [-]", title="Fig. 7: common Lyapunov function")
-    ax.legend()
-    save(fig, "fig7_lyapunov.png")
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-    for ax, rl in zip(axes, loci, strict=True):
-        p = rl.poles
-        ax.plot(p.real, p.imag, ".", ms=1.5)
-        ax.axvline(0.0, color="k", lw=0.6)
-        ax.set(xlim=(-2.0, 1.0), ylim=(-15, 15), xlabel="Re λ [1/s]", ylabel="Im λ [1/s]",
-               title=f"Root locus of (23), A{rl.region}, {rl.gain} varies")
-    save(fig, "root_locus.png")
-    fig, ax = plt.subplots(figsize=(6, 3.2))
-    ax.semilogx(np.array(hs) * 1e3, rhos)
-    ax.axhline(1.0, color="k", lw=0.6)
-    ax.axvline(control_dt * 1e3, ls=":", color="C2", label=f"declared control_dt {control_dt*1e3:g} ms")
-    ax.axvline(h_max * 1e3, ls="--", color="C3", label=f"limit {h_max*1e3:.3g} ms")
-    # Between the limit and the first period at which the nonlinear loop left the feasible
-    # range, it settled onto a bounded oscillation instead (past_the_limit).
-    diverged = [run.dt for run in past if np.isfinite(run.exit_time).any()]
-    bounded = [run.dt for run in past if not np.isfinite(run.exit_time).any()
-               and (not diverged or run.dt < min(diverged))]
-    if bounded:
-        ax.axvspan(h_max * 1e3, max(bounded) * 1e3, color="C3", alpha=0.12,
-                   label=f"PD on eq. (14): bounded oscillation (simulated to "
-                         f"{max(bounded) * 1e3:g} ms)")
-    if diverged:
-        ax.axvline(min(diverged) * 1e3, ls="-.", color="C3",
-                   label=f"leaves the feasible range from {min(diverged) * 1e3:g} ms")
-    ax.set(xlabel="control period h [ms]", ylabel="spectral radius ρ [-]",
-           title="Sampled-data (ZOH) closed loop", ylim=(0.9995, 1.0005))
-    # Plain decimal ticks: the default log labels (2×10⁻¹, 3×10⁻¹, ...) overlap.
-    ticks = [t for t in (0.2, 0.5, 1.0, 2.0, 5.0) if hs[0] * 1e3 <= t <= hs[-1] * 1e3]
-    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
-    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.ticklabel_format(axis="y", useOffset=False)
-    ax.legend(fontsize=8, loc="upper left")
-    save(fig, "sampled_data.png")
-    return names
-
-
-def reproduce(config: ReproduceConfig) -> list[str]:
-    """Run the reproduction and write its outputs (module docstring); return the figure files.
+    Attributes
+    ----------
+    quick : bool
+        Short simulations and coarse sampling (a smoke test).
+    params : PlantParams
+    pd : SwitchedTanhPD
+        The default PD; ``gains`` are its :class:`PDGains`.
+    design : GainDesign
+        :func:`design_gains`.
+    A1, A2 : ndarray, shape (6, 6)
+        The closed-loop matrices of eq. (22) at the default gains.
+    hurwitz, decay : bool, float
+        Whether both are Hurwitz, and their worst-case decay rate [1/s].
+    cert : LyapunovCertificate
+        The common Lyapunov function of the default gains (the design's, else a fresh LMI).
+    paper : dict
+        P36 sign (-1, +1) -> the check of the paper's P of eq. (26) on the default gains.
+    peak : DecayRateMaximum
+        The decay rate's maximum over the gains.
+    slow_pole_sum : float
+        Sum of the three slow poles at the default gains [1/s].
+    best_cert : LyapunovCertificate
+        The largest certified decay rate (:func:`max_certified_decay`).
+    Z1, Z2 : ndarray, shape (6, 6)
+        A1, A2 in difference coordinates (:func:`difference_form`).
+    p26 : PaperPGains
+        The gains the P of eq. (26) points to; ``p26_pd`` the preset ``p26``, with its
+        closed-loop matrices' decay rate ``p26_decay`` and its ZOH limit ``p26_h`` [s].
+    default_violation, default_violation_relative, preset_violation : float
+        :func:`lyapunov_violation` of P (26) at the default gains (absolute, relative) and at
+        the preset.
+    cm : CentimetreReading
+    past : list of SampledResponse
+        The sampled PD past its ZOH limit.
+    loci : list of RootLocus
+        Root loci in kp for regions 1 and 2; ``kp_interval`` the Hurwitz interval of the first.
+    h_max : float
+        Largest stable ZOH control period [s].
+    hs, rhos : ndarray
+        Control periods [s] and the spectral radii there; ``rho_ctrl`` at the PD's declared
+        ``control_dt``.
+    t_final : float
+        Length of the simulations ``nl`` (eq. 18) and ``lin`` (eq. 22) from 5 cm [s].
+    roa : RegionOfAttraction
+        The region-of-attraction estimate, ``sim`` its check by simulation.
     """
-    warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-    out = Path(config.out)
-    out.mkdir(parents=True, exist_ok=True)
-    quick = config.quick
-    readme = Path(config.readme)
 
+    quick: bool
+    params: PlantParams
+    pd: SwitchedTanhPD
+    gains: PDGains
+    design: GainDesign
+    A1: np.ndarray
+    A2: np.ndarray
+    hurwitz: bool
+    decay: float
+    cert: LyapunovCertificate
+    paper: dict[float, LyapunovCertificate]
+    peak: DecayRateMaximum
+    slow_pole_sum: float
+    best_cert: LyapunovCertificate
+    Z1: np.ndarray
+    Z2: np.ndarray
+    p26: PaperPGains
+    p26_pd: SwitchedTanhPD
+    p26_decay: float
+    p26_h: float
+    default_violation: float
+    default_violation_relative: float
+    preset_violation: float
+    cm: CentimetreReading
+    past: list[SampledResponse]
+    loci: list[RootLocus]
+    kp_interval: tuple[float, float] | None
+    h_max: float
+    hs: np.ndarray
+    rhos: list[float]
+    rho_ctrl: float
+    t_final: float
+    nl: SwitchedTrajectory
+    lin: SwitchedTrajectory
+    roa: RegionOfAttraction
+    sim: dict
+
+
+def reproduce(quick: bool = False) -> Reproduction:
+    """Run the paper's analysis on the default plant and PD (module docstring).
+
+    Parameters
+    ----------
+    quick : bool
+        Short simulations and coarse sampling: a smoke test, not the reported numbers.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+        return _reproduce(quick)
+
+
+def _reproduce(quick: bool) -> Reproduction:
+    # In the order of the first version, which wrote as it went: the report it fed must not
+    # change by a bit.
     params = PlantParams()
     pd = SwitchedTanhPD(params=params)
     gains = PDGains.of(pd)
@@ -174,206 +165,14 @@ def reproduce(config: ReproduceConfig) -> list[str]:
                                            if quick else {}))
     sim = check_by_simulation(params, gains, cert, roa, **(
         {"n_inside": 1, "t_final": 3.0} if quick else {"n_inside": 3, "t_final": 30.0}))
-    figs = _figures(out, nl, lin, cert, loci, hs, rhos, pd.control_dt, h_max, past)
-
-    m = params.muscle1
-    kp_int = loci[0].hurwitz_interval()
-    lines = [
-        "# Reproduction of Salinas-Avila & Moreno-Valenzuela",
-        "",
-        f"Generated by `mt-gym reproduce{' --quick' if quick else ''}`; every number below is "
-        "computed by that command.",
-        "",
-        "## Parameters (SI; lengths used as printed, in metres)",
-        f"- L0M = {m.optimal_fiber_length} m, LsT = {m.tendon_slack_length} m, "
-        f"F0M = {m.max_isometric_force} N, τc = {m.time_scale} s, τact = {m.activation_time} s, "
-        f"τdact = {m.deactivation_time} s; M = {params.mass} kg, Fv = {params.viscosity} N s/m",
-        f"- k = {m.stiffness:.6g} N/m, b = {m.force_decay_rate:.6g} 1/s, "
-        f"g = {m.force_rate_per_activation:.6g} N/s, c1 = {m.c1:.6g}, c2 = {m.c2:.6g}, "
-        f"c3 = {m.c3:.6g} 1/s",
-        "",
-        "## Gains",
-        f"- Default of `SwitchedTanhPD`: kp = {gains.kp:g} 1/m, kv = {gains.kv:g} s/m, "
-        f"μ1 = {gains.mu1:g}, μ2 = {gains.mu2:g}",
-        f"- `design_gains()`: kp = {design.gains.kp:g}, kv = {design.gains.kv:g} "
-        f"(default matches design: {design.gains == gains}); worst-case decay rate "
-        f"{design.decay_rate:.4f} 1/s, within {DECAY_TOLERANCE:.0%} (before rounding) of the "
-        f"maximum {peak.decay_rate:.5f} 1/s (below)",
-        f"- Preset `SwitchedTanhPD.from_preset(\"p26\")`: kp = {p26_pd.kp:g} 1/m, "
-        f"kv = {p26_pd.kv:g} s/m, the gains the P of eq. (26) points to (below); worst-case "
-        f"decay rate {decay_rate(p26_As):.4f} 1/s, largest stable ZOH period "
-        f"{p26_h * 1e3:.3f} ms",
-        f"- Root locus in kp (kv fixed): A1, A2 Hurwitz for kp in "
-        f"[{kp_int[0]:.3g}, {kp_int[1]:.3g}] 1/m on the swept range" if kp_int else
-        "- Root locus in kp: never Hurwitz on the swept range",
-        "",
-        "## The best decay rate is a maximum",
-        f"- The worst-case decay rate α of A1, A2 peaks at **{peak.decay_rate:.5f} 1/s**, at "
-        f"kp ≈ {peak.gains.kp:.2g} 1/m, kv = {peak.gains.kv:.4f} s/m (`maximise_decay_rate`); "
-        "the peak is sharp in kv and flat in kp, so its location is ill-determined and its "
-        "value is not.",
-        f"- The three slow poles sum to {peak.slow_pole_sum:.4f} 1/s there and to "
-        f"{slow_poles(params, gains).real.sum():.4f} 1/s at the default gains (trace A1 does "
-        "not depend on the gains and the three fast poles move by tenths of 1/s only), and "
-        "α ≤ −(sum)/3 at "
-        "any gains, with equality only when the three share one real part: "
-        f"−(sum)/3 = {-peak.slow_pole_sum / 3:.5f} 1/s at the peak.",
-        "- α falls to 0 as kp → 0, because α³ ≤ |λ1 λ2 λ3| ∝ kp: on the ridge "
-        "α*(kp) = max over kv of α, "
-        + "; ".join(f"α*({k:.0e}) = {r:.4f} 1/s (|λ1λ2λ3|^(1/3) = {p ** (1 / 3):.4f})"
-                    for k, r, p in zip(peak.kp_probe[:-1], peak.ridge_rate[:-1],
-                                       peak.slow_pole_product[:-1], strict=True)),
-        "",
-        "## Eigenvalues of eq. (22) [1/s]",
-        f"- A1: {_fmt_eigs(A1)}",
-        f"- A2: {_fmt_eigs(A2)}",
-        f"- Hurwitz: {is_hurwitz([A1, A2])}; worst-case decay rate {decay_rate([A1, A2]):.4f} 1/s",
-        "",
-        "## Common Lyapunov function V = xᵀPx (LMI, cvxpy/Clarabel, balanced states)",
-        f"- verified: **{cert.verified}** (solver said: {cert.solver_status}; not relied on)",
-        f"- λmin(P̃)/λmax(P̃) = {cert.p_min_eig:.3e}; λmax(Q̃i)/‖Q̃i‖ = "
-        + ", ".join(f"{v:.3e}" for v in cert.lmi_max_eig)
-        + f"; certified decay rate V̇ ≤ -2γV with γ = {cert.certified_decay_rate:.4f} 1/s; "
-        f"tolerance {cert.tolerance:.1e}",
-        f"- scaling D = {np.array2string(cert.scale, precision=4)}",
-        "",
-        "P (physical coordinates):",
-        "",
-        _matrix_md(cert.P),
-        "",
-        "### The largest certified decay rate",
-        f"- Bisecting the LMI's decay (`max_certified_decay`): V̇ ≤ −2γV is certified for "
-        f"**γ = {best_cert.certified_decay_rate:.5f} 1/s** (verified: {best_cert.verified}), "
-        f"{best_cert.certified_decay_rate / decay_rate([A1, A2]):.4f} of the worst-case decay "
-        f"rate {decay_rate([A1, A2]):.5f} 1/s; no quadratic V can certify more than that rate. "
-        "The γ above, asked at half the rate, is valid but far from the best.",
-        "- Why it reaches the decay rate: in the coordinates (x̃1, x2, F1−F2, a1−a2, F1+F2, "
-        "a1+a2) A1 and A2 share the difference block (max |Δ| = "
-        f"{np.abs(Z1[:4, :4] - Z2[:4, :4]).max():.1e}; u1 − u2 = μ PD in both regions), the sums "
-        "do not feed the differences (max entry "
-        f"{max(np.abs(Z1[:4, 4:]).max(), np.abs(Z2[:4, 4:]).max()):.1e}) "
-        "and decay on their own (eigenvalues "
-        + ", ".join(f"{e:.6g}" for e in np.sort(np.linalg.eigvals(Z1[4:, 4:]).real))
-        + " 1/s). So (22) is one LTI system with a stable add-on, and "
-        "V = zᵀP_z z + ε σᵀP_σ σ certifies every γ below its decay rate as ε → 0; the LMI stops "
-        "short of the rate only because P becomes singular there.",
-        "",
-        "### The damaged P of eq. (26)",
-    ]
-    for sign, c in paper.items():
-        lines.append(
-            f"- reading P36 sign {'-' if sign < 0 else '+'}, P55 = 0.82876: certifies the default "
-            f"gains: **{c.verified}** (λmin(P̃)/λmax = {c.p_min_eig:.3e}, λmax(Q̃i)/‖Q̃i‖ = "
-            + ", ".join(f"{v:.3e}" for v in c.lmi_max_eig) + ")")
-    default_violation = lyapunov_violation(params, gains, p26.P)
-    settled = ", ".join(f"{run.dt * 1e3:g}" for run in past
-                        if np.all(np.isfinite(run.tail_amplitude))
-                        and np.ptp(run.tail_amplitude) < 0.01 * run.tail_amplitude.max())
-    lines += [
-        "- The actuators' mirror symmetry forces P36 = P45 = −0.24376e-3/2 and P55 = P66 = "
-        "0.82876; with them P is positive definite (eigenvalues "
-        + ", ".join(f"{e:.3g}" for e in p26.p_eigenvalues) + ").",
-        "- Its Lyapunov condition is linear in (kp, kv), so λ(kp, kv) = max_i λmax(A_iᵀP + PA_i) "
-        "is convex (`paper_p_gains`). Its minimum is "
-        f"**{p26.least_violation:+.3e}** > 0: no gains satisfy it exactly. It comes closest "
-        f"(within {BAND_FACTOR:g}× of that minimum) on a narrow band: kv = "
-        f"{p26.kv_band[0]:.5f} to {p26.kv_band[1]:.5f} s/m, kp = {p26.kp_band[0]:.2e} to "
-        f"{p26.kp_band[1]:.2e} 1/m; at its centre kp = {p26.gains.kp:.4g}, kv = "
-        f"{p26.gains.kv:.5f}, λ = {p26.violation:+.3e} (relative to ‖A_iᵀP + PA_i‖: "
-        f"{p26.relative:+.3e}). At the default gains λ = {default_violation:+.3e} (relative "
-        f"{lyapunov_violation(params, gains, p26.P, relative=True):+.3e}), "
-        f"{default_violation / p26.least_violation:.3g} times farther.",
-        f"- The preset `p26` (kp = {p26_pd.kp:g}, kv = {p26_pd.kv:g}, the centre rounded to four "
-        f"digits) has λ = {lyapunov_violation(params, p26_pd, p26.P):+.3e}; it is probably near "
-        "the paper's lost gains, and the benchmark runs it beside the default design.",
-        "",
-        "## Sampled-data limit (zero-order hold)",
-        f"- largest stable control period: **{h_max * 1e3:.3f} ms**",
-        f"- spectral radius at the PD's declared control_dt = {pd.control_dt * 1e3:g} ms: "
-        f"{rho_ctrl:.8f} (decay rate {-np.log(rho_ctrl) / pd.control_dt:.4f} 1/s)",
-        "- Past the limit the loop oscillates before it diverges (the PD on eq. (14) through the "
-        "exact ZOH step, `past_the_limit`): just above the limit it stays bounded"
-        + (f", and at {settled} ms it settles onto the same oscillation (within 1 %) from both "
-           "starts" if settled else " (these runs are too short to settle)")
-        + ", so a finite simulation from 5 cm can look stable there; only at longer periods "
-        "does it leave the feasible range:",
-        "",
-        "| period [ms] | simulated [s] | from x̃1(0) [mm] | leaves the feasible range after [s] "
-        "| max \\|x̃1\\| over the last tenth [mm] |",
-        "|---|---|---|---|---|",
-    ]
-    for run in past:
-        for e0, t_exit, amp in zip(run.initial_errors, run.exit_time, run.tail_amplitude,
-                                   strict=True):
-            lines.append(f"| {run.dt * 1e3:g} | {run.t_final:g} | {e0 * 1e3:g} | "
-                         f"{'never' if np.isinf(t_exit) else f'{t_exit:.2f}'} | "
-                         f"{'—' if np.isnan(amp) else f'{amp * 1e3:.3g}'} |")
-    lines += [
-        "",
-        "## Lengths read in centimetres (`centimetre_reading`)",
-        "- Read literally (L0M, LsT in cm) the tendons are 100× stiffer and **no PD gains "
-        "stabilise (22)**: the closed-loop characteristic polynomial of the difference block has "
-        f"the gain-free coefficient {cm.negative_gain_free:.3e} (of λ²; {cm.metre_coefficient:.4g} "
-        "read in metres), and a polynomial with a negative coefficient has a root in the right "
-        "half-plane whatever kp, kv.",
-        f"- The reduced 4-state model (x̃1, x2, F1−F2, a1−a2) with input u1 − u2 is nonetheless "
-        f"controllable (controllability rank {cm.controllability_rank}; smallest/largest singular "
-        f"value {cm.controllability_sv_ratio:.1e} after balancing), so full-state feedback can "
-        f"stabilise it: a placed gain gives closed-loop poles "
-        + ", ".join(f"{p.real:.4g}" for p in cm.placed_poles)
-        + f" 1/s (asked: {', '.join(f'{p:g}' for p in PLACED_POLES)}). Hence the package reads "
-        "the lengths in metres, where the paper's PD procedure works.",
-        "",
-        f"## Simulation from x̃1(0) = 0.05 m, {t_final:g} s",
-    ]
-    for tr in (nl, lin):
-        lines.append(
-            f"- {tr.model}: settling time to 1 mm {tr.settling_time():.2f} s, ISE "
-            f"{tr.ise():.4e} m² s (first 3 s: {tr.ise(3.0):.4e}), {len(tr.switch_times)} "
-            f"switches, u1 in [{tr.u[:, 0].min():.3g}, {tr.u[:, 0].max():.3g}], "
-            f"u2 in [{tr.u[:, 1].min():.3g}, {tr.u[:, 1].max():.3g}]")
-    lines += [
-        "",
-        "## Region of attraction of (18) (sampled estimate, beyond the paper)",
-        f"- largest level with V̇ < 0 on all sampled states: c = {roa.level:.4g} "
-        f"(V of the paper's initial state: {float(cert.V(np.r_[0.05, np.zeros(5)])):.4g}); "
-        f"largest |x̃1| inside: {roa.max_error * 100:.3g} cm",
-        f"- simulation from {len(sim['inside_monotone'])} state(s) on V = 0.9c: V monotone "
-        f"{sim['inside_monotone']}, V(T)/V(0) = "
-        + ", ".join(f"{r:.3g}" for r in sim["inside_ratio"]),
-    ]
-    if "outside_initial_rate" in sim:
-        lines.append(
-            f"- from 1.1 × a state where V̇ ≥ 0: V̇/V(0) = {sim['outside_initial_rate']:.3g} "
-            f"1/s, V(T)/V(0) = {sim['outside_ratio']:.3g} (the estimate is conservative)")
-    lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figs]
-    write_text_atomic(out / "report.md", "\n".join(lines) + "\n")
-
-    if config.readme and not config.no_readme and readme.exists():
-        rel = os.path.relpath(out.resolve(), readme.resolve().parent)
-        block = [
-            "## Reproducing the paper",
-            "",
-            f"`mt-gym reproduce{' --quick' if quick else ''} --out results/paper --readme "
-            "README.md` regenerates this section, the "
-            f"figures and [the full report]({rel}/report.md).",
-            "",
-            f"- default gains kp = {gains.kp:g} 1/m, kv = {gains.kv:g} s/m, μ1 = μ2 = 1; "
-            f"worst-case decay rate of A1, A2: {decay_rate([A1, A2]):.4f} 1/s",
-            f"- worst-case decay rate maximum over all gains: {peak.decay_rate:.5f} 1/s (not a "
-            "limit as kp → 0, where it falls to 0)",
-            f"- common Lyapunov function verified: {best_cert.verified}, certified decay up to "
-            f"γ = {best_cert.certified_decay_rate:.4f} 1/s (the decay rate is the supremum); the "
-            f"P of eq. (26) certifies no gains (least violation {p26.least_violation:+.2e}), "
-            f"closest near kp = {p26_pd.kp:g}, kv = {p26_pd.kv:g} (preset `p26`)",
-            f"- largest stable ZOH control period: {h_max * 1e3:.3f} ms; above it the loop "
-            "settles onto a bounded oscillation and leaves the feasible range only at longer "
-            "periods (see the report)",
-            f"- from x̃1(0) = 5 cm: settling to 1 mm in {nl.settling_time():.2f} s along (18), "
-            f"{lin.settling_time():.2f} s along (22); ISE {nl.ise():.3e} m² s",
-            f"- region of attraction estimate: V ≤ {roa.level:.4g} (|x̃1| ≤ "
-            f"{roa.max_error * 100:.3g} cm)",
-            "",
-        ] + [f"![{f}]({rel}/{f})" for f in figs]
-        replace_marked_block(readme, "reproduce", "\n".join(block))
-    return figs
+    return Reproduction(
+        quick=quick, params=params, pd=pd, gains=gains, design=design, A1=A1, A2=A2,
+        hurwitz=is_hurwitz([A1, A2]), decay=decay_rate([A1, A2]), cert=cert, paper=paper,
+        peak=peak, slow_pole_sum=slow_poles(params, gains).real.sum(), best_cert=best_cert,
+        Z1=Z1, Z2=Z2, p26=p26, p26_pd=p26_pd, p26_decay=decay_rate(p26_As), p26_h=p26_h,
+        default_violation=lyapunov_violation(params, gains, p26.P),
+        default_violation_relative=lyapunov_violation(params, gains, p26.P, relative=True),
+        preset_violation=lyapunov_violation(params, p26_pd, p26.P), cm=cm, past=past,
+        loci=loci, kp_interval=loci[0].hurwitz_interval(), h_max=h_max, hs=hs, rhos=rhos,
+        rho_ctrl=rho_ctrl, t_final=t_final, nl=nl, lin=lin, roa=roa, sim=sim,
+    )

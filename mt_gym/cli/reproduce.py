@@ -1,21 +1,44 @@
 """``mt-gym reproduce``: the paper's analysis, Figs. 4-7 and the report, from one command
-(:func:`mt_gym.analysis.reproduce.reproduce`)."""
+(:func:`mt_gym.analysis.reproduce.reproduce` computes, :mod:`mt_gym.cli.paper_report` writes)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
+from ..files import RESULTS_ROOT
 from .args import parse_dataclass
 
-__all__ = ["main"]
+__all__ = ["ReproduceConfig", "main", "run"]
+
+
+@dataclass
+class ReproduceConfig:
+    """The flags of ``mt-gym reproduce``."""
+
+    out: str | Path = f"{RESULTS_ROOT}/paper"
+    """folder for the PNGs and report.md (results/paper holds the committed ones)"""
+    quick: bool = False
+    """short simulations and coarse sampling (a smoke test)"""
+    readme: str | Path = ""
+    """README whose reproduce block is rewritten ('' to leave it alone)"""
+    no_readme: bool = False
+    """leave the README alone"""
+
+
+def run(config: ReproduceConfig) -> list[str]:
+    """Compute the reproduction and write its outputs; return the figure files."""
+    from ..analysis.reproduce import reproduce
+    from .paper_report import write_reproduction
+
+    readme = "" if config.no_readme else config.readme
+    return write_reproduction(reproduce(config.quick), config.out, readme)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym reproduce`` and ``baselines/reproduce_paper.py``."""
-    from ..analysis.reproduce import ReproduceConfig, reproduce
-
     config = parse_dataclass(ReproduceConfig, argv, prog="mt-gym reproduce",
                              description=__doc__ or "")
-    figs = reproduce(config)
+    figs = run(config)
     print(f"wrote {len(figs)} figures and report.md to {Path(config.out)}")
     return 0
