@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..benchmark.agents import SHIPPED_AGENTS, ScoredAgent
 from ..benchmark.cases import PAPER_ERROR
-from ..benchmark.episodes import make_scoring_env
+from ..benchmark.episodes import ControllerRun, make_scoring_env
 from ..benchmark.paper_case import paper_case_runs, paper_case_table
 from ..checks import require_positive
 from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD
@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _animate(runs: list, path: Path) -> None:
+def _animate(runs: list[ControllerRun], path: Path) -> None:
     from gymnasium.error import DependencyNotInstalled
 
     from ..benchmark.animation import animate_trajectories
