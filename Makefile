@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml setup.py constraints-ci.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -c constraints-ci.txt -e ".[analysis,rl,zoo,opt,render,dev,distributed]"
+	$(PY) -m pip install --quiet -c constraints-ci.txt -e ".[analysis,rl,zoo,opt,render,dev,distributed,docs]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -17,10 +17,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 -q
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet --site-dir "$$(mktemp -d)"
 	PYTHON=$(abspath $(PY)) tests/packaging/check_wheel.sh
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check mt_gym baselines tests
 
 clean:
-	rm -rf $(VENV) results/demo .pytest_cache
+	rm -rf $(VENV) results/demo .pytest_cache site

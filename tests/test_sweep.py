@@ -410,30 +410,28 @@ def test_the_same_sweep_runs_on_a_ray_cluster_started_with_ray_start(tmp_path):
         _end_session(head)
 
 
-def test_readme_sweep_block_is_the_committed_output_of_the_sweep():
-    """The README's numbers are those ``mt-gym sweep ... --update-readme`` wrote from the
-    trial records in ``results/sweep/tiny/``."""
+def test_the_sweep_results_the_site_shows_are_the_committed_output_of_the_sweep():
+    """The site's sweep page (docs/results/sweep.md) includes the ``sweep.md`` of every sweep
+    committed under ``results/sweep/``, and those tables are what ``mt-gym sweep`` computed from
+    its trial records in ``results/sweep/tiny/``."""
     import numpy as np
 
     results = ROOT / "results" / "sweep" / "tiny"
-    block = (ROOT / "README.md").read_text().split("<!-- sweep:start -->")[1] \
-        .split("<!-- sweep:end -->")[0]
-    summary = json.loads((results / "sweep.json").read_text())
-    assert summary["meta"]["command"] in block and summary["n_trials"] == 4
-    for path in sorted(results.parent.glob("*/sweep.json")):  # one measured row per sweep
+    page = (ROOT / "docs" / "results" / "sweep.md").read_text()
+    for path in sorted(results.parent.glob("*/sweep.json")):  # one included table per sweep
+        assert f"<!-- include: ../../{path.parent.relative_to(ROOT)}/sweep.md -->" in page
         meta = json.loads(path.read_text())["meta"]
-        row = next(ln for ln in block.splitlines() if ln.startswith(f"| `{path.parent.relative_to(ROOT)}/`"))
-        assert f"| `{meta['command']}` | {meta['address']} |" in row
-        assert f"| {meta['wall_time_s']} |" in row and f"| {meta['cpus']} / {meta['nodes']} |" in row
-    rows = [ln for ln in (results / "sweep.md").read_text().splitlines()
-            if ln.startswith("| default |")]
-    assert len(rows) == 2 and all(row in block for row in rows)
+        text = (path.parent / "sweep.md").read_text()
+        assert f"command: {meta['command']}, " in text and f"wall_time_s: {meta['wall_time_s']}" in text
+    summary = json.loads((results / "sweep.json").read_text())
+    assert summary["n_trials"] == 4
+    table = (results / "sweep.md").read_text()
     records = [json.loads(p.read_text()) for p in (results / "trials").glob("*.json")]
     for algo in ("ppo", "sac"):
         j = [r["benchmark_J"] for r in records if r["algo"] == algo and r["status"] == "ok"]
         assert len(j) == 2
-        assert f"| default | {algo} | 2/2 | " in block
-        assert f"{np.mean(j):.4g} ± {np.std(j):.2g}" in block
+        assert f"| default | {algo} | 2/2 | " in table
+        assert f"{np.mean(j):.4g} ± {np.std(j):.2g}" in table
 
 
 @pytest.mark.slow

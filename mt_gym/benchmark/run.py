@@ -49,7 +49,10 @@ def run_benchmark(config: BenchmarkConfig,
         The trained agents to score besides the references (the hook through which
         :func:`mt_gym.rl.agent.load_agents` hands them over; none by default).
 
-    Returns the summary (also ``summary.json``).
+    Returns
+    -------
+    dict
+        The summary (also ``summary.json``).
     """
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)

@@ -218,7 +218,10 @@ def run_robustness(config: RobustnessConfig,
         Env id -> its trained agents (:func:`mt_gym.rl.agent.robustness_agents`), as in
         :func:`mt_gym.benchmark.run_benchmark`.
 
-    Returns the summary (also ``summary.json``).
+    Returns
+    -------
+    dict
+        The summary (also ``summary.json``).
     """
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
