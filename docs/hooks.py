@@ -62,20 +62,8 @@ def _space(space: Any) -> str:
     low, high = getattr(space, "low", None), getattr(space, "high", None)
     if low is None:
         return f"`{space}`"
-    bounds = ", ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(np.ravel(low), np.ravel(high)))
+    bounds = ", ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(np.ravel(low), np.ravel(high), strict=True))
     return f"`Box(shape={space.shape}, dtype={space.dtype})`, bounds per entry {bounds}"
-
-
-def _demote(markdown: str, levels: int = 1) -> str:
-    """Headings one level down (the card's own title is the only ``#``), outside code."""
-    out, fenced = [], False
-    for line in markdown.splitlines():
-        if FENCE.match(line.strip()):
-            fenced = not fenced
-        elif not fenced and line.startswith("#"):
-            line = "#" * levels + line
-        out.append(line)
-    return "\n".join(out)
 
 
 def env_card(env_id: str) -> str:
@@ -84,20 +72,23 @@ def env_card(env_id: str) -> str:
 
     import gymnasium
 
+    importlib.import_module("mt_gym")  # registers the ids
     spec = gymnasium.spec(env_id)
     env = gymnasium.make(env_id)
     try:
         cls = type(env.unwrapped)
         doc = inspect.getdoc(cls) or ""
+        config = env.unwrapped.config
         rows = [
             ("id", f"`{env_id}` (also `mt_gym:{env_id}`)"),
-            ("make", f'`gymnasium.make("{env_id}")`, `gymnasium.make_vec("{env_id}", num_envs=N)`'),
+            ("make", f'`gymnasium.make("{env_id}")`, '
+                     f'`gymnasium.make_vec("{env_id}", num_envs=N)`'),
             ("env class", f"[`{cls.__module__}.{cls.__qualname__}`](../api/envs.md)"),
             ("entry point", f"`{spec.entry_point}`"),
             ("vector entry point", f"`{spec.vector_entry_point}`"),
             ("registration kwargs", f"`{spec.kwargs}`" if spec.kwargs else "none (the defaults)"),
             ("episode length", f"{env.spec.max_episode_steps} steps "
-                               f"({env.unwrapped.config.horizon:g} s at {env.unwrapped.config.control_dt * 1e3:g} ms)"),
+                               f"({config.horizon:g} s at {config.control_dt * 1e3:g} ms)"),
             ("action space", _space(env.action_space)),
             ("observation space", _space(env.observation_space)),
         ]
@@ -108,7 +99,7 @@ def env_card(env_id: str) -> str:
             "Generated at build time from the registration in `gymnasium.registry` and the "
             f"docstring of `{cls.__qualname__}`; the variants' arguments of the registration "
             "above are applied on top of the class's defaults.\n\n"
-            f"{table}\n\n{_demote(doc)}\n")
+            f"{table}\n\n{doc}\n")
 
 
 def envs_index(ids: list[str]) -> str:

@@ -167,27 +167,52 @@ def _commands(code: str) -> list[list[str]]:
     return out
 
 
+#: Prints the ``--help`` of each command named in argv (``mt-gym SUB`` or a module run with
+#: ``-m``), separated by a line ``=== i``, in one process (the heavy imports happen once).
+_HELPS = """
+import contextlib, io, runpy, sys
+for i, head in enumerate(sys.argv[1:]):
+    words, buf = head.split(), io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        try:
+            if words[0] == "mt-gym":
+                from mt_gym.cli import main
+                main([*words[1:], "--help"])
+            else:
+                sys.argv = [words[2], "--help"]
+                runpy.run_module(words[2], run_name="__main__")
+        except SystemExit:
+            pass
+    print(f"=== {i}")
+    print(buf.getvalue())
+"""
+
+
 @pytest.mark.parametrize("path", SLOW_PAGES, ids=[p.stem for p in SLOW_PAGES])
 def test_slow_tutorial_smoke_code_compiles_and_flags_exist(path):
     """The default run's check of a slow page: its Python compiles, and the flags its commands
-    use are flags of those commands."""
+    use are flags of those commands (``--help``)."""
     _skip_without_extras(path)
-    helps: dict[tuple[str, ...], str] = {}
+    used: list[tuple[tuple[str, ...], list[str], int]] = []
     for block in blocks(path):
         if block.lang == "python":
             compile(block.code, f"{path.name}:{block.line}", "exec")
-        if block.lang not in SHELL:
-            continue
-        for words in _commands(block.code):
-            head = tuple(words[:2] if words[0] == "mt-gym" else words[:3])
-            if head not in helps:
-                proc = subprocess.run([*head, "--help"], cwd=ROOT, env=_env(), capture_output=True,
-                                      text=True, timeout=300)
-                assert proc.returncode == 0, proc.stderr[-2000:]
-                helps[head] = proc.stdout
-            for flag in (w.split("=")[0] for w in words[len(head):] if w.startswith("-") and w != "-"):
-                assert re.search(rf"(^|[\s,\[]){re.escape(flag)}([\s,=\]]|$)", helps[head], re.M), \
-                    f"{path.name}:{block.line}: {' '.join(head)} has no flag {flag}"
+        elif block.lang in SHELL:
+            for words in _commands(block.code):
+                head = tuple(words[:2] if words[0] == "mt-gym" else words[:3])
+                used.append((head, words[len(head):], block.line))
+    heads = sorted({h for h, _, _ in used})
+    proc = subprocess.run([sys.executable, "-c", _HELPS, *(" ".join(h) for h in heads)], cwd=ROOT,
+                          env=_env(), capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    texts = re.split(r"^=== \d+$", proc.stdout, flags=re.M)[1:]
+    assert len(texts) == len(heads), proc.stdout[-2000:]
+    helps = dict(zip(heads, texts, strict=True))
+    for head, rest, line in used:
+        assert "usage:" in helps[head], (head, helps[head][-500:])
+        for flag in (w.split("=")[0] for w in rest if w.startswith("-") and w != "-"):
+            assert re.search(rf"(^|[\s,\[]){re.escape(flag)}([\s,=\]]|$)", helps[head], re.M), \
+                f"{path.name}:{line}: {' '.join(head)} has no flag {flag}"
 
 
 # -- the generated pages --------------------------------------------------------------------------
