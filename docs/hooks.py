@@ -131,11 +131,26 @@ def api_units() -> dict[str, list[str]]:
     return units
 
 
+def own_members(package: str) -> list[str]:
+    """The public names that ``package`` defines itself, not those it re-exports from its
+    submodules (those are documented once, in their module's entry)."""
+    module = importlib.import_module(package)
+    names = getattr(module, "__all__", None) or [n for n in vars(module) if not n.startswith("_")]
+    return [n for n in names if getattr(getattr(module, n, None), "__module__", package) == package
+            and not isinstance(getattr(module, n, None), type(module))]
+
+
 def api_page(unit: str, modules: list[str]) -> str:
+    """The API page of one unit: its package's docstring (the top level with the curated names
+    it re-exports), then every public submodule."""
     title = "mt_gym" if unit == "mt_gym" else f"mt_gym.{unit}"
     parts = [f"# `{title}`\n", "Generated from the docstrings (numpydoc) by mkdocstrings.\n"]
     for module in modules:
-        parts.append(f"::: {module}\n    options:\n      show_submodules: false\n")
+        options = ["      show_submodules: false"]
+        if len(modules) > 1 and module == modules[0]:
+            own = own_members(module)
+            options.append(f"      members: {own!r}" if own else "      members: false")
+        parts.append(f"::: {module}\n    options:\n" + "\n".join(options) + "\n")
     return "\n".join(parts)
 
 
