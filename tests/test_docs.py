@@ -1,10 +1,11 @@
 """The documentation site: the tutorials run as written, and the generated pages cover every
 registered id and every public module.
 
-The code blocks of ``docs/tutorials/*.md`` are executed in a fresh temporary folder, in the
-order of the page: Python blocks in one namespace (as a reader pasting them one after the other
-would), shell blocks with ``bash -euo pipefail``, with this checkout's ``mt_gym`` and the
-interpreter's ``mt-gym`` and ``python`` first on the ``PATH``. Two markers, HTML comments that
+The code blocks of ``docs/tutorials/*.md``, ``docs/get-started.md`` and the README are
+executed in a fresh temporary folder, in the order of the page: Python blocks in one
+namespace (as a reader pasting them one after the other would), shell blocks with
+``bash -euo pipefail``, with this checkout's ``mt_gym`` and the interpreter's ``mt-gym`` and
+``python`` first on the ``PATH``. Two markers, HTML comments that
 the site does not show, say what is not run:
 
 * ``<!-- no-test: REASON -->`` on the line before a block: the block is skipped (a cluster, a
@@ -30,8 +31,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-# the tutorials, and the getting-started page whose snippets a new user pastes first
-TUTORIALS = sorted((ROOT / "docs" / "tutorials").glob("*.md")) + [ROOT / "docs" / "get-started.md"]
+# the tutorials, and the pages whose snippets a new user pastes first
+TUTORIALS = sorted((ROOT / "docs" / "tutorials").glob("*.md")) + [ROOT / "docs" / "get-started.md",
+                                                                  ROOT / "README.md"]
 NO_TEST = re.compile(r"^<!-- no-test: (?P<reason>.+\S) -->$")
 SLOW = "<!-- docs-test: slow -->"
 SHELL = {"bash", "sh", "shell", "console"}
@@ -115,7 +117,7 @@ def _skip_without_extras(path: Path) -> None:
             pytest.skip(f"{path.name} needs {module}")
 
 
-FAST = [p for p in TUTORIALS if not _is_slow(p)]
+FAST = [p for p in TUTORIALS if not _is_slow(p) and p.stem != "index"]
 SLOW_PAGES = [p for p in TUTORIALS if _is_slow(p)]
 
 
@@ -125,6 +127,7 @@ def test_there_are_tutorials_and_every_one_has_code():
     for path in TUTORIALS:
         if path.stem != "index":
             assert [b for b in blocks(path) if not b.skip], f"{path.name} has no code that runs"
+    assert [b for b in blocks(ROOT / "README.md") if b.lang == "python" and not b.skip]
 
 
 def test_blocks_that_do_not_run_say_why_and_are_only_those_marked(tmp_path):
