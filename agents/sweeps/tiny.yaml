@@ -1,5 +1,5 @@
 # A tiny grid: 2 algorithms x 2 seeds at budgets of a few hundred env steps. It checks the
-# machinery end to end in about a minute on 2 CPUs (tests/test_sweep.py, the README's numbers);
+# machinery end to end in about a minute on 2 CPUs (tests/test_sweep.py, the site's sweep page);
 # the agents it trains are not trained. Fields: mt_gym/sweep/config.py.
 name: tiny
 results_dir: runs/sweeps/tiny
