@@ -11,8 +11,8 @@ Sections (kept apart so that each can change on its own):
   optional: where no C compiler is found or the build fails, the install goes on without it and
   mt_gym uses its numpy step (and says so once, when the first env is made). It is built for
   several x86-64 instruction sets at once (``target_clones``, picked at load time), so the built
-  file is portable: never ``-march=native``. OpenMP threads are used where the compiler supports
-  ``-fopenmp``.
+  file is portable: never ``-march=native``. Its helper threads are POSIX threads
+  (``-pthread``), not OpenMP: see the pool in ``_kernel.c`` for why.
 """
 
 from setuptools import Extension, find_packages, setup
@@ -26,20 +26,20 @@ PACKAGE_DIR = {"mt_gym.agents": "agents"}
 # IEEE arithmetic as written: no fast-math, no FMA contraction, so a column gives the same bits
 # in any batch and on any instruction set (the vector env reproduces the single env).
 _FLAGS = ["-O3", "-std=c11", "-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math"]
-_OPENMP = ["-fopenmp"]
+_THREADS = ["-pthread"]
 
 
 class _BuildKernel(build_ext):
-    """Build with OpenMP, else without it; a failure leaves the numpy step (optional=True)."""
+    """Build with threads, else without them; a failure leaves the numpy step (optional=True)."""
 
     def build_extension(self, ext: Extension) -> None:
         try:
             super().build_extension(ext)
-        except Exception:  # noqa: BLE001 (any compiler failure: retry without OpenMP)
-            if _OPENMP[0] not in ext.extra_compile_args:
+        except Exception:  # noqa: BLE001 (any compiler failure: retry without threads)
+            if _THREADS[0] not in ext.extra_compile_args:
                 raise
-            ext.extra_compile_args = [f for f in ext.extra_compile_args if f not in _OPENMP]
-            ext.extra_link_args = [f for f in ext.extra_link_args if f not in _OPENMP]
+            ext.extra_compile_args = [f for f in ext.extra_compile_args if f not in _THREADS]
+            ext.extra_link_args = [f for f in ext.extra_link_args if f not in _THREADS]
             super().build_extension(ext)
 
 
@@ -47,8 +47,8 @@ KERNEL = Extension(
     "mt_gym.plant._kernel",
     sources=["mt_gym/plant/_kernel.c"],
     depends=["mt_gym/plant/_kernel_core.h"],
-    extra_compile_args=_FLAGS + _OPENMP,
-    extra_link_args=_OPENMP,
+    extra_compile_args=_FLAGS + _THREADS,
+    extra_link_args=_THREADS,
     optional=True,
 )
 

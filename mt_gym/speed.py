@@ -307,7 +307,7 @@ def render_markdown(results: dict[str, Any]) -> str:
         for name, row in table.items():
             ratio = _ratio(row)
             lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
-    for key, title in (("threads", "OpenMP threads"), ("variants", "variants")):
+    for key, title in (("threads", "threads"), ("variants", "variants")):
         lines += ["", f"| N | {title} | env-steps/s | ours / this |", "|---|---|---|---|"]
         for n, table in results[key].items():
             for name, row in table.items():

@@ -237,3 +237,38 @@ def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate():
     for i in (0, 50, n - 2, n - 1):
         alone = compiled.advance_columns(step, x[:, i:i + 1], u[:, i:i + 1])
         np.testing.assert_array_equal(alone[:, 0], compiled_step[:, i])
+
+
+@needs_kernel
+def test_the_helper_pool_gives_the_same_bits_from_any_caller_and_after_fork():
+    # The kernel's helper threads join a call only if they are running (_kernel.c, the pool):
+    # whichever thread runs a chunk, the bits are those of one thread; calls from two Python
+    # threads at once are served one after the other; a forked child, which has none of the
+    # parent's helpers, still steps (libgomp's pool would hang there).
+    import multiprocessing
+    import threading
+
+    n = 8192
+    step = exact_step(PlantParams(), 0.01)
+    rng = np.random.default_rng(4)
+    x = np.zeros((6, n))
+    x[0] = rng.uniform(-0.1, 0.1, n)
+    u = rng.uniform(0, 1, (2, n))
+    alone = compiled.advance_columns(step, x, u, threads=1)
+    results = []
+
+    def call():
+        results.extend(compiled.advance_columns(step, x, u, threads=k) for k in (2, 3, 8) * 20)
+
+    callers = [threading.Thread(target=call) for _ in range(2)]
+    for t in callers:
+        t.start()
+    for t in callers:
+        t.join()
+    assert len(results) == 120
+    for y in results:
+        np.testing.assert_array_equal(y, alone)
+    context = multiprocessing.get_context("fork")
+    with context.Pool(1) as child:
+        y = child.apply_async(compiled.advance_columns, (step, x, u, 4)).get(timeout=60)
+    np.testing.assert_array_equal(y, alone)

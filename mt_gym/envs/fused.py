@@ -37,7 +37,7 @@ class FusedTask:
     n : int
         Number of sub-envs.
     threads : int
-        OpenMP threads of the loop.
+        Threads of the loop (the kernel's helper pool).
     action_shape : tuple of int or None
         Shape of the env's action: ``(n, 2)`` by default, ``(2,)`` for the single env.
     """

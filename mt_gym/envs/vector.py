@@ -62,7 +62,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         value raises ``ValueError`` (the ids register none, so ``gym.make_vec`` passes none
         unless asked).
     num_threads : int
-        Threads of the compiled step (OpenMP; at most one per thousand sub-envs is used). The
+        Threads of the compiled step (a helper pool; at most one per thousand sub-envs). The
         results do not depend on it. Ignored by the numpy step.
     **kwargs
         As :class:`AgonistAntagonistEnv`.

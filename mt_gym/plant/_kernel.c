@@ -4,15 +4,15 @@
  * compiled.py checks shapes, dtypes and contiguity before calling, and this file checks only
  * the sizes it reads or writes. The loops are compiled for several instruction sets
  * (target_clones, chosen when the module loads, so the built file runs on any x86-64) and split
- * over OpenMP threads when asked; without OpenMP they run on one thread.
+ * over a pool of helper threads when asked (POSIX threads; elsewhere they run on the caller).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
 #include "_kernel_core.h"
 
-#ifdef _OPENMP
-#include <omp.h>
+#if defined(__unix__) || defined(__APPLE__)
+#define MT_GYM_POOL 1  /* helper threads (POSIX); elsewhere every loop runs on the caller */
 #endif
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(MT_GYM_NO_CLONES)
@@ -75,30 +75,205 @@ PLANT_RANGE(stacked_range, 1)
 TASK_RANGE(task_range_f32, float)
 TASK_RANGE(task_range_f64, double)
 
-/* ---- threads: contiguous chunks, a multiple of 8 columns each ---- */
+/* ---- threads: a pool whose helpers join a loop only if they are running ----
+ *
+ * A call splits its n columns into chunks (multiples of 8 columns); the calling thread and up
+ * to threads - 1 helpers claim chunks from one atomic ticket until none is left, and the call
+ * returns once every claimed chunk is done. The caller never waits for a helper that has not
+ * started: where the machine's cores are busy with other work, a helper that is not scheduled
+ * in time simply claims nothing and the caller runs the loop alone (an OpenMP parallel region
+ * instead ends in a barrier that every thread of the team must reach, so a descheduled thread
+ * stalls the step for a scheduler time slice: many times the step itself at a few thousand
+ * columns). Idle helpers spin for a short while for the next call, then sleep on a condition
+ * variable, so an idle env uses no CPU. Which thread runs a chunk changes no bit of it. */
 
-static long chunk_bounds(long n, int threads, int t, long *lo)
+typedef int (*range_fn)(const void *args, long lo, long m);
+
+#ifdef MT_GYM_POOL
+#include <pthread.h>
+#include <stdatomic.h>
+#include <time.h>
+
+enum { MAX_HELPERS = 63, SPIN_NS = 50000 };  /* 50 µs of spinning, then sleep */
+
+typedef struct {
+    pthread_mutex_t call, lock;   /* one call at a time (the GIL is released); the job */
+    pthread_cond_t wake, done;
+    int helpers, sleeping;        /* started helpers; those waiting on `wake` */
+    /* the current job, written under `lock` before its ticket is published */
+    range_fn fn;
+    const void *args;
+    long n, chunk, chunks;
+    int allowed;                   /* helpers that may join it: threads - 1 */
+    _Atomic uint64_t ticket;       /* job number << 32 | next chunk */
+    atomic_long finished;          /* chunks done */
+    atomic_int bad;
+} Pool;
+
+static Pool pool = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_MUTEX_INITIALIZER,
+                    PTHREAD_COND_INITIALIZER, PTHREAD_COND_INITIALIZER};
+
+static inline void cpu_relax(void)
 {
-    long size = (n + threads - 1) / threads;
-    size = (size + 7) / 8 * 8;
-    long start = (long)t * size;
-    long stop = start + size < n ? start + size : n;
-    *lo = start < n ? start : n;
-    return stop - *lo;
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+}
+
+static long now_ns(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (long)t.tv_sec * 1000000000L + t.tv_nsec;
+}
+
+/* Claim and run chunks of job `job` until none is left; returns the chunks run. */
+static long run_chunks(uint64_t job, range_fn fn, const void *args, long n, long chunk,
+                       long chunks)
+{
+    long ran = 0;
+    int bad = 0;
+    uint64_t t = atomic_load(&pool.ticket);
+    while ((t >> 32) == job && (long)(t & 0xffffffffu) < chunks) {
+        if (!atomic_compare_exchange_weak(&pool.ticket, &t, t + 1))
+            continue;  /* t now holds the current ticket */
+        long lo = (long)(t & 0xffffffffu) * chunk;
+        bad |= fn(args, lo, lo + chunk < n ? chunk : n - lo);
+        ran++;
+        t = atomic_load(&pool.ticket);
+    }
+    if (bad)
+        atomic_fetch_or(&pool.bad, bad);
+    return ran;
+}
+
+static void *helper_main(void *arg)
+{
+    int index = (int)(intptr_t)arg;
+    uint64_t seen = 0;  /* the job number last looked at */
+    for (;;) {
+        /* spin briefly for the next job, then sleep until one is published */
+        long until = now_ns() + SPIN_NS;
+        while ((atomic_load(&pool.ticket) >> 32) == seen && now_ns() < until)
+            for (int k = 0; k < 64; k++)
+                cpu_relax();
+        pthread_mutex_lock(&pool.lock);
+        while ((atomic_load(&pool.ticket) >> 32) == seen) {
+            pool.sleeping++;
+            pthread_cond_wait(&pool.wake, &pool.lock);
+            pool.sleeping--;
+        }
+        uint64_t job = atomic_load(&pool.ticket) >> 32;
+        range_fn fn = pool.fn;
+        const void *args = pool.args;
+        long n = pool.n, chunk = pool.chunk, chunks = pool.chunks;
+        int allowed = index < pool.allowed;
+        pthread_mutex_unlock(&pool.lock);
+        seen = job;
+        if (!allowed)
+            continue;
+        /* a chunk claimed under this job number belongs to a job still running: its caller
+         * waits for it, so fn and args are valid */
+        long ran = run_chunks(job, fn, args, n, chunk, chunks);
+        if (ran && atomic_fetch_add(&pool.finished, ran) + ran == chunks) {
+            pthread_mutex_lock(&pool.lock);
+            pthread_cond_broadcast(&pool.done);
+            pthread_mutex_unlock(&pool.lock);
+        }
+    }
+    return NULL;
+}
+
+/* A forked child has none of the parent's helpers, and may have copied a held lock. */
+static void pool_after_fork(void)
+{
+    pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+    pthread_cond_t cond = PTHREAD_COND_INITIALIZER;
+    pool.call = pool.lock = lock;
+    pool.wake = pool.done = cond;
+    pool.helpers = pool.sleeping = 0;
+}
+
+/* Start helpers up to `count` (under pool.lock); fewer where a thread cannot be created. */
+static void start_helpers(int count)
+{
+    static int registered = 0;
+    if (!registered) {
+        pthread_atfork(NULL, NULL, pool_after_fork);
+        registered = 1;
+    }
+    while (pool.helpers < count) {
+        pthread_t thread;
+        pthread_attr_t attr;
+        pthread_attr_init(&attr);
+        pthread_attr_setdetachstate(&attr, PTHREAD_CREATE_DETACHED);
+        int failed = pthread_create(&thread, &attr, helper_main, (void *)(intptr_t)pool.helpers);
+        pthread_attr_destroy(&attr);
+        if (failed)
+            break;
+        pool.helpers++;
+    }
+}
+
+/* Run fn over [0, n) in chunks of `chunk` columns on up to `threads` threads; returns the
+ * OR of fn's results. */
+static int dispatch(range_fn fn, const void *args, long n, long chunk, int threads)
+{
+    long chunks = (n + chunk - 1) / chunk;
+    if (threads <= 1 || chunks <= 1)
+        return fn(args, 0, n);
+    pthread_mutex_lock(&pool.call);
+    pthread_mutex_lock(&pool.lock);
+    int helpers = threads - 1 < MAX_HELPERS ? threads - 1 : MAX_HELPERS;
+    start_helpers(helpers);
+    uint64_t job = (atomic_load(&pool.ticket) >> 32) + 1;
+    pool.fn = fn, pool.args = args, pool.n = n, pool.chunk = chunk, pool.chunks = chunks;
+    pool.allowed = helpers;
+    atomic_store(&pool.finished, 0);
+    atomic_store(&pool.bad, 0);
+    atomic_store(&pool.ticket, job << 32);  /* publish: helpers may claim from here */
+    if (pool.sleeping)
+        pthread_cond_broadcast(&pool.wake);
+    pthread_mutex_unlock(&pool.lock);
+    long ran = run_chunks(job, fn, args, n, chunk, chunks);
+    /* every chunk is claimed now; wait for those that helpers are running */
+    if (atomic_fetch_add(&pool.finished, ran) + ran != chunks) {
+        long until = now_ns() + SPIN_NS;
+        while (atomic_load(&pool.finished) != chunks && now_ns() < until)
+            cpu_relax();
+        pthread_mutex_lock(&pool.lock);
+        while (atomic_load(&pool.finished) != chunks)
+            pthread_cond_wait(&pool.done, &pool.lock);
+        pthread_mutex_unlock(&pool.lock);
+    }
+    int bad = atomic_load(&pool.bad);
+    pthread_mutex_unlock(&pool.call);
+    return bad;
+}
+#else
+static int dispatch(range_fn fn, const void *args, long n, long chunk, int threads)
+{
+    (void)chunk;
+    (void)threads;
+    return fn(args, 0, n);
+}
+#endif
+
+/* Columns per chunk: about four chunks a thread, so that a helper that starts late still
+ * takes a share, and at least 512 columns (a few µs), a multiple of 8 (whole cache lines). */
+static long chunk_size(long n, int threads)
+{
+    long size = (n + 4L * threads - 1) / (4L * threads);
+    size = size < 512 ? 512 : size;
+    return (size + 7) / 8 * 8;
 }
 
 static int clamp_threads(int threads, long n)
 {
-#ifdef _OPENMP
     if (threads < 1)
         threads = 1;
     long most = (n + 1023) / 1024;  /* below ~1000 columns a thread costs more than it saves */
     return threads > most ? (int)most : threads;
-#else
-    (void)n;
-    (void)threads;
-    return 1;
-#endif
 }
 
 /* ---- argument helpers ---- */
@@ -136,77 +311,59 @@ static void *get(Buffers *b, PyObject *obj, Py_ssize_t items, Py_ssize_t itemsiz
 
 /* ---- Python functions ---- */
 
-static PyObject *py_plant_step(PyObject *self, PyObject *args)
+/* plant_step(P, lam, exp_lam, rates, map, x, u, out, n, threads): ExactStep.advance_columns
+ * (P: the packed plant; lam, exp_lam, rates and map None) or StackedExactStep.advance_columns
+ * (P: [h]; the per-column constants of StackedExactStep.kernel_arrays) into out. */
+typedef struct {
+    const double *P, *lam, *elam, *rates, *map, *x, *u;
+    double *y;
+    long n;
+} PlantArgs;
+
+static int plant_chunk(const void *args, long lo, long m)
 {
-    PyObject *po, *xo, *uo, *yo;
-    Py_ssize_t n;
-    int threads;
-    if (!PyArg_ParseTuple(args, "OOOOni", &po, &xo, &uo, &yo, &n, &threads))
-        return NULL;
-    Buffers b = {.count = 0};
-    const double *P = get(&b, po, P_SIZE, 8, 0, "plant");
-    const double *x = P ? get(&b, xo, 6 * n, 8, 0, "x") : NULL;
-    const double *u = x ? get(&b, uo, 2 * n, 8, 0, "u") : NULL;
-    double *y = u ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
-    if (!y) {
-        release(&b);
-        return NULL;
-    }
-    threads = clamp_threads(threads, n);
-    Py_BEGIN_ALLOW_THREADS
-    if (threads == 1) {
-        plant_range(P, NULL, NULL, NULL, NULL, x, u, y, n, n);
-    } else {
-#ifdef _OPENMP
-#pragma omp parallel num_threads(threads)
-        {
-            long lo, m = chunk_bounds(n, threads, omp_get_thread_num(), &lo);
-            if (m > 0)
-                plant_range(P, NULL, NULL, NULL, NULL, x + lo, u + lo, y + lo, n, m);
-        }
-#endif
-    }
-    Py_END_ALLOW_THREADS
-    release(&b);
-    Py_RETURN_NONE;
+    const PlantArgs *a = args;
+    plant_range(a->P, NULL, NULL, NULL, NULL, a->x + lo, a->u + lo, a->y + lo, a->n, m);
+    return 0;
 }
 
-static PyObject *py_stacked_step(PyObject *self, PyObject *args)
+static int stacked_chunk(const void *args, long lo, long m)
 {
-    double h;
-    PyObject *lo_, *eo, *ro, *mo, *xo, *uo, *yo;
+    const PlantArgs *a = args;
+    stacked_range(a->P, a->lam + lo, a->elam + lo, a->rates + lo, a->map + lo, a->x + lo,
+                  a->u + lo, a->y + lo, a->n, m);
+    return 0;
+}
+
+static PyObject *py_plant_step(PyObject *self, PyObject *args)
+{
+    PyObject *po, *lo_, *eo, *ro, *mo, *xo, *uo, *yo;
     Py_ssize_t n;
     int threads;
-    if (!PyArg_ParseTuple(args, "dOOOOOOOni", &h, &lo_, &eo, &ro, &mo, &xo, &uo, &yo, &n,
+    if (!PyArg_ParseTuple(args, "OOOOOOOOni", &po, &lo_, &eo, &ro, &mo, &xo, &uo, &yo, &n,
                           &threads))
         return NULL;
+    int stacked = lo_ != Py_None;
     Buffers b = {.count = 0};
-    const double *lam = get(&b, lo_, 4 * n, 8, 0, "lam");
-    const double *elam = lam ? get(&b, eo, 4 * n, 8, 0, "exp_lam") : NULL;
-    const double *rates = elam ? get(&b, ro, 6 * n, 8, 0, "rates") : NULL;
-    const double *map = rates ? get(&b, mo, 56 * n, 8, 0, "map") : NULL;
-    const double *x = map ? get(&b, xo, 6 * n, 8, 0, "x") : NULL;
-    const double *u = x ? get(&b, uo, 2 * n, 8, 0, "u") : NULL;
-    double *y = u ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
-    if (!y) {
+    PlantArgs a = {.n = n};
+    a.P = get(&b, po, stacked ? 1 : P_SIZE, 8, 0, "plant");
+    if (stacked) {
+        a.lam = a.P ? get(&b, lo_, 4 * n, 8, 0, "lam") : NULL;
+        a.elam = a.lam ? get(&b, eo, 4 * n, 8, 0, "exp_lam") : NULL;
+        a.rates = a.elam ? get(&b, ro, 6 * n, 8, 0, "rates") : NULL;
+        a.map = a.rates ? get(&b, mo, 56 * n, 8, 0, "map") : NULL;
+    }
+    int ok = stacked ? a.map != NULL : a.P != NULL;
+    a.x = ok ? get(&b, xo, 6 * n, 8, 0, "x") : NULL;
+    a.u = a.x ? get(&b, uo, 2 * n, 8, 0, "u") : NULL;
+    a.y = a.u ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
+    if (!a.y) {
         release(&b);
         return NULL;
     }
     threads = clamp_threads(threads, n);
     Py_BEGIN_ALLOW_THREADS
-    if (threads == 1) {
-        stacked_range(&h, lam, elam, rates, map, x, u, y, n, n);
-    } else {
-#ifdef _OPENMP
-#pragma omp parallel num_threads(threads)
-        {
-            long lo, m = chunk_bounds(n, threads, omp_get_thread_num(), &lo);
-            if (m > 0)
-                stacked_range(&h, lam + lo, elam + lo, rates + lo, map + lo, x + lo, u + lo,
-                            y + lo, n, m);
-        }
-#endif
-    }
+    dispatch(stacked ? stacked_chunk : plant_chunk, &a, n, chunk_size(n, threads), threads);
     Py_END_ALLOW_THREADS
     release(&b);
     Py_RETURN_NONE;
@@ -215,6 +372,33 @@ static PyObject *py_stacked_step(PyObject *self, PyObject *args)
 /* task_step(constants, x, actions, restart, start, steps, steps_out, limit, out, obs, costs,
  *           reward, terminated, truncated, n, threads) -> True if every action is finite (else the
  * outputs, steps included, are garbage and must be dropped). */
+typedef struct {
+    const void *a;
+    int f32;
+    const double *P, *x, *start;
+    const unsigned char *restart;
+    const int64_t *steps;
+    int64_t *steps_out, limit;
+    double *y, *costs, *reward;
+    float *obs;
+    unsigned char *term, *trunc;
+    long n;
+} TaskArgs;
+
+static int task_chunk(const void *args, long lo, long m)
+{
+    const TaskArgs *t = args;
+    if (t->f32)
+        return task_range_f32((const float *)t->a + 2 * lo, t->P, t->x + lo, t->restart + lo,
+                              t->start + lo, t->steps + lo, t->steps_out + lo, t->limit,
+                              t->y + lo, t->obs + lo, t->costs + lo, t->reward + lo,
+                              t->term + lo, t->trunc + lo, t->n, m);
+    return task_range_f64((const double *)t->a + 2 * lo, t->P, t->x + lo, t->restart + lo,
+                          t->start + lo, t->steps + lo, t->steps_out + lo, t->limit, t->y + lo,
+                          t->obs + lo, t->costs + lo, t->reward + lo, t->term + lo,
+                          t->trunc + lo, t->n, m);
+}
+
 static PyObject *py_task_step(PyObject *self, PyObject *args)
 {
     PyObject *po, *xo, *ao, *ro, *so, *ko, *ko2, *yo, *oo, *co, *wo, *to, *tro;
@@ -224,58 +408,35 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
                           &yo, &oo, &co, &wo, &to, &tro, &n, &threads))
         return NULL;
     Buffers b = {.count = 0};
-    const double *P = get(&b, po, P_SIZE + T_SIZE, 8, 0, "constants");
-    const double *x = P ? get(&b, xo, 6 * n, 8, 0, "x") : NULL;
+    TaskArgs t = {.limit = limit, .n = n};
+    t.P = get(&b, po, P_SIZE + T_SIZE, 8, 0, "constants");
+    t.x = t.P ? get(&b, xo, 6 * n, 8, 0, "x") : NULL;
     Py_buffer *av = &b.views[b.count];
-    const void *a = x ? get(&b, ao, 2 * n, 0, 0, "actions") : NULL;
-    if (a && !(av->itemsize == 4 && av->format && av->format[0] == 'f')
+    t.a = t.x ? get(&b, ao, 2 * n, 0, 0, "actions") : NULL;
+    if (t.a && !(av->itemsize == 4 && av->format && av->format[0] == 'f')
         && !(av->itemsize == 8 && av->format && av->format[0] == 'd')) {
         PyErr_SetString(PyExc_ValueError, "actions: expected float32 or float64");
-        a = NULL;
+        t.a = NULL;
     }
-    const unsigned char *restart = a ? get(&b, ro, n, 1, 0, "restart") : NULL;
-    const double *start = restart ? get(&b, so, n, 8, 0, "start") : NULL;
-    const int64_t *steps = start ? get(&b, ko, n, 8, 0, "steps") : NULL;
-    int64_t *steps_out = steps ? get(&b, ko2, n, 8, 1, "steps_out") : NULL;
-    double *y = steps_out ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
-    float *obs = y ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
-    double *costs = obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
-    double *reward = costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
-    unsigned char *term = reward ? get(&b, to, n, 1, 1, "terminated") : NULL;
-    unsigned char *trunc = term ? get(&b, tro, n, 1, 1, "truncated") : NULL;
-    if (!trunc) {
+    t.restart = t.a ? get(&b, ro, n, 1, 0, "restart") : NULL;
+    t.start = t.restart ? get(&b, so, n, 8, 0, "start") : NULL;
+    t.steps = t.start ? get(&b, ko, n, 8, 0, "steps") : NULL;
+    t.steps_out = t.steps ? get(&b, ko2, n, 8, 1, "steps_out") : NULL;
+    t.y = t.steps_out ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
+    t.obs = t.y ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
+    t.costs = t.obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
+    t.reward = t.costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
+    t.term = t.reward ? get(&b, to, n, 1, 1, "terminated") : NULL;
+    t.trunc = t.term ? get(&b, tro, n, 1, 1, "truncated") : NULL;
+    if (!t.trunc) {
         release(&b);
         return NULL;
     }
-    int f32 = av->itemsize == 4;
-    int bad = 0;
+    t.f32 = av->itemsize == 4;
+    int bad;
     threads = clamp_threads(threads, n);
     Py_BEGIN_ALLOW_THREADS
-    if (threads == 1) {
-        bad = f32 ? task_range_f32(a, P, x, restart, start, steps, steps_out, limit, y, obs,
-                                   costs, reward, term, trunc, n, n)
-                  : task_range_f64(a, P, x, restart, start, steps, steps_out, limit, y, obs,
-                                   costs, reward, term, trunc, n, n);
-    } else {
-#ifdef _OPENMP
-#pragma omp parallel num_threads(threads) reduction(| : bad)
-        {
-            long lo, m = chunk_bounds(n, threads, omp_get_thread_num(), &lo);
-            if (m > 0) {
-                if (f32)
-                    bad |= task_range_f32((const float *)a + 2 * lo, P, x + lo, restart + lo,
-                                          start + lo, steps + lo, steps_out + lo, limit, y + lo,
-                                          obs + lo,
-                                          costs + lo, reward + lo, term + lo, trunc + lo, n, m);
-                else
-                    bad |= task_range_f64((const double *)a + 2 * lo, P, x + lo, restart + lo,
-                                          start + lo, steps + lo, steps_out + lo, limit, y + lo,
-                                          obs + lo,
-                                          costs + lo, reward + lo, term + lo, trunc + lo, n, m);
-            }
-        }
-#endif
-    }
+    bad = dispatch(task_chunk, &t, n, chunk_size(n, threads), threads);
     Py_END_ALLOW_THREADS
     release(&b);
     if (!bad)
@@ -321,6 +482,41 @@ static PyObject *py_task_one(PyObject *self, PyObject *args)
     return Py_BuildValue("(dddO)", costs[0], costs[1], costs[2], term ? Py_True : Py_False);
 }
 
+typedef struct {
+    const double *P, *start;
+    double *x, *y, *costs, *reward;
+    const float *a;
+    unsigned char *restart, *term, *trunc;
+    int64_t *steps, *spare, limit;
+    float *obs;
+    long n, count;
+} LoopArgs;
+
+/* `count` steps of columns [lo, lo + m): no column depends on another, so a chunk runs all its
+ * steps without waiting for the rest. */
+static int loop_chunk(const void *args, long lo, long m)
+{
+    const LoopArgs *L = args;
+    long n = L->n;
+    double *from = L->x, *to = L->y;
+    int64_t *count_from = L->steps, *count_to = L->spare;
+    for (long k = 0; k < L->count; k++) {
+        task_range_f32(L->a + (k % 16) * 2 * n + 2 * lo, L->P, from + lo, L->restart + lo,
+                       L->start + lo, count_from + lo, count_to + lo, L->limit, to + lo,
+                       L->obs + lo, L->costs + lo, L->reward + lo, L->term + lo, L->trunc + lo,
+                       n, m);
+        for (long i = lo; i < lo + m; i++)
+            L->restart[i] = L->term[i] | L->trunc[i];
+        double *t = from;
+        from = to;
+        to = t;
+        int64_t *c = count_from;
+        count_from = count_to;
+        count_to = c;
+    }
+    return 0;
+}
+
 /* reference_loop(constants, x, y, actions, restart, start, steps, limit, obs, costs, reward,
  *                terminated, truncated, n, count, threads): `count` steps of the plain task in
  * one C loop, no Python between them (the machine's limit that bench-env compares the env
@@ -335,70 +531,48 @@ static PyObject *py_reference_loop(PyObject *self, PyObject *args)
                           &oo, &co, &wo, &to, &tro, &n, &count, &threads))
         return NULL;
     Buffers b = {.count = 0};
-    const double *P = get(&b, po, P_SIZE + T_SIZE, 8, 0, "constants");
-    double *x = P ? get(&b, xo, 6 * n, 8, 1, "x") : NULL;
-    double *y = x ? get(&b, yo, 6 * n, 8, 1, "y") : NULL;
-    const float *a = y ? get(&b, ao, 32 * n, 4, 0, "actions") : NULL;
-    unsigned char *restart = a ? get(&b, ro, n, 1, 1, "restart") : NULL;
-    const double *start = restart ? get(&b, so, n, 8, 0, "start") : NULL;
-    int64_t *steps = start ? get(&b, ko, n, 8, 1, "steps") : NULL;
-    float *obs = steps ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
-    double *costs = obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
-    double *reward = costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
-    unsigned char *term = reward ? get(&b, to, n, 1, 1, "terminated") : NULL;
-    unsigned char *trunc = term ? get(&b, tro, n, 1, 1, "truncated") : NULL;
-    int64_t *spare = trunc ? PyMem_RawMalloc(n * sizeof(int64_t)) : NULL;
-    if (!spare) {
+    LoopArgs L = {.limit = limit, .n = n, .count = count};
+    L.P = get(&b, po, P_SIZE + T_SIZE, 8, 0, "constants");
+    L.x = L.P ? get(&b, xo, 6 * n, 8, 1, "x") : NULL;
+    L.y = L.x ? get(&b, yo, 6 * n, 8, 1, "y") : NULL;
+    L.a = L.y ? get(&b, ao, 32 * n, 4, 0, "actions") : NULL;
+    L.restart = L.a ? get(&b, ro, n, 1, 1, "restart") : NULL;
+    L.start = L.restart ? get(&b, so, n, 8, 0, "start") : NULL;
+    L.steps = L.start ? get(&b, ko, n, 8, 1, "steps") : NULL;
+    L.obs = L.steps ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
+    L.costs = L.obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
+    L.reward = L.costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
+    L.term = L.reward ? get(&b, to, n, 1, 1, "terminated") : NULL;
+    L.trunc = L.term ? get(&b, tro, n, 1, 1, "truncated") : NULL;
+    L.spare = L.trunc ? PyMem_RawMalloc(n * sizeof(int64_t)) : NULL;
+    if (!L.spare) {
         release(&b);
-        return trunc ? PyErr_NoMemory() : NULL;
+        return L.trunc ? PyErr_NoMemory() : NULL;
     }
     threads = clamp_threads(threads, n);
     Py_BEGIN_ALLOW_THREADS
-#ifdef _OPENMP
-#pragma omp parallel num_threads(threads) if (threads > 1)
-#endif
-    {
-        long lo = 0, m = n;
-#ifdef _OPENMP
-        if (threads > 1)
-            m = chunk_bounds(n, threads, omp_get_thread_num(), &lo);
-#endif
-        double *from = x, *to_ = y;
-        int64_t *count_from = steps, *count_to = spare;
-        for (Py_ssize_t k = 0; k < count && m > 0; k++) {
-            task_range_f32(a + (k % 16) * 2 * n + 2 * lo, P, from + lo, restart + lo, start + lo,
-                           count_from + lo, count_to + lo, limit, to_ + lo, obs + lo, costs + lo,
-                           reward + lo, term + lo, trunc + lo, n, m);
-            for (long i = lo; i < lo + m; i++)
-                restart[i] = term[i] | trunc[i];
-            double *t = from;
-            from = to_;
-            to_ = t;
-            int64_t *c = count_from;
-            count_from = count_to;
-            count_to = c;
-        }
-    }
+    /* one chunk a thread: each runs all the steps of its columns */
+    dispatch(loop_chunk, &L, n, (n + 8L * threads - 1) / (8L * threads) * 8, threads);
     Py_END_ALLOW_THREADS
-    PyMem_RawFree(spare);
+    PyMem_RawFree(L.spare);
     release(&b);
     Py_RETURN_NONE;
 }
 
 static PyObject *py_info(PyObject *self, PyObject *noargs)
 {
-#ifdef _OPENMP
-    return Py_BuildValue("{s:i,s:i}", "openmp", 1, "max_threads", omp_get_max_threads());
+#ifdef MT_GYM_POOL
+    return Py_BuildValue("{s:i,s:i}", "threads", 1, "max_threads", MAX_HELPERS + 1);
 #else
-    return Py_BuildValue("{s:i,s:i}", "openmp", 0, "max_threads", 1);
+    return Py_BuildValue("{s:i,s:i}", "threads", 0, "max_threads", 1);
 #endif
 }
 
 static PyMethodDef methods[] = {
     {"plant_step", py_plant_step, METH_VARARGS,
-     "plant_step(plant, x, u, out, n, threads): ExactStep.advance_columns into out."},
-    {"stacked_step", py_stacked_step, METH_VARARGS,
-     "stacked_step(h, lam, exp_lam, rates, map, x, u, out, n, threads): StackedExactStep.advance_columns."},
+     "plant_step(plant, lam, exp_lam, rates, map, x, u, out, n, threads): "
+     "ExactStep.advance_columns (lam, exp_lam, rates, map None) or "
+     "StackedExactStep.advance_columns (plant [h]) into out."},
     {"task_step", py_task_step, METH_VARARGS,
      "task_step(constants, x, actions, restart, start, steps, steps_out, limit, out, obs, "
      "costs, reward, "
@@ -410,7 +584,7 @@ static PyMethodDef methods[] = {
     {"reference_loop", py_reference_loop, METH_VARARGS,
      "reference_loop(constants, x, y, actions, restart, start, steps, limit, obs, costs, reward,"
      " terminated, truncated, n, count, threads): count task steps in one C loop."},
-    {"info", py_info, METH_NOARGS, "Build facts: OpenMP and its thread count."},
+    {"info", py_info, METH_NOARGS, "Build facts: helper threads and the most threads a call uses."},
     {NULL, NULL, 0, NULL},
 };
 

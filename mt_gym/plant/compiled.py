@@ -71,7 +71,7 @@ def status() -> str:
         return f"numpy step ({ENV_VAR}=numpy)"
     if _module is None:
         return f"numpy step (compiled kernel not built: {_import_error})"
-    threads = "OpenMP threads" if _module.info()["openmp"] else "one thread, no OpenMP"
+    threads = "helper threads" if _module.info()["threads"] else "one thread, no helper threads"
     return f"compiled kernel ({threads})"
 
 
@@ -97,7 +97,7 @@ def advance_columns(physics: ExactStep | StackedExactStep, x: NDArray[np.float64
     u : ndarray, shape (2, n)
         Excitations in [0, 1].
     threads : int
-        OpenMP threads for the compiled loop (ignored by numpy; the kernel uses one thread per
+        Threads of the compiled loop (ignored by numpy; the kernel uses one thread per
         thousand columns at most).
 
     Returns
@@ -117,7 +117,8 @@ def advance_columns(physics: ExactStep | StackedExactStep, x: NDArray[np.float64
     if isinstance(physics, StackedExactStep):
         if physics.num_columns != n:
             raise ValueError(f"physics has {physics.num_columns} columns, x has {n}")
-        module.stacked_step(physics.dt, *physics.kernel_arrays(), x, u, out, n, threads)
+        module.plant_step(np.array([physics.dt]), *physics.kernel_arrays(), x, u, out, n,
+                          threads)
     else:
-        module.plant_step(pack(physics), x, u, out, n, threads)
+        module.plant_step(pack(physics), None, None, None, None, x, u, out, n, threads)
     return out
