@@ -76,6 +76,45 @@ def test_stacked_step_matches_each_plants_exact_step_and_radau(rng):
     assert relative_deviation(stacked.advance_columns(x, u)[:, 2], fresh(x[:, 2], u[:, 2])) < 1e-13
 
 
+def test_batched_step_constants_equal_each_plants_exact_step(rng):
+    # The domain randomisation builds the constants of all the plants of a reset at once
+    # (StepConstants.of on plant_columns); each must be those of ExactStep for that plant.
+    from mt_gym.plant.zoh import StepConstants
+
+    r = ParameterRandomization(mass=LogUniform(0.3, 3.0), tendon_slack_length=Uniform(0.9, 1.1))
+    factors = np.array([r.draw_factors(rng) for _ in range(40)])
+    batch = StepConstants.of(r.plants(P, factors), DT)
+    stacked = StackedExactStep([ExactStep(P, DT)] * 41)
+    stacked.set_constants(np.arange(1, 41), batch)
+    per_plant = StackedExactStep([ExactStep(P, DT)] + [ExactStep(r.plant(P, f), DT)
+                                                        for f in factors])
+    for ours, theirs in zip(stacked.kernel_arrays() + (stacked.force_response, stacked.mass),
+                            per_plant.kernel_arrays() + (per_plant.force_response,
+                                                         per_plant.mass), strict=True):
+        scale = np.maximum(np.abs(theirs), np.abs(theirs).max(axis=0) * 1e-3)
+        assert np.max(np.abs(ours - theirs) / scale) <= 1e-12
+    x = np.column_stack([[rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2), rng.uniform(0, 30),
+                          rng.uniform(0, 30), *rng.uniform(0, 1, 2)] for _ in range(41)])
+    u = rng.uniform(0, 1, (2, 41))
+    ours, theirs = stacked.advance_columns(x, u), per_plant.advance_columns(x, u)
+    assert relative_deviation(ours.T, theirs.T) <= 1e-12
+
+
+def test_factors_drawn_at_once_are_those_of_one_draw_per_factor():
+    r = ParameterRandomization(viscosity=Fixed(1.5), muscles=(2, 1))
+    layout = [(r.mass, None), (r.viscosity, None)] + [
+        (getattr(r, name), (m, name)) for m in (2, 1) for name in
+        ("max_isometric_force", "activation_time", "deactivation_time", "tendon_slack_length")]
+    at_once, one_by_one = np.random.default_rng(9), np.random.default_rng(9)
+    for _ in range(200):
+        drawn = [dist.sample(one_by_one) for dist, _ in layout]  # the documented order
+        plant = r.plant(P, r.draw_factors(at_once))
+        assert plant.mass == P.mass * drawn[0] and plant.viscosity == P.viscosity * 1.5
+        for (_, (m, name)), factor in zip(layout[2:], drawn[2:], strict=True):
+            nominal = getattr(getattr(P, f"muscle{m}"), name)
+            assert getattr(getattr(plant, f"muscle{m}"), name) == nominal * factor
+
+
 def test_stacked_step_stays_exact_where_a_mode_meets_an_activation_rate():
     # As in test_zoh: identical muscles with b = 40 1/s, and u1 = (b - c1)/c2 makes the rate of
     # activation 1 equal to the decay rate of F1 + F2, so the plain divided difference is 0/0.

@@ -17,9 +17,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..plant import ExactStep, PlantParams, StackedExactStep, compiled, exact_step
+from ..plant.zoh import StepConstants
 from ..task import VELOCITY_SCALE, TerminalRegion, cost_terms, observation_scale, validate_state
 from ..variants import Variants
-from ..variants.randomization import parameter_values
+from ..variants.randomization import FACTORS, parameter_values
 from ..variants.reference import ReferenceSignal
 from ..variants.sensing import NormalDraws
 from .config import EnvConfig, single_spaces
@@ -65,7 +66,10 @@ class VariantBatch:
         self.observation_space, _ = single_spaces(config, tracking=variants.reference is not None)
         self.x = np.zeros((6, n))
         self.steps = np.zeros(n, dtype=np.int64)
-        self.plants = [config.params] * n
+        # each sub-env's plant: its factors (ParameterRandomization.draw_factors), and the
+        # PlantParams object once asked for (the plants property)
+        self._factors = np.ones((n, len(FACTORS)))
+        self._plants: list[PlantParams | None] = [config.params] * n
         nominal = exact_step(config.params, config.control_dt)
         if variants.randomization is not None:
             for plant in variants.randomization.mechanical_corners(config.params):
@@ -101,30 +105,41 @@ class VariantBatch:
     def reset(self, slots: Sequence[int] | NDArray[np.intp], rngs: Sequence[np.random.Generator],
               options: dict[str, Any] | None) -> None:
         """Start a new episode in each slot, drawing from its env's ``rng`` in the documented
-        order: plant, start state, reference, noise seed."""
+        order: plant, start state, reference, noise seed. The draws are one loop over the
+        slots (each has its own generator); everything built from them (the plants' exact
+        steps, regions, references) is built for all the slots at once."""
         v, cfg = self.variants, self.config
-        self.x = self.x.copy()  # states handed out earlier (info["state"]) stay as they were
-        plants, steps = [], []
-        for i, rng in zip(slots, rngs, strict=True):
-            plant = cfg.params
-            if v.randomization is not None:
-                plant = v.randomization.sample(cfg.params, rng)
-                plants.append(plant)
-                steps.append(ExactStep(plant, cfg.control_dt))
-            self.plants[i] = plant
-            x = cfg.initial_state(rng, options)
-            if v.reference is not None:
-                self.signal.put([i], v.reference.sample(rng))
-            if self._noise is not None:
-                self._noise.start(int(i), rng)
-            self.x[:, i] = x
         index = np.asarray(slots, dtype=np.intp)
-        if plants:
-            self._set_plants(index, plants, steps)
+        self.x = self.x.copy()  # states handed out earlier (info["state"]) stay as they were
+        factors = np.empty((index.size, len(FACTORS)))
+        signals = []
+        for k, (i, rng) in enumerate(zip(index.tolist(), rngs, strict=True)):
+            if v.randomization is not None:
+                factors[k] = v.randomization.draw_factors(rng)
+            self.x[:, i] = cfg.initial_state(rng, options)
+            if v.reference is not None:
+                signals.append(v.reference.sample(rng))
+            if self._noise is not None:
+                self._noise.start(i, rng)
+        if v.randomization is not None and index.size:
+            self._set_plants(index, factors)
+        if signals:
+            self.signal.put(index, ReferenceSignal.stack(signals))
         self.steps[index] = 0
         self.disturbance_value[index] = 0.0
         self._check_start(index, options)
         self._measurements[:, index] = self._measure(index)
+
+    @property
+    def plants(self) -> list[PlantParams]:
+        """Each sub-env's plant in this episode (made from its factors when first asked)."""
+        randomization = self.variants.randomization
+        if randomization is None:
+            return [self.config.params] * self.n
+        missing = [i for i, p in enumerate(self._plants) if p is None]
+        for i in missing:
+            self._plants[i] = randomization.plant(self.config.params, self._factors[i])
+        return list(self._plants)  # type: ignore[arg-type]
 
     def step(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_],
                                                     tuple[Any, Any, Any]]:
@@ -199,17 +214,23 @@ class VariantBatch:
             info[key] = self.disturbance_value.copy()
         return info
 
-    def _set_plants(self, index: NDArray[np.intp], plants: list[PlantParams],
-                    steps: list[ExactStep]) -> None:
-        assert isinstance(self._physics, StackedExactStep)
-        self._physics.set(index, steps)
-        self._mass[index] = [p.mass for p in plants]
-        for i, plant in zip(index, plants, strict=True):
-            region = TerminalRegion.of(plant, self.config.termination_limits)
-            for name, value in vars(region).items():
-                getattr(self._region, name)[i] = value
-            for key, value in parameter_values(plant).items():
-                self.param_values[key][i] = value
+    def _set_plants(self, index: NDArray[np.intp], factors: NDArray[np.float64]) -> None:
+        """The plants of ``factors`` (one row per slot) in the slots ``index``: their exact
+        steps' constants, regions and parameter values, all computed at once."""
+        randomization = self.variants.randomization
+        assert randomization is not None and isinstance(self._physics, StackedExactStep)
+        columns = randomization.plants(self.config.params, factors)
+        constants = StepConstants.of(columns, self.config.control_dt)
+        self._physics.set_constants(index, constants)
+        self._mass[index] = constants.mass
+        region = TerminalRegion.of(columns, self.config.termination_limits)
+        for name, value in vars(region).items():
+            getattr(self._region, name)[index] = value
+        for key, value in parameter_values(columns).items():
+            self.param_values[key][index] = value
+        self._factors[index] = factors
+        for i in index.tolist():
+            self._plants[i] = None
 
     def _check_start(self, index: NDArray[np.intp], options: dict[str, Any] | None) -> None:
         # The nominal checks of initial_state hold for the nominal plant at a fixed target;

@@ -46,11 +46,15 @@ STATE_UNITS = ("m", "m/s", "N", "N", "1", "1")
 def mechanical_matrices(params: PlantParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The constant linear part of eq. (14) for ``(x̃1, x2, F1, F2)`` driven by ``(a1, a2)``.
 
+    ``params`` may also hold arrays of shape (n,) (:func:`~mt_gym.plant.params.plant_columns`,
+    many plants at once): the matrices then have a leading axis n, each entry computed as for
+    one plant.
+
     Returns
     -------
-    A : ndarray, shape (4, 4)
+    A : ndarray, shape (4, 4) or (n, 4, 4)
         ``d(x̃1, x2, F1, F2)/dt = A (x̃1, x2, F1, F2) + B (a1, a2)``, units of 1/s mixed with N, m.
-    B : ndarray, shape (4, 2)
+    B : ndarray, shape (4, 2) or (n, 4, 2)
         Activation-to-force-rate gains ``g1``, ``g2`` [N/s].
 
     Examples
@@ -61,32 +65,30 @@ def mechanical_matrices(params: PlantParams) -> tuple[NDArray[np.float64], NDArr
     """
     m1, m2 = params.muscle1, params.muscle2
     M, Fv = params.mass, params.viscosity
-    A = np.array(
-        [
-            [0.0, -1.0, 0.0, 0.0],
-            [0.0, -Fv / M, 1.0 / M, -1.0 / M],
-            [0.0, m1.stiffness, -m1.force_decay_rate, 0.0],
-            [0.0, -m2.stiffness, 0.0, -m2.force_decay_rate],
-        ]
-    )
-    B = np.array(
-        [
-            [0.0, 0.0],
-            [0.0, 0.0],
-            [m1.force_rate_per_activation, 0.0],
-            [0.0, m2.force_rate_per_activation],
-        ]
-    )
+    shape = np.shape(M)
+    A = np.zeros(shape + (4, 4))
+    A[..., 0, 1] = -1.0
+    A[..., 1, 1] = -Fv / M
+    A[..., 1, 2] = 1.0 / M
+    A[..., 1, 3] = -1.0 / M
+    A[..., 2, 1] = m1.stiffness
+    A[..., 2, 2] = -m1.force_decay_rate
+    A[..., 3, 1] = -m2.stiffness
+    A[..., 3, 3] = -m2.force_decay_rate
+    B = np.zeros(shape + (4, 2))
+    B[..., 2, 0] = m1.force_rate_per_activation
+    B[..., 3, 1] = m2.force_rate_per_activation
     return A, B
 
 
 def activation_rates(params: PlantParams) -> tuple[NDArray[np.float64], ...]:
-    """Per-muscle ``(c1, c2, c3)`` of eq. (14) as arrays of shape (2,) [1/s]."""
+    """Per-muscle ``(c1, c2, c3)`` of eq. (14) as arrays of shape (2,) [1/s], or (n, 2) for
+    array-valued ``params`` (as :func:`mechanical_matrices`)."""
     m1, m2 = params.muscle1, params.muscle2
     return (
-        np.array([m1.c1, m2.c1]),
-        np.array([m1.c2, m2.c2]),
-        np.array([m1.c3, m2.c3]),
+        np.stack((m1.c1, m2.c1), axis=-1),
+        np.stack((m1.c2, m2.c2), axis=-1),
+        np.stack((m1.c3, m2.c3), axis=-1),
     )
 
 

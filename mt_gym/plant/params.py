@@ -9,10 +9,13 @@ paper's design procedure works. The numbers are therefore used as printed, in me
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
 
 from ..checks import require_positive_fields
 
-__all__ = ["MusculotendonParams", "PlantParams"]
+__all__ = ["MusculotendonParams", "PlantParams", "plant_columns"]
 
 #: Zajac's (1989) linear tendon stiffness in normalised units: ``k̃T = 30 L0M / LsT``.
 TENDON_STIFFNESS_FACTOR = 30.0
@@ -190,15 +193,13 @@ class PlantParams:
     def _x1_range(self) -> tuple[float, float]:
         m1, m2 = self.muscle1, self.muscle2
         rmin, rmax = FIBRE_LENGTH_RANGE
-        lo = max(
-            m1.tendon_slack_length + rmin * m1.optimal_fiber_length,
-            self.length - m2.tendon_slack_length - rmax * m2.optimal_fiber_length,
-        )
-        hi = min(
-            m1.tendon_slack_length + rmax * m1.optimal_fiber_length,
-            self.length - m2.tendon_slack_length - rmin * m2.optimal_fiber_length,
-        )
-        return lo, hi
+        low = (m1.tendon_slack_length + rmin * m1.optimal_fiber_length,
+               self.length - m2.tendon_slack_length - rmax * m2.optimal_fiber_length)
+        high = (m1.tendon_slack_length + rmax * m1.optimal_fiber_length,
+                self.length - m2.tendon_slack_length - rmin * m2.optimal_fiber_length)
+        if np.ndim(low[0]) or np.ndim(low[1]):  # plant_columns: one range per column
+            return np.maximum(*low), np.minimum(*high)
+        return max(low), min(high)
 
     @property
     def error_range(self) -> tuple[float, float]:
@@ -218,3 +219,33 @@ class PlantParams:
         observation scale and the benchmark cost's ``e_ref``."""
         lo, hi = self.error_range
         return max(-lo, hi)
+
+
+def plant_columns(mass: Any, viscosity: Any, length: float, target: float,
+                  muscle1: dict[str, Any], muscle2: dict[str, Any]) -> PlantParams:
+    """Many plants at once: a :class:`PlantParams` whose fields are arrays of shape (n,) (the
+    geometry ``length``, ``target`` shared), so that every derived quantity (``stiffness``,
+    ``c1``, ``error_range``, ...) and :func:`~mt_gym.plant.dynamics.mechanical_matrices`
+    evaluate, by the same formulas, for all n plants in one numpy operation each.
+
+    Nothing is validated (``__post_init__`` is skipped): each column must be a valid plant,
+    as the domain randomisation guarantees by checking the corners of its ranges. Use it only
+    to compute; the plants as objects are ``PlantParams(...)`` of the same values.
+
+    Parameters
+    ----------
+    mass, viscosity : ndarray, shape (n,)
+    length, target : float
+    muscle1, muscle2 : dict
+        Every field of :class:`MusculotendonParams`, each an array of shape (n,) or a float.
+    """
+    def unchecked(cls: type, values: dict[str, Any]) -> Any:
+        obj = object.__new__(cls)
+        for name, value in values.items():
+            object.__setattr__(obj, name, value)
+        return obj
+
+    return unchecked(PlantParams, {
+        "muscle1": unchecked(MusculotendonParams, muscle1),
+        "muscle2": unchecked(MusculotendonParams, muscle2),
+        "mass": mass, "viscosity": viscosity, "length": length, "target": target})

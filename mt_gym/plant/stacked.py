@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import exprel
 
-from .zoh import ExactStep
+from .zoh import ExactStep, StepConstants
 
 __all__ = ["StackedExactStep"]
 
@@ -93,6 +93,18 @@ class StackedExactStep:
             self._affine_columns[:, i] = s._affine_map.ravel()
             self.force_response[:, i] = s.force_response
             self.mass[i] = s.params.mass
+
+    def set_constants(self, index: NDArray[np.intp], constants: StepConstants) -> None:
+        """Replace the constants of columns ``index`` by ``constants`` (of as many plants, from
+        :meth:`StepConstants.of <mt_gym.plant.zoh.StepConstants.of>` at this ``dt``): the
+        batched form of :meth:`set`, with no :class:`ExactStep` per plant."""
+        self._lam[:, index] = constants.eigenvalues.T
+        self._exp_lam[:, index] = constants.exp_lam.T
+        self._rates[:, :, index] = np.stack(constants.activation_rates).transpose(0, 2, 1)
+        self._affine[index] = constants.affine_map
+        self._affine_columns[:, index] = constants.affine_map.reshape(-1, 56).T
+        self.force_response[:, index] = constants.force_response.T
+        self.mass[index] = constants.mass
 
     def kernel_arrays(self) -> tuple[NDArray[np.float64], ...]:
         """``(λ (4, n), e^{λh} (4, n), rates (6, n), map (56, n))``: the constants laid out for

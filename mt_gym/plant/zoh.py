@@ -53,7 +53,7 @@ from ..checks import require_positive
 from .dynamics import activation_rates, mechanical_matrices
 from .params import PlantParams
 
-__all__ = ["ExactStep", "exact_step", "step"]
+__all__ = ["ExactStep", "StepConstants", "exact_step", "step"]
 
 _MAX_EIGENVECTOR_CONDITION = 1e8
 #: Largest growth ``e^{λ_max h}`` of the unstable mode over one period: past it an error of one
@@ -65,6 +65,89 @@ _MAX_GROWTH_PER_PERIOD = 1e8
 _DIVIDED_DIFFERENCE_MARGIN = 1e-3
 #: Largest batch whose scratch arrays :meth:`ExactStep.advance_columns` keeps (224 B a column).
 _MAX_WORKSPACE_COLUMNS = 1 << 16
+
+
+class StepConstants:
+    """The constants of :class:`ExactStep` for one plant, or for n plants at once.
+
+    ``StepConstants.of(params, dt)`` computes them from a :class:`PlantParams`, or from
+    :func:`~mt_gym.plant.params.plant_columns` (array-valued fields of shape (n,)): then every
+    attribute has a leading axis n, and each plant's constants are those of ``ExactStep`` for
+    it, by the same operations (stacked LAPACK and BLAS calls, one per plant): this is the
+    only derivation of the exact step's constants, for :class:`ExactStep` and for the domain
+    randomisation's many plants (:meth:`StackedExactStep.set_constants
+    <mt_gym.plant.stacked.StackedExactStep.set_constants>`).
+
+    Attributes
+    ----------
+    eigenvalues : ndarray, shape (..., 4)
+    eigenvectors, eigenvectors_inv : ndarray, shape (..., 4, 4)
+    modal_input : ndarray, shape (..., 4, 2)
+    activation_rates : tuple of ndarray, shape (..., 2)
+    exp_lam : ndarray, shape (..., 4)
+        ``e^{λ h}``.
+    affine_map : ndarray, shape (..., 4, 14)
+        ``[A_d | C_φ | W]``.
+    force_response : ndarray, shape (..., 4)
+    mass : ndarray, shape (...)
+    """
+
+    def __init__(self, **values: object) -> None:
+        self.__dict__.update(values)
+
+    @classmethod
+    def of(cls, params: PlantParams, dt: float) -> StepConstants:
+        """The constants for ``params`` (one plant or :func:`plant_columns`) at period ``dt``.
+
+        Raises
+        ------
+        ValueError
+            As :class:`ExactStep` (for the first plant that fails, with n plants).
+        """
+        A, B = mechanical_matrices(params)
+        k1, k2 = params.muscle1.stiffness, params.muscle2.stiffness
+        mass = np.asarray(params.mass, dtype=np.float64)
+        one = np.ones_like(mass)
+        scale = np.stack((one, one, np.sqrt(k1 * mass), np.sqrt(k2 * mass)), axis=-1)
+        eigvals, W = np.linalg.eig(A * scale[..., None, :] / scale[..., :, None])
+        if np.any(np.abs(eigvals.imag).max(-1) > 1e-9 * np.abs(eigvals).max(-1)):
+            raise ValueError("mechanical matrix has complex eigenvalues; parameters unphysical")
+        W = W.real
+        if not np.all(np.linalg.cond(W) <= _MAX_EIGENVECTOR_CONDITION):
+            raise ValueError(
+                "the mechanical matrix of eq. (14) is (nearly) defective for these parameters "
+                "(mass, viscosity, F0M, LsT, L0M/τc): its eigenvectors are ill-conditioned, so "
+                "no exact step can be computed in float64; use physiological values")
+        lam = eigvals.real
+        V = scale[..., :, None] * W
+        V_inv = np.linalg.inv(W) / scale[..., None, :]
+        beta = V_inv @ B
+        with np.errstate(over="ignore"):  # an overflow is refused just below
+            exp_lam = np.exp(lam * dt)
+        if not np.all(exp_lam.max(-1) <= _MAX_GROWTH_PER_PERIOD):
+            worst = np.unravel_index(np.argmax(np.where(np.isnan(exp_lam), np.inf, exp_lam)),
+                                     exp_lam.shape)[:-1]
+            lam_max = float(lam[worst].max())
+            growth = float(exp_lam[worst].max())
+            raise ValueError(
+                f"dt={dt!r} s is too long for these parameters: the unstable mode "
+                f"(λ = {lam_max:.4g} 1/s) grows by {growth:.3g} over one period, "
+                f"beyond the {_MAX_GROWTH_PER_PERIOD:g} at which float64 loses its meaning; "
+                f"use dt <= {math.floor(1e4 * math.log(_MAX_GROWTH_PER_PERIOD) / lam_max) / 1e4:g} s"
+            )
+        hold = V * (dt * exprel(lam * dt))[..., None, :]  # V diag(h exprel(λ h))
+        A_d = (V * exp_lam[..., None, :]) @ V_inv
+        C_phi = hold @ beta
+        # W[j, i, k] = V[k, i] β[i, j], flattened over (j, i) to contract with gap_j ψ_ji.
+        W_flat = np.swapaxes(beta, -1, -2)[..., :, :, None] * np.swapaxes(V, -1, -2)[..., None, :, :]
+        W_flat = W_flat.reshape(W_flat.shape[:-3] + (8, 4))
+        push = np.zeros(mass.shape + (4, 1))  # a unit force on the mass: ẋ2 += 1/M
+        push[..., 1, 0] = 1.0 / mass
+        force_response = (hold @ (V_inv @ push))[..., 0]
+        return cls(eigenvalues=lam, eigenvectors=V, eigenvectors_inv=V_inv, modal_input=beta,
+                   activation_rates=activation_rates(params), exp_lam=exp_lam,
+                   affine_map=np.concatenate((A_d, C_phi, np.swapaxes(W_flat, -1, -2)), axis=-1),
+                   force_response=force_response, mass=mass)
 
 
 class ExactStep:
@@ -106,51 +189,16 @@ class ExactStep:
         dt = require_positive("dt", dt)
         self.params = params
         self.dt = dt
-        A, B = mechanical_matrices(params)
-        scale = np.array(
-            [
-                1.0,
-                1.0,
-                np.sqrt(params.muscle1.stiffness * params.mass),
-                np.sqrt(params.muscle2.stiffness * params.mass),
-            ]
-        )
-        eigvals, W = np.linalg.eig(A * scale[None, :] / scale[:, None])
-        if np.abs(eigvals.imag).max() > 1e-9 * np.abs(eigvals).max():
-            raise ValueError("mechanical matrix has complex eigenvalues; parameters unphysical")
-        W = W.real
-        if not np.linalg.cond(W) <= _MAX_EIGENVECTOR_CONDITION:
-            raise ValueError(
-                "the mechanical matrix of eq. (14) is (nearly) defective for these parameters "
-                "(mass, viscosity, F0M, LsT, L0M/τc): its eigenvectors are ill-conditioned, so "
-                "no exact step can be computed in float64; use physiological values")
-        lam = eigvals.real
-        V = scale[:, None] * W
-        V_inv = np.linalg.inv(W) / scale[None, :]
-        beta = V_inv @ B
-        self.eigenvalues = lam
-        self.eigenvectors = V
-        self.eigenvectors_inv = V_inv
-        self.modal_input = beta
-        self.activation_rates = activation_rates(params)
-        c1, c2, c3 = self.activation_rates
-
-        with np.errstate(over="ignore"):  # an overflow is refused just below
-            exp_lam = np.exp(lam * dt)
-        if not exp_lam.max() <= _MAX_GROWTH_PER_PERIOD:
-            raise ValueError(
-                f"dt={dt!r} s is too long for these parameters: the unstable mode "
-                f"(λ = {lam.max():.4g} 1/s) grows by {exp_lam.max():.3g} over one period, "
-                f"beyond the {_MAX_GROWTH_PER_PERIOD:g} at which float64 loses its meaning; "
-                f"use dt <= {math.floor(1e4 * math.log(_MAX_GROWTH_PER_PERIOD) / lam.max()) / 1e4:g} s"
-            )
-        self._exp_lam = exp_lam
-        self._A_d_T = np.ascontiguousarray(((V * exp_lam) @ V_inv).T)
-        self._C_phi_T = np.ascontiguousarray(((V * (dt * exprel(lam * dt))) @ beta).T)
-        # W[j, i, k] = V[k, i] β[i, j], flattened over (j, i) to contract with gap_j ψ_ji.
-        self._W_flat = np.ascontiguousarray(
-            np.einsum("ki,ij->jik", V, beta).reshape(8, 4)
-        )
+        c = StepConstants.of(params, dt)
+        self.eigenvalues = lam = c.eigenvalues
+        self.eigenvectors = c.eigenvectors
+        self.eigenvectors_inv = c.eigenvectors_inv
+        self.modal_input = c.modal_input
+        self.activation_rates = c1, c2, c3 = c.activation_rates
+        self._exp_lam = exp_lam = c.exp_lam
+        self._A_d_T = np.ascontiguousarray(c.affine_map[:, :4].T)
+        self._C_phi_T = np.ascontiguousarray(c.affine_map[:, 4:6].T)
+        self._W_flat = np.ascontiguousarray(c.affine_map[:, 6:].T)
         # Pairs (j, i) whose rates can meet for some u in [0, 1]: -λ_i within the range of μ_j.
         margin = _DIVIDED_DIFFERENCE_MARGIN / dt
         self._close_pairs = [
@@ -164,10 +212,9 @@ class ExactStep:
         #: Response of (x̃1, x2, F1, F2) after one period to a unit force [N] on the mass, held
         #: over the period, pushing in the direction of increasing x1 (eq. 8 with an external
         #: force): by linearity it adds ``force_response * force`` to any step.
-        self.force_response = (V * (dt * exprel(lam * dt))) @ (V_inv @ np.array(
-            [0.0, 1.0 / params.mass, 0.0, 0.0]))
+        self.force_response = c.force_response
         # y(h) = [A_d | C_φ | W] (y, a∞, gap ψ): the whole map as one 4 x 14 matrix.
-        self._affine_map = np.hstack((self._A_d_T.T, self._C_phi_T.T, self._W_flat.T))
+        self._affine_map = c.affine_map
         self._scalars = tuple(tuple(v.tolist()) for v in (lam, exp_lam, c1, c2, c3))
         self._workspaces = threading.local()
 

@@ -14,12 +14,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..checks import require_positive, require_positive_fields
 from ..plant import MusculotendonParams, PlantParams
+from ..plant.params import plant_columns
 
 __all__ = ["Fixed", "Uniform", "LogUniform", "ParameterRandomization"]
 
@@ -82,6 +85,9 @@ Distribution = Fixed | Uniform | LogUniform
 _PLANT_FIELDS = ("mass", "viscosity")
 _MUSCLE_FIELDS = ("max_isometric_force", "activation_time", "deactivation_time",
                   "tendon_slack_length")
+#: The factors of one episode, in the order of :meth:`ParameterRandomization.draw_factors` and
+#: of the keys of :func:`parameter_values`.
+FACTORS = (*_PLANT_FIELDS, *(f"muscle{m}.{name}" for m in (1, 2) for name in _MUSCLE_FIELDS))
 
 
 @dataclass(frozen=True)
@@ -230,15 +236,65 @@ class ParameterRandomization:
 
     def sample(self, nominal: PlantParams, rng: np.random.Generator) -> PlantParams:
         """The plant of one episode (draw order in the class docstring)."""
-        mass = 1.0 if self.mass is None else self.mass.sample(rng)
-        viscosity = 1.0 if self.viscosity is None else self.viscosity.sample(rng)
-        per_muscle = {}
+        return self.plant(nominal, self.draw_factors(rng))
+
+    def draw_factors(self, rng: np.random.Generator) -> NDArray[np.float64]:
+        """The factors of one episode, shape (10,) in the order of :data:`FACTORS` (1 where
+        nominal), drawn in the order of the class docstring by one generator call:
+        ``Generator.uniform(low, high)`` is ``low + (high - low) * Generator.random()``, so
+        this draws the numbers of one call per factor."""
+        factors, slots, lows, ranges, logs = self._layout
+        factors = factors.copy()
+        if slots.size:
+            draws = lows + ranges * rng.random(slots.size)
+            factors[slots] = np.where(logs, np.exp(draws), draws)
+        return factors
+
+    @cached_property
+    def _layout(self) -> tuple[NDArray[Any], ...]:
+        """For :meth:`draw_factors`: the fixed factors (1 where nominal), and the index in
+        :data:`FACTORS`, low bound and width (of the logarithm for ``LogUniform``) and kind of
+        each factor drawn, in draw order."""
+        order = [(0, self.mass), (1, self.viscosity)]
         for muscle in self.muscles:
-            per_muscle[muscle] = {
-                name: 1.0 if getattr(self, name) is None else getattr(self, name).sample(rng)
-                for name in _MUSCLE_FIELDS
-            }
-        return self._apply(nominal, mass, viscosity, per_muscle)
+            order += [(FACTORS.index(f"muscle{muscle}.{name}"), getattr(self, name))
+                      for name in _MUSCLE_FIELDS]
+        fixed = np.ones(len(FACTORS))
+        slots, lows, highs, logs = [], [], [], []
+        for slot, dist in order:
+            if isinstance(dist, Fixed):
+                fixed[slot] = dist.value
+            elif dist is not None:
+                log = isinstance(dist, LogUniform)
+                slots.append(slot)
+                lows.append(np.log(dist.low) if log else dist.low)
+                highs.append(np.log(dist.high) if log else dist.high)
+                logs.append(log)
+        lows_array = np.array(lows, dtype=np.float64)
+        return (fixed, np.array(slots, dtype=np.intp), lows_array,
+                np.array(highs, dtype=np.float64) - lows_array, np.array(logs, dtype=bool))
+
+    def plant(self, nominal: PlantParams, factors: NDArray[np.float64]) -> PlantParams:
+        """The plant of :meth:`draw_factors`' ``factors`` (a validated :class:`PlantParams`)."""
+        f = dict(zip(FACTORS, factors.tolist(), strict=True))
+        per_muscle = {m: {name: f[f"muscle{m}.{name}"] for name in _MUSCLE_FIELDS} for m in (1, 2)}
+        return self._apply(nominal, f["mass"], f["viscosity"], per_muscle)
+
+    @staticmethod
+    def plants(nominal: PlantParams, factors: NDArray[np.float64]) -> PlantParams:
+        """The plants of many rows of factors (shape (n, 10)) at once, as the array-valued
+        :func:`~mt_gym.plant.params.plant_columns` (each value that of :meth:`plant`, by
+        the same product)."""
+        f = dict(zip(FACTORS, factors.T, strict=True))
+        muscles = {}
+        for muscle in (1, 2):
+            m = _muscle(nominal, muscle)
+            values = {name: getattr(m, name) for name in ("optimal_fiber_length", "time_scale")}
+            values.update({name: getattr(m, name) * f[f"muscle{muscle}.{name}"]
+                           for name in _MUSCLE_FIELDS})
+            muscles[f"muscle{muscle}"] = values
+        return plant_columns(nominal.mass * f["mass"], nominal.viscosity * f["viscosity"],
+                             nominal.length, nominal.target, **muscles)
 
     @staticmethod
     def _apply(nominal: PlantParams, mass: float, viscosity: float,
@@ -262,16 +318,17 @@ def _muscle(params: PlantParams, muscle: int) -> MusculotendonParams:
     return params.muscle1 if muscle == 1 else params.muscle2
 
 
-def parameter_values(params: PlantParams) -> dict[str, float]:
+def parameter_values(params: PlantParams) -> dict[str, Any]:
     """The randomisable parameters of ``params`` as a flat dict (``info["params"]``):
     ``mass``, ``viscosity`` and ``muscle{1,2}.{max_isometric_force, activation_time,
-    deactivation_time, tendon_slack_length}``, in SI units."""
-    values = {name: float(getattr(params, name)) for name in _PLANT_FIELDS}
+    deactivation_time, tendon_slack_length}`` (:data:`FACTORS`), in SI units: floats, or arrays
+    for :func:`~mt_gym.plant.params.plant_columns`."""
+    values = {name: getattr(params, name) for name in _PLANT_FIELDS}
     for muscle in (1, 2):
         m = _muscle(params, muscle)
         for name in _MUSCLE_FIELDS:
-            values[f"muscle{muscle}.{name}"] = float(getattr(m, name))
-    return values
+            values[f"muscle{muscle}.{name}"] = getattr(m, name)
+    return {k: v if np.ndim(v) else float(v) for k, v in values.items()}
 
 
 _DISTRIBUTIONS = {"fixed": Fixed, "uniform": Uniform, "loguniform": LogUniform}

@@ -24,7 +24,7 @@ so that a vector env holds one signal per sub-env.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -61,6 +61,11 @@ class ReferenceSignal:
                    np.atleast_1d(np.asarray(amplitudes, float))[None],
                    np.atleast_1d(np.asarray(frequencies, float))[None],
                    np.atleast_1d(np.asarray(phases, float))[None])
+
+    @classmethod
+    def stack(cls, signals: Sequence[ReferenceSignal]) -> ReferenceSignal:
+        """The signals one after the other (``n`` the sum of theirs)."""
+        return cls(*(np.concatenate([getattr(s, f) for s in signals]) for f in _FIELDS))
 
     def offset(self, t: ArrayLike) -> NDArray[np.float64]:
         """``r(t)`` [m] of every signal at its own time ``t`` (shape (n,))."""
