@@ -63,8 +63,11 @@ def test_compiled_column_steps_match_numpy_at_every_step_of_1000():
 #: Episode length of the comparisons [s]. Two evaluations of the exact step that differ by
 #: round-off (~1e-15 a step) drift apart at the open loop's unstable rate (+19 1/s) for as long
 #: as an episode lasts; 0.2 s bounds that growth to e^3.8 ≈ 46, and 1000 steps then hold about
-#: fifty episodes per sub-env, with terminations, truncations and autoresets.
+#: fifty episodes per sub-env, with terminations, truncations and autoresets. The randomised
+#: plants' unstable rate reaches about +41 1/s (a light mass, strong muscles): 0.1 s bounds
+#: their growth to e^4.1 ≈ 60 (at 0.2 s it is e^8 ≈ 3000, and round-off alone reached 1.01e-12).
 _EPISODE = 0.2
+_EPISODE_VARIANTS = 0.1
 
 
 def _run(env_factory, numpy, monkeypatch, steps, actions_of):
@@ -87,7 +90,8 @@ def test_compiled_vector_env_matches_numpy_over_1000_steps_with_autoresets(monke
     n = 16
 
     def make():
-        return AgonistAntagonistVectorEnv(n, horizon=_EPISODE, **kwargs)
+        return AgonistAntagonistVectorEnv(n, horizon=_EPISODE_VARIANTS if kwargs else _EPISODE,
+                                          **kwargs)
 
     def actions(rng, obs):
         return rng.uniform(0, 1, (n, 2)).astype(np.float32)
