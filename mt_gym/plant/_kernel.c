@@ -259,11 +259,12 @@ static int dispatch(range_fn fn, const void *args, long n, long chunk, int threa
 }
 #endif
 
-/* Columns per chunk: about four chunks a thread, so that a helper that starts late still
- * takes a share, and at least 512 columns (a few µs), a multiple of 8 (whole cache lines). */
+/* Columns per chunk: about sixteen chunks a thread, so that a helper that starts late still
+ * takes a share and one that loses its core mid-chunk holds up the caller for little work; at
+ * least 512 columns (some 20 µs), a multiple of 8 (whole cache lines). */
 static long chunk_size(long n, int threads)
 {
-    long size = (n + 4L * threads - 1) / (4L * threads);
+    long size = (n + 16L * threads - 1) / (16L * threads);
     size = size < 512 ? 512 : size;
     return (size + 7) / 8 * 8;
 }
