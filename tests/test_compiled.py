@@ -36,7 +36,8 @@ def _deviation(a, b):
 
 
 @needs_kernel
-def test_compiled_column_steps_match_numpy_at_every_step_of_1000():
+def test_compiled_column_steps_match_numpy_at_every_step_of_1000(monkeypatch):
+    _use_numpy(monkeypatch, False)  # the kernel itself, also when the suite runs with numpy
     # One step from the same states, along a 1000-step trajectory (the trajectories themselves
     # are compared through the envs below): the two evaluations agree to a few ulp.
     rng = np.random.default_rng(3)
@@ -218,12 +219,13 @@ def test_the_kernel_step_is_the_same_for_float32_and_float64_actions_and_threads
 
 
 @needs_kernel
-def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate():
+def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate(monkeypatch):
     # A light, heavily damped mass puts a mode at -59.6 1/s, inside the activation rates'
     # range [20, 66.7] 1/s: at u1 = u* the divided difference is 0/0 and both paths switch to
     # its series form nearby (the kernel redoes those columns; the others keep their bits).
     import dataclasses
 
+    _use_numpy(monkeypatch, False)  # the kernel itself, also when the suite runs with numpy
     plant = dataclasses.replace(PlantParams(), mass=0.35784594803763853, viscosity=100.0)
     step = ExactStep(plant, 0.01)
     assert step._close_pairs
@@ -244,7 +246,7 @@ def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate():
 
 
 @needs_kernel
-def test_the_helper_pool_gives_the_same_bits_from_any_caller_and_after_fork():
+def test_the_helper_pool_gives_the_same_bits_from_any_caller_and_after_fork(monkeypatch):
     # The kernel's helper threads join a call only if they are running (_kernel.c, the pool):
     # whichever thread runs a chunk, the bits are those of one thread; calls from two Python
     # threads at once are served one after the other; a forked child, which has none of the
@@ -252,6 +254,7 @@ def test_the_helper_pool_gives_the_same_bits_from_any_caller_and_after_fork():
     import multiprocessing
     import threading
 
+    _use_numpy(monkeypatch, False)
     n = 8192
     step = exact_step(PlantParams(), 0.01)
     rng = np.random.default_rng(4)
