@@ -36,7 +36,8 @@ def _deviation(a, b):
 
 
 @needs_kernel
-def test_compiled_column_steps_match_numpy_at_every_step_of_1000():
+def test_compiled_column_steps_match_numpy_at_every_step_of_1000(monkeypatch):
+    _use_numpy(monkeypatch, False)  # the kernel itself, also when the suite runs with numpy
     # One step from the same states, along a 1000-step trajectory (the trajectories themselves
     # are compared through the envs below): the two evaluations agree to a few ulp.
     rng = np.random.default_rng(3)
@@ -63,8 +64,11 @@ def test_compiled_column_steps_match_numpy_at_every_step_of_1000():
 #: Episode length of the comparisons [s]. Two evaluations of the exact step that differ by
 #: round-off (~1e-15 a step) drift apart at the open loop's unstable rate (+19 1/s) for as long
 #: as an episode lasts; 0.2 s bounds that growth to e^3.8 ≈ 46, and 1000 steps then hold about
-#: fifty episodes per sub-env, with terminations, truncations and autoresets.
+#: fifty episodes per sub-env, with terminations, truncations and autoresets. The randomised
+#: plants' unstable rate reaches about +41 1/s (a light mass, strong muscles): 0.1 s bounds
+#: their growth to e^4.1 ≈ 60 (at 0.2 s it is e^8 ≈ 3000, and round-off alone reached 1.01e-12).
 _EPISODE = 0.2
+_EPISODE_VARIANTS = 0.1
 
 
 def _run(env_factory, numpy, monkeypatch, steps, actions_of):
@@ -87,7 +91,8 @@ def test_compiled_vector_env_matches_numpy_over_1000_steps_with_autoresets(monke
     n = 16
 
     def make():
-        return AgonistAntagonistVectorEnv(n, horizon=_EPISODE, **kwargs)
+        return AgonistAntagonistVectorEnv(n, horizon=_EPISODE_VARIANTS if kwargs else _EPISODE,
+                                          **kwargs)
 
     def actions(rng, obs):
         return rng.uniform(0, 1, (n, 2)).astype(np.float32)
@@ -214,12 +219,13 @@ def test_the_kernel_step_is_the_same_for_float32_and_float64_actions_and_threads
 
 
 @needs_kernel
-def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate():
+def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate(monkeypatch):
     # A light, heavily damped mass puts a mode at -59.6 1/s, inside the activation rates'
     # range [20, 66.7] 1/s: at u1 = u* the divided difference is 0/0 and both paths switch to
     # its series form nearby (the kernel redoes those columns; the others keep their bits).
     import dataclasses
 
+    _use_numpy(monkeypatch, False)  # the kernel itself, also when the suite runs with numpy
     plant = dataclasses.replace(PlantParams(), mass=0.35784594803763853, viscosity=100.0)
     step = ExactStep(plant, 0.01)
     assert step._close_pairs
@@ -237,3 +243,39 @@ def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate():
     for i in (0, 50, n - 2, n - 1):
         alone = compiled.advance_columns(step, x[:, i:i + 1], u[:, i:i + 1])
         np.testing.assert_array_equal(alone[:, 0], compiled_step[:, i])
+
+
+@needs_kernel
+def test_the_helper_pool_gives_the_same_bits_from_any_caller_and_after_fork(monkeypatch):
+    # The kernel's helper threads join a call only if they are running (_kernel.c, the pool):
+    # whichever thread runs a chunk, the bits are those of one thread; calls from two Python
+    # threads at once are served one after the other; a forked child, which has none of the
+    # parent's helpers, still steps (libgomp's pool would hang there).
+    import multiprocessing
+    import threading
+
+    _use_numpy(monkeypatch, False)
+    n = 8192
+    step = exact_step(PlantParams(), 0.01)
+    rng = np.random.default_rng(4)
+    x = np.zeros((6, n))
+    x[0] = rng.uniform(-0.1, 0.1, n)
+    u = rng.uniform(0, 1, (2, n))
+    alone = compiled.advance_columns(step, x, u, threads=1)
+    results = []
+
+    def call():
+        results.extend(compiled.advance_columns(step, x, u, threads=k) for k in (2, 3, 8) * 20)
+
+    callers = [threading.Thread(target=call) for _ in range(2)]
+    for t in callers:
+        t.start()
+    for t in callers:
+        t.join()
+    assert len(results) == 120
+    for y in results:
+        np.testing.assert_array_equal(y, alone)
+    context = multiprocessing.get_context("fork")
+    with context.Pool(1) as child:
+        y = child.apply_async(compiled.advance_columns, (step, x, u, 4)).get(timeout=60)
+    np.testing.assert_array_equal(y, alone)
