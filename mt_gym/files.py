@@ -69,19 +69,22 @@ def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> None:
 def write_json_and_markdown(out_dir: str | Path, stem: str, result: Any, markdown: str,
                             docs: str | Path = "", section: str = "") -> None:
     """``{out_dir}/{stem}.json`` (``result``) and ``{out_dir}/{stem}.md`` (``markdown``),
-    atomically, and ``markdown`` into the marked ``section`` of the file ``docs`` (appended if
-    the markers are missing; ``docs`` '' skips it)."""
+    atomically, and ``markdown`` into the marked ``section`` of the file ``docs`` (which must
+    hold the markers; ``docs`` '' skips it)."""
     import json
 
     out = Path(out_dir)
     write_text_atomic(out / f"{stem}.json", json.dumps(result, indent=1) + "\n")
     write_text_atomic(out / f"{stem}.md", markdown)
     if docs:
-        replace_marked_block(Path(docs), section or stem, markdown, append=True)
+        replace_marked_block(Path(docs), section or stem, markdown)
 
 
-def replace_marked_block(path: str | Path, name: str, block: str, append: bool = False) -> None:
+def replace_marked_block(path: str | Path, name: str, block: str) -> None:
     """Replace the text between ``<!-- name:start -->`` and ``<!-- name:end -->`` in ``path``.
+
+    A file without the markers is refused rather than appended to, so that a command pointed at
+    the wrong file (``--update-readme``) says so instead of growing a second copy of its block.
 
     Parameters
     ----------
@@ -90,23 +93,19 @@ def replace_marked_block(path: str | Path, name: str, block: str, append: bool =
         Name in the markers.
     block : str
         New text between them.
-    append : bool
-        If the markers (or the file) are missing, append the marked block instead of failing.
 
     Raises
     ------
     ValueError
-        If the file lacks the markers and ``append`` is False.
+        If the file lacks the markers.
     """
     path = Path(path)
     start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
-    text = "" if append and not path.exists() else path.read_text(encoding="utf-8")
+    text = path.read_text(encoding="utf-8")
     i, j = text.find(start), text.find(end)
     if i < 0 or j < i:
-        if not append:
-            raise ValueError(f"{path} lacks the markers {start} ... {end}")
-        text = (text.rstrip() + "\n\n" if text.strip() else "") + f"{start}\n{end}\n"
-        i, j = text.find(start), text.find(end)
+        raise ValueError(f"{path} lacks the markers {start} ... {end}: add them where the block "
+                         "belongs, or point the flag at the file that has them")
     write_text_atomic(path, text[: i + len(start)] + "\n" + block.strip() + "\n" + text[j:])
 
 

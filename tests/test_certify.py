@@ -184,7 +184,7 @@ def test_run_certify_writes_table_with_benchmark_scores(tmp_path):
     from mt_gym.benchmark.certify import CertifyConfig, run_certify
 
     readme = tmp_path / "README.md"
-    readme.write_text("# title\n")
+    readme.write_text("# title\n<!-- certify:start -->\n<!-- certify:end -->\n")
     config = CertifyConfig(out_dir=str(tmp_path / "out"), agents_dir="", n_directions=50,
                            update_readme=str(readme), progress=False,
                            benchmark_dir=str(ROOT / "results/benchmark"),

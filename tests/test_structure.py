@@ -158,7 +158,7 @@ def test_lazy_load_agent_and_curated_api():
         mt_gym.not_a_name  # noqa: B018
 
 
-def test_replace_marked_block_replaces_or_appends(tmp_path):
+def test_replace_marked_block_replaces_and_refuses_a_file_without_markers(tmp_path):
     from mt_gym.files import replace_marked_block
 
     doc = tmp_path / "doc.md"
@@ -167,11 +167,9 @@ def test_replace_marked_block_replaces_or_appends(tmp_path):
     assert doc.read_text() == "head\n<!-- x:start -->\nnew\n<!-- x:end -->\ntail\n"
     with pytest.raises(ValueError, match="y:start"):
         replace_marked_block(doc, "y", "other")
-    replace_marked_block(doc, "y", "other", append=True)
-    assert doc.read_text().endswith("tail\n\n<!-- y:start -->\nother\n<!-- y:end -->\n")
-    fresh = tmp_path / "new.md"
-    replace_marked_block(fresh, "z", "only", append=True)
-    assert fresh.read_text() == "<!-- z:start -->\nonly\n<!-- z:end -->\n"
+    assert doc.read_text() == "head\n<!-- x:start -->\nnew\n<!-- x:end -->\ntail\n"
+    with pytest.raises(FileNotFoundError):
+        replace_marked_block(tmp_path / "new.md", "z", "only")
 
 
 def test_every_flag_has_help_from_its_docstring():

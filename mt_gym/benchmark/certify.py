@@ -330,7 +330,7 @@ def run_certify(config: CertifyConfig,
     if config.update_readme:
         readme = Path(config.update_readme)
         block = _markdown(rows, wall, relative_link(png, readme.parent))
-        replace_marked_block(readme, "certify", block, append=True)
+        replace_marked_block(readme, "certify", block)
     summary = {"controllers": rows, "wall_time_s": round(wall, 1),
                "agents_dir": config.agents_dir}
     write_text_atomic(out / "summary.json", json.dumps(json_safe(summary), indent=1))
