@@ -181,14 +181,17 @@ def test_data_loss_4_a_sweep_trial_whose_training_finished_resumes_without_train
 
 def test_silent_6_a_checkpoint_cut_by_a_kill_is_not_resumed_from(finished_run, tmp_path,
                                                                  capsys):
-    """Killed between the checkpoint's model and its statistics: resume refuses to mix them."""
+    """A checkpoint file that is not the one its ``progress.json`` recorded (a file of
+    another step, or cut): resume refuses it, naming the file, and changes nothing."""
     tmp, run, hp = finished_run
     copy = tmp_path / run.name
     shutil.copytree(run, copy)
-    (copy / "checkpoint" / "vecnormalize.pkl").write_bytes(b"statistics of another step")
+    progress = json.loads((copy / "checkpoint" / "progress.json").read_text())
+    state = copy / "checkpoint" / progress["files"]["state"]
+    state.write_bytes(state.read_bytes()[:-10])  # another step's state would do the same
     before = snapshot(copy)
     assert main(train_args(tmp_path, hp, "--resume", str(copy), "--n-timesteps", "512")) == 2
-    assert "mixes steps" in capsys.readouterr().err
+    assert f"{state.name} is missing or is not the one recorded" in capsys.readouterr().err
     assert snapshot(copy) == before
 
 
@@ -522,31 +525,100 @@ def _popen(args: list[str], cwd: Path) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True)
 
 
-def test_fault_training_killed_then_resumed_trains_exactly_its_budget(tmp_path):
-    """kill -9 after a checkpoint; ``--resume latest`` continues from it to the budget. (The
-    weights are not those of an uninterrupted run: SB3 starts new episodes at a resume.)"""
+#: A tiny SAC file: updates from step 100 on, a buffer larger than the budget.
+TINY_SAC = {"n_envs": 1, "n_timesteps": 2048, "policy": "MlpPolicy", "buffer_size": 4096,
+            "learning_starts": 100, "batch_size": 32, "train_freq": 1, "gradient_steps": 1,
+            "normalize": {"norm_obs": True, "norm_reward": True},
+            "policy_kwargs": {"net_arch": [8]}}
+
+
+def _zip_tensors(path: Path) -> dict[str, object]:
+    """Every tensor of an SB3 zip (policy, optimizers, SAC's entropy coefficient), read
+    without unpickling."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    _, params, variables = load_from_zip_file(path, device="cpu", load_data=False)
+    return {**{f"{k}/{n}": v for k, sd in params.items() for n, v in _flat_state(sd)},
+            **{f"var/{k}": v for k, v in (variables or {}).items()}}
+
+
+def _flat_state(state, prefix=""):
+    """``(name, tensor or number)`` of a (nested) state dict, an optimizer's included."""
+    if isinstance(state, dict):
+        for key, value in state.items():
+            yield from _flat_state(value, f"{prefix}.{key}")
+    elif isinstance(state, (list, tuple)):
+        for i, value in enumerate(state):
+            yield from _flat_state(value, f"{prefix}.{i}")
+    else:
+        yield prefix, state
+
+
+def _assert_same_run(a: Path, b: Path) -> None:
+    """The two runs' final and best models (every parameter and optimizer tensor), their
+    statistics, validation curves and best records, and their exported agents, are equal."""
+    import torch
+
+    def same(x, y) -> bool:
+        return torch.equal(x, y) if isinstance(x, torch.Tensor) else x == y
+
+    (ra,), (rb,) = (list((f / "runs").iterdir()) for f in (a, b))
+    zips = ["final_model.zip", "best_model.zip", f"../../agents/{{algo}}/{ENV}_1/{ENV}.zip"]
+    algo = yaml.safe_load((ra / "config.yml").read_text())["algo"]
+    for name in zips:
+        ta, tb = (_zip_tensors(r / name.format(algo=algo)) for r in (ra, rb))
+        assert ta.keys() == tb.keys() and len(ta) > 10
+        differ = [k for k in ta if not same(ta[k], tb[k])]
+        assert not differ, f"{name}: {differ[:5]}"
+    agent = Path("..", "..", "agents", algo, f"{ENV}_1")
+    for name in ("final_vecnormalize.npz", "best_vecnormalize.npz", "evaluations.npz",
+                 agent / ENV / "vecnormalize.npz", agent / "evaluations.npz"):
+        with np.load(ra / name) as fa, np.load(rb / name) as fb:
+            assert fa.files == fb.files
+            for key in fa.files:
+                np.testing.assert_array_equal(fa[key], fb[key], err_msg=f"{name}: {key}")
+    best = [json.loads((r / "best.json").read_text()) for r in (ra, rb)]
+    assert best[0]["sha256"]["best_vecnormalize"] == best[1]["sha256"]["best_vecnormalize"]
+    # (the zips' bytes differ: SB3 stores the start time of learn() in them)
+    assert [{k: v for k, v in b.items() if k != "sha256"} for b in best] == \
+        [{k: v for k, v in best[0].items() if k != "sha256"}] * 2
+    records = [yaml.safe_load((r / agent / ENV / "mt_gym.yml").read_text()) for r in (ra, rb)]
+    for record in records:  # what differs between any two runs: times, paths, the zip's digest
+        for key in ("wall_time_s", "steps_per_s", "command", "run_dir", "args",
+                    "resumed_from_timesteps", "versions"):
+            record.pop(key)
+        record["best"]["sha256"].pop("best_model")
+    assert records[0] == records[1], [k for k in records[0] if records[0][k] != records[1][k]]
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_fault_training_killed_then_resumed_equals_an_uninterrupted_run(tmp_path, algo):
+    """``kill -9`` after the first checkpoint, then ``--resume latest``: the final and best
+    weights, optimizer states, statistics, validation curve and exported agent equal those
+    of the same command run uninterrupted, to the bit."""
     pytest.importorskip("stable_baselines3")
-    hp = tiny_file(tmp_path, n_timesteps=1024)
-    proc = _popen(train_args(tmp_path, hp), tmp_path)
-    progress = lambda: list((tmp_path / "runs").glob("*/checkpoint/progress.json"))  # noqa: E731
+    hp = tiny_file(tmp_path, n_timesteps=2048)
+    if algo == "sac":
+        hp.write_text(yaml.safe_dump({ENV: TINY_SAC}))
+    args = ["--algo", algo, "--eval-freq", "512"]
+    proc = _popen(train_args(tmp_path / "killed", hp, *args), tmp_path)
+    progress = lambda: list((tmp_path / "killed" / "runs").glob("*/checkpoint/progress.json"))  # noqa: E731
     _kill_when(proc, lambda: bool(progress()))
-    (run,) = (tmp_path / "runs").iterdir()
+    (run,) = (tmp_path / "killed" / "runs").iterdir()
     ck = json.loads((run / "checkpoint" / "progress.json").read_text())  # complete after kill
-    assert 0 < ck["num_timesteps"] < 1024
-    assert not (tmp_path / "agents").exists()  # no half-exported agent
-    done = cli(train_args(tmp_path, hp, "--resume", "latest"), cwd=tmp_path)
+    assert 0 < ck["num_timesteps"] < 2048
+    assert not (tmp_path / "killed" / "agents").exists()  # no half-exported agent
+    done = cli(train_args(tmp_path / "killed", hp, *args, "--resume", "latest"), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    assert [p.name for p in (tmp_path / "runs").iterdir()] == [run.name]
+    assert [p.name for p in (tmp_path / "killed" / "runs").iterdir()] == [run.name]
     config = yaml.safe_load((run / "config.yml").read_text())
-    assert config["trained_timesteps"] == 1024
+    assert config["trained_timesteps"] == 2048
     assert config["resumed_from_timesteps"] >= ck["num_timesteps"]
     with np.load(run / "evaluations.npz") as ev:
         steps = ev["timesteps"].tolist()
-    assert steps == sorted(set(steps)) and steps[-1] == 1024  # no validation lost or repeated
-    from mt_gym.rl.agent import load_agent
-
-    agent = load_agent(tmp_path / "agents" / "ppo" / f"{ENV}_1", ENV)
-    assert agent.config["trained_timesteps"] == 1024
+    assert steps == sorted(set(steps)) and steps[-1] == 2048  # no validation lost or repeated
+    assert main(train_args(tmp_path / "fresh", hp, *args)) == 0  # the same, uninterrupted
+    _assert_same_run(tmp_path / "fresh", tmp_path / "killed")
 
 
 def test_fault_robustness_killed_then_resumed_equals_an_uninterrupted_run(tmp_path):

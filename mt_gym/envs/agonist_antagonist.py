@@ -326,6 +326,36 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._renderer.close()
             self._renderer = None
 
+    def get_state(self) -> dict[str, Any]:
+        """The env's complete state after the last step, as arrays and plain values (the
+        generator as its bit-generator state): with :meth:`set_state` an episode continues
+        exactly as it would have (a checkpoint's env, :mod:`mt_gym.rl.checkpoint`).
+
+        Raises
+        ------
+        gymnasium.error.ResetNeeded
+            Before the first reset.
+        """
+        if not self._x:
+            raise gym.error.ResetNeeded("Call reset before get_state.")
+        return {"x": np.array(self._x), "u": np.array(self._u),
+                "elapsed_steps": self._elapsed_steps,
+                "np_random": self.np_random.bit_generator.state,
+                "variants": None if self._batch is None else self._batch.get_state()}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned, from an env of the same configuration
+        (``ValueError`` otherwise)."""
+        if (state["variants"] is None) != (self._batch is None):
+            raise ValueError("set_state: the state is of an env with other variants")
+        self.np_random.bit_generator.state = state["np_random"]
+        if self._batch is not None:
+            self._batch.set_state(state["variants"])
+        self._x = tuple(float(v) for v in state["x"])
+        self._column = np.array(self._x)
+        self._u = (float(state["u"][0]), float(state["u"][1]))
+        self._elapsed_steps = int(state["elapsed_steps"])
+
     def _variant_info(self) -> dict[str, Any]:
         if self._batch is None:
             return {}

@@ -10,13 +10,14 @@ of truncation; the envs add those as for the base task.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..plant import ExactStep, PlantParams, StackedExactStep, compiled, exact_step
+from ..plant import ExactStep, MusculotendonParams, PlantParams, StackedExactStep, compiled, exact_step
 from ..task import VELOCITY_SCALE, TerminalRegion, cost_terms, observation_scale, validate_state
 from ..variants import Variants
 from ..variants.randomization import parameter_values
@@ -25,6 +26,9 @@ from ..variants.sensing import NormalDraws
 from .config import EnvConfig, single_spaces
 
 __all__: list[str] = []  # internal to the package
+
+#: The arrays of a :class:`~mt_gym.variants.reference.ReferenceSignal`.
+_SIGNAL_FIELDS = ("step_size", "step_time", "amplitudes", "frequencies", "phases")
 
 
 class VariantBatch:
@@ -198,6 +202,49 @@ class VariantBatch:
             key = "disturbance_impulse" if v.disturbance.kind == "impulse" else "disturbance_force"
             info[key] = self.disturbance_value.copy()
         return info
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything :meth:`step` and :meth:`observation` read that changes after
+        construction, as arrays and plain values (the envs' ``get_state``)."""
+        state: dict[str, Any] = {
+            "x": self.x.copy(), "steps": self.steps.copy(),
+            "measurements": self._measurements.copy(),
+            "disturbance_value": np.asarray(self.disturbance_value, float).copy()}
+        if self.variants.randomization is not None:
+            state["plants"] = [dataclasses.asdict(p) for p in self.plants]
+        if self.variants.reference is not None:
+            state["signal"] = {f: getattr(self.signal, f).copy() for f in _SIGNAL_FIELDS}
+        if self._noise is not None:
+            state["noise"] = {
+                "buffer": self._noise.buffer.copy(), "used": self._noise.used.copy(),
+                "rngs": [None if r is None else r.bit_generator.state for r in self._noise.rngs]}
+        return state
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned (from a batch of the same configuration)."""
+        self.x = np.array(state["x"], dtype=float)
+        self.steps = np.array(state["steps"], dtype=np.int64)
+        self._measurements = np.array(state["measurements"], dtype=float)
+        self.disturbance_value = np.array(state["disturbance_value"], dtype=float)
+        if self.variants.randomization is not None:
+            plants = [PlantParams(**{k: MusculotendonParams(**v) if isinstance(v, dict) else v
+                                     for k, v in p.items()}) for p in state["plants"]]
+            steps = [ExactStep(p, self.config.control_dt) for p in plants]
+            self.plants = list(plants)
+            self._set_plants(np.arange(self.n), plants, steps)
+        if self.variants.reference is not None:
+            for f in _SIGNAL_FIELDS:
+                getattr(self.signal, f)[...] = state["signal"][f]
+        if self._noise is not None:
+            noise = state["noise"]
+            self._noise.buffer[...] = noise["buffer"]
+            self._noise.used[...] = noise["used"]
+            for i, rng_state in enumerate(noise["rngs"]):
+                rng = None
+                if rng_state is not None:
+                    rng = np.random.default_rng()
+                    rng.bit_generator.state = rng_state
+                self._noise.rngs[i] = rng
 
     def _set_plants(self, index: NDArray[np.intp], plants: list[PlantParams],
                     steps: list[ExactStep]) -> None:

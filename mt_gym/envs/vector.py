@@ -314,6 +314,56 @@ class AgonistAntagonistVectorEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         self._renderers = None
 
+    def get_state(self) -> dict[str, Any]:
+        """The complete state of every sub-env after the last step, as arrays and plain values
+        (generators as their bit-generator states): with :meth:`set_state` a run continues
+        exactly as it would have (a checkpoint's env, :mod:`mt_gym.rl.checkpoint`).
+
+        Raises
+        ------
+        gymnasium.error.ResetNeeded
+            Before the first reset.
+        """
+        if not self._rngs:
+            raise gym.error.ResetNeeded("Call reset before get_state.")
+        return {"x": self._x.copy(), "last_action": np.array(self.last_action),
+                "steps": self.steps.copy(), "prev_done": self.prev_done.copy(),
+                "rngs": [r.bit_generator.state for r in self._rngs],
+                "np_random": self.np_random.bit_generator.state,
+                "draws": {"block": self._draws.block, "buffer": self._draws.buffer.copy(),
+                          "used": self._draws.used.copy()},
+                "start": self._start.copy(),
+                "variants": None if self._batch is None else self._batch.get_state()}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned, from an env of the same configuration and
+        ``num_envs`` (``ValueError`` otherwise)."""
+        if len(state["rngs"]) != self.num_envs or (state["variants"] is None) != \
+                (self._batch is None):
+            raise ValueError("set_state: the state is of a vector env with another num_envs "
+                             "or other variants")
+        rngs = []
+        for rng_state in state["rngs"]:
+            rng = np.random.default_rng()
+            rng.bit_generator.state = rng_state
+            rngs.append(rng)
+        self._rngs = rngs
+        self._draws.attach(rngs)
+        self._draws.block = int(state["draws"]["block"])
+        self._draws.buffer = np.array(state["draws"]["buffer"], dtype=float)
+        self._draws.used = np.array(state["draws"]["used"], dtype=np.int64)
+        self.np_random.bit_generator.state = state["np_random"]
+        self._start = np.array(state["start"], dtype=float)
+        self.steps = np.array(state["steps"], dtype=np.int64)
+        self.prev_done = np.array(state["prev_done"], dtype=bool)
+        self.last_action = np.array(state["last_action"], dtype=float)
+        if self._batch is not None:
+            self._batch.set_state(state["variants"])
+            self._x = self._batch.x
+            self.steps = self._batch.steps
+        else:
+            self._x = np.array(state["x"], dtype=float)
+
     def _seed(self, seed: int | list[int | None] | None) -> None:
         if seed is None and self._rngs:
             return

@@ -18,8 +18,9 @@ from ..benchmark.episodes import score_states
 from ..cost import BenchmarkCost
 from ..files import atomic_path, write_text_atomic
 from .agent import TrainedAgent
+from .checkpoint import save_checkpoint
 from .env_factory import make_eval_env
-from .zoo import checkpoint_files, run_files
+from .zoo import run_files
 
 __all__ = ["ValidationCallback", "CheckpointCallback"]
 
@@ -51,10 +52,6 @@ def digests(files: dict[str, Path], keys: tuple[str, ...]) -> dict[str, str | No
 def best_digests(files: dict[str, Path]) -> dict[str, str | None]:
     """:func:`digests` of the run's best model and its statistics (``best.json``)."""
     return digests(files, ("best_model", "best_vecnormalize"))
-
-
-#: The checkpoint's files whose digests ``progress.json`` records.
-CHECKPOINT_KEYS = ("model", "vecnormalize", "replay_buffer")
 
 
 def evaluate_agent(agent: TrainedAgent, states: np.ndarray, env_kwargs: dict[str, Any],
@@ -168,16 +165,17 @@ class ValidationCallback(BaseCallback):
 
 
 class CheckpointCallback(BaseCallback):
-    """Every ``save_freq`` env steps, save what ``--resume`` needs into ``run_dir/checkpoint``:
-    model, ``VecNormalize``, replay buffer (off-policy algorithms) and the validation state,
-    each file atomically and ``progress.json`` last, with the digests of the others, so a
-    checkpoint is used only once complete and only with files of its own step.
+    """Every ``save_freq`` env steps, at the first rollout boundary after them (PPO: after a
+    rollout's update, so ``save_freq`` a multiple of ``n_steps * n_envs`` saves exactly every
+    ``save_freq`` steps; SAC: after a step's updates), write the checkpoint that ``--resume``
+    continues from bit for bit (:func:`mt_gym.rl.checkpoint.save_checkpoint`), with the
+    validation callback's state and its own.
     """
 
     def __init__(self, run_dir: Path, save_freq: int, validation: ValidationCallback,
                  verbose: int = 0) -> None:
         super().__init__(verbose)
-        self.files = checkpoint_files(run_dir)
+        self.run_dir = Path(run_dir)
         self.save_freq = int(save_freq)
         self.validation = validation
         self._last = 0
@@ -185,20 +183,17 @@ class CheckpointCallback(BaseCallback):
         self._start = time.time()
 
     def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        # Between two rollouts the algorithm's state is whole: no half-collected rollout, the
+        # last update done, _last_obs the env's current observation.
         if self.num_timesteps - self._last >= self.save_freq:
             self._last = self.num_timesteps
             self.save()
-        return True
 
     def save(self) -> None:
-        f = self.files
-        save_model_atomic(self.model, f["model"])
-        save_vecnormalize_atomic(self.model.get_vec_normalize_env(), f["vecnormalize"])
-        if hasattr(self.model, "replay_buffer") and self.model.replay_buffer is not None:
-            atomic_path(f["replay_buffer"], self.model.save_replay_buffer)
-        state = {"num_timesteps": int(self.num_timesteps),
-                 "validation": copy.deepcopy(self.validation.state_dict()),
-                 "checkpoint_last": self._last,
-                 "wall_time": self.wall_offset + time.time() - self._start,
-                 "sha256": digests(f, CHECKPOINT_KEYS)}
-        write_text_atomic(f["progress"], json.dumps(state))
+        save_checkpoint(self.run_dir, self.model, {
+            "validation": copy.deepcopy(self.validation.state_dict()),
+            "checkpoint_last": self._last,
+            "wall_time": self.wall_offset + time.time() - self._start})

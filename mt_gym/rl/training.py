@@ -43,7 +43,7 @@ from ..cost import BenchmarkCost
 from ..files import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
 from . import ENV_ID
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
-from .zoo import ALGOS, agent_dir, agent_files, checkpoint_files, run_dirs, run_files, write_zoo_files
+from .zoo import ALGOS, agent_dir, agent_files, run_dirs, run_files, write_zoo_files
 
 __all__ = ["TrainConfig", "train"]
 
@@ -239,16 +239,14 @@ def train(args: TrainConfig, command: str = "") -> Path:
     import torch
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import VecNormalize
 
     from .callbacks import (
-        CHECKPOINT_KEYS,
         CheckpointCallback,
         ValidationCallback,
-        digests,
         save_model_atomic,
         save_vecnormalize_atomic,
     )
+    from .checkpoint import read_progress, restore_checkpoint
     from .env_factory import make_training_vec_env
 
     torch.set_num_threads(args.threads)
@@ -271,8 +269,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
             if target is not None and not target.exists():
                 _export(resume_dir, target, args.env_id, stored)
             return resume_dir
-        if not checkpoint_files(resume_dir)["progress"].is_file():
-            raise ValueError(f"resume: {resume_dir} has no complete checkpoint")
+        progress = read_progress(resume_dir)  # before any work: complete and one step's
     if target is not None and target.exists() and not args.force:
         raise ValueError(f"the agent folder {target} exists; pass --force to replace it, or "
                          "--save-dir another folder")
@@ -288,24 +285,13 @@ def train(args: TrainConfig, command: str = "") -> Path:
         env_wrapper=tuple(name for name, _ in hp.env_wrapper))
     done = 0
     wall_before = 0.0
-    if resume_dir is not None:
-        ck = checkpoint_files(resume_dir)
-        progress = json.loads(ck["progress"].read_text())
-        recorded = progress.get("sha256")
-        if recorded is not None and recorded != digests(ck, CHECKPOINT_KEYS):
-            raise ValueError(f"resume: the checkpoint of {resume_dir} mixes steps (interrupted "
-                             "while it was written); start a new run")
-        if isinstance(venv, VecNormalize):
-            venv = VecNormalize.load(str(ck["vecnormalize"]), venv.venv)
-        model = cls.load(ck["model"], env=venv, device="cpu")
-        if ck["replay_buffer"].exists():
-            model.load_replay_buffer(ck["replay_buffer"])
+    model = cls(hp.policy, venv, seed=args.seed, device="cpu", verbose=args.verbose,
+                **_constructor_kwargs(hp))
+    if resume_dir is not None:  # the checkpoint's weights, buffers, envs and generators
+        restore_checkpoint(resume_dir, model, progress)
         validation.load_state_dict(progress["validation"])
         done = int(progress["num_timesteps"])
         wall_before = float(progress.get("wall_time", 0.0))
-    else:
-        model = cls(hp.policy, venv, seed=args.seed, device="cpu", verbose=args.verbose,
-                    **_constructor_kwargs(hp))
     if args.tensorboard:
         model.set_logger(configure(str(run_files(run_dir)["tb"]), ["tensorboard"]
                                    + (["stdout"] if args.verbose else [])))

@@ -28,7 +28,8 @@ Run folder (``mt-gym train``, :func:`run_files`)::
         evaluations.npz                     validation curve
         best_model.zip, best_vecnormalize.pkl/.npz, best.json    best on validation so far
         final_model.zip, final_vecnormalize.pkl/.npz             at the end of the budget
-        checkpoint/model.zip, vecnormalize.pkl, replay_buffer.pkl, progress.json
+        checkpoint/model_{t}.zip, state_{t}.npz, replay_buffer_{t}.npz, progress.json
+                                            what --resume continues from (mt_gym.rl.checkpoint)
         tb/                                 TensorBoard logs
 
 Reading an agent's record needs only PyYAML (``yaml.safe_load``), no torch.
@@ -297,10 +298,10 @@ def run_files(run_dir: str | Path) -> dict[str, Path]:
 
 
 def checkpoint_files(run_dir: str | Path) -> dict[str, Path]:
-    """Paths of the files of a run's checkpoint (what ``--resume`` continues from)."""
+    """The folder of a run's checkpoint (what ``--resume`` continues from) and its
+    ``progress.json``, which names the checkpoint's other files (:mod:`mt_gym.rl.checkpoint`)."""
     folder = run_files(run_dir)["checkpoint"]
-    return {"model": folder / "model.zip", "vecnormalize": folder / "vecnormalize.pkl",
-            "replay_buffer": folder / "replay_buffer.pkl", "progress": folder / "progress.json"}
+    return {"folder": folder, "progress": folder / "progress.json"}
 
 
 def run_dirs(runs_dir: str | Path, env_id: str, algo: str, seed: int) -> list[Path]:

@@ -1,0 +1,91 @@
+"""The state of the envs that a training checkpoint holds (:mod:`mt_gym.rl.checkpoint`): an env
+set to another's state, after a round trip through the checkpoint's npz file, continues exactly
+as that env does, across autoresets, for the plain task and every variant."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mt_gym  # noqa: F401
+from mt_gym.envs import AgonistAntagonistVectorEnv
+
+#: The plain task and each variant (noise, delay and a disturbance together).
+KWARGS = {
+    "plain": {},
+    "tracking": {"reference": {"kind": "random"}, "reset_error": 0.05},
+    "randomized": {"randomization": True},
+    "sensing": {"observation_noise": 0.01, "observation_delay": 2,
+                "disturbance": {"kind": "noise", "magnitude": 1.0}},
+}
+
+
+def _round_trip(state, tmp_path):
+    from mt_gym.rl.checkpoint import _read_npz, _write_npz
+
+    _write_npz(tmp_path / "state.npz", {"env": state})
+    return _read_npz(tmp_path / "state.npz")["env"]
+
+
+def _actions(n_steps, shape, seed=0):
+    return np.random.default_rng(seed).uniform(0, 1, (n_steps, *shape)).astype(np.float32)
+
+
+@pytest.mark.parametrize("name", list(KWARGS))
+def test_vector_env_set_to_a_saved_state_continues_bit_for_bit(name, tmp_path):
+    pytest.importorskip("stable_baselines3")
+    env = AgonistAntagonistVectorEnv(num_envs=3, **KWARGS[name])
+    env.reset(seed=4)
+    actions = _actions(400, (3, 2))  # random excitations: episodes end and autoreset
+    for a in actions[:150]:
+        env.step(a)
+    state = _round_trip(env.get_state(), tmp_path)
+    other = AgonistAntagonistVectorEnv(num_envs=3, **KWARGS[name])
+    other.reset(seed=99)  # another episode and generators, all replaced by the state
+    other.set_state(state)
+    ends = 0
+    for a in actions[150:]:
+        first, second = env.step(a), other.step(a)
+        for x, y in zip(first[:4], second[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        ends += int((first[2] | first[3]).sum())
+        for key in first[4]:
+            np.testing.assert_array_equal(np.asarray(first[4][key] if key != "params" else
+                                                     list(first[4][key].values())),
+                                          np.asarray(second[4][key] if key != "params" else
+                                                     list(second[4][key].values())))
+    assert ends > 0  # the autoresets after the restore are the same too
+
+
+@pytest.mark.parametrize("name", list(KWARGS))
+def test_single_env_set_to_a_saved_state_continues_bit_for_bit(name, tmp_path):
+    pytest.importorskip("stable_baselines3")
+    env = gym.make("AgonistAntagonist-v0", **KWARGS[name]).unwrapped
+    env.reset(seed=4)
+    actions = _actions(200, (2,))
+    for a in actions[:20]:
+        env.step(a)
+    state = _round_trip(env.get_state(), tmp_path)
+    other = gym.make("AgonistAntagonist-v0", **KWARGS[name]).unwrapped
+    other.reset(seed=99)
+    other.set_state(state)
+    for a in actions[20:]:
+        first, second = env.step(a), other.step(a)
+        np.testing.assert_array_equal(first[0], second[0])
+        assert first[1:4] == second[1:4]
+        if first[2]:
+            break
+    for _ in range(2):  # the next episodes draw from the same generator state
+        np.testing.assert_array_equal(env.reset()[0], other.reset()[0])
+
+
+def test_a_state_of_other_variants_is_refused():
+    env = AgonistAntagonistVectorEnv(num_envs=2, randomization=True)
+    env.reset(seed=0)
+    plain = AgonistAntagonistVectorEnv(num_envs=2)
+    plain.reset(seed=0)
+    with pytest.raises(ValueError, match="other variants"):
+        plain.set_state(env.get_state())
+    with pytest.raises(gym.error.ResetNeeded):
+        AgonistAntagonistVectorEnv(num_envs=2).get_state()
