@@ -89,3 +89,45 @@ def test_a_state_of_other_variants_is_refused():
         plain.set_state(env.get_state())
     with pytest.raises(gym.error.ResetNeeded):
         AgonistAntagonistVectorEnv(num_envs=2).get_state()
+
+
+@pytest.mark.parametrize("env_id", ["AgonistAntagonist-v0", "AgonistAntagonistRandomized-v0"])
+def test_native_vector_training_resumed_from_a_checkpoint_equals_one_run(tmp_path, env_id):
+    """PPO on 8 native sub-envs (the shipped files' stack: SB3VecEnv, the vector wrappers,
+    VecMonitor, VecNormalize), nominal and randomised: 512 steps, then resumed from their
+    final checkpoint to 1024, gives the weights of one 1024-step run, bit for bit."""
+    pytest.importorskip("stable_baselines3")
+    import torch
+    import yaml
+
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    from mt_gym.rl.training import TrainConfig, train
+
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(yaml.safe_dump({env_id: {
+        "n_envs": 8, "n_timesteps": 1024, "policy": "MlpPolicy", "n_steps": 64,
+        "batch_size": 128, "n_epochs": 2, "normalize": {"norm_obs": True, "norm_reward": True},
+        "env_wrapper": [{"mt_gym.rl.wrappers.PrecisionReward": {"band": 0.001}},
+                        "mt_gym.rl.wrappers.SignedExcitation"],
+        "policy_kwargs": {"net_arch": [8]}}}))
+
+    def run(folder, n_timesteps, resume=""):
+        return train(TrainConfig(env_id=env_id, hyperparams=str(hp), n_timesteps=n_timesteps,
+                                 runs_dir=str(tmp_path / folder / "runs"),
+                                 save_dir=str(tmp_path / folder / "agents"), force=True,
+                                 eval_freq=512, checkpoint_freq=512, n_validation=1,
+                                 progress=False, tensorboard=False, resume=resume))
+
+    run("two", 512)
+    run_two = run("two", 1024, resume="latest")
+    run_one = run("one", 1024)
+    _, one, _ = load_from_zip_file(run_one / "final_model.zip", device="cpu", load_data=False)
+    _, two, _ = load_from_zip_file(run_two / "final_model.zip", device="cpu", load_data=False)
+    for key, value in one["policy"].items():
+        assert torch.equal(value, two["policy"][key]), key
+    opt = [p["policy.optimizer"]["state"] for p in (one, two)]
+    assert all(torch.equal(opt[0][i]["exp_avg_sq"], opt[1][i]["exp_avg_sq"]) for i in opt[0])
+    with np.load(run_one / "final_vecnormalize.npz") as a, \
+            np.load(run_two / "final_vecnormalize.npz") as b:
+        assert all(np.array_equal(a[k], b[k]) for k in a.files)

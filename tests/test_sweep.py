@@ -198,6 +198,21 @@ def test_a_search_trial_reports_each_rung_from_one_uninterrupted_training_run(tm
     assert "benchmark_J" in reports[-1]
 
 
+def test_two_sweeps_started_in_the_same_nanosecond_get_two_tune_folders(tmp_path, monkeypatch):
+    """Ray Tune's experiment folder is created exclusively (reproduction 3 for sweeps): the
+    old name ``{name}_{int(time.time())}`` gave two sweeps of one second one folder."""
+    from types import SimpleNamespace
+
+    from mt_gym.sweep.runner import experiment_dir
+
+    monkeypatch.setattr(time, "time_ns", lambda: 1_700_000_000_000_000_000)  # one instant
+    config = SimpleNamespace(results_dir=tmp_path)
+    first, second = experiment_dir(config, "grid"), experiment_dir(config, "grid")
+    assert first != second and first.is_dir() and second.is_dir()
+    assert first.parent == second.parent == tmp_path / "_tune"
+    assert sorted(p.name for p in (tmp_path / "_tune").iterdir()) == [first.name, second.name]
+
+
 def test_a_sweep_folder_with_trials_needs_resume(tmp_path):
     pytest.importorskip("ray")
     from mt_gym.sweep.config import parse_sweep
@@ -318,6 +333,7 @@ def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_p
         assert json.loads((results / "trials" / f"{k}.json").read_text())["resumed_from"] == run
     runs_after = sorted(p.name for p in (results / "default" / "runs").iterdir())
     assert set(runs_before) <= set(runs_after)
+    assert len(list((results / "_tune").glob("grid__*"))) == 2  # each sweep its own Tune folder
     for algo in ("ppo", "sac"):
         for seed in (1, 2):  # one finished training run per trial, in the single-run layout
             finished = [p for p in (results / "default" / "runs").glob(f"{ENV}__{algo}__{seed}__*")

@@ -334,8 +334,7 @@ def restore_checkpoint(run_dir: str | Path, model: Any, progress: dict[str, Any]
     model just built with the run's hyperparameters on fresh training envs: its tensors, the
     replay buffer, SB3's state, the envs' state and, last, the random generators. ``learn(...,
     reset_num_timesteps=False)`` then continues exactly where the checkpoint was taken."""
-    from stable_baselines3.common.save_util import load_from_zip_file
-    from stable_baselines3.common.save_util import recursive_setattr
+    from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr
 
     folder = checkpoint_files(run_dir)["folder"]
     files = {k: folder / name for k, name in progress["files"].items()}

@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from ..files import write_text_atomic
+from ..files import make_unique_dir, write_text_atomic
 from .config import SweepConfig
 from .progress import ProgressState, make_progress
 from .trials import (
@@ -81,11 +81,19 @@ def _mark_stopped(config: SweepConfig, trial_id: str) -> None:
         write_record(config.results_dir, record)
 
 
+def experiment_dir(config: SweepConfig, name: str) -> Path:
+    """A new folder for one Ray Tune experiment, ``{results_dir}/_tune/{name}__{n}`` (``n``:
+    the start in nanoseconds), created exclusively: two sweeps into one results folder, even in
+    the same second, never share Tune's experiment state. (A resumed sweep starts a new one:
+    resume reads the trial records, not Tune's state.)"""
+    return make_unique_dir(config.results_dir / "_tune", name)
+
+
 def _run_config(config: SweepConfig, name: str, callbacks: list[Any]) -> Any:
     from ray import tune
 
-    return tune.RunConfig(name=f"{name}_{int(time.time())}",
-                          storage_path=str(config.results_dir / "_tune"), verbose=0,
+    folder = experiment_dir(config, name)
+    return tune.RunConfig(name=folder.name, storage_path=str(folder.parent), verbose=0,
                           callbacks=callbacks, failure_config=tune.FailureConfig(max_failures=0))
 
 
