@@ -99,7 +99,6 @@ def test_native_vector_training_resumed_from_a_checkpoint_equals_one_run(tmp_pat
     pytest.importorskip("stable_baselines3")
     import torch
     import yaml
-
     from stable_baselines3.common.save_util import load_from_zip_file
 
     from mt_gym.rl.training import TrainConfig, train

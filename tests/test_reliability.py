@@ -591,32 +591,34 @@ def _assert_same_run(a: Path, b: Path) -> None:
     assert records[0] == records[1], [k for k in records[0] if records[0][k] != records[1][k]]
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_fault_training_killed_then_resumed_equals_an_uninterrupted_run(tmp_path, algo):
+@pytest.mark.parametrize(("algo", "budget"), [
+    ("ppo", 512), ("sac", 512),
+    pytest.param("ppo", 2048, marks=pytest.mark.slow), pytest.param("sac", 2048, marks=pytest.mark.slow)])
+def test_fault_training_killed_then_resumed_equals_an_uninterrupted_run(tmp_path, algo, budget):
     """``kill -9`` after the first checkpoint, then ``--resume latest``: the final and best
     weights, optimizer states, statistics, validation curve and exported agent equal those
     of the same command run uninterrupted, to the bit."""
     pytest.importorskip("stable_baselines3")
-    hp = tiny_file(tmp_path, n_timesteps=2048)
+    hp = tiny_file(tmp_path, n_timesteps=budget)
     if algo == "sac":
-        hp.write_text(yaml.safe_dump({ENV: TINY_SAC}))
-    args = ["--algo", algo, "--eval-freq", "512"]
+        hp.write_text(yaml.safe_dump({ENV: {**TINY_SAC, "n_timesteps": budget}}))
+    args = ["--algo", algo, "--eval-freq", str(budget // 4)]
     proc = _popen(train_args(tmp_path / "killed", hp, *args), tmp_path)
     progress = lambda: list((tmp_path / "killed" / "runs").glob("*/checkpoint/progress.json"))  # noqa: E731
     _kill_when(proc, lambda: bool(progress()))
     (run,) = (tmp_path / "killed" / "runs").iterdir()
     ck = json.loads((run / "checkpoint" / "progress.json").read_text())  # complete after kill
-    assert 0 < ck["num_timesteps"] < 2048
+    assert 0 < ck["num_timesteps"] < budget
     assert not (tmp_path / "killed" / "agents").exists()  # no half-exported agent
     done = cli(train_args(tmp_path / "killed", hp, *args, "--resume", "latest"), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert [p.name for p in (tmp_path / "killed" / "runs").iterdir()] == [run.name]
     config = yaml.safe_load((run / "config.yml").read_text())
-    assert config["trained_timesteps"] == 2048
+    assert config["trained_timesteps"] == budget
     assert config["resumed_from_timesteps"] >= ck["num_timesteps"]
     with np.load(run / "evaluations.npz") as ev:
         steps = ev["timesteps"].tolist()
-    assert steps == sorted(set(steps)) and steps[-1] == 2048  # no validation lost or repeated
+    assert steps == sorted(set(steps)) and steps[-1] == budget  # no validation lost or repeated
     assert main(train_args(tmp_path / "fresh", hp, *args)) == 0  # the same, uninterrupted
     _assert_same_run(tmp_path / "fresh", tmp_path / "killed")
 
