@@ -130,3 +130,39 @@ def test_native_vector_training_resumed_from_a_checkpoint_equals_one_run(tmp_pat
     with np.load(run_one / "final_vecnormalize.npz") as a, \
             np.load(run_two / "final_vecnormalize.npz") as b:
         assert all(np.array_equal(a[k], b[k]) for k in a.files)
+
+
+def test_a_checkpoint_interrupted_while_written_leaves_the_previous_one_whole(tmp_path,
+                                                                               monkeypatch):
+    """Killed between the files of a new checkpoint: ``progress.json`` still names the previous
+    step's files, all there and unchanged; the next checkpoint removes what the cut one left."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from mt_gym.rl import checkpoint
+
+    venv = DummyVecEnv([lambda: gym.make("AgonistAntagonist-v0")])
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0,
+                policy_kwargs={"net_arch": [8]}, device="cpu")
+    model.learn(64)
+    checkpoint.save_checkpoint(tmp_path, model, {"validation": None})
+    folder = tmp_path / "checkpoint"
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    model.learn(64, reset_num_timesteps=False)
+
+    def killed(path, tree):
+        raise KeyboardInterrupt  # after the new model file, before its state
+
+    monkeypatch.setattr(checkpoint, "_write_npz", killed)
+    with pytest.raises(KeyboardInterrupt):
+        checkpoint.save_checkpoint(tmp_path, model, {"validation": None})
+    monkeypatch.undo()
+    assert (folder / "model_128.zip").is_file()  # the cut checkpoint's first file ...
+    progress = checkpoint.read_progress(tmp_path)  # ... is not the recorded one
+    assert progress["num_timesteps"] == 64
+    assert all((folder / name).read_bytes() == before[name] for name in before)
+    checkpoint.save_checkpoint(tmp_path, model, {"validation": None})
+    assert sorted(p.name for p in folder.iterdir()) == \
+        ["model_128.zip", "progress.json", "state_128.npz"]
+    assert checkpoint.read_progress(tmp_path)["num_timesteps"] == 128

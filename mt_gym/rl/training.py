@@ -13,7 +13,9 @@ existing agent folder is replaced only with ``--force``. By default runs and age
 
 Resume (``--resume``) continues a run only with the run's own algorithm, env, seed,
 hyperparameters (the budget may grow) and normalisation, and refuses otherwise, naming the
-difference; a finished run is reported as such and left unchanged.
+difference; a finished run is reported as such and left unchanged. It continues from the run's
+last checkpoint (:mod:`mt_gym.rl.checkpoint`: weights, optimizers, generators, envs, buffers),
+so a run killed and resumed ends with the weights of the run left uninterrupted, bit for bit.
 
 Seeds: ``random``, ``numpy`` and ``torch`` (SB3's ``set_random_seed``), the algorithm, and the
 training envs (``seed + i`` for env ``i``). Torch runs on the CPU with ``threads`` threads.
@@ -73,7 +75,7 @@ class TrainConfig:
     n_validation: int = 8
     """random states of the validation set (besides 4 rest starts)"""
     checkpoint_freq: int = 50_000
-    """env steps between checkpoints (0: only at the end)"""
+    """env steps between checkpoints, each taken at the next rollout boundary (0: only at the end)"""
     resume: str = ""
     """run folder to continue, or 'latest' for the newest run of this env, algo and seed"""
     progress: bool = True
