@@ -301,8 +301,8 @@ def save_checkpoint(run_dir: str | Path, model: Any, extra: dict[str, Any]) -> N
                 "sha256": {k: _digest(p) for k, p in files.items()}}
     write_text_atomic(ck["progress"], json.dumps(progress))
     keep = {p.name for p in files.values()} | {ck["progress"].name}
-    for path in folder.iterdir():  # the previous step's files, and any of an unfinished save
-        if path.is_file() and path.name not in keep and not path.name.startswith("."):
+    for path in folder.iterdir():  # the previous step's files, and any of a save cut short
+        if path.is_file() and path.name not in keep:  # (its temporary files included)
             path.unlink()
 
 
