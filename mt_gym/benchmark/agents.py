@@ -13,7 +13,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["ScoredAgent", "agent_control_dt", "require_agents_dir", "SHIPPED_AGENTS"]
+__all__ = ["ScoredAgent", "agent_control_dt", "agent_family", "agent_label", "require_agents_dir",
+           "SHIPPED_AGENTS"]
 
 #: The ``agents_dir`` that names the agents installed with mt_gym (the package data
 #: ``mt_gym.agents``, the repository's ``agents/`` in a checkout): the commands' default, so
@@ -27,6 +28,28 @@ def require_agents_dir(agents_dir: str) -> None:
     if agents_dir and not Path(agents_dir).is_dir():
         raise ValueError(f"agents_dir: no folder {agents_dir!r}; give the folder of the "
                          "{algo}/{env}_{seed}/ agents, or --agents-dir '' to score none")
+
+
+#: The ``env_wrapper`` entry whose agents form a family of their own: a residual on the
+#: switched LQR (:class:`mt_gym.rl.wrappers.ResidualLQR`) is another controller than a policy
+#: that acts alone, whatever algorithm trained it.
+RESIDUAL_WRAPPER = "mt_gym.rl.wrappers.ResidualLQR"
+
+
+def agent_family(config: Mapping[str, Any]) -> str:
+    """The family of an agent from its training record: ``{algo}``, or ``{algo}-residual``
+    when its ``env_wrapper`` lists :data:`RESIDUAL_WRAPPER`."""
+    entries = ((config.get("hyperparams") or {}).get("env_wrapper")) or []
+    entries = entries if isinstance(entries, list) else [entries]
+    names = {e if isinstance(e, str) else next(iter(e), "") for e in entries
+             if isinstance(e, (str, dict))}
+    algo = str(config["algo"])
+    return f"{algo}-residual" if RESIDUAL_WRAPPER in names else algo
+
+
+def agent_label(config: Mapping[str, Any]) -> str:
+    """``{family}-{seed}`` (``ppo-1``, ``ppo-residual-11``): an agent's name in the tables."""
+    return f"{agent_family(config)}-{config['seed']}"
 
 
 @runtime_checkable

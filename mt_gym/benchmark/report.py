@@ -24,7 +24,7 @@ import numpy as np
 
 from ..cost import BenchmarkCost
 from ..files import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
-from .agents import AgentFiles, agent_folder
+from .agents import AgentFiles, agent_folder, agent_label
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
 from .metrics import METRIC_NAMES
@@ -42,10 +42,14 @@ AGENTS_BLOCK = "agents"
 #: The first cases of the benchmark on which ``tests/test_benchmark.py`` re-checks the shipped
 #: agents' success against ``agents/README.md``.
 QUICK_CASES = 8
-FAMILY_ORDER = ("pd-1ms", "pd-p26-1ms", "pd-10ms", "lqr", "ppo", "sac", "optimal")
+FAMILY_ORDER = ("pd-1ms", "pd-p26-1ms", "pd-10ms", "lqr", "ppo", "ppo-residual", "sac",
+                "optimal")
+#: The families of trained agents (:func:`mt_gym.benchmark.agents.agent_family`).
+AGENT_FAMILIES = ("ppo", "ppo-residual", "sac")
 _LABELS = {"pd-1ms": "paper's PD, 1 ms", "pd-p26-1ms": "paper's PD, P (26) gains, 1 ms",
            "pd-10ms": "paper's PD, 10 ms", "lqr": "switched LQR",
-           "ppo": "PPO", "sac": "SAC", "optimal": "optimal bound"}
+           "ppo": "PPO", "ppo-residual": "PPO residual on the switched LQR", "sac": "SAC",
+           "optimal": "optimal bound"}
 
 
 def _csv_text(runs: list[ControllerRun], cases: list[BenchmarkCase]) -> str:
@@ -162,7 +166,7 @@ def _targets(summary: dict[str, Any]) -> list[str]:
     pd = fams.get("pd-1ms")
     lqr = fams.get("lqr")
     opt = fams.get("optimal")
-    for algo in ("ppo", "sac"):
+    for algo in AGENT_FAMILIES:
         f = fams.get(algo)
         if f is None:
             out.append(f"* {algo.upper()}: no trained agents found.")
@@ -191,7 +195,7 @@ def _targets(summary: dict[str, Any]) -> list[str]:
                          f"than LQR: {'met' if stretch else 'not met'}{why})")
         out.append(f"* {algo.upper()} (mean over {f['n_seeds']} seeds): " + "; ".join(parts) + ".")
     # best single seed, which is what a user loading one agent gets
-    best = [s for s in summary["runs"] if s["family"] in ("ppo", "sac") and "ratio_median" in s]
+    best = [s for s in summary["runs"] if s["family"] in AGENT_FAMILIES and "ratio_median" in s]
     if best:
         b = min(best, key=lambda s: (-s["success_rate"], s["ratio_median"]))
         out.append(f"* Best single agent: {b['name']}, success {100 * b['success_rate']:.0f} %, "
@@ -241,7 +245,7 @@ def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
     configs = [dict(agent.config or {}) for agent in agents]
     for agent, cfg in zip(agents, configs, strict=True):
         folder = agent_folder(agent)
-        name = f"{cfg['algo']}-{cfg['seed']}"
+        name = agent_label(cfg)
         run, st = by_name.get(name), stats.get(name, {})
         if run is None:
             continue
@@ -257,7 +261,7 @@ def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
             f"{format_number(st.get('ratio_median', math.nan), 3)} |")
     lines.append("")
     for cfg in configs:
-        lines.append(f"* `{cfg['algo']}-{cfg['seed']}`: `{cfg.get('command', '?')}`")
+        lines.append(f"* `{agent_label(cfg)}`: `{cfg.get('command', '?')}`")
     seen = {json.dumps(c.get("versions", {}), sort_keys=True) for c in configs}
     for v in sorted(seen):
         lines.append("* versions: " + ", ".join(f"{k} {val}" for k, val in json.loads(v).items()))
@@ -291,14 +295,15 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
 
     colors = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
               "lqr": "tab:green",
-              "ppo": "tab:orange", "sac": "tab:purple", "optimal": "black"}
+              "ppo": "tab:orange", "ppo-residual": "tab:red", "sac": "tab:purple",
+              "optimal": "black"}
     paths = {}
     # 1. the paper's case: first seed of each algorithm
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     shown: set[str] = set()
     for run in runs:
         traj = run.trajectories.get("paper")
-        if traj is None or (run.family in ("ppo", "sac") and run.family in shown):
+        if traj is None or (run.family in AGENT_FAMILIES and run.family in shown):
             continue
         shown.add(run.family)
         style = "--" if run.family == "optimal" else "-"

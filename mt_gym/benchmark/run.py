@@ -28,7 +28,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..cost import BenchmarkCost
-from .agents import ScoredAgent, agent_control_dt
+from .agents import ScoredAgent, agent_control_dt, agent_family
 from .cases import first_cases
 from .config import BenchmarkConfig
 from .episodes import ProgressLog, run_optimal, run_policy
@@ -57,7 +57,7 @@ def run_benchmark(config: BenchmarkConfig,
     runs = reference_runs(cases, cost, log)
     for agent in agents:
         cfg = agent.config or {}
-        runs.append(run_policy(agent.name, str(cfg["algo"]), agent, agent_control_dt(agent),
+        runs.append(run_policy(agent.name, agent_family(cfg), agent, agent_control_dt(agent),
                                cases, cost, seed=int(cfg["seed"])))
         log(f"{agent.name} done")
     if config.optimal:

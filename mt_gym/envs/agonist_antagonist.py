@@ -100,7 +100,9 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
       "noise", magnitude, start, duration)`, held over each control period and added exactly to
       the step. `info["disturbance_force"]` [N] or `info["disturbance_impulse"]` [N s].
     * **Imperfect sensing**: `observation_noise` (Gaussian, σ in observation units, one value or
-      six) on the six sensor entries, and `observation_delay` (whole control periods) of them.
+      six) on the six sensor entries, and `observation_delay` (whole control periods) of them;
+      `observation_delay=[low, high]` draws the delay per episode from `{low, …, high}` (after
+      the other reset draws; `info["observation_delay"]` holds it).
       Noisy observations are clipped to the space; `info["state"]` stays the true state.
 
     ## Rewards
@@ -159,7 +161,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | `randomization`      | `ParameterRandomization`, dict, bool | None | per-episode plant |
     | `disturbance`        | `Disturbance`, dict | None                 | external force on the mass |
     | `observation_noise`  | float or 6 floats   | 0.0                  | sensor noise σ (obs units) |
-    | `observation_delay`  | int                 | 0                    | sensor delay [periods] |
+    | `observation_delay`  | int or [low, high]  | 0                    | sensor delay [periods] |
 
     ## Version History
 

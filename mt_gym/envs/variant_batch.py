@@ -96,6 +96,10 @@ class VariantBatch:
             else None
         delay = 0 if sensor is None else sensor.delay
         self._measurements = np.zeros((delay + 1, n, 6))  # oldest first
+        # each sub-env's delay in this episode (a range draws it at reset): it observes row
+        # delay - d of the buffer, the measurement d periods old
+        self._delays = np.full(n, delay)
+        self._random_delay = sensor is not None and sensor.random_delay
         self.disturbance_value = np.zeros(n)
 
     def reset(self, slots: Sequence[int] | NDArray[np.intp], rngs: Sequence[np.random.Generator],
@@ -117,6 +121,9 @@ class VariantBatch:
                 self.signal.put([i], v.reference.sample(rng))
             if self._noise is not None:
                 self._noise.start(int(i), rng)
+            if self._random_delay:
+                assert v.sensor is not None
+                self._delays[i] = v.sensor.draw_delay(rng)
             self.x[:, i] = x
         index = np.asarray(slots, dtype=np.intp)
         if plants:
@@ -171,6 +178,9 @@ class VariantBatch:
         """Observations of all sub-envs, shape (n,) + ``observation_space.shape``, clipped to
         the space (noise can push a sensor past its bound)."""
         obs = self._measurements[0]
+        if self._random_delay:
+            obs = self._measurements[len(self._measurements) - 1 - self._delays,
+                                     np.arange(self.n)]
         if self.variants.reference is not None:
             t = self.steps * self.config.control_dt
             obs = np.column_stack((obs, self.signal.offset(t) / self.obs_scale[0],
@@ -190,6 +200,8 @@ class VariantBatch:
         info: dict[str, Any] = {}
         if v.randomization is not None:
             info["params"] = {key: values.copy() for key, values in self.param_values.items()}
+        if self._random_delay:
+            info["observation_delay"] = self._delays.copy()
         if v.reference is not None:
             t = self.steps * self.config.control_dt
             info["reference_offset"] = self.signal.offset(t)

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..benchmark.agents import agent_label
 from . import ENV_ID
 from .zoo import ALGOS, agent_files, find_agent_dirs, read_record, shipped_agents_dir
 
@@ -62,7 +63,8 @@ class TrainedAgent:
         The agent's training record (``mt_gym.yml``; ``None`` for a live model).
     env_wrapper : tuple of str
         The ``env_wrapper`` names it was trained with; their action wrapper
-        (:func:`mt_gym.rl.wrappers.action_map`) maps the policy's actions to excitations.
+        (:func:`mt_gym.rl.wrappers.action_map`) maps the policy's actions (and, for
+        :class:`~mt_gym.rl.wrappers.ResidualLQR`, the observations) to excitations.
     """
 
     model: Any
@@ -110,7 +112,7 @@ class TrainedAgent:
                 deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
         """Excitations in ``[0, 1]²`` for env observations (one or a batch), SB3's signature."""
         action, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
-        return np.asarray(self._action_map(action), dtype=np.float32), None
+        return np.asarray(self._action_map(action, observation), dtype=np.float32), None
 
     def signed_excitation_gradient(self, observation: ArrayLike) -> NDArray[np.float64]:
         """``∂w/∂obs`` of the signed excitation ``w = u1 - u2`` that :meth:`predict` applies
@@ -161,7 +163,8 @@ def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None
         ``agents/{algo}/{env_id}_{seed}``.
     env_id : str
     name : str, optional
-        Label; defaults to ``{algo}-{seed}`` from the record.
+        Label; defaults to ``{family}-{seed}`` from the record
+        (:func:`mt_gym.benchmark.agents.agent_label`: ``ppo-1``, ``ppo-residual-11``).
     trust_pickles : bool
         Allow unpickling: ``vecnormalize.pkl`` when the folder has no ``vecnormalize.npz``,
         and SB3's own loader when the zip holds an entry :func:`~mt_gym.rl.safe_load.load_model`
@@ -212,7 +215,8 @@ def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None
             vn = pickle.load(f)  # noqa: S301 - trusted: shipped or opted in
         stats = {"obs_mean": vn.obs_rms.mean, "obs_var": vn.obs_rms.var,
                  "clip_obs": vn.clip_obs, "epsilon": vn.epsilon} if vn.norm_obs else None
-    label = name if name is not None else f"{algo}-{config.get('seed', '?')}"
+    label = name if name is not None else agent_label({**config, "algo": algo,
+                                                       "seed": config.get("seed", "?")})
     wrappers = _wrapper_names(config.get("hyperparams"))
     if stats is None:
         agent = TrainedAgent(model, name=label, env_wrapper=wrappers)
@@ -285,7 +289,7 @@ def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | 
         if score:
             from ..benchmark.cost_reward import CostReward
 
-            env: gym.Env = CostReward(make_eval_env(hp.get("env_kwargs")), states)
+            env: gym.Env = CostReward(make_eval_env(hp.get("env_kwargs"), env_id), states)
             chosen = [(n, k) for n, k in wrappers if n in ACTION_WRAPPERS]
         else:
             env = gym.make(env_id, **make_env_kwargs(hp.get("env_kwargs") or {}))

@@ -17,6 +17,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from ..benchmark.episodes import score_states
 from ..cost import BenchmarkCost
 from ..files import atomic_path, write_text_atomic
+from . import ENV_ID
 from .agent import TrainedAgent
 from .env_factory import make_eval_env
 from .zoo import checkpoint_files, run_files
@@ -57,12 +58,19 @@ def best_digests(files: dict[str, Path]) -> dict[str, str | None]:
 CHECKPOINT_KEYS = ("model", "vecnormalize", "replay_buffer")
 
 
+#: Seed of the validation env: a tracking agent meets the same references at every validation.
+EVAL_SEED = 0
+
+
 def evaluate_agent(agent: TrainedAgent, states: np.ndarray, env_kwargs: dict[str, Any],
-                   cost: BenchmarkCost) -> dict[str, np.ndarray]:
-    """Roll ``agent`` out on the plain env from each state: return, length, ``J``, success
-    (scored by :func:`mt_gym.benchmark.episodes.score_states`)."""
-    env = make_eval_env(env_kwargs)
+                   cost: BenchmarkCost, env_id: str = ENV_ID) -> dict[str, np.ndarray]:
+    """Roll ``agent`` out from each state on the validation env of ``env_id``
+    (:func:`mt_gym.rl.env_factory.make_eval_env`: the plain env, with the reference of a
+    tracking agent), seeded :data:`EVAL_SEED`: return, length, ``J``, success (scored by
+    :func:`mt_gym.benchmark.episodes.score_states`)."""
+    env = make_eval_env(env_kwargs, env_id)
     try:
+        env.reset(seed=EVAL_SEED)
         return score_states(agent, states, env, cost)
     finally:
         env.close()
@@ -91,12 +99,15 @@ class ValidationCallback(BaseCallback):
     env_wrapper : tuple of str
         The training env's wrapper names (their action map turns the policy's actions into
         excitations, :class:`mt_gym.rl.agent.TrainedAgent`).
+    env_id : str
+        The training env id: its validation env (:func:`evaluate_agent`).
     """
 
     def __init__(self, run_dir: Path, states: np.ndarray, env_kwargs: dict[str, Any],
                  eval_freq: int, cost: BenchmarkCost, verbose: int = 0,
-                 env_wrapper: tuple[str, ...] = ()) -> None:
+                 env_wrapper: tuple[str, ...] = (), env_id: str = ENV_ID) -> None:
         super().__init__(verbose)
+        self.env_id = env_id
         self.env_wrapper = tuple(env_wrapper)
         self.run_dir = Path(run_dir)
         self.states = np.asarray(states)
@@ -128,7 +139,7 @@ class ValidationCallback(BaseCallback):
     def evaluate(self) -> dict[str, np.ndarray]:
         vn = self.model.get_vec_normalize_env()
         agent = TrainedAgent.from_training(self.model, vn, env_wrapper=self.env_wrapper)
-        res = evaluate_agent(agent, self.states, self.env_kwargs, self.cost)
+        res = evaluate_agent(agent, self.states, self.env_kwargs, self.cost, self.env_id)
         h = self.history
         h["timesteps"].append(self.num_timesteps)
         h["results"].append(res["returns"].tolist())

@@ -118,13 +118,29 @@ def make_training_vec_env(
     return venv
 
 
-def make_eval_env(env_kwargs: dict[str, Any] | None = None) -> gym.Env:
-    """The plain env (action space [0, 1]², default reward, no shaping, no variant) on which
-    agents are evaluated, with the control period, horizon and limits of ``env_kwargs``.
-    Agents trained on a variant are validated here too, on the nominal plant, where every
-    agent is compared."""
-    import mt_gym  # noqa: F401
+#: What the validation env keeps of a training env's arguments: the task's timing and limits
+#: and, for a tracking agent, its reference (the task it was trained for); never the plant
+#: randomisation, the disturbances or the sensor, so every agent is compared on the nominal
+#: plant.
+EVAL_KWARGS = ("control_dt", "horizon", "termination_limits", "reference")
 
-    keep = ("control_dt", "horizon", "termination_limits")
-    kwargs = {k: v for k, v in (env_kwargs or {}).items() if k in keep}
+
+def make_eval_env(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID) -> gym.Env:
+    """The env on which agents are validated: the plain env (action space [0, 1]², default
+    reward, no shaping) with the :data:`EVAL_KWARGS` of ``env_id``'s registered arguments and
+    of ``env_kwargs`` (``env_kwargs`` wins). An agent of ``AgonistAntagonistRandomized-v0`` is
+    validated on the nominal plant, an agent of ``AgonistAntagonistTracking-v0`` on the
+    tracking task, with its reference in the observation.
+
+    Raises
+    ------
+    ValueError
+        For an ``env_id`` that is not one of :data:`mt_gym.ENV_IDS`.
+    """
+    from .. import ENV_IDS
+
+    if env_id not in ENV_IDS:
+        raise ValueError(f"env_id {env_id!r} is not one of {sorted(ENV_IDS)}")
+    merged = {**ENV_IDS[env_id], **(env_kwargs or {})}
+    kwargs = {k: v for k, v in merged.items() if k in EVAL_KWARGS}
     return gym.make(ENV_ID, **make_env_kwargs(kwargs))

@@ -15,9 +15,10 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from .sb3_vec_env import SB3VecEnv
-from .wrappers import PrecisionShaping, SignedExcitation, SymmetricExcitation
+from .wrappers import PrecisionShaping, ResidualLQR, SignedExcitation, SymmetricExcitation
 
-__all__ = ["VecPrecisionReward", "VecSignedExcitation", "VecSymmetricExcitation"]
+__all__ = ["VecPrecisionReward", "VecResidualLQR", "VecSignedExcitation",
+           "VecSymmetricExcitation"]
 
 
 def _native(venv: VecEnv) -> SB3VecEnv:
@@ -63,6 +64,30 @@ class VecSymmetricExcitation(_VecActionMap):
     wrapper, size = SymmetricExcitation, 2
 
 
+class VecResidualLQR(VecEnvWrapper):
+    """:class:`~mt_gym.rl.wrappers.ResidualLQR` for every sub-env: action ``r ∈ [-1, 1]``
+    added to the LQR's signed excitation at each sub-env's last observation (after a same-step
+    autoreset, the reset one, which the next action answers)."""
+
+    def __init__(self, venv: VecEnv) -> None:
+        super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32))
+        self._obs: np.ndarray | None = None
+
+    def reset(self) -> Any:
+        self._obs = self.venv.reset()
+        return self._obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        if self._obs is None:
+            raise RuntimeError("VecResidualLQR: call reset before step")
+        self.venv.step_async(ResidualLQR.excitations(actions, self._obs))
+
+    def step_wait(self) -> Any:
+        obs, reward, dones, infos = self.venv.step_wait()
+        self._obs = obs
+        return obs, reward, dones, infos
+
+
 class VecPrecisionReward(VecEnvWrapper):
     """:class:`~mt_gym.rl.wrappers.PrecisionReward` for every sub-env, on the final state of
     each step (before the same-step reset), as the single-env wrapper sees it."""
@@ -88,6 +113,7 @@ class VecPrecisionReward(VecEnvWrapper):
 #: Vector counterparts of :data:`mt_gym.rl.wrappers.WRAPPERS`, by the same names.
 VEC_WRAPPERS: dict[str, type[VecEnvWrapper]] = {
     "mt_gym.rl.wrappers.PrecisionReward": VecPrecisionReward,
+    "mt_gym.rl.wrappers.ResidualLQR": VecResidualLQR,
     "mt_gym.rl.wrappers.SignedExcitation": VecSignedExcitation,
     "mt_gym.rl.wrappers.SymmetricExcitation": VecSymmetricExcitation,
 }

@@ -13,6 +13,12 @@ each on its own, over the plain env: a hyperparameter file lists the one it want
   of the switched controllers, ``u1 = max(w, 0)``, ``u2 = max(-w, 0)``: the centre of the
   action space is "both muscles off" (the rest equilibrium) instead of ``u1 = u2 = 0.5``, and
   the policy cannot co-activate (which costs effort and, in this model, buys nothing).
+* :class:`ResidualLQR`: a residual policy on the switched LQR, a one-dimensional action
+  ``r ∈ [-1, 1]`` added to the LQR's signed excitation, ``w = clip(w_LQR(obs) + r, -1, 1)``,
+  then mapped as :class:`SignedExcitation` does: ``r = 0`` is exactly
+  :class:`mt_gym.controllers.SwitchedLQR`, so a policy whose mean starts near zero (SB3's
+  orthogonal init with gain 0.01 on the action head) starts as the LQR and learns a
+  correction only.
 * :class:`PrecisionReward`: reward shaping for the 1 mm success band.
 
 Why shaping: the env's error term ``w_e (x̃1/0.13515 m)²`` is 5.5e-5 at 1 mm, so the quadratic
@@ -30,14 +36,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
-__all__ = ["PrecisionReward", "PrecisionShaping", "SignedExcitation", "SymmetricExcitation",
-           "action_map"]
+__all__ = ["PrecisionReward", "PrecisionShaping", "ResidualLQR", "SignedExcitation",
+           "SymmetricExcitation", "action_map"]
 
 
 class SymmetricExcitation(RescaleAction):
@@ -73,6 +80,66 @@ class SignedExcitation(gym.ActionWrapper):
 
     def action(self, action: Any) -> np.ndarray:
         return self.excitations(action)
+
+
+@lru_cache(maxsize=1)
+def _design_lqr() -> Any:
+    """The default :class:`~mt_gym.controllers.SwitchedLQR` (10 ms, nominal plant) and its
+    observation scale: built once, the Riccati solve is the costly part."""
+    from ..controllers import SwitchedLQR
+    from ..task import observation_scale
+
+    lqr = SwitchedLQR()
+    return lqr, observation_scale(lqr.params)
+
+
+class ResidualLQR(gym.Wrapper):
+    r"""Residual action ``r ∈ [-1, 1]`` on the switched LQR: excitations
+
+    .. math:: w = \mathrm{clip}(-K z(o) + r, -1, 1), \quad u_1 = \max(w, 0), \quad
+              u_2 = \max(-w, 0),
+
+    with ``-K z(o)`` the signed excitation of the default
+    :class:`~mt_gym.controllers.SwitchedLQR` at the state read from the observation ``o`` the
+    policy acts on (its first 6 entries times the nominal observation scale; a tracking env's
+    reference entries are left to the policy). The wrapper keeps the last observation, so it
+    sits directly over the env (or over reward wrappers, which pass observations through);
+    :meth:`excitations` is the same map on arrays, used by
+    :class:`mt_gym.rl.agent.TrainedAgent` and the native-vector-env path.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        if env.unwrapped.control_dt != _design_lqr()[0].control_dt:
+            raise ValueError(f"ResidualLQR: the LQR is designed for a control period of "
+                             f"{_design_lqr()[0].control_dt} s, the env steps at "
+                             f"{env.unwrapped.control_dt} s; leave env_kwargs.control_dt at "
+                             f"its default")
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self._obs: Any = None
+
+    @staticmethod
+    def excitations(action: Any, observation: Any) -> np.ndarray:
+        """``(u1, u2)`` in float32 for residuals ``action`` (..., 1) and the observations
+        (..., 6 or 8) they answer, batched over leading axes."""
+        lqr, scale = _design_lqr()
+        state = np.asarray(observation, dtype=np.float64)[..., :6] * scale
+        r = np.clip(np.asarray(action, dtype=np.float64)[..., 0], -1.0, 1.0)
+        w = np.clip(lqr.signed_excitation(state) + r, -1.0, 1.0)
+        return SignedExcitation.excitations(w[..., None])
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self._obs = obs
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        if self._obs is None:
+            raise gym.error.ResetNeeded("ResidualLQR: call reset before step")
+        obs, reward, terminated, truncated, info = self.env.step(
+            self.excitations(action, self._obs))
+        self._obs = obs
+        return obs, reward, terminated, truncated, info
 
 
 @dataclass(frozen=True)
@@ -135,18 +202,22 @@ class PrecisionReward(gym.Wrapper):
 #: Wrappers a hyperparameter file may name in ``env_wrapper`` (zoo-style dotted names).
 WRAPPERS: dict[str, type[gym.Wrapper]] = {
     "mt_gym.rl.wrappers.PrecisionReward": PrecisionReward,
+    "mt_gym.rl.wrappers.ResidualLQR": ResidualLQR,
     "mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
     "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation,
 }
 #: The action wrappers among :data:`WRAPPERS`: policy action -> excitations.
-ACTION_WRAPPERS = {"mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
+ACTION_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": ResidualLQR,
+                   "mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
                    "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation}
 
 
-def action_map(wrapper_names: list[str] | tuple[str, ...]) -> Callable[[Any], np.ndarray]:
-    """The map from a policy's actions to the env's excitations that the ``env_wrapper``
-    entries ``wrapper_names`` apply (at most one action wrapper; none: the actions are the
-    excitations, clipped to ``[0, 1]`` as the env's action space).
+def action_map(wrapper_names: list[str] | tuple[str, ...]
+               ) -> Callable[[Any, Any], np.ndarray]:
+    """The map ``(actions, observations) -> excitations`` that the ``env_wrapper`` entries
+    ``wrapper_names`` apply (at most one action wrapper; none: the actions are the
+    excitations, clipped to ``[0, 1]`` as the env's action space). Only
+    :class:`ResidualLQR` reads the observations (the env's, before normalisation).
 
     Raises
     ------
@@ -157,6 +228,9 @@ def action_map(wrapper_names: list[str] | tuple[str, ...]) -> Callable[[Any], np
     if len(found) > 1:
         raise ValueError(f"env_wrapper lists {len(found)} action wrappers; at most one of "
                          f"{sorted(ACTION_WRAPPERS)} may be used")
+    if found and found[0] is ResidualLQR:
+        return ResidualLQR.excitations
     if found:
-        return found[0].excitations
-    return lambda a: np.clip(np.asarray(a, dtype=np.float32), 0.0, 1.0)
+        excitations = found[0].excitations
+        return lambda a, obs: excitations(a)
+    return lambda a, obs: np.clip(np.asarray(a, dtype=np.float32), 0.0, 1.0)

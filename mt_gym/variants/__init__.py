@@ -49,8 +49,8 @@ class VariantKwargs:
     """external force on the mass"""
     observation_noise: float | Sequence[float] = 0.0
     """standard deviation of the sensor noise, in observation units"""
-    observation_delay: int = 0
-    """sensor delay in control periods"""
+    observation_delay: int | Sequence[int] = 0
+    """sensor delay in control periods, or ``[low, high]``: drawn per episode"""
 
 
 @dataclass(frozen=True)

@@ -3,13 +3,16 @@ stream of normal draws that noise (of the sensors or of a white-noise force) com
 
 The sensors are the six entries of the base observation (the scaled state). At every sample
 ``k`` the env measures ``m_k = x_k / obs_scale + σ ⊙ n_k`` with ``n_k ~ N(0, I)``, and observes
-``m_{k-d}`` (``m_0`` while ``k < d``): noise in observation units, delay ``d`` in control periods.
+``m_{k-d}`` (``m_0`` while ``k < d``): noise in observation units, delay ``d`` in control periods,
+fixed, or drawn per episode from ``{d_min, …, d_max}`` (``observation_delay: [d_min, d_max]``,
+for training a policy that must cope with any delay in a range).
 The reference entries of the tracking variant are commands, not measurements: never noisy,
 never delayed. ``info["state"]`` is always the true, current state.
 
 Per-step randomness comes from a generator seeded once per episode from the env's
-``np_random`` (one ``integers`` draw at reset, after everything else the reset draws), so a
-sub-env of the vector env reproduces the single env seeded alike. Draws are taken in blocks:
+``np_random`` (one ``integers`` draw at reset, after everything else the reset draws, and then,
+for a delay range only, one ``integers`` draw of the delay), so a sub-env of the vector env
+reproduces the single env seeded alike. Draws are taken in blocks:
 ``Generator.standard_normal((b, n))`` gives the same numbers as ``b`` calls of size ``n``.
 """
 
@@ -36,11 +39,15 @@ class SensorModel:
         ``σ`` of each sensor in observation units (the state divided by ``obs_scale``:
         0.01 is 1.35 mm of error, 0.01 m/s, 1 N of force, 0.01 of activation), ``>= 0``.
     delay : int
-        ``d``, in control periods, ``>= 0``.
+        ``d``, in control periods, ``>= 0``; the largest delay for a range.
+    min_delay : int or None
+        ``d_min`` of a delay drawn per episode from ``{min_delay, …, delay}``; ``None``: the
+        delay is always ``delay``.
     """
 
     noise_std: tuple[float, ...] = (0.0,) * 6
     delay: int = 0
+    min_delay: int | None = None
 
     def __post_init__(self) -> None:
         std = self.noise_std
@@ -50,11 +57,18 @@ class SensorModel:
         if isinstance(self.delay, bool) or not isinstance(self.delay, (int, np.integer)) \
                 or self.delay < 0:
             raise ValueError(f"observation_delay must be an integer >= 0, got {self.delay!r}")
+        low = self.min_delay
+        if low is not None and (isinstance(low, bool) or not isinstance(low, (int, np.integer))
+                                or not 0 <= low <= self.delay):
+            raise ValueError(f"observation_delay range [{low!r}, {self.delay!r}] must be two "
+                             "integers 0 <= low <= high")
 
     @classmethod
-    def create(cls, noise: float | Sequence[float] = 0.0, delay: int = 0) -> SensorModel | None:
+    def create(cls, noise: float | Sequence[float] = 0.0,
+               delay: int | Sequence[int] = 0) -> SensorModel | None:
         """From the env's ``observation_noise`` (one σ for all six sensors, or six) and
-        ``observation_delay``; ``None`` when both are off."""
+        ``observation_delay`` (an integer, or ``[low, high]``: drawn per episode); ``None``
+        when both are off."""
         if isinstance(noise, (int, float)) and not isinstance(noise, bool):
             std: Any = (float(noise),) * 6
         else:
@@ -63,8 +77,26 @@ class SensorModel:
             except (TypeError, ValueError):
                 raise ValueError(f"observation_noise must be a number or 6 numbers, "
                                  f"got {noise!r}") from None
-        model = cls(std, delay)
+        low = None
+        if isinstance(delay, (list, tuple)):
+            if len(delay) != 2:
+                raise ValueError(f"observation_delay must be an integer or [low, high], "
+                                 f"got {delay!r}")
+            low, delay = delay
+        model = cls(std, delay, low)  # type: ignore[arg-type]
         return model if model.noisy or model.delay else None
+
+    @property
+    def random_delay(self) -> bool:
+        """Whether the delay is drawn per episode."""
+        return self.min_delay is not None and self.min_delay < self.delay
+
+    def draw_delay(self, rng: np.random.Generator) -> int:
+        """This episode's delay: one ``integers`` draw for a range, ``delay`` (no draw) else."""
+        if not self.random_delay:
+            return self.delay
+        assert self.min_delay is not None
+        return int(rng.integers(self.min_delay, self.delay + 1))
 
     @property
     def noisy(self) -> bool:

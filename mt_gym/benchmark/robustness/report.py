@@ -321,8 +321,8 @@ def randomized_agents_table(summary: dict[str, Any],
     for name, c in summary["controllers"].items():
         if not c["family"].endswith("-rand"):
             continue
-        algo = c["family"].removesuffix("-rand")
         cfg, folder = agents[name]
+        algo = str(cfg.get("algo", c["family"].split("-")[0]))
         best = cfg.get("best") or {}
         conds = c["conditions"]
         nominal = conds.get("nominal", {}).get("success_rate", math.nan)

@@ -24,7 +24,7 @@ import numpy as np
 from ...controllers import DelayCompensatedLQR, SwitchedLQR, TrackingLQR
 from ...cost import BenchmarkCost
 from ...files import write_text_atomic
-from ..agents import ScoredAgent, agent_control_dt, agent_folder
+from ..agents import ScoredAgent, agent_control_dt, agent_family, agent_folder
 from ..cases import BenchmarkCase, first_cases
 from ..episodes import ENV_ID, ProgressLog, run_policy
 from ..references import reference_controllers
@@ -60,11 +60,11 @@ def _digest(*parts: bytes | str) -> str:
 
 
 def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
-    """An agent of ``env_id`` as a spec, relabelled ``{algo}-rand-{seed}`` for the randomised
+    """An agent of ``env_id`` as a spec, relabelled ``{family}-rand-{seed}`` for the randomised
     plant's; its fingerprint digests its model and normalisation files."""
     cfg = agent.config or {}
-    algo, seed = str(cfg["algo"]), int(cfg["seed"])
-    family = f"{algo}-rand" if env_id == RANDOMIZED_ENV_ID else algo
+    base, seed = agent_family(cfg), int(cfg["seed"])
+    family = f"{base}-rand" if env_id == RANDOMIZED_ENV_ID else base
     name = f"{family}-{seed}"
     agent.name = name
     files = agent.files

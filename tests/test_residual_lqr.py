@@ -1,0 +1,125 @@
+"""The residual policy on the switched LQR (mt_gym.rl.wrappers.ResidualLQR): its map against
+the LQR itself, on the single and the native vector env, and a trained residual agent that
+mt_gym, plain SB3 and the zoo files rebuild alike."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import mt_gym  # noqa: F401
+from mt_gym.controllers import SwitchedLQR
+from mt_gym.task import observation_scale
+
+pytest.importorskip("stable_baselines3")
+
+from mt_gym.rl.wrappers import ResidualLQR  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = "AgonistAntagonist-v0"
+RESIDUAL_FILE = ROOT / "agents" / "hyperparams" / "ppo-residual.yml"
+RESIDUAL = "mt_gym.rl.wrappers.ResidualLQR"
+
+
+def test_zero_residual_is_the_switched_lqr_over_a_rollout():
+    lqr = SwitchedLQR()
+    env = ResidualLQR(gym.make(ENV))
+    obs, _ = env.reset(options={"error": 0.08})
+    for _ in range(120):
+        expected, _ = lqr.predict(obs)
+        obs, _, terminated, _, _ = env.step(np.zeros(1, np.float32))
+        np.testing.assert_allclose(env.unwrapped.last_action, expected, atol=1e-7)
+        assert not terminated
+    assert abs(env.unwrapped.state[0]) < 1e-3  # the LQR's own convergence, unchanged
+
+
+def test_residual_map_is_the_clipped_sum_and_stays_in_bounds():
+    """``w = clip(w_LQR + clip(r, -1, 1), -1, 1)``, ``u = (max(w, 0), max(-w, 0))``, checked
+    against the LQR's own signed excitation on random observations and residuals (beyond the
+    action space too: the map clips them)."""
+    rng = np.random.default_rng(4)
+    lqr = SwitchedLQR()
+    obs = rng.uniform(-1, 1, (500, 6)).astype(np.float32)
+    r = rng.uniform(-2, 2, (500, 1)).astype(np.float32)
+    u = ResidualLQR.excitations(r, obs)
+    w_lqr = lqr.signed_excitation(obs.astype(np.float64) * observation_scale(lqr.params))
+    w = np.clip(w_lqr + np.clip(r[:, 0], -1, 1), -1, 1)
+    np.testing.assert_allclose(u[:, 0] - u[:, 1], w, atol=1e-6)
+    assert u.dtype == np.float32 and np.all((u >= 0) & (u <= 1))
+    assert np.all(np.minimum(u[:, 0], u[:, 1]) == 0)  # never co-activates
+    # a tracking observation's reference entries do not enter the LQR's part
+    track = np.column_stack([obs, rng.uniform(-1, 1, (500, 2))])
+    np.testing.assert_array_equal(ResidualLQR.excitations(r, track), u)
+
+
+def test_residual_needs_the_lqr_design_period():
+    with pytest.raises(ValueError, match="control_dt"):
+        ResidualLQR(gym.make(ENV, control_dt=0.005))
+
+
+def test_native_residual_stack_equals_the_dummy_stack():
+    import dataclasses
+
+    from mt_gym.rl.env_factory import make_training_vec_env, native_supported
+    from mt_gym.rl.hyperparams import load_hyperparams
+
+    hp = load_hyperparams(RESIDUAL_FILE, ENV, "ppo")
+    assert native_supported(hp) and RESIDUAL in [n for n, _ in hp.env_wrapper]
+    hp = dataclasses.replace(hp, n_envs=4, normalize=None,
+                             env_kwargs={**hp.env_kwargs, "horizon": 0.3})
+    ours = make_training_vec_env(hp, seed=5, native=True)
+    ref = make_training_vec_env(hp, seed=5, native=False)
+    np.testing.assert_allclose(ours.reset(), ref.reset(), rtol=1e-6)
+    rng = np.random.default_rng(1)
+    ends = 0
+    for _ in range(80):  # across autoresets: the residual answers each sub-env's reset obs
+        a = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
+        o1, r1, d1, _ = ours.step(a)
+        o2, r2, d2, _ = ref.step(a)
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(r1, r2, rtol=1e-5, atol=1e-7)
+        ends += int(d1.sum())
+    assert ends >= 4
+
+
+def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_path):
+    from stable_baselines3 import PPO
+
+    from mt_gym.rl.agent import agent_env, load_agent
+    from mt_gym.rl.training import TrainConfig, train
+    from mt_gym.rl.zoo import agent_files
+    from mt_gym.rl.zoo_format import load_zoo_yaml
+
+    section = yaml.safe_load(RESIDUAL_FILE.read_text())[ENV]
+    section.update(n_envs=2, n_steps=64, batch_size=64, n_epochs=1)
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(yaml.safe_dump({ENV: section}))
+    train(TrainConfig(algo="ppo", seed=3, n_timesteps=256, hyperparams=str(hp),
+                      runs_dir=str(tmp_path / "runs"), save_dir=str(tmp_path / "agents"),
+                      eval_freq=0, n_validation=1, progress=False, tensorboard=False))
+    folder = tmp_path / "agents" / "ppo" / f"{ENV}_3"
+    files = agent_files(folder, ENV)
+    # the zoo's config.yml lists the wrapper by its dotted name, so rl-baselines3-zoo rebuilds it
+    zoo_wrappers = load_zoo_yaml(files["config"])["env_wrapper"]
+    assert RESIDUAL in [w if isinstance(w, str) else next(iter(w)) for w in zoo_wrappers]
+    agent = load_agent(folder)
+    assert agent.name == "ppo-residual-3"
+    # mt_gym's loader: the policy's residual on the LQR at the env's own observation
+    env = gym.make(ENV)
+    obs, _ = env.reset(options={"error": -0.04})
+    raw, _ = agent.model.predict(agent.normalize(obs), deterministic=True)
+    u, _ = agent.predict(obs)
+    np.testing.assert_allclose(u, ResidualLQR.excitations(raw, obs), atol=1e-7)
+    # plain SB3 on agent_env (the zoo files' wrapper list) applies the same excitations
+    model = PPO.load(files["model"], device="cpu")
+    venv = agent_env(folder, cases=[[-0.04, 0, 0, 0, 0, 0]])
+    sb3_obs = venv.reset()
+    action, _ = model.predict(sb3_obs, deterministic=True)
+    np.testing.assert_allclose(action, raw[None], atol=1e-6)
+    venv.step(action)
+    np.testing.assert_allclose(venv.envs[0].unwrapped.last_action, u, atol=1e-6)
