@@ -38,22 +38,49 @@ def test_zero_residual_is_the_switched_lqr_over_a_rollout():
 
 
 def test_residual_map_is_the_clipped_sum_and_stays_in_bounds():
-    """``w = clip(w_LQR + clip(r, -1, 1), -1, 1)``, ``u = (max(w, 0), max(-w, 0))``, checked
-    against the LQR's own signed excitation on random observations and residuals (beyond the
-    action space too: the map clips them)."""
+    """``w = clip(w_LQR + g clip(r, -1, 1), -1, 1)``, ``u = (max(w, 0), max(-w, 0))``, with
+    the gate ``g = min(1, (|x̃1|/5 mm + |x2|/0.05 m/s)²)``, checked against the LQR's own
+    signed excitation on random observations (a share of them near the target) and residuals
+    (beyond the action space too: the map clips them)."""
     rng = np.random.default_rng(4)
     lqr = SwitchedLQR()
     obs = rng.uniform(-1, 1, (500, 6)).astype(np.float32)
+    obs[:100, :2] *= 0.02  # within a few mm and cm/s of the target
     r = rng.uniform(-2, 2, (500, 1)).astype(np.float32)
     u = ResidualLQR.excitations(r, obs)
     w_lqr = lqr.signed_excitation(obs.astype(np.float64) * observation_scale(lqr.params))
-    w = np.clip(w_lqr + np.clip(r[:, 0], -1, 1), -1, 1)
+    x = obs.astype(np.float64) * observation_scale(lqr.params)
+    gate = np.minimum(1, (np.abs(x[:, 0]) / 5e-3 + np.abs(x[:, 1]) / 0.05) ** 2)
+    assert np.mean(gate < 1) > 0.005  # some observations lie inside the gate
+    w = np.clip(w_lqr + gate * np.clip(r[:, 0], -1, 1), -1, 1)
     np.testing.assert_allclose(u[:, 0] - u[:, 1], w, atol=1e-6)
     assert u.dtype == np.float32 and np.all((u >= 0) & (u <= 1))
     assert np.all(np.minimum(u[:, 0], u[:, 1]) == 0)  # never co-activates
     # a tracking observation's reference entries do not enter the LQR's part
     track = np.column_stack([obs, rng.uniform(-1, 1, (500, 2))])
     np.testing.assert_array_equal(ResidualLQR.excitations(r, track), u)
+
+
+def test_the_gate_keeps_the_target_the_lqrs_equilibrium():
+    """At the target the gate closes: any residual leaves the LQR's action there. A constant
+    residual of 0.03, which added to the LQR without the gate holds the mass near
+    0.03 / 7.6 m = 3.9 mm off target (the LQR's gain on x̃1 is 7.6 per metre), settles
+    within the 1 mm band through the wrapper."""
+    obs = np.zeros((3, 6), np.float32)
+    np.testing.assert_array_equal(ResidualLQR.excitations(np.array([[-1.0], [0.3], [1.0]]), obs),
+                                  np.zeros((3, 2), np.float32))
+    lqr = SwitchedLQR()
+    gated = ResidualLQR(gym.make(ENV))
+    obs_gated, _ = gated.reset(options={"error": 0.05})
+    plain = gym.make(ENV)
+    obs_plain, _ = plain.reset(options={"error": 0.05})
+    scale = observation_scale(lqr.params)
+    for _ in range(300):
+        obs_gated, _, _, _, gated_info = gated.step(np.array([0.03], np.float32))
+        w = lqr.signed_excitation(obs_plain.astype(np.float64) * scale) + 0.03
+        obs_plain, _, _, _, plain_info = plain.step(np.array([max(w, 0), max(-w, 0)], np.float32))
+    assert abs(gated_info["state"][0]) < 1e-4
+    assert abs(abs(plain_info["state"][0]) - 0.03 / abs(lqr.gain[0, 0])) < 5e-4
 
 
 def test_residual_needs_the_lqr_design_period():

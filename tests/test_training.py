@@ -54,9 +54,10 @@ def train_tiny(tmp_path: Path, algo: str, seed: int = 3, **extra):
 
 # -- hyperparameter files ------------------------------------------------------------------------
 
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_shipped_hyperparameter_files_load_and_build_the_env(algo):
-    hp = load_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", ENV, algo)
+@pytest.mark.parametrize(("algo", "name"), [("ppo", "ppo"), ("sac", "sac"),
+                                            ("ppo", "ppo-residual")])
+def test_shipped_hyperparameter_files_load_and_build_the_env(algo, name):
+    hp = load_hyperparams(ROOT / "agents" / "hyperparams" / f"{name}.yml", ENV, algo)
     assert hp.n_timesteps > 0 and hp.n_envs >= 1 and hp.policy == "MlpPolicy"
     kwargs = make_env_kwargs(hp.env_kwargs)
     assert isinstance(kwargs["reward_weights"], RewardWeights)
@@ -206,6 +207,39 @@ def test_same_seed_gives_the_same_policy_and_resume_continues(tmp_path):
     assert after[: len(before)] == before and after[-1] >= 512 > before[-1]
     config = yaml.safe_load((run_a / "config.yml").read_text())
     assert config["resumed_from_timesteps"] == before[-1]
+
+
+def test_a_tracking_agent_is_validated_on_the_tracking_task(tmp_path):
+    """Training on ``AgonistAntagonistTracking-v0`` validates on that task (8 observation
+    entries, the reference drawn from the validation env's seed), from the validation states,
+    never the benchmark's cases: the recorded costs of the last validation are those of the
+    exported policy rolled out on ``gym.make("AgonistAntagonistTracking-v0")`` seeded alike."""
+    from mt_gym.benchmark.cases import benchmark_cases, validation_states
+    from mt_gym.benchmark.episodes import score_states
+    from mt_gym.cost import BenchmarkCost
+    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.callbacks import EVAL_SEED
+    from mt_gym.rl.training import TrainConfig, train
+
+    track = "AgonistAntagonistTracking-v0"
+    section = {**TINY["ppo"], "env_wrapper": ["mt_gym.rl.wrappers.ResidualLQR"]}
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(yaml.safe_dump({track: section}))
+    run = train(TrainConfig(algo="ppo", seed=2, env_id=track, hyperparams=str(hp),
+                            runs_dir=str(tmp_path / "runs"), save_dir=str(tmp_path / "agents"),
+                            eval_freq=0, n_validation=2, progress=False, tensorboard=False))
+    states = np.array(yaml.safe_load((run / "config.yml").read_text())["validation_states"])
+    np.testing.assert_array_equal(states, validation_states(2))
+    held_out = np.array([c.state for c in benchmark_cases()])
+    assert not any(np.any(np.all(np.isclose(held_out, s), axis=1)) for s in states)
+    agent = load_agent(tmp_path / "agents" / "ppo" / f"{track}_2", env_id=track)
+    env = gym.make(track)
+    assert env.observation_space.shape == (8,)
+    env.reset(seed=EVAL_SEED)
+    expected = score_states(agent, states, env, BenchmarkCost())
+    with np.load(run / "evaluations.npz") as d:
+        np.testing.assert_allclose(d["costs"][-1], expected["costs"], rtol=1e-9)
+        np.testing.assert_array_equal(d["successes"][-1], expected["successes"])
 
 
 @pytest.mark.parametrize(("field", "value"), [("algo", "dqn"), ("seed", -1),

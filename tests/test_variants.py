@@ -238,6 +238,32 @@ def test_observation_noise_has_the_stated_std_and_delay_shifts_by_whole_periods(
         np.testing.assert_array_equal(obs, clean[max(k + 1 - 3, 0)])
 
 
+def test_delay_range_draws_each_episodes_delay_and_shifts_by_it():
+    """``observation_delay=[0, 3]``: every delay of the range occurs, each episode observes its
+    own delay's measurement (checked as above), and sub-env i of the vector env draws the
+    delays of the single env seeded alike (the draw comes after the other reset draws, so the
+    start states are those of a fixed delay)."""
+    env = AgonistAntagonistEnv(observation_delay=[0, 3], reset_error=0.08)
+    fixed = AgonistAntagonistEnv(observation_delay=3, reset_error=0.08)
+    seen = []
+    for seed in range(16):
+        obs, info = env.reset(seed=seed)
+        np.testing.assert_array_equal(info["state"], fixed.reset(seed=seed)[1]["state"])
+        d = int(np.asarray(info["observation_delay"]).item())
+        seen.append(d)
+        clean = [np.float32(info["state"] / env.obs_scale)]
+        for k in range(6):
+            obs, _, _, _, info = env.step(_feedback(info["state"]))
+            clean.append(np.float32(info["state"] / env.obs_scale))
+            np.testing.assert_array_equal(obs, clean[max(k + 1 - d, 0)])
+    assert set(seen) == {0, 1, 2, 3}
+    venv = AgonistAntagonistVectorEnv(4, observation_delay=[0, 3], reset_error=0.08)
+    _, vinfo = venv.reset(seed=5)
+    singles = [int(np.asarray(env.reset(seed=5 + i)[1]["observation_delay"]).item())
+               for i in range(4)]
+    np.testing.assert_array_equal(vinfo["observation_delay"], singles)
+
+
 def test_vector_env_sub_envs_reproduce_single_envs_with_every_variant():
     n, steps, seed = 3, 320, 11
     venv = AgonistAntagonistVectorEnv(n, **ALL_VARIANTS)
@@ -296,6 +322,8 @@ def test_registered_variants_pass_the_checkers_and_vectorise():
     (dict(observation_noise=(0.1, 0.1)), "observation_noise"),
     (dict(observation_delay=-1), "observation_delay"),
     (dict(observation_delay=1.5), "observation_delay"),
+    (dict(observation_delay=[3, 1]), "observation_delay"),
+    (dict(observation_delay=[0, 1, 2]), "observation_delay"),
 ])
 def test_invalid_variant_settings_raise_naming_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):

@@ -51,3 +51,47 @@ def test_default_stack_is_native_only_where_it_is_faster():
     few = make_training_vec_env(dataclasses.replace(hp, n_envs=1), seed=0)
     assert type(many.venv).__name__ == "VecMonitor"  # under VecNormalize
     assert type(few.venv).__name__ == "DummyVecEnv"
+
+
+def test_moving_starts_are_drawn_alike_on_both_stacks_and_within_their_ranges():
+    """``MovingStarts`` over the residual stack: the native stack starts the same episodes from
+    the same moving states as DummyVecEnv over single envs (across autoresets), about the
+    stated share of them, inside the stated ranges."""
+    from mt_gym.rl.hyperparams import parse_hyperparams
+
+    section = {"n_envs": 4, "n_timesteps": 1000, "policy": "MlpPolicy",
+               "env_kwargs": {"horizon": 0.2},
+               "env_wrapper": [{"mt_gym.rl.wrappers.MovingStarts": {"fraction": 0.5}},
+                               "mt_gym.rl.wrappers.ResidualLQR"]}
+    hp = parse_hyperparams({ENV: section}, ENV, "ppo")
+    ours = make_training_vec_env(hp, seed=5, native=True)
+    ref = make_training_vec_env(hp, seed=5, native=False)
+    starts = [ours.reset()]
+    np.testing.assert_allclose(starts[0], ref.reset(), rtol=1e-6)
+    rng = np.random.default_rng(2)
+    for _ in range(400):
+        a = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
+        o1, _, d1, _ = ours.step(a)
+        o2, _, d2, _ = ref.step(a)
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
+        starts.append(o1[d1])
+    starts = np.concatenate(starts)
+    moving = starts[np.abs(starts[:, 1]) > 0]  # a rest start has x2 = 0
+    assert len(starts) >= 60 and 0.3 < len(moving) / len(starts) < 0.7
+    from mt_gym.plant import PlantParams
+    from mt_gym.task import observation_scale
+
+    x = moving * observation_scale(PlantParams())
+    assert np.all(np.abs(x[:, 0]) <= 0.12) and np.all(np.abs(x[:, 1]) <= 0.3)
+    assert np.all((x[:, 4:] >= 0) & (x[:, 4:] <= 0.3))
+
+
+def test_moving_starts_arguments_are_checked():
+    import gymnasium as gym
+
+    from mt_gym.rl.wrappers import MovingStarts
+
+    for kwargs, field in (({"fraction": 1.5}, "fraction"), ({"speed": 0.0}, "speed")):
+        with pytest.raises(ValueError, match=field):
+            MovingStarts(gym.make(ENV), **kwargs)

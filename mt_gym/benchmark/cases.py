@@ -30,7 +30,8 @@ from numpy.typing import NDArray
 from ..plant import PlantParams
 from ..task import TerminationLimits, validate_state
 
-__all__ = ["BenchmarkCase", "RestStarts", "benchmark_cases", "first_cases", "validation_states"]
+__all__ = ["BenchmarkCase", "RestStarts", "benchmark_cases", "first_cases", "random_states",
+           "validation_states"]
 
 PAPER_ERROR = 0.05
 BENCHMARK_SEED = 20260
@@ -54,8 +55,12 @@ class BenchmarkCase:
     state: NDArray[np.float64]
 
 
-def _random_states(rng: np.random.Generator, n: int, error: float, speed: float,
-                   activation: float, params: PlantParams) -> list[NDArray[np.float64]]:
+def random_states(rng: np.random.Generator, n: int, error: float, speed: float,
+                  activation: float, params: PlantParams) -> list[NDArray[np.float64]]:
+    """``n`` moving states drawn as the module docstring's ``random-k`` cases, with ranges
+    ``x̃1 ~ U(-error, error)`` [m], ``x2 ~ U(-speed, speed)`` [m/s], ``a_p ~ U(0, activation)``
+    and tendon forces near their isometric steady state (also the training's moving starts,
+    :class:`mt_gym.rl.wrappers.MovingStarts`, from other generators)."""
     f0 = np.array([params.muscle1.max_isometric_force, params.muscle2.max_isometric_force])
     out = []
     for _ in range(n):
@@ -88,7 +93,7 @@ def benchmark_cases(n_random: int = 39, seed: int = BENCHMARK_SEED,
     # +50 mm is the paper's case; the 20th rest case starts inside the band
     cases.append(BenchmarkCase("rest+0.0008", np.array([8e-4, 0, 0, 0, 0, 0], float)))
     rng = np.random.default_rng(seed)
-    for k, x in enumerate(_random_states(rng, n_random, 0.12, 0.3, 0.3, params)):
+    for k, x in enumerate(random_states(rng, n_random, 0.12, 0.3, 0.3, params)):
         cases.append(BenchmarkCase(f"random-{k:02d}", x))
     return cases
 
@@ -140,4 +145,4 @@ def validation_states(n_random: int = 8, seed: int = VALIDATION_SEED,
     params = PlantParams() if params is None else params
     rest = [np.array([e, 0, 0, 0, 0, 0], float) for e in (0.03, -0.03, 0.08, -0.08)]
     rng = np.random.default_rng(seed)
-    return np.array(rest + _random_states(rng, n_random, 0.1, 0.2, 0.2, params))
+    return np.array(rest + random_states(rng, n_random, 0.1, 0.2, 0.2, params))

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..cost import BenchmarkCost
 from ..files import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
-from .agents import AgentFiles, agent_folder, agent_label
+from .agents import AgentFiles, agent_family, agent_folder, agent_label
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
 from .metrics import METRIC_NAMES
@@ -357,12 +357,12 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
         save_figure(fig, paths["cost_vs_bound"])
         plt.close(fig)
     # 3. learning curves from the shipped evaluations.npz
-    curves = [(agent_folder(a), Path(a.files["evaluations"])) for a in agents
+    curves = [(agent_folder(a), Path(a.files["evaluations"]), a) for a in agents
               if Path(a.files["evaluations"]).exists()]
     if curves:
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-        for folder, f in curves:
-            algo = folder.parent.name
+        for folder, f, a in curves:
+            algo = agent_family(a.config) if a.config else folder.parent.name
             with np.load(f) as d:
                 t, j, s = d["timesteps"], d["costs"].mean(axis=1), d["successes"].mean(axis=1)
             kw = {"color": colors.get(algo), "alpha": 0.8, "lw": 1}

@@ -363,5 +363,8 @@ def robustness_agents(config: RobustnessConfig) -> dict[str, list[TrainedAgent]]
         out[env_id] = load_agents(
             config.agents_dir, config.algos, env_id, threads=config.threads, skip_broken=True,
             trust_pickles=config.trust_pickles,
-            select=lambda algo, seed, s=suffix: config.selects(f"{algo}{s}-{seed}", algo + s))
+            # the folder names the algorithm, the record the family (ppo or ppo-residual):
+            # load either, the specs are selected again by family once the record is read
+            select=lambda algo, seed, s=suffix: any(
+                config.selects(f"{fam}{s}-{seed}", fam + s) for fam in (algo, f"{algo}-residual")))
     return out

@@ -119,10 +119,10 @@ def make_training_vec_env(
 
 
 #: What the validation env keeps of a training env's arguments: the task's timing and limits
-#: and, for a tracking agent, its reference (the task it was trained for); never the plant
-#: randomisation, the disturbances or the sensor, so every agent is compared on the nominal
-#: plant.
-EVAL_KWARGS = ("control_dt", "horizon", "termination_limits", "reference")
+#: and, for a tracking agent, its reference (the task it was trained for) with the start range
+#: the reference's offset is checked against; never the plant randomisation, the
+#: disturbances or the sensor, so every agent is compared on the nominal plant.
+EVAL_KWARGS = ("control_dt", "horizon", "termination_limits", "reference", "reset_error")
 
 
 def make_eval_env(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID) -> gym.Env:

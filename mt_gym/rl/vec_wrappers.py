@@ -15,9 +15,9 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from .sb3_vec_env import SB3VecEnv
-from .wrappers import PrecisionShaping, ResidualLQR, SignedExcitation, SymmetricExcitation
+from .wrappers import PrecisionShaping, ResidualLQR, SignedExcitation, StartDraws, SymmetricExcitation
 
-__all__ = ["VecPrecisionReward", "VecResidualLQR", "VecSignedExcitation",
+__all__ = ["VecMovingStarts", "VecPrecisionReward", "VecResidualLQR", "VecSignedExcitation",
            "VecSymmetricExcitation"]
 
 
@@ -88,6 +88,46 @@ class VecResidualLQR(VecEnvWrapper):
         return obs, reward, dones, infos
 
 
+class VecMovingStarts(VecEnvWrapper):
+    """:class:`~mt_gym.rl.wrappers.MovingStarts` for every sub-env: sub-env ``i`` draws its
+    starts from a generator seeded ``seed + i`` (:meth:`seed`), as the single-env wrapper in
+    ``DummyVecEnv`` does; a moving start replaces the rest start that the native env's reset
+    (or same-step autoreset) just made, by a reset of that sub-env alone from the drawn state.
+    The starts are those of the single-env stack, which also resets twice for a moving one."""
+
+    def __init__(self, venv: VecEnv, **kwargs: Any) -> None:
+        super().__init__(venv)
+        self._native = _native(venv)
+        self.starts = StartDraws(**kwargs)
+        self._rngs = [np.random.default_rng() for _ in range(venv.num_envs)]
+
+    def seed(self, seed: int | None = None) -> Any:
+        if seed is not None:
+            self._rngs = [np.random.default_rng(seed + i) for i in range(self.num_envs)]
+        return self.venv.seed(seed)
+
+    def _restart(self, obs: np.ndarray, index: np.ndarray) -> np.ndarray:
+        native = self._native.venv
+        for i in index.tolist():
+            state = self.starts.draw(self._rngs[i], native.params)
+            if state is not None:
+                mask = np.zeros(self.num_envs, dtype=bool)
+                mask[i] = True
+                reset_obs, _ = native.reset(options={"reset_mask": mask, "state": state})
+                obs[i] = reset_obs[i]
+        return obs
+
+    def reset(self) -> Any:
+        obs = np.array(self.venv.reset())
+        return self._restart(obs, np.arange(self.num_envs))
+
+    def step_wait(self) -> Any:
+        obs, reward, dones, infos = self.venv.step_wait()
+        if dones.any():
+            obs = self._restart(np.array(obs), np.flatnonzero(dones))
+        return obs, reward, dones, infos
+
+
 class VecPrecisionReward(VecEnvWrapper):
     """:class:`~mt_gym.rl.wrappers.PrecisionReward` for every sub-env, on the final state of
     each step (before the same-step reset), as the single-env wrapper sees it."""
@@ -112,6 +152,7 @@ class VecPrecisionReward(VecEnvWrapper):
 
 #: Vector counterparts of :data:`mt_gym.rl.wrappers.WRAPPERS`, by the same names.
 VEC_WRAPPERS: dict[str, type[VecEnvWrapper]] = {
+    "mt_gym.rl.wrappers.MovingStarts": VecMovingStarts,
     "mt_gym.rl.wrappers.PrecisionReward": VecPrecisionReward,
     "mt_gym.rl.wrappers.ResidualLQR": VecResidualLQR,
     "mt_gym.rl.wrappers.SignedExcitation": VecSignedExcitation,

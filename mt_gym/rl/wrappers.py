@@ -14,12 +14,16 @@ each on its own, over the plain env: a hyperparameter file lists the one it want
   action space is "both muscles off" (the rest equilibrium) instead of ``u1 = u2 = 0.5``, and
   the policy cannot co-activate (which costs effort and, in this model, buys nothing).
 * :class:`ResidualLQR`: a residual policy on the switched LQR, a one-dimensional action
-  ``r ∈ [-1, 1]`` added to the LQR's signed excitation, ``w = clip(w_LQR(obs) + r, -1, 1)``,
+  ``r ∈ [-1, 1]`` added to the LQR's signed excitation, ``w = clip(w_LQR(obs) + g r, -1, 1)``,
   then mapped as :class:`SignedExcitation` does: ``r = 0`` is exactly
   :class:`mt_gym.controllers.SwitchedLQR`, so a policy whose mean starts near zero (SB3's
   orthogonal init with gain 0.01 on the action head) starts as the LQR and learns a
-  correction only.
+  correction only; the gate ``g`` fades the residual out at the target (below).
 * :class:`PrecisionReward`: reward shaping for the 1 mm success band.
+* :class:`MovingStarts`: a fraction of the training episodes start moving, from states drawn
+  as the benchmark's ``random-k`` cases are (:func:`mt_gym.benchmark.cases.random_states`,
+  from the wrapper's own generator: never the benchmark's or the validation's states), the
+  others from the env's rest starts.
 
 Why shaping: the env's error term ``w_e (x̃1/0.13515 m)²`` is 5.5e-5 at 1 mm, so the quadratic
 reward hardly distinguishes 1 mm from 0.1 mm, while success asks for ``|x̃1| < 1 mm`` over the
@@ -43,8 +47,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
-__all__ = ["PrecisionReward", "PrecisionShaping", "ResidualLQR", "SignedExcitation",
-           "SymmetricExcitation", "action_map"]
+__all__ = ["MovingStarts", "PrecisionReward", "PrecisionShaping", "ResidualLQR",
+           "SignedExcitation", "StartDraws", "SymmetricExcitation", "action_map"]
 
 
 class SymmetricExcitation(RescaleAction):
@@ -96,17 +100,32 @@ def _design_lqr() -> Any:
 class ResidualLQR(gym.Wrapper):
     r"""Residual action ``r ∈ [-1, 1]`` on the switched LQR: excitations
 
-    .. math:: w = \mathrm{clip}(-K z(o) + r, -1, 1), \quad u_1 = \max(w, 0), \quad
-              u_2 = \max(-w, 0),
+    .. math:: w = \mathrm{clip}(-K z(o) + g(o)\, r, -1, 1), \quad u_1 = \max(w, 0), \quad
+              u_2 = \max(-w, 0), \quad
+              g = \min\Big(1, \Big(\frac{|\tilde x_1|}{\delta_e}
+                  + \frac{|x_2|}{\delta_v}\Big)^2\Big),
 
     with ``-K z(o)`` the signed excitation of the default
     :class:`~mt_gym.controllers.SwitchedLQR` at the state read from the observation ``o`` the
     policy acts on (its first 6 entries times the nominal observation scale; a tracking env's
-    reference entries are left to the policy). The wrapper keeps the last observation, so it
+    reference entries are left to the policy).
+
+    Why the gate ``g``: a policy's output at the target is never exactly zero, and through the
+    LQR's gain (7.6 per metre) a residual of 0.01 holds the mass 1.3 mm off target, outside the
+    success band (seen in training without it: every validation state failing together at
+    some checkpoints). Fading the residual out quadratically within :attr:`GATE_ERROR` and
+    :attr:`GATE_SPEED` of the target makes the closed loop's linearisation there the LQR's,
+    whatever the policy outputs, so the target stays a locally stable equilibrium.
+
+    The wrapper keeps the last observation, so it
     sits directly over the env (or over reward wrappers, which pass observations through);
     :meth:`excitations` is the same map on arrays, used by
     :class:`mt_gym.rl.agent.TrainedAgent` and the native-vector-env path.
     """
+
+    #: ``δ_e`` [m] and ``δ_v`` [m/s] of the gate (class docstring).
+    GATE_ERROR = 5e-3
+    GATE_SPEED = 0.05
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
@@ -125,7 +144,9 @@ class ResidualLQR(gym.Wrapper):
         lqr, scale = _design_lqr()
         state = np.asarray(observation, dtype=np.float64)[..., :6] * scale
         r = np.clip(np.asarray(action, dtype=np.float64)[..., 0], -1.0, 1.0)
-        w = np.clip(lqr.signed_excitation(state) + r, -1.0, 1.0)
+        s = (np.abs(state[..., 0]) / ResidualLQR.GATE_ERROR
+             + np.abs(state[..., 1]) / ResidualLQR.GATE_SPEED)
+        w = np.clip(lqr.signed_excitation(state) + np.minimum(1.0, s * s) * r, -1.0, 1.0)
         return SignedExcitation.excitations(w[..., None])
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
@@ -199,8 +220,79 @@ class PrecisionReward(gym.Wrapper):
         return obs, float(reward) + shaping, terminated, truncated, info
 
 
+@dataclass(frozen=True)
+class StartDraws:
+    """Which episodes start moving, and from where: with probability ``fraction`` a state of
+    :func:`mt_gym.benchmark.cases.random_states` with these ranges, else the env's own start.
+
+    Parameters
+    ----------
+    fraction : float
+        Share of moving starts, in ``[0, 1]``.
+    error, speed, activation : float
+        Ranges ``x̃1 ~ U(-error, error)`` [m], ``x2 ~ U(-speed, speed)`` [m/s],
+        ``a_p ~ U(0, activation)``; positive (the benchmark's: 0.12, 0.3, 0.3).
+
+    Raises
+    ------
+    ValueError
+        For a value out of range, naming the argument.
+    """
+
+    fraction: float = 0.5
+    error: float = 0.12
+    speed: float = 0.3
+    activation: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("fraction", "error", "speed", "activation"):
+            value = getattr(self, name)
+            ok = (not isinstance(value, bool) and isinstance(value, (int, float))
+                  and math.isfinite(value) and value >= 0 and (name == "fraction") <= (value <= 1)
+                  and (name == "fraction" or value > 0))
+            if not ok:
+                rule = "in [0, 1]" if name == "fraction" else "positive and finite"
+                raise ValueError(f"MovingStarts.{name} must be {rule}, got {value!r}")
+
+    def draw(self, rng: np.random.Generator, params: Any) -> np.ndarray | None:
+        """A moving start state (6,), or ``None`` for the env's own start: one uniform draw,
+        then the state's draws for a moving start."""
+        from ..benchmark.cases import random_states
+
+        if rng.random() >= self.fraction:
+            return None
+        return random_states(rng, 1, self.error, self.speed, self.activation, params)[0]
+
+
+class MovingStarts(gym.Wrapper):
+    """Starts a share of the episodes from moving states (:class:`StartDraws`, arguments as
+    there), drawn from a generator of its own, seeded ``seed`` at a seeded reset (so sub-env
+    ``i`` of a training run, seeded ``seed + i``, draws the same starts on either vector stack);
+    a moving start is a second reset, from the drawn state, after the env's own. A reset with
+    ``options`` is passed on unchanged."""
+
+    def __init__(self, env: gym.Env, fraction: float = 0.5, error: float = 0.12,
+                 speed: float = 0.3, activation: float = 0.3) -> None:
+        super().__init__(env)
+        self.starts = StartDraws(fraction, error, speed, activation)
+        self._rng = np.random.default_rng()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None,
+              ) -> tuple[Any, dict[str, Any]]:
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        if options:
+            return self.env.reset(seed=seed, options=options)
+        out = self.env.reset(seed=seed)
+        state = self.starts.draw(self._rng, self.env.unwrapped.params)
+        # a moving start replaces the rest start just drawn, so the env's stream of rest
+        # starts does not depend on which episodes start moving (as on the native stack)
+        return out if state is None else self.env.reset(options={"state": state})
+
+
 #: Wrappers a hyperparameter file may name in ``env_wrapper`` (zoo-style dotted names).
 WRAPPERS: dict[str, type[gym.Wrapper]] = {
+    "mt_gym.rl.wrappers.MovingStarts": MovingStarts,
     "mt_gym.rl.wrappers.PrecisionReward": PrecisionReward,
     "mt_gym.rl.wrappers.ResidualLQR": ResidualLQR,
     "mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
