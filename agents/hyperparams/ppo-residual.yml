@@ -7,14 +7,18 @@
 # batches, few epochs: the budget that trains in minutes on 2 cores.
 AgonistAntagonist-v0:
   n_envs: 64
-  n_timesteps: !!float 1.2e6
+  n_timesteps: !!float 6e5
   policy: MlpPolicy
   normalize: {norm_obs: true, norm_reward: true}
   env_kwargs:
     # error and effort as in the benchmark cost J (rho = 0.01); no velocity penalty
     reward_weights: {error: 1.0, velocity: 0.0, effort: 0.01}
-    reset_error: 0.13
+    # rest starts over the whole feasible range (0.13515 m): at 0.13 m the benchmark's
+    # largest rest starts are inside it
+    reset_error: 0.134
   env_wrapper:
+    # half the episodes start moving, drawn as the benchmark's random cases are (other seeds)
+    - mt_gym.rl.wrappers.MovingStarts: {fraction: 0.5}
     - mt_gym.rl.wrappers.PrecisionReward: {band: 0.001, band_bonus: 0.01, abs_weight: 0.02}
     - mt_gym.rl.wrappers.ResidualLQR
   n_steps: 64
@@ -26,4 +30,4 @@ AgonistAntagonist-v0:
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-2.0, ortho_init=True)"
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-2.5, ortho_init=True)"
