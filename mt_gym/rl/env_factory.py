@@ -118,11 +118,13 @@ def make_training_vec_env(
     return venv
 
 
-#: What the validation env keeps of a training env's arguments: the task's timing and limits
+#: What the validation env keeps of a training env's arguments: the control period and limits
 #: and, for a tracking agent, its reference (the task it was trained for) with the start range
 #: the reference's offset is checked against; never the plant randomisation, the
-#: disturbances or the sensor, so every agent is compared on the nominal plant.
-EVAL_KWARGS = ("control_dt", "horizon", "termination_limits", "reference", "reset_error")
+#: disturbances or the sensor, so every agent is compared on the nominal plant, and never the
+#: horizon: validation episodes last the benchmark's horizon (that of
+#: :class:`mt_gym.cost.BenchmarkCost`), however long the training episodes are.
+EVAL_KWARGS = ("control_dt", "termination_limits", "reference", "reset_error")
 
 
 def make_eval_env(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID) -> gym.Env:
