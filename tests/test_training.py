@@ -242,6 +242,22 @@ def test_a_tracking_agent_is_validated_on_the_tracking_task(tmp_path):
         np.testing.assert_array_equal(d["successes"][-1], expected["successes"])
 
 
+def test_validation_runs_the_benchmark_horizon_whatever_the_training_horizon(tmp_path):
+    from mt_gym.rl.training import TrainConfig, train
+
+    # the residual policy starts as the LQR, which ends no validation episode early
+    section = {**TINY["ppo"], "env_kwargs": {**TINY["ppo"]["env_kwargs"], "horizon": 0.3},
+               "env_wrapper": ["mt_gym.rl.wrappers.ResidualLQR"]}
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(yaml.safe_dump({ENV: section}))
+    run = train(TrainConfig(algo="ppo", seed=1, hyperparams=str(hp), runs_dir=str(tmp_path),
+                            save_dir="", eval_freq=0, n_validation=1, progress=False,
+                            tensorboard=False))
+    with np.load(run / "evaluations.npz") as d:
+        lengths = d["ep_lengths"]
+    assert lengths.shape == (1, 5) and np.all(lengths == 300)  # 3 s at 10 ms
+
+
 @pytest.mark.parametrize(("field", "value"), [("algo", "dqn"), ("seed", -1),
                                               ("n_timesteps", -5), ("threads", 0)])
 def test_invalid_train_arguments_raise_naming_the_field(field, value):

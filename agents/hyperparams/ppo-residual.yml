@@ -16,10 +16,6 @@ AgonistAntagonist-v0:
     # rest starts over the whole feasible range (0.13515 m): at 0.13 m the benchmark's
     # largest rest starts are inside it
     reset_error: 0.134
-    # 1 s training episodes: after about 0.5 s the mass is within the gate of ResidualLQR,
-    # where the action changes nothing, so a 3 s episode's last 2 s only add noise to the
-    # policy gradient; validation and the benchmark still run the full 3 s
-    horizon: 1.0
   env_wrapper:
     # half the episodes start moving, drawn as the benchmark's random cases are (other seeds)
     - mt_gym.rl.wrappers.MovingStarts: {fraction: 0.5}
