@@ -18,6 +18,7 @@ KWARGS = {
     "randomized": {"randomization": True},
     "sensing": {"observation_noise": 0.01, "observation_delay": 2,
                 "disturbance": {"kind": "noise", "magnitude": 1.0}},
+    "random-delay": {"observation_delay": [0, 3]},  # a delay drawn per episode
 }
 
 

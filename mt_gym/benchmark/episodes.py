@@ -21,7 +21,7 @@ import numpy as np
 from ..controllers import CoarseControlPeriodWarning, Policy
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory, rollout
-from .agents import ScoredAgent, agent_control_dt
+from .agents import ScoredAgent, agent_control_dt, agent_family
 from .cases import BenchmarkCase
 from .metrics import METRIC_NAMES, episode_metrics
 
@@ -133,9 +133,10 @@ def run_policy(name: str, family: str, policy: Policy, control_dt: float,
 def run_agent(agent: ScoredAgent, cases: list[BenchmarkCase],
               cost: BenchmarkCost) -> ControllerRun:
     """:func:`run_policy` of a handed-over agent at the control period it was trained at,
-    labelled by its name, its algorithm (the family) and its training seed."""
+    labelled by its name, its family (:func:`~mt_gym.benchmark.agents.agent_family`) and its
+    training seed."""
     cfg = agent.config or {}
-    return run_policy(agent.name, str(cfg["algo"]), agent, agent_control_dt(agent), cases, cost,
+    return run_policy(agent.name, agent_family(cfg), agent, agent_control_dt(agent), cases, cost,
                       seed=int(cfg["seed"]))
 
 

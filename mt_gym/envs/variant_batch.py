@@ -104,6 +104,10 @@ class VariantBatch:
             else None
         delay = 0 if sensor is None else sensor.delay
         self._measurements = np.zeros((delay + 1, n, 6))  # oldest first
+        # each sub-env's delay in this episode (a range draws it at reset): it observes row
+        # delay - d of the buffer, the measurement d periods old
+        self._delays = np.full(n, delay)
+        self._random_delay = sensor is not None and sensor.random_delay
         self.disturbance_value = np.zeros(n)
 
     def reset(self, slots: Sequence[int] | NDArray[np.intp], rngs: Sequence[np.random.Generator],
@@ -125,6 +129,9 @@ class VariantBatch:
                 signals.append(v.reference.sample(rng))
             if self._noise is not None:
                 self._noise.start(i, rng)
+            if self._random_delay:
+                assert v.sensor is not None
+                self._delays[i] = v.sensor.draw_delay(rng)
         if v.randomization is not None and index.size:
             self._set_plants(index, factors)
         if signals:
@@ -190,6 +197,9 @@ class VariantBatch:
         """Observations of all sub-envs, shape (n,) + ``observation_space.shape``, clipped to
         the space (noise can push a sensor past its bound)."""
         obs = self._measurements[0]
+        if self._random_delay:
+            obs = self._measurements[len(self._measurements) - 1 - self._delays,
+                                     np.arange(self.n)]
         if self.variants.reference is not None:
             t = self.steps * self.config.control_dt
             obs = np.column_stack((obs, self.signal.offset(t) / self.obs_scale[0],
@@ -209,6 +219,8 @@ class VariantBatch:
         info: dict[str, Any] = {}
         if v.randomization is not None:
             info["params"] = {key: values.copy() for key, values in self.param_values.items()}
+        if self._random_delay:
+            info["observation_delay"] = self._delays.copy()
         if v.reference is not None:
             t = self.steps * self.config.control_dt
             info["reference_offset"] = self.signal.offset(t)
@@ -224,7 +236,8 @@ class VariantBatch:
         state: dict[str, Any] = {
             "x": self.x.copy(), "steps": self.steps.copy(),
             "measurements": self._measurements.copy(),
-            "disturbance_value": np.asarray(self.disturbance_value, float).copy()}
+            "disturbance_value": np.asarray(self.disturbance_value, float).copy(),
+            "delays": self._delays.copy()}
         if self.variants.randomization is not None:
             state["factors"] = self._factors.copy()
         if self.variants.reference is not None:
@@ -241,6 +254,7 @@ class VariantBatch:
         self.steps = np.array(state["steps"], dtype=np.int64)
         self._measurements = np.array(state["measurements"], dtype=float)
         self.disturbance_value = np.array(state["disturbance_value"], dtype=float)
+        self._delays = np.array(state["delays"], dtype=self._delays.dtype)
         if self.variants.randomization is not None:
             self._set_plants(np.arange(self.n), np.array(state["factors"], dtype=float))
         if self.variants.reference is not None:
