@@ -250,9 +250,11 @@ def test_optimal_bound_script_smoke(tmp_path):
     module = importlib.util.module_from_spec(spec)
     sys.modules.setdefault("optimal_bound", module)
     spec.loader.exec_module(module)
+    doc = tmp_path / "doc.md"
+    doc.write_text("<!-- optimal_bound:start -->\n<!-- optimal_bound:end -->\n")
     args = module.Args(horizon=0.2, n_starts=2, nmpc_horizon=0.05, progress=False,
                        cache_dir=str(tmp_path / "cache"), out_dir=str(tmp_path / "out"),
-                       docs=str(tmp_path / "doc.md"))
+                       docs=str(doc))
     result = module.main(args)
     assert result["n_failed"] == 0
     for row in result["rows"]:

@@ -300,10 +300,14 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder, monke
 
     from mt_gym.plant import compiled
 
-    # The committed results were computed with the numpy step. The compiled one agrees with it
-    # to round-off a step, but these agents' closed loops under mismatch amplify round-off (up
-    # to 10 % in J for two SAC agents), so they are reproduced with the step that made them.
-    monkeypatch.setenv(compiled.ENV_VAR, "numpy")
+    # The committed results were computed with the compiled step, which gives the same bits on
+    # every x86-64 (IEEE operations only, its own exponential); numpy's exp does not (its SIMD
+    # path depends on the CPU). These agents' closed loops amplify round-off (up to 40 % in J,
+    # and successes flip, between the numpy step on one CPU and the compiled one on another),
+    # so they are reproduced with the step that made them, or not at all.
+    monkeypatch.delenv(compiled.ENV_VAR, raising=False)
+    if compiled.kernel() is None:
+        pytest.skip("the compiled step is not built (pip install -e . with a C compiler)")
 
     from mt_gym.rl.agent import load_agent
 
