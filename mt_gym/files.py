@@ -11,6 +11,7 @@ the committed ``results/``, ``agents/`` or the README: that takes an explicit fl
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import shutil
 import tempfile
@@ -49,6 +50,12 @@ def atomic_path(path: str | Path, write: Callable[[str], None]) -> None:
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
+
+
+def file_digest(path: str | Path) -> str:
+    """The SHA-256 of the file at ``path``, in hex: what a record of written files stores, so
+    that a reader can tell a file changed or cut short."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:

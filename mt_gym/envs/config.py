@@ -218,6 +218,14 @@ def single_spaces(config: EnvConfig, tracking: bool = False) -> tuple[spaces.Box
     return observation_space, spaces.Box(0.0, 1.0, (2,), dtype=np.float32)
 
 
+def generator_from_state(state: Any) -> np.random.Generator:
+    """A numpy generator in the bit-generator ``state`` (an env's ``get_state`` stores its
+    generators so)."""
+    rng = np.random.default_rng()
+    rng.bit_generator.state = state
+    return rng
+
+
 def check_render_mode(render_mode: str | None, allowed: list[str]) -> str | None:
     """``render_mode`` if it is one of ``allowed`` or None, else ValueError."""
     if render_mode is not None and render_mode not in allowed:

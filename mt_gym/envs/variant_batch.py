@@ -10,7 +10,6 @@ of truncation; the envs add those as for the base task.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,7 +23,7 @@ from ..variants import Variants
 from ..variants.randomization import FACTORS, parameter_values
 from ..variants.reference import ReferenceSignal
 from ..variants.sensing import NormalDraws
-from .config import EnvConfig, single_spaces
+from .config import EnvConfig, generator_from_state, single_spaces
 
 __all__: list[str] = []  # internal to the package
 
@@ -264,12 +263,8 @@ class VariantBatch:
             noise = state["noise"]
             self._noise.buffer[...] = noise["buffer"]
             self._noise.used[...] = noise["used"]
-            for i, rng_state in enumerate(noise["rngs"]):
-                rng = None
-                if rng_state is not None:
-                    rng = np.random.default_rng()
-                    rng.bit_generator.state = rng_state
-                self._noise.rngs[i] = rng
+            self._noise.rngs = [None if rng_state is None else generator_from_state(rng_state)
+                                for rng_state in noise["rngs"]]
 
     def _set_plants(self, index: NDArray[np.intp], factors: NDArray[np.float64]) -> None:
         """The plants of ``factors`` (one row per slot) in the slots ``index``: their exact

@@ -19,7 +19,7 @@ from ..task import (
 )
 from ..variants import Variants
 from .agonist_antagonist import AgonistAntagonistEnv
-from .config import EnvConfig, EnvKwargs, check_render_mode, single_spaces
+from .config import EnvConfig, EnvKwargs, check_render_mode, generator_from_state, single_spaces
 from .fused import FusedTask
 from .rendering import Renderer
 from .variant_batch import VariantBatch
@@ -342,11 +342,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
                 (self._batch is None):
             raise ValueError("set_state: the state is of a vector env with another num_envs "
                              "or other variants")
-        rngs = []
-        for rng_state in state["rngs"]:
-            rng = np.random.default_rng()
-            rng.bit_generator.state = rng_state
-            rngs.append(rng)
+        rngs = [generator_from_state(rng_state) for rng_state in state["rngs"]]
         self._rngs = rngs
         self._draws.attach(rngs)
         self._draws.block = int(state["draws"]["block"])

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import copy
-import hashlib
 import json
 import math
 import time
@@ -16,7 +15,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from ..benchmark.episodes import score_states
 from ..cost import BenchmarkCost
-from ..files import atomic_path, write_text_atomic
+from ..files import atomic_path, file_digest, write_text_atomic
 from . import ENV_ID
 from .agent import TrainedAgent
 from .checkpoint import save_checkpoint
@@ -46,8 +45,7 @@ def save_vecnormalize_atomic(venv: Any, path: str | Path) -> None:
 def digests(files: dict[str, Path], keys: tuple[str, ...]) -> dict[str, str | None]:
     """SHA-256 of the files ``files[key]`` (``None``: absent): recorded after a set of files
     is written, so that a reader can tell whether they are all one step's."""
-    return {key: hashlib.sha256(files[key].read_bytes()).hexdigest() if files[key].is_file()
-            else None for key in keys}
+    return {key: file_digest(files[key]) if files[key].is_file() else None for key in keys}
 
 
 def best_digests(files: dict[str, Path]) -> dict[str, str | None]:

@@ -26,7 +26,6 @@ loads one into a freshly built model.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import random
 from pathlib import Path
@@ -34,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from ..files import atomic_path, write_text_atomic
+from ..files import atomic_path, file_digest, write_text_atomic
 from .zoo import checkpoint_files
 
 __all__ = ["save_checkpoint", "read_progress", "restore_checkpoint", "CheckpointError"]
@@ -279,10 +278,6 @@ def _set_buffer_arrays(buffer: Any, state: dict[str, Any], path: Path) -> None:
 
 # -- the checkpoint ------------------------------------------------------------------------------
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def save_checkpoint(run_dir: str | Path, model: Any, extra: dict[str, Any]) -> None:
     """Write the checkpoint of ``model`` now into ``run_dir/checkpoint`` (module docstring);
     ``extra`` (plain values: the callbacks' state) goes into ``progress.json``."""
@@ -298,7 +293,7 @@ def save_checkpoint(run_dir: str | Path, model: Any, extra: dict[str, Any]) -> N
         _write_npz(files["replay_buffer"], _buffer_arrays(buffer))
     progress = {**extra, "num_timesteps": step,
                 "files": {k: p.name for k, p in files.items()},
-                "sha256": {k: _digest(p) for k, p in files.items()}}
+                "sha256": {k: file_digest(p) for k, p in files.items()}}
     write_text_atomic(ck["progress"], json.dumps(progress))
     keep = {p.name for p in files.values()} | {ck["progress"].name}
     for path in folder.iterdir():  # the previous step's files, and any of a save cut short
@@ -323,7 +318,7 @@ def read_progress(run_dir: str | Path) -> dict[str, Any]:
                               "state of its envs and generators); start a new run")
     for key, name in progress["files"].items():
         path = ck["folder"] / name
-        if not path.is_file() or _digest(path) != progress["sha256"][key]:
+        if not path.is_file() or file_digest(path) != progress["sha256"][key]:
             raise CheckpointError(f"resume: the checkpoint file {path} is missing or is not the "
                                   "one recorded (changed after the checkpoint); start a new run")
     return progress
