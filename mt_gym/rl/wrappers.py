@@ -247,10 +247,9 @@ class StartDraws:
     def __post_init__(self) -> None:
         for name in ("fraction", "error", "speed", "activation"):
             value = getattr(self, name)
-            ok = (not isinstance(value, bool) and isinstance(value, (int, float))
-                  and math.isfinite(value) and value >= 0 and (name == "fraction") <= (value <= 1)
-                  and (name == "fraction" or value > 0))
-            if not ok:
+            number = (not isinstance(value, bool) and isinstance(value, (int, float))
+                      and math.isfinite(value))
+            if not (number and (0 <= value <= 1 if name == "fraction" else value > 0)):
                 rule = "in [0, 1]" if name == "fraction" else "positive and finite"
                 raise ValueError(f"MovingStarts.{name} must be {rule}, got {value!r}")
 
