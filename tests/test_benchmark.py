@@ -66,6 +66,8 @@ def test_metrics_match_independent_sums(rng):
     assert m["J"] == pytest.approx(trap(e**2) / 0.13515**2 + 0.01 * h * float((u**2).sum()),
                                    rel=1e-4)
     assert m["overshoot"] == pytest.approx(-e.min(), rel=1e-12)
+    # the last second is t = 2.00 ... 3.00 s: samples 200 to 300
+    assert m["rms_final"] == pytest.approx(float(np.sqrt(np.mean(e[200:] ** 2))), rel=1e-12)
     last_out = np.flatnonzero(np.abs(e) > 1e-3)[-1]
     assert m["settling_time"] == pytest.approx(t[last_out + 1])
     assert m["success"] == 1.0

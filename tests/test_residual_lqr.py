@@ -150,3 +150,104 @@ def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_
     np.testing.assert_allclose(action, raw[None], atol=1e-6)
     venv.step(action)
     np.testing.assert_allclose(venv.envs[0].unwrapped.last_action, u, atol=1e-6)
+
+
+# -- the ungated residual on the tracking LQR -----------------------------------------------------
+
+TRACK_FILE = ROOT / "agents" / "hyperparams" / "ppo-track.yml"
+
+
+def test_tracking_residual_is_the_tracking_lqr_plus_the_whole_residual():
+    """``w = clip(w_track(o) + clip(r, -1, 1), -1, 1)``: at r = 0 the excitations of
+    :class:`TrackingLQR` on 8-entry observations and of the switched LQR on 6-entry ones; no
+    gate, so at the target the residual acts whole."""
+    from mt_gym.controllers import TrackingLQR
+    from mt_gym.rl.wrappers import ResidualTrackingLQR
+
+    rng = np.random.default_rng(7)
+    obs8 = rng.uniform(-1, 1, (400, 8))
+    obs8[:, 4:6] = rng.uniform(0, 1, (400, 2))
+    zero = np.zeros((400, 1))
+    np.testing.assert_allclose(ResidualTrackingLQR.excitations(zero, obs8),
+                               TrackingLQR().predict(obs8)[0], atol=1e-7)
+    np.testing.assert_allclose(ResidualTrackingLQR.excitations(zero, obs8[:, :6]),
+                               SwitchedLQR().predict(obs8[:, :6])[0], atol=1e-7)
+    # the reference's feed-forward is really there: a moving target changes the action
+    moving = obs8.copy()
+    moving[:, 7] += 0.05
+    assert not np.allclose(ResidualTrackingLQR.excitations(zero, moving),
+                           ResidualTrackingLQR.excitations(zero, obs8))
+    r = rng.uniform(-2, 2, (400, 1))
+    u = ResidualTrackingLQR.excitations(r, obs8)
+    scale = observation_scale(SwitchedLQR().params)
+    w_track = TrackingLQR().signed_excitation(obs8[:, :6] * scale,
+                                              np.column_stack([obs8[:, 6] * scale[0], obs8[:, 7]]))
+    w = np.clip(w_track + np.clip(r[:, 0], -1, 1), -1, 1)
+    np.testing.assert_allclose(u[:, 0] - u[:, 1], w, atol=1e-6)
+    at_target = np.zeros((1, 8))
+    np.testing.assert_allclose(ResidualTrackingLQR.excitations(np.array([[0.3]]), at_target),
+                               [[0.3, 0.0]], atol=1e-7)
+
+
+def test_native_tracking_residual_stack_equals_the_dummy_stack():
+    """The tracking family's whole training stack (moving target, moving starts, shaping, the
+    residual), with a randomised plant, sensor noise and a per-episode delay added, on the
+    native vector env equals the single-env stack in ``DummyVecEnv``, across autoresets."""
+    import dataclasses
+
+    from mt_gym.rl.env_factory import make_training_vec_env, native_supported
+    from mt_gym.rl.hyperparams import load_hyperparams
+
+    hp = load_hyperparams(TRACK_FILE, ENV, "ppo")
+    assert native_supported(hp)
+    hp = dataclasses.replace(hp, n_envs=4, normalize=None, env_kwargs={
+        **hp.env_kwargs, "horizon": 0.3, "randomization": True, "observation_noise": 0.003,
+        "observation_delay": [0, 1]})
+    ours = make_training_vec_env(hp, seed=5, native=True)
+    ref = make_training_vec_env(hp, seed=5, native=False)
+    o1, o2 = ours.reset(), ref.reset()
+    assert o1.shape == (4, 8)
+    np.testing.assert_allclose(o1, o2, rtol=1e-6)
+    rng = np.random.default_rng(1)
+    ends = 0
+    for _ in range(80):
+        a = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
+        o1, r1, d1, _ = ours.step(a)
+        o2, r2, d2, _ = ref.step(a)
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(r1, r2, rtol=1e-5, atol=1e-7)
+        ends += int(d1.sum())
+    assert ends >= 4
+
+
+def test_a_tracking_agent_sees_a_target_at_rest_where_there_is_no_reference():
+    """An agent trained with the reference's entries (8) acting on a 6-entry observation gets
+    ``r = ṙ = 0`` appended, which is the tracking task with a target at rest: the same
+    excitations as on the 8-entry observation with zeros."""
+    from stable_baselines3 import PPO
+
+    from mt_gym.rl.agent import TrainedAgent
+
+    env = gym.make("AgonistAntagonistTracking-v0")
+    model = PPO("MlpPolicy", env, seed=0, device="cpu")
+    agent = TrainedAgent(model, env_wrapper=("mt_gym.rl.wrappers.ResidualTrackingLQR",))
+    assert agent.observation_size == 8
+    obs6 = np.random.default_rng(2).uniform(-0.5, 0.5, (5, 6)).astype(np.float32)
+    obs8 = np.column_stack([obs6, np.zeros((5, 2), np.float32)])
+    np.testing.assert_array_equal(agent.predict(obs6)[0], agent.predict(obs8)[0])
+
+
+def test_last_excitation_with_the_tracking_residual_is_refused(tmp_path):
+    """The tracking residual reads a reference at entries 6 and 7, where ``LastExcitation``
+    puts the excitations of a 6-entry task: the file is refused, naming both."""
+    from mt_gym.rl.hyperparams import load_hyperparams
+
+    section = yaml.safe_load(TRACK_FILE.read_text())[ENV]
+    section["env_wrapper"] = ["mt_gym.rl.wrappers.LastExcitation",
+                              "mt_gym.rl.wrappers.ResidualTrackingLQR"]
+    path = tmp_path / "ppo.yml"
+    path.write_text(yaml.safe_dump({ENV: section}))
+    with pytest.raises(ValueError, match="LastExcitation cannot be combined with "
+                                         "ResidualTrackingLQR"):
+        load_hyperparams(path, ENV, "ppo")

@@ -95,3 +95,65 @@ def test_moving_starts_arguments_are_checked():
     for kwargs, field in (({"fraction": 1.5}, "fraction"), ({"speed": 0.0}, "speed")):
         with pytest.raises(ValueError, match=field):
             MovingStarts(gym.make(ENV), **kwargs)
+
+
+def test_last_excitation_is_alike_on_both_stacks_and_is_the_applied_excitation():
+    """``LastExcitation`` under a random per-episode delay: the native stack's observations,
+    terminal observations included, equal DummyVecEnv's over single envs across autoresets;
+    the two appended entries are the excitations the env applied (zeros after a reset)."""
+    from mt_gym.rl.hyperparams import parse_hyperparams
+
+    section = {"n_envs": 4, "n_timesteps": 1000, "policy": "MlpPolicy",
+               "env_kwargs": {"horizon": 0.3, "observation_delay": [0, 1]},
+               "env_wrapper": ["mt_gym.rl.wrappers.LastExcitation",
+                               "mt_gym.rl.wrappers.SignedExcitation"]}
+    hp = parse_hyperparams({ENV: section}, ENV, "ppo")
+    ours = make_training_vec_env(hp, seed=5, native=True)
+    ref = make_training_vec_env(hp, seed=5, native=False)
+    o1 = ours.reset()
+    np.testing.assert_allclose(o1, ref.reset(), rtol=1e-6)
+    assert o1.shape == (4, 8) and not o1[:, 6:].any()
+    rng = np.random.default_rng(3)
+    ends = 0
+    for _ in range(120):
+        w = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
+        o1, _, d1, i1 = ours.step(w)
+        o2, _, d2, i2 = ref.step(w)
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
+        applied = np.column_stack([np.maximum(w[:, 0], 0), np.maximum(-w[:, 0], 0)])
+        np.testing.assert_allclose(o1[~d1, 6:], applied[~d1], atol=1e-7)
+        assert not o1[d1, 6:].any()
+        for k in np.flatnonzero(d1):
+            np.testing.assert_allclose(i1[k]["terminal_observation"],
+                                       i2[k]["terminal_observation"], rtol=1e-6, atol=1e-9)
+            np.testing.assert_allclose(i1[k]["terminal_observation"][6:], applied[k], atol=1e-7)
+        ends += int(d1.sum())
+    assert ends >= 4
+
+
+def test_an_agent_with_last_excitation_feeds_back_what_it_applied():
+    """:class:`TrainedAgent` of a ``LastExcitation`` policy appends its own previous
+    excitations (zeros at ``episode_start``), so it acts on the env alone as the policy did
+    on the training stack."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from mt_gym.rl.agent import TrainedAgent
+    from mt_gym.rl.wrappers import LastExcitation, SignedExcitation
+
+    names = ("mt_gym.rl.wrappers.LastExcitation", "mt_gym.rl.wrappers.SignedExcitation")
+    stack = SignedExcitation(LastExcitation(gym.make(ENV, observation_delay=1)))
+    model = PPO("MlpPolicy", stack, seed=0, device="cpu", policy_kwargs={"log_std_init": 0})
+    agent = TrainedAgent(model, env_wrapper=names)
+    assert agent.observation_size == 6
+    env = gym.make(ENV, observation_delay=1)
+    obs, _ = env.reset(seed=1, options={"error": 0.05})
+    stacked, _ = stack.reset(seed=1, options={"error": 0.05})
+    for k in range(30):
+        u, _ = agent.predict(obs, episode_start=np.array([k == 0]))
+        w, _ = model.predict(stacked, deterministic=True)
+        obs, *_ = env.step(u)
+        stacked, *_ = stack.step(w)
+        np.testing.assert_allclose(stacked[:6], obs, atol=1e-6)
+        np.testing.assert_allclose(stacked[6:], env.unwrapped.last_action, atol=1e-6)

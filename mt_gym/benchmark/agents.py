@@ -13,8 +13,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["ScoredAgent", "agent_control_dt", "agent_family", "agent_label", "require_agents_dir",
-           "SHIPPED_AGENTS"]
+__all__ = ["FAMILY_WRAPPERS", "ScoredAgent", "agent_control_dt", "agent_family", "agent_label",
+           "algo_families", "require_agents_dir", "SHIPPED_AGENTS"]
 
 #: The ``agents_dir`` that names the agents installed with mt_gym (the package data
 #: ``mt_gym.agents``, the repository's ``agents/`` in a checkout): the commands' default, so
@@ -30,21 +30,31 @@ def require_agents_dir(agents_dir: str) -> None:
                          "{algo}/{env}_{seed}/ agents, or --agents-dir '' to score none")
 
 
-#: The ``env_wrapper`` entry whose agents form a family of their own: a residual on the
-#: switched LQR (:class:`mt_gym.rl.wrappers.ResidualLQR`) is another controller than a policy
-#: that acts alone, whatever algorithm trained it.
-RESIDUAL_WRAPPER = "mt_gym.rl.wrappers.ResidualLQR"
+#: The ``env_wrapper`` entries whose agents form a family of their own, and the family's
+#: suffix: a residual on the switched LQR (:class:`mt_gym.rl.wrappers.ResidualLQR`) or on the
+#: tracking LQR (:class:`mt_gym.rl.wrappers.ResidualTrackingLQR`, with the reference in its
+#: observation: ``-track``) is another controller than a policy that acts
+#: alone, whatever algorithm trained it; so is a policy that observes its last excitations
+#: (:class:`mt_gym.rl.wrappers.LastExcitation`: ``-history``, after the residual's suffix).
+FAMILY_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": "-residual",
+                   "mt_gym.rl.wrappers.ResidualTrackingLQR": "-track",
+                   "mt_gym.rl.wrappers.LastExcitation": "-history"}
+
+
+def algo_families(algo: str) -> tuple[str, ...]:
+    """Every family an agent of ``algo`` can belong to (``ppo``, ``ppo-residual``, ...)."""
+    bases = [algo] + [algo + s for s in FAMILY_WRAPPERS.values() if s != "-history"]
+    return (*bases, *(b + "-history" for b in bases))
 
 
 def agent_family(config: Mapping[str, Any]) -> str:
-    """The family of an agent from its training record: ``{algo}``, or ``{algo}-residual``
-    when its ``env_wrapper`` lists :data:`RESIDUAL_WRAPPER`."""
+    """The family of an agent from its training record: ``{algo}`` and the suffixes of the
+    :data:`FAMILY_WRAPPERS` entries its ``env_wrapper`` lists, in that table's order."""
     entries = ((config.get("hyperparams") or {}).get("env_wrapper")) or []
     entries = entries if isinstance(entries, list) else [entries]
     names = {e if isinstance(e, str) else next(iter(e), "") for e in entries
              if isinstance(e, (str, dict))}
-    algo = str(config["algo"])
-    return f"{algo}-residual" if RESIDUAL_WRAPPER in names else algo
+    return str(config["algo"]) + "".join(s for n, s in FAMILY_WRAPPERS.items() if n in names)
 
 
 def agent_label(config: Mapping[str, Any]) -> str:

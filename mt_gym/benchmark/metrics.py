@@ -13,6 +13,8 @@ period:
                     target (``max |x̃1|`` if ``x̃1(0) = 0``)
 ``effort``          ``∫ (u1² + u2²) dt = h Σ (u1² + u2²)`` [s]
 ``coactivation``    ``∫ min(u1, u2) dt = h Σ min(u1, u2)`` [s]
+``rms_final``       ``sqrt(mean x̃1(t_k)²)`` over ``t_k >= T - 1 s`` [m], the tracking error
+                    of the last second (``inf`` if terminated)
 ==================  ==========================================================================
 
 A terminated episode is integrated over the samples it has (``J`` adds the termination
@@ -34,7 +36,10 @@ __all__ = ["METRIC_NAMES", "episode_metrics"]
 SUCCESS_BAND = 1e-3
 SUCCESS_WINDOW = 0.5
 #: Metric names, in the order of the csv columns.
-METRIC_NAMES = ("success", "J", "ise", "iae", "settling_time", "overshoot", "effort", "coactivation")
+METRIC_NAMES = ("success", "J", "ise", "iae", "settling_time", "overshoot", "effort", "coactivation",
+                "rms_final")
+#: Window [s] of ``rms_final``.
+RMS_WINDOW = 1.0
 
 
 def episode_metrics(
@@ -74,6 +79,7 @@ def episode_metrics(
     u = trajectory.actions
     h = trajectory.control_dt
     final = t >= cost.horizon - window - 1e-9 * cost.horizon
+    last_second = t >= cost.horizon - min(RMS_WINDOW, cost.horizon) - 1e-9 * cost.horizon
     success = (not trajectory.terminated) and bool(np.all(np.abs(e[final]) < band)) \
         and bool(final.any())
     e0 = e[0]
@@ -91,4 +97,6 @@ def episode_metrics(
             "overshoot": float(max(0.0, np.nanmax(past))),
             "effort": float(h * np.sum(u**2)),
             "coactivation": float(h * np.sum(np.minimum(u[:, 0], u[:, 1]))),
+            "rms_final": math.inf if trajectory.terminated or not last_second.any()
+            else float(np.sqrt(np.mean(e[last_second] ** 2))),
         }

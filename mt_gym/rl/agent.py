@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..benchmark.agents import agent_label
+from ..benchmark.agents import agent_label, algo_families
 from . import ENV_ID
 from .zoo import ALGOS, agent_files, find_agent_dirs, read_record, shipped_agents_dir
 
@@ -94,6 +94,10 @@ class TrainedAgent:
         from .wrappers import action_map
 
         self._action_map = action_map(self.env_wrapper)
+        # LastExcitation in training: the policy also observes the excitations it applied
+        # over the last step, which the agent keeps (zeros at an episode start)
+        self._remembers = "mt_gym.rl.wrappers.LastExcitation" in self.env_wrapper
+        self._last: NDArray[np.float32] | None = None
 
     @property
     def signed(self) -> bool:
@@ -108,11 +112,46 @@ class TrainedAgent:
                           -self.clip_obs, self.clip_obs)
         return obs.astype(np.float32)
 
+    @property
+    def observation_size(self) -> int:
+        """Entries of the env observations the policy was trained on: 6, or 8 for an agent of
+        the tracking task (the reference's ``(r, ṙ)`` appended); without the two last
+        excitations of :class:`~mt_gym.rl.wrappers.LastExcitation`, which the agent adds."""
+        return int(self.model.observation_space.shape[-1]) - (2 if self._remembers else 0)
+
+    def fit_observation(self, observation: ArrayLike) -> NDArray[np.float64]:
+        """An env observation as the policy takes it: an agent of the tracking task given a
+        6-entry observation (a task without reference) gets ``r = ṙ = 0`` appended, which is
+        exactly that task (a target at rest)."""
+        obs = np.asarray(observation, dtype=np.float64)
+        if self.observation_size == 8 and obs.shape[-1] == 6:
+            obs = np.concatenate((obs, np.zeros(obs.shape[:-1] + (2,))), axis=-1)
+        return obs
+
     def predict(self, observation: ArrayLike, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
-        """Excitations in ``[0, 1]²`` for env observations (one or a batch), SB3's signature."""
-        action, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
-        return np.asarray(self._action_map(action, observation), dtype=np.float32), None
+        """Excitations in ``[0, 1]²`` for env observations (one or a batch), SB3's signature;
+        observations are fitted to the policy first (:meth:`fit_observation`)."""
+        obs = self.fit_observation(observation)
+        if self._remembers:
+            obs = np.concatenate((obs, self._last_excitations(obs, episode_start)), axis=-1)
+        action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        u = np.asarray(self._action_map(action, obs), dtype=np.float32)
+        if self._remembers:
+            self._last = np.clip(u, 0.0, 1.0).reshape(-1, 2)
+        return u, None
+
+    def _last_excitations(self, obs: NDArray[np.float64], episode_start: Any
+                          ) -> NDArray[np.float64]:
+        """The excitations of the previous call, shaped as ``obs``'s batch; zeros for a new
+        batch size and for the rows whose ``episode_start`` is true."""
+        rows = int(np.prod(obs.shape[:-1], dtype=int))
+        if self._last is None or len(self._last) != rows:
+            self._last = np.zeros((rows, 2), np.float32)
+        if episode_start is not None:
+            start = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (rows,))
+            self._last[start] = 0.0
+        return self._last.astype(np.float64).reshape(obs.shape[:-1] + (2,))
 
     def signed_excitation_gradient(self, observation: ArrayLike) -> NDArray[np.float64]:
         """``∂w/∂obs`` of the signed excitation ``w = u1 - u2`` that :meth:`predict` applies
@@ -363,8 +402,8 @@ def robustness_agents(config: RobustnessConfig) -> dict[str, list[TrainedAgent]]
         out[env_id] = load_agents(
             config.agents_dir, config.algos, env_id, threads=config.threads, skip_broken=True,
             trust_pickles=config.trust_pickles,
-            # the folder names the algorithm, the record the family (ppo or ppo-residual):
+            # the folder names the algorithm, the record the family (ppo, ppo-residual, ...):
             # load either, the specs are selected again by family once the record is read
             select=lambda algo, seed, s=suffix: any(
-                config.selects(f"{fam}{s}-{seed}", fam + s) for fam in (algo, f"{algo}-residual")))
+                config.selects(f"{fam}{s}-{seed}", fam + s) for fam in algo_families(algo)))
     return out

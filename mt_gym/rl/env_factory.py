@@ -120,11 +120,14 @@ def make_training_vec_env(
 
 #: What the validation env keeps of a training env's arguments: the control period and limits
 #: and, for a tracking agent, its reference (the task it was trained for) with the start range
-#: the reference's offset is checked against; never the plant randomisation, the
-#: disturbances or the sensor, so every agent is compared on the nominal plant, and never the
-#: horizon: validation episodes last the benchmark's horizon (that of
-#: :class:`mt_gym.cost.BenchmarkCost`), however long the training episodes are.
-EVAL_KWARGS = ("control_dt", "termination_limits", "reference", "reset_error")
+#: the reference's offset is checked against, and for an agent trained under an observation
+#: delay, the delay (a range keeps drawing it per episode, from the validation seeds): the
+#: checkpoint kept is then the best under the delay it was trained for. Never the plant
+#: randomisation, the disturbances or the sensor noise, so every agent is compared on the
+#: nominal plant, and never the horizon: validation episodes last the benchmark's horizon
+#: (that of :class:`mt_gym.cost.BenchmarkCost`), however long the training episodes are.
+EVAL_KWARGS = ("control_dt", "termination_limits", "reference", "reset_error",
+               "observation_delay")
 
 
 def make_eval_env(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID) -> gym.Env:

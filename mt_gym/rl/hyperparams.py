@@ -152,7 +152,14 @@ def _wrappers(value: Any) -> list[tuple[str, dict[str, Any]]]:
         out.append((name, dict(kwargs)))
     from .wrappers import action_map
 
-    action_map([name for name, _ in out])  # at most one action wrapper
+    names = [name for name, _ in out]
+    action_map(names)  # at most one action wrapper
+    if {"mt_gym.rl.wrappers.LastExcitation", "mt_gym.rl.wrappers.ResidualTrackingLQR"} \
+            <= set(names):
+        # the tracking residual reads a reference at entries 6 and 7, where LastExcitation
+        # puts the excitations of a 6-entry task
+        raise ValueError("env_wrapper: LastExcitation cannot be combined with "
+                         "ResidualTrackingLQR; use ResidualLQR with LastExcitation")
     return out
 
 

@@ -15,9 +15,11 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from .sb3_vec_env import SB3VecEnv
-from .wrappers import PrecisionShaping, ResidualLQR, SignedExcitation, StartDraws, SymmetricExcitation
+from .wrappers import (LastExcitation, PrecisionShaping, ResidualLQR, ResidualTrackingLQR, SignedExcitation,
+                       StartDraws, SymmetricExcitation)
 
-__all__ = ["VecMovingStarts", "VecPrecisionReward", "VecResidualLQR", "VecSignedExcitation",
+__all__ = ["VecLastExcitation", "VecMovingStarts", "VecPrecisionReward", "VecResidualLQR", "VecResidualTrackingLQR",
+           "VecSignedExcitation",
            "VecSymmetricExcitation"]
 
 
@@ -69,6 +71,8 @@ class VecResidualLQR(VecEnvWrapper):
     added to the LQR's signed excitation at each sub-env's last observation (after a same-step
     autoreset, the reset one, which the next action answers)."""
 
+    wrapper: type[ResidualLQR] = ResidualLQR
+
     def __init__(self, venv: VecEnv) -> None:
         super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32))
         self._obs: np.ndarray | None = None
@@ -79,13 +83,19 @@ class VecResidualLQR(VecEnvWrapper):
 
     def step_async(self, actions: np.ndarray) -> None:
         if self._obs is None:
-            raise RuntimeError("VecResidualLQR: call reset before step")
-        self.venv.step_async(ResidualLQR.excitations(actions, self._obs))
+            raise RuntimeError(f"{type(self).__name__}: call reset before step")
+        self.venv.step_async(self.wrapper.excitations(actions, self._obs))
 
     def step_wait(self) -> Any:
         obs, reward, dones, infos = self.venv.step_wait()
         self._obs = obs
         return obs, reward, dones, infos
+
+
+class VecResidualTrackingLQR(VecResidualLQR):
+    """:class:`~mt_gym.rl.wrappers.ResidualTrackingLQR` for every sub-env."""
+
+    wrapper = ResidualTrackingLQR
 
 
 class VecMovingStarts(VecEnvWrapper):
@@ -128,6 +138,39 @@ class VecMovingStarts(VecEnvWrapper):
         return obs, reward, dones, infos
 
 
+class VecLastExcitation(VecEnvWrapper):
+    """:class:`~mt_gym.rl.wrappers.LastExcitation` for every sub-env: the excitations this
+    step applied (the actions it passes down, clipped to ``[0, 1]`` as the env clips them)
+    appended, zeros for a sub-env just reset; its ``terminal_observation`` gets the step's
+    excitations, as the single-env stack's last observation of the episode has them."""
+
+    def __init__(self, venv: VecEnv) -> None:
+        space = venv.observation_space
+        assert isinstance(space, gym.spaces.Box)
+        n = LastExcitation.SIZE
+        super().__init__(venv, observation_space=gym.spaces.Box(
+            np.concatenate((space.low, np.zeros(n, space.dtype))),
+            np.concatenate((space.high, np.ones(n, space.dtype))), dtype=space.dtype))
+        self._last = np.zeros((self.num_envs, n), dtype=space.dtype)
+
+    def reset(self) -> Any:
+        self._last[:] = 0
+        return np.concatenate((np.asarray(self.venv.reset()), self._last), axis=1)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._last = np.clip(np.asarray(actions, dtype=self._last.dtype), 0.0, 1.0)
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> Any:
+        obs, reward, dones, infos = self.venv.step_wait()
+        for i in np.flatnonzero(dones).tolist():
+            if "terminal_observation" in infos[i]:
+                infos[i]["terminal_observation"] = np.concatenate(
+                    (infos[i]["terminal_observation"], self._last[i]))
+        self._last[dones] = 0
+        return np.concatenate((np.asarray(obs), self._last), axis=1), reward, dones, infos
+
+
 class VecPrecisionReward(VecEnvWrapper):
     """:class:`~mt_gym.rl.wrappers.PrecisionReward` for every sub-env, on the final state of
     each step (before the same-step reset), as the single-env wrapper sees it."""
@@ -152,9 +195,11 @@ class VecPrecisionReward(VecEnvWrapper):
 
 #: Vector counterparts of :data:`mt_gym.rl.wrappers.WRAPPERS`, by the same names.
 VEC_WRAPPERS: dict[str, type[VecEnvWrapper]] = {
+    "mt_gym.rl.wrappers.LastExcitation": VecLastExcitation,
     "mt_gym.rl.wrappers.MovingStarts": VecMovingStarts,
     "mt_gym.rl.wrappers.PrecisionReward": VecPrecisionReward,
     "mt_gym.rl.wrappers.ResidualLQR": VecResidualLQR,
+    "mt_gym.rl.wrappers.ResidualTrackingLQR": VecResidualTrackingLQR,
     "mt_gym.rl.wrappers.SignedExcitation": VecSignedExcitation,
     "mt_gym.rl.wrappers.SymmetricExcitation": VecSymmetricExcitation,
 }

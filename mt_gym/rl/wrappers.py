@@ -19,7 +19,13 @@ each on its own, over the plain env: a hyperparameter file lists the one it want
   :class:`mt_gym.controllers.SwitchedLQR`, so a policy whose mean starts near zero (SB3's
   orthogonal init with gain 0.01 on the action head) starts as the LQR and learns a
   correction only; the gate ``g`` fades the residual out at the target (below).
+* :class:`ResidualTrackingLQR`: the same on the tracking LQR (the reference's feed-forward
+  where the observation carries it), without the gate, for training under randomised plants,
+  sensing and targets.
 * :class:`PrecisionReward`: reward shaping for the 1 mm success band.
+* :class:`LastExcitation`: the excitations applied over the last step appended to the
+  observation, what a controller needs to predict across an observation delay (the analytic
+  :class:`mt_gym.controllers.DelayCompensatedLQR` keeps the same history itself).
 * :class:`MovingStarts`: a fraction of the training episodes start moving, from states drawn
   as the benchmark's ``random-k`` cases are (:func:`mt_gym.benchmark.cases.random_states`,
   from the wrapper's own generator: never the benchmark's or the validation's states), the
@@ -47,8 +53,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
-__all__ = ["MovingStarts", "PrecisionReward", "PrecisionShaping", "ResidualLQR",
-           "SignedExcitation", "StartDraws", "SymmetricExcitation", "action_map"]
+__all__ = ["LastExcitation", "MovingStarts", "PrecisionReward", "PrecisionShaping", "ResidualLQR",
+           "ResidualTrackingLQR", "SignedExcitation", "StartDraws", "SymmetricExcitation", "action_map"]
 
 
 class SymmetricExcitation(RescaleAction):
@@ -97,6 +103,15 @@ def _design_lqr() -> Any:
     return lqr, observation_scale(lqr.params)
 
 
+@lru_cache(maxsize=1)
+def _design_tracking_lqr() -> Any:
+    """The :class:`~mt_gym.controllers.TrackingLQR` (ramp feed-forward) of :func:`_design_lqr`'s
+    LQR."""
+    from ..controllers import TrackingLQR
+
+    return TrackingLQR(lqr=_design_lqr()[0])
+
+
 class ResidualLQR(gym.Wrapper):
     r"""Residual action ``r ∈ [-1, 1]`` on the switched LQR: excitations
 
@@ -130,24 +145,34 @@ class ResidualLQR(gym.Wrapper):
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
         if env.unwrapped.control_dt != _design_lqr()[0].control_dt:
-            raise ValueError(f"ResidualLQR: the LQR is designed for a control period of "
+            raise ValueError(f"{type(self).__name__}: the LQR is designed for a control period of "
                              f"{_design_lqr()[0].control_dt} s, the env steps at "
                              f"{env.unwrapped.control_dt} s; leave env_kwargs.control_dt at "
                              f"its default")
         self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self._obs: Any = None
 
-    @staticmethod
-    def excitations(action: Any, observation: Any) -> np.ndarray:
+    @classmethod
+    def excitations(cls, action: Any, observation: Any) -> np.ndarray:
         """``(u1, u2)`` in float32 for residuals ``action`` (..., 1) and the observations
         (..., 6 or 8) they answer, batched over leading axes."""
-        lqr, scale = _design_lqr()
-        state = np.asarray(observation, dtype=np.float64)[..., :6] * scale
+        scale = _design_lqr()[1]
+        obs = np.asarray(observation, dtype=np.float64)
+        state = obs[..., :6] * scale
         r = np.clip(np.asarray(action, dtype=np.float64)[..., 0], -1.0, 1.0)
-        s = (np.abs(state[..., 0]) / ResidualLQR.GATE_ERROR
-             + np.abs(state[..., 1]) / ResidualLQR.GATE_SPEED)
-        w = np.clip(lqr.signed_excitation(state) + np.minimum(1.0, s * s) * r, -1.0, 1.0)
+        w = np.clip(cls._base(state, obs) + cls._gate(state) * r, -1.0, 1.0)
         return SignedExcitation.excitations(w[..., None])
+
+    @staticmethod
+    def _base(state: np.ndarray, observation: np.ndarray) -> np.ndarray:
+        """The base controller's signed excitation at the physical states (..., 6)."""
+        return _design_lqr()[0].signed_excitation(state)
+
+    @classmethod
+    def _gate(cls, state: np.ndarray) -> np.ndarray:
+        """``g`` of the class docstring at the physical states (..., 6)."""
+        s = np.abs(state[..., 0]) / cls.GATE_ERROR + np.abs(state[..., 1]) / cls.GATE_SPEED
+        return np.minimum(1.0, s * s)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
@@ -156,11 +181,44 @@ class ResidualLQR(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         if self._obs is None:
-            raise gym.error.ResetNeeded("ResidualLQR: call reset before step")
+            raise gym.error.ResetNeeded(f"{type(self).__name__}: call reset before step")
         obs, reward, terminated, truncated, info = self.env.step(
             self.excitations(action, self._obs))
         self._obs = obs
         return obs, reward, terminated, truncated, info
+
+
+class ResidualTrackingLQR(ResidualLQR):
+    r"""Residual action ``r ∈ [-1, 1]`` on the tracking LQR, ungated: excitations
+
+    .. math:: w = \mathrm{clip}(-K z(o) + (\Gamma + K\Pi)\, v(o) + r, -1, 1),
+
+    with ``-K z + (Γ + KΠ) v`` the signed excitation of the default
+    :class:`~mt_gym.controllers.TrackingLQR` (ramp feed-forward), ``v = (r, ṙ)`` read from the
+    reference's entries of a tracking observation (8 entries; with 6 there is no reference and
+    the base is the switched LQR, as :class:`ResidualLQR`'s).
+
+    Why no gate: under a plant mismatch the excitation that holds the target is not the
+    LQR's, so the residual must stay non-zero there; :class:`ResidualLQR`'s gate would keep the
+    LQR's steady offset (77 % success under F0M x 0.5 on muscle 1, as the LQR). This wrapper is
+    for training under randomised plants, where the policy learns the holding excitation from
+    the forces and activations it observes, and under randomised sensing and targets.
+    """
+
+    @staticmethod
+    def _base(state: np.ndarray, observation: np.ndarray) -> np.ndarray:
+        if observation.shape[-1] < 8:
+            return _design_lqr()[0].signed_excitation(state)
+        from ..task import VELOCITY_SCALE
+
+        scale = _design_lqr()[1]
+        v = np.stack((observation[..., 6] * scale[0], observation[..., 7] * VELOCITY_SCALE),
+                     axis=-1)
+        return _design_tracking_lqr().signed_excitation(state, v)
+
+    @classmethod
+    def _gate(cls, state: np.ndarray) -> np.ndarray:
+        return np.ones(state.shape[:-1])
 
 
 @dataclass(frozen=True)
@@ -263,6 +321,35 @@ class StartDraws:
         return random_states(rng, 1, self.error, self.speed, self.activation, params)[0]
 
 
+class LastExcitation(gym.ObservationWrapper):
+    """The env's observation with the excitations ``(u1, u2)`` applied over the last step
+    appended (``env.unwrapped.last_action``: zeros after a reset), two more entries in
+    ``[0, 1]``.
+
+    Why: under an observation delay of ``d`` periods the observation is the state of ``d``
+    periods ago, and the actions applied since are what moves it to the present one; a
+    memoryless policy cannot know them. It sits over the env (after :class:`MovingStarts`,
+    whose reset it sees) and under the action wrapper, which reads only the first 6 entries
+    (:class:`ResidualLQR`) or none. :class:`mt_gym.rl.agent.TrainedAgent` keeps its own last
+    excitations to rebuild the entries outside training.
+    """
+
+    #: Entries appended.
+    SIZE = 2
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        assert isinstance(space, gym.spaces.Box)
+        self.observation_space = gym.spaces.Box(
+            np.concatenate((space.low, np.zeros(self.SIZE, space.dtype))),
+            np.concatenate((space.high, np.ones(self.SIZE, space.dtype))), dtype=space.dtype)
+
+    def observation(self, observation: Any) -> np.ndarray:
+        last = np.asarray(self.env.unwrapped.last_action, dtype=observation.dtype)
+        return np.concatenate((observation, last))
+
+
 class MovingStarts(gym.Wrapper):
     """Starts a share of the episodes from moving states (:class:`StartDraws`, arguments as
     there), drawn from a generator of its own, seeded ``seed`` at a seeded reset (so sub-env
@@ -291,14 +378,17 @@ class MovingStarts(gym.Wrapper):
 
 #: Wrappers a hyperparameter file may name in ``env_wrapper`` (zoo-style dotted names).
 WRAPPERS: dict[str, type[gym.Wrapper]] = {
+    "mt_gym.rl.wrappers.LastExcitation": LastExcitation,
     "mt_gym.rl.wrappers.MovingStarts": MovingStarts,
     "mt_gym.rl.wrappers.PrecisionReward": PrecisionReward,
     "mt_gym.rl.wrappers.ResidualLQR": ResidualLQR,
+    "mt_gym.rl.wrappers.ResidualTrackingLQR": ResidualTrackingLQR,
     "mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
     "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation,
 }
 #: The action wrappers among :data:`WRAPPERS`: policy action -> excitations.
 ACTION_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": ResidualLQR,
+                   "mt_gym.rl.wrappers.ResidualTrackingLQR": ResidualTrackingLQR,
                    "mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
                    "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation}
 
@@ -308,7 +398,8 @@ def action_map(wrapper_names: list[str] | tuple[str, ...]
     """The map ``(actions, observations) -> excitations`` that the ``env_wrapper`` entries
     ``wrapper_names`` apply (at most one action wrapper; none: the actions are the
     excitations, clipped to ``[0, 1]`` as the env's action space). Only
-    :class:`ResidualLQR` reads the observations (the env's, before normalisation).
+    :class:`ResidualLQR` and :class:`ResidualTrackingLQR` read the observations (the env's,
+    before normalisation).
 
     Raises
     ------
@@ -319,8 +410,8 @@ def action_map(wrapper_names: list[str] | tuple[str, ...]
     if len(found) > 1:
         raise ValueError(f"env_wrapper lists {len(found)} action wrappers; at most one of "
                          f"{sorted(ACTION_WRAPPERS)} may be used")
-    if found and found[0] is ResidualLQR:
-        return ResidualLQR.excitations
+    if found and issubclass(found[0], ResidualLQR):
+        return found[0].excitations
     if found:
         excitations = found[0].excitations
         return lambda a, obs: excitations(a)

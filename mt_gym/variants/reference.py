@@ -195,7 +195,9 @@ class RandomReference(Reference):
 
     ``r(t) = Σ_k A w_k sin(2π f_k t + φ_k)`` with ``f_k ~ U(min_frequency, max_frequency)``,
     ``φ_k ~ U(0, 2π)`` and shares ``w ~ Dirichlet(1, ..., 1)`` (so ``|r| <= A``), drawn in
-    that order.
+    that order; with ``rest_fraction`` positive, one uniform ``s ~ U(0, 1)`` is drawn first and
+    an episode with ``s < rest_fraction`` keeps its target at rest (``r ≡ 0``: the regulation
+    task, with the reference's entries observed as zeros).
 
     Parameters
     ----------
@@ -205,12 +207,16 @@ class RandomReference(Reference):
         Frequency range [Hz], ``0 < min <= max``.
     components : int
         ``K``, at least 1.
+    rest_fraction : float
+        Share of the episodes whose target stays at rest, in ``[0, 1)``; 0 (the default)
+        draws nothing for it.
     """
 
     amplitude: float = 0.04
     min_frequency: float = 0.1
     max_frequency: float = 0.5
     components: int = 3
+    rest_fraction: float = 0.0
     kind: str = field(default="random", init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -223,6 +229,10 @@ class RandomReference(Reference):
                 or self.components < 1:
             raise ValueError(f"RandomReference.components must be an integer >= 1, "
                              f"got {self.components!r}")
+        rest = self.rest_fraction
+        if isinstance(rest, bool) or not isinstance(rest, (int, float)) or not 0 <= rest < 1:
+            raise ValueError(f"RandomReference.rest_fraction must be a number in [0, 1), "
+                             f"got {rest!r}")
 
     @property
     def max_offset(self) -> float:
@@ -230,10 +240,12 @@ class RandomReference(Reference):
 
     def sample(self, rng: np.random.Generator) -> ReferenceSignal:
         k = self.components
+        at_rest = self.rest_fraction > 0 and rng.random() < self.rest_fraction
         frequencies = rng.uniform(self.min_frequency, self.max_frequency, k)
         phases = rng.uniform(0.0, 2 * np.pi, k)
         shares = rng.dirichlet(np.ones(k))
-        return ReferenceSignal.single(0.0, 0.0, self.amplitude * shares, frequencies, phases)
+        amplitude = 0.0 if at_rest else self.amplitude
+        return ReferenceSignal.single(0.0, 0.0, amplitude * shares, frequencies, phases)
 
 
 _KINDS: dict[str, type[Reference]] = {

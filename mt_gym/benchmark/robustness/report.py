@@ -43,6 +43,8 @@ def unit_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "ise_mean": float(np.mean([r["ise"] for r in ok])),
         "settling_time_mean": float(settle.mean()) if settle.size else math.nan,
         "settling_time_n": int(settle.size),
+        "rms_final_median": float(np.median([r["rms_final"] for r in ok])),
+        "rms_final_max": float(np.max([r["rms_final"] for r in ok])),
     })
     return out
 
@@ -65,7 +67,7 @@ def summarise(results: list[Result], conditions: list[Condition]) -> dict[str, A
         for cond in conditions:
             stats = [controllers[n]["conditions"].get(cond.name, {}) for n in members]
             agg: dict[str, Any] = {}
-            for key in ("success_rate", "J_mean", "J_median"):
+            for key in ("success_rate", "J_mean", "J_median", "rms_final_median"):
                 vals = np.array([s.get(key, math.nan) for s in stats], dtype=float)
                 agg[key] = float(vals.mean())
                 agg[key + "_seed_std"] = float(vals.std()) if len(members) > 1 else math.nan
@@ -144,6 +146,66 @@ def _mismatch_sentence(summary: dict[str, Any]) -> str:
     return (f" Over the plant mismatches ({', '.join(f'`{m}`' for m in mismatch)}), counting "
             f"only the seeds with at least {100 * LEARNED_NOMINAL:.0f} % nominal success: "
             + "; ".join(parts) + ".")
+
+
+#: Success in every condition that the goal of a robust learned family asks for.
+ROBUST_SUCCESS = 0.95
+
+
+def worst_conditions(summary: dict[str, Any]) -> dict[str, tuple[str, float]]:
+    """Each learned family's worst condition and its success rate there (mean over seeds)."""
+    out = {}
+    for fam, f in summary["families"].items():
+        if fam in ANALYTIC_FAMILIES:
+            continue
+        rates = {c: v["success_rate"] for c, v in f["conditions"].items()
+                 if not math.isnan(v["success_rate"])}
+        if rates:
+            worst = min(rates, key=lambda c: rates[c])
+            out[fam] = (worst, rates[worst])
+    return out
+
+
+def _worst_sentence(summary: dict[str, Any]) -> str:
+    worst = worst_conditions(summary)
+    if not worst:
+        return ""
+    parts = [f"{fam} {100 * rate:.0f} % (`{cond}`)" for fam, (cond, rate) in worst.items()]
+    robust = [fam for fam, (_, rate) in worst.items() if rate >= ROBUST_SUCCESS]
+    verdict = (f"{', '.join(robust)} succeed{'s' if len(robust) == 1 else ''} in at least "
+               f"{100 * ROBUST_SUCCESS:.0f} % of the cases under every condition run"
+               if robust else f"no learned family reaches {100 * ROBUST_SUCCESS:.0f} % under "
+               "every condition run")
+    return ("Worst condition of each learned family (success, mean over seeds): "
+            + "; ".join(parts) + f": {verdict}.")
+
+
+def tracking_table(summary: dict[str, Any]) -> str:
+    """Markdown: under ``tracking``, each controller's RMS error over the last second (median
+    and largest over the cases) and success; empty without that condition."""
+    rows = [(name, c["conditions"]["tracking"]) for name, c in summary["controllers"].items()
+            if "rms_final_median" in c["conditions"].get("tracking", {})]
+    if not rows:
+        return ""
+    lines = ["| controller | RMS error, last second: median [mm] | largest [mm] | success |",
+             "|---|---|---|---|"]
+    for name, t in rows:
+        lines.append(f"| {name} | {format_number(1e3 * t['rms_final_median'])} | "
+                     f"{format_number(1e3 * t['rms_final_max'])} | "
+                     f"{100 * t['success_rate']:.0f} % |")
+    ctrl = summary["controllers"]
+    analytic = {n: t["rms_final_median"] for n, t in rows
+                if ctrl[n]["family"] in ANALYTIC_FAMILIES}
+    learned = {fam: f["conditions"]["tracking"].get("rms_final_median", math.nan)
+               for fam, f in summary["families"].items() if fam not in ANALYTIC_FAMILIES}
+    if analytic and learned:
+        best = min(analytic, key=lambda n: analytic[n])
+        lower = [f"{fam} ({format_number(1e3 * v)} mm)" for fam, v in learned.items()
+                 if v < analytic[best]]
+        lines += ["", f"Best analytic tracker: {best}, median {format_number(1e3 * analytic[best])}"
+                  " mm. Learned families with a lower median (mean over seeds): "
+                  + (", ".join(lower) if lower else "none") + "."]
+    return "\n".join(lines)
 
 
 def _notes(summary: dict[str, Any]) -> list[str]:
@@ -246,9 +308,15 @@ def _markdown(summary: dict[str, Any], n_cases: int, cost: BenchmarkCost, agents
               image: str | None) -> str:
     lines = ["## Robustness", "", _intro(n_cases, cost), "", "### Conditions", "",
              condition_table(summary), "", "### Per family", "", family_table(summary), "",
-             _comparison_sentence(summary, agents_dir), *_bullets(summary), "",
+             _comparison_sentence(summary, agents_dir), "", _worst_sentence(summary),
+             *_bullets(summary), "",
              "### Per controller", "",
              controller_table(summary)]
+    tracking = tracking_table(summary)
+    if tracking:
+        lines += ["", "### Tracking", "",
+                  "Under `tracking`: the RMS of x̃1 (from the moving target) over the last "
+                  "second of each case (infinite for a terminated one).", "", tracking]
     if image:
         lines += ["", f"![robustness]({image})"]
     return "\n".join(lines) + "\n"
@@ -374,7 +442,8 @@ def _write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions
         block = "\n".join([
             "## Robustness: mismatch, noise, delay, a push, tracking", "",
             _intro(len(cases), cost), "", family_table(summary), "",
-            _comparison_sentence(summary, config.agents_dir), *_bullets(summary), "",
+            _comparison_sentence(summary, config.agents_dir), "", _worst_sentence(summary),
+            *_bullets(summary), "",
             f"![robustness]({relative_link(png, readme.parent)})", "",
             f"Conditions, per-seed table: [{md}]({md}). Reproduce: `mt-gym robustness --out-dir "
             "results/robustness --update-readme README.md` (this "

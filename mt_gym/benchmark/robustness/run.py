@@ -70,8 +70,11 @@ def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
     files = agent.files
     blobs = [Path(files[k]).read_bytes() for k in ("model", "vecnormalize")
              if Path(files[k]).is_file()]
+    # an agent of the tracking task observes the reference (8 entries; zeros where none)
+    full = getattr(agent, "observation_size", 6) > 6
     return ControllerSpec(name, family, agent_control_dt(agent), lambda: agent, seed,
-                          _digest(env_id, *blobs), config=cfg, folder=agent_folder(agent))
+                          _digest(env_id, *blobs), full_observation=full, config=cfg,
+                          folder=agent_folder(agent))
 
 
 def reference_specs(config: RobustnessConfig) -> list[ControllerSpec]:
