@@ -121,8 +121,10 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     starts at rest with error `e` [m]; `reset(options={"state": x})` starts at the exact 6-state
     `x` (SI units, activations in [0, 1], inside the termination limits). With variants the
     start error is relative to the target at `t = 0`, and a reset draws from `np_random`, in
-    this order: the plant, the start state, the reference, the seed of the episode's noise
-    stream (each only if its variant is on).
+    this order: the plant, the start state, the reference, the delay (each only if its
+    variant draws), always as many numbers of one `np_random.random` call (the start error
+    `-e + 2e U` of a uniform `U`, also when options give the start). The noise comes from a
+    generator of its own, seeded from `np_random` when the env is seeded.
 
     ## Episode End
 
@@ -196,6 +198,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._u = (0.0, 0.0)
         self._elapsed_steps = 0
         self._renderer: Renderer | None = None
+        #: The generator the variants' noise stream was last seeded from (VariantBatch.seed).
+        self._seeded: np.random.Generator | None = None
 
     @property
     def params(self) -> PlantParams:
@@ -233,7 +237,11 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self._batch is None:
             self._x = tuple(self.config.initial_state(self.np_random, options).tolist())
         else:
-            self._batch.reset([0], [self.np_random], options)
+            rng = self.np_random
+            if seed is not None or rng is not self._seeded:  # seeded, or a new generator
+                self._batch.seed([0], [rng])
+                self._seeded = rng
+            self._batch.reset([0], rng.random((1, self._batch.draws)), options)
             self._x = tuple(self._batch.x[:, 0].tolist())
         self._column = np.array(self._x)
         self._u = (0.0, 0.0)
@@ -353,6 +361,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.np_random.bit_generator.state = state["np_random"]
         if self._batch is not None:
             self._batch.set_state(state["variants"])
+            self._seeded = self.np_random  # the noise stream continues from the state
         self._x = tuple(float(v) for v in state["x"])
         self._column = np.array(self._x)
         self._u = (float(state["u"][0]), float(state["u"][1]))

@@ -132,6 +132,15 @@ class EnvConfig:
         self, rng: np.random.Generator, options: dict[str, Any] | None
     ) -> NDArray[np.float64]:
         """Start state for ``reset``; see the env docstring's Starting State."""
+        state = self.explicit_start(options)
+        if state is not None:
+            return state
+        state = np.zeros(6)
+        state[0] = rng.uniform(-self.reset_error, self.reset_error)
+        return state
+
+    def explicit_start(self, options: dict[str, Any] | None) -> NDArray[np.float64] | None:
+        """The start state that ``options`` give (validated), ``None`` for the default."""
         options = {} if options is None else options
         if not isinstance(options, dict):
             raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
@@ -155,9 +164,21 @@ class EnvConfig:
                     f'options["error"]={error!r} m must be finite and inside the feasible '
                     f"error range {self.params.error_range} m"
                 ) from None
-        state = np.zeros(6)
-        state[0] = rng.uniform(-self.reset_error, self.reset_error)
-        return state
+        return None
+
+    def initial_states(self, uniforms: NDArray[np.float64], options: dict[str, Any] | None
+                       ) -> NDArray[np.float64]:
+        """Start states of ``k`` resets with variants, shape (6, k): :meth:`initial_state`
+        with the default error made from uniform numbers ``U`` in [0, 1) of shape (k,) by
+        ``Generator.uniform``'s formula ``-e + (e - -e) U``, ``e = reset_error`` (the numbers
+        go unused when ``options`` give the start)."""
+        state = self.explicit_start(options)
+        if state is not None:
+            return np.repeat(state[:, None], uniforms.shape[0], axis=1)
+        r = self.reset_error
+        states = np.zeros((6, uniforms.shape[0]))
+        states[0] = -r + (r - -r) * uniforms
+        return states
 
     def check_action_pair(self, action: Any) -> tuple[float, float]:
         """:meth:`check_action` for one action, returned as two Python floats."""

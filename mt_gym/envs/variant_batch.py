@@ -109,32 +109,53 @@ class VariantBatch:
         self._random_delay = sensor is not None and sensor.random_delay
         self.disturbance_value = np.zeros(n)
 
-    def reset(self, slots: Sequence[int] | NDArray[np.intp], rngs: Sequence[np.random.Generator],
+    @property
+    def draws(self) -> int:
+        """How many uniform numbers in [0, 1) every reset takes from the env's generator, in
+        this order: the plant's factors, the start error, the reference's parameters and the
+        delay (each only if its variant draws; the start error always, even when the reset's
+        options give the start). A fixed count, so that the vector env draws many episodes of a
+        sub-env in one ``Generator.random`` call, which gives the same numbers as one call per
+        episode."""
+        v = self.variants
+        return ((0 if v.randomization is None else v.randomization.draws) + 1
+                + (0 if v.reference is None else v.reference.draws)
+                + (0 if v.sensor is None else v.sensor.draws))
+
+    def seed(self, slots: Sequence[int] | NDArray[np.intp],
+             rngs: Sequence[np.random.Generator]) -> None:
+        """The env's generators were seeded: start the noise stream of each slot from one
+        draw of its generator (nothing without noise), before any reset's draws."""
+        if self._noise is not None:
+            for i, rng in zip(slots, rngs, strict=True):
+                self._noise.seed(int(i), rng)
+
+    def reset(self, slots: Sequence[int] | NDArray[np.intp], uniforms: NDArray[np.float64],
               options: dict[str, Any] | None) -> None:
-        """Start a new episode in each slot, drawing from its env's ``rng`` in the documented
-        order: plant, start state, reference, noise seed. The draws are one loop over the
-        slots (each has its own generator); everything built from them (the plants' exact
-        steps, regions, references) is built for all the slots at once."""
+        """Start a new episode in each slot from its row of ``uniforms``, shape
+        (len(slots), :attr:`draws`): numbers in [0, 1) from its env's generator, used in the
+        order of :attr:`draws`. Everything built from them (the plants' exact steps, regions,
+        references) is built for all the slots at once."""
         v, cfg = self.variants, self.config
         index = np.asarray(slots, dtype=np.intp)
+        uniforms = np.asarray(uniforms, dtype=np.float64).reshape(index.size, self.draws)
         self.x = self.x.copy()  # states handed out earlier (info["state"]) stay as they were
-        factors = np.empty((index.size, len(FACTORS)))
-        signals = []
-        for k, (i, rng) in enumerate(zip(index.tolist(), rngs, strict=True)):
-            if v.randomization is not None:
-                factors[k] = v.randomization.draw_factors(rng)
-            self.x[:, i] = cfg.initial_state(rng, options)
-            if v.reference is not None:
-                signals.append(v.reference.sample(rng))
-            if self._noise is not None:
-                self._noise.start(i, rng)
-            if self._random_delay:
-                assert v.sensor is not None
-                self._delays[i] = v.sensor.draw_delay(rng)
+        column = 0
+        if v.randomization is not None:
+            count = v.randomization.draws
+            factors = v.randomization.factors_from(uniforms[:, :count])
+            column += count
+        self.x[:, index] = cfg.initial_states(uniforms[:, column], options)
+        column += 1
+        if v.reference is not None:
+            count = v.reference.draws
+            self.signal.put(index, v.reference.signals(uniforms[:, column:column + count]))
+            column += count
+        if self._random_delay:
+            assert v.sensor is not None
+            self._delays[index] = v.sensor.delays_from(uniforms[:, column])
         if v.randomization is not None and index.size:
             self._set_plants(index, factors)
-        if signals:
-            self.signal.put(index, ReferenceSignal.stack(signals))
         self.steps[index] = 0
         self.disturbance_value[index] = 0.0
         self._check_start(index, options)
@@ -151,9 +172,11 @@ class VariantBatch:
             self._plants[i] = randomization.plant(self.config.params, self._factors[i])
         return list(self._plants)  # type: ignore[arg-type]
 
-    def step(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_],
-                                                    tuple[Any, Any, Any]]:
-        """Advance every sub-env by one period under excitations ``u`` (2, n).
+    def step(self, u: NDArray[np.float64], idle: NDArray[np.intp] | None = None,
+             ) -> tuple[NDArray[np.float64], NDArray[np.bool_], tuple[Any, Any, Any]]:
+        """Advance every sub-env by one period under excitations ``u`` (2, n); the slots
+        ``idle`` (the vector env's autoresets, whose step is thrown away) draw no noise, so
+        that each noise stream holds only the samples its env uses.
 
         Returns
         -------
@@ -166,7 +189,15 @@ class VariantBatch:
         v, cfg = self.variants, self.config
         dt, k = cfg.control_dt, self.steps
         x = self.x
-        normals = self._noise.take(np.arange(self.n)) if self._noise is not None else None
+        normals = None
+        if self._noise is not None:
+            if idle is None or not idle.size:
+                normals = self._noise.take(np.arange(self.n))
+            else:
+                busy = np.ones(self.n, dtype=bool)
+                busy[idle] = False
+                normals = np.zeros((self.n, self._noise.width))
+                normals[busy] = self._noise.take(np.flatnonzero(busy))
         dist = v.disturbance
         if dist is not None and dist.kind == "impulse":
             hit = k == dist.impulse_step(dt)

@@ -117,7 +117,9 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = []
-        self._draws = _StartErrorDraws(self.config.reset_error)
+        # the plain task's start errors, or the uniform numbers of every reset with variants
+        self._draws = _BlockDraws(self.config.reset_error,
+                                  None if self._batch is None else self._batch.draws)
         self._start = np.zeros(self.num_envs)  # start errors of the autoresets, for the kernel
         self._renderers: list[Renderer] | None = None
 
@@ -267,7 +269,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         batch = self._batch
         assert batch is not None
         slots = np.flatnonzero(mask)
-        batch.reset(slots, [self._rngs[i] for i in slots], options or None)
+        batch.reset(slots, self._draws.take(slots), options or None)
         self._x = batch.x
         self.steps = batch.steps
         self.last_action[mask] = 0.0
@@ -284,12 +286,12 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         restart = np.flatnonzero(self.prev_done)
         u[restart] = 0.0
         u_rows = np.ascontiguousarray(u.T)
-        _, terminated, costs = batch.step(u_rows)
+        _, terminated, costs = batch.step(u_rows, restart)
         self.steps = batch.steps
         truncated = self.steps >= self.max_episode_steps
         reward, info = self._reward(costs, terminated, truncated, restart)
         if restart.size:
-            batch.reset(restart, [self._rngs[i] for i in restart], None)
+            batch.reset(restart, self._draws.take(restart), None)
         self._x = batch.x
         self.steps = batch.steps
         self.last_action = u
@@ -370,6 +372,8 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ValueError(f"expected {self.num_envs} seeds, got {len(seeds)}")
         self._rngs = [np.random.default_rng(s) for s in seeds]
+        if self._batch is not None:
+            self._batch.seed(np.arange(self.num_envs), self._rngs)
         self._draws.attach(self._rngs)
         self._np_random, self._np_random_seed = gym.utils.seeding.np_random(
             None if seed is None else seeds[0]
@@ -393,52 +397,71 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         return obs.T
 
 
-class _StartErrorDraws:
-    """The default start errors ``U(-reset_error, reset_error)`` of every sub-env, drawn from its
-    own generator in blocks.
+class _BlockDraws:
+    """Random numbers of every sub-env, drawn from its own generator in blocks: the plain
+    task's start errors ``U(-reset_error, reset_error)`` (one number a reset), or with variants
+    the :attr:`VariantBatch.draws <mt_gym.envs.variant_batch.VariantBatch.draws>` uniform
+    numbers of every reset (``width`` of them).
 
-    ``Generator.uniform(low, high, size=n)`` returns the same numbers as ``n`` successive scalar
-    calls, so sub-env ``i`` starts its episodes from exactly the errors that the single env
-    seeded alike draws one reset at a time, while the vector env makes one call per block.
+    ``Generator.uniform(low, high, size=n)`` and ``Generator.random(size=(n, width))`` return
+    the same numbers as ``n`` successive calls of one reset's size, so sub-env ``i`` starts its
+    episodes from exactly the numbers that the single env seeded alike draws one reset at a
+    time, while the vector env makes one call per block.
+
+    Parameters
+    ----------
+    reset_error : float
+        Half-width of the start errors.
+    width : int or None
+        Uniform numbers in [0, 1) a reset takes; ``None``: one start error, as a scalar.
     """
 
-    #: Draws kept in all, over the sub-envs: a block per sub-env of 16 to 256 draws (8 MiB).
+    #: Draws kept in all, over the sub-envs: a block per sub-env of 16 to 256 resets (8 MiB, or
+    #: 16 resets a sub-env if more).
     BUFFER = 1 << 20
 
-    def __init__(self, reset_error: float) -> None:
+    def __init__(self, reset_error: float, width: int | None = None) -> None:
         self.reset_error = reset_error
+        self.width = width
         self.rngs: list[np.random.Generator] = []
         self.block = 16
-        self.buffer = np.zeros((0, self.block))
+        self.buffer = np.zeros(self._shape(0))
         self.used = np.zeros(0, dtype=np.int64)
+
+    def _shape(self, n: int) -> tuple[int, ...]:
+        return (n, self.block) if self.width is None else (n, self.block, self.width)
 
     def attach(self, rngs: list[np.random.Generator]) -> None:
         self.rngs = rngs
         # Refilling a block is one generator call: large blocks make it rare (an episode under
         # random actions lasts a few tens of steps, so hundreds of sub-envs restart every step).
-        self.block = max(16, min(256, self.BUFFER // max(len(rngs), 1)))
-        self.buffer = np.zeros((len(rngs), self.block))
+        per_reset = 1 if self.width is None else self.width
+        self.block = max(16, min(256, self.BUFFER // (max(len(rngs), 1) * per_reset)))
+        self.buffer = np.zeros(self._shape(len(rngs)))
         self.used = np.full(len(rngs), self.block, dtype=np.int64)
 
     def take(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
-        """One fresh start error for each sub-env in ``index``."""
-        errors = self.peek(index)
+        """The numbers of one reset for each sub-env in ``index``: shape (len(index),), or
+        (len(index), width)."""
+        numbers = self.peek(index)
         self.advance(index)
-        return errors
+        return numbers
 
     def peek(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
-        """The errors that :meth:`take` would return, without using them up (a step that
+        """The numbers that :meth:`take` would return, without using them up (a step that
         raises must draw nothing)."""
         used = self.used[index]
         spent = used >= self.block
         if spent.any():
-            r = self.reset_error
+            r, size = self.reset_error, self._shape(1)[1:]
             for i in index[spent].tolist():
-                self.buffer[i] = self.rngs[i].uniform(-r, r, size=self.block)
+                rng = self.rngs[i]
+                self.buffer[i] = rng.uniform(-r, r, size) if self.width is None \
+                    else rng.random(size)
             self.used[index[spent]] = 0
             used[spent] = 0
         return self.buffer[index, used]
 
     def advance(self, index: NDArray[np.intp]) -> None:
-        """Use up the errors that :meth:`peek` returned."""
+        """Use up the numbers that :meth:`peek` returned."""
         self.used[index] += 1

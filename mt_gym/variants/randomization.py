@@ -240,14 +240,28 @@ class ParameterRandomization:
 
     def draw_factors(self, rng: np.random.Generator) -> NDArray[np.float64]:
         """The factors of one episode, shape (10,) in the order of :data:`FACTORS` (1 where
-        nominal), drawn in the order of the class docstring by one generator call:
-        ``Generator.uniform(low, high)`` is ``low + (high - low) * Generator.random()``, so
-        this draws the numbers of one call per factor."""
+        nominal), from :attr:`draws` numbers of one ``Generator.random`` call, in the order of
+        the class docstring (:meth:`factors_from`)."""
+        return self.factors_from(rng.random((1, self.draws)))[0]
+
+    @property
+    def draws(self) -> int:
+        """How many uniform numbers in [0, 1) one episode's factors take: one per drawn
+        (neither ``Fixed`` nor ``None``) factor."""
+        return int(self._layout[1].size)
+
+    def factors_from(self, uniforms: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The factors of many episodes, shape (k, 10), from uniform numbers in [0, 1) of
+        shape (k, :attr:`draws`), one column per drawn factor in draw order.
+
+        ``Generator.uniform(low, high)`` is ``low + (high - low) * Generator.random()``, and
+        this is that formula: each factor is the one ``uniform`` would draw from the same
+        number (for ``LogUniform``, of the logarithm)."""
         factors, slots, lows, ranges, logs = self._layout
-        factors = factors.copy()
+        factors = np.repeat(factors[None], uniforms.shape[0], axis=0)
         if slots.size:
-            draws = lows + ranges * rng.random(slots.size)
-            factors[slots] = np.where(logs, np.exp(draws), draws)
+            draws = lows + ranges * uniforms
+            factors[:, slots] = np.where(logs, np.exp(draws), draws)
         return factors
 
     @cached_property

@@ -8,7 +8,8 @@ only through ``x2 = ẋ1``, a moving target changes nothing in the plant; over o
 exactly, for any reference ``r``: the exact step plus the reference's increment.
 
 Every reference is one of three specifications, each of which draws a concrete
-:class:`ReferenceSignal` per episode (the random one from the env's ``np_random``):
+:class:`ReferenceSignal` per episode (the random one from uniform numbers of the env's
+``np_random``, :meth:`Reference.signals`):
 
 ==========================  ==================================================================
 :class:`StepReference`      ``r(t) = A`` for ``t >= t_s``, 0 before
@@ -106,8 +107,16 @@ class Reference:
         """Largest ``|r(t)|`` [m] any drawn signal reaches."""
         raise NotImplementedError
 
+    #: How many uniform numbers in [0, 1) one episode's signal takes.
+    draws: int = 0
+
     def sample(self, rng: np.random.Generator) -> ReferenceSignal:
-        """One signal for one episode; may draw from ``rng``."""
+        """One signal for one episode, from :attr:`draws` numbers of one ``rng.random`` call."""
+        return self.signals(rng.random((1, self.draws)))
+
+    def signals(self, uniforms: NDArray[np.float64]) -> ReferenceSignal:
+        """The signals of ``k`` episodes from uniform numbers in [0, 1), shape
+        (k, :attr:`draws`) (the envs draw them in blocks)."""
         raise NotImplementedError
 
 
@@ -146,8 +155,10 @@ class StepReference(Reference):
     def max_offset(self) -> float:
         return abs(self.amplitude)
 
-    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
-        return ReferenceSignal.single(self.amplitude, self.time)
+    def signals(self, uniforms: NDArray[np.float64]) -> ReferenceSignal:
+        k = uniforms.shape[0]
+        return ReferenceSignal(np.full(k, float(self.amplitude)), np.full(k, float(self.time)),
+                               *np.zeros((3, k, 0)))
 
 
 @dataclass(frozen=True)
@@ -185,8 +196,11 @@ class SineReference(Reference):
     def max_offset(self) -> float:
         return self.amplitude
 
-    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
-        return ReferenceSignal.single(0.0, 0.0, [self.amplitude], [self.frequency], [self.phase])
+    def signals(self, uniforms: NDArray[np.float64]) -> ReferenceSignal:
+        k = uniforms.shape[0]
+        return ReferenceSignal(np.zeros(k), np.zeros(k), np.full((k, 1), float(self.amplitude)),
+                               np.full((k, 1), float(self.frequency)),
+                               np.full((k, 1), float(self.phase)))
 
 
 @dataclass(frozen=True)
@@ -194,8 +208,11 @@ class RandomReference(Reference):
     """A smooth random reference, drawn per episode from the env's ``np_random``.
 
     ``r(t) = Σ_k A w_k sin(2π f_k t + φ_k)`` with ``f_k ~ U(min_frequency, max_frequency)``,
-    ``φ_k ~ U(0, 2π)`` and shares ``w ~ Dirichlet(1, ..., 1)`` (so ``|r| <= A``), drawn in
-    that order.
+    ``φ_k ~ U(0, 2π)`` and shares ``w ~ Dirichlet(1, ..., 1)`` (so ``|r| <= A``), from
+    ``3K - 1`` uniform numbers ``U`` in [0, 1), in that order: ``f_k = f_min + (f_max - f_min)
+    U`` and ``φ_k = 2π U`` (``Generator.uniform``'s formula), and the shares as the spacings
+    of ``K - 1`` sorted numbers (the gaps between 0, the sorted ``U`` and 1: uniform spacings
+    are Dirichlet(1, ..., 1) distributed), so that every episode takes the same count.
 
     Parameters
     ----------
@@ -228,12 +245,20 @@ class RandomReference(Reference):
     def max_offset(self) -> float:
         return self.amplitude
 
-    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
-        k = self.components
-        frequencies = rng.uniform(self.min_frequency, self.max_frequency, k)
-        phases = rng.uniform(0.0, 2 * np.pi, k)
-        shares = rng.dirichlet(np.ones(k))
-        return ReferenceSignal.single(0.0, 0.0, self.amplitude * shares, frequencies, phases)
+    @property
+    def draws(self) -> int:  # type: ignore[override]
+        return 3 * self.components - 1
+
+    def signals(self, uniforms: NDArray[np.float64]) -> ReferenceSignal:
+        k, n = self.components, uniforms.shape[0]
+        lo, hi = self.min_frequency, self.max_frequency
+        frequencies = lo + (hi - lo) * uniforms[:, :k]
+        phases = (2 * np.pi) * uniforms[:, k:2 * k]
+        cuts = np.sort(uniforms[:, 2 * k:], axis=1)
+        bounds = np.concatenate((np.zeros((n, 1)), cuts, np.ones((n, 1))), axis=1)
+        shares = np.diff(bounds, axis=1)
+        return ReferenceSignal(np.zeros(n), np.zeros(n), self.amplitude * shares, frequencies,
+                               phases)
 
 
 _KINDS: dict[str, type[Reference]] = {

@@ -9,11 +9,12 @@ for training a policy that must cope with any delay in a range).
 The reference entries of the tracking variant are commands, not measurements: never noisy,
 never delayed. ``info["state"]`` is always the true, current state.
 
-Per-step randomness comes from a generator seeded once per episode from the env's
-``np_random`` (one ``integers`` draw at reset, after everything else the reset draws, and then,
-for a delay range only, one ``integers`` draw of the delay), so a sub-env of the vector env
-reproduces the single env seeded alike. Draws are taken in blocks:
-``Generator.standard_normal((b, n))`` gives the same numbers as ``b`` calls of size ``n``.
+Per-step randomness comes from a noise generator of its own, seeded from the env's
+``np_random`` when the env is seeded (one ``integers`` draw, before any reset's draws) and
+continued across episodes, so a sub-env of the vector env reproduces the single env seeded
+alike. Draws are taken in blocks: ``Generator.standard_normal((b, n))`` gives the same numbers
+as ``b`` calls of size ``n``. A delay range draws each episode's delay from one uniform number
+of the reset's draws (:meth:`SensorModel.delays_from`).
 """
 
 from __future__ import annotations
@@ -91,12 +92,21 @@ class SensorModel:
         """Whether the delay is drawn per episode."""
         return self.min_delay is not None and self.min_delay < self.delay
 
-    def draw_delay(self, rng: np.random.Generator) -> int:
-        """This episode's delay: one ``integers`` draw for a range, ``delay`` (no draw) else."""
+    @property
+    def draws(self) -> int:
+        """Uniform numbers one episode's delay takes: one for a range, none else."""
+        return 1 if self.random_delay else 0
+
+    def delays_from(self, uniforms: NDArray[np.float64]) -> NDArray[np.int64]:
+        """The delays of ``k`` episodes from uniform numbers ``U`` in [0, 1) of shape (k,),
+        each ``d_min + floor((d_max - d_min + 1) U)``: every delay of the range equally likely
+        (``delay`` for all when it is fixed)."""
         if not self.random_delay:
-            return self.delay
+            return np.full(uniforms.shape[0], self.delay, dtype=np.int64)
         assert self.min_delay is not None
-        return int(rng.integers(self.min_delay, self.delay + 1))
+        count = self.delay - self.min_delay + 1
+        offsets = np.minimum(np.floor(count * uniforms).astype(np.int64), count - 1)
+        return self.min_delay + offsets
 
     @property
     def noisy(self) -> bool:
@@ -104,8 +114,8 @@ class SensorModel:
 
 
 class NormalDraws:
-    """Standard normal vectors of size ``width`` for ``n`` slots, each from its own generator,
-    drawn in blocks of :attr:`BLOCK`."""
+    """Standard normal vectors of size ``width`` for ``n`` slots, each from its own noise
+    generator (continued across episodes), drawn in blocks of :attr:`BLOCK`."""
 
     BLOCK = 128
 
@@ -115,18 +125,23 @@ class NormalDraws:
         self.buffer = np.zeros((n, self.BLOCK, width))
         self.used = np.full(n, self.BLOCK, dtype=np.int64)
 
-    def start(self, slot: int, rng: np.random.Generator) -> None:
-        """Begin an episode in ``slot``: one seed drawn from the env's ``rng``."""
+    def seed(self, slot: int, rng: np.random.Generator) -> None:
+        """Start the noise stream of ``slot`` afresh from one ``integers`` draw of the env's
+        ``rng`` (when the env is seeded)."""
         self.rngs[slot] = np.random.default_rng(int(rng.integers(2**63)))
         self.used[slot] = self.BLOCK
 
     def take(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
         """The next vector of every slot in ``index``, shape (len(index), width)."""
-        for i in index[self.used[index] == self.BLOCK]:
-            rng = self.rngs[i]
-            assert rng is not None, "start() before take()"
-            self.buffer[i] = rng.standard_normal((self.BLOCK, self.width))
-            self.used[i] = 0
-        draws = self.buffer[index, self.used[index]]
-        self.used[index] += 1
+        used = self.used[index]
+        spent = used == self.BLOCK
+        if spent.any():
+            for i in index[spent].tolist():
+                rng = self.rngs[i]
+                assert rng is not None, "seed() before take()"
+                self.buffer[i] = rng.standard_normal((self.BLOCK, self.width))
+            self.used[index[spent]] = 0
+            used[spent] = 0
+        draws = self.buffer[index, used]
+        self.used[index] = used + 1
         return draws
