@@ -97,6 +97,9 @@ class VariantBatch:
         if variants.reference is not None:
             k = variants.reference.components
             self.signal = ReferenceSignal(np.zeros(n), np.zeros(n), *np.zeros((3, n, k)))
+        # (r, dr/dt) of every sub-env at its current step, kept while they stay so (the step,
+        # the observation and info all read them): None when not known
+        self._now: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._noise = NormalDraws(n, variants.noise_width) if variants.noise_width else None
         sensor = variants.sensor
         self._noise_std = np.array(sensor.noise_std) if sensor is not None and sensor.noisy \
@@ -149,7 +152,12 @@ class VariantBatch:
         column += 1
         if v.reference is not None:
             count = v.reference.draws
-            self.signal.put(index, v.reference.signals(uniforms[:, column:column + count]))
+            signals = v.reference.signals(uniforms[:, column:column + count])
+            self.signal.put(index, signals)
+            if self._now is not None:  # at t = 0, as _reference_now would compute them
+                t = np.zeros(index.size)
+                self._now[0][index] = signals.offset(t)
+                self._now[1][index] = signals.rate(t)
             column += count
         if self._random_delay:
             assert v.sensor is not None
@@ -212,8 +220,11 @@ class VariantBatch:
             x[:4] += self._force_response * force
         r_next = 0.0
         if v.reference is not None:
-            r_next = self.signal.offset((k + 1) * dt)
-            x[0] += r_next - self.signal.offset(k * dt)
+            r_now = self._reference_now()[0]
+            t_next = (k + 1) * dt
+            r_next = self.signal.offset(t_next)
+            x[0] += r_next - r_now
+            self._now = (r_next, self.signal.rate(t_next))
         self.x = x
         self.steps = k + 1
         terminated = ~self._region.contains(x[0] - r_next, x[1], x[2], x[3])
@@ -231,9 +242,8 @@ class VariantBatch:
             obs = self._measurements[len(self._measurements) - 1 - self._delays,
                                      np.arange(self.n)]
         if self.variants.reference is not None:
-            t = self.steps * self.config.control_dt
-            obs = np.column_stack((obs, self.signal.offset(t) / self.obs_scale[0],
-                                   self.signal.rate(t) / VELOCITY_SCALE))
+            offset, rate = self._reference_now()
+            obs = np.column_stack((obs, offset / self.obs_scale[0], rate / VELOCITY_SCALE))
         space = self.observation_space
         return np.clip(obs, space.low, space.high).astype(np.float32)
 
@@ -241,7 +251,14 @@ class VariantBatch:
         """``r(t)`` [m] of every sub-env now (zeros without tracking)."""
         if self.variants.reference is None:
             return np.zeros(self.n)
-        return self.signal.offset(self.steps * self.config.control_dt)
+        return self._reference_now()[0].copy()
+
+    def _reference_now(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(r, dr/dt)`` of every sub-env at its current step (computed once per step)."""
+        if self._now is None:
+            t = self.steps * self.config.control_dt
+            self._now = (self.signal.offset(t), self.signal.rate(t))
+        return self._now
 
     def info(self) -> dict[str, Any]:
         """The variant entries of ``info``, arrays of shape (n,)."""
@@ -252,9 +269,9 @@ class VariantBatch:
         if self._random_delay:
             info["observation_delay"] = self._delays.copy()
         if v.reference is not None:
-            t = self.steps * self.config.control_dt
-            info["reference_offset"] = self.signal.offset(t)
-            info["reference_rate"] = self.signal.rate(t)
+            offset, rate = self._reference_now()
+            info["reference_offset"] = offset.copy()
+            info["reference_rate"] = rate.copy()
         if v.disturbance is not None:
             key = "disturbance_impulse" if v.disturbance.kind == "impulse" else "disturbance_force"
             info[key] = self.disturbance_value.copy()
@@ -282,6 +299,7 @@ class VariantBatch:
         """Restore what :meth:`get_state` returned (from a batch of the same configuration)."""
         self.x = np.array(state["x"], dtype=float)
         self.steps = np.array(state["steps"], dtype=np.int64)
+        self._now = None
         self._measurements = np.array(state["measurements"], dtype=float)
         self.disturbance_value = np.array(state["disturbance_value"], dtype=float)
         self._delays = np.array(state["delays"], dtype=self._delays.dtype)

@@ -113,14 +113,24 @@ class StepConstants:
         if np.any(np.abs(eigvals.imag).max(-1) > 1e-9 * np.abs(eigvals).max(-1)):
             raise ValueError("mechanical matrix has complex eigenvalues; parameters unphysical")
         W = W.real
-        if not np.all(np.linalg.cond(W) <= _MAX_EIGENVECTOR_CONDITION):
+        try:
+            W_inv = np.linalg.inv(W)
+        except np.linalg.LinAlgError:  # singular: the exact condition number below refuses it
+            W_inv = None
+        # cond_2(W) <= |W|_F |W^-1|_F, which costs next to nothing once W^-1 is known: it
+        # settles every physical plant, and only where it does not is the exact condition
+        # number (an SVD per plant) computed, so the test is still cond_2(W) <= 1e8.
+        if W_inv is None or not np.all(
+                np.linalg.norm(W, axis=(-2, -1)) * np.linalg.norm(W_inv, axis=(-2, -1))
+                <= _MAX_EIGENVECTOR_CONDITION) and \
+                not np.all(np.linalg.cond(W) <= _MAX_EIGENVECTOR_CONDITION):
             raise ValueError(
                 "the mechanical matrix of eq. (14) is (nearly) defective for these parameters "
                 "(mass, viscosity, F0M, LsT, L0M/τc): its eigenvectors are ill-conditioned, so "
                 "no exact step can be computed in float64; use physiological values")
         lam = eigvals.real
         V = scale[..., :, None] * W
-        V_inv = np.linalg.inv(W) / scale[..., None, :]
+        V_inv = (np.linalg.inv(W) if W_inv is None else W_inv) / scale[..., None, :]
         beta = V_inv @ B
         with np.errstate(over="ignore"):  # an overflow is refused just below
             exp_lam = np.exp(lam * dt)
