@@ -155,9 +155,8 @@ class VariantBatch:
             signals = v.reference.signals(uniforms[:, column:column + count])
             self.signal.put(index, signals)
             if self._now is not None:  # at t = 0, as _reference_now would compute them
-                t = np.zeros(index.size)
-                self._now[0][index] = signals.offset(t)
-                self._now[1][index] = signals.rate(t)
+                self._now[0][index], self._now[1][index] = signals.offset_and_rate(
+                    np.zeros(index.size))
             column += count
         if self._random_delay:
             assert v.sensor is not None
@@ -222,16 +221,18 @@ class VariantBatch:
         if v.reference is not None:
             r_now = self._reference_now()[0]
             t_next = (k + 1) * dt
-            r_next = self.signal.offset(t_next)
+            self._now = self.signal.offset_and_rate(t_next)
+            r_next = self._now[0]
             x[0] += r_next - r_now
-            self._now = (r_next, self.signal.rate(t_next))
         self.x = x
         self.steps = k + 1
         terminated = ~self._region.contains(x[0] - r_next, x[1], x[2], x[3])
         costs = cost_terms(x[0], x[1], u[0], u[1], cfg.reward_weights, float(self.obs_scale[0]))
         sensor_noise = None if normals is None or self._noise_std is None else normals[:, :6]
-        self._measurements = np.roll(self._measurements, -1, axis=0)
-        self._measurements[-1] = self._measure(np.arange(self.n), sensor_noise)
+        measurements = np.empty_like(self._measurements)  # one period older (np.roll)
+        measurements[:-1] = self._measurements[1:]
+        measurements[-1] = self._measure(None, sensor_noise)
+        self._measurements = measurements
         return x, terminated, costs
 
     def observation(self) -> NDArray[np.float32]:
@@ -257,7 +258,7 @@ class VariantBatch:
         """``(r, dr/dt)`` of every sub-env at its current step (computed once per step)."""
         if self._now is None:
             t = self.steps * self.config.control_dt
-            self._now = (self.signal.offset(t), self.signal.rate(t))
+            self._now = self.signal.offset_and_rate(t)
         return self._now
 
     def info(self) -> dict[str, Any]:
@@ -345,13 +346,14 @@ class VariantBatch:
             shifted[0] -= r
             validate_state(shifted, self.plants[i], self.config.termination_limits)
 
-    def _measure(self, index: NDArray[np.intp],
+    def _measure(self, index: NDArray[np.intp] | None,
                  noise: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        """Sensor readings ``x / obs_scale (+ σ n)`` of ``index``, shape (len(index), 6)."""
-        m = self.x[:, index].T / self.obs_scale
+        """Sensor readings ``x / obs_scale (+ σ n)`` of ``index`` (``None``: all), shape
+        (len(index), 6)."""
+        m = (self.x if index is None else self.x[:, index]).T / self.obs_scale
         if self._noise_std is not None:
             if noise is None:  # a reset's own sample
-                assert self._noise is not None
+                assert self._noise is not None and index is not None
                 noise = self._noise.take(index)[:, :6]
             m += self._noise_std * noise
         return m

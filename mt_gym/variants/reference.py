@@ -72,13 +72,24 @@ class ReferenceSignal:
         """``r(t)`` [m] of every signal at its own time ``t`` (shape (n,))."""
         t = np.asarray(t, float)
         waves = self.amplitudes * np.sin(self._angle(t))
-        return np.where(t >= self.step_time, self.step_size, 0.0) + waves.sum(axis=-1)
+        return np.where(t >= self.step_time, self.step_size, 0.0) + _sum(waves)
 
     def rate(self, t: ArrayLike) -> NDArray[np.float64]:
         """``ṙ(t)`` [m/s], the step's jump excluded."""
         t = np.asarray(t, float)
-        waves = (2 * np.pi) * self.frequencies * self.amplitudes * np.cos(self._angle(t))
-        return waves.sum(axis=-1)
+        return self._rate(self._angle(t))
+
+    def offset_and_rate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(r(t), ṙ(t))``: :meth:`offset` and :meth:`rate` (the same numbers), the angles
+        computed once."""
+        t = np.asarray(t, float)
+        angle = self._angle(t)
+        waves = self.amplitudes * np.sin(angle)
+        offset = np.where(t >= self.step_time, self.step_size, 0.0) + _sum(waves)
+        return offset, self._rate(angle)
+
+    def _rate(self, angle: NDArray[np.float64]) -> NDArray[np.float64]:
+        return _sum((2 * np.pi) * self.frequencies * self.amplitudes * np.cos(angle))
 
     def _angle(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         return (2 * np.pi) * self.frequencies * t[..., None] + self.phases
@@ -94,6 +105,18 @@ class ReferenceSignal:
 
 
 _FIELDS = ("step_size", "step_time", "amplitudes", "frequencies", "phases")
+
+
+def _sum(waves: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``waves.sum(axis=-1)``, the same numbers: below 8 terms numpy adds them one after the
+    other, as this does column by column, which is much faster over a short last axis."""
+    k = waves.shape[-1]
+    if k == 0 or k >= 8:
+        return waves.sum(axis=-1)
+    total = waves[..., 0].copy()
+    for j in range(1, k):
+        total += waves[..., j]
+    return total
 
 
 class Reference:
