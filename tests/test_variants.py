@@ -115,6 +115,71 @@ def test_factors_drawn_at_once_are_those_of_one_draw_per_factor():
             assert getattr(getattr(plant, f"muscle{m}"), name) == nominal * factor
 
 
+def test_factors_of_many_episodes_are_those_drawn_one_episode_at_a_time():
+    """``factors_from`` on a block of uniforms gives, row by row, the factors that
+    ``draw_factors`` draws one episode at a time from a generator seeded alike, each the
+    number ``Generator.uniform(low, high)`` draws (of the logarithm for ``LogUniform``)."""
+    r = ParameterRandomization(viscosity=Fixed(1.5))
+    block = r.factors_from(np.random.default_rng(4).random((50, r.draws)))
+    one_at_a_time = np.random.default_rng(4)
+    np.testing.assert_array_equal(block, [r.draw_factors(one_at_a_time) for _ in range(50)])
+    first = np.random.default_rng(4)
+    assert block[0, 0] == np.exp(first.uniform(np.log(0.5), np.log(2.5))) and block[0, 1] == 1.5
+
+
+def test_random_reference_parameters_follow_their_formulas_from_the_uniforms():
+    """Frequencies and phases by ``uniform``'s formula, shares the spacings of the sorted last
+    ``K - 1`` numbers (so positive, summing to 1: ``|r| <= A``), one row per episode."""
+    ref = RandomReference(amplitude=0.03, min_frequency=0.2, max_frequency=0.6, components=4)
+    u = np.random.default_rng(2).random((300, ref.draws))
+    assert ref.draws == 11
+    s = ref.signals(u)
+    np.testing.assert_array_equal(s.frequencies, 0.2 + (0.6 - 0.2) * u[:, :4])
+    np.testing.assert_array_equal(s.phases, 2 * np.pi * u[:, 4:8])
+    cuts = np.sort(u[:, 8:], axis=1)
+    np.testing.assert_allclose(s.amplitudes[:, 0], 0.03 * cuts[:, 0], rtol=1e-15)
+    np.testing.assert_allclose(s.amplitudes[:, -1], 0.03 * (1 - cuts[:, -1]), rtol=1e-15)
+    assert (s.amplitudes >= 0).all()
+    np.testing.assert_allclose(s.amplitudes.sum(axis=1), 0.03, rtol=1e-14)
+    # Dirichlet(1, 1, 1, 1): each share has mean 1/4
+    assert abs(s.amplitudes.mean() / 0.03 - 0.25) < 0.02
+    t = np.linspace(0.0, 3.0, 300)
+    offset, rate = s.offset_and_rate(t)
+    np.testing.assert_array_equal(offset, s.offset(t))
+    np.testing.assert_array_equal(rate, s.rate(t))
+    one = ref.sample(np.random.default_rng(2))
+    np.testing.assert_array_equal(one.frequencies, s.frequencies[:1])
+
+
+def test_delay_from_a_uniform_covers_the_range_evenly():
+    from mt_gym.variants.sensing import SensorModel
+
+    sensor = SensorModel.create(0.0, [1, 3])
+    edges = np.array([0.0, 1 / 3 - 1e-12, 1 / 3 + 1e-12, 2 / 3 + 1e-12, np.nextafter(1.0, 0)])
+    np.testing.assert_array_equal(sensor.delays_from(edges), [1, 1, 2, 3, 3])
+    counts = np.bincount(sensor.delays_from(np.random.default_rng(0).random(30000)))
+    assert counts[0] == 0 and np.all(np.abs(counts[1:] / 30000 - 1 / 3) < 0.01)
+
+
+def test_noise_stream_is_seeded_once_and_runs_on_across_episodes():
+    """The documented derivation: the noise generator is ``default_rng`` of one ``integers``
+    draw of the seeded ``np_random``, and its draws continue over resets (the reset's own
+    measurement included) until the env is seeded again."""
+    sigma = 0.01
+    env = AgonistAntagonistEnv(observation_noise=sigma)
+    obs = [env.reset(seed=3, options={"error": 0.0})[0]]
+    for _ in range(2):
+        obs.append(env.step(np.zeros(2, np.float32))[0])
+    obs.append(env.reset(options={"error": 0.0})[0])
+    noise = np.random.default_rng(int(np.random.default_rng(3).integers(2**63)))
+    # at rest at the target with no excitation the state stays 0: every reading is noise
+    space = env.observation_space  # (activations below 0 are clipped to it)
+    expected = np.clip(sigma * noise.standard_normal((4, 6)), space.low, space.high)
+    np.testing.assert_array_equal(np.array(obs), expected.astype(np.float32))
+    obs_again = env.reset(seed=3, options={"error": 0.0})[0]
+    np.testing.assert_array_equal(obs_again, obs[0])
+
+
 def test_stacked_step_stays_exact_where_a_mode_meets_an_activation_rate():
     # As in test_zoh: identical muscles with b = 40 1/s, and u1 = (b - c1)/c2 makes the rate of
     # activation 1 equal to the decay rate of F1 + F2, so the plain divided difference is 0/0.

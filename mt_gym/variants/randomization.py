@@ -98,7 +98,8 @@ class ParameterRandomization:
     per-muscle factors are drawn separately for each muscle, unless the field is given for one
     muscle only through ``muscle1_*`` / ``muscle2_*`` (see below). Draw order per episode:
     ``mass, viscosity``, then for muscle 1 and then muscle 2 ``F0M, τact, τdact, LsT`` (fields
-    that are ``None`` draw nothing), all from the env's ``np_random``.
+    that are ``None`` or ``Fixed`` draw nothing), each from one uniform number of the env's
+    ``np_random`` (:meth:`factors_from`).
 
     The defaults cover the robustness benchmark's conditions (mass x 2, F0M x 0.5, time
     constants x 1.5) with margin.
