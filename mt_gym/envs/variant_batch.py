@@ -198,13 +198,10 @@ class VariantBatch:
         x = self.x
         normals = None
         if self._noise is not None:
-            if idle is None or not idle.size:
-                normals = self._noise.take(np.arange(self.n))
-            else:
-                busy = np.ones(self.n, dtype=bool)
-                busy[idle] = False
-                normals = np.zeros((self.n, self._noise.width))
-                normals[busy] = self._noise.take(np.flatnonzero(busy))
+            normals = self._noise.take(np.arange(self.n))
+            if idle is not None and idle.size:
+                self._noise.give_back(idle)
+                normals[idle] = 0.0
         dist = v.disturbance
         if dist is not None and dist.kind == "impulse":
             hit = k == dist.impulse_step(dt)

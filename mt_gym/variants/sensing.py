@@ -142,6 +142,12 @@ class NormalDraws:
                 self.buffer[i] = rng.standard_normal((self.BLOCK, self.width))
             self.used[index[spent]] = 0
             used[spent] = 0
-        draws = self.buffer[index, used]
+        # one flat gather (np.take is several times faster than fancy indexing on 2 axes)
+        draws = np.take(self.buffer.reshape(-1, self.width), index * self.BLOCK + used, axis=0)
         self.used[index] = used + 1
         return draws
+
+    def give_back(self, index: NDArray[np.intp]) -> None:
+        """Undo the last :meth:`take` of the slots ``index``: their next vectors are again the
+        ones it returned (a block it refilled holds them, so the stream is as if never drawn)."""
+        self.used[index] -= 1
