@@ -88,9 +88,21 @@ def test_batched_step_constants_equal_each_plants_exact_step(rng):
     stacked.set_constants(np.arange(1, 41), batch)
     per_plant = StackedExactStep([ExactStep(P, DT)] + [ExactStep(r.plant(P, f), DT)
                                                         for f in factors])
-    for ours, theirs in zip(stacked.kernel_arrays() + (stacked.force_response, stacked.mass),
-                            per_plant.kernel_arrays() + (per_plant.force_response,
-                                                         per_plant.mass), strict=True):
+
+    def by_mode(step):
+        # The modes may come in another order (the batched eigen-decomposition is another
+        # LAPACK routine): λ, e^{λh} and the map's ψ columns (6 + 4 j + i) sorted by λ_i;
+        # A_d, C_φ and the rest do not depend on the order.
+        lam, exp_lam, rates, affine = step.kernel_arrays()
+        order = np.argsort(lam, axis=0)
+        columns = np.arange(lam.shape[1])
+        affine = affine.reshape(4, 14, -1).copy()
+        for j in range(2):
+            affine[:, 6 + 4 * j:10 + 4 * j] = affine[:, 6 + 4 * j + order, columns]
+        return (lam[order, columns], exp_lam[order, columns], rates, affine.reshape(56, -1),
+                step.force_response, step.mass)
+
+    for ours, theirs in zip(by_mode(stacked), by_mode(per_plant), strict=True):
         scale = np.maximum(np.abs(theirs), np.abs(theirs).max(axis=0) * 1e-3)
         assert np.max(np.abs(ours - theirs) / scale) <= 1e-12
     x = np.column_stack([[rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2), rng.uniform(0, 30),

@@ -73,10 +73,14 @@ class StepConstants:
     ``StepConstants.of(params, dt)`` computes them from a :class:`PlantParams`, or from
     :func:`~mt_gym.plant.params.plant_columns` (array-valued fields of shape (n,)): then every
     attribute has a leading axis n, and each plant's constants are those of ``ExactStep`` for
-    it, by the same operations (stacked LAPACK and BLAS calls, one per plant): this is the
-    only derivation of the exact step's constants, for :class:`ExactStep` and for the domain
-    randomisation's many plants (:meth:`StackedExactStep.set_constants
-    <mt_gym.plant.stacked.StackedExactStep.set_constants>`).
+    it to round-off, by the same operations (stacked LAPACK and BLAS calls, one per plant)
+    except the eigen-decomposition, which for n plants uses the structure of the scaled
+    matrix (:func:`_eig_block_symmetric`: a symmetric 3 x 3 ``eigh``, several times faster;
+    the modes may come in another order). This is the only derivation of the exact step's
+    constants, for :class:`ExactStep` and for the domain randomisation's many plants
+    (:meth:`StackedExactStep.set_constants
+    <mt_gym.plant.stacked.StackedExactStep.set_constants>`), whose plants (one or many) all
+    take the same route, so that the single and the vector env agree bit for bit.
 
     Attributes
     ----------
@@ -109,10 +113,15 @@ class StepConstants:
         mass = np.asarray(params.mass, dtype=np.float64)
         one = np.ones_like(mass)
         scale = np.stack((one, one, np.sqrt(k1 * mass), np.sqrt(k2 * mass)), axis=-1)
-        eigvals, W = np.linalg.eig(A * scale[..., None, :] / scale[..., :, None])
-        if np.any(np.abs(eigvals.imag).max(-1) > 1e-9 * np.abs(eigvals).max(-1)):
-            raise ValueError("mechanical matrix has complex eigenvalues; parameters unphysical")
-        W = W.real
+        scaled = A * scale[..., None, :] / scale[..., :, None]
+        if mass.ndim:  # many plants (the domain randomisation's resets): the faster route
+            eigvals, W = _eig_block_symmetric(scaled)
+        else:
+            eigvals, W = np.linalg.eig(scaled)
+            if np.any(np.abs(eigvals.imag).max(-1) > 1e-9 * np.abs(eigvals).max(-1)):
+                raise ValueError("mechanical matrix has complex eigenvalues; parameters "
+                                 "unphysical")
+            W = W.real
         try:
             W_inv = np.linalg.inv(W)
         except np.linalg.LinAlgError:  # singular: the exact condition number below refuses it
@@ -158,6 +167,27 @@ class StepConstants:
                    activation_rates=activation_rates(params), exp_lam=exp_lam,
                    affine_map=np.concatenate((A_d, C_phi, np.swapaxes(W_flat, -1, -2)), axis=-1),
                    force_response=force_response, mass=mass)
+
+
+def _eig_block_symmetric(S: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Eigenvalues and unit eigenvectors of scaled mechanical matrices ``S`` (..., 4, 4).
+
+    ``x̃1`` drives nothing (the first column of ``S`` is zero), so ``λ = 0`` with eigenvector
+    ``e1``; the ``(x2, F1, F2)`` block is symmetric (the scaling), so its eigenpairs
+    ``(λ, q)`` come from ``eigh``, several times faster than ``eig`` on 4 x 4, and each
+    eigenvector of ``S`` is ``(s q / λ, q)`` with ``s`` the first row's block entries. Any order
+    of the modes is as good (every formula of the step sums over them); a zero ``λ`` of the
+    block (a defective ``S``) gives an infinite entry, which the condition check refuses.
+    """
+    lam, Q = np.linalg.eigh(S[..., 1:, 1:])
+    batch = S.shape[:-2]
+    W = np.zeros(batch + (4, 4))
+    W[..., 0, 0] = 1.0
+    W[..., 1:, 1:] = Q
+    with np.errstate(divide="ignore", invalid="ignore"):
+        W[..., 0, 1:] = (S[..., 0:1, 1:] @ Q)[..., 0, :] / lam
+    W /= np.sqrt((W * W).sum(axis=-2))[..., None, :]
+    return np.concatenate((np.zeros(batch + (1,)), lam), axis=-1), W
 
 
 class ExactStep:
