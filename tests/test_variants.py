@@ -88,9 +88,21 @@ def test_batched_step_constants_equal_each_plants_exact_step(rng):
     stacked.set_constants(np.arange(1, 41), batch)
     per_plant = StackedExactStep([ExactStep(P, DT)] + [ExactStep(r.plant(P, f), DT)
                                                         for f in factors])
-    for ours, theirs in zip(stacked.kernel_arrays() + (stacked.force_response, stacked.mass),
-                            per_plant.kernel_arrays() + (per_plant.force_response,
-                                                         per_plant.mass), strict=True):
+
+    def by_mode(step):
+        # The modes may come in another order (the batched eigen-decomposition is another
+        # LAPACK routine): λ, e^{λh} and the map's ψ columns (6 + 4 j + i) sorted by λ_i;
+        # A_d, C_φ and the rest do not depend on the order.
+        lam, exp_lam, rates, affine = step.kernel_arrays()
+        order = np.argsort(lam, axis=0)
+        columns = np.arange(lam.shape[1])
+        affine = affine.reshape(4, 14, -1).copy()
+        for j in range(2):
+            affine[:, 6 + 4 * j:10 + 4 * j] = affine[:, 6 + 4 * j + order, columns]
+        return (lam[order, columns], exp_lam[order, columns], rates, affine.reshape(56, -1),
+                step.force_response, step.mass)
+
+    for ours, theirs in zip(by_mode(stacked), by_mode(per_plant), strict=True):
         scale = np.maximum(np.abs(theirs), np.abs(theirs).max(axis=0) * 1e-3)
         assert np.max(np.abs(ours - theirs) / scale) <= 1e-12
     x = np.column_stack([[rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2), rng.uniform(0, 30),
@@ -113,6 +125,71 @@ def test_factors_drawn_at_once_are_those_of_one_draw_per_factor():
         for (_, (m, name)), factor in zip(layout[2:], drawn[2:], strict=True):
             nominal = getattr(getattr(P, f"muscle{m}"), name)
             assert getattr(getattr(plant, f"muscle{m}"), name) == nominal * factor
+
+
+def test_factors_of_many_episodes_are_those_drawn_one_episode_at_a_time():
+    """``factors_from`` on a block of uniforms gives, row by row, the factors that
+    ``draw_factors`` draws one episode at a time from a generator seeded alike, each the
+    number ``Generator.uniform(low, high)`` draws (of the logarithm for ``LogUniform``)."""
+    r = ParameterRandomization(viscosity=Fixed(1.5))
+    block = r.factors_from(np.random.default_rng(4).random((50, r.draws)))
+    one_at_a_time = np.random.default_rng(4)
+    np.testing.assert_array_equal(block, [r.draw_factors(one_at_a_time) for _ in range(50)])
+    first = np.random.default_rng(4)
+    assert block[0, 0] == np.exp(first.uniform(np.log(0.5), np.log(2.5))) and block[0, 1] == 1.5
+
+
+def test_random_reference_parameters_follow_their_formulas_from_the_uniforms():
+    """Frequencies and phases by ``uniform``'s formula, shares the spacings of the sorted last
+    ``K - 1`` numbers (so positive, summing to 1: ``|r| <= A``), one row per episode."""
+    ref = RandomReference(amplitude=0.03, min_frequency=0.2, max_frequency=0.6, components=4)
+    u = np.random.default_rng(2).random((300, ref.draws))
+    assert ref.draws == 11
+    s = ref.signals(u)
+    np.testing.assert_array_equal(s.frequencies, 0.2 + (0.6 - 0.2) * u[:, :4])
+    np.testing.assert_array_equal(s.phases, 2 * np.pi * u[:, 4:8])
+    cuts = np.sort(u[:, 8:], axis=1)
+    np.testing.assert_allclose(s.amplitudes[:, 0], 0.03 * cuts[:, 0], rtol=1e-15)
+    np.testing.assert_allclose(s.amplitudes[:, -1], 0.03 * (1 - cuts[:, -1]), rtol=1e-15)
+    assert (s.amplitudes >= 0).all()
+    np.testing.assert_allclose(s.amplitudes.sum(axis=1), 0.03, rtol=1e-14)
+    # Dirichlet(1, 1, 1, 1): each share has mean 1/4
+    assert abs(s.amplitudes.mean() / 0.03 - 0.25) < 0.02
+    t = np.linspace(0.0, 3.0, 300)
+    offset, rate = s.offset_and_rate(t)
+    np.testing.assert_array_equal(offset, s.offset(t))
+    np.testing.assert_array_equal(rate, s.rate(t))
+    one = ref.sample(np.random.default_rng(2))
+    np.testing.assert_array_equal(one.frequencies, s.frequencies[:1])
+
+
+def test_delay_from_a_uniform_covers_the_range_evenly():
+    from mt_gym.variants.sensing import SensorModel
+
+    sensor = SensorModel.create(0.0, [1, 3])
+    edges = np.array([0.0, 1 / 3 - 1e-12, 1 / 3 + 1e-12, 2 / 3 + 1e-12, np.nextafter(1.0, 0)])
+    np.testing.assert_array_equal(sensor.delays_from(edges), [1, 1, 2, 3, 3])
+    counts = np.bincount(sensor.delays_from(np.random.default_rng(0).random(30000)))
+    assert counts[0] == 0 and np.all(np.abs(counts[1:] / 30000 - 1 / 3) < 0.01)
+
+
+def test_noise_stream_is_seeded_once_and_runs_on_across_episodes():
+    """The documented derivation: the noise generator is ``default_rng`` of one ``integers``
+    draw of the seeded ``np_random``, and its draws continue over resets (the reset's own
+    measurement included) until the env is seeded again."""
+    sigma = 0.01
+    env = AgonistAntagonistEnv(observation_noise=sigma)
+    obs = [env.reset(seed=3, options={"error": 0.0})[0]]
+    for _ in range(2):
+        obs.append(env.step(np.zeros(2, np.float32))[0])
+    obs.append(env.reset(options={"error": 0.0})[0])
+    noise = np.random.default_rng(int(np.random.default_rng(3).integers(2**63)))
+    # at rest at the target with no excitation the state stays 0: every reading is noise
+    space = env.observation_space  # (activations below 0 are clipped to it)
+    expected = np.clip(sigma * noise.standard_normal((4, 6)), space.low, space.high)
+    np.testing.assert_array_equal(np.array(obs), expected.astype(np.float32))
+    obs_again = env.reset(seed=3, options={"error": 0.0})[0]
+    np.testing.assert_array_equal(obs_again, obs[0])
 
 
 def test_stacked_step_stays_exact_where_a_mode_meets_an_activation_rate():
@@ -303,10 +380,13 @@ def test_delay_range_draws_each_episodes_delay_and_shifts_by_it():
     np.testing.assert_array_equal(vinfo["observation_delay"], singles)
 
 
-def test_vector_env_sub_envs_reproduce_single_envs_with_every_variant():
+@pytest.mark.parametrize("rest_fraction", [0.0, 0.5])
+def test_vector_env_sub_envs_reproduce_single_envs_with_every_variant(rest_fraction):
     n, steps, seed = 3, 320, 11
-    venv = AgonistAntagonistVectorEnv(n, **ALL_VARIANTS)
-    singles = [AgonistAntagonistEnv(**ALL_VARIANTS) for _ in range(n)]
+    kwargs = {**ALL_VARIANTS,
+              "reference": RandomReference(amplitude=0.02, rest_fraction=rest_fraction)}
+    venv = AgonistAntagonistVectorEnv(n, **kwargs)
+    singles = [AgonistAntagonistEnv(**kwargs) for _ in range(n)]
     vobs, vinfo = venv.reset(seed=seed)
     sobs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
     np.testing.assert_array_equal(vobs, np.array(sobs))
@@ -416,3 +496,22 @@ def test_error_bound_is_the_narrowest_over_all_drawable_tendon_slack_lengths():
     one = ParameterRandomization.mismatch(tendon_slack_length=1.5, muscles=(1,))
     assert len(one.tendon_corners(P)) == 1
     assert one.tendon_corners(P)[0].muscle2 == P.muscle2
+
+
+def test_a_share_of_random_references_stays_at_rest():
+    """``rest_fraction``: about that share of the episodes keep ``r ≡ 0`` (both reference
+    entries zero at every step), the others move; 0 keeps every target moving."""
+    env = AgonistAntagonistEnv(reference=RandomReference(amplitude=0.02, rest_fraction=0.3))
+    still = 0
+    for seed in range(200):
+        obs, _ = env.reset(seed=seed)
+        rest = not obs[6:].any()
+        for _ in range(20):
+            obs, *_ = env.step(np.zeros(2, np.float32))
+            assert (not obs[6:].any()) == rest
+        still += rest
+    assert 0.2 < still / 200 < 0.4
+    moving = AgonistAntagonistEnv(reference=RandomReference(amplitude=0.02))
+    assert all(moving.reset(seed=s)[0][7] != 0 for s in range(50))
+    with pytest.raises(ValueError, match="rest_fraction"):
+        RandomReference(rest_fraction=1.0)

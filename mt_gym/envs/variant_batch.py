@@ -97,6 +97,9 @@ class VariantBatch:
         if variants.reference is not None:
             k = variants.reference.components
             self.signal = ReferenceSignal(np.zeros(n), np.zeros(n), *np.zeros((3, n, k)))
+        # (r, dr/dt) of every sub-env at its current step, kept while they stay so (the step,
+        # the observation and info all read them): None when not known
+        self._now: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._noise = NormalDraws(n, variants.noise_width) if variants.noise_width else None
         sensor = variants.sensor
         self._noise_std = np.array(sensor.noise_std) if sensor is not None and sensor.noisy \
@@ -109,32 +112,57 @@ class VariantBatch:
         self._random_delay = sensor is not None and sensor.random_delay
         self.disturbance_value = np.zeros(n)
 
-    def reset(self, slots: Sequence[int] | NDArray[np.intp], rngs: Sequence[np.random.Generator],
+    @property
+    def draws(self) -> int:
+        """How many uniform numbers in [0, 1) every reset takes from the env's generator, in
+        this order: the plant's factors, the start error, the reference's parameters and the
+        delay (each only if its variant draws; the start error always, even when the reset's
+        options give the start). A fixed count, so that the vector env draws many episodes of a
+        sub-env in one ``Generator.random`` call, which gives the same numbers as one call per
+        episode."""
+        v = self.variants
+        return ((0 if v.randomization is None else v.randomization.draws) + 1
+                + (0 if v.reference is None else v.reference.draws)
+                + (0 if v.sensor is None else v.sensor.draws))
+
+    def seed(self, slots: Sequence[int] | NDArray[np.intp],
+             rngs: Sequence[np.random.Generator]) -> None:
+        """The env's generators were seeded: start the noise stream of each slot from one
+        draw of its generator (nothing without noise), before any reset's draws."""
+        if self._noise is not None:
+            for i, rng in zip(slots, rngs, strict=True):
+                self._noise.seed(int(i), rng)
+
+    def reset(self, slots: Sequence[int] | NDArray[np.intp], uniforms: NDArray[np.float64],
               options: dict[str, Any] | None) -> None:
-        """Start a new episode in each slot, drawing from its env's ``rng`` in the documented
-        order: plant, start state, reference, noise seed. The draws are one loop over the
-        slots (each has its own generator); everything built from them (the plants' exact
-        steps, regions, references) is built for all the slots at once."""
+        """Start a new episode in each slot from its row of ``uniforms``, shape
+        (len(slots), :attr:`draws`): numbers in [0, 1) from its env's generator, used in the
+        order of :attr:`draws`. Everything built from them (the plants' exact steps, regions,
+        references) is built for all the slots at once."""
         v, cfg = self.variants, self.config
         index = np.asarray(slots, dtype=np.intp)
+        uniforms = np.asarray(uniforms, dtype=np.float64).reshape(index.size, self.draws)
         self.x = self.x.copy()  # states handed out earlier (info["state"]) stay as they were
-        factors = np.empty((index.size, len(FACTORS)))
-        signals = []
-        for k, (i, rng) in enumerate(zip(index.tolist(), rngs, strict=True)):
-            if v.randomization is not None:
-                factors[k] = v.randomization.draw_factors(rng)
-            self.x[:, i] = cfg.initial_state(rng, options)
-            if v.reference is not None:
-                signals.append(v.reference.sample(rng))
-            if self._noise is not None:
-                self._noise.start(i, rng)
-            if self._random_delay:
-                assert v.sensor is not None
-                self._delays[i] = v.sensor.draw_delay(rng)
+        column = 0
+        if v.randomization is not None:
+            count = v.randomization.draws
+            factors = v.randomization.factors_from(uniforms[:, :count])
+            column += count
+        self.x[:, index] = cfg.initial_states(uniforms[:, column], options)
+        column += 1
+        if v.reference is not None:
+            count = v.reference.draws
+            signals = v.reference.signals(uniforms[:, column:column + count])
+            self.signal.put(index, signals)
+            if self._now is not None:  # at t = 0, as _reference_now would compute them
+                self._now[0][index], self._now[1][index] = signals.offset_and_rate(
+                    np.zeros(index.size))
+            column += count
+        if self._random_delay:
+            assert v.sensor is not None
+            self._delays[index] = v.sensor.delays_from(uniforms[:, column])
         if v.randomization is not None and index.size:
             self._set_plants(index, factors)
-        if signals:
-            self.signal.put(index, ReferenceSignal.stack(signals))
         self.steps[index] = 0
         self.disturbance_value[index] = 0.0
         self._check_start(index, options)
@@ -151,9 +179,11 @@ class VariantBatch:
             self._plants[i] = randomization.plant(self.config.params, self._factors[i])
         return list(self._plants)  # type: ignore[arg-type]
 
-    def step(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_],
-                                                    tuple[Any, Any, Any]]:
-        """Advance every sub-env by one period under excitations ``u`` (2, n).
+    def step(self, u: NDArray[np.float64], idle: NDArray[np.intp] | None = None,
+             ) -> tuple[NDArray[np.float64], NDArray[np.bool_], tuple[Any, Any, Any]]:
+        """Advance every sub-env by one period under excitations ``u`` (2, n); the slots
+        ``idle`` (the vector env's autoresets, whose step is thrown away) draw no noise, so
+        that each noise stream holds only the samples its env uses.
 
         Returns
         -------
@@ -166,7 +196,12 @@ class VariantBatch:
         v, cfg = self.variants, self.config
         dt, k = cfg.control_dt, self.steps
         x = self.x
-        normals = self._noise.take(np.arange(self.n)) if self._noise is not None else None
+        normals = None
+        if self._noise is not None:
+            normals = self._noise.take(np.arange(self.n))
+            if idle is not None and idle.size:
+                self._noise.give_back(idle)
+                normals[idle] = 0.0
         dist = v.disturbance
         if dist is not None and dist.kind == "impulse":
             hit = k == dist.impulse_step(dt)
@@ -181,15 +216,20 @@ class VariantBatch:
             x[:4] += self._force_response * force
         r_next = 0.0
         if v.reference is not None:
-            r_next = self.signal.offset((k + 1) * dt)
-            x[0] += r_next - self.signal.offset(k * dt)
+            r_now = self._reference_now()[0]
+            t_next = (k + 1) * dt
+            self._now = self.signal.offset_and_rate(t_next)
+            r_next = self._now[0]
+            x[0] += r_next - r_now
         self.x = x
         self.steps = k + 1
         terminated = ~self._region.contains(x[0] - r_next, x[1], x[2], x[3])
         costs = cost_terms(x[0], x[1], u[0], u[1], cfg.reward_weights, float(self.obs_scale[0]))
         sensor_noise = None if normals is None or self._noise_std is None else normals[:, :6]
-        self._measurements = np.roll(self._measurements, -1, axis=0)
-        self._measurements[-1] = self._measure(np.arange(self.n), sensor_noise)
+        measurements = np.empty_like(self._measurements)  # one period older (np.roll)
+        measurements[:-1] = self._measurements[1:]
+        measurements[-1] = self._measure(None, sensor_noise)
+        self._measurements = measurements
         return x, terminated, costs
 
     def observation(self) -> NDArray[np.float32]:
@@ -200,9 +240,8 @@ class VariantBatch:
             obs = self._measurements[len(self._measurements) - 1 - self._delays,
                                      np.arange(self.n)]
         if self.variants.reference is not None:
-            t = self.steps * self.config.control_dt
-            obs = np.column_stack((obs, self.signal.offset(t) / self.obs_scale[0],
-                                   self.signal.rate(t) / VELOCITY_SCALE))
+            offset, rate = self._reference_now()
+            obs = np.column_stack((obs, offset / self.obs_scale[0], rate / VELOCITY_SCALE))
         space = self.observation_space
         return np.clip(obs, space.low, space.high).astype(np.float32)
 
@@ -210,7 +249,14 @@ class VariantBatch:
         """``r(t)`` [m] of every sub-env now (zeros without tracking)."""
         if self.variants.reference is None:
             return np.zeros(self.n)
-        return self.signal.offset(self.steps * self.config.control_dt)
+        return self._reference_now()[0].copy()
+
+    def _reference_now(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(r, dr/dt)`` of every sub-env at its current step (computed once per step)."""
+        if self._now is None:
+            t = self.steps * self.config.control_dt
+            self._now = self.signal.offset_and_rate(t)
+        return self._now
 
     def info(self) -> dict[str, Any]:
         """The variant entries of ``info``, arrays of shape (n,)."""
@@ -221,9 +267,9 @@ class VariantBatch:
         if self._random_delay:
             info["observation_delay"] = self._delays.copy()
         if v.reference is not None:
-            t = self.steps * self.config.control_dt
-            info["reference_offset"] = self.signal.offset(t)
-            info["reference_rate"] = self.signal.rate(t)
+            offset, rate = self._reference_now()
+            info["reference_offset"] = offset.copy()
+            info["reference_rate"] = rate.copy()
         if v.disturbance is not None:
             key = "disturbance_impulse" if v.disturbance.kind == "impulse" else "disturbance_force"
             info[key] = self.disturbance_value.copy()
@@ -251,6 +297,7 @@ class VariantBatch:
         """Restore what :meth:`get_state` returned (from a batch of the same configuration)."""
         self.x = np.array(state["x"], dtype=float)
         self.steps = np.array(state["steps"], dtype=np.int64)
+        self._now = None
         self._measurements = np.array(state["measurements"], dtype=float)
         self.disturbance_value = np.array(state["disturbance_value"], dtype=float)
         self._delays = np.array(state["delays"], dtype=self._delays.dtype)
@@ -296,13 +343,14 @@ class VariantBatch:
             shifted[0] -= r
             validate_state(shifted, self.plants[i], self.config.termination_limits)
 
-    def _measure(self, index: NDArray[np.intp],
+    def _measure(self, index: NDArray[np.intp] | None,
                  noise: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        """Sensor readings ``x / obs_scale (+ σ n)`` of ``index``, shape (len(index), 6)."""
-        m = self.x[:, index].T / self.obs_scale
+        """Sensor readings ``x / obs_scale (+ σ n)`` of ``index`` (``None``: all), shape
+        (len(index), 6)."""
+        m = (self.x if index is None else self.x[:, index]).T / self.obs_scale
         if self._noise_std is not None:
             if noise is None:  # a reset's own sample
-                assert self._noise is not None
+                assert self._noise is not None and index is not None
                 noise = self._noise.take(index)[:, :6]
             m += self._noise_std * noise
         return m

@@ -8,7 +8,8 @@ only through ``x2 = ẋ1``, a moving target changes nothing in the plant; over o
 exactly, for any reference ``r``: the exact step plus the reference's increment.
 
 Every reference is one of three specifications, each of which draws a concrete
-:class:`ReferenceSignal` per episode (the random one from the env's ``np_random``):
+:class:`ReferenceSignal` per episode (the random one from uniform numbers of the env's
+``np_random``, :meth:`Reference.signals`):
 
 ==========================  ==================================================================
 :class:`StepReference`      ``r(t) = A`` for ``t >= t_s``, 0 before
@@ -71,13 +72,24 @@ class ReferenceSignal:
         """``r(t)`` [m] of every signal at its own time ``t`` (shape (n,))."""
         t = np.asarray(t, float)
         waves = self.amplitudes * np.sin(self._angle(t))
-        return np.where(t >= self.step_time, self.step_size, 0.0) + waves.sum(axis=-1)
+        return np.where(t >= self.step_time, self.step_size, 0.0) + _sum(waves)
 
     def rate(self, t: ArrayLike) -> NDArray[np.float64]:
         """``ṙ(t)`` [m/s], the step's jump excluded."""
         t = np.asarray(t, float)
-        waves = (2 * np.pi) * self.frequencies * self.amplitudes * np.cos(self._angle(t))
-        return waves.sum(axis=-1)
+        return self._rate(self._angle(t))
+
+    def offset_and_rate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(r(t), ṙ(t))``: :meth:`offset` and :meth:`rate` (the same numbers), the angles
+        computed once."""
+        t = np.asarray(t, float)
+        angle = self._angle(t)
+        waves = self.amplitudes * np.sin(angle)
+        offset = np.where(t >= self.step_time, self.step_size, 0.0) + _sum(waves)
+        return offset, self._rate(angle)
+
+    def _rate(self, angle: NDArray[np.float64]) -> NDArray[np.float64]:
+        return _sum((2 * np.pi) * self.frequencies * self.amplitudes * np.cos(angle))
 
     def _angle(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         return (2 * np.pi) * self.frequencies * t[..., None] + self.phases
@@ -95,6 +107,18 @@ class ReferenceSignal:
 _FIELDS = ("step_size", "step_time", "amplitudes", "frequencies", "phases")
 
 
+def _sum(waves: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``waves.sum(axis=-1)``, the same numbers: below 8 terms numpy adds them one after the
+    other, as this does column by column, which is much faster over a short last axis."""
+    k = waves.shape[-1]
+    if k == 0 or k >= 8:
+        return waves.sum(axis=-1)
+    total = waves[..., 0].copy()
+    for j in range(1, k):
+        total += waves[..., j]
+    return total
+
+
 class Reference:
     """A specification that draws one :class:`ReferenceSignal` per episode."""
 
@@ -106,8 +130,16 @@ class Reference:
         """Largest ``|r(t)|`` [m] any drawn signal reaches."""
         raise NotImplementedError
 
+    #: How many uniform numbers in [0, 1) one episode's signal takes.
+    draws: int = 0
+
     def sample(self, rng: np.random.Generator) -> ReferenceSignal:
-        """One signal for one episode; may draw from ``rng``."""
+        """One signal for one episode, from :attr:`draws` numbers of one ``rng.random`` call."""
+        return self.signals(rng.random((1, self.draws)))
+
+    def signals(self, uniforms: NDArray[np.float64]) -> ReferenceSignal:
+        """The signals of ``k`` episodes from uniform numbers in [0, 1), shape
+        (k, :attr:`draws`) (the envs draw them in blocks)."""
         raise NotImplementedError
 
 
@@ -146,8 +178,10 @@ class StepReference(Reference):
     def max_offset(self) -> float:
         return abs(self.amplitude)
 
-    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
-        return ReferenceSignal.single(self.amplitude, self.time)
+    def signals(self, uniforms: NDArray[np.float64]) -> ReferenceSignal:
+        k = uniforms.shape[0]
+        return ReferenceSignal(np.full(k, float(self.amplitude)), np.full(k, float(self.time)),
+                               *np.zeros((3, k, 0)))
 
 
 @dataclass(frozen=True)
@@ -185,8 +219,11 @@ class SineReference(Reference):
     def max_offset(self) -> float:
         return self.amplitude
 
-    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
-        return ReferenceSignal.single(0.0, 0.0, [self.amplitude], [self.frequency], [self.phase])
+    def signals(self, uniforms: NDArray[np.float64]) -> ReferenceSignal:
+        k = uniforms.shape[0]
+        return ReferenceSignal(np.zeros(k), np.zeros(k), np.full((k, 1), float(self.amplitude)),
+                               np.full((k, 1), float(self.frequency)),
+                               np.full((k, 1), float(self.phase)))
 
 
 @dataclass(frozen=True)
@@ -194,10 +231,14 @@ class RandomReference(Reference):
     """A smooth random reference, drawn per episode from the env's ``np_random``.
 
     ``r(t) = Σ_k A w_k sin(2π f_k t + φ_k)`` with ``f_k ~ U(min_frequency, max_frequency)``,
-    ``φ_k ~ U(0, 2π)`` and shares ``w ~ Dirichlet(1, ..., 1)`` (so ``|r| <= A``), drawn in
-    that order; with ``rest_fraction`` positive, one uniform ``s ~ U(0, 1)`` is drawn first and
-    an episode with ``s < rest_fraction`` keeps its target at rest (``r ≡ 0``: the regulation
-    task, with the reference's entries observed as zeros).
+    ``φ_k ~ U(0, 2π)`` and shares ``w ~ Dirichlet(1, ..., 1)`` (so ``|r| <= A``), from
+    ``3K - 1`` uniform numbers ``U`` in [0, 1), in that order: ``f_k = f_min + (f_max - f_min)
+    U`` and ``φ_k = 2π U`` (``Generator.uniform``'s formula), and the shares as the spacings
+    of ``K - 1`` sorted numbers (the gaps between 0, the sorted ``U`` and 1: uniform spacings
+    are Dirichlet(1, ..., 1) distributed), so that every episode takes the same count. With
+    ``rest_fraction`` positive, one more uniform ``s`` comes last, and an episode with
+    ``s < rest_fraction`` keeps its target at rest (``r ≡ 0``: the regulation task, with the
+    reference's entries observed as zeros).
 
     Parameters
     ----------
@@ -238,14 +279,23 @@ class RandomReference(Reference):
     def max_offset(self) -> float:
         return self.amplitude
 
-    def sample(self, rng: np.random.Generator) -> ReferenceSignal:
-        k = self.components
-        at_rest = self.rest_fraction > 0 and rng.random() < self.rest_fraction
-        frequencies = rng.uniform(self.min_frequency, self.max_frequency, k)
-        phases = rng.uniform(0.0, 2 * np.pi, k)
-        shares = rng.dirichlet(np.ones(k))
-        amplitude = 0.0 if at_rest else self.amplitude
-        return ReferenceSignal.single(0.0, 0.0, amplitude * shares, frequencies, phases)
+    @property
+    def draws(self) -> int:  # type: ignore[override]
+        return 3 * self.components - 1 + (self.rest_fraction > 0)
+
+    def signals(self, uniforms: NDArray[np.float64]) -> ReferenceSignal:
+        k, n = self.components, uniforms.shape[0]
+        lo, hi = self.min_frequency, self.max_frequency
+        frequencies = lo + (hi - lo) * uniforms[:, :k]
+        phases = (2 * np.pi) * uniforms[:, k:2 * k]
+        cuts = np.sort(uniforms[:, 2 * k:3 * k - 1], axis=1)
+        bounds = np.concatenate((np.zeros((n, 1)), cuts, np.ones((n, 1))), axis=1)
+        shares = np.diff(bounds, axis=1)
+        amplitude = np.full((n, 1), self.amplitude)
+        if self.rest_fraction > 0:
+            amplitude[uniforms[:, 3 * k - 1] < self.rest_fraction] = 0.0
+        return ReferenceSignal(np.zeros(n), np.zeros(n), amplitude * shares, frequencies,
+                               phases)
 
 
 _KINDS: dict[str, type[Reference]] = {
