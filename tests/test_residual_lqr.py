@@ -158,9 +158,10 @@ TRACK_FILE = ROOT / "agents" / "hyperparams" / "ppo-track.yml"
 
 
 def test_tracking_residual_is_the_tracking_lqr_plus_the_whole_residual():
-    """``w = clip(w_track(o) + clip(r, -1, 1), -1, 1)``: at r = 0 the excitations of
-    :class:`TrackingLQR` on 8-entry observations and of the switched LQR on 6-entry ones; no
-    gate, so at the target the residual acts whole."""
+    """``w = clip(w_track(o) + g clip(r, -1, 1), -1, 1)``: at r = 0 the excitations of
+    :class:`TrackingLQR` on 8-entry observations and of the switched LQR on 6-entry ones; the
+    gate ``g`` is 1 within 6 cm of the target (so the residual acts whole there), 0 beyond
+    8 cm, linear between."""
     from mt_gym.controllers import TrackingLQR
     from mt_gym.rl.wrappers import ResidualTrackingLQR
 
@@ -182,7 +183,9 @@ def test_tracking_residual_is_the_tracking_lqr_plus_the_whole_residual():
     scale = observation_scale(SwitchedLQR().params)
     w_track = TrackingLQR().signed_excitation(obs8[:, :6] * scale,
                                               np.column_stack([obs8[:, 6] * scale[0], obs8[:, 7]]))
-    w = np.clip(w_track + np.clip(r[:, 0], -1, 1), -1, 1)
+    gate = np.clip((0.08 - np.abs(obs8[:, 0] * scale[0])) / 0.02, 0, 1)
+    assert (gate == 0).any() and (gate == 1).any() and ((gate > 0) & (gate < 1)).any()
+    w = np.clip(w_track + gate * np.clip(r[:, 0], -1, 1), -1, 1)
     np.testing.assert_allclose(u[:, 0] - u[:, 1], w, atol=1e-6)
     at_target = np.zeros((1, 8))
     np.testing.assert_allclose(ResidualTrackingLQR.excitations(np.array([[0.3]]), at_target),

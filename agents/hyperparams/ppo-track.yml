@@ -1,20 +1,26 @@
-# Residual PPO on the tracking LQR (mt_gym.rl.wrappers.ResidualTrackingLQR), trained where the
-# analytic controllers lose: a plant drawn per episode (the randomised env's ranges), sensor
-# noise, an observation delay of 0 or 1 control period drawn per episode, and a moving target
-# whose (r, ṙ) the policy observes. rl-baselines3-zoo format, as ppo.yml.
+# Residual PPO on the tracking LQR (mt_gym.rl.wrappers.ResidualTrackingLQR) for a moving
+# target whose (r, dr/dt) the policy observes: the policy's one action r is added to the
+# tracking LQR's signed excitation (switched LQR plus the reference's ramp feed-forward), whole
+# within 6 cm of the target and faded out beyond (none past 8 cm, where the LQR brings the mass
+# in alone). Trained on AgonistAntagonist-v0 with a random reference (3 sines between 0.1 and
+# 0.5 Hz, |r| <= 2 cm); an agent of it acting on the 6-entry regulation task sees r = dr/dt = 0
+# (mt_gym.rl.agent.TrainedAgent.fit_observation). rl-baselines3-zoo format, as ppo.yml:
+# `mt-gym train --algo ppo -conf agents/hyperparams/ppo-track.yml`. 64 sub-envs on the native
+# vector env, large batches, few epochs: about 2 min per seed on 2 cores.
 AgonistAntagonist-v0:
   n_envs: 64
   n_timesteps: !!float 1.2e6
   policy: MlpPolicy
   normalize: {norm_obs: true, norm_reward: true}
   env_kwargs:
+    # error and effort as in the benchmark cost J (rho = 0.01); no velocity penalty
     reward_weights: {error: 1.0, velocity: 0.0, effort: 0.01}
+    reference: {kind: random, amplitude: 0.02}
+    # rest starts within 9 cm of the moving target (with |r| <= 2 cm the largest the feasible
+    # range allows is 0.115 m)
     reset_error: 0.09
-    randomization: true
-    observation_noise: 0.003
-    observation_delay: [0, 1]
-    reference: {kind: random, amplitude: 0.02, rest_fraction: 0.5}
   env_wrapper:
+    # half the episodes start moving, drawn as the benchmark's random cases are (other seeds)
     - mt_gym.rl.wrappers.MovingStarts: {fraction: 0.5, error: 0.09}
     - mt_gym.rl.wrappers.PrecisionReward: {band: 0.001, band_bonus: 0.01, abs_weight: 0.02}
     - mt_gym.rl.wrappers.ResidualTrackingLQR

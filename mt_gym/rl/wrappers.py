@@ -20,8 +20,8 @@ each on its own, over the plain env: a hyperparameter file lists the one it want
   orthogonal init with gain 0.01 on the action head) starts as the LQR and learns a
   correction only; the gate ``g`` fades the residual out at the target (below).
 * :class:`ResidualTrackingLQR`: the same on the tracking LQR (the reference's feed-forward
-  where the observation carries it), without the gate, for training under randomised plants,
-  sensing and targets.
+  where the observation carries it), with the residual whole at the target and faded out far
+  from it.
 * :class:`PrecisionReward`: reward shaping for the 1 mm success band.
 * :class:`LastExcitation`: the excitations applied over the last step appended to the
   observation, what a controller needs to predict across an observation delay (the analytic
@@ -191,19 +191,25 @@ class ResidualLQR(gym.Wrapper):
 class ResidualTrackingLQR(ResidualLQR):
     r"""Residual action ``r ∈ [-1, 1]`` on the tracking LQR, ungated: excitations
 
-    .. math:: w = \mathrm{clip}(-K z(o) + (\Gamma + K\Pi)\, v(o) + r, -1, 1),
+    .. math:: w = \mathrm{clip}(-K z(o) + (\Gamma + K\Pi)\, v(o) + g\, r, -1, 1), \quad
+              g = \mathrm{clip}\Big(\frac{E_1 - |\tilde x_1|}{E_1 - E_0}, 0, 1\Big),
 
     with ``-K z + (Γ + KΠ) v`` the signed excitation of the default
     :class:`~mt_gym.controllers.TrackingLQR` (ramp feed-forward), ``v = (r, ṙ)`` read from the
     reference's entries of a tracking observation (8 entries; with 6 there is no reference and
     the base is the switched LQR, as :class:`ResidualLQR`'s).
 
-    Why no gate: under a plant mismatch the excitation that holds the target is not the
-    LQR's, so the residual must stay non-zero there; :class:`ResidualLQR`'s gate would keep the
-    LQR's steady offset (77 % success under F0M x 0.5 on muscle 1, as the LQR). This wrapper is
-    for training under randomised plants, where the policy learns the holding excitation from
-    the forces and activations it observes, and under randomised sensing and targets.
+    The gate is the other way round from :class:`ResidualLQR`'s: open at the target (a moving
+    target needs the residual there, and so does a mismatched plant, whose holding excitation
+    is not the LQR's), closed far from it, beyond :attr:`OUTER_ERROR` ``E_1``, where the LQR
+    alone brings the mass in (it saturates there anyway). Why: policies trained from starts
+    within 0.09 m of the target, without it, terminated from every benchmark start of 0.10 m
+    and more (an untrained region), while tracking within 0.1 mm RMS.
     """
+
+    #: ``(E_0, E_1)`` [m]: the residual acts whole within ``E_0`` of the target and not at all
+    #: beyond ``E_1``.
+    OUTER_ERROR = (0.06, 0.08)
 
     @staticmethod
     def _base(state: np.ndarray, observation: np.ndarray) -> np.ndarray:
@@ -218,7 +224,8 @@ class ResidualTrackingLQR(ResidualLQR):
 
     @classmethod
     def _gate(cls, state: np.ndarray) -> np.ndarray:
-        return np.ones(state.shape[:-1])
+        inner, outer = cls.OUTER_ERROR
+        return np.clip((outer - np.abs(state[..., 0])) / (outer - inner), 0.0, 1.0)
 
 
 @dataclass(frozen=True)
