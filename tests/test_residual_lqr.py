@@ -88,6 +88,23 @@ def test_residual_needs_the_lqr_design_period():
         ResidualLQR(gym.make(ENV, control_dt=0.005))
 
 
+def _assert_stacks_agree(ours, ref, steps=80):
+    """Random residuals on both 4-env stacks: the same dones, observations and rewards (to
+    float32 round-off) across autoresets, where the residual answers each sub-env's reset
+    observation; at least 4 episode ends."""
+    rng = np.random.default_rng(1)
+    ends = 0
+    for _ in range(steps):
+        a = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
+        o1, r1, d1, _ = ours.step(a)
+        o2, r2, d2, _ = ref.step(a)
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(r1, r2, rtol=1e-5, atol=1e-7)
+        ends += int(d1.sum())
+    assert ends >= 4
+
+
 def test_native_residual_stack_equals_the_dummy_stack():
     import dataclasses
 
@@ -101,17 +118,7 @@ def test_native_residual_stack_equals_the_dummy_stack():
     ours = make_training_vec_env(hp, seed=5, native=True)
     ref = make_training_vec_env(hp, seed=5, native=False)
     np.testing.assert_allclose(ours.reset(), ref.reset(), rtol=1e-6)
-    rng = np.random.default_rng(1)
-    ends = 0
-    for _ in range(80):  # across autoresets: the residual answers each sub-env's reset obs
-        a = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
-        o1, r1, d1, _ = ours.step(a)
-        o2, r2, d2, _ = ref.step(a)
-        np.testing.assert_array_equal(d1, d2)
-        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
-        np.testing.assert_allclose(r1, r2, rtol=1e-5, atol=1e-7)
-        ends += int(d1.sum())
-    assert ends >= 4
+    _assert_stacks_agree(ours, ref)
 
 
 def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_path):
@@ -211,17 +218,7 @@ def test_native_tracking_residual_stack_equals_the_dummy_stack():
     o1, o2 = ours.reset(), ref.reset()
     assert o1.shape == (4, 8)
     np.testing.assert_allclose(o1, o2, rtol=1e-6)
-    rng = np.random.default_rng(1)
-    ends = 0
-    for _ in range(80):
-        a = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
-        o1, r1, d1, _ = ours.step(a)
-        o2, r2, d2, _ = ref.step(a)
-        np.testing.assert_array_equal(d1, d2)
-        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
-        np.testing.assert_allclose(r1, r2, rtol=1e-5, atol=1e-7)
-        ends += int(d1.sum())
-    assert ends >= 4
+    _assert_stacks_agree(ours, ref)
 
 
 def test_a_tracking_agent_sees_a_target_at_rest_where_there_is_no_reference():

@@ -39,7 +39,7 @@ from ..task import VELOCITY_SCALE, from_observation, observation_scale
 from .base import LQRVariant
 from .lqr import SwitchedLQR, difference_model
 
-__all__ = ["TrackingLQR", "exosystem", "regulator_gains"]
+__all__ = ["TrackingLQR", "exosystem", "observed_reference", "regulator_gains"]
 
 
 def exosystem(frequency: float, control_dt: float) -> NDArray[np.float64]:
@@ -80,6 +80,14 @@ def regulator_gains(Ad: NDArray[np.float64], Bd: NDArray[np.float64],
     theta = np.linalg.solve(M, rhs.ravel())
     Pi = np.vstack((np.zeros((1, 2)), theta[:6].reshape(3, 2)))
     return Pi, theta[6:].reshape(1, 2)
+
+
+def observed_reference(observations: NDArray[np.float64], scale: NDArray[np.float64]
+                       ) -> NDArray[np.float64]:
+    """``v = (r [m], ṙ [m/s])`` (..., 2) from the reference's entries 6 and 7 of tracking
+    observations (..., 8), ``scale`` the observation scale of their task."""
+    return np.stack((observations[..., 6] * scale[0], observations[..., 7] * VELOCITY_SCALE),
+                    axis=-1)
 
 
 @dataclass(frozen=True)
@@ -145,7 +153,6 @@ class TrackingLQR(LQRVariant):
             return super().act(observations, single)
         scale = observation_scale(self.lqr.params)
         x = from_observation(observations[:, :6], scale)
-        v = np.column_stack((observations[:, 6] * scale[0], observations[:, 7] * VELOCITY_SCALE))
-        w = self.signed_excitation(x, v)
+        w = self.signed_excitation(x, observed_reference(observations, scale))
         return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
 

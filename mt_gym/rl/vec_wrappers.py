@@ -15,12 +15,18 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from .sb3_vec_env import SB3VecEnv
-from .wrappers import (LastExcitation, PrecisionShaping, ResidualLQR, ResidualTrackingLQR, SignedExcitation,
-                       StartDraws, SymmetricExcitation)
+from .wrappers import (
+    LastExcitation,
+    PrecisionShaping,
+    ResidualLQR,
+    ResidualTrackingLQR,
+    SignedExcitation,
+    StartDraws,
+    SymmetricExcitation,
+)
 
-__all__ = ["VecLastExcitation", "VecMovingStarts", "VecPrecisionReward", "VecResidualLQR", "VecResidualTrackingLQR",
-           "VecSignedExcitation",
-           "VecSymmetricExcitation"]
+__all__ = ["VecLastExcitation", "VecMovingStarts", "VecPrecisionReward", "VecResidualLQR",
+           "VecResidualTrackingLQR", "VecSignedExcitation", "VecSymmetricExcitation"]
 
 
 def _native(venv: VecEnv) -> SB3VecEnv:
@@ -145,13 +151,9 @@ class VecLastExcitation(VecEnvWrapper):
     excitations, as the single-env stack's last observation of the episode has them."""
 
     def __init__(self, venv: VecEnv) -> None:
-        space = venv.observation_space
-        assert isinstance(space, gym.spaces.Box)
-        n = LastExcitation.SIZE
-        super().__init__(venv, observation_space=gym.spaces.Box(
-            np.concatenate((space.low, np.zeros(n, space.dtype))),
-            np.concatenate((space.high, np.ones(n, space.dtype))), dtype=space.dtype))
-        self._last = np.zeros((self.num_envs, n), dtype=space.dtype)
+        space = LastExcitation.extended_space(venv.observation_space)
+        super().__init__(venv, observation_space=space)
+        self._last = np.zeros((self.num_envs, LastExcitation.SIZE), dtype=space.dtype)
 
     def reset(self) -> Any:
         self._last[:] = 0

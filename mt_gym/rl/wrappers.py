@@ -189,7 +189,8 @@ class ResidualLQR(gym.Wrapper):
 
 
 class ResidualTrackingLQR(ResidualLQR):
-    r"""Residual action ``r ∈ [-1, 1]`` on the tracking LQR, ungated: excitations
+    r"""Residual action ``r ∈ [-1, 1]`` on the tracking LQR, faded out far from the target:
+    excitations
 
     .. math:: w = \mathrm{clip}(-K z(o) + (\Gamma + K\Pi)\, v(o) + g\, r, -1, 1), \quad
               g = \mathrm{clip}\Big(\frac{E_1 - |\tilde x_1|}{E_1 - E_0}, 0, 1\Big),
@@ -215,11 +216,9 @@ class ResidualTrackingLQR(ResidualLQR):
     def _base(state: np.ndarray, observation: np.ndarray) -> np.ndarray:
         if observation.shape[-1] < 8:
             return _design_lqr()[0].signed_excitation(state)
-        from ..task import VELOCITY_SCALE
+        from ..controllers.tracking import observed_reference
 
-        scale = _design_lqr()[1]
-        v = np.stack((observation[..., 6] * scale[0], observation[..., 7] * VELOCITY_SCALE),
-                     axis=-1)
+        v = observed_reference(observation, _design_lqr()[1])
         return _design_tracking_lqr().signed_excitation(state, v)
 
     @classmethod
@@ -346,11 +345,15 @@ class LastExcitation(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
-        space = env.observation_space
+        self.observation_space = self.extended_space(env.observation_space)
+
+    @classmethod
+    def extended_space(cls, space: gym.Space) -> gym.spaces.Box:
+        """``space`` (a Box) with the :attr:`SIZE` entries in ``[0, 1]`` appended."""
         assert isinstance(space, gym.spaces.Box)
-        self.observation_space = gym.spaces.Box(
-            np.concatenate((space.low, np.zeros(self.SIZE, space.dtype))),
-            np.concatenate((space.high, np.ones(self.SIZE, space.dtype))), dtype=space.dtype)
+        return gym.spaces.Box(np.concatenate((space.low, np.zeros(cls.SIZE, space.dtype))),
+                              np.concatenate((space.high, np.ones(cls.SIZE, space.dtype))),
+                              dtype=space.dtype)
 
     def observation(self, observation: Any) -> np.ndarray:
         last = np.asarray(self.env.unwrapped.last_action, dtype=observation.dtype)
