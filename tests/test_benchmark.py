@@ -15,7 +15,7 @@ import pytest
 
 import mt_gym  # noqa: F401
 from mt_gym.benchmark import BenchmarkConfig, run_benchmark
-from mt_gym.benchmark.cases import benchmark_cases, validation_states
+from mt_gym.benchmark.cases import benchmark_cases, selection_cases, validation_states
 from mt_gym.benchmark.metrics import METRIC_NAMES, episode_metrics
 from mt_gym.benchmark.report import QUICK_CASES
 from mt_gym.cost import BenchmarkCost
@@ -42,9 +42,13 @@ def test_case_set_is_fixed_varied_valid_and_held_out():
     assert (states[:, 4:] > 0.05).any(axis=1).sum() >= 10  # active muscles
     for x in states:
         validate_state(x, PlantParams(), TerminationLimits())
-    val = validation_states()
-    dist = np.abs(states[:, None, :] - val[None, :, :]).max(axis=-1)
-    assert dist.min() > 1e-3  # no validation state is (near) a benchmark case
+    sel = np.array([c.state for c in selection_cases()])
+    for other in (validation_states(), sel):
+        dist = np.abs(states[:, None, :] - other[None, :, :]).max(axis=-1)
+        assert dist.min() > 1e-3  # no validation or selection state is (near) a benchmark case
+    assert np.abs(sel[:, None, :] - validation_states()[None, :, :]).max(axis=-1).min() > 1e-3
+    for x in sel:
+        validate_state(x, PlantParams(), TerminationLimits())
 
 
 # -- metrics against direct sums -----------------------------------------------------------------

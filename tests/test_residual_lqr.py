@@ -159,7 +159,7 @@ def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_
     np.testing.assert_allclose(venv.envs[0].unwrapped.last_action, u, atol=1e-6)
 
 
-# -- the ungated residual on the tracking LQR -----------------------------------------------------
+# -- the tracking residual, faded out far from the target--------------------------------------------------
 
 TRACK_FILE = ROOT / "agents" / "hyperparams" / "ppo-track.yml"
 
@@ -199,6 +199,61 @@ def test_tracking_residual_is_the_tracking_lqr_plus_the_whole_residual():
                                [[0.3, 0.0]], atol=1e-7)
 
 
+def test_the_tracking_residuals_fade_is_an_argument_that_every_path_honours():
+    """``outer_error=(E_0, E_1)`` moves the fade: the map, the single-env wrapper and an agent
+    given the same arguments all apply the gate formula with those errors, and at 10 cm (past
+    the default's 8 cm) the residual acts, partly."""
+    from stable_baselines3 import PPO
+
+    from mt_gym.rl.agent import TrainedAgent
+    from mt_gym.rl.wrappers import ResidualTrackingLQR
+
+    wide = {"outer_error": (0.09, 0.115)}
+    scale = observation_scale(SwitchedLQR().params)
+    rng = np.random.default_rng(8)
+    obs8 = rng.uniform(-1, 1, (400, 8))
+    obs8[:, 4:6] = rng.uniform(0, 1, (400, 2))
+    r = rng.uniform(-1, 1, (400, 1))
+    from mt_gym.controllers import TrackingLQR
+
+    w_track = TrackingLQR().signed_excitation(obs8[:, :6] * scale,
+                                              np.column_stack([obs8[:, 6] * scale[0], obs8[:, 7]]))
+    u = ResidualTrackingLQR.excitations(r, obs8, **wide)
+    gate = np.clip((0.115 - np.abs(obs8[:, 0] * scale[0])) / 0.025, 0, 1)
+    assert ((gate > 0) & (gate < 1)).any()
+    w = np.clip(w_track + gate * r[:, 0], -1, 1)
+    np.testing.assert_allclose(u[:, 0] - u[:, 1], w, atol=1e-6)
+
+    env = ResidualTrackingLQR(gym.make("AgonistAntagonistTracking-v0"), outer_error=[0.09, 0.115])
+    obs, _ = env.reset(seed=0, options={"state": np.array([0.1, 0, 0, 0, 0, 0])})
+    env.step(np.array([0.5], np.float32))
+    expected = ResidualTrackingLQR.excitations(np.array([0.5]), obs, **wide)
+    np.testing.assert_allclose(env.unwrapped.last_action, expected, atol=1e-7)
+    assert not np.allclose(expected, ResidualTrackingLQR.excitations(np.array([0.5]), obs))
+
+    model = PPO("MlpPolicy", env, seed=0, device="cpu", policy_kwargs={"log_std_init": 0})
+    agent = TrainedAgent(model, env_wrapper=("mt_gym.rl.wrappers.ResidualTrackingLQR",),
+                         action_kwargs={"outer_error": [0.09, 0.115]})
+    action, _ = model.predict(obs8.astype(np.float32), deterministic=True)
+    np.testing.assert_allclose(agent.predict(obs8)[0],
+                               ResidualTrackingLQR.excitations(action, obs8, **wide), atol=1e-7)
+
+
+@pytest.mark.parametrize("value", [[0.1, 0.05], [0.0, 0.08], [0.06], "far", [0.06, float("inf")]])
+def test_a_bad_fade_is_refused_when_the_file_is_read(tmp_path, value):
+    """A fade that is not two errors ``0 < E_0 < E_1`` is refused as the file is read (before
+    any training), in one line naming the argument and its form."""
+    from mt_gym.rl.hyperparams import load_hyperparams
+
+    section = yaml.safe_load(TRACK_FILE.read_text())[ENV]
+    section["env_wrapper"][-1] = {"mt_gym.rl.wrappers.ResidualTrackingLQR": {"outer_error": value}}
+    path = tmp_path / "ppo.yml"
+    path.write_text(yaml.safe_dump({ENV: section}))
+    with pytest.raises(ValueError, match=r"ResidualTrackingLQR.outer_error must be two errors "
+                                         r"0 < E_0 < E_1 \[m\], e.g. \[0.06, 0.08\]"):
+        load_hyperparams(path, ENV, "ppo")
+
+
 def test_native_tracking_residual_stack_equals_the_dummy_stack():
     """The tracking family's whole training stack (moving target, moving starts, shaping, the
     residual), with a randomised plant, sensor noise and a per-episode delay added, on the
@@ -210,9 +265,10 @@ def test_native_tracking_residual_stack_equals_the_dummy_stack():
 
     hp = load_hyperparams(TRACK_FILE, ENV, "ppo")
     assert native_supported(hp)
+    # a randomised plant's error bound is smaller: starts within 9 cm keep it feasible
     hp = dataclasses.replace(hp, n_envs=4, normalize=None, env_kwargs={
         **hp.env_kwargs, "horizon": 0.3, "randomization": True, "observation_noise": 0.003,
-        "observation_delay": [0, 1]})
+        "observation_delay": [0, 1], "reset_error": 0.09})
     ours = make_training_vec_env(hp, seed=5, native=True)
     ref = make_training_vec_env(hp, seed=5, native=False)
     o1, o2 = ours.reset(), ref.reset()

@@ -13,8 +13,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["FAMILY_WRAPPERS", "ScoredAgent", "agent_control_dt", "agent_family", "agent_label",
-           "algo_families", "require_agents_dir", "SHIPPED_AGENTS"]
+__all__ = ["AGENT_FAMILY_LABELS", "FAMILY_WRAPPERS", "RANDOMIZED_SUFFIX", "SHIPPED_AGENTS",
+           "ScoredAgent", "agent_control_dt", "agent_family", "agent_label", "algo_families",
+           "require_agents_dir"]
 
 #: The ``agents_dir`` that names the agents installed with mt_gym (the package data
 #: ``mt_gym.agents``, the repository's ``agents/`` in a checkout): the commands' default, so
@@ -39,6 +40,19 @@ def require_agents_dir(agents_dir: str) -> None:
 FAMILY_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": "-residual",
                    "mt_gym.rl.wrappers.ResidualTrackingLQR": "-track",
                    "mt_gym.rl.wrappers.LastExcitation": "-history"}
+
+
+#: Every family of trained agents, in table order, with its label (the benchmark's and the
+#: robustness run's; there, agents of the randomised env add :data:`RANDOMIZED_SUFFIX`).
+AGENT_FAMILY_LABELS = {
+    "ppo": "PPO",
+    "ppo-residual": "PPO residual on the switched LQR",
+    "ppo-residual-history": "PPO residual on the switched LQR, last excitations observed",
+    "ppo-track": "PPO residual on the tracking LQR, reference observed",
+    "sac": "SAC",
+}
+#: The family suffix and the label's addition for agents of ``AgonistAntagonistRandomized-v0``.
+RANDOMIZED_SUFFIX = ("-rand", ", randomised plant")
 
 
 def algo_families(algo: str) -> tuple[str, ...]:

@@ -18,6 +18,11 @@ Validation (:func:`validation_states`, 12 states by default)
     Drawn the same way from a different seed (``x̃1 ~ U(-0.1, 0.1)`` m, ``x2 ~ U(-0.2, 0.2)``,
     activations in ``U(0, 0.2)``), plus rest starts at ±30 mm and ±80 mm, which no benchmark
     case uses.
+
+Selection (:func:`selection_cases`, 64 cases by default)
+    For choosing among pilot runs (hyperparameters, families) without looking at the held-out
+    cases: rest starts at ±(3.5, 7.5, 15, 45, 90, 110, 125) mm, which neither other set uses, and random
+    states drawn as the benchmark's ``random-k`` (the same ranges) from another seed.
 """
 
 from __future__ import annotations
@@ -31,11 +36,12 @@ from ..plant import PlantParams
 from ..task import TerminationLimits, validate_state
 
 __all__ = ["BenchmarkCase", "RestStarts", "benchmark_cases", "first_cases", "random_states",
-           "validation_states"]
+           "selection_cases", "validation_states"]
 
 PAPER_ERROR = 0.05
 BENCHMARK_SEED = 20260
 VALIDATION_SEED = 777
+SELECTION_SEED = 778
 _REST_ERRORS_MM = (2, 5, 10, 20, 35, 50, 75, 100, 120, 130)
 
 
@@ -146,3 +152,18 @@ def validation_states(n_random: int = 8, seed: int = VALIDATION_SEED,
     rest = [np.array([e, 0, 0, 0, 0, 0], float) for e in (0.03, -0.03, 0.08, -0.08)]
     rng = np.random.default_rng(seed)
     return np.array(rest + random_states(rng, n_random, 0.1, 0.2, 0.2, params))
+
+
+def selection_cases(n_random: int = 50, seed: int = SELECTION_SEED,
+                    params: PlantParams | None = None) -> list[BenchmarkCase]:
+    """The selection set of the module docstring: 14 rest starts and ``n_random`` random
+    states, named ``sel-rest+0.0150`` and ``sel-random-07``."""
+    if isinstance(n_random, bool) or not isinstance(n_random, int) or n_random < 0:
+        raise ValueError(f"n_random must be a non-negative integer, got {n_random!r}")
+    params = PlantParams() if params is None else params
+    cases = [BenchmarkCase(f"sel-rest{e:+.4f}", np.array([e, 0, 0, 0, 0, 0], float))
+             for mm in (3.5, 7.5, 15, 45, 90, 110, 125) for e in (mm * 1e-3, -mm * 1e-3)]
+    rng = np.random.default_rng(seed)
+    for k, x in enumerate(random_states(rng, n_random, 0.12, 0.3, 0.3, params)):
+        cases.append(BenchmarkCase(f"sel-random-{k:02d}", x))
+    return cases

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..cost import BenchmarkCost
 from ..files import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
-from .agents import AgentFiles, agent_family, agent_folder, agent_label
+from .agents import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
 from .metrics import METRIC_NAMES
@@ -43,18 +43,12 @@ AGENTS_BLOCK = "agents"
 #: The first cases of the benchmark on which ``tests/test_benchmark.py`` re-checks the shipped
 #: agents' success against ``agents/README.md``.
 QUICK_CASES = 8
-FAMILY_ORDER = ("pd-1ms", "pd-p26-1ms", "pd-10ms", "lqr", "ppo", "ppo-residual",
-                "ppo-residual-history", "ppo-track", "sac",
-                "optimal")
 #: The families of trained agents (:func:`mt_gym.benchmark.agents.agent_family`).
-AGENT_FAMILIES = ("ppo", "ppo-residual", "ppo-residual-history", "ppo-track", "sac")
+AGENT_FAMILIES = tuple(AGENT_FAMILY_LABELS)
 _LABELS = {"pd-1ms": "paper's PD, 1 ms", "pd-p26-1ms": "paper's PD, P (26) gains, 1 ms",
            "pd-10ms": "paper's PD, 10 ms", "lqr": "switched LQR",
-           "ppo": "PPO", "ppo-residual": "PPO residual on the switched LQR",
-           "ppo-residual-history": "PPO residual on the switched LQR, last excitations observed",
-           "ppo-track": "PPO residual on the tracking LQR, reference observed",
-           "sac": "SAC",
-           "optimal": "optimal bound"}
+           **AGENT_FAMILY_LABELS, "optimal": "optimal bound"}
+FAMILY_ORDER = tuple(_LABELS)
 
 
 def _csv_text(runs: list[ControllerRun], cases: list[BenchmarkCase]) -> str:

@@ -38,11 +38,14 @@ if TYPE_CHECKING:
 __all__ = ["TrainedAgent", "load_agent", "load_agents", "agent_env"]
 
 
-def _wrapper_names(hyperparams: dict[str, Any] | None) -> tuple[str, ...]:
-    """The wrapper names of a hyperparameter section's ``env_wrapper`` (validated)."""
+def _wrappers_of(hyperparams: dict[str, Any] | None) -> tuple[tuple[str, ...], dict[str, Any]]:
+    """The wrapper names of a hyperparameter section's ``env_wrapper`` (validated) and the
+    arguments of its action wrapper."""
     from .hyperparams import _wrappers
+    from .wrappers import action_kwargs
 
-    return tuple(name for name, _ in _wrappers((hyperparams or {}).get("env_wrapper")))
+    wrappers = _wrappers((hyperparams or {}).get("env_wrapper"))
+    return tuple(name for name, _ in wrappers), action_kwargs(wrappers)
 
 
 @dataclass
@@ -65,6 +68,9 @@ class TrainedAgent:
         The ``env_wrapper`` names it was trained with; their action wrapper
         (:func:`mt_gym.rl.wrappers.action_map`) maps the policy's actions (and, for
         :class:`~mt_gym.rl.wrappers.ResidualLQR`, the observations) to excitations.
+    action_kwargs : dict
+        That action wrapper's arguments in ``env_wrapper`` (as
+        :func:`mt_gym.rl.wrappers.action_kwargs` reads them).
     """
 
     model: Any
@@ -75,25 +81,27 @@ class TrainedAgent:
     name: str = "agent"
     config: dict[str, Any] | None = None
     env_wrapper: tuple[str, ...] = ()
+    action_kwargs: dict[str, Any] = field(default_factory=dict)
     files: dict[str, Path] = field(default_factory=dict)
     """the files of its folder (:func:`mt_gym.rl.zoo.agent_files`; empty for a live model)"""
 
     @classmethod
     def from_training(cls, model: Any, vec_normalize: Any | None, name: str = "agent",
-                      env_wrapper: tuple[str, ...] = ()) -> TrainedAgent:
-        """Wrap a live model, (a snapshot of) its ``VecNormalize`` statistics and the
-        ``env_wrapper`` names of its training env."""
+                      env_wrapper: tuple[str, ...] = (),
+                      action_kwargs: dict[str, Any] | None = None) -> TrainedAgent:
+        """Wrap a live model, (a snapshot of) its ``VecNormalize`` statistics, and the
+        ``env_wrapper`` names of its training env with its action wrapper's arguments."""
+        wrappers = {"env_wrapper": tuple(env_wrapper), "action_kwargs": dict(action_kwargs or {})}
         if vec_normalize is None or not getattr(vec_normalize, "norm_obs", False):
-            return cls(model, name=name, env_wrapper=tuple(env_wrapper))
+            return cls(model, name=name, **wrappers)
         rms = vec_normalize.obs_rms
         return cls(model, np.array(rms.mean, dtype=np.float64), np.array(rms.var, np.float64),
-                   float(vec_normalize.clip_obs), float(vec_normalize.epsilon), name,
-                   env_wrapper=tuple(env_wrapper))
+                   float(vec_normalize.clip_obs), float(vec_normalize.epsilon), name, **wrappers)
 
     def __post_init__(self) -> None:
         from .wrappers import action_map
 
-        self._action_map = action_map(self.env_wrapper)
+        self._action_map = action_map(self.env_wrapper, self.action_kwargs)
         # LastExcitation in training: the policy also observes the excitations it applied
         # over the last step, which the agent keeps (zeros at an episode start)
         self._remembers = "mt_gym.rl.wrappers.LastExcitation" in self.env_wrapper
@@ -256,13 +264,14 @@ def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None
                  "clip_obs": vn.clip_obs, "epsilon": vn.epsilon} if vn.norm_obs else None
     label = name if name is not None else agent_label({**config, "algo": algo,
                                                        "seed": config.get("seed", "?")})
-    wrappers = _wrapper_names(config.get("hyperparams"))
+    names, kwargs = _wrappers_of(config.get("hyperparams"))
+    wrappers = {"env_wrapper": names, "action_kwargs": kwargs}
     if stats is None:
-        agent = TrainedAgent(model, name=label, env_wrapper=wrappers)
+        agent = TrainedAgent(model, name=label, **wrappers)
     else:
         agent = TrainedAgent(model, np.array(stats["obs_mean"], np.float64),
                              np.array(stats["obs_var"], np.float64), float(stats["clip_obs"]),
-                             float(stats["epsilon"]), label, env_wrapper=wrappers)
+                             float(stats["epsilon"]), label, **wrappers)
     agent.config = config
     agent.files = files
     return agent

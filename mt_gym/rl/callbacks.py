@@ -7,6 +7,7 @@ import copy
 import json
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,7 @@ from . import ENV_ID
 from .agent import TrainedAgent
 from .checkpoint import save_checkpoint
 from .env_factory import make_eval_env
+from .wrappers import action_kwargs
 from .zoo import run_files
 
 __all__ = ["ValidationCallback", "CheckpointCallback"]
@@ -91,19 +93,21 @@ class ValidationCallback(BaseCallback):
     eval_freq : int
         Env steps between evaluations (over all training envs).
     cost : BenchmarkCost
-    env_wrapper : tuple of str
-        The training env's wrapper names (their action map turns the policy's actions into
-        excitations, :class:`mt_gym.rl.agent.TrainedAgent`).
+    env_wrapper : sequence of (str, dict)
+        The training env's wrappers, names and arguments (their action map turns the policy's
+        actions into excitations, :class:`mt_gym.rl.agent.TrainedAgent`).
     env_id : str
         The training env id: its validation env (:func:`evaluate_agent`).
     """
 
     def __init__(self, run_dir: Path, states: np.ndarray, env_kwargs: dict[str, Any],
                  eval_freq: int, cost: BenchmarkCost, verbose: int = 0,
-                 env_wrapper: tuple[str, ...] = (), env_id: str = ENV_ID) -> None:
+                 env_wrapper: Sequence[tuple[str, dict[str, Any]]] = (),
+                 env_id: str = ENV_ID) -> None:
         super().__init__(verbose)
         self.env_id = env_id
-        self.env_wrapper = tuple(env_wrapper)
+        self.env_wrapper = tuple(name for name, _ in env_wrapper)
+        self.action_kwargs = action_kwargs(env_wrapper)
         self.run_dir = Path(run_dir)
         self.states = np.asarray(states)
         self.env_kwargs = env_kwargs
@@ -133,7 +137,8 @@ class ValidationCallback(BaseCallback):
 
     def evaluate(self) -> dict[str, np.ndarray]:
         vn = self.model.get_vec_normalize_env()
-        agent = TrainedAgent.from_training(self.model, vn, env_wrapper=self.env_wrapper)
+        agent = TrainedAgent.from_training(self.model, vn, env_wrapper=self.env_wrapper,
+                                           action_kwargs=self.action_kwargs)
         res = evaluate_agent(agent, self.states, self.env_kwargs, self.cost, self.env_id)
         h = self.history
         h["timesteps"].append(self.num_timesteps)

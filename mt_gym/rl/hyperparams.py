@@ -150,10 +150,10 @@ def _wrappers(value: Any) -> list[tuple[str, dict[str, Any]]]:
         if not isinstance(kwargs, dict):
             raise ValueError(f"env_wrapper {name!r} arguments must be a mapping, got {kwargs!r}")
         out.append((name, dict(kwargs)))
-    from .wrappers import action_map
+    from .wrappers import action_kwargs, action_map
 
     names = [name for name, _ in out]
-    action_map(names)  # at most one action wrapper
+    action_map(names, action_kwargs(out))  # at most one action wrapper, with its arguments
     if {"mt_gym.rl.wrappers.LastExcitation", "mt_gym.rl.wrappers.ResidualTrackingLQR"} \
             <= set(names):
         # the tracking residual reads a reference at entries 6 and 7, where LastExcitation

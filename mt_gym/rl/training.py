@@ -284,7 +284,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
     validation = ValidationCallback(
         run_dir, validation_states(args.n_validation), hp.env_kwargs,
         args.eval_freq or total + 1, cost, verbose=args.verbose,
-        env_wrapper=tuple(name for name, _ in hp.env_wrapper), env_id=args.env_id)
+        env_wrapper=hp.env_wrapper, env_id=args.env_id)
     done = 0
     wall_before = 0.0
     model = cls(hp.policy, venv, seed=args.seed, device="cpu", verbose=args.verbose,

@@ -73,14 +73,15 @@ class VecSymmetricExcitation(_VecActionMap):
 
 
 class VecResidualLQR(VecEnvWrapper):
-    """:class:`~mt_gym.rl.wrappers.ResidualLQR` for every sub-env: action ``r ∈ [-1, 1]``
-    added to the LQR's signed excitation at each sub-env's last observation (after a same-step
-    autoreset, the reset one, which the next action answers)."""
+    """:class:`~mt_gym.rl.wrappers.ResidualLQR` for every sub-env (the same arguments): action
+    ``r ∈ [-1, 1]`` added to the LQR's signed excitation at each sub-env's last observation
+    (after a same-step autoreset, the reset one, which the next action answers)."""
 
     wrapper: type[ResidualLQR] = ResidualLQR
 
-    def __init__(self, venv: VecEnv) -> None:
+    def __init__(self, venv: VecEnv, **gate: Any) -> None:
         super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32))
+        self.gate = self.wrapper.gate_kwargs(gate)
         self._obs: np.ndarray | None = None
 
     def reset(self) -> Any:
@@ -90,7 +91,7 @@ class VecResidualLQR(VecEnvWrapper):
     def step_async(self, actions: np.ndarray) -> None:
         if self._obs is None:
             raise RuntimeError(f"{type(self).__name__}: call reset before step")
-        self.venv.step_async(self.wrapper.excitations(actions, self._obs))
+        self.venv.step_async(self.wrapper.excitations(actions, self._obs, **self.gate))
 
     def step_wait(self) -> Any:
         obs, reward, dones, infos = self.venv.step_wait()

@@ -44,9 +44,9 @@ the band ``δ``. The benchmark scores with :class:`mt_gym.cost.BenchmarkCost`, n
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 from typing import Any
 
 import gymnasium as gym
@@ -54,7 +54,8 @@ import numpy as np
 from gymnasium.wrappers import RescaleAction
 
 __all__ = ["LastExcitation", "MovingStarts", "PrecisionReward", "PrecisionShaping", "ResidualLQR",
-           "ResidualTrackingLQR", "SignedExcitation", "StartDraws", "SymmetricExcitation", "action_map"]
+           "ResidualTrackingLQR", "SignedExcitation", "StartDraws", "SymmetricExcitation", "action_kwargs",
+           "action_map"]
 
 
 class SymmetricExcitation(RescaleAction):
@@ -142,7 +143,7 @@ class ResidualLQR(gym.Wrapper):
     GATE_ERROR = 5e-3
     GATE_SPEED = 0.05
 
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: gym.Env, **gate: Any) -> None:
         super().__init__(env)
         if env.unwrapped.control_dt != _design_lqr()[0].control_dt:
             raise ValueError(f"{type(self).__name__}: the LQR is designed for a control period of "
@@ -150,17 +151,32 @@ class ResidualLQR(gym.Wrapper):
                              f"{env.unwrapped.control_dt} s; leave env_kwargs.control_dt at "
                              f"its default")
         self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.gate = self.gate_kwargs(gate)
         self._obs: Any = None
 
     @classmethod
-    def excitations(cls, action: Any, observation: Any) -> np.ndarray:
+    def gate_kwargs(cls, kwargs: dict[str, Any]) -> dict[str, Any]:
+        """The wrapper's arguments (those of its gate), validated; this gate takes none.
+
+        Raises
+        ------
+        ValueError
+            For an argument it does not take.
+        """
+        if kwargs:
+            raise ValueError(f"{cls.__name__} takes no arguments, got {sorted(kwargs)}")
+        return {}
+
+    @classmethod
+    def excitations(cls, action: Any, observation: Any, **gate: Any) -> np.ndarray:
         """``(u1, u2)`` in float32 for residuals ``action`` (..., 1) and the observations
-        (..., 6 or 8) they answer, batched over leading axes."""
+        (..., 6 or 8) they answer, batched over leading axes; ``gate`` as
+        :meth:`gate_kwargs` returns it."""
         scale = _design_lqr()[1]
         obs = np.asarray(observation, dtype=np.float64)
         state = obs[..., :6] * scale
         r = np.clip(np.asarray(action, dtype=np.float64)[..., 0], -1.0, 1.0)
-        w = np.clip(cls._base(state, obs) + cls._gate(state) * r, -1.0, 1.0)
+        w = np.clip(cls._base(state, obs) + cls._gate(state, **gate) * r, -1.0, 1.0)
         return SignedExcitation.excitations(w[..., None])
 
     @staticmethod
@@ -183,7 +199,7 @@ class ResidualLQR(gym.Wrapper):
         if self._obs is None:
             raise gym.error.ResetNeeded(f"{type(self).__name__}: call reset before step")
         obs, reward, terminated, truncated, info = self.env.step(
-            self.excitations(action, self._obs))
+            self.excitations(action, self._obs, **self.gate))
         self._obs = obs
         return obs, reward, terminated, truncated, info
 
@@ -205,12 +221,39 @@ class ResidualTrackingLQR(ResidualLQR):
     is not the LQR's), closed far from it, beyond :attr:`OUTER_ERROR` ``E_1``, where the LQR
     alone brings the mass in (it saturates there anyway). Why: policies trained from starts
     within 0.09 m of the target, without it, terminated from every benchmark start of 0.10 m
-    and more (an untrained region), while tracking within 0.1 mm RMS.
+    and more (an untrained region), while tracking within 0.1 mm RMS. The argument
+    ``outer_error`` sets ``(E_0, E_1)``: keep ``E_1`` within the starts the policy trains from.
     """
 
-    #: ``(E_0, E_1)`` [m]: the residual acts whole within ``E_0`` of the target and not at all
-    #: beyond ``E_1``.
+    #: default ``(E_0, E_1)`` [m]: the residual acts whole within ``E_0`` of the target and not
+    #: at all beyond ``E_1``.
     OUTER_ERROR = (0.06, 0.08)
+
+    def __init__(self, env: gym.Env, outer_error: Any = OUTER_ERROR) -> None:
+        super().__init__(env, outer_error=outer_error)
+
+    @classmethod
+    def gate_kwargs(cls, kwargs: dict[str, Any]) -> dict[str, Any]:
+        """``{"outer_error": (E_0, E_1)}``, validated: two errors ``0 < E_0 < E_1`` [m].
+
+        Raises
+        ------
+        ValueError
+            For another argument, or an ``outer_error`` that is not two such errors.
+        """
+        extra = sorted(set(kwargs) - {"outer_error"})
+        if extra:
+            raise ValueError(f"{cls.__name__} takes only outer_error, got {extra}")
+        value = kwargs.get("outer_error", cls.OUTER_ERROR)
+        try:
+            inner, outer = (float(v) for v in value)
+            valid = 0.0 < inner < outer < math.inf
+        except (TypeError, ValueError):
+            valid = False
+        if not valid:
+            raise ValueError(f"{cls.__name__}.outer_error must be two errors 0 < E_0 < E_1 [m], "
+                             f"e.g. [0.06, 0.08]; got {value!r}")
+        return {"outer_error": (inner, outer)}
 
     @staticmethod
     def _base(state: np.ndarray, observation: np.ndarray) -> np.ndarray:
@@ -222,8 +265,9 @@ class ResidualTrackingLQR(ResidualLQR):
         return _design_tracking_lqr().signed_excitation(state, v)
 
     @classmethod
-    def _gate(cls, state: np.ndarray) -> np.ndarray:
-        inner, outer = cls.OUTER_ERROR
+    def _gate(cls, state: np.ndarray, outer_error: tuple[float, float] = OUTER_ERROR
+              ) -> np.ndarray:
+        inner, outer = outer_error
         return np.clip((outer - np.abs(state[..., 0])) / (outer - inner), 0.0, 1.0)
 
 
@@ -403,25 +447,34 @@ ACTION_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": ResidualLQR,
                    "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation}
 
 
-def action_map(wrapper_names: list[str] | tuple[str, ...]
+def action_kwargs(wrappers: Sequence[tuple[str, dict[str, Any]]]) -> dict[str, Any]:
+    """The arguments that an ``env_wrapper`` list of ``(name, kwargs)`` gives its action
+    wrapper (``{}`` without one): what :func:`action_map` needs besides the names."""
+    return next((dict(kwargs) for name, kwargs in wrappers if name in ACTION_WRAPPERS), {})
+
+
+def action_map(wrapper_names: Sequence[str], kwargs: dict[str, Any] | None = None,
                ) -> Callable[[Any, Any], np.ndarray]:
     """The map ``(actions, observations) -> excitations`` that the ``env_wrapper`` entries
-    ``wrapper_names`` apply (at most one action wrapper; none: the actions are the
-    excitations, clipped to ``[0, 1]`` as the env's action space). Only
+    ``wrapper_names`` apply (at most one action wrapper, with the arguments ``kwargs``; none:
+    the actions are the excitations, clipped to ``[0, 1]`` as the env's action space). Only
     :class:`ResidualLQR` and :class:`ResidualTrackingLQR` read the observations (the env's,
     before normalisation).
 
     Raises
     ------
     ValueError
-        If more than one action wrapper is listed.
+        If more than one action wrapper is listed, or ``kwargs`` are not its arguments.
     """
     found = [ACTION_WRAPPERS[n] for n in wrapper_names if n in ACTION_WRAPPERS]
     if len(found) > 1:
         raise ValueError(f"env_wrapper lists {len(found)} action wrappers; at most one of "
                          f"{sorted(ACTION_WRAPPERS)} may be used")
     if found and issubclass(found[0], ResidualLQR):
-        return found[0].excitations
+        return partial(found[0].excitations, **found[0].gate_kwargs(dict(kwargs or {})))
+    if kwargs:
+        raise ValueError(f"env_wrapper: only a residual action wrapper takes arguments, got "
+                         f"{sorted(kwargs)}")
     if found:
         excitations = found[0].excitations
         return lambda a, obs: excitations(a)

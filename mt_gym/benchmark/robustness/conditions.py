@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
+from ..agents import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
 
 __all__ = ["Condition", "CONDITIONS", "base_observation"]
 
@@ -23,19 +24,14 @@ ROBUSTNESS_REFERENCES = ("pd-1ms", "lqr")
 INFORMED_REFERENCES = ("lqr-delay", "lqr-track")
 #: Every analytic family (none of them is trained).
 ANALYTIC_FAMILIES = (*ROBUSTNESS_REFERENCES, *INFORMED_REFERENCES)
-FAMILY_ORDER = (*ANALYTIC_FAMILIES, "ppo", "ppo-rand", "ppo-residual", "ppo-residual-rand",
-                "ppo-residual-history", "ppo-track", "sac", "sac-rand")
+_SUFFIX, _ADDED = RANDOMIZED_SUFFIX
 LABELS = {"pd-1ms": "paper's PD, 1 ms", "lqr": "switched LQR",
           "lqr-delay": "switched LQR + delay predictor (the LQR where there is no delay)",
           "lqr-track": "tracking LQR, ramp feed-forward (the LQR where there is no reference)",
-          "ppo": "PPO", "ppo-rand": "PPO, randomised plant",
-          "ppo-residual": "PPO residual on the switched LQR",
-          "ppo-residual-rand": "PPO residual on the switched LQR, randomised plant",
-          "ppo-residual-history": "PPO residual on the switched LQR, last excitations observed, "
-                                  "trained under a random delay",
-          "ppo-track": "PPO residual on the tracking LQR, reference observed",
-          "sac": "SAC",
-          "sac-rand": "SAC, randomised plant"}
+          **{name: text for family, label in AGENT_FAMILY_LABELS.items()
+             for name, text in ((family, label), (family + _SUFFIX, label + _ADDED))}}
+#: Table order: the analytic families, then each trained family and its randomised-plant one.
+FAMILY_ORDER = tuple(LABELS)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,146 @@
+"""Choose among pilot runs without looking at the held-out cases.
+
+Every agent of a folder, with the switched LQR and the tracking LQR beside them, on the
+selection set (:func:`mt_gym.benchmark.cases.selection_cases`: 64 starts drawn as the
+benchmark's, from another seed, disjoint from it and from the training validation), scored as
+the benchmark scores:
+
+* regulation: success, ``J / J*`` per case (the optimal bound of :mod:`mt_gym.optimal`, solved
+  on these cases and cached), its median per agent and pooled over each family's seeds;
+* tracking, for the agents that observe a reference (and the tracking LQR): the RMS of ``x̃1``
+  over the last second while following ``0.015 sin(0.6 π t)`` m, a sine the robustness run
+  does not use, from the selection set's starts within 9 cm.
+
+Pick hyperparameters and families here; report them on the benchmark (``mt-gym benchmark``,
+``mt-gym robustness``), which then stays held out.
+
+Run::
+
+    python baselines/select_pilots.py --agents-dir /tmp/pilot/agents --algos ppo
+    python baselines/select_pilots.py --seeds 21 22 23 --algos ppo   # the shipped seeds
+
+Outputs ``selection.json`` and ``selection.md`` in ``--out-dir`` (written atomically); the
+optimal solutions in ``--optimal-cache``. A few minutes on 2 cores, most of it solving the
+bound once.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mt_gym.benchmark.agents import SHIPPED_AGENTS, agent_control_dt
+from mt_gym.benchmark.cases import selection_cases
+from mt_gym.benchmark.config import check_algos
+from mt_gym.benchmark.episodes import ControllerRun, run_agent, run_optimal, run_policy
+from mt_gym.checks import require_non_negative_int
+from mt_gym.cli.args import parse_dataclass
+from mt_gym.controllers import SwitchedLQR, TrackingLQR
+from mt_gym.cost import BenchmarkCost
+from mt_gym.files import RESULTS_ROOT, write_json_and_markdown
+from mt_gym.variants.reference import SineReference
+
+#: The tracking check's target, and the largest start error it uses [m].
+TRACKING_REFERENCE = SineReference(amplitude=0.015, frequency=0.3)
+TRACKING_STARTS = 0.09
+
+
+@dataclass
+class Args:
+    """Flags of ``baselines/select_pilots.py``."""
+
+    agents_dir: str = SHIPPED_AGENTS
+    """folder with {algo}/{env}_{seed}/ agents ('shipped': those installed with mt_gym)"""
+    algos: tuple[str, ...] = ("ppo", "sac")
+    """agent algorithms"""
+    seeds: tuple[str, ...] = ()
+    """score only these seeds (as in the folder names; none: every seed)"""
+    n_random: int = 50
+    """random cases of the selection set (besides its 14 rest starts)"""
+    out_dir: str = f"{RESULTS_ROOT}/selection"
+    """output folder"""
+    optimal_cache: str = f"{RESULTS_ROOT}/selection/optimal_cache"
+    """cache of the optimal-control solutions on the selection set"""
+    tracking: bool = True
+    """also run the tracking check"""
+    trust_pickles: bool = False
+    """allow agents whose files need unpickling (only for folders you trust)"""
+
+    def __post_init__(self) -> None:
+        require_non_negative_int("n_random", self.n_random)
+        check_algos(tuple(self.algos))
+
+
+def _column(run: ControllerRun, key: str) -> np.ndarray:
+    return np.array([np.nan if r[key] is None else float(r[key]) for r in run.rows])
+
+
+def main(args: Args) -> dict[str, Any]:
+    from mt_gym.rl.agent import load_agents
+    from mt_gym.rl.zoo import resolve_agents_dir
+
+    start = time.perf_counter()
+    cost, cases = BenchmarkCost(), selection_cases(args.n_random)
+    select = (lambda algo, seed: seed in args.seeds) if args.seeds else None
+    agents = load_agents(resolve_agents_dir(args.agents_dir), tuple(args.algos), select=select,
+                         trust_pickles=args.trust_pickles)
+    if not agents:
+        raise SystemExit(f"agents_dir: no {'/'.join(args.algos)} agent in {args.agents_dir!r}"
+                         + (f" with seeds {list(args.seeds)}" if args.seeds else ""))
+    j_star = _column(run_optimal(cases, cost, args.optimal_cache, progress=False), "J")
+    lqr = SwitchedLQR()
+    runs = [run_policy("lqr", "lqr", lqr, lqr.control_dt, cases, cost, keep_trajectories=False)]
+    runs += [run_agent(a, cases, cost) for a in agents]
+    rows, pooled = [], defaultdict(list)
+    for run in runs:
+        ratio = _column(run, "J") / j_star
+        pooled[run.family].extend(ratio.tolist())
+        rows.append({"controller": run.name, "family": run.family,
+                     "success": float(np.mean(_column(run, "success"))),
+                     "ratio_median": float(np.nanmedian(ratio)),
+                     "ratio_worst": float(np.nanmax(ratio))})
+    families = {f: float(np.nanmedian(v)) for f, v in pooled.items()}
+
+    tracking = []
+    if args.tracking:
+        near = [c for c in cases if abs(c.state[0]) <= TRACKING_STARTS]
+        kwargs = {"reference": TRACKING_REFERENCE}
+        track = [("lqr-track", TrackingLQR(), lqr.control_dt)]
+        track += [(a.name, a, agent_control_dt(a)) for a in agents if a.observation_size == 8]
+        for name, policy, dt in track:
+            run = run_policy(name, name, policy, dt, near, cost, env_kwargs=kwargs,
+                             keep_trajectories=False)
+            rms = _column(run, "rms_final")
+            tracking.append({"controller": name, "success": float(np.mean(_column(run, "success"))),
+                             "rms_median_mm": float(np.median(rms) * 1e3),
+                             "rms_worst_mm": float(np.max(rms) * 1e3)})
+    result = {"n_cases": len(cases), "optimal_solved": int(np.isfinite(j_star).sum()),
+              "regulation": rows, "families": families, "tracking": tracking,
+              "agents_dir": args.agents_dir, "wall_time_s": time.perf_counter() - start}
+    write_json_and_markdown(args.out_dir, "selection", result, _markdown(result))
+    return result
+
+
+def _markdown(result: dict[str, Any]) -> str:
+    lines = [f"## Selection set ({result['n_cases']} cases, J* on {result['optimal_solved']})",
+             "", "Generated by `python baselines/select_pilots.py`; never the held-out cases.", "",
+             "| controller | family | success | J / J* median | J / J* worst |", "|---|---|---|---|---|"]
+    lines += [f"| {r['controller']} | {r['family']} | {r['success']:.0%} | "
+              f"{r['ratio_median']:.3f} | {r['ratio_worst']:.3g} |" for r in result["regulation"]]
+    lines += ["", "| family | J / J* median, pooled over seeds |", "|---|---|"]
+    lines += [f"| {f} | {v:.3f} |" for f, v in result["families"].items()]
+    if result["tracking"]:
+        lines += ["", "| tracking controller | success | RMS last 1 s median [mm] | worst [mm] |",
+                  "|---|---|---|---|"]
+        lines += [f"| {r['controller']} | {r['success']:.0%} | {r['rms_median_mm']:.3f} | "
+                  f"{r['rms_worst_mm']:.3f} |" for r in result["tracking"]]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    out = main(parse_dataclass(Args, None, __doc__.splitlines()[0], "select_pilots.py"))
+    print(_markdown(out))

@@ -1,0 +1,55 @@
+"""``baselines/select_pilots.py``: pilots scored on the selection set, with the bound solved there."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("casadi")
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("select_pilots", ROOT / "baselines/select_pilots.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("select_pilots", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_select_pilots_smoke(tmp_path):
+    """The selection set's 14 rest starts: the LQR's ``J`` is never below the bound, a single
+    seed's family median is its own, the tracking LQR holds the sine within 1 mm, and the files
+    say what the call returned."""
+    from mt_gym.benchmark.cases import selection_cases
+
+    module = _script()
+    args = module.Args(agents_dir="shipped", algos=("ppo",), seeds=("22",), n_random=0,
+                       out_dir=str(tmp_path / "out"), optimal_cache=str(tmp_path / "cache"))
+    result = module.main(args)
+    assert result["n_cases"] == len(selection_cases(0)) == 14 and result["optimal_solved"] == 14
+    rows = {r["controller"]: r for r in result["regulation"]}
+    assert set(rows) == {"lqr", "ppo-track-22"}
+    assert rows["lqr"]["ratio_median"] >= 1.0
+    assert result["families"]["ppo-track"] == rows["ppo-track-22"]["ratio_median"]
+    track = {r["controller"]: r for r in result["tracking"]}
+    assert set(track) == {"lqr-track", "ppo-track-22"}
+    assert track["lqr-track"]["success"] == 1.0 and track["lqr-track"]["rms_worst_mm"] < 1.0
+    saved = json.loads((tmp_path / "out/selection.json").read_text())
+    assert saved["regulation"] == result["regulation"]
+    assert "| ppo-track-22 | ppo-track |" in (tmp_path / "out/selection.md").read_text()
+    assert np.isfinite([r["ratio_worst"] for r in result["regulation"]]).all()
+
+
+def test_select_pilots_refuses_a_folder_without_agents(tmp_path):
+    module = _script()
+    with pytest.raises(SystemExit, match="agents_dir: no ppo agent"):
+        module.main(module.Args(agents_dir=str(tmp_path), algos=("ppo",),
+                                out_dir=str(tmp_path / "out")))
