@@ -9,7 +9,13 @@ the benchmark scores:
   on these cases and cached), its median per agent and pooled over each family's seeds;
 * tracking, for the agents that observe a reference (and the tracking LQR): the RMS of ``x̃1``
   over the last second while following ``0.015 sin(0.6 π t)`` m, a sine the robustness run
-  does not use, from the selection set's starts within 9 cm.
+  does not use, from the selection set's starts within 9 cm;
+* with ``--conditions``, success under the robustness run's conditions
+  (:data:`mt_gym.benchmark.robustness.conditions.CONDITIONS`, case ``k``'s reset seeded ``k``),
+  for the agents and three references given the same information as they are: the switched
+  LQR, ``lqr-predict-1`` (:class:`~mt_gym.controllers.DelayCompensatedLQR` over one period,
+  whatever the condition's delay: what a controller that does not know the delay can use) and
+  the tracking LQR. A controller without the reference's entries sees the first six.
 
 Pick hyperparameters and families here; report them on the benchmark (``mt-gym benchmark``,
 ``mt-gym robustness``), which then stays held out.
@@ -17,7 +23,8 @@ Pick hyperparameters and families here; report them on the benchmark (``mt-gym b
 Run::
 
     python baselines/select_pilots.py --agents-dir /tmp/pilot/agents --algos ppo
-    python baselines/select_pilots.py --seeds 21 22 23 --algos ppo   # the shipped seeds
+    python baselines/select_pilots.py --seeds 31 32 33 --algos ppo   # the shipped ppo-track
+    python baselines/select_pilots.py --agents-dir '' --conditions nominal delay f0m1-x0.5
 
 Outputs ``selection.json`` and ``selection.md`` in ``--out-dir`` (written atomically); the
 optimal solutions in ``--optimal-cache``. A few minutes on 2 cores, most of it solving the
@@ -37,9 +44,10 @@ from mt_gym.benchmark.agents import SHIPPED_AGENTS, agent_control_dt
 from mt_gym.benchmark.cases import selection_cases
 from mt_gym.benchmark.config import check_algos
 from mt_gym.benchmark.episodes import ControllerRun, run_agent, run_optimal, run_policy
+from mt_gym.benchmark.robustness.conditions import CONDITIONS, base_observation
 from mt_gym.checks import require_non_negative_int
 from mt_gym.cli.args import parse_dataclass
-from mt_gym.controllers import SwitchedLQR, TrackingLQR
+from mt_gym.controllers import DelayCompensatedLQR, SwitchedLQR, TrackingLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.files import RESULTS_ROOT, write_json_and_markdown
 from mt_gym.variants.reference import SineReference
@@ -67,12 +75,17 @@ class Args:
     """cache of the optimal-control solutions on the selection set"""
     tracking: bool = True
     """also run the tracking check"""
+    conditions: tuple[str, ...] = ()
+    """robustness conditions to score success under as well (e.g. nominal delay noise)"""
     trust_pickles: bool = False
     """allow agents whose files need unpickling (only for folders you trust)"""
 
     def __post_init__(self) -> None:
         require_non_negative_int("n_random", self.n_random)
         check_algos(tuple(self.algos))
+        unknown = sorted(set(self.conditions) - set(CONDITIONS))
+        if unknown:
+            raise ValueError(f"conditions: {unknown} are not among {list(CONDITIONS)}")
 
 
 def _column(run: ControllerRun, key: str) -> np.ndarray:
@@ -87,8 +100,8 @@ def main(args: Args) -> dict[str, Any]:
     cost, cases = BenchmarkCost(), selection_cases(args.n_random)
     select = (lambda algo, seed: seed in args.seeds) if args.seeds else None
     agents = load_agents(resolve_agents_dir(args.agents_dir), tuple(args.algos), select=select,
-                         trust_pickles=args.trust_pickles)
-    if not agents:
+                         trust_pickles=args.trust_pickles) if args.agents_dir else []
+    if args.agents_dir and not agents:
         raise SystemExit(f"agents_dir: no {'/'.join(args.algos)} agent in {args.agents_dir!r}"
                          + (f" with seeds {list(args.seeds)}" if args.seeds else ""))
     j_star = _column(run_optimal(cases, cost, args.optimal_cache, progress=False), "J")
@@ -118,11 +131,34 @@ def main(args: Args) -> dict[str, Any]:
             tracking.append({"controller": name, "success": float(np.mean(_column(run, "success"))),
                              "rms_median_mm": float(np.median(rms) * 1e3),
                              "rms_worst_mm": float(np.max(rms) * 1e3)})
+    conditions = _conditions(args.conditions, cases, cost, agents)
     result = {"n_cases": len(cases), "optimal_solved": int(np.isfinite(j_star).sum()),
               "regulation": rows, "families": families, "tracking": tracking,
+              "conditions": conditions,
               "agents_dir": args.agents_dir, "wall_time_s": time.perf_counter() - start}
     write_json_and_markdown(args.out_dir, "selection", result, _markdown(result))
     return result
+
+
+def _conditions(names: tuple[str, ...], cases: list, cost: BenchmarkCost,
+                agents: list) -> list[dict[str, Any]]:
+    """Success of the references and the agents under each named robustness condition."""
+    dt = SwitchedLQR().control_dt
+    controllers = [("lqr", SwitchedLQR(), dt, False),
+                   ("lqr-predict-1", DelayCompensatedLQR(delay=1), dt, False),
+                   ("lqr-track", TrackingLQR(), dt, True)]
+    controllers += [(a.name, a, agent_control_dt(a), a.observation_size == 8) for a in agents]
+    rows = []
+    for name, policy, control_dt, sees_reference in controllers:
+        success = {}
+        for cond in (CONDITIONS[c] for c in names):
+            run = run_policy(name, name, policy, control_dt, cases, cost,
+                             env_kwargs=cond.env_kwargs,
+                             wrapper=None if sees_reference else base_observation,
+                             episode_seeds=list(range(len(cases))), keep_trajectories=False)
+            success[cond.name] = float(np.mean(_column(run, "success")))
+        rows.append({"controller": name, "success": success})
+    return rows
 
 
 def _markdown(result: dict[str, Any]) -> str:
@@ -138,6 +174,12 @@ def _markdown(result: dict[str, Any]) -> str:
                   "|---|---|---|---|"]
         lines += [f"| {r['controller']} | {r['success']:.0%} | {r['rms_median_mm']:.3f} | "
                   f"{r['rms_worst_mm']:.3f} |" for r in result["tracking"]]
+    if result["conditions"]:
+        names = list(result["conditions"][0]["success"])
+        lines += ["", "| success under | " + " | ".join(f"`{n}`" for n in names) + " |",
+                  "|---" * (len(names) + 1) + "|"]
+        lines += [f"| {r['controller']} | " + " | ".join(f"{r['success'][n]:.0%}" for n in names)
+                  + " |" for r in result["conditions"]]
     return "\n".join(lines) + "\n"
 
 

@@ -25,27 +25,39 @@ def _script():
 
 
 def test_select_pilots_smoke(tmp_path):
-    """The selection set's 14 rest starts: the LQR's ``J`` is never below the bound, a single
-    seed's family median is its own, the tracking LQR holds the sine within 1 mm, and the files
-    say what the call returned."""
+    """The selection set's 14 rest starts: the LQR's median ``J`` is not below the bound, a
+    single seed's family median is its own, the tracking LQR holds the sine within 1 mm, the
+    predictor holds every start under a delay, and the files say what the call returned."""
     from mt_gym.benchmark.cases import selection_cases
 
     module = _script()
-    args = module.Args(agents_dir="shipped", algos=("ppo",), seeds=("22",), n_random=0,
-                       out_dir=str(tmp_path / "out"), optimal_cache=str(tmp_path / "cache"))
+    args = module.Args(agents_dir="shipped", algos=("ppo",), seeds=("31",), n_random=0,
+                       out_dir=str(tmp_path / "out"), optimal_cache=str(tmp_path / "cache"),
+                       conditions=("delay",))
     result = module.main(args)
     assert result["n_cases"] == len(selection_cases(0)) == 14 and result["optimal_solved"] == 14
     rows = {r["controller"]: r for r in result["regulation"]}
-    assert set(rows) == {"lqr", "ppo-track-22"}
+    assert set(rows) == {"lqr", "ppo-track-31"}
     assert rows["lqr"]["ratio_median"] >= 1.0
-    assert result["families"]["ppo-track"] == rows["ppo-track-22"]["ratio_median"]
+    assert result["families"]["ppo-track"] == rows["ppo-track-31"]["ratio_median"]
     track = {r["controller"]: r for r in result["tracking"]}
-    assert set(track) == {"lqr-track", "ppo-track-22"}
+    assert set(track) == {"lqr-track", "ppo-track-31"}
     assert track["lqr-track"]["success"] == 1.0 and track["lqr-track"]["rms_worst_mm"] < 1.0
     saved = json.loads((tmp_path / "out/selection.json").read_text())
     assert saved["regulation"] == result["regulation"]
-    assert "| ppo-track-22 | ppo-track |" in (tmp_path / "out/selection.md").read_text()
+    assert "| ppo-track-31 | ppo-track |" in (tmp_path / "out/selection.md").read_text()
     assert np.isfinite([r["ratio_worst"] for r in result["regulation"]]).all()
+    # under one period of delay the predictor over one period holds every start (it replays
+    # the delayed period through the design plant's exact step)
+    delay = {r["controller"]: r["success"]["delay"] for r in result["conditions"]}
+    assert set(delay) == {"lqr", "lqr-predict-1", "lqr-track", "ppo-track-31"}
+    assert delay["lqr-predict-1"] == 1.0
+
+
+def test_select_pilots_refuses_an_unknown_condition():
+    module = _script()
+    with pytest.raises(ValueError, match=r"conditions: \['fog'\] are not among"):
+        module.Args(conditions=("delay", "fog"))
 
 
 def test_select_pilots_refuses_a_folder_without_agents(tmp_path):

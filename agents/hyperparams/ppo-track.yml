@@ -1,9 +1,10 @@
 # Residual PPO on the tracking LQR (mt_gym.rl.wrappers.ResidualTrackingLQR) for a moving
 # target whose (r, dr/dt) the policy observes: the policy's one action r is added to the
 # tracking LQR's signed excitation (switched LQR plus the reference's ramp feed-forward), whole
-# within 6 cm of the target and faded out beyond (none past 8 cm, where the LQR brings the mass
-# in alone). Trained on AgonistAntagonist-v0 with a random reference (3 sines between 0.1 and
-# 0.5 Hz, |r| <= 2 cm); an agent of it acting on the 6-entry regulation task sees r = dr/dt = 0
+# within 9 cm of the target and faded out beyond (none past 11.5 cm, the largest start it
+# trains from; further out the LQR brings the mass in alone). Trained on AgonistAntagonist-v0
+# with a random reference (3 sines between 0.1 and 0.5 Hz, |r| <= 2 cm); an agent of it acting
+# on the 6-entry regulation task sees r = dr/dt = 0
 # (mt_gym.rl.agent.TrainedAgent.fit_observation). rl-baselines3-zoo format, as ppo.yml:
 # `mt-gym train --algo ppo -conf agents/hyperparams/ppo-track.yml`. 64 sub-envs on the native
 # vector env, large batches, few epochs: about 2 min per seed on 2 cores.
@@ -16,14 +17,15 @@ AgonistAntagonist-v0:
     # error and effort as in the benchmark cost J (rho = 0.01); no velocity penalty
     reward_weights: {error: 1.0, velocity: 0.0, effort: 0.01}
     reference: {kind: random, amplitude: 0.02}
-    # rest starts within 9 cm of the moving target (with |r| <= 2 cm the largest the feasible
-    # range allows is 0.115 m)
-    reset_error: 0.09
+    # rest starts within 11.5 cm of the moving target, the most the feasible range allows
+    # with |r| <= 2 cm
+    reset_error: 0.115
   env_wrapper:
     # half the episodes start moving, drawn as the benchmark's random cases are (other seeds)
-    - mt_gym.rl.wrappers.MovingStarts: {fraction: 0.5, error: 0.09}
+    - mt_gym.rl.wrappers.MovingStarts: {fraction: 0.5, error: 0.115}
     - mt_gym.rl.wrappers.PrecisionReward: {band: 0.001, band_bonus: 0.01, abs_weight: 0.02}
-    - mt_gym.rl.wrappers.ResidualTrackingLQR
+    # the fade [m]: whole residual within E_0, none beyond E_1 (the largest training start)
+    - mt_gym.rl.wrappers.ResidualTrackingLQR: {outer_error: [0.09, 0.115]}
   n_steps: 64
   batch_size: 1024
   n_epochs: 5
