@@ -72,7 +72,7 @@ class VariantBatch:
         # each sub-env's plant: its factors (ParameterRandomization.draw_factors), and the
         # PlantParams object once asked for (the plants property)
         self._factors = np.ones((n, len(FACTORS)))
-        self._plants: list[PlantParams | None] = [config.params] * n
+        self._plants = np.full(n, config.params, dtype=object)  # None: not made yet
         nominal = exact_step(config.params, config.control_dt)
         if variants.randomization is not None:
             for plant in variants.randomization.mechanical_corners(config.params):
@@ -134,15 +134,18 @@ class VariantBatch:
                 self._noise.seed(int(i), rng)
 
     def reset(self, slots: Sequence[int] | NDArray[np.intp], uniforms: NDArray[np.float64],
-              options: dict[str, Any] | None) -> None:
+              options: dict[str, Any] | None, copy_states: bool = True) -> None:
         """Start a new episode in each slot from its row of ``uniforms``, shape
         (len(slots), :attr:`draws`): numbers in [0, 1) from its env's generator, used in the
         order of :attr:`draws`. Everything built from them (the plants' exact steps, regions,
-        references) is built for all the slots at once."""
+        references) is built for all the slots at once. The start states go into a copy of
+        :attr:`x`, or, with ``copy_states=False``, into :attr:`x` itself (the new array of a
+        :meth:`step` that nobody holds yet: the vector env's autoreset)."""
         v, cfg = self.variants, self.config
         index = np.asarray(slots, dtype=np.intp)
         uniforms = np.asarray(uniforms, dtype=np.float64).reshape(index.size, self.draws)
-        self.x = self.x.copy()  # states handed out earlier (info["state"]) stay as they were
+        if copy_states:  # states handed out earlier (info["state"]) stay as they were
+            self.x = self.x.copy()
         column = 0
         if v.randomization is not None:
             count = v.randomization.draws
@@ -174,10 +177,9 @@ class VariantBatch:
         randomization = self.variants.randomization
         if randomization is None:
             return [self.config.params] * self.n
-        missing = [i for i, p in enumerate(self._plants) if p is None]
-        for i in missing:
+        for i in np.flatnonzero(self._plants == None).tolist():  # noqa: E711 (elementwise)
             self._plants[i] = randomization.plant(self.config.params, self._factors[i])
-        return list(self._plants)  # type: ignore[arg-type]
+        return self._plants.tolist()
 
     def step(self, u: NDArray[np.float64], idle: NDArray[np.intp] | None = None,
              ) -> tuple[NDArray[np.float64], NDArray[np.bool_], tuple[Any, Any, Any]]:
@@ -198,7 +200,7 @@ class VariantBatch:
         x = self.x
         normals = None
         if self._noise is not None:
-            normals = self._noise.take(np.arange(self.n))
+            normals = self._noise.take()
             if idle is not None and idle.size:
                 self._noise.give_back(idle)
                 normals[idle] = 0.0
@@ -228,7 +230,7 @@ class VariantBatch:
         sensor_noise = None if normals is None or self._noise_std is None else normals[:, :6]
         measurements = np.empty_like(self._measurements)  # one period older (np.roll)
         measurements[:-1] = self._measurements[1:]
-        measurements[-1] = self._measure(None, sensor_noise)
+        self._measure(None, sensor_noise, out=measurements[-1])
         self._measurements = measurements
         return x, terminated, costs
 
@@ -328,8 +330,7 @@ class VariantBatch:
         for key, value in parameter_values(columns).items():
             self.param_values[key][index] = value
         self._factors[index] = factors
-        for i in index.tolist():
-            self._plants[i] = None
+        self._plants[index] = None
 
     def _check_start(self, index: NDArray[np.intp], options: dict[str, Any] | None) -> None:
         # The nominal checks of initial_state hold for the nominal plant at a fixed target;
@@ -344,10 +345,11 @@ class VariantBatch:
             validate_state(shifted, self.plants[i], self.config.termination_limits)
 
     def _measure(self, index: NDArray[np.intp] | None,
-                 noise: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+                 noise: NDArray[np.float64] | None = None,
+                 out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """Sensor readings ``x / obs_scale (+ σ n)`` of ``index`` (``None``: all), shape
-        (len(index), 6)."""
-        m = (self.x if index is None else self.x[:, index]).T / self.obs_scale
+        (len(index), 6) (into ``out`` if given)."""
+        m = np.divide((self.x if index is None else self.x[:, index]).T, self.obs_scale, out=out)
         if self._noise_std is not None:
             if noise is None:  # a reset's own sample
                 assert self._noise is not None and index is not None

@@ -290,8 +290,8 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.steps = batch.steps
         truncated = self.steps >= self.max_episode_steps
         reward, info = self._reward(costs, terminated, truncated, restart)
-        if restart.size:
-            batch.reset(restart, self._draws.take(restart), None)
+        if restart.size:  # into the states of this step, which nobody holds yet
+            batch.reset(restart, self._draws.take(restart), None, copy_states=False)
         self._x = batch.x
         self.steps = batch.steps
         self.last_action = u

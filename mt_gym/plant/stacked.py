@@ -30,6 +30,10 @@ from .zoh import ExactStep, StepConstants
 
 __all__ = ["StackedExactStep"]
 
+#: Rows of :attr:`StackedExactStep._columns`: λ, e^{λh}, the activation rates, the affine map.
+_LAM, _EXP_LAM, _RATES, _MAP = slice(0, 4), slice(4, 8), slice(8, 14), slice(14, 70)
+_ROWS = 70
+
 
 class StackedExactStep:
     """:meth:`ExactStep.advance_columns` with different parameters in every column.
@@ -68,11 +72,11 @@ class StackedExactStep:
             raise ValueError("steps must hold at least one ExactStep")
         self.dt = steps[0].dt
         n = len(steps)
-        self._lam = np.empty((4, n))
-        self._exp_lam = np.empty((4, n))
-        self._rates = np.empty((3, 2, n))  # (c1, c2, c3) x muscle x column
-        self._affine = np.empty((n, 4, 14))
-        self._affine_columns = np.empty((56, n))  # the same, one row per entry (compiled.py)
+        # The kernel's constants (compiled.py), one row per constant and one column per plant,
+        # in one array, so that a reset writes its plants' columns in one scatter: rows
+        # λ (4), e^{λh} (4), (c1, c2, c3) x muscle (6) and the affine map's entries (56).
+        self._columns = np.empty((_ROWS, n))
+        self._affine = np.empty((n, 4, 14))  # the map again, per column (numpy's matmul)
         self.force_response = np.empty((4, n))
         self.mass = np.empty(n)
         self.set(np.arange(n), steps)
@@ -80,6 +84,24 @@ class StackedExactStep:
     @property
     def num_columns(self) -> int:
         return self.mass.shape[0]
+
+    @property
+    def _lam(self) -> NDArray[np.float64]:
+        return self._columns[_LAM]
+
+    @property
+    def _exp_lam(self) -> NDArray[np.float64]:
+        return self._columns[_EXP_LAM]
+
+    @property
+    def _rates(self) -> NDArray[np.float64]:
+        """(c1, c2, c3) x muscle x column, shape (3, 2, n)."""
+        return self._columns[_RATES].reshape(3, 2, -1)
+
+    @property
+    def _affine_columns(self) -> NDArray[np.float64]:
+        """The affine map, one row per entry, shape (56, n)."""
+        return self._columns[_MAP]
 
     def set(self, index: Sequence[int] | NDArray[np.intp], steps: Sequence[ExactStep]) -> None:
         """Replace the constants of columns ``index`` by those of ``steps`` (a sub-env reset)."""
@@ -98,19 +120,19 @@ class StackedExactStep:
         """Replace the constants of columns ``index`` by ``constants`` (of as many plants, from
         :meth:`StepConstants.of <mt_gym.plant.zoh.StepConstants.of>` at this ``dt``): the
         batched form of :meth:`set`, with no :class:`ExactStep` per plant."""
-        self._lam[:, index] = constants.eigenvalues.T
-        self._exp_lam[:, index] = constants.exp_lam.T
-        self._rates[:, :, index] = np.stack(constants.activation_rates).transpose(0, 2, 1)
+        rows = np.concatenate((constants.eigenvalues, constants.exp_lam,
+                               *constants.activation_rates,
+                               constants.affine_map.reshape(-1, 56)), axis=1)
+        self._columns[:, index] = rows.T
         self._affine[index] = constants.affine_map
-        self._affine_columns[:, index] = constants.affine_map.reshape(-1, 56).T
         self.force_response[:, index] = constants.force_response.T
         self.mass[index] = constants.mass
 
     def kernel_arrays(self) -> tuple[NDArray[np.float64], ...]:
         """``(λ (4, n), e^{λh} (4, n), rates (6, n), map (56, n))``: the constants laid out for
         the compiled kernel (:mod:`mt_gym.plant.compiled`), each row contiguous over columns."""
-        n = self.num_columns
-        return self._lam, self._exp_lam, self._rates.reshape(6, n), self._affine_columns
+        columns = self._columns
+        return columns[_LAM], columns[_EXP_LAM], columns[_RATES], columns[_MAP]
 
     def advance_columns(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         """Advance states ``x`` (6, n) under excitations ``u`` (2, n) in [0, 1] by one period,

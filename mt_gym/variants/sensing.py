@@ -124,6 +124,7 @@ class NormalDraws:
         self.rngs: list[np.random.Generator | None] = [None] * n
         self.buffer = np.zeros((n, self.BLOCK, width))
         self.used = np.full(n, self.BLOCK, dtype=np.int64)
+        self._starts = np.arange(n) * self.BLOCK  # each slot's first row in the flat buffer
 
     def seed(self, slot: int, rng: np.random.Generator) -> None:
         """Start the noise stream of ``slot`` afresh from one ``integers`` draw of the env's
@@ -131,20 +132,25 @@ class NormalDraws:
         self.rngs[slot] = np.random.default_rng(int(rng.integers(2**63)))
         self.used[slot] = self.BLOCK
 
-    def take(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
-        """The next vector of every slot in ``index``, shape (len(index), width)."""
-        used = self.used[index]
-        spent = used == self.BLOCK
-        if spent.any():
-            for i in index[spent].tolist():
+    def take(self, index: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
+        """The next vector of every slot in ``index`` (``None``: all, in order), shape
+        (len(index), width)."""
+        used = self.used if index is None else self.used[index]
+        spent = np.flatnonzero(used == self.BLOCK)
+        if spent.size:
+            slots = spent if index is None else index[spent]
+            for i in slots.tolist():
                 rng = self.rngs[i]
                 assert rng is not None, "seed() before take()"
-                self.buffer[i] = rng.standard_normal((self.BLOCK, self.width))
-            self.used[index[spent]] = 0
-            used[spent] = 0
+                rng.standard_normal(out=self.buffer[i])  # the numbers of size=(BLOCK, width)
+            used[spent] = 0  # for index None, self.used itself
         # one flat gather (np.take is several times faster than fancy indexing on 2 axes)
-        draws = np.take(self.buffer.reshape(-1, self.width), index * self.BLOCK + used, axis=0)
-        self.used[index] = used + 1
+        start = self._starts if index is None else index * self.BLOCK
+        draws = np.take(self.buffer.reshape(-1, self.width), start + used, axis=0)
+        if index is None:
+            used += 1
+        else:
+            self.used[index] = used + 1
         return draws
 
     def give_back(self, index: NDArray[np.intp]) -> None:
