@@ -15,6 +15,8 @@ Sections (kept apart so that each can change on its own):
   (``-pthread``), not OpenMP: see the pool in ``_kernel.c`` for why.
 """
 
+import sys
+
 from setuptools import Extension, find_packages, setup
 from setuptools.command.build_ext import build_ext
 
@@ -47,6 +49,7 @@ KERNEL = Extension(
     "mt_gym.plant._kernel",
     sources=["mt_gym/plant/_kernel.c"],
     depends=["mt_gym/plant/_kernel_core.h"],
+    libraries=[] if sys.platform == "win32" else ["m"],  # sin and cos (the reference's)
     extra_compile_args=_FLAGS + _THREADS,
     extra_link_args=_THREADS,
     optional=True,

@@ -1,5 +1,6 @@
 """The compiled kernel against the numpy step (its reference), and the fallback without it."""
 
+import math
 import warnings
 
 import gymnasium as gym
@@ -59,6 +60,31 @@ def test_compiled_column_steps_match_numpy_at_every_step_of_1000(monkeypatch):
             x[:, far] = 0.0
             x[0, far] = rng.uniform(-0.1, 0.1, int(far.sum()))
         assert worst < 1e-13, (type(physics).__name__, worst)
+
+
+@needs_kernel
+@pytest.mark.parametrize("components", [0, 1, 3, 7])
+def test_compiled_reference_values_follow_numpys_formula(monkeypatch, components):
+    # The kernel's one pass against the numpy evaluation of the same signals: numpy's order of
+    # operations, and sin and cos of the C library, which numpy's loops also call where they
+    # have no AVX-512 versions of their own (then the two agree bit for bit).
+    from mt_gym.variants.reference import ReferenceSignal
+
+    rng = np.random.default_rng(components)
+    n = 301
+    signal = ReferenceSignal(rng.uniform(-0.03, 0.03, n), rng.uniform(0.0, 2.0, n),
+                             *rng.uniform(0.0, 1.0, (3, n, components)) * [[[0.02]], [[0.5]],
+                                                                           [[6.3]]])
+    t = np.concatenate((rng.uniform(0.0, 20.0, n - 1), [signal.step_time[-1]]))  # t = t_s too
+    _use_numpy(monkeypatch, False)
+    offset, rate = signal.offset_and_rate(t)
+    _use_numpy(monkeypatch, True)
+    offset_numpy, rate_numpy = signal.offset_and_rate(t)
+    np.testing.assert_allclose(offset, offset_numpy, rtol=1e-15, atol=1e-18)
+    np.testing.assert_allclose(rate, rate_numpy, rtol=1e-15, atol=1e-18)
+    angle = (2 * np.pi) * signal.frequencies * t[:, None] + signal.phases
+    if np.array_equal(np.sin(angle), [[math.sin(a) for a in row] for row in angle.tolist()]):
+        assert np.array_equal(offset, offset_numpy) and np.array_equal(rate, rate_numpy)
 
 
 #: Episode length of the comparisons [s]. Two evaluations of the exact step that differ by

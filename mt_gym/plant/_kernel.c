@@ -9,6 +9,8 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include <math.h>
+
 #include "_kernel_core.h"
 
 #if defined(__unix__) || defined(__APPLE__)
@@ -560,6 +562,57 @@ static PyObject *py_reference_loop(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* reference_values(amplitudes, frequencies, phases, step_size, step_time, t, offset, rate, n, k):
+ * ReferenceSignal.offset_and_rate (mt_gym/variants/reference.py) of n signals of k < 8
+ * sinusoids each, at the times t (n,), into offset and rate (n,): per signal
+ *     r = (t >= t_s ? s : 0) + Σ_j A_j sin(θ_j),   ṙ = Σ_j ((2π f_j) A_j) cos(θ_j),
+ *     θ_j = (2π f_j) t + φ_j,
+ * with numpy's order of operations (its sums of fewer than 8 terms add them one after the other)
+ * and the C library's sin and cos, which numpy's loops call where they have no vector version
+ * of their own (no AVX-512). One pass, no temporaries. */
+static PyObject *py_reference_values(PyObject *self, PyObject *args)
+{
+    PyObject *ao, *fo, *po, *so, *to, *tt, *oo, *ro;
+    Py_ssize_t n, k;
+    if (!PyArg_ParseTuple(args, "OOOOOOOOnn", &ao, &fo, &po, &so, &to, &tt, &oo, &ro, &n, &k))
+        return NULL;
+    if (k < 0 || k >= 8) {
+        PyErr_SetString(PyExc_ValueError, "reference_values: k must be in [0, 8)");
+        return NULL;
+    }
+    Buffers b = {.count = 0};
+    const double *A = get(&b, ao, n * k, 8, 0, "amplitudes");
+    const double *f = A ? get(&b, fo, n * k, 8, 0, "frequencies") : NULL;
+    const double *phi = f ? get(&b, po, n * k, 8, 0, "phases") : NULL;
+    const double *size = phi ? get(&b, so, n, 8, 0, "step_size") : NULL;
+    const double *when = size ? get(&b, to, n, 8, 0, "step_time") : NULL;
+    const double *t = when ? get(&b, tt, n, 8, 0, "t") : NULL;
+    double *offset = t ? get(&b, oo, n, 8, 1, "offset") : NULL;
+    double *rate = offset ? get(&b, ro, n, 8, 1, "rate") : NULL;
+    if (!rate) {
+        release(&b);
+        return NULL;
+    }
+    const double two_pi = 2.0 * 3.141592653589793;  /* numpy's 2 * np.pi */
+    Py_BEGIN_ALLOW_THREADS
+    for (long i = 0; i < n; i++) {
+        double waves = 0.0, rates = 0.0;  /* numpy's sum of no terms */
+        for (long j = 0; j < k; j++) {
+            double omega = two_pi * f[i * k + j];
+            double angle = omega * t[i] + phi[i * k + j];
+            double wave = A[i * k + j] * sin(angle);
+            double slope = omega * A[i * k + j] * cos(angle);
+            waves = j ? waves + wave : wave;
+            rates = j ? rates + slope : slope;
+        }
+        offset[i] = (t[i] >= when[i] ? size[i] : 0.0) + waves;
+        rate[i] = rates;
+    }
+    Py_END_ALLOW_THREADS
+    release(&b);
+    Py_RETURN_NONE;
+}
+
 static PyObject *py_info(PyObject *self, PyObject *noargs)
 {
 #ifdef MT_GYM_POOL
@@ -585,6 +638,9 @@ static PyMethodDef methods[] = {
     {"reference_loop", py_reference_loop, METH_VARARGS,
      "reference_loop(constants, x, y, actions, restart, start, steps, limit, obs, costs, reward,"
      " terminated, truncated, n, count, threads): count task steps in one C loop."},
+    {"reference_values", py_reference_values, METH_VARARGS,
+     "reference_values(amplitudes, frequencies, phases, step_size, step_time, t, offset, rate, "
+     "n, k): ReferenceSignal.offset_and_rate of n signals of k < 8 sinusoids into offset, rate."},
     {"info", py_info, METH_NOARGS, "Build facts: helper threads and the most threads a call uses."},
     {NULL, NULL, 0, NULL},
 };

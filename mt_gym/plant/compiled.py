@@ -8,7 +8,9 @@ from the constants of the same :class:`~mt_gym.plant.zoh.ExactStep` (packed here
 nowhere else), in one vectorised loop over the columns, optionally on several threads. The
 numpy methods stay the reference and the fallback: without the kernel, or with the environment
 variable ``MT_GYM_KERNEL=numpy``, :func:`advance_columns` is those methods, and the first call
-without a built kernel warns once.
+without a built kernel warns once. (The kernel holds one other loop, the tracking references'
+``r`` and ``ṙ`` of :meth:`ReferenceSignal.offset_and_rate
+<mt_gym.variants.reference.ReferenceSignal.offset_and_rate>`, with numpy as its fallback too.)
 
 The two agree to round-off (``tests/test_compiled.py``: 1e-12 relative over 1000 steps); they
 are not bit-identical, since the kernel's exponential and its order of summation in the affine

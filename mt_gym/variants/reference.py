@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..plant import compiled
+
 __all__ = ["Reference", "StepReference", "SineReference", "RandomReference"]
 
 
@@ -70,19 +72,26 @@ class ReferenceSignal:
 
     def offset(self, t: ArrayLike) -> NDArray[np.float64]:
         """``r(t)`` [m] of every signal at its own time ``t`` (shape (n,))."""
-        t = np.asarray(t, float)
-        waves = self.amplitudes * np.sin(self._angle(t))
-        return np.where(t >= self.step_time, self.step_size, 0.0) + _sum(waves)
+        return self.offset_and_rate(t)[0]
 
     def rate(self, t: ArrayLike) -> NDArray[np.float64]:
         """``ṙ(t)`` [m/s], the step's jump excluded."""
-        t = np.asarray(t, float)
-        return self._rate(self._angle(t))
+        return self.offset_and_rate(t)[1]
 
     def offset_and_rate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``(r(t), ṙ(t))``: :meth:`offset` and :meth:`rate` (the same numbers), the angles
-        computed once."""
+        """``(r(t), ṙ(t))``, the angles computed once: in one pass of the compiled kernel
+        where it is built (:mod:`mt_gym.plant.compiled`; the same operations, in the same
+        order, and the C library's sine and cosine, which numpy's loops call too where they
+        have none of their own), else in numpy."""
         t = np.asarray(t, float)
+        module = compiled.kernel()
+        n, k = self.amplitudes.shape
+        if module is not None and t.shape == (n,) and k < 8:
+            offset, rate = np.empty(n), np.empty(n)
+            module.reference_values(*(np.ascontiguousarray(getattr(self, f), dtype=np.float64)
+                                      for f in _WAVE_FIELDS), np.ascontiguousarray(t),
+                                    offset, rate, n, k)
+            return offset, rate
         angle = self._angle(t)
         waves = self.amplitudes * np.sin(angle)
         offset = np.where(t >= self.step_time, self.step_size, 0.0) + _sum(waves)
@@ -105,6 +114,8 @@ class ReferenceSignal:
 
 
 _FIELDS = ("step_size", "step_time", "amplitudes", "frequencies", "phases")
+#: The arrays in the order of the kernel's ``reference_values``.
+_WAVE_FIELDS = ("amplitudes", "frequencies", "phases", "step_size", "step_time")
 
 
 def _sum(waves: NDArray[np.float64]) -> NDArray[np.float64]:
