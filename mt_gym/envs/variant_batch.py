@@ -243,9 +243,13 @@ class VariantBatch:
                                      np.arange(self.n)]
         if self.variants.reference is not None:
             offset, rate = self._reference_now()
-            obs = np.column_stack((obs, offset / self.obs_scale[0], rate / VELOCITY_SCALE))
+            sensors, obs = obs, np.empty((self.n, 8))
+            obs[:, :6] = sensors
+            np.divide(offset, self.obs_scale[0], out=obs[:, 6])
+            np.divide(rate, VELOCITY_SCALE, out=obs[:, 7])
         space = self.observation_space
-        return np.clip(obs, space.low, space.high).astype(np.float32)
+        # clipped in float64 and rounded to float32 on the way out, in one pass
+        return np.clip(obs, space.low, space.high, out=np.empty(obs.shape, dtype=np.float32))
 
     def reference_offsets(self) -> NDArray[np.float64]:
         """``r(t)`` [m] of every sub-env now (zeros without tracking)."""

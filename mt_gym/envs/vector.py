@@ -460,7 +460,9 @@ class _BlockDraws:
                     else rng.random(size)
             self.used[index[spent]] = 0
             used[spent] = 0
-        return self.buffer[index, used]
+        # one flat gather (np.take is several times faster than fancy indexing on 2 axes)
+        return np.take(self.buffer.reshape((-1,) + self.buffer.shape[2:]),
+                       index * self.block + used, axis=0)
 
     def advance(self, index: NDArray[np.intp]) -> None:
         """Use up the numbers that :meth:`peek` returned."""
