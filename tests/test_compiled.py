@@ -269,6 +269,10 @@ def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate(monke
     for i in (0, 50, n - 2, n - 1):
         alone = compiled.advance_columns(step, x[:, i:i + 1], u[:, i:i + 1])
         np.testing.assert_array_equal(alone[:, 0], compiled_step[:, i])
+    # per-column constants (read in blocks of 8 columns, n = 105 ends in a partial one; the
+    # redone columns read their own row) give the same bits as the one plant's
+    stacked = compiled.advance_columns(StackedExactStep([step] * n), x, u)
+    np.testing.assert_array_equal(stacked, compiled_step)
 
 
 @needs_kernel

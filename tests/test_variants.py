@@ -93,7 +93,8 @@ def test_batched_step_constants_equal_each_plants_exact_step(rng):
         # The modes may come in another order (the batched eigen-decomposition is another
         # LAPACK routine): λ, e^{λh} and the map's ψ columns (6 + 4 j + i) sorted by λ_i;
         # A_d, C_φ and the rest do not depend on the order.
-        lam, exp_lam, rates, affine = step.kernel_arrays()
+        constants = step.kernel_constants().T  # one row per constant, one column per plant
+        lam, exp_lam, rates, affine = constants[:4], constants[4:8], constants[8:14], constants[14:]
         order = np.argsort(lam, axis=0)
         columns = np.arange(lam.shape[1])
         affine = affine.reshape(4, 14, -1).copy()

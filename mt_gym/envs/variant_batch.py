@@ -67,6 +67,9 @@ class VariantBatch:
         self.obs_scale = observation_scale(config.params)
         #: The single observation space: 6 sensor entries, plus 2 reference ones when tracking.
         self.observation_space, _ = single_spaces(config, tracking=variants.reference is not None)
+        # its bounds as float64 columns, the values numpy's clip compares with
+        self._obs_low = self.observation_space.low.astype(np.float64)[:, None]
+        self._obs_high = self.observation_space.high.astype(np.float64)[:, None]
         self.x = np.zeros((6, n))
         self.steps = np.zeros(n, dtype=np.int64)
         # each sub-env's plant: its factors (ParameterRandomization.draw_factors), and the
@@ -237,19 +240,21 @@ class VariantBatch:
     def observation(self) -> NDArray[np.float32]:
         """Observations of all sub-envs, shape (n,) + ``observation_space.shape``, clipped to
         the space (noise can push a sensor past its bound)."""
-        obs = self._measurements[0]
+        sensors = self._measurements[0]
         if self._random_delay:
-            obs = self._measurements[len(self._measurements) - 1 - self._delays,
-                                     np.arange(self.n)]
+            sensors = self._measurements[len(self._measurements) - 1 - self._delays,
+                                         np.arange(self.n)]
+        # Built, clipped and cast with one row per entry (bounds per row), not one per sub-env:
+        # numpy's loops then run over all sub-envs at once instead of over 8 entries at a
+        # time; returned transposed (Fortran order, as the plain vector env's observation).
+        obs = np.empty((len(self._obs_low), self.n))
+        obs[:6] = sensors.T
         if self.variants.reference is not None:
             offset, rate = self._reference_now()
-            sensors, obs = obs, np.empty((self.n, 8))
-            obs[:, :6] = sensors
-            np.divide(offset, self.obs_scale[0], out=obs[:, 6])
-            np.divide(rate, VELOCITY_SCALE, out=obs[:, 7])
-        space = self.observation_space
-        # clipped in float64 and rounded to float32 on the way out, in one pass
-        return np.clip(obs, space.low, space.high, out=np.empty(obs.shape, dtype=np.float32))
+            np.divide(offset, self.obs_scale[0], out=obs[6])
+            np.divide(rate, VELOCITY_SCALE, out=obs[7])
+        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        return obs.astype(np.float32).T
 
     def reference_offsets(self) -> NDArray[np.float64]:
         """``r(t)`` [m] of every sub-env now (zeros without tracking)."""

@@ -28,28 +28,46 @@
  * Each runs the quotient form of ψ first; only if some column has nearly equal rates does it
  * run again with the series there (gap_psi), so each column's bits are the same in any batch. */
 
-#define PLANT_RANGE(NAME, STACKED)                                                           \
-    CLONES static void NAME(const double *restrict P, const double *restrict lam,            \
-                            const double *restrict elam, const double *restrict rates,       \
-                            const double *restrict map, const double *restrict x,            \
-                            const double *restrict u, double *restrict y, long ld, long n)   \
-    {                                                                                        \
-        int near = 0;                                                                        \
-        _Pragma("GCC ivdep") for (long i = 0; i < n; i++)                                    \
-            plant_column(P, lam, elam, rates, map, x, y, ld, i, u[i], u[ld + i], STACKED, 0, \
-                         &near);                                                             \
-        for (long i = 0; near && i < n; i++) { /* rare: redo the columns with close rates */ \
-            int close = 0;                                                                   \
-            plant_column(P, lam, elam, rates, map, x, y, ld, i, u[i], u[ld + i], STACKED, 0, \
-                         &close);                                                            \
-            if (close)                                                                       \
-                plant_column(P, lam, elam, rates, map, x, y, ld, i, u[i], u[ld + i],         \
-                             STACKED, 1, &close);                                            \
-        }                                                                                    \
+/* one plant (P) */
+CLONES static void plant_range(const double *restrict P, const double *restrict x,
+                               const double *restrict u, double *restrict y, long ld, long n)
+{
+    int near = 0;
+    _Pragma("GCC ivdep") for (long i = 0; i < n; i++)
+        plant_column(P, NULL, 0, x, y, ld, i, u[i], u[ld + i], 0, 0, &near);
+    for (long i = 0; near && i < n; i++) { /* rare: redo the columns with close rates */
+        int close = 0;
+        plant_column(P, NULL, 0, x, y, ld, i, u[i], u[ld + i], 0, 0, &close);
+        if (close)
+            plant_column(P, NULL, 0, x, y, ld, i, u[i], u[ld + i], 0, 1, &close);
     }
-/* one plant (P), and per-column plants (P: h only) */
-PLANT_RANGE(plant_range, 0)
-PLANT_RANGE(stacked_range, 1)
+}
+
+/* per-column plants (P: h only; C: one row of S_SIZE constants per column), in blocks of 8
+ * columns whose constants are first copied into one row per constant (T), so that the loop
+ * over a block reads them as vectors */
+enum { BLOCK = 8 };
+CLONES static void stacked_range(const double *restrict P, const double *restrict C,
+                                 const double *restrict x, const double *restrict u,
+                                 double *restrict y, long ld, long n)
+{
+    int near = 0;
+    double T[S_SIZE * BLOCK];
+    for (long b = 0; b < n; b += BLOCK) {
+        long m = n - b < BLOCK ? n - b : BLOCK;
+        for (long l = 0; l < m; l++)
+            for (int k = 0; k < S_SIZE; k++)
+                T[k * BLOCK + l] = C[(b + l) * S_SIZE + k];
+        _Pragma("GCC ivdep") for (long l = 0; l < m; l++)
+            plant_column(P, T + l, BLOCK, x, y, ld, b + l, u[b + l], u[ld + b + l], 1, 0, &near);
+    }
+    for (long i = 0; near && i < n; i++) { /* rare: redo the columns with close rates */
+        int close = 0;
+        plant_column(P, C + S_SIZE * i, 1, x, y, ld, i, u[i], u[ld + i], 1, 0, &close);
+        if (close)
+            plant_column(P, C + S_SIZE * i, 1, x, y, ld, i, u[i], u[ld + i], 1, 1, &close);
+    }
+}
 
 /* actions: (n, 2) row-major, float32 or float64; returns 1 if one is not finite */
 #define TASK_ARGS                                                                            \
@@ -314,11 +332,11 @@ static void *get(Buffers *b, PyObject *obj, Py_ssize_t items, Py_ssize_t itemsiz
 
 /* ---- Python functions ---- */
 
-/* plant_step(P, lam, exp_lam, rates, map, x, u, out, n, threads): ExactStep.advance_columns
- * (P: the packed plant; lam, exp_lam, rates and map None) or StackedExactStep.advance_columns
- * (P: [h]; the per-column constants of StackedExactStep.kernel_arrays) into out. */
+/* plant_step(P, constants, x, u, out, n, threads): ExactStep.advance_columns (P: the packed
+ * plant; constants None) or StackedExactStep.advance_columns (P: [h]; constants: the (n, S_SIZE)
+ * rows of StackedExactStep.kernel_constants) into out. */
 typedef struct {
-    const double *P, *lam, *elam, *rates, *map, *x, *u;
+    const double *P, *C, *x, *u;
     double *y;
     long n;
 } PlantArgs;
@@ -326,37 +344,31 @@ typedef struct {
 static int plant_chunk(const void *args, long lo, long m)
 {
     const PlantArgs *a = args;
-    plant_range(a->P, NULL, NULL, NULL, NULL, a->x + lo, a->u + lo, a->y + lo, a->n, m);
+    plant_range(a->P, a->x + lo, a->u + lo, a->y + lo, a->n, m);
     return 0;
 }
 
 static int stacked_chunk(const void *args, long lo, long m)
 {
     const PlantArgs *a = args;
-    stacked_range(a->P, a->lam + lo, a->elam + lo, a->rates + lo, a->map + lo, a->x + lo,
-                  a->u + lo, a->y + lo, a->n, m);
+    stacked_range(a->P, a->C + S_SIZE * lo, a->x + lo, a->u + lo, a->y + lo, a->n, m);
     return 0;
 }
 
 static PyObject *py_plant_step(PyObject *self, PyObject *args)
 {
-    PyObject *po, *lo_, *eo, *ro, *mo, *xo, *uo, *yo;
+    PyObject *po, *co, *xo, *uo, *yo;
     Py_ssize_t n;
     int threads;
-    if (!PyArg_ParseTuple(args, "OOOOOOOOni", &po, &lo_, &eo, &ro, &mo, &xo, &uo, &yo, &n,
-                          &threads))
+    if (!PyArg_ParseTuple(args, "OOOOOni", &po, &co, &xo, &uo, &yo, &n, &threads))
         return NULL;
-    int stacked = lo_ != Py_None;
+    int stacked = co != Py_None;
     Buffers b = {.count = 0};
     PlantArgs a = {.n = n};
     a.P = get(&b, po, stacked ? 1 : P_SIZE, 8, 0, "plant");
-    if (stacked) {
-        a.lam = a.P ? get(&b, lo_, 4 * n, 8, 0, "lam") : NULL;
-        a.elam = a.lam ? get(&b, eo, 4 * n, 8, 0, "exp_lam") : NULL;
-        a.rates = a.elam ? get(&b, ro, 6 * n, 8, 0, "rates") : NULL;
-        a.map = a.rates ? get(&b, mo, 56 * n, 8, 0, "map") : NULL;
-    }
-    int ok = stacked ? a.map != NULL : a.P != NULL;
+    if (stacked)
+        a.C = a.P ? get(&b, co, S_SIZE * n, 8, 0, "constants") : NULL;
+    int ok = stacked ? a.C != NULL : a.P != NULL;
     a.x = ok ? get(&b, xo, 6 * n, 8, 0, "x") : NULL;
     a.u = a.x ? get(&b, uo, 2 * n, 8, 0, "u") : NULL;
     a.y = a.u ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
@@ -624,9 +636,9 @@ static PyObject *py_info(PyObject *self, PyObject *noargs)
 
 static PyMethodDef methods[] = {
     {"plant_step", py_plant_step, METH_VARARGS,
-     "plant_step(plant, lam, exp_lam, rates, map, x, u, out, n, threads): "
-     "ExactStep.advance_columns (lam, exp_lam, rates, map None) or "
-     "StackedExactStep.advance_columns (plant [h]) into out."},
+     "plant_step(plant, constants, x, u, out, n, threads): "
+     "ExactStep.advance_columns (constants None) or "
+     "StackedExactStep.advance_columns (plant [h], constants (n, 70)) into out."},
     {"task_step", py_task_step, METH_VARARGS,
      "task_step(constants, x, actions, restart, start, steps, steps_out, limit, out, obs, "
      "costs, reward, "

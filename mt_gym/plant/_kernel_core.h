@@ -34,6 +34,19 @@ enum {
     P_SIZE = 71,
 };
 
+/* Layout of the constants of one column of StackedExactStep (mt_gym/plant/stacked.py), doubles:
+ * each column's own in one contiguous row, so that a reset writes a few cache lines a plant and
+ * the loop reads them in one sequential stream. */
+enum {
+    S_LAM = 0,      /* λ_i, 4 */
+    S_EXPLAM = 4,   /* e^{λ_i h}, 4 */
+    S_C1 = 8,       /* c1, c2, c3 per muscle, 2 each */
+    S_C2 = 10,
+    S_C3 = 12,
+    S_MAP = 14,     /* the affine map, 4 x 14 row-major */
+    S_SIZE = 70,
+};
+
 /* Layout of the task constants that follow the plant's (mt_gym/envs/fused.py). */
 enum {
     T_SCALE = 0,    /* reciprocals of the observation scales of x̃1, x2, F1, F2 */
@@ -119,33 +132,31 @@ KERNEL_INLINE double gap_psi(double h, double lam, double elam, double mu, doubl
      + A[13 * (s)] * z13)
 
 /* One column of ExactStep.advance_columns (stacked = 0: constants in P) or of
- * StackedExactStep.advance_columns (stacked = 1: every constant per column, rows ld apart: lam
- * and e^{λ h} (4, ld), rates c1, c2, c3 x muscle (6, ld), map (56, ld); P holds h only):
- * x (6, ld) -> y (6, ld) at column i, under u1, u2 in [0, 1]. `stacked` and `stable` are
+ * StackedExactStep.advance_columns (stacked = 1: this column's constant S_k at C[S_k * cs]; P
+ * holds h only): x (6, ld) -> y (6, ld) at column i, under u1, u2 in [0, 1]. `stacked` and `stable` are
  * constants at every call, so each loop is compiled without a branch (a branch would stop it
  * vectorising); see gap_psi for `stable`. */
-KERNEL_INLINE void plant_column(const double *restrict P, const double *restrict lam_c,
-                                const double *restrict elam_c, const double *restrict rates,
-                                const double *restrict map, const double *restrict x,
-                                double *restrict y, long ld, long i, double u1, double u2,
-                                const int stacked, const int stable, int *near)
+KERNEL_INLINE void plant_column(const double *restrict P, const double *restrict C, long cs,
+                                const double *restrict x, double *restrict y, long ld, long i,
+                                double u1, double u2, const int stacked, const int stable,
+                                int *near)
 {
     const double h = P[P_H];
     double l[4], el[4], c1[2], c2[2], c3[2];
     const double *M;
-    long s;
+    long s = 1;
     if (stacked) {
         for (int k = 0; k < 4; k++) {
-            l[k] = lam_c[k * ld + i];
-            el[k] = elam_c[k * ld + i];
+            l[k] = C[(S_LAM + k) * cs];
+            el[k] = C[(S_EXPLAM + k) * cs];
         }
         for (int j = 0; j < 2; j++) {
-            c1[j] = rates[j * ld + i];
-            c2[j] = rates[(2 + j) * ld + i];
-            c3[j] = rates[(4 + j) * ld + i];
+            c1[j] = C[(S_C1 + j) * cs];
+            c2[j] = C[(S_C2 + j) * cs];
+            c3[j] = C[(S_C3 + j) * cs];
         }
-        M = map + i;
-        s = ld;
+        M = C + S_MAP * cs;
+        s = cs;
     } else {
         for (int k = 0; k < 4; k++) {
             l[k] = P[P_LAM + k];
@@ -157,7 +168,6 @@ KERNEL_INLINE void plant_column(const double *restrict P, const double *restrict
             c3[j] = P[P_C3 + j];
         }
         M = P + P_MAP;
-        s = 1;
     }
     double mu1 = u1 * c2[0] + c1[0];
     double mu2 = u2 * c2[1] + c1[1];
@@ -233,7 +243,7 @@ KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x
     double keep = (double)(1 - restart);  /* not a byte compare: AVX-512F has none */
     double u1 = clip01(a1) * keep;
     double u2 = clip01(a2) * keep;
-    plant_column(P, NULL, NULL, NULL, NULL, x, y, ld, i, u1, u2, 0, stable, near);
+    plant_column(P, NULL, 0, x, y, ld, i, u1, u2, 0, stable, near);
     int64_t k = (steps[i] + 1) * (1 - restart);
     steps_out[i] = k;
     double e = y[i], v = y[ld + i], f1 = y[2 * ld + i], f2 = y[3 * ld + i];

@@ -119,8 +119,8 @@ def advance_columns(physics: ExactStep | StackedExactStep, x: NDArray[np.float64
     if isinstance(physics, StackedExactStep):
         if physics.num_columns != n:
             raise ValueError(f"physics has {physics.num_columns} columns, x has {n}")
-        module.plant_step(np.array([physics.dt]), *physics.kernel_arrays(), x, u, out, n,
+        module.plant_step(np.array([physics.dt]), physics.kernel_constants(), x, u, out, n,
                           threads)
     else:
-        module.plant_step(pack(physics), None, None, None, None, x, u, out, n, threads)
+        module.plant_step(pack(physics), None, x, u, out, n, threads)
     return out

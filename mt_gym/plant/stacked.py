@@ -30,9 +30,10 @@ from .zoh import ExactStep, StepConstants
 
 __all__ = ["StackedExactStep"]
 
-#: Rows of :attr:`StackedExactStep._columns`: λ, e^{λh}, the activation rates, the affine map.
+#: Entries of a row of :meth:`StackedExactStep.kernel_constants` (``S_*`` in
+#: ``_kernel_core.h``): λ, e^{λh}, the activation rates (c1, c2, c3) x muscle, the affine map.
 _LAM, _EXP_LAM, _RATES, _MAP = slice(0, 4), slice(4, 8), slice(8, 14), slice(14, 70)
-_ROWS = 70
+_ROW = 70
 
 
 class StackedExactStep:
@@ -72,11 +73,10 @@ class StackedExactStep:
             raise ValueError("steps must hold at least one ExactStep")
         self.dt = steps[0].dt
         n = len(steps)
-        # The kernel's constants (compiled.py), one row per constant and one column per plant,
-        # in one array, so that a reset writes its plants' columns in one scatter: rows
-        # λ (4), e^{λh} (4), (c1, c2, c3) x muscle (6) and the affine map's entries (56).
-        self._columns = np.empty((_ROWS, n))
-        self._affine = np.empty((n, 4, 14))  # the map again, per column (numpy's matmul)
+        # Each column's constants in one row, laid out for the compiled kernel: a reset
+        # writes a few cache lines per plant, and the kernel reads them in one stream. The
+        # numpy step reads them through the views below.
+        self._constants = np.empty((n, _ROW))
         self.force_response = np.empty((4, n))
         self.mass = np.empty(n)
         self.set(np.arange(n), steps)
@@ -87,52 +87,50 @@ class StackedExactStep:
 
     @property
     def _lam(self) -> NDArray[np.float64]:
-        return self._columns[_LAM]
-
-    @property
-    def _exp_lam(self) -> NDArray[np.float64]:
-        return self._columns[_EXP_LAM]
+        """λ, shape (4, n) (a view)."""
+        return self._constants[:, _LAM].T
 
     @property
     def _rates(self) -> NDArray[np.float64]:
-        """(c1, c2, c3) x muscle x column, shape (3, 2, n)."""
-        return self._columns[_RATES].reshape(3, 2, -1)
+        """(c1, c2, c3) x muscle x column, shape (3, 2, n) (a view)."""
+        return self._constants[:, _RATES].T.reshape(3, 2, -1)
 
     @property
-    def _affine_columns(self) -> NDArray[np.float64]:
-        """The affine map, one row per entry, shape (56, n)."""
-        return self._columns[_MAP]
+    def _affine(self) -> NDArray[np.float64]:
+        """``[A_d | C_φ | W]`` of each column, shape (n, 4, 14) (a view)."""
+        return self._constants[:, _MAP].reshape(-1, 4, 14)
 
     def set(self, index: Sequence[int] | NDArray[np.intp], steps: Sequence[ExactStep]) -> None:
         """Replace the constants of columns ``index`` by those of ``steps`` (a sub-env reset)."""
-        for i, s in zip(index, steps, strict=True):
+        for s in steps:
             if s.dt != self.dt:
                 raise ValueError(f"every step must have dt={self.dt!r}, got {s.dt!r}")
-            self._lam[:, i] = s.eigenvalues
-            self._exp_lam[:, i] = s._exp_lam
-            self._rates[:, :, i] = s.activation_rates
-            self._affine[i] = s._affine_map
-            self._affine_columns[:, i] = s._affine_map.ravel()
-            self.force_response[:, i] = s.force_response
-            self.mass[i] = s.params.mass
+        if len(steps) == 0:
+            return
+        rates = [s.activation_rates for s in steps]
+        self.set_constants(np.asarray(index, dtype=np.intp), StepConstants(
+            eigenvalues=np.array([s.eigenvalues for s in steps]),
+            exp_lam=np.array([s._exp_lam for s in steps]),
+            activation_rates=tuple(np.array([r[k] for r in rates]) for k in range(3)),
+            affine_map=np.array([s._affine_map for s in steps]),
+            force_response=np.array([s.force_response for s in steps]),
+            mass=np.array([s.params.mass for s in steps])))
 
     def set_constants(self, index: NDArray[np.intp], constants: StepConstants) -> None:
         """Replace the constants of columns ``index`` by ``constants`` (of as many plants, from
         :meth:`StepConstants.of <mt_gym.plant.zoh.StepConstants.of>` at this ``dt``): the
         batched form of :meth:`set`, with no :class:`ExactStep` per plant."""
-        rows = np.concatenate((constants.eigenvalues, constants.exp_lam,
-                               *constants.activation_rates,
-                               constants.affine_map.reshape(-1, 56)), axis=1)
-        self._columns[:, index] = rows.T
-        self._affine[index] = constants.affine_map
+        self._constants[index] = np.concatenate(
+            (constants.eigenvalues, constants.exp_lam, *constants.activation_rates,
+             constants.affine_map.reshape(-1, 56)), axis=1)
         self.force_response[:, index] = constants.force_response.T
         self.mass[index] = constants.mass
 
-    def kernel_arrays(self) -> tuple[NDArray[np.float64], ...]:
-        """``(λ (4, n), e^{λh} (4, n), rates (6, n), map (56, n))``: the constants laid out for
-        the compiled kernel (:mod:`mt_gym.plant.compiled`), each row contiguous over columns."""
-        columns = self._columns
-        return columns[_LAM], columns[_EXP_LAM], columns[_RATES], columns[_MAP]
+    def kernel_constants(self) -> NDArray[np.float64]:
+        """Every column's constants laid out for the compiled kernel
+        (:mod:`mt_gym.plant.compiled`), shape (n, 70): a row ``(λ (4), e^{λh} (4),
+        (c1, c2, c3) x muscle (6), [A_d | C_φ | W] (4 x 14, row-major))`` per column."""
+        return self._constants
 
     def advance_columns(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         """Advance states ``x`` (6, n) under excitations ``u`` (2, n) in [0, 1] by one period,
