@@ -94,8 +94,11 @@ class VariantBatch:
             self._physics = StackedExactStep([nominal] * n)
             self._force_response = self._physics.force_response
             region = TerminalRegion(*(np.full(n, v) for v in vars(region).values()))
-            self.param_values = {k: np.full(n, v)
-                                 for k, v in parameter_values(config.params).items()}
+            nominal_values = parameter_values(config.params)
+            # one row per parameter of one array, which info copies at once
+            self._param_rows = np.repeat(np.array(list(nominal_values.values()))[:, None], n,
+                                         axis=1)
+            self.param_values = dict(zip(nominal_values, self._param_rows, strict=True))
         self._region = region
         if variants.reference is not None:
             k = variants.reference.components
@@ -105,10 +108,16 @@ class VariantBatch:
         self._now: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._noise = NormalDraws(n, variants.noise_width) if variants.noise_width else None
         sensor = variants.sensor
-        self._noise_std = np.array(sensor.noise_std) if sensor is not None and sensor.noisy \
-            else None
+        # σ and the observation scales as columns: the sensor readings are computed one row
+        # per sensor, so that numpy's loops run over the sub-envs
+        self._noise_std = np.array(sensor.noise_std)[:, None] \
+            if sensor is not None and sensor.noisy else None
+        self._scale_column = self.obs_scale[:, None]
         delay = 0 if sensor is None else sensor.delay
-        self._measurements = np.zeros((delay + 1, n, 6))  # oldest first
+        # the last delay + 1 readings (6, n) of every sub-env, a ring whose oldest is
+        # _measurements[_oldest] (get_state lists them oldest first, one row per sub-env)
+        self._measurements = np.zeros((delay + 1, 6, n))
+        self._oldest = 0
         # each sub-env's delay in this episode (a range draws it at reset): it observes row
         # delay - d of the buffer, the measurement d periods old
         self._delays = np.full(n, delay)
@@ -172,7 +181,7 @@ class VariantBatch:
         self.steps[index] = 0
         self.disturbance_value[index] = 0.0
         self._check_start(index, options)
-        self._measurements[:, index] = self._measure(index)
+        self._measurements[:, :, index] = self._measure(index)
 
     @property
     def plants(self) -> list[PlantParams]:
@@ -230,25 +239,25 @@ class VariantBatch:
         self.steps = k + 1
         terminated = ~self._region.contains(x[0] - r_next, x[1], x[2], x[3])
         costs = cost_terms(x[0], x[1], u[0], u[1], cfg.reward_weights, float(self.obs_scale[0]))
-        sensor_noise = None if normals is None or self._noise_std is None else normals[:, :6]
-        measurements = np.empty_like(self._measurements)  # one period older (np.roll)
-        measurements[:-1] = self._measurements[1:]
-        self._measure(None, sensor_noise, out=measurements[-1])
-        self._measurements = measurements
+        sensor_noise = None if normals is None or self._noise_std is None else normals
+        # the newest reading replaces the oldest
+        self._measure(None, sensor_noise, out=self._measurements[self._oldest])
+        self._oldest = (self._oldest + 1) % len(self._measurements)
         return x, terminated, costs
 
     def observation(self) -> NDArray[np.float32]:
         """Observations of all sub-envs, shape (n,) + ``observation_space.shape``, clipped to
         the space (noise can push a sensor past its bound)."""
-        sensors = self._measurements[0]
-        if self._random_delay:
-            sensors = self._measurements[len(self._measurements) - 1 - self._delays,
-                                         np.arange(self.n)]
+        ring = self._measurements
+        sensors = ring[self._oldest]
+        if self._random_delay:  # the reading d periods old, d the sub-env's delay
+            newest = self._oldest + len(ring) - 1
+            sensors = ring[(newest - self._delays) % len(ring), :, np.arange(self.n)].T
         # Built, clipped and cast with one row per entry (bounds per row), not one per sub-env:
         # numpy's loops then run over all sub-envs at once instead of over 8 entries at a
         # time; returned transposed (Fortran order, as the plain vector env's observation).
         obs = np.empty((len(self._obs_low), self.n))
-        obs[:6] = sensors.T
+        obs[:6] = sensors
         if self.variants.reference is not None:
             offset, rate = self._reference_now()
             np.divide(offset, self.obs_scale[0], out=obs[6])
@@ -274,7 +283,7 @@ class VariantBatch:
         v = self.variants
         info: dict[str, Any] = {}
         if v.randomization is not None:
-            info["params"] = {key: values.copy() for key, values in self.param_values.items()}
+            info["params"] = dict(zip(self.param_values, self._param_rows.copy(), strict=True))
         if self._random_delay:
             info["observation_delay"] = self._delays.copy()
         if v.reference is not None:
@@ -291,7 +300,8 @@ class VariantBatch:
         construction, as arrays and plain values (the envs' ``get_state``)."""
         state: dict[str, Any] = {
             "x": self.x.copy(), "steps": self.steps.copy(),
-            "measurements": self._measurements.copy(),
+            "measurements": np.roll(self._measurements, -self._oldest, axis=0
+                                    ).transpose(0, 2, 1).copy(),
             "disturbance_value": np.asarray(self.disturbance_value, float).copy(),
             "delays": self._delays.copy()}
         if self.variants.randomization is not None:
@@ -309,7 +319,8 @@ class VariantBatch:
         self.x = np.array(state["x"], dtype=float)
         self.steps = np.array(state["steps"], dtype=np.int64)
         self._now = None
-        self._measurements = np.array(state["measurements"], dtype=float)
+        self._measurements = np.array(state["measurements"], dtype=float).transpose(0, 2, 1).copy()
+        self._oldest = 0
         self.disturbance_value = np.array(state["disturbance_value"], dtype=float)
         self._delays = np.array(state["delays"], dtype=self._delays.dtype)
         if self.variants.randomization is not None:
@@ -357,11 +368,12 @@ class VariantBatch:
                  noise: NDArray[np.float64] | None = None,
                  out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """Sensor readings ``x / obs_scale (+ σ n)`` of ``index`` (``None``: all), shape
-        (len(index), 6) (into ``out`` if given)."""
-        m = np.divide((self.x if index is None else self.x[:, index]).T, self.obs_scale, out=out)
+        (6, len(index)) (into ``out`` if given), from the normal draws ``noise`` (shape
+        (len(index), 6) or more columns; ``None``: a reset's own sample)."""
+        m = np.divide(self.x if index is None else self.x[:, index], self._scale_column, out=out)
         if self._noise_std is not None:
             if noise is None:  # a reset's own sample
                 assert self._noise is not None and index is not None
-                noise = self._noise.take(index)[:, :6]
-            m += self._noise_std * noise
+                noise = self._noise.take(index)
+            m += np.multiply(self._noise_std, noise[:, :6].T, order="C")
         return m
