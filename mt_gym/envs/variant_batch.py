@@ -118,8 +118,8 @@ class VariantBatch:
         # _measurements[_oldest] (get_state lists them oldest first, one row per sub-env)
         self._measurements = np.zeros((delay + 1, 6, n))
         self._oldest = 0
-        # each sub-env's delay in this episode (a range draws it at reset): it observes row
-        # delay - d of the buffer, the measurement d periods old
+        # each sub-env's delay in this episode (a range draws it at reset): it observes the
+        # reading d periods old
         self._delays = np.full(n, delay)
         self._random_delay = sensor is not None and sensor.random_delay
         self.disturbance_value = np.zeros(n)
@@ -189,7 +189,7 @@ class VariantBatch:
         randomization = self.variants.randomization
         if randomization is None:
             return [self.config.params] * self.n
-        for i in np.flatnonzero(self._plants == None).tolist():  # noqa: E711 (elementwise)
+        for i in [i for i, p in enumerate(self._plants) if p is None]:
             self._plants[i] = randomization.plant(self.config.params, self._factors[i])
         return self._plants.tolist()
 
@@ -239,9 +239,8 @@ class VariantBatch:
         self.steps = k + 1
         terminated = ~self._region.contains(x[0] - r_next, x[1], x[2], x[3])
         costs = cost_terms(x[0], x[1], u[0], u[1], cfg.reward_weights, float(self.obs_scale[0]))
-        sensor_noise = None if normals is None or self._noise_std is None else normals
         # the newest reading replaces the oldest
-        self._measure(None, sensor_noise, out=self._measurements[self._oldest])
+        self._measure(None, normals, out=self._measurements[self._oldest])
         self._oldest = (self._oldest + 1) % len(self._measurements)
         return x, terminated, costs
 
