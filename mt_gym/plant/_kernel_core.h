@@ -132,10 +132,10 @@ KERNEL_INLINE double gap_psi(double h, double lam, double elam, double mu, doubl
      + A[13 * (s)] * z13)
 
 /* One column of ExactStep.advance_columns (stacked = 0: constants in P) or of
- * StackedExactStep.advance_columns (stacked = 1: this column's constant S_k at C[S_k * cs]; P
- * holds h only): x (6, ld) -> y (6, ld) at column i, under u1, u2 in [0, 1]. `stacked` and `stable` are
- * constants at every call, so each loop is compiled without a branch (a branch would stop it
- * vectorising); see gap_psi for `stable`. */
+ * StackedExactStep.advance_columns (stacked = 1: this column's constant S_k at C[S_k * cs];
+ * P holds h only): x (6, ld) -> y (6, ld) at column i, under u1, u2 in [0, 1]. `stacked` and
+ * `stable` are constants at every call, so each loop is compiled without a branch (a branch
+ * would stop it vectorising); see gap_psi for `stable`. */
 KERNEL_INLINE void plant_column(const double *restrict P, const double *restrict C, long cs,
                                 const double *restrict x, double *restrict y, long ld, long i,
                                 double u1, double u2, const int stacked, const int stable,
