@@ -417,6 +417,32 @@ def test_vector_env_sub_envs_reproduce_single_envs_with_every_variant(rest_fract
     assert ends >= n, "the run must cross episode ends"
 
 
+def test_a_pickled_or_copied_variant_vector_env_runs_on_as_the_original():
+    # Every array the batch keeps (plants' constants, parameter values, the sensor ring, the
+    # noise streams) must survive pickling and copying as its own, not as a stale copy.
+    import copy
+    import pickle
+
+    n = 16
+    venv = AgonistAntagonistVectorEnv(n, **ALL_VARIANTS)
+    venv.reset(seed=3)
+    actions = np.random.default_rng(1).uniform(0, 1, (60, n, 2)).astype(np.float32)
+    for a in actions[:20]:
+        venv.step(a)
+    clones = [pickle.loads(pickle.dumps(venv)), copy.deepcopy(venv)]
+    resets = 0
+    for a in actions[20:]:
+        expected = venv.step(a)
+        resets += int(venv.prev_done.sum())
+        for clone in clones:
+            got = clone.step(a)
+            for x, y in zip(expected[:4], got[:4], strict=True):
+                np.testing.assert_array_equal(x, y)
+            for key, values in expected[4]["params"].items():
+                np.testing.assert_array_equal(values, got[4]["params"][key])
+    assert resets > 0  # new plants after the copy
+
+
 def test_registered_variants_pass_the_checkers_and_vectorise():
     for env_id in ("AgonistAntagonistTracking-v0", "AgonistAntagonistRandomized-v0"):
         env = gym.make(env_id)

@@ -94,11 +94,12 @@ class VariantBatch:
             self._physics = StackedExactStep([nominal] * n)
             self._force_response = self._physics.force_response
             region = TerminalRegion(*(np.full(n, v) for v in vars(region).values()))
+            # each sub-env's parameter values (info["params"]), one row per parameter of one
+            # array, which a reset writes and info copies at once
             nominal_values = parameter_values(config.params)
-            # one row per parameter of one array, which info copies at once
+            self._param_keys = tuple(nominal_values)
             self._param_rows = np.repeat(np.array(list(nominal_values.values()))[:, None], n,
                                          axis=1)
-            self.param_values = dict(zip(nominal_values, self._param_rows, strict=True))
         self._region = region
         if variants.reference is not None:
             k = variants.reference.components
@@ -282,7 +283,7 @@ class VariantBatch:
         v = self.variants
         info: dict[str, Any] = {}
         if v.randomization is not None:
-            info["params"] = dict(zip(self.param_values, self._param_rows.copy(), strict=True))
+            info["params"] = dict(zip(self._param_keys, self._param_rows.copy(), strict=True))
         if self._random_delay:
             info["observation_delay"] = self._delays.copy()
         if v.reference is not None:
@@ -346,8 +347,7 @@ class VariantBatch:
         region = TerminalRegion.of(columns, self.config.termination_limits)
         for name, value in vars(region).items():
             getattr(self._region, name)[index] = value
-        for key, value in parameter_values(columns).items():
-            self.param_values[key][index] = value
+        self._param_rows[:, index] = list(parameter_values(columns).values())
         self._factors[index] = factors
         self._plants[index] = None
 
