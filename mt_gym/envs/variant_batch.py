@@ -347,7 +347,8 @@ class VariantBatch:
         region = TerminalRegion.of(columns, self.config.termination_limits)
         for name, value in vars(region).items():
             getattr(self._region, name)[index] = value
-        self._param_rows[:, index] = list(parameter_values(columns).values())
+        for row, values in zip(self._param_rows, parameter_values(columns).values(), strict=True):
+            row[index] = values
         self._factors[index] = factors
         self._plants[index] = None
 
