@@ -93,7 +93,8 @@ def test_batched_step_constants_equal_each_plants_exact_step(rng):
         # The modes may come in another order (the batched eigen-decomposition is another
         # LAPACK routine): λ, e^{λh} and the map's ψ columns (6 + 4 j + i) sorted by λ_i;
         # A_d, C_φ and the rest do not depend on the order.
-        lam, exp_lam, rates, affine = step.kernel_arrays()
+        constants = step.kernel_constants().T  # one row per constant, one column per plant
+        lam, exp_lam, rates, affine = constants[:4], constants[4:8], constants[8:14], constants[14:]
         order = np.argsort(lam, axis=0)
         columns = np.arange(lam.shape[1])
         affine = affine.reshape(4, 14, -1).copy()
@@ -414,6 +415,32 @@ def test_vector_env_sub_envs_reproduce_single_envs_with_every_variant(rest_fract
             assert vinfo["disturbance_force"][i] == info["disturbance_force"]
             assert vinfo["reference_offset"][i] == info["reference_offset"]
     assert ends >= n, "the run must cross episode ends"
+
+
+def test_a_pickled_or_copied_variant_vector_env_runs_on_as_the_original():
+    # Every array the batch keeps (plants' constants, parameter values, the sensor ring, the
+    # noise streams) must survive pickling and copying as its own, not as a stale copy.
+    import copy
+    import pickle
+
+    n = 16
+    venv = AgonistAntagonistVectorEnv(n, **ALL_VARIANTS)
+    venv.reset(seed=3)
+    actions = np.random.default_rng(1).uniform(0, 1, (60, n, 2)).astype(np.float32)
+    for a in actions[:20]:
+        venv.step(a)
+    clones = [pickle.loads(pickle.dumps(venv)), copy.deepcopy(venv)]
+    resets = 0
+    for a in actions[20:]:
+        expected = venv.step(a)
+        resets += int(venv.prev_done.sum())
+        for clone in clones:
+            got = clone.step(a)
+            for x, y in zip(expected[:4], got[:4], strict=True):
+                np.testing.assert_array_equal(x, y)
+            for key, values in expected[4]["params"].items():
+                np.testing.assert_array_equal(values, got[4]["params"][key])
+    assert resets > 0  # new plants after the copy
 
 
 def test_registered_variants_pass_the_checkers_and_vectorise():

@@ -67,12 +67,15 @@ class VariantBatch:
         self.obs_scale = observation_scale(config.params)
         #: The single observation space: 6 sensor entries, plus 2 reference ones when tracking.
         self.observation_space, _ = single_spaces(config, tracking=variants.reference is not None)
+        # its bounds as float64 columns, the values numpy's clip compares with
+        self._obs_low = self.observation_space.low.astype(np.float64)[:, None]
+        self._obs_high = self.observation_space.high.astype(np.float64)[:, None]
         self.x = np.zeros((6, n))
         self.steps = np.zeros(n, dtype=np.int64)
         # each sub-env's plant: its factors (ParameterRandomization.draw_factors), and the
         # PlantParams object once asked for (the plants property)
         self._factors = np.ones((n, len(FACTORS)))
-        self._plants: list[PlantParams | None] = [config.params] * n
+        self._plants = np.full(n, config.params, dtype=object)  # None: not made yet
         nominal = exact_step(config.params, config.control_dt)
         if variants.randomization is not None:
             for plant in variants.randomization.mechanical_corners(config.params):
@@ -91,8 +94,12 @@ class VariantBatch:
             self._physics = StackedExactStep([nominal] * n)
             self._force_response = self._physics.force_response
             region = TerminalRegion(*(np.full(n, v) for v in vars(region).values()))
-            self.param_values = {k: np.full(n, v)
-                                 for k, v in parameter_values(config.params).items()}
+            # each sub-env's parameter values (info["params"]), one row per parameter of one
+            # array, which a reset writes and info copies at once
+            nominal_values = parameter_values(config.params)
+            self._param_keys = tuple(nominal_values)
+            self._param_rows = np.repeat(np.array(list(nominal_values.values()))[:, None], n,
+                                         axis=1)
         self._region = region
         if variants.reference is not None:
             k = variants.reference.components
@@ -102,12 +109,18 @@ class VariantBatch:
         self._now: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._noise = NormalDraws(n, variants.noise_width) if variants.noise_width else None
         sensor = variants.sensor
-        self._noise_std = np.array(sensor.noise_std) if sensor is not None and sensor.noisy \
-            else None
+        # σ and the observation scales as columns: the sensor readings are computed one row
+        # per sensor, so that numpy's loops run over the sub-envs
+        self._noise_std = np.array(sensor.noise_std)[:, None] \
+            if sensor is not None and sensor.noisy else None
+        self._scale_column = self.obs_scale[:, None]
         delay = 0 if sensor is None else sensor.delay
-        self._measurements = np.zeros((delay + 1, n, 6))  # oldest first
-        # each sub-env's delay in this episode (a range draws it at reset): it observes row
-        # delay - d of the buffer, the measurement d periods old
+        # the last delay + 1 readings (6, n) of every sub-env, a ring whose oldest is
+        # _measurements[_oldest] (get_state lists them oldest first, one row per sub-env)
+        self._measurements = np.zeros((delay + 1, 6, n))
+        self._oldest = 0
+        # each sub-env's delay in this episode (a range draws it at reset): it observes the
+        # reading d periods old
         self._delays = np.full(n, delay)
         self._random_delay = sensor is not None and sensor.random_delay
         self.disturbance_value = np.zeros(n)
@@ -134,15 +147,18 @@ class VariantBatch:
                 self._noise.seed(int(i), rng)
 
     def reset(self, slots: Sequence[int] | NDArray[np.intp], uniforms: NDArray[np.float64],
-              options: dict[str, Any] | None) -> None:
+              options: dict[str, Any] | None, copy_states: bool = True) -> None:
         """Start a new episode in each slot from its row of ``uniforms``, shape
         (len(slots), :attr:`draws`): numbers in [0, 1) from its env's generator, used in the
         order of :attr:`draws`. Everything built from them (the plants' exact steps, regions,
-        references) is built for all the slots at once."""
+        references) is built for all the slots at once. The start states go into a copy of
+        :attr:`x`, or, with ``copy_states=False``, into :attr:`x` itself (the new array of a
+        :meth:`step` that nobody holds yet: the vector env's autoreset)."""
         v, cfg = self.variants, self.config
         index = np.asarray(slots, dtype=np.intp)
         uniforms = np.asarray(uniforms, dtype=np.float64).reshape(index.size, self.draws)
-        self.x = self.x.copy()  # states handed out earlier (info["state"]) stay as they were
+        if copy_states:  # states handed out earlier (info["state"]) stay as they were
+            self.x = self.x.copy()
         column = 0
         if v.randomization is not None:
             count = v.randomization.draws
@@ -166,7 +182,7 @@ class VariantBatch:
         self.steps[index] = 0
         self.disturbance_value[index] = 0.0
         self._check_start(index, options)
-        self._measurements[:, index] = self._measure(index)
+        self._measurements[:, :, index] = self._measure(index)
 
     @property
     def plants(self) -> list[PlantParams]:
@@ -174,10 +190,9 @@ class VariantBatch:
         randomization = self.variants.randomization
         if randomization is None:
             return [self.config.params] * self.n
-        missing = [i for i, p in enumerate(self._plants) if p is None]
-        for i in missing:
+        for i in [i for i, p in enumerate(self._plants) if p is None]:
             self._plants[i] = randomization.plant(self.config.params, self._factors[i])
-        return list(self._plants)  # type: ignore[arg-type]
+        return self._plants.tolist()
 
     def step(self, u: NDArray[np.float64], idle: NDArray[np.intp] | None = None,
              ) -> tuple[NDArray[np.float64], NDArray[np.bool_], tuple[Any, Any, Any]]:
@@ -198,7 +213,7 @@ class VariantBatch:
         x = self.x
         normals = None
         if self._noise is not None:
-            normals = self._noise.take(np.arange(self.n))
+            normals = self._noise.take()
             if idle is not None and idle.size:
                 self._noise.give_back(idle)
                 normals[idle] = 0.0
@@ -225,25 +240,30 @@ class VariantBatch:
         self.steps = k + 1
         terminated = ~self._region.contains(x[0] - r_next, x[1], x[2], x[3])
         costs = cost_terms(x[0], x[1], u[0], u[1], cfg.reward_weights, float(self.obs_scale[0]))
-        sensor_noise = None if normals is None or self._noise_std is None else normals[:, :6]
-        measurements = np.empty_like(self._measurements)  # one period older (np.roll)
-        measurements[:-1] = self._measurements[1:]
-        measurements[-1] = self._measure(None, sensor_noise)
-        self._measurements = measurements
+        # the newest reading replaces the oldest
+        self._measure(None, normals, out=self._measurements[self._oldest])
+        self._oldest = (self._oldest + 1) % len(self._measurements)
         return x, terminated, costs
 
     def observation(self) -> NDArray[np.float32]:
         """Observations of all sub-envs, shape (n,) + ``observation_space.shape``, clipped to
         the space (noise can push a sensor past its bound)."""
-        obs = self._measurements[0]
-        if self._random_delay:
-            obs = self._measurements[len(self._measurements) - 1 - self._delays,
-                                     np.arange(self.n)]
+        ring = self._measurements
+        sensors = ring[self._oldest]
+        if self._random_delay:  # the reading d periods old, d the sub-env's delay
+            newest = self._oldest + len(ring) - 1
+            sensors = ring[(newest - self._delays) % len(ring), :, np.arange(self.n)].T
+        # Built, clipped and cast with one row per entry (bounds per row), not one per sub-env:
+        # numpy's loops then run over all sub-envs at once instead of over 8 entries at a
+        # time; returned transposed (Fortran order, as the plain vector env's observation).
+        obs = np.empty((len(self._obs_low), self.n))
+        obs[:6] = sensors
         if self.variants.reference is not None:
             offset, rate = self._reference_now()
-            obs = np.column_stack((obs, offset / self.obs_scale[0], rate / VELOCITY_SCALE))
-        space = self.observation_space
-        return np.clip(obs, space.low, space.high).astype(np.float32)
+            np.divide(offset, self.obs_scale[0], out=obs[6])
+            np.divide(rate, VELOCITY_SCALE, out=obs[7])
+        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        return obs.astype(np.float32).T
 
     def reference_offsets(self) -> NDArray[np.float64]:
         """``r(t)`` [m] of every sub-env now (zeros without tracking)."""
@@ -263,7 +283,7 @@ class VariantBatch:
         v = self.variants
         info: dict[str, Any] = {}
         if v.randomization is not None:
-            info["params"] = {key: values.copy() for key, values in self.param_values.items()}
+            info["params"] = dict(zip(self._param_keys, self._param_rows.copy(), strict=True))
         if self._random_delay:
             info["observation_delay"] = self._delays.copy()
         if v.reference is not None:
@@ -280,7 +300,8 @@ class VariantBatch:
         construction, as arrays and plain values (the envs' ``get_state``)."""
         state: dict[str, Any] = {
             "x": self.x.copy(), "steps": self.steps.copy(),
-            "measurements": self._measurements.copy(),
+            "measurements": np.roll(self._measurements, -self._oldest, axis=0
+                                    ).transpose(0, 2, 1).copy(),
             "disturbance_value": np.asarray(self.disturbance_value, float).copy(),
             "delays": self._delays.copy()}
         if self.variants.randomization is not None:
@@ -298,7 +319,8 @@ class VariantBatch:
         self.x = np.array(state["x"], dtype=float)
         self.steps = np.array(state["steps"], dtype=np.int64)
         self._now = None
-        self._measurements = np.array(state["measurements"], dtype=float)
+        self._measurements = np.array(state["measurements"], dtype=float).transpose(0, 2, 1).copy()
+        self._oldest = 0
         self.disturbance_value = np.array(state["disturbance_value"], dtype=float)
         self._delays = np.array(state["delays"], dtype=self._delays.dtype)
         if self.variants.randomization is not None:
@@ -325,11 +347,10 @@ class VariantBatch:
         region = TerminalRegion.of(columns, self.config.termination_limits)
         for name, value in vars(region).items():
             getattr(self._region, name)[index] = value
-        for key, value in parameter_values(columns).items():
-            self.param_values[key][index] = value
+        for row, values in zip(self._param_rows, parameter_values(columns).values(), strict=True):
+            row[index] = values
         self._factors[index] = factors
-        for i in index.tolist():
-            self._plants[i] = None
+        self._plants[index] = None
 
     def _check_start(self, index: NDArray[np.intp], options: dict[str, Any] | None) -> None:
         # The nominal checks of initial_state hold for the nominal plant at a fixed target;
@@ -344,13 +365,15 @@ class VariantBatch:
             validate_state(shifted, self.plants[i], self.config.termination_limits)
 
     def _measure(self, index: NDArray[np.intp] | None,
-                 noise: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+                 noise: NDArray[np.float64] | None = None,
+                 out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """Sensor readings ``x / obs_scale (+ σ n)`` of ``index`` (``None``: all), shape
-        (len(index), 6)."""
-        m = (self.x if index is None else self.x[:, index]).T / self.obs_scale
+        (6, len(index)) (into ``out`` if given), from the normal draws ``noise`` (shape
+        (len(index), 6) or more columns; ``None``: a reset's own sample)."""
+        m = np.divide(self.x if index is None else self.x[:, index], self._scale_column, out=out)
         if self._noise_std is not None:
             if noise is None:  # a reset's own sample
                 assert self._noise is not None and index is not None
-                noise = self._noise.take(index)[:, :6]
-            m += self._noise_std * noise
+                noise = self._noise.take(index)
+            m += np.multiply(self._noise_std, noise[:, :6].T, order="C")
         return m

@@ -290,8 +290,8 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.steps = batch.steps
         truncated = self.steps >= self.max_episode_steps
         reward, info = self._reward(costs, terminated, truncated, restart)
-        if restart.size:
-            batch.reset(restart, self._draws.take(restart), None)
+        if restart.size:  # into the states of this step, which nobody holds yet
+            batch.reset(restart, self._draws.take(restart), None, copy_states=False)
         self._x = batch.x
         self.steps = batch.steps
         self.last_action = u
@@ -460,7 +460,9 @@ class _BlockDraws:
                     else rng.random(size)
             self.used[index[spent]] = 0
             used[spent] = 0
-        return self.buffer[index, used]
+        # one flat gather (np.take is several times faster than fancy indexing on 2 axes)
+        return np.take(self.buffer.reshape((-1,) + self.buffer.shape[2:]),
+                       index * self.block + used, axis=0)
 
     def advance(self, index: NDArray[np.intp]) -> None:
         """Use up the numbers that :meth:`peek` returned."""

@@ -30,6 +30,11 @@ from .zoh import ExactStep, StepConstants
 
 __all__ = ["StackedExactStep"]
 
+#: Entries of a row of :meth:`StackedExactStep.kernel_constants` (``S_*`` in
+#: ``_kernel_core.h``): λ, e^{λh}, the activation rates (c1, c2, c3) x muscle, the affine map.
+_LAM, _EXP_LAM, _RATES, _MAP = slice(0, 4), slice(4, 8), slice(8, 14), slice(14, 70)
+_ROW = 70
+
 
 class StackedExactStep:
     """:meth:`ExactStep.advance_columns` with different parameters in every column.
@@ -68,11 +73,10 @@ class StackedExactStep:
             raise ValueError("steps must hold at least one ExactStep")
         self.dt = steps[0].dt
         n = len(steps)
-        self._lam = np.empty((4, n))
-        self._exp_lam = np.empty((4, n))
-        self._rates = np.empty((3, 2, n))  # (c1, c2, c3) x muscle x column
-        self._affine = np.empty((n, 4, 14))
-        self._affine_columns = np.empty((56, n))  # the same, one row per entry (compiled.py)
+        # Each column's constants in one row, laid out for the compiled kernel: a reset
+        # writes a few cache lines per plant, and the kernel reads them in one stream. The
+        # numpy step reads them through the views below.
+        self._constants = np.empty((n, _ROW))
         self.force_response = np.empty((4, n))
         self.mass = np.empty(n)
         self.set(np.arange(n), steps)
@@ -81,36 +85,52 @@ class StackedExactStep:
     def num_columns(self) -> int:
         return self.mass.shape[0]
 
+    @property
+    def _lam(self) -> NDArray[np.float64]:
+        """λ, shape (4, n) (a view)."""
+        return self._constants[:, _LAM].T
+
+    @property
+    def _rates(self) -> NDArray[np.float64]:
+        """(c1, c2, c3) x muscle x column, shape (3, 2, n) (a view)."""
+        return self._constants[:, _RATES].T.reshape(3, 2, -1)
+
+    @property
+    def _affine(self) -> NDArray[np.float64]:
+        """``[A_d | C_φ | W]`` of each column, shape (n, 4, 14) (a view)."""
+        return self._constants[:, _MAP].reshape(-1, 4, 14)
+
     def set(self, index: Sequence[int] | NDArray[np.intp], steps: Sequence[ExactStep]) -> None:
         """Replace the constants of columns ``index`` by those of ``steps`` (a sub-env reset)."""
-        for i, s in zip(index, steps, strict=True):
+        for s in steps:
             if s.dt != self.dt:
                 raise ValueError(f"every step must have dt={self.dt!r}, got {s.dt!r}")
-            self._lam[:, i] = s.eigenvalues
-            self._exp_lam[:, i] = s._exp_lam
-            self._rates[:, :, i] = s.activation_rates
-            self._affine[i] = s._affine_map
-            self._affine_columns[:, i] = s._affine_map.ravel()
-            self.force_response[:, i] = s.force_response
-            self.mass[i] = s.params.mass
+        if len(steps) == 0:
+            return
+        rates = [s.activation_rates for s in steps]
+        self.set_constants(np.asarray(index, dtype=np.intp), StepConstants(
+            eigenvalues=np.array([s.eigenvalues for s in steps]),
+            exp_lam=np.array([s._exp_lam for s in steps]),
+            activation_rates=tuple(np.array([r[k] for r in rates]) for k in range(3)),
+            affine_map=np.array([s._affine_map for s in steps]),
+            force_response=np.array([s.force_response for s in steps]),
+            mass=np.array([s.params.mass for s in steps])))
 
     def set_constants(self, index: NDArray[np.intp], constants: StepConstants) -> None:
         """Replace the constants of columns ``index`` by ``constants`` (of as many plants, from
         :meth:`StepConstants.of <mt_gym.plant.zoh.StepConstants.of>` at this ``dt``): the
         batched form of :meth:`set`, with no :class:`ExactStep` per plant."""
-        self._lam[:, index] = constants.eigenvalues.T
-        self._exp_lam[:, index] = constants.exp_lam.T
-        self._rates[:, :, index] = np.stack(constants.activation_rates).transpose(0, 2, 1)
-        self._affine[index] = constants.affine_map
-        self._affine_columns[:, index] = constants.affine_map.reshape(-1, 56).T
+        self._constants[index] = np.concatenate(
+            (constants.eigenvalues, constants.exp_lam, *constants.activation_rates,
+             constants.affine_map.reshape(-1, 56)), axis=1)
         self.force_response[:, index] = constants.force_response.T
         self.mass[index] = constants.mass
 
-    def kernel_arrays(self) -> tuple[NDArray[np.float64], ...]:
-        """``(λ (4, n), e^{λh} (4, n), rates (6, n), map (56, n))``: the constants laid out for
-        the compiled kernel (:mod:`mt_gym.plant.compiled`), each row contiguous over columns."""
-        n = self.num_columns
-        return self._lam, self._exp_lam, self._rates.reshape(6, n), self._affine_columns
+    def kernel_constants(self) -> NDArray[np.float64]:
+        """Every column's constants laid out for the compiled kernel
+        (:mod:`mt_gym.plant.compiled`), shape (n, 70): a row ``(λ (4), e^{λh} (4),
+        (c1, c2, c3) x muscle (6), [A_d | C_φ | W] (4 x 14, row-major))`` per column."""
+        return self._constants
 
     def advance_columns(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         """Advance states ``x`` (6, n) under excitations ``u`` (2, n) in [0, 1] by one period,
