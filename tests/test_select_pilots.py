@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -31,11 +32,16 @@ def test_select_pilots_smoke(tmp_path):
     from mt_gym.benchmark.cases import selection_cases
 
     module = _script()
+    # the committed solutions of the selection set hold these 14 (nothing is solved again)
+    cache = tmp_path / "cache"
+    shutil.copytree(ROOT / "results/selection/optimal_cache", cache)
+    solved = set(cache.iterdir())
     args = module.Args(agents_dir="shipped", algos=("ppo",), seeds=("31",), n_random=0,
                        out_dir=str(tmp_path / "out"), optimal_cache=str(tmp_path / "cache"),
                        conditions=("delay",))
     result = module.main(args)
     assert result["n_cases"] == len(selection_cases(0)) == 14 and result["optimal_solved"] == 14
+    assert set(cache.iterdir()) == solved
     rows = {r["controller"]: r for r in result["regulation"]}
     assert set(rows) == {"lqr", "ppo-track-31"}
     assert rows["lqr"]["ratio_median"] >= 1.0
