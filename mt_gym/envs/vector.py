@@ -18,6 +18,7 @@ from ..task import (
     observation_scale,
 )
 from ..variants import Variants
+from ..variants.blocks import next_in_blocks
 from .agonist_antagonist import AgonistAntagonistEnv
 from .config import EnvConfig, EnvKwargs, check_render_mode, generator_from_state, single_spaces
 from .fused import FusedTask
@@ -450,19 +451,11 @@ class _BlockDraws:
     def peek(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
         """The numbers that :meth:`take` would return, without using them up (a step that
         raises must draw nothing)."""
-        used = self.used[index]
-        spent = used >= self.block
-        if spent.any():
-            r, size = self.reset_error, self._shape(1)[1:]
-            for i in index[spent].tolist():
-                rng = self.rngs[i]
-                self.buffer[i] = rng.uniform(-r, r, size) if self.width is None \
-                    else rng.random(size)
-            self.used[index[spent]] = 0
-            used[spent] = 0
-        # one flat gather (np.take is several times faster than fancy indexing on 2 axes)
-        return np.take(self.buffer.reshape((-1,) + self.buffer.shape[2:]),
-                       index * self.block + used, axis=0)
+        return next_in_blocks(self.buffer, self.used, index, self._refill)
+
+    def _refill(self, slot: int) -> None:
+        rng, r, size = self.rngs[slot], self.reset_error, self.buffer.shape[1:]
+        self.buffer[slot] = rng.uniform(-r, r, size) if self.width is None else rng.random(size)
 
     def advance(self, index: NDArray[np.intp]) -> None:
         """Use up the numbers that :meth:`peek` returned."""

@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .blocks import next_in_blocks
+
 __all__: list[str] = []  # internal to the package
 
 
@@ -135,23 +137,17 @@ class NormalDraws:
     def take(self, index: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
         """The next vector of every slot in ``index`` (``None``: all, in order), shape
         (len(index), width)."""
-        used = self.used if index is None else self.used[index]
-        spent = np.flatnonzero(used == self.BLOCK)
-        if spent.size:
-            slots = spent if index is None else index[spent]
-            for i in slots.tolist():
-                rng = self.rngs[i]
-                assert rng is not None, "seed() before take()"
-                rng.standard_normal(out=self.buffer[i])  # the numbers of size=(BLOCK, width)
-            used[spent] = 0  # for index None, self.used itself
-        # one flat gather (np.take is several times faster than fancy indexing on 2 axes)
-        start = self._starts if index is None else index * self.BLOCK
-        draws = np.take(self.buffer.reshape(-1, self.width), start + used, axis=0)
+        draws = next_in_blocks(self.buffer, self.used, index, self._refill, self._starts)
         if index is None:
-            used += 1
+            self.used += 1
         else:
-            self.used[index] = used + 1
+            self.used[index] += 1
         return draws
+
+    def _refill(self, slot: int) -> None:
+        rng = self.rngs[slot]
+        assert rng is not None, "seed() before take()"
+        rng.standard_normal(out=self.buffer[slot])  # the numbers of size=(BLOCK, width)
 
     def give_back(self, index: NDArray[np.intp]) -> None:
         """Undo the last :meth:`take` of the slots ``index``: their next vectors are again the
