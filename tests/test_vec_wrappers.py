@@ -15,6 +15,18 @@ ROOT = Path(__file__).resolve().parents[1]
 ENV = "AgonistAntagonist-v0"
 
 
+def _both_stacks(env_kwargs, env_wrapper, seed=5):
+    """The native and the DummyVecEnv training stacks of a 4-env PPO section with these env
+    kwargs and wrappers, seeded alike."""
+    from mt_gym.rl.hyperparams import parse_hyperparams
+
+    section = {"n_envs": 4, "n_timesteps": 1000, "policy": "MlpPolicy",
+               "env_kwargs": env_kwargs, "env_wrapper": env_wrapper}
+    hp = parse_hyperparams({ENV: section}, ENV, "ppo")
+    return (make_training_vec_env(hp, seed=seed, native=True),
+            make_training_vec_env(hp, seed=seed, native=False))
+
+
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_native_stack_equals_dummy_stack_with_the_shipped_wrappers(algo):
     hp = load_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", ENV, algo)
@@ -57,15 +69,9 @@ def test_moving_starts_are_drawn_alike_on_both_stacks_and_within_their_ranges():
     """``MovingStarts`` over the residual stack: the native stack starts the same episodes from
     the same moving states as DummyVecEnv over single envs (across autoresets), about the
     stated share of them, inside the stated ranges."""
-    from mt_gym.rl.hyperparams import parse_hyperparams
-
-    section = {"n_envs": 4, "n_timesteps": 1000, "policy": "MlpPolicy",
-               "env_kwargs": {"horizon": 0.2},
-               "env_wrapper": [{"mt_gym.rl.wrappers.MovingStarts": {"fraction": 0.5}},
-                               "mt_gym.rl.wrappers.ResidualLQR"]}
-    hp = parse_hyperparams({ENV: section}, ENV, "ppo")
-    ours = make_training_vec_env(hp, seed=5, native=True)
-    ref = make_training_vec_env(hp, seed=5, native=False)
+    ours, ref = _both_stacks({"horizon": 0.2},
+                             [{"mt_gym.rl.wrappers.MovingStarts": {"fraction": 0.5}},
+                              "mt_gym.rl.wrappers.ResidualLQR"])
     starts = [ours.reset()]
     np.testing.assert_allclose(starts[0], ref.reset(), rtol=1e-6)
     rng = np.random.default_rng(2)
@@ -101,15 +107,9 @@ def test_last_excitation_is_alike_on_both_stacks_and_is_the_applied_excitation()
     """``LastExcitation`` under a random per-episode delay: the native stack's observations,
     terminal observations included, equal DummyVecEnv's over single envs across autoresets;
     the two appended entries are the excitations the env applied (zeros after a reset)."""
-    from mt_gym.rl.hyperparams import parse_hyperparams
-
-    section = {"n_envs": 4, "n_timesteps": 1000, "policy": "MlpPolicy",
-               "env_kwargs": {"horizon": 0.3, "observation_delay": [0, 1]},
-               "env_wrapper": ["mt_gym.rl.wrappers.LastExcitation",
-                               "mt_gym.rl.wrappers.SignedExcitation"]}
-    hp = parse_hyperparams({ENV: section}, ENV, "ppo")
-    ours = make_training_vec_env(hp, seed=5, native=True)
-    ref = make_training_vec_env(hp, seed=5, native=False)
+    ours, ref = _both_stacks({"horizon": 0.3, "observation_delay": [0, 1]},
+                             ["mt_gym.rl.wrappers.LastExcitation",
+                              "mt_gym.rl.wrappers.SignedExcitation"])
     o1 = ours.reset()
     np.testing.assert_allclose(o1, ref.reset(), rtol=1e-6)
     assert o1.shape == (4, 8) and not o1[:, 6:].any()
