@@ -6,7 +6,8 @@ benchmark's, from another seed, disjoint from it and from the training validatio
 the benchmark scores:
 
 * regulation: success, ``J / J*`` per case (the optimal bound of :mod:`mt_gym.optimal`, solved
-  on these cases and cached), its median per agent and pooled over each family's seeds;
+  on these cases and cached), its median and worst per agent, and per family the mean of its
+  seeds' medians: the statistics of the benchmark (:func:`mt_gym.benchmark.report.summarise`);
 * tracking, for the agents that observe a reference (and the tracking LQR): the RMS of ``x̃1``
   over the last second while following ``0.015 sin(0.6 π t)`` m, a sine the robustness run
   does not use, from the selection set's starts within 9 cm;
@@ -34,7 +35,6 @@ bound once.
 from __future__ import annotations
 
 import time
-from collections import defaultdict
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,6 +44,7 @@ from mt_gym.benchmark.agents import SHIPPED_AGENTS, agent_control_dt
 from mt_gym.benchmark.cases import selection_cases
 from mt_gym.benchmark.config import check_algos
 from mt_gym.benchmark.episodes import ControllerRun, run_agent, run_optimal, run_policy
+from mt_gym.benchmark.report import summarise
 from mt_gym.benchmark.robustness.conditions import CONDITIONS, base_observation
 from mt_gym.checks import require_non_negative_int
 from mt_gym.cli.args import parse_dataclass
@@ -104,19 +105,15 @@ def main(args: Args) -> dict[str, Any]:
     if args.agents_dir and not agents:
         raise SystemExit(f"agents_dir: no {'/'.join(args.algos)} agent in {args.agents_dir!r}"
                          + (f" with seeds {list(args.seeds)}" if args.seeds else ""))
-    j_star = _column(run_optimal(cases, cost, args.optimal_cache, progress=False), "J")
     lqr = SwitchedLQR()
     runs = [run_policy("lqr", "lqr", lqr, lqr.control_dt, cases, cost, keep_trajectories=False)]
     runs += [run_agent(a, cases, cost) for a in agents]
-    rows, pooled = [], defaultdict(list)
-    for run in runs:
-        ratio = _column(run, "J") / j_star
-        pooled[run.family].extend(ratio.tolist())
-        rows.append({"controller": run.name, "family": run.family,
-                     "success": float(np.mean(_column(run, "success"))),
-                     "ratio_median": float(np.nanmedian(ratio)),
-                     "ratio_worst": float(np.nanmax(ratio))})
-    families = {f: float(np.nanmedian(v)) for f, v in pooled.items()}
+    runs.append(run_optimal(cases, cost, args.optimal_cache, progress=False))
+    summary = summarise(runs)  # the benchmark's statistics, so the two read alike
+    rows = [{"controller": r["name"], "family": r["family"], "success": r["success_rate"],
+             "ratio_median": r["ratio_median"], "ratio_worst": r["ratio_worst"]}
+            for r in summary["runs"] if r["family"] != "optimal"]
+    families = {f: v["ratio_median"] for f, v in summary["families"].items() if f != "optimal"}
 
     tracking = []
     if args.tracking:
@@ -132,7 +129,7 @@ def main(args: Args) -> dict[str, Any]:
                              "rms_median_mm": float(np.median(rms) * 1e3),
                              "rms_worst_mm": float(np.max(rms) * 1e3)})
     conditions = _conditions(args.conditions, cases, cost, agents)
-    result = {"n_cases": len(cases), "optimal_solved": int(np.isfinite(j_star).sum()),
+    result = {"n_cases": len(cases), "optimal_solved": summary["bound_cases"],
               "regulation": rows, "families": families, "tracking": tracking,
               "conditions": conditions,
               "agents_dir": args.agents_dir, "wall_time_s": time.perf_counter() - start}
@@ -142,7 +139,10 @@ def main(args: Args) -> dict[str, Any]:
 
 def _conditions(names: tuple[str, ...], cases: list, cost: BenchmarkCost,
                 agents: list) -> list[dict[str, Any]]:
-    """Success of the references and the agents under each named robustness condition."""
+    """Success of the references and the agents under each named robustness condition (none
+    without names)."""
+    if not names:
+        return []
     dt = SwitchedLQR().control_dt
     controllers = [("lqr", SwitchedLQR(), dt, False),
                    ("lqr-predict-1", DelayCompensatedLQR(delay=1), dt, False),
@@ -167,7 +167,7 @@ def _markdown(result: dict[str, Any]) -> str:
              "| controller | family | success | J / J* median | J / J* worst |", "|---|---|---|---|---|"]
     lines += [f"| {r['controller']} | {r['family']} | {r['success']:.0%} | "
               f"{r['ratio_median']:.3f} | {r['ratio_worst']:.3g} |" for r in result["regulation"]]
-    lines += ["", "| family | J / J* median, pooled over seeds |", "|---|---|"]
+    lines += ["", "| family | J / J* median, mean over seeds (as the benchmark's) |", "|---|---|"]
     lines += [f"| {f} | {v:.3f} |" for f, v in result["families"].items()]
     if result["tracking"]:
         lines += ["", "| tracking controller | success | RMS last 1 s median [mm] | worst [mm] |",

@@ -60,6 +60,14 @@ def test_select_pilots_smoke(tmp_path):
     assert delay["lqr-predict-1"] == 1.0
 
 
+def test_select_pilots_without_conditions_adds_no_table():
+    module = _script()
+    assert module._conditions((), [], None, []) == []
+    result = {"n_cases": 0, "optimal_solved": 0, "regulation": [], "families": {},
+              "tracking": [], "conditions": []}
+    assert "success under" not in module._markdown(result)
+
+
 def test_select_pilots_refuses_an_unknown_condition():
     module = _script()
     with pytest.raises(ValueError, match=r"conditions: \['fog'\] are not among"):
