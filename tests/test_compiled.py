@@ -276,6 +276,52 @@ def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate(monke
 
 
 @needs_kernel
+def test_the_task_step_is_exact_and_the_same_alone_where_a_mode_rate_meets_an_activation_rate(
+        monkeypatch):
+    # The task loop of the vector env (task_block in _kernel_core.h) runs in blocks of 256
+    # columns and redoes a block's columns with close rates: over several blocks, the last one
+    # partial, with close columns in each and some restarts, every column gives the bits it
+    # has alone (the single env) and the exact step of the numpy path.
+    import dataclasses
+
+    from mt_gym.envs.fused import FusedTask
+
+    _use_numpy(monkeypatch, False)
+    plant = dataclasses.replace(PlantParams(), mass=0.35784594803763853, viscosity=100.0)
+    step = ExactStep(plant, 0.01)
+    c1, c2, _ = step.activation_rates
+    u_star = (-step.eigenvalues[1] - c1[0]) / c2[0]
+    n = 600
+    rng = np.random.default_rng(6)
+    actions = rng.uniform(-0.2, 1.2, (n, 2))
+    close = np.array([3, 255, 256, 300, 511, 599])  # both ends of blocks
+    actions[close, 0] = u_star + np.array([0.0, 1e-9, -1e-9, 1e-3, -1e-3, 0.0])
+    x = np.tile(np.array([[0.05], [0.1], [3.0], [1.0], [0.2], [0.4]]), (1, n))
+    x[0] = rng.uniform(-0.1, 0.1, n)
+    restart = np.zeros(n, dtype=bool)
+    restart[[0, 257, 598]] = True
+    start = rng.uniform(-0.1, 0.1, n)
+    config = AgonistAntagonistVectorEnv(1, params=plant).config
+    module = compiled.kernel()
+
+    def task(columns):
+        m = len(columns)
+        return FusedTask(config, module, m).step(
+            x[:, columns].copy(), np.ascontiguousarray(actions[columns]), restart[columns].copy(),
+            start[columns].copy(), np.zeros(m, dtype=np.int64), 300)
+
+    batch = task(np.arange(n))
+    for i in (*close, 0, 1, 257, 598):
+        for alone, together in zip(task([i]), batch, strict=True):
+            np.testing.assert_array_equal(alone[..., 0], together[..., i])
+    y = step.advance_columns(x, np.clip(actions, 0.0, 1.0).T)
+    kept = ~restart
+    assert _deviation(batch[0][:, kept].T, y[:, kept].T) < 1e-13
+    np.testing.assert_array_equal(batch[0][:, restart], np.vstack((start[restart],
+                                                                   np.zeros((5, 3)))))
+
+
+@needs_kernel
 def test_the_helper_pool_gives_the_same_bits_from_any_caller_and_after_fork(monkeypatch):
     # The kernel's helper threads join a call only if they are running (_kernel.c, the pool):
     # whichever thread runs a chunk, the bits are those of one thread; calls from two Python

@@ -25,8 +25,8 @@
 #endif
 
 /* ---- loops over a range of columns [0, n) of arrays whose rows are ld apart ----
- * Each runs the quotient form of ψ first; only if some column has nearly equal rates does it
- * run again with the series there (gap_psi), so each column's bits are the same in any batch. */
+ * Each runs the quotient form of ψ first, then again with the series the columns that have
+ * nearly equal rates (gap_psi), so each column's bits are the same in any batch. */
 
 /* one plant (P) */
 CLONES static void plant_range(const double *restrict P, const double *restrict x,
@@ -76,21 +76,26 @@ CLONES static void stacked_range(const double *restrict P, const double *restric
         int64_t *restrict steps_out, int64_t limit, double *restrict y, float *restrict obs, \
         double *restrict costs, double *restrict reward, unsigned char *restrict term,       \
         unsigned char *restrict trunc, long ld, long n
-#define TASK_COLUMN(i, STABLE, NEAR)                                                         \
-    task_column(P, x, (double)a[2 * (i)], (double)a[2 * (i) + 1], restart[i], start[i], steps, \
-                steps_out, limit, y, obs, costs, reward, term, trunc, ld, i, STABLE, NEAR)
+/* in blocks of TASK_BLOCK columns (_kernel_core.h, task_block), whose actions (as doubles) and
+ * restart flags (as ints) are first copied into the block's own arrays: the loop over a block
+ * then holds no type narrower than an int or a float */
 #define TASK_RANGE(NAME, ATYPE)                                                              \
     CLONES static int NAME(const ATYPE *restrict a, TASK_ARGS)                               \
     {                                                                                        \
-        int bad = 0, near = 0;                                                               \
-        _Pragma("GCC ivdep") for (long i = 0; i < n; i++) bad += TASK_COLUMN(i, 0, &near);   \
-        for (long i = 0; near && i < n; i++) { /* rare: redo the columns with close rates */ \
-            int close = 0;                                                                   \
-            TASK_COLUMN(i, 0, &close);                                                       \
-            if (close)                                                                       \
-                TASK_COLUMN(i, 1, &close);                                                   \
+        double a1[TASK_BLOCK], a2[TASK_BLOCK];                                               \
+        int rb[TASK_BLOCK], bad = 0;                                                         \
+        for (long b = 0; b < n; b += TASK_BLOCK) {                                           \
+            long m = n - b < TASK_BLOCK ? n - b : TASK_BLOCK;                                \
+            for (long j = 0; j < m; j++) {                                                   \
+                a1[j] = (double)a[2 * (b + j)];                                              \
+                a2[j] = (double)a[2 * (b + j) + 1];                                          \
+                rb[j] = restart[b + j];                                                      \
+            }                                                                                \
+            bad += task_block(P, x + b, a1, a2, rb, start + b, steps + b, steps_out + b, limit,  \
+                              y + b, obs + b, costs + b, reward + b, term + b, trunc + b, ld,  \
+                              m);                                                            \
         }                                                                                    \
-        return bad;                                                                          \
+        return bad != 0;                                                                     \
     }
 TASK_RANGE(task_range_f32, float)
 TASK_RANGE(task_range_f64, double)

@@ -228,22 +228,29 @@ KERNEL_INLINE double clip01(double a)
  * Where `restart` (NEXT_STEP autoreset) the step is discarded: the column restarts at rest from
  * the error `start`, with zero costs, reward and flags, and its step count 0. Returns 1 where
  * an action is not finite (a * 0 is NaN), else 0, for the caller's check. P: plant then task
- * constants. */
+ * constants.
+ *
+ * Column i of the (6, ld) arrays x, y and (3, ld) costs; the flags, the count of nearly equal
+ * rates (gap_psi) and the observation go to entry j of a block's own arrays (obs: rows `ob`
+ * apart, in double: task_block casts it), since a loop's vector width follows its narrowest
+ * type: with the bytes of `terminated` and the floats of `obs` in it, gcc vectorises this body
+ * 32 columns at a time on AVX2 and spills most of its registers (a third slower). */
 KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x,
                               double a1, double a2, int restart, double start,
                               const int64_t *restrict steps, int64_t *restrict steps_out,
-                              int64_t limit, double *restrict y,
-                              float *restrict obs, double *restrict costs,
-                              double *restrict reward, unsigned char *restrict term,
-                              unsigned char *restrict trunc, long ld, long i, const int stable,
-                              int *near)
+                              int64_t limit, double *restrict y, double *restrict costs,
+                              double *restrict reward, long ld, long i,
+                              double *restrict obs, long ob, int *restrict term,
+                              int *restrict trunc, int *restrict near, long j, const int stable)
 {
     const double *T = P + P_SIZE;
     int bad = (a1 * 0.0 == 0.0) & (a2 * 0.0 == 0.0) ? 0 : 1;
     double keep = (double)(1 - restart);  /* not a byte compare: AVX-512F has none */
     double u1 = clip01(a1) * keep;
     double u2 = clip01(a2) * keep;
-    plant_column(P, NULL, 0, x, y, ld, i, u1, u2, 0, stable, near);
+    int close = 0;
+    plant_column(P, NULL, 0, x, y, ld, i, u1, u2, 0, stable, &close);
+    near[j] = close;
     int64_t k = (steps[i] + 1) * (1 - restart);
     steps_out[i] = k;
     double e = y[i], v = y[ld + i], f1 = y[2 * ld + i], f2 = y[3 * ld + i];
@@ -251,8 +258,8 @@ KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x
     int inside = (T[T_REGION] <= e) & (e <= T[T_REGION + 1]) & (va <= T[T_REGION + 2])
                  & (f1a <= T[T_REGION + 3]) & (f2a <= T[T_REGION + 4]);
     inside |= restart;
-    term[i] = (unsigned char)!inside;
-    trunc[i] = (unsigned char)(k >= limit);  /* as TimeLimit: even if terminated */
+    term[j] = !inside;
+    trunc[j] = k >= limit;  /* as TimeLimit: even if terminated */
     double ce = e * e;
     ce *= T[T_WEIGHT];
     double cv = v * v;
@@ -275,8 +282,47 @@ KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x
         double c = o[r] != o[r] ? 0.0 : o[r];  /* to_observation: a diverged entry maps to its bound */
         c = c < lo ? lo : c;
         c = c > hi ? hi : c;
-        obs[r * ld + i] = (float)(inside ? o[r] : c);
+        obs[r * ob + j] = inside ? o[r] : c;  /* cast to float32 by task_block */
     }
+    return bad;
+}
+
+/* Columns a block of task_block holds in its own arrays (some 20 kB of stack: L1). */
+enum { TASK_BLOCK = 256 };
+
+/* task_column over columns [0, m), m <= TASK_BLOCK, of arrays whose rows are ld apart, with
+ * the two excitations of the actions as doubles (a1, a2: one array each, since a loop that
+ * reads them interleaved does not vectorise on SSE2) and the restart flags as ints: the quotient form of ψ
+ * first, then the columns with nearly equal rates again with the series (gap_psi), so that each
+ * column's bits are the same in any batch; then the flags as bytes and the observation as
+ * float32 (6, ld). Returns the number of columns with an action that is not finite. */
+KERNEL_INLINE int task_block(const double *restrict P, const double *restrict x,
+                             const double *restrict a1, const double *restrict a2,
+                             const int *restrict restart,
+                             const double *restrict start, const int64_t *restrict steps,
+                             int64_t *restrict steps_out, int64_t limit, double *restrict y,
+                             float *restrict obs, double *restrict costs,
+                             double *restrict reward, unsigned char *restrict term,
+                             unsigned char *restrict trunc, long ld, long m)
+{
+    double o[6 * TASK_BLOCK];
+    int te[TASK_BLOCK], tr[TASK_BLOCK], near[TASK_BLOCK], bad = 0;
+#define TASK_COLUMN(j, STABLE)                                                               \
+    task_column(P, x, a1[j], a2[j], restart[j], start[j], steps, steps_out,                 \
+                limit, y, costs, reward, ld, j, o, TASK_BLOCK, te, tr, near, j, STABLE)
+    _Pragma("GCC ivdep") for (long j = 0; j < m; j++)
+        bad += TASK_COLUMN(j, 0);
+    for (long j = 0; j < m; j++)  /* rare: redo the columns with close rates */
+        if (near[j])
+            TASK_COLUMN(j, 1);
+#undef TASK_COLUMN
+    for (long j = 0; j < m; j++) {
+        term[j] = (unsigned char)te[j];
+        trunc[j] = (unsigned char)tr[j];
+    }
+    for (int r = 0; r < 6; r++)
+        for (long j = 0; j < m; j++)
+            obs[r * ld + j] = (float)o[r * TASK_BLOCK + j];
     return bad;
 }
 
