@@ -1,6 +1,6 @@
 /* The exact zero-order-hold step of eq. (14) and the regulation task on it, one sub-env per
- * column: the loops of the compiled kernel (_kernel.c) and of the benchmark's reference
- * (mt_gym/speed_reference.c), which include this file with different compiler flags.
+ * column: the loops of the compiled kernel (_kernel.c), the env's step and the reference loop
+ * that `mt-gym bench-env` times alike.
  *
  * Every constant comes from mt_gym.plant.zoh.ExactStep (packed by mt_gym/plant/compiled.py);
  * nothing of the physics is derived here. The formulas and their order of operations are those
