@@ -1,6 +1,8 @@
 """Choose among pilot runs without looking at the held-out cases.
 
-Every agent of a folder, with the switched LQR and the tracking LQR beside them, on the
+Every agent of a folder (of ``AgonistAntagonist-v0`` and of ``AgonistAntagonistRandomized-v0``,
+named ``{family}-rand-{seed}`` as in the robustness tables), with the switched LQR and the
+tracking LQR beside them, on the
 selection set (:func:`mt_gym.benchmark.cases.selection_cases`: 64 starts drawn as the
 benchmark's, from another seed, disjoint from it and from the training validation), scored as
 the benchmark scores:
@@ -40,12 +42,21 @@ from typing import Any
 
 import numpy as np
 
-from mt_gym.benchmark.agents import SHIPPED_AGENTS, agent_control_dt
+from mt_gym.benchmark.agents import (
+    RANDOMIZED_SUFFIX,
+    SHIPPED_AGENTS,
+    agent_control_dt,
+    agent_family,
+)
 from mt_gym.benchmark.cases import selection_cases
 from mt_gym.benchmark.config import check_algos
-from mt_gym.benchmark.episodes import ControllerRun, run_agent, run_optimal, run_policy
+from mt_gym.benchmark.episodes import ENV_ID, ControllerRun, run_optimal, run_policy
 from mt_gym.benchmark.report import summarise
-from mt_gym.benchmark.robustness.conditions import CONDITIONS, base_observation
+from mt_gym.benchmark.robustness.conditions import (
+    CONDITIONS,
+    RANDOMIZED_ENV_ID,
+    base_observation,
+)
 from mt_gym.checks import require_non_negative_int
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import DelayCompensatedLQR, SwitchedLQR, TrackingLQR
@@ -89,6 +100,15 @@ class Args:
             raise ValueError(f"conditions: {unknown} are not among {list(CONDITIONS)}")
 
 
+def _relabelled(agents: list, env_id: str) -> list:
+    """The agents named ``{family}-{seed}``, the randomised plant's ``{family}-rand-{seed}``,
+    as the robustness run names them."""
+    suffix = RANDOMIZED_SUFFIX[0] if env_id == RANDOMIZED_ENV_ID else ""
+    for a in agents:
+        a.name = f"{agent_family(a.config)}{suffix}-{a.config['seed']}"
+    return agents
+
+
 def _column(run: ControllerRun, key: str) -> np.ndarray:
     return np.array([np.nan if r[key] is None else float(r[key]) for r in run.rows])
 
@@ -100,14 +120,17 @@ def main(args: Args) -> dict[str, Any]:
     start = time.perf_counter()
     cost, cases = BenchmarkCost(), selection_cases(args.n_random)
     select = (lambda algo, seed: seed in args.seeds) if args.seeds else None
-    agents = load_agents(resolve_agents_dir(args.agents_dir), tuple(args.algos), select=select,
-                         trust_pickles=args.trust_pickles) if args.agents_dir else []
+    agents = [a for env_id in (ENV_ID, RANDOMIZED_ENV_ID) for a in _relabelled(
+        load_agents(resolve_agents_dir(args.agents_dir), tuple(args.algos), env_id,
+                    select=select, trust_pickles=args.trust_pickles), env_id)
+        ] if args.agents_dir else []
     if args.agents_dir and not agents:
         raise SystemExit(f"agents_dir: no {'/'.join(args.algos)} agent in {args.agents_dir!r}"
                          + (f" with seeds {list(args.seeds)}" if args.seeds else ""))
     lqr = SwitchedLQR()
     runs = [run_policy("lqr", "lqr", lqr, lqr.control_dt, cases, cost, keep_trajectories=False)]
-    runs += [run_agent(a, cases, cost) for a in agents]
+    runs += [run_policy(a.name, a.name.rsplit("-", 1)[0], a, agent_control_dt(a), cases, cost,
+                        seed=int(a.config["seed"])) for a in agents]
     runs.append(run_optimal(cases, cost, args.optimal_cache, progress=False))
     summary = summarise(runs)  # the benchmark's statistics, so the two read alike
     rows = [{"controller": r["name"], "family": r["family"], "success": r["success_rate"],

@@ -239,6 +239,51 @@ def test_the_tracking_residuals_fade_is_an_argument_that_every_path_honours():
                                ResidualTrackingLQR.excitations(action, obs8, **wide), atol=1e-7)
 
 
+def test_the_near_gate_leaves_the_tracking_lqr_alone_on_the_moving_target():
+    """``near_gate=True`` multiplies the fade by :class:`ResidualLQR`'s gate on the tracking
+    error and its rate ``x2 - ṙ``: on the target and moving with it any residual changes
+    nothing (the tracking LQR's own excitation), off it by 5 mm or more it acts whole, and
+    between it acts by ``(|x̃1|/δ_e + |x2 - ṙ|/δ_v)²``."""
+    from mt_gym.controllers import TrackingLQR
+    from mt_gym.rl.wrappers import ResidualTrackingLQR
+
+    gate = {"outer_error": (0.2, 0.25), "near_gate": True}
+    scale = observation_scale(SwitchedLQR().params)
+    rng = np.random.default_rng(9)
+    obs8 = rng.uniform(-0.02, 0.02, (300, 8))
+    obs8[:, 4:6] = rng.uniform(0, 1, (300, 2))
+    rdot = rng.uniform(-0.05, 0.05, 300)
+    obs8[:, 7] = rdot
+    obs8[:, 1] = rdot  # the mass moves with the target
+    obs8[:, 0] = rng.choice([0.0, 0.002, 0.006, -0.008], 300) / scale[0]
+    r = rng.uniform(-1, 1, (300, 1))
+    v = np.column_stack([obs8[:, 6] * scale[0], obs8[:, 7]])
+    w_track = TrackingLQR().signed_excitation(obs8[:, :6] * scale, v)
+    u = ResidualTrackingLQR.excitations(r, obs8, **gate)
+    e = np.abs(obs8[:, 0] * scale[0])
+    g = np.minimum(1.0, (e / ResidualTrackingLQR.GATE_ERROR) ** 2)
+    np.testing.assert_allclose(u[:, 0] - u[:, 1], np.clip(w_track + g * r[:, 0], -1, 1),
+                               atol=1e-6)
+    on = e == 0
+    assert on.any() and (e > 0.005).any() and ((g > 0) & (g < 1)).any()
+    np.testing.assert_allclose(u[on, 0] - u[on, 1], np.clip(w_track[on], -1, 1), atol=1e-6)
+    # not moving with the target: the rate opens the gate
+    still = obs8.copy()
+    still[:, 1] = 0.0
+    moved = ResidualTrackingLQR.excitations(r, still, **gate)
+    fast = on & (np.abs(rdot) > ResidualTrackingLQR.GATE_SPEED / 2)
+    assert fast.any() and not np.allclose(moved[fast], ResidualTrackingLQR.excitations(
+        np.zeros_like(r), still, **gate)[fast])
+    wider = ResidualTrackingLQR.excitations(r, obs8, outer_error=(0.2, 0.25),
+                                            near_gate=[0.02, 0.2])
+    g = np.minimum(1.0, (e / 0.02 + np.abs(obs8[:, 1] - rdot) / 0.2) ** 2)
+    np.testing.assert_allclose(wider[:, 0] - wider[:, 1], np.clip(w_track + g * r[:, 0], -1, 1),
+                               atol=1e-6)
+    for bad in ("yes", [0.02], [0.0, 0.2], 1):
+        with pytest.raises(ValueError, match="near_gate must be false, true or two widths"):
+            ResidualTrackingLQR.gate_kwargs({"near_gate": bad})
+
+
 @pytest.mark.parametrize("value", [[0.1, 0.05], [0.0, 0.08], [0.06], "far", [0.06, float("inf")]])
 def test_a_bad_fade_is_refused_when_the_file_is_read(tmp_path, value):
     """A fade that is not two errors ``0 < E_0 < E_1`` is refused as the file is read (before
@@ -294,9 +339,10 @@ def test_a_tracking_agent_sees_a_target_at_rest_where_there_is_no_reference():
     np.testing.assert_array_equal(agent.predict(obs6)[0], agent.predict(obs8)[0])
 
 
-def test_last_excitation_with_the_tracking_residual_is_refused(tmp_path):
+def test_last_excitation_with_the_tracking_residual_needs_a_reference(tmp_path):
     """The tracking residual reads a reference at entries 6 and 7, where ``LastExcitation``
-    puts the excitations of a 6-entry task: the file is refused, naming both."""
+    puts the excitations of a 6-entry task: without a reference the file is refused, naming
+    both and the fix; with one (the env's, or the registered tracking id's) it is read."""
     from mt_gym.rl.hyperparams import load_hyperparams
 
     section = yaml.safe_load(TRACK_FILE.read_text())[ENV]
@@ -304,6 +350,11 @@ def test_last_excitation_with_the_tracking_residual_is_refused(tmp_path):
                               "mt_gym.rl.wrappers.ResidualTrackingLQR"]
     path = tmp_path / "ppo.yml"
     path.write_text(yaml.safe_dump({ENV: section}))
-    with pytest.raises(ValueError, match="LastExcitation cannot be combined with "
-                                         "ResidualTrackingLQR"):
+    load_hyperparams(path, ENV, "ppo")  # ppo-track's env_kwargs have a random reference
+    del section["env_kwargs"]["reference"]
+    section["env_kwargs"]["reset_error"] = 0.05
+    path.write_text(yaml.safe_dump({ENV: section, "AgonistAntagonistTracking-v0": section}))
+    load_hyperparams(path, "AgonistAntagonistTracking-v0", "ppo")  # the id's own reference
+    with pytest.raises(ValueError, match="LastExcitation with ResidualTrackingLQR needs a "
+                                         "reference in env_kwargs"):
         load_hyperparams(path, ENV, "ppo")

@@ -157,3 +157,61 @@ def test_an_agent_with_last_excitation_feeds_back_what_it_applied():
         stacked, *_ = stack.step(w)
         np.testing.assert_allclose(stacked[:6], obs, atol=1e-6)
         np.testing.assert_allclose(stacked[6:], env.unwrapped.last_action, atol=1e-6)
+
+
+def test_the_tracking_residual_with_last_excitation_is_alike_on_both_stacks():
+    """With a reference, ``LastExcitation`` appends the excitations after it (entries 8 and 9)
+    and the tracking residual still reads the reference at 6 and 7: both stacks agree, and
+    the last entries are the excitations applied."""
+    from mt_gym.rl.wrappers import ResidualTrackingLQR
+
+    ours, ref = _both_stacks({"horizon": 0.3, "observation_delay": [0, 1],
+                              "reference": {"kind": "random", "amplitude": 0.02},
+                              "reset_error": 0.05},
+                             ["mt_gym.rl.wrappers.LastExcitation",
+                              "mt_gym.rl.wrappers.ResidualTrackingLQR"])
+    o1 = ours.reset()
+    np.testing.assert_allclose(o1, ref.reset(), rtol=1e-6)
+    assert o1.shape == (4, 10) and o1[:, 6:8].any() and not o1[:, 8:].any()
+    rng = np.random.default_rng(4)
+    for _ in range(40):
+        r = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
+        applied = ResidualTrackingLQR.excitations(r, o1)
+        o1, _, d1, _ = ours.step(r)
+        o2, _, d2, _ = ref.step(r)
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(o1[~d1, 8:], applied[~d1], atol=1e-6)
+
+
+def test_a_tracking_agent_with_last_excitation_acts_as_on_its_training_stack():
+    """:class:`TrainedAgent` of ``LastExcitation`` + ``ResidualTrackingLQR`` on a tracking
+    env (10 entries: state, reference, last excitations) applies what its wrapper stack
+    applies; on a 6-entry observation it sees ``r = ṙ = 0`` before its last excitations."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from mt_gym.rl.agent import TrainedAgent
+    from mt_gym.rl.wrappers import LastExcitation, ResidualTrackingLQR
+
+    names = ("mt_gym.rl.wrappers.LastExcitation", "mt_gym.rl.wrappers.ResidualTrackingLQR")
+    track = "AgonistAntagonistTracking-v0"
+    stack = ResidualTrackingLQR(LastExcitation(gym.make(track, observation_delay=1)))
+    model = PPO("MlpPolicy", stack, seed=0, device="cpu", policy_kwargs={"log_std_init": 0})
+    agent = TrainedAgent(model, env_wrapper=names)
+    assert agent.observation_size == 8
+    env = gym.make(track, observation_delay=1)
+    obs, _ = env.reset(seed=2)
+    stacked, _ = stack.reset(seed=2)
+    for k in range(30):
+        u, _ = agent.predict(obs, episode_start=np.array([k == 0]))
+        r, _ = model.predict(stacked, deterministic=True)
+        obs, *_ = env.step(u)
+        stacked, *_ = stack.step(r)
+        np.testing.assert_allclose(stacked[:8], obs, atol=1e-6)
+        np.testing.assert_allclose(stacked[8:], env.unwrapped.last_action, atol=1e-6)
+    obs6 = np.random.default_rng(2).uniform(-0.5, 0.5, (5, 6)).astype(np.float32)
+    obs8 = np.column_stack([obs6, np.zeros((5, 2), np.float32)])
+    start = np.ones(5, bool)
+    np.testing.assert_array_equal(agent.predict(obs6, episode_start=start)[0],
+                                  agent.predict(obs8, episode_start=start)[0])

@@ -38,6 +38,7 @@ from typing import Any
 
 import yaml
 
+from .. import ENV_IDS
 from ..checks import require_positive
 from ..envs.config import EnvKwargs
 from ..task import RewardWeights, TerminationLimits
@@ -154,13 +155,20 @@ def _wrappers(value: Any) -> list[tuple[str, dict[str, Any]]]:
 
     names = [name for name, _ in out]
     action_map(names, action_kwargs(out))  # at most one action wrapper, with its arguments
-    if {"mt_gym.rl.wrappers.LastExcitation", "mt_gym.rl.wrappers.ResidualTrackingLQR"} \
-            <= set(names):
-        # the tracking residual reads a reference at entries 6 and 7, where LastExcitation
-        # puts the excitations of a 6-entry task
-        raise ValueError("env_wrapper: LastExcitation cannot be combined with "
-                         "ResidualTrackingLQR; use ResidualLQR with LastExcitation")
     return out
+
+
+def _check_tracking_history(wrappers: list[tuple[str, dict[str, Any]]], env_id: str,
+                            env_kwargs: dict[str, Any]) -> None:
+    """Refuse ``LastExcitation`` with ``ResidualTrackingLQR`` on a task without a reference:
+    the tracking residual reads the reference at entries 6 and 7, which on a 6-entry task are
+    the last excitations (with a reference they follow it, at 8 and 9)."""
+    names = {name for name, _ in wrappers}
+    if {"mt_gym.rl.wrappers.LastExcitation", "mt_gym.rl.wrappers.ResidualTrackingLQR"} \
+            <= names and {**ENV_IDS.get(env_id, {}), **env_kwargs}.get("reference") is None:
+        raise ValueError("env_wrapper: LastExcitation with ResidualTrackingLQR needs a "
+                         "reference in env_kwargs (e.g. reference: {kind: random}), or use "
+                         "ResidualLQR with LastExcitation")
 
 
 def _policy_kwargs(value: Any) -> dict[str, Any]:
@@ -242,6 +250,8 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
             ok = False
         if not ok:
             raise ValueError(f"learning_rate must be a number or 'lin_<float>', got {lr!r}")
+    wrappers = _wrappers(section.get("env_wrapper"))
+    _check_tracking_history(wrappers, env_id, env_kwargs)
     hp = ZooHyperparams(
         env_id=env_id,
         algo=algo,
@@ -249,7 +259,7 @@ def parse_hyperparams(data: Any, env_id: str, algo: str) -> ZooHyperparams:
         n_timesteps=_positive_int("n_timesteps", section["n_timesteps"]),
         policy=policy,
         normalize=_normalize(section.get("normalize")),
-        env_wrapper=_wrappers(section.get("env_wrapper")),
+        env_wrapper=wrappers,
         env_kwargs=dict(env_kwargs),
         policy_kwargs=_policy_kwargs(section.get("policy_kwargs")),
         algo_kwargs=algo_kwargs,

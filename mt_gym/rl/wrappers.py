@@ -176,7 +176,7 @@ class ResidualLQR(gym.Wrapper):
         obs = np.asarray(observation, dtype=np.float64)
         state = obs[..., :6] * scale
         r = np.clip(np.asarray(action, dtype=np.float64)[..., 0], -1.0, 1.0)
-        w = np.clip(cls._base(state, obs) + cls._gate(state, **gate) * r, -1.0, 1.0)
+        w = np.clip(cls._base(state, obs) + cls._gate(state, obs, **gate) * r, -1.0, 1.0)
         return SignedExcitation.excitations(w[..., None])
 
     @staticmethod
@@ -185,9 +185,16 @@ class ResidualLQR(gym.Wrapper):
         return _design_lqr()[0].signed_excitation(state)
 
     @classmethod
-    def _gate(cls, state: np.ndarray) -> np.ndarray:
+    def _gate(cls, state: np.ndarray, observation: np.ndarray) -> np.ndarray:
         """``g`` of the class docstring at the physical states (..., 6)."""
-        s = np.abs(state[..., 0]) / cls.GATE_ERROR + np.abs(state[..., 1]) / cls.GATE_SPEED
+        return cls._near_gate(state[..., 0], state[..., 1], (cls.GATE_ERROR, cls.GATE_SPEED))
+
+    @staticmethod
+    def _near_gate(error: np.ndarray, rate: np.ndarray, widths: tuple[float, float]
+                   ) -> np.ndarray:
+        """``min(1, (|e|/δ_e + |ė|/δ_v)²)`` for ``widths = (δ_e, δ_v)``: none at the target,
+        whole away from it."""
+        s = np.abs(error) / widths[0] + np.abs(rate) / widths[1]
         return np.minimum(1.0, s * s)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
@@ -223,27 +230,52 @@ class ResidualTrackingLQR(ResidualLQR):
     within 0.09 m of the target, without it, terminated from every benchmark start of 0.10 m
     and more (an untrained region), while tracking within 0.1 mm RMS. The argument
     ``outer_error`` sets ``(E_0, E_1)``: keep ``E_1`` within the starts the policy trains from.
+
+    ``near_gate`` also closes the gate at the moving target, multiplying ``g`` by
+    :class:`ResidualLQR`'s gate on the tracking error and its rate ``x2 - ṙ``, with that
+    gate's widths ``(δ_e, δ_v)`` for ``True`` or the two given (``[0.02, 0.2]``): the target is
+    then the tracking LQR's whatever the policy outputs, and the residual shapes the approach
+    only. Why: with both excitations and both forces at zero the mass stays where it is, on
+    or off target (a rest start is such a state), so a residual that cancels the LQR there
+    holds it off target; policies trained under delay or a randomised plant learnt to (pilots
+    resting 1-20 mm off target with both excitations at zero).
     """
 
     #: default ``(E_0, E_1)`` [m]: the residual acts whole within ``E_0`` of the target and not
     #: at all beyond ``E_1``.
     OUTER_ERROR = (0.06, 0.08)
 
-    def __init__(self, env: gym.Env, outer_error: Any = OUTER_ERROR) -> None:
-        super().__init__(env, outer_error=outer_error)
+    def __init__(self, env: gym.Env, outer_error: Any = OUTER_ERROR, near_gate: Any = False
+                 ) -> None:
+        super().__init__(env, outer_error=outer_error, near_gate=near_gate)
 
     @classmethod
     def gate_kwargs(cls, kwargs: dict[str, Any]) -> dict[str, Any]:
-        """``{"outer_error": (E_0, E_1)}``, validated: two errors ``0 < E_0 < E_1`` [m].
+        """``{"outer_error": (E_0, E_1), "near_gate": None or (δ_e, δ_v)}``, validated: two
+        errors ``0 < E_0 < E_1`` [m]; false, true (:class:`ResidualLQR`'s widths) or two
+        positive widths [m, m/s].
 
         Raises
         ------
         ValueError
-            For another argument, or an ``outer_error`` that is not two such errors.
+            For another argument, an ``outer_error`` that is not two such errors, or a
+            ``near_gate`` that is not one of those.
         """
-        extra = sorted(set(kwargs) - {"outer_error"})
+        extra = sorted(set(kwargs) - {"outer_error", "near_gate"})
         if extra:
-            raise ValueError(f"{cls.__name__} takes only outer_error, got {extra}")
+            raise ValueError(f"{cls.__name__} takes only outer_error and near_gate, got {extra}")
+        near = kwargs.get("near_gate", False)
+        widths = (cls.GATE_ERROR, cls.GATE_SPEED) if near is True else None if near is False \
+            else near
+        if widths is not None:
+            try:
+                widths = tuple(float(v) for v in widths)
+                valid = len(widths) == 2 and all(0.0 < v < math.inf for v in widths)
+            except (TypeError, ValueError):
+                valid = False
+            if not valid:
+                raise ValueError(f"{cls.__name__}.near_gate must be false, true or two widths "
+                                 f"[m, m/s] > 0, e.g. [0.02, 0.2]; got {near!r}")
         value = kwargs.get("outer_error", cls.OUTER_ERROR)
         try:
             inner, outer = (float(v) for v in value)
@@ -253,7 +285,7 @@ class ResidualTrackingLQR(ResidualLQR):
         if not valid:
             raise ValueError(f"{cls.__name__}.outer_error must be two errors 0 < E_0 < E_1 [m], "
                              f"e.g. [0.06, 0.08]; got {value!r}")
-        return {"outer_error": (inner, outer)}
+        return {"outer_error": (inner, outer), "near_gate": widths}
 
     @staticmethod
     def _base(state: np.ndarray, observation: np.ndarray) -> np.ndarray:
@@ -265,10 +297,20 @@ class ResidualTrackingLQR(ResidualLQR):
         return _design_tracking_lqr().signed_excitation(state, v)
 
     @classmethod
-    def _gate(cls, state: np.ndarray, outer_error: tuple[float, float] = OUTER_ERROR
-              ) -> np.ndarray:
+    def _gate(cls, state: np.ndarray, observation: np.ndarray,
+              outer_error: tuple[float, float] = OUTER_ERROR,
+              near_gate: tuple[float, float] | bool | None = None) -> np.ndarray:
         inner, outer = outer_error
-        return np.clip((outer - np.abs(state[..., 0])) / (outer - inner), 0.0, 1.0)
+        g = np.clip((outer - np.abs(state[..., 0])) / (outer - inner), 0.0, 1.0)
+        if near_gate is None or near_gate is False:
+            return g
+        widths = (cls.GATE_ERROR, cls.GATE_SPEED) if near_gate is True else near_gate
+        rate = state[..., 1]  # |d x̃1/dt| = |x2 - ṙ|, since x̃1 = xd + r - x1
+        if observation.shape[-1] >= 8:
+            from ..controllers.tracking import observed_reference
+
+            rate = rate - observed_reference(observation, _design_lqr()[1])[..., 1]
+        return g * cls._near_gate(state[..., 0], rate, widths)
 
 
 @dataclass(frozen=True)
