@@ -146,7 +146,9 @@ def test_zoo_trains_on_the_shipped_hyperparameter_file(tmp_path, algo, params):
     np.testing.assert_array_equal(agent.predict(obs)[0], trusted.predict(obs)[0])
 
 
-@pytest.mark.parametrize(("algo", "env_id", "exp_id"), [("ppo", ENV, "1"), ("sac", RAND, "2")])
+@pytest.mark.parametrize(("algo", "env_id", "exp_id"),
+                         [("ppo", ENV, "1"), ("sac", RAND, "2"),
+                          ("ppo", RAND, "41")])  # a delay range, LastExcitation, near_gate
 def test_zoo_enjoy_plays_the_shipped_agents(tmp_path, algo, env_id, exp_id):
     out = zoo("enjoy", "--algo", algo, "--env", env_id, "-f", str(AGENTS), "--exp-id", exp_id,
               "--no-render", "-n", "300", "--deterministic", cwd=tmp_path)
@@ -179,6 +181,23 @@ def test_sb3_load_and_evaluate_policy_score_as_the_benchmark(algo, cls):
                                        return_episode_rewards=True, warn=False)
     np.testing.assert_allclose(-np.asarray(returns), [float(r["J"]) for r in rows], rtol=2e-5)
     assert lengths == [300] * len(cases)
+
+
+def test_agent_env_scores_an_agent_that_observes_its_last_excitations():
+    """Scoring keeps the policy's own wrappers: the robust tracking agent observes 10 entries
+    (state, reference, last excitations) and plain SB3 plays its episodes to the end."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from mt_gym.rl.agent import agent_env
+
+    folder = AGENTS / "ppo" / f"{RAND}_41"
+    model = PPO.load(folder / f"{RAND}.zip", device="cpu")
+    env = agent_env(folder, cases=[[0.05, 0, 0, 0, 0, 0]])
+    assert env.observation_space.shape == (10,)
+    returns, lengths = evaluate_policy(model, env, n_eval_episodes=2,
+                                       return_episode_rewards=True, warn=False)
+    assert lengths == [300, 300] and all(-r > 0 for r in returns)
 
 
 def test_agent_env_without_cases_is_the_training_env():

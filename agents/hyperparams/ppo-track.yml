@@ -36,3 +36,40 @@ AgonistAntagonist-v0:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-2.5, ortho_init=True)"
+
+# The same residual built to hold under delay, sensor noise and plant mismatch
+# (`ppo-track-history-rand` in the robustness tables): trained on the randomised plant
+# (ParameterRandomization() per episode) with a 0-1 period observation delay per episode, the
+# last excitations observed (LastExcitation: what moved the delayed state since), starts out
+# to 13 cm at rest and moving, and the residual closed near the moving target as well
+# (near_gate: within about 2 cm and 0.2 m/s the tracking LQR acts alone, since with both
+# excitations and forces at zero the mass stays where it is and pilots learnt to cancel the
+# LQR off target). Starts of 13 cm leave room for only a 2 mm reference (amplitude) in the
+# randomised plant's feasible range; the policy follows larger ones through the LQR's
+# feed-forward. Three times the nominal budget, and 4x the gradient steps per sample
+# (batch 512, 10 epochs); wall times in agents/README.md.
+AgonistAntagonistRandomized-v0:
+  n_envs: 64
+  n_timesteps: !!float 3.6e6
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: true}
+  env_kwargs:
+    reward_weights: {error: 1.0, velocity: 0.0, effort: 0.01}
+    reference: {kind: random, amplitude: 0.002}
+    reset_error: 0.13
+    observation_delay: [0, 1]
+  env_wrapper:
+    - mt_gym.rl.wrappers.MovingStarts: {fraction: 0.5, error: 0.13}
+    - mt_gym.rl.wrappers.LastExcitation
+    - mt_gym.rl.wrappers.PrecisionReward: {band: 0.001, band_bonus: 0.01, abs_weight: 0.02}
+    - mt_gym.rl.wrappers.ResidualTrackingLQR: {outer_error: [0.2, 0.25], near_gate: [0.02, 0.2]}
+  n_steps: 64
+  batch_size: 512
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-2.5, ortho_init=True)"

@@ -49,6 +49,8 @@ AGENT_FAMILY_LABELS = {
     "ppo-residual": "PPO residual on the switched LQR",
     "ppo-residual-history": "PPO residual on the switched LQR, last excitations observed",
     "ppo-track": "PPO residual on the tracking LQR, reference observed",
+    "ppo-track-history": "PPO residual on the tracking LQR, reference and last excitations "
+                         "observed",
     "sac": "SAC",
 }
 #: The family suffix and the label's addition for agents of ``AgonistAntagonistRandomized-v0``.

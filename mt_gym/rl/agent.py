@@ -285,7 +285,9 @@ def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | 
     ``norm_reward=False``) when it was trained with normalisation.
 
     With ``score=True`` (implied by ``cases``) the reward is the benchmark's instead: the
-    reward shaping wrappers are left out and :class:`mt_gym.cost.BenchmarkCost` scores each
+    training task's wrappers (starts, reward shaping) are left out, the policy's own
+    (:data:`~mt_gym.rl.wrappers.POLICY_WRAPPERS`: its action map, its last excitations) kept,
+    and :class:`mt_gym.cost.BenchmarkCost` scores each
     step, so an episode's return is ``-J`` (:class:`mt_gym.benchmark.cost_reward.CostReward`),
     on the plain env of :func:`mt_gym.rl.env_factory.make_eval_env` where the benchmark
     scores every agent.
@@ -318,7 +320,7 @@ def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | 
     from .env_factory import make_eval_env
     from .hyperparams import make_env_kwargs
     from .safe_load import load_normalization
-    from .wrappers import ACTION_WRAPPERS, WRAPPERS
+    from .wrappers import POLICY_WRAPPERS, WRAPPERS
 
     folder = Path(folder)
     env_id = env_id or folder.name.rsplit("_", 1)[0]
@@ -338,7 +340,7 @@ def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | 
             from ..benchmark.cost_reward import CostReward
 
             env: gym.Env = CostReward(make_eval_env(hp.get("env_kwargs"), env_id), states)
-            chosen = [(n, k) for n, k in wrappers if n in ACTION_WRAPPERS]
+            chosen = [(n, k) for n, k in wrappers if n in POLICY_WRAPPERS]
         else:
             env = gym.make(env_id, **make_env_kwargs(hp.get("env_kwargs") or {}))
             chosen = wrappers

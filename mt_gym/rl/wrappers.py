@@ -487,6 +487,10 @@ ACTION_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": ResidualLQR,
                    "mt_gym.rl.wrappers.ResidualTrackingLQR": ResidualTrackingLQR,
                    "mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
                    "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation}
+#: The wrappers that make the policy's interface (what it observes, what its action does):
+#: an agent scored on another task keeps them; the others (starts, reward shaping) belong to
+#: its training task.
+POLICY_WRAPPERS = {**ACTION_WRAPPERS, "mt_gym.rl.wrappers.LastExcitation": LastExcitation}
 
 
 def action_kwargs(wrappers: Sequence[tuple[str, dict[str, Any]]]) -> dict[str, Any]:
