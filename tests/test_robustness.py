@@ -313,7 +313,12 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder, monke
 
     torch.set_num_threads(1)
     agent = load_agent(folder, rc.RANDOMIZED_ENV_ID)
-    name = f"{folder.parent.name}-rand-{folder.name.rsplit('_', 1)[1]}"
+    from mt_gym.benchmark.agents import RANDOMIZED_SUFFIX, agent_family
+
+    # named, and observing, as the robustness run has it: {family}-rand-{seed}; an agent of
+    # the tracking task sees the reference's entries (zeros where there is none)
+    name = f"{agent_family(agent.config)}{RANDOMIZED_SUFFIX[0]}-{agent.config['seed']}"
+    wrapper = None if agent.observation_size > 6 else rc.base_observation
     with open(ROOT / "results" / "robustness" / "robustness.csv", encoding="utf-8") as f:
         committed = {(r["condition"], r["case"]): r for r in csv.DictReader(f)
                      if r["controller"] == name}
@@ -321,7 +326,7 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder, monke
     for condition in ("nominal", "f0m-x0.5"):
         run = run_policy(name, "rand", agent, 0.01, cases, BenchmarkCost(),
                          env_kwargs=rc.CONDITIONS[condition].env_kwargs,
-                         wrapper=rc.base_observation, episode_seeds=[0, 1, 2])
+                         wrapper=wrapper, episode_seeds=[0, 1, 2])
         for case, row in zip(cases, run.rows, strict=True):
             ref = committed[(condition, case.name)]
             assert row["success"] == float(ref["success"])

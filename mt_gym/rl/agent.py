@@ -289,8 +289,9 @@ def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | 
     (:data:`~mt_gym.rl.wrappers.POLICY_WRAPPERS`: its action map, its last excitations) kept,
     and :class:`mt_gym.cost.BenchmarkCost` scores each
     step, so an episode's return is ``-J`` (:class:`mt_gym.benchmark.cost_reward.CostReward`),
-    on the plain env of :func:`mt_gym.rl.env_factory.make_eval_env` where the benchmark
-    scores every agent.
+    on the plain env of :func:`mt_gym.rl.env_factory.make_eval_env`: the benchmark's task for
+    an agent of the regulation task; an agent trained with a reference keeps it there (its
+    validation task), where the benchmark gives it ``r = ṙ = 0``.
 
     Parameters
     ----------
