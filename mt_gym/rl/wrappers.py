@@ -238,7 +238,7 @@ class ResidualTrackingLQR(ResidualLQR):
     only. Why: with both excitations and both forces at zero the mass stays where it is, on
     or off target (a rest start is such a state), so a residual that cancels the LQR there
     holds it off target; policies trained under delay or a randomised plant learnt to (pilots
-    resting 1-20 mm off target with both excitations at zero).
+    resting up to 20 mm off target with both excitations at zero).
     """
 
     #: default ``(E_0, E_1)`` [m]: the residual acts whole within ``E_0`` of the target and not
