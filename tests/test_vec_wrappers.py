@@ -132,6 +132,22 @@ def test_last_excitation_is_alike_on_both_stacks_and_is_the_applied_excitation()
     assert ends >= 4
 
 
+def _acts_as_on_its_stack(agent, model, env, stack, steps=30, **reset):
+    """The agent on the bare ``env`` and its model on the training ``stack``, reset alike,
+    for ``steps`` steps: the stack observes the env's observation followed by the
+    excitations the env applied last."""
+    obs, _ = env.reset(**reset)
+    stacked, _ = stack.reset(**reset)
+    size = obs.shape[-1]
+    for k in range(steps):
+        u, _ = agent.predict(obs, episode_start=np.array([k == 0]))
+        a, _ = model.predict(stacked, deterministic=True)
+        obs, *_ = env.step(u)
+        stacked, *_ = stack.step(a)
+        np.testing.assert_allclose(stacked[:size], obs, atol=1e-6)
+        np.testing.assert_allclose(stacked[size:], env.unwrapped.last_action, atol=1e-6)
+
+
 def test_an_agent_with_last_excitation_feeds_back_what_it_applied():
     """:class:`TrainedAgent` of a ``LastExcitation`` policy appends its own previous
     excitations (zeros at ``episode_start``), so it acts on the env alone as the policy did
@@ -147,16 +163,8 @@ def test_an_agent_with_last_excitation_feeds_back_what_it_applied():
     model = PPO("MlpPolicy", stack, seed=0, device="cpu", policy_kwargs={"log_std_init": 0})
     agent = TrainedAgent(model, env_wrapper=names)
     assert agent.observation_size == 6
-    env = gym.make(ENV, observation_delay=1)
-    obs, _ = env.reset(seed=1, options={"error": 0.05})
-    stacked, _ = stack.reset(seed=1, options={"error": 0.05})
-    for k in range(30):
-        u, _ = agent.predict(obs, episode_start=np.array([k == 0]))
-        w, _ = model.predict(stacked, deterministic=True)
-        obs, *_ = env.step(u)
-        stacked, *_ = stack.step(w)
-        np.testing.assert_allclose(stacked[:6], obs, atol=1e-6)
-        np.testing.assert_allclose(stacked[6:], env.unwrapped.last_action, atol=1e-6)
+    _acts_as_on_its_stack(agent, model, gym.make(ENV, observation_delay=1), stack,
+                          seed=1, options={"error": 0.05})
 
 
 def test_the_tracking_residual_with_last_excitation_is_alike_on_both_stacks():
@@ -200,16 +208,7 @@ def test_a_tracking_agent_with_last_excitation_acts_as_on_its_training_stack():
     model = PPO("MlpPolicy", stack, seed=0, device="cpu", policy_kwargs={"log_std_init": 0})
     agent = TrainedAgent(model, env_wrapper=names)
     assert agent.observation_size == 8
-    env = gym.make(track, observation_delay=1)
-    obs, _ = env.reset(seed=2)
-    stacked, _ = stack.reset(seed=2)
-    for k in range(30):
-        u, _ = agent.predict(obs, episode_start=np.array([k == 0]))
-        r, _ = model.predict(stacked, deterministic=True)
-        obs, *_ = env.step(u)
-        stacked, *_ = stack.step(r)
-        np.testing.assert_allclose(stacked[:8], obs, atol=1e-6)
-        np.testing.assert_allclose(stacked[8:], env.unwrapped.last_action, atol=1e-6)
+    _acts_as_on_its_stack(agent, model, gym.make(track, observation_delay=1), stack, seed=2)
     obs6 = np.random.default_rng(2).uniform(-0.5, 0.5, (5, 6)).astype(np.float32)
     obs8 = np.column_stack([obs6, np.zeros((5, 2), np.float32)])
     start = np.ones(5, bool)
