@@ -42,12 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from mt_gym.benchmark.agents import (
-    RANDOMIZED_SUFFIX,
-    SHIPPED_AGENTS,
-    agent_control_dt,
-    agent_family,
-)
+from mt_gym.benchmark.agents import SHIPPED_AGENTS, agent_control_dt, plant_family
 from mt_gym.benchmark.cases import selection_cases
 from mt_gym.benchmark.config import check_algos
 from mt_gym.benchmark.episodes import ENV_ID, ControllerRun, run_optimal, run_policy
@@ -103,9 +98,8 @@ class Args:
 def _relabelled(agents: list, env_id: str) -> list:
     """The agents named ``{family}-{seed}``, the randomised plant's ``{family}-rand-{seed}``,
     as the robustness run names them."""
-    suffix = RANDOMIZED_SUFFIX[0] if env_id == RANDOMIZED_ENV_ID else ""
     for a in agents:
-        a.name = f"{agent_family(a.config)}{suffix}-{a.config['seed']}"
+        a.name = f"{plant_family(a.config, env_id == RANDOMIZED_ENV_ID)}-{a.config['seed']}"
     return agents
 
 

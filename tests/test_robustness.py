@@ -313,11 +313,11 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder, monke
 
     torch.set_num_threads(1)
     agent = load_agent(folder, rc.RANDOMIZED_ENV_ID)
-    from mt_gym.benchmark.agents import RANDOMIZED_SUFFIX, agent_family
+    from mt_gym.benchmark.agents import plant_family
 
     # named, and observing, as the robustness run has it: {family}-rand-{seed}; an agent of
     # the tracking task sees the reference's entries (zeros where there is none)
-    name = f"{agent_family(agent.config)}{RANDOMIZED_SUFFIX[0]}-{agent.config['seed']}"
+    name = f"{plant_family(agent.config, randomized=True)}-{agent.config['seed']}"
     wrapper = None if agent.observation_size > 6 else rc.base_observation
     with open(ROOT / "results" / "robustness" / "robustness.csv", encoding="utf-8") as f:
         committed = {(r["condition"], r["case"]): r for r in csv.DictReader(f)

@@ -15,7 +15,7 @@ from typing import Any, Protocol, runtime_checkable
 
 __all__ = ["AGENT_FAMILY_LABELS", "FAMILY_WRAPPERS", "RANDOMIZED_SUFFIX", "SHIPPED_AGENTS",
            "ScoredAgent", "agent_control_dt", "agent_family", "agent_label", "algo_families",
-           "require_agents_dir"]
+           "plant_family", "require_agents_dir"]
 
 #: The ``agents_dir`` that names the agents installed with mt_gym (the package data
 #: ``mt_gym.agents``, the repository's ``agents/`` in a checkout): the commands' default, so
@@ -71,6 +71,12 @@ def agent_family(config: Mapping[str, Any]) -> str:
     names = {e if isinstance(e, str) else next(iter(e), "") for e in entries
              if isinstance(e, (str, dict))}
     return str(config["algo"]) + "".join(s for n, s in FAMILY_WRAPPERS.items() if n in names)
+
+
+def plant_family(config: Mapping[str, Any], randomized: bool) -> str:
+    """:func:`agent_family`, with :data:`RANDOMIZED_SUFFIX`'s suffix for an agent trained on
+    the randomised plant: its family in the robustness tables (``ppo-rand``)."""
+    return agent_family(config) + (RANDOMIZED_SUFFIX[0] if randomized else "")
 
 
 def agent_label(config: Mapping[str, Any]) -> str:

@@ -24,7 +24,7 @@ import numpy as np
 from ...controllers import DelayCompensatedLQR, SwitchedLQR, TrackingLQR
 from ...cost import BenchmarkCost
 from ...files import write_text_atomic
-from ..agents import RANDOMIZED_SUFFIX, ScoredAgent, agent_control_dt, agent_family, agent_folder
+from ..agents import ScoredAgent, agent_control_dt, agent_folder, plant_family
 from ..cases import BenchmarkCase, first_cases
 from ..episodes import ENV_ID, ProgressLog, run_policy
 from ..references import reference_controllers
@@ -63,8 +63,7 @@ def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
     """An agent of ``env_id`` as a spec, relabelled ``{family}-rand-{seed}`` for the randomised
     plant's; its fingerprint digests its model and normalisation files."""
     cfg = agent.config or {}
-    base, seed = agent_family(cfg), int(cfg["seed"])
-    family = base + RANDOMIZED_SUFFIX[0] if env_id == RANDOMIZED_ENV_ID else base
+    family, seed = plant_family(cfg, env_id == RANDOMIZED_ENV_ID), int(cfg["seed"])
     name = f"{family}-{seed}"
     agent.name = name
     files = agent.files
