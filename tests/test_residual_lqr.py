@@ -247,7 +247,7 @@ def test_the_near_gate_leaves_the_tracking_lqr_alone_on_the_moving_target():
     from mt_gym.controllers import TrackingLQR
     from mt_gym.rl.wrappers import ResidualTrackingLQR
 
-    gate = {"outer_error": (0.2, 0.25), "near_gate": True}
+    gate = ResidualTrackingLQR.gate_kwargs({"outer_error": (0.2, 0.25), "near_gate": True})
     scale = observation_scale(SwitchedLQR().params)
     rng = np.random.default_rng(9)
     obs8 = rng.uniform(-0.02, 0.02, (300, 8))
@@ -274,8 +274,8 @@ def test_the_near_gate_leaves_the_tracking_lqr_alone_on_the_moving_target():
     fast = on & (np.abs(rdot) > ResidualTrackingLQR.GATE_SPEED / 2)
     assert fast.any() and not np.allclose(moved[fast], ResidualTrackingLQR.excitations(
         np.zeros_like(r), still, **gate)[fast])
-    wider = ResidualTrackingLQR.excitations(r, obs8, outer_error=(0.2, 0.25),
-                                            near_gate=[0.02, 0.2])
+    wider = ResidualTrackingLQR.excitations(r, obs8, **ResidualTrackingLQR.gate_kwargs(
+        {"outer_error": (0.2, 0.25), "near_gate": [0.02, 0.2]}))
     g = np.minimum(1.0, (e / 0.02 + np.abs(obs8[:, 1] - rdot) / 0.2) ** 2)
     np.testing.assert_allclose(wider[:, 0] - wider[:, 1], np.clip(w_track + g * r[:, 0], -1, 1),
                                atol=1e-6)

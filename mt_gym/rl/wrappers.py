@@ -299,18 +299,17 @@ class ResidualTrackingLQR(ResidualLQR):
     @classmethod
     def _gate(cls, state: np.ndarray, observation: np.ndarray,
               outer_error: tuple[float, float] = OUTER_ERROR,
-              near_gate: tuple[float, float] | bool | None = None) -> np.ndarray:
+              near_gate: tuple[float, float] | None = None) -> np.ndarray:
         inner, outer = outer_error
         g = np.clip((outer - np.abs(state[..., 0])) / (outer - inner), 0.0, 1.0)
-        if near_gate is None or near_gate is False:
+        if near_gate is None:
             return g
-        widths = (cls.GATE_ERROR, cls.GATE_SPEED) if near_gate is True else near_gate
         rate = state[..., 1]  # |d x̃1/dt| = |x2 - ṙ|, since x̃1 = xd + r - x1
         if observation.shape[-1] >= 8:
             from ..controllers.tracking import observed_reference
 
             rate = rate - observed_reference(observation, _design_lqr()[1])[..., 1]
-        return g * cls._near_gate(state[..., 0], rate, widths)
+        return g * cls._near_gate(state[..., 0], rate, near_gate)
 
 
 @dataclass(frozen=True)
