@@ -45,7 +45,7 @@ import numpy as np
 from mt_gym.benchmark.agents import SHIPPED_AGENTS, agent_control_dt, plant_family
 from mt_gym.benchmark.cases import selection_cases
 from mt_gym.benchmark.config import check_algos
-from mt_gym.benchmark.episodes import ENV_ID, ControllerRun, run_optimal, run_policy
+from mt_gym.benchmark.episodes import ENV_ID, ControllerRun, run_agent, run_optimal, run_policy
 from mt_gym.benchmark.report import summarise
 from mt_gym.benchmark.robustness.conditions import (
     CONDITIONS,
@@ -123,8 +123,7 @@ def main(args: Args) -> dict[str, Any]:
                          + (f" with seeds {list(args.seeds)}" if args.seeds else ""))
     lqr = SwitchedLQR()
     runs = [run_policy("lqr", "lqr", lqr, lqr.control_dt, cases, cost, keep_trajectories=False)]
-    runs += [run_policy(a.name, a.name.rsplit("-", 1)[0], a, agent_control_dt(a), cases, cost,
-                        seed=int(a.config["seed"])) for a in agents]
+    runs += [run_agent(a, cases, cost, family=a.name.rsplit("-", 1)[0]) for a in agents]
     runs.append(run_optimal(cases, cost, args.optimal_cache, progress=False))
     summary = summarise(runs)  # the benchmark's statistics, so the two read alike
     rows = [{"controller": r["name"], "family": r["family"], "success": r["success_rate"],

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..checks import require_non_negative_int
 from ..plant import PlantParams
 from ..task import TerminationLimits, validate_state
 
@@ -86,8 +87,7 @@ def benchmark_cases(n_random: int = 39, seed: int = BENCHMARK_SEED,
     ValueError
         If ``n_random`` is negative.
     """
-    if isinstance(n_random, bool) or not isinstance(n_random, int) or n_random < 0:
-        raise ValueError(f"n_random must be a non-negative integer, got {n_random!r}")
+    require_non_negative_int("n_random", n_random)
     params = PlantParams() if params is None else params
     cases = [BenchmarkCase("paper", np.array([PAPER_ERROR, 0, 0, 0, 0, 0], dtype=float))]
     for mm in _REST_ERRORS_MM:
@@ -146,8 +146,7 @@ class RestStarts:
 def validation_states(n_random: int = 8, seed: int = VALIDATION_SEED,
                       params: PlantParams | None = None) -> NDArray[np.float64]:
     """The training validation set of the module docstring, shape (4 + ``n_random``, 6)."""
-    if isinstance(n_random, bool) or not isinstance(n_random, int) or n_random < 0:
-        raise ValueError(f"n_random must be a non-negative integer, got {n_random!r}")
+    require_non_negative_int("n_random", n_random)
     params = PlantParams() if params is None else params
     rest = [np.array([e, 0, 0, 0, 0, 0], float) for e in (0.03, -0.03, 0.08, -0.08)]
     rng = np.random.default_rng(seed)
@@ -158,8 +157,7 @@ def selection_cases(n_random: int = 50, seed: int = SELECTION_SEED,
                     params: PlantParams | None = None) -> list[BenchmarkCase]:
     """The selection set of the module docstring: 14 rest starts and ``n_random`` random
     states, named ``sel-rest+0.0150`` and ``sel-random-07``."""
-    if isinstance(n_random, bool) or not isinstance(n_random, int) or n_random < 0:
-        raise ValueError(f"n_random must be a non-negative integer, got {n_random!r}")
+    require_non_negative_int("n_random", n_random)
     params = PlantParams() if params is None else params
     cases = [BenchmarkCase(f"sel-rest{e:+.4f}", np.array([e, 0, 0, 0, 0, 0], float))
              for mm in (3.5, 7.5, 15, 45, 90, 110, 125) for e in (mm * 1e-3, -mm * 1e-3)]

@@ -130,14 +130,14 @@ def run_policy(name: str, family: str, policy: Policy, control_dt: float,
     return run
 
 
-def run_agent(agent: ScoredAgent, cases: list[BenchmarkCase],
-              cost: BenchmarkCost) -> ControllerRun:
+def run_agent(agent: ScoredAgent, cases: list[BenchmarkCase], cost: BenchmarkCost,
+              family: str | None = None) -> ControllerRun:
     """:func:`run_policy` of a handed-over agent at the control period it was trained at,
-    labelled by its name, its family (:func:`~mt_gym.benchmark.agents.agent_family`) and its
-    training seed."""
+    labelled by its name, its family (``family``, default
+    :func:`~mt_gym.benchmark.agents.agent_family`) and its training seed."""
     cfg = agent.config or {}
-    return run_policy(agent.name, agent_family(cfg), agent, agent_control_dt(agent), cases, cost,
-                      seed=int(cfg["seed"]))
+    return run_policy(agent.name, family or agent_family(cfg), agent, agent_control_dt(agent),
+                      cases, cost, seed=int(cfg["seed"]))
 
 
 def run_optimal(cases: list[BenchmarkCase], cost: BenchmarkCost, cache_dir: str | Path,
