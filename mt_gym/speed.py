@@ -116,6 +116,31 @@ ALL_VARIANTS: dict[str, Any] = {
     "disturbance": {"kind": "noise", "magnitude": 1.0}, "observation_noise": 0.01,
     "observation_delay": 2,
 }
+#: The variants table's row of :func:`_normal_draws`.
+NOISE_ROW = "its noise's normal numbers alone (one numpy call)"
+#: Each variant of :data:`ALL_VARIANTS` on its own, with the same start error.
+ONE_VARIANT: dict[str, dict[str, Any]] = {
+    key: {"reset_error": ALL_VARIANTS["reset_error"], key: value}
+    for key, value in ALL_VARIANTS.items() if key != "reset_error"
+}
+
+
+def _normal_draws(n_envs: int, env_steps: int, seed: int) -> Callable[[], float]:
+    """Only the normal numbers of a step with every variant on (``Variants.noise_width`` a
+    sub-env), drawn by one numpy call: what numpy's normal generator costs for them. The env
+    draws the same count, from each sub-env's own generator in blocks, besides its step."""
+    from .envs.vector import AgonistAntagonistVectorEnv
+
+    width = AgonistAntagonistVectorEnv(1, **ALL_VARIANTS).variants.noise_width
+    rng = np.random.default_rng(seed)
+    out = np.empty((n_envs, width))
+    steps = max(env_steps // n_envs, 20)
+
+    def run() -> None:
+        for _ in range(steps):
+            rng.standard_normal(out=out)
+
+    return lambda: _rate(steps * n_envs, run)
 
 
 def _reference_loop(n_envs: int, env_steps: int, seed: int, threads: int = 1
@@ -239,8 +264,13 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         f"{ENV_ID} native, every variant on": _vector_env(
             lambda: gym.make_vec(ENV_ID, num_envs=n, **ALL_VARIANTS), n,
             args.vector_env_steps // 4, args.seed),
+        **{f"{ENV_ID} native, only {key}": _vector_env(
+            lambda kwargs=kwargs: gym.make_vec(ENV_ID, num_envs=n, **kwargs), n,
+            args.vector_env_steps // 4, args.seed) for key, kwargs in ONE_VARIANT.items()},
         f"{ENV_ID} native, plain": _vector_env(
             lambda: gym.make_vec(ENV_ID, num_envs=n), n, args.vector_env_steps, args.seed),
+        NOISE_ROW:
+            _normal_draws(n, args.vector_env_steps, args.seed),
     }
     results["variants"] = {str(n): _summary(_measure(variants, args.repeats),
                                             next(iter(variants)))}
@@ -287,6 +317,20 @@ def _fmt(rate: float) -> str:
     return f"{rate / 1e6:.2f}M" if rate >= 1e6 else f"{rate / 1e3:.1f}k"
 
 
+def _noise_bound(variants: dict[str, Any]) -> list[str]:
+    """The sentence under the variants table: the ratio to the plain env that the noise's
+    normal numbers alone leave, from the medians of that table."""
+    lines = []
+    for n, table in variants.items():
+        plain = table[f"{ENV_ID} native, plain"]["median_steps_per_s"]
+        noise = table[NOISE_ROW]["median_steps_per_s"]
+        lines += ["", f"At N = {n} numpy's normal generator alone takes {plain / noise:.2f} "
+                  f"plain steps' time for the noise of a step, so an env step that draws "
+                  f"them and then steps reaches at most {1 / (1 + plain / noise):.2f} of "
+                  f"the plain env's rate."]
+    return lines
+
+
 def render_markdown(results: dict[str, Any]) -> str:
     """The report as Markdown tables (also the README block)."""
     s = results["settings"]
@@ -313,6 +357,7 @@ def render_markdown(results: dict[str, Any]) -> str:
             for name, row in table.items():
                 ratio = _ratio(row)
                 lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
+    lines += _noise_bound(results["variants"])
     if isinstance(results["training"], dict):
         lines += ["", "| N | PPO training | steps/s | ours / this |", "|---|---|---|---|"]
         for n, table in results["training"].items():

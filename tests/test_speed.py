@@ -5,6 +5,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from mt_gym.cli.bench_env import main  # noqa: E402
+from mt_gym.speed import NOISE_ROW, ONE_VARIANT  # noqa: E402
 
 
 def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
@@ -23,7 +24,13 @@ def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
     assert set(results["vector"]) == {"1", "64"}
     assert "SyncVectorEnv(AgonistAntagonist-v0)" in results["vector"]["64"]
     assert set(results["training"]["4"]) == {"PPO on SB3VecEnv (native)", "PPO on DummyVecEnv"}
+    variants = results["variants"]["64"]
+    alone = {f"AgonistAntagonist-v0 native, only {key}" for key in ONE_VARIANT}
+    assert alone | {NOISE_ROW} <= set(variants)
+    plain = variants["AgonistAntagonist-v0 native, plain"]["median_steps_per_s"]
+    bound = 1 / (1 + plain / variants[NOISE_ROW]["median_steps_per_s"])
     md = (tmp_path / "speed" / "speed.md").read_text()
     assert "CartPoleVectorEnv" in md and "Pendulum-v1" in md
+    assert f"reaches at most {bound:.2f} of the plain env's rate" in md
     text = readme.read_text()
     assert "old" not in text and md.strip() in text and text.endswith("outro\n")
