@@ -43,10 +43,11 @@ def test_case_set_is_fixed_varied_valid_and_held_out():
     for x in states:
         validate_state(x, PlantParams(), TerminationLimits())
     sel = np.array([c.state for c in selection_cases()])
-    for other in (validation_states(), sel):
+    for other in (validation_states(far=True), sel):
         dist = np.abs(states[:, None, :] - other[None, :, :]).max(axis=-1)
         assert dist.min() > 1e-3  # no validation or selection state is (near) a benchmark case
-    assert np.abs(sel[:, None, :] - validation_states()[None, :, :]).max(axis=-1).min() > 1e-3
+    far = validation_states(far=True)
+    assert np.abs(sel[:, None, :] - far[None, :, :]).max(axis=-1).min() > 1e-3
     for x in sel:
         validate_state(x, PlantParams(), TerminationLimits())
 

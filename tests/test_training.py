@@ -242,6 +242,46 @@ def test_a_tracking_agent_is_validated_on_the_tracking_task(tmp_path):
         np.testing.assert_array_equal(d["successes"][-1], expected["successes"])
 
 
+def test_validation_on_the_training_plants_draws_them_from_the_validation_seed(tmp_path):
+    """``validate_on="training"``: the validation set gains the far rest starts, each episode
+    draws its plant as the randomised training env does, the same plants at every validation
+    (the recorded costs are the exported policy's on ``make_eval_env(..., "training")`` seeded
+    alike, and differ from the nominal plant's), and a resume must validate the same way."""
+    from mt_gym.benchmark.cases import FAR_VALIDATION_ERRORS, validation_states
+    from mt_gym.benchmark.episodes import score_states
+    from mt_gym.cost import BenchmarkCost
+    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.callbacks import EVAL_SEED
+    from mt_gym.rl.env_factory import make_eval_env
+    from mt_gym.rl.training import TrainConfig, train
+
+    rand = "AgonistAntagonistRandomized-v0"
+    section = {**TINY["ppo"], "env_wrapper": ["mt_gym.rl.wrappers.ResidualLQR"]}
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(yaml.safe_dump({rand: section}))
+    args = TrainConfig(algo="ppo", seed=2, env_id=rand, hyperparams=str(hp),
+                       runs_dir=str(tmp_path / "runs"), save_dir=str(tmp_path / "agents"),
+                       eval_freq=0, n_validation=1, validate_on="training", progress=False,
+                       tensorboard=False)
+    run = train(args)
+    states = np.array(yaml.safe_load((run / "config.yml").read_text())["validation_states"])
+    np.testing.assert_array_equal(states, validation_states(1, far=True))
+    assert sorted(np.abs(states[4:10, 0])) == sorted(2 * FAR_VALIDATION_ERRORS)
+    agent = load_agent(tmp_path / "agents" / "ppo" / f"{rand}_2", env_id=rand)
+    scores = {}
+    for plants in ("training", "nominal"):
+        env = make_eval_env(section.get("env_kwargs"), rand, plants)
+        env.reset(seed=EVAL_SEED)
+        scores[plants] = score_states(agent, states, env, BenchmarkCost())["costs"]
+    with np.load(run / "evaluations.npz") as d:
+        costs = d["costs"]
+    np.testing.assert_allclose(costs[-1], scores["training"], rtol=1e-9)
+    assert not np.allclose(costs[-1], scores["nominal"], rtol=1e-6)
+    with pytest.raises(ValueError, match="validate_on"):
+        train(TrainConfig(**{**vars(args), "resume": str(run), "n_timesteps": 512,
+                             "validate_on": "nominal"}))
+
+
 def test_validation_runs_the_benchmark_horizon_whatever_the_training_horizon(tmp_path):
     from mt_gym.rl.training import TrainConfig, train
 
@@ -259,7 +299,8 @@ def test_validation_runs_the_benchmark_horizon_whatever_the_training_horizon(tmp
 
 
 @pytest.mark.parametrize(("field", "value"), [("algo", "dqn"), ("seed", -1),
-                                              ("n_timesteps", -5), ("threads", 0)])
+                                              ("n_timesteps", -5), ("threads", 0),
+                                              ("validate_on", "randomised")])
 def test_invalid_train_arguments_raise_naming_the_field(field, value):
     from mt_gym.rl.training import TrainConfig
 

@@ -17,7 +17,8 @@ Benchmark (:func:`benchmark_cases`, 60 cases by default)
 Validation (:func:`validation_states`, 12 states by default)
     Drawn the same way from a different seed (``x̃1 ~ U(-0.1, 0.1)`` m, ``x2 ~ U(-0.2, 0.2)``,
     activations in ``U(0, 0.2)``), plus rest starts at ±30 mm and ±80 mm, which no benchmark
-    case uses.
+    case uses; with ``far=True`` (for a family trained on starts out to 13 cm, validated on
+    the randomised plant), also at ±(105, 115, 127.5) mm, which no other set uses.
 
 Selection (:func:`selection_cases`, 64 cases by default)
     For choosing among pilot runs (hyperparameters, families) without looking at the held-out
@@ -143,12 +144,19 @@ class RestStarts:
         return self.start_range * (2.0 * cells - 1.0)
 
 
+#: The far rest starts of the validation set, ``far=True`` [m] (each at + and -).
+FAR_VALIDATION_ERRORS = (0.105, 0.115, 0.1275)
+
+
 def validation_states(n_random: int = 8, seed: int = VALIDATION_SEED,
-                      params: PlantParams | None = None) -> NDArray[np.float64]:
-    """The training validation set of the module docstring, shape (4 + ``n_random``, 6)."""
+                      params: PlantParams | None = None, far: bool = False,
+                      ) -> NDArray[np.float64]:
+    """The training validation set of the module docstring, shape (4 + ``n_random``, 6), or
+    (10 + ``n_random``, 6) with the far rest starts (``far``) after the others."""
     require_non_negative_int("n_random", n_random)
     params = PlantParams() if params is None else params
-    rest = [np.array([e, 0, 0, 0, 0, 0], float) for e in (0.03, -0.03, 0.08, -0.08)]
+    errors = (0.03, 0.08) + (FAR_VALIDATION_ERRORS if far else ())
+    rest = [np.array([s * e, 0, 0, 0, 0, 0], float) for e in errors for s in (1, -1)]
     rng = np.random.default_rng(seed)
     return np.array(rest + random_states(rng, n_random, 0.1, 0.2, 0.2, params))
 

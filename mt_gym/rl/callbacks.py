@@ -60,12 +60,14 @@ EVAL_SEED = 0
 
 
 def evaluate_agent(agent: TrainedAgent, states: np.ndarray, env_kwargs: dict[str, Any],
-                   cost: BenchmarkCost, env_id: str = ENV_ID) -> dict[str, np.ndarray]:
+                   cost: BenchmarkCost, env_id: str = ENV_ID, plants: str = "nominal",
+                   ) -> dict[str, np.ndarray]:
     """Roll ``agent`` out from each state on the validation env of ``env_id``
     (:func:`mt_gym.rl.env_factory.make_eval_env`: the plain env, with the reference of a
-    tracking agent), seeded :data:`EVAL_SEED`: return, length, ``J``, success (scored by
+    tracking agent, and with ``plants="training"`` the training env's plant randomisation),
+    seeded :data:`EVAL_SEED`: return, length, ``J``, success (scored by
     :func:`mt_gym.benchmark.episodes.score_states`)."""
-    env = make_eval_env(env_kwargs, env_id)
+    env = make_eval_env(env_kwargs, env_id, plants)
     try:
         env.reset(seed=EVAL_SEED)
         return score_states(agent, states, env, cost)
@@ -98,14 +100,17 @@ class ValidationCallback(BaseCallback):
         actions into excitations, :class:`mt_gym.rl.agent.TrainedAgent`).
     env_id : str
         The training env id: its validation env (:func:`evaluate_agent`).
+    plants : str
+        ``"nominal"`` or ``"training"`` (:data:`mt_gym.rl.env_factory.VALIDATION_PLANTS`).
     """
 
     def __init__(self, run_dir: Path, states: np.ndarray, env_kwargs: dict[str, Any],
                  eval_freq: int, cost: BenchmarkCost, verbose: int = 0,
                  env_wrapper: Sequence[tuple[str, dict[str, Any]]] = (),
-                 env_id: str = ENV_ID) -> None:
+                 env_id: str = ENV_ID, plants: str = "nominal") -> None:
         super().__init__(verbose)
         self.env_id = env_id
+        self.plants = plants
         self.env_wrapper = tuple(name for name, _ in env_wrapper)
         self.action_kwargs = action_kwargs(env_wrapper)
         self.run_dir = Path(run_dir)
@@ -139,7 +144,8 @@ class ValidationCallback(BaseCallback):
         vn = self.model.get_vec_normalize_env()
         agent = TrainedAgent.from_training(self.model, vn, env_wrapper=self.env_wrapper,
                                            action_kwargs=self.action_kwargs)
-        res = evaluate_agent(agent, self.states, self.env_kwargs, self.cost, self.env_id)
+        res = evaluate_agent(agent, self.states, self.env_kwargs, self.cost, self.env_id,
+                             self.plants)
         h = self.history
         h["timesteps"].append(self.num_timesteps)
         h["results"].append(res["returns"].tolist())

@@ -128,24 +128,35 @@ def make_training_vec_env(
 #: (that of :class:`mt_gym.cost.BenchmarkCost`), however long the training episodes are.
 EVAL_KWARGS = ("control_dt", "termination_limits", "reference", "reset_error",
                "observation_delay")
+#: Where agents are validated: ``"nominal"``, the plant above, or ``"training"``, which also
+#: keeps the training env's plant randomisation, so that each validation episode draws its
+#: plant as a training episode does (from the validation seed: the same plants at every
+#: validation), for a family meant to hold under mismatch.
+VALIDATION_PLANTS = ("nominal", "training")
 
 
-def make_eval_env(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID) -> gym.Env:
+def make_eval_env(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID,
+                  plants: str = "nominal") -> gym.Env:
     """The env on which agents are validated: the plain env (action space [0, 1]², default
     reward, no shaping) with the :data:`EVAL_KWARGS` of ``env_id``'s registered arguments and
     of ``env_kwargs`` (``env_kwargs`` wins). An agent of ``AgonistAntagonistRandomized-v0`` is
     validated on the nominal plant, an agent of ``AgonistAntagonistTracking-v0`` on the
-    tracking task, with its reference in the observation.
+    tracking task, with its reference in the observation. ``plants="training"``
+    (:data:`VALIDATION_PLANTS`) keeps the randomisation of the plant as well.
 
     Raises
     ------
     ValueError
-        For an ``env_id`` that is not one of :data:`mt_gym.ENV_IDS`.
+        For an ``env_id`` that is not one of :data:`mt_gym.ENV_IDS`, or ``plants`` not one of
+        :data:`VALIDATION_PLANTS`.
     """
     from .. import ENV_IDS
 
     if env_id not in ENV_IDS:
         raise ValueError(f"env_id {env_id!r} is not one of {sorted(ENV_IDS)}")
+    if plants not in VALIDATION_PLANTS:
+        raise ValueError(f"validate_on must be one of {VALIDATION_PLANTS}, got {plants!r}")
     merged = {**ENV_IDS[env_id], **(env_kwargs or {})}
-    kwargs = {k: v for k, v in merged.items() if k in EVAL_KWARGS}
+    kept = EVAL_KWARGS + (("randomization",) if plants == "training" else ())
+    kwargs = {k: v for k, v in merged.items() if k in kept}
     return gym.make(ENV_ID, **make_env_kwargs(kwargs))

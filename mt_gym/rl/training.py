@@ -44,6 +44,7 @@ from ..checks import require_non_negative_int, require_positive_int
 from ..cost import BenchmarkCost
 from ..files import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
 from . import ENV_ID
+from .env_factory import VALIDATION_PLANTS
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
 from .zoo import ALGOS, agent_dir, agent_files, run_dirs, run_files, write_zoo_files
 
@@ -74,6 +75,10 @@ class TrainConfig:
     """env steps between validations (0: only at the end)"""
     n_validation: int = 8
     """random states of the validation set (besides 4 rest starts)"""
+    validate_on: str = "nominal"
+    """validation plant: 'nominal', or 'training': each validation episode draws its plant as
+    a training episode does (from the validation seed), and the set adds 6 far rest starts
+    (mt_gym.benchmark.cases.validation_states, far)"""
     checkpoint_freq: int = 50_000
     """env steps between checkpoints, each taken at the next rollout boundary (0: only at the end)"""
     resume: str = ""
@@ -93,6 +98,9 @@ class TrainConfig:
         for name in ("n_timesteps", "eval_freq", "checkpoint_freq", "n_validation", "seed"):
             require_non_negative_int(name, getattr(self, name))
         require_positive_int("threads", self.threads)
+        if self.validate_on not in VALIDATION_PLANTS:
+            raise ValueError(f"validate_on must be one of {VALIDATION_PLANTS}, got "
+                             f"{self.validate_on!r}")
 
 
 def versions() -> dict[str, str]:
@@ -208,7 +216,10 @@ def _resume_mismatch(stored: dict[str, Any], args: TrainConfig,
         if old.get(key) != new.get(key):
             what = "normalisation (normalize)" if key == "normalize" else f"hyperparameter {key}"
             diffs.append(f"{what}: the run has {old.get(key)!r}, this command {new.get(key)!r}")
-    n_old = len(stored.get("validation_states") or []) - 4
+    on_old = (stored.get("args") or {}).get("validate_on", "nominal")
+    if on_old != args.validate_on:
+        diffs.append(f"validate_on: the run has {on_old!r}, this command {args.validate_on!r}")
+    n_old = len(stored.get("validation_states") or []) - (4 if on_old == "nominal" else 10)
     if stored.get("validation_states") is not None and n_old != n_validation:
         diffs.append(f"n_validation: the run has {n_old}, this command {n_validation}")
     return "; ".join(diffs)
@@ -282,9 +293,9 @@ def train(args: TrainConfig, command: str = "") -> Path:
     cls = _algo_class(args.algo)
     cost = BenchmarkCost()
     validation = ValidationCallback(
-        run_dir, validation_states(args.n_validation), hp.env_kwargs,
-        args.eval_freq or total + 1, cost, verbose=args.verbose,
-        env_wrapper=hp.env_wrapper, env_id=args.env_id)
+        run_dir, validation_states(args.n_validation, far=args.validate_on == "training"),
+        hp.env_kwargs, args.eval_freq or total + 1, cost, verbose=args.verbose,
+        env_wrapper=hp.env_wrapper, env_id=args.env_id, plants=args.validate_on)
     done = 0
     wall_before = 0.0
     model = cls(hp.policy, venv, seed=args.seed, device="cpu", verbose=args.verbose,
