@@ -284,8 +284,11 @@ def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches
     table = rr.randomized_agents_table(summary, agents)
     row = next(line for line in table.splitlines() if line.startswith("| `ppo/"))
     # success 100 % nominal; over mass-x2 and tau-x1.5 only: 25 % and mean J 0.2
-    assert row == (f"| `ppo/{rc.RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | 800, 100 %, 0.02 | 100 % | "
-                   "25 % | 0.2 |")
+    assert row == (f"| `ppo/{rc.RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | nominal plant | "
+                   "800, 100 %, 0.02 | 100 % | 25 % | 0.2 |")
+    agents["ppo-rand-2"][0]["args"] = {"validate_on": "training"}
+    table = rr.randomized_agents_table(summary, agents)
+    assert "| 12.5 | training plants, far starts | 800, 100 %" in table
     assert "lqr" not in table and "* `ppo-rand-2`: `mt-gym train --seed 2`" in table
 
 

@@ -376,15 +376,21 @@ def _plot(path: Path, summary: dict[str, Any]) -> None:
     plt.close(fig)
 
 
+def _validated_on(config: Mapping[str, Any]) -> str:
+    """The plants an agent's checkpoint was chosen on (``mt-gym train --validate-on``)."""
+    on = (config.get("args") or {}).get("validate_on", "nominal")
+    return "nominal plant" if on == "nominal" else "training plants, far starts"
+
+
 def randomized_agents_table(summary: dict[str, Any],
                             agents: dict[str, tuple[Mapping[str, Any], Path]]) -> str:
     """The agents trained on the randomised plant: their budgets (``agents``: controller name
     -> its ``config.yml`` and folder) and results here, as the ``randomized-agents`` block of
     ``agents/README.md``."""
     mismatch = [c for c in MISMATCH_CONDITIONS if c in summary["conditions"]]
-    lines = ["| agent | env steps | wall time [s] | best validation, nominal plant (step, "
+    lines = ["| agent | env steps | wall time [s] | validated on | best validation (step, "
              "success, mean J) | success, nominal | mean success, plant mismatches | "
-             "mean J [s], plant mismatches |", "|---|---|---|---|---|---|---|"]
+             "mean J [s], plant mismatches |", "|---|---|---|---|---|---|---|---|"]
     commands = []
     for name, c in summary["controllers"].items():
         if not c["family"].endswith("-rand"):
@@ -398,7 +404,7 @@ def randomized_agents_table(summary: dict[str, Any],
         cost = [conds[m].get("J_mean", math.nan) for m in mismatch if m in conds]
         lines.append(
             f"| `{algo}/{folder.name}` | {cfg.get('trained_timesteps', '?')} | "
-            f"{cfg.get('wall_time_s', '?')} | {best.get('timesteps', '?')}, "
+            f"{cfg.get('wall_time_s', '?')} | {_validated_on(cfg)} | {best.get('timesteps', '?')}, "
             f"{100 * best.get('success_rate', math.nan):.0f} %, {format_number(best.get('mean_J'))} | "
             f"{100 * nominal:.0f} % | {100 * np.mean(succ) if succ else math.nan:.0f} % | "
             f"{format_number(float(np.mean(cost))) if cost else '–'} |")
