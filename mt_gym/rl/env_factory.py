@@ -122,10 +122,11 @@ def make_training_vec_env(
 #: and, for a tracking agent, its reference (the task it was trained for) with the start range
 #: the reference's offset is checked against, and for an agent trained under an observation
 #: delay, the delay (a range keeps drawing it per episode, from the validation seeds): the
-#: checkpoint kept is then the best under the delay it was trained for. Never the plant
-#: randomisation, the disturbances or the sensor noise, so every agent is compared on the
-#: nominal plant, and never the horizon: validation episodes last the benchmark's horizon
-#: (that of :class:`mt_gym.cost.BenchmarkCost`), however long the training episodes are.
+#: checkpoint kept is then the best under the delay it was trained for. Never the disturbances
+#: or the sensor noise, nor the plant randomisation unless asked (:data:`VALIDATION_PLANTS`),
+#: so every agent is compared on the nominal plant by default, and never the horizon:
+#: validation episodes last the benchmark's horizon (that of :class:`mt_gym.cost.BenchmarkCost`),
+#: however long the training episodes are.
 EVAL_KWARGS = ("control_dt", "termination_limits", "reference", "reset_error",
                "observation_delay")
 #: Where agents are validated: ``"nominal"``, the plant above, or ``"training"``, which also
@@ -133,6 +134,14 @@ EVAL_KWARGS = ("control_dt", "termination_limits", "reference", "reset_error",
 #: plant as a training episode does (from the validation seed: the same plants at every
 #: validation), for a family meant to hold under mismatch.
 VALIDATION_PLANTS = ("nominal", "training")
+
+
+def check_validation_plants(plants: str) -> str:
+    """``plants`` if it is one of :data:`VALIDATION_PLANTS`, else ValueError naming the
+    setting (``validate_on``)."""
+    if plants not in VALIDATION_PLANTS:
+        raise ValueError(f"validate_on must be one of {VALIDATION_PLANTS}, got {plants!r}")
+    return plants
 
 
 def make_eval_env(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID,
@@ -154,8 +163,7 @@ def make_eval_env(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID
 
     if env_id not in ENV_IDS:
         raise ValueError(f"env_id {env_id!r} is not one of {sorted(ENV_IDS)}")
-    if plants not in VALIDATION_PLANTS:
-        raise ValueError(f"validate_on must be one of {VALIDATION_PLANTS}, got {plants!r}")
+    check_validation_plants(plants)
     merged = {**ENV_IDS[env_id], **(env_kwargs or {})}
     kept = EVAL_KWARGS + (("randomization",) if plants == "training" else ())
     kwargs = {k: v for k, v in merged.items() if k in kept}

@@ -44,7 +44,7 @@ from ..checks import require_non_negative_int, require_positive_int
 from ..cost import BenchmarkCost
 from ..files import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
 from . import ENV_ID
-from .env_factory import VALIDATION_PLANTS
+from .env_factory import check_validation_plants
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
 from .zoo import ALGOS, agent_dir, agent_files, run_dirs, run_files, write_zoo_files
 
@@ -98,9 +98,7 @@ class TrainConfig:
         for name in ("n_timesteps", "eval_freq", "checkpoint_freq", "n_validation", "seed"):
             require_non_negative_int(name, getattr(self, name))
         require_positive_int("threads", self.threads)
-        if self.validate_on not in VALIDATION_PLANTS:
-            raise ValueError(f"validate_on must be one of {VALIDATION_PLANTS}, got "
-                             f"{self.validate_on!r}")
+        check_validation_plants(self.validate_on)
 
 
 def versions() -> dict[str, str]:
@@ -219,7 +217,8 @@ def _resume_mismatch(stored: dict[str, Any], args: TrainConfig,
     on_old = (stored.get("args") or {}).get("validate_on", "nominal")
     if on_old != args.validate_on:
         diffs.append(f"validate_on: the run has {on_old!r}, this command {args.validate_on!r}")
-    n_old = len(stored.get("validation_states") or []) - (4 if on_old == "nominal" else 10)
+    n_old = len(stored.get("validation_states") or []) - len(
+        validation_states(0, far=on_old == "training"))
     if stored.get("validation_states") is not None and n_old != n_validation:
         diffs.append(f"n_validation: the run has {n_old}, this command {n_validation}")
     return "; ".join(diffs)
