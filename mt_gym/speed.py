@@ -116,6 +116,8 @@ ALL_VARIANTS: dict[str, Any] = {
     "disturbance": {"kind": "noise", "magnitude": 1.0}, "observation_noise": 0.01,
     "observation_delay": 2,
 }
+#: The variants table's row of the plain env, which its ratios compare with.
+PLAIN_ROW = f"{ENV_ID} native, plain"
 #: The variants table's row of :func:`_normal_draws`.
 NOISE_ROW = "its noise's normal numbers alone (one numpy call)"
 #: Each variant of :data:`ALL_VARIANTS` on its own, with the same start error.
@@ -267,7 +269,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         **{f"{ENV_ID} native, only {key}": _vector_env(
             lambda kwargs=kwargs: gym.make_vec(ENV_ID, num_envs=n, **kwargs), n,
             args.vector_env_steps // 4, args.seed) for key, kwargs in ONE_VARIANT.items()},
-        f"{ENV_ID} native, plain": _vector_env(
+        PLAIN_ROW: _vector_env(
             lambda: gym.make_vec(ENV_ID, num_envs=n), n, args.vector_env_steps, args.seed),
         NOISE_ROW:
             _normal_draws(n, args.vector_env_steps, args.seed),
@@ -322,7 +324,7 @@ def _noise_bound(variants: dict[str, Any]) -> list[str]:
     normal numbers alone leave, from the medians of that table."""
     lines = []
     for n, table in variants.items():
-        plain = table[f"{ENV_ID} native, plain"]["median_steps_per_s"]
+        plain = table[PLAIN_ROW]["median_steps_per_s"]
         noise = table[NOISE_ROW]["median_steps_per_s"]
         lines += ["", f"At N = {n} numpy's normal generator alone takes {plain / noise:.2f} "
                   f"plain steps' time for the noise of a step, so an env step that draws "

@@ -5,7 +5,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from mt_gym.cli.bench_env import main  # noqa: E402
-from mt_gym.speed import NOISE_ROW, ONE_VARIANT  # noqa: E402
+from mt_gym.speed import NOISE_ROW, ONE_VARIANT, PLAIN_ROW  # noqa: E402
 
 
 def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
@@ -27,7 +27,7 @@ def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
     variants = results["variants"]["64"]
     alone = {f"AgonistAntagonist-v0 native, only {key}" for key in ONE_VARIANT}
     assert alone | {NOISE_ROW} <= set(variants)
-    plain = variants["AgonistAntagonist-v0 native, plain"]["median_steps_per_s"]
+    plain = variants[PLAIN_ROW]["median_steps_per_s"]
     bound = 1 / (1 + plain / variants[NOISE_ROW]["median_steps_per_s"])
     md = (tmp_path / "speed" / "speed.md").read_text()
     assert "CartPoleVectorEnv" in md and "Pendulum-v1" in md
