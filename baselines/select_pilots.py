@@ -95,12 +95,15 @@ class Args:
             raise ValueError(f"conditions: {unknown} are not among {list(CONDITIONS)}")
 
 
-def _relabelled(agents: list, env_id: str) -> list:
-    """The agents named ``{family}-{seed}``, the randomised plant's ``{family}-rand-{seed}``,
-    as the robustness run names them."""
+def _labelled(agents: list, env_id: str) -> list[tuple[Any, str]]:
+    """Each agent of ``env_id`` with its family (the randomised plant's ``{family}-rand``),
+    renamed ``{family}-{seed}`` as the robustness run names it."""
+    labelled = []
     for a in agents:
-        a.name = f"{plant_family(a.config, env_id == RANDOMIZED_ENV_ID)}-{a.config['seed']}"
-    return agents
+        family = plant_family(a.config, env_id == RANDOMIZED_ENV_ID)
+        a.name = f"{family}-{a.config['seed']}"
+        labelled.append((a, family))
+    return labelled
 
 
 def _column(run: ControllerRun, key: str) -> np.ndarray:
@@ -114,16 +117,17 @@ def main(args: Args) -> dict[str, Any]:
     start = time.perf_counter()
     cost, cases = BenchmarkCost(), selection_cases(args.n_random)
     select = (lambda algo, seed: seed in args.seeds) if args.seeds else None
-    agents = [a for env_id in (ENV_ID, RANDOMIZED_ENV_ID) for a in _relabelled(
+    labelled = [pair for env_id in (ENV_ID, RANDOMIZED_ENV_ID) for pair in _labelled(
         load_agents(resolve_agents_dir(args.agents_dir), tuple(args.algos), env_id,
                     select=select, trust_pickles=args.trust_pickles), env_id)
         ] if args.agents_dir else []
+    agents = [a for a, _ in labelled]
     if args.agents_dir and not agents:
         raise SystemExit(f"agents_dir: no {'/'.join(args.algos)} agent in {args.agents_dir!r}"
                          + (f" with seeds {list(args.seeds)}" if args.seeds else ""))
     lqr = SwitchedLQR()
     runs = [run_policy("lqr", "lqr", lqr, lqr.control_dt, cases, cost, keep_trajectories=False)]
-    runs += [run_agent(a, cases, cost, family=a.name.rsplit("-", 1)[0]) for a in agents]
+    runs += [run_agent(a, cases, cost, family=family) for a, family in labelled]
     runs.append(run_optimal(cases, cost, args.optimal_cache, progress=False))
     summary = summarise(runs)  # the benchmark's statistics, so the two read alike
     rows = [{"controller": r["name"], "family": r["family"], "success": r["success_rate"],
