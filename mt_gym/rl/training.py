@@ -195,6 +195,12 @@ def _best_is_one_step(run_dir: Path) -> bool:
     return recorded is None or recorded == best_digests(run)
 
 
+def _validation_set(n_validation: int, validate_on: str) -> np.ndarray:
+    """The validation states of a run: with ``validate_on="training"`` the far rest starts
+    as well (:func:`mt_gym.benchmark.cases.validation_states`)."""
+    return validation_states(n_validation, far=validate_on == "training")
+
+
 #: What a resume must share with the run it continues (the budget may differ).
 _RESUME_FIELDS = ("algo", "env_id", "seed")
 
@@ -217,8 +223,7 @@ def _resume_mismatch(stored: dict[str, Any], args: TrainConfig,
     on_old = (stored.get("args") or {}).get("validate_on", "nominal")
     if on_old != args.validate_on:
         diffs.append(f"validate_on: the run has {on_old!r}, this command {args.validate_on!r}")
-    n_old = len(stored.get("validation_states") or []) - len(
-        validation_states(0, far=on_old == "training"))
+    n_old = len(stored.get("validation_states") or []) - len(_validation_set(0, on_old))
     if stored.get("validation_states") is not None and n_old != n_validation:
         diffs.append(f"n_validation: the run has {n_old}, this command {n_validation}")
     return "; ".join(diffs)
@@ -292,9 +297,9 @@ def train(args: TrainConfig, command: str = "") -> Path:
     cls = _algo_class(args.algo)
     cost = BenchmarkCost()
     validation = ValidationCallback(
-        run_dir, validation_states(args.n_validation, far=args.validate_on == "training"),
-        hp.env_kwargs, args.eval_freq or total + 1, cost, verbose=args.verbose,
-        env_wrapper=hp.env_wrapper, env_id=args.env_id, plants=args.validate_on)
+        run_dir, _validation_set(args.n_validation, args.validate_on), hp.env_kwargs,
+        args.eval_freq or total + 1, cost, verbose=args.verbose, env_wrapper=hp.env_wrapper,
+        env_id=args.env_id, plants=args.validate_on)
     done = 0
     wall_before = 0.0
     model = cls(hp.policy, venv, seed=args.seed, device="cpu", verbose=args.verbose,
