@@ -176,16 +176,24 @@ class ResidualLQR(gym.Wrapper):
         obs = np.asarray(observation, dtype=np.float64)
         state = obs[..., :6] * scale
         r = np.clip(np.asarray(action, dtype=np.float64)[..., 0], -1.0, 1.0)
-        w = np.clip(cls._base(state, obs) + cls._gate(state, obs, **gate) * r, -1.0, 1.0)
+        reference = cls._reference(obs)
+        w = np.clip(cls._base(state, reference) + cls._gate(state, reference, **gate) * r,
+                    -1.0, 1.0)
         return SignedExcitation.excitations(w[..., None])
 
     @staticmethod
-    def _base(state: np.ndarray, observation: np.ndarray) -> np.ndarray:
+    def _reference(observation: np.ndarray) -> np.ndarray | None:
+        """The observed reference ``(r, ṙ)`` that the base controller and the gate read, once
+        per call: none for the switched LQR."""
+        return None
+
+    @staticmethod
+    def _base(state: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
         """The base controller's signed excitation at the physical states (..., 6)."""
         return _design_lqr()[0].signed_excitation(state)
 
     @classmethod
-    def _gate(cls, state: np.ndarray, observation: np.ndarray) -> np.ndarray:
+    def _gate(cls, state: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
         """``g`` of the class docstring at the physical states (..., 6)."""
         return cls._near_gate(state[..., 0], state[..., 1], (cls.GATE_ERROR, cls.GATE_SPEED))
 
@@ -288,16 +296,22 @@ class ResidualTrackingLQR(ResidualLQR):
         return {"outer_error": (inner, outer), "near_gate": widths}
 
     @staticmethod
-    def _base(state: np.ndarray, observation: np.ndarray) -> np.ndarray:
+    def _reference(observation: np.ndarray) -> np.ndarray | None:
+        """``(r, ṙ)`` from the observation's entries 6 and 7; none on a 6-entry task."""
         if observation.shape[-1] < 8:
-            return _design_lqr()[0].signed_excitation(state)
+            return None
         from ..controllers.tracking import observed_reference
 
-        v = observed_reference(observation, _design_lqr()[1])
-        return _design_tracking_lqr().signed_excitation(state, v)
+        return observed_reference(observation, _design_lqr()[1])
+
+    @staticmethod
+    def _base(state: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
+        if reference is None:
+            return _design_lqr()[0].signed_excitation(state)
+        return _design_tracking_lqr().signed_excitation(state, reference)
 
     @classmethod
-    def _gate(cls, state: np.ndarray, observation: np.ndarray,
+    def _gate(cls, state: np.ndarray, reference: np.ndarray | None,
               outer_error: tuple[float, float] = OUTER_ERROR,
               near_gate: tuple[float, float] | None = None) -> np.ndarray:
         inner, outer = outer_error
@@ -305,10 +319,8 @@ class ResidualTrackingLQR(ResidualLQR):
         if near_gate is None:
             return g
         rate = state[..., 1]  # |d x̃1/dt| = |x2 - ṙ|, since x̃1 = xd + r - x1
-        if observation.shape[-1] >= 8:
-            from ..controllers.tracking import observed_reference
-
-            rate = rate - observed_reference(observation, _design_lqr()[1])[..., 1]
+        if reference is not None:
+            rate = rate - reference[..., 1]
         return g * cls._near_gate(state[..., 0], rate, near_gate)
 
 
