@@ -116,6 +116,8 @@ ALL_VARIANTS: dict[str, Any] = {
     "disturbance": {"kind": "noise", "magnitude": 1.0}, "observation_noise": 0.01,
     "observation_delay": 2,
 }
+#: The vector table's row of the native env on 2 threads (for N >= 4096).
+THREADS_ROW = f"{ENV_ID} native, 2 threads"
 #: The variants table's row of the plain env, which its ratios compare with.
 PLAIN_ROW = f"{ENV_ID} native, plain"
 #: The variants table's row of :func:`_normal_draws`.
@@ -158,23 +160,26 @@ def _reference_loop(n_envs: int, env_steps: int, seed: int, threads: int = 1
     from .envs.vector import AgonistAntagonistVectorEnv
 
     env = AgonistAntagonistVectorEnv(n_envs)
+    env.reset(seed=seed)  # the env's blocks of start errors: as many per sub-env, read alike
     fused = FusedTask(env.config, module, n_envs, threads)
     rng = np.random.default_rng(seed)
-    start = rng.uniform(-0.1, 0.1, n_envs)
+    block = env._draws.block
+    draws = rng.uniform(-0.1, 0.1, (n_envs, block))
+    used = np.zeros(n_envs, dtype=np.int64)
     x = np.zeros((6, n_envs))
-    x[0] = start
+    x[0] = draws[:, 0]
     y = np.zeros((6, n_envs))
     actions = rng.uniform(0, 1, (16, n_envs, 2)).astype(np.float32)
     restart, steps = np.zeros(n_envs, dtype=bool), np.zeros(n_envs, dtype=np.int64)
     obs = np.empty((6, n_envs), dtype=np.float32)
-    costs, reward = np.empty((3, n_envs)), np.empty(n_envs)
+    costs, reward, charge = np.empty((3, n_envs)), np.empty(n_envs), np.empty(n_envs)
     terminated, truncated = np.empty(n_envs, dtype=bool), np.empty(n_envs, dtype=bool)
     count = max(env_steps // n_envs, 20)
 
     def run() -> None:
-        module.reference_loop(fused.constants, x, y, actions, restart, start, steps,
-                              env.max_episode_steps, obs, costs, reward, terminated, truncated,
-                              n_envs, count, threads)
+        module.reference_loop(fused.constants, x, y, actions, restart, draws, block, used, steps,
+                              env.max_episode_steps, obs, costs, reward, charge, terminated,
+                              truncated, n_envs, count, threads)
 
     return lambda: _rate(count * n_envs, run)
 
@@ -242,7 +247,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         if limit is not None:
             contestants["fused C loop (limit)"] = limit
         if n >= 4096:
-            contestants[f"{ENV_ID} native, 2 threads"] = _vector_env(
+            contestants[THREADS_ROW] = _vector_env(
                 lambda n=n: gym.make_vec(ENV_ID, num_envs=n, num_threads=2), n,
                 args.vector_env_steps, args.seed)
         if n <= args.sync_max_envs:
@@ -333,6 +338,23 @@ def _noise_bound(variants: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _threads_over_cartpole(vector: dict[str, Any]) -> list[str]:
+    """The sentence under the vector table: the native env on its helper threads against
+    ``CartPoleVectorEnv`` (which has none), per repeat of the same run, where both were timed."""
+    lines = []
+    for n, table in vector.items():
+        threaded = table.get(THREADS_ROW)
+        if threaded is None or "CartPoleVectorEnv" not in table:
+            continue
+        ratios = sorted(a / b for a, b in zip(threaded["repeats"],
+                                              table["CartPoleVectorEnv"]["repeats"], strict=True))
+        lines += ["", f"At N = {n} the native env with 2 threads (helper threads of the "
+                  f"compiled loop; `CartPoleVectorEnv` has none) runs "
+                  f"{statistics.median(ratios):.2f} ({ratios[0]:.2f}–{ratios[-1]:.2f}) times "
+                  f"as many env-steps/s as `CartPoleVectorEnv`."]
+    return lines
+
+
 def render_markdown(results: dict[str, Any]) -> str:
     """The report as Markdown tables (also the README block)."""
     s = results["settings"]
@@ -353,6 +375,7 @@ def render_markdown(results: dict[str, Any]) -> str:
         for name, row in table.items():
             ratio = _ratio(row)
             lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
+    lines += _threads_over_cartpole(results["vector"])
     for key, title in (("threads", "threads"), ("variants", "variants")):
         lines += ["", f"| N | {title} | env-steps/s | ours / this |", "|---|---|---|---|"]
         for n, table in results[key].items():

@@ -102,13 +102,16 @@ def _run(env_factory, numpy, monkeypatch, steps, actions_of):
     env = env_factory()
     obs, info = env.reset(seed=11)
     states, rewards, flags = [info["state"].copy()], [], []
+    observed, charges = [obs.copy()], []
     rng = np.random.default_rng(5)
     for _ in range(steps):
         obs, reward, terminated, truncated, info = env.step(actions_of(rng, obs))
         states.append(info["state"].copy())
         rewards.append(np.copy(reward))
         flags.append((np.copy(terminated), np.copy(truncated)))
-    return np.array(states), np.array(rewards), flags
+        observed.append(obs.copy())
+        charges.append(np.copy(info["cost_termination"]))
+    return np.array(states), np.array(rewards), flags, np.array(observed), np.array(charges)
 
 
 @needs_kernel
@@ -124,12 +127,17 @@ def test_compiled_vector_env_matches_numpy_over_1000_steps_with_autoresets(monke
         return rng.uniform(0, 1, (n, 2)).astype(np.float32)
 
     runs = [_run(make, numpy, monkeypatch, 1000, actions) for numpy in (False, True)]
-    (xc, rc, fc), (xn, rn, fn) = runs
+    (xc, rc, fc, oc, cc), (xn, rn, fn, on, cn) = runs
     assert all(np.array_equal(a, b) for pc, pn in zip(fc, fn, strict=True)
                for a, b in zip(pc, pn, strict=True))  # the same ends, so the same autoresets
     assert sum(int(t.sum()) for t, _ in fc) > 50  # many autoresets
     assert _deviation(xc, xn) < 1e-12
     np.testing.assert_allclose(rc, rn, rtol=1e-12, atol=1e-14)
+    # the termination charges (the kernel's, with the plain task) exactly, and the float32
+    # observations, reset ones included, to their rounding of states 1e-12 apart
+    assert np.count_nonzero(cc) > 50
+    np.testing.assert_array_equal(cc, cn)
+    np.testing.assert_allclose(oc, on, rtol=2e-7, atol=1e-12)
 
 
 @needs_kernel
@@ -275,6 +283,24 @@ def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate(monke
     np.testing.assert_array_equal(stacked, compiled_step)
 
 
+class _StartDraws:
+    """The vector env's blocks of start errors (``_BlockDraws``), ``block`` numbers each, that
+    give each sub-env ``start[i]`` first: the blocks of the sub-envs in ``spent`` start spent
+    (so that a restart has its block refilled first), the others unused (and never read)."""
+
+    def __init__(self, start, spent, block=2):
+        self.start = np.asarray(start, dtype=float)
+        self.buffer = np.full((self.start.size, block), np.nan)
+        self.used = np.where(spent, block, 0).astype(np.int64)
+        self.refilled = []
+
+    def refill_spent(self, index):
+        spent = index[self.used[index] >= self.buffer.shape[1]]
+        self.buffer[spent, 0] = self.start[spent]
+        self.used[spent] = 0
+        self.refilled.extend(spent.tolist())
+
+
 @needs_kernel
 def test_the_task_step_is_exact_and_the_same_alone_where_a_mode_rate_meets_an_activation_rate(
         monkeypatch):
@@ -306,9 +332,10 @@ def test_the_task_step_is_exact_and_the_same_alone_where_a_mode_rate_meets_an_ac
 
     def task(columns):
         m = len(columns)
+        draws = _StartDraws(start[columns], restart[columns])
         return FusedTask(config, module, m).step(
             x[:, columns].copy(), np.ascontiguousarray(actions[columns]), restart[columns].copy(),
-            start[columns].copy(), np.zeros(m, dtype=np.int64), 300)
+            draws, np.zeros(m, dtype=np.int64), 300)
 
     batch = task(np.arange(n))
     for i in (*close, 0, 1, 257, 598):
@@ -319,6 +346,17 @@ def test_the_task_step_is_exact_and_the_same_alone_where_a_mode_rate_meets_an_ac
     assert _deviation(batch[0][:, kept].T, y[:, kept].T) < 1e-13
     np.testing.assert_array_equal(batch[0][:, restart], np.vstack((start[restart],
                                                                    np.zeros((5, 3)))))
+    # a restart's observed error is its reset's, divided in double and then rounded
+    scale = AgonistAntagonistVectorEnv(1, params=plant).obs_scale[0]
+    np.testing.assert_array_equal(batch[1][0, restart], (start[restart] / scale).astype(np.float32))
+    # only the restarts took a start error, one each, their spent blocks refilled first; with
+    # blocks of one number, those are spent again after the step, and refilled at once
+    for block, refills, used in ((2, 1, restart), (1, 2, np.zeros(n))):
+        draws = _StartDraws(start, restart, block)
+        FusedTask(config, module, n).step(x.copy(), actions, restart.copy(), draws,
+                                          np.zeros(n, dtype=np.int64), 300)
+        assert draws.refilled == np.flatnonzero(restart).tolist() * refills
+        np.testing.assert_array_equal(draws.used, used)
 
 
 @needs_kernel
@@ -355,3 +393,46 @@ def test_the_helper_pool_gives_the_same_bits_from_any_caller_and_after_fork(monk
     with context.Pool(1) as child:
         y = child.apply_async(compiled.advance_columns, (step, x, u, 4)).get(timeout=60)
     np.testing.assert_array_equal(y, alone)
+
+
+@needs_kernel
+def test_the_limit_loop_of_bench_env_does_the_vector_envs_work(monkeypatch):
+    # reference_loop (the "fused C loop (limit)" of mt-gym bench-env) runs the env's task loop
+    # back to back in C: its steps give the bits of FusedTask.step called step by step with the
+    # same actions and blocks of start errors, autoresets and termination charges included.
+    from mt_gym.envs.fused import FusedTask
+
+    _use_numpy(monkeypatch, False)
+    n, count, block = 300, 40, 64
+    venv = AgonistAntagonistVectorEnv(n)
+    module = compiled.kernel()
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-0.2, 1.2, (16, n, 2)).astype(np.float32)
+    draws = rng.uniform(-0.1, 0.1, (n, block))
+    x0 = np.zeros((6, n))
+    x0[0] = rng.uniform(-0.1, 0.1, n)
+
+    x, y, restart = x0.copy(), np.zeros((6, n)), np.zeros(n, dtype=bool)
+    used, steps = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    obs = np.empty((6, n), dtype=np.float32)
+    costs, reward, charge = np.empty((3, n)), np.empty(n), np.empty(n)
+    terminated, truncated = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+    fused = FusedTask(venv.config, module, n)
+    module.reference_loop(fused.constants, x, y, actions, restart, draws, block, used, steps,
+                          venv.max_episode_steps, obs, costs, reward, charge, terminated,
+                          truncated, n, count, 1)
+
+    blocks = _StartDraws(np.zeros(n), np.zeros(n, dtype=bool), block)
+    blocks.buffer[:] = draws
+    state, done, counts = x0.copy(), np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64)
+    ended = 0
+    for k in range(count):
+        state, o, c, r, q, te, tr, done = fused.step(state, actions[k % 16], done, blocks, counts,
+                                                     venv.max_episode_steps)
+        ended += int(te.sum())
+    assert ended > 100 and blocks.refilled == []  # many autoresets, none past a block
+    last = x if count % 2 == 0 else y  # the loop swaps its two state arrays every step
+    for ours, theirs in ((last, state), (obs, o), (costs, c), (reward, r), (charge, q),
+                         (terminated, te), (truncated, tr), (restart, done), (steps, counts),
+                         (used, blocks.used)):
+        np.testing.assert_array_equal(ours, theirs)

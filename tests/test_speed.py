@@ -34,3 +34,15 @@ def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
     assert f"reaches at most {bound:.2f} of the plain env's rate" in md
     text = readme.read_text()
     assert "old" not in text and md.strip() in text and text.endswith("outro\n")
+
+
+def test_the_threaded_env_is_compared_with_cartpole_repeat_by_repeat():
+    from mt_gym.speed import THREADS_ROW, _threads_over_cartpole
+
+    vector = {"64": {"CartPoleVectorEnv": {"repeats": [1.0, 2.0]}},
+              "4096": {"CartPoleVectorEnv": {"repeats": [10.0, 20.0, 40.0]},
+                       THREADS_ROW: {"repeats": [30.0, 50.0, 60.0]}}}
+    lines = _threads_over_cartpole(vector)
+    assert lines == ["", "At N = 4096 the native env with 2 threads (helper threads of the "
+                     "compiled loop; `CartPoleVectorEnv` has none) runs 2.50 (1.50–3.00) times "
+                     "as many env-steps/s as `CartPoleVectorEnv`."]

@@ -1,9 +1,10 @@
 """The paper's task (no variants) stepped by the compiled kernel, for the single and the vector env.
 
-One loop over the sub-envs (``task_column`` in ``mt_gym/plant/_kernel_core.h``) clips the
+One loop over the sub-envs (``task_block`` in ``mt_gym/plant/_kernel_core.h``) clips the
 actions, takes the exact step, and evaluates termination, the cost terms of
-:func:`mt_gym.task.cost_terms`, the reward without the termination charge, and the float32
-observation, in the order of operations of the single env. The constants come from the same
+:func:`mt_gym.task.cost_terms`, the reward, and the float32 observation, in the order of
+operations of the single env; for the vector env it also does the NEXT_STEP autoreset (from the
+start errors drawn ahead in blocks) and the termination charge. The constants come from the same
 :class:`~mt_gym.plant.ExactStep`, :class:`~mt_gym.task.TerminalRegion`, reward weights and
 observation scale as the numpy path. Both envs call it, the single env with one column, so a
 sub-env of the vector env reproduces the single env bit for bit.
@@ -24,6 +25,9 @@ from .config import EnvConfig
 __all__ = ["FusedTask"]
 
 _FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))
+#: task_step's answers (_kernel.c, TASK_*): an action is not finite; a restart met a spent block
+#: of draws (nothing computed); done, and some block is spent now
+_BAD_ACTION, _SPENT, _NOW_SPENT = 1, 2, 4
 
 
 class FusedTask:
@@ -56,6 +60,7 @@ class FusedTask:
              region.max_force2],
             [w.error / error_scale**2, w.velocity / VELOCITY_SCALE**2, w.effort],
             observation_bounds(config.termination_limits),
+            [w.error, error_scale],  # the termination charge's weight; a reset's divisor
         ))
         self.constants = np.concatenate((compiled.pack(exact_step(params, config.control_dt)),
                                          task))
@@ -100,20 +105,31 @@ class FusedTask:
         return result
 
     def step(self, x: NDArray[np.float64], actions: NDArray[np.floating],
-             restart: NDArray[np.bool_], start: NDArray[np.float64], steps: NDArray[np.int64],
-             limit: int) -> tuple[NDArray[Any], ...]:
+             restart: NDArray[np.bool_], draws: Any, steps: NDArray[np.int64], limit: int
+             ) -> tuple[NDArray[Any], ...]:
         """One period of every sub-env from states ``x`` (6, n) under ``actions`` (from
         :meth:`actions`), counting ``steps`` (n,) up in place and truncating at ``limit``; the
-        sub-envs in ``restart`` instead start again at rest from the errors ``start`` (n,), as
-        the vector env's NEXT_STEP autoreset, with zero costs, reward and flags.
+        sub-envs in ``restart`` instead start again at rest, as the vector env's NEXT_STEP
+        autoreset, with zero costs, reward and flags, each from its next start error in
+        ``draws``.
+
+        ``draws`` holds the start errors in blocks per sub-env (the vector env's
+        ``_BlockDraws``): ``buffer`` (n, block), ``used`` (n,), which this step counts up in
+        place for the restarts, and ``refill_spent(index)``, which refills the spent blocks of
+        the sub-envs in ``index``. Blocks are refilled as soon as a step spends them (so that
+        the next restarts find numbers), and a restart that still meets a spent one (after a
+        reset took the last numbers) has it refilled first: the kernel says so and computes
+        nothing. Each sub-env's generator gives its numbers in the same order either way.
 
         Returns
         -------
-        x, obs, costs, reward, terminated, truncated
+        x, obs, costs, reward, charge, terminated, truncated, done
             New states (6, n); float32 observations (6, n), clipped to the space where
-            terminated, with the error of a restart (row 0) to be divided by the caller as its
-            reset does; ``(cost_error, cost_velocity, cost_effort)`` (3, n); the reward without
-            the termination charge (n,); the flags (n,).
+            terminated, a restart's as its reset computes it; ``(cost_error, cost_velocity,
+            cost_effort)`` (3, n); the reward, the termination charge off it
+            (:meth:`EnvConfig.termination_cost <mt_gym.envs.config.EnvConfig.termination_cost>`
+            at the new step counts, 0 where not terminated), and the flags (n,), with ``done =
+            terminated | truncated``.
 
         Raises
         ------
@@ -124,14 +140,22 @@ class FusedTask:
         y = np.empty((6, n))
         obs = np.empty((6, n), dtype=np.float32)
         costs = np.empty((3, n))
-        reward = np.empty(n)
-        terminated = np.empty(n, dtype=bool)
-        truncated = np.empty(n, dtype=bool)
-        counted = np.empty(n, dtype=np.int64)
-        if not self._module.task_step(self.constants, x, actions, restart, start, steps, counted,
-                                      limit, y, obs, costs, reward, terminated, truncated, n,
-                                      self.threads):
+        reward, charge = np.empty(n), np.empty(n)
+        terminated, truncated, done = (np.empty(n, dtype=bool) for _ in range(3))
+        counted, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+        while True:
+            code = self._module.task_step(self.constants, x, actions, restart, draws.buffer,
+                                          draws.used, used, steps, counted, limit, y, obs,
+                                          costs, reward, charge, terminated, truncated, done, n,
+                                          self.threads)
+            if code != _SPENT:
+                break
+            draws.refill_spent(np.flatnonzero(restart))
+        if code == _BAD_ACTION:
             self.config.check_action(actions, self._shape)  # raises the env's usual error
             raise ValueError(f"action must be finite, got {actions.tolist()}")
         steps[:] = counted
-        return y, obs, costs, reward, terminated, truncated
+        draws.used[:] = used
+        if code == _NOW_SPENT:
+            draws.refill_spent(np.flatnonzero(used >= draws.buffer.shape[1]))
+        return y, obs, costs, reward, charge, terminated, truncated, done

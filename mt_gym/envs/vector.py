@@ -18,7 +18,7 @@ from ..task import (
     observation_scale,
 )
 from ..variants import Variants
-from ..variants.blocks import next_in_blocks
+from ..variants.blocks import next_in_blocks, refill_spent
 from .agonist_antagonist import AgonistAntagonistEnv
 from .config import EnvConfig, EnvKwargs, check_render_mode, generator_from_state, single_spaces
 from .fused import FusedTask
@@ -121,7 +121,6 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         # the plain task's start errors, or the uniform numbers of every reset with variants
         self._draws = _BlockDraws(self.config.reset_error,
                                   None if self._batch is None else self._batch.draws)
-        self._start = np.zeros(self.num_envs)  # start errors of the autoresets, for the kernel
         self._renderers: list[Renderer] | None = None
 
     @property
@@ -222,25 +221,14 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         fused = self._fused
         assert fused is not None
         a = fused.actions(actions)
-        restart = np.flatnonzero(self.prev_done)
-        start = self._start
-        if restart.size:
-            start[restart] = self._draws.peek(restart)
-        x, obs, costs, reward, terminated, truncated = fused.step(
-            self._x, a, self.prev_done, start, self.steps, self.max_episode_steps)
-        if restart.size:
-            self._draws.advance(restart)
-            obs[0, restart] = x[0, restart] / self.obs_scale[0]  # the single env's reset obs
-        c_termination = np.zeros(self.num_envs)
-        ended = np.flatnonzero(terminated)
-        if ended.size:
-            c_termination[ended] = self.config.termination_cost(self.steps[ended])
-            reward[ended] -= c_termination[ended]  # = -(costs + charge), as the single env
+        restart = self.prev_done
+        x, obs, costs, reward, charge, terminated, truncated, done = fused.step(
+            self._x, a, restart, self._draws, self.steps, self.max_episode_steps)
         self._x = x
         self._pending_action = (a.copy(), restart)  # clipped only if last_action is read
-        self.prev_done = terminated | truncated
+        self.prev_done = done
         info = {"cost_error": costs[0], "cost_velocity": costs[1], "cost_effort": costs[2],
-                "cost_termination": c_termination, "state": self._state_view()}
+                "cost_termination": charge, "state": self._state_view()}
         return obs.T, reward, terminated, truncated, info
 
     def _reward(self, costs: tuple[Any, Any, Any], terminated: NDArray[np.bool_],
@@ -335,7 +323,6 @@ class AgonistAntagonistVectorEnv(VectorEnv):
                 "np_random": self.np_random.bit_generator.state,
                 "draws": {"block": self._draws.block, "buffer": self._draws.buffer.copy(),
                           "used": self._draws.used.copy()},
-                "start": self._start.copy(),
                 "variants": None if self._batch is None else self._batch.get_state()}
 
     def set_state(self, state: dict[str, Any]) -> None:
@@ -352,7 +339,6 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self._draws.buffer = np.array(state["draws"]["buffer"], dtype=float)
         self._draws.used = np.array(state["draws"]["used"], dtype=np.int64)
         self.np_random.bit_generator.state = state["np_random"]
-        self._start = np.array(state["start"], dtype=float)
         self.steps = np.array(state["steps"], dtype=np.int64)
         self.prev_done = np.array(state["prev_done"], dtype=bool)
         self.last_action = np.array(state["last_action"], dtype=float)
@@ -460,3 +446,8 @@ class _BlockDraws:
     def advance(self, index: NDArray[np.intp]) -> None:
         """Use up the numbers that :meth:`peek` returned."""
         self.used[index] += 1
+
+    def refill_spent(self, index: NDArray[np.intp]) -> None:
+        """Refill the spent blocks of the sub-envs in ``index`` (the compiled step takes the
+        numbers itself)."""
+        refill_spent(self.buffer, self.used, index, self._refill)

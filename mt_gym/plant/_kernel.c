@@ -69,33 +69,66 @@ CLONES static void stacked_range(const double *restrict P, const double *restric
     }
 }
 
-/* actions: (n, 2) row-major, float32 or float64; returns 1 if one is not finite */
+/* What a task step answers (task_step): an action that is not finite (the outputs are garbage);
+ * a restart that met a spent block of draws (nothing computed: refill it and call again); done,
+ * with some block now spent (refill those before the next step, so that it need not call
+ * twice). */
+enum { TASK_BAD_ACTION = 1, TASK_SPENT = 2, TASK_NOW_SPENT = 4 };
+
+/* actions: (n, 2) row-major, float32 or float64; returns TASK_BAD_ACTION if one is not finite,
+ * else TASK_NOW_SPENT if a column's block is spent after the step, else 0. The restarts' start
+ * errors come from each column's block of draws (row i of the (n, block) `draws`, of which
+ * used[i] are spent: the caller has refilled every restarting column's spent block), and
+ * used_out = used + restart. */
 #define TASK_ARGS                                                                            \
     const double *restrict P, const double *restrict x, const unsigned char *restrict restart, \
-        const double *restrict start, const int64_t *restrict steps,                         \
+        const double *restrict draws, long block, const int64_t *restrict used,              \
+        int64_t *restrict used_out, const int64_t *restrict steps,                           \
         int64_t *restrict steps_out, int64_t limit, double *restrict y, float *restrict obs, \
-        double *restrict costs, double *restrict reward, unsigned char *restrict term,       \
-        unsigned char *restrict trunc, long ld, long n
-/* in blocks of TASK_BLOCK columns (_kernel_core.h, task_block), whose actions (as doubles) and
- * restart flags (as ints) are first copied into the block's own arrays: the loop over a block
- * then holds no type narrower than an int or a float */
+        double *restrict costs, double *restrict reward, double *restrict charge,            \
+        unsigned char *restrict term, unsigned char *restrict trunc,                         \
+        unsigned char *restrict done, long ld, long n
+#if defined(__GNUC__)
+#define PREFETCH(p) __builtin_prefetch(p)
+#else
+#define PREFETCH(p) ((void)(p))
+#endif
+/* Ask for the start errors that the restarts of columns [lo, hi) will read: each lies in its
+ * own column's block, mostly out of cache, and one after the other those loads would each wait
+ * for memory. */
+#define PREFETCH_STARTS(lo, hi)                                                              \
+    for (long i = (lo); i < (hi); i++)                                                       \
+        if (restart[i])                                                                      \
+            PREFETCH(draws + i * block + used[i]);
+/* in blocks of TASK_BLOCK columns (_kernel_core.h, task_block), whose actions (as doubles),
+ * restart flags (as ints) and start errors are first copied into the block's own arrays: the
+ * loop over a block then holds no type narrower than an int or a float; the next block's start
+ * errors are fetched from memory meanwhile */
 #define TASK_RANGE(NAME, ATYPE)                                                              \
     CLONES static int NAME(const ATYPE *restrict a, TASK_ARGS)                               \
     {                                                                                        \
-        double a1[TASK_BLOCK], a2[TASK_BLOCK];                                               \
-        int rb[TASK_BLOCK], bad = 0;                                                         \
+        double a1[TASK_BLOCK], a2[TASK_BLOCK], st[TASK_BLOCK];                               \
+        int rb[TASK_BLOCK], bad = 0, spent = 0;                                              \
+        PREFETCH_STARTS(0, n < TASK_BLOCK ? n : TASK_BLOCK)                                  \
         for (long b = 0; b < n; b += TASK_BLOCK) {                                           \
             long m = n - b < TASK_BLOCK ? n - b : TASK_BLOCK;                                \
+            long next = b + 2 * TASK_BLOCK < n ? b + 2 * TASK_BLOCK : n;                     \
+            PREFETCH_STARTS(b + m, next)                                                     \
             for (long j = 0; j < m; j++) {                                                   \
-                a1[j] = (double)a[2 * (b + j)];                                              \
-                a2[j] = (double)a[2 * (b + j) + 1];                                          \
-                rb[j] = restart[b + j];                                                      \
+                long i = b + j;                                                              \
+                int r = restart[i];                                                          \
+                a1[j] = (double)a[2 * i];                                                    \
+                a2[j] = (double)a[2 * i + 1];                                                \
+                rb[j] = r;                                                                   \
+                st[j] = r ? draws[i * block + used[i]] : 0.0;                                \
+                used_out[i] = used[i] + r;                                                   \
+                spent |= used_out[i] >= block;                                               \
             }                                                                                \
-            bad += task_block(P, x + b, a1, a2, rb, start + b, steps + b, steps_out + b, limit,  \
-                              y + b, obs + b, costs + b, reward + b, term + b, trunc + b, ld,  \
-                              m);                                                            \
+            bad += task_block(P, x + b, a1, a2, rb, st, steps + b, steps_out + b, limit,     \
+                              y + b, obs + b, costs + b, reward + b, charge + b, term + b,   \
+                              trunc + b, done + b, ld, m);                                   \
         }                                                                                    \
-        return bad != 0;                                                                     \
+        return bad ? TASK_BAD_ACTION : spent ? TASK_NOW_SPENT : 0;                          \
     }
 TASK_RANGE(task_range_f32, float)
 TASK_RANGE(task_range_f64, double)
@@ -305,7 +338,7 @@ static int clamp_threads(int threads, long n)
 /* ---- argument helpers ---- */
 
 typedef struct {
-    Py_buffer views[16];
+    Py_buffer views[24];
     int count;
 } Buffers;
 
@@ -389,20 +422,22 @@ static PyObject *py_plant_step(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-/* task_step(constants, x, actions, restart, start, steps, steps_out, limit, out, obs, costs,
- *           reward, terminated, truncated, n, threads) -> True if every action is finite (else the
- * outputs, steps included, are garbage and must be dropped). */
+/* task_step(constants, x, actions, restart, draws, used, used_out, steps, steps_out, limit, out,
+ *           obs, costs, reward, charge, terminated, truncated, done, n, threads) -> 0 or
+ * TASK_NOW_SPENT (done), TASK_BAD_ACTION or TASK_SPENT: for these two the outputs, steps_out
+ * and used_out included, are garbage and must be dropped. draws: (n, block) float64, used:
+ * (n,) int64. */
 typedef struct {
     const void *a;
     int f32;
-    const double *P, *x, *start;
+    const double *P, *x, *draws;
     const unsigned char *restart;
-    const int64_t *steps;
-    int64_t *steps_out, limit;
-    double *y, *costs, *reward;
+    const int64_t *used, *steps;
+    int64_t *used_out, *steps_out, limit;
+    double *y, *costs, *reward, *charge;
     float *obs;
-    unsigned char *term, *trunc;
-    long n;
+    unsigned char *term, *trunc, *done;
+    long n, block;
 } TaskArgs;
 
 static int task_chunk(const void *args, long lo, long m)
@@ -410,22 +445,27 @@ static int task_chunk(const void *args, long lo, long m)
     const TaskArgs *t = args;
     if (t->f32)
         return task_range_f32((const float *)t->a + 2 * lo, t->P, t->x + lo, t->restart + lo,
-                              t->start + lo, t->steps + lo, t->steps_out + lo, t->limit,
+                              t->draws + t->block * lo, t->block, t->used + lo,
+                              t->used_out + lo, t->steps + lo, t->steps_out + lo, t->limit,
                               t->y + lo, t->obs + lo, t->costs + lo, t->reward + lo,
-                              t->term + lo, t->trunc + lo, t->n, m);
+                              t->charge + lo, t->term + lo, t->trunc + lo, t->done + lo, t->n,
+                              m);
     return task_range_f64((const double *)t->a + 2 * lo, t->P, t->x + lo, t->restart + lo,
-                          t->start + lo, t->steps + lo, t->steps_out + lo, t->limit, t->y + lo,
-                          t->obs + lo, t->costs + lo, t->reward + lo, t->term + lo,
-                          t->trunc + lo, t->n, m);
+                          t->draws + t->block * lo, t->block, t->used + lo, t->used_out + lo,
+                          t->steps + lo, t->steps_out + lo, t->limit, t->y + lo, t->obs + lo,
+                          t->costs + lo, t->reward + lo, t->charge + lo, t->term + lo,
+                          t->trunc + lo, t->done + lo, t->n, m);
 }
 
 static PyObject *py_task_step(PyObject *self, PyObject *args)
 {
-    PyObject *po, *xo, *ao, *ro, *so, *ko, *ko2, *yo, *oo, *co, *wo, *to, *tro;
+    PyObject *po, *xo, *ao, *ro, *dro, *uo, *uo2, *ko, *ko2, *yo, *oo, *co, *wo, *cho, *to, *tro,
+        *dno;
     Py_ssize_t n, limit;
     int threads;
-    if (!PyArg_ParseTuple(args, "OOOOOOOnOOOOOOni", &po, &xo, &ao, &ro, &so, &ko, &ko2, &limit,
-                          &yo, &oo, &co, &wo, &to, &tro, &n, &threads))
+    if (!PyArg_ParseTuple(args, "OOOOOOOOOnOOOOOOOOni", &po, &xo, &ao, &ro, &dro, &uo, &uo2,
+                          &ko, &ko2, &limit, &yo, &oo, &co, &wo, &cho, &to, &tro, &dno, &n,
+                          &threads))
         return NULL;
     Buffers b = {.count = 0};
     TaskArgs t = {.limit = limit, .n = n};
@@ -439,29 +479,43 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
         t.a = NULL;
     }
     t.restart = t.a ? get(&b, ro, n, 1, 0, "restart") : NULL;
-    t.start = t.restart ? get(&b, so, n, 8, 0, "start") : NULL;
-    t.steps = t.start ? get(&b, ko, n, 8, 0, "steps") : NULL;
+    Py_buffer *dv = &b.views[b.count];
+    t.draws = t.restart ? get(&b, dro, n, 8, 0, "draws") : NULL;
+    if (t.draws) {
+        t.block = (long)(dv->len / 8 / (n > 0 ? n : 1));
+        if (t.block < 1 || dv->len != (Py_ssize_t)(8 * n * t.block)) {
+            PyErr_SetString(PyExc_ValueError, "draws: expected (n, block) float64");
+            t.draws = NULL;
+        }
+    }
+    t.used = t.draws ? get(&b, uo, n, 8, 0, "used") : NULL;
+    t.used_out = t.used ? get(&b, uo2, n, 8, 1, "used_out") : NULL;
+    t.steps = t.used_out ? get(&b, ko, n, 8, 0, "steps") : NULL;
     t.steps_out = t.steps ? get(&b, ko2, n, 8, 1, "steps_out") : NULL;
     t.y = t.steps_out ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
     t.obs = t.y ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
     t.costs = t.obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
     t.reward = t.costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
-    t.term = t.reward ? get(&b, to, n, 1, 1, "terminated") : NULL;
+    t.charge = t.reward ? get(&b, cho, n, 8, 1, "charge") : NULL;
+    t.term = t.charge ? get(&b, to, n, 1, 1, "terminated") : NULL;
     t.trunc = t.term ? get(&b, tro, n, 1, 1, "truncated") : NULL;
-    if (!t.trunc) {
+    t.done = t.trunc ? get(&b, dno, n, 1, 1, "done") : NULL;
+    if (!t.done) {
         release(&b);
         return NULL;
     }
     t.f32 = av->itemsize == 4;
-    int bad;
-    threads = clamp_threads(threads, n);
-    Py_BEGIN_ALLOW_THREADS
-    bad = dispatch(task_chunk, &t, n, chunk_size(n, threads), threads);
-    Py_END_ALLOW_THREADS
+    int spent = 0, code = TASK_SPENT;
+    for (long i = 0; i < n; i++)  /* a spent block cannot give a start: refill first */
+        spent |= (t.restart[i] != 0) & (t.used[i] >= t.block);
+    if (!spent) {
+        threads = clamp_threads(threads, n);
+        Py_BEGIN_ALLOW_THREADS
+        code = dispatch(task_chunk, &t, n, chunk_size(n, threads), threads);
+        Py_END_ALLOW_THREADS
+    }
     release(&b);
-    if (!bad)
-        Py_RETURN_TRUE;
-    Py_RETURN_FALSE;
+    return PyLong_FromLong(code & TASK_BAD_ACTION ? TASK_BAD_ACTION : code);
 }
 
 /* task_one(constants, x, action, out, obs) -> (cost_error, cost_velocity, cost_effort,
@@ -488,28 +542,32 @@ static PyObject *py_task_one(PyObject *self, PyObject *args)
         release(&b);
         return NULL;
     }
-    unsigned char restart = 0, term, trunc;
-    double start = 0.0, costs[3], reward;
-    int64_t steps = 0, steps_out;
+    unsigned char restart = 0, term, trunc, done;
+    double draw = 0.0, costs[3], reward, charge;
+    int64_t used = 0, used_out, steps = 0, steps_out;
+    /* limit INT64_MAX: no truncation, and the charge it computes (INT64_MAX - 1 steps left) is
+     * not used: the single env charges a termination itself */
     int bad = av->itemsize == 4
-                  ? task_range_f32(a, P, x, &restart, &start, &steps, &steps_out, INT64_MAX, y,
-                                   obs, costs, &reward, &term, &trunc, 1, 1)
-                  : task_range_f64(a, P, x, &restart, &start, &steps, &steps_out, INT64_MAX, y,
-                                   obs, costs, &reward, &term, &trunc, 1, 1);
+                  ? task_range_f32(a, P, x, &restart, &draw, 1, &used, &used_out, &steps,
+                                   &steps_out, INT64_MAX, y, obs, costs, &reward, &charge, &term,
+                                   &trunc, &done, 1, 1)
+                  : task_range_f64(a, P, x, &restart, &draw, 1, &used, &used_out, &steps,
+                                   &steps_out, INT64_MAX, y, obs, costs, &reward, &charge, &term,
+                                   &trunc, &done, 1, 1);
     release(&b);
-    if (bad)
+    if (bad & TASK_BAD_ACTION)
         Py_RETURN_NONE;
     return Py_BuildValue("(dddO)", costs[0], costs[1], costs[2], term ? Py_True : Py_False);
 }
 
 typedef struct {
-    const double *P, *start;
-    double *x, *y, *costs, *reward;
+    const double *P, *draws;
+    double *x, *y, *costs, *reward, *charge;
     const float *a;
-    unsigned char *restart, *term, *trunc;
-    int64_t *steps, *spare, limit;
+    unsigned char *restart, *term, *trunc, *done;
+    int64_t *steps, *used, *spare, limit;
     float *obs;
-    long n, count;
+    long n, block, count;
 } LoopArgs;
 
 /* `count` steps of columns [lo, lo + m): no column depends on another, so a chunk runs all its
@@ -520,55 +578,74 @@ static int loop_chunk(const void *args, long lo, long m)
     long n = L->n;
     double *from = L->x, *to = L->y;
     int64_t *count_from = L->steps, *count_to = L->spare;
+    int64_t *used_from = L->used, *used_to = L->spare + n;
     for (long k = 0; k < L->count; k++) {
         task_range_f32(L->a + (k % 16) * 2 * n + 2 * lo, L->P, from + lo, L->restart + lo,
-                       L->start + lo, count_from + lo, count_to + lo, L->limit, to + lo,
-                       L->obs + lo, L->costs + lo, L->reward + lo, L->term + lo, L->trunc + lo,
-                       n, m);
-        for (long i = lo; i < lo + m; i++)
-            L->restart[i] = L->term[i] | L->trunc[i];
+                       L->draws + L->block * lo, L->block, used_from + lo, used_to + lo,
+                       count_from + lo, count_to + lo, L->limit, to + lo, L->obs + lo,
+                       L->costs + lo, L->reward + lo, L->charge + lo, L->term + lo,
+                       L->trunc + lo, L->done + lo, n, m);
+        for (long i = lo; i < lo + m; i++) {
+            L->restart[i] = L->done[i];
+            used_to[i] = used_to[i] >= L->block ? 0 : used_to[i];  /* no refill in the loop */
+        }
         double *t = from;
         from = to;
         to = t;
         int64_t *c = count_from;
         count_from = count_to;
         count_to = c;
+        c = used_from;
+        used_from = used_to;
+        used_to = c;
     }
     return 0;
 }
 
-/* reference_loop(constants, x, y, actions, restart, start, steps, limit, obs, costs, reward,
- *                terminated, truncated, n, count, threads): `count` steps of the plain task in
- * one C loop, no Python between them (the machine's limit that bench-env compares the env
- * with): actions (16, n, 2) float32 used in turn, x and y (6, n) swapped every step, restart
- * = terminated | truncated of the step before, from the errors `start`. */
+/* reference_loop(constants, x, y, actions, restart, draws, used, steps, limit, obs, costs,
+ *                reward, charge, terminated, truncated, n, count, threads): `count` steps of
+ * the plain task in one C loop, no Python between them (the machine's limit that bench-env
+ * compares the env with): actions (16, n, 2) float32 used in turn, x and y (6, n) swapped every
+ * step, restart = terminated | truncated of the step before (the kernel's `done`), the start
+ * errors from the (n, block) draws, each block used again from its start once spent. */
 static PyObject *py_reference_loop(PyObject *self, PyObject *args)
 {
-    PyObject *po, *xo, *yo, *ao, *ro, *so, *ko, *oo, *co, *wo, *to, *tro;
-    Py_ssize_t n, limit, count;
+    PyObject *po, *xo, *yo, *ao, *ro, *dro, *uo, *ko, *oo, *co, *wo, *cho, *to, *tro;
+    Py_ssize_t n, limit, count, block;
     int threads;
-    if (!PyArg_ParseTuple(args, "OOOOOOOnOOOOOnni", &po, &xo, &yo, &ao, &ro, &so, &ko, &limit,
-                          &oo, &co, &wo, &to, &tro, &n, &count, &threads))
+    if (!PyArg_ParseTuple(args, "OOOOOOnOOnOOOOOOnni", &po, &xo, &yo, &ao, &ro, &dro, &block,
+                          &uo, &ko, &limit, &oo, &co, &wo, &cho, &to, &tro, &n, &count,
+                          &threads))
         return NULL;
     Buffers b = {.count = 0};
-    LoopArgs L = {.limit = limit, .n = n, .count = count};
+    LoopArgs L = {.limit = limit, .n = n, .block = block, .count = count};
+    if (block < 1) {
+        PyErr_SetString(PyExc_ValueError, "reference_loop: block must be positive");
+        return NULL;
+    }
     L.P = get(&b, po, P_SIZE + T_SIZE, 8, 0, "constants");
     L.x = L.P ? get(&b, xo, 6 * n, 8, 1, "x") : NULL;
     L.y = L.x ? get(&b, yo, 6 * n, 8, 1, "y") : NULL;
     L.a = L.y ? get(&b, ao, 32 * n, 4, 0, "actions") : NULL;
     L.restart = L.a ? get(&b, ro, n, 1, 1, "restart") : NULL;
-    L.start = L.restart ? get(&b, so, n, 8, 0, "start") : NULL;
-    L.steps = L.start ? get(&b, ko, n, 8, 1, "steps") : NULL;
+    L.draws = L.restart ? get(&b, dro, n * block, 8, 0, "draws") : NULL;
+    L.used = L.draws ? get(&b, uo, n, 8, 1, "used") : NULL;
+    L.steps = L.used ? get(&b, ko, n, 8, 1, "steps") : NULL;
     L.obs = L.steps ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
     L.costs = L.obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
     L.reward = L.costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
-    L.term = L.reward ? get(&b, to, n, 1, 1, "terminated") : NULL;
+    L.charge = L.reward ? get(&b, cho, n, 8, 1, "charge") : NULL;
+    L.term = L.charge ? get(&b, to, n, 1, 1, "terminated") : NULL;
     L.trunc = L.term ? get(&b, tro, n, 1, 1, "truncated") : NULL;
-    L.spare = L.trunc ? PyMem_RawMalloc(n * sizeof(int64_t)) : NULL;
+    /* the other step counts and draw counts, and the done flags */
+    L.spare = L.trunc ? PyMem_RawMalloc(2 * n * sizeof(int64_t) + n) : NULL;
     if (!L.spare) {
         release(&b);
         return L.trunc ? PyErr_NoMemory() : NULL;
     }
+    L.done = (unsigned char *)(L.spare + 2 * n);
+    for (long i = 0; i < n; i++)  /* as in the loop: a spent block is used again */
+        L.used[i] = L.used[i] >= block ? 0 : L.used[i];
     threads = clamp_threads(threads, n);
     Py_BEGIN_ALLOW_THREADS
     /* one chunk a thread: each runs all the steps of its columns */
@@ -645,16 +722,16 @@ static PyMethodDef methods[] = {
      "ExactStep.advance_columns (constants None) or "
      "StackedExactStep.advance_columns (plant [h], constants (n, 70)) into out."},
     {"task_step", py_task_step, METH_VARARGS,
-     "task_step(constants, x, actions, restart, start, steps, steps_out, limit, out, obs, "
-     "costs, reward, "
-     "terminated, truncated, n, threads) -> bool: the plain task's step; False if an action "
-     "is not finite."},
+     "task_step(constants, x, actions, restart, draws, used, used_out, steps, steps_out, limit, "
+     "out, obs, costs, reward, charge, terminated, truncated, done, n, threads) -> int: the "
+     "plain task's step; 0, or 1 if an action is not finite, 2 if a restart's draws are spent."},
     {"task_one", py_task_one, METH_VARARGS,
      "task_one(constants, x, action, out, obs) -> (cost_error, cost_velocity, cost_effort, "
      "terminated) or None if the action is not finite: one column of task_step."},
     {"reference_loop", py_reference_loop, METH_VARARGS,
-     "reference_loop(constants, x, y, actions, restart, start, steps, limit, obs, costs, reward,"
-     " terminated, truncated, n, count, threads): count task steps in one C loop."},
+     "reference_loop(constants, x, y, actions, restart, draws, block, used, steps, limit, obs, "
+     "costs, reward, charge, terminated, truncated, n, count, threads): count task steps in one "
+     "C loop."},
     {"reference_values", py_reference_values, METH_VARARGS,
      "reference_values(amplitudes, frequencies, phases, step_size, step_time, t, offset, rate, "
      "n, k): ReferenceSignal.offset_and_rate of n signals of k < 8 sinusoids into offset, rate."},

@@ -53,7 +53,9 @@ enum {
     T_REGION = 4,   /* error_low, error_high, max_speed, max_force1, max_force2 */
     T_WEIGHT = 9,   /* w_e / e_s^2, w_v / v_s^2, w_u */
     T_HIGH = 12,    /* upper observation bounds, 6 (lower: -high, activations 0) */
-    T_SIZE = 18,
+    T_CHARGE = 18,  /* w_e: the termination charge per step left (EnvConfig.termination_cost) */
+    T_RESET = 19,   /* the error's observation scale, which a reset observation divides by */
+    T_SIZE = 20,
 };
 
 #ifndef KERNEL_EXP
@@ -275,7 +277,7 @@ KERNEL_INLINE int task_column(const double *restrict P, const double *restrict x
     for (int r = 1; r < 6; r++)
         y[r * ld + i] = restart ? 0.0 : y[r * ld + i];
     double o[6];
-    for (int r = 0; r < 6; r++)  /* a restart's error: the caller divides it, as reset does */
+    for (int r = 0; r < 6; r++)  /* a restart's error: task_block divides it, as reset does */
         o[r] = r < 4 ? y[r * ld + i] * T[T_SCALE + r] : y[r * ld + i];
     for (int r = 0; r < 6; r++) {
         double hi = T[T_HIGH + r], lo = r < 4 ? -hi : 0.0;
@@ -292,19 +294,25 @@ enum { TASK_BLOCK = 256 };
 
 /* task_column over columns [0, m), m <= TASK_BLOCK, of arrays whose rows are ld apart, with
  * the two excitations of the actions as doubles (a1, a2: one array each, since a loop that
- * reads them interleaved does not vectorise on SSE2) and the restart flags as ints: the quotient form of ψ
- * first, then the columns with nearly equal rates again with the series (gap_psi), so that each
- * column's bits are the same in any batch; then the flags as bytes and the observation as
- * float32 (6, ld). Returns the number of columns with an action that is not finite. */
+ * reads them interleaved does not vectorise on SSE2), the restart flags as ints and the
+ * restarts' start errors: the quotient form of ψ first, then the columns with nearly equal
+ * rates again with the series (gap_psi), so that each column's bits are the same in any batch;
+ * then the flags as bytes (done = terminated | truncated) and the observation as float32
+ * (6, ld); last, where a column terminated, the termination charge w_e max(limit - steps, 0)
+ * (into charge, and off the reward: EnvConfig.termination_cost, as the single env), and where it
+ * restarted, its observed error start / scale in double then float32, as a reset divides it.
+ * Returns the number of columns with an action that is not finite. */
 KERNEL_INLINE int task_block(const double *restrict P, const double *restrict x,
                              const double *restrict a1, const double *restrict a2,
                              const int *restrict restart,
                              const double *restrict start, const int64_t *restrict steps,
                              int64_t *restrict steps_out, int64_t limit, double *restrict y,
                              float *restrict obs, double *restrict costs,
-                             double *restrict reward, unsigned char *restrict term,
-                             unsigned char *restrict trunc, long ld, long m)
+                             double *restrict reward, double *restrict charge,
+                             unsigned char *restrict term, unsigned char *restrict trunc,
+                             unsigned char *restrict done, long ld, long m)
 {
+    const double *T = P + P_SIZE;
     double o[6 * TASK_BLOCK];
     int te[TASK_BLOCK], tr[TASK_BLOCK], near[TASK_BLOCK], bad = 0;
 #define TASK_COLUMN(j, STABLE)                                                               \
@@ -319,10 +327,22 @@ KERNEL_INLINE int task_block(const double *restrict P, const double *restrict x,
     for (long j = 0; j < m; j++) {
         term[j] = (unsigned char)te[j];
         trunc[j] = (unsigned char)tr[j];
+        done[j] = (unsigned char)(te[j] | tr[j]);
+        charge[j] = 0.0;
     }
     for (int r = 0; r < 6; r++)
         for (long j = 0; j < m; j++)
             obs[r * ld + j] = (float)o[r * TASK_BLOCK + j];
+    for (long j = 0; j < m; j++) {  /* sparse: the columns that ended or restarted */
+        if (te[j]) {
+            int64_t left = limit - steps_out[j];
+            double c = T[T_CHARGE] * (double)(left > 0 ? left : 0);
+            charge[j] = c;
+            reward[j] = reward[j] - c;
+        }
+        if (restart[j])
+            obs[j] = (float)(start[j] / T[T_RESET]);
+    }
     return bad;
 }
 

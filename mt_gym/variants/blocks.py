@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["next_in_blocks"]
+__all__ = ["next_in_blocks", "refill_spent"]
 
 
 def next_in_blocks(buffer: NDArray[np.float64], used: NDArray[np.int64],
@@ -31,14 +31,28 @@ def next_in_blocks(buffer: NDArray[np.float64], used: NDArray[np.int64],
     counts = used if index is None else used[index]
     spent = np.flatnonzero(counts >= block)
     if spent.size:
-        for i in (spent if index is None else index[spent]).tolist():
-            refill(i)
+        _refill(used, spent if index is None else index[spent], refill)
         counts[spent] = 0  # for index None, used itself
-        if index is not None:
-            used[index[spent]] = 0
     if index is not None:
         first = index * block
     else:
         first = np.arange(buffer.shape[0]) * block if starts is None else starts
     # one flat gather (np.take is several times faster than fancy indexing on 2 axes)
     return np.take(buffer.reshape((-1,) + buffer.shape[2:]), first + counts, axis=0)
+
+
+def refill_spent(buffer: NDArray[np.float64], used: NDArray[np.int64], index: NDArray[np.intp],
+                 refill: Callable[[int], None]) -> None:
+    """Refill the spent blocks of the slots in ``index``, in its order, as
+    :func:`next_in_blocks` does before it takes their next items (the compiled vector env takes
+    them itself, and asks for this where a restart's block is spent)."""
+    spent = index[used[index] >= buffer.shape[1]]
+    if spent.size:
+        _refill(used, spent, refill)
+
+
+def _refill(used: NDArray[np.int64], slots: NDArray[np.intp], refill: Callable[[int], None],
+            ) -> None:
+    for i in slots.tolist():
+        refill(i)
+    used[slots] = 0
