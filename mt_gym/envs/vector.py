@@ -403,9 +403,10 @@ class _BlockDraws:
         Uniform numbers in [0, 1) a reset takes; ``None``: one start error, as a scalar.
     """
 
-    #: Draws kept in all, over the sub-envs: a block per sub-env of 16 to 256 resets (8 MiB, or
-    #: 16 resets a sub-env if more).
-    BUFFER = 1 << 20
+    #: Draws kept in all, over the sub-envs: a block per sub-env of 16 to 256 resets (32 MiB, or
+    #: 16 resets a sub-env if more). Each refill is a Python call, which at 65536 sub-envs of the
+    #: plain task took a tenth of a step with blocks of 16 resets (now 64).
+    BUFFER = 1 << 22
 
     def __init__(self, reset_error: float, width: int | None = None) -> None:
         self.reset_error = reset_error
