@@ -195,6 +195,12 @@ def _ppo(vec_env: Any, timesteps: int, seed: int) -> Callable[[], float]:
 
 
 def _measure(contestants: dict[str, Callable[[], float]], repeats: int) -> dict[str, list[float]]:
+    """``repeats`` timed runs of each contestant, interleaved, after one untimed run of each:
+    an env's first steps get the memory of their arrays from the system (page faults), until
+    malloc settles on reusing it, and here that made two threads measure slower than one at
+    65536 sub-envs; a training run, millions of steps long, sees only the steady state."""
+    for timed in contestants.values():
+        timed()
     rates: dict[str, list[float]] = {name: [] for name in contestants}
     for _ in range(repeats):
         for name, timed in contestants.items():
@@ -359,7 +365,8 @@ def render_markdown(results: dict[str, Any]) -> str:
     """The report as Markdown tables (also the README block)."""
     s = results["settings"]
     lines = [
-        f"Measured by `mt-gym bench-env` ({s['repeats']} interleaved repeats, medians; "
+        f"Measured by `mt-gym bench-env` ({s['repeats']} interleaved repeats after one "
+        f"untimed run each, medians; "
         f"Python {results['machine']['python']}, numpy {results['machine']['numpy']}, "
         f"Gymnasium {results['machine']['gymnasium']}; {results['machine']['step']}). Ratios "
         "are ours / theirs: the median of the per-repeat ratios (their range).",

@@ -137,12 +137,11 @@ class FusedTask:
             If an action is not finite (nothing is changed).
         """
         n = self.n
-        y = np.empty((6, n))
         obs = np.empty((6, n), dtype=np.float32)
-        costs = np.empty((3, n))
-        reward, charge = np.empty(n), np.empty(n)
-        terminated, truncated, done = (np.empty(n, dtype=bool) for _ in range(3))
-        counted, used = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+        reward = np.empty(n)
+        terminated, truncated = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        # The rest in one allocation: see _scratch.
+        y, costs, charge, counted, used, done = _scratch(n)
         while True:
             code = self._module.task_step(self.constants, x, actions, restart, draws.buffer,
                                           draws.used, used, steps, counted, limit, y, obs,
@@ -159,3 +158,20 @@ class FusedTask:
         if code == _NOW_SPENT:
             draws.refill_spent(np.flatnonzero(used >= draws.buffer.shape[1]))
         return y, obs, costs, reward, charge, terminated, truncated, done
+
+
+def _scratch(n: int) -> tuple[NDArray[Any], ...]:
+    """The step's new states (6, n), cost terms (3, n), charges (n,), step and draw counts (n,)
+    and done flags (n,), as views of one array: one allocation, rather than six, of the memory
+    that every step takes afresh (the states stay the env's; the others are ``info`` or
+    scratch). With many separate arrays, malloc handed part of it back to the system between
+    steps and faulted it in again, which at 65536 sub-envs took hundreds of page faults a step
+    on two threads and made them slower than one (measured here with ``ru_minflt``). The
+    observations, rewards and flags that a caller keeps are allocated on their own, so that
+    keeping them keeps no more memory alive."""
+    block = np.empty(12 * n * 8 + n, dtype=np.uint8)
+    f8 = block[:12 * n * 8].view(np.float64)
+    y, costs, charge = f8[:6 * n].reshape(6, n), f8[6 * n:9 * n].reshape(3, n), f8[9 * n:10 * n]
+    counted, used = f8[10 * n:11 * n].view(np.int64), f8[11 * n:12 * n].view(np.int64)
+    done = block[12 * n * 8:].view(np.bool_)
+    return y, costs, charge, counted, used, done
