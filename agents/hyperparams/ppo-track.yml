@@ -39,15 +39,16 @@ AgonistAntagonist-v0:
 
 # The same residual built to hold under delay, sensor noise and plant mismatch
 # (`ppo-track-history-rand` in the robustness tables): trained on the randomised plant
-# (ParameterRandomization() per episode) with a 0-1 period observation delay per episode, the
-# last excitations observed (LastExcitation: what moved the delayed state since), starts out
-# to 13 cm at rest and moving, and the residual closed near the moving target as well
-# (near_gate: within about 2 cm and 0.2 m/s the tracking LQR acts alone, since with both
-# excitations and forces at zero the mass stays where it is and pilots learnt to cancel the
-# LQR off target). Starts of 13 cm leave room for only a 2 mm reference (amplitude) in the
-# randomised plant's feasible range; the policy follows larger ones through the LQR's
-# feed-forward. Three times the nominal budget, and 4x the gradient steps per sample
-# (batch 512, 10 epochs); wall times in agents/README.md.
+# (ParameterRandomization() per episode, F0M log-uniform) with a 0-1 period observation delay
+# per episode, the last excitations observed (LastExcitation: what moved the delayed state
+# since), starts out to 13 cm at rest and moving, and the residual closed near the moving
+# target as well (near_gate: within about 2 cm and 0.2 m/s the tracking LQR acts alone, since
+# with both excitations and forces at zero the mass stays where it is and pilots learnt to
+# cancel the LQR off target). Starts of 13 cm leave room for only a 2 mm reference
+# (amplitude) in the randomised plant's feasible range; the policy follows larger ones through
+# the LQR's feed-forward. Three times the nominal budget, and 4x the gradient steps per sample
+# (batch 512, 10 epochs); validated only at the end (`--eval-freq 0`), which exports the final
+# policy or the one an update before. Wall times in agents/README.md.
 AgonistAntagonistRandomized-v0:
   n_envs: 64
   n_timesteps: !!float 3.6e6
@@ -58,6 +59,9 @@ AgonistAntagonistRandomized-v0:
     reference: {kind: random, amplitude: 0.002}
     reset_error: 0.13
     observation_delay: [0, 1]
+    # the default randomisation with F0M log-uniform: as likely halved as doubled, so more weak
+    # muscles (below x 0.6 in 37 % of the draws instead of 25 %)
+    randomization: {max_isometric_force: {loguniform: [0.4, 1.2]}}
   env_wrapper:
     - mt_gym.rl.wrappers.MovingStarts: {fraction: 0.5, error: 0.13}
     - mt_gym.rl.wrappers.LastExcitation

@@ -9,6 +9,11 @@
     - observation_delay:
       - 0
       - 1
+      randomization:
+        max_isometric_force:
+          loguniform:
+          - 0.4
+          - 1.2
       reference:
         amplitude: 0.002
         kind: random

@@ -22,6 +22,11 @@ hyperparams:
     observation_delay:
     - 0
     - 1
+    randomization:
+      max_isometric_force:
+        loguniform:
+        - 0.4
+        - 1.2
   env_wrapper:
   - mt_gym.rl.wrappers.MovingStarts:
       fraction: 0.5
@@ -55,10 +60,10 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonistRandomized-v0
   hyperparams: agents/hyperparams/ppo-track.yml
-  runs_dir: /tmp/r8/runs
+  runs_dir: /tmp/r9/runs
   save_dir: agents
   force: true
-  eval_freq: 200000
+  eval_freq: 0
   n_validation: 40
   validate_on: training
   checkpoint_freq: 50000
@@ -69,8 +74,8 @@ args:
   verbose: 0
 command: mt-gym train --algo ppo --env-id AgonistAntagonistRandomized-v0 --hyperparams
   agents/hyperparams/ppo-track.yml --seed 41 --save-dir agents --force --runs-dir
-  /tmp/r8/runs --eval-freq 200000 --validate-on training --n-validation 40 --no-progress
-run_dir: /tmp/r8/runs/AgonistAntagonistRandomized-v0__ppo__41__1797532941074577629
+  /tmp/r9/runs --eval-freq 0 --validate-on training --n-validation 40 --no-progress
+run_dir: /tmp/r9/runs/AgonistAntagonistRandomized-v0__ppo__41__1797544980801127463
 versions:
   python: 3.11.7
   mt_gym: 0.1.0
@@ -382,13 +387,13 @@ validation_states:
   - 0.11668104559800485
 resumed_from_timesteps: null
 trained_timesteps: 3600384
-wall_time_s: 1046.8
+wall_time_s: 715.0
 exported: best on validation
 best:
-  timesteps: 1000000
-  success_rate: 0.78
-  mean_J: 0.3557079721792025
+  timesteps: 3600384
+  success_rate: 0.84
+  mean_J: 0.2641407289060213
   sha256:
-    best_model: 4eed48704181c48dc06bf05b0f3ab8e1ef5253eb7420419a2fcb6e0f3eed01a1
-    best_vecnormalize: e4e2dfe10d42440ed98e898f2c471a81146979aa059c3a312b873097fd98ddf1
-steps_per_s: 3439.3
+    best_model: a880c8bf87e7037dd5a856d8d1435b5d06350cea4e2449fdf4f43092119be79f
+    best_vecnormalize: b142a7b6f455f9a69118d9fcbf74124050774bd0f23a92b226de6a8bffcfb344
+steps_per_s: 5035.5

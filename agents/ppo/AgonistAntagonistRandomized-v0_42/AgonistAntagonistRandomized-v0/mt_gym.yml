@@ -22,6 +22,11 @@ hyperparams:
     observation_delay:
     - 0
     - 1
+    randomization:
+      max_isometric_force:
+        loguniform:
+        - 0.4
+        - 1.2
   env_wrapper:
   - mt_gym.rl.wrappers.MovingStarts:
       fraction: 0.5
@@ -55,10 +60,10 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonistRandomized-v0
   hyperparams: agents/hyperparams/ppo-track.yml
-  runs_dir: /tmp/r8/runs
+  runs_dir: /tmp/r9/runs
   save_dir: agents
   force: true
-  eval_freq: 200000
+  eval_freq: 0
   n_validation: 40
   validate_on: training
   checkpoint_freq: 50000
@@ -69,8 +74,8 @@ args:
   verbose: 0
 command: mt-gym train --algo ppo --env-id AgonistAntagonistRandomized-v0 --hyperparams
   agents/hyperparams/ppo-track.yml --seed 42 --save-dir agents --force --runs-dir
-  /tmp/r8/runs --eval-freq 200000 --validate-on training --n-validation 40 --no-progress
-run_dir: /tmp/r8/runs/AgonistAntagonistRandomized-v0__ppo__42__1797532940939373645
+  /tmp/r9/runs --eval-freq 0 --validate-on training --n-validation 40 --no-progress
+run_dir: /tmp/r9/runs/AgonistAntagonistRandomized-v0__ppo__42__1797544980891276500
 versions:
   python: 3.11.7
   mt_gym: 0.1.0
@@ -382,13 +387,13 @@ validation_states:
   - 0.11668104559800485
 resumed_from_timesteps: null
 trained_timesteps: 3600384
-wall_time_s: 1059.7
+wall_time_s: 712.5
 exported: best on validation
 best:
-  timesteps: 1600000
+  timesteps: 3600064
   success_rate: 0.82
-  mean_J: 0.2657822628962537
+  mean_J: 0.37502036569024993
   sha256:
-    best_model: 9213202ea58bfac8328c8d522612f4e29379d7a711f23015aca6bd825f1a934c
-    best_vecnormalize: 92f387758ae35266f384cb49bfd0defbaf06beab56e3b3f635181f2af92783de
-steps_per_s: 3397.5
+    best_model: a23b0a82023d1d10e12e806bbdb2286901861080391b48ee53f2d35f01cdb78a
+    best_vecnormalize: 0b4c453c7c66cc4a6006a8ef114b2e81794451bf1333aeff8d22bde910360500
+steps_per_s: 5053.5

@@ -22,6 +22,11 @@ hyperparams:
     observation_delay:
     - 0
     - 1
+    randomization:
+      max_isometric_force:
+        loguniform:
+        - 0.4
+        - 1.2
   env_wrapper:
   - mt_gym.rl.wrappers.MovingStarts:
       fraction: 0.5
@@ -55,10 +60,10 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonistRandomized-v0
   hyperparams: agents/hyperparams/ppo-track.yml
-  runs_dir: /tmp/r8/runs
+  runs_dir: /tmp/r9/runs
   save_dir: agents
   force: true
-  eval_freq: 200000
+  eval_freq: 0
   n_validation: 40
   validate_on: training
   checkpoint_freq: 50000
@@ -69,8 +74,8 @@ args:
   verbose: 0
 command: mt-gym train --algo ppo --env-id AgonistAntagonistRandomized-v0 --hyperparams
   agents/hyperparams/ppo-track.yml --seed 43 --save-dir agents --force --runs-dir
-  /tmp/r8/runs --eval-freq 200000 --validate-on training --n-validation 40 --no-progress
-run_dir: /tmp/r8/runs/AgonistAntagonistRandomized-v0__ppo__43__1797532940694690665
+  /tmp/r9/runs --eval-freq 0 --validate-on training --n-validation 40 --no-progress
+run_dir: /tmp/r9/runs/AgonistAntagonistRandomized-v0__ppo__43__1797544980859419792
 versions:
   python: 3.11.7
   mt_gym: 0.1.0
@@ -382,13 +387,13 @@ validation_states:
   - 0.11668104559800485
 resumed_from_timesteps: null
 trained_timesteps: 3600384
-wall_time_s: 1045.7
+wall_time_s: 719.2
 exported: best on validation
 best:
-  timesteps: 600000
-  success_rate: 0.78
-  mean_J: 0.32521986370555084
+  timesteps: 3600384
+  success_rate: 0.86
+  mean_J: 0.31278744700513406
   sha256:
-    best_model: dd8ccdc2b7d9f5bae9a055574d4422267730bcfbf14012b9bb0b063d321e6e71
-    best_vecnormalize: 4af6e0d060f0a78667eae25ac66a163041dfe4a4942b5042925af65a32d11aa3
-steps_per_s: 3443.0
+    best_model: 93c24b4daa1586a4c8ae3db63ea0330ad779d704fd84d773227fc42b3c25306d
+    best_vecnormalize: 1db58324e5ad3c6e983e54d95111350fa78a76c23b2f37d60165a2f06c25c5e8
+steps_per_s: 5006.0
