@@ -60,6 +60,20 @@ class EnvKwargs(VariantKwargs):
         return tuple(f.name for f in fields(cls))
 
 
+def episode_steps(horizon: float, control_dt: float) -> int:
+    """The control periods in an episode, ``horizon / control_dt`` (both positive), or
+    ValueError naming both where that is not a whole number of at least one."""
+    ratio = horizon / control_dt
+    if not math.isfinite(ratio):  # a subnormal period: no whole count of steps
+        raise ValueError(f"control_dt={control_dt!r} s is too small for horizon={horizon!r} s")
+    steps = round(ratio)
+    if steps < 1 or not math.isclose(steps * control_dt, horizon, rel_tol=1e-9):
+        raise ValueError(
+            f"horizon={horizon!r} s must be a whole number of control periods "
+            f"(control_dt={control_dt!r} s)"
+        )
+    return steps
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Everything an env needs besides its random generator and render mode."""
@@ -85,15 +99,7 @@ class EnvConfig:
         control_dt = require_positive("control_dt", kwargs.control_dt)
         horizon = require_positive("horizon", kwargs.horizon)
         reset_error = require_positive("reset_error", kwargs.reset_error)
-        ratio = horizon / control_dt
-        if not math.isfinite(ratio):  # a subnormal period: no whole count of steps
-            raise ValueError(f"control_dt={control_dt!r} s is too small for horizon={horizon!r} s")
-        steps = round(ratio)
-        if steps < 1 or not math.isclose(steps * control_dt, horizon, rel_tol=1e-9):
-            raise ValueError(
-                f"horizon={horizon!r} s must be a whole number of control periods "
-                f"(control_dt={control_dt!r} s)"
-            )
+        episode_steps(horizon, control_dt)
         if not reset_error < params.error_bound:
             raise ValueError(
                 f"reset_error={reset_error!r} m must be smaller than the feasible error bound "

@@ -40,7 +40,7 @@ import yaml
 
 from .. import ENV_IDS
 from ..checks import require_positive
-from ..envs.config import EnvKwargs
+from ..envs.config import EnvKwargs, episode_steps
 from ..task import RewardWeights, TerminationLimits
 from .zoo_format import ACTIVATIONS as _ACTIVATIONS
 
@@ -212,7 +212,10 @@ def make_env_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
                 raise ValueError(f"env_kwargs.{key}: {exc}") from None
     control_dt = require_positive("env_kwargs.control_dt", out.get("control_dt", 0.01))
     horizon = require_positive("env_kwargs.horizon", out.get("horizon", 3.0))
-    out["max_episode_steps"] = max(1, round(horizon / control_dt))
+    try:
+        out["max_episode_steps"] = episode_steps(horizon, control_dt)
+    except ValueError as exc:
+        raise ValueError(f"env_kwargs: {exc}") from None
     return out
 
 
