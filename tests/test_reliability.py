@@ -425,23 +425,6 @@ def test_silent_7_any_hyperparameter_values_fail_naming_a_field_or_build_the_alg
         venv.close()
 
 
-@pytest.mark.parametrize("control_dt", [2.225073858507203e-309, 0.007])
-def test_silent_7_a_period_that_does_not_divide_the_horizon_fails_naming_it(control_dt):
-    # the case that the property above found: a subnormal period overflowed horizon / control_dt
-    # (OverflowError); the file's check and the env's are one function
-    import gymnasium as gym
-
-    from mt_gym.rl.hyperparams import parse_hyperparams
-
-    section = json.loads(json.dumps(TINY))
-    section.setdefault("env_kwargs", {})["control_dt"] = control_dt
-    with pytest.raises(ValueError, match=r"env_kwargs: .*control_dt=") as info:
-        parse_hyperparams({ENV: section}, ENV, "ppo")
-    with pytest.raises(ValueError, match="control_dt="):
-        gym.make("AgonistAntagonist-v0", control_dt=control_dt)
-    assert "\n" not in str(info.value)
-
-
 @pytest.mark.parametrize(("override", "field"),
                          [({"n_epochs": -2}, "n_epochs"), ({"bogus_key": 1}, "bogus_key"),
                           ({"normalize": {"clip_obs": -1}}, "clip_obs")])

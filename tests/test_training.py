@@ -329,3 +329,19 @@ def test_cli_lists_train_and_benchmark(capsys):
     assert main(["--help"]) == 0
     out = capsys.readouterr().out
     assert "train" in out and "benchmark" in out
+
+
+@pytest.mark.parametrize("control_dt", [2.225073858507203e-309, 0.007])
+def test_a_period_that_does_not_divide_the_horizon_fails_naming_it(control_dt):
+    # found by the hyperparameter property test (test_reliability.py): a subnormal period
+    # overflowed horizon / control_dt (OverflowError); the file's check and the env's are one
+    # function (mt_gym.envs.config.episode_steps), so they refuse the same periods
+    import gymnasium as gym
+
+    from mt_gym.rl.hyperparams import make_env_kwargs
+
+    with pytest.raises(ValueError, match=r"^env_kwargs: .*control_dt=") as info:
+        make_env_kwargs({"control_dt": control_dt})
+    assert "\n" not in str(info.value)
+    with pytest.raises(ValueError, match="control_dt="):
+        gym.make("AgonistAntagonist-v0", control_dt=control_dt)
