@@ -74,6 +74,7 @@ def episode_steps(horizon: float, control_dt: float) -> int:
         )
     return steps
 
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Everything an env needs besides its random generator and render mode."""
@@ -116,7 +117,7 @@ class EnvConfig:
 
     @property
     def max_episode_steps(self) -> int:
-        return round(self.horizon / self.control_dt)
+        return episode_steps(self.horizon, self.control_dt)
 
     def check_time_limit(self, max_episode_steps: Any) -> int:
         """``max_episode_steps`` if it is the horizon's number of control periods, else

@@ -431,22 +431,13 @@ class _BlockDraws:
     def take(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
         """The numbers of one reset for each sub-env in ``index``: shape (len(index),), or
         (len(index), width)."""
-        numbers = self.peek(index)
-        self.advance(index)
+        numbers = next_in_blocks(self.buffer, self.used, index, self._refill)
+        self.used[index] += 1
         return numbers
-
-    def peek(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
-        """The numbers that :meth:`take` would return, without using them up (a step that
-        raises must draw nothing)."""
-        return next_in_blocks(self.buffer, self.used, index, self._refill)
 
     def _refill(self, slot: int) -> None:
         rng, r, size = self.rngs[slot], self.reset_error, self.buffer.shape[1:]
         self.buffer[slot] = rng.uniform(-r, r, size) if self.width is None else rng.random(size)
-
-    def advance(self, index: NDArray[np.intp]) -> None:
-        """Use up the numbers that :meth:`peek` returned."""
-        self.used[index] += 1
 
     def refill_spent(self, index: NDArray[np.intp]) -> None:
         """Refill the spent blocks of the sub-envs in ``index`` (the compiled step takes the

@@ -32,7 +32,7 @@ def next_in_blocks(buffer: NDArray[np.float64], used: NDArray[np.int64],
     spent = np.flatnonzero(counts >= block)
     if spent.size:
         _refill(used, spent if index is None else index[spent], refill)
-        counts[spent] = 0  # for index None, used itself
+        counts[spent] = 0  # the copy of their counts (index None: used itself, zeroed already)
     if index is not None:
         first = index * block
     else:
