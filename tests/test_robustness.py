@@ -100,12 +100,12 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     assert main(["robustness", "--agents-dir", "", "--conditions", "noise", "nominal",
                  "--max-cases", "2", "--out-dir", str(out), "--update-readme", str(readme),
                  "--no-progress"]) == 0
-    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 8
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 10
     with open(out / "robustness.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 4 * 2 * 2  # controllers x conditions x cases
+    assert len(rows) == 5 * 2 * 2  # controllers x conditions x cases
     assert [(r["controller"], r["condition"]) for r in rows[::2]] == [
-        (c, cond) for c in ("pd-1ms", "lqr", "lqr-delay", "lqr-track")
+        (c, cond) for c in ("pd-1ms", "lqr", "lqr-delay", "lqr-track", "lqr-track-accel")
         for cond in ("nominal", "noise")]
     assert [r["case"] for r in rows[:2]] == ["paper", "rest+0.0020"]
     assert {r["episode_seed"] for r in rows} == {"0", "1"}
@@ -119,7 +119,8 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
 
     summary = json.loads((out / "summary.json").read_text())
     assert list(summary["conditions"]) == ["nominal", "noise"]
-    assert list(summary["families"]) == ["pd-1ms", "lqr", "lqr-delay", "lqr-track"]
+    assert list(summary["families"]) == ["pd-1ms", "lqr", "lqr-delay", "lqr-track",
+                                         "lqr-track-accel"]
     for c in summary["controllers"].values():
         for st in c["conditions"].values():
             assert 0 <= st["success_rate"] <= 1 and st["J_mean"] > 0 and st["n_cases"] == 2
@@ -134,7 +135,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     text = readme.read_text()
     assert "STALE-BLOCK" not in text and text.startswith("# x\n") and text.endswith("## After\n")
     assert "| paper's PD, 1 ms | 1 |" in text and "robust/robustness.png" in text
-    assert len(list((out / "cache").glob("*.json"))) == 8
+    assert len(list((out / "cache").glob("*.json"))) == 10
 
 
 def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, monkeypatch):
@@ -201,17 +202,21 @@ def test_delay_predictor_is_the_lqr_without_delay_and_undoes_the_delay():
         assert d["J"] == pytest.approx(n["J"], rel=1e-5)
 
 
-def test_tracking_lqr_sees_the_reference_and_is_the_lqr_elsewhere():
+@pytest.mark.parametrize("name", ["lqr-track", "lqr-track-accel"])
+def test_tracking_lqr_sees_the_reference_and_is_the_lqr_elsewhere(name):
     cases = benchmark_cases()[:3] + [benchmark_cases()[14]]
-    spec = next(s for s in rb.informed_specs(RobustnessConfig()) if s.name == "lqr-track")
+    spec = next(s for s in rb.informed_specs(RobustnessConfig()) if s.name == name)
     assert spec.full_observation and not rb.reference_specs(RobustnessConfig())[1].full_observation
     for c in ("nominal", "delay"):
-        assert _informed_rows("lqr-track", c, cases) == _informed_rows("lqr", c, cases)
-    track = _informed_rows("lqr-track", "tracking", cases)
+        assert _informed_rows(name, c, cases) == _informed_rows("lqr", c, cases)
+    track = _informed_rows(name, "tracking", cases)
     blind = _informed_rows("lqr", "tracking", cases)
     assert [r["success"] for r in track] == [1.0] * 4  # the 1 mm band on every case
     assert [r["success"] for r in blind] == [0.0] * 4  # the LQR lags the target by more
     assert all(t["ise"] < b["ise"] for t, b in zip(track, blind, strict=True))
+    if name == "lqr-track-accel":  # the acceleration's feed-forward: a fifth of the ramp's error
+        ramp = _informed_rows("lqr-track", "tracking", cases)
+        assert all(5 * t["rms_final"] < r["rms_final"] for t, r in zip(track, ramp, strict=True))
 
 
 def test_sensor_noise_reproduces_from_the_episode_seeds():

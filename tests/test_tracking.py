@@ -1,6 +1,7 @@
-"""Tracking LQR: its feed-forward against the closed-form steady motion of a ramp, and its loop in
-the tracking env against the linear difference model, which is exact for a pair with
-τact -> τdact (then eq. 1 loses its bilinear term and the differences obey the LTI model)."""
+"""Tracking LQRs: the feed-forward against the closed-form steady motion of a ramp and the exact
+motion of a parabola, and the loops in the tracking env against the linear difference model,
+which is exact for a pair with τact -> τdact (then eq. 1 loses its bilinear term and the
+differences obey the LTI model)."""
 
 import dataclasses
 
@@ -9,9 +10,9 @@ import numpy as np
 import pytest
 
 import mt_gym  # noqa: F401  (registers the env)
-from mt_gym.controllers import SwitchedLQR, TrackingLQR
+from mt_gym.controllers import AccelerationTrackingLQR, SwitchedLQR, TrackingLQR
 from mt_gym.controllers.lqr import difference_model
-from mt_gym.controllers.tracking import exosystem, regulator_gains
+from mt_gym.controllers.tracking import exosystem, parabola_exosystem, regulator_gains
 from mt_gym.evaluation import rollout
 from mt_gym.plant import PlantParams
 from mt_gym.variants import SineReference
@@ -50,17 +51,22 @@ def test_sine_exosystem_is_the_exact_rotation():
     np.testing.assert_allclose(exosystem(1e-9, DT), exosystem(0.0, DT), atol=1e-12)
 
 
-def _linear_prediction(ctrl: TrackingLQR, e0: float, n: int) -> np.ndarray:
-    """x̃1 of the unsaturated linear loop, z_{k+1} = Ad z + Bd w + e1 Δr, over n steps."""
+def _linear_prediction(ctrl: TrackingLQR | AccelerationTrackingLQR, e0: float, n: int
+                       ) -> np.ndarray:
+    """x̃1 of the unsaturated linear loop, z_{k+1} = Ad z + Bd w + e1 Δr, over n steps; for
+    the acceleration tracker with r̈ the increment of the rate (0 at k = 0)."""
     Ad, Bd = difference_model(ctrl.lqr.params, DT)
     K = ctrl.lqr.gain[0]
     w_ = 2 * np.pi * SINE.frequency
     t = np.arange(n + 1) * DT
     r, rdot = SINE.amplitude * np.sin(w_ * t), SINE.amplitude * w_ * np.cos(w_ * t)
+    v = np.column_stack((r, rdot))
+    if isinstance(ctrl, AccelerationTrackingLQR):
+        v = np.column_stack((v, np.r_[0.0, np.diff(rdot) / DT]))
     z = np.array([e0, 0.0, 0.0, 0.0])
     out = [z[0]]
     for k in range(n):
-        w = -K @ z + ctrl.feedforward @ (r[k], rdot[k])
+        w = -K @ z + ctrl.feedforward @ v[k]
         assert abs(w) < 1.0
         z = Ad @ z + Bd[:, 0] * w
         z[0] += r[k + 1] - r[k]
@@ -68,32 +74,84 @@ def _linear_prediction(ctrl: TrackingLQR, e0: float, n: int) -> np.ndarray:
     return np.array(out)
 
 
-@pytest.mark.parametrize("frequency", [0.0, 0.25])
-def test_env_loop_is_the_linear_loop(frequency):
+@pytest.mark.parametrize("design", ["ramp", "sine", "acceleration"])
+def test_env_loop_is_the_linear_loop(design):
     p = _linear_plant()
-    ctrl = TrackingLQR(frequency=frequency, lqr=SwitchedLQR(params=p))
+    lqr = SwitchedLQR(params=p)
+    ctrl = AccelerationTrackingLQR(lqr=lqr) if design == "acceleration" else \
+        TrackingLQR(frequency=0.25 if design == "sine" else 0.0, lqr=lqr)
     env = gym.make("AgonistAntagonist-v0", params=p, reference=SINE)
     traj = rollout(env, ctrl, options={"error": 0.01})
     predicted = _linear_prediction(ctrl, 0.01, len(traj.actions))
     np.testing.assert_allclose(traj.states[:, 0], predicted, rtol=0, atol=1e-8)
     last = predicted[-101:]
     rms = np.sqrt(np.mean(last**2))
-    if frequency == 0.25:  # the exosystem's own kind of reference: the error decays to zero
+    if design == "sine":  # the exosystem's own kind of reference: the error decays to zero
         assert rms < 1e-8
-    else:  # a ramp model of a sine: a steady error of the order of h ω² A / closed-loop speed
+    elif design == "ramp":  # a ramp model of a sine: a steady error of order h ω² A / loop speed
         assert 1e-5 < rms < 1e-3
+    else:  # a parabola model: what is left is the sine's jerk and the estimate's lag of h/2
+        assert 1e-7 < rms < 1e-5
+
+
+def test_parabola_feedforward_is_its_exact_motion_and_extends_the_ramp():
+    p = PlantParams()
+    Ad, Bd = difference_model(p, DT)
+    S = parabola_exosystem(DT)
+    t = np.arange(4) * DT
+    v = np.column_stack((0.3 * t**2 / 2 + 0.1 * t, 0.3 * t + 0.1, np.full(4, 0.3)))
+    np.testing.assert_allclose(v[1:], v[:-1] @ S.T, rtol=0, atol=1e-15)
+    Pi, Gamma = regulator_gains(Ad, Bd, S)
+    ramp_Pi, ramp_Gamma = regulator_gains(Ad, Bd, exosystem(0.0, DT))
+    # a parabola of zero acceleration is a ramp: the first two columns are the ramp design's
+    np.testing.assert_allclose(Pi[:, :2], ramp_Pi, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(Gamma[:, :2], ramp_Gamma, rtol=1e-9, atol=1e-12)
+    # the tracker's loop, from a start off the steady motion z = Π v, tracks a parabola with
+    # an error that decays to zero (the linear model; the open plant alone is unstable)
+    ctrl = AccelerationTrackingLQR(lqr=SwitchedLQR(params=p))
+    np.testing.assert_allclose(ctrl.feedforward, Gamma[0] + ctrl.lqr.gain[0] @ Pi, rtol=1e-12)
+    v = np.array([0.01, -0.02, 0.05])
+    z = Pi @ v + np.array([0.005, 0.0, 0.0, 0.0])
+    for _ in range(300):
+        w = -ctrl.lqr.gain[0] @ z + ctrl.feedforward @ v
+        v_next = S @ v
+        z = Ad @ z + Bd[:, 0] * w + np.r_[v_next[0] - v[0], 0.0, 0.0, 0.0]
+        v = v_next
+    assert abs(z[0]) < 1e-12
+    np.testing.assert_allclose(z, Pi @ v, rtol=0, atol=1e-11)
+
+
+def test_acceleration_estimate_is_per_row_and_cleared_at_episode_start():
+    still = [0.0] * 6
+    obs = np.array([still + [0.0, 0.01], still + [0.0, -0.02]], np.float32)
+    later = obs.copy()
+    later[:, 7] += 0.001
+    ctrl, ramp = AccelerationTrackingLQR(), TrackingLQR()
+    first, _ = ctrl.predict(obs, episode_start=np.array([True, True]))
+    # no last rate yet: the ramp design's action
+    np.testing.assert_allclose(first, ramp.predict(obs)[0], rtol=1e-6)
+    second, _ = ctrl.predict(later, episode_start=np.array([False, True]))
+    # row 0 sees the increment, r̈ = 0.001 VELOCITY_SCALE / h; row 1 starts over
+    np.testing.assert_allclose(second[1], ramp.predict(later[1])[0], rtol=1e-6)
+    fresh = AccelerationTrackingLQR()
+    fresh.predict(obs[0], episode_start=np.array([True]))
+    np.testing.assert_array_equal(second[0], fresh.predict(later[0])[0])
+    assert second[0, 0] > ramp.predict(later[0])[0][0] > 0
 
 
 def test_tracking_on_the_nominal_plant():
     env = gym.make("AgonistAntagonist-v0", reference=SINE)
     rms = {}
     for name, ctrl in (("lqr", _Blind()), ("ramp", TrackingLQR()),
-                       ("sine", TrackingLQR(frequency=0.25))):
+                       ("sine", TrackingLQR(frequency=0.25)),
+                       ("acceleration", AccelerationTrackingLQR())):
         last = rollout(env, ctrl, options={"error": 0.0}).states[-101:, 0]
         rms[name] = np.sqrt(np.mean(last**2))
     # the feedback alone lags the target by more than the 1 mm band; feed-forward does not
     assert rms["lqr"] > 1e-3 > 5 * rms["ramp"]
     assert rms["ramp"] > 5 * rms["sine"]
+    # the ramp's error is the sine's unmodelled acceleration: feeding it forward removes most
+    assert rms["ramp"] > 5 * rms["acceleration"]
 
 
 class _Blind:
@@ -103,9 +161,10 @@ class _Blind:
         return SwitchedLQR().predict(np.asarray(obs)[..., :6])
 
 
-def test_without_reference_entries_it_is_the_lqr():
+@pytest.mark.parametrize("tracker", [TrackingLQR, AccelerationTrackingLQR])
+def test_without_reference_entries_it_is_the_lqr(tracker):
     obs = np.array([[0.2, 0.1, 0.0, 0.0, 0.1, 0.0], [-0.1, 0.0, 0.0, 0.0, 0.0, 0.0]], np.float32)
-    np.testing.assert_array_equal(TrackingLQR().predict(obs)[0], SwitchedLQR().predict(obs)[0])
+    np.testing.assert_array_equal(tracker().predict(obs)[0], SwitchedLQR().predict(obs)[0])
 
 
 @pytest.mark.parametrize("frequency", [-1.0, float("nan"), True])

@@ -9,10 +9,13 @@ model of :mod:`mt_gym.controllers.lqr` gains the reference's increment over each
 The reference is modelled as the state ``v = (r, ṙ)`` of an exosystem ``v_{k+1} = S v_k``: a
 sinusoid of a design frequency ``ω`` (``S`` the exact rotation over ``h``), or for ``ω = 0`` a
 constant-rate ramp (``S = [[1, h], [0, 1]]``). The tracking env observes ``v`` itself (entries
-6 and 7: ``r/e_s`` and ``ṙ``). The regulator equations (Francis; discrete time)
+6 and 7: ``r/e_s`` and ``ṙ``). :class:`AccelerationTrackingLQR` models it as a parabola,
+``v = (r, ṙ, r̈)`` of constant ``r̈`` (``S = [[1, h, h²/2], [0, 1, h], [0, 0, 1]]``), with ``r̈``
+estimated from the observed rate's last increment. The regulator equations (Francis; discrete
+time)
 
 .. math:: \Pi S = A_d \Pi + B_d \Gamma + e_1 c (S - I), \qquad e_1^\top \Pi = 0,
-          \qquad c = (1, 0),
+          \qquad c = (1, 0, \dots),
 
 give the steady motion ``z = Π v``, ``w = Γ v`` along which the error stays exactly zero, and
 the controller is the LQR around it,
@@ -39,7 +42,8 @@ from ..task import VELOCITY_SCALE, from_observation, observation_scale
 from .base import LQRVariant
 from .lqr import SwitchedLQR, difference_model
 
-__all__ = ["TrackingLQR", "exosystem", "observed_reference", "regulator_gains"]
+__all__ = ["AccelerationTrackingLQR", "TrackingLQR", "exosystem", "observed_reference",
+           "parabola_exosystem", "regulator_gains"]
 
 
 def exosystem(frequency: float, control_dt: float) -> NDArray[np.float64]:
@@ -55,31 +59,40 @@ def exosystem(frequency: float, control_dt: float) -> NDArray[np.float64]:
     return np.array([[c, s / w], [-w * s, c]])
 
 
+def parabola_exosystem(control_dt: float) -> NDArray[np.float64]:
+    """``S`` with ``(r, ṙ, r̈)_{k+1} = S (r, ṙ, r̈)_k`` for a constant acceleration ``r̈``
+    (exact: a parabola's Taylor series ends at ``h²``)."""
+    h = control_dt
+    return np.array([[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
+
+
 def regulator_gains(Ad: NDArray[np.float64], Bd: NDArray[np.float64],
                     S: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``Π`` (4, 2) and ``Γ`` (1, 2) solving the regulator equations of the module docstring.
+    """``Π`` (4, m) and ``Γ`` (1, m) solving the regulator equations of the module docstring
+    for an exosystem ``S`` (m, m) whose first entry is ``r``.
 
     Raises
     ------
     ValueError
         If they have no unique solution (an exosystem mode at a transmission zero).
     """
-    rhs = np.zeros((4, 2))
-    rhs[0] = np.array([1.0, 0.0]) @ (S - np.eye(2))
-    # unknowns: Π rows 1..3 (its row 0 is zero: no error) and Γ, eight in all
+    m = S.shape[0]
+    rhs = np.zeros((4, m))
+    rhs[0] = np.eye(m)[0] @ (S - np.eye(m))
+    # unknowns: Π rows 1..3 (its row 0 is zero: no error) and Γ, 4 m in all
     columns = []
-    for j in range(8):
-        theta = np.zeros(8)
+    for j in range(4 * m):
+        theta = np.zeros(4 * m)
         theta[j] = 1.0
-        Pi = np.vstack((np.zeros((1, 2)), theta[:6].reshape(3, 2)))
-        Gamma = theta[6:].reshape(1, 2)
+        Pi = np.vstack((np.zeros((1, m)), theta[:3 * m].reshape(3, m)))
+        Gamma = theta[3 * m:].reshape(1, m)
         columns.append((Pi @ S - Ad @ Pi - Bd @ Gamma).ravel())
     M = np.array(columns).T
     if np.linalg.cond(M) > 1e12:
         raise ValueError("the regulator equations have no unique solution for this exosystem")
     theta = np.linalg.solve(M, rhs.ravel())
-    Pi = np.vstack((np.zeros((1, 2)), theta[:6].reshape(3, 2)))
-    return Pi, theta[6:].reshape(1, 2)
+    Pi = np.vstack((np.zeros((1, m)), theta[:3 * m].reshape(3, m)))
+    return Pi, theta[3 * m:].reshape(1, m)
 
 
 def observed_reference(observations: NDArray[np.float64], scale: NDArray[np.float64]
@@ -156,3 +169,90 @@ class TrackingLQR(LQRVariant):
         w = self.signed_excitation(x, observed_reference(observations, scale))
         return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
 
+
+
+@dataclass
+class AccelerationTrackingLQR(LQRVariant):
+    r""":class:`TrackingLQR`'s design on the parabola exosystem, ``v = (r, ṙ, r̈)``, with ``r̈``
+    estimated from the observed rate's last increment,
+
+    .. math:: \hat{\ddot r}_k = (\dot r_k - \dot r_{k-1}) / h,
+
+    (0 on an episode's first step), so that it needs nothing a controller that remembers its
+    last observation does not have. The feed-forward of ``(r, ṙ)`` is the ramp design's; the
+    third entry feeds the acceleration forward, which is what the ramp design leaves as its
+    tracking error (``tests/test_tracking.py``). Exact for a constant acceleration; for a
+    smooth reference the estimate lags by half a period.
+
+    A :class:`~mt_gym.controllers.StateFeedback` with memory of each row's last ``ṙ``: SB3's
+    per-row ``episode_start`` clears those rows (:meth:`start_episodes`). On a 6-entry
+    observation (no reference) it is :class:`SwitchedLQR`.
+
+    Parameters
+    ----------
+    lqr : SwitchedLQR
+        The feedback, its plant and control period (``h``).
+
+    Attributes
+    ----------
+    feedforward : ndarray, shape (3,)
+        ``Γ + K Π``, ``w`` per unit of ``(r [m], ṙ [m/s], r̈ [m/s²])``.
+
+    Examples
+    --------
+    >>> ctrl = AccelerationTrackingLQR()
+    >>> still = [0, 0, 0, 0, 0, 0]
+    >>> u0, _ = ctrl.predict(np.array(still + [0.0, 0.05]), episode_start=np.array([True]))
+    >>> u1, _ = ctrl.predict(np.array(still + [0.0, 0.06]))   # the target speeds up
+    >>> bool(u1[0] > u0[0] > 0)
+    True
+    """
+
+    lqr: SwitchedLQR = field(default_factory=SwitchedLQR)
+    feedforward: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _last_rate: NDArray[np.float64] = field(default_factory=lambda: np.full(0, np.nan),
+                                            init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.lqr, SwitchedLQR):
+            raise ValueError(f"AccelerationTrackingLQR.lqr must be a SwitchedLQR, got {self.lqr!r}")
+        Pi, Gamma = self.regulator()
+        self.feedforward = (Gamma + self.lqr.gain @ Pi)[0]
+        self.feedforward.setflags(write=False)
+
+    def regulator(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``Π`` (4, 3), ``Γ`` (1, 3) of the design (:func:`regulator_gains`)."""
+        Ad, Bd = difference_model(self.lqr.params, self.lqr.control_dt)
+        return regulator_gains(Ad, Bd, parabola_exosystem(self.lqr.control_dt))
+
+    def reset(self, n: int = 1) -> None:
+        """Forget the last rates of ``n`` episodes (a new episode in each)."""
+        self._last_rate = np.full(n, np.nan)
+
+    def start_episodes(self, episode_start: NDArray[np.bool_] | None, n: int) -> None:
+        """Forget the rows whose ``episode_start`` is true; without it the first call, or a
+        call with a new batch size, starts new episodes."""
+        if len(self._last_rate) != n:
+            self.reset(n)
+        if episode_start is not None:
+            self._last_rate[np.broadcast_to(episode_start, (n,))] = np.nan
+
+    def signed_excitation(self, state: ArrayLike, reference: ArrayLike) -> NDArray[np.float64]:
+        """``w = -K z + (Γ + KΠ) v`` for physical states (..., 6) and ``v = (r [m], ṙ [m/s],
+        r̈ [m/s²])`` (..., 3); remembers nothing."""
+        return self.lqr.signed_excitation(state) + np.asarray(reference) @ self.feedforward
+
+    def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+        """Excitations for env observations: with the reference's entries (8), the LQR plus the
+        feed-forward of ``(r, ṙ, r̈̂)``, remembering ``ṙ``; with 6, the plain LQR."""
+        if observations.shape[1] < 8:
+            return super().act(observations, single)
+        scale = observation_scale(self.lqr.params)
+        x = from_observation(observations[:, :6], scale)
+        v = observed_reference(observations, scale)
+        with np.errstate(invalid="ignore"):
+            acceleration = np.nan_to_num((v[:, 1] - self._last_rate) / self.lqr.control_dt,
+                                         nan=0.0)
+        self._last_rate = v[:, 1].copy()
+        w = self.signed_excitation(x, np.column_stack((v, acceleration)))
+        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)

@@ -5,7 +5,9 @@ Every controller of :mod:`mt_gym.benchmark.run` except the optimal bound and the
 (``pd-1ms``, ``lqr``, ``ppo-{seed}``, ``sac-{seed}``), the switched LQR given what a condition
 adds (``lqr-delay``: :class:`~mt_gym.controllers.DelayCompensatedLQR` over the condition's
 ``observation_delay``, the plain LQR where there is none; ``lqr-track``:
-:class:`~mt_gym.controllers.TrackingLQR`, the plain LQR where there is no reference), and the
+:class:`~mt_gym.controllers.TrackingLQR`, the plain LQR where there is no reference;
+``lqr-track-accel``: :class:`~mt_gym.controllers.AccelerationTrackingLQR`, the same with the
+reference's acceleration fed forward as well), and the
 agents trained on the randomised plant (``ppo-rand-{seed}``, ``sac-rand-{seed}``, from
 ``{agents_dir}/{algo}/AgonistAntagonistRandomized-v0_{seed}/``) runs from every benchmark case
 under each condition below: ``gym.make("AgonistAntagonist-v0", **env_kwargs)`` at the
@@ -38,9 +40,10 @@ condition      env kwargs (``gym.make`` keywords); what changes
 
 The mismatches change the plant, not the observation scaling (which stays the nominal one the
 controllers were designed or trained on). Under ``tracking`` the observation has 8 entries; the
-controllers except ``lqr-track`` get its 6 base ones through :class:`BaseObservation` (they are
-blind to the reference's own entries, but ``x̃1`` is measured from the moving target);
-``lqr-track`` sees all 8 and feeds the reference forward.
+analytic controllers but the trackers, and the agents trained without the reference, get its 6
+base ones through :class:`BaseObservation` (they are blind to the reference's own entries, but
+``x̃1`` is measured from the moving target); ``lqr-track`` and ``lqr-track-accel`` see all 8 and
+feed the reference forward, and the agents trained with the reference observed see all 8.
 
 Reproducibility: the reset of case ``k`` (its index in the case list) is seeded with ``k`` under
 every condition and for every controller, so the noisy condition draws the same noise stream for

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ...controllers import DelayCompensatedLQR, SwitchedLQR, TrackingLQR
+from ...controllers import AccelerationTrackingLQR, DelayCompensatedLQR, SwitchedLQR, TrackingLQR
 from ...cost import BenchmarkCost
 from ...files import write_text_atomic
 from ..agents import ScoredAgent, agent_control_dt, agent_folder, plant_family
@@ -91,7 +91,10 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
       ``observation_delay``, so the plain LQR (the same actions) where there is no delay;
     * ``lqr-track``: :class:`TrackingLQR` (ramp feed-forward) on the whole observation, so
       under ``tracking`` it sees the reference's entries and elsewhere (6 entries) it is the
-      plain LQR.
+      plain LQR;
+    * ``lqr-track-accel``: :class:`AccelerationTrackingLQR` the same way, which also feeds
+      forward the acceleration of the reference's last two observed rates (a controller that
+      remembers its last observation has it).
 
     The cache key's condition kwargs hold the delay; the fingerprints the LQR's design.
     """
@@ -106,6 +109,10 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
                                                                       lqr)),
         ControllerSpec("lqr-track", "lqr-track", track.control_dt, lambda: track,
                        fingerprint=_digest(repr(track)), full_observation=True),
+        ControllerSpec("lqr-track-accel", "lqr-track-accel", lqr.control_dt,
+                       lambda: AccelerationTrackingLQR(lqr=lqr),
+                       fingerprint=_digest(repr(AccelerationTrackingLQR(lqr=lqr))),
+                       full_observation=True),
     ]
     return [s for s in specs if config.selects(s.name, s.family)]
 
