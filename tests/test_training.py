@@ -183,6 +183,31 @@ def test_tiny_training_run_exports_a_loadable_agent(tmp_path, algo):
     np.testing.assert_allclose(u, expected, atol=1e-6)
 
 
+def test_export_final_exports_the_final_policy_validated_after_its_last_update(tmp_path):
+    from mt_gym.rl.zoo import agent_files
+
+    # eval_freq 128 = one PPO rollout: each validation falls on a rollout's last step, before
+    # its update, so the final policy needs one more (at the same step count)
+    run = train_tiny(tmp_path / "final", "ppo", export="final")
+    files = agent_files(tmp_path / "final" / "agents" / "ppo" / f"{ENV}_3", ENV)
+    assert files["model"].read_bytes() == (run / "final_model.zip").read_bytes()
+    assert files["vecnormalize_npz"].read_bytes() == \
+        (run / "final_vecnormalize.npz").read_bytes()
+    record = yaml.safe_load(files["record"].read_text())
+    with np.load(files["evaluations"]) as d:
+        assert d["timesteps"].tolist() == [128, 256, 256]
+        assert record["exported"] == "final"
+        assert record["exported_validation"] == {
+            "timesteps": 256, "success_rate": float(d["successes"][-1].mean()),
+            "mean_J": float(d["costs"][-1].mean())}
+    # the default exports the best validation, and records it as the exported one
+    train_tiny(tmp_path / "best", "ppo")
+    record = yaml.safe_load(agent_files(tmp_path / "best" / "agents" / "ppo" / f"{ENV}_3",
+                                        ENV)["record"].read_text())
+    best = {k: v for k, v in record["best"].items() if k != "sha256"}
+    assert record["exported"] == "best on validation" and record["exported_validation"] == best
+
+
 def test_same_seed_gives_the_same_policy_and_resume_continues(tmp_path):
     import torch
 
@@ -300,7 +325,8 @@ def test_validation_runs_the_benchmark_horizon_whatever_the_training_horizon(tmp
 
 @pytest.mark.parametrize(("field", "value"), [("algo", "dqn"), ("seed", -1),
                                               ("n_timesteps", -5), ("threads", 0),
-                                              ("validate_on", "randomised")])
+                                              ("validate_on", "randomised"),
+                                              ("export", "last")])
 def test_invalid_train_arguments_raise_naming_the_field(field, value):
     from mt_gym.rl.training import TrainConfig
 

@@ -122,16 +122,26 @@ class ValidationCallback(BaseCallback):
                                               "costs": [], "successes": []}
         self.best: tuple[float, float] = (-math.inf, -math.inf)
         self._last = 0
+        # the model's update count at the last validation: a validation inside the last rollout
+        # (PPO) or step (SAC) comes before its update, so it is not the final policy's
+        self._updates: int | None = None
+
+    def validated_final(self) -> bool:
+        """Whether the last validation was of the policy as it is now (no update since)."""
+        return bool(self.history["timesteps"]) \
+            and self.history["timesteps"][-1] == self.num_timesteps \
+            and self._updates == getattr(self.model, "_n_updates", None)
 
     # -- state for --resume --------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
         return {"history": {k: np.asarray(v).tolist() for k, v in self.history.items()},
-                "best": list(self.best), "last": self._last}
+                "best": list(self.best), "last": self._last, "updates": self._updates}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.history = {k: list(v) for k, v in state["history"].items()}
         self.best = tuple(state["best"])  # type: ignore[assignment]
         self._last = int(state["last"])
+        self._updates = state.get("updates")
 
     # -- callback ------------------------------------------------------------------------------
     def _on_step(self) -> bool:
@@ -146,6 +156,7 @@ class ValidationCallback(BaseCallback):
                                            action_kwargs=self.action_kwargs)
         res = evaluate_agent(agent, self.states, self.env_kwargs, self.cost, self.env_id,
                              self.plants)
+        self._updates = getattr(self.model, "_n_updates", None)
         h = self.history
         h["timesteps"].append(self.num_timesteps)
         h["results"].append(res["returns"].tolist())

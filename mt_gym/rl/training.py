@@ -5,7 +5,8 @@ folder created exclusively, so two runs never share one): TensorBoard logs (``tb
 ``evaluations.npz`` (validation curve), ``best_model.zip``, ``checkpoint/`` (what ``--resume``
 continues from), ``final_model.zip`` and ``config.yml``. At the end the policy that did best
 on the validation set (:func:`mt_gym.benchmark.cases.validation_states`: highest success rate, then
-lowest mean benchmark cost) is exported in the zoo layout to
+lowest mean benchmark cost), or with ``--export final`` the final one (validated last, so the
+curve still shows the run), is exported in the zoo layout to
 ``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`): written into a temporary
 folder and renamed into place, so it is complete or absent, all its files from one step; an
 existing agent folder is replaced only with ``--force``. By default runs and agents go under
@@ -50,6 +51,9 @@ from .zoo import ALGOS, agent_dir, agent_files, run_dirs, run_files, write_zoo_f
 
 __all__ = ["TrainConfig", "train"]
 
+#: The choices of ``--export``.
+EXPORTS = ("best", "final")
+
 
 @dataclass
 class TrainConfig:
@@ -73,6 +77,9 @@ class TrainConfig:
     """replace an existing agent folder {save_dir}/{algo}/{env_id}_{seed}/"""
     eval_freq: int = 20_000
     """env steps between validations (0: only at the end)"""
+    export: str = "best"
+    """the policy exported: 'best' on validation, or 'final' (the validations then only record
+    the curve; training does not depend on them)"""
     n_validation: int = 8
     """random states of the validation set (besides 4 rest starts)"""
     validate_on: str = "nominal"
@@ -99,6 +106,8 @@ class TrainConfig:
             require_non_negative_int(name, getattr(self, name))
         require_positive_int("threads", self.threads)
         check_validation_plants(self.validate_on)
+        if self.export not in EXPORTS:
+            raise ValueError(f"export must be one of {EXPORTS}, got {self.export!r}")
 
 
 def versions() -> dict[str, str]:
@@ -154,15 +163,22 @@ def _find_latest(runs_dir: Path, env_id: str, algo: str, seed: int) -> Path:
     return runs[-1]
 
 
+def _exports_best(run_dir: Path, export: str) -> bool:
+    """Whether the export is the best model: asked for, and from one step (otherwise the
+    final one)."""
+    return export == "best" and _best_is_one_step(run_dir)
+
+
 def _export(run_dir: Path, save_dir: Path, env_id: str, record: dict[str, Any],
-            force: bool = False) -> Path:
-    """Copy the best policy, its statistics (``.pkl`` and ``.npz``) and validation curve to
-    the zoo layout and write the zoo's files and the record (:mod:`mt_gym.rl.zoo`), into a
-    fresh folder renamed onto ``save_dir`` (:func:`mt_gym.files.replace_folder`): the model
-    and its statistics are always the same step's, never a stale file left beside."""
+            force: bool = False, export: str = "best") -> Path:
+    """Copy the best policy (``export="final"``: the final one), its statistics (``.pkl`` and
+    ``.npz``) and validation curve to the zoo layout and write the zoo's files and the record
+    (:mod:`mt_gym.rl.zoo`), into a fresh folder renamed onto ``save_dir``
+    (:func:`mt_gym.files.replace_folder`): the model and its statistics are always the same
+    step's, never a stale file left beside."""
     run = run_files(run_dir)
-    best = _best_is_one_step(run_dir)
-    if run["best_model"].exists() and not best:
+    best = _exports_best(run_dir, export)
+    if export == "best" and run["best_model"].exists() and not best:
         print(f"{run_dir}: the best model and its statistics are not from one step (the run "
               "was interrupted between them); exporting the final ones", file=sys.stderr)
 
@@ -284,7 +300,8 @@ def train(args: TrainConfig, command: str = "") -> Path:
             print(f"{resume_dir} has already trained its {total} steps: nothing to do",
                   file=sys.stderr)
             if target is not None and not target.exists():
-                _export(resume_dir, target, args.env_id, stored)
+                _export(resume_dir, target, args.env_id, stored,
+                        export=(stored.get("args") or {}).get("export", "best"))
             return resume_dir
         progress = read_progress(resume_dir)  # before any work: complete and one step's
     if target is not None and target.exists() and not args.force:
@@ -337,8 +354,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
                     reset_num_timesteps=resume_dir is None, tb_log_name="run")
     wall = wall_before + time.time() - start
     validation.num_timesteps = model.num_timesteps
-    if not validation.history["timesteps"] or validation.history["timesteps"][-1] != \
-            model.num_timesteps:
+    if not validation.validated_final():
         validation.evaluate()
     checkpoint.num_timesteps = model.num_timesteps
     checkpoint.save()
@@ -346,12 +362,19 @@ def train(args: TrainConfig, command: str = "") -> Path:
     save_model_atomic(model, run["final_model"])
     save_vecnormalize_atomic(model.get_vec_normalize_env(), run["final_vecnormalize"])
     best = json.loads(run["best"].read_text()) if run["best"].exists() else None
+    h = validation.history
+    final = {"timesteps": int(h["timesteps"][-1]),
+             "success_rate": float(np.mean(h["successes"][-1])),
+             "mean_J": float(np.mean(h["costs"][-1]))}
+    exports_best = _exports_best(run_dir, args.export)
     config.update({"trained_timesteps": int(model.num_timesteps), "wall_time_s": round(wall, 1),
-                   "exported": "best on validation" if _best_is_one_step(run_dir) else "final",
+                   "exported": "best on validation" if exports_best else "final",
                    "best": best,
+                   "exported_validation": {k: v for k, v in best.items() if k != "sha256"}
+                   if exports_best and best else final,
                    "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None})
     write_text_atomic(run_files(run_dir)["config"], yaml.safe_dump(config, sort_keys=False))
     if target is not None:
-        _export(run_dir, target, args.env_id, config, force=args.force)
+        _export(run_dir, target, args.env_id, config, force=args.force, export=args.export)
     venv.close()
     return run_dir

@@ -390,8 +390,8 @@ def randomized_agents_table(summary: dict[str, Any],
     -> its ``config.yml`` and folder) and results here, as the ``randomized-agents`` block of
     ``agents/README.md``."""
     mismatch = [c for c in MISMATCH_CONDITIONS if c in summary["conditions"]]
-    lines = ["| agent | env steps | wall time [s] | validated on | best validation (step, "
-             "success, mean J) | success, nominal | mean success, plant mismatches | "
+    lines = ["| agent | env steps | wall time [s] | validated on | exported policy's validation "
+             "(step, success, mean J) | success, nominal | mean success, plant mismatches | "
              "mean J [s], plant mismatches |", "|---|---|---|---|---|---|---|---|"]
     commands = []
     for name, c in summary["controllers"].items():
@@ -399,7 +399,8 @@ def randomized_agents_table(summary: dict[str, Any],
             continue
         cfg, folder = agents[name]
         algo = str(cfg.get("algo", c["family"].split("-")[0]))
-        best = cfg.get("best") or {}
+        # the exported policy's (mt-gym train records it; before, the export was the best)
+        best = cfg.get("exported_validation") or cfg.get("best") or {}
         conds = c["conditions"]
         nominal = conds.get("nominal", {}).get("success_rate", math.nan)
         succ = [conds[m].get("success_rate", math.nan) for m in mismatch if m in conds]
