@@ -194,6 +194,31 @@ def _ppo(vec_env: Any, timesteps: int, seed: int) -> Callable[[], float]:
     return lambda: _rate(timesteps, lambda: model.learn(timesteps, reset_num_timesteps=False))
 
 
+def _counted(timed: Callable[[], float], totals: dict[str, int]) -> Callable[[], float]:
+    """``timed``, adding the kernel's pool statistics of each of its runs to ``totals``
+    (:func:`mt_gym.plant.compiled.pool_stats`; nothing where there are none)."""
+    def run() -> float:
+        before = compiled.pool_stats()
+        rate = timed()
+        after = compiled.pool_stats()
+        if before is not None and after is not None:
+            for key, value in after.items():
+                totals[key] = totals.get(key, 0) + value - before[key]
+        return rate
+
+    return run
+
+
+def _split_counted(contestants: dict[str, Callable[[], float]], two: str, one: str
+                   ) -> dict[str, Any]:
+    """Count the kernel's pool statistics of the rows ``two`` (the native env on 2 threads)
+    and ``one`` (on 1) of ``contestants`` (:func:`_counted`), into the dict returned."""
+    split: dict[str, Any] = {"rows": [two, one], "two": {}, "one": {}}
+    contestants[two] = _counted(contestants[two], split["two"])
+    contestants[one] = _counted(contestants[one], split["one"])
+    return split
+
+
 def _measure(contestants: dict[str, Callable[[], float]], repeats: int) -> dict[str, list[float]]:
     """``repeats`` timed runs of each contestant, interleaved, after one untimed run of each:
     an env's first steps get the memory of their arrays from the system (page faults), until
@@ -239,6 +264,8 @@ def run(args: SpeedArgs) -> dict[str, Any]:
     results["single"] = _summary(_measure(single, args.repeats), ENV_ID)
 
     results["vector"] = {}
+    # the kernel's pool statistics of the native env on 2 threads and 1, per table and N
+    results["pool"] = {"vector": {}, "threads": {}}
     for n in args.vector_sizes:
         contestants = {
             f"{ENV_ID} native": _vector_env(lambda n=n: gym.make_vec(ENV_ID, num_envs=n), n,
@@ -256,6 +283,8 @@ def run(args: SpeedArgs) -> dict[str, Any]:
             contestants[THREADS_ROW] = _vector_env(
                 lambda n=n: gym.make_vec(ENV_ID, num_envs=n, num_threads=2), n,
                 args.vector_env_steps, args.seed)
+            results["pool"]["vector"][str(n)] = _split_counted(contestants, THREADS_ROW,
+                                                               f"{ENV_ID} native")
         if n <= args.sync_max_envs:
             contestants[f"SyncVectorEnv({ENV_ID})"] = _vector_env(
                 lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), n,
@@ -270,6 +299,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
             args.vector_env_steps * 4, args.seed)
         for k in (2, 1)
     }
+    results["pool"]["threads"][str(n)] = _split_counted(threads, *threads)
     results["threads"] = {str(n): _summary(_measure(threads, args.repeats), next(iter(threads)))}
 
     n = args.variant_envs
@@ -361,6 +391,29 @@ def _threads_over_cartpole(vector: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _thread_split(splits: dict[str, dict[str, Any]]) -> list[str]:
+    """Sentences from the kernel's pool statistics of the native env on 2 threads and on 1
+    (:func:`_split_counted`, per N): the helper's share of the columns, and each thread's time
+    per column against the 1-thread env's."""
+    lines = []
+    for n, split in splits.items():
+        two, one = split["two"], split["one"]
+        if not two.get("helper_columns") or not two.get("caller_columns") \
+                or not one.get("caller_columns"):
+            continue
+        per_column = one["caller_ns"] / one["caller_columns"]
+        share = two["helper_columns"] / (two["helper_columns"] + two["caller_columns"])
+        caller = two["caller_ns"] / two["caller_columns"] / per_column
+        helper = two["helper_ns"] / two["helper_columns"] / per_column
+        lines += ["", f"At N = {n}, in the runs of `{split['rows'][0]}` the helper thread ran "
+                  f"{100 * share:.0f} % of the columns, and a column took {caller:.2f} (calling "
+                  f"thread) and {helper:.2f} (helper) times as long as in `{split['rows'][1]}` "
+                  "(the kernel's pool statistics, `mt_gym.plant.compiled.pool_stats`): two "
+                  "threads that each take one thread's time per column run at twice its rate; "
+                  "where each takes about twice as long, they share one core's execution units."]
+    return lines
+
+
 def render_markdown(results: dict[str, Any]) -> str:
     """The report as Markdown tables (also the README block)."""
     s = results["settings"]
@@ -383,12 +436,14 @@ def render_markdown(results: dict[str, Any]) -> str:
             ratio = _ratio(row)
             lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
     lines += _threads_over_cartpole(results["vector"])
+    lines += _thread_split(results.get("pool", {}).get("vector", {}))
     for key, title in (("threads", "threads"), ("variants", "variants")):
         lines += ["", f"| N | {title} | env-steps/s | ours / this |", "|---|---|---|---|"]
         for n, table in results[key].items():
             for name, row in table.items():
                 ratio = _ratio(row)
                 lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
+    lines += _thread_split(results.get("pool", {}).get("threads", {}))
     lines += _noise_bound(results["variants"])
     if isinstance(results["training"], dict):
         lines += ["", "| N | PPO training | steps/s | ours / this |", "|---|---|---|---|"]

@@ -396,6 +396,28 @@ def test_the_helper_pool_gives_the_same_bits_from_any_caller_and_after_fork(monk
 
 
 @needs_kernel
+def test_the_pool_statistics_count_every_column_once(monkeypatch):
+    # what mt-gym bench-env reads to tell a helper that shares the caller's core from one
+    # that gets none: every column of every call is counted once, by its caller or a helper
+    _use_numpy(monkeypatch, False)
+    if compiled.pool_stats() is None:
+        pytest.skip("the kernel is built without helper threads")
+    n = 8192
+    step = exact_step(PlantParams(), 0.01)
+    x, u = np.zeros((6, n)), np.full((2, n), 0.5)
+    for threads in (1, 2):
+        before = compiled.pool_stats()
+        for _ in range(30):
+            compiled.advance_columns(step, x, u, threads=threads)
+        after = compiled.pool_stats()
+        ran = {k: after[k] - before[k] for k in after}
+        assert ran["caller_columns"] + ran["helper_columns"] == 30 * n
+        assert ran["caller_ns"] > 0 and (ran["helper_ns"] > 0) == (ran["helper_columns"] > 0)
+        if threads == 1:
+            assert ran["helper_columns"] == 0
+
+
+@needs_kernel
 def test_the_limit_loop_of_bench_env_does_the_vector_envs_work(monkeypatch):
     # reference_loop (the "fused C loop (limit)" of mt-gym bench-env) runs the env's task loop
     # back to back in C: its steps give the bits of FusedTask.step called step by step with the

@@ -295,6 +295,19 @@ def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches
     table = rr.randomized_agents_table(summary, agents)
     assert "| 12.5 | training plants, far starts | 800, 100 %" in table
     assert "lqr" not in table and "* `ppo-rand-2`: `mt-gym train --seed 2`" in table
+    # the validation curve: none without evaluations.npz; else up to 10 points, ends included
+    assert "* `ppo-rand-2`: –" in table
+    steps = np.r_[np.arange(1, 30) * 1000, 29_064]
+    np.savez(folder.parent / "evaluations.npz", timesteps=steps,
+             successes=np.tile(np.linspace(0, 1, 30)[:, None], (1, 4)),
+             costs=np.full((30, 4), 0.5))
+    curve = rr.validation_curve(folder.parent).split(", ")
+    assert len(curve) == 10 and curve[0] == "1k: 0 % · 0.5" and curve[-1] == "29064: 100 % · 0.5"
+    assert f"* `ppo-rand-2`: {', '.join(curve)}" in rr.randomized_agents_table(summary, agents)
+    # agents record the exported policy's validation (mt-gym train --export final)
+    agents["ppo-rand-2"][0]["exported_validation"] = {"timesteps": 1000, "success_rate": 0.5,
+                                                      "mean_J": 0.07}
+    assert "| 1000, 50 %, 0.07 |" in rr.randomized_agents_table(summary, agents)
 
 
 RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{rc.RANDOMIZED_ENV_ID}_*")

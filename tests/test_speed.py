@@ -46,3 +46,19 @@ def test_the_threaded_env_is_compared_with_cartpole_repeat_by_repeat():
     assert lines == ["", "At N = 4096 the native env with 2 threads (helper threads of the "
                      "compiled loop; `CartPoleVectorEnv` has none) runs 2.50 (1.50–3.00) times "
                      "as many env-steps/s as `CartPoleVectorEnv`."]
+
+
+def test_the_thread_split_compares_each_threads_time_per_column_with_one_thread():
+    from mt_gym.speed import _thread_split
+
+    # one thread: 1000 ns a column; two: the helper ran 40 % of the columns at 2000 ns each,
+    # the caller 60 % at 1500 ns; a split without helper columns says nothing
+    split = {"rows": ["two", "one"], "one": {"caller_columns": 100, "caller_ns": 100_000},
+             "two": {"caller_columns": 60, "caller_ns": 90_000, "helper_columns": 40,
+                     "helper_ns": 80_000}}
+    idle = {"rows": ["two", "one"], "one": split["one"],
+            "two": {"caller_columns": 100, "caller_ns": 1, "helper_columns": 0, "helper_ns": 0}}
+    lines = _thread_split({"4096": split, "64": idle})
+    assert len(lines) == 2 and lines[1].startswith(
+        "At N = 4096, in the runs of `two` the helper thread ran 40 % of the columns, and a "
+        "column took 1.50 (calling thread) and 2.00 (helper) times as long as in `one`")

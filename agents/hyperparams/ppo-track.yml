@@ -47,8 +47,8 @@ AgonistAntagonist-v0:
 # cancel the LQR off target). Starts of 13 cm leave room for only a 2 mm reference
 # (amplitude) in the randomised plant's feasible range; the policy follows larger ones through
 # the LQR's feed-forward. Three times the nominal budget, and 4x the gradient steps per sample
-# (batch 512, 10 epochs); validated only at the end (`--eval-freq 0`), which exports the final
-# policy or the one an update before. Wall times in agents/README.md.
+# (batch 512, 10 epochs); the final policy is exported (`--export final`, validated every 400 k
+# steps for the curve only). Wall times in agents/README.md.
 AgonistAntagonistRandomized-v0:
   n_envs: 64
   n_timesteps: !!float 3.6e6

@@ -171,6 +171,12 @@ typedef struct {
 static Pool pool = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_MUTEX_INITIALIZER,
                     PTHREAD_COND_INITIALIZER, PTHREAD_COND_INITIALIZER};
 
+/* What the loops ran, for pool_stats: columns and nanoseconds inside the loop, [0] by calling
+ * threads, [1] by helpers. Two clock reads a chunk (some 20 µs of work at the least) tell a
+ * helper that shares its core's execution units with the caller (each column then takes about
+ * twice as long as on one thread) from one that did not get a core in time (few columns). */
+static atomic_long stat_columns[2], stat_ns[2];
+
 static inline void cpu_relax(void)
 {
 #if defined(__x86_64__) || defined(__i386__)
@@ -185,9 +191,19 @@ static long now_ns(void)
     return (long)t.tv_sec * 1000000000L + t.tv_nsec;
 }
 
+/* fn over [lo, lo + m), counted in the statistics of `who` (0: a caller, 1: a helper). */
+static int run_counted(range_fn fn, const void *args, long lo, long m, int who)
+{
+    long start = now_ns();
+    int bad = fn(args, lo, m);
+    atomic_fetch_add_explicit(&stat_ns[who], now_ns() - start, memory_order_relaxed);
+    atomic_fetch_add_explicit(&stat_columns[who], m, memory_order_relaxed);
+    return bad;
+}
+
 /* Claim and run chunks of job `job` until none is left; returns the chunks run. */
 static long run_chunks(uint64_t job, range_fn fn, const void *args, long n, long chunk,
-                       long chunks)
+                       long chunks, int who)
 {
     long ran = 0;
     int bad = 0;
@@ -196,7 +212,7 @@ static long run_chunks(uint64_t job, range_fn fn, const void *args, long n, long
         if (!atomic_compare_exchange_weak(&pool.ticket, &t, t + 1))
             continue;  /* t now holds the current ticket */
         long lo = (long)(t & 0xffffffffu) * chunk;
-        bad |= fn(args, lo, lo + chunk < n ? chunk : n - lo);
+        bad |= run_counted(fn, args, lo, lo + chunk < n ? chunk : n - lo, who);
         ran++;
         t = atomic_load(&pool.ticket);
     }
@@ -232,7 +248,7 @@ static void *helper_main(void *arg)
             continue;
         /* a chunk claimed under this job number belongs to a job still running: its caller
          * waits for it, so fn and args are valid */
-        long ran = run_chunks(job, fn, args, n, chunk, chunks);
+        long ran = run_chunks(job, fn, args, n, chunk, chunks, 1);
         if (ran && atomic_fetch_add(&pool.finished, ran) + ran == chunks) {
             pthread_mutex_lock(&pool.lock);
             pthread_cond_broadcast(&pool.done);
@@ -279,7 +295,7 @@ static int dispatch(range_fn fn, const void *args, long n, long chunk, int threa
 {
     long chunks = (n + chunk - 1) / chunk;
     if (threads <= 1 || chunks <= 1)
-        return fn(args, 0, n);
+        return run_counted(fn, args, 0, n, 0);
     pthread_mutex_lock(&pool.call);
     pthread_mutex_lock(&pool.lock);
     int helpers = threads - 1 < MAX_HELPERS ? threads - 1 : MAX_HELPERS;
@@ -293,7 +309,7 @@ static int dispatch(range_fn fn, const void *args, long n, long chunk, int threa
     if (pool.sleeping)
         pthread_cond_broadcast(&pool.wake);
     pthread_mutex_unlock(&pool.lock);
-    long ran = run_chunks(job, fn, args, n, chunk, chunks);
+    long ran = run_chunks(job, fn, args, n, chunk, chunks, 0);
     /* every chunk is claimed now; wait for those that helpers are running */
     if (atomic_fetch_add(&pool.finished, ran) + ran != chunks) {
         long until = now_ns() + SPIN_NS;
@@ -707,6 +723,18 @@ static PyObject *py_reference_values(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+static PyObject *py_pool_stats(PyObject *self, PyObject *noargs)
+{
+#ifdef MT_GYM_POOL
+    return Py_BuildValue("{s:l,s:l,s:l,s:l}", "caller_columns", atomic_load(&stat_columns[0]),
+                         "caller_ns", atomic_load(&stat_ns[0]),
+                         "helper_columns", atomic_load(&stat_columns[1]),
+                         "helper_ns", atomic_load(&stat_ns[1]));
+#else
+    Py_RETURN_NONE;
+#endif
+}
+
 static PyObject *py_info(PyObject *self, PyObject *noargs)
 {
 #ifdef MT_GYM_POOL
@@ -736,6 +764,10 @@ static PyMethodDef methods[] = {
      "reference_values(amplitudes, frequencies, phases, step_size, step_time, t, offset, rate, "
      "n, k): ReferenceSignal.offset_and_rate of n signals of k < 8 sinusoids into offset, rate."},
     {"info", py_info, METH_NOARGS, "Build facts: helper threads and the most threads a call uses."},
+    {"pool_stats", py_pool_stats, METH_NOARGS,
+     "pool_stats() -> {caller_columns, caller_ns, helper_columns, helper_ns}: columns run and "
+     "nanoseconds inside the loops since the module loaded, by calling threads and by helpers "
+     "(None without threads)."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from .stacked import StackedExactStep
 from .zoh import ExactStep
 
-__all__ = ["ENV_VAR", "advance_columns", "kernel", "pack", "status"]
+__all__ = ["ENV_VAR", "advance_columns", "kernel", "pack", "pool_stats", "status"]
 
 #: Environment variable: ``numpy`` makes every env use the numpy step even where the kernel is
 #: built (the tests run the envs both ways).
@@ -75,6 +75,15 @@ def status() -> str:
         return f"numpy step (compiled kernel not built: {_import_error})"
     threads = "helper threads" if _module.info()["threads"] else "one thread, no helper threads"
     return f"compiled kernel ({threads})"
+
+
+def pool_stats() -> dict[str, int] | None:
+    """What the kernel's loops ran since it loaded: ``caller_columns``, ``caller_ns`` (by the
+    calling threads) and ``helper_columns``, ``helper_ns`` (by its helper threads), columns
+    and nanoseconds inside the loops; None where the kernel is not used or has no threads.
+    ``mt-gym bench-env`` reports the helpers' share and each thread's time per column."""
+    module = kernel()
+    return None if module is None else module.pool_stats()
 
 
 def pack(step: ExactStep) -> NDArray[np.float64]:

@@ -384,6 +384,33 @@ def _validated_on(config: Mapping[str, Any]) -> str:
     return "nominal plant" if on == "nominal" else "training plants, far starts"
 
 
+#: The most validations a line of :func:`validation_curve` shows.
+CURVE_POINTS = 10
+
+
+def validation_curve(folder: Path) -> str:
+    """The agent's validation curve from its ``evaluations.npz``, one line: success and mean
+    ``J`` on the validation set at up to :data:`CURVE_POINTS` validations, evenly spaced, the
+    first and the last among them; '–' without a readable file."""
+    try:
+        with np.load(Path(folder) / "evaluations.npz", allow_pickle=False) as d:
+            steps = d["timesteps"]
+            success, cost = d["successes"].mean(axis=1), d["costs"].mean(axis=1)
+    except (OSError, ValueError, KeyError):
+        return "–"
+    if not len(steps):
+        return "–"
+    picks = np.unique(np.linspace(0, len(steps) - 1, min(CURVE_POINTS, len(steps))).round()
+                      .astype(int))
+    return ", ".join(f"{_steps_text(int(steps[i]))}: {100 * success[i]:.0f} % · "
+                     f"{format_number(float(cost[i]))}" for i in picks)
+
+
+def _steps_text(steps: int) -> str:
+    """``400k`` for 400000; exact where that would round (a run's last validation)."""
+    return f"{steps // 1000}k" if steps % 1000 == 0 else str(steps)
+
+
 def randomized_agents_table(summary: dict[str, Any],
                             agents: dict[str, tuple[Mapping[str, Any], Path]]) -> str:
     """The agents trained on the randomised plant: their budgets (``agents``: controller name
@@ -393,7 +420,7 @@ def randomized_agents_table(summary: dict[str, Any],
     lines = ["| agent | env steps | wall time [s] | validated on | exported policy's validation "
              "(step, success, mean J) | success, nominal | mean success, plant mismatches | "
              "mean J [s], plant mismatches |", "|---|---|---|---|---|---|---|---|"]
-    commands = []
+    commands, curves = [], []
     for name, c in summary["controllers"].items():
         if not c["family"].endswith("-rand"):
             continue
@@ -412,10 +439,13 @@ def randomized_agents_table(summary: dict[str, Any],
             f"{100 * nominal:.0f} % | {100 * np.mean(succ) if succ else math.nan:.0f} % | "
             f"{format_number(float(np.mean(cost))) if cost else '–'} |")
         commands.append(f"* `{name}`: `{cfg.get('command', '?')}`")
+        curves.append(f"* `{name}`: {validation_curve(folder)}")
     if not commands:
         return "No agent trained on the randomised plant was found.\n"
-    return "\n".join(lines + ["", f"Plant mismatches: {', '.join(mismatch)}.", ""] + commands) \
-        + "\n"
+    return "\n".join(lines + ["", f"Plant mismatches: {', '.join(mismatch)}.", ""] + commands
+                     + ["", f"Validation curves (`evaluations.npz`: env steps, success · mean J "
+                        f"on the validation set, at up to {CURVE_POINTS} validations evenly "
+                        "spaced, the first and the last among them):", ""] + curves) + "\n"
 
 
 def write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions: list[Condition],

@@ -60,10 +60,11 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonistRandomized-v0
   hyperparams: agents/hyperparams/ppo-track.yml
-  runs_dir: /tmp/r9/runs
+  runs_dir: /tmp/r10/runs
   save_dir: agents
   force: true
-  eval_freq: 0
+  eval_freq: 400000
+  export: final
   n_validation: 40
   validate_on: training
   checkpoint_freq: 50000
@@ -74,8 +75,9 @@ args:
   verbose: 0
 command: mt-gym train --algo ppo --env-id AgonistAntagonistRandomized-v0 --hyperparams
   agents/hyperparams/ppo-track.yml --seed 41 --save-dir agents --force --runs-dir
-  /tmp/r9/runs --eval-freq 0 --validate-on training --n-validation 40 --no-progress
-run_dir: /tmp/r9/runs/AgonistAntagonistRandomized-v0__ppo__41__1797544980801127463
+  /tmp/r10/runs --eval-freq 400000 --export final --validate-on training --n-validation
+  40 --no-progress
+run_dir: /tmp/r10/runs/AgonistAntagonistRandomized-v0__ppo__41__1797550994466278395
 versions:
   python: 3.11.7
   mt_gym: 0.1.0
@@ -387,13 +389,17 @@ validation_states:
   - 0.11668104559800485
 resumed_from_timesteps: null
 trained_timesteps: 3600384
-wall_time_s: 715.0
-exported: best on validation
+wall_time_s: 632.1
+exported: final
 best:
+  timesteps: 2400000
+  success_rate: 0.86
+  mean_J: 0.21455252612191358
+  sha256:
+    best_model: 3cbedccf5c992b72550c645ad7aa53f17d824354aab2d8ae0498921bf7c3c33b
+    best_vecnormalize: e81873de38c7c069859949d127b5bf947dbc88b6fabff85815b2d09e6698016b
+exported_validation:
   timesteps: 3600384
   success_rate: 0.84
   mean_J: 0.2641407289060213
-  sha256:
-    best_model: a880c8bf87e7037dd5a856d8d1435b5d06350cea4e2449fdf4f43092119be79f
-    best_vecnormalize: b142a7b6f455f9a69118d9fcbf74124050774bd0f23a92b226de6a8bffcfb344
-steps_per_s: 5035.5
+steps_per_s: 5696.3

@@ -14,7 +14,7 @@
   - - eval_episodes
     - 5
   - - eval_freq
-    - 0
+    - 400000
   - - gym_packages
     - - mt_gym
   - - hyperparams

@@ -60,10 +60,11 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonistRandomized-v0
   hyperparams: agents/hyperparams/ppo-track.yml
-  runs_dir: /tmp/r9/runs
+  runs_dir: /tmp/r10/runs
   save_dir: agents
   force: true
-  eval_freq: 0
+  eval_freq: 400000
+  export: final
   n_validation: 40
   validate_on: training
   checkpoint_freq: 50000
@@ -74,8 +75,9 @@ args:
   verbose: 0
 command: mt-gym train --algo ppo --env-id AgonistAntagonistRandomized-v0 --hyperparams
   agents/hyperparams/ppo-track.yml --seed 42 --save-dir agents --force --runs-dir
-  /tmp/r9/runs --eval-freq 0 --validate-on training --n-validation 40 --no-progress
-run_dir: /tmp/r9/runs/AgonistAntagonistRandomized-v0__ppo__42__1797544980891276500
+  /tmp/r10/runs --eval-freq 400000 --export final --validate-on training --n-validation
+  40 --no-progress
+run_dir: /tmp/r10/runs/AgonistAntagonistRandomized-v0__ppo__42__1797550994642228863
 versions:
   python: 3.11.7
   mt_gym: 0.1.0
@@ -387,13 +389,17 @@ validation_states:
   - 0.11668104559800485
 resumed_from_timesteps: null
 trained_timesteps: 3600384
-wall_time_s: 712.5
-exported: best on validation
+wall_time_s: 618.8
+exported: final
 best:
-  timesteps: 3600064
-  success_rate: 0.82
-  mean_J: 0.37502036569024993
+  timesteps: 1200000
+  success_rate: 0.84
+  mean_J: 0.32459206469279367
   sha256:
-    best_model: a23b0a82023d1d10e12e806bbdb2286901861080391b48ee53f2d35f01cdb78a
-    best_vecnormalize: 0b4c453c7c66cc4a6006a8ef114b2e81794451bf1333aeff8d22bde910360500
-steps_per_s: 5053.5
+    best_model: b6399e9cfb64ac428af9770e4a6a8419e98d0bf7622b8ceda1e0a0909377f093
+    best_vecnormalize: ea4131174562ec97e409934e4572cd888c9f90a6ebf88b576468ddff06119d32
+exported_validation:
+  timesteps: 3600384
+  success_rate: 0.82
+  mean_J: 0.3750217201626574
+steps_per_s: 5818.1

@@ -60,10 +60,11 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonistRandomized-v0
   hyperparams: agents/hyperparams/ppo-track.yml
-  runs_dir: /tmp/r9/runs
+  runs_dir: /tmp/r10/runs
   save_dir: agents
   force: true
-  eval_freq: 0
+  eval_freq: 400000
+  export: final
   n_validation: 40
   validate_on: training
   checkpoint_freq: 50000
@@ -74,8 +75,9 @@ args:
   verbose: 0
 command: mt-gym train --algo ppo --env-id AgonistAntagonistRandomized-v0 --hyperparams
   agents/hyperparams/ppo-track.yml --seed 43 --save-dir agents --force --runs-dir
-  /tmp/r9/runs --eval-freq 0 --validate-on training --n-validation 40 --no-progress
-run_dir: /tmp/r9/runs/AgonistAntagonistRandomized-v0__ppo__43__1797544980859419792
+  /tmp/r10/runs --eval-freq 400000 --export final --validate-on training --n-validation
+  40 --no-progress
+run_dir: /tmp/r10/runs/AgonistAntagonistRandomized-v0__ppo__43__1797550994453166769
 versions:
   python: 3.11.7
   mt_gym: 0.1.0
@@ -387,13 +389,17 @@ validation_states:
   - 0.11668104559800485
 resumed_from_timesteps: null
 trained_timesteps: 3600384
-wall_time_s: 719.2
-exported: best on validation
+wall_time_s: 625.2
+exported: final
 best:
+  timesteps: 2800000
+  success_rate: 0.88
+  mean_J: 0.2569659043118218
+  sha256:
+    best_model: 3024c971f898f848593bb72610539e96db0ba98349de6f037c3f4db92806ffe6
+    best_vecnormalize: 2000f13b2897852f5a18b2e8baa385fb6fa6b7dfffb09af7148dfe8b486ea222
+exported_validation:
   timesteps: 3600384
   success_rate: 0.86
   mean_J: 0.31278744700513406
-  sha256:
-    best_model: 93c24b4daa1586a4c8ae3db63ea0330ad779d704fd84d773227fc42b3c25306d
-    best_vecnormalize: 1db58324e5ad3c6e983e54d95111350fa78a76c23b2f37d60165a2f06c25c5e8
-steps_per_s: 5006.0
+steps_per_s: 5758.4
