@@ -299,7 +299,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
             args.vector_env_steps * 4, args.seed)
         for k in (2, 1)
     }
-    results["pool"]["threads"][str(n)] = _split_counted(threads, *threads)
+    results["pool"]["threads"][str(n)] = _split_counted(threads, *threads)  # 2 threads, then 1
     results["threads"] = {str(n): _summary(_measure(threads, args.repeats), next(iter(threads)))}
 
     n = args.variant_envs
@@ -443,7 +443,8 @@ def render_markdown(results: dict[str, Any]) -> str:
             for name, row in table.items():
                 ratio = _ratio(row)
                 lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
-    lines += _thread_split(results.get("pool", {}).get("threads", {}))
+        if key == "threads":
+            lines += _thread_split(results.get("pool", {}).get("threads", {}))
     lines += _noise_bound(results["variants"])
     if isinstance(results["training"], dict):
         lines += ["", "| N | PPO training | steps/s | ours / this |", "|---|---|---|---|"]
