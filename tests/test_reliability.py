@@ -618,7 +618,9 @@ def test_fault_training_killed_then_resumed_equals_an_uninterrupted_run(tmp_path
     assert config["resumed_from_timesteps"] >= ck["num_timesteps"]
     with np.load(run / "evaluations.npz") as ev:
         steps = ev["timesteps"].tolist()
-    assert steps == sorted(set(steps)) and steps[-1] == budget  # no validation lost or repeated
+    # no validation lost or repeated: one every budget / 4 steps, the last of them inside the
+    # last rollout (before its update), then the final policy's, after the last update
+    assert steps == [budget // 4, budget // 2, 3 * budget // 4, budget, budget]
     assert main(train_args(tmp_path / "fresh", hp, *args)) == 0  # the same, uninterrupted
     _assert_same_run(tmp_path / "fresh", tmp_path / "killed")
 

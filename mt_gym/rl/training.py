@@ -5,12 +5,16 @@ folder created exclusively, so two runs never share one): TensorBoard logs (``tb
 ``evaluations.npz`` (validation curve), ``best_model.zip``, ``checkpoint/`` (what ``--resume``
 continues from), ``final_model.zip`` and ``config.yml``. At the end the policy that did best
 on the validation set (:func:`mt_gym.benchmark.cases.validation_states`: highest success rate, then
-lowest mean benchmark cost), or with ``--export final`` the final one (validated last, so the
-curve still shows the run), is exported in the zoo layout to
+lowest mean benchmark cost), or with ``--export final`` the final one, is exported in the zoo
+layout to
 ``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`): written into a temporary
 folder and renamed into place, so it is complete or absent, all its files from one step; an
 existing agent folder is replaced only with ``--force``. By default runs and agents go under
 ``mt_gym-results/`` in the current folder, never into the shipped ``agents/``.
+
+Validations come every ``--eval-freq`` env steps and once more after the last update: a
+validation inside the last rollout (PPO) or step (SAC) sees the policy before that rollout's
+update, so the curve can end with two entries at the same step, the second the final policy's.
 
 Resume (``--resume``) continues a run only with the run's own algorithm, env, seed,
 hyperparameters (the budget may grow) and normalisation, and refuses otherwise, naming the
