@@ -244,7 +244,8 @@ class AccelerationTrackingLQR(LQRVariant):
 
     def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
         """Excitations for env observations: with the reference's entries (8), the LQR plus the
-        feed-forward of ``(r, ṙ, r̈̂)``, remembering ``ṙ``; with 6, the plain LQR."""
+        feed-forward of ``(r, ṙ)`` and the estimated ``r̈``, remembering ``ṙ``; with 6, the
+        plain LQR."""
         if observations.shape[1] < 8:
             return super().act(observations, single)
         scale = observation_scale(self.lqr.params)
