@@ -103,8 +103,56 @@ def observed_reference(observations: NDArray[np.float64], scale: NDArray[np.floa
                     axis=-1)
 
 
+class _ReferenceFeedforward(LQRVariant):
+    """What the trackers share: the design of :meth:`design_exosystem` (the regulator equations
+    of the module docstring), and the LQR plus its feed-forward of the reference vector that
+    :meth:`reference` reads from a tracking observation (8 entries); with 6, the LQR."""
+
+    lqr: SwitchedLQR
+    feedforward: NDArray[np.float64]
+
+    def design_exosystem(self) -> NDArray[np.float64]:
+        """``S`` of the reference model (m, m), ``r`` its first entry."""
+        raise NotImplementedError
+
+    def reference(self, observations: NDArray[np.float64], scale: NDArray[np.float64]
+                  ) -> NDArray[np.float64]:
+        """The reference vector ``v`` (n, m) of a batch of tracking observations (n, 8)."""
+        raise NotImplementedError
+
+    def regulator(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``Π`` (4, m), ``Γ`` (1, m) of the design (:func:`regulator_gains`)."""
+        Ad, Bd = difference_model(self.lqr.params, self.lqr.control_dt)
+        return regulator_gains(Ad, Bd, self.design_exosystem())
+
+    def _designed_feedforward(self) -> NDArray[np.float64]:
+        """``Γ + K Π`` (m,), read-only, for ``__post_init__``; checks ``lqr`` first."""
+        if not isinstance(self.lqr, SwitchedLQR):
+            raise ValueError(f"{type(self).__name__}.lqr must be a SwitchedLQR, got {self.lqr!r}")
+        Pi, Gamma = self.regulator()
+        ff = (Gamma + self.lqr.gain @ Pi)[0]
+        ff.setflags(write=False)
+        return ff
+
+    def signed_excitation(self, state: ArrayLike, reference: ArrayLike) -> NDArray[np.float64]:
+        """``w = -K z + (Γ + KΠ) v`` for physical states (..., 6) and reference vectors ``v``
+        (..., m): ``(r [m], ṙ [m/s])``, and ``r̈ [m/s²]`` for the acceleration's design;
+        remembers nothing."""
+        return self.lqr.signed_excitation(state) + np.asarray(reference) @ self.feedforward
+
+    def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+        """Excitations for env observations: with the reference's entries (8), the LQR plus the
+        feed-forward of :meth:`reference`; with 6, the plain LQR."""
+        if observations.shape[1] < 8:
+            return super().act(observations, single)
+        scale = observation_scale(self.lqr.params)
+        x = from_observation(observations[:, :6], scale)
+        w = self.signed_excitation(x, self.reference(observations, scale))
+        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
+
+
 @dataclass(frozen=True)
-class TrackingLQR(LQRVariant):
+class TrackingLQR(_ReferenceFeedforward):
     """:class:`SwitchedLQR` with the reference feed-forward of the module docstring.
 
     A :class:`~mt_gym.controllers.StateFeedback` whose :meth:`excitation` is the LQR's (no
@@ -142,37 +190,20 @@ class TrackingLQR(LQRVariant):
     def __post_init__(self) -> None:
         object.__setattr__(self, "frequency",
                            require_non_negative("TrackingLQR.frequency", self.frequency))
-        if not isinstance(self.lqr, SwitchedLQR):
-            raise ValueError(f"TrackingLQR.lqr must be a SwitchedLQR, got {self.lqr!r}")
-        Pi, Gamma = self.regulator()
-        ff = (Gamma + self.lqr.gain @ Pi)[0]
-        ff.setflags(write=False)
-        object.__setattr__(self, "feedforward", ff)
+        object.__setattr__(self, "feedforward", self._designed_feedforward())
 
-    def regulator(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``Π``, ``Γ`` of the design (:func:`regulator_gains`)."""
-        Ad, Bd = difference_model(self.lqr.params, self.lqr.control_dt)
-        return regulator_gains(Ad, Bd, exosystem(self.frequency, self.lqr.control_dt))
+    def design_exosystem(self) -> NDArray[np.float64]:
+        """:func:`exosystem` of :attr:`frequency` (a ramp for 0)."""
+        return exosystem(self.frequency, self.lqr.control_dt)
 
-    def signed_excitation(self, state: ArrayLike, reference: ArrayLike) -> NDArray[np.float64]:
-        """``w = -K z + (Γ + KΠ) v`` for physical states (..., 6) and ``v = (r [m], ṙ [m/s])``
-        (..., 2)."""
-        return self.lqr.signed_excitation(state) + np.asarray(reference) @ self.feedforward
-
-    def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
-        """Excitations for env observations: with the reference's entries (8), the LQR plus the
-        feed-forward; with 6, the plain LQR."""
-        if observations.shape[1] < 8:
-            return super().act(observations, single)
-        scale = observation_scale(self.lqr.params)
-        x = from_observation(observations[:, :6], scale)
-        w = self.signed_excitation(x, observed_reference(observations, scale))
-        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
-
+    def reference(self, observations: NDArray[np.float64], scale: NDArray[np.float64]
+                  ) -> NDArray[np.float64]:
+        """``(r, ṙ)`` as observed (:func:`observed_reference`)."""
+        return observed_reference(observations, scale)
 
 
 @dataclass
-class AccelerationTrackingLQR(LQRVariant):
+class AccelerationTrackingLQR(_ReferenceFeedforward):
     r""":class:`TrackingLQR`'s design on the parabola exosystem, ``v = (r, ṙ, r̈)``, with ``r̈``
     estimated from the observed rate's last increment,
 
@@ -214,16 +245,11 @@ class AccelerationTrackingLQR(LQRVariant):
                                             init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.lqr, SwitchedLQR):
-            raise ValueError(f"AccelerationTrackingLQR.lqr must be a SwitchedLQR, got {self.lqr!r}")
-        Pi, Gamma = self.regulator()
-        self.feedforward = (Gamma + self.lqr.gain @ Pi)[0]
-        self.feedforward.setflags(write=False)
+        self.feedforward = self._designed_feedforward()
 
-    def regulator(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``Π`` (4, 3), ``Γ`` (1, 3) of the design (:func:`regulator_gains`)."""
-        Ad, Bd = difference_model(self.lqr.params, self.lqr.control_dt)
-        return regulator_gains(Ad, Bd, parabola_exosystem(self.lqr.control_dt))
+    def design_exosystem(self) -> NDArray[np.float64]:
+        """:func:`parabola_exosystem`."""
+        return parabola_exosystem(self.lqr.control_dt)
 
     def reset(self, n: int = 1) -> None:
         """Forget the last rates of ``n`` episodes (a new episode in each)."""
@@ -237,23 +263,13 @@ class AccelerationTrackingLQR(LQRVariant):
         if episode_start is not None:
             self._last_rate[np.broadcast_to(episode_start, (n,))] = np.nan
 
-    def signed_excitation(self, state: ArrayLike, reference: ArrayLike) -> NDArray[np.float64]:
-        """``w = -K z + (Γ + KΠ) v`` for physical states (..., 6) and ``v = (r [m], ṙ [m/s],
-        r̈ [m/s²])`` (..., 3); remembers nothing."""
-        return self.lqr.signed_excitation(state) + np.asarray(reference) @ self.feedforward
-
-    def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
-        """Excitations for env observations: with the reference's entries (8), the LQR plus the
-        feed-forward of ``(r, ṙ)`` and the estimated ``r̈``, remembering ``ṙ``; with 6, the
-        plain LQR."""
-        if observations.shape[1] < 8:
-            return super().act(observations, single)
-        scale = observation_scale(self.lqr.params)
-        x = from_observation(observations[:, :6], scale)
+    def reference(self, observations: NDArray[np.float64], scale: NDArray[np.float64]
+                  ) -> NDArray[np.float64]:
+        """``(r, ṙ)`` as observed and the estimated ``r̈`` (0 where a row has no last rate);
+        remembers each row's ``ṙ`` for the next call."""
         v = observed_reference(observations, scale)
         with np.errstate(invalid="ignore"):
             acceleration = np.nan_to_num((v[:, 1] - self._last_rate) / self.lqr.control_dt,
                                          nan=0.0)
         self._last_rate = v[:, 1].copy()
-        w = self.signed_excitation(x, np.column_stack((v, acceleration)))
-        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
+        return np.column_stack((v, acceleration))

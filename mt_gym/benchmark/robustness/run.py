@@ -99,7 +99,7 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
     The cache key's condition kwargs hold the delay; the fingerprints the LQR's design.
     """
     lqr = SwitchedLQR()
-    track = TrackingLQR(lqr=lqr)
+    track, accel = TrackingLQR(lqr=lqr), AccelerationTrackingLQR(lqr=lqr)
     specs = [
         ControllerSpec("lqr-delay", "lqr-delay", lqr.control_dt,
                        lambda: DelayCompensatedLQR(delay=0, lqr=lqr),
@@ -109,10 +109,8 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
                                                                       lqr)),
         ControllerSpec("lqr-track", "lqr-track", track.control_dt, lambda: track,
                        fingerprint=_digest(repr(track)), full_observation=True),
-        ControllerSpec("lqr-track-accel", "lqr-track-accel", lqr.control_dt,
-                       lambda: AccelerationTrackingLQR(lqr=lqr),
-                       fingerprint=_digest(repr(AccelerationTrackingLQR(lqr=lqr))),
-                       full_observation=True),
+        ControllerSpec("lqr-track-accel", "lqr-track-accel", accel.control_dt, lambda: accel,
+                       fingerprint=_digest(repr(accel)), full_observation=True),
     ]
     return [s for s in specs if config.selects(s.name, s.family)]
 
