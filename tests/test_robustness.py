@@ -161,9 +161,16 @@ def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, mon
         raise AssertionError("resume recomputed a finished result")
 
     monkeypatch.setattr(rb, "run_policy", fail)
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- robustness:start -->\n<!-- robustness:end -->\n")
     summary = rb.run_robustness(RobustnessConfig(conditions=("noise", "nominal"),
-                                                  out_dir=str(out), resume=True, **base))
+                                                  out_dir=str(out), resume=True,
+                                                  **{**base, "update_readme": str(readme)}))
     assert summary["n_reused"] == 2 and (out / "robustness.csv").read_text() == first
+    # the README states the rollouts' own time, and that this run reused them
+    compute = round(summary["compute_time_s"])
+    assert (f"(the rollouts took {compute} s in all; this run computed 0 of 2 results, the "
+            "rest from the cache, in ") in readme.read_text()
 
     # a fresh run in the other order gives the same csv
     monkeypatch.setattr(rb, "run_policy", counting)
@@ -173,8 +180,9 @@ def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, mon
     assert (fresh / "robustness.csv").read_text() == first
     # a stale entry (other cases) is recomputed, not reused
     n = len(calls)
-    summary = rb.run_robustness(RobustnessConfig(conditions=("nominal",), out_dir=str(out),
-                                                  resume=True, **{**base, "max_cases": 1}))
+    with pytest.warns(UserWarning, match="another key .*recomputing and replacing it"):
+        summary = rb.run_robustness(RobustnessConfig(conditions=("nominal",), out_dir=str(out),
+                                                      resume=True, **{**base, "max_cases": 1}))
     assert len(calls) == n + 1 and summary["n_reused"] == 0
 
 

@@ -70,7 +70,10 @@ def summarise(results: list[Result], conditions: list[Condition]) -> dict[str, A
             for key in ("success_rate", "J_mean", "J_median", "rms_final_median"):
                 vals = np.array([s.get(key, math.nan) for s in stats], dtype=float)
                 agg[key] = float(vals.mean())
-                agg[key + "_seed_std"] = float(vals.std()) if len(members) > 1 else math.nan
+                # undefined over one seed, and where a seed's value is not finite (an infinite
+                # J: numpy's std would warn inf - inf and give NaN anyway)
+                spread = len(members) > 1 and bool(np.isfinite(vals).all())
+                agg[key + "_seed_std"] = float(vals.std()) if spread else math.nan
             agg["terminated"] = int(sum(s.get("terminated", 0) for s in stats))
             per_cond[cond.name] = agg
         families[fam] = {"label": LABELS[fam], "n_seeds": len(members), "runs": members,
@@ -477,7 +480,10 @@ def _write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions
     if config.update_readme:
         readme = Path(config.update_readme)
         md = relative_link(out / "robustness.md", readme.parent)
-        reuse = f", {reused} of {len(results)} results reused from the cache" if reused else ""
+        # The rollouts' own time first: a --resume run that reuses everything takes no time.
+        rerun = (f"; this run computed {len(results) - reused} of {len(results)} results, the "
+                 f"rest from the cache, in {wall_time:.0f} s" if reused
+                 else f"; this run computed all {len(results)} in {wall_time:.0f} s")
         block = "\n".join([
             "## Robustness: mismatch, noise, delay, a push, tracking", "",
             _intro(len(cases), cost), "", family_table(summary), "",
@@ -485,9 +491,9 @@ def _write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions
             *_bullets(summary), "",
             f"![robustness]({relative_link(png, readme.parent)})", "",
             f"Conditions, per-seed table: [{md}]({md}). Reproduce: `mt-gym robustness --out-dir "
-            "results/robustness --update-readme README.md` (this "
-            f"run took {wall_time:.0f} s{reuse}; the rollouts {summary['compute_time_s']:.0f} s "
-            "in all; `--resume` reuses finished results)."])
+            "results/robustness --update-readme README.md` (the rollouts took "
+            f"{summary['compute_time_s']:.0f} s in all{rerun}; `--resume` reuses finished "
+            "results)."])
         replace_marked_block(readme, "robustness", block)
     agents_readme = (Path(config.agents_dir, "README.md")
                      if config.agents_dir and config.update_readme else None)
