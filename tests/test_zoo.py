@@ -281,3 +281,16 @@ def test_a_model_zip_that_needs_unpickling_is_refused(tmp_path):
             z.writestr(name, blob)
     with pytest.raises(UnsafeAgentError, match="evil"):
         load_agent(folder)
+
+
+def test_load_agents_resolves_the_configs_default_and_refuses_a_missing_folder(tmp_path):
+    # the configs' default 'shipped' names the installed agents from Python as on the command
+    # line (it once found none there, silently)
+    from mt_gym.benchmark.agents import SHIPPED_AGENTS
+    from mt_gym.rl.agent import load_agents
+
+    names = [a.name for a in load_agents(SHIPPED_AGENTS, ("ppo",), select=lambda a, s: s == "1")]
+    assert names == ["ppo-1"]
+    with pytest.raises(ValueError, match="agents_dir: no folder"):
+        load_agents(tmp_path / "missing", ("ppo",))
+    assert load_agents("", ("ppo",)) == []

@@ -28,9 +28,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..benchmark.agents import agent_label, algo_families
+from ..benchmark.agents import agent_label, algo_families, require_agents_dir
 from . import ENV_ID
-from .zoo import ALGOS, agent_files, find_agent_dirs, read_record, shipped_agents_dir
+from .zoo import ALGOS, agent_files, find_agent_dirs, read_record, resolve_agents_dir, shipped_agents_dir
 
 if TYPE_CHECKING:
     from ..benchmark.robustness import RobustnessConfig
@@ -368,7 +368,8 @@ def load_agents(root: str | Path, algos: tuple[str, ...] = ALGOS, env_id: str = 
                 threads: int | None = None, select: Callable[[str, str], bool] | None = None,
                 skip_broken: bool = False, trust_pickles: bool = False) -> list[TrainedAgent]:
     """Every agent of ``algos`` for ``env_id`` found under ``root`` (zoo layout), by algorithm
-    then seed: the benchmark's agent hook. ``root`` '' gives none.
+    then seed: the benchmark's agent hook. ``root`` '' gives none; ``'shipped'`` (the configs'
+    default, :data:`~mt_gym.benchmark.agents.SHIPPED_AGENTS`) the agents installed with mt_gym.
 
     Parameters
     ----------
@@ -381,9 +382,17 @@ def load_agents(root: str | Path, algos: tuple[str, ...] = ALGOS, env_id: str = 
         folder refused as unsafe is never skipped silently.
     trust_pickles : bool
         As :func:`load_agent`.
+
+    Raises
+    ------
+    ValueError
+        If ``root`` is not a folder.
     """
     from .safe_load import UnsafeAgentError
 
+    # as the commands resolve it: a config's default must not find nothing from Python
+    root = resolve_agents_dir(str(root)) if root else ""
+    require_agents_dir(root)
     folders = find_agent_dirs(root, algos, env_id) if root else []
     if select is not None:
         folders = [f for f in folders if select(f.parent.name, f.name.rsplit("_", 1)[1])]
