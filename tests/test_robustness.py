@@ -5,6 +5,7 @@ episodes reproduce from their seeds whatever the order."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import shutil
@@ -83,6 +84,30 @@ def test_conditions_change_the_plant_and_tracking_keeps_six_observations():
     assert info["state"][0] == pytest.approx(0.02 * math.sin(math.pi / 4), rel=1e-9)
     assert obs[0] == pytest.approx(info["state"][0] / raw.unwrapped.obs_scale[0], rel=1e-5)
     assert rc.base_observation(_env("nominal").unwrapped).observation_space.shape == (6,)
+
+
+def test_combined_conditions_apply_both_and_refuse_what_cannot_combine():
+    combined = rc.condition("tracking+f0m1-x0.5")
+    assert combined.env_kwargs == {**rc.CONDITIONS["tracking"].env_kwargs,
+                                   **rc.CONDITIONS["f0m1-x0.5"].env_kwargs}
+    assert combined.description == "tracking 0.02 sin(π t / 2) m; F0M x 0.5, muscle 1"
+    assert rc.condition("tracking") is rc.CONDITIONS["tracking"]
+    env = make_scoring_env(0.01, 3.0, env_kwargs=combined.env_kwargs)
+    env.reset(seed=0, options={"error": 0.05})
+    nominal = mt_gym.PlantParams()
+    assert env.observation_space.shape == (8,)  # the reference's entries
+    assert env.unwrapped.plant_params.muscle1.max_isometric_force == \
+        0.5 * nominal.muscle1.max_isometric_force
+    sensor = rc.condition("tracking+delay+noise").env_kwargs
+    assert sensor["observation_delay"] == 1 and sensor["observation_noise"] == 0.003
+    for name, match in (("mass-x2+f0m1-x0.5", r"sets \['randomization'\] twice"),
+                        ("tracking+tracking", r"sets \['reference'\] twice"),
+                        ("nominal+tracking", "names no condition"),
+                        ("tracking+bogus", "names no condition"), ("bogus", "names no condition")):
+        with pytest.raises(ValueError, match=match):
+            rc.condition(name)
+    with pytest.raises(ValueError, match="conditions: 'tau-x1.5\\+mass-x2'"):
+        RobustnessConfig(conditions=("tau-x1.5+mass-x2",))
 
 
 # -- end to end ----------------------------------------------------------------------------------
@@ -184,6 +209,22 @@ def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, mon
         summary = rb.run_robustness(RobustnessConfig(conditions=("nominal",), out_dir=str(out),
                                                       resume=True, **{**base, "max_cases": 1}))
     assert len(calls) == n + 1 and summary["n_reused"] == 0
+
+
+def test_a_combined_condition_runs_after_the_tables_and_is_cached(tmp_path, monkeypatch):
+    monkeypatch.setattr(rr, "_plot", lambda path, summary: None)  # tested above
+    config = RobustnessConfig(agents_dir="", controllers=("lqr-track-accel",), max_cases=1,
+                              conditions=("tracking+delay", "tracking"), update_readme="",
+                              progress=False, out_dir=str(tmp_path))
+    summary = rb.run_robustness(config)
+    assert list(summary["conditions"]) == ["tracking", "tracking+delay"]
+    stats = summary["controllers"]["lqr-track-accel"]["conditions"]
+    assert stats["tracking+delay"]["J_mean"] != stats["tracking"]["J_mean"]  # the delay acts
+    assert (tmp_path / "cache" / "lqr-track-accel__tracking+delay.json").is_file()
+    with open(tmp_path / "robustness.csv") as f:
+        assert {row["condition"] for row in csv.DictReader(f)} == {"tracking", "tracking+delay"}
+    again = rb.run_robustness(dataclasses.replace(config, resume=True))
+    assert again["n_reused"] == 2
 
 
 # -- the LQR told what a condition adds ----------------------------------------------------------

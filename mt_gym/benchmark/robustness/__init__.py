@@ -38,6 +38,10 @@ condition      env kwargs (``gym.make`` keywords); what changes
                ``xd + 0.02 sin(π t / 2)`` m; ``x̃1``, ``J`` and success are relative to it
 =============  ==================================================================================
 
+Conditions combine: names joined by ``+`` (``--conditions tracking+f0m1-x0.5``) run the union of
+their env kwargs, after the table's own, where no two set the same keyword (two mismatches are
+two ``randomization`` values: refused). The README's table runs the table's conditions only.
+
 The mismatches change the plant, not the observation scaling (which stays the nominal one the
 controllers were designed or trained on). Under ``tracking`` the observation has 8 entries; the
 analytic controllers but the trackers, and the agents trained without the reference, get its 6

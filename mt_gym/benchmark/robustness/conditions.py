@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
 from ..agents import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
 
-__all__ = ["Condition", "CONDITIONS", "base_observation"]
+__all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
 
 RANDOMIZED_ENV_ID = "AgonistAntagonistRandomized-v0"
 #: The benchmark's references run here (the PD at 10 ms diverges on the nominal task already).
@@ -115,6 +115,38 @@ CONDITIONS: dict[str, Condition] = {c.name: c for c in (
               "tracking 0.02 sin(π t / 2) m"),
 )}
 CONDITION_NAMES: tuple[str, ...] = tuple(CONDITIONS)
+#: Joins the conditions of a combined one: ``tracking+f0m1-x0.5``.
+COMBINE = "+"
+
+
+def condition(name: str) -> Condition:
+    """The condition ``name``: one of :data:`CONDITIONS`, or several of them joined by ``+``
+    (``tracking+f0m1-x0.5``: the sine to track with muscle 1 weakened), whose env kwargs are
+    the union of theirs and whose description joins theirs.
+
+    Raises
+    ------
+    ValueError
+        If a part names no condition or is ``nominal`` (it adds nothing), or if two parts set
+        the same env keyword (two mismatches are one ``randomization`` each: not combinable).
+    """
+    if name in CONDITIONS:
+        return CONDITIONS[name]
+    parts = name.split(COMBINE)
+    bad = [p for p in parts if p not in CONDITIONS or p == "nominal"]
+    if len(parts) < 2 or bad:
+        raise ValueError(f"conditions: {name!r} names no condition; choose from "
+                         f"{list(CONDITIONS)}, or join several but nominal with '{COMBINE}' "
+                         "(e.g. tracking+f0m1-x0.5)")
+    kwargs: dict[str, Any] = {}
+    for part in parts:
+        clash = sorted(set(kwargs) & set(CONDITIONS[part].env_kwargs))
+        if clash:
+            raise ValueError(f"conditions: {name!r} sets {clash} twice (again in {part!r}); "
+                             "combine conditions that change different things, e.g. "
+                             "tracking+f0m1-x0.5")
+        kwargs.update(CONDITIONS[part].env_kwargs)
+    return Condition(name, kwargs, "; ".join(CONDITIONS[p].description for p in parts))
 #: The conditions that change the plant, over which the randomised agents are summarised.
 MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")
 

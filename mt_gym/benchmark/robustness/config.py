@@ -13,7 +13,7 @@ from ...files import RESULTS_ROOT
 from ..agents import SHIPPED_AGENTS
 from ..cases import BENCHMARK_SEED
 from ..config import AGENT_ALGOS, check_algos
-from .conditions import CONDITION_NAMES, CONDITIONS, FAMILY_ORDER, Condition
+from .conditions import CONDITION_NAMES, FAMILY_ORDER, Condition, condition
 
 __all__ = ["RobustnessConfig"]
 
@@ -88,7 +88,8 @@ class RobustnessConfig:
     controllers: tuple[str, ...] = ()
     """only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"""
     conditions: tuple[str, ...] = CONDITION_NAMES
-    """conditions to run (the table of mt_gym.benchmark.robustness)"""
+    """conditions to run (the table of mt_gym.benchmark.robustness); several joined by +
+    run at once, e.g. tracking+f0m1-x0.5"""
     out_dir: str = f"{RESULTS_ROOT}/robustness"
     """output folder (results/robustness holds the committed outputs)"""
     update_readme: str = ""
@@ -120,9 +121,8 @@ class RobustnessConfig:
                              f"{list(FAMILY_ORDER)} or agents such as ppo-1, ppo-rand-2")
         if not self.conditions:
             raise ValueError("conditions: give at least one")
-        unknown = [c for c in self.conditions if c not in CONDITIONS]
-        if unknown:
-            raise ValueError(f"unknown conditions {unknown}; choose from {list(CONDITIONS)}")
+        for name in self.conditions:
+            condition(name)  # refuses an unknown or clashing one, naming it
 
     def selects(self, name: str, family: str) -> bool:
         """Whether ``--controllers`` selects the controller ``name`` of ``family``."""

@@ -37,6 +37,7 @@ from .conditions import (
     ROBUSTNESS_REFERENCES,
     Condition,
     base_observation,
+    condition,
 )
 from .config import ControllerSpec, Result, RobustnessConfig
 from .report import unit_stats, write_outputs
@@ -232,7 +233,9 @@ def run_robustness(config: RobustnessConfig,
     """
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
-    conditions = [CONDITIONS[n] for n in CONDITION_NAMES if n in set(config.conditions)]
+    # the table's in its order, then the combined ones in the order given
+    conditions = [CONDITIONS[n] for n in CONDITION_NAMES if n in set(config.conditions)] + [
+        condition(n) for n in dict.fromkeys(config.conditions) if n not in CONDITIONS]
     out = Path(config.out_dir)
 
     specs = controller_specs(config, agents)
