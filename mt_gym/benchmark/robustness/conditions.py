@@ -115,6 +115,8 @@ CONDITIONS: dict[str, Condition] = {c.name: c for c in (
               "tracking 0.02 sin(π t / 2) m"),
 )}
 CONDITION_NAMES: tuple[str, ...] = tuple(CONDITIONS)
+#: The conditions that change the plant, over which the randomised agents are summarised.
+MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")
 #: Joins the conditions of a combined one: ``tracking+f0m1-x0.5``.
 COMBINE = "+"
 
@@ -136,7 +138,7 @@ def condition(name: str) -> Condition:
     bad = [p for p in parts if p not in CONDITIONS or p == "nominal"]
     if len(parts) < 2 or bad:
         raise ValueError(f"conditions: {name!r} names no condition; choose from "
-                         f"{list(CONDITIONS)}, or join several but nominal with '{COMBINE}' "
+                         f"{list(CONDITIONS)}, or join several (not nominal) with '{COMBINE}' "
                          "(e.g. tracking+f0m1-x0.5)")
     kwargs: dict[str, Any] = {}
     for part in parts:
@@ -147,8 +149,6 @@ def condition(name: str) -> Condition:
                              "tracking+f0m1-x0.5")
         kwargs.update(CONDITIONS[part].env_kwargs)
     return Condition(name, kwargs, "; ".join(CONDITIONS[p].description for p in parts))
-#: The conditions that change the plant, over which the randomised agents are summarised.
-MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")
 
 
 class BaseObservation(gym.ObservationWrapper):
