@@ -113,13 +113,12 @@ def _column(run: ControllerRun, key: str) -> np.ndarray:
 
 def main(args: Args) -> dict[str, Any]:
     from mt_gym.rl.agent import load_agents
-    from mt_gym.rl.zoo import resolve_agents_dir
 
     start = time.perf_counter()
     cost, cases = BenchmarkCost(), selection_cases(args.n_random)
     select = (lambda algo, seed: seed in args.seeds) if args.seeds else None
     labelled = [pair for env_id in (ENV_ID, RANDOMIZED_ENV_ID) for pair in _labelled(
-        load_agents(resolve_agents_dir(args.agents_dir), tuple(args.algos), env_id,
+        load_agents(args.agents_dir, tuple(args.algos), env_id,
                     select=select, trust_pickles=args.trust_pickles), env_id)
         ] if args.agents_dir else []
     agents = [a for a, _ in labelled]

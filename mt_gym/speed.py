@@ -157,13 +157,12 @@ def _reference_loop(n_envs: int, env_steps: int, seed: int, threads: int = 1
     if module is None:
         return None
     from .envs.fused import FusedTask
-    from .envs.vector import AgonistAntagonistVectorEnv
+    from .envs.vector import AgonistAntagonistVectorEnv, _BlockDraws
 
     env = AgonistAntagonistVectorEnv(n_envs)
-    env.reset(seed=seed)  # the env's blocks of start errors: as many per sub-env, read alike
     fused = FusedTask(env.config, module, n_envs, threads)
     rng = np.random.default_rng(seed)
-    block = env._draws.block
+    block = _BlockDraws.block_size(n_envs)  # as many start errors per sub-env as the env's
     draws = rng.uniform(-0.1, 0.1, (n_envs, block))
     used = np.zeros(n_envs, dtype=np.int64)
     x = np.zeros((6, n_envs))

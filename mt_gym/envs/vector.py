@@ -423,10 +423,14 @@ class _BlockDraws:
         self.rngs = rngs
         # Refilling a block is one generator call: large blocks make it rare (an episode under
         # random actions lasts a few tens of steps, so hundreds of sub-envs restart every step).
-        per_reset = 1 if self.width is None else self.width
-        self.block = max(16, min(256, self.BUFFER // (max(len(rngs), 1) * per_reset)))
+        self.block = self.block_size(len(rngs), 1 if self.width is None else self.width)
         self.buffer = np.zeros(self._shape(len(rngs)))
         self.used = np.full(len(rngs), self.block, dtype=np.int64)
+
+    @classmethod
+    def block_size(cls, slots: int, per_reset: int = 1) -> int:
+        """Resets a block holds, for ``slots`` sub-envs of ``per_reset`` numbers a reset."""
+        return max(16, min(256, cls.BUFFER // (max(slots, 1) * per_reset)))
 
     def take(self, index: NDArray[np.intp]) -> NDArray[np.float64]:
         """The numbers of one reset for each sub-env in ``index``: shape (len(index),), or

@@ -174,14 +174,15 @@ def _exports_best(run_dir: Path, export: str) -> bool:
 
 
 def _export(run_dir: Path, save_dir: Path, env_id: str, record: dict[str, Any],
-            force: bool = False, export: str = "best") -> Path:
+            force: bool = False, export: str = "best", best: bool | None = None) -> Path:
     """Copy the best policy (``export="final"``: the final one), its statistics (``.pkl`` and
     ``.npz``) and validation curve to the zoo layout and write the zoo's files and the record
     (:mod:`mt_gym.rl.zoo`), into a fresh folder renamed onto ``save_dir``
     (:func:`mt_gym.files.replace_folder`): the model and its statistics are always the same
-    step's, never a stale file left beside."""
+    step's, never a stale file left beside. ``best``: :func:`_exports_best` where the caller
+    has it already (the record states it), so the checkpoints are digested once."""
     run = run_files(run_dir)
-    best = _exports_best(run_dir, export)
+    best = _exports_best(run_dir, export) if best is None else best
     if export == "best" and run["best_model"].exists() and not best:
         print(f"{run_dir}: the best model and its statistics are not from one step (the run "
               "was interrupted between them); exporting the final ones", file=sys.stderr)
@@ -379,6 +380,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
                    "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None})
     write_text_atomic(run_files(run_dir)["config"], yaml.safe_dump(config, sort_keys=False))
     if target is not None:
-        _export(run_dir, target, args.env_id, config, force=args.force, export=args.export)
+        _export(run_dir, target, args.env_id, config, force=args.force, export=args.export,
+                best=exports_best)
     venv.close()
     return run_dir
