@@ -10,8 +10,8 @@ the benchmark scores:
 * regulation: success, ``J / J*`` per case (the optimal bound of :mod:`mt_gym.optimal`, solved
   on these cases and cached), its median and worst per agent, and per family the mean of its
   seeds' medians: the statistics of the benchmark (:func:`mt_gym.benchmark.report.summarise`);
-* tracking, for the agents that observe a reference (and the tracking LQRs, ramp and
-  acceleration feed-forward): the RMS of ``x̃1``
+* tracking, for the agents that observe a reference (and the tracking LQRs: ramp,
+  acceleration, and acceleration and jerk feed-forward): the RMS of ``x̃1``
   over the last second while following ``0.015 sin(0.6 π t)`` m, a sine the robustness run
   does not use, from the selection set's starts within 9 cm;
 * with ``--conditions``, success under the robustness run's conditions
@@ -55,7 +55,13 @@ from mt_gym.benchmark.robustness.conditions import (
 )
 from mt_gym.checks import require_non_negative_int
 from mt_gym.cli.args import parse_dataclass
-from mt_gym.controllers import AccelerationTrackingLQR, DelayCompensatedLQR, SwitchedLQR, TrackingLQR
+from mt_gym.controllers import (
+    AccelerationTrackingLQR,
+    DelayCompensatedLQR,
+    JerkTrackingLQR,
+    SwitchedLQR,
+    TrackingLQR,
+)
 from mt_gym.cost import BenchmarkCost
 from mt_gym.files import RESULTS_ROOT, write_json_and_markdown
 from mt_gym.variants.reference import SineReference
@@ -140,7 +146,8 @@ def main(args: Args) -> dict[str, Any]:
         near = [c for c in cases if abs(c.state[0]) <= TRACKING_STARTS]
         kwargs = {"reference": TRACKING_REFERENCE}
         track = [("lqr-track", TrackingLQR(), lqr.control_dt),
-                 ("lqr-track-accel", AccelerationTrackingLQR(), lqr.control_dt)]
+                 ("lqr-track-accel", AccelerationTrackingLQR(), lqr.control_dt),
+                 ("lqr-track-jerk", JerkTrackingLQR(), lqr.control_dt)]
         track += [(a.name, a, agent_control_dt(a)) for a in agents if a.observation_size == 8]
         for name, policy, dt in track:
             run = run_policy(name, name, policy, dt, near, cost, env_kwargs=kwargs,

@@ -125,12 +125,13 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     assert main(["robustness", "--agents-dir", "", "--conditions", "noise", "nominal",
                  "--max-cases", "2", "--out-dir", str(out), "--update-readme", str(readme),
                  "--no-progress"]) == 0
-    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 10
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 12
     with open(out / "robustness.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 5 * 2 * 2  # controllers x conditions x cases
+    assert len(rows) == 6 * 2 * 2  # controllers x conditions x cases
     assert [(r["controller"], r["condition"]) for r in rows[::2]] == [
-        (c, cond) for c in ("pd-1ms", "lqr", "lqr-delay", "lqr-track", "lqr-track-accel")
+        (c, cond) for c in ("pd-1ms", "lqr", "lqr-delay", "lqr-track", "lqr-track-accel",
+                            "lqr-track-jerk")
         for cond in ("nominal", "noise")]
     assert [r["case"] for r in rows[:2]] == ["paper", "rest+0.0020"]
     assert {r["episode_seed"] for r in rows} == {"0", "1"}
@@ -145,7 +146,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert list(summary["conditions"]) == ["nominal", "noise"]
     assert list(summary["families"]) == ["pd-1ms", "lqr", "lqr-delay", "lqr-track",
-                                         "lqr-track-accel"]
+                                         "lqr-track-accel", "lqr-track-jerk"]
     for c in summary["controllers"].values():
         for st in c["conditions"].values():
             assert 0 <= st["success_rate"] <= 1 and st["J_mean"] > 0 and st["n_cases"] == 2
@@ -160,7 +161,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     text = readme.read_text()
     assert "STALE-BLOCK" not in text and text.startswith("# x\n") and text.endswith("## After\n")
     assert "| paper's PD, 1 ms | 1 |" in text and "robust/robustness.png" in text
-    assert len(list((out / "cache").glob("*.json"))) == 10
+    assert len(list((out / "cache").glob("*.json"))) == 12
 
 
 def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, monkeypatch):
@@ -251,7 +252,7 @@ def test_delay_predictor_is_the_lqr_without_delay_and_undoes_the_delay():
         assert d["J"] == pytest.approx(n["J"], rel=1e-5)
 
 
-@pytest.mark.parametrize("name", ["lqr-track", "lqr-track-accel"])
+@pytest.mark.parametrize("name", ["lqr-track", "lqr-track-accel", "lqr-track-jerk"])
 def test_tracking_lqr_sees_the_reference_and_is_the_lqr_elsewhere(name):
     cases = benchmark_cases()[:3] + [benchmark_cases()[14]]
     spec = next(s for s in rb.informed_specs(RobustnessConfig()) if s.name == name)
@@ -266,6 +267,10 @@ def test_tracking_lqr_sees_the_reference_and_is_the_lqr_elsewhere(name):
     if name == "lqr-track-accel":  # the acceleration's feed-forward: a fifth of the ramp's error
         ramp = _informed_rows("lqr-track", "tracking", cases)
         assert all(5 * t["rms_final"] < r["rms_final"] for t, r in zip(track, ramp, strict=True))
+    if name == "lqr-track-jerk":  # and the jerk's: a third less than the acceleration's alone
+        accel = _informed_rows("lqr-track-accel", "tracking", cases)
+        assert all(1.5 * t["rms_final"] < a["rms_final"]
+                   for t, a in zip(track, accel, strict=True))
 
 
 def test_sensor_noise_reproduces_from_the_episode_seeds():

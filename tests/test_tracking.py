@@ -1,5 +1,5 @@
 """Tracking LQRs: the feed-forward against the closed-form steady motion of a ramp and the exact
-motion of a parabola, and the loops in the tracking env against the linear difference model,
+motion of a parabola and of a cubic, and the loops in the tracking env against the linear difference model,
 which is exact for a pair with τact -> τdact (then eq. 1 loses its bilinear term and the
 differences obey the LTI model)."""
 
@@ -10,11 +10,17 @@ import numpy as np
 import pytest
 
 import mt_gym  # noqa: F401  (registers the env)
-from mt_gym.controllers import AccelerationTrackingLQR, SwitchedLQR, TrackingLQR
+from mt_gym.controllers import AccelerationTrackingLQR, JerkTrackingLQR, SwitchedLQR, TrackingLQR
 from mt_gym.controllers.lqr import difference_model
-from mt_gym.controllers.tracking import exosystem, parabola_exosystem, regulator_gains
+from mt_gym.controllers.tracking import (
+    exosystem,
+    parabola_exosystem,
+    polynomial_exosystem,
+    regulator_gains,
+)
 from mt_gym.evaluation import rollout
 from mt_gym.plant import PlantParams
+from mt_gym.task import VELOCITY_SCALE
 from mt_gym.variants import SineReference
 
 DT = 0.01
@@ -51,10 +57,22 @@ def test_sine_exosystem_is_the_exact_rotation():
     np.testing.assert_allclose(exosystem(1e-9, DT), exosystem(0.0, DT), atol=1e-12)
 
 
-def _linear_prediction(ctrl: TrackingLQR | AccelerationTrackingLQR, e0: float, n: int
-                       ) -> np.ndarray:
+def _estimates(rdot: np.ndarray) -> np.ndarray:
+    """(r̈, r⃛) of JerkTrackingLQR's docstring from the rates ṙ_0..ṙ_n, written out by hand:
+    a_k = (ṙ_k - ṙ_{k-1})/h, r⃛ = (a_k - a_{k-1})/h, r̈ = a_k + r⃛ h/2, 0 where missing."""
+    out = np.zeros((len(rdot), 2))
+    for k in range(1, len(rdot)):
+        a = (rdot[k] - rdot[k - 1]) / DT
+        jerk = (a - (rdot[k - 1] - rdot[k - 2]) / DT) / DT if k >= 2 else 0.0
+        out[k] = a + jerk * DT / 2, jerk
+    return out
+
+
+def _linear_prediction(ctrl: TrackingLQR | AccelerationTrackingLQR | JerkTrackingLQR, e0: float,
+                       n: int) -> np.ndarray:
     """x̃1 of the unsaturated linear loop, z_{k+1} = Ad z + Bd w + e1 Δr, over n steps; for
-    the acceleration tracker with r̈ the increment of the rate (0 at k = 0)."""
+    the acceleration tracker with r̈ the increment of the rate (0 at k = 0), for the jerk one
+    with :func:`_estimates`."""
     Ad, Bd = difference_model(ctrl.lqr.params, DT)
     K = ctrl.lqr.gain[0]
     w_ = 2 * np.pi * SINE.frequency
@@ -63,6 +81,8 @@ def _linear_prediction(ctrl: TrackingLQR | AccelerationTrackingLQR, e0: float, n
     v = np.column_stack((r, rdot))
     if isinstance(ctrl, AccelerationTrackingLQR):
         v = np.column_stack((v, np.r_[0.0, np.diff(rdot) / DT]))
+    elif isinstance(ctrl, JerkTrackingLQR):
+        v = np.column_stack((v, _estimates(rdot)))
     z = np.array([e0, 0.0, 0.0, 0.0])
     out = [z[0]]
     for k in range(n):
@@ -74,12 +94,13 @@ def _linear_prediction(ctrl: TrackingLQR | AccelerationTrackingLQR, e0: float, n
     return np.array(out)
 
 
-@pytest.mark.parametrize("design", ["ramp", "sine", "acceleration"])
+@pytest.mark.parametrize("design", ["ramp", "sine", "acceleration", "jerk"])
 def test_env_loop_is_the_linear_loop(design):
     p = _linear_plant()
     lqr = SwitchedLQR(params=p)
-    ctrl = AccelerationTrackingLQR(lqr=lqr) if design == "acceleration" else \
-        TrackingLQR(frequency=0.25 if design == "sine" else 0.0, lqr=lqr)
+    ctrl = {"acceleration": AccelerationTrackingLQR, "jerk": JerkTrackingLQR}.get(
+        design, lambda lqr: TrackingLQR(frequency=0.25 if design == "sine" else 0.0, lqr=lqr))(
+        lqr=lqr)
     env = gym.make("AgonistAntagonist-v0", params=p, reference=SINE)
     traj = rollout(env, ctrl, options={"error": 0.01})
     predicted = _linear_prediction(ctrl, 0.01, len(traj.actions))
@@ -90,8 +111,10 @@ def test_env_loop_is_the_linear_loop(design):
         assert rms < 1e-8
     elif design == "ramp":  # a ramp model of a sine: a steady error of order h ω² A / loop speed
         assert 1e-5 < rms < 1e-3
-    else:  # a parabola model: what is left is the sine's jerk and the estimate's lag of h/2
+    elif design == "acceleration":  # a parabola: the sine's jerk and the estimate's lag of h/2
         assert 1e-7 < rms < 1e-5
+    else:  # a cubic, estimated at the step: the sine's fourth derivative, under 2 % of the above
+        assert 1e-8 < rms < 3e-7
 
 
 def test_parabola_feedforward_is_its_exact_motion_and_extends_the_ramp():
@@ -121,6 +144,54 @@ def test_parabola_feedforward_is_its_exact_motion_and_extends_the_ramp():
     np.testing.assert_allclose(z, Pi @ v, rtol=0, atol=1e-11)
 
 
+def test_cubic_feedforward_is_its_exact_motion_and_extends_the_parabola():
+    p = PlantParams()
+    Ad, Bd = difference_model(p, DT)
+    S = polynomial_exosystem(DT, 3)
+    t = np.arange(4) * DT
+    c = np.array([0.01, 0.1, 0.3, -2.0])  # r, ṙ, r̈, r⃛ at t = 0
+    v = np.column_stack((c[0] + c[1] * t + c[2] * t**2 / 2 + c[3] * t**3 / 6,
+                         c[1] + c[2] * t + c[3] * t**2 / 2, c[2] + c[3] * t, np.full(4, c[3])))
+    np.testing.assert_allclose(v[1:], v[:-1] @ S.T, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(polynomial_exosystem(DT, 2), parabola_exosystem(DT))
+    Pi, Gamma = regulator_gains(Ad, Bd, S)
+    par_Pi, par_Gamma = regulator_gains(Ad, Bd, parabola_exosystem(DT))
+    np.testing.assert_allclose(Pi[:, :3], par_Pi, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(Gamma[:, :3], par_Gamma, rtol=1e-9, atol=1e-12)
+    ctrl = JerkTrackingLQR(lqr=SwitchedLQR(params=p))
+    np.testing.assert_allclose(ctrl.feedforward, Gamma[0] + ctrl.lqr.gain[0] @ Pi, rtol=1e-12)
+    v = c.copy()
+    z = Pi @ v + np.array([0.005, 0.0, 0.0, 0.0])
+    for _ in range(300):
+        w = -ctrl.lqr.gain[0] @ z + ctrl.feedforward @ v
+        v_next = S @ v
+        z = Ad @ z + Bd[:, 0] * w + np.r_[v_next[0] - v[0], 0.0, 0.0, 0.0]
+        v = v_next
+    assert abs(z[0]) < 1e-11
+    np.testing.assert_allclose(z, Pi @ v, rtol=0, atol=1e-10)
+
+
+def test_jerk_estimates_are_the_formulas_per_row_and_cleared_at_episode_start():
+    still = [0.0] * 6
+    rates = np.array([[0.01, -0.02], [0.012, -0.02], [0.015, -0.019], [0.019, -0.017]])
+    obs = [np.array([still + [0.0, a], still + [0.0, b]]) for a, b in rates]
+    ctrl = JerkTrackingLQR()
+    ctrl.reset(2)
+    for k, o in enumerate(obs):
+        ctrl.start_episodes(np.array([False, k == 2]), 2)  # row 1 starts over at k = 2
+        v = ctrl.reference(o, np.array([1.0]))
+    observed = rates * VELOCITY_SCALE
+    np.testing.assert_allclose(v[0, 2:], _estimates(observed[:, 0])[-1], rtol=1e-12)
+    np.testing.assert_allclose(v[1, 2:], _estimates(observed[2:, 1])[-1], rtol=1e-12)
+    assert v[1, 3] == 0.0 != v[0, 3]  # two rates since its start: no jerk yet
+    # through predict: an episode's second step is the acceleration tracker's action
+    jerk, accel = JerkTrackingLQR(), AccelerationTrackingLQR()
+    single = [o.astype(np.float32) for o in obs]
+    for c in (jerk, accel):
+        c.predict(single[0], episode_start=np.array([True, True]))
+    np.testing.assert_allclose(jerk.predict(single[1])[0], accel.predict(single[1])[0], rtol=1e-6)
+
+
 def test_acceleration_estimate_is_per_row_and_cleared_at_episode_start():
     still = [0.0] * 6
     obs = np.array([still + [0.0, 0.01], still + [0.0, -0.02]], np.float32)
@@ -144,7 +215,8 @@ def test_tracking_on_the_nominal_plant():
     rms = {}
     for name, ctrl in (("lqr", _Blind()), ("ramp", TrackingLQR()),
                        ("sine", TrackingLQR(frequency=0.25)),
-                       ("acceleration", AccelerationTrackingLQR())):
+                       ("acceleration", AccelerationTrackingLQR()),
+                       ("jerk", JerkTrackingLQR())):
         last = rollout(env, ctrl, options={"error": 0.0}).states[-101:, 0]
         rms[name] = np.sqrt(np.mean(last**2))
     # the feedback alone lags the target by more than the 1 mm band; feed-forward does not
@@ -152,6 +224,10 @@ def test_tracking_on_the_nominal_plant():
     assert rms["ramp"] > 5 * rms["sine"]
     # the ramp's error is the sine's unmodelled acceleration: feeding it forward removes most
     assert rms["ramp"] > 5 * rms["acceleration"]
+    # with the jerk as well, the error of the design told the sine's frequency: what is left is
+    # the nonlinear plant's, which no linear design removes
+    assert rms["acceleration"] > 1.5 * rms["jerk"]
+    assert rms["jerk"] == pytest.approx(rms["sine"], rel=0.05)
 
 
 class _Blind:
@@ -161,7 +237,7 @@ class _Blind:
         return SwitchedLQR().predict(np.asarray(obs)[..., :6])
 
 
-@pytest.mark.parametrize("tracker", [TrackingLQR, AccelerationTrackingLQR])
+@pytest.mark.parametrize("tracker", [TrackingLQR, AccelerationTrackingLQR, JerkTrackingLQR])
 def test_without_reference_entries_it_is_the_lqr(tracker):
     obs = np.array([[0.2, 0.1, 0.0, 0.0, 0.1, 0.0], [-0.1, 0.0, 0.0, 0.0, 0.0, 0.0]], np.float32)
     np.testing.assert_array_equal(tracker().predict(obs)[0], SwitchedLQR().predict(obs)[0])

@@ -4,8 +4,8 @@ from .base import ControlPeriodMismatchWarning, Policy, StateFeedback
 from .lqr import LQRWeights, SwitchedLQR
 from .pd import CoarseControlPeriodWarning, SwitchedTanhPD
 from .predictor import DelayCompensatedLQR
-from .tracking import AccelerationTrackingLQR, TrackingLQR
+from .tracking import AccelerationTrackingLQR, JerkTrackingLQR, TrackingLQR
 
 __all__ = ["AccelerationTrackingLQR", "CoarseControlPeriodWarning", "ControlPeriodMismatchWarning",
-           "DelayCompensatedLQR", "LQRWeights", "Policy", "StateFeedback", "SwitchedLQR",
-           "SwitchedTanhPD", "TrackingLQR"]
+           "DelayCompensatedLQR", "JerkTrackingLQR", "LQRWeights", "Policy", "StateFeedback",
+           "SwitchedLQR", "SwitchedTanhPD", "TrackingLQR"]

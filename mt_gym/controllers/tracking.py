@@ -11,8 +11,9 @@ sinusoid of a design frequency ``ω`` (``S`` the exact rotation over ``h``), or 
 constant-rate ramp (``S = [[1, h], [0, 1]]``). The tracking env observes ``v`` itself (entries
 6 and 7: ``r/e_s`` and ``ṙ``). :class:`AccelerationTrackingLQR` models it as a parabola,
 ``v = (r, ṙ, r̈)`` of constant ``r̈`` (``S = [[1, h, h²/2], [0, 1, h], [0, 0, 1]]``), with ``r̈``
-estimated from the observed rate's last increment. The regulator equations (Francis; discrete
-time)
+estimated from the observed rate's last increment; :class:`JerkTrackingLQR` as a cubic,
+``v = (r, ṙ, r̈, r⃛)``, with ``r̈`` and ``r⃛`` from its last two increments. The regulator
+equations (Francis; discrete time)
 
 .. math:: \Pi S = A_d \Pi + B_d \Gamma + e_1 c (S - I), \qquad e_1^\top \Pi = 0,
           \qquad c = (1, 0, \dots),
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,8 +44,8 @@ from ..task import VELOCITY_SCALE, from_observation, observation_scale
 from .base import LQRVariant
 from .lqr import SwitchedLQR, difference_model
 
-__all__ = ["AccelerationTrackingLQR", "TrackingLQR", "exosystem", "observed_reference",
-           "parabola_exosystem", "regulator_gains"]
+__all__ = ["AccelerationTrackingLQR", "JerkTrackingLQR", "TrackingLQR", "exosystem",
+           "observed_reference", "parabola_exosystem", "polynomial_exosystem", "regulator_gains"]
 
 
 def exosystem(frequency: float, control_dt: float) -> NDArray[np.float64]:
@@ -59,11 +61,19 @@ def exosystem(frequency: float, control_dt: float) -> NDArray[np.float64]:
     return np.array([[c, s / w], [-w * s, c]])
 
 
+def polynomial_exosystem(control_dt: float, degree: int) -> NDArray[np.float64]:
+    """``S`` with ``v_{k+1} = S v_k`` for ``v = (r, ṙ, …, r⁽ᵈ⁾)`` of a polynomial ``r`` of
+    degree ``d``: ``S_ij = h^(j-i) / (j-i)!`` for ``j >= i`` (exact: the Taylor series ends at
+    ``h^d``)."""
+    h, m = control_dt, degree + 1
+    return np.array([[h ** (j - i) / math.factorial(j - i) if j >= i else 0.0
+                      for j in range(m)] for i in range(m)])
+
+
 def parabola_exosystem(control_dt: float) -> NDArray[np.float64]:
-    """``S`` with ``(r, ṙ, r̈)_{k+1} = S (r, ṙ, r̈)_k`` for a constant acceleration ``r̈``
-    (exact: a parabola's Taylor series ends at ``h²``)."""
-    h = control_dt
-    return np.array([[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
+    """``S`` with ``(r, ṙ, r̈)_{k+1} = S (r, ṙ, r̈)_k`` for a constant acceleration ``r̈``:
+    :func:`polynomial_exosystem` of degree 2."""
+    return polynomial_exosystem(control_dt, 2)
 
 
 def regulator_gains(Ad: NDArray[np.float64], Bd: NDArray[np.float64],
@@ -136,8 +146,8 @@ class _ReferenceFeedforward(LQRVariant):
 
     def signed_excitation(self, state: ArrayLike, reference: ArrayLike) -> NDArray[np.float64]:
         """``w = -K z + (Γ + KΠ) v`` for physical states (..., 6) and reference vectors ``v``
-        (..., m): ``(r [m], ṙ [m/s])``, and ``r̈ [m/s²]`` for the acceleration's design;
-        remembers nothing."""
+        (..., m): ``(r [m], ṙ [m/s])``, then ``r̈ [m/s²]`` and ``r⃛ [m/s³]`` for the
+        polynomial designs; remembers nothing."""
         return self.lqr.signed_excitation(state) + np.asarray(reference) @ self.feedforward
 
     def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
@@ -203,7 +213,39 @@ class TrackingLQR(_ReferenceFeedforward):
 
 
 @dataclass
-class AccelerationTrackingLQR(_ReferenceFeedforward):
+class _RateMemory(_ReferenceFeedforward):
+    """A tracker that remembers each row's last :attr:`RATES` observed rates ``ṙ`` (newest
+    first; NaN where an episode has not had them yet): SB3's per-row ``episode_start`` clears
+    those rows (:meth:`start_episodes`)."""
+
+    RATES: ClassVar[int] = 1
+    lqr: SwitchedLQR = field(default_factory=SwitchedLQR)
+    feedforward: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _rates: NDArray[np.float64] = field(default_factory=lambda: np.full((0, 1), np.nan),
+                                        init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self.feedforward = self._designed_feedforward()
+
+    def reset(self, n: int = 1) -> None:
+        """Forget the last rates of ``n`` episodes (a new episode in each)."""
+        self._rates = np.full((n, self.RATES), np.nan)
+
+    def start_episodes(self, episode_start: NDArray[np.bool_] | None, n: int) -> None:
+        """Forget the rows whose ``episode_start`` is true; without it the first call, or a
+        call with a new batch size, starts new episodes."""
+        if len(self._rates) != n:
+            self.reset(n)
+        if episode_start is not None:
+            self._rates[np.broadcast_to(episode_start, (n,))] = np.nan
+
+    def _remember(self, rate: NDArray[np.float64]) -> None:
+        """Keep this call's observed rates, newest first."""
+        self._rates = np.column_stack((rate, self._rates[:, :-1]))
+
+
+@dataclass
+class AccelerationTrackingLQR(_RateMemory):
     r""":class:`TrackingLQR`'s design on the parabola exosystem, ``v = (r, ṙ, r̈)``, with ``r̈``
     estimated from the observed rate's last increment,
 
@@ -239,29 +281,9 @@ class AccelerationTrackingLQR(_ReferenceFeedforward):
     True
     """
 
-    lqr: SwitchedLQR = field(default_factory=SwitchedLQR)
-    feedforward: NDArray[np.float64] = field(init=False, repr=False, compare=False)
-    _last_rate: NDArray[np.float64] = field(default_factory=lambda: np.full(0, np.nan),
-                                            init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        self.feedforward = self._designed_feedforward()
-
     def design_exosystem(self) -> NDArray[np.float64]:
         """:func:`parabola_exosystem`."""
         return parabola_exosystem(self.lqr.control_dt)
-
-    def reset(self, n: int = 1) -> None:
-        """Forget the last rates of ``n`` episodes (a new episode in each)."""
-        self._last_rate = np.full(n, np.nan)
-
-    def start_episodes(self, episode_start: NDArray[np.bool_] | None, n: int) -> None:
-        """Forget the rows whose ``episode_start`` is true; without it the first call, or a
-        call with a new batch size, starts new episodes."""
-        if len(self._last_rate) != n:
-            self.reset(n)
-        if episode_start is not None:
-            self._last_rate[np.broadcast_to(episode_start, (n,))] = np.nan
 
     def reference(self, observations: NDArray[np.float64], scale: NDArray[np.float64]
                   ) -> NDArray[np.float64]:
@@ -269,7 +291,58 @@ class AccelerationTrackingLQR(_ReferenceFeedforward):
         remembers each row's ``ṙ`` for the next call."""
         v = observed_reference(observations, scale)
         with np.errstate(invalid="ignore"):
-            acceleration = np.nan_to_num((v[:, 1] - self._last_rate) / self.lqr.control_dt,
+            acceleration = np.nan_to_num((v[:, 1] - self._rates[:, 0]) / self.lqr.control_dt,
                                          nan=0.0)
-        self._last_rate = v[:, 1].copy()
+        self._remember(v[:, 1])
         return np.column_stack((v, acceleration))
+
+
+@dataclass
+class JerkTrackingLQR(_RateMemory):
+    r""":class:`TrackingLQR`'s design on the cubic exosystem, ``v = (r, ṙ, r̈, r⃛)``
+    (:func:`polynomial_exosystem` of degree 3), with ``r̈`` and ``r⃛`` estimated at the current
+    step from the observed rate's last two increments:
+
+    .. math:: a_k = (\dot r_k - \dot r_{k-1}) / h, \qquad
+              \hat{\dddot r}_k = (a_k - a_{k-1}) / h, \qquad
+              \hat{\ddot r}_k = a_k + \hat{\dddot r}_k \, h / 2
+
+    (``a_k`` is the acceleration half a period back; the jerk carries it to the present). Where
+    rates are missing the estimates are 0: both on an episode's first step, the jerk on its
+    second (the acceleration then :class:`AccelerationTrackingLQR`'s). Exact for a cubic; it
+    needs nothing that a controller remembering its last two observations does not have.
+
+    A :class:`~mt_gym.controllers.StateFeedback` with memory of each row's last two ``ṙ``:
+    SB3's per-row ``episode_start`` clears those rows. On a 6-entry observation (no reference)
+    it is :class:`SwitchedLQR`.
+
+    Parameters
+    ----------
+    lqr : SwitchedLQR
+        The feedback, its plant and control period (``h``).
+
+    Attributes
+    ----------
+    feedforward : ndarray, shape (4,)
+        ``Γ + K Π``, ``w`` per unit of ``(r [m], ṙ [m/s], r̈ [m/s²], r⃛ [m/s³])``.
+    """
+
+    RATES: ClassVar[int] = 2
+
+    def design_exosystem(self) -> NDArray[np.float64]:
+        """:func:`polynomial_exosystem` of degree 3."""
+        return polynomial_exosystem(self.lqr.control_dt, 3)
+
+    def reference(self, observations: NDArray[np.float64], scale: NDArray[np.float64]
+                  ) -> NDArray[np.float64]:
+        """``(r, ṙ)`` as observed and the estimated ``r̈``, ``r⃛`` (the class docstring);
+        remembers each row's ``ṙ`` for the next two calls."""
+        v = observed_reference(observations, scale)
+        h = self.lqr.control_dt
+        with np.errstate(invalid="ignore"):
+            now = (v[:, 1] - self._rates[:, 0]) / h
+            before = (self._rates[:, 0] - self._rates[:, 1]) / h
+            jerk = np.nan_to_num((now - before) / h, nan=0.0)
+            acceleration = np.nan_to_num(now + jerk * (h / 2), nan=0.0)
+        self._remember(v[:, 1])
+        return np.column_stack((v, acceleration, jerk))

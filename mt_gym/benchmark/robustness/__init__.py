@@ -7,7 +7,8 @@ adds (``lqr-delay``: :class:`~mt_gym.controllers.DelayCompensatedLQR` over the c
 ``observation_delay``, the plain LQR where there is none; ``lqr-track``:
 :class:`~mt_gym.controllers.TrackingLQR`, the plain LQR where there is no reference;
 ``lqr-track-accel``: :class:`~mt_gym.controllers.AccelerationTrackingLQR`, the same with the
-reference's acceleration fed forward as well), and the
+reference's acceleration fed forward as well; ``lqr-track-jerk``:
+:class:`~mt_gym.controllers.JerkTrackingLQR`, with its acceleration and jerk), and the
 agents trained on the randomised plant (``ppo-rand-{seed}``, ``sac-rand-{seed}``, from
 ``{agents_dir}/{algo}/AgonistAntagonistRandomized-v0_{seed}/``) runs from every benchmark case
 under each condition below: ``gym.make("AgonistAntagonist-v0", **env_kwargs)`` at the
@@ -46,8 +47,9 @@ The mismatches change the plant, not the observation scaling (which stays the no
 controllers were designed or trained on). Under ``tracking`` the observation has 8 entries; the
 analytic controllers but the trackers, and the agents trained without the reference, get its 6
 base ones through :class:`BaseObservation` (they are blind to the reference's own entries, but
-``x̃1`` is measured from the moving target); ``lqr-track`` and ``lqr-track-accel`` see all 8 and
-feed the reference forward, and the agents trained with the reference observed see all 8.
+``x̃1`` is measured from the moving target); the trackers (``lqr-track``, ``lqr-track-accel``,
+``lqr-track-jerk``) see all 8 and feed the reference forward, and the agents trained with the
+reference observed see all 8.
 
 Reproducibility: the reset of case ``k`` (its index in the case list) is seeded with ``k`` under
 every condition and for every controller, so the noisy condition draws the same noise stream for

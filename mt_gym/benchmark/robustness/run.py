@@ -21,7 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from ...controllers import AccelerationTrackingLQR, DelayCompensatedLQR, SwitchedLQR, TrackingLQR
+from ...controllers import (
+    AccelerationTrackingLQR,
+    DelayCompensatedLQR,
+    JerkTrackingLQR,
+    SwitchedLQR,
+    TrackingLQR,
+)
 from ...cost import BenchmarkCost
 from ...files import write_text_atomic
 from ..agents import ScoredAgent, agent_control_dt, agent_folder, plant_family
@@ -95,12 +101,16 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
       plain LQR;
     * ``lqr-track-accel``: :class:`AccelerationTrackingLQR` the same way, which also feeds
       forward the acceleration of the reference's last two observed rates (a controller that
-      remembers its last observation has it).
+      remembers its last observation has it);
+    * ``lqr-track-jerk``: :class:`JerkTrackingLQR` the same way, with the acceleration and the
+      jerk of the last three observed rates (a controller that remembers its last two
+      observations has them).
 
     The cache key's condition kwargs hold the delay; the fingerprints the LQR's design.
     """
     lqr = SwitchedLQR()
-    track, accel = TrackingLQR(lqr=lqr), AccelerationTrackingLQR(lqr=lqr)
+    track, accel, jerk = (TrackingLQR(lqr=lqr), AccelerationTrackingLQR(lqr=lqr),
+                          JerkTrackingLQR(lqr=lqr))
     specs = [
         ControllerSpec("lqr-delay", "lqr-delay", lqr.control_dt,
                        lambda: DelayCompensatedLQR(delay=0, lqr=lqr),
@@ -112,6 +122,8 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
                        fingerprint=_digest(repr(track)), full_observation=True),
         ControllerSpec("lqr-track-accel", "lqr-track-accel", accel.control_dt, lambda: accel,
                        fingerprint=_digest(repr(accel)), full_observation=True),
+        ControllerSpec("lqr-track-jerk", "lqr-track-jerk", jerk.control_dt, lambda: jerk,
+                       fingerprint=_digest(repr(jerk)), full_observation=True),
     ]
     return [s for s in specs if config.selects(s.name, s.family)]
 
