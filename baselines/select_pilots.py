@@ -11,7 +11,8 @@ the benchmark scores:
   on these cases and cached), its median and worst per agent, and per family the mean of its
   seeds' medians: the statistics of the benchmark (:func:`mt_gym.benchmark.report.summarise`);
 * tracking, for the agents that observe a reference (and the tracking LQRs: ramp,
-  acceleration, and acceleration and jerk feed-forward): the RMS of ``x̃1``
+  acceleration, and acceleration and jerk feed-forward, the last also with the activation
+  compensated): the RMS of ``x̃1``
   over the last second while following ``0.015 sin(0.6 π t)`` m, a sine the robustness run
   does not use, from the selection set's starts within 9 cm;
 * with ``--conditions``, success under the robustness run's conditions
@@ -57,6 +58,7 @@ from mt_gym.checks import require_non_negative_int
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import (
     AccelerationTrackingLQR,
+    ActivationCompensated,
     DelayCompensatedLQR,
     JerkTrackingLQR,
     SwitchedLQR,
@@ -147,7 +149,8 @@ def main(args: Args) -> dict[str, Any]:
         kwargs = {"reference": TRACKING_REFERENCE}
         track = [("lqr-track", TrackingLQR(), lqr.control_dt),
                  ("lqr-track-accel", AccelerationTrackingLQR(), lqr.control_dt),
-                 ("lqr-track-jerk", JerkTrackingLQR(), lqr.control_dt)]
+                 ("lqr-track-jerk", JerkTrackingLQR(), lqr.control_dt),
+                 ("lqr-track-act", ActivationCompensated(JerkTrackingLQR()), lqr.control_dt)]
         track += [(a.name, a, agent_control_dt(a)) for a in agents if a.observation_size == 8]
         for name, policy, dt in track:
             run = run_policy(name, name, policy, dt, near, cost, env_kwargs=kwargs,
@@ -200,8 +203,9 @@ def _markdown(result: dict[str, Any]) -> str:
     if result["tracking"]:
         lines += ["", "| tracking controller | success | RMS last 1 s median [mm] | worst [mm] |",
                   "|---|---|---|---|"]
-        lines += [f"| {r['controller']} | {r['success']:.0%} | {r['rms_median_mm']:.3f} | "
-                  f"{r['rms_worst_mm']:.3f} |" for r in result["tracking"]]
+        # three significant digits: the trackers' errors span 1e-4 to 1 mm
+        lines += [f"| {r['controller']} | {r['success']:.0%} | {r['rms_median_mm']:.3g} | "
+                  f"{r['rms_worst_mm']:.3g} |" for r in result["tracking"]]
     if result["conditions"]:
         names = list(result["conditions"][0]["success"])
         lines += ["", "| success under | " + " | ".join(f"`{n}`" for n in names) + " |",

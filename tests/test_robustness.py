@@ -125,13 +125,13 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     assert main(["robustness", "--agents-dir", "", "--conditions", "noise", "nominal",
                  "--max-cases", "2", "--out-dir", str(out), "--update-readme", str(readme),
                  "--no-progress"]) == 0
-    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 12
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 14
     with open(out / "robustness.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 6 * 2 * 2  # controllers x conditions x cases
+    assert len(rows) == 7 * 2 * 2  # controllers x conditions x cases
     assert [(r["controller"], r["condition"]) for r in rows[::2]] == [
         (c, cond) for c in ("pd-1ms", "lqr", "lqr-delay", "lqr-track", "lqr-track-accel",
-                            "lqr-track-jerk")
+                            "lqr-track-jerk", "lqr-track-act")
         for cond in ("nominal", "noise")]
     assert [r["case"] for r in rows[:2]] == ["paper", "rest+0.0020"]
     assert {r["episode_seed"] for r in rows} == {"0", "1"}
@@ -146,7 +146,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert list(summary["conditions"]) == ["nominal", "noise"]
     assert list(summary["families"]) == ["pd-1ms", "lqr", "lqr-delay", "lqr-track",
-                                         "lqr-track-accel", "lqr-track-jerk"]
+                                         "lqr-track-accel", "lqr-track-jerk", "lqr-track-act"]
     for c in summary["controllers"].values():
         for st in c["conditions"].values():
             assert 0 <= st["success_rate"] <= 1 and st["J_mean"] > 0 and st["n_cases"] == 2
@@ -161,7 +161,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     text = readme.read_text()
     assert "STALE-BLOCK" not in text and text.startswith("# x\n") and text.endswith("## After\n")
     assert "| paper's PD, 1 ms | 1 |" in text and "robust/robustness.png" in text
-    assert len(list((out / "cache").glob("*.json"))) == 12
+    assert len(list((out / "cache").glob("*.json"))) == 14
 
 
 def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, monkeypatch):
@@ -271,6 +271,16 @@ def test_tracking_lqr_sees_the_reference_and_is_the_lqr_elsewhere(name):
         accel = _informed_rows("lqr-track-accel", "tracking", cases)
         assert all(1.5 * t["rms_final"] < a["rms_final"]
                    for t, a in zip(track, accel, strict=True))
+
+
+def test_the_compensated_tracker_removes_most_of_the_linear_trackers_error():
+    cases = benchmark_cases()[:3] + [benchmark_cases()[14]]
+    spec = next(s for s in rb.informed_specs(RobustnessConfig()) if s.name == "lqr-track-act")
+    assert spec.full_observation
+    track = _informed_rows("lqr-track-act", "tracking", cases)
+    jerk = _informed_rows("lqr-track-jerk", "tracking", cases)
+    assert [r["success"] for r in track] == [1.0] * 4
+    assert all(20 * t["rms_final"] < j["rms_final"] for t, j in zip(track, jerk, strict=True))
 
 
 def test_sensor_noise_reproduces_from_the_episode_seeds():

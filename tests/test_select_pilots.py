@@ -47,10 +47,12 @@ def test_select_pilots_smoke(tmp_path):
     assert rows["lqr"]["ratio_median"] >= 1.0
     assert result["families"]["ppo-track"] == rows["ppo-track-31"]["ratio_median"]
     track = {r["controller"]: r for r in result["tracking"]}
-    assert set(track) == {"lqr-track", "lqr-track-accel", "lqr-track-jerk", "ppo-track-31"}
+    assert set(track) == {"lqr-track", "lqr-track-accel", "lqr-track-jerk", "lqr-track-act",
+                          "ppo-track-31"}
     assert track["lqr-track"]["success"] == 1.0 and track["lqr-track"]["rms_worst_mm"] < 1.0
     assert track["lqr-track-accel"]["rms_worst_mm"] < track["lqr-track"]["rms_worst_mm"]
     assert track["lqr-track-jerk"]["rms_worst_mm"] < track["lqr-track-accel"]["rms_worst_mm"]
+    assert track["lqr-track-act"]["rms_worst_mm"] < track["lqr-track-jerk"]["rms_worst_mm"]
     saved = json.loads((tmp_path / "out/selection.json").read_text())
     assert saved["regulation"] == result["regulation"]
     assert "| ppo-track-31 | ppo-track |" in (tmp_path / "out/selection.md").read_text()

@@ -35,8 +35,9 @@ def _cases(config: SweepConfig) -> list[Any]:
 
 
 def reference_runs(config: SweepConfig, cases: list[Any]) -> list[Any]:
-    """The paper's PD (1 ms and 10 ms), the switched LQR and, with ``optimal_cache``, the
-    optimal-control reference J* on the sweep's cases, as :class:`mt_gym.benchmark.ControllerRun`."""
+    """The references of :func:`mt_gym.benchmark.references.reference_controllers` and, with
+    ``optimal_cache``, the optimal-control reference J* on the sweep's cases, as
+    :class:`mt_gym.benchmark.ControllerRun`."""
     from ..benchmark.episodes import run_optimal
     from ..benchmark.references import reference_runs
     from ..cost import BenchmarkCost

@@ -1,14 +1,17 @@
 """The robustness benchmark (``mt-gym robustness``): the benchmark's controllers under plant
 mismatch, imperfect sensing, a push and a moving target.
 
-Every controller of :mod:`mt_gym.benchmark.run` except the optimal bound and the PD at 10 ms
-(``pd-1ms``, ``lqr``, ``ppo-{seed}``, ``sac-{seed}``), the switched LQR given what a condition
-adds (``lqr-delay``: :class:`~mt_gym.controllers.DelayCompensatedLQR` over the condition's
-``observation_delay``, the plain LQR where there is none; ``lqr-track``:
+Every controller of :mod:`mt_gym.benchmark.run` except the optimal bound and the PDs at 10 ms
+and with the P (26) gains (``pd-1ms``, ``lqr``, ``ppo-{seed}``, ``sac-{seed}``),
+the switched LQR given what a condition adds (``lqr-delay``:
+:class:`~mt_gym.controllers.DelayCompensatedLQR` over the condition's ``observation_delay``,
+the plain LQR where there is none; ``lqr-track``:
 :class:`~mt_gym.controllers.TrackingLQR`, the plain LQR where there is no reference;
 ``lqr-track-accel``: :class:`~mt_gym.controllers.AccelerationTrackingLQR`, the same with the
 reference's acceleration fed forward as well; ``lqr-track-jerk``:
-:class:`~mt_gym.controllers.JerkTrackingLQR`, with its acceleration and jerk), and the
+:class:`~mt_gym.controllers.JerkTrackingLQR`, with its acceleration and jerk;
+``lqr-track-act``: that one behind :class:`~mt_gym.controllers.ActivationCompensated`, the
+compensated LQR where there is no reference), and the
 agents trained on the randomised plant (``ppo-rand-{seed}``, ``sac-rand-{seed}``, from
 ``{agents_dir}/{algo}/AgonistAntagonistRandomized-v0_{seed}/``) runs from every benchmark case
 under each condition below: ``gym.make("AgonistAntagonist-v0", **env_kwargs)`` at the
@@ -48,8 +51,8 @@ controllers were designed or trained on). Under ``tracking`` the observation has
 analytic controllers but the trackers, and the agents trained without the reference, get its 6
 base ones through :class:`BaseObservation` (they are blind to the reference's own entries, but
 ``x̃1`` is measured from the moving target); the trackers (``lqr-track``, ``lqr-track-accel``,
-``lqr-track-jerk``) see all 8 and feed the reference forward, and the agents trained with the
-reference observed see all 8.
+``lqr-track-jerk``, ``lqr-track-act``) see all 8 and feed the reference forward, and the agents
+trained with the reference observed see all 8.
 
 Reproducibility: the reset of case ``k`` (its index in the case list) is seeded with ``k`` under
 every condition and for every controller, so the noisy condition draws the same noise stream for

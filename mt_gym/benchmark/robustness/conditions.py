@@ -22,8 +22,9 @@ ROBUSTNESS_REFERENCES = ("pd-1ms", "lqr")
 #: The LQR given what a condition adds (:func:`mt_gym.benchmark.robustness.run.informed_specs`):
 #: a predictor over the condition's observation delay, and the reference's feed-forward (of
 #: the observed ``(r, ṙ)``, and also of the acceleration their last increment shows, and of the
-#: acceleration and jerk their last two show).
-INFORMED_REFERENCES = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-jerk")
+#: acceleration and jerk their last two show; that one with the activation compensated).
+INFORMED_REFERENCES = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-jerk",
+                       "lqr-track-act")
 #: Every analytic family (none of them is trained).
 ANALYTIC_FAMILIES = (*ROBUSTNESS_REFERENCES, *INFORMED_REFERENCES)
 _SUFFIX, _ADDED = RANDOMIZED_SUFFIX
@@ -34,6 +35,9 @@ LABELS = {"pd-1ms": "paper's PD, 1 ms", "lqr": "switched LQR",
                              "last increment (the LQR where there is no reference)",
           "lqr-track-jerk": "tracking LQR, acceleration and jerk feed-forward from the observed "
                             "rate's last two increments (the LQR where there is no reference)",
+          "lqr-track-act": "tracking LQR, acceleration and jerk feed-forward, the activation's "
+                           "bilinear term compensated (the compensated LQR where there is no "
+                           "reference)",
           **{name: text for family, label in AGENT_FAMILY_LABELS.items()
              for name, text in ((family, label), (family + _SUFFIX, label + _ADDED))}}
 #: Table order: the analytic families, then each trained family and its randomised-plant one.

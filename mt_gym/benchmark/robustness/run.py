@@ -23,6 +23,7 @@ import numpy as np
 
 from ...controllers import (
     AccelerationTrackingLQR,
+    ActivationCompensated,
     DelayCompensatedLQR,
     JerkTrackingLQR,
     SwitchedLQR,
@@ -104,13 +105,16 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
       remembers its last observation has it);
     * ``lqr-track-jerk``: :class:`JerkTrackingLQR` the same way, with the acceleration and the
       jerk of the last three observed rates (a controller that remembers its last two
-      observations has them).
+      observations has them);
+    * ``lqr-track-act``: that one behind :class:`ActivationCompensated` (the activation's
+      bilinear term undone), so the compensated LQR where there is no reference.
 
     The cache key's condition kwargs hold the delay; the fingerprints the LQR's design.
     """
     lqr = SwitchedLQR()
     track, accel, jerk = (TrackingLQR(lqr=lqr), AccelerationTrackingLQR(lqr=lqr),
                           JerkTrackingLQR(lqr=lqr))
+    act = ActivationCompensated(JerkTrackingLQR(lqr=lqr))
     specs = [
         ControllerSpec("lqr-delay", "lqr-delay", lqr.control_dt,
                        lambda: DelayCompensatedLQR(delay=0, lqr=lqr),
@@ -124,6 +128,8 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
                        fingerprint=_digest(repr(accel)), full_observation=True),
         ControllerSpec("lqr-track-jerk", "lqr-track-jerk", jerk.control_dt, lambda: jerk,
                        fingerprint=_digest(repr(jerk)), full_observation=True),
+        ControllerSpec("lqr-track-act", "lqr-track-act", act.control_dt, lambda: act,
+                       fingerprint=_digest(repr(act)), full_observation=True),
     ]
     return [s for s in specs if config.selects(s.name, s.family)]
 
