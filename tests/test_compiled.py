@@ -412,9 +412,12 @@ def test_the_pool_statistics_count_every_column_once(monkeypatch):
         after = compiled.pool_stats()
         ran = {k: after[k] - before[k] for k in after}
         assert ran["caller_columns"] + ran["helper_columns"] == 30 * n
-        assert ran["caller_ns"] > 0 and (ran["helper_ns"] > 0) == (ran["helper_columns"] > 0)
+        # time where columns ran, none elsewhere (a helper that is spinning when a call comes
+        # can claim all its chunks before the caller does: on a loaded machine, every call)
+        for who in ("caller", "helper"):
+            assert (ran[f"{who}_ns"] > 0) == (ran[f"{who}_columns"] > 0)
         if threads == 1:
-            assert ran["helper_columns"] == 0
+            assert ran["helper_columns"] == 0 and ran["caller_columns"] == 30 * n
 
 
 @needs_kernel
