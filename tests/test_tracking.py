@@ -117,6 +117,20 @@ def test_env_loop_is_the_linear_loop(design):
         assert 1e-8 < rms < 3e-7
 
 
+def _exosystem_loop(ctrl, S: np.ndarray, Pi: np.ndarray, v: np.ndarray, steps: int = 300
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The tracker's unsaturated linear loop on a reference of its own exosystem ``S``, from
+    5 mm off the steady motion ``z = Π v``: the final ``(z, v)``."""
+    Ad, Bd = difference_model(ctrl.lqr.params, DT)
+    z = Pi @ v + np.array([0.005, 0.0, 0.0, 0.0])
+    for _ in range(steps):
+        w = -ctrl.lqr.gain[0] @ z + ctrl.feedforward @ v
+        v_next = S @ v
+        z = Ad @ z + Bd[:, 0] * w + np.r_[v_next[0] - v[0], 0.0, 0.0, 0.0]
+        v = v_next
+    return z, v
+
+
 def test_parabola_feedforward_is_its_exact_motion_and_extends_the_ramp():
     p = PlantParams()
     Ad, Bd = difference_model(p, DT)
@@ -133,13 +147,7 @@ def test_parabola_feedforward_is_its_exact_motion_and_extends_the_ramp():
     # an error that decays to zero (the linear model; the open plant alone is unstable)
     ctrl = AccelerationTrackingLQR(lqr=SwitchedLQR(params=p))
     np.testing.assert_allclose(ctrl.feedforward, Gamma[0] + ctrl.lqr.gain[0] @ Pi, rtol=1e-12)
-    v = np.array([0.01, -0.02, 0.05])
-    z = Pi @ v + np.array([0.005, 0.0, 0.0, 0.0])
-    for _ in range(300):
-        w = -ctrl.lqr.gain[0] @ z + ctrl.feedforward @ v
-        v_next = S @ v
-        z = Ad @ z + Bd[:, 0] * w + np.r_[v_next[0] - v[0], 0.0, 0.0, 0.0]
-        v = v_next
+    z, v = _exosystem_loop(ctrl, S, Pi, np.array([0.01, -0.02, 0.05]))
     assert abs(z[0]) < 1e-12
     np.testing.assert_allclose(z, Pi @ v, rtol=0, atol=1e-11)
 
@@ -160,13 +168,7 @@ def test_cubic_feedforward_is_its_exact_motion_and_extends_the_parabola():
     np.testing.assert_allclose(Gamma[:, :3], par_Gamma, rtol=1e-9, atol=1e-12)
     ctrl = JerkTrackingLQR(lqr=SwitchedLQR(params=p))
     np.testing.assert_allclose(ctrl.feedforward, Gamma[0] + ctrl.lqr.gain[0] @ Pi, rtol=1e-12)
-    v = c.copy()
-    z = Pi @ v + np.array([0.005, 0.0, 0.0, 0.0])
-    for _ in range(300):
-        w = -ctrl.lqr.gain[0] @ z + ctrl.feedforward @ v
-        v_next = S @ v
-        z = Ad @ z + Bd[:, 0] * w + np.r_[v_next[0] - v[0], 0.0, 0.0, 0.0]
-        v = v_next
+    z, v = _exosystem_loop(ctrl, S, Pi, c)
     assert abs(z[0]) < 1e-11
     np.testing.assert_allclose(z, Pi @ v, rtol=0, atol=1e-10)
 
