@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..plant import PlantParams
+from ..plant.dynamics import activation_rates
 from ..task import from_observation, observation_scale
 from .base import StateFeedback
 
@@ -88,9 +89,7 @@ class ActivationCompensated(StateFeedback):
                    ) -> NDArray[np.float64]:
         """``clip(c3 v / (c3 - c2 a), 0, 1)`` per muscle, for design excitations ``v``
         (..., 2) at activations ``a`` (..., 2)."""
-        muscles = (self.params.muscle1, self.params.muscle2)
-        c2 = np.array([m.c2 for m in muscles])
-        c3 = np.array([m.c3 for m in muscles])
+        _, c2, c3 = activation_rates(self.params)
         return np.clip(np.asarray(excitations, np.float64) * c3 / (c3 - c2 * activations),
                        0.0, 1.0)
 
