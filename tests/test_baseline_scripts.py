@@ -1,0 +1,53 @@
+"""The measurement scripts behind the closing notes' figures run, and say what they measure:
+``baselines/tracking_error_sources.py`` (the trackers' error, in the order their designs
+predict), ``baselines/profile_variants.py`` and ``baselines/kernel_harness.py`` (small sizes;
+no timing is asserted)."""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "baselines" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(name, module)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_tracking_error_sources_in_the_order_of_what_each_design_is_told(capsys):
+    module = _script("tracking_error_sources")
+    out = module.main(module.Args(cases=2))
+    # each design told more of the sine tracks closer; the compensated one closest
+    assert out["accel"] > out["accel, exact acceleration"] > out["sine exosystem"]
+    assert out["accel, three rates"] == pytest.approx(out["accel, exact acceleration"], rel=0.05)
+    assert out["jerk"] == pytest.approx(out["sine exosystem"], rel=0.05)
+    assert out["jerk, activation compensated"] < out["jerk"] / 20
+    assert 0 <= out["compensated lower on"] <= 60
+    assert "regulation, 60 benchmark cases" in capsys.readouterr().out
+
+
+def test_profile_variants_runs(capsys):
+    module = _script("profile_variants")
+    out = module.main(module.Args(num_envs=64, steps=3, top=3))
+    assert out["ns_per_column"] > 0 and out["resets_per_step"] >= 0
+    assert "the variant batch's resets" in capsys.readouterr().out
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_kernel_harness_builds_and_runs_both_flag_sets(capsys):
+    pytest.importorskip("mt_gym.plant._kernel")
+    module = _script("kernel_harness")
+    assert "-ffp-contract=off" in module.kernel_flags()  # read from setup.py
+    rates = module.main(module.Args(num_envs=256, repeats=5, rounds=1))
+    assert set(rates) == {"kernel flags", "-march=native -ffast-math"}
+    assert all(r["plant"][0] > 0 and r["task"][0] > 0 for r in rates.values())
+    assert "M columns/s" in capsys.readouterr().out
