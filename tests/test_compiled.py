@@ -206,13 +206,10 @@ def test_compiled_vector_env_reproduces_the_single_env_bit_for_bit_under_lqr(mon
     assert worst == {"obs": 0, "state": 0.0}
 
 
-def test_numpy_vector_env_follows_the_single_env_to_round_off_under_lqr(monkeypatch):
-    # The numpy path evaluates the same map with matrix products in the vector env and on
-    # floats in the single env: one step agrees to round-off, but where a float32 observation
-    # rounds the other way the LQR's action differs by a float32 ulp, and closed-loop states
-    # drift apart by up to about 1e-8 relative here (the README states this).
+def test_numpy_vector_env_reproduces_the_single_env_bit_for_bit_under_lqr(monkeypatch):
+    # the numpy step on arrays and on floats: the kernel's operations in the kernel's order
     worst = _lqr_closed_loop(True, monkeypatch)
-    assert 0 < worst["state"] < 1e-6
+    assert worst == {"obs": 0, "state": 0.0}
 
 
 def test_without_the_kernel_the_envs_fall_back_to_numpy_and_say_so_once(monkeypatch):

@@ -22,7 +22,8 @@ for the stage cost ``zᵀQz + R w²`` and the controller applies
     w = -K z, \qquad u_1 = \mathrm{clip}(w, 0, 1), \qquad u_2 = \mathrm{clip}(-w, 0, 1),
 
 which switches between the actuators on the sign of ``w`` as eqs. (16)-(17) do on the sign of
-the PD. The Riccati solve (scipy) happens once at construction; :meth:`SwitchedLQR.predict` is
+the PD. The discretisation and the Riccati solve happen once at construction, in
+:mod:`mt_gym.portable` arithmetic (the same gains on every CPU); :meth:`SwitchedLQR.predict` is
 one matrix product.
 """
 
@@ -32,8 +33,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import expm, solve_discrete_are
 
+from .. import portable
 from ..checks import require_non_negative, require_positive
 from ..plant import PlantParams
 from ..task import observation_scale
@@ -54,7 +55,9 @@ DIFFERENCE_MAP = np.array(
 
 def difference_coordinates(state: ArrayLike) -> NDArray[np.float64]:
     """``z = (x̃1 [m], x2 [m/s], F1 - F2 [N], a1 - a2)`` of a physical state, batched."""
-    return np.asarray(state, dtype=np.float64) @ DIFFERENCE_MAP.T
+    x = np.asarray(state, dtype=np.float64)
+    # each entry one IEEE difference (a BLAS product would round by the CPU's kernel)
+    return np.stack((x[..., 0], x[..., 1], x[..., 2] - x[..., 3], x[..., 4] - x[..., 5]), axis=-1)
 
 
 def difference_model(
@@ -99,7 +102,7 @@ def difference_model(
         [0.0, 0.0, 0.0, -c1],
     ]
     aug[3, 4] = c3
-    E = expm(aug * control_dt)
+    E = portable.expm(aug * control_dt)
     return E[:4, :4], E[:4, 4:]
 
 
@@ -177,10 +180,11 @@ def lqr_gain(
     Ad, Bd = difference_model(params, control_dt)
     Q, R = weights.matrices(params)
     try:
-        P = solve_discrete_are(Ad, Bd, Q, R)
+        P = portable.dare(Ad, Bd, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ValueError(f"no stabilising LQR solution for {weights}: {exc}") from None
-    K = np.linalg.solve(R + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
+    BP = portable.matmul(Bd.T, P)
+    K = portable.solve(R + portable.matmul(BP, Bd), portable.matmul(BP, Ad))
     if np.abs(np.linalg.eigvals(Ad - Bd @ K)).max() >= 1.0:
         raise ValueError(f"the LQR solution for {weights} does not stabilise the model")
     return K, P
@@ -236,7 +240,7 @@ class SwitchedLQR(StateFeedback):
 
     def signed_excitation(self, state: ArrayLike) -> NDArray[np.float64]:
         """``w = -K z`` for physical states, batched: (..., 6) -> (...)."""
-        return -(difference_coordinates(state) @ self.gain[0])
+        return -portable.dot(difference_coordinates(state), self.gain[0])
 
     def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
         """``(clip(w, 0, 1), clip(-w, 0, 1))`` for physical states, batched: (..., 6) -> (..., 2)."""

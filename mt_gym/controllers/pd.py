@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import portable
 from ..checks import require_positive_fields
 from ..plant import PlantParams
 from .base import StateFeedback
@@ -113,8 +114,8 @@ class SwitchedTanhPD(StateFeedback):
         """Continuous-time feedback ``u(x)`` on the physical state, batched: (..., 6) -> (..., 2)."""
         x = np.asarray(state, dtype=np.float64)
         pd = self.kp * x[..., 0] - self.kv * x[..., 1]
-        u1 = np.where(pd >= 0.0, np.tanh(self.mu1 * pd), 0.0)
-        u2 = np.where(pd >= 0.0, 0.0, -np.tanh(self.mu2 * pd))
+        u1 = np.where(pd >= 0.0, portable.tanh(self.mu1 * pd), 0.0)
+        u2 = np.where(pd >= 0.0, 0.0, -portable.tanh(self.mu2 * pd))
         return np.stack((u1, u2), axis=-1)
 
     def region(self, state: ArrayLike) -> NDArray[np.int_]:

@@ -39,6 +39,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import portable
 from ..checks import require_non_negative
 from ..task import VELOCITY_SCALE, from_observation, observation_scale
 from .base import LQRVariant
@@ -57,7 +58,7 @@ def exosystem(frequency: float, control_dt: float) -> NDArray[np.float64]:
     w, h = 2.0 * math.pi * frequency, control_dt
     if w == 0.0:
         return np.array([[1.0, h], [0.0, 1.0]])
-    c, s = math.cos(w * h), math.sin(w * h)
+    c, s = float(portable.cos(w * h)), float(portable.sin(w * h))
     return np.array([[c, s / w], [-w * s, c]])
 
 
@@ -66,7 +67,10 @@ def polynomial_exosystem(control_dt: float, degree: int) -> NDArray[np.float64]:
     degree ``d``: ``S_ij = h^(j-i) / (j-i)!`` for ``j >= i`` (exact: the Taylor series ends at
     ``h^d``)."""
     h, m = control_dt, degree + 1
-    return np.array([[h ** (j - i) / math.factorial(j - i) if j >= i else 0.0
+    powers = [1.0]
+    for _ in range(m):  # products, not pow(): the C library's pow has CPU-dependent versions
+        powers.append(powers[-1] * h)
+    return np.array([[powers[j - i] / math.factorial(j - i) if j >= i else 0.0
                       for j in range(m)] for i in range(m)])
 
 
@@ -88,7 +92,7 @@ def regulator_gains(Ad: NDArray[np.float64], Bd: NDArray[np.float64],
     """
     m = S.shape[0]
     rhs = np.zeros((4, m))
-    rhs[0] = np.eye(m)[0] @ (S - np.eye(m))
+    rhs[0] = (S - np.eye(m))[0]
     # unknowns: Π rows 1..3 (its row 0 is zero: no error) and Γ, 4 m in all
     columns = []
     for j in range(4 * m):
@@ -96,11 +100,12 @@ def regulator_gains(Ad: NDArray[np.float64], Bd: NDArray[np.float64],
         theta[j] = 1.0
         Pi = np.vstack((np.zeros((1, m)), theta[:3 * m].reshape(3, m)))
         Gamma = theta[3 * m:].reshape(1, m)
-        columns.append((Pi @ S - Ad @ Pi - Bd @ Gamma).ravel())
+        columns.append((portable.matmul(Pi, S) - portable.matmul(Ad, Pi)
+                        - portable.matmul(Bd, Gamma)).ravel())
     M = np.array(columns).T
     if np.linalg.cond(M) > 1e12:
         raise ValueError("the regulator equations have no unique solution for this exosystem")
-    theta = np.linalg.solve(M, rhs.ravel())
+    theta = portable.solve(M, rhs.ravel())
     Pi = np.vstack((np.zeros((1, m)), theta[:3 * m].reshape(3, m)))
     return Pi, theta[3 * m:].reshape(1, m)
 
@@ -140,7 +145,7 @@ class _ReferenceFeedforward(LQRVariant):
         if not isinstance(self.lqr, SwitchedLQR):
             raise ValueError(f"{type(self).__name__}.lqr must be a SwitchedLQR, got {self.lqr!r}")
         Pi, Gamma = self.regulator()
-        ff = (Gamma + self.lqr.gain @ Pi)[0]
+        ff = (Gamma + portable.matmul(self.lqr.gain, Pi))[0]
         ff.setflags(write=False)
         return ff
 
@@ -148,7 +153,7 @@ class _ReferenceFeedforward(LQRVariant):
         """``w = -K z + (Γ + KΠ) v`` for physical states (..., 6) and reference vectors ``v``
         (..., m): ``(r [m], ṙ [m/s])``, then ``r̈ [m/s²]`` and ``r⃛ [m/s³]`` for the
         polynomial designs; remembers nothing."""
-        return self.lqr.signed_excitation(state) + np.asarray(reference) @ self.feedforward
+        return self.lqr.signed_excitation(state) + portable.dot(reference, self.feedforward)
 
     def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
         """Excitations for env observations: with the reference's entries (8), the LQR plus the

@@ -678,8 +678,7 @@ static PyObject *py_reference_loop(PyObject *self, PyObject *args)
  *     r = (t >= t_s ? s : 0) + Σ_j A_j sin(θ_j),   ṙ = Σ_j ((2π f_j) A_j) cos(θ_j),
  *     θ_j = (2π f_j) t + φ_j,
  * with numpy's order of operations (its sums of fewer than 8 terms add them one after the other)
- * and the C library's sin and cos, which numpy's loops call where they have no vector version
- * of their own (no AVX-512). One pass, no temporaries. */
+ * and kernel_sincos (mt_gym.portable's sin and cos). One pass, no temporaries. */
 static PyObject *py_reference_values(PyObject *self, PyObject *args)
 {
     PyObject *ao, *fo, *po, *so, *to, *tt, *oo, *ro;
@@ -710,8 +709,10 @@ static PyObject *py_reference_values(PyObject *self, PyObject *args)
         for (long j = 0; j < k; j++) {
             double omega = two_pi * f[i * k + j];
             double angle = omega * t[i] + phi[i * k + j];
-            double wave = A[i * k + j] * sin(angle);
-            double slope = omega * A[i * k + j] * cos(angle);
+            double sin_a, cos_a;
+            kernel_sincos(angle, &sin_a, &cos_a);
+            double wave = A[i * k + j] * sin_a;
+            double slope = omega * A[i * k + j] * cos_a;
             waves = j ? waves + wave : wave;
             rates = j ? rates + slope : slope;
         }

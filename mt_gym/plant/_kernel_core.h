@@ -95,6 +95,50 @@ KERNEL_INLINE double kernel_exp(double x)
 #define KERNEL_EXP kernel_exp
 #endif
 
+/* sin x and cos x as mt_gym.portable.sin and cos, operation for operation: x = k pi/2 + r
+ * (Cody and Waite, pi/2 in three parts of 33 bits: exact products for |k| < 2^20), then the
+ * Taylor series of sin r to r^23 and cos r to r^22 on |r| <= pi/4 (truncation below 2e-25),
+ * and the quadrant k mod 4. Arithmetic only: the C library's sin and cos have FMA versions
+ * chosen at load time, which round differently. */
+KERNEL_INLINE void kernel_sincos(double x, double *sin_x, double *cos_x)
+{
+    const double shifter = 0x1.8p52;
+    double t = x * 6.36619772367581382433e-01 + shifter;
+    double k = t - shifter;
+    double r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11)
+               - k * 2.02226624871116645580e-21;
+    double r2 = r * r;
+    double ps = -1.0 / 25852016738884976640000.0;   /* -1/23! */
+    double pc = -1.0 / 1124000727777607680000.0;    /* -1/22! */
+    ps = ps * r2 + 1.0 / 51090942171709440000.0;    /* 1/21!, 1/20! */
+    pc = pc * r2 + 1.0 / 2432902008176640000.0;
+    ps = ps * r2 + -1.0 / 121645100408832000.0;
+    pc = pc * r2 + -1.0 / 6402373705728000.0;
+    ps = ps * r2 + 1.0 / 355687428096000.0;
+    pc = pc * r2 + 1.0 / 20922789888000.0;
+    ps = ps * r2 + -1.0 / 1307674368000.0;
+    pc = pc * r2 + -1.0 / 87178291200.0;
+    ps = ps * r2 + 1.0 / 6227020800.0;
+    pc = pc * r2 + 1.0 / 479001600.0;
+    ps = ps * r2 + -1.0 / 39916800.0;
+    pc = pc * r2 + -1.0 / 3628800.0;
+    ps = ps * r2 + 1.0 / 362880.0;
+    pc = pc * r2 + 1.0 / 40320.0;
+    ps = ps * r2 + -1.0 / 5040.0;
+    pc = pc * r2 + -1.0 / 720.0;
+    ps = ps * r2 + 1.0 / 120.0;
+    pc = pc * r2 + 1.0 / 24.0;
+    ps = ps * r2 + -1.0 / 6.0;
+    pc = pc * r2 + -1.0 / 2.0;
+    double s = r + r * (r2 * ps), c = 1.0 + r2 * pc;
+    switch ((int)((int64_t)k & 3)) {
+    case 0: *sin_x = s, *cos_x = c; break;
+    case 1: *sin_x = c, *cos_x = -s; break;
+    case 2: *sin_x = -s, *cos_x = -c; break;
+    default: *sin_x = -c, *cos_x = s; break;
+    }
+}
+
 /* g_j ψ_ji, with ψ_ji = ∫_0^h e^{λ_i (h - s)} e^{-μ_j s} ds = (e^{λ h} - e^{-μ h}) / (λ + μ),
  * given both exponentials: the quotient as ExactStep.advance_columns evaluates it. Where
  * |λ + μ| h < 0.1 the quotient cancels (up to 1e-15 relative error at the threshold; ExactStep

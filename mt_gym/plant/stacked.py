@@ -24,9 +24,8 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import exprel
 
-from .zoh import ExactStep, StepConstants
+from .zoh import ExactStep, StepConstants, advance_columns
 
 __all__ = ["StackedExactStep"]
 
@@ -91,6 +90,11 @@ class StackedExactStep:
         return self._constants[:, _LAM].T
 
     @property
+    def _exp_lam(self) -> NDArray[np.float64]:
+        """e^{λh}, shape (4, n) (a view)."""
+        return self._constants[:, _EXP_LAM].T
+
+    @property
     def _rates(self) -> NDArray[np.float64]:
         """(c1, c2, c3) x muscle x column, shape (3, 2, n) (a view)."""
         return self._constants[:, _RATES].T.reshape(3, 2, -1)
@@ -135,19 +139,5 @@ class StackedExactStep:
     def advance_columns(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         """Advance states ``x`` (6, n) under excitations ``u`` (2, n) in [0, 1] by one period,
         column ``i`` with the plant of ``steps[i]``; returns a new (6, n) array."""
-        h = self.dt
         c1, c2, c3 = self._rates
-        mu = c1 + c2 * u
-        a_inf = c3 * u / mu
-        a_gap = x[4:] - a_inf
-        lam = self._lam[None]  # (1, 4, n) against the muscles' (2, 1, n)
-        neg_mu = -mu[:, None]
-        psi = h * np.exp(np.maximum(lam, neg_mu) * h) * exprel(-np.abs(lam - neg_mu) * h)
-        z = np.empty((x.shape[1], 14, 1))
-        z[:, :4, 0] = x[:4].T
-        z[:, 4:6, 0] = a_inf.T
-        z[:, 6:, 0] = (psi * a_gap[:, None]).reshape(8, -1).T  # (j, i) order of ExactStep
-        out = np.empty_like(x)
-        out[:4] = np.matmul(self._affine, z)[:, :, 0].T
-        out[4:] = a_inf + a_gap * np.exp(-h * mu)
-        return out
+        return advance_columns(self.dt, self._lam, self._exp_lam, c1, c2, c3, self._affine, x, u)

@@ -30,10 +30,11 @@ by ``sqrt(k M)`` makes its ``(x2, F1, F2)`` block symmetric, and that scaling is
 eigen-decomposition so that the eigenvectors are well conditioned.
 
 :class:`ExactStep` is the only integrator of the package: the single env, the vector env, the
-analysis and the optimal-control transcription all use its constants. It evaluates the map two
-ways, both from the same precomputed matrices: batched over arrays (one BLAS product a step,
-for the vector env and analysis) and on six Python floats (for the single env, where numpy's
-per-call overhead would dominate). ``tests/test_zoh.py`` checks both against scipy's Radau and
+analysis and the optimal-control transcription all use its constants, which are computed in
+:mod:`mt_gym.portable` arithmetic (the same bits on every CPU). It evaluates the map two
+ways, both from the same precomputed matrices: batched over arrays (for the vector env and
+analysis) and on six Python floats (for the single env, where numpy's per-call overhead would
+dominate). ``tests/test_zoh.py`` checks both against scipy's Radau and
 against each other. An explicit fixed-step Runge-Kutta would be unstable at 10 ms (tendon poles
 near ``-1342 1/s``).
 """
@@ -41,14 +42,12 @@ near ``-1342 1/s``).
 from __future__ import annotations
 
 import math
-import threading
-from contextlib import nullcontext
 from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import exprel
 
+from .. import portable
 from ..checks import require_positive
 from .dynamics import activation_rates, mechanical_matrices
 from .params import PlantParams
@@ -63,8 +62,12 @@ _MAX_GROWTH_PER_PERIOD = 1e8
 #: Smallest ``|λ + μ| h`` for which the plain divided difference ``ψ`` loses no more than
 #: ``eps / 1e-3 ≈ 2e-13`` relative accuracy.
 _DIVIDED_DIFFERENCE_MARGIN = 1e-3
-#: Largest batch whose scratch arrays :meth:`ExactStep.advance_columns` keeps (224 B a column).
-_MAX_WORKSPACE_COLUMNS = 1 << 16
+#: ``|λ + μ| h`` below which the compiled kernel (and :func:`advance_columns`) evaluates ``ψ``
+#: by its series: the divided difference loses up to 1e-15 relative accuracy there.
+_KERNEL_CLOSE = 0.1
+#: 1/11!, 1/10!, ..., 1/2!, 1: ``exprel``'s Taylor coefficients, as the kernel writes them.
+_EXPREL_TAYLOR = (1.0 / 39916800.0, 1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0,
+                  1.0 / 5040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0)
 
 
 class StepConstants:
@@ -72,15 +75,14 @@ class StepConstants:
 
     ``StepConstants.of(params, dt)`` computes them from a :class:`PlantParams`, or from
     :func:`~mt_gym.plant.params.plant_columns` (array-valued fields of shape (n,)): then every
-    attribute has a leading axis n, and each plant's constants are those of ``ExactStep`` for
-    it to round-off, by the same operations (stacked LAPACK and BLAS calls, one per plant)
-    except the eigen-decomposition, which for n plants uses the structure of the scaled
-    matrix (:func:`_eig_block_symmetric`: a symmetric 3 x 3 ``eigh``, several times faster;
-    the modes may come in another order). This is the only derivation of the exact step's
-    constants, for :class:`ExactStep` and for the domain randomisation's many plants
-    (:meth:`StackedExactStep.set_constants
-    <mt_gym.plant.stacked.StackedExactStep.set_constants>`), whose plants (one or many) all
-    take the same route, so that the single and the vector env agree bit for bit.
+    attribute has a leading axis n. Every operation is one of :mod:`mt_gym.portable`
+    (no LAPACK or BLAS: the eigen-decomposition uses the structure of the scaled matrix,
+    :func:`_eig_block_symmetric`), elementwise over the plants, so the constants are the same
+    bits on every x86-64 CPU, and a plant's are the same alone as among n. This is the only
+    derivation of the exact step's constants, for :class:`ExactStep` and for the domain
+    randomisation's many plants (:meth:`StackedExactStep.set_constants
+    <mt_gym.plant.stacked.StackedExactStep.set_constants>`), so that the single and the
+    vector env agree bit for bit.
 
     Attributes
     ----------
@@ -114,55 +116,43 @@ class StepConstants:
         one = np.ones_like(mass)
         scale = np.stack((one, one, np.sqrt(k1 * mass), np.sqrt(k2 * mass)), axis=-1)
         scaled = A * scale[..., None, :] / scale[..., :, None]
-        if mass.ndim:  # many plants (the domain randomisation's resets): the faster route
-            eigvals, W = _eig_block_symmetric(scaled)
-        else:
-            eigvals, W = np.linalg.eig(scaled)
-            if np.any(np.abs(eigvals.imag).max(-1) > 1e-9 * np.abs(eigvals).max(-1)):
-                raise ValueError("mechanical matrix has complex eigenvalues; parameters "
-                                 "unphysical")
-            W = W.real
-        try:
-            W_inv = np.linalg.inv(W)
-        except np.linalg.LinAlgError:  # singular: the exact condition number below refuses it
-            W_inv = None
+        lam, W, W_inv = _eig_block_symmetric(scaled)
         # cond_2(W) <= |W|_F |W^-1|_F, which costs next to nothing once W^-1 is known: it
         # settles every physical plant, and only where it does not is the exact condition
-        # number (an SVD per plant) computed, so the test is still cond_2(W) <= 1e8.
-        if W_inv is None or not np.all(
-                np.linalg.norm(W, axis=(-2, -1)) * np.linalg.norm(W_inv, axis=(-2, -1))
-                <= _MAX_EIGENVECTOR_CONDITION) and \
-                not np.all(np.linalg.cond(W) <= _MAX_EIGENVECTOR_CONDITION):
+        # number (an SVD per plant) computed, so the test is still cond_2(W) <= 1e8. Both
+        # only decide; no constant comes from them.
+        with np.errstate(invalid="ignore", over="ignore"):
+            bound = np.linalg.norm(W, axis=(-2, -1)) * np.linalg.norm(W_inv, axis=(-2, -1))
+        if not np.all(np.isfinite(bound)) or not np.all(bound <= _MAX_EIGENVECTOR_CONDITION) \
+                and not np.all(np.linalg.cond(W) <= _MAX_EIGENVECTOR_CONDITION):
             raise ValueError(
                 "the mechanical matrix of eq. (14) is (nearly) defective for these parameters "
                 "(mass, viscosity, F0M, LsT, L0M/τc): its eigenvectors are ill-conditioned, so "
                 "no exact step can be computed in float64; use physiological values")
-        lam = eigvals.real
         V = scale[..., :, None] * W
-        V_inv = (np.linalg.inv(W) if W_inv is None else W_inv) / scale[..., None, :]
-        beta = V_inv @ B
-        with np.errstate(over="ignore"):  # an overflow is refused just below
-            exp_lam = np.exp(lam * dt)
+        V_inv = W_inv / scale[..., None, :]
+        beta = portable.matmul(V_inv, B)
+        exp_lam = portable.exp(lam * dt)
         if not np.all(exp_lam.max(-1) <= _MAX_GROWTH_PER_PERIOD):
-            worst = np.unravel_index(np.argmax(np.where(np.isnan(exp_lam), np.inf, exp_lam)),
-                                     exp_lam.shape)[:-1]
+            worst = np.unravel_index(np.argmax(exp_lam), exp_lam.shape)[:-1]
             lam_max = float(lam[worst].max())
-            growth = float(exp_lam[worst].max())
+            with np.errstate(over="ignore"):  # the message's figure, past the kernel's clamp
+                growth = float(np.exp(lam_max * dt))
             raise ValueError(
                 f"dt={dt!r} s is too long for these parameters: the unstable mode "
                 f"(λ = {lam_max:.4g} 1/s) grows by {growth:.3g} over one period, "
                 f"beyond the {_MAX_GROWTH_PER_PERIOD:g} at which float64 loses its meaning; "
                 f"use dt <= {math.floor(1e4 * math.log(_MAX_GROWTH_PER_PERIOD) / lam_max) / 1e4:g} s"
             )
-        hold = V * (dt * exprel(lam * dt))[..., None, :]  # V diag(h exprel(λ h))
-        A_d = (V * exp_lam[..., None, :]) @ V_inv
-        C_phi = hold @ beta
+        hold = V * (dt * portable.exprel(lam * dt))[..., None, :]  # V diag(h exprel(λ h))
+        A_d = portable.matmul(V * exp_lam[..., None, :], V_inv)
+        C_phi = portable.matmul(hold, beta)
         # W[j, i, k] = V[k, i] β[i, j], flattened over (j, i) to contract with gap_j ψ_ji.
         W_flat = np.swapaxes(beta, -1, -2)[..., :, :, None] * np.swapaxes(V, -1, -2)[..., None, :, :]
         W_flat = W_flat.reshape(W_flat.shape[:-3] + (8, 4))
         push = np.zeros(mass.shape + (4, 1))  # a unit force on the mass: ẋ2 += 1/M
         push[..., 1, 0] = 1.0 / mass
-        force_response = (hold @ (V_inv @ push))[..., 0]
+        force_response = portable.matmul(hold, portable.matmul(V_inv, push))[..., 0]
         return cls(eigenvalues=lam, eigenvectors=V, eigenvectors_inv=V_inv, modal_input=beta,
                    activation_rates=activation_rates(params), exp_lam=exp_lam,
                    affine_map=np.concatenate((A_d, C_phi, np.swapaxes(W_flat, -1, -2)), axis=-1),
@@ -170,24 +160,34 @@ class StepConstants:
 
 
 def _eig_block_symmetric(S: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-    """Eigenvalues and unit eigenvectors of scaled mechanical matrices ``S`` (..., 4, 4).
+    """Eigenvalues, unit eigenvectors and their inverse for scaled mechanical matrices ``S``
+    (..., 4, 4), in :mod:`mt_gym.portable` arithmetic (the same bits on every CPU).
 
     ``x̃1`` drives nothing (the first column of ``S`` is zero), so ``λ = 0`` with eigenvector
     ``e1``; the ``(x2, F1, F2)`` block is symmetric (the scaling), so its eigenpairs
-    ``(λ, q)`` come from ``eigh``, several times faster than ``eig`` on 4 x 4, and each
-    eigenvector of ``S`` is ``(s q / λ, q)`` with ``s`` the first row's block entries. Any order
-    of the modes is as good (every formula of the step sums over them); a zero ``λ`` of the
-    block (a defective ``S``) gives an infinite entry, which the condition check refuses.
+    ``(λ, q)`` come from :func:`~mt_gym.portable.eigh3`, and each eigenvector of ``S`` is
+    ``(r, q)``, ``r = s·q / λ`` with ``s`` the first row's block entries. With ``Q``
+    orthogonal, ``[[1, r^T], [0, Q]]`` has the inverse ``[[1, -(Q r)^T], [0, Q^T]]``; the
+    columns are then scaled to unit length. Any order of the modes is as good (every formula
+    of the step sums over them); a zero ``λ`` of the block (a defective ``S``) gives an
+    infinite entry, which the condition check refuses.
     """
-    lam, Q = np.linalg.eigh(S[..., 1:, 1:])
+    lam, Q = portable.eigh3(S[..., 1:, 1:])
     batch = S.shape[:-2]
-    W = np.zeros(batch + (4, 4))
-    W[..., 0, 0] = 1.0
-    W[..., 1:, 1:] = Q
     with np.errstate(divide="ignore", invalid="ignore"):
-        W[..., 0, 1:] = (S[..., 0:1, 1:] @ Q)[..., 0, :] / lam
-    W /= np.sqrt((W * W).sum(axis=-2))[..., None, :]
-    return np.concatenate((np.zeros(batch + (1,)), lam), axis=-1), W
+        r = portable.matmul(S[..., 0:1, 1:], Q)[..., 0, :] / lam
+        Qr = portable.matmul(Q, r[..., :, None])[..., 0]
+        norm = np.sqrt(r * r + ((Q[..., 0, :] * Q[..., 0, :] + Q[..., 1, :] * Q[..., 1, :])
+                                + Q[..., 2, :] * Q[..., 2, :]))
+        W = np.zeros(batch + (4, 4))
+        W[..., 0, 0] = 1.0
+        W[..., 0, 1:] = r / norm
+        W[..., 1:, 1:] = Q / norm[..., None, :]
+        W_inv = np.zeros(batch + (4, 4))
+        W_inv[..., 0, 0] = 1.0
+        W_inv[..., 0, 1:] = -Qr
+        W_inv[..., 1:, 1:] = np.swapaxes(Q, -1, -2) * norm[..., :, None]
+    return np.concatenate((np.zeros(batch + (1,)), lam), axis=-1), W, W_inv
 
 
 class ExactStep:
@@ -256,11 +256,7 @@ class ExactStep:
         # y(h) = [A_d | C_φ | W] (y, a∞, gap ψ): the whole map as one 4 x 14 matrix.
         self._affine_map = c.affine_map
         self._scalars = tuple(tuple(v.tolist()) for v in (lam, exp_lam, c1, c2, c3))
-        self._workspaces = threading.local()
-
-    def _psi_stable(self, lam_i: float, mu_j: ArrayLike) -> NDArray[np.float64]:
-        h = self.dt
-        return h * np.exp(np.maximum(lam_i, -mu_j) * h) * exprel(-np.abs(lam_i + mu_j) * h)
+        self._rows = tuple(tuple(row) for row in c.affine_map.tolist())
 
     def __call__(self, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Advance ``x`` by one hold period with excitation ``u`` held constant.
@@ -288,61 +284,9 @@ class ExactStep:
         returning a new (6, n) array. Each row is contiguous, so every operation is a
         vectorised loop over the n sub-envs, and the mechanical part is one (4, 14) x (14, n)
         matrix product (the vector env's layout). The same formulas as :meth:`advance`."""
-        n = x.shape[1]
         c1, c2, c3 = self._rate_columns
-        z, rates, denominator = self._workspace(n)
-        mu, exp_mu, a_gap = rates
-        # z = (y, a∞, gap ψ) column by column, the right-hand side of the affine map.
-        z[:4] = x[:4]
-        a_inf = z[4:6]
-        # Whole-array broadcasts, not loops over rows: at small n (training with a few envs)
-        # the number of numpy calls is the cost.
-        np.multiply(u, c2, out=mu)
-        mu += c1
-        np.multiply(u, c3, out=a_inf)
-        a_inf /= mu
-        np.multiply(mu, -self.dt, out=exp_mu)
-        np.exp(exp_mu, out=exp_mu)
-        np.subtract(x[4:], a_inf, out=a_gap)
-        out = np.empty((6, n))
-        np.multiply(a_gap, exp_mu, out=out[4:])
-        out[4:] += a_inf
-        # gap_j ψ_ji = gap_j (e^{λ_i h} - e^{-μ_j h}) / (λ_i + μ_j), both muscles in (2, 4, n).
-        forced = z[6:].reshape(2, 4, n)
-        np.subtract(self._exp_lam_column, exp_mu[:, None, :], out=forced)
-        forced *= a_gap[:, None, :]
-        np.add(self._lam_column, mu[:, None, :], out=denominator)
-        with np.errstate(invalid="ignore", divide="ignore") if self._close_pairs else nullcontext():
-            forced /= denominator  # 0/0 where the rates meet, replaced just below
-        for j, i in self._close_pairs:
-            forced[j, i] = a_gap[j] * self._psi_stable(self.eigenvalues[i], mu[j])
-        np.matmul(self._affine_map, z, out=out[:4])
-        return out
-
-    def _workspace(self, n: int) -> tuple[NDArray[np.float64], ...]:
-        """Scratch arrays of :meth:`advance_columns` for ``n`` columns, kept between calls.
-
-        Fresh temporaries of this size (up to 448 KiB at n = 4096) go through malloc's
-        large-block path, which can hand pages back to the system and fault them in again on
-        every call, and start cold in the cache; reused ones stay hot. They are per thread
-        (numpy releases the GIL inside its loops, so threads must not share them), and only the
-        last ``n`` up to ``_MAX_WORKSPACE_COLUMNS`` is kept, so a huge batch holds no memory.
-        """
-        work = getattr(self._workspaces, "arrays", None)
-        if work is None or work[0].shape[1] != n:
-            work = (np.empty((14, n)), np.empty((3, 2, n)), np.empty((2, 4, n)))
-            if n <= _MAX_WORKSPACE_COLUMNS:
-                self._workspaces.arrays = work
-        return work
-
-    def __getstate__(self) -> dict[str, object]:
-        state = self.__dict__.copy()
-        del state["_workspaces"]  # thread-local scratch: neither picklable nor worth copying
-        return state
-
-    def __setstate__(self, state: dict[str, object]) -> None:
-        self.__dict__.update(state)
-        self._workspaces = threading.local()
+        return advance_columns(self.dt, self._lam_column, self._exp_lam_column, c1, c2, c3,
+                               self._affine_map, x, u)
 
     def advance(
         self, x: tuple[float, ...] | list[float], u1: float, u2: float
@@ -353,23 +297,108 @@ class ExactStep:
         lam, exp_lam, c1, c2, c3 = self._scalars
         h = self.dt
         y0, y1, y2, y3, a1, a2 = x
-        mu1 = c1[0] + c2[0] * u1
-        mu2 = c1[1] + c2[1] * u2
-        e1 = math.exp(-h * mu1)
-        e2 = math.exp(-h * mu2)
-        ai1 = c3[0] * u1 / mu1
-        ai2 = c3[1] * u2 / mu2
-        g1 = a1 - ai1
-        g2 = a2 - ai2
-        z = [y0, y1, y2, y3, ai1, ai2]
-        if self._close_pairs:
-            z += [g1 * float(self._psi_stable(lam[i], mu1)) for i in range(4)]
-            z += [g2 * float(self._psi_stable(lam[i], mu2)) for i in range(4)]
-        else:
-            z += [g1 * (exp_lam[i] - e1) / (lam[i] + mu1) for i in range(4)]
-            z += [g2 * (exp_lam[i] - e2) / (lam[i] + mu2) for i in range(4)]
-        y = (self._affine_map @ np.array(z)).tolist()
+        ai1, g1, e1, forced1 = _muscle_float(h, lam, exp_lam, c1[0], c2[0], c3[0], u1, a1)
+        ai2, g2, e2, forced2 = _muscle_float(h, lam, exp_lam, c1[1], c2[1], c3[1], u2, a2)
+        z = [y0, y1, y2, y3, ai1, ai2, *forced1, *forced2]
+        y = [sum_in_order(row, z) for row in self._rows]
         return (y[0], y[1], y[2], y[3], ai1 + g1 * e1, ai2 + g2 * e2)
+
+
+def _muscle_float(h: float, lam: tuple[float, ...], exp_lam: tuple[float, ...], c1: float,
+                  c2: float, c3: float, u: float, a: float
+                  ) -> tuple[float, float, float, list[float]]:
+    """One muscle of :func:`advance_columns` on Python floats: ``(a∞, gap, e^{-μh}, gap ψ)``."""
+    mu = u * c2 + c1
+    d = [lam[k] + mu for k in range(4)]
+    e = portable.exp_float(mu * -h)
+    if all(-(dk if dk < 0.0 else -dk) * h >= _KERNEL_CLOSE for dk in d):
+        p01, p23 = d[0] * d[1], d[2] * d[3]
+        q = 1.0 / (p01 * p23 * mu)
+        inv_mu = p01 * p23 * q
+        q *= mu
+        inv_d = (d[1] * p23 * q, d[0] * p23 * q, p01 * d[3] * q, p01 * d[2] * q)
+        ai = (u * c3) * inv_mu
+        g = a - ai
+        return ai, g, e, [(exp_lam[k] - e) * g * inv_d[k] for k in range(4)]
+    ai = (u * c3) / mu
+    g = a - ai
+    forced = []
+    for k in range(4):
+        z = (d[k] if d[k] < 0.0 else -d[k]) * h
+        if z > -_KERNEL_CLOSE:
+            p = _EXPREL_TAYLOR[0]
+            for c in _EXPREL_TAYLOR[1:]:
+                p = p * z + c
+            forced.append(g * (h * (exp_lam[k] if lam[k] > -mu else e) * p))
+        else:
+            forced.append((exp_lam[k] - e) * g / d[k])
+    return ai, g, e, forced
+
+
+def advance_columns(h: float, lam: NDArray[np.float64], exp_lam: NDArray[np.float64],
+                    c1: NDArray[np.float64], c2: NDArray[np.float64], c3: NDArray[np.float64],
+                    affine_map: NDArray[np.float64], x: NDArray[np.float64],
+                    u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The exact step on columns, operation for operation as the compiled kernel's
+    ``plant_column`` (``_kernel_core.h``), so the two give the same bits.
+
+    ``x`` (6, n), ``u`` (2, n); ``lam``, ``exp_lam`` (4, 1) for one plant or (4, n) for one a
+    column, ``c1, c2, c3`` (2, 1) or (2, n), ``affine_map`` (4, 14) or (n, 4, 14). The ten
+    quotients ``1/(λ_k + μ_j)`` and ``1/μ_j`` come from two divisions; a column where some
+    ``|λ_k + μ_j| h < 0.1`` is computed again with true divisions and, where the rates are that
+    close, ``ψ = h e^{max(λ, -μ) h} exprel(-|λ + μ| h)`` with ``exprel`` by its series to
+    ``z^10`` (the divided difference would cancel). Returns a new (6, n) array.
+    """
+    mu = u * c2 + c1                                      # (2, n)
+    d = lam[None] + mu[:, None]                           # (2, 4, n)
+    e = portable.exp(mu * -h)
+    elam = exp_lam[None]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        p01, p23 = d[:, 0] * d[:, 1], d[:, 2] * d[:, 3]
+        q = 1.0 / (p01 * p23 * mu)
+        inv_mu = p01 * p23 * q
+        q = q * mu
+        inv_d = np.stack((d[:, 1] * p23 * q, d[:, 0] * p23 * q, p01 * d[:, 3] * q,
+                          p01 * d[:, 2] * q), axis=1)
+        ai = (u * c3) * inv_mu
+        g = x[4:] - ai
+        forced = (elam - e[:, None]) * g[:, None] * inv_d  # (2, 4, n)
+        z = np.where(d < 0.0, d, -d) * h
+        close = z > -_KERNEL_CLOSE
+        redo = np.flatnonzero(close.any(axis=(0, 1)))
+        if redo.size:  # rare: the columns with close rates, as the kernel's second pass
+            ai[:, redo] = (u[:, redo] * c3[:, redo if c3.shape[1] > 1 else [0]]) / mu[:, redo]
+            g[:, redo] = x[4:, redo] - ai[:, redo]
+            gr = g[:, None, redo]
+            dr, zr = d[..., redo], z[..., redo]
+            er = e[:, None, redo]
+            elr = elam[..., redo if elam.shape[-1] > 1 else [0]]
+            p = np.full_like(zr, _EXPREL_TAYLOR[0])
+            for c in _EXPREL_TAYLOR[1:]:
+                p = p * zr + c
+            lam_r = lam[None, :, redo if lam.shape[-1] > 1 else [0]]
+            series = gr * (h * np.where(lam_r > -mu[:, None, redo], elr, er) * p)
+            forced[..., redo] = np.where(close[..., redo], series, (elr - er) * gr / dr)
+    n = x.shape[1]
+    zs = [x[0], x[1], x[2], x[3], ai[0], ai[1], *forced.reshape(8, n)]
+    out = np.empty((6, n))
+    # the product summed over z's rows in order, as the kernel's DOT14 (a BLAS product would
+    # round by the CPU's kernel)
+    M = affine_map[..., None] if affine_map.ndim == 2 else np.moveaxis(affine_map, 0, -1)
+    y = M[:, 0] * zs[0]
+    for k in range(1, 14):
+        y = y + M[:, k] * zs[k]
+    out[:4] = y
+    out[4:] = ai + g * e
+    return out
+
+
+def sum_in_order(row: tuple[float, ...], z: list[float]) -> float:
+    """``row · z`` on Python floats, summed from the first entry on (the kernel's order)."""
+    acc = row[0] * z[0]
+    for a, b in zip(row[1:], z[1:], strict=True):
+        acc += a * b
+    return acc
 
 
 @lru_cache(maxsize=128)

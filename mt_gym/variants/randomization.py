@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import portable
 from ..checks import require_positive, require_positive_fields
 from ..plant import MusculotendonParams, PlantParams
 from ..plant.params import plant_columns
@@ -76,7 +77,9 @@ class LogUniform(Uniform):
     kind: str = field(default="loguniform", init=False, repr=False)
 
     def sample(self, rng: np.random.Generator) -> float:
-        return float(np.exp(rng.uniform(np.log(self.low), np.log(self.high))))
+        # mt_gym.portable's log and exp: numpy's own round by the CPU (AVX-512 or not)
+        return float(portable.exp(rng.uniform(float(portable.log(self.low)),
+                                              float(portable.log(self.high)))))
 
 
 Distribution = Fixed | Uniform | LogUniform
@@ -262,7 +265,7 @@ class ParameterRandomization:
         factors = np.repeat(factors[None], uniforms.shape[0], axis=0)
         if slots.size:
             draws = lows + ranges * uniforms
-            factors[:, slots] = np.where(logs, np.exp(draws), draws)
+            factors[:, slots] = np.where(logs, portable.exp(draws), draws)
         return factors
 
     @cached_property
@@ -282,8 +285,8 @@ class ParameterRandomization:
             elif dist is not None:
                 log = isinstance(dist, LogUniform)
                 slots.append(slot)
-                lows.append(np.log(dist.low) if log else dist.low)
-                highs.append(np.log(dist.high) if log else dist.high)
+                lows.append(float(portable.log(dist.low)) if log else dist.low)
+                highs.append(float(portable.log(dist.high)) if log else dist.high)
                 logs.append(log)
         lows_array = np.array(lows, dtype=np.float64)
         return (fixed, np.array(slots, dtype=np.intp), lows_array,

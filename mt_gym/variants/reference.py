@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import portable
 from ..plant import compiled
 
 __all__ = ["Reference", "StepReference", "SineReference", "RandomReference"]
@@ -80,9 +81,9 @@ class ReferenceSignal:
 
     def offset_and_rate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(r(t), ṙ(t))``, the angles computed once: in one pass of the compiled kernel
-        where it is built (:mod:`mt_gym.plant.compiled`; the same operations, in the same
-        order, and the C library's sine and cosine, which numpy's loops call too where they
-        have none of their own), else in numpy."""
+        where it is built (:mod:`mt_gym.plant.compiled`), else in numpy, by the same
+        operations in the same order (:func:`mt_gym.portable.sin` and ``cos``, which the kernel
+        computes alike), so the two give the same bits on any CPU."""
         t = np.asarray(t, float)
         module = compiled.kernel()
         n, k = self.amplitudes.shape
@@ -93,12 +94,12 @@ class ReferenceSignal:
                                     offset, rate, n, k)
             return offset, rate
         angle = self._angle(t)
-        waves = self.amplitudes * np.sin(angle)
+        waves = self.amplitudes * portable.sin(angle)
         offset = np.where(t >= self.step_time, self.step_size, 0.0) + _sum(waves)
         return offset, self._rate(angle)
 
     def _rate(self, angle: NDArray[np.float64]) -> NDArray[np.float64]:
-        return _sum((2 * np.pi) * self.frequencies * self.amplitudes * np.cos(angle))
+        return _sum((2 * np.pi) * self.frequencies * self.amplitudes * portable.cos(angle))
 
     def _angle(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         return (2 * np.pi) * self.frequencies * t[..., None] + self.phases
