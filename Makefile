@@ -17,6 +17,8 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 -q
+	$(PY) tests/dispatch_levels.py -n 2
+	$(VENV)/bin/ruff check mt_gym baselines tests
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet --site-dir "$$(mktemp -d)"
 	PYTHON=$(abspath $(PY)) tests/packaging/check_wheel.sh
 

@@ -1,5 +1,5 @@
 """How fast the compiled kernel's loops run alone, by compiler flags: the measurement behind the
-Speed section's limit (issue 16).
+Speed section's limit.
 
 Builds ``baselines/kernel_harness.c`` (the loops of ``mt_gym/plant/_kernel_core.h`` with no
 Python) with gcc for this machine's instruction set (``-march=native``; the built kernel picks

@@ -4,10 +4,17 @@ J* is the best local optimum IPOPT finds for a non-convex problem, warm-started 
 LQR; nothing proves it global. This script solves every benchmark case again from several
 initial guesses (``mt_gym.optimal.MultiStart``: the LQR rollout, zero excitation, the NMPC's
 closed-loop excitations and random sequences), reports the spread between the local optima each
-reached, compares the best with the benchmark's J* (the single LQR-started solve of
-``results/benchmark/optimal_cache``) and with the best benchmarked controller of
-``results/benchmark/benchmark.csv``. Solutions are cached under ``cache_dir`` (a rerun resumes).
-Writes ``multistart.json`` and ``multistart.md`` into ``out_dir``, atomically.
+reached and compares the best with the benchmark's J* (the single LQR-started solve of
+``results/benchmark/optimal_cache``): the solves go to ``multistart.json``. The report,
+``multistart.md``, joins them with the best controller of each case in
+``results/benchmark/benchmark.csv`` as that file is when the report is written:
+``--report-only`` rewrites it from ``multistart.json`` without solving anything (after a new
+benchmark run). Solutions are cached under ``cache_dir`` (a rerun resumes). Both files are
+written into ``out_dir``, atomically.
+
+IPOPT's iterations go through the CPU's BLAS, so local optima that agree to round-off (relative
+differences near 1e-13) differ by CPU in those digits: the report prints J* to six significant
+digits and relative differences below :data:`ROUND_OFF` as "< 1e-10".
 
 Run: ``python baselines/optimal_multistart.py`` (about 15 s a case on one core, 60 cases);
 ``--help`` lists the arguments; ``--max-cases 2 --horizon 0.2`` is a smoke run.
@@ -58,6 +65,13 @@ class Args:
     """output folder"""
     progress: bool = True
     """show progress"""
+    report_only: bool = False
+    """rewrite multistart.md from out_dir/multistart.json and benchmark_csv; solve nothing"""
+
+
+#: Relative differences between local optima below this are IPOPT's round-off, which depends on
+#: the CPU (its BLAS): the report does not print their digits.
+ROUND_OFF = 1e-10
 
 
 def _controller_costs(path: str) -> dict[str, dict[str, float]]:
@@ -73,6 +87,19 @@ def _controller_costs(path: str) -> dict[str, dict[str, float]]:
 
 
 def main(args: Args) -> dict:
+    out = Path(args.out_dir)
+    if args.report_only:
+        result = json.loads((out / "multistart.json").read_text())
+    else:
+        result = solve(args)
+        write_text_atomic(out / "multistart.json", json.dumps(result, indent=1) + "\n")
+    controllers = _controller_costs(args.benchmark_csv) if result["args"]["horizon"] == 3.0 else {}
+    write_text_atomic(out / "multistart.md", markdown(result, controllers))
+    return result
+
+
+def solve(args: Args) -> dict:
+    """Every case's multi-start and single-start solves (the content of ``multistart.json``)."""
     t0 = time.perf_counter()
     cost = BenchmarkCost(horizon=args.horizon)
     cases = first_cases(args.n_random_cases, BENCHMARK_SEED, args.max_cases)
@@ -83,12 +110,9 @@ def main(args: Args) -> dict:
                         progress=args.progress, multistart=starts)
     single = solve_batch(states, problem, cache_dir=args.bound_cache or None,
                          progress=args.progress)
-    controllers = _controller_costs(args.benchmark_csv) if args.horizon == 3.0 else {}
     rows = []
     for case, m, s in zip(cases, multi, single, strict=True):
         reached = [c for c in (m.start_costs or {}).values() if c is not None]
-        others = controllers.get(case.name, {})
-        best_controller = min(others, key=others.get) if others else None
         rows.append({
             "case": case.name,
             "start_costs": m.start_costs,
@@ -99,27 +123,20 @@ def main(args: Args) -> dict:
             "bound": s.cost,
             "best_below_bound": (s.cost - m.cost) / s.cost
             if m.cost is not None and s.cost is not None else None,
-            "best_controller": best_controller,
-            "best_controller_cost": others.get(best_controller) if best_controller else None,
         })
     ok = [r for r in rows if r["spread"] is not None]
-    result = {
-        "args": dataclasses.asdict(args),
+    args_record = dataclasses.asdict(args)
+    del args_record["report_only"]
+    return {
+        "args": args_record,
         "starts": repr(starts),
         "rows": rows,
         "n_cases": len(rows),
         "max_spread": max((r["spread"] for r in ok), default=None),
         "max_best_below_bound": max((r["best_below_bound"] for r in rows
                                      if r["best_below_bound"] is not None), default=None),
-        "n_controller_below_bound": sum(
-            1 for r in rows if r["best_controller_cost"] is not None and r["bound"] is not None
-            and r["best_controller_cost"] < r["bound"]),
         "wall_time_s": time.perf_counter() - t0,
     }
-    out = Path(args.out_dir)
-    write_text_atomic(out / "multistart.json", json.dumps(result, indent=1) + "\n")
-    write_text_atomic(out / "multistart.md", markdown(result))
-    return result
 
 
 def _f(value: float | None, spec: str = ".6g") -> str:
@@ -127,8 +144,24 @@ def _f(value: float | None, spec: str = ".6g") -> str:
         else format(value, spec)
 
 
-def markdown(result: dict) -> str:
+def _relative(value: float | None) -> str:
+    """A relative difference between optima: its digits where they are not round-off."""
+    if value is None or math.isnan(value):
+        return "failed"
+    return f"< {ROUND_OFF:.0e}" if abs(value) < ROUND_OFF else format(value, ".1e")
+
+
+def markdown(result: dict, controllers: dict[str, dict[str, float]]) -> str:
+    """The report of ``result`` (``multistart.json``), with ``controllers``, the benchmark's
+    ``case -> controller -> J`` (:func:`_controller_costs`)."""
     a, rows = result["args"], result["rows"]
+    best = {}
+    for r in rows:
+        others = controllers.get(r["case"], {})
+        name = min(others, key=others.get) if others else None
+        best[r["case"]] = (name, others.get(name) if name else None)
+    below = sum(1 for r in rows if best[r["case"]][1] is not None and r["bound"] is not None
+                and best[r["case"]][1] < r["bound"])
     names = list(rows[0]["start_costs"]) if rows and rows[0]["start_costs"] else []
     lines = [
         "### Multi-start check of the optimal-control bound (`baselines/optimal_multistart.py`)",
@@ -137,23 +170,26 @@ def markdown(result: dict) -> str:
         "the switched LQR: nothing proves it global. Each of the "
         f"{result['n_cases']} benchmark cases (horizon {a['horizon']} s, control period "
         f"{a['control_dt']} s) was solved again from {len(names)} initial guesses "
-        f"({', '.join(names)}; `{result['starts']}`).",
+        f"({', '.join(names)}; `{result['starts']}`). Relative differences below "
+        f"{ROUND_OFF:.0e} are IPOPT's round-off, whose digits depend on the CPU's BLAS, and are "
+        "printed as such.",
         "",
         f"* Largest spread between the local optima of one case, (worst − best)/best: "
-        f"{_f(result['max_spread'], '.2e')}.",
+        f"{_relative(result['max_spread'])}.",
         f"* Largest improvement of the best start over the benchmark's J*, (J* − best)/J*: "
-        f"{_f(result['max_best_below_bound'], '.2e')} (negative: J* is the best).",
-        f"* Cases where a benchmarked controller scores below J*: "
-        f"{result['n_controller_below_bound']}.",
+        f"{_relative(result['max_best_below_bound'])} (negative: J* is the best).",
+        f"* Cases where a benchmarked controller (`{a['benchmark_csv']}`) scores below J*: "
+        f"{below}.",
         "",
         "| case | J* [s] | best start [s] | spread | (J* − best)/J* | best controller | its J [s] |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        name, cost = best[r["case"]]
         lines.append(
-            f"| {r['case']} | {_f(r['bound'])} | {_f(r['best'])} | {_f(r['spread'], '.1e')} | "
-            f"{_f(r['best_below_bound'], '.1e')} | {r['best_controller'] or '—'} | "
-            f"{'—' if r['best_controller_cost'] is None else _f(r['best_controller_cost'])} |")
+            f"| {r['case']} | {_f(r['bound'])} | {_f(r['best'])} | {_relative(r['spread'])} | "
+            f"{_relative(r['best_below_bound'])} | {name or '—'} | "
+            f"{'—' if cost is None else _f(cost)} |")
     return "\n".join(lines) + "\n"
 
 

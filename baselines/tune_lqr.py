@@ -102,17 +102,22 @@ def converged(
     return (term_step == 0) & (np.abs(states[:, -1, 0]) <= band)
 
 
-def main(args: Args) -> dict:
-    t0 = time.perf_counter()
+def _problem(args: Args) -> tuple[PlantParams, TerminationLimits, BenchmarkCost, int,
+                                  NDArray[np.float64], NDArray[np.float64]]:
+    """The plant, limits, cost, episode length, rest starts and attraction probes of a search."""
     params = PlantParams()
-    limits = TerminationLimits()
     cost = BenchmarkCost.for_plant(params, effort_weight=args.effort_cost, horizon=args.horizon)
-    steps = cost.steps(args.control_dt)
-    starts = args.rest_errors()
     bound = params.error_bound
     half = (np.arange(args.n_probe // 2) + 1) / (args.n_probe // 2) * bound * (1 - 1e-6)
     probes = np.concatenate((-half[::-1], half))
+    return (params, TerminationLimits(), cost, cost.steps(args.control_dt), args.rest_errors(),
+            probes)
 
+
+def search_rows(args: Args) -> list[dict]:
+    """One row per weight pair of the grid whose Riccati equation has a stabilising solution."""
+    params, limits, cost, steps, starts, probes = _problem(args)
+    bound = params.error_bound
     rows = []
     for q_v in args.velocity_weights:
         for r in args.effort_weights:
@@ -135,7 +140,9 @@ def main(args: Args) -> dict:
                     "velocity_weight": q_v,
                     "effort_weight": r,
                     "gain": lqr.gain[0].tolist(),
-                    "spectral_radius": float(np.abs(lqr.closed_loop_eigenvalues()).max()),
+                    # LAPACK's eigenvalues differ by CPU in the last digits: 10 are kept
+                    "spectral_radius": float(
+                        f"{np.abs(lqr.closed_loop_eigenvalues()).max():.10g}"),
                     "mean_cost": float(J[:n_s].mean()),
                     "starts_diverged": int((~ok[:n_s]).sum()),
                     "attraction_radius": radius,
@@ -146,6 +153,13 @@ def main(args: Args) -> dict:
                     ),
                 }
             )
+    return rows
+
+
+def main(args: Args) -> dict:
+    t0 = time.perf_counter()
+    _, _, cost, steps, starts, probes = _problem(args)
+    rows = search_rows(args)
 
     covering = [row for row in rows if row["covers_feasible_range"]]
     if covering:

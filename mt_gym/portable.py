@@ -72,6 +72,11 @@ def exp_float(x: float) -> float:
     return p * math.ldexp(1.0, int(k))
 
 
+#: 1/17!, 1/16!, ..., 1/2!, 1: the Taylor coefficients of ``exprel`` below ``|z| = 0.5``
+#: (truncation below 1e-21 there), highest first.
+_EXPREL_SERIES = tuple(1.0 / float(math.factorial(n)) for n in range(17, 0, -1))
+
+
 def exprel(z: ArrayLike) -> NDArray[np.float64]:
     """``(e^z - 1) / z``, 1 at ``z = 0``: the series below ``|z| = 0.5``, the quotient above it.
 
@@ -80,12 +85,9 @@ def exprel(z: ArrayLike) -> NDArray[np.float64]:
     """
     z = np.asarray(z, dtype=np.float64)
     small = np.abs(z) < 0.5
-    # Taylor series of (e^z - 1)/z = sum z^n/(n+1)!, to z^16 (truncation below 1e-21 at 0.5).
-    p = np.full_like(z, 1.0 / 355687428096000.0)  # 1/17!
-    factorial = 355687428096000.0
-    for n in range(16, 0, -1):
-        factorial /= n + 1
-        p = p * z + 1.0 / factorial
+    p = np.full_like(z, _EXPREL_SERIES[0])
+    for c in _EXPREL_SERIES[1:]:
+        p = p * z + c
     with np.errstate(divide="ignore", invalid="ignore"):
         quotient = (exp(z) - 1.0) / z
     return np.where(small, p, quotient)
@@ -98,6 +100,16 @@ def expm1(x: ArrayLike) -> NDArray[np.float64]:
     return np.where(np.abs(x) < 0.5, x * exprel(x), exp(x) - 1.0)
 
 
+def _expm1_float(x: float) -> float:
+    """:func:`expm1` on one Python float: the same operations, so the same bits."""
+    if abs(x) < 0.5:
+        p = _EXPREL_SERIES[0]
+        for c in _EXPREL_SERIES[1:]:
+            p = p * x + c
+        return x * p
+    return exp_float(x) - 1.0
+
+
 def tanh(x: ArrayLike) -> NDArray[np.float64]:
     """``tanh x = -expm1(-2|x|) / (expm1(-2|x|) + 2)`` with the sign of ``x``, to a few ulps.
 
@@ -105,6 +117,12 @@ def tanh(x: ArrayLike) -> NDArray[np.float64]:
     (True, -1.0)
     """
     x = np.asarray(x, dtype=np.float64)
+    if x.size <= 4:  # a controller's one observation: floats, without numpy's per-call cost
+        values = []
+        for v in x.ravel().tolist():
+            m = _expm1_float(-2.0 * abs(v))
+            values.append(math.copysign(-m / (m + 2.0), v))
+        return np.array(values).reshape(x.shape)
     m = expm1(-2.0 * np.abs(x))
     return np.copysign(-m / (m + 2.0), x)
 

@@ -168,8 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--list", action="store_true", help="print the levels and exit")
     parser.add_argument("--probe", action="store_true", help="print the probe's digests")
-    parser.add_argument("pytest_args", nargs="*", help="more pytest arguments")
-    args = parser.parse_args(argv)
+    args, pytest_args = parser.parse_known_args(argv)  # the rest goes to pytest (e.g. -n 2)
     if args.probe:
         print(" ".join(f"{k}={v}" for k, v in probe().items()))
         return 0
@@ -181,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, level in levels().items():
         print(f"== {name}: {' '.join(f'{k}={v}' for k, v in level.items())}", flush=True)
         done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-m", "committed",
-                               "-p", "no:cacheprovider", *args.pytest_args],
+                               "-p", "no:cacheprovider", *pytest_args],
                               env=environment(level), cwd=ROOT)
         if done.returncode:
             failed.append(name)

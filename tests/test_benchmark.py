@@ -222,6 +222,7 @@ def _recorded_quick_success() -> dict[str, tuple[int, int]]:
 SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{ENV}_*") if (p / f"{ENV}.zip").is_file())
 
 
+@pytest.mark.committed
 @pytest.mark.skipif(not SHIPPED, reason="no shipped agents")
 @pytest.mark.parametrize("folder", SHIPPED, ids=lambda p: f"{p.parent.name}-{p.name}")
 def test_shipped_agent_reproduces_its_recorded_success(folder):

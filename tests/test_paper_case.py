@@ -30,6 +30,7 @@ def test_paper_case_is_the_benchmarks_first_case():
     assert paper_case().name == "paper"
 
 
+@pytest.mark.committed
 def test_paper_case_scores_as_the_committed_benchmark_and_only_reads_the_cache():
     pytest.importorskip("casadi")
     before = sorted((p.name, p.stat().st_mtime_ns) for p in CACHE.iterdir())

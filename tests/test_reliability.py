@@ -1,4 +1,4 @@
-"""Reliability (issue 13): commands fail loudly, lose nothing, and never reuse a damaged result.
+"""Reliability: commands fail loudly, lose nothing, and never reuse a damaged result.
 
 The tests are named by what they guard, and ``baselines/reliability.py`` counts them by name
 for the README's Reliability section:
@@ -689,6 +689,7 @@ def test_fault_two_concurrent_benchmarks_into_one_folder_leave_one_complete_set(
 
 # -- the README's figures -------------------------------------------------------------------------
 
+@pytest.mark.committed
 def test_readme_reliability_block_is_the_committed_output_of_the_count():
     """The README's Reliability figures are those ``baselines/reliability.py --out-dir
     results/reliability --update-readme README.md`` counted, and its record lists every test

@@ -378,22 +378,17 @@ RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{rc.RANDOMIZED
                             if (p / f"{rc.RANDOMIZED_ENV_ID}.zip").is_file())
 
 
+@pytest.mark.committed
 @pytest.mark.skipif(not RANDOMIZED_SHIPPED, reason="no shipped randomised-plant agents")
 @pytest.mark.parametrize("folder", RANDOMIZED_SHIPPED, ids=lambda p: f"{p.parent.name}-{p.name}")
-def test_shipped_randomised_agent_reproduces_the_committed_results(folder, monkeypatch):
+def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
     torch = pytest.importorskip("torch")  # loading a shipped agent needs the rl extra
 
-    from mt_gym.plant import compiled
-
-    # The committed results were computed with the compiled step, which gives the same bits on
-    # every x86-64 (IEEE operations only, its own exponential); numpy's exp does not (its SIMD
-    # path depends on the CPU). These agents' closed loops amplify round-off (up to 40 % in J,
-    # and successes flip, between the numpy step on one CPU and the compiled one on another),
-    # so they are reproduced with the step that made them, or not at all.
-    monkeypatch.delenv(compiled.ENV_VAR, raising=False)
-    if compiled.kernel() is None:
-        pytest.skip("the compiled step is not built (pip install -e . with a C compiler)")
-
+    # Every constant and step of the closed loop is computed in mt_gym.portable arithmetic, so
+    # the committed rows come back bit for bit on any x86-64 CPU, with the compiled step or
+    # the numpy one (tests/dispatch_levels.py runs this test under each dispatch level). These
+    # agents' closed loops amplify round-off (an ulp becomes up to 40 % in J), so nothing
+    # looser than equality would show that.
     from mt_gym.rl.agent import load_agent
 
     torch.set_num_threads(1)
@@ -415,4 +410,4 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder, monke
         for case, row in zip(cases, run.rows, strict=True):
             ref = committed[(condition, case.name)]
             assert row["success"] == float(ref["success"])
-            assert row["J"] == pytest.approx(float(ref["J"]), rel=1e-6)
+            assert row["J"] == float(ref["J"])

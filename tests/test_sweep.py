@@ -426,6 +426,7 @@ def test_the_same_sweep_runs_on_a_ray_cluster_started_with_ray_start(tmp_path):
         _end_session(head)
 
 
+@pytest.mark.committed
 def test_the_sweep_results_the_site_shows_are_the_committed_output_of_the_sweep():
     """The site's sweep page (docs/results/sweep.md) includes the ``sweep.md`` of every sweep
     committed under ``results/sweep/``, and those tables are what ``mt-gym sweep`` computed from

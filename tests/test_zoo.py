@@ -163,6 +163,7 @@ def benchmark_rows(name: str, n: int) -> list[dict[str, str]]:
     return rows[:n]
 
 
+@pytest.mark.committed
 @pytest.mark.parametrize(("algo", "cls"), [("ppo", "PPO"), ("sac", "SAC")])
 def test_sb3_load_and_evaluate_policy_score_as_the_benchmark(algo, cls):
     """The README's three lines, with the benchmark's cases and reward ``-l_k``: the episode
@@ -210,7 +211,7 @@ def test_agent_env_without_cases_is_the_training_env():
     assert obs.shape == (1, 6) and np.all(np.abs(obs) <= env.clip_obs)
 
 
-# -- item 9 of issue 13: agents load without executing code ---------------------------------------
+# -- agents load without executing code -- ---------------------------------------
 
 class _Evil:
     def __init__(self, marker: Path) -> None:

@@ -1,0 +1,144 @@
+"""Every generated file under ``results/`` is what its command writes today.
+
+Each test runs the command's fast part (one design, a few cases) and compares it with the
+committed numbers, bit for bit, or renders the committed report again from the committed data it
+was written from and compares the text. Figures (PNG, GIF) are not compared: their bytes depend
+on matplotlib's and FreeType's versions; the data they plot is. Timings (``speed.json``, the
+wall times a report states) are measurements of the machine that made them: they are compared
+only as the report renders them from its own record.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results"
+
+pytestmark = pytest.mark.committed
+
+
+def _script(name: str):
+    """A script of ``baselines/`` as a module."""
+    spec = importlib.util.spec_from_file_location(f"baselines_{name}", ROOT / "baselines" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _json(path: Path):
+    return json.loads(path.read_text())
+
+
+def test_multistart_report_joins_its_solves_with_todays_benchmark():
+    """multistart.md from multistart.json and the committed benchmark.csv (what
+    ``optimal_multistart.py --report-only`` writes), and its best controller per case is the
+    lowest J of that case in benchmark.csv."""
+    ms = _script("optimal_multistart")
+    result = _json(RESULTS / "benchmark" / "multistart.json")
+    costs = ms._controller_costs(str(RESULTS / "benchmark" / "benchmark.csv"))
+    text = ms.markdown(result, costs)
+    assert text == (RESULTS / "benchmark" / "multistart.md").read_text()
+    with open(RESULTS / "benchmark" / "benchmark.csv", newline="") as f:
+        paper = [r for r in csv.DictReader(f)
+                 if r["case"] == "paper" and r["family"] != "optimal" and r["status"] == "ok"]
+    best = min(paper, key=lambda r: float(r["J"]))
+    assert f"| paper | " in text and f"| {best['controller']} |" in text.split("| paper |")[1].split("\n")[0]
+
+
+def test_lqr_weight_search_row_of_the_chosen_design_reproduces():
+    """tune_lqr.json's chosen design, searched again alone (the fast part of the command: one
+    weight pair instead of the grid), gives the committed row bit for bit, and tune_lqr.md is
+    its report."""
+    tune = _script("tune_lqr")
+    committed = _json(RESULTS / "lqr" / "tune_lqr.json")
+    best = committed["best"]
+    args = tune.parse_args([])
+    args.velocity_weights = (best["velocity_weight"],)
+    args.effort_weights = (best["effort_weight"],)
+    args.out_dir = ""
+    args.docs = ""
+    row = tune.search_rows(args)[0]
+    assert row == best
+    assert tune.markdown(committed) == (RESULTS / "lqr" / "tune_lqr.md").read_text()
+
+
+def test_optimal_bound_report_is_its_record():
+    bound = _script("optimal_bound")
+    committed = _json(RESULTS / "lqr" / "optimal_bound.json")
+    assert bound.markdown(committed) == (RESULTS / "lqr" / "optimal_bound.md").read_text()
+
+
+def test_optimal_bound_lqr_costs_are_the_weight_searchs():
+    """The LQR's mean J over the rest starts, in optimal_bound.json, is tune_lqr.json's chosen
+    design's (two commands, one closed loop)."""
+    bound = _json(RESULTS / "lqr" / "optimal_bound.json")
+    tune = _json(RESULTS / "lqr" / "tune_lqr.json")
+    assert bound["mean_lqr_cost_same_starts"] == pytest.approx(tune["best"]["mean_cost"], rel=1e-12)
+
+
+def test_selection_report_is_its_record():
+    select = _script("select_pilots")
+    committed = _json(RESULTS / "selection" / "selection.json")
+    assert select._markdown(committed) == (RESULTS / "selection" / "selection.md").read_text()
+
+
+def test_certify_report_is_its_summary():
+    from mt_gym.benchmark.certify import _markdown
+
+    summary = _json(RESULTS / "certify" / "summary.json")
+    text = _markdown(summary["controllers"], summary["wall_time_s"], "certify.png")
+    assert text == (RESULTS / "certify" / "certify.md").read_text()
+
+
+def test_certify_lqr_row_reproduces():
+    """The switched LQR's certificate, computed again, is its committed row: the closed loop's
+    numbers to their LAPACK round-off, the Lyapunov solver's (an SDP) to 4 digits, the most the
+    report prints."""
+    from mt_gym.benchmark.certify import CertifyConfig, _row, certify_controllers
+
+    summary = _json(RESULTS / "certify" / "summary.json")
+    committed = next(r for r in summary["controllers"] if r["name"] == "lqr")
+    config = CertifyConfig(agents_dir="", progress=False, controllers=("lqr",))
+    (name, family, cert, seconds), = certify_controllers(config, {})
+    row = _row(name, family, cert, seconds, None)
+    for key in ("certified", "stable", "structure", "n_evaluated"):
+        assert row[key] == committed[key], key
+    # the equilibrium and the spectral radii go through LAPACK (round-off by CPU), the level
+    # and decay rate through the SDP solver
+    for key, rel in (("equilibrium", 1e-9), ("spectral_radii", 1e-12), ("rest_radius_m", 1e-6),
+                     ("max_error_m", 1e-6), ("decay_rate_per_s", 1e-4), ("region_level", 1e-4)):
+        assert row[key] == pytest.approx(committed[key], rel=rel, abs=1e-15), key
+
+
+def test_speed_report_is_its_record():
+    from mt_gym.speed import render_markdown
+
+    record = _json(RESULTS / "speed" / "speed.json")
+    assert render_markdown(record) == (RESULTS / "speed" / "speed.md").read_text()
+
+
+def test_benchmark_rows_of_the_analytic_controllers_reproduce():
+    """The benchmark's PD, LQR and tracking-free rows on its first cases, run again, are the
+    committed rows of benchmark.csv bit for bit."""
+    from mt_gym.benchmark import run_policy
+    from mt_gym.benchmark.cases import benchmark_cases
+    from mt_gym.controllers import SwitchedLQR, SwitchedTanhPD
+    from mt_gym.cost import BenchmarkCost
+
+    with open(RESULTS / "benchmark" / "benchmark.csv", newline="") as f:
+        committed = {(r["controller"], r["case"]): r for r in csv.DictReader(f)}
+    cases = benchmark_cases()[:4]
+    for name, policy in (("lqr", SwitchedLQR()), ("pd-1ms", SwitchedTanhPD())):
+        run = run_policy(name, name, policy, policy.control_dt, cases, BenchmarkCost())
+        for case, row in zip(cases, run.rows, strict=True):
+            ref = committed[(name, case.name)]
+            assert row["J"] == float(ref["J"]), (name, case.name)
+            assert float(row["success"]) == float(ref["success"]), (name, case.name)
+    assert np.isfinite(float(committed[("lqr", "paper")]["J"]))
