@@ -30,6 +30,7 @@ from mt_gym.evaluation import rollout
 from mt_gym.files import write_json_and_markdown
 from mt_gym.optimal import NMPCPolicy, OptimalControlProblem, solve_batch
 from mt_gym.plant import PlantParams
+from mt_gym.record_paths import recorded_paths
 from mt_gym.task import settling_time
 
 DOCS_SECTION = "optimal_bound"
@@ -87,7 +88,7 @@ def main(args: Args) -> dict:
     bench = rows[:-1]
     ok = [r for r in bench if r["optimal_success"]]
     result: dict = {
-        "args": dataclasses.asdict(args),
+        "args": recorded_paths(dataclasses.asdict(args), ("cache_dir", "out_dir", "docs")),
         "mt_gym_version": mt_gym.__version__,
         "cost": dataclasses.asdict(cost),
         "rows": rows,

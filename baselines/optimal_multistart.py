@@ -28,6 +28,7 @@ from mt_gym.cli.args import parse_dataclass
 from mt_gym.cost import BenchmarkCost
 from mt_gym.files import write_text_atomic
 from mt_gym.optimal import MultiStart, OptimalControlProblem, solve_batch
+from mt_gym.record_paths import recorded_paths
 
 
 @dataclass
@@ -104,7 +105,8 @@ def main(args: Args) -> dict:
         })
     ok = [r for r in rows if r["spread"] is not None]
     result = {
-        "args": dataclasses.asdict(args),
+        "args": recorded_paths(dataclasses.asdict(args),
+                               ("cache_dir", "bound_cache", "benchmark_csv", "out_dir")),
         "starts": repr(starts),
         "rows": rows,
         "n_cases": len(rows),

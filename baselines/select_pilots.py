@@ -66,6 +66,7 @@ from mt_gym.controllers import (
 )
 from mt_gym.cost import BenchmarkCost
 from mt_gym.files import RESULTS_ROOT, write_json_and_markdown
+from mt_gym.record_paths import recorded_path
 from mt_gym.variants.reference import SineReference
 
 #: The tracking check's target, and the largest start error it uses [m].
@@ -163,7 +164,8 @@ def main(args: Args) -> dict[str, Any]:
     result = {"n_cases": len(cases), "optimal_solved": summary["bound_cases"],
               "regulation": rows, "families": families, "tracking": tracking,
               "conditions": conditions,
-              "agents_dir": args.agents_dir, "wall_time_s": time.perf_counter() - start}
+              "agents_dir": recorded_path(args.agents_dir),  # relative: the record is committed
+              "wall_time_s": time.perf_counter() - start}
     write_json_and_markdown(args.out_dir, "selection", result, _markdown(result))
     return result
 

@@ -37,6 +37,7 @@ from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
 from mt_gym.files import write_json_and_markdown
 from mt_gym.plant import PlantParams, exact_step
+from mt_gym.record_paths import recorded_paths
 from mt_gym.task import TerminationLimits, is_terminated, settling_time
 
 DOCS_SECTION = "tune_lqr"
@@ -169,7 +170,7 @@ def main(args: Args) -> dict:
     env_cost = cost.of_trajectory(traj)
 
     result = {
-        "args": dataclasses.asdict(args),
+        "args": recorded_paths(dataclasses.asdict(args), ("out_dir", "docs")),
         "mt_gym_version": mt_gym.__version__,
         "cost": dataclasses.asdict(cost),
         "start_errors": starts.tolist(),

@@ -22,6 +22,7 @@ import numpy as np
 
 from .files import replace_marked_block, write_text_atomic
 from .plant import PlantParams, compiled, exact_step
+from .record_paths import recorded_path
 
 __all__ = ["SpeedArgs", "run"]
 
@@ -252,7 +253,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         "machine": {"python": platform.python_version(), "numpy": np.__version__,
                     "gymnasium": gym.__version__, "processor": platform.processor() or "unknown",
                     "step": compiled.status()},
-        "settings": {k: (str(v) if isinstance(v, Path) else v)
+        "settings": {k: (recorded_path(v) if isinstance(v, Path) else v)
                      for k, v in asdict(args).items() if k != "results"},
     }
     single = {

@@ -170,11 +170,11 @@ def test_data_loss_4_a_sweep_trial_whose_training_finished_resumes_without_train
     (spec,) = grid_trials(config)
     first = run_trial(spec, config)
     assert first["status"] == "ok", first.get("traceback")
-    run = Path(first["run_dir"])
+    (run,) = (Path(spec.trial_dir) / "runs").iterdir()  # the record names it relatively
     before = snapshot(run)
     again = run_trial(spec, config)  # the record is rewritten; the run is not
     assert again["status"] == "ok", again.get("traceback")
-    assert again["run_dir"] == first["run_dir"] and again["resumed_from"] == str(run)
+    assert again["run_dir"] == first["run_dir"] == again["resumed_from"]
     assert snapshot(run) == before
     assert again["benchmark_J"] == first["benchmark_J"]
 

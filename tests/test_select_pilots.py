@@ -36,7 +36,7 @@ def test_select_pilots_smoke(tmp_path):
     cache = tmp_path / "cache"
     shutil.copytree(ROOT / "results/selection/optimal_cache", cache)
     solved = set(cache.iterdir())
-    args = module.Args(agents_dir="shipped", algos=("ppo",), seeds=("31",), n_random=0,
+    args = module.Args(agents_dir=str(ROOT / "agents"), algos=("ppo",), seeds=("31",), n_random=0,
                        out_dir=str(tmp_path / "out"), optimal_cache=str(tmp_path / "cache"),
                        conditions=("delay",))
     result = module.main(args)
@@ -55,6 +55,7 @@ def test_select_pilots_smoke(tmp_path):
     assert track["lqr-track-act"]["rms_worst_mm"] < track["lqr-track-jerk"]["rms_worst_mm"]
     saved = json.loads((tmp_path / "out/selection.json").read_text())
     assert saved["regulation"] == result["regulation"]
+    assert saved["agents_dir"] == "agents"  # the record names no folder of this machine
     assert "| ppo-track-31 | ppo-track |" in (tmp_path / "out/selection.md").read_text()
     assert np.isfinite([r["ratio_worst"] for r in result["regulation"]]).all()
     # under one period of delay the predictor over one period holds every start (it replays

@@ -310,14 +310,15 @@ def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_p
     assert 1 <= len(before) < 4
     assert not (results / "sweep.md").exists()  # killed before the tables
     runs_before = sorted(p.name for p in (results / "default" / "runs").iterdir())
-    models = {k: Path(r["run_dir"], "final_model.zip").stat().st_mtime_ns
+    # the records name paths from the sweep command's working directory, tmp_path
+    models = {k: (tmp_path / r["run_dir"] / "final_model.zip").stat().st_mtime_ns
               for k, r in before.items()}
     checkpointed = {}  # interrupted trainings with a checkpoint: resume must continue them
     for run in sorted((results / "default" / "runs").iterdir()):
         _, algo, seed, _ = run.name.split("__")
         if (run / "checkpoint" / "progress.json").is_file() and \
                 f"default__{algo}__{seed}" not in before:
-            checkpointed[f"default__{algo}__{seed}"] = str(run)
+            checkpointed[f"default__{algo}__{seed}"] = str(run.relative_to(tmp_path))
 
     rc, out = _finish(_sweep([str(TINY), "--results-dir", str(results), "--resume",
                               "--max-concurrent", "2"], tmp_path), timeout=240)
@@ -327,7 +328,7 @@ def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_p
     assert statuses == {f"default__{a}__{s}": "ok" for a in ("ppo", "sac") for s in (1, 2)}, out
     for k, record in before.items():  # finished trials were not run again
         assert json.loads((results / "trials" / f"{k}.json").read_text()) == record
-        assert Path(record["run_dir"], "final_model.zip").stat().st_mtime_ns == models[k]
+        assert (tmp_path / record["run_dir"] / "final_model.zip").stat().st_mtime_ns == models[k]
         assert f"started {k}" not in out
     for k, run in checkpointed.items():
         assert json.loads((results / "trials" / f"{k}.json").read_text())["resumed_from"] == run
@@ -383,7 +384,7 @@ def test_search_with_a_failing_variant_reports_it_and_writes_the_best_zoo_file(t
     assert out.count("FAILED broken__ppo__") == 2, out
     assert len(good) == 2 and all(r["status"] in ("ok", "stopped") for r in good), out
     for r in good:  # the sampled values are what the trial trained with
-        hp = load_hyperparams(Path(r["trial_dir"], "hyperparams", "ppo.yml"), ENV, "ppo")
+        hp = load_hyperparams(tmp_path / r["trial_dir"] / "hyperparams" / "ppo.yml", ENV, "ppo")
         assert hp.algo_kwargs["learning_rate"] == pytest.approx(r["params"]["learning_rate"])
         assert 1e-4 <= r["params"]["learning_rate"] <= 1e-3
         assert hp.policy_kwargs["net_arch"] == r["params"]["policy_kwargs.net_arch"]

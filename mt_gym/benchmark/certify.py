@@ -37,6 +37,7 @@ import numpy as np
 from ..analysis.certify import SETTLE_FROM, SETTLE_TIME, Certificate, certify
 from ..checks import require_non_negative_int
 from ..files import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
+from ..record_paths import recorded_path
 from .agents import SHIPPED_AGENTS, ScoredAgent
 from .robustness import RobustnessConfig
 from .robustness.conditions import INFORMED_REFERENCES
@@ -332,7 +333,7 @@ def run_certify(config: CertifyConfig,
         block = _markdown(rows, wall, relative_link(png, readme.parent))
         replace_marked_block(readme, "certify", block)
     summary = {"controllers": rows, "wall_time_s": round(wall, 1),
-               "agents_dir": config.agents_dir}
+               "agents_dir": recorded_path(config.agents_dir)}
     write_text_atomic(out / "summary.json", json.dumps(json_safe(summary), indent=1))
     log(f"outputs written to {out}")
     return summary

@@ -3,10 +3,11 @@
 A run lives in ``{runs_dir}/{env}__{algo}__{seed}__{n}/`` (``n``: the start in nanoseconds, the
 folder created exclusively, so two runs never share one): TensorBoard logs (``tb/``),
 ``evaluations.npz`` (validation curve), ``best_model.zip``, ``checkpoint/`` (what ``--resume``
-continues from), ``final_model.zip`` and ``config.yml``. At the end the policy that did best
-on the validation set (:func:`mt_gym.benchmark.cases.validation_states`: highest success rate, then
-lowest mean benchmark cost), or with ``--export final`` the final one, is exported in the zoo
-layout to
+continues from), ``final_model.zip`` and ``config.yml`` (the record; its paths, as those of the
+exported agent's records, relative to the working directory: :mod:`mt_gym.record_paths`). At
+the end the policy that did best on the validation set
+(:func:`mt_gym.benchmark.cases.validation_states`: highest success rate, then lowest mean
+benchmark cost), or with ``--export final`` the final one, is exported in the zoo layout to
 ``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`): written into a temporary
 folder and renamed into place, so it is complete or absent, all its files from one step; an
 existing agent folder is replaced only with ``--force``. By default runs and agents go under
@@ -51,7 +52,15 @@ from ..files import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_at
 from . import ENV_ID
 from .env_factory import check_validation_plants
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
-from .zoo import ALGOS, agent_dir, agent_files, run_dirs, run_files, write_zoo_files
+from .zoo import (
+    ALGOS,
+    agent_dir,
+    agent_files,
+    relative_record,
+    run_dirs,
+    run_files,
+    write_zoo_files,
+)
 
 __all__ = ["TrainConfig", "train"]
 
@@ -264,10 +273,12 @@ def _check_resume(resume_dir: Path, args: TrainConfig, hp: ZooHyperparams | None
     return stored
 
 
-def train(args: TrainConfig, command: str = "") -> Path:
+def train(args: TrainConfig, command: str = "", root: str | Path | None = None) -> Path:
     """Run (or resume) one training run; return its run folder.
 
-    ``command`` is recorded in ``config.yml`` (the command line that started the run).
+    ``command`` is recorded in ``config.yml`` (the command line that started the run). The
+    record names its paths relative to ``root``, the working directory of the command
+    (default: the current one; :mod:`mt_gym.record_paths`), so it can be committed.
 
     Raises
     ------
@@ -305,7 +316,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
             print(f"{resume_dir} has already trained its {total} steps: nothing to do",
                   file=sys.stderr)
             if target is not None and not target.exists():
-                _export(resume_dir, target, args.env_id, stored,
+                _export(resume_dir, target, args.env_id, relative_record(stored, root),
                         export=(stored.get("args") or {}).get("export", "best"))
             return resume_dir
         progress = read_progress(resume_dir)  # before any work: complete and one step's
@@ -342,7 +353,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
     checkpoint._last = done
     checkpoint.wall_offset = wall_before
 
-    config = {
+    config = relative_record({
         "algo": args.algo, "env_id": args.env_id, "seed": args.seed,
         "n_timesteps": total, "hyperparams_file": str(hp_path),
         "hyperparams": hp.raw, "args": dataclasses.asdict(args),
@@ -350,7 +361,7 @@ def train(args: TrainConfig, command: str = "") -> Path:
         "run_dir": str(run_dir), "versions": versions(),
         "validation_states": validation.states.tolist(),
         "resumed_from_timesteps": done if resume_dir is not None else None,
-    }
+    }, root)
     write_text_atomic(run_files(run_dir)["config"], yaml.safe_dump(config, sort_keys=False))
     start = time.time()
     remaining = max(total - done, 0)

@@ -37,14 +37,15 @@ Reading an agent's record needs only PyYAML (``yaml.safe_load``), no torch.
 
 from __future__ import annotations
 
-import importlib.resources
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..record_paths import shipped_agents_dir
+
 __all__ = ["AgentInfo", "agent_dir", "agent_files", "find_agent_dirs", "read_agent_info",
            "run_files", "checkpoint_files", "shipped_agents_dir", "write_zoo_files",
-           "convert_agent_folder", "zoo_hyperparams"]
+           "convert_agent_folder", "zoo_hyperparams", "relative_record", "relativise_agent_folder"]
 
 #: The algorithms of the shipped agents and of ``mt-gym train``.
 ALGOS = ("ppo", "sac")
@@ -56,16 +57,6 @@ def resolve_agents_dir(agents_dir: str) -> str:
     from ..benchmark.agents import SHIPPED_AGENTS
 
     return str(shipped_agents_dir()) if agents_dir == SHIPPED_AGENTS else agents_dir
-
-
-def shipped_agents_dir() -> Path:
-    """The shipped ``agents/`` folder (hyperparameter files, sweep files, trained agents):
-    the package data ``mt_gym.agents`` of an installed wheel or editable install, else the
-    ``agents/`` folder of the source tree this module is imported from."""
-    try:
-        return Path(str(importlib.resources.files("mt_gym.agents")))
-    except ModuleNotFoundError:
-        return Path(__file__).resolve().parents[2] / "agents"
 
 
 def agent_dir(root: str | Path, algo: str, env_id: str, seed: int) -> Path:
@@ -202,6 +193,70 @@ def zoo_args(record: dict[str, Any]) -> dict[str, Any]:
                progress=bool(args.get("progress", out["progress"])),
                verbose=int(args.get("verbose", out["verbose"])))
     return out
+
+
+#: The fields of a training record that hold paths, at its top and under ``args``
+#: (:class:`mt_gym.rl.training.TrainConfig`), and those of the zoo's ``args.yml``.
+RECORD_PATHS = ("hyperparams_file", "run_dir")
+RECORD_ARGS_PATHS = ("hyperparams", "runs_dir", "save_dir", "resume")
+ZOO_ARGS_PATHS = ("conf_file", "log_folder", "trained_agent", "tensorboard_log",
+                  "optimization_log_path")
+
+
+def relative_record(record: dict[str, Any], root: str | Path | None = None) -> dict[str, Any]:
+    """A training record with its paths and its command line named relative to ``root``
+    (default: the working directory of the command), the rule of :mod:`mt_gym.record_paths`;
+    a record that follows it already comes back equal."""
+    from ..record_paths import recorded_command, recorded_path
+
+    out = dict(record)
+    for key in RECORD_PATHS:
+        if isinstance(out.get(key), str):
+            out[key] = recorded_path(out[key], root)
+    if isinstance(out.get("args"), dict):
+        out["args"] = {k: recorded_path(v, root) if k in RECORD_ARGS_PATHS and isinstance(v, str)
+                       else v for k, v in out["args"].items()}
+    if isinstance(out.get("command"), str):
+        out["command"] = recorded_command(out["command"], root)
+    return out
+
+
+def relativise_agent_folder(folder: str | Path, env_id: str, root: str | Path) -> list[Path]:
+    """Name the paths of an agent folder's records (``mt_gym.yml``, ``args.yml``,
+    ``command.txt``) relative to ``root``, the working directory the agent was trained in, as
+    :func:`relative_record` names them at training time now; return the files changed.
+
+    Only those fields change; every other value is read and written back as it is, and the
+    model, its statistics and ``config.yml`` are not touched. Idempotent.
+    """
+    import yaml
+
+    from ..files import write_text_atomic
+    from ..record_paths import recorded_command, recorded_path
+    from .zoo_format import dump_zoo_yaml, load_zoo_yaml
+
+    files = agent_files(folder, env_id)
+    changed = []
+    if files["record"].is_file():
+        record = yaml.safe_load(files["record"].read_text(encoding="utf-8"))
+        relative = relative_record(record, root)
+        if relative != record:
+            write_text_atomic(files["record"], yaml.safe_dump(relative, sort_keys=False))
+            changed.append(files["record"])
+    if files["args"].is_file():
+        args = load_zoo_yaml(files["args"])
+        relative = {k: recorded_path(v, root) if k in ZOO_ARGS_PATHS and isinstance(v, str) else v
+                    for k, v in args.items()}
+        if relative != args:
+            dump_zoo_yaml(relative, files["args"])
+            changed.append(files["args"])
+    if files["command"].is_file():
+        text = files["command"].read_text(encoding="utf-8")
+        relative_text = recorded_command(text, root)
+        if relative_text != text:
+            write_text_atomic(files["command"], relative_text)
+            changed.append(files["command"])
+    return changed
 
 
 def write_zoo_files(folder: str | Path, env_id: str, record: dict[str, Any]) -> None:

@@ -21,8 +21,9 @@ import numpy as np
 import yaml
 
 from ..files import replace_marked_block, write_text_atomic
+from ..record_paths import recorded_path
 from .config import SweepConfig
-from .trials import load_records
+from .trials import load_records, record_agent_dir, record_trial_folder
 
 __all__ = ["aggregate"]
 
@@ -94,7 +95,7 @@ def write_best(config: SweepConfig, records: dict[str, dict[str, Any]]) -> dict[
             if not group:
                 continue
             best = min(group, key=lambda r: sign * r[config.search.metric])
-            hp = Path(best["trial_dir"], "hyperparams", f"{algo}.yml")
+            hp = record_trial_folder(config, best) / "hyperparams" / f"{algo}.yml"
             from ..rl.zoo import zoo_hyperparams
 
             # policy_kwargs in the zoo's string form, so rl_zoo3.train reads the file too
@@ -187,7 +188,8 @@ def aggregate(config: SweepConfig, meta: dict[str, Any] | None = None,
 
     meta = dict(meta or {})
     records = load_records(config.results_dir)
-    summary: dict[str, Any] = {"name": config.name, "results_dir": str(config.results_dir),
+    summary: dict[str, Any] = {"name": config.name,
+                               "results_dir": recorded_path(config.results_dir, config.workdir),
                                "meta": meta, "n_trials": len(records),
                                "status": {s: sum(r["status"] == s for r in records.values())
                                           for s in ("ok", "stopped", "failed", "partial",
@@ -215,7 +217,7 @@ def aggregate(config: SweepConfig, meta: dict[str, Any] | None = None,
                 optimal=bool(config.evaluation.optimal_cache), n_random=config.evaluation.n_random,
                 seed=config.evaluation.seed, max_cases=config.evaluation.max_cases,
                 save_trajectories="none", progress=False)
-            agents = [read_agent_info(r["agent_dir"], variant.env_id) for r in ok]
+            agents = [read_agent_info(record_agent_dir(config, r), variant.env_id) for r in ok]
             write_outputs(runs, cases, _cost(), settings, agents,
                           wall_time=sum(r["wall_time_s"] for r in ok))
             md.append(f"* {variant.name}: the benchmark table "
@@ -224,7 +226,7 @@ def aggregate(config: SweepConfig, meta: dict[str, Any] | None = None,
         md.append("")
     if config.search is not None:
         best = write_best(config, records)
-        summary["best"] = {k: str(v) for k, v in best.items()}
+        summary["best"] = {k: recorded_path(v, config.workdir) for k, v in best.items()}
         md += [f"Search: {config.search.num_samples} samples per (variant, algo), "
                f"{config.search.searcher} searcher, scheduler {config.search.scheduler}, "
                f"metric {config.search.metric} ({config.search.mode}) on the validation set.", ""]

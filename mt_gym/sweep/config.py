@@ -170,6 +170,10 @@ class SweepConfig:
         ``None`` for a grid of algos x seeds x variants.
     raw : dict
         The file as read.
+    workdir : Path
+        The working directory of the sweep command (where it was parsed): its records, the
+        trials' included, name paths relative to it (:mod:`mt_gym.record_paths`), since the
+        trials run in Ray's workers, in working directories of Ray's.
     """
 
     name: str
@@ -186,6 +190,7 @@ class SweepConfig:
     time_budget_s: float = 0.0
     search: SearchSettings | None = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False)
+    workdir: Path = field(default_factory=Path.cwd)
 
     def section(self, variant: EnvVariant, algo: str) -> dict[str, Any]:
         """The zoo section of ``algo`` on ``variant`` (file, overrides, env kwargs, budget)."""

@@ -19,6 +19,7 @@ from typing import Any
 import yaml
 
 from ..files import make_unique_dir, write_text_atomic
+from ..record_paths import recorded_command
 from .config import SweepConfig
 from .progress import ProgressState, make_progress
 from .trials import (
@@ -271,7 +272,8 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
     finally:
         if started:
             ray.shutdown()
-    meta = {"command": command or "mt-gym sweep", "ray": ray.__version__,
+    meta = {"command": recorded_command(command or "mt-gym sweep", config.workdir),
+            "ray": ray.__version__,
             "address": f"joined {address}" if address else "started by the sweep",
             "cpus": f"{cpus:g}", "nodes": nodes, "max_concurrent": max_concurrent or "unlimited",
             "python": platform.python_version(), "load_average_at_start": f"{load:.2f}",

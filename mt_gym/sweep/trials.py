@@ -26,7 +26,11 @@ search trial between two reports), ``stopped`` (stopped early by the scheduler),
 ``failed`` (with ``error`` and ``traceback``) or ``interrupted`` (a search sample of an
 interrupted sweep, abandoned when it resumes). ``--resume`` skips the trials whose record is
 ``ok`` or ``stopped``, runs a failed grid trial again, and continues an interrupted grid trial
-from its newest training checkpoint.
+from its newest training checkpoint. The paths a record names (``trial_dir``, ``agent_dir``,
+``run_dir``, ``resumed_from``, and those of the training's own records) are relative to the
+sweep command's working directory (:mod:`mt_gym.record_paths`); the aggregation finds a trial's
+folders from the layout above (:func:`trial_folder`), so a results folder moved or read from
+elsewhere still aggregates.
 """
 
 from __future__ import annotations
@@ -45,6 +49,7 @@ from typing import Any
 import yaml
 
 from ..files import write_text_atomic
+from ..record_paths import recorded_path
 from ..rl.zoo import agent_dir, checkpoint_files, run_dirs, run_files
 from .config import SweepConfig
 
@@ -89,6 +94,27 @@ class TrialSpec:
         return agent_dir(Path(self.trial_dir, "agents"), self.algo, self.env_id, self.seed)
 
 
+def trial_folder(config: SweepConfig, variant: str, algo: str, tune_id: str | None = None) -> Path:
+    """Where a trial writes (module docstring): ``{results_dir}/{variant}`` for a grid trial
+    (``tune_id`` None; its seeds share the folder), else
+    ``{results_dir}/search/{variant}__{algo}/{tune_id}``."""
+    if tune_id is None:
+        return config.results_dir / variant
+    return config.results_dir / "search" / f"{variant}__{algo}" / tune_id
+
+
+def record_trial_folder(config: SweepConfig, record: dict[str, Any]) -> Path:
+    """:func:`trial_folder` of a trial record: a search trial's id ends in its Tune id."""
+    tune_id = str(record["trial_id"]).rsplit("__", 1)[1] if record.get("params") else None
+    return trial_folder(config, record["variant"], record["algo"], tune_id)
+
+
+def record_agent_dir(config: SweepConfig, record: dict[str, Any]) -> Path:
+    """The agent folder a trial record's trial exported to."""
+    return agent_dir(record_trial_folder(config, record) / "agents", record["algo"],
+                     record["env_id"], int(record["seed"]))
+
+
 def grid_trials(config: SweepConfig) -> list[TrialSpec]:
     """The trials of a grid sweep: variants x algos x seeds, in that order."""
     out = []
@@ -98,7 +124,7 @@ def grid_trials(config: SweepConfig) -> list[TrialSpec]:
             for seed in config.seeds:
                 out.append(TrialSpec(f"{variant.name}__{algo}__{seed}", variant.name, algo, seed,
                                      variant.env_id, section,
-                                     str(config.results_dir / variant.name)))
+                                     str(trial_folder(config, variant.name, algo))))
     return out
 
 
@@ -114,7 +140,7 @@ def search_trial(config: SweepConfig, variant_name: str, algo: str, tune_id: str
     section = config.section(variant, algo)
     for key, value in params.items():
         set_dotted(section, key, value)
-    folder = config.results_dir / "search" / f"{variant.name}__{algo}" / tune_id
+    folder = trial_folder(config, variant.name, algo, tune_id)
     return TrialSpec(f"{variant.name}__{algo}__{tune_id}", variant.name, algo, config.seeds[0],
                      variant.env_id, section, str(folder), params, dict(tune_config))
 
@@ -219,7 +245,7 @@ def _train_reporting(args: Any, command: str, spec: TrialSpec, boundaries: list[
 
     def work() -> None:
         try:
-            box["run_dir"] = train(args, command=command)
+            box["run_dir"] = train(args, command=command, root=config.workdir)
         except BaseException as exc:  # noqa: BLE001 - re-raised below, in the trial's thread
             box["error"] = exc
 
@@ -271,12 +297,13 @@ def run_trial(spec: TrialSpec, config: SweepConfig,
     from ..rl.training import TrainConfig, train
 
     started = time.time()
+    root = config.workdir
     record: dict[str, Any] = {
         "trial_id": spec.trial_id, "status": "running", "variant": spec.variant,
         "algo": spec.algo, "seed": spec.seed, "env_id": spec.env_id, "params": spec.params,
-        "tune_config": spec.tune_config, "trial_dir": spec.trial_dir,
-        "agent_dir": str(spec.agent_dir), "host": socket.gethostname(), "pid": os.getpid(),
-        "started": started}
+        "tune_config": spec.tune_config, "trial_dir": recorded_path(spec.trial_dir, root),
+        "agent_dir": recorded_path(spec.agent_dir, root), "host": socket.gethostname(),
+        "pid": os.getpid(), "started": started}
     write_record(config.results_dir, record)
     try:
         trial_dir = Path(spec.trial_dir)
@@ -289,7 +316,7 @@ def run_trial(spec: TrialSpec, config: SweepConfig,
         t = config.train
         eval_freq = min(t.eval_freq, every) if every and t.eval_freq else (every or t.eval_freq)
         run_dir = _latest_checkpointed(runs_dir, spec.env_id, spec.algo, spec.seed)
-        record["resumed_from"] = None if run_dir is None else str(run_dir)
+        record["resumed_from"] = None if run_dir is None else recorded_path(run_dir, root)
         args = TrainConfig(algo=spec.algo, seed=spec.seed, n_timesteps=total, env_id=spec.env_id,
                            hyperparams=str(hp_file), runs_dir=str(runs_dir),
                            save_dir=str(trial_dir / "agents"), eval_freq=eval_freq,
@@ -301,8 +328,8 @@ def run_trial(spec: TrialSpec, config: SweepConfig,
             assert report is not None
             run_dir = _train_reporting(args, command, spec, boundaries, record, config, report)
         else:
-            run_dir = train(args, command=command)
-        record.update({"run_dir": str(run_dir), **_validation(run_dir)})
+            run_dir = train(args, command=command, root=root)
+        record.update({"run_dir": recorded_path(run_dir, root), **_validation(run_dir)})
         train_cfg = yaml.safe_load(run_files(run_dir)["config"].read_text(encoding="utf-8"))
         rows = evaluate(spec, config)
         ok = [r for r in rows if r["status"] == "ok"]
