@@ -41,7 +41,7 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonist-v0
   hyperparams: agents/hyperparams/ppo-residual.yml
-  runs_dir: /tmp/learn/runs
+  runs_dir: '{outside}/runs'
   save_dir: agents
   force: false
   eval_freq: 50000
@@ -53,8 +53,8 @@ args:
   threads: 1
   verbose: 0
 command: mt-gym train --algo ppo --hyperparams agents/hyperparams/ppo-residual.yml
-  --seed 13 --save-dir agents --runs-dir /tmp/learn/runs --eval-freq 50000 --no-progress
-run_dir: /tmp/learn/runs/AgonistAntagonist-v0__ppo__13__1797493991059246864
+  --seed 13 --save-dir agents --runs-dir {outside}/runs --eval-freq 50000 --no-progress
+run_dir: '{outside}/AgonistAntagonist-v0__ppo__13__1797493991059246864'
 versions:
   python: 3.11.7
   mt_gym: 0.1.0

@@ -44,8 +44,8 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonist-v0
   hyperparams: agents/hyperparams/ppo.yml
-  runs_dir: /work/main/runs
-  save_dir: /work/main/agents
+  runs_dir: runs
+  save_dir: agents
   eval_freq: 20000
   n_validation: 8
   checkpoint_freq: 50000
@@ -55,8 +55,8 @@ args:
   threads: 1
   verbose: 0
 command: mt-gym train --algo ppo --seed 2 --hyperparams agents/hyperparams/ppo.yml
-  --runs-dir /work/main/runs --save-dir /work/main/agents --no-progress
-run_dir: /work/main/runs/AgonistAntagonist-v0__ppo__2__1797214773
+  --runs-dir runs --save-dir agents --no-progress
+run_dir: runs/AgonistAntagonist-v0__ppo__2__1797214773
 versions:
   python: 3.11.7
   mt_gym: 0.1.0

@@ -48,7 +48,7 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonist-v0
   hyperparams: agents/hyperparams/ppo-track.yml
-  runs_dir: /tmp/track2/runs
+  runs_dir: '{outside}/runs'
   save_dir: agents
   force: false
   eval_freq: 100000
@@ -60,8 +60,8 @@ args:
   threads: 1
   verbose: 0
 command: mt-gym train --algo ppo --hyperparams agents/hyperparams/ppo-track.yml --seed
-  33 --save-dir agents --runs-dir /tmp/track2/runs --eval-freq 100000 --no-progress
-run_dir: /tmp/track2/runs/AgonistAntagonist-v0__ppo__33__1797516670705527521
+  33 --save-dir agents --runs-dir {outside}/runs --eval-freq 100000 --no-progress
+run_dir: '{outside}/AgonistAntagonist-v0__ppo__33__1797516670705527521'
 versions:
   python: 3.11.7
   mt_gym: 0.1.0

@@ -2,7 +2,7 @@ algo: ppo
 env_id: AgonistAntagonistRandomized-v0
 seed: 2
 n_timesteps: 1200000
-hyperparams_file: /work/main/agents/hyperparams/ppo.yml
+hyperparams_file: agents/hyperparams/ppo.yml
 hyperparams:
   n_envs: 8
   n_timesteps: 1200000.0

@@ -2,7 +2,7 @@
 - - - algo
     - ppo
   - - conf_file
-    - /work/main/agents/hyperparams/ppo.yml
+    - agents/hyperparams/ppo.yml
   - - device
     - auto
   - - env

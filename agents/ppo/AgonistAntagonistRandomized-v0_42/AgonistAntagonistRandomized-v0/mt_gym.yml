@@ -60,7 +60,7 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonistRandomized-v0
   hyperparams: agents/hyperparams/ppo-track.yml
-  runs_dir: /tmp/r10/runs
+  runs_dir: '{outside}/runs'
   save_dir: agents
   force: true
   eval_freq: 400000
@@ -75,9 +75,9 @@ args:
   verbose: 0
 command: mt-gym train --algo ppo --env-id AgonistAntagonistRandomized-v0 --hyperparams
   agents/hyperparams/ppo-track.yml --seed 42 --save-dir agents --force --runs-dir
-  /tmp/r10/runs --eval-freq 400000 --export final --validate-on training --n-validation
+  {outside}/runs --eval-freq 400000 --export final --validate-on training --n-validation
   40 --no-progress
-run_dir: /tmp/r10/runs/AgonistAntagonistRandomized-v0__ppo__42__1797550994642228863
+run_dir: '{outside}/AgonistAntagonistRandomized-v0__ppo__42__1797550994642228863'
 versions:
   python: 3.11.7
   mt_gym: 0.1.0

@@ -41,8 +41,8 @@ args:
   n_timesteps: 0
   env_id: AgonistAntagonist-v0
   hyperparams: agents/hyperparams/sac.yml
-  runs_dir: /work/main/runs
-  save_dir: /work/main/agents
+  runs_dir: runs
+  save_dir: agents
   eval_freq: 5000
   n_validation: 8
   checkpoint_freq: 50000
@@ -52,9 +52,8 @@ args:
   threads: 1
   verbose: 0
 command: mt-gym train --algo sac --seed 1 --hyperparams agents/hyperparams/sac.yml
-  --runs-dir /work/main/runs --save-dir /work/main/agents --no-progress --eval-freq
-  5000
-run_dir: /work/main/runs/AgonistAntagonist-v0__sac__1__1797212871
+  --runs-dir runs --save-dir agents --no-progress --eval-freq 5000
+run_dir: runs/AgonistAntagonist-v0__sac__1__1797212871
 versions:
   python: 3.11.7
   mt_gym: 0.1.0

@@ -20,7 +20,7 @@
   - - hyperparams
     - null
   - - log_folder
-    - /work/main/agents
+    - agents
   - - log_interval
     - -1
   - - max_total_trials
