@@ -35,6 +35,7 @@ from mt_gym.cli.args import parse_dataclass
 from mt_gym.cost import BenchmarkCost
 from mt_gym.files import write_text_atomic
 from mt_gym.optimal import MultiStart, OptimalControlProblem, solve_batch
+from mt_gym.record_paths import recorded_paths
 
 
 @dataclass
@@ -128,7 +129,8 @@ def solve(args: Args) -> dict:
     args_record = dataclasses.asdict(args)
     del args_record["report_only"]
     return {
-        "args": args_record,
+        "args": recorded_paths(args_record,
+                               ("cache_dir", "bound_cache", "benchmark_csv", "out_dir")),
         "starts": repr(starts),
         "rows": rows,
         "n_cases": len(rows),
