@@ -38,8 +38,10 @@ bound once.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -65,7 +67,7 @@ from mt_gym.controllers import (
     TrackingLQR,
 )
 from mt_gym.cost import BenchmarkCost
-from mt_gym.files import RESULTS_ROOT, write_json_and_markdown
+from mt_gym.files import RESULTS_ROOT, write_json_and_markdown, write_text_atomic
 from mt_gym.record_paths import recorded_path
 from mt_gym.variants.reference import SineReference
 
@@ -96,6 +98,9 @@ class Args:
     """robustness conditions to score success under as well (e.g. nominal delay noise)"""
     trust_pickles: bool = False
     """allow agents whose files need unpickling (only for folders you trust)"""
+    report_only: bool = False
+    """rewrite selection.md from out_dir/selection.json; score nothing (for a record whose
+    agents are not at hand)"""
 
     def __post_init__(self) -> None:
         require_non_negative_int("n_random", self.n_random)
@@ -123,6 +128,10 @@ def _column(run: ControllerRun, key: str) -> np.ndarray:
 def main(args: Args) -> dict[str, Any]:
     from mt_gym.rl.agent import load_agents
 
+    if args.report_only:
+        result = json.loads((Path(args.out_dir) / "selection.json").read_text())
+        write_text_atomic(Path(args.out_dir) / "selection.md", _markdown(result))
+        return result
     start = time.perf_counter()
     cost, cases = BenchmarkCost(), selection_cases(args.n_random)
     select = (lambda algo, seed: seed in args.seeds) if args.seeds else None

@@ -370,6 +370,13 @@ def dare(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *, max_iter: in
     G = 0.5 * (G + G.T)
     H = 0.5 * (H + H.T)
     eye = np.eye(A.shape[0])
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging iteration is refused below
+        return _doubling(A, G, H, eye, max_iter, rtol)
+
+
+def _doubling(A: NDArray[np.float64], G: NDArray[np.float64], H: NDArray[np.float64],
+              eye: NDArray[np.float64], max_iter: int, rtol: float) -> NDArray[np.float64]:
+    """The iteration of :func:`dare`."""
     for _ in range(max_iter):
         W = eye + matmul(G, H)
         WA = solve(W, A)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import importlib.util
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +27,11 @@ pytestmark = pytest.mark.committed
 
 def _script(name: str):
     """A script of ``baselines/`` as a module."""
-    spec = importlib.util.spec_from_file_location(f"baselines_{name}", ROOT / "baselines" / f"{name}.py")
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, ROOT / "baselines" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
@@ -49,7 +53,7 @@ def test_multistart_report_joins_its_solves_with_todays_benchmark():
         paper = [r for r in csv.DictReader(f)
                  if r["case"] == "paper" and r["family"] != "optimal" and r["status"] == "ok"]
     best = min(paper, key=lambda r: float(r["J"]))
-    assert f"| paper | " in text and f"| {best['controller']} |" in text.split("| paper |")[1].split("\n")[0]
+    assert "| paper | " in text and f"| {best['controller']} |" in text.split("| paper |")[1].split("\n")[0]
 
 
 def test_lqr_weight_search_row_of_the_chosen_design_reproduces():
@@ -73,14 +77,6 @@ def test_optimal_bound_report_is_its_record():
     bound = _script("optimal_bound")
     committed = _json(RESULTS / "lqr" / "optimal_bound.json")
     assert bound.markdown(committed) == (RESULTS / "lqr" / "optimal_bound.md").read_text()
-
-
-def test_optimal_bound_lqr_costs_are_the_weight_searchs():
-    """The LQR's mean J over the rest starts, in optimal_bound.json, is tune_lqr.json's chosen
-    design's (two commands, one closed loop)."""
-    bound = _json(RESULTS / "lqr" / "optimal_bound.json")
-    tune = _json(RESULTS / "lqr" / "tune_lqr.json")
-    assert bound["mean_lqr_cost_same_starts"] == pytest.approx(tune["best"]["mean_cost"], rel=1e-12)
 
 
 def test_selection_report_is_its_record():

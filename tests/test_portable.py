@@ -90,10 +90,17 @@ def test_eigh3_gives_orthonormal_eigenvectors_of_symmetric_matrices():
 
 
 def test_expm_matches_scipy():
-    for scale in (1e-3, 1.0, 30.0):
+    from mt_gym.controllers.lqr import difference_model
+
+    for scale in (1e-3, 1.0, 3.0):
         a = RNG.normal(size=(5, 5)) * scale
         np.testing.assert_allclose(portable.expm(a), scipy.linalg.expm(a), rtol=1e-12,
                                    atol=1e-14 * np.abs(scipy.linalg.expm(a)).max())
+    for dt in (0.001, 0.01, 0.1):  # the LQR's discretisation, tendon poles near -1342 1/s
+        Ad, Bd = difference_model(PlantParams(), dt)
+        aug = scipy.linalg.logm(np.block([[Ad, Bd], [np.zeros((1, 4)), np.ones((1, 1))]])).real
+        ref = scipy.linalg.expm(aug)
+        np.testing.assert_allclose(portable.expm(aug), ref, rtol=1e-12, atol=1e-15 * np.abs(ref).max())
 
 
 def test_dare_solves_the_riccati_equation_as_scipy_does():

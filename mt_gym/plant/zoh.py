@@ -297,21 +297,26 @@ class ExactStep:
         lam, exp_lam, c1, c2, c3 = self._scalars
         h = self.dt
         y0, y1, y2, y3, a1, a2 = x
-        ai1, g1, e1, forced1 = _muscle_float(h, lam, exp_lam, c1[0], c2[0], c3[0], u1, a1)
-        ai2, g2, e2, forced2 = _muscle_float(h, lam, exp_lam, c1[1], c2[1], c3[1], u2, a2)
+        # the kernel's rule: a column with any close pair takes the stable form for both muscles
+        stable = any(-(dk if dk < 0.0 else -dk) * h < _KERNEL_CLOSE
+                     for mu in (u1 * c2[0] + c1[0], u2 * c2[1] + c1[1])
+                     for dk in (lam[k] + mu for k in range(4)))
+        ai1, g1, e1, forced1 = _muscle_float(h, lam, exp_lam, c1[0], c2[0], c3[0], u1, a1, stable)
+        ai2, g2, e2, forced2 = _muscle_float(h, lam, exp_lam, c1[1], c2[1], c3[1], u2, a2, stable)
         z = [y0, y1, y2, y3, ai1, ai2, *forced1, *forced2]
         y = [sum_in_order(row, z) for row in self._rows]
         return (y[0], y[1], y[2], y[3], ai1 + g1 * e1, ai2 + g2 * e2)
 
 
 def _muscle_float(h: float, lam: tuple[float, ...], exp_lam: tuple[float, ...], c1: float,
-                  c2: float, c3: float, u: float, a: float
+                  c2: float, c3: float, u: float, a: float, stable: bool
                   ) -> tuple[float, float, float, list[float]]:
-    """One muscle of :func:`advance_columns` on Python floats: ``(a∞, gap, e^{-μh}, gap ψ)``."""
+    """One muscle of :func:`advance_columns` on Python floats: ``(a∞, gap, e^{-μh}, gap ψ)``,
+    in the stable form (true divisions, the series where rates are close) if ``stable``."""
     mu = u * c2 + c1
     d = [lam[k] + mu for k in range(4)]
     e = portable.exp_float(mu * -h)
-    if all(-(dk if dk < 0.0 else -dk) * h >= _KERNEL_CLOSE for dk in d):
+    if not stable:
         p01, p23 = d[0] * d[1], d[2] * d[3]
         q = 1.0 / (p01 * p23 * mu)
         inv_mu = p01 * p23 * q
