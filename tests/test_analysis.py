@@ -218,7 +218,7 @@ def test_reproduce_end_to_end(tmp_path):
     from mt_gym.analysis import centimetre_reading, max_certified_decay, maximise_decay_rate, paper_p_gains
 
     assert "## The best decay rate is a maximum" in report
-    assert f"peaks at **{maximise_decay_rate(PARAMS).decay_rate:.5f} 1/s**" in report
+    assert f"has the maximum **{maximise_decay_rate(PARAMS).decay_rate:.6f} 1/s**" in report
     best = max_certified_decay(closed_loop_matrices(PARAMS, DEFAULT))
     assert f"**γ = {best.certified_decay_rate:.5f} 1/s**" in report
     assert f"Its minimum is **{paper_p_gains(PARAMS).least_violation:+.3e}** > 0" in report
@@ -228,3 +228,37 @@ def test_reproduce_end_to_end(tmp_path):
     text = readme.read_text()
     assert text.startswith("head\n") and text.endswith("tail\n") and "old" not in text
     assert "Reproducing the paper" in text and "out/fig4_position_error.png" in text
+    # The committed report says what this run computes, where the quick run computes the same.
+    committed = (ROOT / "results/paper/report.md").read_text()
+    for title in QUICK_INDEPENDENT_SECTIONS:
+        assert _section(report, title) == _section(committed, title), title
+    sampled = "## Sampled-data limit (zero-order hold)"
+    assert _section(report, sampled)[:2] == _section(committed, sampled)[:2]
+
+
+#: The sections of ``results/paper/report.md`` that ``mt-gym reproduce --quick`` computes as
+#: the full run does (gains, eigenvalues, the LMI and its re-solves, P (26), the lengths in cm;
+#: the first two lines of the sampled-data limit). The full run takes many minutes; the quick
+#: one changes only the simulations, the past-the-limit table and the region of attraction.
+QUICK_INDEPENDENT_SECTIONS = (
+    "## Parameters (SI; lengths used as printed, in metres)",
+    "## Gains",
+    "## The best decay rate is a maximum",
+    "## Eigenvalues of eq. (22) [1/s]",
+    "## Common Lyapunov function V = xᵀPx (LMI, cvxpy/Clarabel, balanced states)",
+    "### The largest certified decay rate",
+    "### The damaged P of eq. (26)",
+    "## Lengths read in centimetres (`centimetre_reading`)",
+)
+
+
+def _section(text: str, title: str) -> list[str]:
+    """The lines under the heading ``title``, up to the next heading."""
+    lines = text.splitlines()
+    assert title in lines, title
+    body = []
+    for line in lines[lines.index(title) + 1:]:
+        if line.startswith("#"):
+            break
+        body.append(line)
+    return [line for line in body if line]

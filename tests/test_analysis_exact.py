@@ -62,10 +62,82 @@ def test_decay_rate_maximum_beats_a_brute_force_grid(peak):
     assert max(broad, fine) <= peak.decay_rate + 1e-7
     assert fine >= peak.decay_rate - 5e-4  # the grid is coarse, not the maximiser wrong
     assert 0.1601 < peak.decay_rate < 0.1603
-    assert peak.decay_rate == pytest.approx(_alpha(peak.gains.kp, peak.gains.kv), abs=1e-12)
+    # Eigenvalue routines lose a third of the digits at the triple root: ε^(1/3) of the scale.
+    assert peak.decay_rate == pytest.approx(_alpha(peak.gains.kp, peak.gains.kv), abs=1e-4)
     # design_gains found the same maximum on its own search.
     assert design_gains(PARAMS, n_kp=15).best_decay_rate == pytest.approx(peak.decay_rate,
                                                                          abs=2e-4)
+
+
+def _difference_polynomial(kp: float, kv: float) -> np.ndarray:
+    """Characteristic polynomial of the closed-loop difference block, computed exactly from its
+    float entries (Faddeev-LeVerrier in rationals): ``np.poly`` goes through eigenvalues, which
+    a triple root spoils."""
+    from fractions import Fraction
+
+    A, b = reduced_model(PARAMS)
+    M = [[Fraction(float(v)) for v in row] for row in A + np.outer(b, [kp, -kv, 0.0, 0.0])]
+    n = len(M)
+    coeffs = [Fraction(1)]
+    Mk = [[Fraction(0)] * n for _ in range(n)]  # M_0 = 0
+    for k in range(1, n + 1):
+        # M_k = A M_{k-1} + c_{n-k+1} I;  c_{n-k} = -tr(A M_k) / k
+        Mk = [[sum(M[i][j] * Mk[j][m] for j in range(n)) + (coeffs[-1] if i == m else 0)
+               for m in range(n)] for i in range(n)]
+        AM = [[sum(M[i][j] * Mk[j][m] for j in range(n)) for m in range(n)] for i in range(n)]
+        coeffs.append(-sum(AM[i][i] for i in range(n)) / k)
+    return np.array([float(c) for c in coeffs])
+
+
+def test_decay_rate_maximum_is_a_triple_root_and_lower_on_either_side(peak):
+    from mt_gym.analysis.design import ridge_decay_rate, ridge_point
+
+    alpha, kp, kv = peak.decay_rate, peak.gains.kp, peak.gains.kv
+    assert alpha == pytest.approx(0.160248, abs=5e-7)
+    assert kp == pytest.approx(2.3431e-6, rel=1e-4) and kv == pytest.approx(0.2190661, abs=1e-7)
+    # The difference block's polynomial is (λ - f)(λ + α)³ with f = -a3 + 3α: the three slow
+    # poles share one real part (and imaginary part 0). Its coefficients are accurate where its
+    # roots are not, so the check compares coefficients.
+    coeffs = _difference_polynomial(kp, kv)
+    fast = -coeffs[1] + 3.0 * alpha
+    assert np.allclose(coeffs, np.poly([fast, -alpha, -alpha, -alpha]), rtol=1e-9, atol=0.0)
+    slow = slow_poles(PARAMS, peak.gains)
+    assert np.ptp(slow.real) < 2e-4 and np.abs(slow.real + alpha).max() < 2e-4
+    # Lower on either side along the ridge: above kp* the ridge (a real pole and a pair of one
+    # real part) falls with the pair's imaginary part; below kp* it collapses.
+    above = [ridge_point(PARAMS, w) for w in (0.01, 0.1, 1.0)]
+    rates = [r for _, r in above]
+    assert all(r < alpha for r in rates) and rates == sorted(rates, reverse=True)
+    for g, r in above[1:]:
+        assert g.kp > kp and _alpha(g.kp, g.kv) == pytest.approx(r, abs=1e-8)
+    for factor in (0.97, 0.9, 0.5):
+        _, below = ridge_decay_rate(PARAMS, factor * kp, (0.2, 0.25))
+        assert below < alpha - 1e-4
+    # The bound holds at any gains: no kv on a fine scan near the peak beats it.
+    near = max(_alpha(k, v) for k in kp * np.array([0.8, 1.0, 1.25, 2.0])
+               for v in kv + np.linspace(-2e-5, 2e-5, 81))
+    assert near <= alpha + 1e-4
+
+
+def test_hurwitz_for_every_kp_below_the_routh_limit():
+    from mt_gym.analysis.design import hurwitz_kp_limit
+
+    limit = hurwitz_kp_limit(PARAMS, DEFAULT.kv)
+    assert 0.0085 < limit < 0.0086
+    for kp in (1e-12, 1e-10, 1e-8, 1e-6, 2.84e-5, 1e-3, limit * (1 - 1e-6)):
+        assert _alpha(kp, DEFAULT.kv) > 0.0, kp
+    for kp in (limit * (1 + 1e-6), 0.02, 1.0):
+        assert _alpha(kp, DEFAULT.kv) < 0.0, kp
+
+
+def test_position_compliance_is_the_static_balance():
+    from mt_gym.analysis.design import position_compliance
+
+    m = PARAMS.muscle1
+    for g in (DEFAULT, PDGains(kp=2.3431e-6, kv=0.219)):
+        expected = m.c1 * m.force_decay_rate / (m.force_rate_per_activation * m.c3 * g.kp)
+        assert position_compliance(PARAMS, g) == pytest.approx(expected, rel=1e-9)
+    assert position_compliance(PARAMS, DEFAULT) * 1e-3 == pytest.approx(1.04e-3, rel=1e-2)
 
 
 def test_decay_rate_falls_to_zero_as_kp_vanishes(peak):

@@ -1,27 +1,29 @@
-r"""Gain design by the paper's procedure: Hurwitz ``A1``, ``A2`` (eq. 24) of largest worst-case
-decay rate, then a verified common Lyapunov function (eq. 25).
+r"""Gain design by the paper's procedure: Hurwitz ``A1``, ``A2`` (eq. (24)) of largest worst-case
+decay rate, then a verified common Lyapunov function (eq. (25)).
 
 Only the products ``μ1 kp``, ``μ1 kv`` (and ``μ2 kp``, ``μ2 kv``) enter eq. (22), so the design
 fixes ``μ1 = μ2 = 1`` and searches ``(kp, kv)``. The criterion is the worst-case decay rate
 
 .. math:: \alpha(k_p, k_v) = -\max_{i=1,2} \max_j \Re\,\lambda_j(A_i(k_p, k_v)).
 
-Maximising ``α`` alone is a poor design rule here, although ``α`` has a true maximum. The
-trace of ``A1`` does not depend on the gains and the three fast poles move by tenths of 1/s
-only, so the three slow poles sum to nearly the same number whatever the gains (between about
-``-0.51`` and ``-0.38`` 1/s for ``μkv`` from 0.2 to 0.3 s/m, ``-0.48`` near the peak); hence
-``α <= -sum / 3``, with equality only when the three slow poles share one real part.
-:func:`maximise_decay_rate` finds that maximum, about 0.1602 1/s at ``μkp`` near 1e-5 1/m; the
-peak is sharp in ``μkv`` (to be tuned to better than 1e-6 s/m) and flat in ``μkp``, so its
-location is ill-determined and its value is not. Below it ``α`` falls to 0 as ``μkp → 0``: the
-product of the slow poles is proportional to ``μkp``, and ``α³`` is at most that product (0.07
-1/s at ``μkp = 1e-6``, 0.02 at 1e-7). At the peak the
-position stiffness is so weak that a 1 mN force disturbance would hold the mass centimetres off
-target. So the design takes the *largest* ``μkp`` whose ridge decay rate ``α*(kp) =
-max_kv α(kp, kv)`` is within :data:`DECAY_TOLERANCE` of the best, with its best ``kv``: a
-near-optimal decay rate and the stiffest position loop. The result is rounded to
+Maximising ``α`` alone is a poor design rule here, although ``α`` has a true maximum. In
+difference coordinates the slow part of ``A1`` and ``A2`` is one 4-state block whose
+characteristic polynomial has two coefficients fixed by the plant, so no gains give
+``α`` above the smaller root of ``6α² - 3 a3 α + a2 = 0``, 0.160248 1/s; the gains
+``μkp = 2.3431e-6`` 1/m, ``μkv = 0.2190661`` s/m attain it, with the three slow poles at one
+triple root (:func:`maximise_decay_rate`). Above that ``μkp`` the ridge ``α*(kp) = max_kv α``
+is flat (0.16023 1/s at ``μkp = 8.5e-6``, 0.16000 at 9.3e-5, :func:`ridge_point`); below it
+the ridge collapses and ``α`` falls to 0 as ``μkp → 0``: the product of the slow poles is
+proportional to ``μkp`` and ``α³`` is at most that product (0.072 1/s at ``μkp = 1e-6``,
+0.020 at 1e-7). At the maximum the position loop has almost no stiffness: a constant 1 mN
+force on the mass holds it 1.26 m off target in the linearisation (:func:`position_compliance`),
+1.04 mm at the shipped gains. So the design takes the *largest* ``μkp`` whose ridge decay rate
+is within :data:`DECAY_TOLERANCE` of the best rate its ``kp`` grid finds, with its best ``kv``:
+a near-optimal decay rate and the stiffest position loop. The result is rounded to
 :data:`SIGNIFICANT_DIGITS` digits, as a printed gain table would be, and kept only if a common
-quadratic Lyapunov function is verified for it.
+quadratic Lyapunov function is verified for it. The shipped gains (``kp = 0.002844`` 1/m,
+``kv = 0.2377`` s/m) are this design; they give up 5.08 % of the maximum (``mt-gym
+reproduce`` prints both rates).
 """
 
 from __future__ import annotations
@@ -30,14 +32,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq, minimize, minimize_scalar
+from scipy.optimize import brentq, minimize_scalar
 
 from ..plant import PlantParams
 from .lyapunov import LyapunovCertificate, common_lyapunov
-from .stability import PDGains, closed_loop_matrices, slow_poles, spectral_abscissa
+from .stability import GainsLike, PDGains, closed_loop_matrices, reduced_model, slow_poles, spectral_abscissa
 
 __all__ = ["GainDesign", "DecayRateMaximum", "design_gains", "maximise_decay_rate",
-           "ridge_decay_rate"]
+           "position_compliance", "ridge_decay_rate", "ridge_point"]
 
 #: Fraction of the best worst-case decay rate that the design may give up for stiffness.
 DECAY_TOLERANCE = 0.05
@@ -56,8 +58,9 @@ class GainDesign:
     decay_rate : float
         Worst-case decay rate ``α`` of ``A1``, ``A2`` at :attr:`gains` [1/s].
     best_decay_rate : float
-        Largest ``α`` found anywhere in the search box [1/s]: the maximum of ``α``, attained
-        inside the box (see :func:`maximise_decay_rate`).
+        Largest ``α`` the design's search finds on its ``kp`` grid [1/s], the reference of
+        :data:`DECAY_TOLERANCE`; a little below the exact maximum of
+        :func:`maximise_decay_rate`.
     best_gains : PDGains
         Where :attr:`best_decay_rate` is attained (not rounded).
     certificate : LyapunovCertificate
@@ -140,28 +143,76 @@ class DecayRateMaximum:
     slow_pole_product: NDArray[np.float64]
 
 
+def _difference_polynomial(params: PlantParams) -> tuple[NDArray[np.float64], float, float]:
+    r"""Coefficients of the characteristic polynomial of eq. (22)'s difference block.
+
+    ``det(λI - A_z - b K) = λ⁴ + a3 λ³ + a2 λ² + a1 λ + a0`` with ``K = (kp, -kv, 0, 0)``
+    (:func:`mt_gym.analysis.stability.reduced_model`, ``μ = 1``). The coefficients are sums of
+    principal minors, hence affine in ``(kp, kv)``: ``a3``, ``a2`` do not depend on the gains,
+    ``a1 = a1(0) + s_v kv`` and ``a0 = a0(0) + s_p kp``.
+
+    Returns
+    -------
+    coefficients : ndarray, shape (4,)
+        ``(a3, a2, a1, a0)`` at ``kp = kv = 0``.
+    s_p, s_v : float
+        ``∂a0/∂kp``, ``∂a1/∂kv``.
+    """
+    from itertools import combinations
+
+    A, b = reduced_model(params)
+
+    def coefficients(kp: float, kv: float) -> NDArray[np.float64]:
+        M = A + np.outer(b, [kp, -kv, 0.0, 0.0])
+        return np.array([(-1) ** k * sum(np.linalg.det(M[np.ix_(i, i)])
+                                          for i in combinations(range(4), k))
+                         for k in range(1, 5)])
+
+    c0 = coefficients(0.0, 0.0)
+    dp, dv = coefficients(1.0, 0.0) - c0, coefficients(0.0, 1.0) - c0
+    # The PD's loops through x̃1 and x2 have length 4 and 3, so they reach a0 and a1 only; a
+    # plant where they reached a2 or a3 would need another derivation.
+    scale = np.abs(c0) + 1.0
+    if np.any(np.abs(dp[:3]) > 1e-9 * scale[:3]) or np.any(np.abs(dv[[0, 1, 3]])
+                                                           > 1e-9 * scale[[0, 1, 3]]):
+        raise ValueError("the PD gains enter more than a1, a0 of the difference block")
+    return c0, float(dp[3]), float(dv[2])
+
+
 def maximise_decay_rate(
     params: PlantParams | None = None,
     *,
-    kp_range: tuple[float, float] = (1e-8, 1e-2),
     kv_range: tuple[float, float] = (0.1, 0.8),
-    n_kp: int = 41,
     kp_probe: tuple[float, ...] = (1e-8, 1e-7, 1e-6),
 ) -> DecayRateMaximum:
-    r"""The maximum over ``(μkp, μkv)`` of the worst-case decay rate ``α`` of ``A1``, ``A2``.
+    r"""The maximum over all ``(μkp, μkv)`` of the worst-case decay rate ``α`` of ``A1``, ``A2``.
 
-    ``α*(kp) = max_kv α(kp, kv)`` (:func:`ridge_decay_rate`) is evaluated on a log grid of
-    ``n_kp`` points over ``kp_range`` and refined with bounded Brent search in ``log kp`` around
-    the best grid point. The maximum is interior: ``α*`` falls to 0 at both ends (module
-    docstring).
+    In difference coordinates ``A1`` and ``A2`` share one 4-state block ``A_z`` (plus the sums'
+    poles ``-c1``, ``-b``), whose characteristic polynomial
+    ``λ⁴ + a3 λ³ + a2 λ² + a1 λ + a0`` has ``a3``, ``a2`` fixed by the plant and ``a1``, ``a0``
+    affine in ``kv``, ``kp``. Every root has real part ``<= -α`` only if the shifted polynomial
+    ``p(μ - α)`` is Hurwitz, and then its coefficient of ``μ²``, ``6α² - 3 a3 α + a2``, is
+    positive. So, whatever the gains,
+
+    .. math:: lpha \le lpha^* = rac{2 a_2}{3 a_3 + \sqrt{9 a_3^2 - 24 a_2}},
+
+    the smaller root of ``6α² - 3 a3 α + a2 = 0``. It is attained: with ``r = -α*`` and
+    ``f = -a3 - 3r``, the gains that make the polynomial ``(λ - f)(λ - r)³`` (matched through
+    ``a1`` and ``a0``) put the three slow poles at one triple root ``-α*``. Along the ridge
+    ``α*(kp) = max_kv α`` the slow poles are a real pole and a complex pair of equal real
+    part ``r(ω)``, the smaller root of ``6r² + 3 a3 r + a2 - ω² = 0``, which falls as the pair's
+    imaginary part ``ω`` grows with ``kp``; below the triple point the ridge collapses.
+
+    Eigenvalue routines lose about a third of the digits at a triple root (an error of
+    ``ε^{1/3}`` relative), so the maximum is computed from the polynomial, not by searching
+    over eigenvalues.
 
     Parameters
     ----------
     params : PlantParams, optional
-    kp_range, kv_range : (float, float)
-        Search box [1/m], [s/m].
-    n_kp : int
-        Grid points in ``kp``.
+        Plant with identical actuators (the difference block exists); the paper's by default.
+    kv_range : (float, float)
+        ``μkv`` range [s/m] of the ridge search at the probes.
     kp_probe : tuple of float
         Small ``μkp`` [1/m] at which the ridge is reported, to show the fall to 0.
 
@@ -169,36 +220,71 @@ def maximise_decay_rate(
     -------
     DecayRateMaximum
 
-    Raises
-    ------
-    ValueError
-        If the maximum lies on the edge of ``kp_range`` (widen it).
+    Examples
+    --------
+    >>> peak = maximise_decay_rate()
+    >>> round(peak.decay_rate, 6), f"{peak.gains.kp:.4e}", round(peak.gains.kv, 7)
+    (0.160248, '2.3431e-06', 0.2190661)
     """
     params = PlantParams() if params is None else params
-    kp_grid = np.geomspace(*kp_range, n_kp)
-    rates = np.array([ridge_decay_rate(params, kp, kv_range)[1] for kp in kp_grid])
-    i = int(np.argmax(rates))
-    if i in (0, n_kp - 1):
-        raise ValueError(f"the decay rate is largest at the edge of kp_range={kp_range!r}")
-    res = minimize_scalar(lambda u: -ridge_decay_rate(params, float(np.exp(u)), kv_range)[1],
-                          bounds=(np.log(kp_grid[i - 1]), np.log(kp_grid[i + 1])),
-                          method="bounded", options={"xatol": 1e-5})
-    kp = float(np.exp(res.x)) if -res.fun > rates[i] else float(kp_grid[i])
-    kv, rate = ridge_decay_rate(params, kp, kv_range)
-    # α is not smooth at the peak (three real parts meet there), so the nested 1-D searches
-    # stop a little short; a joint simplex search from their answer polishes it.
-    polish = minimize(lambda z: -_rate(params, float(np.exp(z[0])), float(z[1])),
-                      [np.log(kp), kv], method="Nelder-Mead",
-                      options={"xatol": 1e-9, "fatol": 1e-12, "maxiter": 2000})
-    if -polish.fun > rate:
-        kp, kv, rate = float(np.exp(polish.x[0])), float(polish.x[1]), float(-polish.fun)
-    gains = PDGains(kp=kp, kv=kv)
-    probe = np.array([*kp_probe, kp])
-    ridge = [ridge_decay_rate(params, float(k), kv_range) for k in probe]
+    (a3, a2, a1, a0), s_p, s_v = _difference_polynomial(params)
+    rate = 2.0 * a2 / (3.0 * a3 + np.sqrt(9.0 * a3 * a3 - 24.0 * a2))
+    r, f = -rate, -a3 + 3.0 * rate
+    target = np.poly([f, r, r, r])[1:]
+    gains = PDGains(kp=float((target[3] - a0) / s_p), kv=float((target[2] - a1) / s_v))
+    probe = np.array([*kp_probe, gains.kp])
+    ridge = [ridge_decay_rate(params, float(k), kv_range) for k in probe[:-1]]
+    ridge.append((gains.kv, float(rate)))
     products = [float(np.abs(np.prod(slow_poles(params, PDGains(kp=float(k), kv=v)))))
                 for k, (v, _) in zip(probe, ridge, strict=True)]
-    return DecayRateMaximum(gains, rate, float(slow_poles(params, gains).real.sum()), probe,
-                            np.array([r for _, r in ridge]), np.array(products))
+    return DecayRateMaximum(gains, float(rate), 3.0 * r, probe,
+                            np.array([x for _, x in ridge]), np.array(products))
+
+
+def position_compliance(params: PlantParams, gains: GainsLike) -> float:
+    r"""Steady-state ``|x̃1|`` per newton of constant force on the mass, in eq. (22) [m/N].
+
+    Solves ``A_z z + e_2 / M = 0`` on the closed-loop difference block: the force the tendons
+    must hold, ``F1 - F2``, needs an activation difference that only ``kp x̃1`` supplies, so the
+    compliance is ``c1 b / (g c3 μ kp)``.
+    """
+    A, b = reduced_model(params)
+    g = PDGains.of(gains)
+    if g.mu1 != g.mu2:
+        raise ValueError("the difference block needs mu1 == mu2")
+    z = np.linalg.solve(A + np.outer(b, [g.mu1 * g.kp, -g.mu1 * g.kv, 0.0, 0.0]),
+                        -np.array([0.0, 1.0 / params.mass, 0.0, 0.0]))
+    return float(abs(z[0]))
+
+
+def ridge_point(params: PlantParams, omega: float) -> tuple[PDGains, float]:
+    r"""The point of the ridge where the slow poles are ``r`` and ``r ± iω``.
+
+    ``r`` is the smaller root of ``6r² + 3 a3 r + a2 - ω² = 0`` (:func:`maximise_decay_rate`),
+    the fast pole ``f = -a3 - 3r``, and the gains match ``(λ - f)(λ - r)((λ - r)² + ω²)``
+    through ``a1``, ``a0``. ``ω = 0`` is the maximum.
+
+    Parameters
+    ----------
+    params : PlantParams
+    omega : float
+        Imaginary part of the slow complex pair [1/s], ``>= 0``.
+
+    Returns
+    -------
+    gains : PDGains
+    rate : float
+        ``α = -r`` [1/s] at those gains.
+    """
+    if not omega >= 0.0:
+        raise ValueError(f"omega must be >= 0, got {omega!r}")
+    (a3, a2, a1, a0), s_p, s_v = _difference_polynomial(params)
+    c = a2 - omega * omega
+    rate = 2.0 * c / (3.0 * a3 + np.sqrt(9.0 * a3 * a3 - 24.0 * c))
+    r, f = -rate, -a3 + 3.0 * rate
+    target = np.polymul([1.0, -f], np.polymul([1.0, -r], [1.0, -2.0 * r, r * r + omega ** 2]))
+    return (PDGains(kp=float((target[4] - a0) / s_p), kv=float((target[3] - a1) / s_v)),
+            float(rate))
 
 
 def design_gains(
@@ -222,8 +308,9 @@ def design_gains(
     n_kp : int
         Grid points along ``kp`` before refinement.
     tolerance : float
-        Fraction in [0, 1) of the best decay rate given up for a stiffer position loop [-];
-        0 is the paper's pure maximisation (up to grid resolution).
+        Fraction in [0, 1) of the best decay rate on the ``kp`` grid given up for a stiffer
+        position loop [-]; 0 is the paper's pure maximisation (up to grid resolution; the
+        exact maximum is :func:`maximise_decay_rate`).
 
     Returns
     -------
@@ -277,3 +364,26 @@ def design_gains(
         raise ValueError(f"no common Lyapunov function verified for the designed gains {gains}")
     return GainDesign(gains, -spectral_abscissa(As), best_rate, PDGains(kp=best_kp, kv=best_kv),
                       cert, kp_grid, ridge[:, 0], ridge[:, 1])
+
+
+def hurwitz_kp_limit(params: PlantParams, kv: float) -> float:
+    r"""Largest ``μkp`` [1/m] with ``A1``, ``A2`` Hurwitz at this ``μkv`` [s/m]: they are Hurwitz
+    for every ``μkp`` in ``(0, limit)`` and for none outside it.
+
+    The sums' poles (``-c1``, ``-b``) do not depend on the gains, so only the difference block
+    counts. Its polynomial ``λ⁴ + a3 λ³ + a2 λ² + a1 λ + a0`` (``a0 = s_p kp``) is Hurwitz if
+    and only if every coefficient is positive, ``a3 a2 > a1`` and
+    ``a3 a2 a1 > a1² + a3² a0`` (Routh–Hurwitz), which for ``kp > 0`` reads
+    ``kp < a1 (a3 a2 - a1) / (a3² s_p)``; at ``kp = 0`` the position is a pole at 0.
+
+    Raises
+    ------
+    ValueError
+        If no ``μkp > 0`` makes them Hurwitz at this ``μkv``.
+    """
+    (a3, a2, a1, _), s_p, s_v = _difference_polynomial(params)
+    a1 = a1 + s_v * kv
+    limit = a1 * (a3 * a2 - a1) / (a3 * a3 * s_p)
+    if not (a1 > 0.0 and a3 > 0.0 and a2 > 0.0 and s_p > 0.0 and limit > 0.0):
+        raise ValueError(f"no kp > 0 makes A1, A2 Hurwitz at kv={kv!r}")
+    return float(limit)

@@ -15,15 +15,38 @@ from ..controllers import SwitchedTanhPD
 from ..plant import PlantParams
 from .attraction import RegionOfAttraction, check_by_simulation, estimate_region_of_attraction
 from .centimetres import CentimetreReading, centimetre_reading
-from .design import DecayRateMaximum, GainDesign, design_gains, maximise_decay_rate
-from .lyapunov import LyapunovCertificate, max_certified_decay, paper_lyapunov_matrix, verify_lyapunov
+from .design import (
+    DecayRateMaximum,
+    GainDesign,
+    design_gains,
+    hurwitz_kp_limit,
+    maximise_decay_rate,
+    position_compliance,
+    ridge_point,
+)
+from .lyapunov import (
+    LyapunovCertificate,
+    common_lyapunov,
+    max_certified_decay,
+    paper_lyapunov_matrix,
+    verify_lyapunov,
+)
 from .paper_p import PaperPGains, lyapunov_violation, paper_p_gains
 from .root_locus import RootLocus, root_locus
 from .sampled import SampledResponse, max_stable_period, past_the_limit, sampled_spectral_radius
 from .simulate import SwitchedTrajectory, simulate_linear, simulate_nonlinear
 from .stability import PDGains, closed_loop_matrices, decay_rate, difference_form, is_hurwitz, slow_poles
 
-__all__ = ["Reproduction", "reproduce"]
+__all__ = ["Reproduction", "reproduce", "RESOLVE_PERTURBATION", "N_RESOLVES"]
+
+#: Relative size of the perturbations of A1, A2 in the re-solves of the LMI: far above the
+#: double rounding that makes one CPU differ from another (1e-16), so that the spread of the
+#: re-solves covers theirs.
+RESOLVE_PERTURBATION = 1e-12
+#: Re-solves of the LMI.
+N_RESOLVES = 6
+#: Imaginary parts [1/s] of the slow complex pair at the ridge points the report prints.
+RIDGE_OMEGAS = (0.25, 1.0, 4.0)
 
 
 @dataclass(frozen=True)
@@ -75,6 +98,20 @@ class Reproduction:
         Length of the simulations ``nl`` (eq. 18) and ``lin`` (eq. 22) from 5 cm [s].
     roa : RegionOfAttraction
         The region-of-attraction estimate, ``sim`` its check by simulation.
+    kp_limit : float
+        Largest ``kp`` [1/m] with A1, A2 Hurwitz at the default ``kv``
+        (:func:`~mt_gym.analysis.design.hurwitz_kp_limit`); they are for every smaller
+        ``kp > 0``.
+    compliance : tuple of float
+        Steady-state ``|x̃1|`` per newton on the mass [m/N] at the decay-rate maximum and at
+        the default gains (:func:`~mt_gym.analysis.design.position_compliance`).
+    ridge : list of (PDGains, float)
+        Points of the decay-rate ridge above the maximum (:func:`~mt_gym.analysis.design.ridge_point`
+        at the imaginary parts :data:`RIDGE_OMEGAS`) and their rates [1/s].
+    cert_resolves : list of LyapunovCertificate
+        The LMI of ``cert`` solved again with A1, A2 perturbed at :data:`RESOLVE_PERTURBATION`
+        relative: the interior-point solver's answer moves with rounding (and so from one CPU
+        to another), and the report prints its numbers only to the digits these solves share.
     """
 
     quick: bool
@@ -113,6 +150,10 @@ class Reproduction:
     lin: SwitchedTrajectory
     roa: RegionOfAttraction
     sim: dict
+    kp_limit: float
+    compliance: tuple[float, float]
+    ridge: list[tuple[PDGains, float]]
+    cert_resolves: list[LyapunovCertificate]
 
 
 def reproduce(quick: bool = False) -> Reproduction:
@@ -138,8 +179,6 @@ def _reproduce(quick: bool) -> Reproduction:
     A1, A2 = closed_loop_matrices(params, gains)
     cert = design.certificate if design.gains == gains else None
     if cert is None:
-        from .lyapunov import common_lyapunov
-
         cert = common_lyapunov([A1, A2])
     paper = {s: verify_lyapunov(paper_lyapunov_matrix(s), [A1, A2]) for s in (-1.0, 1.0)}
     peak = maximise_decay_rate(params)
@@ -163,6 +202,9 @@ def _reproduce(quick: bool) -> Reproduction:
     roa = estimate_region_of_attraction(params, gains, cert,
                                         **({"n_directions": 200, "n_refine": 1, "n_bisect": 2}
                                            if quick else {}))
+    rng = np.random.default_rng(0)
+    resolves = [common_lyapunov([A * (1.0 + RESOLVE_PERTURBATION * rng.standard_normal(A.shape))
+                                 for A in (A1, A2)]) for _ in range(N_RESOLVES)]
     sim = check_by_simulation(params, gains, cert, roa, **(
         {"n_inside": 1, "t_final": 3.0} if quick else {"n_inside": 3, "t_final": 30.0}))
     return Reproduction(
@@ -175,4 +217,7 @@ def _reproduce(quick: bool) -> Reproduction:
         preset_violation=lyapunov_violation(params, p26_pd, p26.P), cm=cm, past=past,
         loci=loci, kp_interval=loci[0].hurwitz_interval(), h_max=h_max, hs=hs, rhos=rhos,
         rho_ctrl=rho_ctrl, t_final=t_final, nl=nl, lin=lin, roa=roa, sim=sim,
+        kp_limit=hurwitz_kp_limit(params, gains.kv),
+        compliance=(position_compliance(params, peak.gains), position_compliance(params, gains)),
+        ridge=[ridge_point(params, w) for w in RIDGE_OMEGAS], cert_resolves=resolves,
     )

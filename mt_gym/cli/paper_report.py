@@ -12,7 +12,7 @@ import numpy as np
 from ..analysis.centimetres import PLACED_POLES
 from ..analysis.design import DECAY_TOLERANCE
 from ..analysis.paper_p import BAND_FACTOR
-from ..analysis.reproduce import Reproduction
+from ..analysis.reproduce import RESOLVE_PERTURBATION, Reproduction
 from ..files import replace_marked_block, save_figure, write_text_atomic
 
 __all__ = ["write_reproduction", "report_markdown", "readme_block"]
@@ -37,6 +37,36 @@ def _fmt_eigs(A: np.ndarray) -> str:
     eigs = np.sort_complex(np.linalg.eigvals(A))
     return ", ".join(f"{e.real:.4g}{e.imag:+.4g}j" if abs(e.imag) > 0 else f"{e.real:.6g}"
                      for e in eigs)
+
+
+def _shared_digits(values: list[float] | np.ndarray, most: int = 5) -> str | None:
+    """The leading digits that all ``values`` share, truncated, as ``-1.234…e+04`` (at most
+    ``most`` digits; ``None`` if not even the sign, the decade and the first digit agree).
+
+    Any number between the smallest and the largest of ``values`` has these digits too, so a
+    result that lands inside their spread prints the same.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    if not np.all(np.isfinite(v)) or np.any(v == 0.0) or len(set(np.sign(v))) > 1:
+        return None
+    a = np.abs(v)
+    exps = np.floor(np.log10(a))
+    if np.ptp(exps) > 0:
+        return None
+    e = int(exps[0])
+    mant = a / 10.0 ** e
+    shared = 0
+    for d in range(1, most + 1):
+        cut = np.floor(mant * 10.0 ** (d - 1))
+        if np.ptp(cut) > 0:
+            break
+        shared = d
+    if shared == 0:
+        return None
+    digits = f"{int(np.floor(mant[0] * 10.0 ** (shared - 1))):d}"
+    body = digits[0] + ("." + digits[1:] if shared > 1 else "")
+    tail = "" if shared == most and np.ptp(mant) == 0.0 else "…"
+    return f"{'-' if v[0] < 0 else ''}{body}{tail}e{e:+03d}"
 
 
 def _matrix_md(M: np.ndarray) -> str:
@@ -121,6 +151,21 @@ def _figures(out: Path, nl, lin, cert, loci, hs, rhos, control_dt, h_max, past) 
     return names
 
 
+def _decade(x: float) -> str:
+    """The power of ten just above ``x`` > 0, as ``1e-04``."""
+    return f"1e{int(np.floor(np.log10(x))) + 1:+03d}"
+
+
+def _shared_matrix_md(Ms: list[np.ndarray]) -> str:
+    """:func:`_matrix_md` of several solves of one matrix, each entry to its shared digits."""
+    stack = np.array(Ms)
+    n = stack.shape[2]
+    rows = ["| " + " | ".join(_shared_digits(stack[:, i, j]) or "?" for j in range(n)) + " |"
+            for i in range(stack.shape[1])]
+    return "\n".join(["| " + " | ".join(f"x{k + 1}" for k in range(n)) + " |",
+                      "|" + "---|" * n] + rows)
+
+
 def report_markdown(r: Reproduction, figs: list[str]) -> str:
     """The text of ``report.md``, linking the figure files ``figs``."""
     quick, params, gains, design, pd = r.quick, r.params, r.gains, r.design, r.pd
@@ -130,6 +175,12 @@ def report_markdown(r: Reproduction, figs: list[str]) -> str:
                                                    r.roa, r.sim)
     m = params.muscle1
     kp_int = r.kp_interval
+    resolves = r.cert_resolves
+    solves = [cert, *resolves]
+
+    def shared(values: list[float]) -> str:
+        return _shared_digits(values) or "? (no digit shared)"
+
     lines = [
         "# Reproduction of Salinas-Avila & Moreno-Valenzuela",
         "",
@@ -148,33 +199,48 @@ def report_markdown(r: Reproduction, figs: list[str]) -> str:
         f"- Default of `SwitchedTanhPD`: kp = {gains.kp:g} 1/m, kv = {gains.kv:g} s/m, "
         f"μ1 = {gains.mu1:g}, μ2 = {gains.mu2:g}",
         f"- `design_gains()`: kp = {design.gains.kp:g}, kv = {design.gains.kv:g} "
-        f"(default matches design: {design.gains == gains}); worst-case decay rate "
-        f"{design.decay_rate:.4f} 1/s, within {DECAY_TOLERANCE:.0%} (before rounding) of the "
-        f"maximum {peak.decay_rate:.5f} 1/s (below)",
+        f"(default matches design: {design.gains == gains}): the largest kp whose best "
+        f"decay rate over kv is within {DECAY_TOLERANCE:.0%} of the best its kp grid finds "
+        f"({design.best_decay_rate:.6f} 1/s), rounded to four digits; worst-case decay rate "
+        f"{design.decay_rate:.6f} 1/s, {1 - design.decay_rate / design.best_decay_rate:.2%} "
+        f"below that and {1 - design.decay_rate / peak.decay_rate:.2%} below the maximum "
+        f"{peak.decay_rate:.6f} 1/s (below). These gains and the PD's 1 ms period are "
+        "mt_gym's choices: the paper's gain table is missing from its text",
         f"- Preset `SwitchedTanhPD.from_preset(\"p26\")`: kp = {p26_pd.kp:g} 1/m, "
         f"kv = {p26_pd.kv:g} s/m, the gains the P of eq. (26) points to (below); worst-case "
         f"decay rate {r.p26_decay:.4f} 1/s, largest stable ZOH period "
         f"{p26_h * 1e3:.3f} ms",
-        f"- Root locus in kp (kv fixed): A1, A2 Hurwitz for kp in "
-        f"[{kp_int[0]:.3g}, {kp_int[1]:.3g}] 1/m on the swept range" if kp_int else
-        "- Root locus in kp: never Hurwitz on the swept range",
+        f"- kp alone (kv = {gains.kv:g} s/m fixed): A1, A2 are Hurwitz for every kp in "
+        f"(0, {r.kp_limit:.6g}) 1/m and for no larger kp (Routh–Hurwitz on the difference "
+        "block's polynomial, `hurwitz_kp_limit`; at kp = 0 the position is a pole at 0); "
+        + (f"the root locus, swept over [{r.loci[0].values[0]:.3g}, "
+           f"{r.loci[0].values[-1]:.3g}] 1/m, is Hurwitz from its first value to "
+           f"{kp_int[1]:.3g} 1/m, the last swept value below the limit" if kp_int else
+           "the swept root locus is never Hurwitz"),
         "",
         "## The best decay rate is a maximum",
-        f"- The worst-case decay rate α of A1, A2 peaks at **{peak.decay_rate:.5f} 1/s**, at "
-        f"kp ≈ {peak.gains.kp:.2g} 1/m, kv = {peak.gains.kv:.4f} s/m (`maximise_decay_rate`); "
-        "the peak is sharp in kv and flat in kp, so its location is ill-determined and its "
-        "value is not.",
-        f"- The three slow poles sum to {peak.slow_pole_sum:.4f} 1/s there and to "
-        f"{r.slow_pole_sum:.4f} 1/s at the default gains (trace A1 does "
-        "not depend on the gains and the three fast poles move by tenths of 1/s only), and "
-        "α ≤ −(sum)/3 at "
-        "any gains, with equality only when the three share one real part: "
-        f"−(sum)/3 = {-peak.slow_pole_sum / 3:.5f} 1/s at the peak.",
-        "- α falls to 0 as kp → 0, because α³ ≤ |λ1 λ2 λ3| ∝ kp: on the ridge "
-        "α*(kp) = max over kv of α, "
-        + "; ".join(f"α*({k:.0e}) = {r:.4f} 1/s (|λ1λ2λ3|^(1/3) = {p ** (1 / 3):.4f})"
-                    for k, r, p in zip(peak.kp_probe[:-1], peak.ridge_rate[:-1],
-                                       peak.slow_pole_product[:-1], strict=True)),
+        f"- The worst-case decay rate α of A1, A2 has the maximum **{peak.decay_rate:.6f} 1/s** "
+        f"over all gains, attained at kp = {peak.gains.kp:.5g} 1/m, kv = "
+        f"{peak.gains.kv:.7f} s/m (`maximise_decay_rate`). A1 and A2 share one difference "
+        "block, whose characteristic polynomial λ⁴ + a3 λ³ + a2 λ² + a1 λ + a0 has a3, a2 "
+        "fixed by the plant; every root has real part ≤ −α only if p(μ − α) is Hurwitz, so its "
+        "μ² coefficient 6α² − 3a3α + a2 must be positive, and the smaller root of "
+        f"6α² − 3a3α + a2 = 0 is {peak.decay_rate:.6f} 1/s. At those gains the three slow "
+        f"poles are one triple root (their sum {peak.slow_pole_sum:.6f} 1/s, −3 × the "
+        "maximum).",
+        "- Above that kp the ridge α*(kp) = max over kv of α is flat (a real pole and a "
+        "complex pair of one real part, which falls slowly as the pair's imaginary part grows: "
+        + "; ".join(f"α = {rate:.6f} 1/s at kp = {g.kp:.3g}" for g, rate in r.ridge)
+        + ", `ridge_point`); below it the ridge collapses. α falls to 0 as kp → 0, because "
+        "α³ ≤ |λ1 λ2 λ3| ∝ kp: "
+        + "; ".join(f"α*({k:.0e}) = {rate:.4f} 1/s (|λ1λ2λ3|^(1/3) = {p ** (1 / 3):.4f})"
+                    for k, rate, p in zip(peak.kp_probe[:-1], peak.ridge_rate[:-1],
+                                          peak.slow_pole_product[:-1], strict=True)),
+        "- The maximum is no design: its position loop has almost no stiffness. A constant "
+        f"1 mN force on the mass holds it {r.compliance[0] * 1e-3:.3g} m off target in the "
+        f"linearisation at the maximum, {r.compliance[1]:.3g} mm at the default gains "
+        "(`position_compliance`).",
+        f"- The three slow poles sum to {r.slow_pole_sum:.4f} 1/s at the default gains.",
         "",
         "## Eigenvalues of eq. (22) [1/s]",
         f"- A1: {_fmt_eigs(A1)}",
@@ -183,15 +249,23 @@ def report_markdown(r: Reproduction, figs: list[str]) -> str:
         "",
         "## Common Lyapunov function V = xᵀPx (LMI, cvxpy/Clarabel, balanced states)",
         f"- verified: **{cert.verified}** (solver said: {cert.solver_status}; not relied on)",
-        f"- λmin(P̃)/λmax(P̃) = {cert.p_min_eig:.3e}; λmax(Q̃i)/‖Q̃i‖ = "
-        + ", ".join(f"{v:.3e}" for v in cert.lmi_max_eig)
-        + f"; certified decay rate V̇ ≤ -2γV with γ = {cert.certified_decay_rate:.4f} 1/s; "
-        f"tolerance {cert.tolerance:.1e}",
+        f"- The interior-point solver's answer moves with rounding, so with the CPU: the "
+        f"numbers below are printed to the digits shared by this solve and {len(resolves)} "
+        f"more with A1, A2 perturbed at {RESOLVE_PERTURBATION:.0e} relative (… marks where "
+        "they part; ? an entry that shares not even its first digit). Every solve is verified: "
+        + str(all(c.verified for c in resolves)) + ".",
+        f"- λmin(P̃)/λmax(P̃) = {shared([c.p_min_eig for c in solves])}; λmax(Q̃i)/‖Q̃i‖ = "
+        + ", ".join(shared([c.lmi_max_eig[i] for c in solves])
+                    for i in range(len(cert.lmi_max_eig)))
+        + " (negative in every solve: "
+        + str(all(max(c.lmi_max_eig) < 0 for c in solves))
+        + f"); certified decay rate V̇ ≤ -2γV with γ = "
+        f"{shared([c.certified_decay_rate for c in solves])} 1/s; tolerance {cert.tolerance:.1e}",
         f"- scaling D = {np.array2string(cert.scale, precision=4)}",
         "",
         "P (physical coordinates):",
         "",
-        _matrix_md(cert.P),
+        _shared_matrix_md([c.P for c in solves]),
         "",
         "### The largest certified decay rate",
         f"- Bisecting the LMI's decay (`max_certified_decay`): V̇ ≤ −2γV is certified for "
@@ -291,13 +365,14 @@ def report_markdown(r: Reproduction, figs: list[str]) -> str:
         f"(V of the paper's initial state: {float(cert.V(np.r_[0.05, np.zeros(5)])):.4g}); "
         f"largest |x̃1| inside: {roa.max_error * 100:.3g} cm",
         f"- simulation from {len(sim['inside_monotone'])} state(s) on V = 0.9c: V monotone "
-        f"{sim['inside_monotone']}, V(T)/V(0) = "
-        + ", ".join(f"{r:.3g}" for r in sim["inside_ratio"]),
+        f"{sim['inside_monotone']}, V(T)/V(0) below "
+        f"{_decade(max(sim['inside_ratio']))} (its digits follow the solver's P, above)",
     ]
     if "outside_initial_rate" in sim:
         lines.append(
             f"- from 1.1 × a state where V̇ ≥ 0: V̇/V(0) = {sim['outside_initial_rate']:.3g} "
-            f"1/s, V(T)/V(0) = {sim['outside_ratio']:.3g} (the estimate is conservative)")
+            f"1/s, V(T)/V(0) below {_decade(sim['outside_ratio'])} (the estimate is "
+            "conservative)")
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figs]
     return "\n".join(lines) + "\n"
 
