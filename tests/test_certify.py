@@ -127,6 +127,31 @@ def test_unstable_linear_policy_is_reported_unstable():
     assert np.isnan(cert.decay_rate)
 
 
+def test_gradient_disagreement_beyond_the_threshold_gives_no_proof():
+    from mt_gym.analysis.certify import GRADIENT_AGREEMENT
+
+    lqr = SwitchedLQR()
+    policy = LinearSigned(lqr.gain, lqr.control_dt)
+    exact = -(lqr.gain[0] @ DIFFERENCE_MAP) * SCALE  # ∂w/∂obs of the linear policy
+
+    def agrees(obs):
+        return exact
+
+    def wrong(obs):  # three times the threshold off in its largest entry
+        g = exact.copy()
+        k = int(np.argmax(np.abs(g)))
+        g[k] *= 1.0 + 3.0 * GRADIENT_AGREEMENT
+        return g
+
+    good = certify(policy, name="good", gradient=agrees, region=False)
+    assert good.certified and good.gradient_discrepancy < 0.1 * GRADIENT_AGREEMENT
+    assert good.status == "linearisation proved, region not sampled"
+    bad = certify(policy, name="bad", gradient=wrong, region=False)
+    assert not bad.certified and bad.status == "not proved"
+    assert bad.gradient_discrepancy == pytest.approx(3.0 * GRADIENT_AGREEMENT, rel=0.05)
+    assert "disagree" in bad.reason and "no proof" in bad.statement()
+
+
 @pytest.fixture(scope="module")
 def planted():
     lqr = SwitchedLQR()
@@ -198,7 +223,12 @@ def test_run_certify_writes_table_with_benchmark_scores(tmp_path):
             assert rows[run["name"]]["success"] == run["success_rate"]
             assert rows[run["name"]]["J_mean"] == run["J_mean"]
     text = (tmp_path / "out/certify.md").read_text()
-    assert "| pd-1ms | 1 |" in text and "| lqr | 10 |" in text and "PROVED" in text
+    assert "| pd-1ms | 1 |" in text and "| lqr | 10 |" in text
+    assert "LINEARISATION PROVED" in text and "certified |" not in text
+    for name in ("pd-1ms", "lqr"):
+        assert rows[name]["status"].startswith("linearisation proved, sampled region holds rest "
+                                               "starts |x̃1(0)| <= ")
+        assert f"| {rows[name]['status']} |" in text
     assert (tmp_path / "out/certify.png").stat().st_size > 0
     block = readme.read_text()
     assert block.startswith("# title\n") and "<!-- certify:start -->" in block

@@ -73,8 +73,17 @@ SETTLE_TIME, SETTLE_FROM = 10.0, 1e-3
 #: Largest ``max |F(x*) - x*| / scale`` accepted as an equilibrium: a hundred times the float32
 #: policies' rounding.
 EQUILIBRIUM_TOLERANCE = 1e-5
-#: Largest relative disagreement of a supplied gradient with central differences.
-GRADIENT_AGREEMENT = 2e-2
+#: Largest relative disagreement (max norm, observation units) of a supplied gradient with
+#: central differences at the default ``rel_step``, beyond which the linearisation is not
+#: proved. The central difference of a step ``h`` (``rel_step = 1e-3`` of each observation's
+#: scale) errs by truncation, ``h² |∂³w| / 6``, about 2e-7 of ``|∂w|`` for a network whose
+#: observation-unit curvature is of order one, and by the float32 rounding of the policy's
+#: output, about ``ε32 s / h`` with ``ε32 = 6e-8`` and ``s`` the size of the network's
+#: hidden terms: a few 1e-5 of the gradient (the shipped tanh-network agents agree to 1e-5
+#: to 9e-5). A larger disagreement means that the policy is not differentiable within
+#: ``±h`` of ``x*`` (a ReLU kink) or that the supplied gradient is wrong; in either case the
+#: modes are not those of the loop.
+GRADIENT_AGREEMENT = 1e-4
 
 Array = NDArray[np.float64]
 GradientFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
@@ -192,7 +201,8 @@ class Certificate:
 
     @property
     def certified(self) -> bool:
-        """A verified common quadratic Lyapunov function of the modes exists."""
+        """A verified common quadratic Lyapunov function of the modes exists: the
+        linearisation about ``x*`` is proved stable (nothing about the region)."""
         return not self.reason and self.lyapunov is not None and self.lyapunov.verified
 
     @property
@@ -200,24 +210,41 @@ class Certificate:
         """Certified decay rate ``γ`` [1/s] of ``|x - x*|`` (``nan`` when not certified)."""
         return self.lyapunov.certified_decay_rate if self.certified else math.nan
 
+    @property
+    def status(self) -> str:
+        """What holds, in a few words: the proof covers only the linearisation about ``x*``;
+        the sampled region is named by the rest starts it holds (none, or up to ``E``)."""
+        if not self.certified:
+            return "not proved"
+        if self.region is None:
+            return "linearisation proved, region not sampled"
+        if self.region.rest_error <= 0.0:
+            return "linearisation proved, sampled region holds no rest start"
+        return (f"linearisation proved, sampled region holds rest starts |x̃1(0)| <= "
+                f"{self.region.rest_error * 1e3:.3g} mm")
+
     def statement(self) -> str:
         """What is proved and what is only sampled, in words."""
         if not self.certified:
-            return f"{self.name}: no certificate: {self.reason}"
-        text = (f"{self.name}: PROVED (eigenvalue-verified): the {len(self.modes)} computed "
-                f"linear mode(s) of the sampled loop at h = {self.control_dt:g} s about x̃1* = "
-                f"{self.offset * 1e3:.4f} mm are Schur (ρ = "
+            return f"{self.name}: no proof: {self.reason}"
+        text = (f"{self.name}: LINEARISATION PROVED (eigenvalue-verified): the "
+                f"{len(self.modes)} computed linear mode(s) of the sampled loop at h = "
+                f"{self.control_dt:g} s about its equilibrium x*, x̃1* = "
+                f"{self.offset * 1e3:.4f} mm from the target, are Schur (ρ = "
                 f"{', '.join(f'{r:.6f}' for r in self.spectral_radii)}) and share V = "
                 f"(x - x*)ᵀP(x - x*) with V(A_i x) <= e^(-2γh) V(x), γ = "
                 f"{self.decay_rate:.4g} 1/s: the switched linearisation is exponentially "
-                f"stable under any switching.")
+                f"stable under any switching (gradient: {self.gradient_method}).")
         if self.region is not None and self.region_lyapunov is not None:
             r = self.region
+            held = (f"which holds rest starts |x̃1(0)| <= {r.rest_error * 1e3:.4g} mm"
+                    if r.rest_error > 0.0 else
+                    f"which holds no rest start (about x*, rest starts within "
+                    f"{r.rest_radius * 1e3:.3g} mm of x̃1*, which is farther from the target)")
             text += (f" SAMPLED only (no proof): with the verified P of decay "
                      f"{self.region_lyapunov.certified_decay_rate:.4g} 1/s, V decreased along "
                      f"the nonlinear loop at every state checked ({r.n_evaluated} steps) of "
-                     f"V <= {r.level:.4g}, which holds rest starts |x̃1(0)| <= "
-                     f"{r.rest_error * 1e3:.4g} mm.")
+                     f"V <= {r.level:.4g}, {held}.")
         return text
 
 
@@ -610,7 +637,8 @@ def certify(
     n_directions: int = 2000,
     seed: int = 0,
 ) -> Certificate:
-    """Certify the sampled closed loop of ``controller`` at the target (module docstring).
+    """Certify the sampled closed loop of ``controller`` about its equilibrium ``x*``, which may
+    lie off the target (module docstring).
 
     Parameters
     ----------
@@ -625,7 +653,8 @@ def certify(
     gradient : callable, optional
         ``obs (6,) float32 -> ∂w/∂obs (6,)``, the exact gradient of the signed excitation
         ``w = u1 - u2`` in observation units (torch autograd for an agent); used instead of
-        central differences after checking they agree to :data:`GRADIENT_AGREEMENT`.
+        central differences after checking they agree to :data:`GRADIENT_AGREEMENT` (a larger
+        disagreement gives no proof).
     region : bool
         Also estimate the sampled region of attraction (:func:`sampled_region`).
     limits : TerminationLimits, optional
@@ -692,7 +721,10 @@ def certify(
                 gradient_discrepancy=discrepancy)
     if not discrepancy <= GRADIENT_AGREEMENT and gradient is not None:
         return Certificate(**base, reason=f"the supplied gradient and central differences "
-                                          f"disagree ({discrepancy:.2e})")
+                                          f"disagree by {discrepancy:.2e} (more than "
+                                          f"{GRADIENT_AGREEMENT:.0e}): the policy is not "
+                                          f"differentiable within the difference step of x*, "
+                                          f"so its linear modes are not determined")
     if max(radii) >= 1.0:
         worst = int(np.argmax(radii))
         lo, hi = settled

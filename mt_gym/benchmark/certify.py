@@ -2,13 +2,17 @@
 
 Certifies (:func:`mt_gym.analysis.certify.certify`, one code path for all) the controllers of
 the robustness benchmark (:func:`mt_gym.benchmark.robustness.run.controller_specs`): the
-paper's PD at its 1 ms period, the switched LQR (not its delay-compensated and tracking
+paper's tanh-PD law with mt_gym's gains at its 1 ms period, the switched LQR (not its
+delay-compensated and tracking
 variants, which on the nominal plant are the LQR itself) and the trained agents given through
 the hook of :func:`run_certify` (``mt-gym certify`` loads those of ``{agents_dir}/{algo}/{env}_{seed}/``,
 trained on the plain and on the randomised plant, with
 :func:`mt_gym.rl.agent.robustness_agents`). An agent's policy gradient comes from the agent
-itself (its ``signed_excitation_gradient``, torch autograd for a
-:class:`~mt_gym.rl.agent.TrainedAgent`); this module imports neither torch nor SB3. Next to
+itself where it supplies one (its ``signed_excitation_gradient``, torch autograd for a
+:class:`~mt_gym.rl.agent.TrainedAgent`), else from central differences (the residual and
+tracking agents, the PD, the LQR); this module imports neither torch nor SB3. Only the
+linearisation about each controller's own equilibrium is proved; the table's status says
+whether the sampled region holds any rest start. Next to
 each certificate it puts the benchmark's success rate and mean J on the nominal plant, read
 from ``{benchmark_dir}/summary.json`` or, for controllers the benchmark does not run (the
 randomised agents), from the ``nominal`` condition of ``{robustness_dir}/summary.json`` (the
@@ -34,7 +38,13 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.certify import SETTLE_FROM, SETTLE_TIME, Certificate, certify
+from ..analysis.certify import (
+    GRADIENT_AGREEMENT,
+    SETTLE_FROM,
+    SETTLE_TIME,
+    Certificate,
+    certify,
+)
 from ..checks import require_non_negative_int
 from ..files import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
 from .agents import SHIPPED_AGENTS, ScoredAgent
@@ -123,7 +133,7 @@ def certify_controllers(config: CertifyConfig,
         seconds = time.perf_counter() - start
         out.append((spec.name, spec.family, cert, seconds))
         if log is not None:
-            log(f"{spec.name}: {'certified' if cert.certified else 'not certified'} "
+            log(f"{spec.name}: {cert.status} "
                 f"({seconds:.1f} s)")
     return out
 
@@ -172,7 +182,8 @@ def _row(name: str, family: str, cert: Any, seconds: float,
                            else region.counterexample.tolist()),
         "counterexample_ratio": None if region is None else region.counterexample_ratio,
         "n_evaluated": None if region is None else region.n_evaluated,
-        "reason": cert.reason, "statement": cert.statement(), "seconds": seconds,
+        "reason": cert.reason, "status": cert.status, "statement": cert.statement(),
+        "seconds": seconds,
         "success": None if score is None else score["success"],
         "J_mean": None if score is None else score["J"],
         "score_source": None if score is None else score["source"],
@@ -187,16 +198,19 @@ def _g(value: float | None, digits: int = 3) -> str:
 
 
 def _verdict(row: dict[str, Any]) -> str:
-    """A few words for the table; the full reason is in the list below it."""
+    """A few words for the table: what holds (:attr:`Certificate.status`) or why nothing is
+    proved; the full reason is in the list below it."""
     if row["certified"]:
-        return "certified"
+        return row["status"]
     if not row["spectral_radii"]:
-        return "no equilibrium found"
+        return "not proved: no equilibrium found"
+    if row["reason"].startswith("the supplied gradient"):
+        return "not proved: policy gradient ambiguous"
     if not row["stable"]:
-        return "unstable equilibrium"
+        return "not proved: unstable equilibrium"
     if row["lyapunov_status"] is not None:
-        return "no common quadratic V"
-    return "not certified"
+        return "not proved: no common quadratic V"
+    return "not proved"
 
 
 def _mm(value: float | None) -> str:
@@ -209,28 +223,39 @@ def _mm(value: float | None) -> str:
 def _markdown(rows: list[dict[str, Any]], wall_time: float, png: str) -> str:
     """The table and the statements (``certify.md``; the README block is the same text)."""
     start = f"{SETTLE_FROM * 1e3:g} mm"
+    offsets = [abs(r["offset_m"]) for r in rows if math.isfinite(r["offset_m"])]
+    # Off target: farther than the micrometre the table prints.
+    n_off = sum(x >= 5e-7 for x in offsets)
+    worst_off = max(offsets, default=0.0)
+    n_autograd = sum(r["gradient_method"] not in ("", "central differences") for r in rows)
     lines = [
         "## Stability certificates", "",
-        "Every controller's sampled closed loop at the target, by one code path "
+        "Every controller's sampled closed loop about its own equilibrium x*, which for "
+        f"{n_off} of the {len(rows)} controllers lies off the target (up to "
+        f"{worst_off * 1e3:.2g} mm, column x̃1*), by one code path "
         "(`mt_gym.analysis.certify.certify`): equilibrium by simulating "
         f"{SETTLE_TIME:g} s from rest at x̃1 = {start} and a root solve of `F(x) = x`; "
-        "the linear modes `A_i = Φ_x + Φ_u,i ∂u/∂x` at it (exact "
-        "step Jacobian; the agents' policy gradient by torch autograd, checked against central "
-        "differences), one per side of the signed-excitation switch `w = u1 - u2 = 0` as in "
-        "eq. (22); a common quadratic Lyapunov function of the modes from the discrete LMI "
-        "`A_iᵀPA_i ≺ e^{-2γh}P` with γ maximised by bisection; a region of attraction sampled "
-        "on level sets of V and attacked by a counterexample search. Generated by "
-        f"`mt-gym certify` in {wall_time:.0f} s.", "",
-        "**Proved** (eigenvalue-verified, for the linearisation): every mode is Schur and the "
-        "verified P gives `V(A_i x) <= e^{-2γh} V(x)` for all of them, so the equilibrium of "
-        "the switched linear loop is exponentially stable with decay γ. **Sampled only** (no "
-        "proof): the region, the largest level of a verified V on which V decreased along the "
-        "nonlinear loop (real policy, exact plant, excitations in [0, 1], physical states "
-        "with activations in [0, 1]) at every state sampled or searched; reported as the "
-        "rest starts it holds, |x̃1(0)| <= E about the target and |x̃1(0) - x̃1*| <= r about "
-        "the equilibrium (E = 0 when the equilibrium is off target by more than r). The "
+        "the linear modes `A_i = Φ_x + Φ_u,i ∂u/∂x` at it (exact step Jacobian; the "
+        f"policy's gradient by torch autograd for the {n_autograd} agents that supply it, "
+        "checked against central differences, whose disagreement beyond "
+        f"{GRADIENT_AGREEMENT:.0e} (relative) gives no proof; by central differences for the "
+        f"other {len(rows) - n_autograd}), one per side of the signed-excitation switch "
+        "`w = u1 - u2 = 0` as in eq. (22); a common quadratic Lyapunov function of the modes "
+        "from the discrete LMI `A_iᵀPA_i ≺ e^{-2γh}P` with γ maximised by bisection; a region "
+        "of attraction sampled on level sets of V and attacked by a counterexample search. "
+        f"Generated by `mt-gym certify` in {wall_time:.0f} s.", "",
+        "**Proved** (eigenvalue-verified), and only for the linearisation about x*: every "
+        "mode is Schur and the verified P gives `V(A_i x) <= e^{-2γh} V(x)` for all of them, "
+        "so the equilibrium of the switched linear loop is exponentially stable with decay "
+        "γ. **Sampled only** (no proof): the region, the largest level of a verified V on "
+        "which V decreased along the nonlinear loop (real policy, exact plant, excitations in "
+        "[0, 1], physical states with activations in [0, 1]) at every state sampled or "
+        "searched; reported as the rest starts it holds, |x̃1(0)| <= E about the target and "
+        "|x̃1(0) - x̃1*| <= r about the equilibrium (E = 0 when the equilibrium is off target "
+        "by more than r: the region then holds no rest start of the benchmark's kind). The "
         "region is that of the verified P (the LMI's at the largest decay, at half of it or "
-        "at zero decay) that holds the most rest starts. All on the nominal plant.", "",
+        "at zero decay) that holds the most rest starts. The last column says which of "
+        "these holds. All on the nominal plant.", "",
         f"| controller | h [ms] | x̃1* [mm] | x̃1 in the last {SETTLE_TIME / 10:g} s from rest at "
         f"{start} [mm] | ρ per mode | "
         "-ln ρ / h [1/s] | certified γ [1/s] | region: E [mm] | r [mm] | success | mean J [s] "
@@ -273,7 +298,7 @@ def _plot(path: Path, rows: list[dict[str, Any]]) -> None:
     ax1.axhline(1.0, color="black", lw=0.8, ls="--")
     ax1.set_yscale("log")
     ax1.set_ylabel("spectral radius per mode")
-    ax1.set_title("linear modes at the equilibrium (green: certified, red: not)")
+    ax1.set_title("linear modes at the equilibrium (green: linearisation proved, red: not)")
     E = [r["rest_error_m"] or 0.0 for r in rows]
     R = [r["rest_radius_m"] or 0.0 for r in rows]
     ax2.bar(x - 0.2, np.array(R) * 1e3, 0.4, label="r: rest starts about x̃1*")

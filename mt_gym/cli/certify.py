@@ -26,7 +26,10 @@ def main(argv: list[str] | None = None) -> int:
 
         agents = robustness_agents(config.robustness_config())
     summary = run_certify(config, agents)
-    n = sum(r["certified"] for r in summary["controllers"])
-    print(json.dumps({"certified": n, "controllers": len(summary["controllers"]),
-                      "wall_time_s": summary["wall_time_s"]}))
+    rows = summary["controllers"]
+    proved = [r for r in rows if r["certified"]]
+    print(json.dumps({"linearisation_proved": len(proved),
+                      "sampled_region_holds_rest_starts": sum(
+                          (r["rest_error_m"] or 0.0) > 0.0 for r in proved),
+                      "controllers": len(rows), "wall_time_s": summary["wall_time_s"]}))
     return 0
