@@ -6,7 +6,8 @@ A thin CleanRL-style script over :mod:`mt_gym.benchmark` (the same code as
 
     cases        mt_gym.benchmark.benchmark_cases(): 60 seeded initial states (paper's 5 cm case,
                  rest errors from 0.8 to 130 mm, random moving/active starts)
-    controllers  paper's PD at 1 ms and at 10 ms, switched LQR, every agent in agents/{ppo,sac}/,
+    controllers  tanh-PD (paper's law, mt_gym's gains) at 1 and 10 ms, switched LQR, every agent in
+                 agents/{ppo,sac}/,
                  J*, the best local optimum IPOPT finds (CasADi, cached in results/benchmark/optimal_cache)
     evaluation   mt_gym.evaluation.rollout on the plain env, 3 s, BenchmarkCost J + metrics
     outputs      benchmark.csv, benchmark.md, summary.json, trajectories.npz, three plots,

@@ -132,7 +132,8 @@ def markdown(result: dict) -> str:
         f"{a['control_dt']} s, bounds [0, 1]², horizon {a['horizon']} s, `ρ = "
         f"{a['effort_cost']}`) against the default switched LQR run through the env, same cost.",
         "",
-        f"* Mean J over the {a['n_starts']} benchmark rest starts in [-{a['start_range']}, "
+        f"* Mean J over the {a['n_starts']} rest starts of the LQR's weight search "
+        f"(`baselines/tune_lqr.py`) in [-{a['start_range']}, "
         f"{a['start_range']}] m: optimum {_fmt(result['mean_optimal_cost'])} s, switched LQR "
         f"{_fmt(result['mean_lqr_cost_same_starts'])} s; failed solves: {result['n_failed']}.",
         f"* Paper's case ({a['paper_error']} m): optimum {_fmt(paper['optimal_cost'])} s "

@@ -9,7 +9,8 @@ A thin CleanRL-style script over :mod:`mt_gym.benchmark.robustness` (the same co
     conditions   nominal, mass x 2, F0M x 0.5 (muscle 1, both), tau x 1.5, sensor noise, one
                  period of delay, a 0.5 N s push, sine tracking: AgonistAntagonist-v0 kwargs,
                  tabled in mt_gym/benchmark/robustness/__init__.py
-    controllers  paper's PD at 1 ms, switched LQR, every agent in agents/{ppo,sac}/ for
+    controllers  tanh-PD (paper's law, mt_gym's gains) at 1 ms, switched LQR, every agent in
+                 agents/{ppo,sac}/ for
                  AgonistAntagonist-v0 and AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})
     evaluation   mt_gym.evaluation.rollout, 3 s at the controller's period, BenchmarkCost J
     outputs      robustness.csv, robustness.md, summary.json, robustness.png (in

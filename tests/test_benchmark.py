@@ -185,7 +185,7 @@ def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents)
             1e-3 if r["controller"] in ("pd-1ms", "pd-p26-1ms") else 0.01)
     text = readme.read_text()
     assert "old" not in text and "| switched LQR |" in text and text.endswith("## Layout\n")
-    assert "| paper's PD, P (26) gains, 1 ms |" in text and "nothing proves it global" in text
+    assert "| tanh-PD, P (26) gains, 1 ms |" in text and "nothing proves it global" in text
 
 
 def test_missing_optimal_bound_is_reported_not_invented(tmp_path, monkeypatch):

@@ -160,7 +160,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     text = readme.read_text()
     assert "STALE-BLOCK" not in text and text.startswith("# x\n") and text.endswith("## After\n")
-    assert "| paper's PD, 1 ms | 1 |" in text and "robust/robustness.png" in text
+    assert "| tanh-PD, mt_gym gains, 1 ms | 1 |" in text and "robust/robustness.png" in text
     assert len(list((out / "cache").glob("*.json"))) == 14
 
 

@@ -3,7 +3,8 @@ r"""What the damaged ``P`` of eq. (26) says about the paper's lost gains.
 The gain table of the paper is lost, but its Lyapunov matrix (26) survives, damaged. Read with
 the entries that the mirror symmetry of the two identical actuators forces
 (:func:`mt_gym.analysis.paper_lyapunov_matrix`), ``P`` is positive definite, and the Lyapunov
-condition of eq. (25) is *linear* in the gains: ``A_i`` is affine in ``(μkp, μkv)``, so
+decrease condition (21) for the ``V = xᵀPx`` of eq. (25) is *linear* in the gains: ``A_i`` is
+affine in ``(μkp, μkv)``, so
 
 .. math::
 

@@ -2,7 +2,10 @@ r"""Continuous-time simulations of the switched loops (18) and (22), as behind F
 
 Each region's vector field is integrated on its own with scipy's stiff ``Radau`` method at tight
 tolerances, up to the event ``PD = k_p x̃1 - k_v x2 = 0`` of eq. (15), where the integration
-restarts in the other region; so no step ever straddles the discontinuity of eq. (18).
+restarts in the other region. The fields of eqs. (18) and (22) are continuous at ``PD = 0``
+(there ``u1 = u2 = 0``, and ``A1 x = A2 x``); only their derivative with respect to the state
+jumps, from the ``u1`` row to the ``u2`` row. Restarting at the event keeps every step on a
+smooth field, so the stiff solver's error control and its Jacobian are not spoiled by the kink.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The benchmark: held-out cases, per-episode metrics, every controller (the paper's PD, the
+"""The benchmark: held-out cases, per-episode metrics, every controller (the paper's tanh-PD law
+with mt_gym's gains, the
 switched LQR, trained agents, the optimal-control reference J*: the best local optimum IPOPT
 finds, not a proven global minimum) run over the cases and scored by one cost, and the report;
 the robustness benchmark is :mod:`mt_gym.benchmark.robustness`.

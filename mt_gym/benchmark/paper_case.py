@@ -1,4 +1,5 @@
-"""The paper's case side by side: the paper's PD at the 1 ms it needs, the switched LQR, trained
+"""The paper's case side by side: the paper's tanh-PD law with mt_gym's gains at the 1 ms they
+need, the switched LQR, trained
 agents and the optimal-control reference ``J*``, scored exactly as the benchmark scores them
 (the case ``paper`` of :func:`~mt_gym.benchmark.benchmark_cases`, ``x̃1(0) = 0.05 m`` at rest,
 :class:`~mt_gym.cost.BenchmarkCost` over 3 s). ``mt-gym demo`` prints :func:`paper_case_table`

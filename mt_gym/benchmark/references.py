@@ -14,7 +14,8 @@ __all__ = ["reference_controllers", "reference_runs"]
 
 
 def reference_controllers() -> list[tuple[str, Policy, float]]:
-    """``(name, policy, control_dt)`` of the references, in table order: the paper's PD at the
+    """``(name, policy, control_dt)`` of the references, in table order: the tanh-PD (the paper's
+    law, mt_gym's gains) at the
     1 ms it needs (``pd-1ms``), the same PD with the gains the paper's P of eq. (26) points to
     (``pd-p26-1ms``, ``SwitchedTanhPD.from_preset("p26")``), the default PD at the env's 10 ms
     (``pd-10ms``), and the switched LQR at 10 ms (``lqr``)."""

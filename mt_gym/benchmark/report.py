@@ -45,8 +45,10 @@ AGENTS_BLOCK = "agents"
 QUICK_CASES = 8
 #: The families of trained agents (:func:`mt_gym.benchmark.agents.agent_family`).
 AGENT_FAMILIES = tuple(AGENT_FAMILY_LABELS)
-_LABELS = {"pd-1ms": "paper's PD, 1 ms", "pd-p26-1ms": "paper's PD, P (26) gains, 1 ms",
-           "pd-10ms": "paper's PD, 10 ms", "lqr": "switched LQR",
+# The tanh-PD rows run the paper's law, eqs. (15)-(17), with gains and periods that are
+# mt_gym's: the paper's gain table is missing from its text.
+_LABELS = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "pd-p26-1ms": "tanh-PD, P (26) gains, 1 ms",
+           "pd-10ms": "tanh-PD, mt_gym gains, 10 ms", "lqr": "switched LQR",
            **AGENT_FAMILY_LABELS, "optimal": "optimal bound"}
 FAMILY_ORDER = tuple(_LABELS)
 

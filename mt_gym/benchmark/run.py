@@ -3,7 +3,8 @@
 Controllers (all through :func:`mt_gym.evaluation.rollout` on the plain env, 3 s horizon, scored
 by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episode_metrics`):
 
-* ``pd-1ms``: the paper's switched tanh-PD at the control period it needs (1 ms, 3000 steps);
+* ``pd-1ms``: the paper's switched tanh-PD law with mt_gym's gains (the paper's table is lost) at
+  the control period they need (1 ms, 3000 steps);
 * ``pd-p26-1ms``: the same PD with the gains the paper's P of eq. (26) points to
   (``SwitchedTanhPD.from_preset("p26")``), at 1 ms;
 * ``pd-10ms``: the same PD sampled at the env's 10 ms (it diverges);

@@ -1,5 +1,6 @@
 """``mt-gym demo``: the paper's case side by side, scored as the benchmark scores it: the
-paper's PD at the 1 ms it needs, the switched LQR, a shipped agent and the optimal-control
+paper's tanh-PD law with mt_gym's gains at the 1 ms they need, the switched LQR, a shipped agent
+and the optimal-control
 reference J* (read from the committed cache; the best local optimum IPOPT found, not a proven
 global minimum). Prints the table, writes the figure and an animation, and shows the PD at
 1 ms against the env's 10 ms over a longer horizon (:mod:`mt_gym.benchmark.paper_case`)."""
@@ -68,7 +69,8 @@ def _load_agent(config: DemoConfig) -> list[ScoredAgent]:
 
 
 def pd_runs(error: float, horizon: float) -> dict[str, Trajectory]:
-    """The paper's PD from ``x̃1(0) = error`` at the 1 ms it needs and at the env's 10 ms."""
+    """The tanh-PD (the paper's law, mt_gym's gains) from ``x̃1(0) = error`` at the 1 ms it needs
+    and at the env's 10 ms."""
     pd = SwitchedTanhPD()
     runs: dict[str, Trajectory] = {}
     for dt in (pd.control_dt, 0.01):
@@ -102,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     elif status is not None:
         print(f"J*: not in {config.optimal_cache!r} (`mt-gym benchmark` solves and caches it)")
     long = pd_runs(PAPER_ERROR, config.horizon)
-    print(f"The paper's PD over {config.horizon:g} s: stable at the 1 ms it needs, not at the "
+    print(f"The tanh-PD (paper's law, mt_gym's gains) over {config.horizon:g} s: stable at "
+          "the 1 ms it needs, not at the "
           "env's 10 ms:")
     for name, traj in long.items():
         print(_summary(name, traj))

@@ -196,7 +196,8 @@ class SwitchedLQR(StateFeedback):
 
     The default weights are the result of the search in ``baselines/tune_lqr.py`` (see
     ``results/lqr/tune_lqr.md``): the lowest mean benchmark cost over rest starts in the env's
-    start range among the weights whose closed loop converges from every feasible rest start.
+    start range among the weights whose closed loop converges from each of the search's 54 rest
+    starts probed over the feasible range (``|x̃1(0)|`` from 5.0 mm to 135.1 mm).
 
     Parameters
     ----------

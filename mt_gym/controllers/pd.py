@@ -1,4 +1,5 @@
-r"""The paper's switched tanh-PD, eqs. (15)-(17)."""
+r"""The paper's switched tanh-PD law, eqs. (15)-(17), with gains of mt_gym's design (the paper's
+gain table is missing from its text)."""
 
 from __future__ import annotations
 
@@ -46,19 +47,24 @@ class SwitchedTanhPD(StateFeedback):
     * ``"design"`` (the default): what :func:`mt_gym.analysis.design_gains` returns
       (``tests/test_analysis.py`` re-runs it), the paper's procedure of Hurwitz ``A1``, ``A2``
       with a large worst-case decay rate ``α``, then a verified common quadratic Lyapunov
-      function. ``α`` has a true maximum, about 0.160 1/s at ``μkp`` of a few 1e-6 1/m, on a
-      ridge so flat that it buys almost no decay for a position loop with no stiffness (and
-      ``α`` falls to 0 as ``μkp → 0``); so the design takes the largest ``μkp`` whose best
-      ``α`` is within 5 % of that maximum, rounded to four digits: ``α ≈ 0.152 1/s``, and the
-      loop settles to 1 mm from ``x̃1(0) = 0.05 m`` in about 26 s.
+      function. ``α`` has a true maximum, 0.160248 1/s at ``μkp = 2.3431e-6`` 1/m,
+      ``μkv = 0.2190661`` s/m, where the three slow poles form one triple root
+      (:func:`mt_gym.analysis.maximise_decay_rate`); above that ``μkp`` the ridge is so flat
+      (0.16023 1/s at ``μkp = 8.5e-6``) that the maximum buys almost no decay for a position
+      loop with no stiffness, and below it ``α`` collapses to 0 as ``μkp → 0``. So the design
+      takes the largest ``μkp`` whose best ``α`` is within 5 % of the best rate its ``kp``
+      grid finds (0.160236 1/s), rounded to four digits: ``α = 0.1521 1/s``, 5.08 % below the
+      maximum, and the loop of eq. (18) settles to 1 mm from ``x̃1(0) = 0.05 m`` in 25.12 s.
     * ``"p26"``: the gains that the paper's own Lyapunov matrix ``P`` of eq. (26) comes closest
       to certifying (:func:`mt_gym.analysis.paper_p.paper_p_gains`, the centre of the narrow
       band it points to, rounded to four digits): probably near the lost gains.
 
     ``mt-gym reproduce`` prints the eigenvalues and margins of both.
 
-    The controller is designed in continuous time; sampled with a zero-order hold it is stable
-    only for short control periods (about 1 ms), which :attr:`control_dt` declares.
+    The gains are mt_gym's, not the paper's (its table is lost), and so is the period: the
+    controller is designed in continuous time, and sampled with a zero-order hold at the
+    default gains it is stable up to a control period of 1.458 ms; :attr:`control_dt`
+    declares 1 ms. ``mt-gym reproduce`` computes each of these figures.
 
     Parameters
     ----------

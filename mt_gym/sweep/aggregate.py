@@ -3,7 +3,8 @@
 
 For a grid, the seeds of each algorithm of a variant are one family of the benchmark's report
 (:func:`mt_gym.benchmark.report.write_outputs`): ``{variant}/benchmark/benchmark.md`` is the
-benchmark table (mean ± std over seeds) of the sweep's agents, next to the paper's PD and the
+benchmark table (mean ± std over seeds) of the sweep's agents, next to the tanh-PD (the paper's
+law, mt_gym's gains) and the
 switched LQR on the same cases (and J*, the optimal-control reference, when the sweep names a
 cache of it), with no extra step. For a search, ``sweep.md`` ranks the sampled configurations
 of each (variant, algo) by the search metric and ``best/{variant}/{algo}.yml`` is the best one

@@ -28,7 +28,7 @@ INFORMED_REFERENCES = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-j
 #: Every analytic family (none of them is trained).
 ANALYTIC_FAMILIES = (*ROBUSTNESS_REFERENCES, *INFORMED_REFERENCES)
 _SUFFIX, _ADDED = RANDOMIZED_SUFFIX
-LABELS = {"pd-1ms": "paper's PD, 1 ms", "lqr": "switched LQR",
+LABELS = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "lqr": "switched LQR",
           "lqr-delay": "switched LQR + delay predictor (the LQR where there is no delay)",
           "lqr-track": "tracking LQR, ramp feed-forward (the LQR where there is no reference)",
           "lqr-track-accel": "tracking LQR, acceleration feed-forward from the observed rate's "
