@@ -184,8 +184,30 @@ def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents)
         assert float(r["control_dt"]) == pytest.approx(
             1e-3 if r["controller"] in ("pd-1ms", "pd-p26-1ms") else 0.01)
     text = readme.read_text()
-    assert "old" not in text and "| switched LQR |" in text and text.endswith("## Layout\n")
-    assert "| tanh-PD, P (26) gains, 1 ms |" in text and "nothing proves it global" in text
+    assert "old" not in text and text.endswith("## Layout\n") and "nothing proves it global" in text
+    # The README's table has the reader's columns; benchmark.md has them all. Each id shown
+    # is defined under its table, with a short label; no goal verdicts, no absent families.
+    from mt_gym.benchmark import report
+    from mt_gym.benchmark.report import COLUMNS, README_COLUMNS
+
+    full = (out / "benchmark.md").read_text()
+    assert "| " + " | ".join(README_COLUMNS) + " |" in text
+    assert "| " + " | ".join(COLUMNS) + " |" in full and "| ISE [m²s]" not in text
+    for fam in summary["families"]:
+        for doc in (text, full):
+            assert f"| `{fam}` |" in doc and doc.count(f"* `{fam}` (") == 1, fam
+    assert "* `pd-p26-1ms` (tanh-PD, P (26) gains, 1 ms): " in text
+    labels = [line.split(" | ")[1] for line in full.splitlines() if line.startswith("| `")]
+    assert labels and max(map(len, labels)) <= 30
+    for doc in (text, full):
+        assert "met)" not in doc and "NOT met" not in doc and "stretch goal" not in doc
+        assert "no trained agents found" not in doc
+    trained = [r for r in summary["runs"]
+               if r["family"] in report.AGENT_FAMILIES and "success_rate" in r]
+    best = report.best_agent(summary)
+    assert best in trained and best["success_rate"] == max(r["success_rate"] for r in trained)
+    assert f"Best single agent (most successes, then the lowest J / J* median): `{best['name']}`" \
+        in text
 
 
 def test_missing_optimal_bound_is_reported_not_invented(tmp_path, monkeypatch):

@@ -154,13 +154,23 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     assert summary["n_cases"] == 2 and summary["n_reused"] == 0
 
     md = (out / "robustness.md").read_text()
-    assert "| switched LQR | 1 | 100 % · " in md and "`noise`" in md
+    assert "| `lqr` | switched LQR | 1 | 100 % · " in md and "`noise`" in md
+    # Labels are short and each id shown is defined once under the table; the informed LQRs'
+    # fallback is said once.
+    table = rr.family_table(summary)
+    labels = [line.split(" | ")[1] for line in table.splitlines()[2:]]
+    assert labels and max(map(len, labels)) <= 35
+    for fam in summary["families"]:
+        assert md.count(f"* `{fam}`: ") == 1, fam
+    assert md.count("act as the switched LQR") == 1 and "where there is no reference)" not in md
+    assert "(met)" not in md and "NOT met" not in md and "at least 95 %" not in md
     assert "observation_noise=0.003" in md and "![robustness](robustness.png)" in md
     png = (out / "robustness.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     text = readme.read_text()
     assert "STALE-BLOCK" not in text and text.startswith("# x\n") and text.endswith("## After\n")
-    assert "| tanh-PD, mt_gym gains, 1 ms | 1 |" in text and "robust/robustness.png" in text
+    assert "| `pd-1ms` | tanh-PD, mt_gym gains, 1 ms | 1 |" in text
+    assert "robust/robustness.png" in text
     assert len(list((out / "cache").glob("*.json"))) == 14
 
 
@@ -327,10 +337,12 @@ def test_randomised_agents_are_found_and_named(tmp_path):
         specs[0], rc.CONDITIONS["nominal"], cases, BenchmarkCost())["rows"], 0.0, False)
     summary = rr.summarise([res], [rc.CONDITIONS["nominal"]])
     assert list(summary["controllers"]) == ["ppo-rand-1"]
-    assert "| PPO, randomised plant | 1 | " in rr.family_table(summary)
-    assert "ppo not found vs ppo-rand" in rr._comparison_sentence(
-        rr.summarise([res, Result(specs[0], rc.CONDITIONS["noise"], res.rows, 0.0, False)],
-                     [rc.CONDITIONS["nominal"], rc.CONDITIONS["noise"]]), "agents")
+    assert "| `ppo-rand` | PPO, rand. | 1 | " in rr.family_table(summary)
+    # A family that was not run is not mentioned: no "not found" lines.
+    both = rr.summarise([res, Result(specs[0], rc.CONDITIONS["noise"], res.rows, 0.0, False)],
+                        [rc.CONDITIONS["nominal"], rc.CONDITIONS["noise"]])
+    sentence = rr._comparison_sentence(both, "agents")
+    assert "not found" not in sentence and "`ppo` " not in sentence
 
 
 def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches(tmp_path):

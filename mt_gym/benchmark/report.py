@@ -47,10 +47,48 @@ QUICK_CASES = 8
 AGENT_FAMILIES = tuple(AGENT_FAMILY_LABELS)
 # The tanh-PD rows run the paper's law, eqs. (15)-(17), with gains and periods that are
 # mt_gym's: the paper's gain table is missing from its text.
+#: Display labels of the families (at most about 30 characters; :data:`DEFINITIONS` says what
+#: each is).
 _LABELS = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "pd-p26-1ms": "tanh-PD, P (26) gains, 1 ms",
            "pd-10ms": "tanh-PD, mt_gym gains, 10 ms", "lqr": "switched LQR",
-           **AGENT_FAMILY_LABELS, "optimal": "optimal bound"}
+           "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
+           "ppo-residual-history": "PPO residual, excitations seen",
+           "ppo-track": "PPO residual, tracking LQR",
+           "ppo-track-history": "PPO res., tracking, history", "sac": "SAC",
+           "optimal": "optimal bound J*"}
 FAMILY_ORDER = tuple(_LABELS)
+
+
+def _pd_definition(preset: str, period: str) -> str:
+    from ..controllers import SwitchedTanhPD
+
+    pd = SwitchedTanhPD.from_preset(preset)
+    origin = ("mt_gym's design (`mt_gym.analysis.design_gains`)" if preset == "design" else
+              "the gains the paper's P of eq. (26) comes closest to certifying "
+              "(`mt_gym.analysis.paper_p_gains`)")
+    return (f"the paper's switched tanh-PD law, eqs. (15)-(17), with kp = {pd.kp:g} 1/m, "
+            f"kv = {pd.kv:g} s/m, {origin}; the paper's gain table is missing from its text. "
+            f"Run at {period}")
+
+
+#: What each family id is, listed under the tables.
+DEFINITIONS = {
+    "pd-1ms": lambda: _pd_definition("design", "1 ms, mt_gym's period, below the sampled loop's "
+                                     "stability limit (`mt-gym reproduce`)"),
+    "pd-p26-1ms": lambda: _pd_definition("p26", "1 ms"),
+    "pd-10ms": lambda: _pd_definition("design", "the env's 10 ms, past the sampled loop's "
+                                      "stability limit"),
+    "lqr": lambda: "switched full-state LQR on the signed excitation u1 - u2, 10 ms",
+    **{fam: (lambda label=label: label) for fam, label in AGENT_FAMILY_LABELS.items()},
+    "ppo": lambda: "PPO (stable-baselines3) on the plain observation, 10 ms",
+    "sac": lambda: "SAC (stable-baselines3) on the plain observation, 10 ms",
+    "optimal": lambda: "the best local optimum IPOPT finds per case, warm-started from the LQR",
+}
+
+
+def _definitions(ids: list[str]) -> list[str]:
+    """``* id (label): what it is`` for the ``ids`` a table shows."""
+    return [f"* `{fam}` ({_LABELS[fam]}): {DEFINITIONS[fam]()}." for fam in ids]
 
 
 def _csv_text(runs: list[ControllerRun], cases: list[BenchmarkCase]) -> str:
@@ -153,29 +191,46 @@ def _pm(fam: dict[str, Any], key: str, digits: int = 3) -> str:
     return f"{format_number(mean, digits)} ± {format_number(std, 2)}"
 
 
-def _table(summary: dict[str, Any]) -> str:
-    lines = ["| controller | seeds | success | mean J [s] | J / J* median | J / J* worst | "
-             "ISE [m²s] | IAE [m s] | settling [s] (n) | overshoot [mm] | effort [s] | "
-             "co-activation [s] | training [s] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+#: Columns of the full table (``benchmark.md``); the README's block shows :data:`README_COLUMNS`.
+COLUMNS = ("id", "controller", "seeds", "success", "mean J [s]", "J / J* median", "J / J* worst",
+           "ISE [m²s]", "IAE [m s]", "settling [s] (n)", "overshoot [mm]", "effort [s]",
+           "co-activation [s]", "training [s]")
+README_COLUMNS = ("id", "seeds", "success", "mean J [s]", "J / J* median", "J / J* worst",
+                  "training [s]")
+
+
+def _cells(fam: dict[str, Any]) -> dict[str, str]:
+    seeds = fam["n_seeds"]
+    succ = f"{100 * fam['success_rate']:.0f} %"
+    if seeds > 1:
+        succ += f" ± {100 * fam['success_rate_seed_std']:.0f}"
+    jm = _pm(fam, "J")
+    if seeds > 1:
+        jm += f" (seeds ± {format_number(fam['J_mean_seed_std'], 2)})"
+    return {
+        "id": f"`{fam['family']}`", "controller": fam["label"], "seeds": str(seeds),
+        "success": succ, "mean J [s]": jm,
+        "J / J* median": format_number(fam["ratio_median"], 3),
+        "J / J* worst": format_number(fam["ratio_worst"], 3),
+        "ISE [m²s]": _pm(fam, "ise"), "IAE [m s]": _pm(fam, "iae"),
+        "settling [s] (n)": f"{format_number(fam['settling_time_mean'], 3)} "
+                            f"({format_number(fam['settling_time_n'], 3)})",
+        "overshoot [mm]": format_number(1e3 * fam["overshoot_mean"], 3),
+        "effort [s]": _pm(fam, "effort"), "co-activation [s]": _pm(fam, "coactivation"),
+        "training [s]": format_number(fam.get("training_wall_s", math.nan), 3),
+    }
+
+
+def _table(summary: dict[str, Any], columns: tuple[str, ...] = COLUMNS) -> str:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for fam in summary["families"].values():
-        seeds = fam["n_seeds"]
-        succ = f"{100 * fam['success_rate']:.0f} %"
-        if seeds > 1:
-            succ += f" ± {100 * fam['success_rate_seed_std']:.0f}"
-        jm = _pm(fam, "J")
-        if seeds > 1:
-            jm += f" (seeds ± {format_number(fam['J_mean_seed_std'], 2)})"
-        lines.append(
-            f"| {fam['label']} | {seeds} | {succ} | {jm} | {format_number(fam['ratio_median'], 3)} | "
-            f"{format_number(fam['ratio_worst'], 3)} | {_pm(fam, 'ise')} | {_pm(fam, 'iae')} | "
-            f"{format_number(fam['settling_time_mean'], 3)} ({format_number(fam['settling_time_n'], 3)}) | "
-            f"{format_number(1e3 * fam['overshoot_mean'], 3)} | {_pm(fam, 'effort')} | "
-            f"{_pm(fam, 'coactivation')} | {format_number(fam.get('training_wall_s', math.nan), 3)} |")
+        cells = _cells(fam)
+        lines.append("| " + " | ".join(cells[c] for c in columns) + " |")
     return "\n".join(lines)
 
 
-def _targets(summary: dict[str, Any]) -> list[str]:
+def _comparisons(summary: dict[str, Any]) -> list[str]:
+    """Each trained family against the references, in numbers only."""
     fams = summary["families"]
     out = []
     pd = fams.get("pd-1ms")
@@ -184,43 +239,43 @@ def _targets(summary: dict[str, Any]) -> list[str]:
     for algo in AGENT_FAMILIES:
         f = fams.get(algo)
         if f is None:
-            out.append(f"* {algo.upper()}: no trained agents found.")
             continue
         parts = []
         if pd is not None:
-            ok_s = f["success_rate"] >= pd["success_rate"]
-            ok_j = f["J_mean"] < pd["J_mean"]
-            parts.append(f"success {100 * f['success_rate']:.0f} % vs PD (1 ms) "
-                         f"{100 * pd['success_rate']:.0f} % ({'met' if ok_s else 'NOT met'}), "
-                         f"mean J {format_number(f['J_mean'], 4)} vs {format_number(pd['J_mean'], 4)} s "
-                         f"({'met' if ok_j else 'NOT met'})")
+            parts.append(f"success {100 * f['success_rate']:.0f} % vs `pd-1ms` "
+                         f"{100 * pd['success_rate']:.0f} %, mean J "
+                         f"{format_number(f['J_mean'], 4)} vs {format_number(pd['J_mean'], 4)} s")
         if lqr is not None:
-            parts.append(f"mean J / LQR mean J = {format_number(f['J_mean'] / lqr['J_mean'], 3)}, median "
-                         f"over cases of J / J_LQR = {format_number(f['lqr_ratio_median'], 3)}, success "
-                         f"{100 * f['success_rate']:.0f} % vs LQR "
-                         f"{100 * lqr['success_rate']:.0f} %")
+            parts.append(f"mean J / LQR mean J = {format_number(f['J_mean'] / lqr['J_mean'], 3)}, "
+                         f"median over cases of J / J_LQR = "
+                         f"{format_number(f['lqr_ratio_median'], 3)}, success "
+                         f"{100 * f['success_rate']:.0f} % vs `lqr` {100 * lqr['success_rate']:.0f} %")
         if opt is not None and not math.isnan(f["ratio_median"]):
-            stretch = f["ratio_median"] <= 1.2 and lqr is not None and \
-                f["success_rate"] > lqr["success_rate"]
-            why = ""
-            if not stretch and lqr is not None and lqr["success_rate"] >= 1.0:
-                why = ", and cannot be on this case set: the LQR succeeds on every case"
             parts.append(f"J / J* median {format_number(f['ratio_median'], 3)}, worst "
-                         f"{format_number(f['ratio_worst'], 3)} (stretch goal ≤ 1.2 with more successes "
-                         f"than LQR: {'met' if stretch else 'not met'}{why})")
-        out.append(f"* {algo.upper()} (mean over {f['n_seeds']} seeds): " + "; ".join(parts) + ".")
-    # best single seed, which is what a user loading one agent gets
-    best = [s for s in summary["runs"] if s["family"] in AGENT_FAMILIES and "ratio_median" in s]
-    if best:
-        b = min(best, key=lambda s: (-s["success_rate"], s["ratio_median"]))
-        out.append(f"* Best single agent: {b['name']}, success {100 * b['success_rate']:.0f} %, "
-                   f"J / J* median {format_number(b['ratio_median'], 3)}, "
-                   f"worst {format_number(b['ratio_worst'], 3)}.")
+                         f"{format_number(f['ratio_worst'], 3)}")
+        out.append(f"* `{algo}`, mean over {f['n_seeds']} seeds: " + "; ".join(parts) + ".")
+    best = best_agent(summary)
+    if best is not None:
+        out.append(f"* Best single agent (most successes, then the lowest J / J* median): "
+                   f"`{best['name']}`, success {100 * best['success_rate']:.0f} %, J / J* median "
+                   f"{format_number(best['ratio_median'], 3)}, worst "
+                   f"{format_number(best['ratio_worst'], 3)}.")
     return out
 
 
+def best_agent(summary: dict[str, Any]) -> dict[str, Any] | None:
+    """The trained run with the highest success rate, then the lowest median J / J* (then
+    the lowest mean J where there is no J*): what a user who loads one agent gets at best."""
+    runs = [s for s in summary["runs"] if s["family"] in AGENT_FAMILIES and "success_rate" in s]
+    if not runs:
+        return None
+    return min(runs, key=lambda s: (-s["success_rate"], s.get("ratio_median", math.inf),
+                                    s.get("J_mean", math.inf)))
+
+
 def _markdown(summary: dict[str, Any], n_cases: int, config: BenchmarkConfig, cost: BenchmarkCost,
-              images: dict[str, str] | None = None) -> str:
+              images: dict[str, str] | None = None,
+              columns: tuple[str, ...] = COLUMNS) -> str:
     fams = summary["families"]
     opt = fams.get("optimal")
     bound_note = (f"optimal bound J* solved on {summary['bound_cases']} of {n_cases} cases (J* is "
@@ -229,19 +284,23 @@ def _markdown(summary: dict[str, Any], n_cases: int, config: BenchmarkConfig, co
                   "global; `baselines/optimal_multistart.py` reports the spread over several "
                   "starts)"
                   if opt is not None else "optimal bound not available (reported as missing)")
+    shown = list(fams)
     lines = [
         f"{n_cases} held-out initial states (`mt_gym.benchmark.benchmark_cases`, seed "
         f"{config.seed}), every controller through `mt_gym.evaluation.rollout` over "
         f"T = {cost.horizon:g} s, scored by `BenchmarkCost` J (ρ = {cost.effort_weight:g}, "
         f"e_ref = {cost.error_ref:.5g} m); success = not terminated and |x̃1| < 1 mm over the "
-        f"last 0.5 s; {bound_note}. Mean ± std over cases; for PPO and SAC the mean over seeds "
-        "(± the std over seeds of the per-seed mean J). Settling time: mean over the cases "
-        "that settle. Training: the wall time of one seed's `mt-gym train` run as its record "
-        "(`mt_gym.yml`) states it, mean over the seeds. Generated by `mt-gym benchmark`.",
+        f"last 0.5 s; {bound_note}. Mean ± std over cases; for the trained families the mean "
+        "over seeds (± the std over seeds of the per-seed mean J). Settling time: mean over "
+        "the cases that settle. Training: the wall time of one seed's `mt-gym train` run as "
+        "its record (`mt_gym.yml`) states it, mean over the seeds. Generated by "
+        "`mt-gym benchmark`.",
         "",
-        _table(summary),
+        _table(summary, columns),
         "",
-        *_targets(summary),
+        *_definitions(shown),
+        "",
+        *_comparisons(summary),
     ]
     if images:
         lines += ["", *(f"![{k}]({v})" for k, v in images.items())]
@@ -311,20 +370,30 @@ COLORS = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
 
 
 def plot_paper_case(runs: list[ControllerRun], path: Path) -> Path:
-    """The error and both excitations of every run on the paper's case (the first seed of each
-    algorithm; the optimal reference dashed) as a PNG at ``path``, atomically; returns it."""
+    """The error and both excitations of every run on the paper's case (of each trained family
+    its best seed over all cases: the most successes, then the lowest mean J; the optimal
+    reference dashed) as a PNG at ``path``, atomically; returns it."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    shown: set[str] = set()
+
+    def rank(run: ControllerRun) -> tuple[float, float]:
+        ok = [r for r in run.rows if r["status"] == "ok"]
+        return (-float(np.mean([r["success"] for r in ok])) if ok else 0.0,
+                float(np.mean([r["J"] for r in ok])) if ok else math.inf)
+
+    best = {}
+    for run in runs:
+        if run.family in AGENT_FAMILIES and run.trajectories.get("paper") is not None:
+            if run.family not in best or rank(run) < rank(best[run.family]):
+                best[run.family] = run
     for run in runs:
         traj = run.trajectories.get("paper")
-        if traj is None or (run.family in AGENT_FAMILIES and run.family in shown):
+        if traj is None or (run.family in AGENT_FAMILIES and best.get(run.family) is not run):
             continue
-        shown.add(run.family)
         style = "--" if run.family == "optimal" else "-"
         kw = {"color": COLORS.get(run.family), "ls": style, "label": run.name, "lw": 1.2}
         e = traj.states[:, 0] * 1e3
@@ -338,7 +407,8 @@ def plot_paper_case(runs: list[ControllerRun], path: Path) -> Path:
     axes[2].set_ylabel("u2")
     axes[2].set_xlabel("t [s]")
     axes[0].legend(fontsize=8, ncol=3)
-    axes[0].set_title("The paper's case, x̃1(0) = 0.05 m at rest (grey band: ±1 mm)")
+    axes[0].set_title("The paper's case, x̃1(0) = 0.05 m at rest (grey band: ±1 mm; "
+                      "each trained family's best seed)")
     fig.tight_layout()
     save_figure(fig, path)
     plt.close(fig)
@@ -444,12 +514,13 @@ def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: 
         readme = Path(config.update_readme)
         rel = {k: relative_link(p, readme.parent) for k, p in images.items()
                if k in ("paper_case", "cost_vs_bound")}
-        block = _markdown(summary, len(cases), config, cost, rel)
+        block = _markdown(summary, len(cases), config, cost, rel, README_COLUMNS)
         md = relative_link(out / "benchmark.md", readme.parent)
         block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --optimal-cache "
                   "results/benchmark/optimal_cache --update-readme README.md` (shipped agents, "
                   "cached optima; "
-                  f"this run took {wall_time:.0f} s). Full table: [{md}]({md}).\n")
+                  f"this run took {wall_time:.0f} s). Full table, with ISE, IAE, settling, "
+                  f"overshoot, effort and co-activation: [{md}]({md}).\n")
         replace_marked_block(readme, README_BLOCK, block)
     agents_readme = (Path(config.agents_dir) / "README.md"
                      if config.agents_dir and config.update_readme else None)

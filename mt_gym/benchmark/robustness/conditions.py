@@ -28,18 +28,42 @@ INFORMED_REFERENCES = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-j
 #: Every analytic family (none of them is trained).
 ANALYTIC_FAMILIES = (*ROBUSTNESS_REFERENCES, *INFORMED_REFERENCES)
 _SUFFIX, _ADDED = RANDOMIZED_SUFFIX
-LABELS = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "lqr": "switched LQR",
-          "lqr-delay": "switched LQR + delay predictor (the LQR where there is no delay)",
-          "lqr-track": "tracking LQR, ramp feed-forward (the LQR where there is no reference)",
-          "lqr-track-accel": "tracking LQR, acceleration feed-forward from the observed rate's "
-                             "last increment (the LQR where there is no reference)",
-          "lqr-track-jerk": "tracking LQR, acceleration and jerk feed-forward from the observed "
-                            "rate's last two increments (the LQR where there is no reference)",
-          "lqr-track-act": "tracking LQR, acceleration and jerk feed-forward, the activation's "
-                           "bilinear term compensated (the compensated LQR where there is no "
-                           "reference)",
-          **{name: text for family, label in AGENT_FAMILY_LABELS.items()
-             for name, text in ((family, label), (family + _SUFFIX, label + _ADDED))}}
+#: What each family is, listed under the tables. The informed LQRs act as the plain LQR where
+#: the condition gives them nothing to use (no delay, no reference); the report says so once.
+DEFINITIONS = {
+    "pd-1ms": "the paper's switched tanh-PD law, eqs. (15)-(17), with mt_gym's gains (the "
+              "paper's gain table is missing from its text), at 1 ms",
+    "lqr": "switched full-state LQR on the signed excitation u1 - u2",
+    "lqr-delay": "the switched LQR behind a predictor over the condition's observation delay",
+    "lqr-track": "the switched LQR with the reference's feed-forward, on the tracking "
+                 "observation's 8 entries",
+    "lqr-track-accel": "`lqr-track` with the acceleration's feed-forward, the acceleration "
+                       "estimated from the last two observed rates of the reference",
+    "lqr-track-jerk": "`lqr-track` with the acceleration and the jerk fed forward, both "
+                      "estimated from the last three observed rates",
+    "lqr-track-act": "`lqr-track-jerk` with the activation's bilinear term undone (its "
+                     "excitations scaled by c3 / (c3 - c2 a) at the observed activations); "
+                     "where there is no reference, the LQR so compensated",
+    **{name: text for family, label in AGENT_FAMILY_LABELS.items()
+       for name, text in ((family, label), (family + _SUFFIX, label + _ADDED))},
+    "ppo": "PPO (stable-baselines3) on the plain observation",
+    "ppo-rand": "PPO (stable-baselines3) on the plain observation, randomised plant",
+    "sac": "SAC (stable-baselines3) on the plain observation",
+    "sac-rand": "SAC (stable-baselines3) on the plain observation, randomised plant",
+}
+_SHORT = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "lqr": "switched LQR",
+          "lqr-delay": "LQR + delay predictor", "lqr-track": "tracking LQR, ramp FF",
+          "lqr-track-accel": "tracking LQR, acceleration FF",
+          "lqr-track-jerk": "tracking LQR, jerk FF",
+          "lqr-track-act": "tracking LQR, activation comp.",
+          "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
+          "ppo-residual-history": "PPO residual, excitations seen",
+          "ppo-track": "PPO residual, tracking LQR",
+          "ppo-track-history": "PPO res., tracking, history", "sac": "SAC"}
+#: Display labels (at most about 30 characters, and a suffix for the randomised plant).
+LABELS = {name: label for family, label in _SHORT.items()
+          for name, label in ((family, label), (family + _SUFFIX, label + ", rand."))
+          if name in DEFINITIONS}
 #: Table order: the analytic families, then each trained family and its randomised-plant one.
 FAMILY_ORDER = tuple(LABELS)
 

@@ -19,7 +19,15 @@ from ...files import locked, replace_marked_block, save_figure, write_text_atomi
 from ..cases import BenchmarkCase
 from ..metrics import METRIC_NAMES
 from ..tables import format_number, json_safe, relative_link
-from .conditions import ANALYTIC_FAMILIES, FAMILY_ORDER, LABELS, MISMATCH_CONDITIONS, Condition
+from .conditions import (
+    ANALYTIC_FAMILIES,
+    DEFINITIONS,
+    FAMILY_ORDER,
+    INFORMED_REFERENCES,
+    LABELS,
+    MISMATCH_CONDITIONS,
+    Condition,
+)
 from .config import Result, RobustnessConfig
 
 __all__ = ["write_outputs"]
@@ -110,14 +118,15 @@ def _comparison_sentence(summary: dict[str, Any], agents_dir: str) -> str:
         if nom is None and rand is None:
             continue
 
-        def text(f: dict[str, Any] | None) -> str:
-            return "not found" if f is None else \
-                f"{f['success_rate']:.2f} (mean J {format_number(f['J_mean'])} s)"
+        if nom is None or rand is None:
+            continue
 
-        parts.append(f"{algo} {text(nom)} vs {algo}-rand {text(rand)}")
+        def text(f: dict[str, Any]) -> str:
+            return f"{f['success_rate']:.2f} (mean J {format_number(f['J_mean'])} s)"
+
+        parts.append(f"`{algo}` {text(nom)} vs `{algo}-rand` {text(rand)}")
     if not parts:
-        where = f"in `{agents_dir}`" if agents_dir else "(no agents folder given)"
-        return f"No trained agents {where}: nothing to compare."
+        return _mismatch_sentence(summary).strip()
     return (f"Mean success over the {n} non-nominal conditions (mean over seeds, then over "
             f"conditions): " + "; ".join(parts) + "." + _mismatch_sentence(summary))
 
@@ -143,16 +152,12 @@ def _mismatch_sentence(summary: dict[str, Any]) -> str:
             rates = [np.mean([c["conditions"][m]["success_rate"] for m in mismatch])
                      for c in learned]
             rate = f"{100 * np.mean(rates):.0f} %" if rates else "–"
-            parts.append(f"{fam} {rate} ({len(learned)} of {len(runs)} seeds)")
+            parts.append(f"`{fam}` {rate} ({len(learned)} of {len(runs)} seeds)")
     if not parts:
         return ""
     return (f" Over the plant mismatches ({', '.join(f'`{m}`' for m in mismatch)}), counting "
             f"only the seeds with at least {100 * LEARNED_NOMINAL:.0f} % nominal success: "
             + "; ".join(parts) + ".")
-
-
-#: Success in every condition that the goal of a robust learned family asks for.
-ROBUST_SUCCESS = 0.95
 
 
 def worst_conditions(summary: dict[str, Any]) -> dict[str, tuple[str, float]]:
@@ -173,14 +178,9 @@ def _worst_sentence(summary: dict[str, Any]) -> str:
     worst = worst_conditions(summary)
     if not worst:
         return ""
-    parts = [f"{fam} {100 * rate:.0f} % (`{cond}`)" for fam, (cond, rate) in worst.items()]
-    robust = [fam for fam, (_, rate) in worst.items() if rate >= ROBUST_SUCCESS]
-    verdict = (f"{', '.join(robust)} succeed{'s' if len(robust) == 1 else ''} in at least "
-               f"{100 * ROBUST_SUCCESS:.0f} % of the cases under every condition run"
-               if robust else f"no learned family reaches {100 * ROBUST_SUCCESS:.0f} % under "
-               "every condition run")
+    parts = [f"`{fam}` {100 * rate:.0f} % (`{cond}`)" for fam, (cond, rate) in worst.items()]
     return ("Worst condition of each learned family (success, mean over seeds): "
-            + "; ".join(parts) + f": {verdict}.")
+            + "; ".join(parts) + ".")
 
 
 def tracking_table(summary: dict[str, Any]) -> str:
@@ -223,8 +223,9 @@ def _notes(summary: dict[str, Any]) -> list[str]:
             out.append(f"No controller succeeds under `{cond}` (every episode ends outside the "
                        "1 mm band): compare J there.")
     if "nominal" in summary["conditions"]:
-        weak = [n for n, c in ctrl.items()
-                if c["conditions"].get("nominal", {}).get("success_rate", 1.0) < 0.5]
+        # Families, as the table above the notes shows them (mean over seeds).
+        weak = [fam for fam, f in summary["families"].items()
+                if f["conditions"].get("nominal", {}).get("success_rate", 1.0) < 0.5]
         if weak:
             out.append("Below 50 % success on the nominal task already: "
                        + ", ".join(f"`{n}`" for n in weak) + ".")
@@ -262,12 +263,26 @@ def _cell(stats: dict[str, Any]) -> str:
 def family_table(summary: dict[str, Any]) -> str:
     """Markdown: one row per family, ``success % · mean J [s]`` per condition."""
     names = list(summary["conditions"])
-    lines = ["| controller | seeds | " + " | ".join(f"`{c}`" for c in names) + " |",
-             "|---|---|" + "---|" * len(names)]
-    for fam in summary["families"].values():
+    lines = ["| id | controller | seeds | " + " | ".join(f"`{c}`" for c in names) + " |",
+             "|---|---|---|" + "---|" * len(names)]
+    for fam_id, fam in summary["families"].items():
         cells = [_cell(fam["conditions"][c]) for c in names]
-        lines.append(f"| {fam['label']} | {fam['n_seeds']} | " + " | ".join(cells) + " |")
+        lines.append(f"| `{fam_id}` | {fam['label']} | {fam['n_seeds']} | "
+                     + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def family_definitions(summary: dict[str, Any]) -> list[str]:
+    """``* `id`: what it is`` for the families the table shows, and once what the informed
+    LQRs do where a condition gives them nothing to use."""
+    ids = list(summary["families"])
+    lines = [f"* `{fam}`: {DEFINITIONS[fam]}." for fam in ids]
+    informed = [f"`{fam}`" for fam in ids if fam in INFORMED_REFERENCES]
+    if informed:
+        lines.append(f"* Where a condition has no delay (for `lqr-delay`) or no moving reference "
+                     f"(for the tracking LQRs), {', '.join(informed)} act as the switched LQR "
+                     "(`lqr-track-act` as the LQR with its activation compensation).")
+    return lines
 
 
 def controller_table(summary: dict[str, Any]) -> str:
@@ -296,15 +311,7 @@ def _intro(n_cases: int, cost: BenchmarkCost) -> str:
             "success rate (not terminated and |x̃1| < 1 mm over the last 0.5 s) · mean "
             "`BenchmarkCost` J [s] over the cases; for several seeds the mean over seeds. "
             "`-rand`: agents trained on `AgonistAntagonistRandomized-v0` (mass, Fv, F0M, τ and "
-            "LsT drawn per episode). `lqr-delay`: the switched LQR behind a predictor over the "
-            "condition's observation delay (the plain LQR where there is none); `lqr-track`: "
-            "the switched LQR with the reference's feed-forward, on the tracking observation's "
-            "8 entries (the plain LQR elsewhere); `lqr-track-accel`: the same, and the "
-            "acceleration's feed-forward, the acceleration estimated from the last two observed "
-            "rates of the reference; `lqr-track-jerk`: the same with the acceleration and the "
-            "jerk, both estimated from the last three observed rates, fed forward; "
-            "`lqr-track-act`: that one with the activation's bilinear term undone (its "
-            "excitations scaled by c3 / (c3 - c2 a) at the observed activations). "
+            "LsT drawn per episode). The list under the table says what each id is. "
             "Generated by `mt-gym robustness`.")
 
 
@@ -317,6 +324,7 @@ def _markdown(summary: dict[str, Any], n_cases: int, cost: BenchmarkCost, agents
               image: str | None) -> str:
     lines = ["## Robustness", "", _intro(n_cases, cost), "", "### Conditions", "",
              condition_table(summary), "", "### Per family", "", family_table(summary), "",
+             *family_definitions(summary), "",
              _comparison_sentence(summary, agents_dir), "", _worst_sentence(summary),
              *_bullets(summary), "",
              "### Per controller", "",
@@ -491,6 +499,7 @@ def _write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions
         block = "\n".join([
             "## Robustness: mismatch, noise, delay, a push, tracking", "",
             _intro(len(cases), cost), "", family_table(summary), "",
+            *family_definitions(summary), "",
             _comparison_sentence(summary, config.agents_dir), "", _worst_sentence(summary),
             *_bullets(summary), "",
             f"![robustness]({relative_link(png, readme.parent)})", "",
