@@ -227,7 +227,8 @@ def test_run_certify_writes_table_with_benchmark_scores(tmp_path):
     assert "LINEARISATION PROVED" in text and "certified |" not in text
     for name in ("pd-1ms", "lqr"):
         assert rows[name]["status"].startswith("linearisation proved, sampled region holds rest "
-                                               "starts |x̃1(0)| <= ")
+                                               "starts up to ")
+        assert "|" not in rows[name]["status"]  # a table cell
         assert f"| {rows[name]['status']} |" in text
     assert (tmp_path / "out/certify.png").stat().st_size > 0
     block = readme.read_text()

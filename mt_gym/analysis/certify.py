@@ -220,8 +220,8 @@ class Certificate:
             return "linearisation proved, region not sampled"
         if self.region.rest_error <= 0.0:
             return "linearisation proved, sampled region holds no rest start"
-        return (f"linearisation proved, sampled region holds rest starts |x̃1(0)| <= "
-                f"{self.region.rest_error * 1e3:.3g} mm")
+        return (f"linearisation proved, sampled region holds rest starts up to "
+                f"{self.region.rest_error * 1e3:.3g} mm off target")
 
     def statement(self) -> str:
         """What is proved and what is only sampled, in words."""

@@ -228,6 +228,8 @@ def _markdown(rows: list[dict[str, Any]], wall_time: float, png: str) -> str:
     n_off = sum(x >= 5e-7 for x in offsets)
     worst_off = max(offsets, default=0.0)
     n_autograd = sum(r["gradient_method"] not in ("", "central differences") for r in rows)
+    n_agent_diff = sum(r["gradient_method"] in ("", "central differences")
+                       and r["family"] not in ("pd-1ms", "lqr") for r in rows)
     lines = [
         "## Stability certificates", "",
         "Every controller's sampled closed loop about its own equilibrium x*, which for "
@@ -239,7 +241,8 @@ def _markdown(rows: list[dict[str, Any]], wall_time: float, png: str) -> str:
         f"policy's gradient by torch autograd for the {n_autograd} agents that supply it, "
         "checked against central differences, whose disagreement beyond "
         f"{GRADIENT_AGREEMENT:.0e} (relative) gives no proof; by central differences for the "
-        f"other {len(rows) - n_autograd}), one per side of the signed-excitation switch "
+        f"other {len(rows) - n_autograd} controllers, {n_agent_diff} of them agents), one per "
+        "side of the signed-excitation switch "
         "`w = u1 - u2 = 0` as in eq. (22); a common quadratic Lyapunov function of the modes "
         "from the discrete LMI `A_iᵀPA_i ≺ e^{-2γh}P` with γ maximised by bisection; a region "
         "of attraction sampled on level sets of V and attacked by a counterexample search. "
