@@ -255,11 +255,15 @@ def _comparisons(summary: dict[str, Any]) -> list[str]:
                          f"{format_number(f['ratio_worst'], 3)}")
         out.append(f"* `{algo}`, mean over {f['n_seeds']} seeds: " + "; ".join(parts) + ".")
     best = best_agent(summary)
-    if best is not None:
+    if best is not None and "ratio_median" in best:
         out.append(f"* Best single agent (most successes, then the lowest J / J* median): "
                    f"`{best['name']}`, success {100 * best['success_rate']:.0f} %, J / J* median "
                    f"{format_number(best['ratio_median'], 3)}, worst "
                    f"{format_number(best['ratio_worst'], 3)}.")
+    elif best is not None:
+        out.append(f"* Best single agent (most successes, then the lowest mean J): "
+                   f"`{best['name']}`, success {100 * best['success_rate']:.0f} %, mean J "
+                   f"{format_number(best.get('J_mean', math.nan), 4)} s.")
     return out
 
 
