@@ -366,7 +366,10 @@ def _equilibrium(F: Callable[[ArrayLike], Array], jac: Callable[[Array], Array],
             res = float(np.abs(g).max())
             if res < best_res:
                 best, best_res = y * scale, res
-            y = y - np.linalg.solve(J, g)
+            try:
+                y = y - np.linalg.solve(J, g)
+            except np.linalg.LinAlgError:  # a singular Jacobian (a mode's fixed-point set)
+                break
         if best_res < 1e-9:
             break
     return best, best_res, (min(tail), max(tail))
