@@ -10,6 +10,8 @@ _EXTRA_MODULES = {
     "matplotlib": ["mt_gym/analysis/*"],
     "stable_baselines3": ["mt_gym/rl/*"],
     "torch": ["mt_gym/rl/*"],
+    "jax": ["mt_gym/jax/*"],
+    "optax": ["mt_gym/jax/ppo.py"],
 }
 
 collect_ignore_glob = sorted(

@@ -25,7 +25,7 @@ LAYERS = [
     {"evaluation"},
     {"cost"},
     {"envs"},
-    {"analysis", "optimal"},
+    {"analysis", "optimal", "jax"},
     {"benchmark"},
     {"rl"},
     {"sweep", "speed"},
@@ -94,6 +94,8 @@ def test_layer_rules(path):
         heavy |= {"argparse"}
     if _unit(name) == "benchmark":  # agents come in through the hook, not by loading models
         heavy |= {"torch", "stable_baselines3", "yaml"}
+    if _unit(name) != "jax":  # JAX is the jax extra's, and only mt_gym.jax may import it
+        heavy |= {"jax", "jaxlib", "optax", "flax", "gymnax"}
     assert not tops & heavy, f"{name} imports {sorted(tops & heavy)}"
     if _unit(name) == "analysis":  # maths without I/O: the commands write what it returns
         bad = ({m for m, _ in _imports(path)} & {"mt_gym.files"}) | (tops & {"matplotlib"})
@@ -133,11 +135,13 @@ def test_no_import_circles():
 
 @pytest.mark.parametrize(("code", "absent"), [
     ("import mt_gym, mt_gym.envs, mt_gym.controllers",
-     {"torch", "stable_baselines3", "control", "cvxpy", "casadi", "matplotlib", "pygame", "yaml"}),
+     {"torch", "stable_baselines3", "control", "cvxpy", "casadi", "matplotlib", "pygame", "yaml",
+      "jax", "optax"}),
     ("import mt_gym.benchmark, mt_gym.benchmark.robustness, mt_gym.benchmark.certify",
-     {"torch", "stable_baselines3"}),
+     {"torch", "stable_baselines3", "jax", "optax"}),
     ("import mt_gym.cli, mt_gym.cli.benchmark, mt_gym.cli.robustness, mt_gym.cli.certify",
-     {"torch"}),
+     {"torch", "jax"}),
+    ("import mt_gym.rl, mt_gym.analysis, mt_gym.optimal, mt_gym.sweep", {"jax", "optax"}),
 ])
 def test_light_imports_stay_light(code, absent):
     loaded = "set(m.split('.')[0] for m in sys.modules)"
