@@ -56,7 +56,7 @@ def test_exact_step_matches_numpy_per_step_over_random_plants(rng):
     u[:100] = rng.integers(0, 2, (100, 2))  # the corners of the excitation box
     step = jax.jit(jax.vmap(jplant.exact_step, in_axes=(None, 0, 0)))
     nominal = PlantParams()
-    for constants in (jplant.step_constants(jplant.plant_arrays(nominal), DT),
+    for constants in (jax.jit(jplant.step_constants)(jplant.plant_arrays(nominal), DT),
                       jplant.constants_from_numpy(nominal, DT)):
         got = np.asarray(step(constants, jnp.asarray(x), jnp.asarray(u)))
         assert relative_deviation(got, exact_step(nominal, DT)(x, u)) <= 1e-12
@@ -79,10 +79,10 @@ def test_exact_step_matches_numpy_per_step_over_random_plants(rng):
 
 def test_exprel_is_smooth_through_zero():
     z = jnp.array([-1e-3, -1e-6, 0.0, 1e-8, 2e-5, 0.3])
-    np.testing.assert_allclose(np.asarray(jplant.exprel(z)),
+    np.testing.assert_allclose(np.asarray(jax.jit(jplant.exprel)(z)),
                                [np.expm1(v) / v if v else 1.0 for v in np.asarray(z)],
                                rtol=1e-14)
-    slopes = jax.vmap(jax.grad(jplant.exprel))(z)
+    slopes = jax.jit(jax.vmap(jax.grad(jplant.exprel)))(z)
     assert np.all(np.isfinite(np.asarray(slopes)))
     assert abs(float(slopes[2]) - 0.5) < 1e-12
 
@@ -100,7 +100,7 @@ def _feedback(x, episode):
 def _jax_rollout(env, params, steps, key):
     """``steps`` auto-resetting steps of the closed loop, recording what the numpy env must
     reproduce: the state and draws of every step and reset."""
-    obs0, state0 = env.reset(key, params)
+    obs0, state0 = jax.jit(env.reset)(key, params)
 
     def body(carry, k):
         state, episode = carry
@@ -155,7 +155,7 @@ def _compare(name, kwargs, steps=1000):
         base.np_random = feeder
         if base._batch._noise is not None:
             base._batch._noise = feeder
-        feeder.uniforms, feeder.normals = reset_draws(jax.random.key(7), params)
+        feeder.uniforms, feeder.normals = jax.jit(reset_draws)(jax.random.key(7), params)
         obs, _ = np_env.reset()
     else:
         obs, _ = np_env.reset(options={"state": np.asarray(state0.x)})
@@ -265,7 +265,7 @@ def test_jit_and_vmap_over_params_run_many_plants():
     """A sweep over masses through ``vmap`` over params equals one run per mass."""
     env, params = make("AgonistAntagonist-v0")
     masses = jnp.array([2.0, 3.8, 7.0])
-    batch = jax.vmap(lambda m: params.with_plant(mass=m))(masses)
+    batch = jax.jit(jax.vmap(lambda m: params.with_plant(mass=m)))(masses)
     x0 = jnp.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
 
     def run(p):
@@ -311,7 +311,7 @@ def test_spaces_and_gymnax_interface():
     np.testing.assert_array_equal(np.asarray(space.low), np_env.observation_space.low)
     np.testing.assert_array_equal(np.asarray(space.high), np_env.observation_space.high)
     assert env.action_space(params).shape == (2,) and env.num_actions == 2
-    obs, state = env.reset(jax.random.key(3), params)
+    obs, state = jax.jit(env.reset)(jax.random.key(3), params)
     assert bool(space.contains(obs))
     a = env.action_space(params).sample(jax.random.key(4))
     assert bool(env.action_space(params).contains(a))

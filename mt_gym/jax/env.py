@@ -48,10 +48,17 @@ import numpy as np
 from ..envs.config import REFERENCE_BOUNDS, EnvConfig, EnvKwargs
 from ..envs.variant_batch import VariantBatch
 from ..plant import PlantParams
-from ..task import VELOCITY_SCALE
+from ..task import VELOCITY_SCALE, observation_scale
 from ..variants import Variants
 from ..variants.reference import RandomReference, SineReference, StepReference
-from .plant import PlantArrays, StepArrays, exact_step, plant_arrays, step_constants
+from .plant import (
+    PlantArrays,
+    StepArrays,
+    constants_from_numpy,
+    exact_step,
+    plant_arrays,
+    step_constants,
+)
 from .spaces import Box
 
 __all__ = ["AgonistAntagonist", "EnvParams", "EnvState", "make", "registered_envs",
@@ -601,7 +608,10 @@ def params_of(config: EnvConfig, variants: Variants) -> EnvParams:
                                         jnp.asarray(d.impulse_step(config.control_dt),
                                                     dtype=jnp.int64), d.kind)
     dt = _f64(config.control_dt)
-    return EnvParams(plant, step_constants(plant, dt), _observation_scale(plant), dt,
+    # the numpy step's own constants (bit for bit), and no JAX op-by-op dispatch at make time;
+    # with_plant derives them again in JAX
+    return EnvParams(plant, constants_from_numpy(p, config.control_dt),
+                     _f64(observation_scale(p)), dt,
                      jnp.asarray(config.max_episode_steps, dtype=jnp.int64),
                      _f64(w.error), _f64(w.velocity), _f64(w.effort), _f64(lim.max_speed),
                      _f64(lim.max_force_ratio), _f64(config.reset_error),

@@ -1,0 +1,106 @@
+"""Train PPO on ``AgonistAntagonist-v0`` in one compiled JAX program, export it, score it.
+
+Reads top to bottom: the settings, then ``jax.jit(jax.vmap(make_train(config)))`` over the
+seeds (env, rollout and update in one program, :mod:`mt_gym.jax.ppo`), the wall time to the
+trained policies (compilation included, and apart), each policy exported to an ``.npz``
+(:func:`mt_gym.jax.ppo.export_policy`) and loaded back as the numpy
+:class:`mt_gym.controllers.MLPPolicy`, then scored on the benchmark's cases by the
+benchmark's own runner (:func:`mt_gym.benchmark.episodes.run_policy`, no JAX involved), with
+``J / J*`` against the optimal-control reference of ``--reference-csv`` where it has the case.
+
+    python baselines/jax_ppo.py --seeds 1 --timesteps 1000000 --out mt_gym-results/jax_ppo
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from mt_gym.benchmark.cases import benchmark_cases
+from mt_gym.benchmark.episodes import run_policy
+from mt_gym.controllers import MLPPolicy
+from mt_gym.cost import BenchmarkCost
+
+
+def optimal_costs(path: Path) -> dict[str, float]:
+    """``J*`` per case from a benchmark csv's ``optimal`` rows (empty if there is none)."""
+    if not path.is_file():
+        return {}
+    with path.open(newline="") as f:
+        return {row["case"]: float(row["J"]) for row in csv.DictReader(f)
+                if row["controller"] == "optimal" and row["status"] == "ok"}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=1, help="seeds trained at once (vmap)")
+    parser.add_argument("--first-seed", type=int, default=0, help="the first seed")
+    parser.add_argument("--timesteps", type=int, default=1_000_000, help="env steps per seed")
+    parser.add_argument("--num-envs", type=int, default=64, help="envs per seed")
+    parser.add_argument("--num-steps", type=int, default=64, help="rollout length")
+    parser.add_argument("--epochs", type=int, default=10, help="epochs per update")
+    parser.add_argument("--minibatches", type=int, default=16, help="minibatches per epoch")
+    parser.add_argument("--max-cases", type=int, default=0,
+                        help="score the first this many benchmark cases (0: all)")
+    parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
+                        help="benchmark csv whose optimal rows give J*")
+    parser.add_argument("--out", default="mt_gym-results/jax_ppo", help="output folder")
+    args = parser.parse_args(argv)
+
+    jax.config.update("jax_enable_x64", True)
+    from mt_gym.jax.ppo import PPOConfig, export_policy, make_train
+
+    config = PPOConfig(total_timesteps=args.timesteps, num_envs=args.num_envs,
+                       num_steps=args.num_steps, update_epochs=args.epochs,
+                       num_minibatches=args.minibatches)
+    keys = jax.random.split(jax.random.key(args.first_seed), args.seeds)
+    start = time.perf_counter()
+    train = jax.jit(jax.vmap(make_train(config)))
+    compiled = train.lower(keys).compile()
+    compile_s = time.perf_counter() - start
+    nets, stats, metrics = jax.block_until_ready(compiled(keys))
+    wall_s = time.perf_counter() - start
+    print(f"{args.seeds} seed(s) x {config.num_updates * config.num_envs * config.num_steps} "
+          f"steps: {wall_s:.1f} s to the policies ({compile_s:.1f} s compiling)", flush=True)
+
+    out = Path(args.out)
+    cases = benchmark_cases()
+    if args.max_cases:
+        cases = cases[:args.max_cases]
+    cost = BenchmarkCost()
+    optimal = optimal_costs(Path(args.reference_csv))
+    rows = []
+    for i in range(args.seeds):
+        seed = args.first_seed + i
+        net = jax.tree_util.tree_map(lambda a, i=i: a[i], nets)
+        path = export_policy(net, tuple(s[i] for s in stats), out / f"jax-ppo_{seed}.npz")
+        policy = MLPPolicy.load(path)
+        run = run_policy(f"jax-ppo-{seed}", "jax-ppo", policy, 0.01, cases, cost, seed=seed,
+                         keep_trajectories=False)
+        success = np.array([r["success"] for r in run.rows])
+        J = np.array([r["J"] for r in run.rows])
+        ratios = np.array([r["J"] / optimal[r["case"]] for r in run.rows if r["case"] in optimal])
+        row = {"seed": seed, "cases": len(cases), "success": float(success.mean()),
+               "mean_J": float(J.mean()),
+               "median_J_over_Jstar": float(np.median(ratios)) if ratios.size else None,
+               "worst_J_over_Jstar": float(ratios.max()) if ratios.size else None,
+               "final_return": float(metrics["return"][i, -1]),
+               "final_terminated": float(metrics["terminated"][i, -1])}
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    summary = {"seeds": args.seeds, "timesteps_per_seed": config.num_updates * config.num_envs
+               * config.num_steps, "wall_s": wall_s, "compile_s": compile_s,
+               "config": vars(args), "rows": rows, "device": str(jax.devices()[0])}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+if __name__ == "__main__":
+    main()

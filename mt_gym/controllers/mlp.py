@@ -1,0 +1,79 @@
+"""A trained multilayer-perceptron policy evaluated in numpy, from an ``.npz`` of its weights.
+
+The JAX-trained PPO (:mod:`mt_gym.jax.ppo`) exports its deterministic policy here, so that the
+benchmark, the robustness run and the certification score it without JAX (or torch): the
+weights are plain arrays in an ``.npz`` (read with ``allow_pickle=False``), not a pickled
+object.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .base import batched, warn_unless_period
+
+__all__ = ["MLPPolicy"]
+
+#: Bound of the normalised observation (as ``VecNormalize``'s ``clip_obs``).
+_OBS_CLIP = 10.0
+
+
+class MLPPolicy:
+    """``w = clip(f(normalise(obs)), -1, 1)``, ``(u1, u2) = (max(w, 0), max(-w, 0))``, with
+    ``f`` tanh layers and a linear output.
+
+    Parameters
+    ----------
+    weights, biases : list of ndarray
+        Layer ``i`` maps ``h`` to ``h @ weights[i] + biases[i]`` (tanh on all but the last).
+    obs_mean, obs_var : ndarray, shape (6,)
+        Observation statistics: the network sees ``clip((obs - mean)/sqrt(var + 1e-8), ±10)``.
+    control_dt : float
+        Control period [s] the policy was trained at.
+    """
+
+    def __init__(self, weights: list[NDArray[np.float64]], biases: list[NDArray[np.float64]],
+                 obs_mean: NDArray[np.float64], obs_var: NDArray[np.float64],
+                 control_dt: float) -> None:
+        if len(weights) != len(biases) or not weights:
+            raise ValueError("MLPPolicy needs as many biases as weights, at least one layer")
+        self.weights = [np.asarray(w, dtype=np.float64) for w in weights]
+        self.biases = [np.asarray(b, dtype=np.float64) for b in biases]
+        self.obs_mean = np.asarray(obs_mean, dtype=np.float64)
+        self.obs_var = np.asarray(obs_var, dtype=np.float64)
+        self.control_dt = float(control_dt)
+
+    @classmethod
+    def load(cls, path: str | Path) -> MLPPolicy:
+        """The policy an ``.npz`` holds (``w0, b0, w1, b1, ...``, ``obs_mean``, ``obs_var``,
+        ``control_dt``), read without pickle."""
+        with np.load(path, allow_pickle=False) as data:
+            n = sum(1 for k in data.files if k.startswith("w"))
+            return cls([data[f"w{i}"] for i in range(n)], [data[f"b{i}"] for i in range(n)],
+                       data["obs_mean"], data["obs_var"], float(data["control_dt"]))
+
+    def signed_excitation(self, observations: ArrayLike) -> NDArray[np.float64]:
+        """``w`` in [-1, 1] for a batch of observations (n, 6)."""
+        h = np.clip((np.asarray(observations, dtype=np.float64) - self.obs_mean)
+                    / np.sqrt(self.obs_var + 1e-8), -_OBS_CLIP, _OBS_CLIP)
+        for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
+            h = np.tanh(h @ w + b)
+        return np.clip(h @ self.weights[-1] + self.biases[-1], -1.0, 1.0)[..., 0]
+
+    def check_control_period(self, control_dt: float) -> None:
+        """Warn when run at another period than the one it was trained at."""
+        warn_unless_period(f"this policy was trained at {self.control_dt} s", self.control_dt,
+                           control_dt)
+
+    def predict(self, observation: ArrayLike, state: Any = None,
+                episode_start: Any = None, deterministic: bool = True,
+                ) -> tuple[NDArray[np.float32], None]:
+        """Excitations for env observations (one or a batch), SB3's ``predict`` signature."""
+        obs, single = batched(observation)
+        w = self.signed_excitation(obs)
+        u = np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1).astype(np.float32)
+        return (u[0] if single else u), None

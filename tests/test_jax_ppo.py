@@ -1,0 +1,90 @@
+"""The JAX PPO (``mt_gym.jax.ppo``): its exported policy evaluated in numpy against the JAX
+network, scored by the benchmark's runner, and a tiny training run over two seeds at once
+(``slow``: the one program's compilation takes tens of seconds on two CPUs)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+jax = pytest.importorskip("jax")
+pytest.importorskip("optax")
+import jax.numpy as jnp  # noqa: E402
+
+from mt_gym.benchmark.cases import benchmark_cases  # noqa: E402
+from mt_gym.benchmark.episodes import run_policy  # noqa: E402
+from mt_gym.controllers import MLPPolicy  # noqa: E402
+from mt_gym.cost import BenchmarkCost  # noqa: E402
+from mt_gym.jax import ppo  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def _float64():
+    with jax.enable_x64(True):
+        yield
+
+
+def _network():
+    config = ppo.PPOConfig()
+    net = ppo.init_network(jax.random.key(3), 6, config)
+    # larger output weights than the initialisation's, so that w saturates on some inputs
+    net["actor"][-1]["w"] = net["actor"][-1]["w"] * 300.0
+    stats = (jnp.array([0.1, 0.0, 0.2, 0.1, 0.05, 0.02]), jnp.array([0.2, 0.5, 1.0, 2.0, 0.1, 0.1]),
+             100.0)
+    return net, stats
+
+
+def test_exported_policy_in_numpy_equals_the_jax_network(tmp_path):
+    net, stats = _network()
+    path = ppo.export_policy(net, stats, tmp_path / "policy.npz")
+    policy = MLPPolicy.load(path)
+    obs = np.random.default_rng(0).uniform(-2, 2, (500, 6)).astype(np.float32)
+    mean = np.asarray(jax.jit(lambda o: ppo.policy(net, ppo._normalise(o, stats))[0])(obs))[:, 0]
+    w = np.clip(mean, -1, 1)
+    assert 0 < np.mean(np.abs(w) == 1) < 1  # both saturated and interior actions compared
+    u, _ = policy.predict(obs)
+    np.testing.assert_allclose(u[:, 0], np.clip(w, 0, 1), atol=1e-5)
+    np.testing.assert_allclose(u[:, 1], np.clip(-w, 0, 1), atol=1e-5)
+    single, _ = policy.predict(obs[0])
+    np.testing.assert_array_equal(single, u[0])
+    assert policy.control_dt == 0.01
+    # a file with an object array is refused (no pickle is ever read)
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, w0=np.array([object()], dtype=object))
+    with pytest.raises(ValueError):
+        MLPPolicy.load(bad)
+
+
+def test_exported_policy_is_scored_by_the_benchmark_without_jax(tmp_path):
+    net, stats = _network()
+    path = ppo.export_policy(net, stats, tmp_path / "policy.npz")
+    code = ("import sys; from mt_gym.controllers import MLPPolicy; "
+            "from mt_gym.benchmark.cases import benchmark_cases; "
+            "from mt_gym.benchmark.episodes import run_policy; from mt_gym.cost import BenchmarkCost; "
+            f"run = run_policy('p', 'jax-ppo', MLPPolicy.load({str(path)!r}), 0.01, "
+            "benchmark_cases()[:2], BenchmarkCost()); "
+            "print(len(run.rows), 'jax' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["2", "False"]
+    run = run_policy("p", "jax-ppo", MLPPolicy.load(path), 0.01, benchmark_cases()[:2],
+                     BenchmarkCost())
+    assert all(np.isfinite(r["J"]) for r in run.rows)
+
+
+@pytest.mark.slow
+def test_tiny_training_over_two_seeds_runs_and_exports(tmp_path):
+    config = ppo.PPOConfig(total_timesteps=2 * 8 * 32, num_envs=8, num_steps=32,
+                           update_epochs=2, num_minibatches=2)
+    keys = jax.random.split(jax.random.key(0), 2)
+    nets, stats, metrics = jax.jit(jax.vmap(ppo.make_train(config)))(keys)
+    assert metrics["loss"].shape == (2, config.num_updates)
+    assert np.all(np.isfinite(np.asarray(metrics["loss"])))
+    # the two seeds differ
+    assert not np.allclose(np.asarray(nets["actor"][0]["w"][0]), np.asarray(nets["actor"][0]["w"][1]))
+    net = jax.tree_util.tree_map(lambda a: a[1], nets)
+    policy = MLPPolicy.load(ppo.export_policy(net, tuple(s[1] for s in stats), tmp_path / "p.npz"))
+    u, _ = policy.predict(np.zeros(6, np.float32))
+    assert u.shape == (2,) and np.all((0 <= u) & (u <= 1))
