@@ -22,7 +22,7 @@ import jax.numpy as jnp  # noqa: E402
 import mt_gym  # noqa: E402,F401
 from mt_gym.jax import make  # noqa: E402
 from mt_gym.jax import plant as jplant  # noqa: E402
-from mt_gym.jax.env import reset_draws, step_draws  # noqa: E402
+from mt_gym.jax.env import reset_draws, step_draws, step_keys  # noqa: E402
 from mt_gym.plant import PlantParams, exact_step  # noqa: E402
 from mt_gym.task import observation_scale  # noqa: E402
 from mt_gym.variants import ParameterRandomization  # noqa: E402
@@ -105,7 +105,7 @@ def _jax_rollout(env, params, steps, key):
     def body(carry, k):
         state, episode = carry
         u = _feedback(state.x, episode)
-        key_step, key_reset = jax.random.split(k)
+        key_step, key_reset = step_keys(k, params)
         obs, state, reward, done, info = env.step(k, state, u, params)
         record = dict(u=u, obs=obs, reward=reward, done=done, x_next=info["state"],
                       terminated=info["terminated"], truncated=info["truncated"],

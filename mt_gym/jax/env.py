@@ -23,9 +23,9 @@ finished step's reward and ``done``; ``info`` holds the finished step's true sta
 ``terminated``, ``truncated``, the cost terms and ``discount`` (0 on termination).
 
 Random numbers come from the keys, in the order of the numpy env: a reset draws
-:func:`reset_draws` (uniform numbers in [0, 1) used as :class:`~mt_gym.envs.variant_batch.
-VariantBatch` uses its generator's: the plant's factors, the start error, the reference, the
-delay; and one normal vector for the reset's sensor reading), a step :func:`step_draws` (one
+:func:`reset_draws` (uniform numbers in [0, 1), used as the numpy env's
+``VariantBatch`` uses its generator's: the plant's factors, the start error, the reference,
+the delay; and one normal vector for the reset's sensor reading), a step :func:`step_draws` (one
 normal vector: six sensor noises, then a noise force). Another draw order than numpy's
 generators, the same distributions; given the same numbers, the same episodes (the tests drive
 the numpy env with them).
@@ -62,7 +62,7 @@ from .plant import (
 from .spaces import Box
 
 __all__ = ["AgonistAntagonist", "EnvParams", "EnvState", "make", "registered_envs",
-           "reset_draws", "step_draws"]
+           "reset_draws", "step_draws", "step_keys"]
 
 Array = Any
 
@@ -340,15 +340,28 @@ def _signal(ref: ReferenceParams, uniforms: Array) -> ReferenceSignal:
 def reset_draws(key: jax.Array, params: EnvParams) -> tuple[Array, Array]:
     """The random numbers of a reset from ``key``: ``params.num_draws`` uniforms in [0, 1)
     (order of the module docstring) and one normal vector of ``params.noise_width``."""
-    k_uniform, k_normal = jax.random.split(key)
-    return (jax.random.uniform(k_uniform, (params.num_draws,), dtype=jnp.float64),
-            jax.random.normal(k_normal, (params.noise_width,), dtype=jnp.float64))
+    uniforms = jax.random.uniform(key, (params.num_draws,), dtype=jnp.float64)
+    if not params.noise_width:  # no hash spent on nothing: the draws are most of a step's work
+        return uniforms, jnp.zeros(0)
+    return uniforms, jax.random.normal(jax.random.fold_in(key, 1), (params.noise_width,),
+                                       dtype=jnp.float64)
 
 
 def step_draws(key: jax.Array, params: EnvParams) -> Array:
     """The normal vector of a step from ``key``: six sensor noises (noisy sensors), then a
     noise force's standard normal (noise disturbance)."""
+    if not params.noise_width:
+        return jnp.zeros(0)
     return jax.random.normal(key, (params.noise_width,), dtype=jnp.float64)
+
+
+def step_keys(key: jax.Array, params: EnvParams) -> tuple[jax.Array, jax.Array]:
+    """The keys of :meth:`AgonistAntagonist.step`'s own step and of its auto-reset: ``key``
+    and ``fold_in(key, 1)``, or ``key`` for both where the step draws nothing (a hash saved:
+    the draws are a large part of a step's work)."""
+    if not params.noise_width:
+        return key, key
+    return key, jax.random.fold_in(key, 1)
 
 
 def _measure(x: Array, normals: Array, params: EnvParams) -> Array:
@@ -417,7 +430,7 @@ class AgonistAntagonist:
              params: EnvParams | None = None) -> tuple[Array, EnvState, Array, Array, dict]:
         """One period, and a new episode in place of one that ended (gymnax's auto-reset)."""
         params = self._default_params if params is None else params
-        key_step, key_reset = jax.random.split(key)
+        key_step, key_reset = step_keys(key, params)
         obs_st, state_st, reward, done, info = self.step_env(key_step, state, action, params)
         obs_re, state_re = self.reset_env(key_reset, params)
         state = jax.tree_util.tree_map(lambda a, b: jnp.where(done, a, b), state_re, state_st)
