@@ -23,8 +23,9 @@ _OBS_CLIP = 10.0
 
 
 class MLPPolicy:
-    """``w = clip(f(normalise(obs)), -1, 1)``, ``(u1, u2) = (max(w, 0), max(-w, 0))``, with
-    ``f`` tanh layers and a linear output.
+    """``w = clip(f(o) + o · s, -1, 1)`` with ``o = normalise(obs)``, ``(u1, u2) = (max(w, 0),
+    max(-w, 0))``: ``f`` tanh layers and a linear output, ``s`` an optional linear skip (a
+    state feedback the network corrects).
 
     Parameters
     ----------
@@ -34,11 +35,13 @@ class MLPPolicy:
         Observation statistics: the network sees ``clip((obs - mean)/sqrt(var + 1e-8), ±10)``.
     control_dt : float
         Control period [s] the policy was trained at.
+    skip : ndarray, shape (6,), or None
+        ``s``; ``None`` for none.
     """
 
     def __init__(self, weights: list[NDArray[np.float64]], biases: list[NDArray[np.float64]],
                  obs_mean: NDArray[np.float64], obs_var: NDArray[np.float64],
-                 control_dt: float) -> None:
+                 control_dt: float, skip: NDArray[np.float64] | None = None) -> None:
         if len(weights) != len(biases) or not weights:
             raise ValueError("MLPPolicy needs as many biases as weights, at least one layer")
         self.weights = [np.asarray(w, dtype=np.float64) for w in weights]
@@ -46,23 +49,26 @@ class MLPPolicy:
         self.obs_mean = np.asarray(obs_mean, dtype=np.float64)
         self.obs_var = np.asarray(obs_var, dtype=np.float64)
         self.control_dt = float(control_dt)
+        self.skip = None if skip is None else np.asarray(skip, dtype=np.float64)
 
     @classmethod
     def load(cls, path: str | Path) -> MLPPolicy:
         """The policy an ``.npz`` holds (``w0, b0, w1, b1, ...``, ``obs_mean``, ``obs_var``,
-        ``control_dt``), read without pickle."""
+        ``control_dt``, optionally ``skip``), read without pickle."""
         with np.load(path, allow_pickle=False) as data:
-            n = sum(1 for k in data.files if k.startswith("w"))
+            n = sum(1 for k in data.files if k[0] == "w" and k[1:].isdigit())
             return cls([data[f"w{i}"] for i in range(n)], [data[f"b{i}"] for i in range(n)],
-                       data["obs_mean"], data["obs_var"], float(data["control_dt"]))
+                       data["obs_mean"], data["obs_var"], float(data["control_dt"]),
+                       data["skip"] if "skip" in data.files else None)
 
     def signed_excitation(self, observations: ArrayLike) -> NDArray[np.float64]:
         """``w`` in [-1, 1] for a batch of observations (n, 6)."""
         h = np.clip((np.asarray(observations, dtype=np.float64) - self.obs_mean)
                     / np.sqrt(self.obs_var + 1e-8), -_OBS_CLIP, _OBS_CLIP)
+        linear = 0.0 if self.skip is None else h @ self.skip
         for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
             h = np.tanh(h @ w + b)
-        return np.clip(h @ self.weights[-1] + self.biases[-1], -1.0, 1.0)[..., 0]
+        return np.clip((h @ self.weights[-1] + self.biases[-1])[..., 0] + linear, -1.0, 1.0)
 
     def check_control_period(self, control_dt: float) -> None:
         """Warn when run at another period than the one it was trained at."""

@@ -1,0 +1,87 @@
+"""Train a controller by backpropagation through the exact plant (``mt_gym.jax.bptt``), export
+it, and score it on the benchmark's cases without JAX.
+
+Reads top to bottom: the settings, ``jax.jit(make_train(config))`` (the whole training, 3 s
+episodes through the exact step of eq. (14), in one program), the wall time (compilation
+included, and apart), the export to an ``.npz`` loaded back as the numpy
+:class:`mt_gym.controllers.MLPPolicy`, and the benchmark's runner
+(:func:`mt_gym.benchmark.episodes.run_policy`) on the cases, with ``J / J*`` against the
+optimal-control reference of ``--reference-csv``.
+
+    python baselines/jax_bptt.py --iterations 300 --out mt_gym-results/jax_bptt
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from mt_gym.benchmark.cases import benchmark_cases
+from mt_gym.benchmark.episodes import run_policy
+from mt_gym.controllers import MLPPolicy
+from mt_gym.cost import BenchmarkCost
+
+try:  # the PPO script's reader of J*
+    from jax_ppo import optimal_costs
+except ImportError:  # run from elsewhere
+    from baselines.jax_ppo import optimal_costs
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--iterations", type=int, default=300, help="gradient steps")
+    parser.add_argument("--batch", type=int, default=128, help="start states per step")
+    parser.add_argument("--learning-rate", type=float, default=1e-3, help="Adam's step size")
+    parser.add_argument("--seed", type=int, default=0, help="the seed")
+    parser.add_argument("--max-cases", type=int, default=0,
+                        help="score the first this many benchmark cases (0: all)")
+    parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
+                        help="benchmark csv whose optimal rows give J*")
+    parser.add_argument("--out", default="mt_gym-results/jax_bptt", help="output folder")
+    args = parser.parse_args(argv)
+
+    jax.config.update("jax_enable_x64", True)
+    from mt_gym.jax.bptt import BPTTConfig, export_controller, make_train
+
+    config = BPTTConfig(iterations=args.iterations, batch=args.batch,
+                        learning_rate=args.learning_rate)
+    train, _ = make_train(config)
+    key = jax.random.key(args.seed)
+    start = time.perf_counter()
+    compiled = jax.jit(train).lower(key).compile()
+    compile_s = time.perf_counter() - start
+    theta, losses = jax.block_until_ready(compiled(key))
+    wall_s = time.perf_counter() - start
+    print(f"{args.iterations} iterations x {args.batch} episodes: {wall_s:.1f} s "
+          f"({compile_s:.1f} s compiling); mean log J {float(losses[0]):.3f} -> "
+          f"{float(losses[-1]):.3f}", flush=True)
+
+    out = Path(args.out)
+    policy = MLPPolicy.load(export_controller(theta, out / f"jax-bptt_{args.seed}.npz"))
+    cases = benchmark_cases()
+    if args.max_cases:
+        cases = cases[:args.max_cases]
+    run = run_policy(f"jax-bptt-{args.seed}", "jax-bptt", policy, 0.01, cases, BenchmarkCost(),
+                     seed=args.seed, keep_trajectories=False)
+    optimal = optimal_costs(Path(args.reference_csv))
+    ratios = np.array([r["J"] / optimal[r["case"]] for r in run.rows if r["case"] in optimal])
+    summary = {"seed": args.seed, "cases": len(cases), "wall_s": wall_s, "compile_s": compile_s,
+               "success": float(np.mean([r["success"] for r in run.rows])),
+               "mean_J": float(np.mean([r["J"] for r in run.rows])),
+               "median_J_over_Jstar": float(np.median(ratios)) if ratios.size else None,
+               "worst_J_over_Jstar": float(ratios.max()) if ratios.size else None,
+               "loss_first": float(losses[0]), "loss_last": float(losses[-1]),
+               "config": vars(args), "device": str(jax.devices()[0])}
+    print(json.dumps(summary), flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+if __name__ == "__main__":
+    main()
