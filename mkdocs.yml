@@ -76,6 +76,7 @@ nav:
       - Design and certify a PD: tutorials/design-pd.md
       - A robustness study: tutorials/robustness.md
       - Sweeps on Ray: tutorials/sweep.md
+      - Train in seconds with JAX: tutorials/jax.md
   - The paper:
       - The model: paper/model.md
       - The reproduction: paper/reproduction.md

@@ -107,7 +107,8 @@ def _requires(path: Path) -> list[str]:
     text = path.read_text(encoding="utf-8")
     wanted = {"stable_baselines3": ("load_agent", "stable_baselines3", "mt-gym train", "rl_zoo3"),
               "rl_zoo3": ("rl_zoo3",), "ray": ("mt-gym sweep",), "cvxpy": ("mt_gym.analysis",),
-              "matplotlib": ("mt-gym robustness", "mt-gym benchmark")}
+              "matplotlib": ("mt-gym robustness", "mt-gym benchmark"),
+              "jax": ("mt_gym.jax",), "optax": ("mt_gym.jax.ppo",)}
     return [mod for mod, needles in wanted.items() if any(n in text for n in needles)]
 
 
