@@ -19,6 +19,7 @@ from mt_gym.benchmark.episodes import run_policy  # noqa: E402
 from mt_gym.controllers import MLPPolicy  # noqa: E402
 from mt_gym.cost import BenchmarkCost  # noqa: E402
 from mt_gym.jax import ppo  # noqa: E402
+from mt_gym.task import observation_scale  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -88,3 +89,29 @@ def test_tiny_training_over_two_seeds_runs_and_exports(tmp_path):
     policy = MLPPolicy.load(ppo.export_policy(net, tuple(s[1] for s in stats), tmp_path / "p.npz"))
     u, _ = policy.predict(np.zeros(6, np.float32))
     assert u.shape == (2,) and np.all((0 <= u) & (u <= 1))
+
+
+def test_bptt_cost_at_its_start_is_the_switched_lqr_benchmark_cost(tmp_path):
+    """Training starts from the switched LQR: its JAX cost is the numpy benchmark's J of the
+    LQR, and its export acts as the LQR does."""
+    from mt_gym.controllers import SwitchedLQR
+    from mt_gym.jax import bptt
+
+    config = bptt.BPTTConfig()
+    theta = bptt._init(jax.random.key(0), config)
+    _, cost = bptt.make_train(config)
+    cases = benchmark_cases()[:3] + benchmark_cases()[-2:]  # rest starts and moving ones
+    lqr = SwitchedLQR()
+
+    class Float64LQR:  # the JAX loop acts in float64, the LQR's predict in float32
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return lqr.excitation(np.asarray(obs, float) * observation_scale(lqr.params)), None
+
+    reference = run_policy("lqr", "lqr", Float64LQR(), 0.01, cases, BenchmarkCost())
+    J = jax.jit(jax.vmap(cost, in_axes=(None, 0)))(theta, jnp.asarray([c.state for c in cases]))
+    np.testing.assert_allclose(np.asarray(J), [r["J"] for r in reference.rows], rtol=1e-9)
+    policy = MLPPolicy.load(bptt.export_controller(theta, tmp_path / "bptt.npz"))
+    obs = np.random.default_rng(1).uniform(-1, 1, (200, 6)) * [1, 0.3, 1, 1, 0.5, 0.5]
+    obs[:, 4:] = np.abs(obs[:, 4:])
+    u, _ = policy.predict(obs)
+    np.testing.assert_allclose(u, lqr.predict(obs)[0], atol=1e-6)

@@ -110,7 +110,9 @@ def make_train(config: BPTTConfig) -> tuple[Any, Any]:
 
         def body(carry: tuple[Any, Array], _: Any) -> tuple[tuple[Any, Array], Array]:
             state, alive = carry
-            w = signed_excitation(theta, (state.x / params.obs_scale))
+            # the env's float32 observation, as the exported policy will see it
+            obs = (state.x / params.obs_scale).astype(jnp.float32).astype(jnp.float64)
+            w = signed_excitation(theta, obs)
             u = jnp.stack((jnp.clip(w, 0.0, 1.0), jnp.clip(-w, 0.0, 1.0)))
             _, nxt, _, _, info = env.step_env(jax.random.key(0), state, u, params)
             stage = benchmark.stage(state.x[0], nxt.x[0], u[0], u[1], dt)
