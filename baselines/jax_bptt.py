@@ -8,7 +8,7 @@ included, and apart), the export to an ``.npz`` loaded back as the numpy
 (:func:`mt_gym.benchmark.episodes.run_policy`) on the cases, with ``J / J*`` against the
 optimal-control reference of ``--reference-csv``.
 
-    python baselines/jax_bptt.py --iterations 300 --out mt_gym-results/jax_bptt
+    python baselines/jax_bptt.py --iterations 500 --out mt_gym-results/jax_bptt
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ except ImportError:  # run from elsewhere
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--iterations", type=int, default=300, help="gradient steps")
+    parser.add_argument("--iterations", type=int, default=500, help="gradient steps")
     parser.add_argument("--batch", type=int, default=128, help="start states per step")
-    parser.add_argument("--learning-rate", type=float, default=1e-3, help="Adam's step size")
+    parser.add_argument("--learning-rate", type=float, default=3e-3, help="Adam's step size")
     parser.add_argument("--seed", type=int, default=0, help="the seed")
     parser.add_argument("--max-cases", type=int, default=0,
                         help="score the first this many benchmark cases (0: all)")
