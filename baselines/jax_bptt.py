@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -26,10 +27,8 @@ from mt_gym.benchmark.episodes import run_policy
 from mt_gym.controllers import MLPPolicy
 from mt_gym.cost import BenchmarkCost
 
-try:  # the PPO script's reader of J*
-    from jax_ppo import optimal_costs
-except ImportError:  # run from elsewhere
-    from baselines.jax_ppo import optimal_costs
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the PPO script beside this one
+from jax_ppo import optimal_costs  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> dict:

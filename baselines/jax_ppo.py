@@ -8,7 +8,7 @@ trained policies (compilation included, and apart), each policy exported to an `
 benchmark's own runner (:func:`mt_gym.benchmark.episodes.run_policy`, no JAX involved), with
 ``J / J*`` against the optimal-control reference of ``--reference-csv`` where it has the case.
 
-    python baselines/jax_ppo.py --seeds 1 --timesteps 1000000 --out mt_gym-results/jax_ppo
+    python baselines/jax_ppo.py --seeds 1 --timesteps 2000000 --out mt_gym-results/jax_ppo
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=1, help="seeds trained at once (vmap)")
     parser.add_argument("--first-seed", type=int, default=0, help="the first seed")
-    parser.add_argument("--timesteps", type=int, default=1_000_000, help="env steps per seed")
+    parser.add_argument("--timesteps", type=int, default=2_000_000, help="env steps per seed")
     parser.add_argument("--num-envs", type=int, default=64, help="envs per seed")
     parser.add_argument("--num-steps", type=int, default=64, help="rollout length")
     parser.add_argument("--epochs", type=int, default=10, help="epochs per update")

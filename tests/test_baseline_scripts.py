@@ -51,3 +51,30 @@ def test_kernel_harness_builds_and_runs_both_flag_sets(capsys):
     assert set(rates) == {"kernel flags", "-march=native -ffast-math"}
     assert all(r["plant"][0] > 0 and r["task"][0] > 0 for r in rates.values())
     assert "M columns/s" in capsys.readouterr().out
+
+
+def test_jax_bench_env_measures_both_envs(tmp_path, capsys):
+    pytest.importorskip("jax")
+    module = _script("jax_bench_env")
+    rows = module.main(["--sizes", "64", "--steps", "5", "--repeats", "1",
+                        "--key-impl", "threefry2x32", "--out", str(tmp_path)])
+    assert rows[0]["jax_steps_per_s"] > 0 and rows[0]["native_steps_per_s"] > 0
+    assert (tmp_path / "jax_bench_env.json").is_file()
+    assert "JAX env-steps/s" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "argv"), [
+    ("jax_ppo", ["--timesteps", "2048", "--num-envs", "8", "--num-steps", "32", "--epochs", "1",
+                 "--minibatches", "2", "--seeds", "2", "--max-cases", "2"]),
+    ("jax_bptt", ["--iterations", "2", "--batch", "4", "--max-cases", "2"]),
+])
+def test_jax_training_scripts_train_export_and_score(name, argv, tmp_path):
+    pytest.importorskip("jax")
+    pytest.importorskip("optax")
+    module = _script(name)
+    summary = module.main([*argv, "--out", str(tmp_path)])
+    rows = summary["rows"] if name == "jax_ppo" else [summary]
+    assert all(r["cases"] == 2 and 0 <= r["success"] <= 1 for r in rows)
+    assert rows[0]["median_J_over_Jstar"] >= 1.0  # J* (the committed bound) is never beaten
+    assert sorted(p.suffix for p in tmp_path.iterdir()) == [".json"] + [".npz"] * len(rows)

@@ -13,8 +13,8 @@ the benchmark cost (:class:`mt_gym.BenchmarkCost`: trapezoidal error, held effor
 termination charge), computed by :meth:`mt_gym.jax.AgonistAntagonist.step_env` on the exact
 step of eq. (14); ``log`` weighs every start alike, whatever its scale, which is what the
 median of ``J / J*`` asks. The start states are drawn every iteration with JAX keys, never the
-benchmark's own cases: rest starts with a log-uniform error between 1 and 130 mm, and moving
-starts from the distribution of the benchmark's ``random-k`` cases.
+benchmark's own cases: rest starts with a uniform error within 130 mm, and moving starts from
+the distribution of the benchmark's ``random-k`` cases.
 
 The excitation clip is kept as it is, in the forward pass and in the gradient: where the
 excitation saturates the gradient through it is zero (no straight-through estimate), and a
@@ -60,10 +60,9 @@ class BPTTConfig:
     rest_fraction: float = 0.5
     """share of the starts at rest"""
     rest_error: float = 0.13
-    """largest |error| [m] of the rest starts"""
-    rest_min_error: float = 1e-3
-    """smallest |error| [m] of the rest starts: their |error| is log-uniform in between (the
-    loss weighs every start alike, so every scale of error is drawn alike)"""
+    """half-width [m] of the rest starts' uniform error (a log-uniform one, which draws small
+    errors more often, left the 130 mm cases terminating: the termination charge passes no
+    gradient, so only starts near the bound teach the policy to stay inside)"""
     moving_error: float = 0.12
     """half-width [m] of the moving starts' error"""
     moving_speed: float = 0.3
@@ -131,11 +130,8 @@ def make_train(config: BPTTConfig) -> tuple[Any, Any]:
     def starts(key: Array) -> Array:
         k = jax.random.split(key, 6)
         n = c.batch
-        k_size, k_sign = jax.random.split(k[0])
-        size = jnp.exp(jax.random.uniform(k_size, (n,), minval=np.log(c.rest_min_error),
-                                          maxval=np.log(c.rest_error)))
-        sign = jnp.where(jax.random.bernoulli(k_sign, 0.5, (n,)), 1.0, -1.0)
-        rest = jnp.zeros((n, 6)).at[:, 0].set(sign * size)
+        rest = jnp.zeros((n, 6)).at[:, 0].set(
+            jax.random.uniform(k[0], (n,), minval=-c.rest_error, maxval=c.rest_error))
         a = jax.random.uniform(k[1], (n, 2), maxval=c.moving_activation)
         forces = f0 * a * (1.0 + jax.random.uniform(k[2], (n, 2), minval=-0.2, maxval=0.2))
         moving = jnp.concatenate((

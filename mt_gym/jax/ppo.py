@@ -39,7 +39,7 @@ Array = Any
 class PPOConfig:
     """Hyperparameters of :func:`make_train`."""
 
-    total_timesteps: int = 1_000_000
+    total_timesteps: int = 2_000_000
     """env steps per seed"""
     num_envs: int = 64
     """envs stepped in parallel (``vmap``)"""
