@@ -59,7 +59,8 @@ def main(argv: list[str] | None = None) -> dict:
     config = PPOConfig(total_timesteps=args.timesteps, num_envs=args.num_envs,
                        num_steps=args.num_steps, update_epochs=args.epochs,
                        num_minibatches=args.minibatches)
-    keys = jax.random.split(jax.random.key(args.first_seed), args.seeds)
+    # seed s is jax.random.key(s), however many seeds train beside it
+    keys = jax.vmap(jax.random.key)(np.arange(args.first_seed, args.first_seed + args.seeds))
     start = time.perf_counter()
     train = jax.jit(jax.vmap(make_train(config)))
     compiled = train.lower(keys).compile()
