@@ -58,6 +58,19 @@ class SpeedArgs:
     results: dict[str, Any] = field(default_factory=dict, repr=False)
 
 
+#: The JAX env's row (:mod:`mt_gym.jax.bench`).
+JAX_ROW = f"{ENV_ID} in JAX (jit, vmap), float64"
+
+
+def _jax_contestant() -> Callable[[int, int, int], tuple[Callable[[], float], float]] | None:
+    """:func:`mt_gym.jax.bench.vector_contestant`, or None without the jax extra."""
+    try:
+        from .jax.bench import vector_contestant
+    except ImportError:
+        return None
+    return vector_contestant
+
+
 def _rate(n: int, run: Callable[[], None]) -> float:
     start = time.perf_counter()
     run()
@@ -265,6 +278,10 @@ def run(args: SpeedArgs) -> dict[str, Any]:
     results["vector"] = {}
     # the kernel's pool statistics of the native env on 2 threads and 1, per table and N
     results["pool"] = {"vector": {}, "threads": {}}
+    # the JAX env (extra jax) beside the native one from N = 1024 on, its compilation apart
+    jax_contestant = _jax_contestant()
+    results["jax_compile_s"] = {} if jax_contestant is not None else \
+        "skipped: JAX is not installed (extra jax)"
     for n in args.vector_sizes:
         contestants = {
             f"{ENV_ID} native": _vector_env(lambda n=n: gym.make_vec(ENV_ID, num_envs=n), n,
@@ -284,6 +301,9 @@ def run(args: SpeedArgs) -> dict[str, Any]:
                 args.vector_env_steps, args.seed)
             results["pool"]["vector"][str(n)] = _split_counted(contestants, THREADS_ROW,
                                                                f"{ENV_ID} native")
+        if n >= 1024 and jax_contestant is not None:
+            contestants[JAX_ROW], results["jax_compile_s"][str(n)] = jax_contestant(
+                n, args.vector_env_steps, args.seed)
         if n <= args.sync_max_envs:
             contestants[f"SyncVectorEnv({ENV_ID})"] = _vector_env(
                 lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), n,
@@ -299,6 +319,9 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         for k in (2, 1)
     }
     results["pool"]["threads"][str(n)] = _split_counted(threads, *threads)  # 2 threads, then 1
+    if jax_contestant is not None:
+        threads[JAX_ROW], results["jax_compile_s"][str(n)] = jax_contestant(
+            n, args.vector_env_steps * 4, args.seed)
     results["threads"] = {str(n): _summary(_measure(threads, args.repeats), next(iter(threads)))}
 
     n = args.variant_envs
@@ -434,6 +457,10 @@ def render_markdown(results: dict[str, Any]) -> str:
         for name, row in table.items():
             ratio = _ratio(row)
             lines.append(f"| {n} | {name} | {_fmt(row['median_steps_per_s'])} | {ratio} |")
+    compile_s = results.get("jax_compile_s", {})
+    if isinstance(compile_s, dict) and compile_s:
+        times = ", ".join(f"{t:.2f} s at N = {n}" for n, t in compile_s.items())
+        lines += ["", f"The JAX env's compilation, not in its rate: {times}."]
     lines += _threads_over_cartpole(results["vector"])
     lines += _thread_split(results.get("pool", {}).get("vector", {}))
     for key, title in (("threads", "threads"), ("variants", "variants")):

@@ -1,3 +1,4 @@
+import importlib.util
 import json
 
 import pytest
@@ -5,7 +6,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from mt_gym.cli.bench_env import main  # noqa: E402
-from mt_gym.speed import NOISE_ROW, ONE_VARIANT, PLAIN_ROW  # noqa: E402
+from mt_gym.speed import JAX_ROW, NOISE_ROW, ONE_VARIANT, PLAIN_ROW  # noqa: E402
 
 
 def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
@@ -34,6 +35,13 @@ def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
     assert f"reaches at most {bound:.2f} of the plain env's rate" in md
     text = readme.read_text()
     assert "old" not in text and md.strip() in text and text.endswith("outro\n")
+    if importlib.util.find_spec("jax") is None:
+        assert results["jax_compile_s"].startswith("skipped")
+    else:  # the JAX env beside the native one in the threads table (N = 2048 when quick)
+        row = results["threads"]["2048"][JAX_ROW]
+        assert row["median_steps_per_s"] > 0 and row["ours_over_this"] > 0
+        assert results["jax_compile_s"]["2048"] > 0
+        assert "The JAX env's compilation, not in its rate" in md
 
 
 def test_the_threaded_env_is_compared_with_cartpole_repeat_by_repeat():
