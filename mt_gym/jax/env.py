@@ -47,7 +47,6 @@ import numpy as np
 
 from ..envs.config import REFERENCE_BOUNDS, EnvConfig, EnvKwargs
 from ..envs.variant_batch import VariantBatch
-from ..plant import PlantParams
 from ..task import VELOCITY_SCALE, observation_scale
 from ..variants import Variants
 from ..variants.reference import RandomReference, SineReference, StepReference
@@ -666,16 +665,3 @@ def make(name: str = "AgonistAntagonist-v0", **kwargs: Any) -> tuple[AgonistAnta
         VariantBatch(config, variants, 1)  # the numpy env's checks of the variants' ranges
     params = params_of(config, variants)
     return AgonistAntagonist(params, name), params
-
-
-def plant_params_of(params: EnvParams) -> PlantParams:
-    """The nominal plant of ``params`` (unbatched) as a validated :class:`PlantParams`."""
-    p = params.plant
-    m = [{name: float(getattr(p, name)[i]) for name in
-          ("optimal_fiber_length", "tendon_slack_length", "max_isometric_force", "time_scale",
-           "activation_time", "deactivation_time")} for i in (0, 1)]
-    from ..plant import MusculotendonParams
-
-    return PlantParams(MusculotendonParams(**m[0]), MusculotendonParams(**m[1]),
-                       float(p.mass), float(p.viscosity), float(p.length), float(p.target))
-
