@@ -20,15 +20,12 @@ import time
 from pathlib import Path
 
 import jax
-import numpy as np
 
 from mt_gym.benchmark.cases import benchmark_cases
-from mt_gym.benchmark.episodes import run_policy
-from mt_gym.controllers import MLPPolicy
 from mt_gym.cost import BenchmarkCost
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the PPO script beside this one
-from jax_ppo import optimal_costs  # noqa: E402
+from jax_ppo import optimal_costs, score  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -42,7 +39,19 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
                         help="benchmark csv whose optimal rows give J*")
     parser.add_argument("--out", default="mt_gym-results/jax_bptt", help="output folder")
+    parser.add_argument("--rescore", action="store_true",
+                        help="score the controller already in --out again and rewrite its "
+                             "scores in summary.json (no training)")
     args = parser.parse_args(argv)
+    out = Path(args.out)
+    cases = benchmark_cases()[:args.max_cases or None]
+    optimal = optimal_costs(Path(args.reference_csv))
+    if args.rescore:
+        summary = json.loads((out / "summary.json").read_text())
+        summary.update(score(out / f"jax-bptt_{summary['seed']}.npz", "jax-bptt",
+                             summary["seed"], cases, BenchmarkCost(), optimal))
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+        return summary
 
     jax.config.update("jax_enable_x64", True)
     from mt_gym.jax.bptt import BPTTConfig, export_controller, make_train
@@ -60,20 +69,9 @@ def main(argv: list[str] | None = None) -> dict:
           f"({compile_s:.1f} s compiling); mean log J {float(losses[0]):.3f} -> "
           f"{float(losses[-1]):.3f}", flush=True)
 
-    out = Path(args.out)
-    policy = MLPPolicy.load(export_controller(theta, out / f"jax-bptt_{args.seed}.npz"))
-    cases = benchmark_cases()
-    if args.max_cases:
-        cases = cases[:args.max_cases]
-    run = run_policy(f"jax-bptt-{args.seed}", "jax-bptt", policy, 0.01, cases, BenchmarkCost(),
-                     seed=args.seed, keep_trajectories=False)
-    optimal = optimal_costs(Path(args.reference_csv))
-    ratios = np.array([r["J"] / optimal[r["case"]] for r in run.rows if r["case"] in optimal])
-    summary = {"seed": args.seed, "cases": len(cases), "wall_s": wall_s, "compile_s": compile_s,
-               "success": float(np.mean([r["success"] for r in run.rows])),
-               "mean_J": float(np.mean([r["J"] for r in run.rows])),
-               "median_J_over_Jstar": float(np.median(ratios)) if ratios.size else None,
-               "worst_J_over_Jstar": float(ratios.max()) if ratios.size else None,
+    path = export_controller(theta, out / f"jax-bptt_{args.seed}.npz")
+    summary = {"seed": args.seed, "wall_s": wall_s, "compile_s": compile_s,
+               **score(path, "jax-bptt", args.seed, cases, BenchmarkCost(), optimal),
                "loss_first": float(losses[0]), "loss_last": float(losses[-1]),
                "config": vars(args), "device": str(jax.devices()[0])}
     print(json.dumps(summary), flush=True)

@@ -37,6 +37,32 @@ def optimal_costs(path: Path) -> dict[str, float]:
                 if row["controller"] == "optimal" and row["status"] == "ok"}
 
 
+def score(path: Path, family: str, seed: int, cases: list, cost: BenchmarkCost,
+          optimal: dict[str, float]) -> dict:
+    """The exported policy at ``path`` on ``cases``: success, mean J and J / J*."""
+    policy = MLPPolicy.load(path)
+    run = run_policy(f"{family}-{seed}", family, policy, 0.01, cases, cost, seed=seed,
+                     keep_trajectories=False)
+    success = np.array([r["success"] for r in run.rows])
+    J = np.array([r["J"] for r in run.rows])
+    ratios = np.array([r["J"] / optimal[r["case"]] for r in run.rows if r["case"] in optimal])
+    return {"cases": len(cases), "success": float(success.mean()), "mean_J": float(J.mean()),
+            "median_J_over_Jstar": float(np.median(ratios)) if ratios.size else None,
+            "worst_J_over_Jstar": float(ratios.max()) if ratios.size else None}
+
+
+def rescore(out: Path, reference_csv: Path, max_cases: int) -> dict:
+    """:func:`score` again for every policy of ``out/summary.json``, which is rewritten."""
+    summary = json.loads((out / "summary.json").read_text())
+    cases = benchmark_cases()[:max_cases or None]
+    optimal = optimal_costs(reference_csv)
+    for row in summary["rows"]:
+        row.update(score(out / f"jax-ppo_{row['seed']}.npz", "jax-ppo", row["seed"], cases,
+                         BenchmarkCost(), optimal))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=1, help="seeds trained at once (vmap)")
@@ -51,7 +77,12 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
                         help="benchmark csv whose optimal rows give J*")
     parser.add_argument("--out", default="mt_gym-results/jax_ppo", help="output folder")
+    parser.add_argument("--rescore", action="store_true",
+                        help="score the policies already in --out again and rewrite their rows "
+                             "of summary.json (no training)")
     args = parser.parse_args(argv)
+    if args.rescore:
+        return rescore(Path(args.out), Path(args.reference_csv), args.max_cases)
 
     jax.config.update("jax_enable_x64", True)
     from mt_gym.jax.ppo import PPOConfig, export_policy, make_train
@@ -81,16 +112,7 @@ def main(argv: list[str] | None = None) -> dict:
         seed = args.first_seed + i
         net = jax.tree_util.tree_map(lambda a, i=i: a[i], nets)
         path = export_policy(net, tuple(s[i] for s in stats), out / f"jax-ppo_{seed}.npz")
-        policy = MLPPolicy.load(path)
-        run = run_policy(f"jax-ppo-{seed}", "jax-ppo", policy, 0.01, cases, cost, seed=seed,
-                         keep_trajectories=False)
-        success = np.array([r["success"] for r in run.rows])
-        J = np.array([r["J"] for r in run.rows])
-        ratios = np.array([r["J"] / optimal[r["case"]] for r in run.rows if r["case"] in optimal])
-        row = {"seed": seed, "cases": len(cases), "success": float(success.mean()),
-               "mean_J": float(J.mean()),
-               "median_J_over_Jstar": float(np.median(ratios)) if ratios.size else None,
-               "worst_J_over_Jstar": float(ratios.max()) if ratios.size else None,
+        row = {"seed": seed, **score(path, "jax-ppo", seed, cases, cost, optimal),
                "final_return": float(metrics["return"][i, -1]),
                "final_terminated": float(metrics["terminated"][i, -1])}
         rows.append(row)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import portable
 from .base import batched, warn_unless_period
 
 __all__ = ["MLPPolicy"]
@@ -65,10 +66,12 @@ class MLPPolicy:
         """``w`` in [-1, 1] for a batch of observations (n, 6)."""
         h = np.clip((np.asarray(observations, dtype=np.float64) - self.obs_mean)
                     / np.sqrt(self.obs_var + 1e-8), -_OBS_CLIP, _OBS_CLIP)
-        linear = 0.0 if self.skip is None else h @ self.skip
+        # mt_gym.portable's products and tanh: BLAS and numpy's tanh round by the CPU
+        linear = 0.0 if self.skip is None else portable.dot(h, self.skip)
         for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
-            h = np.tanh(h @ w + b)
-        return np.clip((h @ self.weights[-1] + self.biases[-1])[..., 0] + linear, -1.0, 1.0)
+            h = portable.tanh(portable.matmul(h, w) + b)
+        out = portable.matmul(h, self.weights[-1]) + self.biases[-1]
+        return np.clip(out[..., 0] + linear, -1.0, 1.0)
 
     def check_control_period(self, control_dt: float) -> None:
         """Warn when run at another period than the one it was trained at."""
