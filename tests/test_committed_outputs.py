@@ -138,3 +138,44 @@ def test_benchmark_rows_of_the_analytic_controllers_reproduce():
             assert row["J"] == float(ref["J"]), (name, case.name)
             assert float(row["success"]) == float(ref["success"]), (name, case.name)
     assert np.isfinite(float(committed[("lqr", "paper")]["J"]))
+
+
+def _runs_from_csv(path: Path):
+    """The benchmark's runs as its CSV records them (one ``ControllerRun`` per controller)."""
+    from mt_gym.benchmark.episodes import ControllerRun
+    from mt_gym.benchmark.metrics import METRIC_NAMES
+
+    runs: dict[str, ControllerRun] = {}
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            run = runs.setdefault(r["controller"], ControllerRun(
+                r["controller"], r["family"], int(r["seed"]) if r["seed"] else None))
+            row = {"case": r["case"], "status": r["status"], "control_dt": float(r["control_dt"]),
+                   "terminated": None if r["terminated"] == "" else bool(int(r["terminated"]))}
+            row.update({m: float(r[m]) for m in METRIC_NAMES})
+            run.rows.append(row)
+    return list(runs.values())
+
+
+def _without_times(value):
+    """``value`` with every wall time left out (a measurement of the machine)."""
+    if isinstance(value, dict):
+        return {k: _without_times(v) for k, v in value.items()
+                if "wall" not in k and "time_s" not in k}
+    if isinstance(value, list):
+        return [_without_times(v) for v in value]
+    return value
+
+
+def test_benchmark_summary_is_the_statistics_of_its_csv():
+    """summary.json's per-run and per-family statistics are those of benchmark.csv's rows,
+    computed again (``mt_gym.benchmark.report.summarise``); wall times excepted."""
+    from mt_gym.benchmark.report import summarise
+    from mt_gym.benchmark.tables import json_safe
+
+    committed = _json(RESULTS / "benchmark" / "summary.json")
+    runs = _runs_from_csv(RESULTS / "benchmark" / "benchmark.csv")
+    again = json.loads(json.dumps(json_safe(summarise(runs))))
+    assert _without_times(again["runs"]) == _without_times(committed["runs"])
+    assert _without_times(again["families"]) == _without_times(committed["families"])
+    assert again["bound_cases"] == committed["bound_cases"]
