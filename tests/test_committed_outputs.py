@@ -179,3 +179,18 @@ def test_benchmark_summary_is_the_statistics_of_its_csv():
     assert _without_times(again["runs"]) == _without_times(committed["runs"])
     assert _without_times(again["families"]) == _without_times(committed["families"])
     assert again["bound_cases"] == committed["bound_cases"]
+
+
+def test_jax_trained_controller_scores_as_its_summary(tmp_path):
+    """The committed BPTT controller (results/jax/bptt), scored again in numpy on the 60 cases
+    (``jax_bptt.py --rescore``: no training), has its summary's success and J bit for bit. The
+    training itself is a record (XLA compiles for the CPU it runs on)."""
+    pytest.importorskip("jax")
+    import shutil
+
+    folder = tmp_path / "bptt"
+    shutil.copytree(RESULTS / "jax" / "bptt", folder)
+    committed = _json(folder / "summary.json")
+    again = _script("jax_bptt").main(["--rescore", "--out", str(folder)])
+    for key in ("cases", "success", "mean_J", "median_J_over_Jstar", "worst_J_over_Jstar"):
+        assert again[key] == committed[key], key

@@ -352,7 +352,7 @@ def run_certify(config: CertifyConfig,
     scores = _benchmark_scores(config.benchmark_dir, config.robustness_dir)
     rows = [_row(name, family, cert, seconds, scores.get(name))
             for name, family, cert, seconds in results]
-    wall = time.perf_counter() - t0
+    wall = round(time.perf_counter() - t0, 1)  # as summary.json keeps it: one rounding for both
     png = out / "certify.png"
     _plot(png, rows)
     write_text_atomic(out / "certify.md", _markdown(rows, wall, png.name))
@@ -360,7 +360,7 @@ def run_certify(config: CertifyConfig,
         readme = Path(config.update_readme)
         block = _markdown(rows, wall, relative_link(png, readme.parent))
         replace_marked_block(readme, "certify", block)
-    summary = {"controllers": rows, "wall_time_s": round(wall, 1),
+    summary = {"controllers": rows, "wall_time_s": wall,
                "agents_dir": recorded_path(config.agents_dir)}
     write_text_atomic(out / "summary.json", json.dumps(json_safe(summary), indent=1))
     log(f"outputs written to {out}")
