@@ -594,7 +594,8 @@ def _assert_same_run(a: Path, b: Path) -> None:
 @pytest.mark.parametrize(("algo", "budget"), [
     ("ppo", 512), ("sac", 512),
     pytest.param("ppo", 2048, marks=pytest.mark.slow), pytest.param("sac", 2048, marks=pytest.mark.slow)])
-def test_fault_training_killed_then_resumed_equals_an_uninterrupted_run(tmp_path, algo, budget):
+def test_fault_training_killed_then_resumed_equals_an_uninterrupted_run(tmp_path, algo, budget,
+                                                                      monkeypatch):
     """``kill -9`` after the first checkpoint, then ``--resume latest``: the final and best
     weights, optimizer states, statistics, validation curve and exported agent equal those
     of the same command run uninterrupted, to the bit."""
@@ -621,7 +622,9 @@ def test_fault_training_killed_then_resumed_equals_an_uninterrupted_run(tmp_path
     # no validation lost or repeated: one every budget / 4 steps, the last of them inside the
     # last rollout (before its update), then the final policy's, after the last update
     assert steps == [budget // 4, budget // 2, 3 * budget // 4, budget, budget]
-    assert main(train_args(tmp_path / "fresh", hp, *args)) == 0  # the same, uninterrupted
+    # the same, uninterrupted, from the same working directory (records name paths from it)
+    monkeypatch.chdir(tmp_path)
+    assert main(train_args(tmp_path / "fresh", hp, *args)) == 0
     _assert_same_run(tmp_path / "fresh", tmp_path / "killed")
 
 
