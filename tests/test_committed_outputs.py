@@ -94,9 +94,13 @@ def test_certify_report_is_its_summary():
 
 
 def test_certify_lqr_row_reproduces():
-    """The switched LQR's certificate, computed again, is its committed row: the closed loop's
-    numbers to their LAPACK round-off, the Lyapunov solver's (an SDP) to 4 digits, the most the
-    report prints."""
+    """The switched LQR's certificate, computed again, is its committed row: its structure and
+    verdict exactly, the equilibrium and spectral radii to LAPACK's round-off, and the numbers
+    that come from the Lyapunov matrix, which an SDP solver computes through the CPU's BLAS,
+    to five times their spread across this machine's OpenBLAS core types (measured with
+    ``OPENBLAS_CORETYPE=Prescott mt-gym certify --agents-dir '' --controllers lqr``: the
+    level 1.7e-3 relative, the region's radii 8e-4, the count of sampled states 5e-4, the
+    certified decay rate 1.7e-7)."""
     from mt_gym.benchmark.certify import CertifyConfig, _row, certify_controllers
 
     summary = _json(RESULTS / "certify" / "summary.json")
@@ -104,12 +108,11 @@ def test_certify_lqr_row_reproduces():
     config = CertifyConfig(agents_dir="", progress=False, controllers=("lqr",))
     (name, family, cert, seconds), = certify_controllers(config, {})
     row = _row(name, family, cert, seconds, None)
-    for key in ("certified", "stable", "structure", "n_evaluated"):
+    for key in ("certified", "stable", "structure"):
         assert row[key] == committed[key], key
-    # the equilibrium and the spectral radii go through LAPACK (round-off by CPU), the level
-    # and decay rate through the SDP solver
-    for key, rel in (("equilibrium", 1e-9), ("spectral_radii", 1e-12), ("rest_radius_m", 1e-6),
-                     ("max_error_m", 1e-6), ("decay_rate_per_s", 1e-4), ("region_level", 1e-4)):
+    for key, rel in (("equilibrium", 1e-9), ("spectral_radii", 1e-12),
+                     ("region_level", 1e-2), ("rest_radius_m", 5e-3), ("max_error_m", 5e-3),
+                     ("n_evaluated", 3e-3), ("decay_rate_per_s", 1e-6)):
         assert row[key] == pytest.approx(committed[key], rel=rel, abs=1e-15), key
 
 
