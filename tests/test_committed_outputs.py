@@ -97,10 +97,10 @@ def test_certify_lqr_row_reproduces():
     """The switched LQR's certificate, computed again, is its committed row: its structure and
     verdict exactly, the equilibrium and spectral radii to LAPACK's round-off, and the numbers
     that come from the Lyapunov matrix, which an SDP solver computes through the CPU's BLAS,
-    to five times their spread across this machine's OpenBLAS core types (measured with
-    ``OPENBLAS_CORETYPE=Prescott mt-gym certify --agents-dir '' --controllers lqr``: the
-    level 1.7e-3 relative, the region's radii 8e-4, the count of sampled states 5e-4, the
-    certified decay rate 1.7e-7)."""
+    to five times their largest spread across this machine's OpenBLAS core types (Haswell,
+    Prescott, Core2, Nehalem, Sandybridge; ``OPENBLAS_CORETYPE=... mt-gym certify
+    --agents-dir '' --controllers lqr``: the level 2.1e-3 relative, the region's radii 1.06e-3,
+    the count of sampled states 9.6e-4, the certified decay rate 1.11e-5)."""
     from mt_gym.benchmark.certify import CertifyConfig, _row, certify_controllers
 
     summary = _json(RESULTS / "certify" / "summary.json")
@@ -111,8 +111,8 @@ def test_certify_lqr_row_reproduces():
     for key in ("certified", "stable", "structure"):
         assert row[key] == committed[key], key
     for key, rel in (("equilibrium", 1e-9), ("spectral_radii", 1e-12),
-                     ("region_level", 1e-2), ("rest_radius_m", 5e-3), ("max_error_m", 5e-3),
-                     ("n_evaluated", 3e-3), ("decay_rate_per_s", 1e-6)):
+                     ("region_level", 1.1e-2), ("rest_radius_m", 5.3e-3), ("max_error_m", 5.3e-3),
+                     ("n_evaluated", 4.8e-3), ("decay_rate_per_s", 5.6e-5)):
         assert row[key] == pytest.approx(committed[key], rel=rel, abs=1e-15), key
 
 
