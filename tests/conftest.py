@@ -76,3 +76,12 @@ def kernel_mode(request, monkeypatch):
     else:
         monkeypatch.delenv(compiled.ENV_VAR, raising=False)
     return request.param
+
+
+#: Phrases by which a generated report would judge a result against a goal instead of stating it.
+_JUDGEMENTS = ("met)", "NOT met", "stretch goal", "at least 95 %", "no trained agents found")
+
+
+def judgements(text: str) -> list[str]:
+    """The phrases of :data:`_JUDGEMENTS` that ``text`` holds: a report states figures only."""
+    return [p for p in _JUDGEMENTS if p in text]

@@ -23,6 +23,8 @@ from mt_gym.evaluation import Trajectory, rollout
 from mt_gym.plant import PlantParams
 from mt_gym.task import TerminationLimits, validate_state
 
+from .conftest import judgements
+
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AgonistAntagonist-v0"
 
@@ -200,8 +202,7 @@ def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents)
     labels = [line.split(" | ")[1] for line in full.splitlines() if line.startswith("| `")]
     assert labels and max(map(len, labels)) <= 30
     for doc in (text, full):
-        assert "met)" not in doc and "NOT met" not in doc and "stretch goal" not in doc
-        assert "no trained agents found" not in doc
+        assert not judgements(doc)
     trained = [r for r in summary["runs"]
                if r["family"] in report.AGENT_FAMILIES and "success_rate" in r]
     best = report.best_agent(summary)

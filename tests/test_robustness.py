@@ -27,6 +27,8 @@ from mt_gym.benchmark.robustness.config import Result, RobustnessConfig
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 
+from .conftest import judgements
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -163,7 +165,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     for fam in summary["families"]:
         assert md.count(f"* `{fam}`: ") == 1, fam
     assert md.count("act as the switched LQR") == 1 and "where there is no reference)" not in md
-    assert "(met)" not in md and "NOT met" not in md and "at least 95 %" not in md
+    assert not judgements(md)
     assert "observation_noise=0.003" in md and "![robustness](robustness.png)" in md
     png = (out / "robustness.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
