@@ -25,7 +25,7 @@ from mt_gym.benchmark.cases import benchmark_cases
 from mt_gym.cost import BenchmarkCost
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the PPO script beside this one
-from jax_ppo import optimal_costs, score  # noqa: E402
+from jax_ppo import add_scoring_arguments, optimal_costs, score  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -34,14 +34,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--batch", type=int, default=128, help="start states per step")
     parser.add_argument("--learning-rate", type=float, default=3e-3, help="Adam's step size")
     parser.add_argument("--seed", type=int, default=0, help="the seed")
-    parser.add_argument("--max-cases", type=int, default=0,
-                        help="score the first this many benchmark cases (0: all)")
-    parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
-                        help="benchmark csv whose optimal rows give J*")
-    parser.add_argument("--out", default="mt_gym-results/jax_bptt", help="output folder")
-    parser.add_argument("--rescore", action="store_true",
-                        help="score the controller already in --out again and rewrite its "
-                             "scores in summary.json (no training)")
+    add_scoring_arguments(parser, "mt_gym-results/jax_bptt")
     args = parser.parse_args(argv)
     out = Path(args.out)
     cases = benchmark_cases()[:args.max_cases or None]

@@ -37,6 +37,18 @@ def optimal_costs(path: Path) -> dict[str, float]:
                 if row["controller"] == "optimal" and row["status"] == "ok"}
 
 
+def add_scoring_arguments(parser: argparse.ArgumentParser, out: str) -> None:
+    """The flags both JAX training scripts share: where the policies go, how they are scored."""
+    parser.add_argument("--max-cases", type=int, default=0,
+                        help="score the first this many benchmark cases (0: all)")
+    parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
+                        help="benchmark csv whose optimal rows give J*")
+    parser.add_argument("--out", default=out, help="output folder")
+    parser.add_argument("--rescore", action="store_true",
+                        help="score the policies already in --out again and rewrite their "
+                             "scores in summary.json (no training)")
+
+
 def score(path: Path, family: str, seed: int, cases: list, cost: BenchmarkCost,
           optimal: dict[str, float]) -> dict:
     """The exported policy at ``path`` on ``cases``: success, mean J and J / J*."""
@@ -72,14 +84,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--num-steps", type=int, default=64, help="rollout length")
     parser.add_argument("--epochs", type=int, default=10, help="epochs per update")
     parser.add_argument("--minibatches", type=int, default=16, help="minibatches per epoch")
-    parser.add_argument("--max-cases", type=int, default=0,
-                        help="score the first this many benchmark cases (0: all)")
-    parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
-                        help="benchmark csv whose optimal rows give J*")
-    parser.add_argument("--out", default="mt_gym-results/jax_ppo", help="output folder")
-    parser.add_argument("--rescore", action="store_true",
-                        help="score the policies already in --out again and rewrite their rows "
-                             "of summary.json (no training)")
+    add_scoring_arguments(parser, "mt_gym-results/jax_ppo")
     args = parser.parse_args(argv)
     if args.rescore:
         return rescore(Path(args.out), Path(args.reference_csv), args.max_cases)
