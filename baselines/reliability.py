@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mt_gym.cli.args import parse_dataclass
-from mt_gym.files import RESULTS_ROOT, replace_marked_block, write_text_atomic
+from mt_gym.outputs import RESULTS_ROOT, replace_marked_block, write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 FILES = ("tests/test_reliability.py", "tests/test_input_validation.py")

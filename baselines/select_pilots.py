@@ -67,7 +67,7 @@ from mt_gym.controllers import (
     TrackingLQR,
 )
 from mt_gym.cost import BenchmarkCost
-from mt_gym.files import RESULTS_ROOT, write_json_and_markdown, write_text_atomic
+from mt_gym.outputs import RESULTS_ROOT, write_json_and_markdown, write_text_atomic
 from mt_gym.record_paths import recorded_path
 from mt_gym.variants.reference import SineReference
 
@@ -181,7 +181,7 @@ def main(args: Args) -> dict[str, Any]:
 
 def _conditions(names: tuple[str, ...], cases: list, cost: BenchmarkCost,
                 agents: list) -> list[dict[str, Any]]:
-    """Success of the references and the agents under each named robustness condition (none
+    """Success of the analytic controllers and the agents under each named robustness condition (none
     without names)."""
     if not names:
         return []

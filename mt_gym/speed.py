@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .files import replace_marked_block, write_text_atomic
+from .outputs import replace_marked_block, write_text_atomic
 from .plant import PlantParams, compiled, exact_step
 from .record_paths import recorded_path
 

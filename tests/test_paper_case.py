@@ -34,7 +34,7 @@ def test_paper_case_is_the_benchmarks_first_case():
 def test_paper_case_scores_as_the_committed_benchmark_and_only_reads_the_cache():
     pytest.importorskip("casadi")
     before = sorted((p.name, p.stat().st_mtime_ns) for p in CACHE.iterdir())
-    runs = paper_case_runs(optimal_cache=CACHE, references=("pd-1ms", "pd-p26-1ms", "lqr"))
+    runs = paper_case_runs(optimal_cache=CACHE, controllers=("pd-1ms", "pd-p26-1ms", "lqr"))
     assert sorted((p.name, p.stat().st_mtime_ns) for p in CACHE.iterdir()) == before
     committed = _committed_paper_rows()
     rows = {r["name"]: r for r in paper_case_rows(runs)}
@@ -57,7 +57,7 @@ def test_missing_jstar_is_reported_and_nothing_is_written(tmp_path):
     cache = tmp_path / "cache"
     no_casadi = importlib.util.find_spec("casadi") is None
     with pytest.warns(UserWarning, match="optimal") if no_casadi else contextlib.nullcontext():
-        runs = paper_case_runs(optimal_cache=cache, references=("lqr",))
+        runs = paper_case_runs(optimal_cache=cache, controllers=("lqr",))
     rows = paper_case_rows(runs)
     assert [r["status"] for r in rows] == ["ok", "missing"]
     assert math.isnan(rows[0]["ratio"]) and math.isnan(rows[1]["J"])
@@ -69,8 +69,8 @@ def test_missing_jstar_is_reported_and_nothing_is_written(tmp_path):
 
 
 def test_unknown_reference_is_refused_by_name():
-    with pytest.raises(ValueError, match="references: \\['pid'\\]"):
-        paper_case_runs(references=("pid",))
+    with pytest.raises(ValueError, match="controllers: \\['pid'\\]"):
+        paper_case_runs(controllers=("pid",))
 
 
 def _trajectory(dt: float, n: int, terminated: bool = False) -> Trajectory:

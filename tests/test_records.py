@@ -177,7 +177,7 @@ def _sha256(path: Path) -> str:
 def test_relativising_an_agent_folder_changes_only_its_path_fields(tmp_path):
     """A shipped agent's records with its paths made absolute again come back, relativised,
     byte for byte as committed; the model and its statistics are not touched."""
-    from mt_gym.files import write_text_atomic
+    from mt_gym.outputs import write_text_atomic
     from mt_gym.rl.zoo import relativise_agent_folder
     from mt_gym.rl.zoo_format import dump_zoo_yaml, load_zoo_yaml
 
@@ -236,7 +236,7 @@ def test_a_sweep_trial_records_paths_from_the_sweep_command_not_its_worker(tmp_p
     from tests.test_sweep import ENV, tiny_data
 
     data = tiny_data(algos=["ppo"], seeds=[1], n_timesteps=256,
-                     evaluation={"max_cases": 1, "references": False},
+                     evaluation={"max_cases": 1, "analytic": False},
                      search={"num_samples": 1,
                              "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]}}}})
     monkeypatch.chdir(tmp_path)

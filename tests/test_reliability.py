@@ -125,7 +125,7 @@ def test_data_loss_2_benchmark_and_robustness_leave_readme_and_results_alone(tmp
 def test_data_loss_3_run_folders_are_unique_and_exports_complete_or_absent(tmp_path):
     from concurrent.futures import ThreadPoolExecutor
 
-    from mt_gym.files import make_unique_dir, replace_folder
+    from mt_gym.outputs import make_unique_dir, replace_folder
 
     with ThreadPoolExecutor(8) as pool:  # many starts in the same second, and nanosecond
         folders = list(pool.map(lambda _: make_unique_dir(tmp_path, "run"), range(64)))
@@ -165,7 +165,7 @@ def test_data_loss_4_a_sweep_trial_whose_training_finished_resumes_without_train
 
     data = yaml.safe_load((ROOT / "agents" / "sweeps" / "tiny.yaml").read_text())
     data.update(algos=["ppo"], seeds=[1], n_timesteps={"ppo": 128})
-    data["evaluation"]["references"] = False
+    data["evaluation"]["analytic"] = False
     config = parse_sweep(data, results_dir=tmp_path)
     (spec,) = grid_trials(config)
     first = run_trial(spec, config)

@@ -18,7 +18,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "mt_gym"
 #: Layer of each unit (top-level module or package of mt_gym), bottom first: a module may import
 #: its own unit and units of a lower layer only (imports run downwards, STYLE.md).
 LAYERS = [
-    {"checks", "files", "portable", "record_paths"},
+    {"checks", "outputs", "portable", "record_paths"},
     {"plant"},
     {"task"},
     {"variants", "controllers"},
@@ -33,7 +33,7 @@ LAYERS = [
 ]
 RANK = {unit: k for k, layer in enumerate(LAYERS) for unit in layer}
 MODULES = sorted(p for p in ROOT.rglob("*.py") if p != ROOT / "__init__.py")
-GYM_FREE = ("plant", "controllers", "analysis", "variants", "task", "cost", "checks", "files",
+GYM_FREE = ("plant", "controllers", "analysis", "variants", "task", "cost", "checks", "outputs",
             "portable", "record_paths")
 
 
@@ -99,7 +99,7 @@ def test_layer_rules(path):
         heavy |= {"jax", "jaxlib", "optax", "flax", "gymnax"}
     assert not tops & heavy, f"{name} imports {sorted(tops & heavy)}"
     if _unit(name) == "analysis":  # maths without I/O: the commands write what it returns
-        bad = ({m for m, _ in _imports(path)} & {"mt_gym.files"}) | (tops & {"matplotlib"})
+        bad = ({m for m, _ in _imports(path)} & {"mt_gym.outputs"}) | (tops & {"matplotlib"})
         assert not bad, f"{name} imports {sorted(bad)}"
         calls = {node.func.id if isinstance(node.func, ast.Name) else node.func.attr
                  for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
@@ -164,7 +164,7 @@ def test_lazy_load_agent_and_curated_api():
 
 
 def test_replace_marked_block_replaces_and_refuses_a_file_without_markers(tmp_path):
-    from mt_gym.files import replace_marked_block
+    from mt_gym.outputs import replace_marked_block
 
     doc = tmp_path / "doc.md"
     doc.write_text("head\n<!-- x:start -->\nold\n<!-- x:end -->\ntail\n")

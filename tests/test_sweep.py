@@ -367,7 +367,7 @@ def test_search_with_a_failing_variant_reports_it_and_writes_the_best_zoo_file(t
         overrides={"ppo": tiny_data()["overrides"]["ppo"]},
         envs=[{"name": "broken", "overrides": {"ppo": {"batch_size": 1, "n_envs": 1}}},
               {"name": "default"}],
-        evaluation={"max_cases": 1, "references": False},
+        evaluation={"max_cases": 1, "analytic": False},
         search={"num_samples": 2, "report_every": 128, "grace_period": 1, "seed": 3,
                 "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]},
                                   "policy_kwargs.net_arch": {"choice": [[16], [8]]}}}})
@@ -459,7 +459,7 @@ def test_a_resumed_search_keeps_its_finished_samples_and_runs_only_the_rest(tmp_
     data = tiny_data(
         name="search", algos=["ppo"], seeds=[1], n_timesteps=256,
         overrides={"ppo": tiny_data()["overrides"]["ppo"]},
-        evaluation={"max_cases": 1, "references": False},
+        evaluation={"max_cases": 1, "analytic": False},
         search={"num_samples": 2, "report_every": 128, "seed": 1,
                 "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]}}}})
     config = tmp_path / "search.yaml"

@@ -28,5 +28,5 @@ train:
 evaluation:
   n_random: 39                   # the benchmark's 60 cases
   max_cases: 0
-  references: true               # the paper's PD and the switched LQR in the same tables
+  analytic: true                 # the paper's PD and the switched LQR in the same tables
   optimal_cache: results/benchmark/optimal_cache   # J* from mt-gym benchmark's cache

@@ -20,7 +20,7 @@ Modules
 cases       the held-out benchmark cases and the training validation states
 metrics     per-episode metrics in physical units
 episodes    running a policy, or J*, over cases (:class:`ControllerRun`)
-references  the analytic reference controllers
+analytic    the analytic controllers (PD, LQR) the agents are scored against
 agents      the hook through which trained agents enter
 config      :class:`BenchmarkConfig`
 run         :func:`run_benchmark`

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..checks import require_positive
 from ..evaluation import Trajectory
-from ..files import atomic_path
+from ..outputs import atomic_path
 from ..plant import PlantParams
 
 __all__ = ["animate_trajectories"]

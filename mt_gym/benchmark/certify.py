@@ -46,7 +46,7 @@ from ..analysis.certify import (
     certify,
 )
 from ..checks import require_non_negative_int
-from ..files import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
+from ..outputs import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
 from ..record_paths import recorded_path
 from .agents import SHIPPED_AGENTS, ScoredAgent
 from .robustness import RobustnessConfig

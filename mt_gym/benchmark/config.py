@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
-from ..files import RESULTS_ROOT
+from ..outputs import RESULTS_ROOT
 from .agents import SHIPPED_AGENTS
 from .cases import BENCHMARK_SEED
 

@@ -22,14 +22,14 @@ from ..cost import BenchmarkCost
 from .agents import ScoredAgent
 from .cases import BenchmarkCase, benchmark_cases
 from .episodes import ControllerRun, run_agent, run_optimal, run_policy
-from .references import reference_controllers
+from .analytic import analytic_controllers
 from .tables import format_number
 
-__all__ = ["PAPER_CASE_REFERENCES", "paper_case", "paper_case_runs", "paper_case_rows",
+__all__ = ["PAPER_CASE_CONTROLLERS", "paper_case", "paper_case_runs", "paper_case_rows",
            "paper_case_table"]
 
-#: The references of :func:`~mt_gym.benchmark.references.reference_controllers` shown.
-PAPER_CASE_REFERENCES = ("pd-1ms", "lqr")
+#: The analytic controllers of :func:`~mt_gym.benchmark.analytic.analytic_controllers` shown.
+PAPER_CASE_CONTROLLERS = ("pd-1ms", "lqr")
 
 
 def paper_case() -> BenchmarkCase:
@@ -38,22 +38,22 @@ def paper_case() -> BenchmarkCase:
 
 
 def paper_case_runs(agents: Sequence[ScoredAgent] = (), optimal_cache: str | Path = "",
-                    references: Sequence[str] = PAPER_CASE_REFERENCES,
+                    controllers: Sequence[str] = PAPER_CASE_CONTROLLERS,
                     ) -> list[ControllerRun]:
-    """The ``references``, then each agent, then ``J*`` from ``optimal_cache`` ('' leaves it
-    out; a cache without the case gives a ``missing`` row), on the paper's case.
+    """The analytic ``controllers``, then each agent, then ``J*`` from ``optimal_cache`` ('' leaves
+    it out; a cache without the case gives a ``missing`` row), on the paper's case.
 
     Raises
     ------
     ValueError
-        If a reference is not one of the benchmark's.
+        If a controller is not one of the benchmark's analytic controllers.
     """
     cost, cases = BenchmarkCost(), [paper_case()]
-    known = {name: (policy, dt) for name, policy, dt in reference_controllers()}
-    unknown = [name for name in references if name not in known]
+    known = {name: (policy, dt) for name, policy, dt in analytic_controllers()}
+    unknown = [name for name in controllers if name not in known]
     if unknown:
-        raise ValueError(f"references: {unknown} are not among the benchmark's {list(known)}")
-    runs = [run_policy(name, name, *known[name], cases, cost) for name in references]
+        raise ValueError(f"controllers: {unknown} are not among the benchmark's {list(known)}")
+    runs = [run_policy(name, name, *known[name], cases, cost) for name in controllers]
     runs += [run_agent(agent, cases, cost) for agent in agents]
     if optimal_cache:
         runs.append(run_optimal(cases, cost, optimal_cache, progress=False,

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..cost import BenchmarkCost
-from ..files import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
+from ..outputs import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
 from .agents import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
@@ -230,7 +230,7 @@ def _table(summary: dict[str, Any], columns: tuple[str, ...] = COLUMNS) -> str:
 
 
 def _comparisons(summary: dict[str, Any]) -> list[str]:
-    """Each trained family against the references, in numbers only."""
+    """Each trained family against the analytic controllers, in numbers only."""
     fams = summary["families"]
     out = []
     pd = fams.get("pd-1ms")
@@ -493,7 +493,7 @@ def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: B
     """Write every output of the benchmark (module docstring of :mod:`mt_gym.benchmark.run`):
     in ``config.out_dir``; with ``config.update_readme``, its benchmark block and, on a full
     run with agents, the agents block of ``{config.agents_dir}/README.md``. The files are
-    written under the folder's lock (:func:`mt_gym.files.locked`): two benchmarks into one
+    written under the folder's lock (:func:`mt_gym.outputs.locked`): two benchmarks into one
     folder leave the complete outputs of one of them, never a mixture."""
     with locked(config.out_dir):
         return _write_outputs(runs, cases, cost, config, agents, wall_time)

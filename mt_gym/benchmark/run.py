@@ -33,7 +33,7 @@ from .agents import ScoredAgent
 from .cases import first_cases
 from .config import BenchmarkConfig
 from .episodes import ProgressLog, run_agent, run_optimal
-from .references import reference_runs
+from .analytic import analytic_runs
 from .report import write_outputs
 
 __all__ = ["run_benchmark"]
@@ -47,7 +47,7 @@ def run_benchmark(config: BenchmarkConfig,
     ----------
     config : BenchmarkConfig
     agents : sequence of ScoredAgent
-        The trained agents to score besides the references (the hook through which
+        The trained agents to score besides the analytic controllers (the hook through which
         :func:`mt_gym.rl.agent.load_agents` hands them over; none by default).
 
     Returns
@@ -58,7 +58,7 @@ def run_benchmark(config: BenchmarkConfig,
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
 
-    runs = reference_runs(cases, cost, log)
+    runs = analytic_runs(cases, cost, log)
     for agent in agents:
         runs.append(run_agent(agent, cases, cost))
         log(f"{agent.name} done")

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..checks import require_positive_int
-from ..files import RESULTS_ROOT
+from ..outputs import RESULTS_ROOT
 from .args import parse_dataclass
 
 __all__ = ["main"]

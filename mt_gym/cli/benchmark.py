@@ -23,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
         if not agents:
             raise ValueError(f"agents_dir: no {'/'.join(config.algos)} agent in "
                              f"{config.agents_dir!r} ({{algo}}/AgonistAntagonist-v0_{{seed}}/); "
-                             "--agents-dir '' scores the references only")
+                             "--agents-dir '' scores the analytic controllers only")
     summary = run_benchmark(config, agents)
     print(json.dumps({k: summary[k] for k in ("n_cases", "wall_time_s")}, indent=None))
     return 0

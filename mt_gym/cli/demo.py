@@ -19,7 +19,7 @@ from ..benchmark.paper_case import paper_case_runs, paper_case_table
 from ..checks import require_positive
 from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD
 from ..evaluation import Trajectory, rollout
-from ..files import RESULTS_ROOT, save_figure
+from ..outputs import RESULTS_ROOT, save_figure
 from .args import parse_dataclass
 
 __all__ = ["main"]

@@ -13,7 +13,7 @@ from ..analysis.centimetres import PLACED_POLES
 from ..analysis.design import DECAY_TOLERANCE
 from ..analysis.paper_p import BAND_FACTOR
 from ..analysis.reproduce import RESOLVE_PERTURBATION, Reproduction
-from ..files import replace_marked_block, save_figure, write_text_atomic
+from ..outputs import replace_marked_block, save_figure, write_text_atomic
 
 __all__ = ["write_reproduction", "report_markdown", "readme_block"]
 

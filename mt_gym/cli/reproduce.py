@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..files import RESULTS_ROOT
+from ..outputs import RESULTS_ROOT
 from .args import parse_dataclass
 
 __all__ = ["ReproduceConfig", "main", "run"]

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..files import atomic_path
+from ..outputs import atomic_path
 from .multistart import MultiStart, solve_multistart
 from .problem import OptimalControlProblem
 from .result import OptimalResult

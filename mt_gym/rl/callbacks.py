@@ -16,7 +16,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from ..benchmark.episodes import score_states
 from ..cost import BenchmarkCost
-from ..files import atomic_path, file_digest, write_text_atomic
+from ..outputs import atomic_path, file_digest, write_text_atomic
 from . import ENV_ID
 from .agent import TrainedAgent
 from .checkpoint import save_checkpoint

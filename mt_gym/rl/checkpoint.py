@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from ..files import atomic_path, file_digest, write_text_atomic
+from ..outputs import atomic_path, file_digest, write_text_atomic
 from .zoo import checkpoint_files
 
 __all__ = ["save_checkpoint", "read_progress", "restore_checkpoint", "CheckpointError"]

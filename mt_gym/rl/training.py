@@ -48,7 +48,7 @@ import yaml
 from ..benchmark.cases import validation_states
 from ..checks import require_non_negative_int, require_positive_int
 from ..cost import BenchmarkCost
-from ..files import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
+from ..outputs import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
 from . import ENV_ID
 from .env_factory import check_validation_plants
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
@@ -187,7 +187,7 @@ def _export(run_dir: Path, save_dir: Path, env_id: str, record: dict[str, Any],
     """Copy the best policy (``export="final"``: the final one), its statistics (``.pkl`` and
     ``.npz``) and validation curve to the zoo layout and write the zoo's files and the record
     (:mod:`mt_gym.rl.zoo`), into a fresh folder renamed onto ``save_dir``
-    (:func:`mt_gym.files.replace_folder`): the model and its statistics are always the same
+    (:func:`mt_gym.outputs.replace_folder`): the model and its statistics are always the same
     step's, never a stale file left beside. ``best``: :func:`_exports_best` where the caller
     has it already (the record states it), so the checkpoints are digested once."""
     run = run_files(run_dir)

@@ -231,7 +231,7 @@ def relativise_agent_folder(folder: str | Path, env_id: str, root: str | Path) -
     """
     import yaml
 
-    from ..files import write_text_atomic
+    from ..outputs import write_text_atomic
     from ..record_paths import recorded_command, recorded_path
     from .zoo_format import dump_zoo_yaml, load_zoo_yaml
 
@@ -264,7 +264,7 @@ def write_zoo_files(folder: str | Path, env_id: str, record: dict[str, Any]) -> 
     ``mt_gym.yml`` of an agent folder from its training record (atomically, each)."""
     import yaml
 
-    from ..files import write_text_atomic
+    from ..outputs import write_text_atomic
     from .zoo_format import dump_zoo_yaml
 
     files = agent_files(folder, env_id)
@@ -319,7 +319,7 @@ def convert_agent_folder(folder: str | Path, env_id: str) -> bool:
         if files["args"].is_file():  # trained by rl-baselines3-zoo: keep its files as they are
             import yaml
 
-            from ..files import write_text_atomic
+            from ..outputs import write_text_atomic
 
             write_text_atomic(files["record"], yaml.safe_dump(record, sort_keys=False))
         else:  # mt_gym's older layout: the record in config.yml

@@ -79,7 +79,7 @@ def load_zoo_yaml(path: str | Path) -> Any:
 def dump_zoo_yaml(data: dict[str, Any], path: str | Path) -> None:
     """Write ``data`` as the zoo does: an ``OrderedDict`` with sorted keys (its
     ``ExperimentManager._save_config``), so that ``rl_zoo3.enjoy`` reads it."""
-    from ..files import write_text_atomic
+    from ..outputs import write_text_atomic
 
     ordered = OrderedDict((key, data[key]) for key in sorted(data))
     write_text_atomic(path, yaml.dump(ordered))

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..files import replace_marked_block, write_text_atomic
+from ..outputs import replace_marked_block, write_text_atomic
 from ..record_paths import recorded_path
 from .config import SweepConfig
 from .trials import load_records, record_agent_dir, record_trial_folder
@@ -36,18 +36,18 @@ def _cases(config: SweepConfig) -> list[Any]:
     return first_cases(ev.n_random, ev.seed, ev.max_cases)
 
 
-def reference_runs(config: SweepConfig, cases: list[Any]) -> list[Any]:
-    """The references of :func:`mt_gym.benchmark.references.reference_controllers` and, with
+def analytic_runs(config: SweepConfig, cases: list[Any]) -> list[Any]:
+    """The analytic controllers of :func:`mt_gym.benchmark.analytic.analytic_controllers` and, with
     ``optimal_cache``, the optimal-control reference J* on the sweep's cases, as
     :class:`mt_gym.benchmark.ControllerRun`."""
     from ..benchmark.episodes import run_optimal
-    from ..benchmark.references import reference_runs
+    from ..benchmark.analytic import analytic_runs
     from ..cost import BenchmarkCost
 
     cost = BenchmarkCost()
     runs = []
-    if config.evaluation.references:
-        runs += reference_runs(cases, cost)
+    if config.evaluation.analytic:
+        runs += analytic_runs(cases, cost)
     if config.evaluation.optimal_cache:
         runs.append(run_optimal(cases, cost, config.evaluation.optimal_cache, progress=False))
     return runs
@@ -201,7 +201,7 @@ def aggregate(config: SweepConfig, meta: dict[str, Any] | None = None,
     grid = [r for r in records.values() if not r["params"]]
     if grid:
         cases = _cases(config)
-        refs = reference_runs(config, cases)
+        refs = analytic_runs(config, cases)
         table, stats = _grid_table(config, records)
         summary["groups"] = stats
         md += ["Grid: benchmark scores of each trained agent on "

@@ -25,7 +25,7 @@ optional (defaults in brackets)::
     evaluation:                        # the benchmark's cases (mt_gym.benchmark.cases)
       n_random: 39                     # [39]
       max_cases: 0                     # [0: all]
-      references: true                 # [true] the PD and the LQR in the aggregated tables
+      analytic: true                   # [true] the PD and the LQR in the aggregated tables
       optimal_cache: ""                # [""] a cache of mt_gym.optimal adds the bound J*
     time_budget_s: 0                   # [0: none] Ray Tune's time budget of the whole sweep
     search:                            # [none] a hyperparameter search instead of a grid
@@ -63,7 +63,7 @@ from typing import Any
 import yaml
 
 from ..benchmark.cases import BENCHMARK_SEED
-from ..files import RESULTS_ROOT
+from ..outputs import RESULTS_ROOT
 from ..rl import ENV_ID
 from ..rl.hyperparams import default_hyperparams_path, parse_hyperparams, read_yaml
 from ..rl.zoo import ALGOS
@@ -118,7 +118,7 @@ class EvaluationSettings:
     n_random: int = 39
     max_cases: int = 0
     seed: int = BENCHMARK_SEED
-    references: bool = True
+    analytic: bool = True
     optimal_cache: str = ""
 
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from ..files import make_unique_dir, write_text_atomic
+from ..outputs import make_unique_dir, write_text_atomic
 from ..record_paths import recorded_command
 from .config import SweepConfig
 from .progress import ProgressState, make_progress

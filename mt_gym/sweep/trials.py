@@ -48,7 +48,7 @@ from typing import Any
 
 import yaml
 
-from ..files import write_text_atomic
+from ..outputs import write_text_atomic
 from ..record_paths import recorded_path
 from ..rl.zoo import agent_dir, checkpoint_files, run_dirs, run_files
 from .config import SweepConfig

@@ -17,8 +17,8 @@ from ..agents import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
 __all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
 
 RANDOMIZED_ENV_ID = "AgonistAntagonistRandomized-v0"
-#: The benchmark's references run here (the PD at 10 ms diverges on the nominal task already).
-ROBUSTNESS_REFERENCES = ("pd-1ms", "lqr")
+#: The benchmark's analytic controllers run here (the PD at 10 ms diverges on the nominal task already).
+ROBUSTNESS_ANALYTIC = ("pd-1ms", "lqr")
 #: The LQR given what a condition adds (:func:`mt_gym.benchmark.robustness.run.informed_specs`):
 #: a predictor over the condition's observation delay, and the reference's feed-forward (of
 #: the observed ``(r, ṙ)``, and also of the acceleration their last increment shows, and of the
@@ -26,7 +26,7 @@ ROBUSTNESS_REFERENCES = ("pd-1ms", "lqr")
 INFORMED_REFERENCES = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-jerk",
                        "lqr-track-act")
 #: Every analytic family (none of them is trained).
-ANALYTIC_FAMILIES = (*ROBUSTNESS_REFERENCES, *INFORMED_REFERENCES)
+ANALYTIC_FAMILIES = (*ROBUSTNESS_ANALYTIC, *INFORMED_REFERENCES)
 _SUFFIX, _ADDED = RANDOMIZED_SUFFIX
 #: What each family is, listed under the tables. The informed LQRs act as the plain LQR where
 #: the condition gives them nothing to use (no delay, no reference); the report says so once.

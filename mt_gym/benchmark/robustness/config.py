@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ...checks import require_non_negative_int
-from ...files import RESULTS_ROOT
+from ...outputs import RESULTS_ROOT
 from ..agents import SHIPPED_AGENTS
 from ..cases import BENCHMARK_SEED
 from ..config import AGENT_ALGOS, check_algos

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ...cost import BenchmarkCost
-from ...files import locked, replace_marked_block, save_figure, write_text_atomic
+from ...outputs import locked, replace_marked_block, save_figure, write_text_atomic
 from ..cases import BenchmarkCase
 from ..metrics import METRIC_NAMES
 from ..tables import format_number, json_safe, relative_link

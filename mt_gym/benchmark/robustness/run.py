@@ -30,18 +30,18 @@ from ...controllers import (
     TrackingLQR,
 )
 from ...cost import BenchmarkCost
-from ...files import write_text_atomic
+from ...outputs import write_text_atomic
 from ..agents import ScoredAgent, agent_control_dt, agent_folder, plant_family
 from ..cases import BenchmarkCase, first_cases
 from ..episodes import ENV_ID, ProgressLog, run_policy
-from ..references import reference_controllers
+from ..analytic import analytic_controllers
 from ..tables import format_number
 from .conditions import (
     CONDITION_NAMES,
     CONDITIONS,
     FAMILY_ORDER,
     RANDOMIZED_ENV_ID,
-    ROBUSTNESS_REFERENCES,
+    ROBUSTNESS_ANALYTIC,
     Condition,
     base_observation,
     condition,
@@ -85,10 +85,10 @@ def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
 
 
 def reference_specs(config: RobustnessConfig) -> list[ControllerSpec]:
-    """The analytic references of the module docstring that ``config`` selects."""
+    """The analytic controllers of the module docstring that ``config`` selects."""
     specs = [ControllerSpec(name, name, dt, lambda policy=policy: policy,
                             fingerprint=_digest(repr(policy)))
-             for name, policy, dt in reference_controllers() if name in ROBUSTNESS_REFERENCES]
+             for name, policy, dt in analytic_controllers() if name in ROBUSTNESS_ANALYTIC]
     return [s for s in specs if config.selects(s.name, s.family)]
 
 
@@ -138,7 +138,7 @@ def controller_specs(config: RobustnessConfig,
                      agents: Mapping[str, Sequence[ScoredAgent]] | None = None,
                      ) -> list[ControllerSpec]:
     """The controllers of the module docstring that ``config`` selects, in table order:
-    the references, the informed LQRs (:func:`informed_specs`), then the ``agents`` given per
+    the analytic controllers, the informed LQRs (:func:`informed_specs`), then the ``agents`` given per
     env id (``AgonistAntagonist-v0`` and ``AgonistAntagonistRandomized-v0``), by family then
     seed."""
     agent_specs = [_agent_spec(agent, env_id) for env_id, group in (agents or {}).items()

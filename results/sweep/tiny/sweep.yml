@@ -34,4 +34,4 @@ train:
   tensorboard: false
 evaluation:
   max_cases: 2
-  references: true
+  analytic: true

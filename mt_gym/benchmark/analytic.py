@@ -1,4 +1,5 @@
-"""The analytic reference controllers every benchmark scores the agents against."""
+"""The analytic controllers (the paper's PD and the switched LQR) every benchmark scores the
+agents against."""
 
 from __future__ import annotations
 
@@ -10,11 +11,11 @@ from ..cost import BenchmarkCost
 from .cases import BenchmarkCase
 from .episodes import ControllerRun, run_policy
 
-__all__ = ["reference_controllers", "reference_runs"]
+__all__ = ["analytic_controllers", "analytic_runs"]
 
 
-def reference_controllers() -> list[tuple[str, Policy, float]]:
-    """``(name, policy, control_dt)`` of the references, in table order: the tanh-PD (the paper's
+def analytic_controllers() -> list[tuple[str, Policy, float]]:
+    """``(name, policy, control_dt)`` of the analytic controllers, in table order: the tanh-PD (the paper's
     law, mt_gym's gains) at the
     1 ms it needs (``pd-1ms``), the same PD with the gains the paper's P of eq. (26) points to
     (``pd-p26-1ms``, ``SwitchedTanhPD.from_preset("p26")``), the default PD at the env's 10 ms
@@ -24,11 +25,11 @@ def reference_controllers() -> list[tuple[str, Policy, float]]:
             ("pd-10ms", pd, 0.01), ("lqr", lqr, lqr.control_dt)]
 
 
-def reference_runs(cases: list[BenchmarkCase], cost: BenchmarkCost,
+def analytic_runs(cases: list[BenchmarkCase], cost: BenchmarkCost,
                    log: Callable[[str], Any] | None = None) -> list[ControllerRun]:
-    """Every reference of :func:`reference_controllers` on ``cases``."""
+    """Every controller of :func:`analytic_controllers` on ``cases``."""
     runs = []
-    for name, policy, dt in reference_controllers():
+    for name, policy, dt in analytic_controllers():
         runs.append(run_policy(name, name, policy, dt, cases, cost))
         if log is not None:
             log(f"{name} done")
