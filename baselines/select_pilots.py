@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from mt_gym.benchmark.agents import SHIPPED_AGENTS, agent_control_dt, plant_family
+from mt_gym.benchmark.learned import SHIPPED_AGENTS, agent_control_dt, plant_family
 from mt_gym.benchmark.cases import selection_cases
 from mt_gym.benchmark.config import check_algos
 from mt_gym.benchmark.episodes import ENV_ID, ControllerRun, run_agent, run_optimal, run_policy
@@ -126,7 +126,7 @@ def _column(run: ControllerRun, key: str) -> np.ndarray:
 
 
 def main(args: Args) -> dict[str, Any]:
-    from mt_gym.rl.agent import load_agents
+    from mt_gym.rl.loading import load_agents
 
     if args.report_only:
         result = json.loads((Path(args.out_dir) / "selection.json").read_text())

@@ -30,7 +30,7 @@ def __getattr__(name: str) -> Any:
     """``mt_gym.load_agent``, imported on first use: it needs the ``rl`` extra (torch), which
     ``import mt_gym`` never imports."""
     if name == "load_agent":
-        from .rl.agent import load_agent
+        from .rl.loading import load_agent
 
         return load_agent
     raise AttributeError(f"module 'mt_gym' has no attribute {name!r}")

@@ -142,7 +142,7 @@ def probe() -> dict[str, str]:
     except ImportError:
         return out
     torch.set_num_threads(1)
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
 
     folder = ROOT / "agents" / "sac" / "AgonistAntagonistRandomized-v0_2"
     agent = load_agent(folder, "AgonistAntagonistRandomized-v0")

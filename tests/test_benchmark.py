@@ -148,7 +148,7 @@ def tiny_agents(tmp_path_factory):
 
 
 def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents):
-    from mt_gym.rl.agent import load_agents
+    from mt_gym.rl.loading import load_agents
 
     readme = tmp_path / "README.md"
     readme.write_text("# x\n\n<!-- benchmark:start -->\nold\n<!-- benchmark:end -->\n\n## Layout\n")
@@ -251,7 +251,7 @@ SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{ENV}_*") if (p / f"{ENV}
 def test_shipped_agent_reproduces_its_recorded_success(folder):
     torch = pytest.importorskip("torch")  # loading a shipped agent needs the rl extra
 
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
 
     torch.set_num_threads(1)
     recorded = _recorded_quick_success()[f"{folder.parent.name}/{folder.name}"]

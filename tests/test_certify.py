@@ -241,7 +241,7 @@ def test_run_certify_writes_table_with_benchmark_scores(tmp_path):
 def test_shipped_ppo_agent_certificate():
     pytest.importorskip("torch")
     pytest.importorskip("stable_baselines3")
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
 
     folder = ROOT / "agents/ppo/AgonistAntagonist-v0_1"
     if not folder.is_dir():

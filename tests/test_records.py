@@ -129,7 +129,7 @@ def _assert_relative(tree, where):
 
 def test_a_training_run_records_relative_paths_and_resumes_from_them(tmp_path, monkeypatch):
     pytest.importorskip("stable_baselines3")
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.training import TrainConfig, train
     from mt_gym.rl.zoo import agent_files, run_files
     from mt_gym.rl.zoo_format import load_zoo_yaml

@@ -124,7 +124,7 @@ def test_native_residual_stack_equals_the_dummy_stack():
 def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_path):
     from stable_baselines3 import PPO
 
-    from mt_gym.rl.agent import agent_env, load_agent
+    from mt_gym.rl.loading import agent_env, load_agent
     from mt_gym.rl.training import TrainConfig, train
     from mt_gym.rl.zoo import agent_files
     from mt_gym.rl.zoo_format import load_zoo_yaml
@@ -205,7 +205,7 @@ def test_the_tracking_residuals_fade_is_an_argument_that_every_path_honours():
     the default's 8 cm) the residual acts, partly."""
     from stable_baselines3 import PPO
 
-    from mt_gym.rl.agent import TrainedAgent
+    from mt_gym.rl.loading import TrainedAgent
     from mt_gym.rl.wrappers import ResidualTrackingLQR
 
     wide = {"outer_error": (0.09, 0.115)}
@@ -328,7 +328,7 @@ def test_a_tracking_agent_sees_a_target_at_rest_where_there_is_no_reference():
     excitations as on the 8-entry observation with zeros."""
     from stable_baselines3 import PPO
 
-    from mt_gym.rl.agent import TrainedAgent
+    from mt_gym.rl.loading import TrainedAgent
 
     env = gym.make("AgonistAntagonistTracking-v0")
     model = PPO("MlpPolicy", env, seed=0, device="cpu")

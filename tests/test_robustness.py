@@ -329,7 +329,7 @@ def test_randomised_agents_are_found_and_named(tmp_path):
     args = RobustnessConfig(agents_dir=str(tmp_path / "agents"), controllers=("ppo-rand",),
                              conditions=("nominal",), max_cases=1, update_readme="", progress=False,
                              out_dir=str(tmp_path / "out"))
-    from mt_gym.rl.agent import robustness_agents
+    from mt_gym.rl.loading import robustness_agents
 
     specs = rb.controller_specs(args, robustness_agents(args))
     assert [(s.name, s.family, s.seed, s.control_dt) for s in specs] == [
@@ -403,11 +403,11 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
     # the numpy one (tests/dispatch_levels.py runs this test under each dispatch level). These
     # agents' closed loops amplify round-off (an ulp becomes up to 40 % in J), so nothing
     # looser than equality would show that.
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
 
     torch.set_num_threads(1)
     agent = load_agent(folder, rc.RANDOMIZED_ENV_ID)
-    from mt_gym.benchmark.agents import plant_family
+    from mt_gym.benchmark.learned import plant_family
 
     # named, and observing, as the robustness run has it: {family}-rand-{seed}; an agent of
     # the tracking task sees the reference's entries (zeros where there is none)

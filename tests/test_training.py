@@ -149,7 +149,7 @@ def test_precision_reward_adds_the_documented_terms():
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_tiny_training_run_exports_a_loadable_agent(tmp_path, algo):
     from mt_gym.evaluation import rollout
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.zoo import agent_files
 
     run = train_tiny(tmp_path, algo)
@@ -211,7 +211,7 @@ def test_export_final_exports_the_final_policy_validated_after_its_last_update(t
 def test_same_seed_gives_the_same_policy_and_resume_continues(tmp_path):
     import torch
 
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
 
     run_a = train_tiny(tmp_path / "a", "ppo", seed=5)
     run_b = train_tiny(tmp_path / "b", "ppo", seed=5)
@@ -242,7 +242,7 @@ def test_a_tracking_agent_is_validated_on_the_tracking_task(tmp_path):
     from mt_gym.benchmark.cases import benchmark_cases, validation_states
     from mt_gym.benchmark.episodes import score_states
     from mt_gym.cost import BenchmarkCost
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.callbacks import EVAL_SEED
     from mt_gym.rl.training import TrainConfig, train
 
@@ -275,7 +275,7 @@ def test_validation_on_the_training_plants_draws_them_from_the_validation_seed(t
     from mt_gym.benchmark.cases import FAR_VALIDATION_ERRORS, validation_states
     from mt_gym.benchmark.episodes import score_states
     from mt_gym.cost import BenchmarkCost
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.callbacks import EVAL_SEED
     from mt_gym.rl.env_factory import make_eval_env
     from mt_gym.rl.training import TrainConfig, train

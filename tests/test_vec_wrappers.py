@@ -155,7 +155,7 @@ def test_an_agent_with_last_excitation_feeds_back_what_it_applied():
     import gymnasium as gym
     from stable_baselines3 import PPO
 
-    from mt_gym.rl.agent import TrainedAgent
+    from mt_gym.rl.loading import TrainedAgent
     from mt_gym.rl.wrappers import LastExcitation, SignedExcitation
 
     names = ("mt_gym.rl.wrappers.LastExcitation", "mt_gym.rl.wrappers.SignedExcitation")
@@ -199,7 +199,7 @@ def test_a_tracking_agent_with_last_excitation_acts_as_on_its_training_stack():
     import gymnasium as gym
     from stable_baselines3 import PPO
 
-    from mt_gym.rl.agent import TrainedAgent
+    from mt_gym.rl.loading import TrainedAgent
     from mt_gym.rl.wrappers import LastExcitation, ResidualTrackingLQR
 
     names = ("mt_gym.rl.wrappers.LastExcitation", "mt_gym.rl.wrappers.ResidualTrackingLQR")

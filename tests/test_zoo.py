@@ -62,7 +62,7 @@ def test_old_layout_folder_converts_to_the_zoo_layout(tmp_path):
     """A folder as mt-gym train exported it before (the record in config.yml, no .npz)."""
     import yaml
 
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.zoo import agent_files, convert_agent_folder
 
     folder = tmp_path / "ppo" / f"{ENV}_1"
@@ -128,7 +128,7 @@ def test_zoo_trains_on_the_shipped_hyperparameter_file(tmp_path, algo, params):
     assert config["policy_kwargs"] == ours.raw["policy_kwargs"]
     # mt_gym loads what the zoo trained: its only statistics are the pickle, so it needs the
     # opt-in until converted; the converter adds mt_gym's files and keeps the zoo's
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.safe_load import UnsafeAgentError
     from mt_gym.rl.zoo import convert_agent_folder
 
@@ -171,7 +171,7 @@ def test_sb3_load_and_evaluate_policy_score_as_the_benchmark(algo, cls):
     import stable_baselines3
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    from mt_gym.rl.agent import agent_env
+    from mt_gym.rl.loading import agent_env
 
     folder = AGENTS / algo / f"{ENV}_1"
     rows = benchmark_rows(f"{algo}-1", 3)
@@ -190,7 +190,7 @@ def test_agent_env_scores_an_agent_that_observes_its_last_excitations():
     from stable_baselines3 import PPO
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    from mt_gym.rl.agent import agent_env
+    from mt_gym.rl.loading import agent_env
 
     folder = AGENTS / "ppo" / f"{RAND}_41"
     model = PPO.load(folder / f"{RAND}.zip", device="cpu")
@@ -202,7 +202,7 @@ def test_agent_env_scores_an_agent_that_observes_its_last_excitations():
 
 
 def test_agent_env_without_cases_is_the_training_env():
-    from mt_gym.rl.agent import agent_env
+    from mt_gym.rl.loading import agent_env
 
     env = agent_env(AGENTS / "ppo" / f"{ENV}_1")
     assert env.action_space.shape == (1,)  # SignedExcitation's w
@@ -236,7 +236,7 @@ def no_unpickling(monkeypatch):
 
 @pytest.mark.parametrize(("folder", "env_id"), SHIPPED[::3])
 def test_shipped_agents_load_without_unpickling(no_unpickling, folder, env_id):
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
 
     agent = load_agent(folder, env_id)
     u, _ = agent.predict(np.zeros(6, np.float32))
@@ -244,7 +244,7 @@ def test_shipped_agents_load_without_unpickling(no_unpickling, folder, env_id):
 
 
 def test_a_pickle_bearing_agent_from_elsewhere_is_refused_unless_trusted(tmp_path):
-    from mt_gym.rl.agent import load_agent, load_agents
+    from mt_gym.rl.loading import load_agent, load_agents
     from mt_gym.rl.safe_load import UnsafeAgentError
     from mt_gym.rl.zoo import agent_files
 
@@ -265,7 +265,7 @@ def test_a_model_zip_that_needs_unpickling_is_refused(tmp_path):
     import json
     import zipfile
 
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.safe_load import UnsafeAgentError
     from mt_gym.rl.zoo import agent_files
 
@@ -287,8 +287,8 @@ def test_a_model_zip_that_needs_unpickling_is_refused(tmp_path):
 def test_load_agents_resolves_the_configs_default_and_refuses_a_missing_folder(tmp_path):
     # the configs' default 'shipped' names the installed agents from Python as on the command
     # line (it once found none there, silently)
-    from mt_gym.benchmark.agents import SHIPPED_AGENTS
-    from mt_gym.rl.agent import load_agents
+    from mt_gym.benchmark.learned import SHIPPED_AGENTS
+    from mt_gym.rl.loading import load_agents
 
     names = [a.name for a in load_agents(SHIPPED_AGENTS, ("ppo",), select=lambda a, s: s == "1")]
     assert names == ["ppo-1"]

@@ -5,7 +5,7 @@
 # trains from; further out the LQR brings the mass in alone). Trained on AgonistAntagonist-v0
 # with a random reference (3 sines between 0.1 and 0.5 Hz, |r| <= 2 cm); an agent of it acting
 # on the 6-entry regulation task sees r = dr/dt = 0
-# (mt_gym.rl.agent.TrainedAgent.fit_observation). rl-baselines3-zoo format, as ppo.yml:
+# (mt_gym.rl.loading.TrainedAgent.fit_observation). rl-baselines3-zoo format, as ppo.yml:
 # `mt-gym train --algo ppo -conf agents/hyperparams/ppo-track.yml`. 64 sub-envs on the native
 # vector env, large batches, few epochs: about 2 min per seed on 2 cores.
 AgonistAntagonist-v0:

@@ -5,8 +5,8 @@ finds, not a proven global minimum) run over the cases and scored by one cost, a
 the robustness benchmark is :mod:`mt_gym.benchmark.robustness`.
 
 It needs neither torch nor stable-baselines3: trained agents come in through the hook of
-:mod:`mt_gym.benchmark.agents` (``mt-gym benchmark`` loads them with
-:func:`mt_gym.rl.agent.load_agents`). Scoring a policy against the PD::
+:mod:`mt_gym.benchmark.learned` (``mt-gym benchmark`` loads them with
+:func:`mt_gym.rl.loading.load_agents`). Scoring a policy against the PD::
 
     from mt_gym.benchmark import benchmark_cases, run_policy
     from mt_gym import BenchmarkCost, SwitchedTanhPD
@@ -21,7 +21,7 @@ cases       the held-out benchmark cases and the training validation states
 metrics     per-episode metrics in physical units
 episodes    running a policy, or J*, over cases (:class:`ControllerRun`)
 analytic    the analytic controllers (PD, LQR) the agents are scored against
-agents      the hook through which trained agents enter
+learned     the hook through which learned controllers (trained agents) enter
 config      :class:`BenchmarkConfig`
 run         :func:`run_benchmark`
 report      csv, markdown, json, plots and README blocks (never imports the runner)

@@ -7,9 +7,9 @@ delay-compensated and tracking
 variants, which on the nominal plant are the LQR itself) and the trained agents given through
 the hook of :func:`run_certify` (``mt-gym certify`` loads those of ``{agents_dir}/{algo}/{env}_{seed}/``,
 trained on the plain and on the randomised plant, with
-:func:`mt_gym.rl.agent.robustness_agents`). An agent's policy gradient comes from the agent
+:func:`mt_gym.rl.loading.robustness_agents`). An agent's policy gradient comes from the agent
 itself where it supplies one (its ``signed_excitation_gradient``, torch autograd for a
-:class:`~mt_gym.rl.agent.TrainedAgent`), else from central differences (the residual and
+:class:`~mt_gym.rl.loading.TrainedAgent`), else from central differences (the residual and
 tracking agents, the PD, the LQR); this module imports neither torch nor SB3. Only the
 linearisation about each controller's own equilibrium is proved; the table's status says
 whether the sampled region holds any rest start. Next to
@@ -48,7 +48,7 @@ from ..analysis.certify import (
 from ..checks import require_non_negative_int
 from ..outputs import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
 from ..record_paths import recorded_path
-from .agents import SHIPPED_AGENTS, ScoredAgent
+from .learned import SHIPPED_AGENTS, ScoredAgent
 from .robustness import RobustnessConfig
 from .robustness.conditions import INFORMED_REFERENCES
 from .robustness.run import controller_specs
@@ -324,7 +324,7 @@ def run_certify(config: CertifyConfig,
     ----------
     config : CertifyConfig
     agents : mapping, optional
-        Env id -> its trained agents (:func:`mt_gym.rl.agent.robustness_agents`), as in
+        Env id -> its trained agents (:func:`mt_gym.rl.loading.robustness_agents`), as in
         :func:`mt_gym.benchmark.robustness.run_robustness`.
 
     Raises

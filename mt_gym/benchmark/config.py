@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
 from ..outputs import RESULTS_ROOT
-from .agents import SHIPPED_AGENTS
+from .learned import SHIPPED_AGENTS
 from .cases import BENCHMARK_SEED
 
 __all__ = ["BenchmarkConfig", "AGENT_ALGOS", "check_algos"]

@@ -6,7 +6,7 @@ exactly as ``mt-gym benchmark`` does.
 termination charge ``(N - t + 1) h r_term``, so that an episode's return is ``-J`` (the sum of
 the module docstring of :mod:`mt_gym.cost`). Given benchmark cases, reset ``i`` starts from case
 ``i mod n``: SB3's ``evaluate_policy(model, env, n_eval_episodes=n)`` then returns the mean of
-``-J`` over the cases (``mt_gym.rl.agent.agent_env`` builds that env for a trained agent).
+``-J`` over the cases (``mt_gym.rl.loading.agent_env`` builds that env for a trained agent).
 """
 
 from __future__ import annotations

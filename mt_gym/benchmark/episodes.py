@@ -21,7 +21,7 @@ import numpy as np
 from ..controllers import CoarseControlPeriodWarning, Policy
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory, rollout
-from .agents import ScoredAgent, agent_control_dt, agent_family
+from .learned import ScoredAgent, agent_control_dt, agent_family
 from .cases import BenchmarkCase
 from .metrics import METRIC_NAMES, episode_metrics
 
@@ -134,7 +134,7 @@ def run_agent(agent: ScoredAgent, cases: list[BenchmarkCase], cost: BenchmarkCos
               family: str | None = None) -> ControllerRun:
     """:func:`run_policy` of a handed-over agent at the control period it was trained at,
     labelled by its name, its family (``family``, default
-    :func:`~mt_gym.benchmark.agents.agent_family`) and its training seed."""
+    :func:`~mt_gym.benchmark.learned.agent_family`) and its training seed."""
     cfg = agent.config or {}
     return run_policy(agent.name, family or agent_family(cfg), agent, agent_control_dt(agent),
                       cases, cost, seed=int(cfg["seed"]))

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ..cost import BenchmarkCost
-from .agents import ScoredAgent
+from .learned import ScoredAgent
 from .cases import BenchmarkCase, benchmark_cases
 from .episodes import ControllerRun, run_agent, run_optimal, run_policy
 from .analytic import analytic_controllers

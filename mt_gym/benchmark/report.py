@@ -25,7 +25,7 @@ import numpy as np
 
 from ..cost import BenchmarkCost
 from ..outputs import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
-from .agents import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
+from .learned import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
 from .metrics import METRIC_NAMES
@@ -43,7 +43,7 @@ AGENTS_BLOCK = "agents"
 #: The first cases of the benchmark on which ``tests/test_benchmark.py`` re-checks the shipped
 #: agents' success against ``agents/README.md``.
 QUICK_CASES = 8
-#: The families of trained agents (:func:`mt_gym.benchmark.agents.agent_family`).
+#: The families of trained agents (:func:`mt_gym.benchmark.learned.agent_family`).
 AGENT_FAMILIES = tuple(AGENT_FAMILY_LABELS)
 # The tanh-PD rows run the paper's law, eqs. (15)-(17), with gains and periods that are
 # mt_gym's: the paper's gain table is missing from its text.

@@ -10,7 +10,7 @@ by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episod
 * ``pd-10ms``: the same PD sampled at the env's 10 ms (it diverges);
 * ``lqr``: the switched LQR at 10 ms;
 * ``ppo-{seed}``, ``sac-{seed}``: the agents handed over (``mt-gym benchmark`` loads every agent
-  found in ``{agents_dir}/{algo}/{env}_{seed}/`` with :func:`mt_gym.rl.agent.load_agents`);
+  found in ``{agents_dir}/{algo}/{env}_{seed}/`` with :func:`mt_gym.rl.loading.load_agents`);
 * ``optimal``: the optimal-control reference J* (:func:`mt_gym.benchmark.episodes.run_optimal`,
   cached in ``optimal_cache``): the best local optimum IPOPT finds for a non-convex problem,
   warm-started from the switched LQR, not a proven global minimum. A failed solve, or a
@@ -29,7 +29,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..cost import BenchmarkCost
-from .agents import ScoredAgent
+from .learned import ScoredAgent
 from .cases import first_cases
 from .config import BenchmarkConfig
 from .episodes import ProgressLog, run_agent, run_optimal
@@ -48,7 +48,7 @@ def run_benchmark(config: BenchmarkConfig,
     config : BenchmarkConfig
     agents : sequence of ScoredAgent
         The trained agents to score besides the analytic controllers (the hook through which
-        :func:`mt_gym.rl.agent.load_agents` hands them over; none by default).
+        :func:`mt_gym.rl.loading.load_agents` hands them over; none by default).
 
     Returns
     -------

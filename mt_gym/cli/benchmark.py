@@ -16,7 +16,7 @@ def main(argv: list[str] | None = None) -> int:
     config = parse_scoring_config(BenchmarkConfig, argv, "mt-gym benchmark", __doc__ or "")
     agents = []
     if config.agents_dir:
-        from ..rl.agent import load_agents
+        from ..rl.loading import load_agents
 
         agents = load_agents(config.agents_dir, config.algos, threads=config.threads,
                              trust_pickles=config.trust_pickles)

@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     agents = {}
     if config.agents_dir:
-        from ..rl.agent import robustness_agents
+        from ..rl.loading import robustness_agents
 
         agents = robustness_agents(config.robustness_config())
     summary = run_certify(config, agents)

@@ -12,7 +12,7 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..benchmark.agents import SHIPPED_AGENTS, ScoredAgent
+from ..benchmark.learned import SHIPPED_AGENTS, ScoredAgent
 from ..benchmark.cases import PAPER_ERROR
 from ..benchmark.episodes import ControllerRun, make_scoring_env
 from ..benchmark.paper_case import paper_case_runs, paper_case_table
@@ -52,7 +52,7 @@ def _load_agent(config: DemoConfig) -> list[ScoredAgent]:
     if not config.agent:
         return []
     try:
-        from ..rl.agent import load_agent
+        from ..rl.loading import load_agent
         from ..rl.zoo import resolve_agents_dir
     except ImportError as exc:
         print(f"no agent row: {exc.name or exc} is not installed (pip install 'mt_gym[rl]')")

@@ -16,7 +16,7 @@ def main(argv: list[str] | None = None) -> int:
     config = parse_scoring_config(RobustnessConfig, argv, "mt-gym robustness", __doc__ or "")
     agents = {}
     if config.agents_dir:
-        from ..rl.agent import robustness_agents
+        from ..rl.loading import robustness_agents
 
         agents = robustness_agents(config)
     summary = run_robustness(config, agents)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import TypeVar
 
-from ..benchmark.agents import require_agents_dir
+from ..benchmark.learned import require_agents_dir
 from ..rl.zoo import resolve_agents_dir
 from .args import parse_dataclass
 

@@ -1,6 +1,6 @@
 """Reinforcement-learning baselines (extra ``rl``): training, the shipped agents and their
 folders. Scoring and reporting live in :mod:`mt_gym.benchmark`, which takes the agents through
-its hook (:func:`mt_gym.rl.agent.load_agents`).
+its hook (:func:`mt_gym.rl.loading.load_agents`).
 
 ``import mt_gym`` never imports this package, and only the modules that need them import
 torch and stable-baselines3 (``agent`` when loading, ``training``, ``callbacks``,

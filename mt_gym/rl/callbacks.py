@@ -18,7 +18,7 @@ from ..benchmark.episodes import score_states
 from ..cost import BenchmarkCost
 from ..outputs import atomic_path, file_digest, write_text_atomic
 from . import ENV_ID
-from .agent import TrainedAgent
+from .loading import TrainedAgent
 from .checkpoint import save_checkpoint
 from .env_factory import make_eval_env
 from .wrappers import action_kwargs
@@ -97,7 +97,7 @@ class ValidationCallback(BaseCallback):
     cost : BenchmarkCost
     env_wrapper : sequence of (str, dict)
         The training env's wrappers, names and arguments (their action map turns the policy's
-        actions into excitations, :class:`mt_gym.rl.agent.TrainedAgent`).
+        actions into excitations, :class:`mt_gym.rl.loading.TrainedAgent`).
     env_id : str
         The training env id: its validation env (:func:`evaluate_agent`).
     plants : str

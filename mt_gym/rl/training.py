@@ -8,7 +8,7 @@ exported agent's records, relative to the working directory: :mod:`mt_gym.record
 the end the policy that did best on the validation set
 (:func:`mt_gym.benchmark.cases.validation_states`: highest success rate, then lowest mean
 benchmark cost), or with ``--export final`` the final one, is exported in the zoo layout to
-``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`): written into a temporary
+``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.loading`): written into a temporary
 folder and renamed into place, so it is complete or absent, all its files from one step; an
 existing agent folder is replaced only with ``--force``. By default runs and agents go under
 ``mt_gym-results/`` in the current folder, never into the shipped ``agents/``.

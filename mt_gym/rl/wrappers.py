@@ -4,7 +4,7 @@ The action wrappers map a policy's action in ``[-1, 1]^k`` (the range SB3's Gaus
 and squashed-Gaussian (SAC) policies are built for) onto the env's excitations in ``[0, 1]²``,
 each on its own, over the plain env: a hyperparameter file lists the one it wants in
 ``env_wrapper`` and nothing is added implicitly, so rl-baselines3-zoo, plain SB3
-(:func:`mt_gym.rl.agent.agent_env`) and :class:`mt_gym.rl.agent.TrainedAgent` (through
+(:func:`mt_gym.rl.loading.agent_env`) and :class:`mt_gym.rl.loading.TrainedAgent` (through
 :func:`action_map`) build the same env from the same list.
 
 * :class:`SymmetricExcitation`: ``a ∈ [-1, 1]²`` -> ``u = (a + 1) / 2``, Gymnasium's
@@ -136,7 +136,7 @@ class ResidualLQR(gym.Wrapper):
     The wrapper keeps the last observation, so it
     sits directly over the env (or over reward wrappers, which pass observations through);
     :meth:`excitations` is the same map on arrays, used by
-    :class:`mt_gym.rl.agent.TrainedAgent` and the native-vector-env path.
+    :class:`mt_gym.rl.loading.TrainedAgent` and the native-vector-env path.
     """
 
     #: ``δ_e`` [m] and ``δ_v`` [m/s] of the gate (class docstring).
@@ -433,7 +433,7 @@ class LastExcitation(gym.ObservationWrapper):
     periods ago, and the actions applied since are what moves it to the present one; a
     memoryless policy cannot know them. It sits over the env (after :class:`MovingStarts`,
     whose reset it sees) and under the action wrapper, which reads only the first 6 entries
-    (:class:`ResidualLQR`) or none. :class:`mt_gym.rl.agent.TrainedAgent` keeps its own last
+    (:class:`ResidualLQR`) or none. :class:`mt_gym.rl.loading.TrainedAgent` keeps its own last
     excitations to rebuild the entries outside training.
     """
 

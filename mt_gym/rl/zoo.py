@@ -15,7 +15,7 @@ plays it, and the zoo's hub tooling can publish it) plus mt_gym's files::
                                      command, versions, wall time, validation states, best step
         evaluations.npz              validation curve during training
 
-mt_gym's loader (:func:`mt_gym.rl.agent.load_agent`) reads ``mt_gym.yml``, the zip (without
+mt_gym's loader (:func:`mt_gym.rl.loading.load_agent`) reads ``mt_gym.yml``, the zip (without
 unpickling) and ``vecnormalize.npz``; the zoo reads ``config.yml``, ``args.yml``, the zip and
 ``vecnormalize.pkl``. :func:`write_zoo_files` writes the zoo's files from the record, and
 :func:`convert_agent_folder` brings a folder of the older layout (the record in ``config.yml``,
@@ -53,8 +53,8 @@ ALGOS = ("ppo", "sac")
 
 def resolve_agents_dir(agents_dir: str) -> str:
     """``agents_dir``, or :func:`shipped_agents_dir` for
-    :data:`~mt_gym.benchmark.agents.SHIPPED_AGENTS` (the commands' default)."""
-    from ..benchmark.agents import SHIPPED_AGENTS
+    :data:`~mt_gym.benchmark.learned.SHIPPED_AGENTS` (the commands' default)."""
+    from ..benchmark.learned import SHIPPED_AGENTS
 
     return str(shipped_agents_dir()) if agents_dir == SHIPPED_AGENTS else agents_dir
 

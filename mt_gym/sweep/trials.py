@@ -198,11 +198,11 @@ def _validation(run_dir: Path) -> dict[str, float]:
 
 def evaluate(spec: TrialSpec, config: SweepConfig) -> list[dict[str, Any]]:
     """Score the trial's exported agent on the benchmark cases: one row per case."""
-    from ..benchmark.agents import agent_control_dt
+    from ..benchmark.learned import agent_control_dt
     from ..benchmark.cases import first_cases
     from ..benchmark.episodes import run_policy
     from ..cost import BenchmarkCost
-    from ..rl.agent import load_agent
+    from ..rl.loading import load_agent
 
     ev = config.evaluation
     cases = first_cases(ev.n_random, ev.seed, ev.max_cases)

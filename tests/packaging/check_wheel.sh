@@ -49,7 +49,7 @@ echo "check_wheel: rl venv"
 test -f exported/sac/AgonistAntagonist-v0_1/AgonistAntagonist-v0/config.yml
 test -f exported/sac/AgonistAntagonist-v0_1/AgonistAntagonist-v0/vecnormalize.npz
 "$WORK/rl/bin/python" -c "
-from mt_gym.rl.agent import load_agent
+from mt_gym.rl.loading import load_agent
 from mt_gym.rl.zoo import shipped_agents_dir
 assert 'site-packages' in str(shipped_agents_dir())
 load_agent(shipped_agents_dir() / 'ppo' / 'AgonistAntagonist-v0_1')

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
-from ..agents import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
+from ..learned import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
 
 __all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
 

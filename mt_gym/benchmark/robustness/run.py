@@ -31,7 +31,7 @@ from ...controllers import (
 )
 from ...cost import BenchmarkCost
 from ...outputs import write_text_atomic
-from ..agents import ScoredAgent, agent_control_dt, agent_folder, plant_family
+from ..learned import ScoredAgent, agent_control_dt, agent_folder, plant_family
 from ..cases import BenchmarkCase, first_cases
 from ..episodes import ENV_ID, ProgressLog, run_policy
 from ..analytic import analytic_controllers
@@ -241,7 +241,7 @@ def run_robustness(config: RobustnessConfig,
     ----------
     config : RobustnessConfig
     agents : mapping, optional
-        Env id -> its trained agents (:func:`mt_gym.rl.agent.robustness_agents`), as in
+        Env id -> its trained agents (:func:`mt_gym.rl.loading.robustness_agents`), as in
         :func:`mt_gym.benchmark.run_benchmark`.
 
     Returns

@@ -1,7 +1,7 @@
 """Trained agents behind ``predict()``: load one from its zoo-layout folder
 (:mod:`mt_gym.rl.zoo`) and evaluate it on the plain env like any analytic controller. A
 :class:`TrainedAgent` is what the benchmark's agent hook takes
-(:class:`mt_gym.benchmark.agents.ScoredAgent`).
+(:class:`mt_gym.benchmark.learned.ScoredAgent`).
 
 Loading executes nothing from the agent's files: the model is read with
 :func:`mt_gym.rl.safe_load.load_model` (no unpickling), the normalisation statistics from
@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..benchmark.agents import agent_label, algo_families, require_agents_dir
+from ..benchmark.learned import agent_label, algo_families, require_agents_dir
 from . import ENV_ID
 from .zoo import ALGOS, agent_files, find_agent_dirs, read_record, resolve_agents_dir, shipped_agents_dir
 
@@ -211,7 +211,7 @@ def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None
     env_id : str
     name : str, optional
         Label; defaults to ``{family}-{seed}`` from the record
-        (:func:`mt_gym.benchmark.agents.agent_label`: ``ppo-1``, ``ppo-residual-11``).
+        (:func:`mt_gym.benchmark.learned.agent_label`: ``ppo-1``, ``ppo-residual-11``).
     trust_pickles : bool
         Allow unpickling: ``vecnormalize.pkl`` when the folder has no ``vecnormalize.npz``,
         and SB3's own loader when the zip holds an entry :func:`~mt_gym.rl.safe_load.load_model`
@@ -369,7 +369,7 @@ def load_agents(root: str | Path, algos: tuple[str, ...] = ALGOS, env_id: str = 
                 skip_broken: bool = False, trust_pickles: bool = False) -> list[TrainedAgent]:
     """Every agent of ``algos`` for ``env_id`` found under ``root`` (zoo layout), by algorithm
     then seed: the benchmark's agent hook. ``root`` '' gives none; ``'shipped'`` (the configs'
-    default, :data:`~mt_gym.benchmark.agents.SHIPPED_AGENTS`) the agents installed with mt_gym.
+    default, :data:`~mt_gym.benchmark.learned.SHIPPED_AGENTS`) the agents installed with mt_gym.
 
     Parameters
     ----------

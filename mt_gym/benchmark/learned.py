@@ -1,9 +1,9 @@
 """The narrow hook through which trained agents enter the benchmark.
 
 The benchmark never loads a model itself (that needs torch and stable-baselines3, the ``rl``
-extra): the command line loads the agents with :func:`mt_gym.rl.agent.load_agents` and hands
+extra): the command line loads the agents with :func:`mt_gym.rl.loading.load_agents` and hands
 them over as objects of the :class:`ScoredAgent` protocol, which
-:class:`mt_gym.rl.agent.TrainedAgent` implements. A test may hand over any object with these
+:class:`mt_gym.rl.loading.TrainedAgent` implements. A test may hand over any object with these
 attributes.
 """
 
