@@ -28,7 +28,7 @@ Pick hyperparameters and families here; report them on the benchmark (``mt-gym b
 Run::
 
     python baselines/select_pilots.py --agents-dir /tmp/pilot/agents --algos ppo
-    python baselines/select_pilots.py --seeds 31 32 33 --algos ppo   # the shipped ppo-track
+    python baselines/select_pilots.py --seeds 31 32 33 --algos ppo   # the shipped ppo-residual-track
     python baselines/select_pilots.py --agents-dir '' --conditions nominal delay f0m1-x0.5
 
 Outputs ``selection.json`` and ``selection.md`` in ``--out-dir`` (written atomically); the

@@ -161,7 +161,7 @@ def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_
 
 # -- the tracking residual, faded out far from the target--------------------------------------------------
 
-TRACK_FILE = ROOT / "agents" / "hyperparams" / "ppo-track.yml"
+TRACK_FILE = ROOT / "agents" / "hyperparams" / "ppo-residual-track.yml"
 
 
 def test_tracking_residual_is_the_tracking_lqr_plus_the_whole_residual():
@@ -350,7 +350,7 @@ def test_last_excitation_with_the_tracking_residual_needs_a_reference(tmp_path):
                               "mt_gym.rl.wrappers.ResidualTrackingLQR"]
     path = tmp_path / "ppo.yml"
     path.write_text(yaml.safe_dump({ENV: section}))
-    load_hyperparams(path, ENV, "ppo")  # ppo-track's env_kwargs have a random reference
+    load_hyperparams(path, ENV, "ppo")  # ppo-residual-track's env_kwargs have a random reference
     del section["env_kwargs"]["reference"]
     section["env_kwargs"]["reset_error"] = 0.05
     path.write_text(yaml.safe_dump({ENV: section, "AgonistAntagonistTracking-v0": section}))

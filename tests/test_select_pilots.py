@@ -43,12 +43,12 @@ def test_select_pilots_smoke(tmp_path):
     assert result["n_cases"] == len(selection_cases(0)) == 14 and result["optimal_solved"] == 14
     assert set(cache.iterdir()) == solved
     rows = {r["controller"]: r for r in result["regulation"]}
-    assert set(rows) == {"lqr", "ppo-track-31"}
+    assert set(rows) == {"lqr", "ppo-residual-track-31"}
     assert rows["lqr"]["ratio_median"] >= 1.0
-    assert result["families"]["ppo-track"] == rows["ppo-track-31"]["ratio_median"]
+    assert result["families"]["ppo-residual-track"] == rows["ppo-residual-track-31"]["ratio_median"]
     track = {r["controller"]: r for r in result["tracking"]}
     assert set(track) == {"lqr-track", "lqr-track-accel", "lqr-track-jerk", "lqr-track-act",
-                          "ppo-track-31"}
+                          "ppo-residual-track-31"}
     assert track["lqr-track"]["success"] == 1.0 and track["lqr-track"]["rms_worst_mm"] < 1.0
     assert track["lqr-track-accel"]["rms_worst_mm"] < track["lqr-track"]["rms_worst_mm"]
     assert track["lqr-track-jerk"]["rms_worst_mm"] < track["lqr-track-accel"]["rms_worst_mm"]
@@ -56,12 +56,12 @@ def test_select_pilots_smoke(tmp_path):
     saved = json.loads((tmp_path / "out/selection.json").read_text())
     assert saved["regulation"] == result["regulation"]
     assert saved["agents_dir"] == "agents"  # the record names no folder of this machine
-    assert "| ppo-track-31 | ppo-track |" in (tmp_path / "out/selection.md").read_text()
+    assert "| ppo-residual-track-31 | ppo-residual-track |" in (tmp_path / "out/selection.md").read_text()
     assert np.isfinite([r["ratio_worst"] for r in result["regulation"]]).all()
     # under one period of delay the predictor over one period holds every start (it replays
     # the delayed period through the design plant's exact step)
     delay = {r["controller"]: r["success"]["delay"] for r in result["conditions"]}
-    assert set(delay) == {"lqr", "lqr-predict-1", "lqr-track", "ppo-track-31"}
+    assert set(delay) == {"lqr", "lqr-predict-1", "lqr-track", "ppo-residual-track-31"}
     assert delay["lqr-predict-1"] == 1.0
 
 

@@ -50,7 +50,7 @@ from ..outputs import RESULTS_ROOT, replace_marked_block, save_figure, write_tex
 from ..record_paths import recorded_path
 from .learned import SHIPPED_AGENTS, ScoredAgent
 from .robustness import RobustnessConfig
-from .robustness.conditions import INFORMED_REFERENCES
+from .robustness.conditions import INFORMED_CONTROLLERS
 from .robustness.run import controller_specs
 from .tables import format_number, json_safe, relative_link
 
@@ -122,7 +122,7 @@ def certify_controllers(config: CertifyConfig,
     """``(name, family, Certificate, seconds)`` for every controller (module docstring)."""
     out = []
     for spec in controller_specs(config.robustness_config(), agents):
-        if spec.name in INFORMED_REFERENCES:
+        if spec.name in INFORMED_CONTROLLERS:
             continue  # on the nominal plant they are the LQR itself: one certificate
         start = time.perf_counter()
         policy = spec.policy()

@@ -34,11 +34,11 @@ def require_agents_dir(agents_dir: str) -> None:
 #: The ``env_wrapper`` entries whose agents form a family of their own, and the family's
 #: suffix: a residual on the switched LQR (:class:`mt_gym.rl.wrappers.ResidualLQR`) or on the
 #: tracking LQR (:class:`mt_gym.rl.wrappers.ResidualTrackingLQR`, with the reference in its
-#: observation: ``-track``) is another controller than a policy that acts
+#: observation: ``-residual-track``) is another controller than a policy that acts
 #: alone, whatever algorithm trained it; so is a policy that observes its last excitations
 #: (:class:`mt_gym.rl.wrappers.LastExcitation`: ``-history``, after the residual's suffix).
 FAMILY_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": "-residual",
-                   "mt_gym.rl.wrappers.ResidualTrackingLQR": "-track",
+                   "mt_gym.rl.wrappers.ResidualTrackingLQR": "-residual-track",
                    "mt_gym.rl.wrappers.LastExcitation": "-history"}
 
 
@@ -48,8 +48,8 @@ AGENT_FAMILY_LABELS = {
     "ppo": "PPO",
     "ppo-residual": "PPO residual on the switched LQR",
     "ppo-residual-history": "PPO residual on the switched LQR, last excitations observed",
-    "ppo-track": "PPO residual on the tracking LQR, reference observed",
-    "ppo-track-history": "PPO residual on the tracking LQR, reference and last excitations "
+    "ppo-residual-track": "PPO residual on the tracking LQR, reference observed",
+    "ppo-residual-track-history": "PPO residual on the tracking LQR, reference and last excitations "
                          "observed",
     "sac": "SAC",
 }

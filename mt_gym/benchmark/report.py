@@ -53,8 +53,8 @@ _LABELS = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "pd-p26-1ms": "tanh-PD, P (2
            "pd-10ms": "tanh-PD, mt_gym gains, 10 ms", "lqr": "switched LQR",
            "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
            "ppo-residual-history": "PPO residual, excitations seen",
-           "ppo-track": "PPO residual, tracking LQR",
-           "ppo-track-history": "PPO res., tracking, history", "sac": "SAC",
+           "ppo-residual-track": "PPO residual, tracking LQR",
+           "ppo-residual-track-history": "PPO res., tracking, history", "sac": "SAC",
            "optimal": "optimal bound J*"}
 FAMILY_ORDER = tuple(_LABELS)
 
@@ -369,7 +369,7 @@ def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> Non
 #: Line colours of the controller families in the figures.
 COLORS = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
           "lqr": "tab:green", "ppo": "tab:orange", "ppo-residual": "tab:red",
-          "ppo-residual-history": "tab:pink", "ppo-track": "tab:brown", "sac": "tab:purple",
+          "ppo-residual-history": "tab:pink", "ppo-residual-track": "tab:brown", "sac": "tab:purple",
           "optimal": "black"}
 
 

@@ -23,10 +23,10 @@ ROBUSTNESS_ANALYTIC = ("pd-1ms", "lqr")
 #: a predictor over the condition's observation delay, and the reference's feed-forward (of
 #: the observed ``(r, ṙ)``, and also of the acceleration their last increment shows, and of the
 #: acceleration and jerk their last two show; that one with the activation compensated).
-INFORMED_REFERENCES = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-jerk",
+INFORMED_CONTROLLERS = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-jerk",
                        "lqr-track-act")
 #: Every analytic family (none of them is trained).
-ANALYTIC_FAMILIES = (*ROBUSTNESS_ANALYTIC, *INFORMED_REFERENCES)
+ANALYTIC_FAMILIES = (*ROBUSTNESS_ANALYTIC, *INFORMED_CONTROLLERS)
 _SUFFIX, _ADDED = RANDOMIZED_SUFFIX
 #: What each family is, listed under the tables. The informed LQRs act as the plain LQR where
 #: the condition gives them nothing to use (no delay, no reference); the report says so once.
@@ -58,8 +58,8 @@ _SHORT = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "lqr": "switched LQR",
           "lqr-track-act": "tracking LQR, activation comp.",
           "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
           "ppo-residual-history": "PPO residual, excitations seen",
-          "ppo-track": "PPO residual, tracking LQR",
-          "ppo-track-history": "PPO res., tracking, history", "sac": "SAC"}
+          "ppo-residual-track": "PPO residual, tracking LQR",
+          "ppo-residual-track-history": "PPO res., tracking, history", "sac": "SAC"}
 #: Display labels (at most about 30 characters, and a suffix for the randomised plant).
 LABELS = {name: label for family, label in _SHORT.items()
           for name, label in ((family, label), (family + _SUFFIX, label + ", rand."))

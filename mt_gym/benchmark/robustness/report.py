@@ -23,7 +23,7 @@ from .conditions import (
     ANALYTIC_FAMILIES,
     DEFINITIONS,
     FAMILY_ORDER,
-    INFORMED_REFERENCES,
+    INFORMED_CONTROLLERS,
     LABELS,
     MISMATCH_CONDITIONS,
     Condition,
@@ -277,7 +277,7 @@ def family_definitions(summary: dict[str, Any]) -> list[str]:
     LQRs do where a condition gives them nothing to use."""
     ids = list(summary["families"])
     lines = [f"* `{fam}`: {DEFINITIONS[fam]}." for fam in ids]
-    informed = [f"`{fam}`" for fam in ids if fam in INFORMED_REFERENCES]
+    informed = [f"`{fam}`" for fam in ids if fam in INFORMED_CONTROLLERS]
     if informed:
         lines.append(f"* Where a condition has no delay (for `lqr-delay`) or no moving reference "
                      f"(for the tracking LQRs), {', '.join(informed)} act as the switched LQR "

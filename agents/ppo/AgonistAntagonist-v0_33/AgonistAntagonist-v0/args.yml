@@ -2,7 +2,7 @@
 - - - algo
     - ppo
   - - conf_file
-    - agents/hyperparams/ppo-track.yml
+    - agents/hyperparams/ppo-residual-track.yml
   - - device
     - auto
   - - env

@@ -2,7 +2,7 @@ algo: ppo
 env_id: AgonistAntagonist-v0
 seed: 33
 n_timesteps: 1200000
-hyperparams_file: agents/hyperparams/ppo-track.yml
+hyperparams_file: agents/hyperparams/ppo-residual-track.yml
 hyperparams:
   n_envs: 64
   n_timesteps: 1200000.0
@@ -47,7 +47,7 @@ args:
   seed: 33
   n_timesteps: 0
   env_id: AgonistAntagonist-v0
-  hyperparams: agents/hyperparams/ppo-track.yml
+  hyperparams: agents/hyperparams/ppo-residual-track.yml
   runs_dir: '{outside}/runs'
   save_dir: agents
   force: false
@@ -59,7 +59,7 @@ args:
   tensorboard: true
   threads: 1
   verbose: 0
-command: mt-gym train --algo ppo --hyperparams agents/hyperparams/ppo-track.yml --seed
+command: mt-gym train --algo ppo --hyperparams agents/hyperparams/ppo-residual-track.yml --seed
   33 --save-dir agents --runs-dir {outside}/runs --eval-freq 100000 --no-progress
 run_dir: '{outside}/AgonistAntagonist-v0__ppo__33__1797516670705527521'
 versions:

@@ -2,7 +2,7 @@ algo: ppo
 env_id: AgonistAntagonistRandomized-v0
 seed: 42
 n_timesteps: 3600000
-hyperparams_file: agents/hyperparams/ppo-track.yml
+hyperparams_file: agents/hyperparams/ppo-residual-track.yml
 hyperparams:
   n_envs: 64
   n_timesteps: 3600000.0
@@ -59,7 +59,7 @@ args:
   seed: 42
   n_timesteps: 0
   env_id: AgonistAntagonistRandomized-v0
-  hyperparams: agents/hyperparams/ppo-track.yml
+  hyperparams: agents/hyperparams/ppo-residual-track.yml
   runs_dir: '{outside}/runs'
   save_dir: agents
   force: true
@@ -74,7 +74,7 @@ args:
   threads: 1
   verbose: 0
 command: mt-gym train --algo ppo --env-id AgonistAntagonistRandomized-v0 --hyperparams
-  agents/hyperparams/ppo-track.yml --seed 42 --save-dir agents --force --runs-dir
+  agents/hyperparams/ppo-residual-track.yml --seed 42 --save-dir agents --force --runs-dir
   {outside}/runs --eval-freq 400000 --export final --validate-on training --n-validation
   40 --no-progress
 run_dir: '{outside}/AgonistAntagonistRandomized-v0__ppo__42__1797550994642228863'

@@ -6,7 +6,7 @@
 # with a random reference (3 sines between 0.1 and 0.5 Hz, |r| <= 2 cm); an agent of it acting
 # on the 6-entry regulation task sees r = dr/dt = 0
 # (mt_gym.rl.loading.TrainedAgent.fit_observation). rl-baselines3-zoo format, as ppo.yml:
-# `mt-gym train --algo ppo -conf agents/hyperparams/ppo-track.yml`. 64 sub-envs on the native
+# `mt-gym train --algo ppo -conf agents/hyperparams/ppo-residual-track.yml`. 64 sub-envs on the native
 # vector env, large batches, few epochs: about 2 min per seed on 2 cores.
 AgonistAntagonist-v0:
   n_envs: 64
@@ -38,7 +38,7 @@ AgonistAntagonist-v0:
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-2.5, ortho_init=True)"
 
 # The same residual built to hold under delay, sensor noise and plant mismatch
-# (`ppo-track-history-rand` in the robustness tables): trained on the randomised plant
+# (`ppo-residual-track-history-rand` in the robustness tables): trained on the randomised plant
 # (ParameterRandomization() per episode, F0M log-uniform) with a 0-1 period observation delay
 # per episode, the last excitations observed (LastExcitation: what moved the delayed state
 # since), starts out to 13 cm at rest and moving, and the residual closed near the moving
