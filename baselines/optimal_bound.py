@@ -27,8 +27,8 @@ from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
-from mt_gym.outputs import write_json_and_markdown
 from mt_gym.optimal import NMPCPolicy, OptimalControlProblem, solve_batch
+from mt_gym.outputs import write_json_and_markdown
 from mt_gym.plant import PlantParams
 from mt_gym.record_paths import recorded_paths
 from mt_gym.task import settling_time

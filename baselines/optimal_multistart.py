@@ -33,8 +33,8 @@ from pathlib import Path
 from mt_gym.benchmark.cases import BENCHMARK_SEED, first_cases
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.cost import BenchmarkCost
-from mt_gym.outputs import write_text_atomic
 from mt_gym.optimal import MultiStart, OptimalControlProblem, solve_batch
+from mt_gym.outputs import write_text_atomic
 from mt_gym.record_paths import recorded_paths
 
 

@@ -46,10 +46,10 @@ from typing import Any
 
 import numpy as np
 
-from mt_gym.benchmark.learned import SHIPPED_AGENTS, agent_control_dt, plant_family
 from mt_gym.benchmark.cases import selection_cases
 from mt_gym.benchmark.config import check_algos
 from mt_gym.benchmark.episodes import ENV_ID, ControllerRun, run_agent, run_optimal, run_policy
+from mt_gym.benchmark.learned import SHIPPED_AGENTS, agent_control_dt, plant_family
 from mt_gym.benchmark.report import summarise
 from mt_gym.benchmark.robustness.conditions import (
     CONDITIONS,

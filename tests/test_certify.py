@@ -1,4 +1,5 @@
-"""Tests of mt_gym.analysis.certify on controllers whose answers are known in closed form."""
+"""Tests of the stability certificate (mt_gym.analysis.certificate) on controllers whose
+answers are known in closed form."""
 
 from __future__ import annotations
 
@@ -12,12 +13,12 @@ from scipy.linalg import eigh, expm
 
 pytest.importorskip("cvxpy")
 
-from mt_gym.analysis.certify import (  # noqa: E402
-    certify,
-    closed_loop_map,
+from mt_gym.analysis.attraction_discrete import (  # noqa: E402
     counterexample_search,
-    sampled_region,
+    monte_carlo_region,
 )
+from mt_gym.analysis.certificate import certify  # noqa: E402
+from mt_gym.analysis.equilibrium import closed_loop_map  # noqa: E402
 from mt_gym.analysis.lyapunov import common_discrete_lyapunov  # noqa: E402
 from mt_gym.analysis.sampled import discretized_closed_loop, sampled_spectral_radius  # noqa: E402
 from mt_gym.analysis.stability import closed_loop_matrices, decay_rate  # noqa: E402
@@ -128,7 +129,7 @@ def test_unstable_linear_policy_is_reported_unstable():
 
 
 def test_gradient_disagreement_beyond_the_threshold_gives_no_proof():
-    from mt_gym.analysis.certify import GRADIENT_AGREEMENT
+    from mt_gym.analysis.equilibrium import GRADIENT_AGREEMENT
 
     lqr = SwitchedLQR()
     policy = LinearSigned(lqr.gain, lqr.control_dt)
@@ -145,7 +146,7 @@ def test_gradient_disagreement_beyond_the_threshold_gives_no_proof():
 
     good = certify(policy, name="good", gradient=agrees, region=False)
     assert good.certified and good.gradient_discrepancy < 0.1 * GRADIENT_AGREEMENT
-    assert good.status == "linearisation proved, region not sampled"
+    assert good.status == "linearisation proved, region not estimated"
     bad = certify(policy, name="bad", gradient=wrong, region=False)
     assert not bad.certified and bad.status == "not proved"
     assert bad.gradient_discrepancy == pytest.approx(3.0 * GRADIENT_AGREEMENT, rel=0.05)
@@ -188,7 +189,7 @@ def test_planted_counterexample_is_found_by_the_search(planted, lqr_certificate)
 
 def test_planted_counterexample_bounds_the_region(planted):
     policy, cert, lyap, F = planted
-    region = sampled_region(F, cert.equilibrium, lyap, PARAMS, n_directions=300)
+    region = monte_carlo_region(F, cert.equilibrium, lyap, PARAMS, n_directions=300)
     assert region.counterexample is not None
     assert _is_violation(F, cert.equilibrium, lyap.P, region.counterexample)
     assert abs(region.counterexample[0]) > 0.01  # the planted misbehaviour, not the LQR's own
@@ -226,7 +227,7 @@ def test_run_certify_writes_table_with_benchmark_scores(tmp_path):
     assert "| pd-1ms | 1 |" in text and "| lqr | 10 |" in text
     assert "LINEARISATION PROVED" in text and "certified |" not in text
     for name in ("pd-1ms", "lqr"):
-        assert rows[name]["status"].startswith("linearisation proved, sampled region holds rest "
+        assert rows[name]["status"].startswith("linearisation proved, Monte-Carlo region holds rest "
                                                "starts up to ")
         assert "|" not in rows[name]["status"]  # a table cell
         assert f"| {rows[name]['status']} |" in text
@@ -258,7 +259,7 @@ def test_shipped_ppo_agent_certificate():
         return
     assert _contraction(cert.lyapunov.P, cert.modes) < 1.0
     F = closed_loop_map(agent, PARAMS, 0.01)
-    region = sampled_region(F, cert.equilibrium, cert.lyapunov, PARAMS, n_directions=100,
+    region = monte_carlo_region(F, cert.equilibrium, cert.lyapunov, PARAMS, n_directions=100,
                             n_starts=4, n_iterations=20, max_rounds=2)
     if region.counterexample is not None:
         assert _is_violation(F, cert.equilibrium, cert.lyapunov.P, region.counterexample)

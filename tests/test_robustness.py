@@ -268,7 +268,7 @@ def test_delay_predictor_is_the_lqr_without_delay_and_undoes_the_delay():
 def test_tracking_lqr_sees_the_reference_and_is_the_lqr_elsewhere(name):
     cases = benchmark_cases()[:3] + [benchmark_cases()[14]]
     spec = next(s for s in rb.informed_specs(RobustnessConfig()) if s.name == name)
-    assert spec.full_observation and not rb.reference_specs(RobustnessConfig())[1].full_observation
+    assert spec.full_observation and not rb.analytic_specs(RobustnessConfig())[1].full_observation
     for c in ("nominal", "delay"):
         assert _informed_rows(name, c, cases) == _informed_rows("lqr", c, cases)
     track = _informed_rows(name, "tracking", cases)

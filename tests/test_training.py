@@ -242,8 +242,8 @@ def test_a_tracking_agent_is_validated_on_the_tracking_task(tmp_path):
     from mt_gym.benchmark.cases import benchmark_cases, validation_states
     from mt_gym.benchmark.episodes import score_states
     from mt_gym.cost import BenchmarkCost
-    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.callbacks import EVAL_SEED
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.training import TrainConfig, train
 
     track = "AgonistAntagonistTracking-v0"
@@ -275,9 +275,9 @@ def test_validation_on_the_training_plants_draws_them_from_the_validation_seed(t
     from mt_gym.benchmark.cases import FAR_VALIDATION_ERRORS, validation_states
     from mt_gym.benchmark.episodes import score_states
     from mt_gym.cost import BenchmarkCost
-    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.callbacks import EVAL_SEED
     from mt_gym.rl.env_factory import make_eval_env
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.training import TrainConfig, train
 
     rand = "AgonistAntagonistRandomized-v0"

@@ -5,7 +5,7 @@ decay-rate maximum, a common quadratic Lyapunov function (eqs. 20-21, 25) and th
 it certifies, what the damaged P of eq. (26) says about the gains, the sampled-data limit and
 the loop past it, the lengths read in cm, a region-of-attraction estimate of eq. (18), and the
 simulations behind Figs. 4-7. ``mt-gym reproduce`` runs it all.
-:func:`~mt_gym.analysis.certify.certify` gives the same kind of certificate (sampled loop,
+:func:`~mt_gym.analysis.certificate.certify` gives the same kind of certificate (sampled loop,
 discrete-time Lyapunov function) for any controller behind ``predict()``; ``mt-gym certify``
 runs it on every shipped controller.
 
@@ -17,8 +17,9 @@ them.
 """
 
 from .attraction import RegionOfAttraction, check_by_simulation, estimate_region_of_attraction
+from .attraction_discrete import MonteCarloRegion
 from .centimetres import CentimetreReading, centimetre_reading
-from .certify import Certificate, SampledRegion
+from .certificate import Certificate
 from .design import DecayRateMaximum, GainDesign, design_gains, maximise_decay_rate
 from .lyapunov import (
     LyapunovCertificate,
@@ -71,7 +72,7 @@ __all__ = [
     "PDGains",
     "RegionOfAttraction",
     "RootLocus",
-    "SampledRegion",
+    "MonteCarloRegion",
     "SwitchedTrajectory",
     "check_by_simulation",
     "closed_loop_matrices",

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
 from ..outputs import RESULTS_ROOT
-from .learned import SHIPPED_AGENTS
 from .cases import BENCHMARK_SEED
+from .learned import SHIPPED_AGENTS
 
 __all__ = ["BenchmarkConfig", "AGENT_ALGOS", "check_algos"]
 

@@ -21,8 +21,8 @@ import numpy as np
 from ..controllers import CoarseControlPeriodWarning, Policy
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory, rollout
-from .learned import ScoredAgent, agent_control_dt, agent_family
 from .cases import BenchmarkCase
+from .learned import ScoredAgent, agent_control_dt, agent_family
 from .metrics import METRIC_NAMES, episode_metrics
 
 __all__ = ["ControllerRun", "make_scoring_env", "run_agent", "run_policy", "run_optimal"]

@@ -19,10 +19,10 @@ from pathlib import Path
 from typing import Any
 
 from ..cost import BenchmarkCost
-from .learned import ScoredAgent
+from .analytic import analytic_controllers
 from .cases import BenchmarkCase, benchmark_cases
 from .episodes import ControllerRun, run_agent, run_optimal, run_policy
-from .analytic import analytic_controllers
+from .learned import ScoredAgent
 from .tables import format_number
 
 __all__ = ["PAPER_CASE_CONTROLLERS", "paper_case", "paper_case_runs", "paper_case_rows",

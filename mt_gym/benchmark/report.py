@@ -25,9 +25,9 @@ import numpy as np
 
 from ..cost import BenchmarkCost
 from ..outputs import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
-from .learned import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
+from .learned import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
 from .metrics import METRIC_NAMES
 from .tables import format_number, json_safe, relative_link
 

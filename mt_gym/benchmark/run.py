@@ -29,11 +29,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..cost import BenchmarkCost
-from .learned import ScoredAgent
+from .analytic import analytic_runs
 from .cases import first_cases
 from .config import BenchmarkConfig
 from .episodes import ProgressLog, run_agent, run_optimal
-from .analytic import analytic_runs
+from .learned import ScoredAgent
 from .report import write_outputs
 
 __all__ = ["run_benchmark"]

@@ -1,5 +1,6 @@
 """``mt-gym certify``: the stability certificate of every controller: equilibrium, linear modes,
-a common Lyapunov function and a sampled region of attraction (:mod:`mt_gym.benchmark.certify`)."""
+a common Lyapunov function and a Monte-Carlo region of attraction
+(:mod:`mt_gym.benchmark.certify`)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import json
 import sys
 
 from ..benchmark.certify import CertifyConfig, run_certify
+from ..benchmark.certify.report import rewrite_report
 from .scoring import parse_scoring_config
 
 __all__ = ["main"]
@@ -15,6 +17,10 @@ __all__ = ["main"]
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym certify``."""
     config = parse_scoring_config(CertifyConfig, argv, "mt-gym certify", __doc__ or "")
+    if config.report_only:
+        summary = rewrite_report(config.out_dir, config.update_readme)
+        print(json.dumps({"controllers": len(summary["controllers"]), "rewritten": config.out_dir}))
+        return 0
     existing = config.occupied_outputs()
     if existing and not config.overwrite:  # before loading any agent
         print(f"mt-gym certify: error: out_dir {config.out_dir} already holds "
@@ -29,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = summary["controllers"]
     proved = [r for r in rows if r["certified"]]
     print(json.dumps({"linearisation_proved": len(proved),
-                      "sampled_region_holds_rest_starts": sum(
+                      "region_holds_rest_starts": sum(
                           (r["rest_error_m"] or 0.0) > 0.0 for r in proved),
                       "controllers": len(rows), "wall_time_s": summary["wall_time_s"]}))
     return 0

@@ -12,9 +12,9 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..benchmark.learned import SHIPPED_AGENTS, ScoredAgent
 from ..benchmark.cases import PAPER_ERROR
 from ..benchmark.episodes import ControllerRun, make_scoring_env
+from ..benchmark.learned import SHIPPED_AGENTS, ScoredAgent
 from ..benchmark.paper_case import paper_case_runs, paper_case_table
 from ..checks import require_positive
 from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD

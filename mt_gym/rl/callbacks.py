@@ -18,9 +18,9 @@ from ..benchmark.episodes import score_states
 from ..cost import BenchmarkCost
 from ..outputs import atomic_path, file_digest, write_text_atomic
 from . import ENV_ID
-from .loading import TrainedAgent
 from .checkpoint import save_checkpoint
 from .env_factory import make_eval_env
+from .loading import TrainedAgent
 from .wrappers import action_kwargs
 from .zoo import run_files
 

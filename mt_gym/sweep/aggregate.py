@@ -40,8 +40,8 @@ def analytic_runs(config: SweepConfig, cases: list[Any]) -> list[Any]:
     """The analytic controllers of :func:`mt_gym.benchmark.analytic.analytic_controllers` and, with
     ``optimal_cache``, the optimal-control reference J* on the sweep's cases, as
     :class:`mt_gym.benchmark.ControllerRun`."""
-    from ..benchmark.episodes import run_optimal
     from ..benchmark.analytic import analytic_runs
+    from ..benchmark.episodes import run_optimal
     from ..cost import BenchmarkCost
 
     cost = BenchmarkCost()

@@ -198,9 +198,9 @@ def _validation(run_dir: Path) -> dict[str, float]:
 
 def evaluate(spec: TrialSpec, config: SweepConfig) -> list[dict[str, Any]]:
     """Score the trial's exported agent on the benchmark cases: one row per case."""
-    from ..benchmark.learned import agent_control_dt
     from ..benchmark.cases import first_cases
     from ..benchmark.episodes import run_policy
+    from ..benchmark.learned import agent_control_dt
     from ..cost import BenchmarkCost
     from ..rl.loading import load_agent
 

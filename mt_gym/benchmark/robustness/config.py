@@ -10,9 +10,9 @@ from typing import Any
 
 from ...checks import require_non_negative_int
 from ...outputs import RESULTS_ROOT
-from ..learned import SHIPPED_AGENTS
 from ..cases import BENCHMARK_SEED
 from ..config import AGENT_ALGOS, check_algos
+from ..learned import SHIPPED_AGENTS
 from .conditions import CONDITION_NAMES, FAMILY_ORDER, Condition, condition
 
 __all__ = ["RobustnessConfig"]

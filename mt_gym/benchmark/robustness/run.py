@@ -31,10 +31,10 @@ from ...controllers import (
 )
 from ...cost import BenchmarkCost
 from ...outputs import write_text_atomic
-from ..learned import ScoredAgent, agent_control_dt, agent_folder, plant_family
+from ..analytic import analytic_controllers
 from ..cases import BenchmarkCase, first_cases
 from ..episodes import ENV_ID, ProgressLog, run_policy
-from ..analytic import analytic_controllers
+from ..learned import ScoredAgent, agent_control_dt, agent_folder, plant_family
 from ..tables import format_number
 from .conditions import (
     CONDITION_NAMES,
@@ -84,7 +84,7 @@ def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
                           folder=agent_folder(agent))
 
 
-def reference_specs(config: RobustnessConfig) -> list[ControllerSpec]:
+def analytic_specs(config: RobustnessConfig) -> list[ControllerSpec]:
     """The analytic controllers of the module docstring that ``config`` selects."""
     specs = [ControllerSpec(name, name, dt, lambda policy=policy: policy,
                             fingerprint=_digest(repr(policy)))
@@ -146,7 +146,7 @@ def controller_specs(config: RobustnessConfig,
     agent_specs = [s for s in agent_specs if config.selects(s.name, s.family)]
     order = {f: i for i, f in enumerate(FAMILY_ORDER)}
     agent_specs.sort(key=lambda s: (order.get(s.family, len(order)), s.seed or 0))
-    specs = reference_specs(config) + informed_specs(config) + agent_specs
+    specs = analytic_specs(config) + informed_specs(config) + agent_specs
     unmatched = [c for c in config.controllers
                  if not any(c in (s.name, s.family) for s in specs)]
     if unmatched:

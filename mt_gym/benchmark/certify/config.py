@@ -1,0 +1,61 @@
+"""The settings of ``mt-gym certify``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ...checks import require_non_negative_int
+from ...outputs import RESULTS_ROOT
+from ..learned import SHIPPED_AGENTS
+from ..robustness import RobustnessConfig
+
+__all__ = ["OUTPUTS", "CertifyConfig"]
+
+OUTPUTS = ("certify.md", "certify.png", "summary.json")
+
+
+@dataclass
+class CertifyConfig:
+    """Settings of :func:`run_certify` (the flags of ``mt-gym certify``)."""
+
+    out_dir: str = f"{RESULTS_ROOT}/certify"
+    """output folder"""
+    agents_dir: str = SHIPPED_AGENTS
+    """folder with {algo}/{env}_{seed}/ agents: 'shipped' for those installed with mt_gym,
+    '' for none"""
+    controllers: tuple[str, ...] = ()
+    """only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"""
+    benchmark_dir: str = "results/benchmark"
+    """benchmark outputs whose summary.json gives success and J"""
+    robustness_dir: str = "results/robustness"
+    """robustness outputs, for the nominal success and J of controllers the benchmark lacks"""
+    overwrite: bool = False
+    """replace existing outputs in out_dir"""
+    update_readme: str = ""
+    """README whose certify block is rewritten ('' to leave it alone)"""
+    n_directions: int = 2000
+    """states sampled on and inside each level set (at least 10)"""
+    seed: int = 0
+    """seed of the sampling"""
+    threads: int = 1
+    """torch CPU threads (for the agents)"""
+    progress: bool = True
+    """show progress"""
+    report_only: bool = False
+    """rewrite certify.md, certify.png and the README block from out_dir's summary.json,
+    certifying nothing"""
+
+    def __post_init__(self) -> None:
+        require_non_negative_int("seed", self.seed)
+        if require_non_negative_int("n_directions", self.n_directions) < 10:
+            raise ValueError(f"n_directions must be an integer >= 10, got {self.n_directions!r}")
+
+    def robustness_config(self) -> RobustnessConfig:
+        """The robustness settings that select the same controllers (and load their agents)."""
+        return RobustnessConfig(agents_dir=self.agents_dir, controllers=self.controllers,
+                                threads=self.threads, progress=False)
+
+    def occupied_outputs(self) -> list[str]:
+        """The outputs already in ``out_dir``."""
+        return [name for name in OUTPUTS if (Path(self.out_dir) / name).exists()]
