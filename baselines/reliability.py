@@ -1,15 +1,15 @@
 """Run the reliability tests and count them for the README's Reliability section.
 
-Runs ``tests/test_reliability.py`` (commands, caches, files, faults) and
+Runs ``tests/test_failure_safety.py`` (commands, caches, files, faults) and
 ``tests/test_input_validation.py`` (env arguments, actions, reset options) under pytest and
-counts the test cases by what they guard (the test names, see ``tests/test_reliability.py``):
+counts the test cases by what they guard (the test names, see ``tests/test_failure_safety.py``):
 
 * bad inputs tried: the env-input cases that feed bad input (named ``*refuse*`` or
   ``*raise*``), the command-line cases (``test_cli_error_*``) and the bad config files
-  (``test_silent_7_*``); clear errors: those of them that pass (the error is raised, names the
+  (``test_bad_file_*``); clear errors: those of them that pass (the error is raised, names the
   field, and for the commands is one line with exit status 2); the ``*_any_*`` cases among them
   are hypothesis properties, each over many generated inputs;
-* silent wrong results: failing ``test_silent_5_*``/``test_silent_6_*`` cases (a damaged cache
+* silent wrong results: failing ``test_silent_*`` cases (a damaged cache
   entry reused, a mismatched resume accepted); target 0;
 * data-loss cases: failing ``test_data_loss_*``/``test_fault_*`` cases (a file modified or lost,
   a kill -9 that loses work); target 0.
@@ -34,7 +34,7 @@ from mt_gym.cli.args import parse_dataclass
 from mt_gym.outputs import RESULTS_ROOT, replace_marked_block, write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
-FILES = ("tests/test_reliability.py", "tests/test_input_validation.py")
+FILES = ("tests/test_failure_safety.py", "tests/test_input_validation.py")
 
 
 @dataclass
@@ -53,7 +53,7 @@ def kind(classname: str, name: str) -> str:
     """What a test case guards (module docstring)."""
     if classname.endswith("test_input_validation"):
         return "env input" if "refuse" in name or "raise" in name else "other"
-    for prefix, what in (("test_cli_error_", "command input"), ("test_silent_7_", "config file"),
+    for prefix, what in (("test_cli_error_", "command input"), ("test_bad_file_", "config file"),
                          ("test_silent_", "silent result"), ("test_data_loss_", "data loss"),
                          ("test_fault_", "data loss")):
         if name.startswith(prefix):

@@ -201,13 +201,9 @@ def test_invalid_gains_raise_naming_field():
 def test_reproduce_end_to_end(tmp_path):
     readme = tmp_path / "README.md"
     readme.write_text("head\n<!-- reproduce:start -->\nold\n<!-- reproduce:end -->\ntail\n")
-    sys.path.insert(0, str(ROOT / "baselines"))
-    try:
-        import reproduce_paper
-    finally:
-        sys.path.pop(0)
-    args = reproduce_paper.Args(out=tmp_path / "out", quick=True, readme=readme)
-    assert reproduce_paper.run(args) == 0
+    from mt_gym.cli.reproduce import ReproduceConfig, run
+
+    run(ReproduceConfig(out=str(tmp_path / "out"), quick=True, readme=str(readme)))
     out = tmp_path / "out"
     for name in ("fig4_position_error.png", "fig5_u1.png", "fig6_u2.png", "fig7_lyapunov.png",
                  "root_locus.png", "sampled_data.png"):

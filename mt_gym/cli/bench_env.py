@@ -31,7 +31,7 @@ class BenchEnvFlags:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym bench-env`` and ``baselines/bench_env.py``."""
+    """Entry point of ``mt-gym bench-env``."""
     from ..speed import SpeedArgs, render_markdown, run
 
     flags = parse_dataclass(BenchEnvFlags, argv, prog="mt-gym bench-env",

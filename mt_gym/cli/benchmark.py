@@ -12,7 +12,7 @@ __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym benchmark`` and ``baselines/benchmark.py``."""
+    """Entry point of ``mt-gym benchmark``."""
     config = parse_scoring_config(BenchmarkConfig, argv, "mt-gym benchmark", __doc__ or "")
     agents = []
     if config.agents_dir:

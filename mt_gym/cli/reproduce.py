@@ -36,7 +36,7 @@ def run(config: ReproduceConfig) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym reproduce`` and ``baselines/reproduce_paper.py``."""
+    """Entry point of ``mt-gym reproduce``."""
     config = parse_dataclass(ReproduceConfig, argv, prog="mt-gym reproduce",
                              description=__doc__ or "")
     figs = run(config)

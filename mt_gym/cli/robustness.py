@@ -12,7 +12,7 @@ __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym robustness`` and ``baselines/robustness.py``."""
+    """Entry point of ``mt-gym robustness``."""
     config = parse_scoring_config(RobustnessConfig, argv, "mt-gym robustness", __doc__ or "")
     agents = {}
     if config.agents_dir:

@@ -46,7 +46,7 @@ class SweepFlags:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym sweep`` and ``baselines/sweep.py``: 0 when every trial finished
+    """Entry point of ``mt-gym sweep``: 0 when every trial finished
     (or was stopped early by the scheduler), 1 when a trial failed (the others still ran)."""
     from ..sweep.config import load_sweep
     from ..sweep.runner import run_sweep

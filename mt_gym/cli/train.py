@@ -12,7 +12,7 @@ __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym train`` and ``baselines/train.py``."""
+    """Entry point of ``mt-gym train``."""
     from ..rl.training import train
     from ..rl.zoo import agent_dir
 

@@ -26,7 +26,7 @@ so a run killed and resumed ends with the weights of the run left uninterrupted,
 Seeds: ``random``, ``numpy`` and ``torch`` (SB3's ``set_random_seed``), the algorithm, and the
 training envs (``seed + i`` for env ``i``). Torch runs on the CPU with ``threads`` threads.
 
-Run ``mt-gym train --help`` (or ``python baselines/train.py --help``) for the flags.
+Run ``mt-gym train --help`` for the flags.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ ACTIVATION_CLASSES = ("Tanh", "ReLU", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmo
 #: Lower-case names a plain-mapping ``policy_kwargs.activation_fn`` may give -> the class name.
 ACTIVATIONS = {**{c.lower(): c for c in ACTIVATION_CLASSES}, "leaky_relu": "LeakyReLU"}
 #: The arguments of rl-baselines3-zoo 2.9's ``train.py`` with their defaults, as its
-#: ``args.yml`` lists them (``tests/test_zoo.py`` checks the key set against a real zoo run).
+#: ``args.yml`` lists them (``tests/test_rl_zoo3_and_sb3.py`` checks the key set against a real zoo run).
 ZOO_TRAIN_ARGS: dict[str, Any] = {
     "algo": "ppo", "conf_file": None, "device": "auto", "env": "CartPole-v1",
     "env_kwargs": None, "eval_env_kwargs": None, "eval_episodes": 5, "eval_freq": 25000,

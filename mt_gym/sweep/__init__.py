@@ -19,5 +19,5 @@ trials     the trial list, the results layout, one trial (:func:`run_trial`), tr
 aggregate  records -> the benchmark table of every variant, ``sweep.md``, the README block
 progress   the terminal progress line (a Ray Tune callback)
 runner     Ray: start or join a cluster, run the grid or the searches, ``--resume``
-cli        ``mt-gym sweep`` (``baselines/sweep.py``)
+cli        ``mt-gym sweep``
 """

@@ -1,14 +1,14 @@
-"""Reliability: commands fail loudly, lose nothing, and never reuse a damaged result.
+"""Failure safety: commands fail loudly, lose nothing, and never reuse a damaged result.
 
 The tests are named by what they guard, and ``baselines/reliability.py`` counts them by name
 for the README's Reliability section:
 
-* ``test_data_loss_*``: a command must not modify or lose files it was not asked to
-  (reproductions 1-4 of the issue);
-* ``test_silent_*``: a damaged cache entry, a mismatched resume or a bad config must never give
-  a result (reproductions 5-7);
-* ``test_cli_error_*``: a bad input is one line on stderr naming the problem, exit status 2
-  (reproduction 10); each parametrised case is one input tried;
+* ``test_data_loss_*``: a command must not modify or lose files it was not asked to;
+* ``test_silent_*``: a damaged cache entry or a mismatched resume must never give a result;
+* ``test_bad_file_*``: a bad hyperparameter or sweep file fails before any work, naming the
+  file and the field;
+* ``test_cli_error_*``: a bad input is one line on stderr naming the problem, exit status 2;
+  each parametrised case is one input tried;
 * ``test_fault_*``: ``kill -9`` in the middle of a command, then the command again.
 
 Every training here is tiny (PPO, 1-2 envs, a few hundred steps, an 8-unit network).
@@ -82,7 +82,7 @@ def finished_run(tmp_path_factory):
 
 # -- data loss (reproductions 1-4) ----------------------------------------------------------------
 
-def test_data_loss_1_train_by_default_never_writes_into_agents_and_never_overwrites(
+def test_data_loss_train_by_default_never_writes_into_agents_and_never_overwrites(
         tmp_path, monkeypatch, finished_run):
     from mt_gym.rl.training import TrainConfig
 
@@ -102,7 +102,7 @@ def test_data_loss_1_train_by_default_never_writes_into_agents_and_never_overwri
     assert sorted((tmp / "runs").iterdir()) == runs_before  # no run folder started
 
 
-def test_data_loss_2_benchmark_and_robustness_leave_readme_and_results_alone(tmp_path,
+def test_data_loss_benchmark_and_robustness_leave_readme_and_results_alone(tmp_path,
                                                                               monkeypatch):
     readme = tmp_path / "README.md"
     readme.write_text("<!-- benchmark:start -->\n60 cases\n<!-- benchmark:end -->\n"
@@ -122,7 +122,7 @@ def test_data_loss_2_benchmark_and_robustness_leave_readme_and_results_alone(tmp
     assert (tmp_path / "mt_gym-results" / "robustness" / "robustness.csv").is_file()
 
 
-def test_data_loss_3_run_folders_are_unique_and_exports_complete_or_absent(tmp_path):
+def test_data_loss_run_folders_are_unique_and_exports_complete_or_absent(tmp_path):
     from concurrent.futures import ThreadPoolExecutor
 
     from mt_gym.outputs import make_unique_dir, replace_folder
@@ -146,7 +146,7 @@ def test_data_loss_3_run_folders_are_unique_and_exports_complete_or_absent(tmp_p
         replace_folder(target, lambda d: None)
 
 
-def test_data_loss_4_resuming_a_finished_run_says_so_and_changes_nothing(finished_run, capsys):
+def test_data_loss_resuming_a_finished_run_says_so_and_changes_nothing(finished_run, capsys):
     tmp, run, hp = finished_run
     before, agent = snapshot(run), snapshot(tmp / "agents")
     assert yaml.safe_load((run / "config.yml").read_text())["trained_timesteps"] == 256
@@ -156,7 +156,7 @@ def test_data_loss_4_resuming_a_finished_run_says_so_and_changes_nothing(finishe
     assert snapshot(run) == before and snapshot(tmp / "agents") == agent
 
 
-def test_data_loss_4_a_sweep_trial_whose_training_finished_resumes_without_training(tmp_path):
+def test_data_loss_a_sweep_trial_whose_training_finished_resumes_without_training(tmp_path):
     """Killed after its training finished but before its record said so: the trial is run
     again (as ``--resume`` does), continues the finished run without training, and is ok."""
     pytest.importorskip("stable_baselines3")
@@ -179,7 +179,7 @@ def test_data_loss_4_a_sweep_trial_whose_training_finished_resumes_without_train
     assert again["benchmark_J"] == first["benchmark_J"]
 
 
-def test_silent_6_a_checkpoint_cut_by_a_kill_is_not_resumed_from(finished_run, tmp_path,
+def test_silent_a_checkpoint_cut_by_a_kill_is_not_resumed_from(finished_run, tmp_path,
                                                                  capsys):
     """A checkpoint file that is not the one its ``progress.json`` recorded (a file of
     another step, or cut): resume refuses it, naming the file, and changes nothing."""
@@ -199,7 +199,7 @@ def test_silent_6_a_checkpoint_cut_by_a_kill_is_not_resumed_from(finished_run, t
 RECORD = {"algo": "ppo", "env_id": ENV, "seed": 1, "hyperparams": {"policy": "MlpPolicy"}}
 
 
-def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
+def test_data_loss_export_has_no_stale_file_beside_the_model(tmp_path):
     """An agent exported over one trained with normalisation has no statistics left over."""
     from mt_gym.rl.callbacks import best_digests
     from mt_gym.rl.training import _export
@@ -219,7 +219,7 @@ def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
     assert agent_files(dest, ENV)["model"].read_text() == "model of step 1536"
 
 
-def test_data_loss_4_a_best_pair_cut_by_a_kill_is_not_exported_together(tmp_path, capsys):
+def test_data_loss_a_best_pair_cut_by_a_kill_is_not_exported_together(tmp_path, capsys):
     """Killed after the new best model, before its statistics: the export takes the final
     model and its own statistics, never a model of one step with statistics of another."""
     from mt_gym.rl.callbacks import best_digests
@@ -274,7 +274,7 @@ def _damage_npz(path: Path) -> None:
 
 
 @pytest.mark.parametrize("damage", ["truncate", "edit", "empty"])
-def test_silent_5_a_damaged_optimal_cache_entry_is_reported_recomputed_and_alone(tmp_path,
+def test_silent_a_damaged_optimal_cache_entry_is_reported_recomputed_and_alone(tmp_path,
                                                                                  damage):
     from mt_gym.optimal import solve_batch
 
@@ -305,7 +305,7 @@ def test_silent_5_a_damaged_optimal_cache_entry_is_reported_recomputed_and_alone
 
 
 @pytest.mark.parametrize("damage", ["cut_rows", "edit_J", "truncate", "old_format"])
-def test_silent_5_a_damaged_robustness_cache_entry_is_reported_recomputed_and_alone(
+def test_silent_a_damaged_robustness_cache_entry_is_reported_recomputed_and_alone(
         tmp_path, monkeypatch, damage):
     from mt_gym.benchmark.robustness import report as rr
     from mt_gym.benchmark.robustness import run as rb
@@ -346,7 +346,7 @@ def test_silent_5_a_damaged_robustness_cache_entry_is_reported_recomputed_and_al
      ({"normalize": False}, "normalisation"),
      ({"n_epochs": 3}, "hyperparameter n_epochs"),
      (["--n-validation", "2"], "n_validation")])
-def test_silent_6_a_resume_with_other_settings_is_refused_naming_the_difference(
+def test_silent_a_resume_with_other_settings_is_refused_naming_the_difference(
         finished_run, tmp_path, capsys, flags, field):
     tmp, run, hp = finished_run
     if isinstance(flags, dict):
@@ -374,7 +374,7 @@ def test_silent_6_a_resume_with_other_settings_is_refused_naming_the_difference(
      ({"env_kwargs": {"control_dt": 10.0}}, "env_kwargs"),
      ({"env_wrapper": [{"mt_gym.rl.wrappers.PrecisionReward": {"bandd": 1}}]}, "PrecisionReward"),
      ({"tensorboard_log": "/tmp"}, "unknown keys ['tensorboard_log']")])
-def test_silent_7_a_bad_hyperparameter_file_fails_naming_file_and_field(tmp_path, change, field):
+def test_bad_file_a_bad_hyperparameter_file_fails_naming_file_and_field(tmp_path, change, field):
     from mt_gym.rl.hyperparams import load_hyperparams
 
     path = tiny_file(tmp_path, **change)
@@ -395,7 +395,7 @@ _VALUES = st.one_of(st.integers(-3, 300), st.floats(-2, 400), st.sampled_from(
 
 @settings(max_examples=60, deadline=None)
 @given(changes=st.dictionaries(st.sampled_from(_KEYS), _VALUES, min_size=1, max_size=3))
-def test_silent_7_any_hyperparameter_values_fail_naming_a_field_or_build_the_algorithm(changes):
+def test_bad_file_any_hyperparameter_values_fail_naming_a_field_or_build_the_algorithm(changes):
     """Property over hyperparameter sections: each is refused with an error naming one of the
     fields changed, or PPO is built from it (no error left for inside the training)."""
     pytest.importorskip("stable_baselines3")
@@ -428,7 +428,7 @@ def test_silent_7_any_hyperparameter_values_fail_naming_a_field_or_build_the_alg
 @pytest.mark.parametrize(("override", "field"),
                          [({"n_epochs": -2}, "n_epochs"), ({"bogus_key": 1}, "bogus_key"),
                           ({"normalize": {"clip_obs": -1}}, "clip_obs")])
-def test_silent_7_a_bad_sweep_file_fails_before_ray_naming_file_and_field(tmp_path, override,
+def test_bad_file_a_bad_sweep_file_fails_before_ray_naming_file_and_field(tmp_path, override,
                                                                           field):
     from mt_gym.sweep.config import load_sweep
 
