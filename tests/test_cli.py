@@ -1,4 +1,5 @@
 import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -37,7 +38,8 @@ def test_demo_shows_the_paper_case_side_by_side_and_writes_its_outputs(tmp_path,
     out = capsys.readouterr().out
     table = _table(out)
     has_rl = importlib.util.find_spec("stable_baselines3") is not None
-    assert list(table) == ["pd-1ms", "lqr", *(["ppo-1"] if has_rl else []), "optimal"]
+    assert list(table) == ["pd-1ms", "lqr", *(["ppo-residual-track-31"] if has_rl else []),
+                           "optimal"]
     assert has_rl or "no agent row" in out
     # columns: J, J / J*, settling, final |x~1| [mm], success
     assert table["optimal"][1] == "1" and table["optimal"][4] == "yes"
@@ -53,6 +55,17 @@ def test_demo_shows_the_paper_case_side_by_side_and_writes_its_outputs(tmp_path,
         assert (out_dir / name).stat().st_size > 10_000, name
     # J* is read, never solved into or written to the committed cache
     assert sorted((p.name, p.stat().st_mtime_ns) for p in cache.iterdir()) == before
+
+
+def test_demo_shows_the_best_shipped_agent_of_the_committed_benchmark():
+    from mt_gym.benchmark.report import best_agent
+    from mt_gym.cli.demo import DemoConfig
+
+    summary = json.loads((ROOT / "results" / "benchmark" / "summary.json").read_text())
+    algo, folder = DemoConfig().agent.split("/")
+    best = best_agent(summary)
+    assert best is not None and best["name"].startswith(algo)
+    assert folder == f"AgonistAntagonist-v0_{best['seed']}"
 
 
 def test_demo_without_jstar_or_agent_says_so_and_animates_the_rest(tmp_path, capsys):

@@ -1,6 +1,6 @@
 """``mt-gym demo``: the paper's case side by side, scored as the benchmark scores it: the
-paper's tanh-PD law with mt_gym's gains at the 1 ms they need, the switched LQR, a shipped agent
-and the optimal-control
+paper's tanh-PD law with mt_gym's gains at the 1 ms they need, the switched LQR, the best shipped
+agent and the optimal-control
 reference J* (read from the committed cache; the best local optimum IPOPT found, not a proven
 global minimum). Prints the table, writes the figure and an animation, and shows the PD at
 1 ms against the env's 10 ms over a longer horizon (:mod:`mt_gym.benchmark.paper_case`)."""
@@ -33,9 +33,9 @@ class DemoConfig:
     """output folder (results/demo holds the committed copies that the README shows)"""
     agents_dir: str = SHIPPED_AGENTS
     """folder of the agent: 'shipped' for those installed with mt_gym"""
-    agent: str = "ppo/AgonistAntagonist-v0_1"
-    """agent shown, {algo}/{env}_{seed} in agents_dir (ppo-1: the best nominal PPO seed in
-    results/benchmark); '' for none"""
+    agent: str = "ppo/AgonistAntagonist-v0_31"
+    """agent shown, {algo}/{env}_{seed} in agents_dir (ppo-residual-track-31: the benchmark's
+    best shipped agent, results/benchmark/summary.json); '' for none"""
     optimal_cache: str = "results/benchmark/optimal_cache"
     """cache of mt_gym.optimal that J* is read from, never written ('' leaves J* out)"""
     horizon: float = 30.0
