@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import importlib.util
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -85,12 +86,15 @@ def test_selection_report_is_its_record():
     assert select._markdown(committed) == (RESULTS / "selection" / "selection.md").read_text()
 
 
-def test_certify_report_is_its_summary():
-    from mt_gym.benchmark.certify import _markdown
+def test_certify_report_is_its_summary(tmp_path):
+    """``mt-gym certify --report-only`` on the committed summary writes the committed table,
+    and the summary back unchanged."""
+    from mt_gym.benchmark.certify.report import rewrite_report
 
-    summary = _json(RESULTS / "certify" / "summary.json")
-    text = _markdown(summary["controllers"], summary["wall_time_s"], "certify.png")
-    assert text == (RESULTS / "certify" / "certify.md").read_text()
+    shutil.copy(RESULTS / "certify" / "summary.json", tmp_path / "summary.json")
+    rewrite_report(tmp_path)
+    for name in ("certify.md", "summary.json"):
+        assert (tmp_path / name).read_text() == (RESULTS / "certify" / name).read_text(), name
 
 
 def test_certify_lqr_row_reproduces():
@@ -101,7 +105,8 @@ def test_certify_lqr_row_reproduces():
     Prescott, Core2, Nehalem, Sandybridge; ``OPENBLAS_CORETYPE=... mt-gym certify
     --agents-dir '' --controllers lqr``: the level 2.1e-3 relative, the region's radii 1.06e-3,
     the count of sampled states 9.6e-4, the certified decay rate 1.11e-5)."""
-    from mt_gym.benchmark.certify import CertifyConfig, _row, certify_controllers
+    from mt_gym.benchmark.certify import CertifyConfig, certify_controllers
+    from mt_gym.benchmark.certify.run import _row
 
     summary = _json(RESULTS / "certify" / "summary.json")
     committed = next(r for r in summary["controllers"] if r["name"] == "lqr")

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["AGENT_FAMILY_LABELS", "FAMILY_WRAPPERS", "RANDOMIZED_SUFFIX", "SHIPPED_AGENTS",
+__all__ = ["AGENT_FAMILIES", "FAMILY_WRAPPERS", "RANDOMIZED_SUFFIX", "SHIPPED_AGENTS",
            "ScoredAgent", "agent_control_dt", "agent_family", "agent_label", "algo_families",
            "plant_family", "require_agents_dir"]
 
@@ -42,19 +42,24 @@ FAMILY_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": "-residual",
                    "mt_gym.rl.wrappers.LastExcitation": "-history"}
 
 
-#: Every family of trained agents, in table order, with its label (the benchmark's and the
-#: robustness run's; there, agents of the randomised env add :data:`RANDOMIZED_SUFFIX`).
-AGENT_FAMILY_LABELS = {
-    "ppo": "PPO",
-    "ppo-residual": "PPO residual on the switched LQR",
-    "ppo-residual-history": "PPO residual on the switched LQR, last excitations observed",
-    "ppo-residual-track": "PPO residual on the tracking LQR, reference observed",
-    "ppo-residual-track-history": "PPO residual on the tracking LQR, reference and last excitations "
-                         "observed",
-    "sac": "SAC",
+#: Every family of trained agents, in table order: its label in the tables (at most about 30
+#: characters, with :data:`RANDOMIZED_SUFFIX`'s label for the randomised plant) and what it is
+#: (listed under the tables; the benchmark's and the robustness run's).
+AGENT_FAMILIES = {
+    "ppo": ("PPO", "PPO (stable-baselines3) on the plain observation"),
+    "ppo-residual": ("PPO residual on LQR", "PPO residual on the switched LQR"),
+    "ppo-residual-history": ("PPO res. on LQR, history",
+                             "PPO residual on the switched LQR, last excitations observed"),
+    "ppo-residual-track": ("PPO res. on tracking LQR",
+                           "PPO residual on the tracking LQR, reference observed"),
+    "ppo-residual-track-history": ("PPO res. tracking, hist.",
+                                   "PPO residual on the tracking LQR, reference and last "
+                                   "excitations observed"),
+    "sac": ("SAC", "SAC (stable-baselines3) on the plain observation"),
 }
-#: The family suffix and the label's addition for agents of ``AgonistAntagonistRandomized-v0``.
-RANDOMIZED_SUFFIX = ("-rand", ", randomised plant")
+#: The family suffix, the definition's addition and the label's for agents of
+#: ``AgonistAntagonistRandomized-v0``.
+RANDOMIZED_SUFFIX = ("-rand", ", randomised plant", ", rand.")
 
 
 def algo_families(algo: str) -> tuple[str, ...]:

@@ -27,7 +27,7 @@ from ..cost import BenchmarkCost
 from ..outputs import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
-from .learned import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
+from .learned import AGENT_FAMILIES, AgentFiles, agent_family, agent_folder, agent_label
 from .metrics import METRIC_NAMES
 from .tables import format_number, json_safe, relative_link
 
@@ -44,17 +44,13 @@ AGENTS_BLOCK = "agents"
 #: agents' success against ``agents/README.md``.
 QUICK_CASES = 8
 #: The families of trained agents (:func:`mt_gym.benchmark.learned.agent_family`).
-AGENT_FAMILIES = tuple(AGENT_FAMILY_LABELS)
 # The tanh-PD rows run the paper's law, eqs. (15)-(17), with gains and periods that are
 # mt_gym's: the paper's gain table is missing from its text.
 #: Display labels of the families (at most about 30 characters; :data:`DEFINITIONS` says what
 #: each is).
 _LABELS = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "pd-p26-1ms": "tanh-PD, P (26) gains, 1 ms",
            "pd-10ms": "tanh-PD, mt_gym gains, 10 ms", "lqr": "switched LQR",
-           "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
-           "ppo-residual-history": "PPO residual, excitations seen",
-           "ppo-residual-track": "PPO residual, tracking LQR",
-           "ppo-residual-track-history": "PPO res., tracking, history", "sac": "SAC",
+           **{family: label for family, (label, _) in AGENT_FAMILIES.items()},
            "optimal": "optimal bound J*"}
 FAMILY_ORDER = tuple(_LABELS)
 
@@ -79,7 +75,7 @@ DEFINITIONS = {
     "pd-10ms": lambda: _pd_definition("design", "the env's 10 ms, past the sampled loop's "
                                       "stability limit"),
     "lqr": lambda: "switched full-state LQR on the signed excitation u1 - u2, 10 ms",
-    **{fam: (lambda label=label: label) for fam, label in AGENT_FAMILY_LABELS.items()},
+    **{fam: (lambda text=text: text) for fam, (_, text) in AGENT_FAMILIES.items()},
     "ppo": lambda: "PPO (stable-baselines3) on the plain observation, 10 ms",
     "sac": lambda: "SAC (stable-baselines3) on the plain observation, 10 ms",
     "optimal": lambda: "the best local optimum IPOPT finds per case, warm-started from the LQR",

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
-from ..learned import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
+from ..learned import AGENT_FAMILIES, RANDOMIZED_SUFFIX
 
 __all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
 
@@ -27,7 +27,7 @@ INFORMED_CONTROLLERS = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-
                        "lqr-track-act")
 #: Every analytic family (none of them is trained).
 ANALYTIC_FAMILIES = (*ROBUSTNESS_ANALYTIC, *INFORMED_CONTROLLERS)
-_SUFFIX, _ADDED = RANDOMIZED_SUFFIX
+_SUFFIX, _ADDED, _LABEL_ADDED = RANDOMIZED_SUFFIX
 #: What each family is, listed under the tables. The informed LQRs act as the plain LQR where
 #: the condition gives them nothing to use (no delay, no reference); the report says so once.
 DEFINITIONS = {
@@ -44,8 +44,8 @@ DEFINITIONS = {
     "lqr-track-act": "`lqr-track-jerk` with the activation's bilinear term undone (its "
                      "excitations scaled by c3 / (c3 - c2 a) at the observed activations); "
                      "where there is no reference, the LQR so compensated",
-    **{name: text for family, label in AGENT_FAMILY_LABELS.items()
-       for name, text in ((family, label), (family + _SUFFIX, label + _ADDED))},
+    **{name: text for family, (_, definition) in AGENT_FAMILIES.items()
+       for name, text in ((family, definition), (family + _SUFFIX, definition + _ADDED))},
     "ppo": "PPO (stable-baselines3) on the plain observation",
     "ppo-rand": "PPO (stable-baselines3) on the plain observation, randomised plant",
     "sac": "SAC (stable-baselines3) on the plain observation",
@@ -56,13 +56,10 @@ _SHORT = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "lqr": "switched LQR",
           "lqr-track-accel": "tracking LQR, acceleration FF",
           "lqr-track-jerk": "tracking LQR, jerk FF",
           "lqr-track-act": "tracking LQR, activation comp.",
-          "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
-          "ppo-residual-history": "PPO residual, excitations seen",
-          "ppo-residual-track": "PPO residual, tracking LQR",
-          "ppo-residual-track-history": "PPO res., tracking, history", "sac": "SAC"}
+          **{family: label for family, (label, _) in AGENT_FAMILIES.items()}}
 #: Display labels (at most about 30 characters, and a suffix for the randomised plant).
 LABELS = {name: label for family, label in _SHORT.items()
-          for name, label in ((family, label), (family + _SUFFIX, label + ", rand."))
+          for name, label in ((family, label), (family + _SUFFIX, label + _LABEL_ADDED))
           if name in DEFINITIONS}
 #: Table order: the analytic families, then each trained family and its randomised-plant one.
 FAMILY_ORDER = tuple(LABELS)
