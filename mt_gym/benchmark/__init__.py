@@ -28,6 +28,7 @@ report      csv, markdown, json, plots and README blocks (never imports the runn
 paper_case  the paper's case side by side (``mt-gym demo``)
 animation   episodes animated side by side (a GIF)
 tables      the one number formatter of the tables
+intervals   the families over their seeds: IQM, bootstrap intervals, profiles
 robustness  the controllers under plant mismatch, noise, delay, a push and a moving target
 certify     the stability certificate of each controller, as a table and a figure
 """

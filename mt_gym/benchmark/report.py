@@ -27,6 +27,7 @@ from ..cost import BenchmarkCost
 from ..outputs import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
+from .intervals import interval_estimates, interval_markdown, plot_profiles, score_matrices
 from .learned import AGENT_FAMILIES, AgentFiles, agent_family, agent_folder, agent_label
 from .metrics import METRIC_NAMES
 from .tables import format_number, json_safe, relative_link
@@ -483,6 +484,19 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
     return paths
 
 
+def write_intervals(csv_text: str, out: Path) -> dict[str, Any]:
+    """``intervals.md``, ``intervals.json`` and ``performance_profiles.png`` in ``out``, the
+    families over their seeds (:mod:`mt_gym.benchmark.intervals`) from the rows of
+    ``benchmark.csv``."""
+    rows = list(csv.DictReader(io.StringIO(csv_text)))
+    estimates = interval_estimates(score_matrices(rows, FAMILY_ORDER))
+    write_text_atomic(out / "intervals.md", "## Over seeds\n\n" + interval_markdown(
+        estimates, _LABELS))
+    write_text_atomic(out / "intervals.json", json.dumps(json_safe(estimates), indent=1))
+    plot_profiles(estimates, out / "performance_profiles.png")
+    return estimates
+
+
 def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: BenchmarkCost,
                   config: BenchmarkConfig, agents: list[AgentFiles], wall_time: float,
                   ) -> dict[str, Any]:
@@ -503,7 +517,9 @@ def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: 
     add_training_times(summary, agents)
     summary.update({"n_cases": len(cases), "wall_time_s": round(wall_time, 1),
                     "cases": [c.name for c in cases]})
-    write_text_atomic(out / "benchmark.csv", _csv_text(runs, cases))
+    csv_text = _csv_text(runs, cases)
+    write_text_atomic(out / "benchmark.csv", csv_text)
+    write_intervals(csv_text, out)
     if config.save_trajectories != "none":
         _save_trajectories(out / "trajectories.npz", runs, config.save_trajectories)
     images = _plots(out, runs, agents)
@@ -516,11 +532,14 @@ def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: 
                if k in ("paper_case", "cost_vs_bound")}
         block = _markdown(summary, len(cases), config, cost, rel, README_COLUMNS)
         md = relative_link(out / "benchmark.md", readme.parent)
+        iv = relative_link(out / "intervals.md", readme.parent)
         block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --optimal-cache "
                   "results/benchmark/optimal_cache --update-readme README.md` (shipped agents, "
                   "cached optima; "
                   f"this run took {wall_time:.0f} s). Full table, with ISE, IAE, settling, "
-                  f"overshoot, effort and co-activation: [{md}]({md}).\n")
+                  f"overshoot, effort and co-activation: [{md}]({md}); over the seeds "
+                  "(interquartile means with 95 % stratified-bootstrap intervals, performance "
+                  f"profiles, probability of improvement over the LQR): [{iv}]({iv}).\n")
         replace_marked_block(readme, README_BLOCK, block)
     agents_readme = (Path(config.agents_dir) / "README.md"
                      if config.agents_dir and config.update_readme else None)

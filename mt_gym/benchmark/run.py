@@ -19,8 +19,9 @@ by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episod
 Outputs in ``out_dir`` (each written atomically): ``benchmark.csv`` (one row per controller x
 case), ``benchmark.md`` (summary), ``summary.json``, ``trajectories.npz`` (the paper's case, or
 all cases with ``--save-trajectories all``), ``paper_case.png``, ``cost_vs_bound.png``,
-``learning_curves.png``; and the README block between ``<!-- benchmark:start -->`` and
-``<!-- benchmark:end -->``.
+``learning_curves.png``; ``intervals.md``, ``intervals.json`` and ``performance_profiles.png``
+(the families over their seeds, :mod:`mt_gym.benchmark.intervals`); and the README block
+between ``<!-- benchmark:start -->`` and ``<!-- benchmark:end -->``.
 """
 
 from __future__ import annotations
