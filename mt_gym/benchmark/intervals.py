@@ -163,8 +163,8 @@ def interval_markdown(estimates: Mapping[str, Any], labels: Mapping[str, str]) -
         f"stratified bootstrap over runs within each case, {estimates['reps']} replications, "
         f"seed {estimates['seed']} (rliable's statistics); a bootstrap of 3 runs understates the "
         "spread between seeds, and with 1 run the interval is the point. P(better than `lqr`): "
-        "per case the fraction of the family's runs with a lower J than the LQR's (ties half), averaged over the cases. The profiles: "
-        "`performance_profiles.png`.",
+        "per case the fraction of the family's runs with a lower J than the LQR's (ties half), "
+        "averaged over the cases. The profiles: `performance_profiles.png`.",
     ]
     return "\n".join(lines) + "\n"
 
