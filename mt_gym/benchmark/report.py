@@ -457,26 +457,39 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
         paths["cost_vs_bound"] = out / "cost_vs_bound.png"
         save_figure(fig, paths["cost_vs_bound"])
         plt.close(fig)
-    # 3. learning curves from the shipped evaluations.npz
-    curves = [(agent_folder(a), Path(a.files["evaluations"]), a) for a in agents
-              if Path(a.files["evaluations"]).exists()]
+    # 3. learning curves from the shipped evaluations.npz, per family over its seeds
+    curves: dict[str, list[tuple[Any, Any, Any]]] = {}
+    for a in agents:
+        if Path(a.files["evaluations"]).exists():
+            family = agent_family(a.config) if a.config else agent_folder(a).parent.name
+            with np.load(a.files["evaluations"]) as d:
+                curves.setdefault(family, []).append(
+                    (d["timesteps"], d["costs"].mean(axis=1), d["successes"].mean(axis=1)))
     if curves:
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-        for folder, f, a in curves:
-            algo = agent_family(a.config) if a.config else folder.parent.name
-            with np.load(f) as d:
-                t, j, s = d["timesteps"], d["costs"].mean(axis=1), d["successes"].mean(axis=1)
-            kw = {"color": COLORS.get(algo), "alpha": 0.8, "lw": 1}
-            axes[0].plot(t, j, label=f"{algo} {folder.name.rsplit('_', 1)[1]}", **kw)
-            axes[1].plot(t, s, **kw)
+        for family, seeds in curves.items():
+            # the seeds' common evaluation grid (the same budget gives the same grid)
+            t = min((c[0] for c in seeds), key=len)
+            j = np.array([np.interp(t, c[0], c[1]) for c in seeds])
+            ok = np.array([np.interp(t, c[0], c[2]) for c in seeds])
+            color = COLORS.get(family)
+            for ax, y in ((axes[0], j), (axes[1], ok)):
+                ax.plot(t, np.median(y, axis=0), color=color, lw=1.2,
+                        label=f"{family} ({len(seeds)} seeds)")
+                if len(seeds) > 1:
+                    ax.fill_between(t, y.min(axis=0), y.max(axis=0), color=color, alpha=0.2,
+                                    lw=0)
         axes[0].set_yscale("log")
         for ax in axes:  # SAC's budget is a tenth of PPO's: a log axis shows both
             ax.set_xscale("log")
-        axes[0].set_xlabel("env steps")
-        axes[0].set_ylabel("mean J on the validation set [s]")
-        axes[1].set_xlabel("env steps")
-        axes[1].set_ylabel("validation success rate")
+            ax.set_xlabel("env steps")
+        axes[0].set_ylabel("validation mean J [s]: median over seeds")
+        axes[1].set_ylabel("validation success rate: median over seeds")
         axes[0].legend(fontsize=8)
+        # The seeds' range holds the median with probability 1 - 2^(1-n) for n seeds (an
+        # order-statistic interval, whatever the distribution): 75 % for 3 seeds.
+        fig.suptitle("learning curves; band: the seeds' range (for n seeds a "
+                     "1 - 2^(1-n) interval of the median)", fontsize=9)
         fig.tight_layout()
         paths["learning_curves"] = out / "learning_curves.png"
         save_figure(fig, paths["learning_curves"])
