@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import mt_gym  # noqa: F401  (registers the env)
+from mt_gym.ids import ENV_ID
 from mt_gym.plant import PlantParams, exact_step
 from mt_gym.task import RewardWeights, TerminalRegion, TerminationLimits, observation_scale
 
@@ -121,7 +122,7 @@ def whole_step_comparison(args: Args) -> None:
     task = (1.0 / observation_scale(p), np.array(list(vars(region).values())),
             np.array([w.error / p.error_bound**2, w.velocity, w.effort]))
     kernel = fused_kernel()
-    ours = gym.make_vec("AgonistAntagonist-v0", num_envs=n)
+    ours = gym.make_vec(ENV_ID, num_envs=n)
     cartpole = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
     ours.reset(seed=0)
     cartpole.reset(seed=0)
@@ -144,7 +145,7 @@ def whole_step_comparison(args: Args) -> None:
         count[0] += 1
 
     fused()
-    contestants = {"fused numba kernel": fused, "AgonistAntagonist-v0 native": env_step,
+    contestants = {"fused numba kernel": fused, f"{ENV_ID} native": env_step,
                    "CartPoleVectorEnv": cart_step}
     times: dict[str, list[float]] = {name: [] for name in contestants}
     for _ in range(args.rounds):

@@ -21,6 +21,7 @@ import jax
 import numpy as np
 
 from mt_gym.envs import AgonistAntagonistVectorEnv
+from mt_gym.ids import ENV_ID
 
 
 def native_rate(n: int, steps: int, repeats: int) -> float:
@@ -42,7 +43,7 @@ def jax_rate(n: int, steps: int, repeats: int, impl: str) -> tuple[float, float]
 
     from mt_gym.jax import make
 
-    env, params = make("AgonistAntagonist-v0")
+    env, params = make(ENV_ID)
     u = jnp.broadcast_to(jnp.array([0.1, 0.12]), (n, 2))
 
     def run(key):

@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import mt_gym
+from mt_gym.ids import ENV_ID
 from mt_gym.benchmark.cases import RestStarts
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import SwitchedLQR
@@ -67,7 +68,7 @@ def main(args: Args) -> dict:
                           progress=args.progress)
 
     lqr = SwitchedLQR(control_dt=args.control_dt, params=params)
-    env = gym.make("AgonistAntagonist-v0", params=params, control_dt=args.control_dt,
+    env = gym.make(ENV_ID, params=params, control_dt=args.control_dt,
                    horizon=args.horizon, max_episode_steps=steps)
     rows = []
     for e, x0, opt in zip(errors, starts, optimal, strict=True):

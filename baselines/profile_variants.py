@@ -22,7 +22,8 @@ import gymnasium as gym
 
 import mt_gym  # noqa: F401  (registers the env)
 from mt_gym.cli.args import parse_dataclass
-from mt_gym.speed import ALL_VARIANTS, ENV_ID
+from mt_gym.ids import ENV_ID
+from mt_gym.speed import ALL_VARIANTS
 
 
 @dataclass

@@ -49,14 +49,14 @@ import numpy as np
 from mt_gym.benchmark.agents import SHIPPED_AGENTS, agent_control_dt, plant_family
 from mt_gym.benchmark.cases import selection_cases
 from mt_gym.benchmark.config import check_algos
-from mt_gym.benchmark.episodes import ENV_ID, ControllerRun, run_agent, run_optimal, run_policy
+from mt_gym.benchmark.episodes import ControllerRun, run_agent, run_optimal, run_policy
 from mt_gym.benchmark.report import summarise
 from mt_gym.benchmark.robustness.conditions import (
     CONDITIONS,
-    RANDOMIZED_ENV_ID,
     base_observation,
 )
 from mt_gym.checks import require_non_negative_int
+from mt_gym.ids import ENV_ID, RANDOMIZED_ENV_ID
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import (
     AccelerationTrackingLQR,

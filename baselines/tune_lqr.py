@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import mt_gym
+from mt_gym.ids import ENV_ID
 from mt_gym.benchmark.cases import RestStarts
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import LQRWeights, SwitchedLQR
@@ -177,7 +178,7 @@ def main(args: Args) -> dict:
         LQRWeights(1.0, best["velocity_weight"], effort=best["effort_weight"]), args.control_dt
     )
     env = gym.make(
-        "AgonistAntagonist-v0", control_dt=args.control_dt, horizon=args.horizon,
+        ENV_ID, control_dt=args.control_dt, horizon=args.horizon,
         max_episode_steps=steps,
     )
     traj = rollout(env, chosen, options={"error": args.paper_error})

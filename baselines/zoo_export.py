@@ -20,7 +20,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from mt_gym import ENV_IDS
+from mt_gym.ids import ENV_IDS
 from mt_gym.rl.zoo import ALGOS, agent_files, convert_agent_folder
 
 

@@ -18,6 +18,7 @@ from .benchmark.cases import benchmark_cases
 from .controllers import SwitchedLQR, SwitchedTanhPD
 from .cost import BenchmarkCost
 from .evaluation import Trajectory, rollout
+from .ids import ENV_IDS
 from .plant import MusculotendonParams, PlantParams
 
 __version__ = "0.1.0"
@@ -34,15 +35,6 @@ def __getattr__(name: str) -> Any:
 
         return load_agent
     raise AttributeError(f"module 'mt_gym' has no attribute {name!r}")
-
-#: Registered ids and their keyword arguments (mappings, as YAML files would give them).
-ENV_IDS = {
-    "AgonistAntagonist-v0": {},
-    # |r| <= 40 mm within 0.1-0.5 Hz; starts within 50 mm of the moving target
-    "AgonistAntagonistTracking-v0": {"reference": {"kind": "random"}, "reset_error": 0.05},
-    # mass, viscosity, F0M, time constants and LsT per episode (ParameterRandomization())
-    "AgonistAntagonistRandomized-v0": {"randomization": True},
-}
 
 for _id, _kwargs in ENV_IDS.items():
     if _id not in registry:

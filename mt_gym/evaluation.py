@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from .controllers.base import Policy
+from .controllers.base import Predictor
 from .task import integral_squared_error, settling_time
 
 __all__ = ["Trajectory", "rollout"]
@@ -54,7 +54,7 @@ class Trajectory:
 
 def rollout(
     env: gym.Env,
-    policy: Policy,
+    policy: Predictor,
     *,
     seed: int | None = None,
     options: dict[str, Any] | None = None,

@@ -22,11 +22,10 @@ import numpy as np
 
 from .files import replace_marked_block, write_text_atomic
 from .plant import PlantParams, compiled, exact_step
+from .ids import ENV_ID
 from .record_paths import recorded_path
 
 __all__ = ["SpeedArgs", "run"]
-
-ENV_ID = "AgonistAntagonist-v0"
 
 
 @dataclass

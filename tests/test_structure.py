@@ -18,7 +18,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "mt_gym"
 #: Layer of each unit (top-level module or package of mt_gym), bottom first: a module may import
 #: its own unit and units of a lower layer only (imports run downwards, STYLE.md).
 LAYERS = [
-    {"checks", "files", "portable", "record_paths"},
+    {"checks", "files", "ids", "portable", "record_paths"},
     {"plant"},
     {"task"},
     {"variants", "controllers"},
@@ -34,7 +34,7 @@ LAYERS = [
 RANK = {unit: k for k, layer in enumerate(LAYERS) for unit in layer}
 MODULES = sorted(p for p in ROOT.rglob("*.py") if p != ROOT / "__init__.py")
 GYM_FREE = ("plant", "controllers", "analysis", "variants", "task", "cost", "checks", "files",
-            "portable", "record_paths")
+            "ids", "portable", "record_paths")
 
 
 def _name(path: pathlib.Path) -> str:

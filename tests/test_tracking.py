@@ -180,7 +180,7 @@ def test_jerk_estimates_are_the_formulas_per_row_and_cleared_at_episode_start():
     ctrl = JerkTrackingLQR()
     ctrl.reset(2)
     for k, o in enumerate(obs):
-        ctrl.start_episodes(np.array([False, k == 2]), 2)  # row 1 starts over at k = 2
+        ctrl.reset(2, np.array([False, k == 2]))  # row 1 starts over at k = 2
         v = ctrl.reference(o, np.array([1.0]))
     observed = rates * VELOCITY_SCALE
     np.testing.assert_allclose(v[0, 2:], _estimates(observed[:, 0])[-1], rtol=1e-12)

@@ -18,9 +18,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..controllers import CoarseControlPeriodWarning, Policy
+from ..controllers import CoarseControlPeriodWarning, Predictor
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory, rollout
+from ..ids import ENV_ID
 from .agents import ScoredAgent, agent_control_dt, agent_family
 from .cases import BenchmarkCase
 from .metrics import METRIC_NAMES, episode_metrics
@@ -41,10 +42,6 @@ class ProgressLog:
     def __call__(self, text: str) -> None:
         if self.enabled:
             print(f"[{self.elapsed():6.1f} s] {text}", flush=True)
-
-#: The env every controller is scored on unless a condition says otherwise.
-ENV_ID = "AgonistAntagonist-v0"
-
 
 @dataclass
 class ControllerRun:
@@ -92,7 +89,7 @@ def _row(case: BenchmarkCase, status: str, control_dt: float,
     return row
 
 
-def run_policy(name: str, family: str, policy: Policy, control_dt: float,
+def run_policy(name: str, family: str, policy: Predictor, control_dt: float,
                cases: list[BenchmarkCase], cost: BenchmarkCost,
                seed: int | None = None, *, env_id: str = ENV_ID,
                env_kwargs: Mapping[str, Any] | None = None,
@@ -184,7 +181,7 @@ def run_optimal(cases: list[BenchmarkCase], cost: BenchmarkCost, cache_dir: str 
     return run
 
 
-def score_states(policy: Policy, states: np.ndarray, env: gym.Env,
+def score_states(policy: Predictor, states: np.ndarray, env: gym.Env,
                  cost: BenchmarkCost) -> dict[str, np.ndarray]:
     """Roll ``policy`` out in ``env`` from each state: return, length, ``J``, success (the
     training validation's scores, ``evaluations.npz``)."""

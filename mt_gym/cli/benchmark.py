@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 from ..benchmark import BenchmarkConfig, run_benchmark
+from ..ids import ENV_ID
 from .scoring import parse_scoring_config
 
 __all__ = ["main"]
@@ -22,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
                              trust_pickles=config.trust_pickles)
         if not agents:
             raise ValueError(f"agents_dir: no {'/'.join(config.algos)} agent in "
-                             f"{config.agents_dir!r} ({{algo}}/AgonistAntagonist-v0_{{seed}}/); "
+                             f"{config.agents_dir!r} ({{algo}}/{ENV_ID}_{{seed}}/); "
                              "--agents-dir '' scores the references only")
     summary = run_benchmark(config, agents)
     print(json.dumps({k: summary[k] for k in ("n_cases", "wall_time_s")}, indent=None))

@@ -20,6 +20,7 @@ from ..checks import require_positive
 from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD
 from ..evaluation import Trajectory, rollout
 from ..files import RESULTS_ROOT, save_figure
+from ..ids import ENV_ID
 from .args import parse_dataclass
 
 __all__ = ["main"]
@@ -33,7 +34,7 @@ class DemoConfig:
     """output folder (results/demo holds the committed copies that the README shows)"""
     agents_dir: str = SHIPPED_AGENTS
     """folder of the agent: 'shipped' for those installed with mt_gym"""
-    agent: str = "ppo/AgonistAntagonist-v0_1"
+    agent: str = f"ppo/{ENV_ID}_1"
     """agent shown, {algo}/{env}_{seed} in agents_dir (ppo-1: the best nominal PPO seed in
     results/benchmark); '' for none"""
     optimal_cache: str = "results/benchmark/optimal_cache"

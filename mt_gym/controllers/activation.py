@@ -77,13 +77,14 @@ class ActivationCompensated(StateFeedback):
         if check is not None:
             check(control_dt)
 
-    def reset(self) -> None:
-        """The controller's."""
-        self.controller.reset()
-
-    def start_episodes(self, episode_start: NDArray[np.bool_] | None, n: int) -> None:
+    def reset(self, n: int = 1, rows: NDArray[np.bool_] | None = None) -> None:
         """The controller's (its per-row memory, if any)."""
-        self.controller.start_episodes(episode_start, n)
+        self.controller.reset(n, rows)
+
+    @property
+    def episodes(self) -> int | None:
+        """The controller's."""
+        return self.controller.episodes
 
     def compensate(self, excitations: NDArray[Any], activations: NDArray[np.float64]
                    ) -> NDArray[np.float64]:
@@ -93,9 +94,9 @@ class ActivationCompensated(StateFeedback):
         return np.clip(np.asarray(excitations, np.float64) * c3 / (c3 - c2 * activations),
                        0.0, 1.0)
 
-    def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+    def act(self, observations: NDArray[np.float64]) -> NDArray[np.float64]:
         """The controller's excitations for env observations, compensated at their observed
         activations (entries 4 and 5)."""
-        v = self.controller.act(observations, single)
+        v = self.controller.act(observations)
         state = from_observation(observations[:, :6], observation_scale(self.params))
         return self.compensate(v, state[:, 4:6])

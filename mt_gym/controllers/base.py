@@ -1,5 +1,11 @@
-"""The one policy interface, stable-baselines3's ``predict``, and the one ``predict`` of every
-controller that acts on the physical state (:class:`StateFeedback`)."""
+"""The one policy interface of the controllers (:class:`Policy`), SB3's ``predict`` derived
+from it once, and the state feedbacks built on it (:class:`StateFeedback`, :class:`LQRBased`).
+
+A controller says two things: what it does with a batch of observations (:meth:`Policy.act`)
+and how it starts new episodes (:meth:`Policy.reset`). :meth:`Policy.predict` is the only
+place that turns SB3's call (one observation or a batch, ``episode_start`` flags) into those
+two, so every controller reads observations, batches and episode starts alike.
+"""
 
 from __future__ import annotations
 
@@ -13,15 +19,16 @@ from numpy.typing import ArrayLike, NDArray
 from ..plant import PlantParams
 from ..task import from_observation, observation_scale
 
-__all__ = ["Policy", "StateFeedback", "ControlPeriodMismatchWarning"]
+__all__ = ["Policy", "Predictor", "StateFeedback", "ControlPeriodMismatchWarning",
+           "split_signed"]
 
 
 @runtime_checkable
-class Policy(Protocol):
+class Predictor(Protocol):
     """Anything that maps observations to actions as ``BasePolicy.predict`` does in SB3.
 
-    Analytic controllers and trained agents both satisfy it, so one evaluation function scores
-    them alike.
+    Analytic controllers (:class:`Policy`) and trained agents both satisfy it, so one
+    evaluation function scores them alike.
     """
 
     def predict(
@@ -42,43 +49,43 @@ def batched(observation: Any) -> tuple[np.ndarray, bool]:
     return (obs[None] if single else obs), single
 
 
-class StateFeedback:
-    """Base of the controllers that act on the physical state: one :meth:`predict` for all.
+def split_signed(w: Any) -> NDArray[np.float64]:
+    """``(u1, u2) = (clip(w, 0, 1), clip(-w, 0, 1))``: a signed excitation ``w`` (...,) split
+    over the agonist and the antagonist, (..., 2).
 
-    :meth:`predict` maps env observations back to physical states with the observation scale
-    of :attr:`params` (eq. (14)'s units), and returns :meth:`feedback` of that batch in
-    :attr:`action_dtype`; ``episode_start`` true calls :meth:`reset`. A subclass defines
-    :meth:`excitation` (a pure state feedback: the switched PD, the LQR) or overrides
-    :meth:`feedback` (a controller with memory: the NMPC).
+    Every controller and action wrapper with a signed output goes through it, so that their
+    excitations agree to the bit.
+
+    >>> split_signed(np.array([0.25, -2.0])).tolist()
+    [[0.25, 0.0], [0.0, 1.0]]
+    """
+    return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
+
+
+class Policy:
+    """Base of every controller: :meth:`act` and :meth:`reset`, and SB3's :meth:`predict`.
+
+    A subclass defines :meth:`act` (excitations for a batch of env observations) and, if it
+    remembers anything of an episode, :meth:`reset` and :attr:`episodes`.
     """
 
     #: dtype of the actions :meth:`predict` returns (float64 where replays must be exact).
     action_dtype: type = np.float32
-    params: PlantParams
 
-    def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
-        """Excitations ``(u1, u2)`` for physical states, batched: (..., 6) -> (..., 2)."""
+    def act(self, observations: NDArray[np.float64]) -> NDArray[Any]:
+        """Excitations (n, 2) for a batch of env observations (n, k)."""
         raise NotImplementedError
 
-    def feedback(self, states: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
-        """Excitations for a batch of physical states (shape (n, 6)); ``single`` says the batch
-        is one observation of one episode."""
-        return self.excitation(states)
+    def reset(self, n: int = 1, rows: NDArray[np.bool_] | None = None) -> None:
+        """Start new episodes in a batch of ``n``: in every row, or only in the rows where
+        ``rows`` is true (SB3's per-row ``episode_start``). Nothing to forget by default."""
 
-    def reset(self) -> None:
-        """Forget what the controller remembers of an episode (nothing by default)."""
-
-    def start_episodes(self, episode_start: NDArray[np.bool_] | None, n: int) -> None:
-        """SB3's ``episode_start`` (one flag per row of a batch of ``n``, or None): by default
-        any true flag calls :meth:`reset`; a controller with per-row memory clears those rows."""
-        if episode_start is not None and np.any(episode_start):
-            self.reset()
-
-    def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[Any]:
-        """Excitations for a batch of env observations (n, 6): :meth:`feedback` of the physical
-        states; a controller that reads more of the observation (a reference) overrides it."""
-        return self.feedback(from_observation(observations, observation_scale(self.params)),
-                             single)
+    @property
+    def episodes(self) -> int | None:
+        """Rows of the batch whose episodes the policy remembers; ``None`` (the default) for
+        a policy without per-row memory. :meth:`predict` starts new episodes in every row when
+        a batch of another size comes."""
+        return None
 
     def predict(
         self,
@@ -89,13 +96,35 @@ class StateFeedback:
     ) -> tuple[NDArray[Any], None]:
         """Actions for env observations (one or a batch), with SB3's ``predict`` signature."""
         obs, single = batched(observation)
-        self.start_episodes(None if episode_start is None else np.asarray(episode_start, bool),
-                            len(obs))
-        u = np.asarray(self.act(obs, single)).astype(self.action_dtype)
+        n = len(obs)
+        if self.episodes not in (None, n):
+            self.reset(n)
+        if episode_start is not None and np.any(episode_start):
+            # per row only where there is per-row memory: a policy without it starts over
+            rows = (None if self.episodes is None
+                    else np.broadcast_to(np.asarray(episode_start, bool), (n,)))
+            self.reset(n, rows)
+        u = np.asarray(self.act(obs)).astype(self.action_dtype)
         return (u[0] if single else u), None
 
 
-class LQRVariant(StateFeedback):
+class StateFeedback(Policy):
+    """A :class:`Policy` that acts on the physical state: :meth:`act` maps env observations
+    back to physical states with the observation scale of :attr:`params` (eq. (14)'s units)
+    and returns their :meth:`excitation`."""
+
+    params: PlantParams
+
+    def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
+        """Excitations ``(u1, u2)`` for physical states, batched: (..., 6) -> (..., 2)."""
+        raise NotImplementedError
+
+    def act(self, observations: NDArray[np.float64]) -> NDArray[Any]:
+        """:meth:`excitation` of the physical states of env observations (n, 6)."""
+        return self.excitation(from_observation(observations, observation_scale(self.params)))
+
+
+class LQRBased(StateFeedback):
     """A :class:`StateFeedback` built on a :class:`~mt_gym.controllers.SwitchedLQR` (its
     ``lqr`` field): the design plant, control period and undelayed feedback are the LQR's."""
 

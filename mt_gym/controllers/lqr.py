@@ -38,7 +38,7 @@ from .. import portable
 from ..checks import require_non_negative, require_positive
 from ..plant import PlantParams
 from ..task import observation_scale
-from .base import ControlPeriodMismatchWarning, StateFeedback, warn_unless_period
+from .base import ControlPeriodMismatchWarning, StateFeedback, split_signed, warn_unless_period
 
 __all__ = ["ControlPeriodMismatchWarning", "LQRWeights", "SwitchedLQR", "lqr_gain"]
 
@@ -245,8 +245,7 @@ class SwitchedLQR(StateFeedback):
 
     def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
         """``(clip(w, 0, 1), clip(-w, 0, 1))`` for physical states, batched: (..., 6) -> (..., 2)."""
-        w = self.signed_excitation(state)
-        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
+        return split_signed(self.signed_excitation(state))
 
     def closed_loop_eigenvalues(self) -> NDArray[np.complex128]:
         """Eigenvalues of ``Ad - Bd K`` (discrete time, unsaturated) of the difference model."""

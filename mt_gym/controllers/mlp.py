@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import portable
-from .base import batched, warn_unless_period
+from .base import Policy, split_signed, warn_unless_period
 
 __all__ = ["MLPPolicy"]
 
@@ -23,7 +23,7 @@ __all__ = ["MLPPolicy"]
 _OBS_CLIP = 10.0
 
 
-class MLPPolicy:
+class MLPPolicy(Policy):
     """``w = clip(f(o) + o · s, -1, 1)`` with ``o = normalise(obs)``, ``(u1, u2) = (max(w, 0),
     max(-w, 0))``: ``f`` tanh layers and a linear output, ``s`` an optional linear skip (a
     state feedback the network corrects).
@@ -78,11 +78,6 @@ class MLPPolicy:
         warn_unless_period(f"this policy was trained at {self.control_dt} s", self.control_dt,
                            control_dt)
 
-    def predict(self, observation: ArrayLike, state: Any = None,
-                episode_start: Any = None, deterministic: bool = True,
-                ) -> tuple[NDArray[np.float32], None]:
-        """Excitations for env observations (one or a batch), SB3's ``predict`` signature."""
-        obs, single = batched(observation)
-        w = self.signed_excitation(obs)
-        u = np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1).astype(np.float32)
-        return (u[0] if single else u), None
+    def act(self, observations: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(u1, u2)`` of :meth:`signed_excitation` for a batch of observations (n, 6)."""
+        return split_signed(self.signed_excitation(observations))

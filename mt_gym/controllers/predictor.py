@@ -27,19 +27,19 @@ from numpy.typing import ArrayLike, NDArray
 from ..checks import require_non_negative_int
 from ..plant import exact_step
 from ..task import from_observation, observation_scale
-from .base import LQRVariant, batched
+from .base import LQRBased, batched
 from .lqr import SwitchedLQR
 
 __all__ = ["DelayCompensatedLQR"]
 
 
 @dataclass
-class DelayCompensatedLQR(LQRVariant):
+class DelayCompensatedLQR(LQRBased):
     """:class:`SwitchedLQR` on the state predicted over ``delay`` periods (module docstring).
 
-    A :class:`~mt_gym.controllers.StateFeedback` whose :meth:`feedback` remembers the actions of
-    each episode of the batch; SB3's per-row ``episode_start`` clears the history of those
-    rows only (:meth:`start_episodes`).
+    A :class:`~mt_gym.controllers.Policy` that remembers the actions of each episode of the
+    batch; SB3's per-row ``episode_start`` clears the history of those rows only
+    (:meth:`reset`).
 
     Parameters
     ----------
@@ -70,18 +70,18 @@ class DelayCompensatedLQR(LQRVariant):
         self._step = exact_step(self.lqr.params, self.lqr.control_dt)
         self._scale = observation_scale(self.lqr.params)
 
-    def reset(self, n: int = 1) -> None:
-        """Forget the past actions of ``n`` episodes (a new episode in each)."""
-        self._history = [[] for _ in range(n)]
-
-    def start_episodes(self, episode_start: NDArray[np.bool_] | None, n: int) -> None:
-        """Clear the history of the rows whose ``episode_start`` is true; without it the first
-        call, or a call with a new batch size, starts new episodes."""
-        if len(self._history) != n:
-            self.reset(n)
-        if episode_start is not None:
-            for i in np.flatnonzero(np.broadcast_to(episode_start, (n,))):
+    def reset(self, n: int = 1, rows: NDArray[np.bool_] | None = None) -> None:
+        """Forget the past actions of ``n`` episodes, or of the true ``rows`` only."""
+        if rows is None or len(self._history) != n:
+            self._history = [[] for _ in range(n)]
+        else:
+            for i in np.flatnonzero(rows):
                 self._history[i] = []
+
+    @property
+    def episodes(self) -> int:
+        """Rows of history held (0 before the first call)."""
+        return len(self._history)
 
     def _predicted(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """``x̂_k`` from the observed physical states ``x_{k-d}`` (n, 6) and the history."""
@@ -102,8 +102,9 @@ class DelayCompensatedLQR(LQRVariant):
         obs, _ = batched(observation)
         return self._predicted(from_observation(obs[:, :6], self._scale))
 
-    def feedback(self, states: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+    def act(self, observations: NDArray[np.float64]) -> NDArray[np.float32]:
         """:meth:`excitation` of the predicted states; each row's action joins its history."""
+        states = from_observation(observations, self._scale)
         u = self.excitation(self._predicted(states)).astype(np.float32)
         if self.delay:
             for i, past in enumerate(self._history):

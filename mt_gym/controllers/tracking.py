@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import portable
 from ..checks import require_non_negative
 from ..task import VELOCITY_SCALE, from_observation, observation_scale
-from .base import LQRVariant
+from .base import LQRBased, split_signed
 from .lqr import SwitchedLQR, difference_model
 
 __all__ = ["AccelerationTrackingLQR", "JerkTrackingLQR", "TrackingLQR", "exosystem",
@@ -118,7 +118,7 @@ def observed_reference(observations: NDArray[np.float64], scale: NDArray[np.floa
                     axis=-1)
 
 
-class _ReferenceFeedforward(LQRVariant):
+class _ReferenceFeedforward(LQRBased):
     """What the trackers share: the design of :meth:`design_exosystem` (the regulator equations
     of the module docstring), and the LQR plus its feed-forward of the reference vector that
     :meth:`reference` reads from a tracking observation (8 entries); with 6, the LQR."""
@@ -155,15 +155,14 @@ class _ReferenceFeedforward(LQRVariant):
         polynomial designs; remembers nothing."""
         return self.lqr.signed_excitation(state) + portable.dot(reference, self.feedforward)
 
-    def act(self, observations: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+    def act(self, observations: NDArray[np.float64]) -> NDArray[np.float64]:
         """Excitations for env observations: with the reference's entries (8), the LQR plus the
         feed-forward of :meth:`reference`; with 6, the plain LQR."""
         if observations.shape[1] < 8:
-            return super().act(observations, single)
+            return super().act(observations)
         scale = observation_scale(self.lqr.params)
         x = from_observation(observations[:, :6], scale)
-        w = self.signed_excitation(x, self.reference(observations, scale))
-        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
+        return split_signed(self.signed_excitation(x, self.reference(observations, scale)))
 
 
 @dataclass(frozen=True)
@@ -221,7 +220,7 @@ class TrackingLQR(_ReferenceFeedforward):
 class _RateMemory(_ReferenceFeedforward):
     """A tracker that remembers each row's last :attr:`RATES` observed rates ``ṙ`` (newest
     first; NaN where an episode has not had them yet): SB3's per-row ``episode_start`` clears
-    those rows (:meth:`start_episodes`)."""
+    those rows (:meth:`reset`)."""
 
     RATES: ClassVar[int] = 1
     lqr: SwitchedLQR = field(default_factory=SwitchedLQR)
@@ -232,17 +231,17 @@ class _RateMemory(_ReferenceFeedforward):
     def __post_init__(self) -> None:
         self.feedforward = self._designed_feedforward()
 
-    def reset(self, n: int = 1) -> None:
-        """Forget the last rates of ``n`` episodes (a new episode in each)."""
-        self._rates = np.full((n, self.RATES), np.nan)
+    def reset(self, n: int = 1, rows: NDArray[np.bool_] | None = None) -> None:
+        """Forget the last rates of ``n`` episodes, or of the true ``rows`` only."""
+        if rows is None or len(self._rates) != n:
+            self._rates = np.full((n, self.RATES), np.nan)
+        else:
+            self._rates[rows] = np.nan
 
-    def start_episodes(self, episode_start: NDArray[np.bool_] | None, n: int) -> None:
-        """Forget the rows whose ``episode_start`` is true; without it the first call, or a
-        call with a new batch size, starts new episodes."""
-        if len(self._rates) != n:
-            self.reset(n)
-        if episode_start is not None:
-            self._rates[np.broadcast_to(episode_start, (n,))] = np.nan
+    @property
+    def episodes(self) -> int:
+        """Rows of rates held (0 before the first call)."""
+        return len(self._rates)
 
     def _remember(self, rate: NDArray[np.float64]) -> None:
         """Keep this call's observed rates, newest first."""
@@ -263,7 +262,7 @@ class AccelerationTrackingLQR(_RateMemory):
     smooth reference the estimate lags by half a period.
 
     A :class:`~mt_gym.controllers.StateFeedback` with memory of each row's last ``ṙ``: SB3's
-    per-row ``episode_start`` clears those rows (:meth:`start_episodes`). On a 6-entry
+    per-row ``episode_start`` clears those rows (:meth:`reset`). On a 6-entry
     observation (no reference) it is :class:`SwitchedLQR`.
 
     Parameters

@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..ids import ENV_ID
 from .env import make
 
 __all__ = ["vector_contestant"]
@@ -27,7 +28,7 @@ def vector_contestant(n_envs: int, env_steps: int, seed: int) -> tuple[Callable[
     The env computes in float64, set for these calls only (``jax.enable_x64``)."""
     steps = max(env_steps // n_envs, 20)
     with jax.enable_x64(True):
-        env, params = make("AgonistAntagonist-v0")
+        env, params = make(ENV_ID)
         # 16 batches of uniform excitations, cycled, as the native env's contestant does
         actions = jnp.asarray(np.random.default_rng(seed).uniform(0, 1, (16, n_envs, 2)))
 

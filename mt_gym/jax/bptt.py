@@ -37,6 +37,7 @@ import optax
 from ..controllers import SwitchedLQR
 from ..controllers.lqr import DIFFERENCE_MAP
 from ..cost import BenchmarkCost
+from ..ids import ENV_ID
 from ..task import observation_scale
 from .env import make
 
@@ -100,7 +101,7 @@ def signed_excitation(theta: dict[str, Any], obs: Array) -> Array:
 def make_train(config: BPTTConfig) -> tuple[Any, Any]:
     """``(train, cost)``: ``train(key) -> (theta, losses)`` to ``jit``, and
     ``cost(theta, x0) -> J`` [s] of one start state (the benchmark's cost on the JAX env)."""
-    env, params = make("AgonistAntagonist-v0")
+    env, params = make(ENV_ID)
     benchmark = BenchmarkCost()
     dt = float(params.control_dt)
     steps = benchmark.steps(dt)

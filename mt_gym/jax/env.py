@@ -47,6 +47,7 @@ import numpy as np
 
 from ..envs.config import REFERENCE_BOUNDS, EnvConfig, EnvKwargs
 from ..envs.variant_batch import VariantBatch
+from ..ids import ENV_ID
 from ..task import VELOCITY_SCALE, observation_scale
 from ..variants import Variants
 from ..variants.reference import RandomReference, SineReference, StepReference
@@ -390,7 +391,7 @@ class AgonistAntagonist:
     ((6,), 'float32', 1, False)
     """
 
-    def __init__(self, params: EnvParams, name: str = "AgonistAntagonist-v0") -> None:
+    def __init__(self, params: EnvParams, name: str = ENV_ID) -> None:
         self._default_params = params
         self._name = name
 
@@ -632,12 +633,12 @@ def params_of(config: EnvConfig, variants: Variants) -> EnvParams:
 
 def registered_envs() -> dict[str, dict[str, Any]]:
     """The ids :func:`make` knows and their keyword arguments: those of :data:`mt_gym.ENV_IDS`."""
-    from .. import ENV_IDS
+    from ..ids import ENV_IDS
 
     return {name: dict(kwargs) for name, kwargs in ENV_IDS.items()}
 
 
-def make(name: str = "AgonistAntagonist-v0", **kwargs: Any) -> tuple[AgonistAntagonist, EnvParams]:
+def make(name: str = ENV_ID, **kwargs: Any) -> tuple[AgonistAntagonist, EnvParams]:
     """``(env, env.default_params)`` of a registered id, as ``gymnax.make`` returns them.
 
     ``kwargs`` are those of ``gym.make(name, **kwargs)`` (:class:`~mt_gym.envs.EnvKwargs`,

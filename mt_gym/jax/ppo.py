@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ..ids import ENV_ID
 from .env import make
 
 __all__ = ["PPOConfig", "export_policy", "make_train"]
@@ -75,7 +76,7 @@ class PPOConfig:
     """reward per step inside the band"""
     abs_weight: float = 0.1
     """weight of ``|x̃1|/e_s`` in the shaping"""
-    env_id: str = "AgonistAntagonist-v0"
+    env_id: str = ENV_ID
     """the task"""
 
     @property

@@ -8,18 +8,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..checks import require_positive
-from ..controllers.base import StateFeedback, warn_unless_period
+from ..controllers.base import Policy, warn_unless_period
 from ..controllers.lqr import LQRWeights
 from ..cost import DEFAULT_EFFORT_WEIGHT, BenchmarkCost
 from ..plant import PlantParams
-from ..task import TerminationLimits, is_terminated
+from ..task import TerminationLimits, from_observation, is_terminated, observation_scale
 from .problem import OptimalControlProblem, SolverOptions
 from .result import OptimalResult
 
 __all__ = ["NMPCPolicy"]
 
 
-class NMPCPolicy(StateFeedback):
+class NMPCPolicy(Policy):
     r"""Nonlinear MPC: at every control period, solve the benchmark's optimal-control problem
     over a shorter horizon from the observed state and apply the first excitation.
 
@@ -84,7 +84,7 @@ class NMPCPolicy(StateFeedback):
         self.last_result: OptimalResult | None = None
         self._previous: NDArray[np.float64] | None = None
 
-    def reset(self) -> None:
+    def reset(self, n: int = 1, rows: NDArray[np.bool_] | None = None) -> None:
         """Forget the warm start (the next solve starts from the LQR)."""
         self._previous = None
 
@@ -100,9 +100,11 @@ class NMPCPolicy(StateFeedback):
         """The plant the problem is built on (its observation scale maps observations back)."""
         return self.problem.params
 
-    def feedback(self, states: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
-        """The first excitation of each state's solve. A batch of observations is solved one by
-        one and without warm start memory (which belongs to a single episode)."""
+    def act(self, observations: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The first excitation of each observed state's solve. A batch of several observations
+        is solved one by one and without warm start memory (which belongs to one episode)."""
+        states = from_observation(observations, observation_scale(self.params))
+        single = len(states) == 1
         actions = np.zeros((len(states), 2))
         for i, x in enumerate(states):
             if is_terminated(x, self.problem.params, self.problem.limits):

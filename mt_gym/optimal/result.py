@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..controllers.base import Policy
+
 __all__ = ["OptimalResult", "SequencePolicy", "FILE_FORMAT"]
 
 #: Version of the ``.npz`` layout: 2 adds ``format`` and ``checksum`` to the metadata.
@@ -154,7 +156,7 @@ class OptimalResult:
         return cls(**arrays, **meta), key
 
 
-class SequencePolicy:
+class SequencePolicy(Policy):
     """Open-loop replay of an excitation sequence behind ``predict()``.
 
     Each call returns the next row whatever the observation, so that an optimal sequence can be
@@ -181,20 +183,20 @@ class SequencePolicy:
         self.excitations = u
         self._k = 0
 
-    def reset(self) -> None:
+    action_dtype = np.float64  # the sequence as given, so that the replay is exact
+
+    def reset(self, n: int = 1, rows: NDArray[np.bool_] | None = None) -> None:
+        """Rewind to the first excitation."""
         self._k = 0
 
-    def predict(self, observation: ArrayLike, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[NDArray[np.float64], None]:
-        """The next excitation (float64, so that replay is exact), for one observation."""
-        if episode_start is not None and np.any(episode_start):
-            self._k = 0
-        if np.asarray(observation).ndim != 1:
+    def act(self, observations: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The next excitation (1, 2), whatever the one observation (1, k)."""
+        if len(observations) != 1:
             raise ValueError("SequencePolicy replays one episode: pass a single observation")
         if self._k >= len(self.excitations):
             raise RuntimeError(
                 f"the sequence has {len(self.excitations)} steps and is exhausted; call reset()"
             )
-        u = self.excitations[self._k].copy()
+        u = self.excitations[self._k : self._k + 1].copy()
         self._k += 1
-        return u, None
+        return u

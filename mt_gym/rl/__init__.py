@@ -23,6 +23,4 @@ callbacks    validation on the fixed validation set, checkpoints for ``--resume`
 training     :func:`mt_gym.rl.training.train` (``mt-gym train``)
 """
 
-ENV_ID = "AgonistAntagonist-v0"
-
 __all__: list[str] = []

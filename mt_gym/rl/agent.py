@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..benchmark.agents import agent_label, algo_families, require_agents_dir
-from . import ENV_ID
+from ..ids import ENV_ID
 from .zoo import ALGOS, agent_files, find_agent_dirs, read_record, resolve_agents_dir, shipped_agents_dir
 
 if TYPE_CHECKING:
@@ -414,7 +414,7 @@ def load_agents(root: str | Path, algos: tuple[str, ...] = ALGOS, env_id: str = 
 def robustness_agents(config: RobustnessConfig) -> dict[str, list[TrainedAgent]]:
     """The agents ``config`` selects for the robustness benchmark, per env id: those of the
     nominal plant and, with ``config.randomized``, those of the randomised one."""
-    from ..benchmark.robustness.conditions import RANDOMIZED_ENV_ID
+    from ..ids import RANDOMIZED_ENV_ID
 
     env_ids = [ENV_ID] + ([RANDOMIZED_ENV_ID] if config.randomized else [])
     out = {}

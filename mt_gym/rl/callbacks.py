@@ -17,7 +17,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from ..benchmark.episodes import score_states
 from ..cost import BenchmarkCost
 from ..files import atomic_path, file_digest, write_text_atomic
-from . import ENV_ID
+from ..ids import ENV_ID
 from .agent import TrainedAgent
 from .checkpoint import save_checkpoint
 from .env_factory import make_eval_env

@@ -30,7 +30,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from . import ENV_ID
+from ..ids import ENV_ID
 from .hyperparams import ZooHyperparams, make_env_kwargs
 from .wrappers import WRAPPERS
 
@@ -67,7 +67,7 @@ def make_training_env(
 
 def native_supported(hyperparams: ZooHyperparams) -> bool:
     """Whether the training stack can be built on the native vector env."""
-    from .. import ENV_IDS
+    from ..ids import ENV_IDS
     from .vec_wrappers import VEC_WRAPPERS
 
     return hyperparams.env_id in ENV_IDS and all(name in VEC_WRAPPERS
@@ -77,7 +77,7 @@ def native_supported(hyperparams: ZooHyperparams) -> bool:
 def _native_vec_env(hyperparams: ZooHyperparams, monitor_dir: str | Path | None) -> Any:
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from .. import ENV_IDS
+    from ..ids import ENV_IDS
     from .sb3_vec_env import SB3VecEnv
     from .vec_wrappers import VEC_WRAPPERS
 
@@ -159,7 +159,7 @@ def make_eval_env(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID
         For an ``env_id`` that is not one of :data:`mt_gym.ENV_IDS`, or ``plants`` not one of
         :data:`VALIDATION_PLANTS`.
     """
-    from .. import ENV_IDS
+    from ..ids import ENV_IDS
 
     if env_id not in ENV_IDS:
         raise ValueError(f"env_id {env_id!r} is not one of {sorted(ENV_IDS)}")

@@ -38,7 +38,7 @@ from typing import Any
 
 import yaml
 
-from .. import ENV_IDS
+from ..ids import ENV_IDS
 from ..checks import require_positive
 from ..envs.config import EnvKwargs, episode_steps
 from ..task import RewardWeights, TerminationLimits

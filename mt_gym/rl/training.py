@@ -49,7 +49,7 @@ from ..benchmark.cases import validation_states
 from ..checks import require_non_negative_int, require_positive_int
 from ..cost import BenchmarkCost
 from ..files import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
-from . import ENV_ID
+from ..ids import ENV_ID
 from .env_factory import check_validation_plants
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
 from .zoo import (

@@ -53,6 +53,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
+from ..controllers.base import split_signed
+
 __all__ = ["LastExcitation", "MovingStarts", "PrecisionReward", "PrecisionShaping", "ResidualLQR",
            "ResidualTrackingLQR", "SignedExcitation", "StartDraws", "SymmetricExcitation", "action_kwargs",
            "action_map"]
@@ -86,8 +88,7 @@ class SignedExcitation(gym.ActionWrapper):
     def excitations(w: Any) -> np.ndarray:
         """``(u1, u2) = (clip(w, 0, 1), clip(-w, 0, 1))`` in float32, batched over leading
         axes."""
-        w = np.asarray(w, dtype=np.float64)[..., 0]
-        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1).astype(np.float32)
+        return split_signed(np.asarray(w, dtype=np.float64)[..., 0]).astype(np.float32)
 
     def action(self, action: Any) -> np.ndarray:
         return self.excitations(action)

@@ -64,7 +64,7 @@ import yaml
 
 from ..benchmark.cases import BENCHMARK_SEED
 from ..files import RESULTS_ROOT
-from ..rl import ENV_ID
+from ..ids import ENV_ID
 from ..rl.hyperparams import default_hyperparams_path, parse_hyperparams, read_yaml
 from ..rl.zoo import ALGOS
 from .space import check_space

@@ -11,12 +11,12 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from ...ids import RANDOMIZED_ENV_ID
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
 from ..agents import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
 
 __all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
 
-RANDOMIZED_ENV_ID = "AgonistAntagonistRandomized-v0"
 #: The benchmark's references run here (the PD at 10 ms diverges on the nominal task already).
 ROBUSTNESS_REFERENCES = ("pd-1ms", "lqr")
 #: The LQR given what a condition adds (:func:`mt_gym.benchmark.robustness.run.informed_specs`):

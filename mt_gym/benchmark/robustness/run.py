@@ -31,16 +31,16 @@ from ...controllers import (
 )
 from ...cost import BenchmarkCost
 from ...files import write_text_atomic
+from ...ids import ENV_ID, RANDOMIZED_ENV_ID
 from ..agents import ScoredAgent, agent_control_dt, agent_folder, plant_family
 from ..cases import BenchmarkCase, first_cases
-from ..episodes import ENV_ID, ProgressLog, run_policy
+from ..episodes import ProgressLog, run_policy
 from ..references import reference_controllers
 from ..tables import format_number
 from .conditions import (
     CONDITION_NAMES,
     CONDITIONS,
     FAMILY_ORDER,
-    RANDOMIZED_ENV_ID,
     ROBUSTNESS_REFERENCES,
     Condition,
     base_observation,
