@@ -22,13 +22,13 @@ import gymnasium as gym
 import numpy as np
 
 import mt_gym
-from mt_gym.ids import ENV_ID
 from mt_gym.benchmark.cases import RestStarts
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
 from mt_gym.files import write_json_and_markdown
+from mt_gym.ids import ENV_ID
 from mt_gym.optimal import NMPCPolicy, OptimalControlProblem, solve_batch
 from mt_gym.plant import PlantParams
 from mt_gym.record_paths import recorded_paths

@@ -56,7 +56,6 @@ from mt_gym.benchmark.robustness.conditions import (
     base_observation,
 )
 from mt_gym.checks import require_non_negative_int
-from mt_gym.ids import ENV_ID, RANDOMIZED_ENV_ID
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import (
     AccelerationTrackingLQR,
@@ -68,6 +67,7 @@ from mt_gym.controllers import (
 )
 from mt_gym.cost import BenchmarkCost
 from mt_gym.files import RESULTS_ROOT, write_json_and_markdown, write_text_atomic
+from mt_gym.ids import ENV_ID, RANDOMIZED_ENV_ID
 from mt_gym.record_paths import recorded_path
 from mt_gym.variants.reference import SineReference
 

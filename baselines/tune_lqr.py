@@ -30,13 +30,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 import mt_gym
-from mt_gym.ids import ENV_ID
 from mt_gym.benchmark.cases import RestStarts
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import LQRWeights, SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
 from mt_gym.files import write_json_and_markdown
+from mt_gym.ids import ENV_ID
 from mt_gym.plant import PlantParams, exact_step
 from mt_gym.record_paths import recorded_paths
 from mt_gym.task import TerminationLimits, is_terminated, settling_time

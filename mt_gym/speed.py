@@ -21,8 +21,8 @@ import gymnasium as gym
 import numpy as np
 
 from .files import replace_marked_block, write_text_atomic
-from .plant import PlantParams, compiled, exact_step
 from .ids import ENV_ID
+from .plant import PlantParams, compiled, exact_step
 from .record_paths import recorded_path
 
 __all__ = ["SpeedArgs", "run"]

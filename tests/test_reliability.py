@@ -360,7 +360,7 @@ def test_silent_6_a_resume_with_other_settings_is_refused_naming_the_difference(
 
 @pytest.mark.parametrize(
     ("change", "field"),
-    [({"normalize": {"clip_obs": -1}}, "normalize.clip_obs must be a positive number"),
+    [({"normalize": {"clip_obs": -1}}, "normalize.clip_obs must be a finite number > 0"),
      ({"normalize": {"clip_reward": 0}}, "normalize.clip_reward"),
      ({"n_epochs": -2}, "n_epochs must be an integer >= 1"),
      ({"n_epoch": 2}, "unknown keys ['n_epoch']"),

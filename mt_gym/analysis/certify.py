@@ -54,6 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize, root
 
+from ..checks import require_positive
 from ..plant import PlantParams, exact_step
 from ..task import TerminationLimits, observation_bounds, observation_scale, to_observation
 from .attraction import ellipsoid_points
@@ -687,9 +688,7 @@ def certify(
         if control_dt is None:
             raise ValueError("certify: control_dt is required for a controller without a "
                              "control_dt attribute (pass control_dt=seconds)")
-    control_dt = float(control_dt)
-    if not math.isfinite(control_dt) or control_dt <= 0.0:
-        raise ValueError(f"certify: control_dt must be positive and finite, got {control_dt!r}")
+    control_dt = require_positive("certify: control_dt", control_dt)
     params = params or getattr(controller, "params", None) or PlantParams()
     limits = limits or TerminationLimits()
     scale = observation_scale(params)

@@ -13,43 +13,46 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
+from ..checks import interval, is_integer, is_real
+
 __all__ = ["check_values", "ALGO_KEYS"]
 
 Check = Callable[[Any], str]  # '' when the value is valid, else what it must be
 
 
 def _real(value: Any) -> bool:
-    return (not isinstance(value, bool) and isinstance(value, (int, float))
-            and math.isfinite(value))
+    return is_real(value) and math.isfinite(value)
 
 
 def _int(value: Any) -> bool:
-    return _real(value) and int(value) == value
+    # the zoo's files write counts as floats too (``!!float 1e6``)
+    return is_integer(value, whole_float=True)
 
 
 def int_at_least(low: int) -> Check:
-    return lambda v: "" if _int(v) and v >= low else f"an integer >= {low}"
+    return lambda v: "" if _int(v) and v >= low else f"an integer{interval(low)}"
 
 
 def real_in(low: float, high: float, low_open: bool = False, high_open: bool = False) -> Check:
     def check(v: Any) -> str:
         ok = _real(v) and (v > low if low_open else v >= low) and (v < high if high_open
                                                                     else v <= high)
-        return "" if ok else (f"a number in {'(' if low_open else '['}{low}, {high}"
-                              f"{')' if high_open else ']'}")
+        return "" if ok else f"a finite number{interval(low, high, low_open, high_open)}"
     return check
 
 
 def positive(v: Any) -> str:
-    return "" if _real(v) and v > 0 else "a positive number"
+    return "" if _real(v) and v > 0 else f"a finite number{interval(0, low_open=True)}"
 
 
 def non_negative(v: Any) -> str:
-    return "" if _real(v) and v >= 0 else "a number >= 0"
+    return "" if _real(v) and v >= 0 else f"a finite number{interval(0)}"
 
 
 def boolean(v: Any) -> str:
-    return "" if isinstance(v, bool) else "true or false"
+    return "" if isinstance(v, (bool, np.bool_)) else "true or false"
 
 
 def optional(check: Check) -> Check:

@@ -31,16 +31,15 @@ implicitly (:mod:`mt_gym.rl.env_factory`).
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from ..ids import ENV_IDS
-from ..checks import require_positive
+from ..checks import require_int, require_positive
 from ..envs.config import EnvKwargs, episode_steps
+from ..ids import ENV_IDS
 from ..task import RewardWeights, TerminationLimits
 from .zoo_format import ACTIVATIONS as _ACTIVATIONS
 
@@ -108,10 +107,8 @@ class ZooHyperparams:
 
 
 def _positive_int(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value < 1 or int(value) != value:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
+    # the zoo's files write budgets as floats (``n_timesteps: !!float 1e6``)
+    return require_int(name, value, 1, whole_float=True)
 
 
 def _normalize(value: Any) -> dict[str, Any] | None:

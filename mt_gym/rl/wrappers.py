@@ -53,6 +53,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
+from ..checks import is_real, require_non_negative, require_number, require_positive
 from ..controllers.base import split_signed
 
 __all__ = ["LastExcitation", "MovingStarts", "PrecisionReward", "PrecisionShaping", "ResidualLQR",
@@ -92,6 +93,18 @@ class SignedExcitation(gym.ActionWrapper):
 
     def action(self, action: Any) -> np.ndarray:
         return self.excitations(action)
+
+
+def _real_pair(value: Any) -> tuple[float, float] | None:
+    """``value`` as two floats if it is a sequence of two real numbers (the checks' rule: no
+    booleans, no strings), else ``None``."""
+    try:
+        items = list(value)
+    except TypeError:
+        return None
+    if len(items) != 2 or not all(is_real(v) for v in items):
+        return None
+    return float(items[0]), float(items[1])
 
 
 @lru_cache(maxsize=1)
@@ -277,24 +290,19 @@ class ResidualTrackingLQR(ResidualLQR):
         widths = (cls.GATE_ERROR, cls.GATE_SPEED) if near is True else None if near is False \
             else near
         if widths is not None:
-            try:
-                widths = tuple(float(v) for v in widths)
-                valid = len(widths) == 2 and all(0.0 < v < math.inf for v in widths)
-            except (TypeError, ValueError):
-                valid = False
+            pair = _real_pair(widths)
+            valid = pair is not None and all(0.0 < v < math.inf for v in pair)
+            widths = pair
             if not valid:
                 raise ValueError(f"{cls.__name__}.near_gate must be false, true or two widths "
                                  f"[m, m/s] > 0, e.g. [0.02, 0.2]; got {near!r}")
         value = kwargs.get("outer_error", cls.OUTER_ERROR)
-        try:
-            inner, outer = (float(v) for v in value)
-            valid = 0.0 < inner < outer < math.inf
-        except (TypeError, ValueError):
-            valid = False
+        pair = _real_pair(value)
+        valid = pair is not None and 0.0 < pair[0] < pair[1] < math.inf
         if not valid:
             raise ValueError(f"{cls.__name__}.outer_error must be two errors 0 < E_0 < E_1 [m], "
                              f"e.g. [0.06, 0.08]; got {value!r}")
-        return {"outer_error": (inner, outer), "near_gate": widths}
+        return {"outer_error": pair, "near_gate": widths}
 
     @staticmethod
     def _reference(observation: np.ndarray) -> np.ndarray | None:
@@ -349,12 +357,9 @@ class PrecisionShaping:
     abs_weight: float = 0.0
 
     def __post_init__(self) -> None:
-        for name, positive in (("band", True), ("band_bonus", False), ("abs_weight", False)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or value < 0 or (positive and value == 0):
-                kind = "positive" if positive else "non-negative"
-                raise ValueError(f"PrecisionReward.{name} must be {kind} and finite, got {value!r}")
+        require_positive("PrecisionReward.band", self.band)
+        for name in ("band_bonus", "abs_weight"):
+            require_non_negative(f"PrecisionReward.{name}", getattr(self, name))
 
     def __call__(self, error: Any, terminated: Any, error_scale: float) -> Any:
         """The added reward for errors ``x̃1`` [m] after a step; floats or arrays, so that the
@@ -407,13 +412,9 @@ class StartDraws:
     activation: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in ("fraction", "error", "speed", "activation"):
-            value = getattr(self, name)
-            number = (not isinstance(value, bool) and isinstance(value, (int, float))
-                      and math.isfinite(value))
-            if not (number and (0 <= value <= 1 if name == "fraction" else value > 0)):
-                rule = "in [0, 1]" if name == "fraction" else "positive and finite"
-                raise ValueError(f"MovingStarts.{name} must be {rule}, got {value!r}")
+        require_number("MovingStarts.fraction", self.fraction, 0, 1)
+        for name in ("error", "speed", "activation"):
+            require_positive(f"MovingStarts.{name}", getattr(self, name))
 
     def draw(self, rng: np.random.Generator, params: Any) -> np.ndarray | None:
         """A moving start state (6,), or ``None`` for the env's own start: one uniform draw,

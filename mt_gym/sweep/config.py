@@ -54,7 +54,6 @@ field fails before Ray starts, with a :class:`ValueError` naming it.
 from __future__ import annotations
 
 import copy
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,6 +62,7 @@ from typing import Any
 import yaml
 
 from ..benchmark.cases import BENCHMARK_SEED
+from ..checks import require_bool, require_choice, require_int, require_number, require_str
 from ..files import RESULTS_ROOT
 from ..ids import ENV_ID
 from ..rl.hyperparams import default_hyperparams_path, parse_hyperparams, read_yaml
@@ -201,10 +201,8 @@ class SweepConfig:
 # -- validation helpers --------------------------------------------------------------------------
 
 def _int(name: str, value: Any, minimum: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-            not math.isfinite(value) or int(value) != value or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
+    # a YAML file's counts may be whole floats (the zoo's ``!!float 1e6``)
+    return require_int(name, value, minimum, whole_float=True)
 
 
 def _mapping(name: str, value: Any) -> dict[str, Any]:
@@ -342,9 +340,7 @@ def _unique_list(name: str, value: Any, check: Any) -> tuple[Any, ...]:
 
 
 def _algo(name: str, value: Any) -> str:
-    if value not in ALGOS:
-        raise ValueError(f"{name} must be one of {list(ALGOS)}, got {value!r}")
-    return str(value)
+    return str(require_choice(name, value, ALGOS))
 
 
 def _settings(cls: type, name: str, value: Any, extra: dict[str, Any] | None = None) -> Any:
@@ -355,13 +351,11 @@ def _settings(cls: type, name: str, value: Any, extra: dict[str, Any] | None = N
     for key, default in vars(defaults).items():
         v = data.get(key, default)
         if isinstance(default, bool):
-            if not isinstance(v, bool):
-                raise ValueError(f"{name}.{key} must be true or false, got {v!r}")
+            v = require_bool(f"{name}.{key}", v)
         elif isinstance(default, int):
             v = _int(f"{name}.{key}", v, 1 if key == "threads" else 0)
         elif isinstance(default, str):
-            if not isinstance(v, str):
-                raise ValueError(f"{name}.{key} must be a string, got {v!r}")
+            v = require_str(f"{name}.{key}", v)
             if key == "optimal_cache" and v:
                 v = str(_path(v, f"{name}.{key}"))
         out[key] = v
@@ -447,10 +441,7 @@ def parse_sweep(data: Any, name: str = "sweep", results_dir: str | Path | None =
         budgets = {a: _int("n_timesteps", budget) for a in algos}
     train = _settings(TrainSettings, "train", data.get("train"))
     evaluation = _settings(EvaluationSettings, "evaluation", data.get("evaluation"))
-    time_budget = data.get("time_budget_s", 0)
-    if isinstance(time_budget, bool) or not isinstance(time_budget, (int, float)) \
-            or not math.isfinite(time_budget) or time_budget < 0:
-        raise ValueError(f"time_budget_s must be a non-negative number, got {time_budget!r}")
+    time_budget = require_number("time_budget_s", data.get("time_budget_s", 0), 0)
     # every trial's zoo section, validated now; budgets resolved from the files
     resolved: dict[str, int] = {}
     for variant in envs:

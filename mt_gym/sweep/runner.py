@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from ..checks import require_non_negative_int
 from ..files import make_unique_dir, write_text_atomic
 from ..record_paths import recorded_command
 from .config import SweepConfig
@@ -249,9 +250,8 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
 
     from .aggregate import aggregate
 
-    for name, value in (("max_concurrent", max_concurrent), ("num_cpus", num_cpus)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+    max_concurrent = require_non_negative_int("max_concurrent", max_concurrent)
+    num_cpus = require_non_negative_int("num_cpus", num_cpus)
     if load_records(config.results_dir) and not resume:
         raise ValueError(f"results_dir {config.results_dir} holds the trials of a sweep: pass "
                          "--resume to continue it, or choose another results folder")

@@ -17,8 +17,9 @@ the values. Keys are zoo keys; a dotted key (``policy_kwargs.log_std_init``) is 
 
 from __future__ import annotations
 
-import math
 from typing import Any
+
+from ..checks import require_number
 
 __all__ = ["tune_space"]
 
@@ -38,9 +39,7 @@ def param_name(key: str) -> str:
 
 
 def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return float(value)
+    return require_number(name, value)
 
 
 def check_space(space: dict[str, Any], where: str = "space") -> None:

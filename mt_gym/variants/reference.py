@@ -24,7 +24,6 @@ so that a vector env holds one signal per sub-env.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,6 +32,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import portable
+from ..checks import (
+    require_finite,
+    require_int,
+    require_non_negative,
+    require_number,
+    require_positive,
+)
 from ..plant import compiled
 
 __all__ = ["Reference", "StepReference", "SineReference", "RandomReference"]
@@ -156,11 +162,7 @@ class Reference:
 
 
 def _check(name: str, value: float, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise ValueError(f"{name} must be positive, got {value!r}")
-    return float(value)
+    return require_positive(name, value) if positive else require_finite(name, value)
 
 
 @dataclass(frozen=True)
@@ -183,8 +185,7 @@ class StepReference(Reference):
 
     def __post_init__(self) -> None:
         _check("StepReference.amplitude", self.amplitude)
-        if _check("StepReference.time", self.time) < 0:
-            raise ValueError(f"StepReference.time must be >= 0, got {self.time!r}")
+        require_non_negative("StepReference.time", self.time)
 
     @property
     def max_offset(self) -> float:
@@ -278,14 +279,8 @@ class RandomReference(Reference):
         hi = _check("RandomReference.max_frequency", self.max_frequency, positive=True)
         if lo > hi:
             raise ValueError(f"RandomReference.min_frequency={lo!r} exceeds max_frequency={hi!r}")
-        if isinstance(self.components, bool) or not isinstance(self.components, int) \
-                or self.components < 1:
-            raise ValueError(f"RandomReference.components must be an integer >= 1, "
-                             f"got {self.components!r}")
-        rest = self.rest_fraction
-        if isinstance(rest, bool) or not isinstance(rest, (int, float)) or not 0 <= rest < 1:
-            raise ValueError(f"RandomReference.rest_fraction must be a number in [0, 1), "
-                             f"got {rest!r}")
+        require_int("RandomReference.components", self.components, 1)
+        require_number("RandomReference.rest_fraction", self.rest_fraction, 0, 1, high_open=True)
 
     @property
     def max_offset(self) -> float:

@@ -11,7 +11,6 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from ...ids import RANDOMIZED_ENV_ID
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
 from ..agents import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
 
