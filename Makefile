@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml setup.py constraints-ci.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/mt-gym demo
+	$(VENV)/bin/mt-gym demo --overwrite  # the scratch folder mt_gym-results/demo
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 -q

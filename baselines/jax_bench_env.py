@@ -78,8 +78,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--key-impl", nargs="+", default=["threefry2x32", "unsafe_rbg"],
                         help="JAX PRNG implementations to measure (the env draws from the "
                              "keys it is given, so the key type is the user's choice)")
-    parser.add_argument("--out", default="mt_gym-results/speed", help="output folder")
+    parser.add_argument("--out-dir", default="mt_gym-results/speed", help="output folder")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the jax_bench_env.json that --out-dir holds (refused without it)")
     args = parser.parse_args(argv)
+    if (Path(args.out_dir) / "jax_bench_env.json").exists() and not args.overwrite:
+        parser.error(f"out_dir {args.out_dir} already holds jax_bench_env.json; pass --overwrite "
+                     "to replace it, or another --out-dir")
     jax.config.update("jax_enable_x64", True)
     rows = []
     for n in args.sizes:
@@ -98,7 +103,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         ratio = "–" if r["jax_over_native"] is None else f"{r['jax_over_native']:.2f}"
         print(f"| {r['N']} | {r['key_impl']} | {r['jax_steps_per_s']:.3g} | "
               f"{r['jax_compile_s']:.2f} | {native} | {ratio} |")
-    out = Path(args.out)
+    out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "jax_bench_env.json").write_text(json.dumps({"device": device, "rows": rows},
                                                        indent=2))

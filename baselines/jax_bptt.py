@@ -8,7 +8,7 @@ included, and apart), the export to an ``.npz`` loaded back as the numpy
 (:func:`mt_gym.benchmark.episodes.run_policy`) on the cases, with ``J / J*`` against the
 optimal-control reference of ``--reference-csv``.
 
-    python baselines/jax_bptt.py --iterations 500 --out mt_gym-results/jax_bptt
+    python baselines/jax_bptt.py --iterations 500 --out-dir mt_gym-results/jax_bptt
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from mt_gym.benchmark.cases import benchmark_cases
 from mt_gym.cost import BenchmarkCost
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the PPO script beside this one
-from jax_ppo import add_scoring_arguments, optimal_costs, score  # noqa: E402
+from jax_ppo import add_scoring_arguments, optimal_costs, refuse_existing, score  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -36,7 +36,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seed", type=int, default=0, help="the seed")
     add_scoring_arguments(parser, "mt_gym-results/jax_bptt")
     args = parser.parse_args(argv)
-    out = Path(args.out)
+    refuse_existing(parser, args)
+    out = Path(args.out_dir)
     cases = benchmark_cases()[:args.max_cases or None]
     optimal = optimal_costs(Path(args.reference_csv))
     if args.rescore:

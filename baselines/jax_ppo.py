@@ -8,7 +8,7 @@ trained policies (compilation included, and apart), each policy exported to an `
 benchmark's own runner (:func:`mt_gym.benchmark.episodes.run_policy`, no JAX involved), with
 ``J / J*`` against the optimal-control reference of ``--reference-csv`` where it has the case.
 
-    python baselines/jax_ppo.py --seeds 1 --timesteps 2000000 --out mt_gym-results/jax_ppo
+    python baselines/jax_ppo.py --seeds 1 --timesteps 2000000 --out-dir mt_gym-results/jax_ppo
 """
 
 from __future__ import annotations
@@ -43,10 +43,22 @@ def add_scoring_arguments(parser: argparse.ArgumentParser, out: str) -> None:
                         help="score the first this many benchmark cases (0: all)")
     parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
                         help="benchmark csv whose optimal rows give J*")
-    parser.add_argument("--out", default=out, help="output folder")
+    parser.add_argument("--out-dir", default=out, help="output folder")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the policies and summary.json that --out-dir holds "
+                             "(refused without it)")
     parser.add_argument("--rescore", action="store_true",
-                        help="score the policies already in --out again and rewrite their "
+                        help="score the policies already in --out-dir again and rewrite their "
                              "scores in summary.json (no training)")
+
+
+def refuse_existing(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """A usage error, before any training, if a run would replace the outputs of another
+    without ``--overwrite`` (as every mt-gym command refuses)."""
+    summary = Path(args.out_dir) / "summary.json"
+    if summary.exists() and not (args.rescore or args.overwrite):
+        parser.error(f"out_dir {args.out_dir} already holds summary.json; pass --overwrite to "
+                     "replace it, or another --out-dir")
 
 
 def score(path: Path, family: str, seed: int, cases: list, cost: BenchmarkCost,
@@ -86,8 +98,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--minibatches", type=int, default=16, help="minibatches per epoch")
     add_scoring_arguments(parser, "mt_gym-results/jax_ppo")
     args = parser.parse_args(argv)
+    refuse_existing(parser, args)
     if args.rescore:
-        return rescore(Path(args.out), Path(args.reference_csv), args.max_cases)
+        return rescore(Path(args.out_dir), Path(args.reference_csv), args.max_cases)
 
     jax.config.update("jax_enable_x64", True)
     from mt_gym.jax.ppo import PPOConfig, export_policy, make_train
@@ -106,7 +119,7 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"{args.seeds} seed(s) x {config.num_updates * config.num_envs * config.num_steps} "
           f"steps: {wall_s:.1f} s to the policies ({compile_s:.1f} s compiling)", flush=True)
 
-    out = Path(args.out)
+    out = Path(args.out_dir)
     cases = benchmark_cases()
     if args.max_cases:
         cases = cases[:args.max_cases]

@@ -27,7 +27,7 @@ from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
-from mt_gym.files import write_json_and_markdown
+from mt_gym.files import RESULTS_ROOT, ReportOptions, readme_option, write_json_and_markdown
 from mt_gym.ids import ENV_ID
 from mt_gym.optimal import NMPCPolicy, OptimalControlProblem, solve_batch
 from mt_gym.plant import PlantParams
@@ -38,15 +38,16 @@ DOCS_SECTION = "optimal_bound"
 
 
 @dataclass
-class Args(RestStarts):
+class Args(RestStarts, ReportOptions):
     nmpc_horizon: float = 0.5
     """NMPC prediction horizon [s] (0 skips the NMPC run)"""
     cache_dir: str = "results/optimal/cache"
     """cache of the optimal solutions"""
-    out_dir: str = "results/lqr"
-    """where the json and md results go"""
-    docs: str = "docs/controllers.md"
-    """markdown file whose marked section receives the summary ('' to skip)"""
+    out_dir: str = f"{RESULTS_ROOT}/lqr"
+    """where the json and md results go (results/lqr holds the committed ones)"""
+    update_readme: str = readme_option()
+    """markdown file whose marked section receives the summary, e.g. docs/controllers.md ('' to
+    skip)"""
     progress: bool = True
     """show a progress bar"""
 
@@ -56,6 +57,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
 
 
 def main(args: Args) -> dict:
+    args.refuse_existing(("optimal_bound.json", "optimal_bound.md"))
     t0 = time.perf_counter()
     params = PlantParams()
     cost = BenchmarkCost.for_plant(params, effort_weight=args.effort_cost, horizon=args.horizon)
@@ -89,7 +91,7 @@ def main(args: Args) -> dict:
     bench = rows[:-1]
     ok = [r for r in bench if r["optimal_success"]]
     result: dict = {
-        "args": recorded_paths(dataclasses.asdict(args), ("cache_dir", "out_dir", "docs")),
+        "args": recorded_paths(dataclasses.asdict(args), ("cache_dir", "out_dir", "update_readme")),
         "mt_gym_version": mt_gym.__version__,
         "cost": dataclasses.asdict(cost),
         "rows": rows,
@@ -114,7 +116,7 @@ def main(args: Args) -> dict:
             "solve_time_max": float(times.max()),
         }
     result["wall_time_s"] = time.perf_counter() - t0
-    write_json_and_markdown(args.out_dir, "optimal_bound", result, markdown(result), args.docs,
+    write_json_and_markdown(args.out_dir, "optimal_bound", result, markdown(result), args.update_readme,
                             DOCS_SECTION)
     return result
 

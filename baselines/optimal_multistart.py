@@ -33,13 +33,13 @@ from pathlib import Path
 from mt_gym.benchmark.cases import BENCHMARK_SEED, first_cases
 from mt_gym.cli.args import parse_dataclass
 from mt_gym.cost import BenchmarkCost
-from mt_gym.files import write_text_atomic
+from mt_gym.files import RESULTS_ROOT, OutputOptions, write_text_atomic
 from mt_gym.optimal import MultiStart, OptimalControlProblem, solve_batch
 from mt_gym.record_paths import recorded_paths
 
 
 @dataclass
-class Args:
+class Args(OutputOptions):
     """Arguments of the multi-start check (each field is a ``--flag``)."""
 
     horizon: float = 3.0
@@ -62,8 +62,8 @@ class Args:
     """cache of the benchmark's single-start J* (read; a missing entry is solved there)"""
     benchmark_csv: str = "results/benchmark/benchmark.csv"
     """benchmark table whose controllers are compared with J* ('' to skip)"""
-    out_dir: str = "results/benchmark"
-    """output folder"""
+    out_dir: str = f"{RESULTS_ROOT}/benchmark"
+    """output folder (results/benchmark holds the committed multistart.json and .md)"""
     progress: bool = True
     """show progress"""
     report_only: bool = False
@@ -92,6 +92,7 @@ def main(args: Args) -> dict:
     if args.report_only:
         result = json.loads((out / "multistart.json").read_text())
     else:
+        args.refuse_existing(("multistart.json", "multistart.md"))
         result = solve(args)
         write_text_atomic(out / "multistart.json", json.dumps(result, indent=1) + "\n")
     controllers = _controller_costs(args.benchmark_csv) if result["args"]["horizon"] == 3.0 else {}

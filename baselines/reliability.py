@@ -31,21 +31,21 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mt_gym.cli.args import parse_dataclass
-from mt_gym.files import RESULTS_ROOT, replace_marked_block, write_text_atomic
+from mt_gym.files import RESULTS_ROOT, ReportOptions, readme_option, replace_marked_block, write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 FILES = ("tests/test_reliability.py", "tests/test_input_validation.py")
 
 
 @dataclass
-class Args:
+class Args(ReportOptions):
     """The flags of ``baselines/reliability.py``."""
 
     out_dir: str = f"{RESULTS_ROOT}/reliability"
     """folder for reliability.json and reliability.md"""
     workers: int = 0
     """pytest-xdist workers (0: one process)"""
-    update_readme: str = ""
+    update_readme: str = readme_option()
     """README whose reliability block is rewritten ('' to leave it alone)"""
 
 
@@ -114,6 +114,7 @@ def markdown(f: dict[str, int]) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = parse_dataclass(Args, argv, prog="baselines/reliability.py",
                            description=__doc__ or "")
+    args.refuse_existing(("reliability.json", "reliability.md"))
     cases = run_tests(args.workers)
     f = figures(cases)
     md = markdown(f)

@@ -66,7 +66,7 @@ from mt_gym.controllers import (
     TrackingLQR,
 )
 from mt_gym.cost import BenchmarkCost
-from mt_gym.files import RESULTS_ROOT, write_json_and_markdown, write_text_atomic
+from mt_gym.files import RESULTS_ROOT, OutputOptions, write_json_and_markdown, write_text_atomic
 from mt_gym.ids import ENV_ID, RANDOMIZED_ENV_ID
 from mt_gym.record_paths import recorded_path
 from mt_gym.variants.reference import SineReference
@@ -77,7 +77,7 @@ TRACKING_STARTS = 0.09
 
 
 @dataclass
-class Args:
+class Args(OutputOptions):
     """Flags of ``baselines/select_pilots.py``."""
 
     agents_dir: str = SHIPPED_AGENTS
@@ -132,6 +132,7 @@ def main(args: Args) -> dict[str, Any]:
         result = json.loads((Path(args.out_dir) / "selection.json").read_text())
         write_text_atomic(Path(args.out_dir) / "selection.md", _markdown(result))
         return result
+    args.refuse_existing(("selection.json", "selection.md"))
     start = time.perf_counter()
     cost, cases = BenchmarkCost(), selection_cases(args.n_random)
     select = (lambda algo, seed: seed in args.seeds) if args.seeds else None

@@ -35,7 +35,7 @@ from mt_gym.cli.args import parse_dataclass
 from mt_gym.controllers import LQRWeights, SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.evaluation import rollout
-from mt_gym.files import write_json_and_markdown
+from mt_gym.files import RESULTS_ROOT, ReportOptions, readme_option, write_json_and_markdown
 from mt_gym.ids import ENV_ID
 from mt_gym.plant import PlantParams, exact_step
 from mt_gym.record_paths import recorded_paths
@@ -45,7 +45,7 @@ DOCS_SECTION = "tune_lqr"
 
 
 @dataclass
-class Args(RestStarts):
+class Args(RestStarts, ReportOptions):
     velocity_weights: list[float] = field(
         default_factory=lambda: [0.0, *np.logspace(-2, 2, 17).round(6).tolist()]
     )
@@ -58,10 +58,11 @@ class Args(RestStarts):
     """number of region-of-attraction probes over the feasible range"""
     settle_band: float = 1e-3
     """|x̃1| [m] within which a run must end to count as converged"""
-    out_dir: str = "results/lqr"
-    """where the json and md results go"""
-    docs: str = "docs/controllers.md"
-    """markdown file whose marked section receives the summary ('' to skip)"""
+    out_dir: str = f"{RESULTS_ROOT}/lqr"
+    """where the json and md results go (results/lqr holds the committed ones)"""
+    update_readme: str = readme_option()
+    """markdown file whose marked section receives the summary, e.g. docs/controllers.md ('' to
+    skip)"""
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -159,6 +160,7 @@ def search_rows(args: Args) -> list[dict]:
 
 
 def main(args: Args) -> dict:
+    args.refuse_existing(("tune_lqr.json", "tune_lqr.md"))
     t0 = time.perf_counter()
     _, _, cost, steps, starts, probes = _problem(args)
     rows = search_rows(args)
@@ -185,7 +187,7 @@ def main(args: Args) -> dict:
     env_cost = cost.of_trajectory(traj)
 
     result = {
-        "args": recorded_paths(dataclasses.asdict(args), ("out_dir", "docs")),
+        "args": recorded_paths(dataclasses.asdict(args), ("out_dir", "update_readme")),
         "mt_gym_version": mt_gym.__version__,
         "cost": dataclasses.asdict(cost),
         "start_errors": starts.tolist(),
@@ -197,7 +199,7 @@ def main(args: Args) -> dict:
         "rows": rows,
         "wall_time_s": time.perf_counter() - t0,
     }
-    write_json_and_markdown(args.out_dir, "tune_lqr", result, markdown(result), args.docs,
+    write_json_and_markdown(args.out_dir, "tune_lqr", result, markdown(result), args.update_readme,
                             DOCS_SECTION)
     return result
 

@@ -4,26 +4,68 @@ blocks), into folders created exclusively, and under a lock where several proces
 one set of outputs.
 
 Every command writes by default under :data:`RESULTS_ROOT` in the current folder, never into
-the committed ``results/``, ``agents/`` or the README: that takes an explicit flag
-(``--out-dir``, ``--save-dir``, ``--update-readme``).
+the committed ``results/``, ``agents/`` or the README: that takes an explicit flag. The flags
+are the same for every command (:class:`OutputOptions`, :class:`ReportOptions`):
+``--out-dir DIR``, ``--overwrite`` (outputs already there are refused without it) and
+``--update-readme FILE``.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import os
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["RESULTS_ROOT", "replace_marked_block", "write_text_atomic", "replace_folder",
-           "make_unique_dir", "locked"]
+__all__ = ["RESULTS_ROOT", "OutputOptions", "ReportOptions", "readme_option", "replace_marked_block",
+           "write_text_atomic", "replace_folder", "make_unique_dir", "locked"]
 
 #: The folder (relative to the current one) under which every command writes by default.
 RESULTS_ROOT = "mt_gym-results"
+
+
+@dataclass
+class OutputOptions:
+    """Where a command writes and whether it may replace what is there: the output flags every
+    command shares (its config inherits them and sets its own default ``out_dir``, under
+    :data:`RESULTS_ROOT`, never a committed folder)."""
+
+    out_dir: str = RESULTS_ROOT
+    """output folder"""
+    overwrite: bool = False
+    """replace the outputs out_dir already holds (refused without it)"""
+
+    def existing(self, names: tuple[str, ...] | list[str]) -> list[str]:
+        """Those of the outputs ``names`` (relative to :attr:`out_dir`) that already exist."""
+        return [name for name in names if (Path(self.out_dir) / name).exists()]
+
+    def refuse_existing(self, names: tuple[str, ...] | list[str]) -> None:
+        """Raise ``ValueError`` naming the flag if :attr:`out_dir` holds any of ``names`` and
+        :attr:`overwrite` is false; called before any work, so a refused run costs nothing."""
+        existing = self.existing(names)
+        if existing and not self.overwrite:
+            raise ValueError(f"out_dir {self.out_dir} already holds {', '.join(existing)}; "
+                                  "pass --overwrite to replace them, or another --out-dir")
+
+
+def readme_option() -> Any:
+    """The field ``update_readme`` (a command that says more of its block redefines it)."""
+    return dataclasses.field(default="", metadata={"metavar": "FILE"})
+
+
+@dataclass
+class ReportOptions(OutputOptions):
+    """:class:`OutputOptions` of a command that also keeps a block of a README up to date."""
+
+    update_readme: str = readme_option()
+    """README whose block of this command is rewritten with the results ('' to leave it
+    alone)"""
 
 
 def atomic_path(path: str | Path, write: Callable[[str], None]) -> None:
@@ -116,7 +158,7 @@ def replace_marked_block(path: str | Path, name: str, block: str) -> None:
     write_text_atomic(path, text[: i + len(start)] + "\n" + block.strip() + "\n" + text[j:])
 
 
-def replace_folder(folder: str | Path, fill: Callable[[Path], None], force: bool = False) -> Path:
+def replace_folder(folder: str | Path, fill: Callable[[Path], None], overwrite: bool = False) -> Path:
     """Create ``folder`` complete or not at all: ``fill(tmp)`` writes its files into a fresh
     temporary folder beside it, which is then renamed onto ``folder``.
 
@@ -125,18 +167,18 @@ def replace_folder(folder: str | Path, fill: Callable[[Path], None], force: bool
     folder : str or Path
     fill : callable
         Writes every file of the folder into the path it is given.
-    force : bool
+    overwrite : bool
         Replace an existing ``folder`` (moved aside first, deleted once the new one is in
         place); without it an existing folder is refused.
 
     Raises
     ------
     FileExistsError
-        If ``folder`` exists and ``force`` is False (the message names the flag).
+        If ``folder`` exists and ``overwrite`` is False (the message names the flag).
     """
     folder = Path(folder)
-    if folder.exists() and not force:
-        raise FileExistsError(f"{folder} exists; pass --force to replace it")
+    if folder.exists() and not overwrite:
+        raise FileExistsError(f"{folder} exists; pass --overwrite to replace it")
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}.", suffix=".tmp"))
     old: Path | None = None

@@ -34,7 +34,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-__all__ = ["OUTSIDE", "recorded_path", "recorded_paths", "recorded_command",
+__all__ = ["OUTSIDE", "recorded_path", "recorded_paths", "recorded_command", "current_flags",
            "shipped_agents_dir"]
 
 #: What stands for a folder outside the working directory (shell-safe: no expansion).
@@ -135,3 +135,27 @@ def recorded_command(command: str, root: str | os.PathLike[str] | None = None) -
 
     return "".join(part if part.isspace() or not part else word(part)
                    for part in re.split(r"(\s+)", command))
+
+
+#: Output flags as commands recorded before their renaming spell them -> today's spelling
+#: (every command shares ``--out-dir``, ``--overwrite`` and ``--update-readme``).
+RENAMED_FLAGS = {"--save-dir": "--out-dir", "--results-dir": "--out-dir", "--out": "--out-dir",
+                 "--force": "--overwrite", "--readme": "--update-readme"}
+
+
+def current_flags(command: str) -> str:
+    """A recorded command line with its output flags spelled as today's commands take them, so
+    that a report shows a command that runs; the record itself stays what ran.
+
+    >>> current_flags("mt-gym train --seed 1 --save-dir=agents --force")
+    'mt-gym train --seed 1 --out-dir=agents --overwrite'
+    >>> current_flags("mt-gym reproduce --out results/paper --no-readme")
+    'mt-gym reproduce --out-dir results/paper'
+    """
+    words = []
+    for word in command.split(" "):
+        flag, eq, value = word.partition("=")
+        if flag == "--no-readme":  # leaving the README alone is the default now
+            continue
+        words.append(RENAMED_FLAGS[flag] + eq + value if flag in RENAMED_FLAGS else word)
+    return " ".join(words)

@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .files import replace_marked_block, write_text_atomic
+from .files import RESULTS_ROOT, ReportOptions, replace_marked_block, write_text_atomic
 from .ids import ENV_ID
 from .plant import PlantParams, compiled, exact_step
 from .record_paths import recorded_path
@@ -28,11 +28,15 @@ from .record_paths import recorded_path
 __all__ = ["SpeedArgs", "run"]
 
 
+#: The files a run writes into its out_dir.
+OUTPUTS = ("speed.json", "speed.md")
+
+
 @dataclass
-class SpeedArgs:
+class SpeedArgs(ReportOptions):
     """Settings of one speed benchmark."""
 
-    out: Path = Path("results/speed")
+    out_dir: str = f"{RESULTS_ROOT}/speed"
     """Output folder for speed.json and speed.md."""
     repeats: int = 5
     """Interleaved repeats per measurement; the report takes medians."""
@@ -52,8 +56,6 @@ class SpeedArgs:
     """Numbers of envs for the PPO training-throughput comparison (needs stable-baselines3)."""
     train_steps: int = 16_384
     """PPO timesteps per repeat of each training run."""
-    update_readme: Path | None = None
-    """README whose speed block is rewritten with the results."""
     seed: int = 0
     results: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -258,6 +260,7 @@ def _summary(rates: dict[str, list[float]], ours: str) -> dict[str, Any]:
 
 def run(args: SpeedArgs) -> dict[str, Any]:
     """Run every measurement of :class:`SpeedArgs` and write the report; returns the results."""
+    args.refuse_existing(OUTPUTS)
     import torch
 
     torch.set_num_threads(1)  # the comparison is of env cost, not of BLAS threads
@@ -265,7 +268,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         "machine": {"python": platform.python_version(), "numpy": np.__version__,
                     "gymnasium": gym.__version__, "processor": platform.processor() or "unknown",
                     "step": compiled.status()},
-        "settings": {k: (recorded_path(v) if isinstance(v, Path) else v)
+        "settings": {k: (recorded_path(v) if k in ("out_dir", "update_readme") else v)
                      for k, v in asdict(args).items() if k != "results"},
     }
     single = {
@@ -360,11 +363,12 @@ def run(args: SpeedArgs) -> dict[str, Any]:
             results["training"][str(n)] = _summary(
                 _measure(contestants, args.repeats), "PPO on SB3VecEnv (native)")
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out / "speed.json", json.dumps(results, indent=2) + "\n")
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "speed.json", json.dumps(results, indent=2) + "\n")
     report = render_markdown(results)
-    write_text_atomic(args.out / "speed.md", report)
-    if args.update_readme is not None:
+    write_text_atomic(out / "speed.md", report)
+    if args.update_readme:
         replace_marked_block(args.update_readme, "speed", report)
     return results
 

@@ -57,7 +57,7 @@ def test_jax_bench_env_measures_both_envs(tmp_path, capsys):
     pytest.importorskip("jax")
     module = _script("jax_bench_env")
     rows = module.main(["--sizes", "64", "--steps", "5", "--repeats", "1",
-                        "--key-impl", "threefry2x32", "--out", str(tmp_path)])
+                        "--key-impl", "threefry2x32", "--out-dir", str(tmp_path)])
     assert rows[0]["jax_steps_per_s"] > 0 and rows[0]["native_steps_per_s"] > 0
     assert (tmp_path / "jax_bench_env.json").is_file()
     assert "JAX env-steps/s" in capsys.readouterr().out
@@ -73,7 +73,7 @@ def test_jax_training_scripts_train_export_and_score(name, argv, tmp_path):
     pytest.importorskip("jax")
     pytest.importorskip("optax")
     module = _script(name)
-    summary = module.main([*argv, "--out", str(tmp_path)])
+    summary = module.main([*argv, "--out-dir", str(tmp_path)])
     rows = summary["rows"] if name == "jax_ppo" else [summary]
     assert all(r["cases"] == 2 and 0 <= r["success"] <= 1 for r in rows)
     assert rows[0]["median_J_over_Jstar"] >= 1.0  # J* (the committed bound) is never beaten

@@ -115,7 +115,7 @@ def test_native_vector_training_resumed_from_a_checkpoint_equals_one_run(tmp_pat
     def run(folder, n_timesteps, resume=""):
         return train(TrainConfig(env_id=env_id, hyperparams=str(hp), n_timesteps=n_timesteps,
                                  runs_dir=str(tmp_path / folder / "runs"),
-                                 save_dir=str(tmp_path / folder / "agents"), force=True,
+                                 out_dir=str(tmp_path / folder / "agents"), overwrite=True,
                                  eval_freq=512, checkpoint_freq=512, n_validation=1,
                                  progress=False, tensorboard=False, resume=resume))
 

@@ -32,7 +32,7 @@ def test_demo_shows_the_paper_case_side_by_side_and_writes_its_outputs(tmp_path,
     cache = ROOT / "results" / "benchmark" / "optimal_cache"
     before = sorted((p.name, p.stat().st_mtime_ns) for p in cache.iterdir())
     out_dir = tmp_path / "demo"
-    assert main(["demo", "--out", str(out_dir), "--horizon", "5", "--no-gif",
+    assert main(["demo", "--out-dir", str(out_dir), "--horizon", "5", "--no-gif",
                  "--optimal-cache", str(cache)]) == 0
     out = capsys.readouterr().out
     table = _table(out)
@@ -56,7 +56,7 @@ def test_demo_shows_the_paper_case_side_by_side_and_writes_its_outputs(tmp_path,
 
 
 def test_demo_without_jstar_or_agent_says_so_and_animates_the_rest(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path / "d"), "--horizon", "1", "--agent", "",
+    assert main(["demo", "--out-dir", str(tmp_path / "d"), "--horizon", "1", "--agent", "",
                  "--optimal-cache", str(tmp_path / "no-cache")]) == 0
     out = capsys.readouterr().out
     table = _table(out)
@@ -71,7 +71,7 @@ def test_demo_without_jstar_or_agent_says_so_and_animates_the_rest(tmp_path, cap
 
 
 def test_demo_refuses_an_unknown_agent_in_one_line(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--agent", "ppo/nope"]) == 2
+    assert main(["demo", "--out-dir", str(tmp_path), "--agent", "ppo/nope"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "agent: no agent folder" in err and "--agent ''" in err
     assert not any(tmp_path.iterdir())

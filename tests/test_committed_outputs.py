@@ -67,7 +67,7 @@ def test_lqr_weight_search_row_of_the_chosen_design_reproduces():
     args.velocity_weights = (best["velocity_weight"],)
     args.effort_weights = (best["effort_weight"],)
     args.out_dir = ""
-    args.docs = ""
+    args.update_readme = ""
     row = tune.search_rows(args)[0]
     assert row == best
     assert tune.markdown(committed) == (RESULTS / "lqr" / "tune_lqr.md").read_text()
@@ -194,6 +194,6 @@ def test_jax_trained_controller_scores_as_its_summary(tmp_path):
     folder = tmp_path / "bptt"
     shutil.copytree(RESULTS / "jax" / "bptt", folder)
     committed = _json(folder / "summary.json")
-    again = _script("jax_bptt").main(["--rescore", "--out", str(folder)])
+    again = _script("jax_bptt").main(["--rescore", "--out-dir", str(folder)])
     for key in ("cases", "success", "mean_J", "median_J_over_Jstar", "worst_J_over_Jstar"):
         assert again[key] == committed[key], key

@@ -140,9 +140,9 @@ def test_a_training_run_records_relative_paths_and_resumes_from_them(tmp_path, m
     monkeypatch.chdir(work)
     runs, agents = tmp_path / "elsewhere" / "runs", work / "agents"  # runs outside, agents in
     args = TrainConfig(algo="ppo", seed=4, hyperparams=str(hp), runs_dir=str(runs),
-                       save_dir=str(agents), eval_freq=128, checkpoint_freq=128,
+                       out_dir=str(agents), eval_freq=128, checkpoint_freq=128,
                        n_validation=1, progress=False, tensorboard=False)
-    command = f"mt-gym train --hyperparams {hp} --runs-dir {runs} --save-dir {agents}"
+    command = f"mt-gym train --hyperparams {hp} --runs-dir {runs} --out-dir {agents}"
     run = train(args, command=command)
     config = yaml.safe_load(run_files(run)["config"].read_text())
     files = agent_files(agents / "ppo" / f"{ENV}_4", ENV)
@@ -150,10 +150,10 @@ def test_a_training_run_records_relative_paths_and_resumes_from_them(tmp_path, m
     for rec in (config, record):
         assert rec["hyperparams_file"] == "hp/ppo.yml" and rec["args"]["hyperparams"] == "hp/ppo.yml"
         assert rec["args"]["runs_dir"] == f"{OUTSIDE}/runs"
-        assert rec["args"]["save_dir"] == "agents"
+        assert rec["args"]["out_dir"] == "agents"
         assert rec["run_dir"] == f"{OUTSIDE}/{run.name}"
         assert rec["command"] == f"mt-gym train --hyperparams hp/ppo.yml --runs-dir {OUTSIDE}/runs " \
-                                 "--save-dir agents"
+                                 "--out-dir agents"
         _assert_relative(rec, "record")
     zoo_args = load_zoo_yaml(files["args"])
     assert zoo_args["conf_file"] == "hp/ppo.yml" and zoo_args["log_folder"] == "agents"
@@ -161,7 +161,7 @@ def test_a_training_run_records_relative_paths_and_resumes_from_them(tmp_path, m
     assert files["command"].read_text() == record["command"] + "\n"
     assert load_agent(files["model"].parent, ENV).name == "ppo-4"
     # the record's paths are not what a resume reads: the command line's folder is
-    again = TrainConfig(**{**vars(args), "n_timesteps": 384, "resume": "latest", "force": True})
+    again = TrainConfig(**{**vars(args), "n_timesteps": 384, "resume": "latest", "overwrite": True})
     assert train(again, command=command) == run
     resumed = yaml.safe_load(run_files(run)["config"].read_text())
     assert resumed["resumed_from_timesteps"] == config["trained_timesteps"]

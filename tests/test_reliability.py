@@ -54,7 +54,7 @@ def tiny_file(folder: Path, **changes) -> Path:
 
 def train_args(tmp: Path, hp: Path, *extra: str) -> list[str]:
     return ["train", "--hyperparams", str(hp), "--runs-dir", str(tmp / "runs"),
-            "--save-dir", str(tmp / "agents"), "--eval-freq", "128", "--checkpoint-freq", "128",
+            "--out-dir", str(tmp / "agents"), "--eval-freq", "128", "--checkpoint-freq", "128",
             "--n-validation", "1", "--no-progress", "--no-tensorboard", *extra]
 
 
@@ -87,17 +87,17 @@ def test_data_loss_1_train_by_default_never_writes_into_agents_and_never_overwri
     from mt_gym.rl.training import TrainConfig
 
     defaults = TrainConfig()
-    assert Path(defaults.save_dir).parts[0] == "mt_gym-results"
+    assert Path(defaults.out_dir).parts[0] == "mt_gym-results"
     assert Path(defaults.runs_dir).parts[0] == "mt_gym-results"
     # an existing agent folder is refused before any training, and left as it was
     tmp, _, hp = finished_run
     before = snapshot(tmp / "agents")
     runs_before = sorted((tmp / "runs").iterdir())
-    with pytest.raises(ValueError, match="exists; pass --force"):
+    with pytest.raises(ValueError, match="exists; pass --overwrite"):
         from mt_gym.rl.training import train
 
         train(TrainConfig(hyperparams=str(hp), runs_dir=str(tmp / "runs"),
-                          save_dir=str(tmp / "agents"), progress=False))
+                          out_dir=str(tmp / "agents"), progress=False))
     assert snapshot(tmp / "agents") == before
     assert sorted((tmp / "runs").iterdir()) == runs_before  # no run folder started
 
@@ -139,10 +139,10 @@ def test_data_loss_3_run_folders_are_unique_and_exports_complete_or_absent(tmp_p
         raise KeyboardInterrupt  # interrupted between the model and its statistics
 
     with pytest.raises(KeyboardInterrupt):
-        replace_folder(target, crash, force=True)
+        replace_folder(target, crash, overwrite=True)
     assert snapshot(target) == {"model.zip": b"step 512"}
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
-    with pytest.raises(FileExistsError, match="--force"):
+    with pytest.raises(FileExistsError, match="--overwrite"):
         replace_folder(target, lambda d: None)
 
 
@@ -214,7 +214,7 @@ def test_data_loss_4_export_has_no_stale_file_beside_the_model(tmp_path):
     stale = agent_files(dest, ENV)["vecnormalize"]
     stale.parent.mkdir(parents=True)
     stale.write_text("statistics of step 512")
-    _export(run["config"].parent, dest, ENV, RECORD, force=True)
+    _export(run["config"].parent, dest, ENV, RECORD, overwrite=True)
     assert not stale.exists()
     assert agent_files(dest, ENV)["model"].read_text() == "model of step 1536"
 
@@ -651,7 +651,7 @@ def test_fault_benchmark_killed_then_run_again_equals_an_uninterrupted_run(tmp_p
     proc = _popen([*args, "--out-dir", str(out)], tmp_path)
     _kill_when(proc, lambda: (out / ".lock").exists())  # killed while writing its outputs
     killed = {p.name: p.read_text() for p in out.glob("benchmark.*")}
-    again = cli([*args, "--out-dir", str(out)], cwd=tmp_path)
+    again = cli([*args, "--out-dir", str(out), "--overwrite"], cwd=tmp_path)
     fresh = cli([*args, "--out-dir", str(tmp_path / "fresh")], cwd=tmp_path)
     assert again.returncode == fresh.returncode == 0, again.stderr + fresh.stderr
     expected = {p.name: p.read_text() for p in (tmp_path / "fresh").glob("benchmark.*")}
@@ -662,7 +662,7 @@ def test_fault_benchmark_killed_then_run_again_equals_an_uninterrupted_run(tmp_p
 def test_fault_two_concurrent_trainings_into_one_folder_both_complete(tmp_path):
     pytest.importorskip("stable_baselines3")
     hp = tiny_file(tmp_path)
-    procs = [_popen(train_args(tmp_path / "shared", hp, "--seed", "1", "--save-dir",
+    procs = [_popen(train_args(tmp_path / "shared", hp, "--seed", "1", "--out-dir",
                                str(tmp_path / "shared" / f"agents{i}")), tmp_path)
              for i in range(2)]
     errs = [p.communicate(timeout=300)[1] for p in procs]

@@ -134,7 +134,7 @@ def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_
     hp = tmp_path / "ppo.yml"
     hp.write_text(yaml.safe_dump({ENV: section}))
     train(TrainConfig(algo="ppo", seed=3, n_timesteps=256, hyperparams=str(hp),
-                      runs_dir=str(tmp_path / "runs"), save_dir=str(tmp_path / "agents"),
+                      runs_dir=str(tmp_path / "runs"), out_dir=str(tmp_path / "agents"),
                       eval_freq=0, n_validation=1, progress=False, tensorboard=False))
     folder = tmp_path / "agents" / "ppo" / f"{ENV}_3"
     files = agent_files(folder, ENV)

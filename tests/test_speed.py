@@ -12,7 +12,7 @@ from mt_gym.speed import JAX_ROW, NOISE_ROW, ONE_VARIANT, PLAIN_ROW  # noqa: E40
 def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
     readme = tmp_path / "README.md"
     readme.write_text("intro\n<!-- speed:start -->\nold\n<!-- speed:end -->\noutro\n")
-    assert main(["--quick", "--out", str(tmp_path / "speed"), "--update-readme", str(readme)]) == 0
+    assert main(["--quick", "--out-dir", str(tmp_path / "speed"), "--update-readme", str(readme)]) == 0
     results = json.loads((tmp_path / "speed" / "speed.json").read_text())
     single = results["single"]
     assert set(single) == {"AgonistAntagonist-v0", "Pendulum-v1", "CartPole-v1"}

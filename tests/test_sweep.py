@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from mt_gym.record_paths import current_flags
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "agents" / "sweeps" / "tiny.yaml"
 ENV = "AgonistAntagonist-v0"
@@ -293,7 +295,7 @@ def _statuses(results: Path) -> dict[str, str]:
 def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_path):
     pytest.importorskip("ray")
     results = tmp_path / "sweep"
-    proc = _sweep([str(TINY), "--results-dir", str(results), "--max-concurrent", "1"], tmp_path)
+    proc = _sweep([str(TINY), "--out-dir", str(results), "--max-concurrent", "1"], tmp_path)
     deadline = time.monotonic() + 150
     try:
         while time.monotonic() < deadline and proc.poll() is None:
@@ -320,7 +322,7 @@ def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_p
                 f"default__{algo}__{seed}" not in before:
             checkpointed[f"default__{algo}__{seed}"] = str(run.relative_to(tmp_path))
 
-    rc, out = _finish(_sweep([str(TINY), "--results-dir", str(results), "--resume",
+    rc, out = _finish(_sweep([str(TINY), "--out-dir", str(results), "--resume",
                               "--max-concurrent", "2"], tmp_path), timeout=240)
     assert rc == 0, out
     assert f"{len(before)} already finished, {4 - len(before)} to run" in out, out
@@ -374,7 +376,7 @@ def test_search_with_a_failing_variant_reports_it_and_writes_the_best_zoo_file(t
     config = tmp_path / "search.yaml"
     config.write_text(yaml.safe_dump(data))
     results = tmp_path / "out"
-    rc, out = _finish(_sweep([str(config), "--results-dir", str(results)], tmp_path), timeout=240)
+    rc, out = _finish(_sweep([str(config), "--out-dir", str(results)], tmp_path), timeout=240)
     assert rc == 1, out  # a trial failed; the others ran
     records = [json.loads(p.read_text()) for p in (results / "trials").glob("*.json")]
     broken = [r for r in records if r["variant"] == "broken"]
@@ -418,7 +420,7 @@ def test_the_same_sweep_runs_on_a_ray_cluster_started_with_ray_start(tmp_path):
             assert head.poll() is None and time.monotonic() < deadline, "ray start failed"
             time.sleep(1)
         results = tmp_path / "sweep"
-        rc, out = _finish(_sweep([str(TINY), "--results-dir", str(results), "--address",
+        rc, out = _finish(_sweep([str(TINY), "--out-dir", str(results), "--address",
                                   f"127.0.0.1:{port}"], tmp_path), timeout=300)
         assert rc == 0, out
         assert "joined 127.0.0.1" in out, out
@@ -440,7 +442,8 @@ def test_the_sweep_results_the_site_shows_are_the_committed_output_of_the_sweep(
         assert f"<!-- include: ../../{path.parent.relative_to(ROOT)}/sweep.md -->" in page
         meta = json.loads(path.read_text())["meta"]
         text = (path.parent / "sweep.md").read_text()
-        assert f"command: {meta['command']}, " in text and f"wall_time_s: {meta['wall_time_s']}" in text
+        assert f"command: {current_flags(meta['command'])}, " in text
+        assert f"wall_time_s: {meta['wall_time_s']}" in text
     summary = json.loads((results / "sweep.json").read_text())
     assert summary["n_trials"] == 4
     table = (results / "sweep.md").read_text()
@@ -465,14 +468,14 @@ def test_a_resumed_search_keeps_its_finished_samples_and_runs_only_the_rest(tmp_
     config = tmp_path / "search.yaml"
     config.write_text(yaml.safe_dump(data))
     results = tmp_path / "out"
-    rc, out = _finish(_sweep([str(config), "--results-dir", str(results)], tmp_path), 240)
+    rc, out = _finish(_sweep([str(config), "--out-dir", str(results)], tmp_path), 240)
     assert rc == 0, out
     first = {k: json.loads((results / "trials" / f"{k}.json").read_text())
              for k in _statuses(results)}
     assert len(first) == 2
     data["search"]["num_samples"] = 3
     config.write_text(yaml.safe_dump(data))
-    rc, out = _finish(_sweep([str(config), "--results-dir", str(results), "--resume"],
+    rc, out = _finish(_sweep([str(config), "--out-dir", str(results), "--resume"],
                              tmp_path), 240)
     assert rc == 0 and "3 samples, 2 already finished, 1 to run" in out, out
     after = _statuses(results)

@@ -47,7 +47,7 @@ def train_tiny(tmp_path: Path, algo: str, seed: int = 3, **extra):
 
     hp = tiny_file(tmp_path, algo)
     args = TrainConfig(algo=algo, seed=seed, hyperparams=str(hp), runs_dir=str(tmp_path / "runs"),
-                     save_dir=str(tmp_path / "agents"), eval_freq=128, checkpoint_freq=128,
+                     out_dir=str(tmp_path / "agents"), eval_freq=128, checkpoint_freq=128,
                      n_validation=1, progress=False, tensorboard=True, **extra)
     return train(args, command="test")
 
@@ -224,7 +224,7 @@ def test_same_seed_gives_the_same_policy_and_resume_continues(tmp_path):
 
     before = np.load(run_a / "evaluations.npz")["timesteps"].tolist()
     args = TrainConfig(algo="ppo", seed=5, hyperparams=str(tmp_path / "a" / "ppo.yml"),
-                     runs_dir=str(tmp_path / "a" / "runs"), save_dir="", eval_freq=128,
+                     runs_dir=str(tmp_path / "a" / "runs"), out_dir="", eval_freq=128,
                      checkpoint_freq=128, n_validation=1, progress=False, tensorboard=False,
                      n_timesteps=512, resume="latest")
     assert train(args) == run_a
@@ -251,7 +251,7 @@ def test_a_tracking_agent_is_validated_on_the_tracking_task(tmp_path):
     hp = tmp_path / "ppo.yml"
     hp.write_text(yaml.safe_dump({track: section}))
     run = train(TrainConfig(algo="ppo", seed=2, env_id=track, hyperparams=str(hp),
-                            runs_dir=str(tmp_path / "runs"), save_dir=str(tmp_path / "agents"),
+                            runs_dir=str(tmp_path / "runs"), out_dir=str(tmp_path / "agents"),
                             eval_freq=0, n_validation=2, progress=False, tensorboard=False))
     states = np.array(yaml.safe_load((run / "config.yml").read_text())["validation_states"])
     np.testing.assert_array_equal(states, validation_states(2))
@@ -285,7 +285,7 @@ def test_validation_on_the_training_plants_draws_them_from_the_validation_seed(t
     hp = tmp_path / "ppo.yml"
     hp.write_text(yaml.safe_dump({rand: section}))
     args = TrainConfig(algo="ppo", seed=2, env_id=rand, hyperparams=str(hp),
-                       runs_dir=str(tmp_path / "runs"), save_dir=str(tmp_path / "agents"),
+                       runs_dir=str(tmp_path / "runs"), out_dir=str(tmp_path / "agents"),
                        eval_freq=0, n_validation=1, validate_on="training", progress=False,
                        tensorboard=False)
     run = train(args)
@@ -316,7 +316,7 @@ def test_validation_runs_the_benchmark_horizon_whatever_the_training_horizon(tmp
     hp = tmp_path / "ppo.yml"
     hp.write_text(yaml.safe_dump({ENV: section}))
     run = train(TrainConfig(algo="ppo", seed=1, hyperparams=str(hp), runs_dir=str(tmp_path),
-                            save_dir="", eval_freq=0, n_validation=1, progress=False,
+                            out_dir="", eval_freq=0, n_validation=1, progress=False,
                             tensorboard=False))
     with np.load(run / "evaluations.npz") as d:
         lengths = d["ep_lengths"]

@@ -46,7 +46,7 @@ from ..analysis.certify import (
     certify,
 )
 from ..checks import require_non_negative_int
-from ..files import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
+from ..files import RESULTS_ROOT, ReportOptions, replace_marked_block, save_figure, write_text_atomic
 from ..record_paths import recorded_path
 from .agents import SHIPPED_AGENTS, ScoredAgent
 from .robustness import RobustnessConfig
@@ -60,7 +60,7 @@ OUTPUTS = ("certify.md", "certify.png", "summary.json")
 
 
 @dataclass
-class CertifyConfig:
+class CertifyConfig(ReportOptions):
     """Settings of :func:`run_certify` (the flags of ``mt-gym certify``)."""
 
     out_dir: str = f"{RESULTS_ROOT}/certify"
@@ -74,10 +74,6 @@ class CertifyConfig:
     """benchmark outputs whose summary.json gives success and J"""
     robustness_dir: str = "results/robustness"
     """robustness outputs, for the nominal success and J of controllers the benchmark lacks"""
-    overwrite: bool = False
-    """replace existing outputs in out_dir"""
-    update_readme: str = ""
-    """README whose certify block is rewritten ('' to leave it alone)"""
     n_directions: int = 2000
     """states sampled on and inside each level set (at least 10)"""
     seed: int = 0
@@ -99,7 +95,7 @@ class CertifyConfig:
 
     def occupied_outputs(self) -> list[str]:
         """The outputs already in ``out_dir``."""
-        return [name for name in OUTPUTS if (Path(self.out_dir) / name).exists()]
+        return self.existing(OUTPUTS)
 
 
 def _gradient(policy: Any) -> Callable[[np.ndarray], np.ndarray] | None:
@@ -338,10 +334,7 @@ def run_certify(config: CertifyConfig,
         The summary (also ``summary.json``).
     """
     out = Path(config.out_dir)
-    existing = config.occupied_outputs()
-    if existing and not config.overwrite:
-        raise ValueError(f"out_dir {out} already holds {', '.join(existing)}; pass "
-                         "--overwrite (overwrite=True) to replace them")
+    config.refuse_existing(OUTPUTS)
     t0 = time.perf_counter()
 
     def log(text: str) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
-from ..files import RESULTS_ROOT
+from ..files import RESULTS_ROOT, ReportOptions, readme_option
 from .agents import SHIPPED_AGENTS
 from .cases import BENCHMARK_SEED
 
@@ -22,8 +22,12 @@ def check_algos(algos: tuple[str, ...]) -> None:
         raise ValueError(f"algos: {unknown} not among the agents' algorithms {list(AGENT_ALGOS)}")
 
 
+#: The outputs whose presence in out_dir needs ``overwrite`` (the report and its tables).
+OUTPUTS = ("benchmark.csv", "benchmark.md", "summary.json")
+
+
 @dataclass
-class BenchmarkConfig:
+class BenchmarkConfig(ReportOptions):
     """Settings of :func:`mt_gym.benchmark.run_benchmark` (the flags of ``mt-gym benchmark``)."""
 
     agents_dir: str = SHIPPED_AGENTS
@@ -37,7 +41,7 @@ class BenchmarkConfig:
     """cache of the optimal-control solutions (results/benchmark/optimal_cache: the committed)"""
     optimal: bool = True
     """include J*, the optimal-control reference (the best local optimum IPOPT finds)"""
-    update_readme: str = ""
+    update_readme: str = readme_option()
     """README whose benchmark block is rewritten, and then also {agents_dir}/README.md's
     agents table ('' to leave both alone)"""
     n_random: int = 39

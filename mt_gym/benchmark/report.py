@@ -25,6 +25,7 @@ import numpy as np
 
 from ..cost import BenchmarkCost
 from ..files import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
+from ..record_paths import current_flags
 from .agents import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
@@ -340,7 +341,7 @@ def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
             f"{format_number(st.get('ratio_median', math.nan), 3)} |")
     lines.append("")
     for cfg in configs:
-        lines.append(f"* `{agent_label(cfg)}`: `{cfg.get('command', '?')}`")
+        lines.append(f"* `{agent_label(cfg)}`: `{current_flags(cfg.get('command', '?'))}`")
     seen = {json.dumps(c.get("versions", {}), sort_keys=True) for c in configs}
     for v in sorted(seen):
         lines.append("* versions: " + ", ".join(f"{k} {val}" for k, val in json.loads(v).items()))

@@ -31,7 +31,7 @@ from typing import Any
 from ..cost import BenchmarkCost
 from .agents import ScoredAgent
 from .cases import first_cases
-from .config import BenchmarkConfig
+from .config import OUTPUTS, BenchmarkConfig
 from .episodes import ProgressLog, run_agent, run_optimal
 from .references import reference_runs
 from .report import write_outputs
@@ -55,6 +55,7 @@ def run_benchmark(config: BenchmarkConfig,
     dict
         The summary (also ``summary.json``).
     """
+    config.refuse_existing(OUTPUTS)
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
 

@@ -87,7 +87,12 @@ def _build(cls: type, description: str, prog: str | None) -> argparse.ArgumentPa
         flag = "--" + f.name.replace("_", "-")
         kwargs: dict[str, Any] = {"dest": f.name, "default": default,
                                   "help": f"{text} (default: {default!r})"}
+        if f.metadata.get("metavar"):
+            kwargs["metavar"] = f.metadata["metavar"]
         if isinstance(default, bool):
+            if f.name.startswith("no_"):
+                # a negative name would give --no-no-...: name the field for what it turns on
+                raise TypeError(f"{cls.__name__}.{f.name}: a boolean field must not be named no_...")
             parser.add_argument(flag, nargs="?", const=True, type=_bool, metavar="BOOL", **kwargs)
             parser.add_argument("--no-" + f.name.replace("_", "-"), dest=f.name,
                                 action="store_false", help=f"same as {flag} false")
@@ -103,7 +108,9 @@ def parse_dataclass(cls: type[T], argv: list[str] | None, description: str = "",
                     prog: str | None = None) -> T:
     """Parse ``argv`` into an instance of the dataclass ``cls``.
 
-    Booleans take ``--flag`` / ``--no-flag`` or ``--flag true|false``; the field types must be
+    Booleans take ``--flag`` / ``--no-flag`` or ``--flag true|false`` (a boolean field named
+    ``no_...`` is refused: its flags would be a double negation); a field's ``metavar``
+    metadata names its value in the help (``--update-readme FILE``); the field types must be
     ``bool``, ``int``, ``float`` or ``str``, or tuples or lists of one of them (several values,
     typed like the default's first element). A value the dataclass refuses in its
     ``__post_init__`` (a ``ValueError``) is reported as a usage error naming the field.

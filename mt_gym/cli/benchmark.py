@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 from ..benchmark import BenchmarkConfig, run_benchmark
+from ..benchmark.config import OUTPUTS
 from ..ids import ENV_ID
 from .scoring import parse_scoring_config
 
@@ -15,6 +16,7 @@ __all__ = ["main"]
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym benchmark`` and ``baselines/benchmark.py``."""
     config = parse_scoring_config(BenchmarkConfig, argv, "mt-gym benchmark", __doc__ or "")
+    config.refuse_existing(OUTPUTS)  # before loading any agent
     agents = []
     if config.agents_dir:
         from ..rl.agent import load_agents

@@ -4,9 +4,8 @@ a common Lyapunov function and a sampled region of attraction (:mod:`mt_gym.benc
 from __future__ import annotations
 
 import json
-import sys
 
-from ..benchmark.certify import CertifyConfig, run_certify
+from ..benchmark.certify import OUTPUTS, CertifyConfig, run_certify
 from .scoring import parse_scoring_config
 
 __all__ = ["main"]
@@ -15,11 +14,7 @@ __all__ = ["main"]
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym certify``."""
     config = parse_scoring_config(CertifyConfig, argv, "mt-gym certify", __doc__ or "")
-    existing = config.occupied_outputs()
-    if existing and not config.overwrite:  # before loading any agent
-        print(f"mt-gym certify: error: out_dir {config.out_dir} already holds "
-              f"{', '.join(existing)}; pass --overwrite to replace them", file=sys.stderr)
-        return 2
+    config.refuse_existing(OUTPUTS)  # before loading any agent
     agents = {}
     if config.agents_dir:
         from ..rl.agent import robustness_agents

@@ -19,18 +19,22 @@ from ..benchmark.paper_case import paper_case_runs, paper_case_table
 from ..checks import require_positive
 from ..controllers import CoarseControlPeriodWarning, SwitchedTanhPD
 from ..evaluation import Trajectory, rollout
-from ..files import RESULTS_ROOT, save_figure
+from ..files import RESULTS_ROOT, OutputOptions, save_figure
 from ..ids import ENV_ID
 from .args import parse_dataclass
 
 __all__ = ["main"]
 
 
+#: The files the demo writes into its out_dir.
+OUTPUTS = ("paper_case.png", "pd_rollout.png", "paper_case.gif")
+
+
 @dataclass
-class DemoConfig:
+class DemoConfig(OutputOptions):
     """The flags of ``mt-gym demo``."""
 
-    out: str = f"{RESULTS_ROOT}/demo"
+    out_dir: str = f"{RESULTS_ROOT}/demo"
     """output folder (results/demo holds the committed copies that the README shows)"""
     agents_dir: str = SHIPPED_AGENTS
     """folder of the agent: 'shipped' for those installed with mt_gym"""
@@ -41,8 +45,8 @@ class DemoConfig:
     """cache of mt_gym.optimal that J* is read from, never written ('' leaves J* out)"""
     horizon: float = 30.0
     """length of the PD's 1 ms against 10 ms comparison [s]"""
-    no_gif: bool = False
-    """skip the animation"""
+    gif: bool = True
+    """write the animation (--no-gif skips it)"""
 
     def __post_init__(self) -> None:
         require_positive("horizon", self.horizon)
@@ -93,7 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym demo``."""
     start = time.perf_counter()
     config = parse_dataclass(DemoConfig, argv, prog="mt-gym demo", description=__doc__ or "")
-    out = Path(config.out)
+    config.refuse_existing(OUTPUTS)
+    out = Path(config.out_dir)
     runs = paper_case_runs(_load_agent(config), config.optimal_cache)
     print(f"The paper's case, x~1(0) = {PAPER_ERROR} m at rest, scored by the benchmark "
           "(BenchmarkCost over 3 s; success: |x~1| < 1 mm over the last 0.5 s):")
@@ -118,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         _plot_pd(long, out / "pd_rollout.png")
     except ImportError as exc:
         print(f"no figures: {exc.name or exc} is not installed (pip install 'mt_gym[analysis]')")
-    if not config.no_gif:
+    if config.gif:
         _animate(runs, out / "paper_case.gif")
     print(f"done in {time.perf_counter() - start:.1f} s")
     return 0

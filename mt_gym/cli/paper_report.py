@@ -386,8 +386,8 @@ def readme_block(r: Reproduction, rel: str, figs: list[str]) -> str:
     block = [
         "## Reproducing the paper",
         "",
-        f"`mt-gym reproduce{' --quick' if quick else ''} --out results/paper --readme "
-        "README.md` regenerates this section, the "
+        f"`mt-gym reproduce{' --quick' if quick else ''} --out-dir results/paper --overwrite "
+        "--update-readme README.md` regenerates this section, the "
         f"figures and [the full report]({rel}/report.md).",
         "",
         f"- default gains kp = {gains.kp:g} 1/m, kv = {gains.kv:g} s/m, μ1 = μ2 = 1; "

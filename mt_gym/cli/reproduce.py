@@ -6,24 +6,23 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..files import RESULTS_ROOT
+from ..files import RESULTS_ROOT, ReportOptions
 from .args import parse_dataclass
 
 __all__ = ["ReproduceConfig", "main", "run"]
 
+#: The output whose presence marks a folder as holding a reproduction.
+REPORT = "report.md"
+
 
 @dataclass
-class ReproduceConfig:
+class ReproduceConfig(ReportOptions):
     """The flags of ``mt-gym reproduce``."""
 
-    out: str | Path = f"{RESULTS_ROOT}/paper"
+    out_dir: str = f"{RESULTS_ROOT}/paper"
     """folder for the PNGs and report.md (results/paper holds the committed ones)"""
     quick: bool = False
     """short simulations and coarse sampling (a smoke test)"""
-    readme: str | Path = ""
-    """README whose reproduce block is rewritten ('' to leave it alone)"""
-    no_readme: bool = False
-    """leave the README alone"""
 
 
 def run(config: ReproduceConfig) -> list[str]:
@@ -31,8 +30,8 @@ def run(config: ReproduceConfig) -> list[str]:
     from ..analysis.reproduce import reproduce
     from .paper_report import write_reproduction
 
-    readme = "" if config.no_readme else config.readme
-    return write_reproduction(reproduce(config.quick), config.out, readme)
+    config.refuse_existing([REPORT])
+    return write_reproduction(reproduce(config.quick), config.out_dir, config.update_readme)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,5 +39,5 @@ def main(argv: list[str] | None = None) -> int:
     config = parse_dataclass(ReproduceConfig, argv, prog="mt-gym reproduce",
                              description=__doc__ or "")
     figs = run(config)
-    print(f"wrote {len(figs)} figures and report.md to {Path(config.out)}")
+    print(f"wrote {len(figs)} figures and {REPORT} to {Path(config.out_dir)}")
     return 0

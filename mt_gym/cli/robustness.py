@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 from ..benchmark.robustness import RobustnessConfig, run_robustness
+from ..benchmark.robustness.config import OUTPUTS
 from .scoring import parse_scoring_config
 
 __all__ = ["main"]
@@ -14,6 +15,8 @@ __all__ = ["main"]
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``mt-gym robustness`` and ``baselines/robustness.py``."""
     config = parse_scoring_config(RobustnessConfig, argv, "mt-gym robustness", __doc__ or "")
+    if not config.resume:  # before loading any agent
+        config.refuse_existing(OUTPUTS)
     agents = {}
     if config.agents_dir:
         from ..rl.agent import robustness_agents

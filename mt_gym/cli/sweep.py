@@ -5,6 +5,7 @@ Examples::
     mt-gym sweep agents/sweeps/example.yaml                   # Ray embedded on this machine
     mt-gym sweep agents/sweeps/example.yaml --address auto    # on a running Ray cluster
     mt-gym sweep agents/sweeps/example.yaml --resume          # continue an interrupted sweep
+    mt-gym sweep agents/sweeps/example.yaml --overwrite       # start it over
 """
 
 from __future__ import annotations
@@ -13,13 +14,14 @@ import sys
 from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
+from ..files import ReportOptions, readme_option
 from .args import parse_dataclass, positional
 
 __all__ = ["main"]
 
 
 @dataclass
-class SweepFlags:
+class SweepFlags(ReportOptions):
     """The arguments of ``mt-gym sweep`` (``config`` positional, the others ``--flags``); the
     sweep itself is configured by its file (:class:`mt_gym.sweep.config.SweepConfig`)."""
 
@@ -31,13 +33,15 @@ class SweepFlags:
     """trials at once (0: as CPUs allow)"""
     resume: bool = False
     """continue the sweep of the results folder without rerunning finished trials"""
-    results_dir: str = ""
-    """results folder ('' takes the sweep file's results_dir)"""
+    out_dir: str = ""
+    """results folder ('' takes the sweep file's results_dir, else mt_gym-results/sweeps/{name})"""
+    overwrite: bool = False
+    """start over a sweep whose trials the results folder holds (their records are deleted)"""
     num_cpus: int = 0
     """CPUs of a Ray started here (0: all)"""
     dashboard: bool = True
     """serve Ray's dashboard when its packages are installed"""
-    update_readme: str = ""
+    update_readme: str = readme_option()
     """README whose sweep block is regenerated from the results ('' to skip)"""
 
     def __post_init__(self) -> None:
@@ -54,9 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = parse_dataclass(SweepFlags, argv, prog="mt-gym sweep",
                            description=__doc__ or "")
-    config = load_sweep(args.config, results_dir=args.results_dir or None)
+    config = load_sweep(args.config, results_dir=args.out_dir or None)
     summary = run_sweep(config, address=args.address or None, max_concurrent=args.max_concurrent,
                         resume=args.resume, num_cpus=args.num_cpus, dashboard=args.dashboard,
                         readme=args.update_readme or None,
-                        command=" ".join(["mt-gym", "sweep", *argv]))
+                        command=" ".join(["mt-gym", "sweep", *argv]), overwrite=args.overwrite)
     return 1 if summary["failed"] or not summary["n_trials"] else 0

@@ -21,6 +21,6 @@ def main(argv: list[str] | None = None) -> int:
                              description=__doc__ or "")
     run_dir = train(config, command=" ".join(["mt-gym", "train", *argv]))
     print(f"run folder: {run_dir}")
-    if config.save_dir:
-        print(f"agent: {agent_dir(config.save_dir, config.algo, config.env_id, config.seed)}")
+    if config.out_dir:
+        print(f"agent: {agent_dir(config.out_dir, config.algo, config.env_id, config.seed)}")
     return 0

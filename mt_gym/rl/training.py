@@ -8,9 +8,9 @@ exported agent's records, relative to the working directory: :mod:`mt_gym.record
 the end the policy that did best on the validation set
 (:func:`mt_gym.benchmark.cases.validation_states`: highest success rate, then lowest mean
 benchmark cost), or with ``--export final`` the final one, is exported in the zoo layout to
-``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`): written into a temporary
+``{out_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`): written into a temporary
 folder and renamed into place, so it is complete or absent, all its files from one step; an
-existing agent folder is replaced only with ``--force``. By default runs and agents go under
+existing agent folder is replaced only with ``--overwrite``. By default runs and agents go under
 ``mt_gym-results/`` in the current folder, never into the shipped ``agents/``.
 
 Validations come every ``--eval-freq`` env steps and once more after the last update: a
@@ -48,7 +48,7 @@ import yaml
 from ..benchmark.cases import validation_states
 from ..checks import require_non_negative_int, require_positive_int
 from ..cost import BenchmarkCost
-from ..files import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
+from ..files import RESULTS_ROOT, OutputOptions, make_unique_dir, replace_folder, write_text_atomic
 from ..ids import ENV_ID
 from .env_factory import check_validation_plants
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
@@ -69,7 +69,7 @@ EXPORTS = ("best", "final")
 
 
 @dataclass
-class TrainConfig:
+class TrainConfig(OutputOptions):
     """Settings of a training run, :func:`train` (the flags of ``mt-gym train``)."""
 
     algo: str = "ppo"
@@ -84,10 +84,10 @@ class TrainConfig:
     """zoo hyperparameter file; '' is agents/hyperparams/{algo}.yml"""
     runs_dir: str = f"{RESULTS_ROOT}/runs"
     """folder of the run folders"""
-    save_dir: str = f"{RESULTS_ROOT}/agents"
-    """the agent is exported to {save_dir}/{algo}/{env_id}_{seed}/; '' skips the export"""
-    force: bool = False
-    """replace an existing agent folder {save_dir}/{algo}/{env_id}_{seed}/"""
+    out_dir: str = f"{RESULTS_ROOT}/agents"
+    """the agent is exported to {out_dir}/{algo}/{env_id}_{seed}/; '' skips the export"""
+    overwrite: bool = False
+    """replace an existing agent folder {out_dir}/{algo}/{env_id}_{seed}/"""
     eval_freq: int = 20_000
     """env steps between validations (0: only at the end)"""
     export: str = "best"
@@ -183,7 +183,7 @@ def _exports_best(run_dir: Path, export: str) -> bool:
 
 
 def _export(run_dir: Path, save_dir: Path, env_id: str, record: dict[str, Any],
-            force: bool = False, export: str = "best", best: bool | None = None) -> Path:
+            overwrite: bool = False, export: str = "best", best: bool | None = None) -> Path:
     """Copy the best policy (``export="final"``: the final one), its statistics (``.pkl`` and
     ``.npz``) and validation curve to the zoo layout and write the zoo's files and the record
     (:mod:`mt_gym.rl.zoo`), into a fresh folder renamed onto ``save_dir``
@@ -209,7 +209,7 @@ def _export(run_dir: Path, save_dir: Path, env_id: str, record: dict[str, Any],
         if run["evaluations"].exists():
             shutil.copyfile(run["evaluations"], files["evaluations"])
 
-    return replace_folder(save_dir, fill, force=force)
+    return replace_folder(save_dir, fill, overwrite=overwrite)
 
 
 def _best_is_one_step(run_dir: Path) -> bool:
@@ -308,7 +308,7 @@ def train(args: TrainConfig, command: str = "", root: str | Path | None = None) 
     hp_path = Path(args.hyperparams) if args.hyperparams else default_hyperparams_path(args.algo)
     hp = load_hyperparams(hp_path, args.env_id, args.algo)
     total = args.n_timesteps or hp.n_timesteps
-    target = agent_dir(args.save_dir, args.algo, args.env_id, args.seed) if args.save_dir else None
+    target = agent_dir(args.out_dir, args.algo, args.env_id, args.seed) if args.out_dir else None
     if resume_dir is not None:
         stored = _check_resume(resume_dir, args, hp)
         trained = stored.get("trained_timesteps")
@@ -320,9 +320,9 @@ def train(args: TrainConfig, command: str = "", root: str | Path | None = None) 
                         export=(stored.get("args") or {}).get("export", "best"))
             return resume_dir
         progress = read_progress(resume_dir)  # before any work: complete and one step's
-    if target is not None and target.exists() and not args.force:
-        raise ValueError(f"the agent folder {target} exists; pass --force to replace it, or "
-                         "--save-dir another folder")
+    if target is not None and target.exists() and not args.overwrite:
+        raise ValueError(f"the agent folder {target} exists; pass --overwrite to replace it, "
+                         "or another --out-dir")
     run_dir = resume_dir or make_unique_dir(runs_dir, f"{args.env_id}__{args.algo}__{args.seed}")
 
     set_random_seed(args.seed)
@@ -391,7 +391,7 @@ def train(args: TrainConfig, command: str = "", root: str | Path | None = None) 
                    "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None})
     write_text_atomic(run_files(run_dir)["config"], yaml.safe_dump(config, sort_keys=False))
     if target is not None:
-        _export(run_dir, target, args.env_id, config, force=args.force, export=args.export,
+        _export(run_dir, target, args.env_id, config, overwrite=args.overwrite, export=args.export,
                 best=exports_best)
     venv.close()
     return run_dir

@@ -188,7 +188,8 @@ def zoo_args(record: dict[str, Any]) -> dict[str, Any]:
                seed=int(record["seed"]), gym_packages=["mt_gym"],
                conf_file=record.get("hyperparams_file"),
                n_timesteps=int(args.get("n_timesteps") or -1),
-               log_folder=str(args.get("save_dir") or out["log_folder"]),
+               # save_dir: the name of out_dir in the records of older runs
+               log_folder=str(args.get("out_dir") or args.get("save_dir") or out["log_folder"]),
                eval_freq=int(args.get("eval_freq", out["eval_freq"])),
                progress=bool(args.get("progress", out["progress"])),
                verbose=int(args.get("verbose", out["verbose"])))
@@ -198,7 +199,7 @@ def zoo_args(record: dict[str, Any]) -> dict[str, Any]:
 #: The fields of a training record that hold paths, at its top and under ``args``
 #: (:class:`mt_gym.rl.training.TrainConfig`), and those of the zoo's ``args.yml``.
 RECORD_PATHS = ("hyperparams_file", "run_dir")
-RECORD_ARGS_PATHS = ("hyperparams", "runs_dir", "save_dir", "resume")
+RECORD_ARGS_PATHS = ("hyperparams", "runs_dir", "out_dir", "save_dir", "resume")
 ZOO_ARGS_PATHS = ("conf_file", "log_folder", "trained_agent", "tensorboard_log",
                   "optimization_log_path")
 

@@ -22,7 +22,7 @@ import numpy as np
 import yaml
 
 from ..files import replace_marked_block, write_text_atomic
-from ..record_paths import recorded_path
+from ..record_paths import current_flags, recorded_path
 from .config import SweepConfig
 from .trials import load_records, record_agent_dir, record_trial_folder
 
@@ -197,7 +197,8 @@ def aggregate(config: SweepConfig, meta: dict[str, Any] | None = None,
                                                     "running")}}
     md = [f"# Sweep `{config.name}`", ""]
     if meta:
-        md += ["* " + ", ".join(f"{k}: {v}" for k, v in meta.items()), ""]
+        md += ["* " + ", ".join(f"{k}: {current_flags(v) if k == 'command' else v}"
+                                for k, v in meta.items()), ""]
     grid = [r for r in records.values() if not r["params"]]
     if grid:
         cases = _cases(config)
@@ -262,7 +263,8 @@ def _measurements(folder: Path, base: Path) -> list[str]:
             where = path.parent.resolve().relative_to(base.resolve())
         except ValueError:
             where = path.parent
-        rows.append(f"| `{where}/` | `{m.get('command', '?')}` | {m.get('address', 'local')} | "
+        command = current_flags(m.get("command", "?"))
+        rows.append(f"| `{where}/` | `{command}` | {m.get('address', 'local')} | "
                     f"{m.get('cpus', '?')} / {m.get('nodes', '?')} | "
                     f"{m.get('load_average_at_start', '?')} | {m.get('wall_time_s', '?')} | "
                     f"{s['status']['ok']} / {s['status']['failed']} |")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import platform
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -210,7 +211,8 @@ def _init_ray(address: str | None, num_cpus: int, dashboard: bool) -> bool:
 
 def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: int = 0,
               resume: bool = False, num_cpus: int = 0, dashboard: bool = True,
-              readme: str | Path | None = None, command: str = "") -> dict[str, Any]:
+              readme: str | Path | None = None, command: str = "",
+              overwrite: bool = False) -> dict[str, Any]:
     """Run every trial of ``config`` not yet finished, then write the tables.
 
     Parameters
@@ -230,6 +232,9 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
         README whose ``sweep`` block is regenerated from the results.
     command : str
         The command line, recorded in ``sweep.md``.
+    overwrite : bool
+        Start the sweep of the results folder over: the records of its finished trials
+        (``trials/``) are deleted first.
 
     Returns
     -------
@@ -253,8 +258,11 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
     max_concurrent = require_non_negative_int("max_concurrent", max_concurrent)
     num_cpus = require_non_negative_int("num_cpus", num_cpus)
     if load_records(config.results_dir) and not resume:
-        raise ValueError(f"results_dir {config.results_dir} holds the trials of a sweep: pass "
-                         "--resume to continue it, or choose another results folder")
+        if not overwrite:
+            raise ValueError(f"out_dir {config.results_dir} holds the trials of a sweep: pass "
+                             "--resume to continue it, --overwrite to start it over, or "
+                             "another --out-dir")
+        shutil.rmtree(config.results_dir / "trials")
     config.results_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(config.results_dir / "sweep.yml", yaml.safe_dump(config.raw, sort_keys=False))
     t0 = time.perf_counter()

@@ -319,7 +319,7 @@ def run_trial(spec: TrialSpec, config: SweepConfig,
         record["resumed_from"] = None if run_dir is None else recorded_path(run_dir, root)
         args = TrainConfig(algo=spec.algo, seed=spec.seed, n_timesteps=total, env_id=spec.env_id,
                            hyperparams=str(hp_file), runs_dir=str(runs_dir),
-                           save_dir=str(trial_dir / "agents"), eval_freq=eval_freq,
+                           out_dir=str(trial_dir / "agents"), eval_freq=eval_freq,
                            n_validation=t.n_validation, checkpoint_freq=t.checkpoint_freq,
                            resume=str(run_dir) if run_dir is not None else "", progress=False,
                            tensorboard=t.tensorboard, threads=t.threads)

@@ -45,7 +45,7 @@ echo "check_wheel: rl venv"
 "$PYTHON" -m venv "$WORK/rl"
 "$WORK/rl/bin/python" -m pip install --quiet -c "$ROOT/constraints-ci.txt" "$WHEEL[rl]"
 "$WORK/rl/bin/mt-gym" train --algo sac --n-timesteps 200 --eval-freq 0 --checkpoint-freq 0 \
-    --n-validation 1 --no-progress --no-tensorboard --runs-dir runs --save-dir exported
+    --n-validation 1 --no-progress --no-tensorboard --runs-dir runs --out-dir exported
 test -f exported/sac/AgonistAntagonist-v0_1/AgonistAntagonist-v0/config.yml
 test -f exported/sac/AgonistAntagonist-v0_1/AgonistAntagonist-v0/vecnormalize.npz
 "$WORK/rl/bin/python" -c "

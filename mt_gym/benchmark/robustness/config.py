@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ...checks import require_non_negative_int
-from ...files import RESULTS_ROOT
+from ...files import RESULTS_ROOT, ReportOptions, readme_option
 from ..agents import SHIPPED_AGENTS
 from ..cases import BENCHMARK_SEED
 from ..config import AGENT_ALGOS, check_algos
@@ -73,8 +73,13 @@ class ControllerSpec:
         return self._policy
 
 
+#: The outputs whose presence in out_dir needs ``overwrite`` or ``resume`` (the cache alone
+#: is an interrupted run's, which ``resume`` continues).
+OUTPUTS = ("robustness.csv", "robustness.md", "summary.json")
+
+
 @dataclass
-class RobustnessConfig:
+class RobustnessConfig(ReportOptions):
     """Settings of :func:`mt_gym.benchmark.robustness.run_robustness` (the flags of
     ``mt-gym robustness``)."""
 
@@ -92,7 +97,7 @@ class RobustnessConfig:
     run at once, e.g. tracking+f0m1-x0.5"""
     out_dir: str = f"{RESULTS_ROOT}/robustness"
     """output folder (results/robustness holds the committed outputs)"""
-    update_readme: str = ""
+    update_readme: str = readme_option()
     """README whose robustness block is rewritten, and then also {agents_dir}/README.md's
     randomized-agents table ('' to leave both alone)"""
     n_random: int = 39
@@ -102,7 +107,8 @@ class RobustnessConfig:
     max_cases: int = 0
     """use only the first N cases (0: all)"""
     resume: bool = False
-    """reuse the (controller, condition) results of {out_dir}/cache/ whose key matches"""
+    """reuse the (controller, condition) results of {out_dir}/cache/ whose key matches (and
+    rewrite the report there without --overwrite)"""
     progress: bool = True
     """show progress"""
     threads: int = 1

@@ -16,6 +16,7 @@ import numpy as np
 
 from ...cost import BenchmarkCost
 from ...files import locked, replace_marked_block, save_figure, write_text_atomic
+from ...record_paths import current_flags
 from ..cases import BenchmarkCase
 from ..metrics import METRIC_NAMES
 from ..tables import format_number, json_safe, relative_link
@@ -453,7 +454,7 @@ def randomized_agents_table(summary: dict[str, Any],
             f"{100 * best.get('success_rate', math.nan):.0f} %, {format_number(best.get('mean_J'))} | "
             f"{100 * nominal:.0f} % | {100 * np.mean(succ) if succ else math.nan:.0f} % | "
             f"{format_number(float(np.mean(cost))) if cost else '–'} |")
-        commands.append(f"* `{name}`: `{cfg.get('command', '?')}`")
+        commands.append(f"* `{name}`: `{current_flags(cfg.get('command', '?'))}`")
         curves.append(f"* `{name}`: {validation_curve(folder)}")
     if not commands:
         return "No agent trained on the randomised plant was found.\n"

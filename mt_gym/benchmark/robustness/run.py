@@ -46,7 +46,7 @@ from .conditions import (
     base_observation,
     condition,
 )
-from .config import ControllerSpec, Result, RobustnessConfig
+from .config import OUTPUTS, ControllerSpec, Result, RobustnessConfig
 from .report import unit_stats, write_outputs
 
 __all__ = ["run_robustness"]
@@ -249,6 +249,8 @@ def run_robustness(config: RobustnessConfig,
     dict
         The summary (also ``summary.json``).
     """
+    if not config.resume:
+        config.refuse_existing(OUTPUTS)
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
     # the table's in its order, then the combined ones in the order given
