@@ -18,7 +18,7 @@ Examples::
 
     python baselines/benchmark.py --max-cases 5 --out-dir /tmp/bench
     # regenerate the committed outputs and the README's table:
-    python baselines/benchmark.py --out-dir results/benchmark \
+    python baselines/benchmark.py --out-dir results/benchmark --overwrite \
         --optimal-cache results/benchmark/optimal_cache --update-readme README.md
 """
 

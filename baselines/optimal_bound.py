@@ -6,10 +6,12 @@ For rest starts at the midpoints of ``n_starts`` equal cells of ``[-start_range,
 solves the exact optimal-control problem (``mt_gym.optimal``; cached under ``cache_dir``, so a
 rerun or an interrupted run resumes without re-solving), scores the default switched LQR through
 the env on the same starts with the same cost, and optionally runs the NMPC policy on the
-paper's case. Results go to ``results/lqr/optimal_bound.{json,md}`` and to the marked section
-of ``docs/controllers.md``, each written atomically.
+paper's case. Results go to ``{out_dir}/optimal_bound.{json,md}`` and, with
+``--update-readme``, to the marked section of that file, each written atomically.
 
-Run: ``python baselines/optimal_bound.py`` (about a minute); ``--help`` lists the arguments.
+Run: ``python baselines/optimal_bound.py`` (about a minute; ``--out-dir results/lqr --overwrite
+--update-readme docs/controllers.md`` regenerates the committed ones); ``--help`` lists the
+arguments.
 """
 
 from __future__ import annotations

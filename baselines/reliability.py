@@ -104,7 +104,7 @@ def markdown(f: dict[str, int]) -> str:
         f"| default outputs, overwrites, concurrent runs, kill -9 then resume | "
         f"{f['data_loss_guards']} | {f['data_loss_cases']} data-loss cases |",
         "",
-        "Counted by `python baselines/reliability.py --out-dir results/reliability "
+        "Counted by `python baselines/reliability.py --out-dir results/reliability --overwrite "
         f"--update-readme README.md` over the {f['n_cases']} test cases of "
         f"`{FILES[0]}` and `{FILES[1]}` ({f['skipped']} skipped; {f['properties']} of the "
         "bad-input cases are hypothesis properties, each over many generated inputs; "

@@ -1,6 +1,6 @@
 """Reproduce the paper's analysis and Figs. 4-7 (the same code as ``mt-gym reproduce``).
 
-Usage: ``python baselines/reproduce_paper.py [--out results/paper] [--quick]``; the typed
+Usage: ``python baselines/reproduce_paper.py [--out-dir results/paper --overwrite] [--quick]``; the typed
 :class:`Args` below are the command-line flags.
 """
 

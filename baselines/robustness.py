@@ -19,7 +19,7 @@ A thin CleanRL-style script over :mod:`mt_gym.benchmark.robustness` (the same co
 
 Examples::
 
-    python baselines/robustness.py --out-dir results/robustness --update-readme README.md
+    python baselines/robustness.py --out-dir results/robustness --overwrite --update-readme README.md
     python baselines/robustness.py --out-dir results/robustness --resume
     python baselines/robustness.py --max-cases 5 --conditions nominal noise --out-dir /tmp/robust
 """

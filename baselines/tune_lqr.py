@@ -13,10 +13,12 @@ rest at
 
 The default weights are the design with the lowest mean ``J`` among those whose radius covers
 the whole probe grid (if none does: the largest radius, then the lowest ``J``). Results go to
-``results/lqr/tune_lqr.{json,md}`` and to the marked section of ``docs/controllers.md``, each
-written atomically.
+``{out_dir}/tune_lqr.{json,md}`` and, with ``--update-readme``, to the marked section of that
+file, each written atomically.
 
-Run: ``python baselines/tune_lqr.py`` (a few seconds); ``--help`` lists the arguments.
+Run: ``python baselines/tune_lqr.py`` (a few seconds; ``--out-dir results/lqr --overwrite
+--update-readme docs/controllers.md`` regenerates the committed ones); ``--help`` lists the
+arguments.
 """
 
 from __future__ import annotations

@@ -123,9 +123,9 @@ def recorded_command(command: str, root: str | os.PathLike[str] | None = None) -
     (relative to ``root``, default the working directory); the rest, spacing included, as
     written.
 
-    >>> recorded_command("mt-gym train --runs-dir /work/repo/runs --save-dir=/tmp/a/agents",
+    >>> recorded_command("mt-gym train --runs-dir /work/repo/runs --out-dir=/tmp/a/agents",
     ...                root="/work/repo")
-    'mt-gym train --runs-dir runs --save-dir={outside}/agents'
+    'mt-gym train --runs-dir runs --out-dir={outside}/agents'
     """
     def word(text: str) -> str:
         match = _ABSOLUTE_WORD.match(text)

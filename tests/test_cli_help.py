@@ -10,6 +10,7 @@ import re
 import pytest
 
 from mt_gym.cli import SUBCOMMANDS, main
+from mt_gym.files import RESULTS_ROOT
 
 MARKUP = re.compile(r"``|:[a-z]+:`|::$", re.MULTILINE)
 
@@ -50,6 +51,39 @@ def test_command_help_is_plain_and_shows_every_flag(capsys, command):
                 if f.init and not f.metadata.get("positional"):
                     flag = "--" + f.name.replace("_", "-")
                     assert re.search(rf"^\s+{re.escape(flag)}\b.*\S", out, re.MULTILINE), flag
+
+
+#: Commands that write no files (none today; a new one that only prints goes here).
+_WRITES_NOTHING: set[str] = set()
+
+
+@pytest.mark.parametrize("command", sorted(SUBCOMMANDS))
+def test_every_command_names_its_outputs_alike_without_double_negations(capsys, command):
+    """The output flags are one set (--out-dir, --overwrite, --update-readme FILE where the
+    command keeps a README block), and no boolean flag reads --no-no-...; defaults never name a
+    committed folder."""
+    pytest.importorskip("yaml")
+    try:
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+    except ModuleNotFoundError as exc:
+        pytest.skip(str(exc))
+    out = capsys.readouterr().out
+    assert "--no-no-" not in out
+    for old in ("--out ", "--save-dir", "--results-dir", "--force", "--readme "):
+        assert old not in out, old
+    if command not in _WRITES_NOTHING:
+        assert "--out-dir" in out and "--overwrite" in out
+    module = importlib.import_module(SUBCOMMANDS[command][0])
+    for value in vars(module).values():  # what it writes by default: a scratch folder
+        if dataclasses.is_dataclass(value) and isinstance(value, type):
+            defaults = {f.name: f.default for f in dataclasses.fields(value)}
+            if "out_dir" in defaults and value.__module__.startswith("mt_gym"):
+                assert defaults["out_dir"] in ("", RESULTS_ROOT) or \
+                    defaults["out_dir"].startswith(RESULTS_ROOT + "/"), (value, defaults["out_dir"])
+                assert defaults.get("update_readme", "") == ""
+    if "--update-readme" in out:
+        assert "--update-readme FILE" in out
 
 
 def _first_flag(cls: type) -> str:

@@ -521,8 +521,9 @@ def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: 
                if k in ("paper_case", "cost_vs_bound")}
         block = _markdown(summary, len(cases), config, cost, rel, README_COLUMNS)
         md = relative_link(out / "benchmark.md", readme.parent)
-        block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --optimal-cache "
-                  "results/benchmark/optimal_cache --update-readme README.md` (shipped agents, "
+        block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --overwrite "
+                  "--optimal-cache results/benchmark/optimal_cache --update-readme README.md` "
+                  "(shipped agents, "
                   "cached optima; "
                   f"this run took {wall_time:.0f} s). Full table, with ISE, IAE, settling, "
                   f"overshoot, effort and co-activation: [{md}]({md}).\n")

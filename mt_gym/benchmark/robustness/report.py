@@ -505,7 +505,7 @@ def _write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions
             *_bullets(summary), "",
             f"![robustness]({relative_link(png, readme.parent)})", "",
             f"Conditions, per-seed table: [{md}]({md}). Reproduce: `mt-gym robustness --out-dir "
-            "results/robustness --update-readme README.md` (the rollouts took "
+            "results/robustness --overwrite --update-readme README.md` (the rollouts took "
             f"{summary['compute_time_s']:.0f} s in all{rerun}; `--resume` reuses finished "
             "results)."])
         replace_marked_block(readme, "robustness", block)
