@@ -31,21 +31,21 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mt_gym.cli.args import parse_dataclass
-from mt_gym.outputs import RESULTS_ROOT, replace_marked_block, write_text_atomic
+from mt_gym.outputs import RESULTS_ROOT, ReportOptions, readme_option, replace_marked_block, write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 FILES = ("tests/test_failure_safety.py", "tests/test_input_validation.py")
 
 
 @dataclass
-class Args:
+class Args(ReportOptions):
     """The flags of ``baselines/reliability.py``."""
 
     out_dir: str = f"{RESULTS_ROOT}/reliability"
     """folder for reliability.json and reliability.md"""
     workers: int = 0
     """pytest-xdist workers (0: one process)"""
-    update_readme: str = ""
+    update_readme: str = readme_option()
     """README whose reliability block is rewritten ('' to leave it alone)"""
 
 
@@ -104,7 +104,7 @@ def markdown(f: dict[str, int]) -> str:
         f"| default outputs, overwrites, concurrent runs, kill -9 then resume | "
         f"{f['data_loss_guards']} | {f['data_loss_cases']} data-loss cases |",
         "",
-        "Counted by `python baselines/reliability.py --out-dir results/reliability "
+        "Counted by `python baselines/reliability.py --out-dir results/reliability --overwrite "
         f"--update-readme README.md` over the {f['n_cases']} test cases of "
         f"`{FILES[0]}` and `{FILES[1]}` ({f['skipped']} skipped; {f['properties']} of the "
         "bad-input cases are hypothesis properties, each over many generated inputs; "
@@ -114,6 +114,7 @@ def markdown(f: dict[str, int]) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = parse_dataclass(Args, argv, prog="baselines/reliability.py",
                            description=__doc__ or "")
+    args.refuse_existing(("reliability.json", "reliability.md"))
     cases = run_tests(args.workers)
     f = figures(cases)
     md = markdown(f)

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import require_positive
 from ..plant import PlantParams
 from ..task import TerminationLimits, observation_scale
 from .attraction_discrete import MonteCarloRegion, monte_carlo_region
@@ -236,9 +237,7 @@ def certify(
         if control_dt is None:
             raise ValueError("certify: control_dt is required for a controller without a "
                              "control_dt attribute (pass control_dt=seconds)")
-    control_dt = float(control_dt)
-    if not math.isfinite(control_dt) or control_dt <= 0.0:
-        raise ValueError(f"certify: control_dt must be positive and finite, got {control_dt!r}")
+    control_dt = require_positive("certify: control_dt", control_dt)
     params = params or getattr(controller, "params", None) or PlantParams()
     limits = limits or TerminationLimits()
     scale = observation_scale(params)

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..cost import BenchmarkCost
 from ..outputs import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
+from ..record_paths import current_flags
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
 from .intervals import interval_estimates, interval_markdown, plot_profiles, score_matrices
@@ -337,7 +338,7 @@ def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
             f"{format_number(st.get('ratio_median', math.nan), 3)} |")
     lines.append("")
     for cfg in configs:
-        lines.append(f"* `{agent_label(cfg)}`: `{cfg.get('command', '?')}`")
+        lines.append(f"* `{agent_label(cfg)}`: `{current_flags(cfg.get('command', '?'))}`")
     seen = {json.dumps(c.get("versions", {}), sort_keys=True) for c in configs}
     for v in sorted(seen):
         lines.append("* versions: " + ", ".join(f"{k} {val}" for k, val in json.loads(v).items()))
@@ -546,8 +547,9 @@ def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: 
         block = _markdown(summary, len(cases), config, cost, rel, README_COLUMNS)
         md = relative_link(out / "benchmark.md", readme.parent)
         iv = relative_link(out / "intervals.md", readme.parent)
-        block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --optimal-cache "
-                  "results/benchmark/optimal_cache --update-readme README.md` (shipped agents, "
+        block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --overwrite "
+                  "--optimal-cache results/benchmark/optimal_cache --update-readme README.md` "
+                  "(shipped agents, "
                   "cached optima; "
                   f"this run took {wall_time:.0f} s). Full table, with ISE, IAE, settling, "
                   f"overshoot, effort and co-activation: [{md}]({md}); over the seeds "

@@ -32,7 +32,7 @@ from typing import Any
 from ..cost import BenchmarkCost
 from .analytic import analytic_runs
 from .cases import first_cases
-from .config import BenchmarkConfig
+from .config import OUTPUTS, BenchmarkConfig
 from .episodes import ProgressLog, run_agent, run_optimal
 from .learned import ScoredAgent
 from .report import write_outputs
@@ -56,6 +56,7 @@ def run_benchmark(config: BenchmarkConfig,
     dict
         The summary (also ``summary.json``).
     """
+    config.refuse_existing(OUTPUTS)
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
 
