@@ -316,19 +316,10 @@ class JerkTrackingLQR(_RateMemory):
     second (the acceleration then :class:`AccelerationTrackingLQR`'s). Exact for a cubic; it
     needs nothing that a controller remembering its last two observations does not have.
 
-    A :class:`~mt_gym.controllers.StateFeedback` with memory of each row's last two ``ṙ``:
-    SB3's per-row ``episode_start`` clears those rows. On a 6-entry observation (no reference)
-    it is :class:`SwitchedLQR`.
-
-    Parameters
-    ----------
-    lqr : SwitchedLQR
-        The feedback, its plant and control period (``h``).
-
-    Attributes
-    ----------
-    feedforward : ndarray, shape (4,)
-        ``Γ + K Π``, ``w`` per unit of ``(r [m], ṙ [m/s], r̈ [m/s²], r⃛ [m/s³])``.
+    Its parameter (``lqr``), its memory (each row's last two ``ṙ``, cleared by SB3's per-row
+    ``episode_start``) and its plain-LQR behaviour on a 6-entry observation are those of
+    :class:`AccelerationTrackingLQR`; its :attr:`feedforward` (4,) is ``w`` per unit of
+    ``(r [m], ṙ [m/s], r̈ [m/s²], r⃛ [m/s³])``.
     """
 
     RATES: ClassVar[int] = 2

@@ -21,9 +21,10 @@ ROBUSTNESS_ANALYTIC = ("pd-1ms", "lqr")
 #: The LQR given what a condition adds (:func:`mt_gym.benchmark.robustness.run.informed_specs`):
 #: a predictor over the condition's observation delay, and the reference's feed-forward (of
 #: the observed ``(r, ṙ)``, and also of the acceleration their last increment shows, and of the
-#: acceleration and jerk their last two show; that one with the activation compensated).
+#: acceleration and jerk their last two show; that one with the activation compensated; the
+#: ramp tracker behind the predictor; that one with integral action).
 INFORMED_CONTROLLERS = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-jerk",
-                       "lqr-track-act")
+                        "lqr-track-act", "lqr-track-pred", "lqr-track-int")
 #: Every analytic family (none of them is trained).
 ANALYTIC_FAMILIES = (*ROBUSTNESS_ANALYTIC, *INFORMED_CONTROLLERS)
 _SUFFIX, _ADDED, _LABEL_ADDED = RANDOMIZED_SUFFIX
@@ -43,6 +44,12 @@ DEFINITIONS = {
     "lqr-track-act": "`lqr-track-jerk` with the activation's bilinear term undone (its "
                      "excitations scaled by c3 / (c3 - c2 a) at the observed activations); "
                      "where there is no reference, the LQR so compensated",
+    "lqr-track-pred": "`lqr-track` behind a predictor over the condition's observation delay "
+                      "(the plant replayed through the exact step, the reference moved on as a "
+                      "ramp at its observed rate)",
+    "lqr-track-int": "`lqr-track-pred` with integral action on the error (anti-windup: no "
+                     "integration while saturated deeper, nor beyond 2 mm of error); where there "
+                     "is no reference, the LQR with that integral action",
     **{name: text for family, (_, definition) in AGENT_FAMILIES.items()
        for name, text in ((family, definition), (family + _SUFFIX, definition + _ADDED))},
     "ppo": "PPO (stable-baselines3) on the plain observation",
@@ -55,6 +62,8 @@ _SHORT = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "lqr": "switched LQR",
           "lqr-track-accel": "tracking LQR, acceleration FF",
           "lqr-track-jerk": "tracking LQR, jerk FF",
           "lqr-track-act": "tracking LQR, activation comp.",
+          "lqr-track-pred": "tracking LQR + delay predictor",
+          "lqr-track-int": "tracking LQR + integral, pred.",
           **{family: label for family, (label, _) in AGENT_FAMILIES.items()}}
 #: Display labels (at most about 30 characters, and a suffix for the randomised plant).
 LABELS = {name: label for family, label in _SHORT.items()

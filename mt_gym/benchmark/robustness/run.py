@@ -25,7 +25,9 @@ from ...controllers import (
     AccelerationTrackingLQR,
     ActivationCompensated,
     DelayCompensatedLQR,
+    IntegralTrackingLQR,
     JerkTrackingLQR,
+    PredictedObservation,
     SwitchedLQR,
     TrackingLQR,
 )
@@ -107,7 +109,10 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
       jerk of the last three observed rates (a controller that remembers its last two
       observations has them);
     * ``lqr-track-act``: that one behind :class:`ActivationCompensated` (the activation's
-      bilinear term undone), so the compensated LQR where there is no reference.
+      bilinear term undone), so the compensated LQR where there is no reference;
+    * ``lqr-track-pred``: ``lqr-track`` behind :class:`PredictedObservation` over the
+      condition's ``observation_delay`` (``lqr-track`` itself where there is none);
+    * ``lqr-track-int``: :class:`IntegralTrackingLQR` behind it the same way.
 
     The cache key's condition kwargs hold the delay; the fingerprints the LQR's design.
     """
@@ -130,6 +135,20 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
                        fingerprint=_digest(repr(jerk)), full_observation=True),
         ControllerSpec("lqr-track-act", "lqr-track-act", act.control_dt, lambda: act,
                        fingerprint=_digest(repr(act)), full_observation=True),
+        ControllerSpec("lqr-track-pred", "lqr-track-pred", track.control_dt,
+                       lambda: PredictedObservation(TrackingLQR(lqr=lqr), delay=0),
+                       fingerprint=_digest("PredictedObservation(delay=observation_delay)",
+                                           repr(track)),
+                       full_observation=True,
+                       for_condition=lambda cond: PredictedObservation(
+                           TrackingLQR(lqr=lqr), cond.observation_delay)),
+        ControllerSpec("lqr-track-int", "lqr-track-int", track.control_dt,
+                       lambda: PredictedObservation(IntegralTrackingLQR(lqr=lqr), delay=0),
+                       fingerprint=_digest("PredictedObservation(delay=observation_delay)",
+                                           repr(IntegralTrackingLQR(lqr=lqr))),
+                       full_observation=True,
+                       for_condition=lambda cond: PredictedObservation(
+                           IntegralTrackingLQR(lqr=lqr), cond.observation_delay)),
     ]
     return [s for s in specs if config.selects(s.name, s.family)]
 
