@@ -26,6 +26,7 @@ from mt_gym.benchmark.robustness import run as rb
 from mt_gym.benchmark.robustness.config import Result, RobustnessConfig
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
+from mt_gym.ids import RANDOMIZED_ENV_ID
 
 from .conftest import judgements
 
@@ -127,13 +128,13 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     assert main(["robustness", "--agents-dir", "", "--conditions", "noise", "nominal",
                  "--max-cases", "2", "--out-dir", str(out), "--update-readme", str(readme),
                  "--no-progress"]) == 0
-    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 14
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["n_results"] == 18
     with open(out / "robustness.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 7 * 2 * 2  # controllers x conditions x cases
+    assert len(rows) == 9 * 2 * 2  # controllers x conditions x cases
     assert [(r["controller"], r["condition"]) for r in rows[::2]] == [
         (c, cond) for c in ("pd-1ms", "lqr", "lqr-delay", "lqr-track", "lqr-track-accel",
-                            "lqr-track-jerk", "lqr-track-act")
+                            "lqr-track-jerk", "lqr-track-act", "lqr-track-pred", "lqr-track-int")
         for cond in ("nominal", "noise")]
     assert [r["case"] for r in rows[:2]] == ["paper", "rest+0.0020"]
     assert {r["episode_seed"] for r in rows} == {"0", "1"}
@@ -148,7 +149,8 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert list(summary["conditions"]) == ["nominal", "noise"]
     assert list(summary["families"]) == ["pd-1ms", "lqr", "lqr-delay", "lqr-track",
-                                         "lqr-track-accel", "lqr-track-jerk", "lqr-track-act"]
+                                         "lqr-track-accel", "lqr-track-jerk", "lqr-track-act",
+                                         "lqr-track-pred", "lqr-track-int"]
     for c in summary["controllers"].values():
         for st in c["conditions"].values():
             assert 0 <= st["success_rate"] <= 1 and st["J_mean"] > 0 and st["n_cases"] == 2
@@ -161,7 +163,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     # fallback is said once.
     table = rr.family_table(summary)
     labels = [line.split(" | ")[1] for line in table.splitlines()[2:]]
-    assert labels and max(map(len, labels)) <= 35
+    assert labels and max(map(len, labels)) <= 31
     for fam in summary["families"]:
         assert md.count(f"* `{fam}`: ") == 1, fam
     assert md.count("act as the switched LQR") == 1 and "where there is no reference)" not in md
@@ -173,7 +175,7 @@ def test_quick_mode_writes_well_formed_outputs(tmp_path, capsys):
     assert "STALE-BLOCK" not in text and text.startswith("# x\n") and text.endswith("## After\n")
     assert "| `pd-1ms` | tanh-PD, mt_gym gains, 1 ms | 1 |" in text
     assert "robust/robustness.png" in text
-    assert len(list((out / "cache").glob("*.json"))) == 14
+    assert len(list((out / "cache").glob("*.json"))) == 18
 
 
 def test_resume_skips_done_work_and_results_do_not_depend_on_order(tmp_path, monkeypatch):
@@ -319,7 +321,7 @@ def test_randomised_agents_are_found_and_named(tmp_path):
     src = ROOT / "agents" / "ppo" / "AgonistAntagonist-v0_1"
     if not (src / "AgonistAntagonist-v0.zip").is_file():
         pytest.skip("no shipped PPO agent")
-    rid = rc.RANDOMIZED_ENV_ID
+    rid = RANDOMIZED_ENV_ID
     dst = tmp_path / "agents" / "ppo" / f"{rid}_1"
     (dst / rid).mkdir(parents=True)
     shutil.copy(src / "AgonistAntagonist-v0.zip", dst / f"{rid}.zip")
@@ -348,7 +350,7 @@ def test_randomised_agents_are_found_and_named(tmp_path):
 
 
 def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches(tmp_path):
-    folder = tmp_path / "ppo" / f"{rc.RANDOMIZED_ENV_ID}_2" / rc.RANDOMIZED_ENV_ID
+    folder = tmp_path / "ppo" / f"{RANDOMIZED_ENV_ID}_2" / RANDOMIZED_ENV_ID
     folder.mkdir(parents=True)
     (folder / "config.yml").write_text(
         "trained_timesteps: 1000\nwall_time_s: 12.5\ncommand: mt-gym train --seed 2\n"
@@ -367,7 +369,7 @@ def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches
     table = rr.randomized_agents_table(summary, agents)
     row = next(line for line in table.splitlines() if line.startswith("| `ppo/"))
     # success 100 % nominal; over mass-x2 and tau-x1.5 only: 25 % and mean J 0.2
-    assert row == (f"| `ppo/{rc.RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | nominal plant | "
+    assert row == (f"| `ppo/{RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | nominal plant | "
                    "800, 100 %, 0.02 | 100 % | 25 % | 0.2 |")
     agents["ppo-rand-2"][0]["args"] = {"validate_on": "training"}
     table = rr.randomized_agents_table(summary, agents)
@@ -388,8 +390,8 @@ def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches
     assert "| 1000, 50 %, 0.07 |" in rr.randomized_agents_table(summary, agents)
 
 
-RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{rc.RANDOMIZED_ENV_ID}_*")
-                            if (p / f"{rc.RANDOMIZED_ENV_ID}.zip").is_file())
+RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{RANDOMIZED_ENV_ID}_*")
+                            if (p / f"{RANDOMIZED_ENV_ID}.zip").is_file())
 
 
 @pytest.mark.committed
@@ -406,7 +408,7 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
     from mt_gym.rl.loading import load_agent
 
     torch.set_num_threads(1)
-    agent = load_agent(folder, rc.RANDOMIZED_ENV_ID)
+    agent = load_agent(folder, RANDOMIZED_ENV_ID)
     from mt_gym.benchmark.learned import plant_family
 
     # named, and observing, as the robustness run has it: {family}-rand-{seed}; an agent of
@@ -425,3 +427,18 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
             ref = committed[(condition, case.name)]
             assert row["success"] == float(ref["success"])
             assert row["J"] == float(ref["J"])
+
+
+def test_combined_conditions_get_a_table_of_their_own():
+    def cell(success):
+        return {"success_rate": success, "J_mean": 0.02}
+
+    conditions = {"nominal": {}, "tracking": {}, "tracking+delay": {}}
+    summary = {"conditions": conditions,
+               "families": {"lqr": {"label": "switched LQR", "n_seeds": 1,
+                                    "conditions": {c: cell(1.0) for c in conditions}}}}
+    single, combined = rr.family_table(summary), rr.family_table(summary, combined=True)
+    assert "`tracking`" in single and "`tracking+delay`" not in single
+    assert "`tracking+delay`" in combined and "`nominal`" not in combined
+    assert rc.DEFAULT_CONDITIONS[-len(rc.TRACKING_COMBINED):] == rc.TRACKING_COMBINED
+    assert all(rc.condition(c).env_kwargs["reference"] for c in rc.TRACKING_COMBINED)

@@ -22,6 +22,7 @@ from ..metrics import METRIC_NAMES
 from ..tables import format_number, json_safe, relative_link
 from .conditions import (
     ANALYTIC_FAMILIES,
+    COMBINE,
     DEFINITIONS,
     FAMILY_ORDER,
     INFORMED_CONTROLLERS,
@@ -261,9 +262,17 @@ def _cell(stats: dict[str, Any]) -> str:
     return f"{100 * stats['success_rate']:.0f} % · {format_number(stats['J_mean'])}"
 
 
-def family_table(summary: dict[str, Any]) -> str:
-    """Markdown: one row per family, ``success % · mean J [s]`` per condition."""
-    names = list(summary["conditions"])
+def _columns(summary: dict[str, Any], combined: bool) -> list[str]:
+    """The single conditions, or those that combine several (``tracking+...``)."""
+    return [c for c in summary["conditions"] if (COMBINE in c) == combined]
+
+
+def family_table(summary: dict[str, Any], combined: bool = False) -> str:
+    """Markdown: one row per family, ``success % · mean J [s]`` per single condition (or per
+    combined one); empty without such conditions."""
+    names = _columns(summary, combined)
+    if not names:
+        return ""
     lines = ["| id | controller | seeds | " + " | ".join(f"`{c}`" for c in names) + " |",
              "|---|---|---|" + "---|" * len(names)]
     for fam_id, fam in summary["families"].items():
@@ -286,9 +295,12 @@ def family_definitions(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
-def controller_table(summary: dict[str, Any]) -> str:
-    """Markdown: one row per controller (each seed), ``success % · mean J [s]`` per condition."""
-    names = list(summary["conditions"])
+def controller_table(summary: dict[str, Any], combined: bool = False) -> str:
+    """Markdown: one row per controller (each seed), ``success % · mean J [s]`` per single
+    condition (or per combined one); empty without such conditions."""
+    names = _columns(summary, combined)
+    if not names:
+        return ""
     lines = ["| controller | dt [ms] | " + " | ".join(f"`{c}`" for c in names) + " |",
              "|---|---|" + "---|" * len(names)]
     for name, c in summary["controllers"].items():
@@ -321,6 +333,17 @@ def _bullets(summary: dict[str, Any]) -> list[str]:
     return ["", *(f"* {n}" for n in notes)] if notes else []
 
 
+def _blank_then(text: str) -> list[str]:
+    return ["", text] if text else []
+
+
+def _combined_section(summary: dict[str, Any], title: str) -> list[str]:
+    """The family table of the combined conditions under ``title``, then a blank line (nothing
+    without them)."""
+    table = family_table(summary, combined=True)
+    return [title, "", table, ""] if table else []
+
+
 def _markdown(summary: dict[str, Any], n_cases: int, cost: BenchmarkCost, agents_dir: str,
               image: str | None) -> str:
     lines = ["## Robustness", "", _intro(n_cases, cost), "", "### Conditions", "",
@@ -328,8 +351,9 @@ def _markdown(summary: dict[str, Any], n_cases: int, cost: BenchmarkCost, agents
              *family_definitions(summary), "",
              _comparison_sentence(summary, agents_dir), "", _worst_sentence(summary),
              *_bullets(summary), "",
+             *_combined_section(summary, "### Tracking under mismatch, noise and delay"),
              "### Per controller", "",
-             controller_table(summary)]
+             controller_table(summary), *_blank_then(controller_table(summary, combined=True))]
     tracking = tracking_table(summary)
     if tracking:
         lines += ["", "### Tracking", "",
@@ -500,6 +524,7 @@ def _write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions
         block = "\n".join([
             "## Robustness: mismatch, noise, delay, a push, tracking", "",
             _intro(len(cases), cost), "", family_table(summary), "",
+            *_combined_section(summary, "Tracking under mismatch, noise and delay:"),
             *family_definitions(summary), "",
             _comparison_sentence(summary, config.agents_dir), "", _worst_sentence(summary),
             *_bullets(summary), "",
