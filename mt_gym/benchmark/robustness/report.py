@@ -276,7 +276,9 @@ def family_table(summary: dict[str, Any], combined: bool = False) -> str:
     lines = ["| id | controller | seeds | " + " | ".join(f"`{c}`" for c in names) + " |",
              "|---|---|---|" + "---|" * len(names)]
     for fam_id, fam in summary["families"].items():
-        cells = [_cell(fam["conditions"][c]) for c in names]
+        cells = [_cell(fam["conditions"].get(c, {})) for c in names]
+        if set(cells) == {"–"}:
+            continue  # not run under these (combined conditions whose reference it cannot see)
         lines.append(f"| `{fam_id}` | {fam['label']} | {fam['n_seeds']} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -305,6 +307,8 @@ def controller_table(summary: dict[str, Any], combined: bool = False) -> str:
              "|---|---|" + "---|" * len(names)]
     for name, c in summary["controllers"].items():
         cells = [_cell(c["conditions"].get(k, {})) for k in names]
+        if set(cells) == {"–"}:
+            continue
         lines.append(f"| {name} | {1e3 * c['control_dt']:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

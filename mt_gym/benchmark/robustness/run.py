@@ -40,6 +40,7 @@ from ..episodes import ProgressLog, run_policy
 from ..learned import ScoredAgent, agent_control_dt, agent_folder, plant_family
 from ..tables import format_number
 from .conditions import (
+    COMBINE,
     CONDITION_NAMES,
     CONDITIONS,
     FAMILY_ORDER,
@@ -252,6 +253,14 @@ def _run_unit(spec: ControllerSpec, cond: Condition, cases: list[BenchmarkCase],
 
 # -- entry points --------------------------------------------------------------------------------
 
+def runs_under(spec: ControllerSpec, cond: Condition) -> bool:
+    """Whether ``spec`` runs under ``cond``: every controller under every single condition;
+    under a combined condition with a moving target, only those that observe the reference
+    (blind to it, the others already fail to track under ``tracking`` alone)."""
+    return not (COMBINE in cond.name and "reference" in cond.env_kwargs
+                and not spec.full_observation)
+
+
 def run_robustness(config: RobustnessConfig,
                    agents: Mapping[str, Sequence[ScoredAgent]] | None = None) -> dict[str, Any]:
     """Run every selected controller under every selected condition and write the outputs.
@@ -282,6 +291,8 @@ def run_robustness(config: RobustnessConfig,
     results: list[Result] = []
     for spec in specs:
         for cond in conditions:
+            if not runs_under(spec, cond):
+                continue
             key = _cache_key(spec, cond, cases, cost)
             path = _cache_path(out, spec, cond)
             entry = _load_cached(path, key) if config.resume else None
