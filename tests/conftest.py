@@ -85,3 +85,32 @@ _JUDGEMENTS = ("met)", "NOT met", "stretch goal", "at least 95 %", "no trained a
 def judgements(text: str) -> list[str]:
     """The phrases of :data:`_JUDGEMENTS` that ``text`` holds: a report states figures only."""
     return [p for p in _JUDGEMENTS if p in text]
+
+
+def over_shipped_agents(env_id: str):
+    """Decorator: a test of the committed results parametrised over the shipped agents of
+    ``env_id`` (argument ``folder``), skipped where there are none; the test gets torch with one
+    thread (loading an agent needs the rl extra) through the ``torch_one_thread`` fixture."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "agents"
+    folders = sorted(p for p in root.glob(f"*/{env_id}_*") if (p / f"{env_id}.zip").is_file())
+
+    def decorate(test):
+        test = pytest.mark.parametrize("folder", folders,
+                                       ids=lambda p: f"{p.parent.name}-{p.name}")(test)
+        test = pytest.mark.skipif(not folders, reason=f"no shipped agents of {env_id}")(test)
+        test = pytest.mark.usefixtures("torch_one_thread")(test)
+        return pytest.mark.committed(test)
+
+    return decorate
+
+
+@pytest.fixture
+def torch_one_thread():
+    """torch (skipping without the rl extra), on one CPU thread."""
+    torch = pytest.importorskip("torch")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield torch
+    torch.set_num_threads(threads)

@@ -23,7 +23,7 @@ from mt_gym.evaluation import Trajectory, rollout
 from mt_gym.plant import PlantParams
 from mt_gym.task import TerminationLimits, validate_state
 
-from .conftest import judgements
+from .conftest import judgements, over_shipped_agents
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AgonistAntagonist-v0"
@@ -242,18 +242,10 @@ def _recorded_quick_success() -> dict[str, tuple[int, int]]:
     return out
 
 
-SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{ENV}_*") if (p / f"{ENV}.zip").is_file())
-
-
-@pytest.mark.committed
-@pytest.mark.skipif(not SHIPPED, reason="no shipped agents")
-@pytest.mark.parametrize("folder", SHIPPED, ids=lambda p: f"{p.parent.name}-{p.name}")
+@over_shipped_agents(ENV)
 def test_shipped_agent_reproduces_its_recorded_success(folder):
-    torch = pytest.importorskip("torch")  # loading a shipped agent needs the rl extra
-
     from mt_gym.rl.loading import load_agent
 
-    torch.set_num_threads(1)
     recorded = _recorded_quick_success()[f"{folder.parent.name}/{folder.name}"]
     assert recorded[1] == QUICK_CASES
     agent = load_agent(folder)

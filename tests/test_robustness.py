@@ -28,7 +28,7 @@ from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
 from mt_gym.ids import RANDOMIZED_ENV_ID
 
-from .conftest import judgements
+from .conftest import judgements, over_shipped_agents
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -390,16 +390,8 @@ def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches
     assert "| 1000, 50 %, 0.07 |" in rr.randomized_agents_table(summary, agents)
 
 
-RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{RANDOMIZED_ENV_ID}_*")
-                            if (p / f"{RANDOMIZED_ENV_ID}.zip").is_file())
-
-
-@pytest.mark.committed
-@pytest.mark.skipif(not RANDOMIZED_SHIPPED, reason="no shipped randomised-plant agents")
-@pytest.mark.parametrize("folder", RANDOMIZED_SHIPPED, ids=lambda p: f"{p.parent.name}-{p.name}")
+@over_shipped_agents(RANDOMIZED_ENV_ID)
 def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
-    torch = pytest.importorskip("torch")  # loading a shipped agent needs the rl extra
-
     # Every constant and step of the closed loop is computed in mt_gym.portable arithmetic, so
     # the committed rows come back bit for bit on any x86-64 CPU, with the compiled step or
     # the numpy one (tests/dispatch_levels.py runs this test under each dispatch level). These
@@ -407,7 +399,6 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
     # looser than equality would show that.
     from mt_gym.rl.loading import load_agent
 
-    torch.set_num_threads(1)
     agent = load_agent(folder, RANDOMIZED_ENV_ID)
     from mt_gym.benchmark.learned import plant_family
 
