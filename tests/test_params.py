@@ -34,13 +34,15 @@ def test_default_geometry_puts_fibres_at_optimal_length_at_the_target():
     assert p.error_bound == pytest.approx(0.13515)
 
 
-@pytest.mark.parametrize(
-    "field", ["optimal_fiber_length", "tendon_slack_length", "max_isometric_force",
-              "time_scale", "activation_time", "deactivation_time"])
-@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf])
-def test_muscle_rejects_non_positive_or_non_finite(field, bad):
+@pytest.mark.parametrize(("params", "field"), [
+    *((MusculotendonParams, f) for f in ("optimal_fiber_length", "tendon_slack_length",
+                                          "max_isometric_force", "time_scale",
+                                          "activation_time", "deactivation_time")),
+    *((PlantParams, f) for f in ("mass", "viscosity", "length", "target"))])
+@pytest.mark.parametrize("bad", [0.0, -2.0, math.nan, math.inf])
+def test_params_reject_non_positive_or_non_finite(params, field, bad):
     with pytest.raises(ValueError, match=field):
-        MusculotendonParams(**{field: bad})
+        params(**{field: bad})
 
 
 def test_muscle_rejects_beta_outside_unit_interval():
@@ -48,13 +50,6 @@ def test_muscle_rejects_beta_outside_unit_interval():
         MusculotendonParams(activation_time=0.05, deactivation_time=0.05)
     with pytest.raises(ValueError, match="beta"):
         MusculotendonParams(activation_time=0.06, deactivation_time=0.05)
-
-
-@pytest.mark.parametrize("field", ["mass", "viscosity", "length", "target"])
-@pytest.mark.parametrize("bad", [0.0, -2.0, math.nan, math.inf])
-def test_plant_rejects_non_positive_or_non_finite(field, bad):
-    with pytest.raises(ValueError, match=field):
-        PlantParams(**{field: bad})
 
 
 def test_plant_rejects_infeasible_geometry():

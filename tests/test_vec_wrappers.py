@@ -27,6 +27,16 @@ def _both_stacks(env_kwargs, env_wrapper, seed=5):
             make_training_vec_env(hp, seed=seed, native=False))
 
 
+def _step_alike(ours, ref, actions):
+    """Step both stacks with ``actions``; their dones agree exactly and their observations to
+    float32 round-off. Returns ours' observations and dones, and both infos."""
+    o1, _, d1, i1 = ours.step(actions)
+    o2, _, d2, i2 = ref.step(actions)
+    np.testing.assert_array_equal(d1, d2)
+    np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
+    return o1, d1, (i1, i2)
+
+
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_native_stack_equals_dummy_stack_with_the_shipped_wrappers(algo):
     hp = load_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", ENV, algo)
@@ -76,11 +86,7 @@ def test_moving_starts_are_drawn_alike_on_both_stacks_and_within_their_ranges():
     np.testing.assert_allclose(starts[0], ref.reset(), rtol=1e-6)
     rng = np.random.default_rng(2)
     for _ in range(400):
-        a = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
-        o1, _, d1, _ = ours.step(a)
-        o2, _, d2, _ = ref.step(a)
-        np.testing.assert_array_equal(d1, d2)
-        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
+        o1, d1, _ = _step_alike(ours, ref, rng.uniform(-1, 1, (4, 1)).astype(np.float32))
         starts.append(o1[d1])
     starts = np.concatenate(starts)
     moving = starts[np.abs(starts[:, 1]) > 0]  # a rest start has x2 = 0
@@ -117,10 +123,7 @@ def test_last_excitation_is_alike_on_both_stacks_and_is_the_applied_excitation()
     ends = 0
     for _ in range(120):
         w = rng.uniform(-1, 1, (4, 1)).astype(np.float32)
-        o1, _, d1, i1 = ours.step(w)
-        o2, _, d2, i2 = ref.step(w)
-        np.testing.assert_array_equal(d1, d2)
-        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-9)
+        o1, d1, (i1, i2) = _step_alike(ours, ref, w)
         applied = np.column_stack([np.maximum(w[:, 0], 0), np.maximum(-w[:, 0], 0)])
         np.testing.assert_allclose(o1[~d1, 6:], applied[~d1], atol=1e-7)
         assert not o1[d1, 6:].any()
