@@ -26,6 +26,7 @@ from mt_gym.benchmark.robustness import run as rb
 from mt_gym.benchmark.robustness.config import Result, RobustnessConfig
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.cost import BenchmarkCost
+from mt_gym.ids import RANDOMIZED_ENV_ID
 
 from .conftest import judgements
 
@@ -319,7 +320,7 @@ def test_randomised_agents_are_found_and_named(tmp_path):
     src = ROOT / "agents" / "ppo" / "AgonistAntagonist-v0_1"
     if not (src / "AgonistAntagonist-v0.zip").is_file():
         pytest.skip("no shipped PPO agent")
-    rid = rc.RANDOMIZED_ENV_ID
+    rid = RANDOMIZED_ENV_ID
     dst = tmp_path / "agents" / "ppo" / f"{rid}_1"
     (dst / rid).mkdir(parents=True)
     shutil.copy(src / "AgonistAntagonist-v0.zip", dst / f"{rid}.zip")
@@ -348,7 +349,7 @@ def test_randomised_agents_are_found_and_named(tmp_path):
 
 
 def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches(tmp_path):
-    folder = tmp_path / "ppo" / f"{rc.RANDOMIZED_ENV_ID}_2" / rc.RANDOMIZED_ENV_ID
+    folder = tmp_path / "ppo" / f"{RANDOMIZED_ENV_ID}_2" / RANDOMIZED_ENV_ID
     folder.mkdir(parents=True)
     (folder / "config.yml").write_text(
         "trained_timesteps: 1000\nwall_time_s: 12.5\ncommand: mt-gym train --seed 2\n"
@@ -367,7 +368,7 @@ def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches
     table = rr.randomized_agents_table(summary, agents)
     row = next(line for line in table.splitlines() if line.startswith("| `ppo/"))
     # success 100 % nominal; over mass-x2 and tau-x1.5 only: 25 % and mean J 0.2
-    assert row == (f"| `ppo/{rc.RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | nominal plant | "
+    assert row == (f"| `ppo/{RANDOMIZED_ENV_ID}_2` | 1000 | 12.5 | nominal plant | "
                    "800, 100 %, 0.02 | 100 % | 25 % | 0.2 |")
     agents["ppo-rand-2"][0]["args"] = {"validate_on": "training"}
     table = rr.randomized_agents_table(summary, agents)
@@ -388,8 +389,8 @@ def test_randomized_agents_table_shows_the_configs_and_summarises_the_mismatches
     assert "| 1000, 50 %, 0.07 |" in rr.randomized_agents_table(summary, agents)
 
 
-RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{rc.RANDOMIZED_ENV_ID}_*")
-                            if (p / f"{rc.RANDOMIZED_ENV_ID}.zip").is_file())
+RANDOMIZED_SHIPPED = sorted(p for p in (ROOT / "agents").glob(f"*/{RANDOMIZED_ENV_ID}_*")
+                            if (p / f"{RANDOMIZED_ENV_ID}.zip").is_file())
 
 
 @pytest.mark.committed
@@ -406,7 +407,7 @@ def test_shipped_randomised_agent_reproduces_the_committed_results(folder):
     from mt_gym.rl.agent import load_agent
 
     torch.set_num_threads(1)
-    agent = load_agent(folder, rc.RANDOMIZED_ENV_ID)
+    agent = load_agent(folder, RANDOMIZED_ENV_ID)
     from mt_gym.benchmark.agents import plant_family
 
     # named, and observing, as the robustness run has it: {family}-rand-{seed}; an agent of
