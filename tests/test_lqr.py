@@ -177,7 +177,7 @@ def test_weight_search_around_the_defaults_picks_the_defaults(tmp_path):
     docs = tmp_path / "controllers.md"
     docs.write_text("# Controllers\n\n<!-- tune_lqr:start -->\nold\n<!-- tune_lqr:end -->\ntail\n")
     args = tune.Args(velocity_weights=qv, effort_weights=r, out_dir=str(tmp_path / "lqr"),
-                     docs=str(docs))
+                     update_readme=str(docs))
     result = tune.main(args)
     assert result["best"]["velocity_weight"] == pytest.approx(w.velocity)
     assert result["best"]["effort_weight"] == pytest.approx(w.effort)

@@ -254,7 +254,7 @@ def test_optimal_bound_script_smoke(tmp_path):
     doc.write_text("<!-- optimal_bound:start -->\n<!-- optimal_bound:end -->\n")
     args = module.Args(horizon=0.2, n_starts=2, nmpc_horizon=0.05, progress=False,
                        cache_dir=str(tmp_path / "cache"), out_dir=str(tmp_path / "out"),
-                       docs=str(doc))
+                       update_readme=str(doc))
     result = module.main(args)
     assert result["n_failed"] == 0
     for row in result["rows"]:
