@@ -20,8 +20,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .files import RESULTS_ROOT, ReportOptions, replace_marked_block, write_text_atomic
 from .ids import ENV_ID
+from .outputs import RESULTS_ROOT, ReportOptions, replace_marked_block, write_text_atomic
 from .plant import PlantParams, compiled, exact_step
 from .record_paths import recorded_path
 

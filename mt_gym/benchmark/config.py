@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
-from ..files import RESULTS_ROOT, ReportOptions, readme_option
-from .agents import SHIPPED_AGENTS
+from ..outputs import RESULTS_ROOT, ReportOptions, readme_option
 from .cases import BENCHMARK_SEED
+from .learned import SHIPPED_AGENTS
 
 __all__ = ["BenchmarkConfig", "AGENT_ALGOS", "check_algos"]
 

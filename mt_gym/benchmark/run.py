@@ -10,7 +10,7 @@ by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episod
 * ``pd-10ms``: the same PD sampled at the env's 10 ms (it diverges);
 * ``lqr``: the switched LQR at 10 ms;
 * ``ppo-{seed}``, ``sac-{seed}``: the agents handed over (``mt-gym benchmark`` loads every agent
-  found in ``{agents_dir}/{algo}/{env}_{seed}/`` with :func:`mt_gym.rl.agent.load_agents`);
+  found in ``{agents_dir}/{algo}/{env}_{seed}/`` with :func:`mt_gym.rl.loading.load_agents`);
 * ``optimal``: the optimal-control reference J* (:func:`mt_gym.benchmark.episodes.run_optimal`,
   cached in ``optimal_cache``): the best local optimum IPOPT finds for a non-convex problem,
   warm-started from the switched LQR, not a proven global minimum. A failed solve, or a
@@ -19,8 +19,9 @@ by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episod
 Outputs in ``out_dir`` (each written atomically): ``benchmark.csv`` (one row per controller x
 case), ``benchmark.md`` (summary), ``summary.json``, ``trajectories.npz`` (the paper's case, or
 all cases with ``--save-trajectories all``), ``paper_case.png``, ``cost_vs_bound.png``,
-``learning_curves.png``; and the README block between ``<!-- benchmark:start -->`` and
-``<!-- benchmark:end -->``.
+``learning_curves.png``; ``intervals.md``, ``intervals.json`` and ``performance_profiles.png``
+(the families over their seeds, :mod:`mt_gym.benchmark.intervals`); and the README block
+between ``<!-- benchmark:start -->`` and ``<!-- benchmark:end -->``.
 """
 
 from __future__ import annotations
@@ -29,11 +30,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..cost import BenchmarkCost
-from .agents import ScoredAgent
+from .analytic import analytic_runs
 from .cases import first_cases
 from .config import OUTPUTS, BenchmarkConfig
 from .episodes import ProgressLog, run_agent, run_optimal
-from .references import reference_runs
+from .learned import ScoredAgent
 from .report import write_outputs
 
 __all__ = ["run_benchmark"]
@@ -47,8 +48,8 @@ def run_benchmark(config: BenchmarkConfig,
     ----------
     config : BenchmarkConfig
     agents : sequence of ScoredAgent
-        The trained agents to score besides the references (the hook through which
-        :func:`mt_gym.rl.agent.load_agents` hands them over; none by default).
+        The trained agents to score besides the analytic controllers (the hook through which
+        :func:`mt_gym.rl.loading.load_agents` hands them over; none by default).
 
     Returns
     -------
@@ -59,7 +60,7 @@ def run_benchmark(config: BenchmarkConfig,
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
 
-    runs = reference_runs(cases, cost, log)
+    runs = analytic_runs(cases, cost, log)
     for agent in agents:
         runs.append(run_agent(agent, cases, cost))
         log(f"{agent.name} done")

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..checks import require_positive_int
-from ..files import RESULTS_ROOT, ReportOptions
+from ..outputs import RESULTS_ROOT, ReportOptions
 from .args import parse_dataclass
 
 __all__ = ["main"]
@@ -29,7 +29,7 @@ class BenchEnvFlags(ReportOptions):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym bench-env`` and ``baselines/bench_env.py``."""
+    """Entry point of ``mt-gym bench-env``."""
     from ..speed import SpeedArgs, render_markdown, run
 
     flags = parse_dataclass(BenchEnvFlags, argv, prog="mt-gym bench-env",

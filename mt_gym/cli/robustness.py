@@ -13,13 +13,13 @@ __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym robustness`` and ``baselines/robustness.py``."""
+    """Entry point of ``mt-gym robustness``."""
     config = parse_scoring_config(RobustnessConfig, argv, "mt-gym robustness", __doc__ or "")
     if not config.resume:  # before loading any agent
         config.refuse_existing(OUTPUTS)
     agents = {}
     if config.agents_dir:
-        from ..rl.agent import robustness_agents
+        from ..rl.loading import robustness_agents
 
         agents = robustness_agents(config)
     summary = run_robustness(config, agents)

@@ -14,7 +14,7 @@ import sys
 from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
-from ..files import ReportOptions, readme_option
+from ..outputs import ReportOptions, readme_option
 from .args import parse_dataclass, positional
 
 __all__ = ["main"]
@@ -50,7 +50,7 @@ class SweepFlags(ReportOptions):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym sweep`` and ``baselines/sweep.py``: 0 when every trial finished
+    """Entry point of ``mt-gym sweep``: 0 when every trial finished
     (or was stopped early by the scheduler), 1 when a trial failed (the others still ran)."""
     from ..sweep.config import load_sweep
     from ..sweep.runner import run_sweep

@@ -20,7 +20,7 @@ from typing import Any
 import yaml
 
 from ..checks import require_non_negative_int
-from ..files import make_unique_dir, write_text_atomic
+from ..outputs import make_unique_dir, write_text_atomic
 from ..record_paths import recorded_command
 from .config import SweepConfig
 from .progress import ProgressState, make_progress

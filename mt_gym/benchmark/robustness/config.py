@@ -9,10 +9,10 @@ from pathlib import Path
 from typing import Any
 
 from ...checks import require_non_negative_int
-from ...files import RESULTS_ROOT, ReportOptions, readme_option
-from ..agents import SHIPPED_AGENTS
+from ...outputs import RESULTS_ROOT, ReportOptions, readme_option
 from ..cases import BENCHMARK_SEED
 from ..config import AGENT_ALGOS, check_algos
+from ..learned import SHIPPED_AGENTS
 from .conditions import CONDITION_NAMES, FAMILY_ORDER, Condition, condition
 
 __all__ = ["RobustnessConfig"]

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ...cost import BenchmarkCost
-from ...files import locked, replace_marked_block, save_figure, write_text_atomic
+from ...outputs import locked, replace_marked_block, save_figure, write_text_atomic
 from ...record_paths import current_flags
 from ..cases import BenchmarkCase
 from ..metrics import METRIC_NAMES
@@ -24,7 +24,7 @@ from .conditions import (
     ANALYTIC_FAMILIES,
     DEFINITIONS,
     FAMILY_ORDER,
-    INFORMED_REFERENCES,
+    INFORMED_CONTROLLERS,
     LABELS,
     MISMATCH_CONDITIONS,
     Condition,
@@ -278,7 +278,7 @@ def family_definitions(summary: dict[str, Any]) -> list[str]:
     LQRs do where a condition gives them nothing to use."""
     ids = list(summary["families"])
     lines = [f"* `{fam}`: {DEFINITIONS[fam]}." for fam in ids]
-    informed = [f"`{fam}`" for fam in ids if fam in INFORMED_REFERENCES]
+    informed = [f"`{fam}`" for fam in ids if fam in INFORMED_CONTROLLERS]
     if informed:
         lines.append(f"* Where a condition has no delay (for `lqr-delay`) or no moving reference "
                      f"(for the tracking LQRs), {', '.join(informed)} act as the switched LQR "
