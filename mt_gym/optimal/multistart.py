@@ -15,12 +15,12 @@ and records what each guess reached, so that the spread between local optima can
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import require_non_negative, require_non_negative_int
 from ..task import observation_scale
 from .problem import OptimalControlProblem
 from .result import OptimalResult
@@ -56,14 +56,8 @@ class MultiStart:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.nmpc_horizon, (int, float)) or not math.isfinite(
-                self.nmpc_horizon) or self.nmpc_horizon < 0:
-            raise ValueError(f"MultiStart.nmpc_horizon must be >= 0 and finite, got "
-                             f"{self.nmpc_horizon!r}")
-        if isinstance(self.n_random, bool) or not isinstance(self.n_random, int) or \
-                self.n_random < 0:
-            raise ValueError(f"MultiStart.n_random must be a non-negative int, got "
-                             f"{self.n_random!r}")
+        require_non_negative("MultiStart.nmpc_horizon", self.nmpc_horizon)
+        require_non_negative_int("MultiStart.n_random", self.n_random)
         if not (self.lqr or self.zero or self.nmpc_horizon > 0 or self.n_random):
             raise ValueError("MultiStart selects no initial guess: set lqr, zero, nmpc_horizon "
                              "or n_random")

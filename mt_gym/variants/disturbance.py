@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..checks import is_real, require_choice, require_finite, require_non_negative
+
 __all__ = ["Disturbance"]
 
 _KINDS = ("impulse", "step", "noise")
@@ -62,19 +64,15 @@ class Disturbance:
     duration: float = math.inf
 
     def __post_init__(self) -> None:
-        if self.kind not in _KINDS:
-            raise ValueError(f"Disturbance.kind must be one of {_KINDS}, got {self.kind!r}")
-        if isinstance(self.magnitude, bool) or not isinstance(self.magnitude, (int, float)) \
-                or not math.isfinite(self.magnitude):
-            raise ValueError(f"Disturbance.magnitude must be finite, got {self.magnitude!r}")
-        if self.kind == "noise" and self.magnitude < 0:
-            raise ValueError(f"Disturbance.magnitude (a noise std) must be >= 0, "
-                             f"got {self.magnitude!r}")
-        if not (isinstance(self.start, (int, float)) and math.isfinite(self.start)
-                and self.start >= 0):
-            raise ValueError(f"Disturbance.start must be finite and >= 0, got {self.start!r}")
-        if not (isinstance(self.duration, (int, float)) and self.duration > 0):
-            raise ValueError(f"Disturbance.duration must be > 0, got {self.duration!r}")
+        require_choice("Disturbance.kind", self.kind, _KINDS)
+        if self.kind == "noise":  # a standard deviation
+            require_non_negative("Disturbance.magnitude", self.magnitude)
+        else:
+            require_finite("Disturbance.magnitude", self.magnitude)
+        require_non_negative("Disturbance.start", self.start)
+        if not (is_real(self.duration) and self.duration > 0):  # inf: to the episode's end
+            raise ValueError(f"Disturbance.duration must be a number > 0 (inf for no end), "
+                             f"got {self.duration!r}")
 
     @property
     def needs_noise(self) -> bool:

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..checks import is_integer, is_real, require_finite, require_int
 from .blocks import next_in_blocks
 
 __all__: list[str] = []  # internal to the package
@@ -55,14 +56,11 @@ class SensorModel:
     def __post_init__(self) -> None:
         std = self.noise_std
         if not (isinstance(std, tuple) and len(std) == 6
-                and all(isinstance(s, (int, float)) and math.isfinite(s) and s >= 0 for s in std)):
+                and all(is_real(s) and math.isfinite(s) and s >= 0 for s in std)):
             raise ValueError(f"observation_noise must be 6 finite numbers >= 0 (or one), got {std!r}")
-        if isinstance(self.delay, bool) or not isinstance(self.delay, (int, np.integer)) \
-                or self.delay < 0:
-            raise ValueError(f"observation_delay must be an integer >= 0, got {self.delay!r}")
+        require_int("observation_delay", self.delay, 0)
         low = self.min_delay
-        if low is not None and (isinstance(low, bool) or not isinstance(low, (int, np.integer))
-                                or not 0 <= low <= self.delay):
+        if low is not None and not (is_integer(low) and 0 <= low <= self.delay):
             raise ValueError(f"observation_delay range [{low!r}, {self.delay!r}] must be two "
                              "integers 0 <= low <= high")
 
@@ -72,10 +70,12 @@ class SensorModel:
         """From the env's ``observation_noise`` (one σ for all six sensors, or six) and
         ``observation_delay`` (an integer, or ``[low, high]``: drawn per episode); ``None``
         when both are off."""
-        if isinstance(noise, (int, float)) and not isinstance(noise, bool):
-            std: Any = (float(noise),) * 6
+        if is_real(noise):
+            std: Any = (require_finite("observation_noise", noise),) * 6
         else:
             try:
+                if isinstance(noise, str) or not all(is_real(s) for s in noise):
+                    raise TypeError  # "000000" is no six numbers
                 std = tuple(float(s) for s in noise)
             except (TypeError, ValueError):
                 raise ValueError(f"observation_noise must be a number or 6 numbers, "
