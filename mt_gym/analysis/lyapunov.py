@@ -163,21 +163,21 @@ def verify_lyapunov(
     >>> c.verified, round(c.contraction, 6)
     (True, 0.5)
     """
-    As = [np.asarray(A, dtype=np.float64) for A in As]
+    mats = [np.asarray(A, dtype=np.float64) for A in As]
     P = np.asarray(P, dtype=np.float64)
     P = 0.5 * (P + P.T)
     if dt is not None and (not np.isfinite(dt) or dt <= 0.0):
         raise ValueError(f"dt must be positive and finite, got {dt!r}")
-    D = _default_scale(As, dt) if scale is None else np.asarray(scale, dtype=np.float64)
+    D = _default_scale(mats, dt) if scale is None else np.asarray(scale, dtype=np.float64)
     tol = ROUNDOFF_FACTOR * np.finfo(float).eps if tolerance is None else float(tolerance)
     Pt = D[:, None] * P * D[None, :]
     if not np.all(np.isfinite(Pt)):
-        return LyapunovCertificate(P, D, -np.inf, (np.inf,) * len(As), -np.inf, tol,
+        return LyapunovCertificate(P, D, -np.inf, (np.inf,) * len(mats), -np.inf, tol,
                                    solver_status, dt)
     p_eigs = eigvalsh(Pt)
     p_min = float(p_eigs[0] / max(abs(p_eigs[-1]), np.finfo(float).tiny))
     lmi, rates = [], []
-    for A in As:
+    for A in mats:
         At = A * D[None, :] / D[:, None]
         Qt = At.T @ Pt + Pt @ At if dt is None else At.T @ Pt @ At - Pt
         Qt = 0.5 * (Qt + Qt.T)
@@ -189,7 +189,7 @@ def verify_lyapunov(
                 rates.append(-0.5 * top)
             else:  # λmax(P̃⁻¹ÃᵀP̃Ã) = 1 + top, the factor V(Ax)/V(x) at worst
                 rates.append(-0.5 * float(np.log1p(top)) / dt if top > -1.0 else np.inf)
-    gamma = min(rates) if len(rates) == len(As) else -np.inf
+    gamma = min(rates) if len(rates) == len(mats) else -np.inf
     return LyapunovCertificate(P, D, p_min, tuple(lmi), gamma, tol, solver_status, dt)
 
 
@@ -273,12 +273,12 @@ def common_lyapunov(
     """
     if not 0.0 <= decay_fraction < 1.0:
         raise ValueError(f"decay_fraction must lie in [0, 1), got {decay_fraction!r}")
-    As = [np.asarray(A, dtype=np.float64) for A in As]
-    n = As[0].shape[0]
-    D = balancing_scale(As) if scale is None else np.asarray(scale, dtype=np.float64)
-    Ats = [A * D[None, :] / D[:, None] for A in As]
+    mats = [np.asarray(A, dtype=np.float64) for A in As]
+    n = mats[0].shape[0]
+    D = balancing_scale(mats) if scale is None else np.asarray(scale, dtype=np.float64)
+    Ats = [A * D[None, :] / D[:, None] for A in mats]
     # LMIs only mean something for Hurwitz subsystems; asking a decay of unstable ones is moot.
-    gammas = [decay_fraction * max(decay_rate(As), 0.0)]
+    gammas = [decay_fraction * max(decay_rate(mats), 0.0)]
     if fallback and decay_fraction > 0:
         gammas.append(0.0)
     status = "not solved"
@@ -286,10 +286,10 @@ def common_lyapunov(
         Pt, status = _solve_lmi(Ats, lambda At, Pt, g=gamma: At.T @ Pt + Pt @ At + 2.0 * g * Pt)
         if Pt is not None:
             P = Pt / D[:, None] / D[None, :]
-            cert = verify_lyapunov(P, As, scale=D, solver_status=f"{status} (gamma={gamma:.4g})")
+            cert = verify_lyapunov(P, mats, scale=D, solver_status=f"{status} (gamma={gamma:.4g})")
             if cert.verified:
                 return cert
-    return LyapunovCertificate(np.full((n, n), np.nan), D, -np.inf, (np.inf,) * len(As),
+    return LyapunovCertificate(np.full((n, n), np.nan), D, -np.inf, (np.inf,) * len(mats),
                                -np.inf, ROUNDOFF_FACTOR * np.finfo(float).eps, status)
 
 
@@ -400,12 +400,12 @@ def common_discrete_lyapunov(
     """
     if not np.isfinite(dt) or dt <= 0.0:
         raise ValueError(f"dt must be positive and finite, got {dt!r}")
-    As = [np.asarray(A, dtype=np.float64) for A in As]
-    n = As[0].shape[0]
-    D = _default_scale(As, dt) if scale is None else np.asarray(scale, dtype=np.float64)
-    Ats = [A * D[None, :] / D[:, None] for A in As]
-    radius = max(float(np.abs(np.linalg.eigvals(A)).max()) for A in As)
-    failed = LyapunovCertificate(np.full((n, n), np.nan), D, -np.inf, (np.inf,) * len(As),
+    mats = [np.asarray(A, dtype=np.float64) for A in As]
+    n = mats[0].shape[0]
+    D = _default_scale(mats, dt) if scale is None else np.asarray(scale, dtype=np.float64)
+    Ats = [A * D[None, :] / D[:, None] for A in mats]
+    radius = max(float(np.abs(np.linalg.eigvals(A)).max()) for A in mats)
+    failed = LyapunovCertificate(np.full((n, n), np.nan), D, -np.inf, (np.inf,) * len(mats),
                                  -np.inf, ROUNDOFF_FACTOR * np.finfo(float).eps, "not solved", dt)
 
     status = "not solved"
@@ -416,7 +416,7 @@ def common_discrete_lyapunov(
         Pt, status = _solve_lmi(Ats, lambda At, Pt: (At.T @ Pt @ At - rho2 * Pt) / dt)
         if Pt is None:
             return None
-        cert = verify_lyapunov(Pt / D[:, None] / D[None, :], As, scale=D, dt=dt,
+        cert = verify_lyapunov(Pt / D[:, None] / D[None, :], mats, scale=D, dt=dt,
                                solver_status=f"{status} (gamma={gamma:.6g})")
         if not cert.verified:
             status = f"{status} but the eigenvalue check failed"

@@ -41,12 +41,17 @@ DIFFERENCE_SUM_MAP = np.array(
 
 class GainsLike(Protocol):
     """Anything carrying the four gains of eqs. (15)-(17), e.g. :class:`PDGains` or
-    :class:`mt_gym.controllers.SwitchedTanhPD`."""
+    :class:`mt_gym.controllers.SwitchedTanhPD`. The gains are only read (read-only
+    members), so frozen dataclasses qualify."""
 
-    kp: float
-    kv: float
-    mu1: float
-    mu2: float
+    @property
+    def kp(self) -> float: ...
+    @property
+    def kv(self) -> float: ...
+    @property
+    def mu1(self) -> float: ...
+    @property
+    def mu2(self) -> float: ...
 
 
 @dataclass(frozen=True)

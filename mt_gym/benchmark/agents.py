@@ -101,9 +101,14 @@ class AgentFiles(Protocol):
         fingerprint and the learning curves read them.
     """
 
-    name: str
-    config: Mapping[str, Any] | None
-    files: Mapping[str, Path]
+    # read-only members: an agent's own attributes may be a dict (Mapping is read-only, so a
+    # settable Mapping member would reject a dataclass field typed dict)
+    @property
+    def name(self) -> str: ...
+    @property
+    def config(self) -> Mapping[str, Any] | None: ...
+    @property
+    def files(self) -> Mapping[str, Path]: ...
 
 
 @runtime_checkable

@@ -38,12 +38,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from typing_extensions import dataclass_transform  # typing's from 3.11; gymnasium requires it
 
 from ..envs.config import REFERENCE_BOUNDS, EnvConfig, EnvKwargs
 from ..envs.variant_batch import VariantBatch
@@ -64,12 +66,14 @@ __all__ = ["AgonistAntagonist", "EnvParams", "EnvState", "make", "registered_env
            "reset_draws", "step_draws", "step_keys"]
 
 Array = Any
+_T = TypeVar("_T")
 
 
-def _pytree(meta: tuple[str, ...] = ()) -> Any:
+@dataclass_transform(frozen_default=True)
+def _pytree(meta: tuple[str, ...] = ()) -> Callable[[type[_T]], type[_T]]:
     """A frozen dataclass registered as a pytree: ``meta`` fields are static (hashable, part of
     the compiled program's key), the others leaves."""
-    def wrap(cls: type) -> type:
+    def wrap(cls: type[_T]) -> type[_T]:
         cls = dataclass(frozen=True)(cls)
         names = [f.name for f in dataclasses.fields(cls)]
         return jax.tree_util.register_dataclass(

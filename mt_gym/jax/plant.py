@@ -33,12 +33,14 @@ randomisation at every corner of its ranges, as the numpy envs do.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from typing_extensions import dataclass_transform  # typing's from 3.11; gymnasium requires it
 
 from ..plant import PlantParams
 from ..plant.params import TENDON_STIFFNESS_FACTOR
@@ -48,6 +50,7 @@ __all__ = ["PlantArrays", "StepArrays", "constants_from_numpy", "exact_step", "e
            "plant_arrays", "step_constants"]
 
 Array = Any
+_T = TypeVar("_T")
 
 #: Below this ``|z|`` :func:`exprel` uses its Taylor series: ``expm1(z)/z`` loses relative
 #: accuracy ``~eps/|z|`` only through the division, which at 1e-5 is still below 1e-11, and the
@@ -55,10 +58,11 @@ Array = Any
 _EXPREL_SERIES = 1e-5
 
 
-def _dataclass(cls: type) -> type:
+@dataclass_transform(frozen_default=True)
+def _dataclass(cls: type[_T]) -> type[_T]:
     """A frozen dataclass registered as a pytree whose fields are all leaves."""
     cls = dataclass(frozen=True)(cls)
-    names = [f for f in cls.__dataclass_fields__]
+    names = [f.name for f in dataclasses.fields(cls)]
     return jax.tree_util.register_dataclass(cls, data_fields=names, meta_fields=[])
 
 

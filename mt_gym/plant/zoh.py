@@ -98,6 +98,17 @@ class StepConstants:
     mass : ndarray, shape (...)
     """
 
+    # declared for the type checker; an instance holds those it was given (all from :meth:`of`)
+    eigenvalues: NDArray[np.float64]
+    eigenvectors: NDArray[np.float64]
+    eigenvectors_inv: NDArray[np.float64]
+    modal_input: NDArray[np.float64]
+    activation_rates: tuple[NDArray[np.float64], ...]
+    exp_lam: NDArray[np.float64]
+    affine_map: NDArray[np.float64]
+    force_response: NDArray[np.float64]
+    mass: NDArray[np.float64]
+
     def __init__(self, **values: object) -> None:
         self.__dict__.update(values)
 
