@@ -164,15 +164,15 @@ def verify_lyapunov(
     (True, 0.5)
     """
     mats = [np.asarray(A, dtype=np.float64) for A in As]
-    P = np.asarray(P, dtype=np.float64)
-    P = 0.5 * (P + P.T)
+    Pa = np.asarray(P, dtype=np.float64)
+    P_sym = 0.5 * (Pa + Pa.T)
     if dt is not None and (not np.isfinite(dt) or dt <= 0.0):
         raise ValueError(f"dt must be positive and finite, got {dt!r}")
     D = _default_scale(mats, dt) if scale is None else np.asarray(scale, dtype=np.float64)
     tol = ROUNDOFF_FACTOR * np.finfo(float).eps if tolerance is None else float(tolerance)
-    Pt = D[:, None] * P * D[None, :]
+    Pt = D[:, None] * P_sym * D[None, :]
     if not np.all(np.isfinite(Pt)):
-        return LyapunovCertificate(P, D, -np.inf, (np.inf,) * len(mats), -np.inf, tol,
+        return LyapunovCertificate(P_sym, D, -np.inf, (np.inf,) * len(mats), -np.inf, tol,
                                    solver_status, dt)
     p_eigs = eigvalsh(Pt)
     p_min = float(p_eigs[0] / max(abs(p_eigs[-1]), np.finfo(float).tiny))
@@ -190,7 +190,7 @@ def verify_lyapunov(
             else:  # λmax(P̃⁻¹ÃᵀP̃Ã) = 1 + top, the factor V(Ax)/V(x) at worst
                 rates.append(-0.5 * float(np.log1p(top)) / dt if top > -1.0 else np.inf)
     gamma = min(rates) if len(rates) == len(mats) else -np.inf
-    return LyapunovCertificate(P, D, p_min, tuple(lmi), gamma, tol, solver_status, dt)
+    return LyapunovCertificate(P_sym, D, p_min, tuple(lmi), gamma, tol, solver_status, dt)
 
 
 def _solve_lmi(Ats: Sequence[NDArray[np.float64]],
@@ -283,7 +283,10 @@ def common_lyapunov(
         gammas.append(0.0)
     status = "not solved"
     for gamma in gammas:
-        Pt, status = _solve_lmi(Ats, lambda At, Pt, g=gamma: At.T @ Pt + Pt @ At + 2.0 * g * Pt)
+        def lmi(At: NDArray[np.float64], Pt: Any, g: float = gamma) -> Any:
+            return At.T @ Pt + Pt @ At + 2.0 * g * Pt
+
+        Pt, status = _solve_lmi(Ats, lmi)
         if Pt is not None:
             P = Pt / D[:, None] / D[None, :]
             cert = verify_lyapunov(P, mats, scale=D, solver_status=f"{status} (gamma={gamma:.4g})")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -208,8 +208,10 @@ def reduced_model(params: PlantParams) -> tuple[NDArray[np.float64], NDArray[np.
     return full[:4, :4], (T @ Ju[:, 0])[:4]
 
 
-def slow_poles(params: PlantParams, gains: GainsLike) -> NDArray[np.complex128]:
-    """The three eigenvalues of ``A1`` nearest the imaginary axis [1/s], sorted by real part.
+def slow_poles(params: PlantParams, gains: GainsLike
+               ) -> NDArray[np.floating[Any] | np.complexfloating[Any, Any]]:
+    """The three eigenvalues of ``A1`` nearest the imaginary axis [1/s], sorted by real part
+    (a real array when all six are real, as :func:`numpy.linalg.eigvals`).
 
     The other three are fast (about ``-20``, ``-1342.6`` and ``-1362``) and nearly gain-free:
     ``trace A1`` does not depend on the gains, so the slow poles sum to nearly the same number

@@ -30,6 +30,7 @@ one matrix product.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -248,8 +249,9 @@ class SwitchedLQR(StateFeedback):
         w = self.signed_excitation(state)
         return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1)
 
-    def closed_loop_eigenvalues(self) -> NDArray[np.complex128]:
-        """Eigenvalues of ``Ad - Bd K`` (discrete time, unsaturated) of the difference model."""
+    def closed_loop_eigenvalues(self) -> NDArray[np.floating[Any] | np.complexfloating[Any, Any]]:
+        """Eigenvalues of ``Ad - Bd K`` (discrete time, unsaturated) of the difference model (a
+        real array when all are real, as :func:`numpy.linalg.eigvals`)."""
         Ad, Bd = difference_model(self.params, self.control_dt)
         return np.linalg.eigvals(Ad - Bd @ self.gain)
 

@@ -91,12 +91,13 @@ class TrainedAgent:
                       action_kwargs: dict[str, Any] | None = None) -> TrainedAgent:
         """Wrap a live model, (a snapshot of) its ``VecNormalize`` statistics, and the
         ``env_wrapper`` names of its training env with its action wrapper's arguments."""
-        wrappers = {"env_wrapper": tuple(env_wrapper), "action_kwargs": dict(action_kwargs or {})}
+        names, kwargs = tuple(env_wrapper), dict(action_kwargs or {})
         if vec_normalize is None or not getattr(vec_normalize, "norm_obs", False):
-            return cls(model, name=name, **wrappers)
+            return cls(model, name=name, env_wrapper=names, action_kwargs=kwargs)
         rms = vec_normalize.obs_rms
         return cls(model, np.array(rms.mean, dtype=np.float64), np.array(rms.var, np.float64),
-                   float(vec_normalize.clip_obs), float(vec_normalize.epsilon), name, **wrappers)
+                   float(vec_normalize.clip_obs), float(vec_normalize.epsilon), name,
+                   env_wrapper=names, action_kwargs=kwargs)
 
     def __post_init__(self) -> None:
         from .wrappers import action_map
@@ -115,7 +116,7 @@ class TrainedAgent:
     def normalize(self, observation: ArrayLike) -> NDArray[np.float32]:
         """The observation as the policy saw it in training."""
         obs = np.asarray(observation, dtype=np.float64)
-        if self.obs_mean is not None:
+        if self.obs_mean is not None and self.obs_var is not None:  # set together
             obs = np.clip((obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon),
                           -self.clip_obs, self.clip_obs)
         return obs.astype(np.float32)
@@ -182,7 +183,7 @@ class TrainedAgent:
         obs = torch.tensor(np.asarray(observation, dtype=np.float32).reshape(1, -1),
                            requires_grad=True)
         x = obs
-        if self.obs_mean is not None:
+        if self.obs_mean is not None and self.obs_var is not None:  # set together
             mean = torch.as_tensor(self.obs_mean, dtype=torch.float32)
             std = torch.sqrt(torch.as_tensor(self.obs_var + self.epsilon, dtype=torch.float32))
             x = torch.clamp((x - mean) / std, -self.clip_obs, self.clip_obs)
@@ -247,7 +248,8 @@ def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None
                                    f"(--trust-pickles) if you trust it") from None
         from stable_baselines3 import PPO, SAC
 
-        model = {"ppo": PPO, "sac": SAC}[algo].load(files["model"], device="cpu")
+        classes: dict[str, type[PPO] | type[SAC]] = {"ppo": PPO, "sac": SAC}
+        model = classes[algo].load(files["model"], device="cpu")
     stats = None
     if files["vecnormalize_npz"].is_file():
         stats = load_normalization(files["vecnormalize_npz"])
@@ -265,13 +267,13 @@ def load_agent(folder: str | Path, env_id: str = ENV_ID, name: str | None = None
     label = name if name is not None else agent_label({**config, "algo": algo,
                                                        "seed": config.get("seed", "?")})
     names, kwargs = _wrappers_of(config.get("hyperparams"))
-    wrappers = {"env_wrapper": names, "action_kwargs": kwargs}
     if stats is None:
-        agent = TrainedAgent(model, name=label, **wrappers)
+        agent = TrainedAgent(model, name=label, env_wrapper=names, action_kwargs=kwargs)
     else:
         agent = TrainedAgent(model, np.array(stats["obs_mean"], np.float64),
                              np.array(stats["obs_var"], np.float64), float(stats["clip_obs"]),
-                             float(stats["epsilon"]), label, **wrappers)
+                             float(stats["epsilon"]), label, env_wrapper=names,
+                             action_kwargs=kwargs)
     agent.config = config
     agent.files = files
     return agent
@@ -314,7 +316,7 @@ def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | 
     >>> evaluate_policy(model, agent_env(folder), n_eval_episodes=5)         # doctest: +SKIP
     """
     import gymnasium as gym
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
     import mt_gym  # noqa: F401  (registers the ids)
 
@@ -350,7 +352,7 @@ def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | 
         # Monitor rounds episode returns to 1e-6, too coarse for J (~1e-2): not when scoring
         return env if score else Monitor(env)
 
-    venv = DummyVecEnv([thunk])
+    venv: VecEnv = DummyVecEnv([thunk])
     if files["vecnormalize_npz"].is_file():
         stats = load_normalization(files["vecnormalize_npz"])
         if stats is not None:
@@ -420,11 +422,13 @@ def robustness_agents(config: RobustnessConfig) -> dict[str, list[TrainedAgent]]
     out = {}
     for env_id in env_ids:
         suffix = "-rand" if env_id == RANDOMIZED_ENV_ID else ""
+
+        # the folder names the algorithm, the record the family (ppo, ppo-residual, ...):
+        # load either, the specs are selected again by family once the record is read
+        def select(algo: str, seed: str, s: str = suffix) -> bool:
+            return any(config.selects(f"{fam}{s}-{seed}", fam + s) for fam in algo_families(algo))
+
         out[env_id] = load_agents(
             config.agents_dir, config.algos, env_id, threads=config.threads, skip_broken=True,
-            trust_pickles=config.trust_pickles,
-            # the folder names the algorithm, the record the family (ppo, ppo-residual, ...):
-            # load either, the specs are selected again by family once the record is read
-            select=lambda algo, seed, s=suffix: any(
-                config.selects(f"{fam}{s}-{seed}", fam + s) for fam in algo_families(algo)))
+            trust_pickles=config.trust_pickles, select=select)
     return out

@@ -129,7 +129,8 @@ def load_model(path: str | Path, algo: str) -> Any:
             raise ValueError(f"{path}: not an SB3 model zip (no 'data' entry)")
         data = json.loads(archive.read("data").decode("utf-8"))
     custom = safe_custom_objects(data, algo)
-    return {"ppo": PPO, "sac": SAC}[algo].load(path, device="cpu", custom_objects=custom)
+    classes: dict[str, type[PPO] | type[SAC]] = {"ppo": PPO, "sac": SAC}
+    return classes[algo].load(path, device="cpu", custom_objects=custom)
 
 
 def save_normalization(vec_normalize: Any, path: str | Path) -> None:
