@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .controllers.base import Policy
+from .envs.agonist_antagonist import plant_env
 from .task import integral_squared_error, settling_time
 
 __all__ = ["Trajectory", "rollout"]
@@ -67,23 +68,26 @@ def rollout(
     ``episode_start=[True]`` and the others ``[False]`` (SB3's convention), so that a stateful
     controller such as :class:`mt_gym.controllers.DelayCompensatedLQR` starts afresh.
     """
-    control_dt = float(env.unwrapped.control_dt)
+    base = plant_env(env)
+    control_dt = float(base.control_dt)
     check = getattr(policy, "check_control_period", None)
     if check is not None:
         check(control_dt)
     obs, info = env.reset(seed=seed, options=options)
-    states, actions, rewards = [info["state"]], [], []
+    states: list[NDArray[np.float64]] = [info["state"]]
+    actions: list[NDArray[np.float64]] = []
+    rewards: list[float] = []
     terminated = truncated = False
     while not (terminated or truncated) and (max_steps is None or len(actions) < max_steps):
         start = np.array([not actions])
         action, _ = policy.predict(obs, episode_start=start, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
         states.append(info["state"])
-        actions.append(env.unwrapped.last_action.copy())
-        rewards.append(reward)
+        actions.append(base.last_action.copy())
+        rewards.append(float(reward))
     n = len(actions)
     return Trajectory(
-        times=control_dt * np.arange(n + 1),
+        times=control_dt * np.arange(n + 1, dtype=np.float64),
         states=np.array(states),
         actions=np.array(actions).reshape(n, 2),
         rewards=np.array(rewards, dtype=np.float64),

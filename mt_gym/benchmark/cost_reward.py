@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..cost import BenchmarkCost
+from ..envs.agonist_antagonist import plant_env
 
 __all__ = ["CostReward"]
 
@@ -40,7 +41,7 @@ class CostReward(gym.Wrapper):
                  cost: BenchmarkCost | None = None) -> None:
         super().__init__(env)
         self.cost = cost or BenchmarkCost()
-        self.control_dt = float(env.unwrapped.control_dt)
+        self.control_dt = float(plant_env(env).control_dt)
         self.n_steps = self.cost.steps(self.control_dt)
         self.states = None if states is None else np.atleast_2d(np.asarray(states, np.float64))
         if self.states is not None and self.states.shape[1:] != (6,):
@@ -64,7 +65,7 @@ class CostReward(gym.Wrapper):
         if terminated:
             reward = -(self.n_steps - self._t + 1) * self.control_dt * self.cost.termination_rate
         else:
-            u = np.asarray(self.env.unwrapped.last_action, dtype=np.float64)
+            u = np.asarray(plant_env(self.env).last_action, dtype=np.float64)
             error = float(info["state"][0])
             reward = -float(self.cost.stage(self._error, error, u[0], u[1], self.control_dt))
             self._error = error

@@ -21,7 +21,7 @@ from .fused import FusedTask
 from .rendering import Renderer
 from .variant_batch import VariantBatch
 
-__all__ = ["AgonistAntagonistEnv"]
+__all__ = ["AgonistAntagonistEnv", "plant_env"]
 
 
 
@@ -388,3 +388,19 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         state = self.__dict__.copy()
         state["_renderer"] = None  # pygame surfaces do not pickle
         return state
+
+
+def plant_env(env: gym.Env) -> AgonistAntagonistEnv:
+    """The :class:`AgonistAntagonistEnv` under ``env``'s wrappers (``env.unwrapped``), for the
+    wrappers and rollouts that read its plant (``control_dt``, ``last_action``, ``params``).
+
+    Raises
+    ------
+    TypeError
+        If ``env`` does not wrap an :class:`AgonistAntagonistEnv`.
+    """
+    base = env.unwrapped
+    if not isinstance(base, AgonistAntagonistEnv):
+        raise TypeError(f"expected an mt_gym AgonistAntagonistEnv (possibly wrapped), got "
+                        f"{type(base).__name__}")
+    return base

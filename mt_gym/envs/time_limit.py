@@ -13,7 +13,7 @@ from typing import Any
 import gymnasium as gym
 from gymnasium.wrappers import TimeLimit
 
-from .agonist_antagonist import AgonistAntagonistEnv
+from .agonist_antagonist import AgonistAntagonistEnv, plant_env
 
 __all__ = ["HorizonLimit", "make_env_with_horizon"]
 
@@ -22,7 +22,7 @@ class HorizonLimit(TimeLimit):
     """``TimeLimit`` after ``round(horizon / control_dt)`` steps of the wrapped env."""
 
     def __init__(self, env: gym.Env) -> None:
-        super().__init__(env, env.unwrapped.config.max_episode_steps)
+        super().__init__(env, plant_env(env).config.max_episode_steps)
         # Recorded without arguments: the count is derived again wherever the env is remade.
         gym.utils.RecordConstructorArgs.__init__(self)
 

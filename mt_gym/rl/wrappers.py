@@ -53,6 +53,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
+from ..envs.agonist_antagonist import plant_env
+
 __all__ = ["LastExcitation", "MovingStarts", "PrecisionReward", "PrecisionShaping", "ResidualLQR",
            "ResidualTrackingLQR", "SignedExcitation", "StartDraws", "SymmetricExcitation", "action_kwargs",
            "action_map"]
@@ -63,7 +65,9 @@ class SymmetricExcitation(RescaleAction):
     ``RescaleAction``); :meth:`excitations` is the same map on arrays."""
 
     def __init__(self, env: gym.Env) -> None:
-        low = np.full(env.action_space.shape, -1.0, dtype=np.float32)
+        shape = env.action_space.shape
+        assert shape is not None, "SymmetricExcitation wraps an env with a Box action space"
+        low = np.full(shape, -1.0, dtype=np.float32)
         super().__init__(env, low, -low)
 
     @staticmethod
@@ -145,10 +149,10 @@ class ResidualLQR(gym.Wrapper):
 
     def __init__(self, env: gym.Env, **gate: Any) -> None:
         super().__init__(env)
-        if env.unwrapped.control_dt != _design_lqr()[0].control_dt:
+        if plant_env(env).control_dt != _design_lqr()[0].control_dt:
             raise ValueError(f"{type(self).__name__}: the LQR is designed for a control period of "
                              f"{_design_lqr()[0].control_dt} s, the env steps at "
-                             f"{env.unwrapped.control_dt} s; leave env_kwargs.control_dt at "
+                             f"{plant_env(env).control_dt} s; leave env_kwargs.control_dt at "
                              f"its default")
         self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
         self.gate = self.gate_kwargs(gate)
@@ -216,7 +220,7 @@ class ResidualLQR(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(
             self.excitations(action, self._obs, **self.gate))
         self._obs = obs
-        return obs, reward, terminated, truncated, info
+        return obs, float(reward), terminated, truncated, info
 
 
 class ResidualTrackingLQR(ResidualLQR):
@@ -285,6 +289,7 @@ class ResidualTrackingLQR(ResidualLQR):
                 raise ValueError(f"{cls.__name__}.near_gate must be false, true or two widths "
                                  f"[m, m/s] > 0, e.g. [0.02, 0.2]; got {near!r}")
         value = kwargs.get("outer_error", cls.OUTER_ERROR)
+        inner = outer = math.nan
         try:
             inner, outer = (float(v) for v in value)
             valid = 0.0 < inner < outer < math.inf
@@ -372,7 +377,7 @@ class PrecisionReward(gym.Wrapper):
                  abs_weight: float = 0.0) -> None:
         super().__init__(env)
         self.shaping = PrecisionShaping(band, band_bonus, abs_weight)
-        self._error_scale = float(env.unwrapped.obs_scale[0])
+        self._error_scale = float(plant_env(env).obs_scale[0])
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
@@ -426,7 +431,7 @@ class StartDraws:
 
 class LastExcitation(gym.ObservationWrapper):
     """The env's observation with the excitations ``(u1, u2)`` applied over the last step
-    appended (``env.unwrapped.last_action``: zeros after a reset), two more entries in
+    appended (``plant_env(env).last_action``: zeros after a reset), two more entries in
     ``[0, 1]``.
 
     Why: under an observation delay of ``d`` periods the observation is the state of ``d``
@@ -453,7 +458,7 @@ class LastExcitation(gym.ObservationWrapper):
                               dtype=space.dtype)
 
     def observation(self, observation: Any) -> np.ndarray:
-        last = np.asarray(self.env.unwrapped.last_action, dtype=observation.dtype)
+        last = np.asarray(plant_env(self.env).last_action, dtype=observation.dtype)
         return np.concatenate((observation, last))
 
 
@@ -477,7 +482,7 @@ class MovingStarts(gym.Wrapper):
         if options:
             return self.env.reset(seed=seed, options=options)
         out = self.env.reset(seed=seed)
-        state = self.starts.draw(self._rng, self.env.unwrapped.params)
+        state = self.starts.draw(self._rng, plant_env(self.env).params)
         # a moving start replaces the rest start just drawn, so the env's stream of rest
         # starts does not depend on which episodes start moving (as on the native stack)
         return out if state is None else self.env.reset(options={"state": state})
@@ -494,10 +499,11 @@ WRAPPERS: dict[str, type[gym.Wrapper]] = {
     "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation,
 }
 #: The action wrappers among :data:`WRAPPERS`: policy action -> excitations.
-ACTION_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": ResidualLQR,
-                   "mt_gym.rl.wrappers.ResidualTrackingLQR": ResidualTrackingLQR,
-                   "mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
-                   "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation}
+ACTION_WRAPPERS: dict[str, type[ResidualLQR] | type[SignedExcitation] | type[SymmetricExcitation]] = {
+    "mt_gym.rl.wrappers.ResidualLQR": ResidualLQR,
+    "mt_gym.rl.wrappers.ResidualTrackingLQR": ResidualTrackingLQR,
+    "mt_gym.rl.wrappers.SignedExcitation": SignedExcitation,
+    "mt_gym.rl.wrappers.SymmetricExcitation": SymmetricExcitation}
 #: The wrappers that make the policy's interface (what it observes, what its action does):
 #: an agent scored on another task keeps them; the others (starts, reward shaping) belong to
 #: its training task.
@@ -527,12 +533,13 @@ def action_map(wrapper_names: Sequence[str], kwargs: dict[str, Any] | None = Non
     if len(found) > 1:
         raise ValueError(f"env_wrapper lists {len(found)} action wrappers; at most one of "
                          f"{sorted(ACTION_WRAPPERS)} may be used")
-    if found and issubclass(found[0], ResidualLQR):
-        return partial(found[0].excitations, **found[0].gate_kwargs(dict(kwargs or {})))
+    wrapper = found[0] if found else None
+    if wrapper is not None and issubclass(wrapper, ResidualLQR):
+        return partial(wrapper.excitations, **wrapper.gate_kwargs(dict(kwargs or {})))
     if kwargs:
         raise ValueError(f"env_wrapper: only a residual action wrapper takes arguments, got "
                          f"{sorted(kwargs)}")
-    if found:
-        excitations = found[0].excitations
+    if wrapper is not None:
+        excitations = wrapper.excitations
         return lambda a, obs: excitations(a)
     return lambda a, obs: np.clip(np.asarray(a, dtype=np.float32), 0.0, 1.0)
