@@ -124,6 +124,7 @@ class BenchmarkCost:
     @property
     def termination_rate(self) -> float:
         r"""``r_term = e_term²/e_ref² + 2ρ`` [-]: cost per second charged after termination."""
+        assert self.termination_error is not None and self.error_ref is not None  # __post_init__
         return (self.termination_error / self.error_ref) ** 2 + 2.0 * self.effort_weight
 
     def steps(self, control_dt: float) -> int:
@@ -158,6 +159,7 @@ class BenchmarkCost:
         control_dt : float
             ``h`` [s].
         """
+        assert self.error_ref is not None  # set by __post_init__
         inv_e2 = 1.0 / self.error_ref**2
         return control_dt * (
             0.5 * inv_e2 * (error * error + next_error * next_error)

@@ -172,6 +172,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    observation_space: gym.spaces.Box[np.float32]
+    action_space: gym.spaces.Box[np.float32]
 
     def __init__(self, **kwargs: Any) -> None:
         """Keyword arguments: :class:`~mt_gym.envs.config.EnvKwargs` (the Arguments table)."""
@@ -329,7 +331,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self._renderer is None:
             self._renderer = Renderer(self.params, self.render_mode, self.metadata["render_fps"])
         offset = 0.0 if self._batch is None else float(self._batch.reference_offsets()[0])
-        return self._renderer.draw(self.state, self._u, offset)
+        return self._renderer.draw(np.array(self._x), self.last_action, offset)
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -234,7 +234,8 @@ def as_dataclass(name: str, value: Any, cls: type[_T]) -> _T:
     return cls(**kwargs)
 
 
-def single_spaces(config: EnvConfig, tracking: bool = False) -> tuple[spaces.Box, spaces.Box]:
+def single_spaces(config: EnvConfig, tracking: bool = False,
+                  ) -> tuple[spaces.Box[np.float32], spaces.Box[np.float32]]:
     """Observation and action space of one env (or sub-env) with ``config``; ``tracking`` adds
     the reference offset and rate to the observation."""
     high = observation_bounds(config.termination_limits)

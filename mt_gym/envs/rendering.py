@@ -38,6 +38,8 @@ class Renderer:
             ) from e
         self._pygame = pygame
         self.params = params
+        assert params.length is not None and params.target is not None  # PlantParams sets them
+        self._length, self._target = params.length, params.target
         self.render_mode = render_mode
         self.fps = fps
         self.window: Any = None
@@ -46,7 +48,7 @@ class Renderer:
 
     def _to_px(self, position: float) -> int:
         span = WIDTH - 2 * MARGIN
-        return int(round(MARGIN + span * position / self.params.length))
+        return int(round(MARGIN + span * position / self._length))
 
     def draw(self, state: NDArray[np.float64], action: NDArray[np.float64],
              target_offset: float = 0.0) -> NDArray[np.uint8] | None:
@@ -58,9 +60,9 @@ class Renderer:
         surf = pg.Surface((WIDTH, HEIGHT))
         surf.fill(WHITE)
         p = self.params
-        target_position = p.target + target_offset
+        target_position = self._target + target_offset
         x1 = target_position - float(state[0])
-        left, right, mass = self._to_px(0.0), self._to_px(p.length), self._to_px(x1)
+        left, right, mass = self._to_px(0.0), self._to_px(self._length), self._to_px(x1)
         for wall in (left, right):
             pg.draw.rect(surf, BLACK, (wall - 4, TRACK_Y - 40, 4 if wall == left else 4, 80))
         half = MASS_SIZE // 2
@@ -92,7 +94,7 @@ class Renderer:
         """Tendon as a thin line from the wall, muscle belly as a thick bar coloured by ``a``."""
         pg = self._pygame
         direction = 1 if end > origin else -1
-        tendon_px = int(round((WIDTH - 2 * MARGIN) * tendon_length / self.params.length))
+        tendon_px = int(round((WIDTH - 2 * MARGIN) * tendon_length / self._length))
         belly_start = origin + direction * tendon_px
         pg.draw.line(surf, GREY, (origin, TRACK_Y), (belly_start, TRACK_Y), 3)
         x0, x1 = sorted((belly_start, end))

@@ -173,11 +173,13 @@ class PlantParams:
                 raise ValueError(f"PlantParams.{name} must be a MusculotendonParams")
         m1, m2 = self.muscle1, self.muscle2
         require_positive_fields(self)  # the given values, before defaults derive from them
-        if self.target is None:
-            object.__setattr__(self, "target", m1.optimal_fiber_length + m1.tendon_slack_length)
+        target = self.target
+        if target is None:
+            target = m1.optimal_fiber_length + m1.tendon_slack_length
+            object.__setattr__(self, "target", target)
         if self.length is None:
             object.__setattr__(
-                self, "length", self.target + m2.optimal_fiber_length + m2.tendon_slack_length
+                self, "length", target + m2.optimal_fiber_length + m2.tendon_slack_length
             )
         lo, hi = self._x1_range()
         if not lo < hi:
@@ -185,13 +187,14 @@ class PlantParams:
                 f"PlantParams.length={self.length!r} leaves no position at which both fibres lie "
                 f"within {FIBRE_LENGTH_RANGE} x L0M"
             )
-        if not lo < self.target < hi:
+        if not lo < target < hi:
             raise ValueError(
                 f"PlantParams.target={self.target!r} must lie in the feasible range ({lo}, {hi}) m"
             )
 
     def _x1_range(self) -> tuple[float, float]:
         m1, m2 = self.muscle1, self.muscle2
+        assert self.length is not None  # set by __post_init__
         rmin, rmax = FIBRE_LENGTH_RANGE
         low = (m1.tendon_slack_length + rmin * m1.optimal_fiber_length,
                self.length - m2.tendon_slack_length - rmax * m2.optimal_fiber_length)
@@ -205,6 +208,7 @@ class PlantParams:
     def error_range(self) -> tuple[float, float]:
         """Feasible range ``(low, high)`` [m] of the error ``x̃1 = xd - x1``."""
         lo, hi = self._x1_range()
+        assert self.target is not None  # set by __post_init__
         return self.target - hi, self.target - lo
 
     @property
@@ -240,7 +244,7 @@ def plant_columns(mass: Any, viscosity: Any, length: float, target: float,
         Every field of :class:`MusculotendonParams`, each an array of shape (n,) or a float.
     """
     def unchecked(cls: type, values: dict[str, Any]) -> Any:
-        obj = object.__new__(cls)
+        obj: Any = object.__new__(cls)
         for name, value in values.items():
             object.__setattr__(obj, name, value)
         return obj

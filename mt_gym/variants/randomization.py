@@ -311,6 +311,7 @@ class ParameterRandomization:
             values.update({name: getattr(m, name) * f[f"muscle{muscle}.{name}"]
                            for name in _MUSCLE_FIELDS})
             muscles[f"muscle{muscle}"] = values
+        assert nominal.length is not None and nominal.target is not None  # PlantParams sets them
         return plant_columns(nominal.mass * f["mass"], nominal.viscosity * f["viscosity"],
                              nominal.length, nominal.target, **muscles)
 
