@@ -120,8 +120,8 @@ def tanh(x: ArrayLike) -> NDArray[np.float64]:
     if x.size <= 4:  # a controller's one observation: floats, without numpy's per-call cost
         values = []
         for v in x.ravel().tolist():
-            m = _expm1_float(-2.0 * abs(v))
-            values.append(math.copysign(-m / (m + 2.0), v))
+            mv = _expm1_float(-2.0 * abs(v))
+            values.append(math.copysign(-mv / (mv + 2.0), v))
         return np.array(values).reshape(x.shape)
     m = expm1(-2.0 * np.abs(x))
     return np.copysign(-m / (m + 2.0), x)

@@ -361,7 +361,8 @@ def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> Non
 
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
+            # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+            np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
 
     atomic_path(path, write)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -54,13 +54,16 @@ class StateFeedback:
 
     #: dtype of the actions :meth:`predict` returns (float64 where replays must be exact).
     action_dtype: type = np.float32
-    params: PlantParams
+
+    if TYPE_CHECKING:  # a field of some subclasses, a read-only property of others
+        @property
+        def params(self) -> PlantParams: ...
 
     def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
         """Excitations ``(u1, u2)`` for physical states, batched: (..., 6) -> (..., 2)."""
         raise NotImplementedError
 
-    def feedback(self, states: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+    def feedback(self, states: NDArray[np.float64], single: bool) -> NDArray[np.floating[Any]]:
         """Excitations for a batch of physical states (shape (n, 6)); ``single`` says the batch
         is one observation of one episode."""
         return self.excitation(states)
@@ -91,7 +94,7 @@ class StateFeedback:
         obs, single = batched(observation)
         self.start_episodes(None if episode_start is None else np.asarray(episode_start, bool),
                             len(obs))
-        u = np.asarray(self.act(obs, single)).astype(self.action_dtype)
+        u: NDArray[Any] = np.asarray(self.act(obs, single)).astype(self.action_dtype)
         return (u[0] if single else u), None
 
 

@@ -102,7 +102,7 @@ class DelayCompensatedLQR(LQRVariant):
         obs, _ = batched(observation)
         return self._predicted(from_observation(obs[:, :6], self._scale))
 
-    def feedback(self, states: NDArray[np.float64], single: bool) -> NDArray[np.float64]:
+    def feedback(self, states: NDArray[np.float64], single: bool) -> NDArray[np.float32]:
         """:meth:`excitation` of the predicted states; each row's action joins its history."""
         u = self.excitation(self._predicted(states)).astype(np.float32)
         if self.delay:

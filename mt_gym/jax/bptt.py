@@ -173,5 +173,6 @@ def export_controller(theta: dict[str, Any], path: str | Path, control_dt: float
                   obs_var=np.full(6, 1.0 - 1e-8), control_dt=np.asarray(control_dt))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, **arrays)
+    # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+    np.savez(path, **arrays)  # type: ignore[arg-type]
     return path

@@ -292,5 +292,6 @@ def export_policy(net: dict[str, Any], obs_stats: tuple[Array, Array, Array], pa
     arrays["control_dt"] = np.asarray(control_dt, dtype=np.float64)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, **arrays)
+    # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+    np.savez(path, **arrays)  # type: ignore[arg-type]
     return path

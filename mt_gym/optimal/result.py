@@ -96,7 +96,7 @@ class OptimalResult:
     @property
     def times(self) -> NDArray[np.float64]:
         """Sample instants [s], shape (N + 1,)."""
-        return self.control_dt * np.arange(len(self.states))
+        return self.control_dt * np.arange(len(self.states), dtype=np.float64)
 
     @property
     def horizon_steps(self) -> int:
@@ -109,7 +109,7 @@ class OptimalResult:
     def save(self, path: str | Path, key: str = "") -> None:
         """Write to ``path`` (``.npz``), non-atomically; :func:`mt_gym.optimal.solve_batch`
         wraps it in an atomic replace."""
-        meta = {
+        meta: dict[str, Any] = {
             "control_dt": self.control_dt,
             "cost": self.cost,
             "success": self.success,
@@ -127,7 +127,8 @@ class OptimalResult:
                   "excitations": np.asarray(self.excitations), "states": np.asarray(self.states)}
         meta["checksum"] = _checksum(arrays, meta)
         with open(path, "wb") as f:
-            np.savez(f, **arrays, meta=np.array(json.dumps(meta)))
+            # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+            np.savez(f, **arrays, meta=np.array(json.dumps(meta)))  # type: ignore[arg-type]
 
     @classmethod
     def load(cls, path: str | Path) -> tuple[OptimalResult, str]:

@@ -21,6 +21,7 @@ both use the same one.
 
 from __future__ import annotations
 
+import importlib
 import os
 import warnings
 import weakref
@@ -38,11 +39,13 @@ __all__ = ["ENV_VAR", "advance_columns", "kernel", "pack", "pool_stats", "status
 #: built (the tests run the envs both ways).
 ENV_VAR = "MT_GYM_KERNEL"
 
-try:
-    from . import _kernel as _module
+_module: ModuleType | None
+_import_error: ImportError | None
+try:  # a C extension: imported by name, so that the type checker sees a module, not its source
+    _module = importlib.import_module("._kernel", __package__)
 except ImportError as error:  # not built: no compiler at install time, or the build failed
-    _module: ModuleType | None = None
-    _import_error: ImportError | None = error
+    _module = None
+    _import_error = error
 else:
     _import_error = None
 

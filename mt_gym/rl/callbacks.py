@@ -190,7 +190,8 @@ class ValidationCallback(BaseCallback):
 
         def write(tmp: str) -> None:
             with open(tmp, "wb") as f:
-                np.savez(f, **arrays)
+                # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+                np.savez(f, **arrays)  # type: ignore[arg-type]
 
         atomic_path(path, write)
 

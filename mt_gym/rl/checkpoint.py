@@ -83,7 +83,8 @@ def _write_npz(path: Path, tree: dict[str, Any]) -> None:
 
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:  # a file object: np.savez would append .npz to the name
-            np.savez(f, __meta__=np.array(json.dumps(meta)), **arrays)
+            # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+            np.savez(f, __meta__=np.array(json.dumps(meta)), **arrays)  # type: ignore[arg-type]
 
     atomic_path(path, write)
 

@@ -76,6 +76,8 @@ class SensorModel:
             std: Any = (float(noise),) * 6
         else:
             try:
+                if isinstance(noise, bool):  # a flag is not a noise level
+                    raise TypeError(noise)
                 std = tuple(float(s) for s in noise)
             except (TypeError, ValueError):
                 raise ValueError(f"observation_noise must be a number or 6 numbers, "
