@@ -36,7 +36,7 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'mt_gym' has no attribute {name!r}")
 
 #: Registered ids and their keyword arguments (mappings, as YAML files would give them).
-ENV_IDS = {
+ENV_IDS: dict[str, dict[str, Any]] = {
     "AgonistAntagonist-v0": {},
     # |r| <= 40 mm within 0.1-0.5 Hz; starts within 50 mm of the moving target
     "AgonistAntagonistTracking-v0": {"reference": {"kind": "random"}, "reset_error": 0.05},

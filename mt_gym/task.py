@@ -110,7 +110,7 @@ def observation_bounds(limits: TerminationLimits) -> NDArray[np.float64]:
 
 
 def to_observation(
-    state: ArrayLike, scale: NDArray[np.float64], high: NDArray[np.float64]
+    state: ArrayLike, scale: NDArray[np.float64], high: NDArray[np.floating[Any]]
 ) -> NDArray[np.float32]:
     """Scaled float32 observation, clipped into the observation space (a no-op before
     termination); non-finite entries, which only a diverged state can hold, map to the bound."""
@@ -149,19 +149,20 @@ class TerminalRegion:
 
     Attributes
     ----------
-    error_low, error_high : float
+    error_low, error_high : float or ndarray
         Feasible range of ``x̃1`` [m].
-    max_speed : float
+    max_speed : float or ndarray
         Largest ``|x2|`` [m/s].
-    max_force1, max_force2 : float
-        Largest ``|F1T|``, ``|F2T|`` [N].
+    max_force1, max_force2 : float or ndarray
+        Largest ``|F1T|``, ``|F2T|`` [N]. Each an array of one value per sub-env in a batch of
+        randomised plants (:class:`mt_gym.envs.variant_batch.VariantBatch`).
     """
 
-    error_low: float
-    error_high: float
-    max_speed: float
-    max_force1: float
-    max_force2: float
+    error_low: float | NDArray[np.float64]
+    error_high: float | NDArray[np.float64]
+    max_speed: float | NDArray[np.float64]
+    max_force1: float | NDArray[np.float64]
+    max_force2: float | NDArray[np.float64]
 
     @classmethod
     def of(cls, params: PlantParams, limits: TerminationLimits) -> TerminalRegion:

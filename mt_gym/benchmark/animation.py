@@ -71,7 +71,9 @@ def animate_trajectories(trajectories: Mapping[str, Trajectory], path: str | Pat
         for t in np.arange(0.0, end + 0.5 * frame_dt, frame_dt):
             panels = []
             for name, traj in trajectories.items():
-                panel = Image.fromarray(renderer.draw(*_sample(traj, t)))
+                image = renderer.draw(*_sample(traj, t))
+                assert image is not None  # an rgb_array renderer returns its frame
+                panel = Image.fromarray(image)
                 ImageDraw.Draw(panel).text((8, panel.height - 22), f"{name}    t = {t:.2f} s",
                                            fill=(0, 0, 0))
                 panels.append(panel)

@@ -128,7 +128,7 @@ def _animate(runs: list[ControllerRun], path: Path) -> None:
 
     from ..benchmark.animation import animate_trajectories
 
-    trajs = {r.name: r.trajectories["paper"] for r in runs if r.trajectories.get("paper")}
+    trajs = {r.name: t for r in runs if (t := r.trajectories.get("paper")) is not None}
     try:
         n = animate_trajectories(trajs, path)
     except (ImportError, DependencyNotInstalled) as exc:

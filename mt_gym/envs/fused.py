@@ -56,8 +56,8 @@ class FusedTask:
         # _kernel_core.h, T_*: the factors exactly as cost_terms computes them
         task = np.concatenate((
             1.0 / scale[:4],
-            [region.error_low, region.error_high, region.max_speed, region.max_force1,
-             region.max_force2],
+            [float(region.error_low), float(region.error_high), float(region.max_speed),
+             float(region.max_force1), float(region.max_force2)],
             [w.error / error_scale**2, w.velocity / VELOCITY_SCALE**2, w.effort],
             observation_bounds(config.termination_limits),
             [w.error, error_scale],  # the termination charge's weight; a reset's divisor

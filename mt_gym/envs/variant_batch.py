@@ -160,6 +160,7 @@ class VariantBatch:
         if copy_states:  # states handed out earlier (info["state"]) stay as they were
             self.x = self.x.copy()
         column = 0
+        factors = None
         if v.randomization is not None:
             count = v.randomization.draws
             factors = v.randomization.factors_from(uniforms[:, :count])
@@ -177,7 +178,7 @@ class VariantBatch:
         if self._random_delay:
             assert v.sensor is not None
             self._delays[index] = v.sensor.delays_from(uniforms[:, column])
-        if v.randomization is not None and index.size:
+        if factors is not None and index.size:
             self._set_plants(index, factors)
         self.steps[index] = 0
         self.disturbance_value[index] = 0.0
@@ -229,7 +230,7 @@ class VariantBatch:
             force = dist.force(k, dt, None if normals is None else normals[:, -1])
             self.disturbance_value = force
             x[:4] += self._force_response * force
-        r_next = 0.0
+        r_next: float | NDArray[np.float64] = 0.0
         if v.reference is not None:
             r_now = self._reference_now()[0]
             t_next = (k + 1) * dt

@@ -113,7 +113,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self._error_scale = float(self.obs_scale[0])
         # States are stored as columns (6, num_envs), the exact step's fast layout.
         self._x = np.zeros((6, self.num_envs))
-        self.last_action = np.zeros((self.num_envs, 2))
+        self._last_action = np.zeros((self.num_envs, 2))  # what last_action returns
         self._pending_action: tuple[NDArray[np.floating], NDArray[np.intp]] | None = None
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
@@ -297,10 +297,12 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             fps = self.metadata["render_fps"]
             self._renderers = [Renderer(self.params, "rgb_array", fps) for _ in range(self.num_envs)]
         offsets = np.zeros(self.num_envs) if self._batch is None else self._batch.reference_offsets()
-        return tuple(
-            r.draw(s, a, float(o))
-            for r, s, a, o in zip(self._renderers, self._x.T, self.last_action, offsets, strict=True)
-        )
+        frames = []
+        for r, s, a, o in zip(self._renderers, self._x.T, self.last_action, offsets, strict=True):
+            frame = r.draw(s, a, float(o))
+            assert frame is not None  # an rgb_array renderer returns its frame
+            frames.append(frame)
+        return tuple(frames)
 
     def close_extras(self, **kwargs: Any) -> None:
         self._renderers = None

@@ -139,6 +139,7 @@ def _wrappers(value: Any) -> list[tuple[str, dict[str, Any]]]:
     items = value if isinstance(value, list) else [value]
     out = []
     for item in items:
+        kwargs: Any
         if isinstance(item, str):
             name, kwargs = item, {}
         elif isinstance(item, dict) and len(item) == 1:
