@@ -14,6 +14,7 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -72,7 +73,7 @@ def _jax_contestant() -> Callable[[int, int, int], tuple[Callable[[], float], fl
     return vector_contestant
 
 
-def _rate(n: int, run: Callable[[], None]) -> float:
+def _rate(n: int, run: Callable[[], object]) -> float:
     start = time.perf_counter()
     run()
     return n / (time.perf_counter() - start)
@@ -285,11 +286,11 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         "skipped: JAX is not installed (extra jax)"
     for n in args.vector_sizes:
         contestants = {
-            f"{ENV_ID} native": _vector_env(lambda n=n: gym.make_vec(ENV_ID, num_envs=n), n,
+            f"{ENV_ID} native": _vector_env(partial(gym.make_vec, ENV_ID, num_envs=n), n,
                                             args.vector_env_steps, args.seed),
             "CartPoleVectorEnv": _vector_env(
-                lambda n=n: gym.make_vec("CartPole-v1", num_envs=n,
-                                         vectorization_mode="vector_entry_point"),
+                partial(gym.make_vec, "CartPole-v1", num_envs=n,
+                        vectorization_mode="vector_entry_point"),
                 n, args.vector_env_steps, args.seed),
             "raw exact step": _raw_step(n, args.vector_env_steps, args.seed),
         }
@@ -298,7 +299,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
             contestants["fused C loop (limit)"] = limit
         if n >= 4096:
             contestants[THREADS_ROW] = _vector_env(
-                lambda n=n: gym.make_vec(ENV_ID, num_envs=n, num_threads=2), n,
+                partial(gym.make_vec, ENV_ID, num_envs=n, num_threads=2), n,
                 args.vector_env_steps, args.seed)
             results["pool"]["vector"][str(n)] = _split_counted(contestants, THREADS_ROW,
                                                                f"{ENV_ID} native")
@@ -307,7 +308,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
                 n, args.vector_env_steps, args.seed)
         if n <= args.sync_max_envs:
             contestants[f"SyncVectorEnv({ENV_ID})"] = _vector_env(
-                lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), n,
+                partial(gym.make_vec, ENV_ID, num_envs=n, vectorization_mode="sync"), n,
                 min(args.vector_env_steps, 40 * n), args.seed)
         results["vector"][str(n)] = _summary(
             _measure(contestants, args.repeats), f"{ENV_ID} native")
@@ -315,7 +316,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
     n = args.thread_envs
     threads = {
         f"{ENV_ID} native, {k} thread{'s' if k > 1 else ''}": _vector_env(
-            lambda k=k: gym.make_vec(ENV_ID, num_envs=n, num_threads=k), n,
+            partial(gym.make_vec, ENV_ID, num_envs=n, num_threads=k), n,
             args.vector_env_steps * 4, args.seed)
         for k in (2, 1)
     }
@@ -331,7 +332,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
             lambda: gym.make_vec(ENV_ID, num_envs=n, **ALL_VARIANTS), n,
             args.vector_env_steps // 4, args.seed),
         **{f"{ENV_ID} native, only {key}": _vector_env(
-            lambda kwargs=kwargs: gym.make_vec(ENV_ID, num_envs=n, **kwargs), n,
+            partial(gym.make_vec, ENV_ID, num_envs=n, **kwargs), n,
             args.vector_env_steps // 4, args.seed) for key, kwargs in ONE_VARIANT.items()},
         PLAIN_ROW: _vector_env(
             lambda: gym.make_vec(ENV_ID, num_envs=n), n, args.vector_env_steps, args.seed),

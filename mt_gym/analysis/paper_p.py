@@ -163,5 +163,5 @@ def paper_p_gains(
     kv_band = (_band_edge(lambda v: violation(kp, v), kv, kv - 0.1, level),
                _band_edge(lambda v: violation(kp, v), kv, kv + 0.1, level))
     gains = PDGains(kp=kp, kv=kv)
-    return PaperPGains(P, np.linalg.eigvalsh(P), gains, violation(kp, kv), best,
+    return PaperPGains(P, np.asarray(np.linalg.eigvalsh(P), dtype=np.float64), gains, violation(kp, kv), best,
                        lyapunov_violation(params, gains, P, relative=True), kp_band, kv_band)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -199,14 +200,14 @@ def _reproduce(quick: bool) -> Reproduction:
     n = 501 if quick else 3001
     nl = simulate_nonlinear(params, gains, t_final=t_final, n_samples=n)
     lin = simulate_linear(params, gains, t_final=t_final, n_samples=n)
-    roa = estimate_region_of_attraction(params, gains, cert,
-                                        **({"n_directions": 200, "n_refine": 1, "n_bisect": 2}
-                                           if quick else {}))
+    roa_quick: dict[str, Any] = {"n_directions": 200, "n_refine": 1, "n_bisect": 2}
+    roa = estimate_region_of_attraction(params, gains, cert, **(roa_quick if quick else {}))
     rng = np.random.default_rng(0)
     resolves = [common_lyapunov([A * (1.0 + RESOLVE_PERTURBATION * rng.standard_normal(A.shape))
                                  for A in (A1, A2)]) for _ in range(N_RESOLVES)]
-    sim = check_by_simulation(params, gains, cert, roa, **(
-        {"n_inside": 1, "t_final": 3.0} if quick else {"n_inside": 3, "t_final": 30.0}))
+    sim_sizes: dict[str, Any] = ({"n_inside": 1, "t_final": 3.0} if quick else
+                                 {"n_inside": 3, "t_final": 30.0})
+    sim = check_by_simulation(params, gains, cert, roa, **sim_sizes)
     return Reproduction(
         quick=quick, params=params, pd=pd, gains=gains, design=design, A1=A1, A2=A2,
         hurwitz=is_hurwitz([A1, A2]), decay=decay_rate([A1, A2]), cert=cert, paper=paper,

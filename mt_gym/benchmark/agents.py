@@ -101,10 +101,9 @@ class AgentFiles(Protocol):
         fingerprint and the learning curves read them.
     """
 
-    # read-only members: an agent's own attributes may be a dict (Mapping is read-only, so a
-    # settable Mapping member would reject a dataclass field typed dict)
-    @property
-    def name(self) -> str: ...
+    name: str
+    # read-only members: an agent's own attributes may be a dict (a settable Mapping member
+    # would reject a field typed dict)
     @property
     def config(self) -> Mapping[str, Any] | None: ...
     @property

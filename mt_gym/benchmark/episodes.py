@@ -13,7 +13,7 @@ import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -24,6 +24,9 @@ from ..evaluation import Trajectory, rollout
 from .agents import ScoredAgent, agent_control_dt, agent_family
 from .cases import BenchmarkCase
 from .metrics import METRIC_NAMES, episode_metrics
+
+if TYPE_CHECKING:  # casadi, the opt extra, is imported only when solving
+    from ..optimal.result import OptimalResult
 
 __all__ = ["ControllerRun", "make_scoring_env", "run_agent", "run_policy", "run_optimal"]
 
@@ -155,6 +158,7 @@ def run_optimal(cases: list[BenchmarkCase], cost: BenchmarkCost, cache_dir: str 
     """
     run = ControllerRun("optimal", "optimal")
     start = time.perf_counter()
+    results: Sequence[OptimalResult | None]
     try:
         from ..optimal import OptimalControlProblem, load_cached, solve_batch
 

@@ -18,6 +18,7 @@ import csv
 import io
 import json
 import math
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -71,15 +72,20 @@ def _pd_definition(preset: str, period: str) -> str:
             f"Run at {period}")
 
 
+def _returning(text: str) -> Callable[[], str]:
+    """A factory of ``text``, bound now (a comprehension's lambda would bind late)."""
+    return lambda: text
+
+
 #: What each family id is, listed under the tables.
-DEFINITIONS = {
+DEFINITIONS: dict[str, Callable[[], str]] = {
     "pd-1ms": lambda: _pd_definition("design", "1 ms, mt_gym's period, below the sampled loop's "
                                      "stability limit (`mt-gym reproduce`)"),
     "pd-p26-1ms": lambda: _pd_definition("p26", "1 ms"),
     "pd-10ms": lambda: _pd_definition("design", "the env's 10 ms, past the sampled loop's "
                                       "stability limit"),
     "lqr": lambda: "switched full-state LQR on the signed excitation u1 - u2, 10 ms",
-    **{fam: (lambda label=label: label) for fam, label in AGENT_FAMILY_LABELS.items()},
+    **{fam: _returning(label) for fam, label in AGENT_FAMILY_LABELS.items()},
     "ppo": lambda: "PPO (stable-baselines3) on the plain observation, 10 ms",
     "sac": lambda: "SAC (stable-baselines3) on the plain observation, 10 ms",
     "optimal": lambda: "the best local optimum IPOPT finds per case, warm-started from the LQR",
@@ -172,13 +178,14 @@ def summarise(runs: list[ControllerRun]) -> dict[str, Any]:
     return {"runs": per_run, "families": families, "bound_cases": len(bound)}
 
 
-def add_training_times(summary: dict[str, Any], agents: list[AgentFiles]) -> None:
+def add_training_times(summary: dict[str, Any], agents: Sequence[AgentFiles]) -> None:
     """Each agent's training wall time (``wall_time_s`` of its record) on its run, and their
     mean over the seeds on its family, as ``training_wall_s`` (analytic families have none)."""
     times = {agent_label(a.config): a.config.get("wall_time_s") for a in agents if a.config}
     for run in summary["runs"]:
-        if isinstance(times.get(run["name"]), (int, float)):
-            run["training_wall_s"] = float(times[run["name"]])
+        wall = times.get(run["name"])
+        if isinstance(wall, (int, float)):
+            run["training_wall_s"] = float(wall)
     for fam in summary["families"].values():
         walls = [r["training_wall_s"] for r in summary["runs"]
                  if r["name"] in fam["runs"] and "training_wall_s" in r]
@@ -312,7 +319,7 @@ def _markdown(summary: dict[str, Any], n_cases: int, config: BenchmarkConfig, co
 
 
 def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
-                 agents: list[AgentFiles]) -> str:
+                 agents: Sequence[AgentFiles]) -> str:
     """The shipped agents' budgets (from their record, ``mt_gym.yml``) and benchmark results, as the
     markdown block of ``agents/README.md``."""
     stats = {s["name"]: s for s in summary["runs"]}
@@ -390,7 +397,7 @@ def plot_paper_case(runs: list[ControllerRun], path: Path) -> Path:
         return (-float(np.mean([r["success"] for r in ok])) if ok else 0.0,
                 float(np.mean([r["J"] for r in ok])) if ok else math.inf)
 
-    best = {}
+    best: dict[str, ControllerRun] = {}
     for run in runs:
         if run.family in AGENT_FAMILIES and run.trajectories.get("paper") is not None:
             if run.family not in best or rank(run) < rank(best[run.family]):
@@ -420,7 +427,7 @@ def plot_paper_case(runs: list[ControllerRun], path: Path) -> Path:
     return path
 
 
-def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> dict[str, Path]:
+def _plots(out: Path, runs: list[ControllerRun], agents: Sequence[AgentFiles]) -> dict[str, Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -489,7 +496,7 @@ def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> di
 
 
 def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: BenchmarkCost,
-                  config: BenchmarkConfig, agents: list[AgentFiles], wall_time: float,
+                  config: BenchmarkConfig, agents: Sequence[AgentFiles], wall_time: float,
                   ) -> dict[str, Any]:
     """Write every output of the benchmark (module docstring of :mod:`mt_gym.benchmark.run`):
     in ``config.out_dir``; with ``config.update_readme``, its benchmark block and, on a full
@@ -501,7 +508,7 @@ def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: B
 
 
 def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: BenchmarkCost,
-                   config: BenchmarkConfig, agents: list[AgentFiles], wall_time: float,
+                   config: BenchmarkConfig, agents: Sequence[AgentFiles], wall_time: float,
                    ) -> dict[str, Any]:
     out = Path(config.out_dir)
     summary = summarise(runs)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import TypeVar
+from typing import TYPE_CHECKING, Protocol, TypeVar
 
 from ..benchmark.agents import require_agents_dir
 from ..rl.zoo import resolve_agents_dir
@@ -11,7 +11,15 @@ from .args import parse_dataclass
 
 __all__ = ["parse_scoring_config"]
 
-T = TypeVar("T")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+    class ScoringConfig(DataclassInstance, Protocol):
+        """A command's dataclass config that names an agents folder."""
+
+        agents_dir: str
+
+T = TypeVar("T", bound="ScoringConfig")
 
 
 def parse_scoring_config(cls: type[T], argv: list[str] | None, prog: str, description: str) -> T:

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .env import make
+from .env import EnvState, make
 
 __all__ = ["vector_contestant"]
 
@@ -31,8 +31,8 @@ def vector_contestant(n_envs: int, env_steps: int, seed: int) -> tuple[Callable[
         # 16 batches of uniform excitations, cycled, as the native env's contestant does
         actions = jnp.asarray(np.random.default_rng(seed).uniform(0, 1, (16, n_envs, 2)))
 
-        def run(states: object, key: jax.Array) -> tuple[object, jax.Array]:
-            def body(states: object, step: tuple[jax.Array, jax.Array]) -> tuple[object, None]:
+        def run(states: EnvState, key: jax.Array) -> tuple[EnvState, jax.Array]:
+            def body(states: EnvState, step: tuple[jax.Array, jax.Array]) -> tuple[EnvState, None]:
                 k, t = step
                 _, states, _, _, _ = jax.vmap(env.step, in_axes=(0, 0, 0, None))(
                     jax.random.split(k, n_envs), states, actions[t % 16], params)

@@ -74,10 +74,10 @@ def _pytree(meta: tuple[str, ...] = ()) -> Callable[[type[_T]], type[_T]]:
     """A frozen dataclass registered as a pytree: ``meta`` fields are static (hashable, part of
     the compiled program's key), the others leaves."""
     def wrap(cls: type[_T]) -> type[_T]:
-        cls = dataclass(frozen=True)(cls)
-        names = [f.name for f in dataclasses.fields(cls)]
+        frozen: Any = dataclass(frozen=True)(cls)  # a dataclass now, which type[_T] does not say
+        names = [f.name for f in dataclasses.fields(frozen)]
         return jax.tree_util.register_dataclass(
-            cls, data_fields=[n for n in names if n not in meta], meta_fields=list(meta))
+            frozen, data_fields=[n for n in names if n not in meta], meta_fields=list(meta))
     return wrap
 
 

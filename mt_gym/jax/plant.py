@@ -61,9 +61,9 @@ _EXPREL_SERIES = 1e-5
 @dataclass_transform(frozen_default=True)
 def _dataclass(cls: type[_T]) -> type[_T]:
     """A frozen dataclass registered as a pytree whose fields are all leaves."""
-    cls = dataclass(frozen=True)(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
-    return jax.tree_util.register_dataclass(cls, data_fields=names, meta_fields=[])
+    frozen: Any = dataclass(frozen=True)(cls)  # a dataclass now, which type[_T] does not say
+    names = [f.name for f in dataclasses.fields(frozen)]
+    return jax.tree_util.register_dataclass(frozen, data_fields=names, meta_fields=[])
 
 
 @_dataclass

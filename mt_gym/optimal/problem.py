@@ -30,6 +30,7 @@ from __future__ import annotations
 import functools
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -170,7 +171,7 @@ class OptimalControlProblem:
         errors = ca.horzcat(x0[0], X[0, :])
         J = ca.sum2(self.cost.stage(errors[:, :n], errors[:, 1:], U[0, :], U[1, :], h))
         nlp = {"x": ca.vertcat(ca.vec(U), ca.vec(Z)), "p": x0, "f": J, "g": ca.vec(defects)}
-        opts = {
+        opts: dict[str, Any] = {
             "ipopt.tol": self.options.tol,
             # The defects g are already scaled, so IPOPT's own feasibility test can be the one
             # the result is checked against afterwards.

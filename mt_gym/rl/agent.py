@@ -316,6 +316,7 @@ def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | 
     >>> evaluate_policy(model, agent_env(folder), n_eval_episodes=5)         # doctest: +SKIP
     """
     import gymnasium as gym
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
     from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
     import mt_gym  # noqa: F401  (registers the ids)
@@ -358,8 +359,10 @@ def agent_env(folder: str | Path, cases: ArrayLike | None = None, env_id: str | 
         if stats is not None:
             venv = VecNormalize(venv, training=False, norm_obs=True, norm_reward=False,
                                 clip_obs=float(stats["clip_obs"]), epsilon=float(stats["epsilon"]))
-            venv.obs_rms.mean, venv.obs_rms.var = stats["obs_mean"], stats["obs_var"]
-            venv.obs_rms.count = float(stats["obs_count"])
+            rms = venv.obs_rms
+            assert isinstance(rms, RunningMeanStd)  # a Box observation: one set of statistics
+            rms.mean, rms.var = stats["obs_mean"], stats["obs_var"]
+            rms.count = float(stats["obs_count"])
     elif files["vecnormalize"].is_file():
         raise ValueError(f"agent folder {folder}: no vecnormalize.npz; convert it with "
                          f"python baselines/zoo_export.py {folder}")

@@ -142,6 +142,7 @@ def _layer_state(layer: Any) -> dict[str, Any] | None:
     mt_gym wrappers (action maps, reward shaping) hold none."""
     from gymnasium.wrappers import OrderEnforcing, TimeLimit
     from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     from .sb3_vec_env import SB3VecEnv
@@ -149,8 +150,10 @@ def _layer_state(layer: Any) -> dict[str, Any] | None:
     if isinstance(layer, VecNormalize):
         # the running statistics (mt_gym's loader reads the same from vecnormalize.npz), the
         # discounted returns that ret_rms is updated with, and the last raw obs and reward
-        return {"obs_mean": layer.obs_rms.mean, "obs_var": layer.obs_rms.var,
-                "obs_count": np.float64(layer.obs_rms.count), "ret_mean": layer.ret_rms.mean,
+        rms = layer.obs_rms
+        assert isinstance(rms, RunningMeanStd)  # a Box observation: one set of statistics
+        return {"obs_mean": rms.mean, "obs_var": rms.var,
+                "obs_count": np.float64(rms.count), "ret_mean": layer.ret_rms.mean,
                 "ret_var": layer.ret_rms.var, "ret_count": np.float64(layer.ret_rms.count),
                 "returns": layer.returns, "old_obs": layer.old_obs,
                 "old_reward": layer.old_reward}
@@ -175,6 +178,7 @@ def _layer_state(layer: Any) -> dict[str, Any] | None:
 def _set_layer_state(layer: Any, state: dict[str, Any] | None) -> None:
     from gymnasium.wrappers import OrderEnforcing, TimeLimit
     from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     from .sb3_vec_env import SB3VecEnv
@@ -182,8 +186,10 @@ def _set_layer_state(layer: Any, state: dict[str, Any] | None) -> None:
     if state is None:
         return
     if isinstance(layer, VecNormalize):
-        layer.obs_rms.mean, layer.obs_rms.var = state["obs_mean"], state["obs_var"]
-        layer.obs_rms.count = float(state["obs_count"])
+        rms = layer.obs_rms
+        assert isinstance(rms, RunningMeanStd)  # a Box observation: one set of statistics
+        rms.mean, rms.var = state["obs_mean"], state["obs_var"]
+        rms.count = float(state["obs_count"])
         layer.ret_rms.mean, layer.ret_rms.var = state["ret_mean"], state["ret_var"]
         layer.ret_rms.count = float(state["ret_count"])
         layer.returns, layer.old_obs = state["returns"], state["old_obs"]
@@ -205,7 +211,8 @@ def _set_layer_state(layer: Any, state: dict[str, Any] | None) -> None:
         layer.rewards = list(state["rewards"])
         layer.needs_reset = bool(state["needs_reset"])
     elif isinstance(layer, TimeLimit):
-        layer._elapsed_steps = int(state["elapsed_steps"])
+        # gymnasium's TimeLimit types the private counter by its initial None
+        layer._elapsed_steps = int(state["elapsed_steps"])  # type: ignore[assignment]
     elif isinstance(layer, OrderEnforcing):
         layer._has_reset = bool(state["has_reset"])
     else:

@@ -75,7 +75,7 @@ def native_supported(hyperparams: ZooHyperparams) -> bool:
 
 
 def _native_vec_env(hyperparams: ZooHyperparams, monitor_dir: str | Path | None) -> Any:
-    from stable_baselines3.common.vec_env import VecMonitor
+    from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
     from .. import ENV_IDS
     from .sb3_vec_env import SB3VecEnv
@@ -83,7 +83,7 @@ def _native_vec_env(hyperparams: ZooHyperparams, monitor_dir: str | Path | None)
 
     # the registered variant's kwargs, as gym.make would pass them to the single env
     kwargs = {**ENV_IDS[hyperparams.env_id], **make_env_kwargs(hyperparams.env_kwargs)}
-    venv = SB3VecEnv(hyperparams.n_envs, **kwargs)
+    venv: VecEnv = SB3VecEnv(hyperparams.n_envs, **kwargs)
     for name, kwargs in hyperparams.env_wrapper:
         venv = VEC_WRAPPERS[name](venv, **kwargs)
     filename = None if monitor_dir is None else str(Path(monitor_dir) / "vec")

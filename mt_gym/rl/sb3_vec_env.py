@@ -109,7 +109,7 @@ class SB3VecEnv(VecEnv):
             # Same-step autoreset, as SB3 expects: reset the finished sub-envs now, so the
             # native env's next step does not spend a NEXT_STEP reset on them.
             reset_obs, reset_info = self.venv.reset(options={"reset_mask": dones})
-            for i in ended:
+            for i in ended.tolist():
                 infos[i]["terminal_observation"] = obs[i]
                 self.reset_infos[i] = {"state": reset_info["state"][i].copy()}
             obs = obs.copy()

@@ -82,7 +82,7 @@ class VecResidualLQR(VecEnvWrapper):
     def __init__(self, venv: VecEnv, **gate: Any) -> None:
         super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32))
         self.gate = self.wrapper.gate_kwargs(gate)
-        self._obs: np.ndarray | None = None
+        self._obs: Any = None  # the last observations (a Box env's array)
 
     def reset(self) -> Any:
         self._obs = self.venv.reset()

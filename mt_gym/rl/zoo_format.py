@@ -50,6 +50,9 @@ class ZooLoader(yaml.SafeLoader):
 
 
 def _ordered_dict(loader: ZooLoader, node: yaml.Node) -> dict[str, Any]:
+    if not isinstance(node, yaml.SequenceNode):  # as construct_sequence itself refuses it
+        raise yaml.constructor.ConstructorError(
+            None, None, f"expected a sequence node, but found {type(node).__name__}", node.start_mark)
     (pairs,) = loader.construct_sequence(node, deep=True)
     try:
         return {key: value for key, value in pairs}
@@ -126,7 +129,8 @@ def _literal(node: ast.AST, field: str) -> Any:
         return items if isinstance(node, ast.List) else tuple(items)
     if isinstance(node, ast.Dict) and all(k is not None for k in node.keys):
         return {_literal(k, field): _literal(v, field) for k, v in zip(node.keys, node.values,
-                                                                         strict=True)}
+                                                                         strict=True)
+                if k is not None}  # none is (the test above): the narrowing for the checker
     if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" \
             and not node.args and all(k.arg is not None for k in node.keywords):
         return {k.arg: _literal(k.value, field) for k in node.keywords}

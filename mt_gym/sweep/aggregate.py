@@ -85,17 +85,18 @@ def write_best(config: SweepConfig, records: dict[str, dict[str, Any]]) -> dict[
     dict
         ``"{variant}/{algo}"`` -> path of the file written.
     """
-    assert config.search is not None
-    sign = 1.0 if config.search.mode == "min" else -1.0
+    search = config.search
+    assert search is not None
+    sign = 1.0 if search.mode == "min" else -1.0
     out = {}
     for variant in config.envs:
         for algo in config.algos:
             group = [r for r in records.values() if r["variant"] == variant.name
                      and r["algo"] == algo and r["params"] and r["status"] == "ok"
-                     and math.isfinite(r.get(config.search.metric, math.nan))]
+                     and math.isfinite(r.get(search.metric, math.nan))]
             if not group:
                 continue
-            best = min(group, key=lambda r: sign * r[config.search.metric])
+            best = min(group, key=lambda r: sign * r[search.metric])
             hp = record_trial_folder(config, best) / "hyperparams" / f"{algo}.yml"
             from ..rl.zoo import zoo_hyperparams
 
@@ -104,7 +105,7 @@ def write_best(config: SweepConfig, records: dict[str, dict[str, Any]]) -> dict[
                        yaml.safe_load(hp.read_text(encoding="utf-8")).items()}
             path = config.results_dir / "best" / variant.name / f"{algo}.yml"
             header = (f"# best of {len(group)} trials of sweep {config.name!r} by "
-                      f"{config.search.metric} = {best[config.search.metric]:.6g} "
+                      f"{search.metric} = {best[search.metric]:.6g} "
                       f"(trial {best['trial_id']}); zoo format, read by mt_gym.rl.hyperparams\n")
             write_text_atomic(path, header + yaml.safe_dump(section, sort_keys=False))
             out[f"{variant.name}/{algo}"] = path

@@ -15,7 +15,7 @@ import hashlib
 import json
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -84,9 +84,14 @@ def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
                           folder=agent_folder(agent))
 
 
+def _returning(value: Any) -> Callable[[], Any]:
+    """A factory of ``value``, bound now (a comprehension's lambda would bind late)."""
+    return lambda: value
+
+
 def reference_specs(config: RobustnessConfig) -> list[ControllerSpec]:
     """The analytic references of the module docstring that ``config`` selects."""
-    specs = [ControllerSpec(name, name, dt, lambda policy=policy: policy,
+    specs = [ControllerSpec(name, name, dt, _returning(policy),
                             fingerprint=_digest(repr(policy)))
              for name, policy, dt in reference_controllers() if name in ROBUSTNESS_REFERENCES]
     return [s for s in specs if config.selects(s.name, s.family)]
@@ -208,6 +213,7 @@ def _load_cached(path: Path, key: dict[str, Any]) -> dict[str, Any] | None:
     """The sound entry at ``path`` for ``key``, or ``None``: absent, or bad (reported)."""
     if not path.exists():
         return None
+    entry: Any = None
     try:
         entry = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
