@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint clean
+.PHONY: demo test lint typecheck clean
 
 $(STAMP): pyproject.toml setup.py constraints-ci.txt
 	$(PYTHON) -m venv $(VENV)
@@ -19,11 +19,17 @@ test: $(STAMP)
 	$(PY) -m pytest -n 2 -q
 	$(PY) tests/dispatch_levels.py -n 2
 	$(VENV)/bin/ruff check mt_gym baselines tests
+	$(MAKE) typecheck
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet --site-dir "$$(mktemp -d)"
 	PYTHON=$(abspath $(PY)) tests/packaging/check_wheel.sh
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check mt_gym baselines tests
+	$(MAKE) typecheck
+
+# mypy, configured in pyproject.toml ([tool.mypy]: files, strictness, third-party overrides)
+typecheck: $(STAMP)
+	$(VENV)/bin/mypy
 
 clean:
-	rm -rf $(VENV) mt_gym-results/demo .pytest_cache site
+	rm -rf $(VENV) mt_gym-results/demo .pytest_cache .mypy_cache site
