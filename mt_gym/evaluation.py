@@ -3,17 +3,27 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from .controllers.base import Policy
-from .envs.agonist_antagonist import plant_env
+from .controllers.base import Predictor
 from .task import integral_squared_error, settling_time
 
 __all__ = ["Trajectory", "rollout"]
+
+
+@runtime_checkable
+class _Plant(Protocol):
+    """What :func:`rollout` reads of the env under the wrappers: an mt_gym env's period and
+    the excitations it applied."""
+
+    @property
+    def control_dt(self) -> float: ...
+    @property
+    def last_action(self) -> NDArray[np.float64]: ...
 
 
 @dataclass(frozen=True)
@@ -55,7 +65,7 @@ class Trajectory:
 
 def rollout(
     env: gym.Env,
-    policy: Policy,
+    policy: Predictor,
     *,
     seed: int | None = None,
     options: dict[str, Any] | None = None,
@@ -68,7 +78,10 @@ def rollout(
     ``episode_start=[True]`` and the others ``[False]`` (SB3's convention), so that a stateful
     controller such as :class:`mt_gym.controllers.DelayCompensatedLQR` starts afresh.
     """
-    base = plant_env(env)
+    base = env.unwrapped
+    if not isinstance(base, _Plant):
+        raise TypeError(f"rollout: expected an mt_gym env (possibly wrapped), got "
+                        f"{type(base).__name__}")
     control_dt = float(base.control_dt)
     check = getattr(policy, "check_control_period", None)
     if check is not None:

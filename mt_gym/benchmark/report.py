@@ -25,10 +25,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..cost import BenchmarkCost
-from ..files import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
-from .agents import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
+from ..outputs import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
+from ..record_paths import current_flags
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
+from .intervals import interval_estimates, interval_markdown, plot_profiles, score_matrices
+from .learned import AGENT_FAMILIES, AgentFiles, agent_family, agent_folder, agent_label
 from .metrics import METRIC_NAMES
 from .tables import format_number, json_safe, relative_link
 
@@ -44,18 +46,14 @@ AGENTS_BLOCK = "agents"
 #: The first cases of the benchmark on which ``tests/test_benchmark.py`` re-checks the shipped
 #: agents' success against ``agents/README.md``.
 QUICK_CASES = 8
-#: The families of trained agents (:func:`mt_gym.benchmark.agents.agent_family`).
-AGENT_FAMILIES = tuple(AGENT_FAMILY_LABELS)
+#: The families of trained agents (:func:`mt_gym.benchmark.learned.agent_family`).
 # The tanh-PD rows run the paper's law, eqs. (15)-(17), with gains and periods that are
 # mt_gym's: the paper's gain table is missing from its text.
 #: Display labels of the families (at most about 30 characters; :data:`DEFINITIONS` says what
 #: each is).
 _LABELS = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "pd-p26-1ms": "tanh-PD, P (26) gains, 1 ms",
            "pd-10ms": "tanh-PD, mt_gym gains, 10 ms", "lqr": "switched LQR",
-           "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
-           "ppo-residual-history": "PPO residual, excitations seen",
-           "ppo-track": "PPO residual, tracking LQR",
-           "ppo-track-history": "PPO res., tracking, history", "sac": "SAC",
+           **{family: label for family, (label, _) in AGENT_FAMILIES.items()},
            "optimal": "optimal bound J*"}
 FAMILY_ORDER = tuple(_LABELS)
 
@@ -85,7 +83,7 @@ DEFINITIONS: dict[str, Callable[[], str]] = {
     "pd-10ms": lambda: _pd_definition("design", "the env's 10 ms, past the sampled loop's "
                                       "stability limit"),
     "lqr": lambda: "switched full-state LQR on the signed excitation u1 - u2, 10 ms",
-    **{fam: _returning(label) for fam, label in AGENT_FAMILY_LABELS.items()},
+    **{fam: _returning(text) for fam, (_, text) in AGENT_FAMILIES.items()},
     "ppo": lambda: "PPO (stable-baselines3) on the plain observation, 10 ms",
     "sac": lambda: "SAC (stable-baselines3) on the plain observation, 10 ms",
     "optimal": lambda: "the best local optimum IPOPT finds per case, warm-started from the LQR",
@@ -237,7 +235,7 @@ def _table(summary: dict[str, Any], columns: tuple[str, ...] = COLUMNS) -> str:
 
 
 def _comparisons(summary: dict[str, Any]) -> list[str]:
-    """Each trained family against the references, in numbers only."""
+    """Each trained family against the analytic controllers, in numbers only."""
     fams = summary["families"]
     out = []
     pd = fams.get("pd-1ms")
@@ -347,7 +345,7 @@ def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
             f"{format_number(st.get('ratio_median', math.nan), 3)} |")
     lines.append("")
     for cfg in configs:
-        lines.append(f"* `{agent_label(cfg)}`: `{cfg.get('command', '?')}`")
+        lines.append(f"* `{agent_label(cfg)}`: `{current_flags(cfg.get('command', '?'))}`")
     seen = {json.dumps(c.get("versions", {}), sort_keys=True) for c in configs}
     for v in sorted(seen):
         lines.append("* versions: " + ", ".join(f"{k} {val}" for k, val in json.loads(v).items()))
@@ -377,7 +375,7 @@ def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> Non
 #: Line colours of the controller families in the figures.
 COLORS = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
           "lqr": "tab:green", "ppo": "tab:orange", "ppo-residual": "tab:red",
-          "ppo-residual-history": "tab:pink", "ppo-track": "tab:brown", "sac": "tab:purple",
+          "ppo-residual-history": "tab:pink", "ppo-residual-track": "tab:brown", "sac": "tab:purple",
           "optimal": "black"}
 
 
@@ -468,31 +466,57 @@ def _plots(out: Path, runs: list[ControllerRun], agents: Sequence[AgentFiles]) -
         paths["cost_vs_bound"] = out / "cost_vs_bound.png"
         save_figure(fig, paths["cost_vs_bound"])
         plt.close(fig)
-    # 3. learning curves from the shipped evaluations.npz
-    curves = [(agent_folder(a), Path(a.files["evaluations"]), a) for a in agents
-              if Path(a.files["evaluations"]).exists()]
+    # 3. learning curves from the shipped evaluations.npz, per family over its seeds
+    curves: dict[str, list[tuple[Any, Any, Any]]] = {}
+    for a in agents:
+        if Path(a.files["evaluations"]).exists():
+            family = agent_family(a.config) if a.config else agent_folder(a).parent.name
+            with np.load(a.files["evaluations"]) as d:
+                curves.setdefault(family, []).append(
+                    (d["timesteps"], d["costs"].mean(axis=1), d["successes"].mean(axis=1)))
     if curves:
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-        for folder, f, a in curves:
-            algo = agent_family(a.config) if a.config else folder.parent.name
-            with np.load(f) as d:
-                t, j, s = d["timesteps"], d["costs"].mean(axis=1), d["successes"].mean(axis=1)
-            kw = {"color": COLORS.get(algo), "alpha": 0.8, "lw": 1}
-            axes[0].plot(t, j, label=f"{algo} {folder.name.rsplit('_', 1)[1]}", **kw)
-            axes[1].plot(t, s, **kw)
+        for family, seeds in curves.items():
+            # the seeds' common evaluation grid (the same budget gives the same grid)
+            t = min((c[0] for c in seeds), key=len)
+            j = np.array([np.interp(t, c[0], c[1]) for c in seeds])
+            ok = np.array([np.interp(t, c[0], c[2]) for c in seeds])
+            color = COLORS.get(family)
+            for ax, y in ((axes[0], j), (axes[1], ok)):
+                ax.plot(t, np.median(y, axis=0), color=color, lw=1.2,
+                        label=f"{family} ({len(seeds)} seeds)")
+                if len(seeds) > 1:
+                    ax.fill_between(t, y.min(axis=0), y.max(axis=0), color=color, alpha=0.2,
+                                    lw=0)
         axes[0].set_yscale("log")
         for ax in axes:  # SAC's budget is a tenth of PPO's: a log axis shows both
             ax.set_xscale("log")
-        axes[0].set_xlabel("env steps")
-        axes[0].set_ylabel("mean J on the validation set [s]")
-        axes[1].set_xlabel("env steps")
-        axes[1].set_ylabel("validation success rate")
+            ax.set_xlabel("env steps")
+        axes[0].set_ylabel("validation mean J [s]: median over seeds")
+        axes[1].set_ylabel("validation success rate: median over seeds")
         axes[0].legend(fontsize=8)
+        # The seeds' range holds the median with probability 1 - 2^(1-n) for n seeds (an
+        # order-statistic interval, whatever the distribution): 75 % for 3 seeds.
+        fig.suptitle("learning curves; band: the seeds' range (for n seeds a "
+                     "1 - 2^(1-n) interval of the median)", fontsize=9)
         fig.tight_layout()
         paths["learning_curves"] = out / "learning_curves.png"
         save_figure(fig, paths["learning_curves"])
         plt.close(fig)
     return paths
+
+
+def write_intervals(csv_text: str, out: Path) -> dict[str, Any]:
+    """``intervals.md``, ``intervals.json`` and ``performance_profiles.png`` in ``out``, the
+    families over their seeds (:mod:`mt_gym.benchmark.intervals`) from the rows of
+    ``benchmark.csv``."""
+    rows = list(csv.DictReader(io.StringIO(csv_text)))
+    estimates = interval_estimates(score_matrices(rows, FAMILY_ORDER))
+    write_text_atomic(out / "intervals.md", "## Over seeds\n\n" + interval_markdown(
+        estimates, _LABELS))
+    write_text_atomic(out / "intervals.json", json.dumps(json_safe(estimates), indent=1))
+    plot_profiles(estimates, out / "performance_profiles.png")
+    return estimates
 
 
 def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: BenchmarkCost,
@@ -501,7 +525,7 @@ def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: B
     """Write every output of the benchmark (module docstring of :mod:`mt_gym.benchmark.run`):
     in ``config.out_dir``; with ``config.update_readme``, its benchmark block and, on a full
     run with agents, the agents block of ``{config.agents_dir}/README.md``. The files are
-    written under the folder's lock (:func:`mt_gym.files.locked`): two benchmarks into one
+    written under the folder's lock (:func:`mt_gym.outputs.locked`): two benchmarks into one
     folder leave the complete outputs of one of them, never a mixture."""
     with locked(config.out_dir):
         return _write_outputs(runs, cases, cost, config, agents, wall_time)
@@ -515,7 +539,9 @@ def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: 
     add_training_times(summary, agents)
     summary.update({"n_cases": len(cases), "wall_time_s": round(wall_time, 1),
                     "cases": [c.name for c in cases]})
-    write_text_atomic(out / "benchmark.csv", _csv_text(runs, cases))
+    csv_text = _csv_text(runs, cases)
+    write_text_atomic(out / "benchmark.csv", csv_text)
+    write_intervals(csv_text, out)
     if config.save_trajectories != "none":
         _save_trajectories(out / "trajectories.npz", runs, config.save_trajectories)
     images = _plots(out, runs, agents)
@@ -528,11 +554,15 @@ def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: 
                if k in ("paper_case", "cost_vs_bound")}
         block = _markdown(summary, len(cases), config, cost, rel, README_COLUMNS)
         md = relative_link(out / "benchmark.md", readme.parent)
-        block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --optimal-cache "
-                  "results/benchmark/optimal_cache --update-readme README.md` (shipped agents, "
+        iv = relative_link(out / "intervals.md", readme.parent)
+        block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --overwrite "
+                  "--optimal-cache results/benchmark/optimal_cache --update-readme README.md` "
+                  "(shipped agents, "
                   "cached optima; "
                   f"this run took {wall_time:.0f} s). Full table, with ISE, IAE, settling, "
-                  f"overshoot, effort and co-activation: [{md}]({md}).\n")
+                  f"overshoot, effort and co-activation: [{md}]({md}); over the seeds "
+                  "(interquartile means with 95 % stratified-bootstrap intervals, performance "
+                  f"profiles, probability of improvement over the LQR): [{iv}]({iv}).\n")
         replace_marked_block(readme, README_BLOCK, block)
     agents_readme = (Path(config.agents_dir) / "README.md"
                      if config.agents_dir and config.update_readme else None)

@@ -13,7 +13,7 @@ from ..analysis.centimetres import PLACED_POLES
 from ..analysis.design import DECAY_TOLERANCE
 from ..analysis.paper_p import BAND_FACTOR
 from ..analysis.reproduce import RESOLVE_PERTURBATION, Reproduction
-from ..files import replace_marked_block, save_figure, write_text_atomic
+from ..outputs import replace_marked_block, save_figure, write_text_atomic
 
 __all__ = ["write_reproduction", "report_markdown", "readme_block"]
 
@@ -386,8 +386,8 @@ def readme_block(r: Reproduction, rel: str, figs: list[str]) -> str:
     block = [
         "## Reproducing the paper",
         "",
-        f"`mt-gym reproduce{' --quick' if quick else ''} --out results/paper --readme "
-        "README.md` regenerates this section, the "
+        f"`mt-gym reproduce{' --quick' if quick else ''} --out-dir results/paper --overwrite "
+        "--update-readme README.md` regenerates this section, the "
         f"figures and [the full report]({rel}/report.md).",
         "",
         f"- default gains kp = {gains.kp:g} 1/m, kv = {gains.kv:g} s/m, μ1 = μ2 = 1; "

@@ -6,17 +6,20 @@ from __future__ import annotations
 import json
 
 from ..benchmark.robustness import RobustnessConfig, run_robustness
+from ..benchmark.robustness.config import OUTPUTS
 from .scoring import parse_scoring_config
 
 __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym robustness`` and ``baselines/robustness.py``."""
+    """Entry point of ``mt-gym robustness``."""
     config = parse_scoring_config(RobustnessConfig, argv, "mt-gym robustness", __doc__ or "")
+    if not config.resume:  # before loading any agent
+        config.refuse_existing(OUTPUTS)
     agents = {}
     if config.agents_dir:
-        from ..rl.agent import robustness_agents
+        from ..rl.loading import robustness_agents
 
         agents = robustness_agents(config)
     summary = run_robustness(config, agents)
