@@ -51,7 +51,7 @@ def is_integer(value: Any, *, whole_float: bool = False) -> bool:
     if isinstance(value, numbers.Integral):
         return True
     return (whole_float and isinstance(value, numbers.Real) and math.isfinite(value)
-            and int(value) == value)
+            and float(value).is_integer())
 
 
 def interval(minimum: float | None = None, maximum: float | None = None,

@@ -8,9 +8,9 @@ import importlib
 import re
 
 import pytest
-from mt_gym.outputs import RESULTS_ROOT
 
 from mt_gym.cli import SUBCOMMANDS, main
+from mt_gym.outputs import RESULTS_ROOT
 
 MARKUP = re.compile(r"``|:[a-z]+:`|::$", re.MULTILINE)
 

@@ -25,7 +25,7 @@ are numerical to round-off, and 4 is a Monte-Carlo estimate.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -135,7 +135,8 @@ class Certificate:
     @property
     def decay_rate(self) -> float:
         """Certified decay rate ``γ`` [1/s] of ``|x - x*|`` (``nan`` when not certified)."""
-        return self.lyapunov.certified_decay_rate if self.certified else math.nan
+        lyap = self.lyapunov  # not None when certified
+        return lyap.certified_decay_rate if lyap is not None and self.certified else math.nan
 
     @property
     def status(self) -> str:
@@ -254,45 +255,46 @@ def certify(
     start = np.array([settle_from, 0.0, 0.0, 0.0, 0.0, 0.0])
     x_star, residual, settled = find_equilibrium(F, jac, start, target, scale,
                                              math.ceil(settle_time / control_dt), params, limits)
-    base = dict(name=name, control_dt=control_dt, structure=structure, equilibrium=x_star,
-                equilibrium_residual=residual, signal=math.nan, settled=settled)
+    # each finding so far (typed fields, not a dict of objects); every return adds its reason
+    base = Certificate(name=name, control_dt=control_dt, structure=structure, equilibrium=x_star,
+                       equilibrium_residual=residual, signal=math.nan, settled=settled)
     if not np.all(np.isfinite(x_star)) or residual > EQUILIBRIUM_TOLERANCE:
-        return Certificate(**base, reason=f"no equilibrium found near the target (residual "
-                                          f"{residual:.2e} in observation units)")
+        return replace(base, reason=f"no equilibrium found near the target (residual "
+                                    f"{residual:.2e} in observation units)")
     u_star = np.clip(raw_excitations(controller, x_star, scale)[0], 0.0, 1.0)
-    base["signal"] = float(u_star[0] - u_star[1])
+    base = replace(base, signal=float(u_star[0] - u_star[1]))
     if structure == SMOOTH and np.any((u_star <= SWITCH_TOLERANCE) | (u_star >= 1 - SWITCH_TOLERANCE)):
-        return Certificate(**base, reason="an excitation is at its bound at the equilibrium and "
-                                          "the controller co-activates: its switching is not the "
-                                          "signed split, which is the one supported")
+        return replace(base, reason="an excitation is at its bound at the equilibrium and "
+                                    "the controller co-activates: its switching is not the "
+                                    "signed split, which is the one supported")
     modes, method, discrepancy = linear_modes(controller, x_star, structure, params, control_dt,
                                         gradient, rel_step)
     radii = tuple(float(np.abs(np.linalg.eigvals(A)).max()) for A in modes)
-    base.update(modes=tuple(modes), spectral_radii=radii, gradient_method=method,
-                gradient_discrepancy=discrepancy)
+    base = replace(base, modes=tuple(modes), spectral_radii=radii, gradient_method=method,
+                   gradient_discrepancy=discrepancy)
     if not discrepancy <= GRADIENT_AGREEMENT and gradient is not None:
-        return Certificate(**base, reason=f"the supplied gradient and central differences "
-                                          f"disagree by {discrepancy:.2e} (more than "
-                                          f"{GRADIENT_AGREEMENT:.0e}): the policy is not "
-                                          f"differentiable within the difference step of x*, "
-                                          f"so its linear modes are not determined")
+        return replace(base, reason=f"the supplied gradient and central differences "
+                                    f"disagree by {discrepancy:.2e} (more than "
+                                    f"{GRADIENT_AGREEMENT:.0e}): the policy is not "
+                                    f"differentiable within the difference step of x*, "
+                                    f"so its linear modes are not determined")
     if max(radii) >= 1.0:
         worst = int(np.argmax(radii))
         lo, hi = settled
         after = ("it leaves the task's region" if not math.isfinite(lo) else
                  f"it rests at x̃1 = {lo * 1e3:.4g} mm" if hi - lo <= 1e-9 else
                  f"it oscillates in x̃1 in [{lo * 1e3:.4g}, {hi * 1e3:.4g}] mm")
-        return Certificate(**base, reason=f"the equilibrium at x̃1* = {x_star[0] * 1e3:.4f} mm "
+        return replace(base, reason=f"the equilibrium at x̃1* = {x_star[0] * 1e3:.4f} mm "
                            f"is unstable (mode {worst + 1}: spectral radius {radii[worst]:.6g} "
                            f">= 1); simulated from rest at x̃1 = {settle_from * 1e3:g} mm, {after}")
     lyap = common_discrete_lyapunov(modes, control_dt)
     if not lyap.verified:
-        return Certificate(**base, lyapunov=lyap, reason="the modes are Schur, but no common "
+        return replace(base, lyapunov=lyap, reason="the modes are Schur, but no common "
                            f"quadratic Lyapunov function was found: the discrete LMI is "
                            f"{lyap.solver_status} (the switched loop may still be stable; "
                            "a quadratic V cannot show it)")
     if not region:
-        return Certificate(**base, lyapunov=lyap)
+        return replace(base, lyapunov=lyap)
     best: tuple[MonteCarloRegion, LyapunovCertificate] | None = None
     for decay in (None, 0.5 * lyap.certified_decay_rate, 0.0):
         cand = lyap if decay is None else common_discrete_lyapunov(modes, control_dt, decay=decay)
@@ -303,4 +305,4 @@ def certify(
         if best is None or roa.rest_error > best[0].rest_error:
             best = (roa, cand)
     assert best is not None  # lyap itself is verified
-    return Certificate(**base, lyapunov=lyap, region=best[0], region_lyapunov=best[1])
+    return replace(base, lyapunov=lyap, region=best[0], region_lyapunov=best[1])

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -104,7 +104,7 @@ class Policy:
             rows = (None if self.episodes is None
                     else np.broadcast_to(np.asarray(episode_start, bool), (n,)))
             self.reset(n, rows)
-        u = np.asarray(self.act(obs)).astype(self.action_dtype)
+        u: NDArray[Any] = np.asarray(self.act(obs)).astype(self.action_dtype)
         return (u[0] if single else u), None
 
 
@@ -113,7 +113,9 @@ class StateFeedback(Policy):
     back to physical states with the observation scale of :attr:`params` (eq. (14)'s units)
     and returns their :meth:`excitation`."""
 
-    params: PlantParams
+    if TYPE_CHECKING:  # a field of some subclasses, a read-only property of others
+        @property
+        def params(self) -> PlantParams: ...
 
     def excitation(self, state: ArrayLike) -> NDArray[np.float64]:
         """Excitations ``(u1, u2)`` for physical states, batched: (..., 6) -> (..., 2)."""

@@ -139,7 +139,8 @@ class ValidationCallback(BaseCallback):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.history = {k: list(v) for k, v in state["history"].items()}
-        self.best = tuple(state["best"])  # type: ignore[assignment]
+        low, high = state["best"]
+        self.best = (float(low), float(high))
         self._last = int(state["last"])
         self._updates = state.get("updates")
 

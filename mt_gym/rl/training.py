@@ -309,6 +309,7 @@ def train(args: TrainConfig, command: str = "", root: str | Path | None = None) 
     hp = load_hyperparams(hp_path, args.env_id, args.algo)
     total = args.n_timesteps or hp.n_timesteps
     target = agent_dir(args.out_dir, args.algo, args.env_id, args.seed) if args.out_dir else None
+    progress: dict[str, Any] = {}  # the checkpoint's, read when resuming
     if resume_dir is not None:
         stored = _check_resume(resume_dir, args, hp)
         trained = stored.get("trained_timesteps")
