@@ -62,7 +62,7 @@ class ActivationCompensated(StateFeedback):
                              f"{self.controller!r}")
 
     @property
-    def params(self) -> PlantParams:  # type: ignore[override]
+    def params(self) -> PlantParams:
         """Design plant (the controller's): its activation rates and observation scale."""
         return self.controller.params
 
