@@ -27,7 +27,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__: list[str] = []  # internal to the package
+__all__: list[str] = ["interval", "is_integer", "is_real", "require_bool", "require_choice",
+           "require_finite", "require_int", "require_non_negative", "require_non_negative_int",
+           "require_number", "require_positive", "require_positive_fields", "require_positive_int",
+           "require_real_array", "require_str"]
 
 
 def is_real(value: Any) -> bool:

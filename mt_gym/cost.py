@@ -53,7 +53,7 @@ from .plant import PlantParams
 if TYPE_CHECKING:
     from .evaluation import Trajectory
 
-__all__ = ["BenchmarkCost"]
+__all__ = ["BenchmarkCost", "DEFAULT_EFFORT_WEIGHT"]
 
 #: ``ρ`` [-]: the env's default effort-to-error weight ratio (``w_u / w_e = 0.01``).
 DEFAULT_EFFORT_WEIGHT = 0.01

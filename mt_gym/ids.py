@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ENV_ID", "TRACKING_ENV_ID", "RANDOMIZED_ENV_ID", "ENV_IDS"]
+__all__ = ["ENV_ID", "RANDOMIZED_ENV_ID", "ENV_IDS"]
 
 #: The paper's regulation task.
 ENV_ID = "AgonistAntagonist-v0"

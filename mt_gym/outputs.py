@@ -23,8 +23,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["RESULTS_ROOT", "OutputOptions", "ReportOptions", "readme_option", "replace_marked_block",
-           "write_text_atomic", "replace_folder", "make_unique_dir", "locked"]
+__all__ = ["RESULTS_ROOT", "OutputOptions", "ReportOptions", "readme_option",
+           "replace_marked_block", "write_text_atomic", "replace_folder", "make_unique_dir",
+           "locked", "atomic_path", "file_digest", "save_figure", "write_json_and_markdown"]
 
 #: The folder (relative to the current one) under which every command writes by default.
 RESULTS_ROOT = "mt_gym-results"

@@ -26,7 +26,8 @@ from .outputs import RESULTS_ROOT, ReportOptions, replace_marked_block, write_te
 from .plant import PlantParams, compiled, exact_step
 from .record_paths import recorded_path
 
-__all__ = ["SpeedArgs", "run"]
+__all__ = ["ALL_VARIANTS", "JAX_ROW", "NOISE_ROW", "ONE_VARIANT", "PLAIN_ROW", "SpeedArgs",
+           "THREADS_ROW", "render_markdown", "run"]
 
 
 #: The files a run writes into its out_dir.
@@ -173,12 +174,12 @@ def _reference_loop(n_envs: int, env_steps: int, seed: int, threads: int = 1
     if module is None:
         return None
     from .envs.fused import FusedTask
-    from .envs.vector import AgonistAntagonistVectorEnv, _BlockDraws
+    from .envs.vector import AgonistAntagonistVectorEnv, BlockDraws
 
     env = AgonistAntagonistVectorEnv(n_envs)
     fused = FusedTask(env.config, module, n_envs, threads)
     rng = np.random.default_rng(seed)
-    block = _BlockDraws.block_size(n_envs)  # as many start errors per sub-env as the env's
+    block = BlockDraws.block_size(n_envs)  # as many start errors per sub-env as the env's
     draws = rng.uniform(-0.1, 0.1, (n_envs, block))
     used = np.zeros(n_envs, dtype=np.int64)
     x = np.zeros((6, n_envs))

@@ -16,9 +16,9 @@ from numpy.typing import ArrayLike, NDArray
 from .checks import require_non_negative, require_positive_fields
 from .plant import PlantParams
 
-__all__ = ["RewardWeights", "TerminationLimits", "from_observation", "integral_squared_error",
-           "is_terminated", "observation_scale", "settling_time", "to_observation",
-           "validate_state"]
+__all__ = ["RewardWeights", "TerminalRegion", "TerminationLimits", "VELOCITY_SCALE", "cost_terms",
+           "from_observation", "integral_squared_error", "is_terminated", "observation_bounds",
+           "observation_scale", "settling_time", "to_observation", "validate_state"]
 
 #: Velocity [m/s] that scales ``x2`` in the observation and in the reward.
 VELOCITY_SCALE = 1.0

@@ -281,7 +281,7 @@ def test_compiled_step_is_exact_where_a_mode_rate_meets_an_activation_rate(monke
 
 
 class _StartDraws:
-    """The vector env's blocks of start errors (``_BlockDraws``), ``block`` numbers each, that
+    """The vector env's blocks of start errors (``BlockDraws``), ``block`` numbers each, that
     give each sub-env ``start[i]`` first: the blocks of the sub-envs in ``spent`` start spent
     (so that a restart has its block refilled first), the others unused (and never read)."""
 

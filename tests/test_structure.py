@@ -8,6 +8,7 @@ included; the rules are parametrised over the modules.
 
 import ast
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -195,3 +196,244 @@ def test_every_flag_has_help_from_its_docstring():
         docs = attribute_docs(cls)
         missing = [f.name for f in dataclasses.fields(cls) if f.init and not docs.get(f.name)]
         assert not missing, f"{cls.__name__}: no docstring for {missing}"
+
+
+# -- the public surface (docs/guide/layout.md, "The public surface") -----------------------------
+#
+# A package's ``__init__`` lists exactly what it re-exports from its own modules (and the few
+# names it defines); a module lists exactly the names used outside its unit (another unit of
+# mt_gym, baselines/, tests/, the docs, or its package's ``__init__``); every entry exists and
+# is documented; every module has an ``__all__``.
+
+REPO = ROOT.parent
+ALL_MODULES = sorted(ROOT.rglob("*.py"))
+#: Public although nothing outside their unit names them yet: the types of public signatures.
+PUBLIC_BY_SIGNATURE = {
+    "mt_gym.analysis.stability": {"GainsLike"},  # the gains parameter of the analysis functions
+    "mt_gym.rl.checkpoint": {"CheckpointError"},  # what a corrupt or partial checkpoint raises
+}
+_REF = re.compile(r"mt_gym(?:\.\w+)+(?::\w+)?")
+
+
+def _tree(path: pathlib.Path) -> ast.Module:
+    return ast.parse(path.read_text(encoding="utf-8"))
+
+
+def _all(tree: ast.Module) -> list[str] | None:
+    for node in tree.body:
+        targets = (node.targets if isinstance(node, ast.Assign)
+                   else [node.target] if isinstance(node, ast.AnnAssign) else [])
+        if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            return [e.value for e in node.value.elts]
+    return None
+
+
+ALL = {_name(p): _all(_tree(p)) for p in ALL_MODULES}
+PACKAGES = {_name(p) for p in ALL_MODULES if p.name == "__init__.py"}
+
+
+def _unit_of(module: str) -> str:
+    return ".".join(module.split(".")[:2])
+
+
+def _owner(chain: list[str]) -> tuple[str, str] | None:
+    """``(module, name)`` for a dotted reference ``mt_gym.a.b.name...`` to a name the module
+    has: the longest module prefix and the name after it (None for a module, or no name)."""
+    import importlib
+
+    for i in range(len(chain) - 1, 0, -1):
+        module = ".".join(chain[:i])
+        if module in ALL:
+            if _is_module(f"{module}.{chain[i]}") \
+                    or not hasattr(importlib.import_module(module), chain[i]):
+                return None
+            return module, chain[i]
+    return None
+
+
+def _code_uses(tree: ast.AST, package: list[str]):
+    """``(module, name, imported)`` for each name of an mt_gym module that ``tree`` imports
+    (``from m import name``) or reads as an attribute of an imported module (``m.name``)."""
+    aliases = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package[: len(package) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            if base.split(".")[0] != "mt_gym":
+                continue
+            for a in node.names:
+                if _is_module(f"{base}.{a.name}"):
+                    aliases[a.asname or a.name] = f"{base}.{a.name}"
+                elif base in ALL:
+                    yield base, a.name, True
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.split(".")[0] == "mt_gym":
+                    aliases[a.asname or "mt_gym"] = a.name if a.asname else "mt_gym"
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            for m in _REF.finditer(node.value):  # entry points, wrapper names, module paths
+                found = _owner(m.group(0).replace(":", ".").split("."))
+                if found:
+                    yield *found, False
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute):
+            chain, inner = [], node
+            while isinstance(inner, ast.Attribute):
+                chain.append(inner.attr)
+                inner = inner.value
+            if isinstance(inner, ast.Name) and inner.id in aliases:
+                found = _owner(aliases[inner.id].split(".") + chain[::-1])
+                if found:
+                    yield *found, False
+
+
+def _users():
+    """``(user, module, name, imported)`` over the package, baselines/, tests/ and the docs;
+    ``user`` is a module name, or a path outside the package."""
+    for path in ALL_MODULES:
+        package = _name(path).split(".") if path.name == "__init__.py" else _name(path).split(".")[:-1]
+        for use in _code_uses(_tree(path), package):
+            yield _name(path), *use
+    outside = [p for d in ("baselines", "tests", "docs", "agents") for p in (REPO / d).rglob("*")]
+    outside += [REPO / "conftest.py", *REPO.glob("*.md"), *REPO.glob("*.toml"),
+                *(REPO / "results").rglob("*.md")]
+    for path in sorted(p for p in outside if p.is_file()):
+        user = str(path.relative_to(REPO))
+        if path.suffix == ".py":
+            yield from ((user, *use) for use in _code_uses(_tree(path), ["mt_gym"]))
+        elif path.suffix in (".md", ".yml", ".yaml", ".toml"):
+            text = path.read_text(encoding="utf-8")
+            for m in _REF.finditer(text):
+                found = _owner(m.group(0).replace(":", ".").split("."))
+                if found:
+                    yield user, *found, False
+            for block in re.findall(r"```(?:python|py|pycon)?\n(.*?)```", text, re.S):
+                code = "\n".join(line[4:] if line.startswith((">>> ", "... ")) else line
+                                 for line in block.splitlines())
+                try:
+                    tree = ast.parse(code)
+                except SyntaxError:
+                    continue
+                yield from ((user, *use) for use in _code_uses(tree, ["mt_gym"]))
+
+
+USES = list(_users())
+
+
+def _outside(user: str, module: str) -> bool:
+    """Whether ``user`` lies outside ``module``'s unit, or is one of its packages' ``__init__``."""
+    if user not in ALL:
+        return True
+    return _unit_of(user) != _unit_of(module) or (user in PACKAGES and module.startswith(user + "."))
+
+
+@pytest.mark.parametrize("path", ALL_MODULES, ids=lambda p: _name(p))
+def test_every_module_has_all(path):
+    assert ALL[_name(path)] is not None, f"{_name(path)} has no __all__"
+
+
+def _documented(module: str, name: str) -> bool:
+    """A docstring, or for a constant a ``#:`` comment above its assignment or a docstring
+    below it, in the module that assigns it."""
+    import importlib
+    import inspect
+
+    obj = getattr(importlib.import_module(module), name)
+    if inspect.isclass(obj) or inspect.isfunction(obj) or inspect.isbuiltin(obj) \
+            or hasattr(obj, "__wrapped__"):
+        return bool((obj.__doc__ or "").strip())
+    source = importlib.import_module(module).__file__
+    tree = _tree(pathlib.Path(source))
+    lines = pathlib.Path(source).read_text(encoding="utf-8").splitlines()
+    for i, node in enumerate(tree.body):
+        targets = (node.targets if isinstance(node, ast.Assign)
+                   else [node.target] if isinstance(node, ast.AnnAssign) else [])
+        names = {e.id for t in targets for e in (t.elts if isinstance(t, ast.Tuple) else [t])
+                 if isinstance(e, ast.Name)}
+        if name in names:
+            after = tree.body[i + 1] if i + 1 < len(tree.body) else None
+            return lines[node.lineno - 2].lstrip().startswith("#:") or (
+                isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str))
+        if isinstance(node, ast.ImportFrom) and any((a.asname or a.name) == name for a in node.names):
+            base = ".".join([*module.split(".")[: len(module.split(".")) - node.level + (
+                module in PACKAGES)], node.module or ""]).strip(".") if node.level else node.module
+            return _documented(base, name)
+    return False
+
+
+@pytest.mark.parametrize("path", ALL_MODULES, ids=lambda p: _name(p))
+def test_every_name_in_all_exists_and_is_documented(path):
+    import importlib
+
+    module = _name(path)
+    names = ALL[module] or []
+    if not names:  # nothing to look up (and mt_gym.cli.__main__ runs the command on import)
+        return
+    imported = importlib.import_module(module)
+    missing = [n for n in names if not hasattr(imported, n)]
+    assert not missing, f"{module}.__all__ names {missing}, which it lacks"
+    undocumented = [n for n in names if not n.startswith("__") and not _documented(module, n)]
+    assert not undocumented, f"{module}: no docstring (or #: comment) for {undocumented}"
+
+
+def test_names_imported_across_units_are_in_all():
+    """Tests may import a ``_`` name (white-box); nothing else outside the unit may."""
+    wrong = sorted({f"{m}.{n} (by {u})" for u, m, n, imported in USES
+                    if _outside(u, m) and n not in (ALL[m] or []) and not n.startswith("__")
+                    and not (n.startswith("_") and u.startswith("tests/"))
+                    and (imported or not n.startswith("_"))})
+    assert not wrong, "names used outside their unit but not in __all__: " + ", ".join(wrong)
+
+
+def test_all_lists_only_names_used_outside_the_unit():
+    from mt_gym.cli import SUBCOMMANDS
+
+    used = {(m, n) for u, m, n, _ in USES if _outside(u, m)}
+    used |= {(module, "main") for module, _ in SUBCOMMANDS.values()}
+    used |= {(m, n) for m, names in PUBLIC_BY_SIGNATURE.items() for n in names}
+    inside = sorted(f"{m}.{n}" for m, names in ALL.items() if m not in PACKAGES
+                    for n in names or [] if (m, n) not in used)
+    assert not inside, ("in __all__ but used only inside their unit (leave them out, or "
+                        "prefix _): " + ", ".join(inside))
+
+
+@pytest.mark.parametrize("package", sorted(PACKAGES), ids=str)
+def test_package_all_is_what_it_reexports(package):
+    """A package's ``__all__`` is the public names its ``__init__`` binds: re-exported from
+    its own modules (relative imports only) or defined there (a lazy ``__getattr__`` name
+    included)."""
+    path = ROOT.parent.joinpath(*package.split("."), "__init__.py")
+    tree = _tree(path)
+    read = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
+    own, reexported, foreign, defined = set(), set(), [], set()
+    for node in tree.body:
+        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            for a in node.names:
+                name = a.asname or a.name
+                if name.startswith("_"):
+                    continue
+                if node.level == 1 and node.module:  # from .module import name
+                    own.add(name)
+                    if name not in read:  # imported for nobody here: a re-export
+                        reexported.add(name)
+                else:
+                    foreign.append(name)
+        elif isinstance(node, (ast.FunctionDef, ast.ClassDef)) and not node.name.startswith("_"):
+            defined.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            defined |= {t.id for t in targets if isinstance(t, ast.Name) and not t.id.startswith("_")}
+    defined -= {"__all__", "__version__"}
+    listed = set(ALL[package] or []) - {"__version__"}
+    lazy = {n for n in listed - own - defined
+            if any(isinstance(c, ast.Constant) and c.value == n for f in tree.body
+                   if isinstance(f, ast.FunctionDef) and f.name == "__getattr__" for c in ast.walk(f))}
+    assert not set(foreign) & listed, (
+        f"{package} lists {sorted(set(foreign) & listed)}, not from its own modules")
+    assert listed <= own | defined | lazy, f"{package} lists {sorted(listed - own - defined - lazy)}, " \
+        "which it does not bind"
+    assert reexported | defined <= listed, (
+        f"{package}: __all__ lacks {sorted((reexported | defined) - listed)}")

@@ -25,8 +25,8 @@ from .lyapunov import LyapunovCertificate
 from .simulate import simulate_nonlinear
 from .stability import GainsLike, PDGains
 
-__all__ = ["RegionOfAttraction", "check_by_simulation", "ellipsoid_points",
-           "estimate_region_of_attraction"]
+__all__ = ["RegionOfAttraction", "check_by_simulation", "estimate_region_of_attraction",
+           "lyapunov_rate"]
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,8 @@ from .lyapunov import LyapunovCertificate, common_lyapunov
 from .stability import GainsLike, PDGains, closed_loop_matrices, reduced_model, slow_poles, spectral_abscissa
 
 __all__ = ["GainDesign", "DecayRateMaximum", "design_gains", "maximise_decay_rate",
-           "position_compliance", "ridge_decay_rate", "ridge_point"]
+           "position_compliance", "ridge_decay_rate", "ridge_point", "DECAY_TOLERANCE",
+           "hurwitz_kp_limit"]
 
 #: Fraction of the best worst-case decay rate that the design may give up for stiffness.
 DECAY_TOLERANCE = 0.05

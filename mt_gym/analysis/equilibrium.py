@@ -45,9 +45,7 @@ from ..task import (
     to_observation,
 )
 
-__all__ = ["EQUILIBRIUM_TOLERANCE", "GRADIENT_AGREEMENT", "SIGNED", "SMOOTH", "SWITCH_TOLERANCE",
-           "closed_loop_map", "find_equilibrium", "linear_modes", "raw_excitations",
-           "switching_structure"]
+__all__ = ["GRADIENT_AGREEMENT", "SETTLE_FROM", "SETTLE_TIME", "closed_loop_map"]
 
 
 #: Switching structures: ``signed`` (two modes, one per side of ``w = u1 - u2 = 0``) and

@@ -38,7 +38,7 @@ from .sampled import SampledResponse, max_stable_period, past_the_limit, sampled
 from .simulate import SwitchedTrajectory, simulate_linear, simulate_nonlinear
 from .stability import PDGains, closed_loop_matrices, decay_rate, difference_form, is_hurwitz, slow_poles
 
-__all__ = ["Reproduction", "reproduce", "RESOLVE_PERTURBATION", "N_RESOLVES"]
+__all__ = ["Reproduction", "reproduce", "RESOLVE_PERTURBATION"]
 
 #: Relative size of the perturbations of A1, A2 in the re-solves of the LMI: far above the
 #: double rounding that makes one CPU differ from another (1e-16), so that the spread of the

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from ..plant import PlantParams
 from .stability import GainsLike, PDGains, closed_loop_matrices
 
-__all__ = ["RootLocus", "root_locus", "loop_transfer"]
+__all__ = ["RootLocus", "root_locus"]
 
 
 @dataclass(frozen=True)

@@ -33,8 +33,8 @@ from ..checks import require_positive
 from ..plant import PlantParams, exact_step, jacobian
 from .stability import GainsLike, PDGains
 
-__all__ = ["PAST_LIMIT_RUNS", "SampledResponse", "discretized_closed_loop", "max_stable_period",
-           "past_the_limit", "sampled_response", "sampled_spectral_radius"]
+__all__ = ["SampledResponse", "discretized_closed_loop", "max_stable_period", "past_the_limit",
+           "sampled_response", "sampled_spectral_radius"]
 
 #: ``(control period [s], simulated time [s], quick simulated time [s])`` of
 #: :func:`past_the_limit`: just above the limit, up to where the loop starts to diverge

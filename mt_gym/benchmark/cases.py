@@ -37,10 +37,13 @@ from ..checks import require_non_negative_int
 from ..plant import PlantParams
 from ..task import TerminationLimits, validate_state
 
-__all__ = ["BenchmarkCase", "RestStarts", "benchmark_cases", "first_cases", "random_states",
-           "selection_cases", "validation_states"]
+__all__ = ["BENCHMARK_SEED", "BenchmarkCase", "FAR_VALIDATION_ERRORS", "PAPER_ERROR", "RestStarts",
+           "benchmark_cases", "first_cases", "random_states", "selection_cases",
+           "validation_states"]
 
+#: The paper's start error ``x̃1(0)`` [m] (Section 4).
 PAPER_ERROR = 0.05
+#: Seed of the held-out benchmark cases (:func:`benchmark_cases`).
 BENCHMARK_SEED = 20260
 VALIDATION_SEED = 777
 SELECTION_SEED = 778

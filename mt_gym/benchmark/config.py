@@ -9,7 +9,7 @@ from ..outputs import RESULTS_ROOT, ReportOptions, readme_option
 from .cases import BENCHMARK_SEED
 from .learned import SHIPPED_AGENTS
 
-__all__ = ["BenchmarkConfig", "AGENT_ALGOS", "check_algos"]
+__all__ = ["BenchmarkConfig", "OUTPUTS", "check_algos"]
 
 #: The algorithms of the agents the benchmarks load (those ``mt-gym train`` trains).
 AGENT_ALGOS = ("ppo", "sac")

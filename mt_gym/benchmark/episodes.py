@@ -29,7 +29,8 @@ from .metrics import METRIC_NAMES, episode_metrics
 if TYPE_CHECKING:  # casadi, the opt extra, is imported only when solving
     from ..optimal.result import OptimalResult
 
-__all__ = ["ControllerRun", "make_scoring_env", "run_agent", "run_policy", "run_optimal"]
+__all__ = ["ControllerRun", "make_scoring_env", "run_agent", "run_policy", "run_optimal",
+           "score_states"]
 
 
 class ProgressLog:

@@ -36,8 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["REPS", "SEED", "TAUS", "improvement", "interval_estimates", "interval_markdown", "iqm",
-           "plot_profiles", "score_matrices"]
+__all__ = ["improvement", "interval_estimates", "iqm"]
 
 #: Bootstrap replications, and the seed that makes the intervals reproducible.
 REPS, SEED = 5000, 0

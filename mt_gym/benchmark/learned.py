@@ -13,9 +13,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["AGENT_FAMILIES", "FAMILY_WRAPPERS", "RANDOMIZED_SUFFIX", "SHIPPED_AGENTS",
-           "ScoredAgent", "agent_control_dt", "agent_family", "agent_label", "algo_families",
-           "plant_family", "require_agents_dir"]
+__all__ = ["SHIPPED_AGENTS", "ScoredAgent", "agent_control_dt", "agent_family", "agent_label",
+           "algo_families", "plant_family", "require_agents_dir"]
 
 #: The ``agents_dir`` that names the agents installed with mt_gym (the package data
 #: ``mt_gym.agents``, the repository's ``agents/`` in a checkout): the commands' default, so

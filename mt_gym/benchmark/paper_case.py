@@ -25,8 +25,7 @@ from .episodes import ControllerRun, run_agent, run_optimal, run_policy
 from .learned import ScoredAgent
 from .tables import format_number
 
-__all__ = ["PAPER_CASE_CONTROLLERS", "paper_case", "paper_case_runs", "paper_case_rows",
-           "paper_case_table"]
+__all__ = ["paper_case", "paper_case_runs", "paper_case_rows", "paper_case_table"]
 
 #: The analytic controllers of :func:`~mt_gym.benchmark.analytic.analytic_controllers` shown.
 PAPER_CASE_CONTROLLERS = ("pd-1ms", "lqr")

@@ -37,7 +37,8 @@ from .tables import format_number, json_safe, relative_link
 if TYPE_CHECKING:
     from .episodes import ControllerRun
 
-__all__ = ["write_outputs", "plot_paper_case"]
+__all__ = ["write_outputs", "plot_paper_case", "AGENT_FAMILIES", "COLUMNS", "QUICK_CASES",
+           "README_COLUMNS", "best_agent", "summarise", "write_intervals"]
 
 #: The README blocks this report rewrites: ``<!-- benchmark:start -->`` ... in the README,
 #: ``<!-- agents:start -->`` ... in ``{agents_dir}/README.md``.
@@ -200,6 +201,7 @@ def _pm(fam: dict[str, Any], key: str, digits: int = 3) -> str:
 COLUMNS = ("id", "controller", "seeds", "success", "mean J [s]", "J / J* median", "J / J* worst",
            "ISE [m²s]", "IAE [m s]", "settling [s] (n)", "overshoot [mm]", "effort [s]",
            "co-activation [s]", "training [s]")
+#: The columns of the README's benchmark table (a subset of :data:`COLUMNS`).
 README_COLUMNS = ("id", "seeds", "success", "mean J [s]", "J / J* median", "J / J* worst",
                   "training [s]")
 

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-__all__ = ["format_number"]
+__all__ = ["json_safe"]
 
 
 def format_number(x: float | None, digits: int = 3) -> str:

@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-__all__ = ["main"]
+__all__ = ["SUBCOMMANDS", "main"]
 
 #: subcommand -> (module with ``main(argv) -> int``, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {

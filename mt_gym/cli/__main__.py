@@ -2,4 +2,6 @@
 
 from . import main
 
+__all__: list[str] = []  # run, not imported
+
 raise SystemExit(main())

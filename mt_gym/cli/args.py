@@ -17,7 +17,7 @@ import textwrap
 from functools import cache
 from typing import Any, TypeVar
 
-__all__ = ["parse_dataclass"]
+__all__ = ["attribute_docs", "parse_dataclass"]
 
 T = TypeVar("T")
 

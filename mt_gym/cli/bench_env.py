@@ -10,7 +10,7 @@ from ..checks import require_positive_int
 from ..outputs import RESULTS_ROOT, ReportOptions
 from .args import parse_dataclass
 
-__all__ = ["main"]
+__all__ = ["BenchEnvFlags", "main"]
 
 
 @dataclass

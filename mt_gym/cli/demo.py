@@ -23,7 +23,7 @@ from ..ids import ENV_ID
 from ..outputs import RESULTS_ROOT, OutputOptions, save_figure
 from .args import parse_dataclass
 
-__all__ = ["main"]
+__all__ = ["DemoConfig", "main"]
 
 
 #: The files the demo writes into its out_dir.

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["EXIT_ERROR", "one_line", "missing_extra"]
+__all__ = ["EXIT_ERROR", "one_line"]
 
 #: Exit status of a command that failed on its input or its environment (argparse's too).
 EXIT_ERROR = 2

@@ -15,7 +15,7 @@ from ..analysis.paper_p import BAND_FACTOR
 from ..analysis.reproduce import RESOLVE_PERTURBATION, Reproduction
 from ..outputs import replace_marked_block, save_figure, write_text_atomic
 
-__all__ = ["write_reproduction", "report_markdown", "readme_block"]
+__all__ = []
 
 
 def write_reproduction(r: Reproduction, out: str | Path, readme: str | Path = "") -> list[str]:

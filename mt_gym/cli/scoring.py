@@ -9,7 +9,7 @@ from ..benchmark.learned import require_agents_dir
 from ..rl.zoo import resolve_agents_dir
 from .args import parse_dataclass
 
-__all__ = ["parse_scoring_config"]
+__all__ = []
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance

@@ -17,7 +17,7 @@ from ..checks import require_non_negative_int
 from ..outputs import ReportOptions, readme_option
 from .args import parse_dataclass, positional
 
-__all__ = ["main"]
+__all__ = ["SweepFlags", "main"]
 
 
 @dataclass

@@ -19,8 +19,8 @@ from numpy.typing import ArrayLike, NDArray
 from ..plant import PlantParams
 from ..task import from_observation, observation_scale
 
-__all__ = ["Policy", "Predictor", "StateFeedback", "ControlPeriodMismatchWarning",
-           "split_signed"]
+__all__ = ["Policy", "Predictor", "StateFeedback", "ControlPeriodMismatchWarning", "split_signed",
+           "LQRBased", "warn_unless_period"]
 
 
 @runtime_checkable

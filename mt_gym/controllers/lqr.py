@@ -41,7 +41,8 @@ from ..plant import PlantParams
 from ..task import observation_scale
 from .base import ControlPeriodMismatchWarning, StateFeedback, split_signed, warn_unless_period
 
-__all__ = ["ControlPeriodMismatchWarning", "LQRWeights", "SwitchedLQR", "lqr_gain"]
+__all__ = ["ControlPeriodMismatchWarning", "DIFFERENCE_MAP", "LQRWeights", "SwitchedLQR",
+           "difference_model", "lqr_gain"]
 
 #: Rows map ``(x̃1, x2, F1, F2, a1, a2)`` to ``z = (x̃1, x2, F1 - F2, a1 - a2)``.
 DIFFERENCE_MAP = np.array(

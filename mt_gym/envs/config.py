@@ -18,7 +18,7 @@ from ..plant import PlantParams
 from ..task import RewardWeights, TerminationLimits, observation_bounds, validate_state
 from ..variants import VariantKwargs
 
-__all__ = ["EnvKwargs"]
+__all__ = ["EnvConfig", "EnvKwargs", "REFERENCE_BOUNDS", "episode_steps"]
 
 _RESET_OPTIONS = ("error", "state")
 _T = TypeVar("_T")

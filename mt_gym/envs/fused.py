@@ -114,7 +114,7 @@ class FusedTask:
         ``draws``.
 
         ``draws`` holds the start errors in blocks per sub-env (the vector env's
-        ``_BlockDraws``): ``buffer`` (n, block), ``used`` (n,), which this step counts up in
+        ``BlockDraws``): ``buffer`` (n, block), ``used`` (n,), which this step counts up in
         place for the restarts, and ``refill_spent(index)``, which refills the spent blocks of
         the sub-envs in ``index``. Blocks are refilled as soon as a step spends them (so that
         the next restarts find numbers), and a restart that still meets a spent one (after a

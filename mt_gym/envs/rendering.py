@@ -10,13 +10,16 @@ from numpy.typing import NDArray
 
 from ..plant import PlantParams
 
-__all__: list[str] = []  # internal to the package
+__all__: list[str] = ["MARGIN", "Renderer", "TARGET_COLOUR", "WIDTH"]
 
+#: Frame size [px].
 WIDTH, HEIGHT = 600, 200
+#: Space [px] between the frame's edges and the walls.
 MARGIN = 30
 TRACK_Y = 110
 MASS_SIZE = 36
 WHITE, BLACK, GREY = (255, 255, 255), (0, 0, 0), (160, 160, 160)
+#: RGB of the target's dashed line and of the error bar.
 TARGET_COLOUR, ERROR_COLOUR = (40, 120, 40), (200, 40, 40)
 
 

@@ -25,7 +25,7 @@ from ..variants.reference import ReferenceSignal
 from ..variants.sensing import NormalDraws
 from .config import EnvConfig, generator_from_state, single_spaces
 
-__all__: list[str] = []  # internal to the package
+__all__: list[str] = ["VariantBatch"]
 
 #: The arrays of a :class:`~mt_gym.variants.reference.ReferenceSignal`.
 _SIGNAL_FIELDS = ("step_size", "step_time", "amplitudes", "frequencies", "phases")

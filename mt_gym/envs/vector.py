@@ -25,7 +25,7 @@ from .fused import FusedTask
 from .rendering import Renderer
 from .variant_batch import VariantBatch
 
-__all__ = ["AgonistAntagonistVectorEnv"]
+__all__ = ["AgonistAntagonistVectorEnv", "BlockDraws"]
 
 
 class AgonistAntagonistVectorEnv(VectorEnv):
@@ -119,7 +119,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = []
         # the plain task's start errors, or the uniform numbers of every reset with variants
-        self._draws = _BlockDraws(self.config.reset_error,
+        self._draws = BlockDraws(self.config.reset_error,
                                   None if self._batch is None else self._batch.draws)
         self._renderers: list[Renderer] | None = None
 
@@ -386,7 +386,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         return obs.T
 
 
-class _BlockDraws:
+class BlockDraws:
     """Random numbers of every sub-env, drawn from its own generator in blocks: the plain
     task's start errors ``U(-reset_error, reset_error)`` (one number a reset), or with variants
     the :attr:`VariantBatch.draws <mt_gym.envs.variant_batch.VariantBatch.draws>` uniform

@@ -41,7 +41,7 @@ from ..ids import ENV_ID
 from ..task import observation_scale
 from .env import make
 
-__all__ = ["BPTTConfig", "export_controller", "lqr_skip", "make_train"]
+__all__ = ["BPTTConfig", "export_controller", "make_train"]
 
 Array = Any
 

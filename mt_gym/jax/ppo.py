@@ -31,7 +31,7 @@ import optax
 from ..ids import ENV_ID
 from .env import make
 
-__all__ = ["PPOConfig", "export_policy", "make_train"]
+__all__ = ["PPOConfig", "export_policy", "init_network", "make_train", "policy"]
 
 Array = Any
 

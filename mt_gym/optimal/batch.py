@@ -26,7 +26,7 @@ from .multistart import MultiStart, solve_multistart
 from .problem import OptimalControlProblem
 from .result import OptimalResult
 
-__all__ = ["load_cached", "solve_batch"]
+__all__ = ["cache_key", "load_cached", "solve_batch"]
 
 #: Bumped whenever the transcription changes what a key's solve returns.
 CACHE_VERSION = "1"

@@ -25,7 +25,7 @@ from ..task import observation_scale
 from .problem import OptimalControlProblem
 from .result import OptimalResult
 
-__all__ = ["MultiStart", "solve_multistart", "nmpc_guess"]
+__all__ = ["MultiStart", "solve_multistart"]
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..controllers.base import Policy
 
-__all__ = ["OptimalResult", "SequencePolicy", "FILE_FORMAT"]
+__all__ = ["OptimalResult", "SequencePolicy"]
 
 #: Version of the ``.npz`` layout: 2 adds ``format`` and ``checksum`` to the metadata.
 FILE_FORMAT = 2

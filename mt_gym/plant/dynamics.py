@@ -37,9 +37,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from .params import PlantParams
 
-__all__ = ["STATE_NAMES", "STATE_UNITS", "dynamics"]
+__all__ = ["STATE_NAMES", "STATE_UNITS", "activation_rates", "dynamics"]
 
+#: Names of the six state entries ``x = (x̃1, x2, F1T, F2T, a1, a2)``, in order.
 STATE_NAMES = ("error", "velocity", "force1", "force2", "activation1", "activation2")
+#: Units of the six state entries.
 STATE_UNITS = ("m", "m/s", "N", "N", "1", "1")
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..checks import require_positive_fields
 
-__all__ = ["MusculotendonParams", "PlantParams", "plant_columns"]
+__all__ = ["MusculotendonParams", "PlantParams", "TENDON_STIFFNESS_FACTOR", "plant_columns"]
 
 #: Zajac's (1989) linear tendon stiffness in normalised units: ``k̃T = 30 L0M / LsT``.
 TENDON_STIFFNESS_FACTOR = 30.0

@@ -24,7 +24,7 @@ from .loading import TrainedAgent
 from .wrappers import action_kwargs
 from .zoo import run_files
 
-__all__ = ["ValidationCallback", "CheckpointCallback"]
+__all__ = ["EVAL_SEED", "best_digests"]
 
 
 def save_model_atomic(model: Any, path: str | Path) -> None:

@@ -36,7 +36,7 @@ import numpy as np
 from ..outputs import atomic_path, file_digest, write_text_atomic
 from .zoo import checkpoint_files
 
-__all__ = ["save_checkpoint", "read_progress", "restore_checkpoint", "CheckpointError"]
+__all__ = ["save_checkpoint", "read_progress", "CheckpointError"]
 
 #: SB3 attributes saved as they are (scalars) and as arrays.
 _COUNTERS = ("num_timesteps", "_episode_num", "_n_updates", "_current_progress_remaining")

@@ -34,7 +34,7 @@ from ..ids import ENV_ID
 from .hyperparams import ZooHyperparams, make_env_kwargs
 from .wrappers import WRAPPERS
 
-__all__ = ["make_training_env", "make_training_vec_env", "make_eval_env"]
+__all__ = ["make_training_vec_env", "make_eval_env", "NATIVE_MIN_ENVS", "native_supported"]
 
 #: Fewest training envs for which the native vector env is the faster stack.
 NATIVE_MIN_ENVS = 8

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..checks import interval, is_integer, is_real
 
-__all__ = ["check_values", "ALGO_KEYS"]
+__all__ = []
 
 Check = Callable[[Any], str]  # '' when the value is valid, else what it must be
 

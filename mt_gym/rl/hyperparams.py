@@ -43,7 +43,8 @@ from ..ids import ENV_IDS
 from ..task import RewardWeights, TerminationLimits
 from .zoo_format import ACTIVATIONS as _ACTIVATIONS
 
-__all__ = ["ZooHyperparams", "load_hyperparams", "parse_hyperparams", "make_env_kwargs"]
+__all__ = ["load_hyperparams", "parse_hyperparams", "make_env_kwargs", "default_hyperparams_path",
+           "read_yaml"]
 
 #: Keys the pipeline consumes; all others are constructor arguments of the algorithm.
 PIPELINE_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs",

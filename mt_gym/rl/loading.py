@@ -35,7 +35,7 @@ from .zoo import ALGOS, agent_files, find_agent_dirs, read_record, resolve_agent
 if TYPE_CHECKING:
     from ..benchmark.robustness import RobustnessConfig
 
-__all__ = ["TrainedAgent", "load_agent", "load_agents", "agent_env"]
+__all__ = ["TrainedAgent", "load_agent", "load_agents", "agent_env", "robustness_agents"]
 
 
 def _wrappers_of(hyperparams: dict[str, Any] | None) -> tuple[tuple[str, ...], dict[str, Any]]:

@@ -22,8 +22,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["UnsafeAgentError", "load_model", "save_normalization", "load_normalization",
-           "safe_custom_objects"]
+__all__ = ["UnsafeAgentError", "load_model", "save_normalization", "load_normalization"]
 
 #: Policy classes by the algorithm that uses them (``MlpPolicy`` of each).
 _POLICIES = {"ppo": ("stable_baselines3.common.policies", "ActorCriticPolicy"),

@@ -25,8 +25,7 @@ from .wrappers import (
     SymmetricExcitation,
 )
 
-__all__ = ["VecLastExcitation", "VecMovingStarts", "VecPrecisionReward", "VecResidualLQR",
-           "VecResidualTrackingLQR", "VecSignedExcitation", "VecSymmetricExcitation"]
+__all__ = []
 
 
 def _native(venv: VecEnv) -> SB3VecEnv:

@@ -57,9 +57,8 @@ from ..checks import is_real, require_non_negative, require_number, require_posi
 from ..controllers.base import split_signed
 from ..envs.agonist_antagonist import plant_env
 
-__all__ = ["LastExcitation", "MovingStarts", "PrecisionReward", "PrecisionShaping", "ResidualLQR",
-           "ResidualTrackingLQR", "SignedExcitation", "StartDraws", "SymmetricExcitation", "action_kwargs",
-           "action_map"]
+__all__ = ["LastExcitation", "MovingStarts", "PrecisionReward", "ResidualLQR",
+           "ResidualTrackingLQR", "SignedExcitation", "SymmetricExcitation"]
 
 
 class SymmetricExcitation(RescaleAction):

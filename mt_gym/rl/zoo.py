@@ -44,8 +44,9 @@ from typing import Any
 from ..record_paths import shipped_agents_dir
 
 __all__ = ["AgentInfo", "agent_dir", "agent_files", "find_agent_dirs", "read_agent_info",
-           "run_files", "checkpoint_files", "shipped_agents_dir", "write_zoo_files",
-           "convert_agent_folder", "zoo_hyperparams", "relative_record", "relativise_agent_folder"]
+           "run_files", "checkpoint_files", "shipped_agents_dir", "convert_agent_folder",
+           "zoo_hyperparams", "relativise_agent_folder", "ALGOS", "explicit_action_wrapper",
+           "read_record", "resolve_agents_dir", "run_dirs"]
 
 #: The algorithms of the shipped agents and of ``mt-gym train``.
 ALGOS = ("ppo", "sac")

@@ -20,8 +20,8 @@ from typing import Any
 
 import yaml
 
-__all__ = ["ZooLoader", "dump_zoo_yaml", "load_zoo_yaml", "parse_python_kwargs",
-           "python_kwargs_source", "ACTIVATION_CLASSES", "ZOO_TRAIN_ARGS"]
+__all__ = ["dump_zoo_yaml", "load_zoo_yaml", "parse_python_kwargs", "python_kwargs_source",
+           "ZOO_TRAIN_ARGS"]
 
 #: ``torch.nn`` activation classes a ``policy_kwargs`` string may name (``nn.Tanh``).
 ACTIVATION_CLASSES = ("Tanh", "ReLU", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid", "Softplus")

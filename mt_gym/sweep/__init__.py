@@ -21,3 +21,5 @@ progress   the terminal progress line (a Ray Tune callback)
 runner     Ray: start or join a cluster, run the grid or the searches, ``--resume``
 cli        ``mt-gym sweep``
 """
+
+__all__: list[str] = []  # import from its modules (Ray is imported only when a sweep runs)

@@ -34,7 +34,7 @@ from .trials import (
     write_record,
 )
 
-__all__ = ["run_sweep"]
+__all__ = ["experiment_dir", "run_sweep"]
 
 
 class TrialFailed(RuntimeError):

@@ -21,7 +21,7 @@ from typing import Any
 
 from ..checks import require_number
 
-__all__ = ["tune_space"]
+__all__ = ["decode", "tune_space"]
 
 DISTRIBUTIONS = ("uniform", "loguniform", "randint", "choice")
 

@@ -53,7 +53,7 @@ from ..record_paths import recorded_path
 from ..rl.zoo import agent_dir, checkpoint_files, run_dirs, run_files
 from .config import SweepConfig
 
-__all__ = ["TrialSpec", "load_records", "run_trial"]
+__all__ = ["grid_trials", "load_records", "run_trial", "rungs", "search_trial", "write_record"]
 
 #: Statuses of a finished trial: ``--resume`` does not run these again.
 DONE = ("ok", "stopped")

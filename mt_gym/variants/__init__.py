@@ -32,7 +32,7 @@ from .sensing import SensorModel
 
 __all__ = ["VariantKwargs", "Reference", "StepReference", "SineReference", "RandomReference",
            "ParameterRandomization", "Fixed", "Uniform", "LogUniform", "Disturbance",
-           "parameter_values"]
+           "parameter_values", "Variants"]
 
 
 @dataclass(frozen=True)

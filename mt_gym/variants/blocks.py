@@ -1,5 +1,5 @@
 """Random numbers kept in blocks per slot (sub-env): the shared core of the vector env's reset
-draws (:class:`mt_gym.envs.vector._BlockDraws`) and the sensor noise
+draws (:class:`mt_gym.envs.vector.BlockDraws`) and the sensor noise
 (:class:`mt_gym.variants.sensing.NormalDraws`).
 
 Each slot's numbers come from its own generator, a block of many at a time (one generator call

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Disturbance"]
+__all__ = ["Disturbance", "as_disturbance"]
 
 _KINDS = ("impulse", "step", "noise")
 

@@ -25,7 +25,8 @@ from ..checks import require_positive, require_positive_fields
 from ..plant import MusculotendonParams, PlantParams
 from ..plant.params import plant_columns
 
-__all__ = ["Fixed", "Uniform", "LogUniform", "ParameterRandomization"]
+__all__ = ["Fixed", "Uniform", "LogUniform", "ParameterRandomization", "FACTORS",
+           "as_randomization", "parameter_values"]
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,8 @@ from ..checks import (
 )
 from ..plant import compiled
 
-__all__ = ["Reference", "StepReference", "SineReference", "RandomReference"]
+__all__ = ["Reference", "StepReference", "SineReference", "RandomReference", "ReferenceSignal",
+           "as_reference"]
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from .blocks import next_in_blocks
 
-__all__: list[str] = []  # internal to the package
+__all__: list[str] = ["NormalDraws", "SensorModel"]
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from ..robustness import RobustnessConfig
 
 __all__ = ["OUTPUTS", "CertifyConfig"]
 
+#: The files ``mt-gym certify`` writes in its ``--out-dir``.
 OUTPUTS = ("certify.md", "certify.png", "summary.json")
 
 

@@ -14,7 +14,7 @@ from ...analysis.equilibrium import GRADIENT_AGREEMENT, SETTLE_FROM, SETTLE_TIME
 from ...outputs import replace_marked_block, save_figure, write_text_atomic
 from ..tables import format_number, json_safe, relative_link
 
-__all__ = ["rewrite_report", "write_report"]
+__all__ = ["rewrite_report"]
 
 
 def _g(value: float | None, digits: int = 3) -> str:

@@ -14,7 +14,8 @@ from numpy.typing import NDArray
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
 from ..learned import AGENT_FAMILIES, RANDOMIZED_SUFFIX
 
-__all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
+__all__ = ["Condition", "CONDITIONS", "base_observation", "condition", "BaseObservation",
+           "CONDITION_NAMES"]
 
 #: The benchmark's analytic controllers run here (the PD at 10 ms diverges on the nominal task already).
 ROBUSTNESS_ANALYTIC = ("pd-1ms", "lqr")
@@ -141,6 +142,7 @@ CONDITIONS: dict[str, Condition] = {c.name: c for c in (
     Condition("tracking", {"reference": SineReference(amplitude=0.02, frequency=0.25)},
               "tracking 0.02 sin(π t / 2) m"),
 )}
+#: The names of :data:`CONDITIONS`, in their order.
 CONDITION_NAMES: tuple[str, ...] = tuple(CONDITIONS)
 #: The conditions that change the plant, over which the randomised agents are summarised.
 MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")

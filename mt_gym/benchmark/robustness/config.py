@@ -15,7 +15,7 @@ from ..config import AGENT_ALGOS, check_algos
 from ..learned import SHIPPED_AGENTS
 from .conditions import CONDITION_NAMES, FAMILY_ORDER, Condition, condition
 
-__all__ = ["RobustnessConfig"]
+__all__ = ["OUTPUTS", "Result", "RobustnessConfig"]
 
 #: A family of the table, or one agent of an agent family (``ppo-rand-2``).
 _CONTROLLER_NAME = re.compile("|".join(

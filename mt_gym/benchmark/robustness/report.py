@@ -31,7 +31,7 @@ from .conditions import (
 )
 from .config import Result, RobustnessConfig
 
-__all__ = ["write_outputs"]
+__all__ = ["family_table", "randomized_agents_table", "summarise", "validation_curve"]
 
 # -- statistics ----------------------------------------------------------------------------------
 

@@ -49,7 +49,7 @@ from .conditions import (
 from .config import OUTPUTS, ControllerSpec, Result, RobustnessConfig
 from .report import unit_stats, write_outputs
 
-__all__ = ["run_robustness"]
+__all__ = ["analytic_specs", "controller_specs", "informed_specs", "run_policy", "run_robustness"]
 
 #: Part of every key: bumped when what a key's rows hold changes.
 CACHE_VERSION = 1
