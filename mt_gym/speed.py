@@ -14,6 +14,7 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,8 @@ from .outputs import RESULTS_ROOT, ReportOptions, replace_marked_block, write_te
 from .plant import PlantParams, compiled, exact_step
 from .record_paths import recorded_path
 
-__all__ = ["SpeedArgs", "run"]
+__all__ = ["ALL_VARIANTS", "JAX_ROW", "NOISE_ROW", "ONE_VARIANT", "PLAIN_ROW", "SpeedArgs",
+           "THREADS_ROW", "render_markdown", "run"]
 
 
 #: The files a run writes into its out_dir.
@@ -73,7 +75,7 @@ def _jax_contestant() -> Callable[[int, int, int], tuple[Callable[[], float], fl
     return vector_contestant
 
 
-def _rate(n: int, run: Callable[[], None]) -> float:
+def _rate(n: int, run: Callable[[], object]) -> float:
     start = time.perf_counter()
     run()
     return n / (time.perf_counter() - start)
@@ -172,12 +174,12 @@ def _reference_loop(n_envs: int, env_steps: int, seed: int, threads: int = 1
     if module is None:
         return None
     from .envs.fused import FusedTask
-    from .envs.vector import AgonistAntagonistVectorEnv, _BlockDraws
+    from .envs.vector import AgonistAntagonistVectorEnv, BlockDraws
 
     env = AgonistAntagonistVectorEnv(n_envs)
     fused = FusedTask(env.config, module, n_envs, threads)
     rng = np.random.default_rng(seed)
-    block = _BlockDraws.block_size(n_envs)  # as many start errors per sub-env as the env's
+    block = BlockDraws.block_size(n_envs)  # as many start errors per sub-env as the env's
     draws = rng.uniform(-0.1, 0.1, (n_envs, block))
     used = np.zeros(n_envs, dtype=np.int64)
     x = np.zeros((6, n_envs))
@@ -287,11 +289,11 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         "skipped: JAX is not installed (extra jax)"
     for n in args.vector_sizes:
         contestants = {
-            f"{ENV_ID} native": _vector_env(lambda n=n: gym.make_vec(ENV_ID, num_envs=n), n,
+            f"{ENV_ID} native": _vector_env(partial(gym.make_vec, ENV_ID, num_envs=n), n,
                                             args.vector_env_steps, args.seed),
             "CartPoleVectorEnv": _vector_env(
-                lambda n=n: gym.make_vec("CartPole-v1", num_envs=n,
-                                         vectorization_mode="vector_entry_point"),
+                partial(gym.make_vec, "CartPole-v1", num_envs=n,
+                        vectorization_mode="vector_entry_point"),
                 n, args.vector_env_steps, args.seed),
             "raw exact step": _raw_step(n, args.vector_env_steps, args.seed),
         }
@@ -300,7 +302,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
             contestants["fused C loop (limit)"] = limit
         if n >= 4096:
             contestants[THREADS_ROW] = _vector_env(
-                lambda n=n: gym.make_vec(ENV_ID, num_envs=n, num_threads=2), n,
+                partial(gym.make_vec, ENV_ID, num_envs=n, num_threads=2), n,
                 args.vector_env_steps, args.seed)
             results["pool"]["vector"][str(n)] = _split_counted(contestants, THREADS_ROW,
                                                                f"{ENV_ID} native")
@@ -309,7 +311,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
                 n, args.vector_env_steps, args.seed)
         if n <= args.sync_max_envs:
             contestants[f"SyncVectorEnv({ENV_ID})"] = _vector_env(
-                lambda n=n: gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync"), n,
+                partial(gym.make_vec, ENV_ID, num_envs=n, vectorization_mode="sync"), n,
                 min(args.vector_env_steps, 40 * n), args.seed)
         results["vector"][str(n)] = _summary(
             _measure(contestants, args.repeats), f"{ENV_ID} native")
@@ -317,7 +319,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
     n = args.thread_envs
     threads = {
         f"{ENV_ID} native, {k} thread{'s' if k > 1 else ''}": _vector_env(
-            lambda k=k: gym.make_vec(ENV_ID, num_envs=n, num_threads=k), n,
+            partial(gym.make_vec, ENV_ID, num_envs=n, num_threads=k), n,
             args.vector_env_steps * 4, args.seed)
         for k in (2, 1)
     }
@@ -333,7 +335,7 @@ def run(args: SpeedArgs) -> dict[str, Any]:
             lambda: gym.make_vec(ENV_ID, num_envs=n, **ALL_VARIANTS), n,
             args.vector_env_steps // 4, args.seed),
         **{f"{ENV_ID} native, only {key}": _vector_env(
-            lambda kwargs=kwargs: gym.make_vec(ENV_ID, num_envs=n, **kwargs), n,
+            partial(gym.make_vec, ENV_ID, num_envs=n, **kwargs), n,
             args.vector_env_steps // 4, args.seed) for key, kwargs in ONE_VARIANT.items()},
         PLAIN_ROW: _vector_env(
             lambda: gym.make_vec(ENV_ID, num_envs=n), n, args.vector_env_steps, args.seed),

@@ -18,6 +18,7 @@ import csv
 import io
 import json
 import math
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -36,7 +37,8 @@ from .tables import format_number, json_safe, relative_link
 if TYPE_CHECKING:
     from .episodes import ControllerRun
 
-__all__ = ["write_outputs", "plot_paper_case"]
+__all__ = ["write_outputs", "plot_paper_case", "AGENT_FAMILIES", "COLUMNS", "QUICK_CASES",
+           "README_COLUMNS", "best_agent", "summarise", "write_intervals"]
 
 #: The README blocks this report rewrites: ``<!-- benchmark:start -->`` ... in the README,
 #: ``<!-- agents:start -->`` ... in ``{agents_dir}/README.md``.
@@ -69,15 +71,20 @@ def _pd_definition(preset: str, period: str) -> str:
             f"Run at {period}")
 
 
+def _returning(text: str) -> Callable[[], str]:
+    """A factory of ``text``, bound now (a comprehension's lambda would bind late)."""
+    return lambda: text
+
+
 #: What each family id is, listed under the tables.
-DEFINITIONS = {
+DEFINITIONS: dict[str, Callable[[], str]] = {
     "pd-1ms": lambda: _pd_definition("design", "1 ms, mt_gym's period, below the sampled loop's "
                                      "stability limit (`mt-gym reproduce`)"),
     "pd-p26-1ms": lambda: _pd_definition("p26", "1 ms"),
     "pd-10ms": lambda: _pd_definition("design", "the env's 10 ms, past the sampled loop's "
                                       "stability limit"),
     "lqr": lambda: "switched full-state LQR on the signed excitation u1 - u2, 10 ms",
-    **{fam: (lambda text=text: text) for fam, (_, text) in AGENT_FAMILIES.items()},
+    **{fam: _returning(text) for fam, (_, text) in AGENT_FAMILIES.items()},
     "ppo": lambda: "PPO (stable-baselines3) on the plain observation, 10 ms",
     "sac": lambda: "SAC (stable-baselines3) on the plain observation, 10 ms",
     "optimal": lambda: "the best local optimum IPOPT finds per case, warm-started from the LQR",
@@ -170,13 +177,14 @@ def summarise(runs: list[ControllerRun]) -> dict[str, Any]:
     return {"runs": per_run, "families": families, "bound_cases": len(bound)}
 
 
-def add_training_times(summary: dict[str, Any], agents: list[AgentFiles]) -> None:
+def add_training_times(summary: dict[str, Any], agents: Sequence[AgentFiles]) -> None:
     """Each agent's training wall time (``wall_time_s`` of its record) on its run, and their
     mean over the seeds on its family, as ``training_wall_s`` (analytic families have none)."""
     times = {agent_label(a.config): a.config.get("wall_time_s") for a in agents if a.config}
     for run in summary["runs"]:
-        if isinstance(times.get(run["name"]), (int, float)):
-            run["training_wall_s"] = float(times[run["name"]])
+        wall = times.get(run["name"])
+        if isinstance(wall, (int, float)):
+            run["training_wall_s"] = float(wall)
     for fam in summary["families"].values():
         walls = [r["training_wall_s"] for r in summary["runs"]
                  if r["name"] in fam["runs"] and "training_wall_s" in r]
@@ -193,6 +201,7 @@ def _pm(fam: dict[str, Any], key: str, digits: int = 3) -> str:
 COLUMNS = ("id", "controller", "seeds", "success", "mean J [s]", "J / J* median", "J / J* worst",
            "ISE [m²s]", "IAE [m s]", "settling [s] (n)", "overshoot [mm]", "effort [s]",
            "co-activation [s]", "training [s]")
+#: The columns of the README's benchmark table (a subset of :data:`COLUMNS`).
 README_COLUMNS = ("id", "seeds", "success", "mean J [s]", "J / J* median", "J / J* worst",
                   "training [s]")
 
@@ -310,7 +319,7 @@ def _markdown(summary: dict[str, Any], n_cases: int, config: BenchmarkConfig, co
 
 
 def agents_table(runs: list[ControllerRun], summary: dict[str, Any],
-                 agents: list[AgentFiles]) -> str:
+                 agents: Sequence[AgentFiles]) -> str:
     """The shipped agents' budgets (from their record, ``mt_gym.yml``) and benchmark results, as the
     markdown block of ``agents/README.md``."""
     stats = {s["name"]: s for s in summary["runs"]}
@@ -359,7 +368,8 @@ def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> Non
 
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
+            # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+            np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
 
     atomic_path(path, write)
 
@@ -387,7 +397,7 @@ def plot_paper_case(runs: list[ControllerRun], path: Path) -> Path:
         return (-float(np.mean([r["success"] for r in ok])) if ok else 0.0,
                 float(np.mean([r["J"] for r in ok])) if ok else math.inf)
 
-    best = {}
+    best: dict[str, ControllerRun] = {}
     for run in runs:
         if run.family in AGENT_FAMILIES and run.trajectories.get("paper") is not None:
             if run.family not in best or rank(run) < rank(best[run.family]):
@@ -417,7 +427,7 @@ def plot_paper_case(runs: list[ControllerRun], path: Path) -> Path:
     return path
 
 
-def _plots(out: Path, runs: list[ControllerRun], agents: list[AgentFiles]) -> dict[str, Path]:
+def _plots(out: Path, runs: list[ControllerRun], agents: Sequence[AgentFiles]) -> dict[str, Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -512,7 +522,7 @@ def write_intervals(csv_text: str, out: Path) -> dict[str, Any]:
 
 
 def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: BenchmarkCost,
-                  config: BenchmarkConfig, agents: list[AgentFiles], wall_time: float,
+                  config: BenchmarkConfig, agents: Sequence[AgentFiles], wall_time: float,
                   ) -> dict[str, Any]:
     """Write every output of the benchmark (module docstring of :mod:`mt_gym.benchmark.run`):
     in ``config.out_dir``; with ``config.update_readme``, its benchmark block and, on a full
@@ -524,7 +534,7 @@ def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: B
 
 
 def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: BenchmarkCost,
-                   config: BenchmarkConfig, agents: list[AgentFiles], wall_time: float,
+                   config: BenchmarkConfig, agents: Sequence[AgentFiles], wall_time: float,
                    ) -> dict[str, Any]:
     out = Path(config.out_dir)
     summary = summarise(runs)

@@ -23,7 +23,7 @@ from ..ids import ENV_ID
 from ..outputs import RESULTS_ROOT, OutputOptions, save_figure
 from .args import parse_dataclass
 
-__all__ = ["main"]
+__all__ = ["DemoConfig", "main"]
 
 
 #: The files the demo writes into its out_dir.
@@ -134,7 +134,7 @@ def _animate(runs: list[ControllerRun], path: Path) -> None:
 
     from ..benchmark.animation import animate_trajectories
 
-    trajs = {r.name: r.trajectories["paper"] for r in runs if r.trajectories.get("paper")}
+    trajs = {r.name: t for r in runs if (t := r.trajectories.get("paper")) is not None}
     try:
         n = animate_trajectories(trajs, path)
     except (ImportError, DependencyNotInstalled) as exc:

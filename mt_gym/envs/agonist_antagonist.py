@@ -21,7 +21,7 @@ from .fused import FusedTask
 from .rendering import Renderer
 from .variant_batch import VariantBatch
 
-__all__ = ["AgonistAntagonistEnv"]
+__all__ = ["AgonistAntagonistEnv", "plant_env"]
 
 
 
@@ -172,6 +172,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    observation_space: gym.spaces.Box[np.float32]
+    action_space: gym.spaces.Box[np.float32]
 
     def __init__(self, **kwargs: Any) -> None:
         """Keyword arguments: :class:`~mt_gym.envs.config.EnvKwargs` (the Arguments table)."""
@@ -329,7 +331,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self._renderer is None:
             self._renderer = Renderer(self.params, self.render_mode, self.metadata["render_fps"])
         offset = 0.0 if self._batch is None else float(self._batch.reference_offsets()[0])
-        return self._renderer.draw(self.state, self._u, offset)
+        return self._renderer.draw(np.array(self._x), self.last_action, offset)
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -388,3 +390,19 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         state = self.__dict__.copy()
         state["_renderer"] = None  # pygame surfaces do not pickle
         return state
+
+
+def plant_env(env: gym.Env) -> AgonistAntagonistEnv:
+    """The :class:`AgonistAntagonistEnv` under ``env``'s wrappers (``env.unwrapped``), for the
+    wrappers and rollouts that read its plant (``control_dt``, ``last_action``, ``params``).
+
+    Raises
+    ------
+    TypeError
+        If ``env`` does not wrap an :class:`AgonistAntagonistEnv`.
+    """
+    base = env.unwrapped
+    if not isinstance(base, AgonistAntagonistEnv):
+        raise TypeError(f"expected an mt_gym AgonistAntagonistEnv (possibly wrapped), got "
+                        f"{type(base).__name__}")
+    return base

@@ -56,8 +56,8 @@ class FusedTask:
         # _kernel_core.h, T_*: the factors exactly as cost_terms computes them
         task = np.concatenate((
             1.0 / scale[:4],
-            [region.error_low, region.error_high, region.max_speed, region.max_force1,
-             region.max_force2],
+            [float(region.error_low), float(region.error_high), float(region.max_speed),
+             float(region.max_force1), float(region.max_force2)],
             [w.error / error_scale**2, w.velocity / VELOCITY_SCALE**2, w.effort],
             observation_bounds(config.termination_limits),
             [w.error, error_scale],  # the termination charge's weight; a reset's divisor
@@ -114,7 +114,7 @@ class FusedTask:
         ``draws``.
 
         ``draws`` holds the start errors in blocks per sub-env (the vector env's
-        ``_BlockDraws``): ``buffer`` (n, block), ``used`` (n,), which this step counts up in
+        ``BlockDraws``): ``buffer`` (n, block), ``used`` (n,), which this step counts up in
         place for the restarts, and ``refill_spent(index)``, which refills the spent blocks of
         the sub-envs in ``index``. Blocks are refilled as soon as a step spends them (so that
         the next restarts find numbers), and a restart that still meets a spent one (after a

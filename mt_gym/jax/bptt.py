@@ -41,7 +41,7 @@ from ..ids import ENV_ID
 from ..task import observation_scale
 from .env import make
 
-__all__ = ["BPTTConfig", "export_controller", "lqr_skip", "make_train"]
+__all__ = ["BPTTConfig", "export_controller", "make_train"]
 
 Array = Any
 
@@ -174,5 +174,6 @@ def export_controller(theta: dict[str, Any], path: str | Path, control_dt: float
                   obs_var=np.full(6, 1.0 - 1e-8), control_dt=np.asarray(control_dt))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, **arrays)
+    # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+    np.savez(path, **arrays)  # type: ignore[arg-type]
     return path

@@ -22,8 +22,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["UnsafeAgentError", "load_model", "save_normalization", "load_normalization",
-           "safe_custom_objects"]
+__all__ = ["UnsafeAgentError", "load_model", "save_normalization", "load_normalization"]
 
 #: Policy classes by the algorithm that uses them (``MlpPolicy`` of each).
 _POLICIES = {"ppo": ("stable_baselines3.common.policies", "ActorCriticPolicy"),
@@ -129,7 +128,8 @@ def load_model(path: str | Path, algo: str) -> Any:
             raise ValueError(f"{path}: not an SB3 model zip (no 'data' entry)")
         data = json.loads(archive.read("data").decode("utf-8"))
     custom = safe_custom_objects(data, algo)
-    return {"ppo": PPO, "sac": SAC}[algo].load(path, device="cpu", custom_objects=custom)
+    classes: dict[str, type[PPO] | type[SAC]] = {"ppo": PPO, "sac": SAC}
+    return classes[algo].load(path, device="cpu", custom_objects=custom)
 
 
 def save_normalization(vec_normalize: Any, path: str | Path) -> None:

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from ..checks import is_real, require_choice, require_finite, require_non_negative
 
-__all__ = ["Disturbance"]
+__all__ = ["Disturbance", "as_disturbance"]
 
 _KINDS = ("impulse", "step", "noise")
 

@@ -25,7 +25,8 @@ from ..checks import require_positive, require_positive_fields
 from ..plant import MusculotendonParams, PlantParams
 from ..plant.params import plant_columns
 
-__all__ = ["Fixed", "Uniform", "LogUniform", "ParameterRandomization"]
+__all__ = ["Fixed", "Uniform", "LogUniform", "ParameterRandomization", "FACTORS",
+           "as_randomization", "parameter_values"]
 
 
 @dataclass(frozen=True)
@@ -311,6 +312,7 @@ class ParameterRandomization:
             values.update({name: getattr(m, name) * f[f"muscle{muscle}.{name}"]
                            for name in _MUSCLE_FIELDS})
             muscles[f"muscle{muscle}"] = values
+        assert nominal.length is not None and nominal.target is not None  # PlantParams sets them
         return plant_columns(nominal.mass * f["mass"], nominal.viscosity * f["viscosity"],
                              nominal.length, nominal.target, **muscles)
 

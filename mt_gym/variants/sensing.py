@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from ..checks import is_integer, is_real, require_finite, require_int
 from .blocks import next_in_blocks
 
-__all__: list[str] = []  # internal to the package
+__all__: list[str] = ["NormalDraws", "SensorModel"]
 
 
 @dataclass(frozen=True)
