@@ -49,6 +49,7 @@ from ..checks import require_non_negative_int
 from ..files import RESULTS_ROOT, replace_marked_block, save_figure, write_text_atomic
 from ..record_paths import recorded_path
 from .agents import SHIPPED_AGENTS, ScoredAgent
+from .exported import COMMITTED_POLICIES
 from .robustness import RobustnessConfig
 from .robustness.conditions import INFORMED_REFERENCES
 from .robustness.run import controller_specs
@@ -70,6 +71,10 @@ class CertifyConfig:
     '' for none"""
     controllers: tuple[str, ...] = ()
     """only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"""
+    policies: tuple[str, ...] = COMMITTED_POLICIES
+    """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
+    scored beside the agents; none matching adds none (the default names results/jax's, from
+    the repository's root); --policies alone: none"""
     benchmark_dir: str = "results/benchmark"
     """benchmark outputs whose summary.json gives success and J"""
     robustness_dir: str = "results/robustness"
@@ -95,7 +100,7 @@ class CertifyConfig:
     def robustness_config(self) -> RobustnessConfig:
         """The robustness settings that select the same controllers (and load their agents)."""
         return RobustnessConfig(agents_dir=self.agents_dir, controllers=self.controllers,
-                                threads=self.threads, progress=False)
+                                policies=self.policies, threads=self.threads, progress=False)
 
     def occupied_outputs(self) -> list[str]:
         """The outputs already in ``out_dir``."""

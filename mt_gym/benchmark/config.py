@@ -8,6 +8,7 @@ from ..checks import require_non_negative_int
 from ..files import RESULTS_ROOT
 from .agents import SHIPPED_AGENTS
 from .cases import BENCHMARK_SEED
+from .exported import COMMITTED_POLICIES
 
 __all__ = ["BenchmarkConfig", "AGENT_ALGOS", "check_algos"]
 
@@ -31,6 +32,10 @@ class BenchmarkConfig:
     '' for none; it must hold at least one"""
     algos: tuple[str, ...] = AGENT_ALGOS
     """agent algorithms"""
+    policies: tuple[str, ...] = COMMITTED_POLICIES
+    """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
+    scored beside the agents; none matching adds none (the default names results/jax's, from
+    the repository's root); --policies alone: none"""
     out_dir: str = f"{RESULTS_ROOT}/benchmark"
     """output folder (results/benchmark holds the committed outputs)"""
     optimal_cache: str = f"{RESULTS_ROOT}/optimal_cache"

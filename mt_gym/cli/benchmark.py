@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 from ..benchmark import BenchmarkConfig, run_benchmark
-from .scoring import parse_scoring_config
+from .scoring import parse_scoring_config, scored_policies
 
 __all__ = ["main"]
 
@@ -24,6 +24,6 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"agents_dir: no {'/'.join(config.algos)} agent in "
                              f"{config.agents_dir!r} ({{algo}}/AgonistAntagonist-v0_{{seed}}/); "
                              "--agents-dir '' scores the references only")
-    summary = run_benchmark(config, agents)
+    summary = run_benchmark(config, [*agents, *scored_policies(config.policies)])
     print(json.dumps({k: summary[k] for k in ("n_cases", "wall_time_s")}, indent=None))
     return 0

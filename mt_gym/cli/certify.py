@@ -7,7 +7,7 @@ import json
 import sys
 
 from ..benchmark.certify import CertifyConfig, run_certify
-from .scoring import parse_scoring_config
+from .scoring import parse_scoring_config, with_policies
 
 __all__ = ["main"]
 
@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
         from ..rl.agent import robustness_agents
 
         agents = robustness_agents(config.robustness_config())
-    summary = run_certify(config, agents)
+    summary = run_certify(config, with_policies(agents, config.policies))
     rows = summary["controllers"]
     proved = [r for r in rows if r["certified"]]
     print(json.dumps({"linearisation_proved": len(proved),

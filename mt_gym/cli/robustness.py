@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 from ..benchmark.robustness import RobustnessConfig, run_robustness
-from .scoring import parse_scoring_config
+from .scoring import parse_scoring_config, with_policies
 
 __all__ = ["main"]
 
@@ -19,7 +19,7 @@ def main(argv: list[str] | None = None) -> int:
         from ..rl.agent import robustness_agents
 
         agents = robustness_agents(config)
-    summary = run_robustness(config, agents)
+    summary = run_robustness(config, with_policies(agents, config.policies))
     print(json.dumps({k: summary[k] for k in ("n_cases", "n_results", "n_reused",
                                               "wall_time_s")}))
     return 0

@@ -1,15 +1,19 @@
-"""The flags of the commands that score agents (benchmark, robustness, certify), parsed once."""
+"""The flags of the commands that score agents (benchmark, robustness, certify), parsed once,
+and the exported policies they score beside the agents, loaded once."""
 
 from __future__ import annotations
 
 import dataclasses
-from typing import TypeVar
+import sys
+from collections.abc import Sequence
+from typing import Any, TypeVar
 
 from ..benchmark.agents import require_agents_dir
+from ..benchmark.exported import ExportedPolicy, load_policies
 from ..rl.zoo import resolve_agents_dir
 from .args import parse_dataclass
 
-__all__ = ["parse_scoring_config"]
+__all__ = ["parse_scoring_config", "scored_policies", "with_policies"]
 
 T = TypeVar("T")
 
@@ -21,3 +25,24 @@ def parse_scoring_config(cls: type[T], argv: list[str] | None, prog: str, descri
     config = dataclasses.replace(config, agents_dir=resolve_agents_dir(config.agents_dir))
     require_agents_dir(config.agents_dir)
     return config
+
+
+def scored_policies(patterns: Sequence[str]) -> list[ExportedPolicy]:
+    """The exported policies of ``--policies`` (:func:`mt_gym.benchmark.exported.load_policies`);
+    patterns that match nothing are said on stderr (their rows are absent)."""
+    policies = load_policies(tuple(patterns))
+    if patterns and not policies:
+        print(f"no exported policy matches --policies {' '.join(patterns)} from the working "
+              "directory: no rows for them", file=sys.stderr)
+    return policies
+
+
+def with_policies(agents: dict[str, list[Any]], patterns: Sequence[str]) -> dict[str, list[Any]]:
+    """The robustness run's and certification's agents per env id, with the exported policies
+    of ``patterns`` added to the nominal env's (they were trained on it)."""
+    from ..benchmark.episodes import ENV_ID
+
+    policies = scored_policies(patterns)
+    if policies:
+        agents = {**agents, ENV_ID: [*agents.get(ENV_ID, []), *policies]}
+    return agents

@@ -427,14 +427,18 @@ class AgonistAntagonist:
 
     def step(self, key: jax.Array, state: EnvState, action: Array,
              params: EnvParams | None = None) -> tuple[Array, EnvState, Array, Array, dict]:
-        """One period, and a new episode in place of one that ended (gymnax's auto-reset)."""
+        """One period, and a new episode in place of one that ended (gymnax's auto-reset);
+        ``info`` is :meth:`step_env`'s with ``final_observation``, the step's observation before
+        the reset (as gymnax's). :class:`mt_gym.jax.gymnax_compat.SixValueStep` gives gymnax
+        1.0's ``(obs, state, reward, terminated, truncated, info)``."""
         params = self._default_params if params is None else params
         key_step, key_reset = step_keys(key, params)
         obs_st, state_st, reward, done, info = self.step_env(key_step, state, action, params)
         obs_re, state_re = self.reset_env(key_reset, params)
         state = jax.tree_util.tree_map(lambda a, b: jnp.where(done, a, b), state_re, state_st)
         obs = jnp.where(done, obs_re, obs_st)
-        return obs, state, reward, done, info
+        # gymnax's key: the last observation of an episode that ended (before the reset)
+        return obs, state, reward, done, {**info, "final_observation": obs_st}
 
     # -- the task ---------------------------------------------------------------------------
 

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
 from ..agents import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
+from ..exported import EXPORTED_DEFINITIONS, EXPORTED_FAMILY_LABELS
 
 __all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
 
@@ -50,6 +51,7 @@ DEFINITIONS = {
     "ppo-rand": "PPO (stable-baselines3) on the plain observation, randomised plant",
     "sac": "SAC (stable-baselines3) on the plain observation",
     "sac-rand": "SAC (stable-baselines3) on the plain observation, randomised plant",
+    **EXPORTED_DEFINITIONS,
 }
 _SHORT = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "lqr": "switched LQR",
           "lqr-delay": "LQR + delay predictor", "lqr-track": "tracking LQR, ramp FF",
@@ -59,7 +61,8 @@ _SHORT = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "lqr": "switched LQR",
           "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
           "ppo-residual-history": "PPO residual, excitations seen",
           "ppo-track": "PPO residual, tracking LQR",
-          "ppo-track-history": "PPO res., tracking, history", "sac": "SAC"}
+          "ppo-track-history": "PPO res., tracking, history", "sac": "SAC",
+          **EXPORTED_FAMILY_LABELS}
 #: Display labels (at most about 30 characters, and a suffix for the randomised plant).
 LABELS = {name: label for family, label in _SHORT.items()
           for name, label in ((family, label), (family + _SUFFIX, label + ", rand."))

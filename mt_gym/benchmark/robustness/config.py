@@ -13,14 +13,17 @@ from ...files import RESULTS_ROOT
 from ..agents import SHIPPED_AGENTS
 from ..cases import BENCHMARK_SEED
 from ..config import AGENT_ALGOS, check_algos
+from ..exported import COMMITTED_POLICIES, EXPORTED_FAMILY_LABELS
 from .conditions import CONDITION_NAMES, FAMILY_ORDER, Condition, condition
 
 __all__ = ["RobustnessConfig"]
 
-#: A family of the table, or one agent of an agent family (``ppo-rand-2``).
+#: A family of the table, or one agent of an agent family (``ppo-rand-2``) or one exported
+#: policy (``jax-ppo-1``).
 _CONTROLLER_NAME = re.compile("|".join(
     [re.escape(f) for f in FAMILY_ORDER]
-    + [re.escape(f) + r"-\d+" for f in FAMILY_ORDER if f.split("-")[0] in AGENT_ALGOS]))
+    + [re.escape(f) + r"-\d+" for f in FAMILY_ORDER
+       if f.split("-")[0] in AGENT_ALGOS or f in EXPORTED_FAMILY_LABELS]))
 
 
 @dataclass
@@ -83,6 +86,10 @@ class RobustnessConfig:
     '' for none; it must hold at least one"""
     algos: tuple[str, ...] = AGENT_ALGOS
     """agent algorithms"""
+    policies: tuple[str, ...] = COMMITTED_POLICIES
+    """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
+    scored beside the agents; none matching adds none (the default names results/jax's, from
+    the repository's root); --policies alone: none"""
     randomized: bool = True
     """also the agents trained on AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})"""
     controllers: tuple[str, ...] = ()
