@@ -21,6 +21,7 @@ test: $(STAMP)
 	$(VENV)/bin/ruff check mt_gym baselines tests
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet --site-dir "$$(mktemp -d)"
 	PYTHON=$(abspath $(PY)) tests/packaging/check_wheel.sh
+	PYTHON=$(abspath $(PY)) tests/packaging/check_gymnax.sh
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check mt_gym baselines tests

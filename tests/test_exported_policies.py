@@ -98,8 +98,21 @@ def test_benchmark_cli_takes_policies_and_none(tmp_path, monkeypatch, capsys):
     assert main([*args, "--out-dir", "b", "--policies"]) == 0
     families = json.loads((tmp_path / "b" / "summary.json").read_text())["families"]
     assert not any(f.startswith("jax-") for f in families)
-    assert main([*args, "--out-dir", "c"]) == 0  # the default, from another folder: none
+    capsys.readouterr()
+    # the default patterns from another folder than the repository's root: none, said so
+    assert scored_policies(COMMITTED_POLICIES) == []
     assert "no exported policy matches --policies results/jax" in capsys.readouterr().err
+
+
+def test_agents_dir_empty_means_the_references_only_unless_policies_are_given():
+    from mt_gym.cli.scoring import parse_scoring_config
+
+    def parsed(cls, argv):
+        return parse_scoring_config(cls, argv, "prog", "").policies
+
+    assert parsed(BenchmarkConfig, ["--agents-dir", ""]) == ()
+    assert parsed(RobustnessConfig, ["--agents-dir", "", "--policies", "x.npz"]) == ("x.npz",)
+    assert parsed(BenchmarkConfig, []) == COMMITTED_POLICIES
 
 
 def test_robustness_and_certify_take_them_through_the_same_hook():

@@ -74,7 +74,7 @@ class CertifyConfig:
     policies: tuple[str, ...] = COMMITTED_POLICIES
     """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
     scored beside the agents; none matching adds none (the default names results/jax's, from
-    the repository's root); --policies alone: none"""
+    the repository's root); --policies alone: none; with --agents-dir '' none unless given"""
     benchmark_dir: str = "results/benchmark"
     """benchmark outputs whose summary.json gives success and J"""
     robustness_dir: str = "results/robustness"

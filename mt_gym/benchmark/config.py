@@ -35,7 +35,7 @@ class BenchmarkConfig:
     policies: tuple[str, ...] = COMMITTED_POLICIES
     """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
     scored beside the agents; none matching adds none (the default names results/jax's, from
-    the repository's root); --policies alone: none"""
+    the repository's root); --policies alone: none; with --agents-dir '' none unless given"""
     out_dir: str = f"{RESULTS_ROOT}/benchmark"
     """output folder (results/benchmark holds the committed outputs)"""
     optimal_cache: str = f"{RESULTS_ROOT}/optimal_cache"

@@ -20,10 +20,18 @@ T = TypeVar("T")
 
 def parse_scoring_config(cls: type[T], argv: list[str] | None, prog: str, description: str) -> T:
     """:func:`~mt_gym.cli.args.parse_dataclass`, with ``agents_dir`` resolved (``shipped``:
-    the agents installed with mt_gym) and refused before any work if it is no folder."""
+    the agents installed with mt_gym) and refused before any work if it is no folder.
+
+    ``--agents-dir ''`` scores the references only: without ``--policies`` on the command line
+    it also leaves out the default exported policies (a config without ``policies`` keeps
+    them)."""
     config = parse_dataclass(cls, argv, prog=prog, description=description)
     config = dataclasses.replace(config, agents_dir=resolve_agents_dir(config.agents_dir))
     require_agents_dir(config.agents_dir)
+    args = sys.argv[1:] if argv is None else argv
+    given = any(a == "--policies" or a.startswith("--policies=") for a in args)
+    if not config.agents_dir and not given and hasattr(config, "policies"):
+        config = dataclasses.replace(config, policies=())
     return config
 
 

@@ -89,7 +89,7 @@ class RobustnessConfig:
     policies: tuple[str, ...] = COMMITTED_POLICIES
     """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
     scored beside the agents; none matching adds none (the default names results/jax's, from
-    the repository's root); --policies alone: none"""
+    the repository's root); --policies alone: none; with --agents-dir '' none unless given"""
     randomized: bool = True
     """also the agents trained on AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})"""
     controllers: tuple[str, ...] = ()
