@@ -104,7 +104,7 @@ def test_benchmark_cli_takes_policies_and_none(tmp_path, monkeypatch, capsys):
     assert "no exported policy matches --policies results/jax" in capsys.readouterr().err
 
 
-def test_agents_dir_empty_means_the_references_only_unless_policies_are_given():
+def test_agents_dir_empty_means_the_analytic_controllers_only_unless_policies_are_given():
     from mt_gym.cli.scoring import parse_scoring_config
 
     def parsed(cls, argv):

@@ -5,10 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..checks import require_non_negative_int
-from ..files import RESULTS_ROOT
-from .agents import SHIPPED_AGENTS
+from ..outputs import RESULTS_ROOT
 from .cases import BENCHMARK_SEED
 from .exported import COMMITTED_POLICIES
+from .learned import SHIPPED_AGENTS
 
 __all__ = ["BenchmarkConfig", "AGENT_ALGOS", "check_algos"]
 

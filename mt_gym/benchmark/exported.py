@@ -21,32 +21,16 @@ from typing import Any
 
 from ..controllers.mlp import MLPPolicy
 
-__all__ = ["COMMITTED_POLICIES", "EXPORTED_FAMILY_LABELS", "EXPORTED_DEFINITIONS",
-           "ExportedPolicy", "load_policies"]
+__all__ = ["COMMITTED_POLICIES", "EXPORTED_FAMILIES", "ExportedPolicy", "load_policies"]
 
 #: The commands' default ``--policies``: the committed exported policies, relative to the
 #: working directory (the repository's root; from another folder they match nothing and the
 #: command says so).
 COMMITTED_POLICIES = ("results/jax/ppo/*.npz", "results/jax/bptt/*.npz")
 
-#: Every family an exported policy can belong to (its file name's ``{family}``), with its
-#: label in the tables (at most about 30 characters).
-EXPORTED_FAMILY_LABELS = {
-    "jax-ppo": "PPO in JAX (mt_gym.jax.ppo)",
-    "jax-bptt": "gradient-trained (BPTT), JAX",
-}
-
-#: What each exported family is, listed under the tables.
-EXPORTED_DEFINITIONS = {
-    "jax-ppo": "PPO written in JAX (`mt_gym.jax.ppo`, `baselines/jax_ppo.py`) on the JAX twin of "
-               "the env, its deterministic policy exported to numpy (`MLPPolicy`), 10 ms; its "
-               "seeds train together in one `jit`ted run, so their training time is that "
-               "run's wall time (compilation included)",
-    "jax-bptt": "an MLP with a linear skip trained by backpropagation through the exact plant "
-                "(`mt_gym.jax.bptt`, `baselines/jax_bptt.py`), exported to numpy "
-                "(`MLPPolicy`), 10 ms; training time: the script's wall time (compilation "
-                "included)",
-}
+#: Every family an exported policy can belong to (its file name's ``{family}``); their labels
+#: and definitions are in :data:`mt_gym.benchmark.learned.AGENT_FAMILIES` with the agents'.
+EXPORTED_FAMILIES = ("jax-ppo", "jax-bptt")
 
 
 class ExportedPolicy(MLPPolicy):
@@ -78,13 +62,13 @@ class ExportedPolicy(MLPPolicy):
         ------
         ValueError
             If the name is not ``{family}_{seed}.npz`` with a family of
-            :data:`EXPORTED_FAMILY_LABELS`.
+            :data:`EXPORTED_FAMILIES`.
         """
         path = Path(path)
         family, _, seed = path.stem.rpartition("_")
-        if path.suffix != ".npz" or family not in EXPORTED_FAMILY_LABELS or not seed.isdigit():
+        if path.suffix != ".npz" or family not in EXPORTED_FAMILIES or not seed.isdigit():
             raise ValueError(f"policies: {str(path)!r} is not {{family}}_{{seed}}.npz with a "
-                             f"family of {list(EXPORTED_FAMILY_LABELS)}")
+                             f"family of {list(EXPORTED_FAMILIES)}")
         policy = cls.load(path)
         assert isinstance(policy, ExportedPolicy)
         policy.name = f"{family}-{int(seed)}"
@@ -103,7 +87,7 @@ class ExportedPolicy(MLPPolicy):
 
 def load_policies(patterns: tuple[str, ...] | list[str]) -> list[ExportedPolicy]:
     """The exported policies that ``patterns`` (files or glob patterns) match, by family (in
-    :data:`EXPORTED_FAMILY_LABELS`' order) then seed; a pattern that matches nothing adds none.
+    :data:`EXPORTED_FAMILIES`' order) then seed; a pattern that matches nothing adds none.
 
     Raises
     ------
@@ -113,7 +97,7 @@ def load_policies(patterns: tuple[str, ...] | list[str]) -> list[ExportedPolicy]
     paths = sorted({Path(p) for pattern in patterns
                     for p in (glob.glob(pattern) or ([pattern] if Path(pattern).is_file() else []))})
     policies = [ExportedPolicy.from_file(p) for p in paths]
-    order = {f: i for i, f in enumerate(EXPORTED_FAMILY_LABELS)}
+    order = {f: i for i, f in enumerate(EXPORTED_FAMILIES)}
     policies.sort(key=lambda p: (order[p.config["algo"]], p.config["seed"]))
     names = [p.name for p in policies]
     duplicates = sorted({n for n in names if names.count(n) > 1})

@@ -24,11 +24,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..cost import BenchmarkCost
-from ..files import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
-from .agents import AGENT_FAMILY_LABELS, AgentFiles, agent_family, agent_folder, agent_label
+from ..outputs import atomic_path, locked, replace_marked_block, save_figure, write_text_atomic
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
-from .exported import EXPORTED_DEFINITIONS, EXPORTED_FAMILY_LABELS, ExportedPolicy
+from .exported import ExportedPolicy
+from .learned import AGENT_FAMILIES, AgentFiles, agent_family, agent_folder, agent_label
 from .metrics import METRIC_NAMES
 from .tables import format_number, json_safe, relative_link
 
@@ -44,20 +44,15 @@ AGENTS_BLOCK = "agents"
 #: The first cases of the benchmark on which ``tests/test_benchmark.py`` re-checks the shipped
 #: agents' success against ``agents/README.md``.
 QUICK_CASES = 8
-#: The families of trained agents (:func:`mt_gym.benchmark.agents.agent_family`), then those
-#: of the exported policies (:mod:`mt_gym.benchmark.exported`).
-AGENT_FAMILIES = (*AGENT_FAMILY_LABELS, *EXPORTED_FAMILY_LABELS)
+#: The families of trained agents (:func:`mt_gym.benchmark.learned.agent_family`).
 # The tanh-PD rows run the paper's law, eqs. (15)-(17), with gains and periods that are
 # mt_gym's: the paper's gain table is missing from its text.
 #: Display labels of the families (at most about 30 characters; :data:`DEFINITIONS` says what
 #: each is).
 _LABELS = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "pd-p26-1ms": "tanh-PD, P (26) gains, 1 ms",
            "pd-10ms": "tanh-PD, mt_gym gains, 10 ms", "lqr": "switched LQR",
-           "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
-           "ppo-residual-history": "PPO residual, excitations seen",
-           "ppo-track": "PPO residual, tracking LQR",
-           "ppo-track-history": "PPO res., tracking, history", "sac": "SAC",
-           **EXPORTED_FAMILY_LABELS, "optimal": "optimal bound J*"}
+           **{family: label for family, (label, _) in AGENT_FAMILIES.items()},
+           "optimal": "optimal bound J*"}
 FAMILY_ORDER = tuple(_LABELS)
 
 
@@ -81,10 +76,9 @@ DEFINITIONS = {
     "pd-10ms": lambda: _pd_definition("design", "the env's 10 ms, past the sampled loop's "
                                       "stability limit"),
     "lqr": lambda: "switched full-state LQR on the signed excitation u1 - u2, 10 ms",
-    **{fam: (lambda label=label: label) for fam, label in AGENT_FAMILY_LABELS.items()},
+    **{fam: (lambda text=text: text) for fam, (_, text) in AGENT_FAMILIES.items()},
     "ppo": lambda: "PPO (stable-baselines3) on the plain observation, 10 ms",
     "sac": lambda: "SAC (stable-baselines3) on the plain observation, 10 ms",
-    **{fam: (lambda text=text: text) for fam, text in EXPORTED_DEFINITIONS.items()},
     "optimal": lambda: "the best local optimum IPOPT finds per case, warm-started from the LQR",
 }
 
@@ -233,7 +227,7 @@ def _table(summary: dict[str, Any], columns: tuple[str, ...] = COLUMNS) -> str:
 
 
 def _comparisons(summary: dict[str, Any]) -> list[str]:
-    """Each trained family against the references, in numbers only."""
+    """Each trained family against the analytic controllers, in numbers only."""
     fams = summary["families"]
     out = []
     pd = fams.get("pd-1ms")
@@ -373,7 +367,7 @@ def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> Non
 #: Line colours of the controller families in the figures.
 COLORS = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
           "lqr": "tab:green", "ppo": "tab:orange", "ppo-residual": "tab:red",
-          "ppo-residual-history": "tab:pink", "ppo-track": "tab:brown", "sac": "tab:purple",
+          "ppo-residual-history": "tab:pink", "ppo-residual-track": "tab:brown", "sac": "tab:purple",
           "jax-ppo": "tab:olive", "jax-bptt": "goldenrod", "optimal": "black"}
 
 
@@ -497,7 +491,7 @@ def write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: B
     """Write every output of the benchmark (module docstring of :mod:`mt_gym.benchmark.run`):
     in ``config.out_dir``; with ``config.update_readme``, its benchmark block and, on a full
     run with agents, the agents block of ``{config.agents_dir}/README.md``. The files are
-    written under the folder's lock (:func:`mt_gym.files.locked`): two benchmarks into one
+    written under the folder's lock (:func:`mt_gym.outputs.locked`): two benchmarks into one
     folder leave the complete outputs of one of them, never a mixture."""
     with locked(config.out_dir):
         return _write_outputs(runs, cases, cost, config, agents, wall_time)

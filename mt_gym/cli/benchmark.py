@@ -12,18 +12,18 @@ __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym benchmark`` and ``baselines/benchmark.py``."""
+    """Entry point of ``mt-gym benchmark``."""
     config = parse_scoring_config(BenchmarkConfig, argv, "mt-gym benchmark", __doc__ or "")
     agents = []
     if config.agents_dir:
-        from ..rl.agent import load_agents
+        from ..rl.loading import load_agents
 
         agents = load_agents(config.agents_dir, config.algos, threads=config.threads,
                              trust_pickles=config.trust_pickles)
         if not agents:
             raise ValueError(f"agents_dir: no {'/'.join(config.algos)} agent in "
                              f"{config.agents_dir!r} ({{algo}}/AgonistAntagonist-v0_{{seed}}/); "
-                             "--agents-dir '' scores the references only")
+                             "--agents-dir '' scores the analytic controllers only")
     summary = run_benchmark(config, [*agents, *scored_policies(config.policies)])
     print(json.dumps({k: summary[k] for k in ("n_cases", "wall_time_s")}, indent=None))
     return 0

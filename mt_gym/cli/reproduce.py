@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..files import RESULTS_ROOT
+from ..outputs import RESULTS_ROOT
 from .args import parse_dataclass
 
 __all__ = ["ReproduceConfig", "main", "run"]
@@ -36,7 +36,7 @@ def run(config: ReproduceConfig) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym reproduce`` and ``baselines/reproduce_paper.py``."""
+    """Entry point of ``mt-gym reproduce``."""
     config = parse_dataclass(ReproduceConfig, argv, prog="mt-gym reproduce",
                              description=__doc__ or "")
     figs = run(config)

@@ -12,11 +12,11 @@ __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``mt-gym robustness`` and ``baselines/robustness.py``."""
+    """Entry point of ``mt-gym robustness``."""
     config = parse_scoring_config(RobustnessConfig, argv, "mt-gym robustness", __doc__ or "")
     agents = {}
     if config.agents_dir:
-        from ..rl.agent import robustness_agents
+        from ..rl.loading import robustness_agents
 
         agents = robustness_agents(config)
     summary = run_robustness(config, with_policies(agents, config.policies))

@@ -8,8 +8,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any, TypeVar
 
-from ..benchmark.agents import require_agents_dir
 from ..benchmark.exported import ExportedPolicy, load_policies
+from ..benchmark.learned import require_agents_dir
 from ..rl.zoo import resolve_agents_dir
 from .args import parse_dataclass
 
@@ -22,7 +22,7 @@ def parse_scoring_config(cls: type[T], argv: list[str] | None, prog: str, descri
     """:func:`~mt_gym.cli.args.parse_dataclass`, with ``agents_dir`` resolved (``shipped``:
     the agents installed with mt_gym) and refused before any work if it is no folder.
 
-    ``--agents-dir ''`` scores the references only: without ``--policies`` on the command line
+    ``--agents-dir ''`` scores the analytic controllers only: without ``--policies`` on the command line
     it also leaves out the default exported policies (a config without ``policies`` keeps
     them)."""
     config = parse_dataclass(cls, argv, prog=prog, description=description)

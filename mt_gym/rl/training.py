@@ -8,7 +8,7 @@ exported agent's records, relative to the working directory: :mod:`mt_gym.record
 the end the policy that did best on the validation set
 (:func:`mt_gym.benchmark.cases.validation_states`: highest success rate, then lowest mean
 benchmark cost), or with ``--export final`` the final one, is exported in the zoo layout to
-``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.agent`): written into a temporary
+``{save_dir}/{algo}/{env}_{seed}/`` (see :mod:`mt_gym.rl.loading`): written into a temporary
 folder and renamed into place, so it is complete or absent, all its files from one step; an
 existing agent folder is replaced only with ``--force``. By default runs and agents go under
 ``mt_gym-results/`` in the current folder, never into the shipped ``agents/``.
@@ -26,7 +26,7 @@ so a run killed and resumed ends with the weights of the run left uninterrupted,
 Seeds: ``random``, ``numpy`` and ``torch`` (SB3's ``set_random_seed``), the algorithm, and the
 training envs (``seed + i`` for env ``i``). Torch runs on the CPU with ``threads`` threads.
 
-Run ``mt-gym train --help`` (or ``python baselines/train.py --help``) for the flags.
+Run ``mt-gym train --help`` for the flags.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ import yaml
 from ..benchmark.cases import validation_states
 from ..checks import require_non_negative_int, require_positive_int
 from ..cost import BenchmarkCost
-from ..files import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
+from ..outputs import RESULTS_ROOT, make_unique_dir, replace_folder, write_text_atomic
 from . import ENV_ID
 from .env_factory import check_validation_plants
 from .hyperparams import ACTIVATIONS, ZooHyperparams, default_hyperparams_path, load_hyperparams
@@ -187,7 +187,7 @@ def _export(run_dir: Path, save_dir: Path, env_id: str, record: dict[str, Any],
     """Copy the best policy (``export="final"``: the final one), its statistics (``.pkl`` and
     ``.npz``) and validation curve to the zoo layout and write the zoo's files and the record
     (:mod:`mt_gym.rl.zoo`), into a fresh folder renamed onto ``save_dir``
-    (:func:`mt_gym.files.replace_folder`): the model and its statistics are always the same
+    (:func:`mt_gym.outputs.replace_folder`): the model and its statistics are always the same
     step's, never a stale file left beside. ``best``: :func:`_exports_best` where the caller
     has it already (the record states it), so the checkpoints are digested once."""
     run = run_files(run_dir)

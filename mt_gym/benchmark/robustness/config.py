@@ -9,11 +9,11 @@ from pathlib import Path
 from typing import Any
 
 from ...checks import require_non_negative_int
-from ...files import RESULTS_ROOT
-from ..agents import SHIPPED_AGENTS
+from ...outputs import RESULTS_ROOT
 from ..cases import BENCHMARK_SEED
 from ..config import AGENT_ALGOS, check_algos
-from ..exported import COMMITTED_POLICIES, EXPORTED_FAMILY_LABELS
+from ..exported import COMMITTED_POLICIES, EXPORTED_FAMILIES
+from ..learned import SHIPPED_AGENTS
 from .conditions import CONDITION_NAMES, FAMILY_ORDER, Condition, condition
 
 __all__ = ["RobustnessConfig"]
@@ -23,7 +23,7 @@ __all__ = ["RobustnessConfig"]
 _CONTROLLER_NAME = re.compile("|".join(
     [re.escape(f) for f in FAMILY_ORDER]
     + [re.escape(f) + r"-\d+" for f in FAMILY_ORDER
-       if f.split("-")[0] in AGENT_ALGOS or f in EXPORTED_FAMILY_LABELS]))
+       if f.split("-")[0] in AGENT_ALGOS or f in EXPORTED_FAMILIES]))
 
 
 @dataclass

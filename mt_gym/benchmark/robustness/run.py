@@ -30,18 +30,18 @@ from ...controllers import (
     TrackingLQR,
 )
 from ...cost import BenchmarkCost
-from ...files import write_text_atomic
-from ..agents import ScoredAgent, agent_control_dt, agent_folder, plant_family
+from ...outputs import write_text_atomic
+from ..analytic import analytic_controllers
 from ..cases import BenchmarkCase, first_cases
 from ..episodes import ENV_ID, ProgressLog, run_policy
-from ..references import reference_controllers
+from ..learned import ScoredAgent, agent_control_dt, agent_folder, plant_family
 from ..tables import format_number
 from .conditions import (
     CONDITION_NAMES,
     CONDITIONS,
     FAMILY_ORDER,
     RANDOMIZED_ENV_ID,
-    ROBUSTNESS_REFERENCES,
+    ROBUSTNESS_ANALYTIC,
     Condition,
     base_observation,
     condition,
@@ -84,11 +84,11 @@ def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
                           folder=agent_folder(agent))
 
 
-def reference_specs(config: RobustnessConfig) -> list[ControllerSpec]:
-    """The analytic references of the module docstring that ``config`` selects."""
+def analytic_specs(config: RobustnessConfig) -> list[ControllerSpec]:
+    """The analytic controllers of the module docstring that ``config`` selects."""
     specs = [ControllerSpec(name, name, dt, lambda policy=policy: policy,
                             fingerprint=_digest(repr(policy)))
-             for name, policy, dt in reference_controllers() if name in ROBUSTNESS_REFERENCES]
+             for name, policy, dt in analytic_controllers() if name in ROBUSTNESS_ANALYTIC]
     return [s for s in specs if config.selects(s.name, s.family)]
 
 
@@ -138,7 +138,7 @@ def controller_specs(config: RobustnessConfig,
                      agents: Mapping[str, Sequence[ScoredAgent]] | None = None,
                      ) -> list[ControllerSpec]:
     """The controllers of the module docstring that ``config`` selects, in table order:
-    the references, the informed LQRs (:func:`informed_specs`), then the ``agents`` given per
+    the analytic controllers, the informed LQRs (:func:`informed_specs`), then the ``agents`` given per
     env id (``AgonistAntagonist-v0`` and ``AgonistAntagonistRandomized-v0``), by family then
     seed."""
     agent_specs = [_agent_spec(agent, env_id) for env_id, group in (agents or {}).items()
@@ -146,7 +146,7 @@ def controller_specs(config: RobustnessConfig,
     agent_specs = [s for s in agent_specs if config.selects(s.name, s.family)]
     order = {f: i for i, f in enumerate(FAMILY_ORDER)}
     agent_specs.sort(key=lambda s: (order.get(s.family, len(order)), s.seed or 0))
-    specs = reference_specs(config) + informed_specs(config) + agent_specs
+    specs = analytic_specs(config) + informed_specs(config) + agent_specs
     unmatched = [c for c in config.controllers
                  if not any(c in (s.name, s.family) for s in specs)]
     if unmatched:
@@ -241,7 +241,7 @@ def run_robustness(config: RobustnessConfig,
     ----------
     config : RobustnessConfig
     agents : mapping, optional
-        Env id -> its trained agents (:func:`mt_gym.rl.agent.robustness_agents`), as in
+        Env id -> its trained agents (:func:`mt_gym.rl.loading.robustness_agents`), as in
         :func:`mt_gym.benchmark.run_benchmark`.
 
     Returns

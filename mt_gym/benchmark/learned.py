@@ -1,9 +1,9 @@
 """The narrow hook through which trained agents enter the benchmark.
 
 The benchmark never loads a model itself (that needs torch and stable-baselines3, the ``rl``
-extra): the command line loads the agents with :func:`mt_gym.rl.agent.load_agents` and hands
+extra): the command line loads the agents with :func:`mt_gym.rl.loading.load_agents` and hands
 them over as objects of the :class:`ScoredAgent` protocol, which
-:class:`mt_gym.rl.agent.TrainedAgent` implements. A test may hand over any object with these
+:class:`mt_gym.rl.loading.TrainedAgent` implements. A test may hand over any object with these
 attributes.
 """
 
@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["AGENT_FAMILY_LABELS", "FAMILY_WRAPPERS", "RANDOMIZED_SUFFIX", "SHIPPED_AGENTS",
+__all__ = ["AGENT_FAMILIES", "FAMILY_WRAPPERS", "RANDOMIZED_SUFFIX", "SHIPPED_AGENTS",
            "ScoredAgent", "agent_control_dt", "agent_family", "agent_label", "algo_families",
            "plant_family", "require_agents_dir"]
 
@@ -34,27 +34,43 @@ def require_agents_dir(agents_dir: str) -> None:
 #: The ``env_wrapper`` entries whose agents form a family of their own, and the family's
 #: suffix: a residual on the switched LQR (:class:`mt_gym.rl.wrappers.ResidualLQR`) or on the
 #: tracking LQR (:class:`mt_gym.rl.wrappers.ResidualTrackingLQR`, with the reference in its
-#: observation: ``-track``) is another controller than a policy that acts
+#: observation: ``-residual-track``) is another controller than a policy that acts
 #: alone, whatever algorithm trained it; so is a policy that observes its last excitations
 #: (:class:`mt_gym.rl.wrappers.LastExcitation`: ``-history``, after the residual's suffix).
 FAMILY_WRAPPERS = {"mt_gym.rl.wrappers.ResidualLQR": "-residual",
-                   "mt_gym.rl.wrappers.ResidualTrackingLQR": "-track",
+                   "mt_gym.rl.wrappers.ResidualTrackingLQR": "-residual-track",
                    "mt_gym.rl.wrappers.LastExcitation": "-history"}
 
 
-#: Every family of trained agents, in table order, with its label (the benchmark's and the
-#: robustness run's; there, agents of the randomised env add :data:`RANDOMIZED_SUFFIX`).
-AGENT_FAMILY_LABELS = {
-    "ppo": "PPO",
-    "ppo-residual": "PPO residual on the switched LQR",
-    "ppo-residual-history": "PPO residual on the switched LQR, last excitations observed",
-    "ppo-track": "PPO residual on the tracking LQR, reference observed",
-    "ppo-track-history": "PPO residual on the tracking LQR, reference and last excitations "
-                         "observed",
-    "sac": "SAC",
+#: Every family of trained agents, in table order: its label in the tables (at most about 30
+#: characters, with :data:`RANDOMIZED_SUFFIX`'s label for the randomised plant) and what it is
+#: (listed under the tables; the benchmark's and the robustness run's).
+AGENT_FAMILIES = {
+    "ppo": ("PPO", "PPO (stable-baselines3) on the plain observation"),
+    "ppo-residual": ("PPO residual on LQR", "PPO residual on the switched LQR"),
+    "ppo-residual-history": ("PPO res. on LQR, history",
+                             "PPO residual on the switched LQR, last excitations observed"),
+    "ppo-residual-track": ("PPO res. on tracking LQR",
+                           "PPO residual on the tracking LQR, reference observed"),
+    "ppo-residual-track-history": ("PPO res. tracking, hist.",
+                                   "PPO residual on the tracking LQR, reference and last "
+                                   "excitations observed"),
+    "sac": ("SAC", "SAC (stable-baselines3) on the plain observation"),
+    # exported policies (mt_gym.benchmark.exported: {family}_{seed}.npz, scored in numpy)
+    "jax-ppo": ("PPO in JAX (mt_gym.jax.ppo)",
+                "PPO written in JAX (`mt_gym.jax.ppo`, `baselines/jax_ppo.py`) on the JAX twin "
+                "of the env, its deterministic policy exported to numpy (`MLPPolicy`), 10 ms; "
+                "its seeds train together in one `jit`ted run, so their training time is that "
+                "run's wall time (compilation included)"),
+    "jax-bptt": ("gradient-trained (BPTT), JAX",
+                 "an MLP with a linear skip trained by backpropagation through the exact plant "
+                 "(`mt_gym.jax.bptt`, `baselines/jax_bptt.py`), exported to numpy "
+                 "(`MLPPolicy`), 10 ms; training time: the script's wall time (compilation "
+                 "included)"),
 }
-#: The family suffix and the label's addition for agents of ``AgonistAntagonistRandomized-v0``.
-RANDOMIZED_SUFFIX = ("-rand", ", randomised plant")
+#: The family suffix, the definition's addition and the label's for agents of
+#: ``AgonistAntagonistRandomized-v0``.
+RANDOMIZED_SUFFIX = ("-rand", ", randomised plant", ", rand.")
 
 
 def algo_families(algo: str) -> tuple[str, ...]:
