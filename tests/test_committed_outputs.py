@@ -202,3 +202,33 @@ def test_jax_trained_controller_scores_as_its_summary(tmp_path):
     again = _script("jax_bptt").main(["--rescore", "--out", str(folder)])
     for key in ("cases", "success", "mean_J", "median_J_over_Jstar", "worst_J_over_Jstar"):
         assert again[key] == committed[key], key
+
+
+def test_benchmark_rows_of_the_exported_policies_reproduce():
+    """The exported JAX policies' rows of benchmark.csv (``--policies``, results/jax), scored
+    again on the first cases, bit for bit; over the 60 cases their success and mean J are those
+    the training scripts recorded in results/jax/*/summary.json."""
+    from mt_gym.benchmark.cases import benchmark_cases
+    from mt_gym.benchmark.episodes import run_agent
+    from mt_gym.benchmark.exported import COMMITTED_POLICIES, load_policies
+    from mt_gym.cost import BenchmarkCost
+
+    with open(RESULTS / "benchmark" / "benchmark.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["family"].startswith("jax-")]
+    policies = load_policies(tuple(str(ROOT / p) for p in COMMITTED_POLICIES))
+    assert sorted({r["controller"] for r in rows}) == sorted(p.name for p in policies)
+    committed = {(r["controller"], r["case"]): r for r in rows}
+    cases = benchmark_cases()[:3]
+    for policy in (policies[1], policies[-1]):  # jax-ppo-1, jax-bptt-0
+        run = run_agent(policy, cases, BenchmarkCost())
+        for case, row in zip(cases, run.rows, strict=True):
+            ref = committed[(policy.name, case.name)]
+            assert row["J"] == float(ref["J"]), (policy.name, case.name)
+            assert float(row["success"]) == float(ref["success"]), (policy.name, case.name)
+    recorded = {f"jax-ppo-{r['seed']}": r for r in _json(RESULTS / "jax" / "ppo" / "summary.json")["rows"]}
+    recorded["jax-bptt-0"] = _json(RESULTS / "jax" / "bptt" / "summary.json")
+    for name, record in recorded.items():
+        mine = [r for r in rows if r["controller"] == name]
+        assert len(mine) == record["cases"] == 60, name
+        assert float(np.mean([float(r["J"]) for r in mine])) == record["mean_J"], name
+        assert float(np.mean([float(r["success"]) for r in mine])) == record["success"], name
