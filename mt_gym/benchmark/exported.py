@@ -7,7 +7,7 @@ An exported policy is an ``.npz`` of :class:`mt_gym.controllers.MLPPolicy` weigh
 ``{family}_{seed}.npz`` (``jax-ppo_0.npz``), read without pickle and evaluated in numpy: no JAX
 or torch is needed to score it. The ``summary.json`` beside it (the training script's) gives
 its training wall time. :func:`load_policies` turns file patterns into
-:class:`ExportedPolicy` objects, which are :class:`~mt_gym.benchmark.agents.ScoredAgent`\\ s:
+:class:`ExportedPolicy` objects, each a :class:`~mt_gym.benchmark.learned.ScoredAgent`:
 the three commands take them as they take the zoo agents, named ``{family}-{seed}``
 (``jax-ppo-0``).
 """
@@ -35,7 +35,7 @@ EXPORTED_FAMILIES = ("jax-ppo", "jax-bptt")
 
 class ExportedPolicy(MLPPolicy):
     """An :class:`MLPPolicy` from an exported ``.npz``, with what the benchmarks read of an
-    agent (:class:`~mt_gym.benchmark.agents.ScoredAgent`).
+    agent (:class:`~mt_gym.benchmark.learned.ScoredAgent`).
 
     Attributes
     ----------
