@@ -19,8 +19,9 @@ by :class:`mt_gym.cost.BenchmarkCost` and :func:`mt_gym.benchmark.metrics.episod
 Outputs in ``out_dir`` (each written atomically): ``benchmark.csv`` (one row per controller x
 case), ``benchmark.md`` (summary), ``summary.json``, ``trajectories.npz`` (the paper's case, or
 all cases with ``--save-trajectories all``), ``paper_case.png``, ``cost_vs_bound.png``,
-``learning_curves.png``; and the README block between ``<!-- benchmark:start -->`` and
-``<!-- benchmark:end -->``.
+``learning_curves.png``; ``intervals.md``, ``intervals.json`` and ``performance_profiles.png``
+(the families over their seeds, :mod:`mt_gym.benchmark.intervals`); and the README block
+between ``<!-- benchmark:start -->`` and ``<!-- benchmark:end -->``.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from typing import Any
 from ..cost import BenchmarkCost
 from .analytic import analytic_runs
 from .cases import first_cases
-from .config import BenchmarkConfig
+from .config import OUTPUTS, BenchmarkConfig
 from .episodes import ProgressLog, run_agent, run_optimal
 from .learned import ScoredAgent
 from .report import write_outputs
@@ -55,6 +56,7 @@ def run_benchmark(config: BenchmarkConfig,
     dict
         The summary (also ``summary.json``).
     """
+    config.refuse_existing(OUTPUTS)
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
 

@@ -5,9 +5,9 @@ a common Lyapunov function and a Monte-Carlo region of attraction
 from __future__ import annotations
 
 import json
-import sys
 
 from ..benchmark.certify import CertifyConfig, run_certify
+from ..benchmark.certify.config import OUTPUTS
 from ..benchmark.certify.report import rewrite_report
 from .scoring import parse_scoring_config, with_policies
 
@@ -21,11 +21,7 @@ def main(argv: list[str] | None = None) -> int:
         summary = rewrite_report(config.out_dir, config.update_readme)
         print(json.dumps({"controllers": len(summary["controllers"]), "rewritten": config.out_dir}))
         return 0
-    existing = config.occupied_outputs()
-    if existing and not config.overwrite:  # before loading any agent
-        print(f"mt-gym certify: error: out_dir {config.out_dir} already holds "
-              f"{', '.join(existing)}; pass --overwrite to replace them", file=sys.stderr)
-        return 2
+    config.refuse_existing(OUTPUTS)  # before loading any agent
     agents = {}
     if config.agents_dir:
         from ..rl.loading import robustness_agents

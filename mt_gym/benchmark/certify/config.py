@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 from ...checks import require_non_negative_int
-from ...outputs import RESULTS_ROOT
+from ...outputs import RESULTS_ROOT, ReportOptions
 from ..exported import COMMITTED_POLICIES
 from ..learned import SHIPPED_AGENTS
 from ..robustness import RobustnessConfig
@@ -17,7 +16,7 @@ OUTPUTS = ("certify.md", "certify.png", "summary.json")
 
 
 @dataclass
-class CertifyConfig:
+class CertifyConfig(ReportOptions):
     """Settings of :func:`run_certify` (the flags of ``mt-gym certify``)."""
 
     out_dir: str = f"{RESULTS_ROOT}/certify"
@@ -35,10 +34,6 @@ class CertifyConfig:
     """benchmark outputs whose summary.json gives success and J"""
     robustness_dir: str = "results/robustness"
     """robustness outputs, for the nominal success and J of controllers the benchmark lacks"""
-    overwrite: bool = False
-    """replace existing outputs in out_dir"""
-    update_readme: str = ""
-    """README whose certify block is rewritten ('' to leave it alone)"""
     n_directions: int = 2000
     """states sampled on and inside each level set (at least 10)"""
     seed: int = 0
@@ -63,4 +58,4 @@ class CertifyConfig:
 
     def occupied_outputs(self) -> list[str]:
         """The outputs already in ``out_dir``."""
-        return [name for name in OUTPUTS if (Path(self.out_dir) / name).exists()]
+        return self.existing(OUTPUTS)

@@ -17,7 +17,7 @@ from ...record_paths import recorded_path
 from ..learned import ScoredAgent
 from ..robustness.conditions import INFORMED_CONTROLLERS
 from ..robustness.run import controller_specs
-from .config import CertifyConfig
+from .config import OUTPUTS, CertifyConfig
 from .report import write_report
 
 __all__ = ["certify_controllers", "run_certify"]
@@ -134,10 +134,7 @@ def run_certify(config: CertifyConfig,
         The summary (also ``summary.json``).
     """
     out = Path(config.out_dir)
-    existing = config.occupied_outputs()
-    if existing and not config.overwrite:
-        raise ValueError(f"out_dir {out} already holds {', '.join(existing)}; pass "
-                         "--overwrite (overwrite=True) to replace them")
+    config.refuse_existing(OUTPUTS)
     t0 = time.perf_counter()
 
     def log(text: str) -> None:

@@ -16,7 +16,6 @@ from ..learned import AGENT_FAMILIES, RANDOMIZED_SUFFIX
 
 __all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
 
-RANDOMIZED_ENV_ID = "AgonistAntagonistRandomized-v0"
 #: The benchmark's analytic controllers run here (the PD at 10 ms diverges on the nominal task already).
 ROBUSTNESS_ANALYTIC = ("pd-1ms", "lqr")
 #: The LQR given what a condition adds (:func:`mt_gym.benchmark.robustness.run.informed_specs`):

@@ -30,23 +30,23 @@ from ...controllers import (
     TrackingLQR,
 )
 from ...cost import BenchmarkCost
+from ...ids import ENV_ID, RANDOMIZED_ENV_ID
 from ...outputs import write_text_atomic
 from ..analytic import analytic_controllers
 from ..cases import BenchmarkCase, first_cases
-from ..episodes import ENV_ID, ProgressLog, run_policy
+from ..episodes import ProgressLog, run_policy
 from ..learned import ScoredAgent, agent_control_dt, agent_folder, plant_family
 from ..tables import format_number
 from .conditions import (
     CONDITION_NAMES,
     CONDITIONS,
     FAMILY_ORDER,
-    RANDOMIZED_ENV_ID,
     ROBUSTNESS_ANALYTIC,
     Condition,
     base_observation,
     condition,
 )
-from .config import ControllerSpec, Result, RobustnessConfig
+from .config import OUTPUTS, ControllerSpec, Result, RobustnessConfig
 from .report import unit_stats, write_outputs
 
 __all__ = ["run_robustness"]
@@ -249,6 +249,8 @@ def run_robustness(config: RobustnessConfig,
     dict
         The summary (also ``summary.json``).
     """
+    if not config.resume:
+        config.refuse_existing(OUTPUTS)
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
     # the table's in its order, then the combined ones in the order given
