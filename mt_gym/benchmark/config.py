@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from ..checks import require_non_negative_int
 from ..outputs import RESULTS_ROOT, ReportOptions, readme_option
 from .cases import BENCHMARK_SEED
+from .exported import COMMITTED_POLICIES
 from .learned import SHIPPED_AGENTS
 
 __all__ = ["BenchmarkConfig", "OUTPUTS", "check_algos"]
@@ -35,6 +36,10 @@ class BenchmarkConfig(ReportOptions):
     '' for none; it must hold at least one"""
     algos: tuple[str, ...] = AGENT_ALGOS
     """agent algorithms"""
+    policies: tuple[str, ...] = COMMITTED_POLICIES
+    """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
+    scored beside the agents; none matching adds none (the default names results/jax's, from
+    the repository's root); --policies alone: none; with --agents-dir '' none unless given"""
     out_dir: str = f"{RESULTS_ROOT}/benchmark"
     """output folder (results/benchmark holds the committed outputs)"""
     optimal_cache: str = f"{RESULTS_ROOT}/optimal_cache"

@@ -55,6 +55,17 @@ AGENT_FAMILIES = {
                                    "PPO residual on the tracking LQR, reference and last "
                                    "excitations observed"),
     "sac": ("SAC", "SAC (stable-baselines3) on the plain observation"),
+    # exported policies (mt_gym.benchmark.exported: {family}_{seed}.npz, scored in numpy)
+    "jax-ppo": ("PPO in JAX (mt_gym.jax.ppo)",
+                "PPO written in JAX (`mt_gym.jax.ppo`, `baselines/jax_ppo.py`) on the JAX twin "
+                "of the env, its deterministic policy exported to numpy (`MLPPolicy`), 10 ms; "
+                "its seeds train together in one `jit`ted run, so their training time is that "
+                "run's wall time (compilation included)"),
+    "jax-bptt": ("gradient-trained (BPTT), JAX",
+                 "an MLP with a linear skip trained by backpropagation through the exact plant "
+                 "(`mt_gym.jax.bptt`, `baselines/jax_bptt.py`), exported to numpy "
+                 "(`MLPPolicy`), 10 ms; training time: the script's wall time (compilation "
+                 "included)"),
 }
 #: The family suffix, the definition's addition and the label's for agents of
 #: ``AgonistAntagonistRandomized-v0``.

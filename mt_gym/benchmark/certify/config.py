@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from ...checks import require_non_negative_int
 from ...outputs import RESULTS_ROOT, ReportOptions
+from ..exported import COMMITTED_POLICIES
 from ..learned import SHIPPED_AGENTS
 from ..robustness import RobustnessConfig
 
@@ -26,6 +27,10 @@ class CertifyConfig(ReportOptions):
     '' for none"""
     controllers: tuple[str, ...] = ()
     """only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"""
+    policies: tuple[str, ...] = COMMITTED_POLICIES
+    """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
+    scored beside the agents; none matching adds none (the default names results/jax's, from
+    the repository's root); --policies alone: none; with --agents-dir '' none unless given"""
     benchmark_dir: str = "results/benchmark"
     """benchmark outputs whose summary.json gives success and J"""
     robustness_dir: str = "results/robustness"
@@ -50,7 +55,7 @@ class CertifyConfig(ReportOptions):
     def robustness_config(self) -> RobustnessConfig:
         """The robustness settings that select the same controllers (and load their agents)."""
         return RobustnessConfig(agents_dir=self.agents_dir, controllers=self.controllers,
-                                threads=self.threads, progress=False)
+                                policies=self.policies, threads=self.threads, progress=False)
 
     def occupied_outputs(self) -> list[str]:
         """The outputs already in ``out_dir``."""
