@@ -431,5 +431,4 @@ def test_combined_conditions_get_a_table_of_their_own():
     single, combined = rr.family_table(summary), rr.family_table(summary, combined=True)
     assert "`tracking`" in single and "`tracking+delay`" not in single
     assert "`tracking+delay`" in combined and "`nominal`" not in combined
-    assert rc.DEFAULT_CONDITIONS[-len(rc.TRACKING_COMBINED):] == rc.TRACKING_COMBINED
     assert all(rc.condition(c).env_kwargs["reference"] for c in rc.TRACKING_COMBINED)

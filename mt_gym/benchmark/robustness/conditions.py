@@ -158,11 +158,10 @@ MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")
 #: Joins the conditions of a combined one: ``tracking+f0m1-x0.5``.
 COMBINE = "+"
 #: The moving target together with each mismatch, the noise and the delay: tracking where the
-#: model is wrong or the sensing imperfect (a table of their own in the report).
+#: model is wrong or the sensing imperfect (a table of their own in the report; the committed
+#: study is ``results/robustness/tracking``).
 TRACKING_COMBINED = tuple(f"tracking{COMBINE}{c}" for c in
                           ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5", "noise", "delay"))
-#: The conditions of a default run: the table's, then :data:`TRACKING_COMBINED`.
-DEFAULT_CONDITIONS = (*CONDITION_NAMES, *TRACKING_COMBINED)
 
 
 def condition(name: str) -> Condition:

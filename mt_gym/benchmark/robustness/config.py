@@ -14,7 +14,7 @@ from ..cases import BENCHMARK_SEED
 from ..config import AGENT_ALGOS, check_algos
 from ..exported import COMMITTED_POLICIES, EXPORTED_FAMILIES
 from ..learned import SHIPPED_AGENTS
-from .conditions import DEFAULT_CONDITIONS, FAMILY_ORDER, Condition, condition
+from .conditions import CONDITION_NAMES, FAMILY_ORDER, Condition, condition
 
 __all__ = ["OUTPUTS", "Result", "RobustnessConfig"]
 
@@ -99,10 +99,9 @@ class RobustnessConfig(ReportOptions):
     """also the agents trained on AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})"""
     controllers: tuple[str, ...] = ()
     """only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"""
-    conditions: tuple[str, ...] = DEFAULT_CONDITIONS
-    """conditions to run (the table of mt_gym.benchmark.robustness, then tracking with each
-    mismatch, the noise and the delay); several joined by + run at once, e.g.
-    tracking+f0m1-x0.5"""
+    conditions: tuple[str, ...] = CONDITION_NAMES
+    """conditions to run (the table of mt_gym.benchmark.robustness); several joined by + run
+    at once, e.g. tracking+f0m1-x0.5"""
     out_dir: str = f"{RESULTS_ROOT}/robustness"
     """output folder (results/robustness holds the committed outputs)"""
     update_readme: str = readme_option()
