@@ -10,7 +10,7 @@ from .cases import BENCHMARK_SEED
 from .exported import COMMITTED_POLICIES
 from .learned import SHIPPED_AGENTS
 
-__all__ = ["BenchmarkConfig", "OUTPUTS", "check_algos"]
+__all__ = ["BenchmarkConfig", "OUTPUTS", "ScoringOptions", "check_algos"]
 
 #: The algorithms of the agents the benchmarks load (those ``mt-gym train`` trains).
 AGENT_ALGOS = ("ppo", "sac")
@@ -28,8 +28,9 @@ OUTPUTS = ("benchmark.csv", "benchmark.md", "summary.json")
 
 
 @dataclass
-class BenchmarkConfig(ReportOptions):
-    """Settings of :func:`mt_gym.benchmark.run_benchmark` (the flags of ``mt-gym benchmark``)."""
+class ScoringOptions(ReportOptions):
+    """What the commands that score agents share (benchmark, robustness): which agents and
+    exported policies, on which cases, with how many threads."""
 
     agents_dir: str = SHIPPED_AGENTS
     """folder with {algo}/{env}_{seed}/ agents: 'shipped' for those installed with mt_gym,
@@ -40,23 +41,12 @@ class BenchmarkConfig(ReportOptions):
     """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
     scored beside the agents; none matching adds none (the default names results/jax's, from
     the repository's root); --policies alone: none; with --agents-dir '' none unless given"""
-    out_dir: str = f"{RESULTS_ROOT}/benchmark"
-    """output folder (results/benchmark holds the committed outputs)"""
-    optimal_cache: str = f"{RESULTS_ROOT}/optimal_cache"
-    """cache of the optimal-control solutions (results/benchmark/optimal_cache: the committed)"""
-    optimal: bool = True
-    """include J*, the optimal-control reference (the best local optimum IPOPT finds)"""
-    update_readme: str = readme_option()
-    """README whose benchmark block is rewritten, and then also {agents_dir}/README.md's
-    agents table ('' to leave both alone)"""
     n_random: int = 39
     """random cases (besides the 21 fixed)"""
     seed: int = BENCHMARK_SEED
     """seed of the random cases"""
     max_cases: int = 0
     """use only the first N cases (0: all)"""
-    save_trajectories: str = "paper"
-    """trajectories to save: paper, all or none"""
     progress: bool = True
     """show progress"""
     threads: int = 1
@@ -66,9 +56,29 @@ class BenchmarkConfig(ReportOptions):
     entry that only a pickle holds): pickles can run code, so only for folders you trust"""
 
     def __post_init__(self) -> None:
-        if self.save_trajectories not in ("paper", "all", "none"):
-            raise ValueError("save_trajectories must be 'paper', 'all' or 'none', got "
-                             f"{self.save_trajectories!r}")
         for name in ("n_random", "max_cases"):
             require_non_negative_int(name, getattr(self, name))
         check_algos(self.algos)
+
+
+@dataclass
+class BenchmarkConfig(ScoringOptions):
+    """Settings of :func:`mt_gym.benchmark.run_benchmark` (the flags of ``mt-gym benchmark``)."""
+
+    out_dir: str = f"{RESULTS_ROOT}/benchmark"
+    """output folder (results/benchmark holds the committed outputs)"""
+    optimal_cache: str = f"{RESULTS_ROOT}/optimal_cache"
+    """cache of the optimal-control solutions (results/benchmark/optimal_cache: the committed)"""
+    optimal: bool = True
+    """include J*, the optimal-control reference (the best local optimum IPOPT finds)"""
+    update_readme: str = readme_option()
+    """README whose benchmark block is rewritten, and then also {agents_dir}/README.md's
+    agents table ('' to leave both alone)"""
+    save_trajectories: str = "paper"
+    """trajectories to save: paper, all or none"""
+
+    def __post_init__(self) -> None:
+        if self.save_trajectories not in ("paper", "all", "none"):
+            raise ValueError("save_trajectories must be 'paper', 'all' or 'none', got "
+                             f"{self.save_trajectories!r}")
+        super().__post_init__()

@@ -8,12 +8,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ...checks import require_non_negative_int
-from ...outputs import RESULTS_ROOT, ReportOptions, readme_option
-from ..cases import BENCHMARK_SEED
-from ..config import AGENT_ALGOS, check_algos
-from ..exported import COMMITTED_POLICIES, EXPORTED_FAMILIES
-from ..learned import SHIPPED_AGENTS
+from ...outputs import RESULTS_ROOT, readme_option
+from ..config import AGENT_ALGOS, ScoringOptions
+from ..exported import EXPORTED_FAMILIES
 from .conditions import CONDITION_NAMES, FAMILY_ORDER, Condition, condition
 
 __all__ = ["OUTPUTS", "Result", "RobustnessConfig"]
@@ -82,19 +79,10 @@ OUTPUTS = ("robustness.csv", "robustness.md", "summary.json")
 
 
 @dataclass
-class RobustnessConfig(ReportOptions):
+class RobustnessConfig(ScoringOptions):
     """Settings of :func:`mt_gym.benchmark.robustness.run_robustness` (the flags of
     ``mt-gym robustness``)."""
 
-    agents_dir: str = SHIPPED_AGENTS
-    """folder with {algo}/{env}_{seed}/ agents: 'shipped' for those installed with mt_gym,
-    '' for none; it must hold at least one"""
-    algos: tuple[str, ...] = AGENT_ALGOS
-    """agent algorithms"""
-    policies: tuple[str, ...] = COMMITTED_POLICIES
-    """exported policies ({family}_{seed}.npz files or glob patterns, mt_gym.benchmark.exported)
-    scored beside the agents; none matching adds none (the default names results/jax's, from
-    the repository's root); --policies alone: none; with --agents-dir '' none unless given"""
     randomized: bool = True
     """also the agents trained on AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})"""
     controllers: tuple[str, ...] = ()
@@ -107,27 +95,12 @@ class RobustnessConfig(ReportOptions):
     update_readme: str = readme_option()
     """README whose robustness block is rewritten, and then also {agents_dir}/README.md's
     randomized-agents table ('' to leave both alone)"""
-    n_random: int = 39
-    """random cases (besides the 21 fixed)"""
-    seed: int = BENCHMARK_SEED
-    """seed of the random cases"""
-    max_cases: int = 0
-    """use only the first N cases (0: all)"""
     resume: bool = False
     """reuse the (controller, condition) results of {out_dir}/cache/ whose key matches (and
     rewrite the report there without --overwrite)"""
-    progress: bool = True
-    """show progress"""
-    threads: int = 1
-    """torch CPU threads (for the agents)"""
-    trust_pickles: bool = False
-    """allow agents whose files need unpickling (only vecnormalize.pkl, no .npz, or a model
-    entry that only a pickle holds): pickles can run code, so only for folders you trust"""
 
     def __post_init__(self) -> None:
-        for name in ("n_random", "max_cases"):
-            require_non_negative_int(name, getattr(self, name))
-        check_algos(self.algos)
+        super().__post_init__()
         bogus = [c for c in self.controllers if not _CONTROLLER_NAME.fullmatch(c)]
         if bogus:
             raise ValueError(f"controllers: {bogus} name no controller; give families "

@@ -267,21 +267,29 @@ def _columns(summary: dict[str, Any], combined: bool) -> list[str]:
     return [c for c in summary["conditions"] if (COMBINE in c) == combined]
 
 
-def family_table(summary: dict[str, Any], combined: bool = False) -> str:
-    """Markdown: one row per family, ``success % · mean J [s]`` per single condition (or per
-    combined one); empty without such conditions."""
-    names = _columns(summary, combined)
+def _condition_table(rows: list[tuple[list[str], dict[str, Any]]], head: list[str],
+                     names: list[str]) -> str:
+    """Markdown: ``head`` columns, then ``success % · mean J [s]`` per condition of ``names``,
+    one line per ``(first cells, conditions)`` of ``rows``; a row not run under any of them is
+    left out (combined conditions whose reference it cannot see), and so is a table without
+    conditions."""
     if not names:
         return ""
-    lines = ["| id | controller | seeds | " + " | ".join(f"`{c}`" for c in names) + " |",
-             "|---|---|---|" + "---|" * len(names)]
-    for fam_id, fam in summary["families"].items():
-        cells = [_cell(fam["conditions"].get(c, {})) for c in names]
-        if set(cells) == {"–"}:
-            continue  # not run under these (combined conditions whose reference it cannot see)
-        lines.append(f"| `{fam_id}` | {fam['label']} | {fam['n_seeds']} | "
-                     + " | ".join(cells) + " |")
+    lines = ["| " + " | ".join(head + [f"`{c}`" for c in names]) + " |",
+             "|" + "---|" * (len(head) + len(names))]
+    for first, conditions in rows:
+        cells = [_cell(conditions.get(c, {})) for c in names]
+        if set(cells) != {"–"}:
+            lines.append("| " + " | ".join(first + cells) + " |")
     return "\n".join(lines)
+
+
+def family_table(summary: dict[str, Any], combined: bool = False) -> str:
+    """Markdown: one row per family, ``success % · mean J [s]`` per single condition (or per
+    combined one)."""
+    rows = [([f"`{fam_id}`", fam["label"], str(fam["n_seeds"])], fam["conditions"])
+            for fam_id, fam in summary["families"].items()]
+    return _condition_table(rows, ["id", "controller", "seeds"], _columns(summary, combined))
 
 
 def family_definitions(summary: dict[str, Any]) -> list[str]:
@@ -299,18 +307,10 @@ def family_definitions(summary: dict[str, Any]) -> list[str]:
 
 def controller_table(summary: dict[str, Any], combined: bool = False) -> str:
     """Markdown: one row per controller (each seed), ``success % · mean J [s]`` per single
-    condition (or per combined one); empty without such conditions."""
-    names = _columns(summary, combined)
-    if not names:
-        return ""
-    lines = ["| controller | dt [ms] | " + " | ".join(f"`{c}`" for c in names) + " |",
-             "|---|---|" + "---|" * len(names)]
-    for name, c in summary["controllers"].items():
-        cells = [_cell(c["conditions"].get(k, {})) for k in names]
-        if set(cells) == {"–"}:
-            continue
-        lines.append(f"| {name} | {1e3 * c['control_dt']:g} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    condition (or per combined one)."""
+    rows = [([name, f"{1e3 * c['control_dt']:g}"], c["conditions"])
+            for name, c in summary["controllers"].items()]
+    return _condition_table(rows, ["controller", "dt [ms]"], _columns(summary, combined))
 
 
 def condition_table(summary: dict[str, Any]) -> str:
