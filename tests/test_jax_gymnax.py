@@ -23,6 +23,8 @@ import jax.numpy as jnp  # noqa: E402
 from mt_gym.jax import make  # noqa: E402
 from mt_gym.jax.gymnax_compat import FiveValueStep, SixValueStep  # noqa: E402
 
+from .packaging.compiled_apart import close  # noqa: E402
+
 
 @pytest.fixture(autouse=True)
 def _float64():
@@ -176,17 +178,6 @@ class LogWrapper6(GymnaxWrapper):
 
 
 # -- the checks -----------------------------------------------------------------------------------
-
-def close(a, b) -> None:
-    """Equal flags, and numbers to their type's round-off: the programs compared are compiled
-    apart (XLA may fuse an operation differently, moving the last bit)."""
-    a, b = np.asarray(a), np.asarray(b)
-    if a.dtype.kind == "b":
-        np.testing.assert_array_equal(a, b)
-    else:
-        np.testing.assert_allclose(a, b, rtol=1e-6 if a.dtype == np.float32 else 1e-12,
-                                   atol=1e-30)
-
 
 N_ENVS, STEPS = 3, 40
 # full agonist excitation from 5 mm: the episode terminates within the window, so the

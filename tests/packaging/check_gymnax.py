@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import inspect
 import sys
+from pathlib import Path
 
 import gymnasium
 import gymnax
@@ -36,19 +37,11 @@ jax.config.update("jax_enable_x64", True)
 import mt_gym.jax as mj  # noqa: E402
 from mt_gym.jax.gymnax_compat import SixValueStep  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from compiled_apart import close  # noqa: E402
+
 STEPS, N = 40, 3
 ACTION = jnp.array([1.0, 0.0])  # terminates within the window: auto-resets are exercised
-
-
-def close(a, b) -> None:
-    """Equal flags, and numbers to their type's round-off: the programs compared are compiled
-    apart (XLA may fuse an operation differently, moving the last bit)."""
-    a, b = np.asarray(a), np.asarray(b)
-    if a.dtype.kind == "b":
-        np.testing.assert_array_equal(a, b)
-    else:
-        np.testing.assert_allclose(a, b, rtol=1e-6 if a.dtype == np.float32 else 1e-12,
-                                   atol=1e-30)
 
 
 def say(text: str) -> None:
