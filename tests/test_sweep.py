@@ -36,6 +36,20 @@ def tiny_data(**changes) -> dict:
     return data
 
 
+def tiny_search(tmp_path, search: dict, **changes) -> Path:
+    """A one-seed PPO search of :data:`TINY`'s tiny training, with ``search`` (its seed and
+    space) and ``changes``, written to ``tmp_path/search.yaml``; ray and optuna required."""
+    pytest.importorskip("ray")
+    pytest.importorskip("optuna")
+    data = tiny_data(name="search", algos=["ppo"], seeds=[1], n_timesteps=256,
+                     overrides={"ppo": tiny_data()["overrides"]["ppo"]},
+                     evaluation={"max_cases": 1, "analytic": False},
+                     search={"num_samples": 2, "report_every": 128, **search}, **changes)
+    config = tmp_path / "search.yaml"
+    config.write_text(yaml.safe_dump(data))
+    return config
+
+
 # -- the sweep file ------------------------------------------------------------------------------
 
 def test_importing_mt_gym_and_the_sweep_package_never_imports_ray():
@@ -360,21 +374,14 @@ def test_grid_of_2_algos_x_2_seeds_killed_midway_resumes_without_rerunning(tmp_p
 
 
 def test_search_with_a_failing_variant_reports_it_and_writes_the_best_zoo_file(tmp_path):
-    pytest.importorskip("ray")
-    pytest.importorskip("optuna")
     from mt_gym.rl.hyperparams import load_hyperparams
 
-    data = tiny_data(
-        name="search", algos=["ppo"], seeds=[1], n_timesteps=256,
-        overrides={"ppo": tiny_data()["overrides"]["ppo"]},
+    config = tiny_search(
+        tmp_path, {"grace_period": 1, "seed": 3,
+                   "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]},
+                                     "policy_kwargs.net_arch": {"choice": [[16], [8]]}}}},
         envs=[{"name": "broken", "overrides": {"ppo": {"batch_size": 1, "n_envs": 1}}},
-              {"name": "default"}],
-        evaluation={"max_cases": 1, "analytic": False},
-        search={"num_samples": 2, "report_every": 128, "grace_period": 1, "seed": 3,
-                "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]},
-                                  "policy_kwargs.net_arch": {"choice": [[16], [8]]}}}})
-    config = tmp_path / "search.yaml"
-    config.write_text(yaml.safe_dump(data))
+              {"name": "default"}])
     results = tmp_path / "out"
     rc, out = _finish(_sweep([str(config), "--out-dir", str(results)], tmp_path), timeout=240)
     assert rc == 1, out  # a trial failed; the others ran
@@ -457,22 +464,15 @@ def test_the_sweep_results_the_site_shows_are_the_committed_output_of_the_sweep(
 
 @pytest.mark.slow
 def test_a_resumed_search_keeps_its_finished_samples_and_runs_only_the_rest(tmp_path):
-    pytest.importorskip("ray")
-    pytest.importorskip("optuna")
-    data = tiny_data(
-        name="search", algos=["ppo"], seeds=[1], n_timesteps=256,
-        overrides={"ppo": tiny_data()["overrides"]["ppo"]},
-        evaluation={"max_cases": 1, "analytic": False},
-        search={"num_samples": 2, "report_every": 128, "seed": 1,
-                "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]}}}})
-    config = tmp_path / "search.yaml"
-    config.write_text(yaml.safe_dump(data))
+    config = tiny_search(
+        tmp_path, {"seed": 1, "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]}}}})
     results = tmp_path / "out"
     rc, out = _finish(_sweep([str(config), "--out-dir", str(results)], tmp_path), 240)
     assert rc == 0, out
     first = {k: json.loads((results / "trials" / f"{k}.json").read_text())
              for k in _statuses(results)}
     assert len(first) == 2
+    data = yaml.safe_load(config.read_text())
     data["search"]["num_samples"] = 3
     config.write_text(yaml.safe_dump(data))
     rc, out = _finish(_sweep([str(config), "--out-dir", str(results), "--resume"],
