@@ -16,18 +16,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import mt_gym
+from mt_gym import variants
 from mt_gym.plant import MusculotendonParams, PlantParams
 from mt_gym.task import RewardWeights, TerminationLimits
-from mt_gym.variants import (
-    Disturbance,
-    Fixed,
-    LogUniform,
-    ParameterRandomization,
-    RandomReference,
-    SineReference,
-    StepReference,
-    Uniform,
-)
 
 ENV = "AgonistAntagonist-v0"
 
@@ -50,9 +41,9 @@ ENV = "AgonistAntagonist-v0"
     (dict(params={"weight": 3.8}), "params: unknown field 'weight'"),
     (dict(reward_weights={"error": 1.0, "speed": 0.0}), "reward_weights: unknown field 'speed'"),
     (dict(randomization={}), "randomization={} names no factor"),
-    (dict(randomization=ParameterRandomization.mismatch(mass=1e-9)), "randomization reaches"),
-    (dict(randomization=ParameterRandomization(
-        max_isometric_force=Uniform(0.5, 1e12))), "randomization reaches"),
+    (dict(randomization=variants.ParameterRandomization.mismatch(mass=1e-9)), "randomization reaches"),
+    (dict(randomization=variants.ParameterRandomization(
+        max_isometric_force=variants.Uniform(0.5, 1e12))), "randomization reaches"),
     (dict(observation_delay=10**9), "observation_delay=1000000000 exceeds"),
 ])
 def test_unsimulatable_settings_are_refused_naming_the_field(kwargs, match):
@@ -134,17 +125,17 @@ def test_the_vector_env_refuses_a_time_limit_that_disagrees_with_the_horizon(max
 # --- spec JSON round trip: every registered id and every variant object -----------------------
 
 VARIANTS = {
-    "sine": dict(reference=SineReference(amplitude=0.02, frequency=0.25, phase=0.3)),
-    "step": dict(reference=StepReference(amplitude=-0.02, time=0.5), reset_error=0.05),
-    "random": dict(reference=RandomReference(amplitude=0.03, components=2), reset_error=0.05),
-    "mismatch": dict(randomization=ParameterRandomization.mismatch(mass=2.0)),
-    "muscle mismatch": dict(randomization=ParameterRandomization.mismatch(
+    "sine": dict(reference=variants.SineReference(amplitude=0.02, frequency=0.25, phase=0.3)),
+    "step": dict(reference=variants.StepReference(amplitude=-0.02, time=0.5), reset_error=0.05),
+    "random": dict(reference=variants.RandomReference(amplitude=0.03, components=2), reset_error=0.05),
+    "mismatch": dict(randomization=variants.ParameterRandomization.mismatch(mass=2.0)),
+    "muscle mismatch": dict(randomization=variants.ParameterRandomization.mismatch(
         max_isometric_force=0.5, muscles=(1,))),
-    "randomization": dict(randomization=ParameterRandomization(
-        mass=LogUniform(0.5, 2.0), viscosity=Uniform(0.8, 1.2), max_isometric_force=Fixed(0.9),
+    "randomization": dict(randomization=variants.ParameterRandomization(
+        mass=variants.LogUniform(0.5, 2.0), viscosity=variants.Uniform(0.8, 1.2), max_isometric_force=variants.Fixed(0.9),
         activation_time=None, deactivation_time=None, tendon_slack_length=None)),
-    "impulse": dict(disturbance=Disturbance("impulse", magnitude=0.5, start=0.1)),
-    "noise force": dict(disturbance=Disturbance("noise", magnitude=1.0, duration=1.0)),
+    "impulse": dict(disturbance=variants.Disturbance("impulse", magnitude=0.5, start=0.1)),
+    "noise force": dict(disturbance=variants.Disturbance("noise", magnitude=1.0, duration=1.0)),
     "sensing": dict(observation_noise=(0.01, 0.0, 0.0, 0.0, 0.02, 0.0), observation_delay=2),
     "plant": dict(params=PlantParams(mass=2.0, muscle2=MusculotendonParams(
         max_isometric_force=90.0))),
