@@ -132,7 +132,8 @@ VARIANTS = {
     "muscle mismatch": dict(randomization=variants.ParameterRandomization.mismatch(
         max_isometric_force=0.5, muscles=(1,))),
     "randomization": dict(randomization=variants.ParameterRandomization(
-        mass=variants.LogUniform(0.5, 2.0), viscosity=variants.Uniform(0.8, 1.2), max_isometric_force=variants.Fixed(0.9),
+        mass=variants.LogUniform(0.5, 2.0), viscosity=variants.Uniform(0.8, 1.2),
+        max_isometric_force=variants.Fixed(0.9),
         activation_time=None, deactivation_time=None, tendon_slack_length=None)),
     "impulse": dict(disturbance=variants.Disturbance("impulse", magnitude=0.5, start=0.1)),
     "noise force": dict(disturbance=variants.Disturbance("noise", magnitude=1.0, duration=1.0)),
