@@ -203,7 +203,7 @@ class PredictedObservation(LQRBased):
         self._scale = observation_scale(self.lqr.params)
 
     @property
-    def lqr(self) -> SwitchedLQR:  # type: ignore[override]
+    def lqr(self) -> SwitchedLQR:
         """The controller's LQR: the design plant and period of the prediction."""
         return self.controller.lqr
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,9 +74,10 @@ class SensorModel:
             std: Any = (require_finite("observation_noise", noise),) * 6
         else:
             try:
-                if isinstance(noise, str) or not all(is_real(s) for s in noise):
+                values = cast("Sequence[float]", noise)  # no number (is_real): six, or TypeError
+                if isinstance(values, str) or not all(is_real(s) for s in values):
                     raise TypeError  # "000000" is no six numbers
-                std = tuple(float(s) for s in noise)
+                std = tuple(float(s) for s in values)
             except (TypeError, ValueError):
                 raise ValueError(f"observation_noise must be a number or 6 numbers, "
                                  f"got {noise!r}") from None
