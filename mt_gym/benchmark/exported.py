@@ -21,7 +21,7 @@ from typing import Any
 
 from ..controllers.mlp import MLPPolicy
 
-__all__ = ["COMMITTED_POLICIES", "EXPORTED_FAMILIES", "ExportedPolicy", "load_policies"]
+__all__ = ["COMMITTED_POLICIES", "ExportedPolicy", "load_policies"]
 
 #: The commands' default ``--policies``: the committed exported policies, relative to the
 #: working directory (the repository's root; from another folder they match nothing and the

@@ -14,7 +14,7 @@ from ..ids import ENV_ID
 from ..rl.zoo import resolve_agents_dir
 from .args import parse_dataclass
 
-__all__ = []
+__all__ = ["parse_scoring_config", "scored_policies", "with_policies"]
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance

@@ -8,7 +8,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-__all__ = []
+__all__ = ["Box"]
 
 
 class Box:
