@@ -10,7 +10,7 @@ from .cases import BENCHMARK_SEED
 from .exported import COMMITTED_POLICIES
 from .learned import SHIPPED_AGENTS
 
-__all__ = ["BenchmarkConfig", "OUTPUTS", "ScoringOptions", "check_algos"]
+__all__ = ["BenchmarkConfig", "OUTPUTS", "check_algos"]
 
 #: The algorithms of the agents the benchmarks load (those ``mt-gym train`` trains).
 AGENT_ALGOS = ("ppo", "sac")

@@ -15,7 +15,7 @@ from ...variants import Disturbance, Fixed, ParameterRandomization, SineReferenc
 from ..learned import AGENT_FAMILIES, RANDOMIZED_SUFFIX
 
 __all__ = ["Condition", "CONDITIONS", "base_observation", "condition", "BaseObservation",
-           "CONDITION_NAMES", "DEFAULT_CONDITIONS", "TRACKING_COMBINED"]
+           "CONDITION_NAMES", "TRACKING_COMBINED"]
 
 #: The benchmark's analytic controllers run here (the PD at 10 ms diverges on the nominal task already).
 ROBUSTNESS_ANALYTIC = ("pd-1ms", "lqr")
