@@ -203,7 +203,7 @@ def test_reproduce_end_to_end(tmp_path):
     readme.write_text("head\n<!-- reproduce:start -->\nold\n<!-- reproduce:end -->\ntail\n")
     from mt_gym.cli.reproduce import ReproduceConfig, run
 
-    run(ReproduceConfig(out=str(tmp_path / "out"), quick=True, readme=str(readme)))
+    run(ReproduceConfig(out_dir=str(tmp_path / "out"), quick=True, update_readme=str(readme)))
     out = tmp_path / "out"
     for name in ("fig4_position_error.png", "fig5_u1.png", "fig6_u2.png", "fig7_lyapunov.png",
                  "root_locus.png", "sampled_data.png"):
