@@ -1,14 +1,14 @@
 """How fast the compiled kernel's loops run alone, by compiler flags: the measurement behind the
 Speed section's limit.
 
-Builds ``baselines/kernel_harness.c`` (the loops of ``mt_gym/plant/_kernel_core.h`` with no
-Python) with gcc for this machine's instruction set (``-march=native``; the built kernel picks
-its clone for it alike), once with the kernel's own flags (``_FLAGS`` of ``setup.py``) and once
-with ``-ffast-math``, and runs each ``--rounds`` times interleaved: the exact step of
-``--num-envs`` columns alone, then the whole task loop (clipping, step, termination, reward,
-float32 observation; no autoreset), in millions of columns per second (median and range).
-Where ``objdump`` is found it also counts the instructions of the step's loop function and
-those that address the stack (register spills)::
+Builds ``baselines/kernel_harness.c`` (the loops of ``mt_gym/plant/_kernel_core.h`` and
+``mt_gym/envs/_kernel/task_core.h`` with no Python) with gcc for this machine's instruction set
+(``-march=native``; the built kernel picks its clone for it alike), once with the kernel's own
+flags (``_FLAGS`` of ``setup.py``) and once with ``-ffast-math``, and runs each ``--rounds``
+times interleaved: the exact step of ``--num-envs`` columns alone, then the whole task loop
+(clipping, step, termination, reward, float32 observation; no autoreset), in millions of columns
+per second (median and range). Where ``objdump`` is found it also counts the instructions of the
+step's loop function and those that address the stack (register spills)::
 
     python baselines/kernel_harness.py
 
@@ -51,14 +51,14 @@ def kernel_flags() -> list[str]:
 
 
 def _constants(folder: Path) -> tuple[Path, int]:
-    """The plain task's packed constants (``FusedTask.constants``) in a text file, and the
+    """The plain task's packed constants (``CompiledTask.constants``) in a text file, and the
     episode length."""
-    from mt_gym.envs.fused import FusedTask
+    from mt_gym.envs import compiled
+    from mt_gym.envs.columns import CompiledTask
     from mt_gym.envs.vector import AgonistAntagonistVectorEnv
-    from mt_gym.plant import compiled
 
     env = AgonistAntagonistVectorEnv(1)
-    task = FusedTask(env.config, compiled.kernel(), 1, 1)
+    task = CompiledTask(env.config, compiled.kernel(), 1)
     path = folder / "constants.txt"
     np.savetxt(path, task.constants)
     return path, env.max_episode_steps
@@ -91,7 +91,7 @@ def main(args: Args) -> dict[str, dict[str, list[float]]]:
         for i, (name, flags) in enumerate(builds.items()):
             binaries[name] = folder / f"harness{i}"
             subprocess.run(["gcc", *flags, f"-DN={args.num_envs}", "-I",
-                            str(ROOT / "mt_gym" / "plant"), str(ROOT / "baselines" /
+                            str(ROOT / "mt_gym" / "envs" / "_kernel"), str(ROOT / "baselines" /
                             "kernel_harness.c"), "-o", str(binaries[name])], check=True)
         for _ in range(args.rounds):
             for name, binary in binaries.items():

@@ -45,8 +45,8 @@ class SpeedArgs:
     """Env-steps (sub-envs x steps) per repeat of each vector env; at least 20 steps."""
     sync_max_envs: int = 1024
     """Largest N at which SyncVectorEnv (one Python env per sub-env) is timed."""
-    thread_envs: int = 65536
-    """N of the two-threads-against-one comparison of the native vector env."""
+    large_envs: int = 65536
+    """N of the large-batch comparison of the native vector env (and the JAX env)."""
     variant_envs: int = 4096
     """N of the every-variant-on against plain comparison."""
     train_sizes: tuple[int, ...] = (8, 64)
@@ -130,7 +130,8 @@ ALL_VARIANTS: dict[str, Any] = {
     "disturbance": {"kind": "noise", "magnitude": 1.0}, "observation_noise": 0.01,
     "observation_delay": 2,
 }
-#: The vector table's row of the native env on 2 threads (for N >= 4096).
+#: The vector table's row of the native env on 2 threads, in records made while the kernel had
+#: helper threads (rendered as they were).
 THREADS_ROW = f"{ENV_ID} native, 2 threads"
 #: The variants table's row of the plain env, which its ratios compare with.
 PLAIN_ROW = f"{ENV_ID} native, plain"
@@ -161,20 +162,25 @@ def _normal_draws(n_envs: int, env_steps: int, seed: int) -> Callable[[], float]
     return lambda: _rate(steps * n_envs, run)
 
 
-def _reference_loop(n_envs: int, env_steps: int, seed: int, threads: int = 1
-                    ) -> Callable[[], float] | None:
+def _reference_loop(n_envs: int, env_steps: int, seed: int) -> Callable[[], float] | None:
     """The compiled task loop of the vector env run back to back in C, no Python between the
-    steps (``reference_loop`` in ``mt_gym/plant/_kernel.c``): the fastest this exact step and
-    task run on this machine, against which the env's own rate is a fraction. None without the
-    compiled kernel."""
-    module = compiled.kernel()
+    steps (``reference_loop`` of ``mt_gym/_speed_loop.c``, an extension of its own that only
+    this benchmark loads): the fastest this exact step and task run on this machine, against
+    which the env's own rate is a fraction. None without the compiled modules."""
+    from .envs import compiled as env_compiled
+
+    module = env_compiled.kernel()
+    try:
+        from . import _speed_loop
+    except ImportError:
+        return None
     if module is None:
         return None
-    from .envs.fused import FusedTask
+    from .envs.columns import CompiledTask
     from .envs.vector import AgonistAntagonistVectorEnv, _BlockDraws
 
     env = AgonistAntagonistVectorEnv(n_envs)
-    fused = FusedTask(env.config, module, n_envs, threads)
+    task = CompiledTask(env.config, module, n_envs)
     rng = np.random.default_rng(seed)
     block = _BlockDraws.block_size(n_envs)  # as many start errors per sub-env as the env's
     draws = rng.uniform(-0.1, 0.1, (n_envs, block))
@@ -190,9 +196,9 @@ def _reference_loop(n_envs: int, env_steps: int, seed: int, threads: int = 1
     count = max(env_steps // n_envs, 20)
 
     def run() -> None:
-        module.reference_loop(fused.constants, x, y, actions, restart, draws, block, used, steps,
-                              env.max_episode_steps, obs, costs, reward, charge, terminated,
-                              truncated, n_envs, count, threads)
+        _speed_loop.reference_loop(task.constants, x, y, actions, restart, draws, block, used,
+                                   steps, env.max_episode_steps, obs, costs, reward, charge,
+                                   terminated, truncated, n_envs, count)
 
     return lambda: _rate(count * n_envs, run)
 
@@ -205,31 +211,6 @@ def _ppo(vec_env: Any, timesteps: int, seed: int) -> Callable[[], float]:
                 seed=seed, device="cpu", verbose=0)
     model.learn(total_timesteps=n * model.n_steps)  # warm-up: first rollout, first update
     return lambda: _rate(timesteps, lambda: model.learn(timesteps, reset_num_timesteps=False))
-
-
-def _counted(timed: Callable[[], float], totals: dict[str, int]) -> Callable[[], float]:
-    """``timed``, adding the kernel's pool statistics of each of its runs to ``totals``
-    (:func:`mt_gym.plant.compiled.pool_stats`; nothing where there are none)."""
-    def run() -> float:
-        before = compiled.pool_stats()
-        rate = timed()
-        after = compiled.pool_stats()
-        if before is not None and after is not None:
-            for key, value in after.items():
-                totals[key] = totals.get(key, 0) + value - before[key]
-        return rate
-
-    return run
-
-
-def _split_counted(contestants: dict[str, Callable[[], float]], two: str, one: str
-                   ) -> dict[str, Any]:
-    """Count the kernel's pool statistics of the rows ``two`` (the native env on 2 threads)
-    and ``one`` (on 1) of ``contestants`` (:func:`_counted`), into the dict returned."""
-    split: dict[str, Any] = {"rows": [two, one], "two": {}, "one": {}}
-    contestants[two] = _counted(contestants[two], split["two"])
-    contestants[one] = _counted(contestants[one], split["one"])
-    return split
 
 
 def _measure(contestants: dict[str, Callable[[], float]], repeats: int) -> dict[str, list[float]]:
@@ -277,8 +258,6 @@ def run(args: SpeedArgs) -> dict[str, Any]:
     results["single"] = _summary(_measure(single, args.repeats), ENV_ID)
 
     results["vector"] = {}
-    # the kernel's pool statistics of the native env on 2 threads and 1, per table and N
-    results["pool"] = {"vector": {}, "threads": {}}
     # the JAX env (extra jax) beside the native one from N = 1024 on, its compilation apart
     jax_contestant = _jax_contestant()
     results["jax_compile_s"] = {} if jax_contestant is not None else \
@@ -296,12 +275,6 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         limit = _reference_loop(n, args.vector_env_steps, args.seed)
         if limit is not None:
             contestants["fused C loop (limit)"] = limit
-        if n >= 4096:
-            contestants[THREADS_ROW] = _vector_env(
-                lambda n=n: gym.make_vec(ENV_ID, num_envs=n, num_threads=2), n,
-                args.vector_env_steps, args.seed)
-            results["pool"]["vector"][str(n)] = _split_counted(contestants, THREADS_ROW,
-                                                               f"{ENV_ID} native")
         if n >= 1024 and jax_contestant is not None:
             contestants[JAX_ROW], results["jax_compile_s"][str(n)] = jax_contestant(
                 n, args.vector_env_steps, args.seed)
@@ -312,18 +285,13 @@ def run(args: SpeedArgs) -> dict[str, Any]:
         results["vector"][str(n)] = _summary(
             _measure(contestants, args.repeats), f"{ENV_ID} native")
 
-    n = args.thread_envs
-    threads = {
-        f"{ENV_ID} native, {k} thread{'s' if k > 1 else ''}": _vector_env(
-            lambda k=k: gym.make_vec(ENV_ID, num_envs=n, num_threads=k), n,
-            args.vector_env_steps * 4, args.seed)
-        for k in (2, 1)
-    }
-    results["pool"]["threads"][str(n)] = _split_counted(threads, *threads)  # 2 threads, then 1
+    n = args.large_envs
+    large = {f"{ENV_ID} native": _vector_env(lambda: gym.make_vec(ENV_ID, num_envs=n), n,
+                                             args.vector_env_steps * 4, args.seed)}
     if jax_contestant is not None:
-        threads[JAX_ROW], results["jax_compile_s"][str(n)] = jax_contestant(
+        large[JAX_ROW], results["jax_compile_s"][str(n)] = jax_contestant(
             n, args.vector_env_steps * 4, args.seed)
-    results["threads"] = {str(n): _summary(_measure(threads, args.repeats), next(iter(threads)))}
+    results["large"] = {str(n): _summary(_measure(large, args.repeats), next(iter(large)))}
 
     n = args.variant_envs
     variants = {
@@ -398,8 +366,9 @@ def _noise_bound(variants: dict[str, Any]) -> list[str]:
 
 
 def _threads_over_cartpole(vector: dict[str, Any]) -> list[str]:
-    """The sentence under the vector table: the native env on its helper threads against
-    ``CartPoleVectorEnv`` (which has none), per repeat of the same run, where both were timed."""
+    """The sentence under the vector table, in records made while the kernel had helper
+    threads: the native env on them against ``CartPoleVectorEnv`` (which has none), per repeat
+    of the same run, where both were timed."""
     lines = []
     for n, table in vector.items():
         threaded = table.get(THREADS_ROW)
@@ -415,9 +384,9 @@ def _threads_over_cartpole(vector: dict[str, Any]) -> list[str]:
 
 
 def _thread_split(splits: dict[str, dict[str, Any]]) -> list[str]:
-    """Sentences from the kernel's pool statistics of the native env on 2 threads and on 1
-    (:func:`_split_counted`, per N): the helper's share of the columns, and each thread's time
-    per column against the 1-thread env's."""
+    """Sentences from the kernel's pool statistics of the native env on 2 threads and on 1, per
+    N, in records made while the kernel had helper threads: the helper's share of the columns,
+    and each thread's time per column against the 1-thread env's."""
     lines = []
     for n, split in splits.items():
         two, one = split["two"], split["one"]
@@ -464,7 +433,9 @@ def render_markdown(results: dict[str, Any]) -> str:
         lines += ["", f"The JAX env's compilation, not in its rate: {times}."]
     lines += _threads_over_cartpole(results["vector"])
     lines += _thread_split(results.get("pool", {}).get("vector", {}))
-    for key, title in (("threads", "threads"), ("variants", "variants")):
+    for key, title in (("threads", "threads"), ("large", "large batch"), ("variants", "variants")):
+        if key not in results:  # records before and after the helper threads went
+            continue
         lines += ["", f"| N | {title} | env-steps/s | ours / this |", "|---|---|---|---|"]
         for n, table in results[key].items():
             for name, row in table.items():

@@ -9,12 +9,15 @@ import pytest
 
 from mt_gym.controllers import SwitchedLQR
 from mt_gym.envs import AgonistAntagonistEnv, AgonistAntagonistVectorEnv
+from mt_gym.envs import compiled as env_compiled
+from mt_gym.envs.columns import CompiledTask, NumpyTask
 from mt_gym.plant import ExactStep, PlantParams, StackedExactStep, compiled, exact_step
 from mt_gym.variants import ParameterRandomization
 
 from .conftest import TYPICAL
 
-needs_kernel = pytest.mark.skipif(compiled._module is None, reason="compiled kernel not built")
+needs_kernel = pytest.mark.skipif(compiled._module is None or env_compiled._module is None,
+                                  reason="compiled kernel not built")
 
 #: Every variant on (the tracking task's start error, so that the reference fits).
 ALL_VARIANTS = dict(reset_error=0.05, reference={"kind": "random"}, randomization=True,
@@ -77,9 +80,9 @@ def test_compiled_reference_values_follow_numpys_formula(monkeypatch, components
                                                                            [[6.3]]])
     t = np.concatenate((rng.uniform(0.0, 20.0, n - 1), [signal.step_time[-1]]))  # t = t_s too
     _use_numpy(monkeypatch, False)
-    offset, rate = signal.offset_and_rate(t)
+    offset, rate = env_compiled.offset_and_rate(signal, t)
     _use_numpy(monkeypatch, True)
-    offset_numpy, rate_numpy = signal.offset_and_rate(t)
+    offset_numpy, rate_numpy = env_compiled.offset_and_rate(signal, t)
     np.testing.assert_allclose(offset, offset_numpy, rtol=1e-15, atol=1e-18)
     np.testing.assert_allclose(rate, rate_numpy, rtol=1e-15, atol=1e-18)
     angle = (2 * np.pi) * signal.frequencies * t[:, None] + signal.phases
@@ -222,7 +225,8 @@ def test_without_the_kernel_the_envs_fall_back_to_numpy_and_say_so_once(monkeypa
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # once per process: no second warning
         env = AgonistAntagonistEnv()
-    assert venv._fused is None and env._fused is None
+    assert isinstance(venv._columns.stepper, NumpyTask)
+    assert isinstance(env._columns.stepper, NumpyTask)
     assert "numpy step" in compiled.status()
     obs, _ = venv.reset(seed=0)
     obs, reward, *_ = venv.step(np.full((4, 2), 0.5, dtype=np.float32))
@@ -307,8 +311,6 @@ def test_the_task_step_is_exact_and_the_same_alone_where_a_mode_rate_meets_an_ac
     # has alone (the single env) and the exact step of the numpy path.
     import dataclasses
 
-    from mt_gym.envs.fused import FusedTask
-
     _use_numpy(monkeypatch, False)
     plant = dataclasses.replace(PlantParams(), mass=0.35784594803763853, viscosity=100.0)
     step = ExactStep(plant, 0.01)
@@ -325,14 +327,17 @@ def test_the_task_step_is_exact_and_the_same_alone_where_a_mode_rate_meets_an_ac
     restart[[0, 257, 598]] = True
     start = rng.uniform(-0.1, 0.1, n)
     config = AgonistAntagonistVectorEnv(1, params=plant).config
-    module = compiled.kernel()
+    module = env_compiled.kernel()
 
     def task(columns):
         m = len(columns)
         draws = _StartDraws(start[columns], restart[columns])
-        return FusedTask(config, module, m).step(
-            x[:, columns].copy(), np.ascontiguousarray(actions[columns]), restart[columns].copy(),
-            draws, np.zeros(m, dtype=np.int64), 300)
+        r = CompiledTask(config, module, m).step(
+            x[:, columns].copy(), np.zeros(m, dtype=np.int64),
+            np.ascontiguousarray(actions[columns]), restart[columns].copy(), draws, 300)
+        # every field with the sub-envs on its last axis
+        return (r.x, r.steps, r.obs.T, np.array(r.costs), r.reward, r.charge, r.terminated,
+                r.truncated, r.done)
 
     batch = task(np.arange(n))
     for i in (*close, 0, 1, 257, 598):
@@ -345,89 +350,28 @@ def test_the_task_step_is_exact_and_the_same_alone_where_a_mode_rate_meets_an_ac
                                                                    np.zeros((5, 3)))))
     # a restart's observed error is its reset's, divided in double and then rounded
     scale = AgonistAntagonistVectorEnv(1, params=plant).obs_scale[0]
-    np.testing.assert_array_equal(batch[1][0, restart], (start[restart] / scale).astype(np.float32))
+    np.testing.assert_array_equal(batch[2][0, restart], (start[restart] / scale).astype(np.float32))
     # only the restarts took a start error, one each, their spent blocks refilled first; with
     # blocks of one number, those are spent again after the step, and refilled at once
     for block, refills, used in ((2, 1, restart), (1, 2, np.zeros(n))):
         draws = _StartDraws(start, restart, block)
-        FusedTask(config, module, n).step(x.copy(), actions, restart.copy(), draws,
-                                          np.zeros(n, dtype=np.int64), 300)
+        CompiledTask(config, module, n).step(x.copy(), np.zeros(n, dtype=np.int64), actions,
+                                             restart.copy(), draws, 300)
         assert draws.refilled == np.flatnonzero(restart).tolist() * refills
         np.testing.assert_array_equal(draws.used, used)
 
 
 @needs_kernel
-def test_the_helper_pool_gives_the_same_bits_from_any_caller_and_after_fork(monkeypatch):
-    # The kernel's helper threads join a call only if they are running (_kernel.c, the pool):
-    # whichever thread runs a chunk, the bits are those of one thread; calls from two Python
-    # threads at once are served one after the other; a forked child, which has none of the
-    # parent's helpers, still steps (libgomp's pool would hang there).
-    import multiprocessing
-    import threading
-
-    _use_numpy(monkeypatch, False)
-    n = 8192
-    step = exact_step(PlantParams(), 0.01)
-    rng = np.random.default_rng(4)
-    x = np.zeros((6, n))
-    x[0] = rng.uniform(-0.1, 0.1, n)
-    u = rng.uniform(0, 1, (2, n))
-    alone = compiled.advance_columns(step, x, u, threads=1)
-    results = []
-
-    def call():
-        results.extend(compiled.advance_columns(step, x, u, threads=k) for k in (2, 3, 8) * 20)
-
-    callers = [threading.Thread(target=call) for _ in range(2)]
-    for t in callers:
-        t.start()
-    for t in callers:
-        t.join()
-    assert len(results) == 120
-    for y in results:
-        np.testing.assert_array_equal(y, alone)
-    context = multiprocessing.get_context("fork")
-    with context.Pool(1) as child:
-        y = child.apply_async(compiled.advance_columns, (step, x, u, 4)).get(timeout=60)
-    np.testing.assert_array_equal(y, alone)
-
-
-@needs_kernel
-def test_the_pool_statistics_count_every_column_once(monkeypatch):
-    # what mt-gym bench-env reads to tell a helper that shares the caller's core from one
-    # that gets none: every column of every call is counted once, by its caller or a helper
-    _use_numpy(monkeypatch, False)
-    if compiled.pool_stats() is None:
-        pytest.skip("the kernel is built without helper threads")
-    n = 8192
-    step = exact_step(PlantParams(), 0.01)
-    x, u = np.zeros((6, n)), np.full((2, n), 0.5)
-    for threads in (1, 2):
-        before = compiled.pool_stats()
-        for _ in range(30):
-            compiled.advance_columns(step, x, u, threads=threads)
-        after = compiled.pool_stats()
-        ran = {k: after[k] - before[k] for k in after}
-        assert ran["caller_columns"] + ran["helper_columns"] == 30 * n
-        # time where columns ran, none elsewhere (a helper that is spinning when a call comes
-        # can claim all its chunks before the caller does: on a loaded machine, every call)
-        for who in ("caller", "helper"):
-            assert (ran[f"{who}_ns"] > 0) == (ran[f"{who}_columns"] > 0)
-        if threads == 1:
-            assert ran["helper_columns"] == 0 and ran["caller_columns"] == 30 * n
-
-
-@needs_kernel
 def test_the_limit_loop_of_bench_env_does_the_vector_envs_work(monkeypatch):
-    # reference_loop (the "fused C loop (limit)" of mt-gym bench-env) runs the env's task loop
-    # back to back in C: its steps give the bits of FusedTask.step called step by step with the
-    # same actions and blocks of start errors, autoresets and termination charges included.
-    from mt_gym.envs.fused import FusedTask
-
+    # reference_loop (the "fused C loop (limit)" of mt-gym bench-env, mt_gym._speed_loop) runs
+    # the env's task loop back to back in C: its steps give the bits of CompiledTask.step called
+    # step by step with the same actions and blocks of start errors, autoresets and termination
+    # charges included.
+    speed_loop = pytest.importorskip("mt_gym._speed_loop")
     _use_numpy(monkeypatch, False)
     n, count, block = 300, 40, 64
     venv = AgonistAntagonistVectorEnv(n)
-    module = compiled.kernel()
+    module = env_compiled.kernel()
     rng = np.random.default_rng(3)
     actions = rng.uniform(-0.2, 1.2, (16, n, 2)).astype(np.float32)
     draws = rng.uniform(-0.1, 0.1, (n, block))
@@ -439,18 +383,19 @@ def test_the_limit_loop_of_bench_env_does_the_vector_envs_work(monkeypatch):
     obs = np.empty((6, n), dtype=np.float32)
     costs, reward, charge = np.empty((3, n)), np.empty(n), np.empty(n)
     terminated, truncated = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-    fused = FusedTask(venv.config, module, n)
-    module.reference_loop(fused.constants, x, y, actions, restart, draws, block, used, steps,
-                          venv.max_episode_steps, obs, costs, reward, charge, terminated,
-                          truncated, n, count, 1)
+    fused = CompiledTask(venv.config, module, n)
+    speed_loop.reference_loop(fused.constants, x, y, actions, restart, draws, block, used, steps,
+                              venv.max_episode_steps, obs, costs, reward, charge, terminated,
+                              truncated, n, count)
 
     blocks = _StartDraws(np.zeros(n), np.zeros(n, dtype=bool), block)
     blocks.buffer[:] = draws
     state, done, counts = x0.copy(), np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64)
     ended = 0
     for k in range(count):
-        state, o, c, r, q, te, tr, done = fused.step(state, actions[k % 16], done, blocks, counts,
-                                                     venv.max_episode_steps)
+        state, counts, o, c, r, q, te, tr, done = fused.step(
+            state, counts, actions[k % 16], done, blocks, venv.max_episode_steps)
+        o, c = o.T, np.array(c)
         ended += int(te.sum())
     assert ended > 100 and blocks.refilled == []  # many autoresets, none past a block
     last = x if count % 2 == 0 else y  # the loop swaps its two state arrays every step

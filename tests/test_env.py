@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import mt_gym
 from mt_gym.envs import AgonistAntagonistEnv
-from mt_gym.plant import PlantParams, step
+from mt_gym.plant import PlantParams, exact_step
 from mt_gym.task import RewardWeights
 
 from .conftest import relative_deviation
@@ -94,7 +94,7 @@ def test_step_is_the_exact_plant_step_and_reward_is_the_documented_cost():
     x0 = info["state"]
     u = np.array([0.3, 0.05], dtype=np.float32)
     obs, reward, terminated, truncated, info = env.step(u)
-    expected = step(x0, u.astype(np.float64), 0.01, PlantParams())
+    expected = exact_step(PlantParams(), 0.01)(x0, u.astype(np.float64))
     assert relative_deviation(info["state"], expected) < 1e-13
     scale = env.unwrapped.obs_scale
     np.testing.assert_allclose(obs, (expected / scale).astype(np.float32), rtol=1e-6)

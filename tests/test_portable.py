@@ -138,8 +138,9 @@ def test_numpy_step_is_the_compiled_step_bit_for_bit(dt):
     u = RNG.uniform(0, 1, (2, n))
     one = ExactStep(PlantParams(), dt)
     assert np.array_equal(one.advance_columns(x, u), compiled.advance_columns(one, x, u))
-    floats = np.array([one.advance(tuple(x[:, i]), u[0, i], u[1, i]) for i in range(50)]).T
-    assert np.array_equal(floats, one.advance_columns(x[:, :50], u[:, :50]))
+    alone = np.array([one.advance_columns(x[:, i:i + 1], u[:, i:i + 1])[:, 0]
+                      for i in range(50)]).T
+    assert np.array_equal(alone, one.advance_columns(x[:, :50], u[:, :50]))
     many = StackedExactStep([ExactStep(PlantParams(mass=float(m)), dt)
                              for m in RNG.uniform(0.5, 3.0, n)])
     assert np.array_equal(many.advance_columns(x, u), compiled.advance_columns(many, x, u))
@@ -161,5 +162,6 @@ def test_close_rates_take_the_series_in_both_steps_alike():
     y = step.advance_columns(x, u)
     assert np.all(np.isfinite(y))
     assert np.array_equal(y, compiled.advance_columns(step, x, u))
-    floats = np.array([step.advance(tuple(x[:, i]), u[0, i], u[1, i]) for i in range(0, n, 10)]).T
-    assert np.array_equal(floats, y[:, ::10])
+    alone = np.array([compiled.advance_columns(step, x[:, i:i + 1], u[:, i:i + 1])[:, 0]
+                      for i in range(0, n, 10)]).T
+    assert np.array_equal(alone, y[:, ::10])

@@ -37,8 +37,8 @@ def test_quick_bench_env_writes_a_well_formed_report(tmp_path):
     assert "old" not in text and md.strip() in text and text.endswith("outro\n")
     if importlib.util.find_spec("jax") is None:
         assert results["jax_compile_s"].startswith("skipped")
-    else:  # the JAX env beside the native one in the threads table (N = 2048 when quick)
-        row = results["threads"]["2048"][JAX_ROW]
+    else:  # the JAX env beside the native one in the large-batch table (N = 2048 when quick)
+        row = results["large"]["2048"][JAX_ROW]
         assert row["median_steps_per_s"] > 0 and row["ours_over_this"] > 0
         assert results["jax_compile_s"]["2048"] > 0
         assert "The JAX env's compilation, not in its rate" in md

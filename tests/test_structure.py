@@ -1,13 +1,16 @@
 """The layering of the package, checked on the source: imports run one way, there are no
 import circles, the physics and the controllers know nothing of gymnasium, only the command
-line parses arguments, and the light packages import no heavy extra.
+line parses arguments, the light packages import no heavy extra, the plant's C knows nothing of
+the task, and both envs take one step path.
 
 One walker (:func:`_imports`) reads every module's imports, the lazy ones inside functions
-included; the rules are parametrised over the modules.
+included; the rules are parametrised over the modules. The C sources are read by their
+``#include`` lines (:func:`_includes`).
 """
 
 import ast
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -60,9 +63,21 @@ def _imports(path: pathlib.Path):
                 yield (sub if _is_module(sub) else base), node.lineno
 
 
+def _extensions() -> set[str]:
+    """The compiled modules that setup.py declares (``Extension("mt_gym....", ...)``)."""
+    tree = ast.parse((ROOT.parent / "setup.py").read_text(encoding="utf-8"))
+    return {node.args[0].value for node in ast.walk(tree)
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "Extension"
+            and node.args and isinstance(node.args[0], ast.Constant)}
+
+
+EXTENSIONS = _extensions()
+
+
 def _is_module(name: str) -> bool:
     path = ROOT.parent.joinpath(*name.split("."))
-    return path.with_suffix(".py").is_file() or (path / "__init__.py").is_file()
+    return (path.with_suffix(".py").is_file() or (path / "__init__.py").is_file()
+            or name in EXTENSIONS)
 
 
 def _unit(module: str) -> str | None:
@@ -195,3 +210,98 @@ def test_every_flag_has_help_from_its_docstring():
         docs = attribute_docs(cls)
         missing = [f.name for f in dataclasses.fields(cls) if f.init and not docs.get(f.name)]
         assert not missing, f"{cls.__name__}: no docstring for {missing}"
+
+
+C_SOURCES = sorted(p for p in ROOT.rglob("*") if p.suffix in (".c", ".h"))
+
+
+def _includes(path: pathlib.Path) -> list[pathlib.Path]:
+    """The files that the quoted ``#include`` lines of ``path`` name, resolved as the compiler
+    does (next to ``path`` first, then the include folders of setup.py: ``mt_gym``)."""
+    found = []
+    for name in re.findall(r'^\s*#\s*include\s+"([^"]+)"', path.read_text(encoding="utf-8"), re.M):
+        for folder in (path.parent, ROOT):
+            if (folder / name).is_file():
+                found.append((folder / name).resolve())
+                break
+        else:
+            raise AssertionError(f"{path.relative_to(ROOT)} includes {name}, which is not found")
+    return found
+
+
+def _code(path: pathlib.Path) -> str:
+    """``path``'s C without its comments."""
+    text = re.sub(r"/\*.*?\*/", " ", path.read_text(encoding="utf-8"), flags=re.S)
+    return re.sub(r"//[^\n]*", " ", text)
+
+
+def test_the_c_sources_are_found_and_each_is_built():
+    names = {p.relative_to(ROOT).as_posix() for p in C_SOURCES}
+    assert {"plant/_kernel.c", "plant/_kernel_core.h", "envs/_kernel/task.c",
+            "envs/_kernel/task_core.h", "_speed_loop.c"} <= names
+    setup = (ROOT.parent / "setup.py").read_text(encoding="utf-8")
+    for path in C_SOURCES:
+        if path.suffix == ".c":
+            assert f"mt_gym/{path.relative_to(ROOT).as_posix()}" in setup, path
+
+
+@pytest.mark.parametrize("path", [p for p in C_SOURCES if p.parent == ROOT / "plant"],
+                         ids=lambda p: p.name)
+def test_the_plants_c_includes_nothing_of_the_task(path):
+    """The plant advances the plant: its C includes only its own files (and system headers),
+    and names nothing of rewards, episodes or observations."""
+    for included in _includes(path):
+        assert included.parent == (ROOT / "plant").resolve(), (
+            f"plant/{path.name} includes {included.relative_to(ROOT.resolve())}")
+    words = re.findall(r"\b(reward|terminat\w*|truncat\w*|obs\w*|restart|episode\w*|sin\w*|"
+                       r"T_\w+|task_\w+)\b", _code(path))
+    assert not words, f"plant/{path.name} names {sorted(set(words))}"
+
+
+@pytest.mark.parametrize("path", [p for p in C_SOURCES if p.parent != ROOT / "plant"],
+                         ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_the_c_above_the_plant_includes_downwards(path):
+    """The envs' C builds on the plant's; the speed loop (the benchmark's) on the envs'. None
+    includes a file of a layer above its own."""
+    rank = {"plant": RANK["plant"], "envs": RANK["envs"], "_speed_loop.c": RANK["speed"]}
+
+    def layer(p: pathlib.Path) -> int:
+        return rank[p.resolve().relative_to(ROOT.resolve()).parts[0]]
+
+    for included in _includes(path):
+        assert layer(included) <= layer(path), f"{path.relative_to(ROOT)} includes {included}"
+
+
+def test_the_task_loop_is_written_once_in_the_envs_c():
+    """The task's per-column step, its block loop and the tracking sinusoids are defined in
+    one file, the envs' ``task_core.h``; the modules that run them include it."""
+    for name in ("task_column", "task_block", "kernel_sincos", "clip01"):
+        defined = [p for p in C_SOURCES
+                   if re.search(rf"^KERNEL_INLINE [^;]*\b{name}\(", _code(p), re.M)]
+        assert [p.relative_to(ROOT).as_posix() for p in defined] == ["envs/_kernel/task_core.h"]
+    core = (ROOT / "envs" / "_kernel" / "task_core.h").resolve()
+    for user in (ROOT / "envs" / "_kernel" / "task.c", ROOT / "_speed_loop.c"):
+        assert core in _includes(user)
+
+
+def test_both_envs_take_the_one_step_path():
+    """The single and the vector env build their step from :class:`mt_gym.envs.columns.Columns`
+    and call nothing of the physics or the task themselves: the steppers (numpy, compiled,
+    variants) live in ``columns.py`` only, and only it calls the compiled task step."""
+    names = {"advance_columns", "task_step", "cost_terms", "TerminalRegion", "exact_step",
+             "CompiledTask", "NumpyTask", "VariantTask", "VariantBatch", "make_stepper"}
+    for env in ("agonist_antagonist.py", "vector.py"):
+        tree = ast.parse((ROOT / "envs" / env).read_text(encoding="utf-8"))
+        used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} | {
+            n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)} | {
+            a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) for a in n.names}
+        assert "Columns" in used, env
+        assert not used & names, f"{env} uses {sorted(used & names)}"
+        steps = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
+                 and isinstance(n.func, ast.Attribute) and n.func.attr == "step"
+                 and "columns" in ast.unparse(n.func.value)]
+        assert len(steps) == 1, f"{env}: {len(steps)} calls of the columns' step"
+    for path in (ROOT / "envs").glob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        if path.name != "columns.py":
+            assert ".task_step(" not in text and "class NumpyTask" not in text, path.name

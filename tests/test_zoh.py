@@ -4,11 +4,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from mt_gym.plant import ExactStep, MusculotendonParams, PlantParams, exact_step, step
+from mt_gym.plant import ExactStep, MusculotendonParams, PlantParams, exact_step
 
 from .conftest import TYPICAL, eq14_reference, relative_deviation, stabilising_gain
 
 P = PlantParams()
+
+
+def step(x, u, dt, params):
+    """States as rows (..., 6): ``ExactStep.__call__`` of the cached step."""
+    return exact_step(params, float(dt))(x, u)
 
 
 def _excitation(x, K, noise):
@@ -35,20 +40,21 @@ def test_1000_steps_match_radau_within_1e_8_of_typical_magnitudes(dt):
     noise = rng.uniform(0.0, 0.1, (1000, 2))
     stepper = exact_step(P, dt)
     ours = np.array([0.04, -0.02, 5.0, 3.0, 0.2, 0.1])
-    ref, scalar = ours.copy(), ours.copy()
-    worst = worst_scalar = 0.0
+    ref, column = ours.copy(), ours.copy()
+    worst = worst_column = 0.0
     for k in range(1000):
         # Each trajectory computes its own excitation, so the closed loop keeps both bounded
         # and round-off is not amplified by the open-loop instability.
         ours = stepper(ours, _excitation(ours, K, noise[k]))
-        scalar = np.array(stepper.advance(tuple(scalar), *_excitation(scalar, K, noise[k])))
+        column = stepper.advance_columns(column[:, None],
+                                         _excitation(column, K, noise[k])[:, None])[:, 0]
         ref = _radau(ref, _excitation(ref, K, noise[k]), dt)
         worst = max(worst, float(np.max(np.abs(ours - ref) / TYPICAL)))
-        worst_scalar = max(worst_scalar, float(np.max(np.abs(scalar - ref) / TYPICAL)))
+        worst_column = max(worst_column, float(np.max(np.abs(column - ref) / TYPICAL)))
     assert np.all(np.abs(ref[:2]) < [0.1, 1.0]), "trajectory should stay bounded"
     print(f"dt={dt}: worst scaled deviation from Radau {worst:.2e} (arrays), "
-          f"{worst_scalar:.2e} (floats)")  # shown with pytest -s
-    assert worst <= 1e-8 and worst_scalar <= 1e-8
+          f"{worst_column:.2e} (one column)")  # shown with pytest -s
+    assert worst <= 1e-8 and worst_column <= 1e-8
 
 
 def test_activation_follows_its_closed_form_exponential(rng):
@@ -103,7 +109,8 @@ def test_exact_when_a_mechanical_mode_meets_the_activation_rate():
     stepper = ExactStep(p, 0.01)
     assert stepper._close_pairs, "the coincidence must be detected"
     assert np.max(np.abs(stepper(x, u) - sol.y[:, -1]) / TYPICAL) < 1e-8
-    assert np.max(np.abs(np.array(stepper.advance(tuple(x), *u)) - sol.y[:, -1]) / TYPICAL) < 1e-8
+    column = stepper.advance_columns(x[:, None], u[:, None])[:, 0]
+    assert np.max(np.abs(column - sol.y[:, -1]) / TYPICAL) < 1e-8
 
 
 def test_long_steps_stay_finite_up_to_the_stated_limit_and_are_refused_past_it():
@@ -128,12 +135,16 @@ def test_rejects_bad_step_length():
 @given(st.tuples(st.floats(-0.13, 0.13), st.floats(-3, 3), st.floats(-300, 300),
                  st.floats(-300, 300), st.floats(0, 1), st.floats(0, 1)),
        st.floats(0, 1), st.floats(0, 1), st.sampled_from([1e-4, 1e-3, 1e-2, 0.1]))
-def test_float_evaluation_equals_the_batched_one(x, u1, u2, dt):
+def test_a_column_alone_gives_the_bits_it_has_in_a_batch(x, u1, u2, dt):
+    # the single env is the vector env's one-column case: a column's bits may not depend on
+    # the columns beside it
     stepper = exact_step(P, dt)
-    batched = stepper(np.array(x), np.array([u1, u2]))
-    scale = TYPICAL * max(1.0, float(np.max(np.abs(batched) / TYPICAL)))
-    np.testing.assert_array_less(np.abs(np.array(stepper.advance(x, u1, u2)) - batched) / scale,
-                                 1e-13)
+    rng = np.random.default_rng(0)
+    others = np.vstack((rng.uniform(-0.1, 0.1, (4, 7)), rng.uniform(0, 1, (2, 7))))
+    batch = np.column_stack((others[:, :3], x, others[:, 3:]))
+    u = np.column_stack((rng.uniform(0, 1, (2, 3)), [u1, u2], rng.uniform(0, 1, (2, 4))))
+    alone = stepper.advance_columns(np.array(x)[:, None], np.array([[u1], [u2]]))
+    np.testing.assert_array_equal(alone[:, 0], stepper.advance_columns(batch, u)[:, 3])
 
 
 @settings(max_examples=60, deadline=None)

@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         args.repeats = min(args.repeats, 2)
         args.single_steps, args.vector_sizes, args.vector_env_steps = 500, (1, 64), 2_000
         args.sync_max_envs, args.train_sizes, args.train_steps = 64, (4,), 256
-        args.thread_envs, args.variant_envs = 2048, 64
+        args.large_envs, args.variant_envs = 2048, 64
     results = run(args)
     print(render_markdown(results))
     print(f"wrote {args.out / 'speed.json'} and {args.out / 'speed.md'}")

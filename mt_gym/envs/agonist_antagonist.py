@@ -8,21 +8,18 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from ..plant import PlantParams, compiled, exact_step
-from ..task import (
-    TerminalRegion,
-    cost_terms,
-    observation_scale,
-    to_observation,
-)
+from ..plant import PlantParams
+from ..task import observation_scale
 from ..variants import Variants
+from .columns import Columns, NoDraws
 from .config import EnvConfig, EnvKwargs, check_render_mode, single_spaces
-from .fused import FusedTask
 from .rendering import Renderer
-from .variant_batch import VariantBatch
 
 __all__ = ["AgonistAntagonistEnv"]
 
+#: The single env never restarts a column: it resets itself, from its own generator.
+_NO_RESTART = np.zeros(1, dtype=bool)
+_NO_RESTART.flags.writeable = False
 
 
 class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -178,25 +175,16 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         kw = EnvKwargs.of(kwargs)
         self.config = EnvConfig.create(kw)
         self.render_mode = check_render_mode(kw.render_mode, self.metadata["render_modes"])
-        cfg = self.config
         self.variants = Variants.create(kw)
-        self._batch = VariantBatch(cfg, self.variants, 1) if self.variants.active else None
-        self._step_fn = exact_step(cfg.params, cfg.control_dt)
-        module = compiled.kernel() if self._batch is None else None
-        # The compiled step where built, as the vector env: the same bits in both envs.
-        self._fused = None if module is None else FusedTask(cfg, module, 1, action_shape=(2,))
-        self.obs_scale = observation_scale(cfg.params)
-        self.observation_space, self.action_space = single_spaces(cfg)
-        if self._batch is not None:
-            self.observation_space = self._batch.observation_space
-        self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
-        self._error_scale = float(self.obs_scale[0])
-        self._obs_scale_tuple = tuple(self.obs_scale.tolist())
-        self._x: tuple[float, ...] = ()
-        self._column = np.zeros(6)  # self._x as the kernel's column
-        self._spare = np.zeros(6)
-        self._u = (0.0, 0.0)
-        self._elapsed_steps = 0
+        # the vector env's step with one column (mt_gym.envs.columns): the same bits
+        self._columns = Columns(self.config, self.variants, 1)
+        self._batch = self._columns.batch
+        self.obs_scale = observation_scale(self.config.params)
+        self.observation_space = self._columns.stepper.observation_space
+        _, self.action_space = single_spaces(self.config)
+        self._draws = NoDraws()
+        self._started = False
+        self._action: Any = None  # the last step's action as the step read it (None: zeros)
         self._renderer: Renderer | None = None
         #: The generator the variants' noise stream was last seeded from (VariantBatch.seed).
         self._seeded: np.random.Generator | None = None
@@ -221,101 +209,59 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return self.config.max_episode_steps
 
     @property
+    def _elapsed_steps(self) -> int:
+        return int(self._columns.steps[0])
+
+    @property
     def state(self) -> NDArray[np.float64] | None:
         """Physical state (a copy), or None before the first reset."""
-        return np.array(self._x) if self._x else None
+        return self._columns.x[:, 0].copy() if self._started else None
 
     @property
     def last_action(self) -> NDArray[np.float64]:
         """Excitations applied over the last step, after clipping (zeros after reset)."""
-        return np.array(self._u)
+        if self._action is None:
+            return np.zeros(2)
+        return np.clip(np.asarray(self._action, dtype=np.float64).reshape(2), 0.0, 1.0)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
+        columns = self._columns
         if self._batch is None:
-            self._x = tuple(self.config.initial_state(self.np_random, options).tolist())
+            columns.x = self.config.initial_state(self.np_random, options)[:, None]
+            columns.steps = np.zeros(1, dtype=np.int64)
+            obs = (columns.x[:, 0] / self.obs_scale).astype(np.float32)
         else:
             rng = self.np_random
             if seed is not None or rng is not self._seeded:  # seeded, or a new generator
                 self._batch.seed([0], [rng])
                 self._seeded = rng
             self._batch.reset([0], rng.random((1, self._batch.draws)), options)
-            self._x = tuple(self._batch.x[:, 0].tolist())
-        self._column = np.array(self._x)
-        self._u = (0.0, 0.0)
-        self._elapsed_steps = 0
+            columns.x, columns.steps = self._batch.x, self._batch.steps
+            obs = self._batch.observation()[0]
+        self._started = True
+        self._action = None
         if self.render_mode == "human":
             self.render()
-        return self._observation(False), {"state": np.array(self._x), **self._variant_info()}
+        return obs, {"state": columns.x[:, 0].copy(), **self._variant_info()}
 
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        if not self._x:
+        if not self._started:
             raise gym.error.ResetNeeded("Call reset before step.")
-        if self._fused is not None:
-            return self._step_fused(action)
-        u1, u2 = self.config.check_action_pair(action)
-        cfg = self.config
-        if self._batch is None:
-            # Python floats on the hot path: the same physics and task functions as the vector
-            # env, without numpy's per-call overhead on six numbers.
-            x = self._step_fn.advance(self._x, u1, u2)
-            terminated = not self._region.contains(x[0], x[1], x[2], x[3])
-            c_error, c_velocity, c_effort = cost_terms(
-                x[0], x[1], u1, u2, cfg.reward_weights, self._error_scale
-            )
-        else:
-            columns, ended, costs = self._batch.step(np.array([[u1], [u2]]))
-            x = tuple(columns[:, 0].tolist())
-            terminated = bool(ended[0])
-            c_error, c_velocity, c_effort = (float(c[0]) for c in costs)
-        self._x, self._u = x, (u1, u2)
-        self._elapsed_steps += 1
-        c_termination = float(cfg.termination_cost(self._elapsed_steps)) if terminated else 0.0
-        info: dict[str, Any] = {
-            "cost_error": c_error,
-            "cost_velocity": c_velocity,
-            "cost_effort": c_effort,
-            "cost_termination": c_termination,
-            "state": np.array(x),
-            **self._variant_info(),
-        }
+        columns = self._columns
+        a = columns.stepper.actions(action, (2,))
+        obs, reward, terminated, _, _, info = columns.step(a, _NO_RESTART, self._draws)
+        self._action = a
+        # entry 0 of the vector env's info; the env itself never truncates (HorizonLimit does)
+        info = {key: columns.x[:, 0].copy() if key == "state" else _first(value)
+                for key, value in info.items()}
         if self.render_mode == "human":
             self.render()
-        reward = -(c_error + c_velocity + c_effort + c_termination)
-        return self._observation(terminated), reward, terminated, False, info
-
-    def _step_fused(
-        self, action: Any
-    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        """:meth:`step` of the plain task through the compiled kernel, one column of the vector
-        env's loop: the same reward, termination and ``info``."""
-        fused = self._fused
-        assert fused is not None
-        a = fused.actions(action)
-        x, obs = self._spare, np.empty(6, dtype=np.float32)
-        c_error, c_velocity, c_effort, terminated = fused.step_one(self._column, a, x, obs)
-        self._spare, self._column = self._column, x  # two buffers in turn: no allocation
-        self._x = x_tuple = tuple(x.tolist())
-        u1, u2 = a.tolist()
-        self._u = (min(max(u1, 0.0), 1.0), min(max(u2, 0.0), 1.0))
-        self._elapsed_steps += 1
-        c_termination = float(self.config.termination_cost(self._elapsed_steps)) \
-            if terminated else 0.0
-        info: dict[str, Any] = {
-            "cost_error": c_error,
-            "cost_velocity": c_velocity,
-            "cost_effort": c_effort,
-            "cost_termination": c_termination,
-            "state": np.array(x_tuple),
-        }
-        if self.render_mode == "human":
-            self.render()
-        reward = -(c_error + c_velocity + c_effort + c_termination)
-        return obs, reward, terminated, False, info
+        return obs[0], float(reward[0]), bool(terminated[0]), False, info
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -324,12 +270,12 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 'gym.make("AgonistAntagonist-v0", render_mode="rgb_array")'
             )
             return None
-        if not self._x:
+        if not self._started:
             raise gym.error.ResetNeeded("Call reset before render.")
         if self._renderer is None:
             self._renderer = Renderer(self.params, self.render_mode, self.metadata["render_fps"])
         offset = 0.0 if self._batch is None else float(self._batch.reference_offsets()[0])
-        return self._renderer.draw(self.state, self._u, offset)
+        return self._renderer.draw(self.state, tuple(self.last_action.tolist()), offset)
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -346,10 +292,10 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         gymnasium.error.ResetNeeded
             Before the first reset.
         """
-        if not self._x:
+        if not self._started:
             raise gym.error.ResetNeeded("Call reset before get_state.")
-        return {"x": np.array(self._x), "u": np.array(self._u),
-                "elapsed_steps": self._elapsed_steps,
+        return {"x": self._columns.x[:, 0].copy(), "u": self.last_action,
+                "elapsed_steps": int(self._columns.steps[0]),
                 "np_random": self.np_random.bit_generator.state,
                 "variants": None if self._batch is None else self._batch.get_state()}
 
@@ -359,32 +305,28 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if (state["variants"] is None) != (self._batch is None):
             raise ValueError("set_state: the state is of an env with other variants")
         self.np_random.bit_generator.state = state["np_random"]
+        columns = self._columns
         if self._batch is not None:
             self._batch.set_state(state["variants"])
             self._seeded = self.np_random  # the noise stream continues from the state
-        self._x = tuple(float(v) for v in state["x"])
-        self._column = np.array(self._x)
-        self._u = (float(state["u"][0]), float(state["u"][1]))
-        self._elapsed_steps = int(state["elapsed_steps"])
+        columns.x = np.array(state["x"], dtype=float).reshape(6, 1)
+        columns.steps = np.array([int(state["elapsed_steps"])], dtype=np.int64)
+        self._action = np.array(state["u"], dtype=float)
+        self._started = True
 
     def _variant_info(self) -> dict[str, Any]:
         if self._batch is None:
             return {}
-        return {key: {name: float(v[0]) for name, v in value.items()} if key == "params"
-                else float(value[0]) for key, value in self._batch.info().items()}
-
-    def _observation(self, clip: bool) -> NDArray[np.float32]:
-        if self._batch is not None:
-            return self._batch.observation()[0]
-        if clip:  # only a terminal state can lie outside the observation space
-            return to_observation(np.array(self._x), self.obs_scale, self.observation_space.high)
-        s = self._obs_scale_tuple
-        x = self._x
-        return np.array(
-            (x[0] / s[0], x[1] / s[1], x[2] / s[2], x[3] / s[3], x[4], x[5]), dtype=np.float32
-        )
+        return {key: _first(value) for key, value in self._batch.info().items()}
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None  # pygame surfaces do not pickle
         return state
+
+
+def _first(value: Any) -> Any:
+    """Entry 0 of an ``info`` value of the vector env: a float, or a dict of floats."""
+    if isinstance(value, dict):
+        return {name: float(v[0]) for name, v in value.items()}
+    return float(value[0])

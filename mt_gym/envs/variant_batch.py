@@ -23,6 +23,7 @@ from ..variants import Variants
 from ..variants.randomization import FACTORS, parameter_values
 from ..variants.reference import ReferenceSignal
 from ..variants.sensing import NormalDraws
+from .compiled import offset_and_rate
 from .config import EnvConfig, generator_from_state, single_spaces
 
 __all__: list[str] = []  # internal to the package
@@ -41,8 +42,6 @@ class VariantBatch:
     variants : Variants
     n : int
         Number of sub-envs (columns).
-    threads : int
-        Threads of the compiled exact step (:func:`mt_gym.plant.compiled.advance_columns`).
 
     Attributes
     ----------
@@ -54,7 +53,7 @@ class VariantBatch:
         Each sub-env's plant in this episode.
     """
 
-    def __init__(self, config: EnvConfig, variants: Variants, n: int, threads: int = 1) -> None:
+    def __init__(self, config: EnvConfig, variants: Variants, n: int) -> None:
         variants.check(config.params, config.reset_error)
         if variants.sensor is not None and variants.sensor.delay > config.max_episode_steps:
             raise ValueError(f"observation_delay={variants.sensor.delay} exceeds the episode's "
@@ -63,7 +62,6 @@ class VariantBatch:
         self.config = config
         self.variants = variants
         self.n = n
-        self.threads = threads
         self.obs_scale = observation_scale(config.params)
         #: The single observation space: 6 sensor entries, plus 2 reference ones when tracking.
         self.observation_space, _ = single_spaces(config, tracking=variants.reference is not None)
@@ -171,8 +169,8 @@ class VariantBatch:
             signals = v.reference.signals(uniforms[:, column:column + count])
             self.signal.put(index, signals)
             if self._now is not None:  # at t = 0, as _reference_now would compute them
-                self._now[0][index], self._now[1][index] = signals.offset_and_rate(
-                    np.zeros(index.size))
+                self._now[0][index], self._now[1][index] = offset_and_rate(
+                    signals, np.zeros(index.size))
             column += count
         if self._random_delay:
             assert v.sensor is not None
@@ -224,7 +222,7 @@ class VariantBatch:
             if hit.any():
                 x = x.copy()
                 x[1] += self.disturbance_value / self._mass
-        x = compiled.advance_columns(self._physics, x, u, self.threads)
+        x = compiled.advance_columns(self._physics, x, u)
         if dist is not None and dist.kind != "impulse":
             force = dist.force(k, dt, None if normals is None else normals[:, -1])
             self.disturbance_value = force
@@ -233,7 +231,7 @@ class VariantBatch:
         if v.reference is not None:
             r_now = self._reference_now()[0]
             t_next = (k + 1) * dt
-            self._now = self.signal.offset_and_rate(t_next)
+            self._now = offset_and_rate(self.signal, t_next)
             r_next = self._now[0]
             x[0] += r_next - r_now
         self.x = x
@@ -275,7 +273,7 @@ class VariantBatch:
         """``(r, dr/dt)`` of every sub-env at its current step (computed once per step)."""
         if self._now is None:
             t = self.steps * self.config.control_dt
-            self._now = self.signal.offset_and_rate(t)
+            self._now = offset_and_rate(self.signal, t)
         return self._now
 
     def info(self) -> dict[str, Any]:
@@ -357,8 +355,8 @@ class VariantBatch:
         # an explicit start state must also be feasible for the drawn plant and reference.
         if not options or "state" not in options and "error" not in options:
             return
-        offset = 0.0 if self.variants.reference is None else self.signal.offset(
-            np.zeros(self.n))[index]
+        offset = 0.0 if self.variants.reference is None else offset_and_rate(
+            self.signal, np.zeros(self.n))[0][index]
         for i, r in zip(index, np.broadcast_to(offset, index.shape), strict=True):
             shifted = self.x[:, i].copy()
             shifted[0] -= r

@@ -11,19 +11,14 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from ..checks import require_positive_int
-from ..plant import PlantParams, compiled, exact_step
-from ..task import (
-    TerminalRegion,
-    cost_terms,
-    observation_scale,
-)
+from ..plant import PlantParams
+from ..task import observation_scale
 from ..variants import Variants
 from ..variants.blocks import next_in_blocks, refill_spent
 from .agonist_antagonist import AgonistAntagonistEnv
+from .columns import Columns
 from .config import EnvConfig, EnvKwargs, check_render_mode, generator_from_state, single_spaces
-from .fused import FusedTask
 from .rendering import Renderer
-from .variant_batch import VariantBatch
 
 __all__ = ["AgonistAntagonistVectorEnv"]
 
@@ -50,9 +45,9 @@ class AgonistAntagonistVectorEnv(VectorEnv):
     draws its own plant, reference and noise from its own generator, and ``info`` holds their
     values as arrays over the sub-envs (``info["params"]`` a dict of arrays).
 
-    The step runs in the compiled kernel (:mod:`mt_gym.plant.compiled`) where it is built,
-    else in numpy; both give the same numbers to round-off, and on either path the single env
-    uses the same one.
+    The step is :class:`~mt_gym.envs.columns.Columns`' with ``n = num_envs`` (the single env's
+    is its ``n = 1`` case): in the compiled kernel where it is built, else in numpy; both give
+    the same numbers, and on either path the single env uses the same one.
 
     Parameters
     ----------
@@ -63,8 +58,8 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         value raises ``ValueError`` (the ids register none, so ``gym.make_vec`` passes none
         unless asked).
     num_threads : int
-        Threads of the compiled step (a helper pool; at most one per thousand sub-envs). The
-        results do not depend on it. Ignored by the numpy step.
+        Accepted for compatibility, a positive integer: the step runs on the calling thread
+        (on two shared cores a second thread did not pay), and the results never depended on it.
     **kwargs
         As :class:`AgonistAntagonistEnv`.
     """
@@ -93,35 +88,39 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.render_mode = check_render_mode(kw.render_mode, self.metadata["render_modes"])
         self.num_envs = int(num_envs)
         self.max_episode_steps = int(max_episode_steps)
-        cfg = self.config
-        self._step_fn = exact_step(cfg.params, cfg.control_dt)
-        self.obs_scale = observation_scale(cfg.params)
+        self.obs_scale = observation_scale(self.config.params)
         self.variants = Variants.create(kw)
-        self._batch = VariantBatch(cfg, self.variants, self.num_envs, self.num_threads) \
-            if self.variants.active else None
-        module = compiled.kernel() if self._batch is None else None
-        self._fused = None if module is None else FusedTask(cfg, module, self.num_envs,
-                                                            self.num_threads)
-        self.single_observation_space, self.single_action_space = single_spaces(cfg)
-        if self._batch is not None:
-            self.single_observation_space = self._batch.observation_space
+        self._columns = Columns(self.config, self.variants, self.num_envs)
+        self._batch = self._columns.batch
+        self.single_observation_space = self._columns.stepper.observation_space
+        _, self.single_action_space = single_spaces(self.config)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._region = TerminalRegion.of(cfg.params, cfg.termination_limits)
-        self._obs_low_column = self.single_observation_space.low[:, None]
-        self._obs_high_column = self.single_observation_space.high[:, None]
-        self._error_scale = float(self.obs_scale[0])
-        # States are stored as columns (6, num_envs), the exact step's fast layout.
-        self._x = np.zeros((6, self.num_envs))
         self.last_action = np.zeros((self.num_envs, 2))
-        self._pending_action: tuple[NDArray[np.floating], NDArray[np.intp]] | None = None
-        self.steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._pending_action: tuple[NDArray[np.floating], NDArray[np.bool_]] | None = None
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = []
         # the plain task's start errors, or the uniform numbers of every reset with variants
         self._draws = _BlockDraws(self.config.reset_error,
                                   None if self._batch is None else self._batch.draws)
         self._renderers: list[Renderer] | None = None
+
+    @property
+    def _x(self) -> NDArray[np.float64]:
+        return self._columns.x
+
+    @_x.setter
+    def _x(self, value: NDArray[np.float64]) -> None:
+        self._columns.x = value
+
+    @property
+    def steps(self) -> NDArray[np.int64]:
+        """Control periods since each sub-env's reset."""
+        return self._columns.steps
+
+    @steps.setter
+    def steps(self, value: NDArray[np.int64]) -> None:
+        self._columns.steps = value
 
     @property
     def state(self) -> NDArray[np.float64]:
@@ -135,7 +134,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         if self._pending_action is not None:
             a, restart = self._pending_action
             self._pending_action = None
-            self._last_action = np.clip(a, 0.0, 1.0).astype(np.float64)
+            self._last_action = np.clip(a.reshape(self.num_envs, 2), 0.0, 1.0).astype(np.float64)
             self._last_action[restart] = 0.0
         return self._last_action
 
@@ -179,79 +178,20 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.last_action[mask] = 0.0
         self.steps[mask] = 0
         self.prev_done[mask] = False
-        return self._observation(np.zeros(self.num_envs, dtype=bool)), {"state": self._state_view()}
+        return self._observation(), {"state": self._columns.state_view()}
 
     def step(self, actions: NDArray[np.float32]) -> tuple[
         NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
     ]:
         if not self._rngs:
             raise gym.error.ResetNeeded("Call reset before step.")
-        if self._fused is not None:
-            return self._step_fused(actions)
-        cfg = self.config
-        u = cfg.check_action(actions, (self.num_envs, 2))
-        if self._batch is not None:
-            return self._step_variants(u)
-        u_rows = np.ascontiguousarray(u.T)
-        restart = np.flatnonzero(self.prev_done)
-        if restart.size:
-            u_rows[:, restart] = 0.0
-        x = self._step_fn.advance_columns(self._x, u_rows)
-        self.steps += 1
-        terminated = ~self._region.contains(x[0], x[1], x[2], x[3])
-        truncated = self.steps >= self.max_episode_steps  # as TimeLimit: even if terminated
-        costs = cost_terms(x[0], x[1], u_rows[0], u_rows[1], cfg.reward_weights, self._error_scale)
-        reward, info = self._reward(costs, terminated, truncated, restart)
-        if restart.size:  # NEXT_STEP autoreset of the sub-envs that ended on the last step
-            x[1:, restart] = 0.0
-            x[0, restart] = self._draws.take(restart)
-            self.steps[restart] = 0
-        self._x = x
-        self.last_action = u_rows.T
-        self.prev_done = terminated | truncated
-        info["state"] = self._state_view()
-        return self._observation(terminated), reward, terminated, truncated, info
-
-    def _step_fused(self, actions: Any) -> tuple[
-        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
-    ]:
-        """:meth:`step` of the plain task through the compiled kernel: the same flags, reward,
-        autoreset and ``info``, with the step, termination, costs and observation of
-        :class:`~mt_gym.envs.fused.FusedTask`."""
-        fused = self._fused
-        assert fused is not None
-        a = fused.actions(actions)
+        columns = self._columns
+        a = columns.stepper.actions(actions, (self.num_envs, 2))
         restart = self.prev_done
-        x, obs, costs, reward, charge, terminated, truncated, done = fused.step(
-            self._x, a, restart, self._draws, self.steps, self.max_episode_steps)
-        self._x = x
+        obs, reward, terminated, truncated, done, info = columns.step(a, restart, self._draws)
         self._pending_action = (a.copy(), restart)  # clipped only if last_action is read
         self.prev_done = done
-        info = {"cost_error": costs[0], "cost_velocity": costs[1], "cost_effort": costs[2],
-                "cost_termination": charge, "state": self._state_view()}
-        return obs.T, reward, terminated, truncated, info
-
-    def _reward(self, costs: tuple[Any, Any, Any], terminated: NDArray[np.bool_],
-                truncated: NDArray[np.bool_], restart: NDArray[np.intp],
-                ) -> tuple[NDArray[np.float64], dict[str, Any]]:
-        """Reward and cost terms of a step (``info``), with the termination charge at the
-        current step counts; zeros, and both flags cleared in place, for the sub-envs in
-        ``restart``, which NEXT_STEP-autoreset on this step."""
-        c_error, c_velocity, c_effort = costs
-        c_termination = np.zeros(self.num_envs)
-        ended = np.flatnonzero(terminated)
-        reward = c_error + c_velocity
-        reward += c_effort
-        if ended.size:  # elsewhere c_termination is 0, and adding it would change nothing
-            c_termination[ended] = self.config.termination_cost(self.steps[ended])
-            reward += c_termination
-        np.negative(reward, out=reward)
-        if restart.size:
-            terminated[restart] = truncated[restart] = False
-            for value in (reward, c_error, c_velocity, c_effort, c_termination):
-                value[restart] = 0.0
-        return reward, {"cost_error": c_error, "cost_velocity": c_velocity,
-                        "cost_effort": c_effort, "cost_termination": c_termination}
+        return obs, reward, terminated, truncated, info
 
     def _reset_variants(self, mask: NDArray[np.bool_], options: dict[str, Any]
                         ) -> tuple[NDArray[np.float32], dict[str, Any]]:
@@ -263,31 +203,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.steps = batch.steps
         self.last_action[mask] = 0.0
         self.prev_done[mask] = False
-        return batch.observation(), {"state": self._state_view(), **batch.info()}
-
-    def _step_variants(self, u: NDArray[np.float64]) -> tuple[
-        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
-    ]:
-        """:meth:`step` with variants: the same flags, reward and autoreset, with the physics,
-        termination and costs of the :class:`VariantBatch`."""
-        batch = self._batch
-        assert batch is not None
-        restart = np.flatnonzero(self.prev_done)
-        u[restart] = 0.0
-        u_rows = np.ascontiguousarray(u.T)
-        _, terminated, costs = batch.step(u_rows, restart)
-        self.steps = batch.steps
-        truncated = self.steps >= self.max_episode_steps
-        reward, info = self._reward(costs, terminated, truncated, restart)
-        if restart.size:  # into the states of this step, which nobody holds yet
-            batch.reset(restart, self._draws.take(restart), None, copy_states=False)
-        self._x = batch.x
-        self.steps = batch.steps
-        self.last_action = u
-        self.prev_done = terminated | truncated
-        info["state"] = self._state_view()
-        info.update(batch.info())
-        return batch.observation(), reward, terminated, truncated, info
+        return batch.observation(), {"state": self._columns.state_view(), **batch.info()}
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         if self.render_mode is None:
@@ -366,22 +282,10 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             None if seed is None else seeds[0]
         )
 
-    def _state_view(self) -> NDArray[np.float64]:
-        # Read-only (num_envs, 6) view: every step writes a new state array, so the view
-        # handed out stays valid, and nobody can change the env's state through it.
-        view = self._x.T
-        view.flags.writeable = False
-        return view
-
-    def _observation(self, terminated: NDArray[np.bool_]) -> NDArray[np.float32]:
-        # Divided in float64 and cast, as the single env and the compiled kernel do. Returned
+    def _observation(self) -> NDArray[np.float32]:
+        # A reset's observation, divided in float64 and cast, as the step's; returned
         # transposed (Fortran order, as CartPoleVectorEnv's observation).
-        obs = (self._x / self.obs_scale[:, None]).astype(np.float32)
-        if terminated.any():  # only a terminal state can lie outside the observation space, so
-            # clipping every sub-env changes only those; a terminal state is one exact step from
-            # a non-terminal one, so finite (autoreset follows)
-            np.clip(obs, self._obs_low_column, self._obs_high_column, out=obs)
-        return obs.T
+        return (self._x / self.obs_scale[:, None]).astype(np.float32).T
 
 
 class _BlockDraws:

@@ -7,7 +7,7 @@ from .dynamics import STATE_NAMES, STATE_UNITS, dynamics
 from .linearize import jacobian, pd_linearization
 from .params import MusculotendonParams, PlantParams
 from .stacked import StackedExactStep
-from .zoh import ExactStep, exact_step, step
+from .zoh import ExactStep, exact_step
 
 __all__ = ["STATE_NAMES", "STATE_UNITS", "ExactStep", "MusculotendonParams", "PlantParams",
-           "StackedExactStep", "dynamics", "exact_step", "jacobian", "pd_linearization", "step"]
+           "StackedExactStep", "dynamics", "exact_step", "jacobian", "pd_linearization"]

@@ -1,22 +1,19 @@
 """The compiled exact step, where it is built, and the numpy step otherwise.
 
 ``mt_gym.plant._kernel`` (C: ``_kernel.c`` and ``_kernel_core.h`` next to this file, built by
-``pip install`` where a C compiler is found) evaluates the same affine map as
-:meth:`ExactStep.advance_columns <mt_gym.plant.zoh.ExactStep.advance_columns>` and
-:meth:`StackedExactStep.advance_columns <mt_gym.plant.stacked.StackedExactStep.advance_columns>`,
-from the constants of the same :class:`~mt_gym.plant.zoh.ExactStep` (packed here, derived
-nowhere else), in one vectorised loop over the columns, optionally on several threads. The
-numpy methods stay the reference and the fallback: without the kernel, or with the environment
-variable ``MT_GYM_KERNEL=numpy``, :func:`advance_columns` is those methods, and the first call
-without a built kernel warns once. (The kernel holds one other loop, the tracking references'
-``r`` and ``ṙ`` of :meth:`ReferenceSignal.offset_and_rate
-<mt_gym.variants.reference.ReferenceSignal.offset_and_rate>`, with numpy as its fallback too.)
+``pip install`` where a C compiler is found) evaluates the affine map of
+:func:`mt_gym.plant.zoh.advance_columns` (one plant, or a plant per column), from the constants
+of the same :class:`~mt_gym.plant.zoh.ExactStep` (packed here, derived nowhere else), in one
+vectorised loop over the columns. It advances the plant only; the envs' compiled step
+(``mt_gym/envs/_kernel/``) includes the same loop. The numpy functions stay the reference and
+the fallback: without the kernel, or with the environment variable ``MT_GYM_KERNEL=numpy``,
+:func:`advance_columns` is those functions, and the first call without a built kernel warns
+once.
 
-The two agree to round-off (``tests/test_compiled.py``: 1e-12 relative over 1000 steps); they
-are not bit-identical, since the kernel's exponential and its order of summation in the affine
-map are its own. Every column's result is the same whatever the batch and the instruction set,
-so a sub-env of the vector env and the single env give the same bits on either path as long as
-both use the same one.
+The two give the same bits (``tests/test_portable.py``): the numpy step does the kernel's
+operations in the kernel's order, with :mod:`mt_gym.portable`'s exponential. Every column's
+result is the same whatever the batch and the instruction set, so a sub-env of the vector env
+and the single env give the same bits on either path.
 """
 
 from __future__ import annotations
@@ -32,7 +29,7 @@ from numpy.typing import NDArray
 from .stacked import StackedExactStep
 from .zoh import ExactStep
 
-__all__ = ["ENV_VAR", "advance_columns", "kernel", "pack", "pool_stats", "status"]
+__all__ = ["ENV_VAR", "advance_columns", "kernel", "numpy_forced", "pack", "status"]
 
 #: Environment variable: ``numpy`` makes every env use the numpy step even where the kernel is
 #: built (the tests run the envs both ways).
@@ -50,11 +47,16 @@ _warned = False
 _packed: weakref.WeakKeyDictionary[ExactStep, NDArray[np.float64]] = weakref.WeakKeyDictionary()
 
 
+def numpy_forced() -> bool:
+    """True where ``MT_GYM_KERNEL=numpy`` asks for the numpy step."""
+    return os.environ.get(ENV_VAR, "").strip().lower() == "numpy"
+
+
 def kernel() -> ModuleType | None:
     """The compiled module, or None where the numpy step is to be used: ``MT_GYM_KERNEL=numpy``,
     or the kernel is not built (then a ``RuntimeWarning`` says so, once per process)."""
     global _warned
-    if os.environ.get(ENV_VAR, "").strip().lower() == "numpy":
+    if numpy_forced():
         return None
     if _module is None and not _warned:
         _warned = True
@@ -69,21 +71,11 @@ def kernel() -> ModuleType | None:
 
 def status() -> str:
     """One line saying which step the envs use and why (for reports and ``bench-env``)."""
-    if os.environ.get(ENV_VAR, "").strip().lower() == "numpy":
+    if numpy_forced():
         return f"numpy step ({ENV_VAR}=numpy)"
     if _module is None:
         return f"numpy step (compiled kernel not built: {_import_error})"
-    threads = "helper threads" if _module.info()["threads"] else "one thread, no helper threads"
-    return f"compiled kernel ({threads})"
-
-
-def pool_stats() -> dict[str, int] | None:
-    """What the kernel's loops ran since it loaded: ``caller_columns``, ``caller_ns`` (by the
-    calling threads) and ``helper_columns``, ``helper_ns`` (by its helper threads), columns
-    and nanoseconds inside the loops; None where the kernel is not used or has no threads.
-    ``mt-gym bench-env`` reports the helpers' share and each thread's time per column."""
-    module = kernel()
-    return None if module is None else module.pool_stats()
+    return "compiled kernel (one thread)"
 
 
 def pack(step: ExactStep) -> NDArray[np.float64]:
@@ -98,7 +90,7 @@ def pack(step: ExactStep) -> NDArray[np.float64]:
 
 
 def advance_columns(physics: ExactStep | StackedExactStep, x: NDArray[np.float64],
-                    u: NDArray[np.float64], threads: int = 1) -> NDArray[np.float64]:
+                    u: NDArray[np.float64]) -> NDArray[np.float64]:
     """``physics.advance_columns(x, u)``, compiled where the kernel is built.
 
     Parameters
@@ -107,9 +99,6 @@ def advance_columns(physics: ExactStep | StackedExactStep, x: NDArray[np.float64
     x : ndarray, shape (6, n)
     u : ndarray, shape (2, n)
         Excitations in [0, 1].
-    threads : int
-        Threads of the compiled loop (ignored by numpy; the kernel uses one thread per
-        thousand columns at most).
 
     Returns
     -------
@@ -128,8 +117,7 @@ def advance_columns(physics: ExactStep | StackedExactStep, x: NDArray[np.float64
     if isinstance(physics, StackedExactStep):
         if physics.num_columns != n:
             raise ValueError(f"physics has {physics.num_columns} columns, x has {n}")
-        module.plant_step(np.array([physics.dt]), physics.kernel_constants(), x, u, out, n,
-                          threads)
+        module.plant_step(np.array([physics.dt]), physics.kernel_constants(), x, u, out, n)
     else:
-        module.plant_step(pack(physics), None, x, u, out, n, threads)
+        module.plant_step(pack(physics), None, x, u, out, n)
     return out

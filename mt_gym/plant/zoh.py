@@ -31,12 +31,19 @@ eigen-decomposition so that the eigenvectors are well conditioned.
 
 :class:`ExactStep` is the only integrator of the package: the single env, the vector env, the
 analysis and the optimal-control transcription all use its constants, which are computed in
-:mod:`mt_gym.portable` arithmetic (the same bits on every CPU). It evaluates the map two
-ways, both from the same precomputed matrices: batched over arrays (for the vector env and
-analysis) and on six Python floats (for the single env, where numpy's per-call overhead would
-dominate). ``tests/test_zoh.py`` checks both against scipy's Radau and
-against each other. An explicit fixed-step Runge-Kutta would be unstable at 10 ms (tendon poles
-near ``-1342 1/s``).
+:mod:`mt_gym.portable` arithmetic (the same bits on every CPU). Its entry points:
+
+* :meth:`ExactStep.advance_columns`, states as the columns of a (6, n) array: the step the envs
+  take (the single env is the vector env's one-column case), which the compiled kernel
+  (:mod:`mt_gym.plant.compiled`) evaluates operation for operation alike;
+* :meth:`ExactStep.__call__`, states as rows (..., 6), for the analysis, the optimal-control
+  problem and the controllers' predictors, which hold trajectories so: a reshape around
+  :meth:`~ExactStep.advance_columns`;
+* :func:`exact_step`, the cached :class:`ExactStep` of ``(params, dt)``, so that every user of
+  one plant shares one set of constants (and the kernel's packed copy of them).
+
+``tests/test_zoh.py`` checks them against scipy's Radau. An explicit fixed-step Runge-Kutta
+would be unstable at 10 ms (tendon poles near ``-1342 1/s``).
 """
 
 from __future__ import annotations
@@ -52,7 +59,7 @@ from ..checks import require_positive
 from .dynamics import activation_rates, mechanical_matrices
 from .params import PlantParams
 
-__all__ = ["ExactStep", "StepConstants", "exact_step", "step"]
+__all__ = ["ExactStep", "StepConstants", "exact_step"]
 
 _MAX_EIGENVECTOR_CONDITION = 1e8
 #: Largest growth ``e^{λ_max h}`` of the unstable mode over one period: past it an error of one
@@ -221,8 +228,8 @@ class ExactStep:
 
     Notes
     -----
-    The excitations must lie in [0, 1] (Zajac's model; the envs clip them). Both evaluations
-    of the map are exact to round-off there.
+    The excitations must lie in [0, 1] (Zajac's model; the envs clip them). The map is exact
+    to round-off there.
     """
 
     def __init__(self, params: PlantParams, dt: float) -> None:
@@ -256,7 +263,6 @@ class ExactStep:
         # y(h) = [A_d | C_φ | W] (y, a∞, gap ψ): the whole map as one 4 x 14 matrix.
         self._affine_map = c.affine_map
         self._scalars = tuple(tuple(v.tolist()) for v in (lam, exp_lam, c1, c2, c3))
-        self._rows = tuple(tuple(row) for row in c.affine_map.tolist())
 
     def __call__(self, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Advance ``x`` by one hold period with excitation ``u`` held constant.
@@ -283,61 +289,10 @@ class ExactStep:
         """:meth:`__call__` on states stored as columns: ``x`` shape (6, n), ``u`` shape (2, n),
         returning a new (6, n) array. Each row is contiguous, so every operation is a
         vectorised loop over the n sub-envs, and the mechanical part is one (4, 14) x (14, n)
-        matrix product (the vector env's layout). The same formulas as :meth:`advance`."""
+        matrix product (the vector env's layout)."""
         c1, c2, c3 = self._rate_columns
         return advance_columns(self.dt, self._lam_column, self._exp_lam_column, c1, c2, c3,
                                self._affine_map, x, u)
-
-    def advance(
-        self, x: tuple[float, ...] | list[float], u1: float, u2: float
-    ) -> tuple[float, float, float, float, float, float]:
-        """:meth:`__call__` for one state given as six Python floats and excitations ``u1, u2``
-        in [0, 1]; returns six floats. The same matrices, with the ``u``-dependent scalars
-        computed on floats to avoid numpy's per-call overhead (the single env's hot path)."""
-        lam, exp_lam, c1, c2, c3 = self._scalars
-        h = self.dt
-        y0, y1, y2, y3, a1, a2 = x
-        # the kernel's rule: a column with any close pair takes the stable form for both muscles
-        stable = any(-(dk if dk < 0.0 else -dk) * h < _KERNEL_CLOSE
-                     for mu in (u1 * c2[0] + c1[0], u2 * c2[1] + c1[1])
-                     for dk in (lam[k] + mu for k in range(4)))
-        ai1, g1, e1, forced1 = _muscle_float(h, lam, exp_lam, c1[0], c2[0], c3[0], u1, a1, stable)
-        ai2, g2, e2, forced2 = _muscle_float(h, lam, exp_lam, c1[1], c2[1], c3[1], u2, a2, stable)
-        z = [y0, y1, y2, y3, ai1, ai2, *forced1, *forced2]
-        y = [sum_in_order(row, z) for row in self._rows]
-        return (y[0], y[1], y[2], y[3], ai1 + g1 * e1, ai2 + g2 * e2)
-
-
-def _muscle_float(h: float, lam: tuple[float, ...], exp_lam: tuple[float, ...], c1: float,
-                  c2: float, c3: float, u: float, a: float, stable: bool
-                  ) -> tuple[float, float, float, list[float]]:
-    """One muscle of :func:`advance_columns` on Python floats: ``(a∞, gap, e^{-μh}, gap ψ)``,
-    in the stable form (true divisions, the series where rates are close) if ``stable``."""
-    mu = u * c2 + c1
-    d = [lam[k] + mu for k in range(4)]
-    e = portable.exp_float(mu * -h)
-    if not stable:
-        p01, p23 = d[0] * d[1], d[2] * d[3]
-        q = 1.0 / (p01 * p23 * mu)
-        inv_mu = p01 * p23 * q
-        q *= mu
-        inv_d = (d[1] * p23 * q, d[0] * p23 * q, p01 * d[3] * q, p01 * d[2] * q)
-        ai = (u * c3) * inv_mu
-        g = a - ai
-        return ai, g, e, [(exp_lam[k] - e) * g * inv_d[k] for k in range(4)]
-    ai = (u * c3) / mu
-    g = a - ai
-    forced = []
-    for k in range(4):
-        z = (d[k] if d[k] < 0.0 else -d[k]) * h
-        if z > -_KERNEL_CLOSE:
-            p = _EXPREL_TAYLOR[0]
-            for c in _EXPREL_TAYLOR[1:]:
-                p = p * z + c
-            forced.append(g * (h * (exp_lam[k] if lam[k] > -mu else e) * p))
-        else:
-            forced.append((exp_lam[k] - e) * g / d[k])
-    return ai, g, e, forced
 
 
 def advance_columns(h: float, lam: NDArray[np.float64], exp_lam: NDArray[np.float64],
@@ -398,45 +353,17 @@ def advance_columns(h: float, lam: NDArray[np.float64], exp_lam: NDArray[np.floa
     return out
 
 
-def sum_in_order(row: tuple[float, ...], z: list[float]) -> float:
-    """``row · z`` on Python floats, summed from the first entry on (the kernel's order)."""
-    acc = row[0] * z[0]
-    for a, b in zip(row[1:], z[1:], strict=True):
-        acc += a * b
-    return acc
-
-
 @lru_cache(maxsize=128)
 def exact_step(params: PlantParams, dt: float) -> ExactStep:
-    """The cached :class:`ExactStep` for ``(params, dt)``."""
-    return ExactStep(params, dt)
-
-
-def step(x: ArrayLike, u: ArrayLike, dt: float, params: PlantParams) -> NDArray[np.float64]:
-    """Exact zero-order-hold step of eq. (14), batched over leading axes.
-
-    Parameters
-    ----------
-    x : array_like, shape (..., 6)
-        State ``(x̃1 [m], x2 [m/s], F1T [N], F2T [N], a1, a2)``.
-    u : array_like, shape (..., 2)
-        Excitations in [0, 1], held constant over the step.
-    dt : float
-        Step length [s].
-    params : PlantParams
-
-    Returns
-    -------
-    ndarray, shape (..., 6)
-        The state after ``dt``, exact to round-off.
+    """The cached :class:`ExactStep` for ``(params, dt)``.
 
     Examples
     --------
     Activations follow their closed form:
 
     >>> p = PlantParams()
-    >>> x = step([0.0, 0, 0, 0, 0, 0], [1.0, 0.0], 0.01, p)
+    >>> x = exact_step(p, 0.01)([0.0, 0, 0, 0, 0, 0], [1.0, 0.0])
     >>> bool(np.isclose(x[4], 1 - np.exp(-p.muscle1.c3 * 0.01)))
     True
     """
-    return exact_step(params, float(dt))(x, u)
+    return ExactStep(params, dt)

@@ -33,7 +33,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import portable
-from ..plant import compiled
 
 __all__ = ["Reference", "StepReference", "SineReference", "RandomReference"]
 
@@ -80,19 +79,10 @@ class ReferenceSignal:
         return self.offset_and_rate(t)[1]
 
     def offset_and_rate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``(r(t), ṙ(t))``, the angles computed once: in one pass of the compiled kernel
-        where it is built (:mod:`mt_gym.plant.compiled`), else in numpy, by the same
-        operations in the same order (:func:`mt_gym.portable.sin` and ``cos``, which the kernel
-        computes alike), so the two give the same bits on any CPU."""
+        """``(r(t), ṙ(t))``, the angles computed once, with :func:`mt_gym.portable.sin` and
+        ``cos`` (the same bits on any CPU). The envs' compiled module evaluates the same
+        operations in the same order in one pass (:func:`mt_gym.envs.compiled.offset_and_rate`)."""
         t = np.asarray(t, float)
-        module = compiled.kernel()
-        n, k = self.amplitudes.shape
-        if module is not None and t.shape == (n,) and k < 8:
-            offset, rate = np.empty(n), np.empty(n)
-            module.reference_values(*(np.ascontiguousarray(getattr(self, f), dtype=np.float64)
-                                      for f in _WAVE_FIELDS), np.ascontiguousarray(t),
-                                    offset, rate, n, k)
-            return offset, rate
         angle = self._angle(t)
         waves = self.amplitudes * portable.sin(angle)
         offset = np.where(t >= self.step_time, self.step_size, 0.0) + _sum(waves)
@@ -115,8 +105,8 @@ class ReferenceSignal:
 
 
 _FIELDS = ("step_size", "step_time", "amplitudes", "frequencies", "phases")
-#: The arrays in the order of the kernel's ``reference_values``.
-_WAVE_FIELDS = ("amplitudes", "frequencies", "phases", "step_size", "step_time")
+#: The arrays in the order of the envs' compiled ``reference_values``.
+WAVE_FIELDS = ("amplitudes", "frequencies", "phases", "step_size", "step_time")
 
 
 def _sum(waves: NDArray[np.float64]) -> NDArray[np.float64]:
