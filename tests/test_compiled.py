@@ -332,12 +332,10 @@ def test_the_task_step_is_exact_and_the_same_alone_where_a_mode_rate_meets_an_ac
     def task(columns):
         m = len(columns)
         draws = _StartDraws(start[columns], restart[columns])
-        r = CompiledTask(config, module, m).step(
+        y, steps, obs, costs, *rest = CompiledTask(config, module, m).step(
             x[:, columns].copy(), np.zeros(m, dtype=np.int64),
             np.ascontiguousarray(actions[columns]), restart[columns].copy(), draws, 300)
-        # every field with the sub-envs on its last axis
-        return (r.x, r.steps, r.obs.T, np.array(r.costs), r.reward, r.charge, r.terminated,
-                r.truncated, r.done)
+        return (y, steps, obs.T, np.array(costs), *rest)  # the sub-envs on the last axis
 
     batch = task(np.arange(n))
     for i in (*close, 0, 1, 257, 598):

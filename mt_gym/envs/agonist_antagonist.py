@@ -177,7 +177,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.render_mode = check_render_mode(kw.render_mode, self.metadata["render_modes"])
         self.variants = Variants.create(kw)
         # the vector env's step with one column (mt_gym.envs.columns): the same bits
-        self._columns = Columns(self.config, self.variants, 1)
+        self._columns = Columns(self.config, self.variants, 1, reuse=True)
         self._batch = self._columns.batch
         self.obs_scale = observation_scale(self.config.params)
         self.observation_space = self._columns.stepper.observation_space
@@ -257,11 +257,11 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         obs, reward, terminated, _, _, info = columns.step(a, _NO_RESTART, self._draws)
         self._action = a
         # entry 0 of the vector env's info; the env itself never truncates (HorizonLimit does)
-        info = {key: columns.x[:, 0].copy() if key == "state" else _first(value)
-                for key, value in info.items()}
+        info = {key: _first(value) if key == "params" else value[0].copy() if key == "state"
+                else float(value.item()) for key, value in info.items()}
         if self.render_mode == "human":
             self.render()
-        return obs[0], float(reward[0]), bool(terminated[0]), False, info
+        return obs[0], reward.item(), terminated.item(), False, info
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:

@@ -20,7 +20,7 @@ either path.
 from __future__ import annotations
 
 from types import ModuleType
-from typing import Any, NamedTuple, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,24 +41,16 @@ _FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))
 _BAD_ACTION, _SPENT, _NOW_SPENT = 1, 2, 4
 
 
-class StepResult(NamedTuple):
-    """What a :class:`ColumnStepper` returns for one period of ``n`` sub-envs."""
-
-    x: NDArray[np.float64]
-    """new states (6, n), autoresets' start states included"""
-    steps: NDArray[np.int64]
-    """step counts (n,) since each sub-env's reset"""
-    obs: NDArray[np.float32]
-    """observations (n, d): Fortran order, as ``CartPoleVectorEnv``'s"""
-    costs: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
-    """``(cost_error, cost_velocity, cost_effort)``"""
-    reward: NDArray[np.float64]
-    charge: NDArray[np.float64]
-    """the termination charge in the reward (0 where not terminated)"""
-    terminated: NDArray[np.bool_]
-    truncated: NDArray[np.bool_]
-    done: NDArray[np.bool_]
-    """``terminated | truncated``"""
+#: What a :class:`ColumnStepper` returns for one period of ``n`` sub-envs, in this order: the
+#: new states (6, n), autoresets' start states included; the step counts (n,) since each
+#: sub-env's reset; the observations (n, d), in Fortran order as ``CartPoleVectorEnv``'s;
+#: ``(cost_error, cost_velocity, cost_effort)``; the reward; the termination charge in it (0
+#: where not terminated); terminated, truncated and ``done = terminated | truncated``. A plain
+#: tuple: at n = 1 a named tuple's construction took a tenth of the step.
+StepResult = tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float32],
+                   tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+                   NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_],
+                   NDArray[np.bool_]]
 
 
 class ColumnStepper(Protocol):
@@ -82,31 +74,46 @@ class ColumnStepper(Protocol):
         ...
 
 
-def make_stepper(config: EnvConfig, variants: Variants, n: int) -> ColumnStepper:
+def make_stepper(config: EnvConfig, variants: Variants, n: int, reuse: bool = False
+                 ) -> ColumnStepper:
     """The stepper of ``n`` sub-envs: the variants', else the compiled one where built, else
-    numpy."""
+    numpy; ``reuse``: see :class:`Columns`."""
     if variants.active:
         return VariantTask(VariantBatch(config, variants, n))
     module = compiled.kernel()
-    return NumpyTask(config, n) if module is None else CompiledTask(config, module, n)
+    return NumpyTask(config, n) if module is None else CompiledTask(config, module, n, reuse)
 
 
 class Columns:
     """States and step counts of ``n`` sub-envs and their one step (the module docstring).
 
+    Parameters
+    ----------
+    config : EnvConfig
+    variants : Variants
+    n : int
+    reuse : bool
+        The caller copies out what it keeps of a step (the single env, which hands out floats
+        and copies): the compiled stepper then writes every step into buffers of its own, the
+        states into two in turn, rather than allocating them afresh (at ``n = 1`` the
+        allocations cost more than the step).
+
     Attributes
     ----------
     x : ndarray, shape (6, n)
-        Physical states; every step makes a new array, so a view handed out stays valid.
+        Physical states; without ``reuse`` every step makes a new array, so a view handed out
+        stays valid.
     steps : ndarray of int64, shape (n,)
         Control periods since each sub-env's reset.
     stepper : ColumnStepper
     """
 
-    def __init__(self, config: EnvConfig, variants: Variants, n: int) -> None:
+    def __init__(self, config: EnvConfig, variants: Variants, n: int, reuse: bool = False
+                 ) -> None:
         self.config = config
         self.n = n
-        self.stepper = make_stepper(config, variants, n)
+        self.stepper = make_stepper(config, variants, n, reuse)
+        self._variants = isinstance(self.stepper, VariantTask)
         self.limit = config.max_episode_steps
         self.x = np.zeros((6, n))
         self.steps = np.zeros(n, dtype=np.int64)
@@ -122,14 +129,13 @@ class Columns:
         """One period (:class:`ColumnStepper`); returns ``(obs, reward, terminated, truncated,
         done, info)``, ``info`` with arrays over the sub-envs and ``state`` a read-only
         (n, 6) view."""
-        r = self.stepper.step(self.x, self.steps, actions, restart, draws, self.limit)
-        self.x, self.steps = r.x, r.steps
-        info = {"cost_error": r.costs[0], "cost_velocity": r.costs[1], "cost_effort": r.costs[2],
-                "cost_termination": r.charge, "state": self.state_view()}
-        extra = self.stepper.info()
-        if extra:
-            info.update(extra)
-        return r.obs, r.reward, r.terminated, r.truncated, r.done, info
+        self.x, self.steps, obs, costs, reward, charge, terminated, truncated, done = \
+            self.stepper.step(self.x, self.steps, actions, restart, draws, self.limit)
+        info = {"cost_error": costs[0], "cost_velocity": costs[1], "cost_effort": costs[2],
+                "cost_termination": charge, "state": self.state_view()}
+        if self._variants:
+            info.update(self.stepper.info())
+        return obs, reward, terminated, truncated, done, info
 
     def state_view(self) -> NDArray[np.float64]:
         # Read-only (n, 6) view: every step writes a new state array, so the view handed out
@@ -211,8 +217,8 @@ class NumpyTask:
             y[1:, index] = 0.0
             y[0, index] = draws.take(index)
             steps[index] = 0
-        return StepResult(y, steps, self._observation(y, terminated), costs, reward, charge,
-                          terminated, truncated, terminated | truncated)
+        return (y, steps, self._observation(y, terminated), costs, reward, charge, terminated,
+                truncated, terminated | truncated)
 
     def _observation(self, x: NDArray[np.float64], terminated: NDArray[np.bool_]
                      ) -> NDArray[np.float32]:
@@ -245,9 +251,12 @@ class CompiledTask:
         :func:`mt_gym.envs.compiled.kernel`.
     n : int
         Number of sub-envs.
+    reuse : bool
+        Write every step into this stepper's own buffers (:class:`Columns`).
     """
 
-    def __init__(self, config: EnvConfig, module: ModuleType, n: int) -> None:
+    def __init__(self, config: EnvConfig, module: ModuleType, n: int, reuse: bool = False
+                 ) -> None:
         params = config.params
         scale = observation_scale(params)
         region = TerminalRegion.of(params, config.termination_limits)
@@ -268,6 +277,9 @@ class CompiledTask:
         self.n = n
         self.observation_space, _ = single_spaces(config)
         self._module = module
+        # two sets of outputs, used in turn, so that the next step never writes its input
+        self._buffers = [_outputs(n) for _ in range(2)] if reuse else None
+        self._turn = 0
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -303,45 +315,48 @@ class CompiledTask:
         computes nothing. Each sub-env's generator gives its numbers in the same order either
         way. An action that is not finite raises ``ValueError`` and changes nothing."""
         n = self.n
-        obs = np.empty((6, n), dtype=np.float32)
-        reward = np.empty(n)
-        terminated, truncated = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-        y, costs, charge, counted, used, done = _scratch(n)
+        obs = np.empty((6, n), dtype=np.float32)  # handed out: always a new array
+        buffers = self._buffers
+        if buffers is None:
+            out, counts, flags, views = _outputs(n)
+        else:  # not the last step's set, which holds this step's input (or a reset's does)
+            self._turn ^= 1
+            out, counts, flags, views = buffers[self._turn]
         while True:
             code = self._module.task_step(self.constants, x, actions, restart, draws.buffer,
-                                          draws.used, used, steps, counted, limit, y, obs,
-                                          costs, reward, charge, terminated, truncated, done, n)
+                                          draws.used, steps, limit, out, counts, flags, obs, n)
             if code != _SPENT:
                 break
             draws.refill_spent(np.flatnonzero(restart))
         if code == _BAD_ACTION:
             self.config.check_action(actions, actions.shape)  # raises the env's usual error
             raise ValueError(f"action must be finite, got {actions.tolist()}")
-        steps[:] = counted
-        draws.used[:] = used
+        y, steps, used, costs, reward, charge, terminated, truncated, done = views
+        draws.used = used
         if code == _NOW_SPENT:
             draws.refill_spent(np.flatnonzero(used >= draws.buffer.shape[1]))
-        return StepResult(y, steps, obs.T, (costs[0], costs[1], costs[2]), reward, charge,
-                          terminated, truncated, done)
+        return y, steps, obs.T, costs, reward, charge, terminated, truncated, done
 
     def info(self) -> dict[str, Any]:
         return {}
 
 
-def _scratch(n: int) -> tuple[NDArray[Any], ...]:
-    """The step's new states (6, n), cost terms (3, n), charges (n,), step and draw counts (n,)
-    and done flags (n,), as views of one array: one allocation, rather than six, of the memory
-    that every step takes afresh (the states stay the env's; the others are ``info`` or
-    scratch). With many separate arrays, malloc handed part of it back to the system between
-    steps and faulted it in again, which at 65536 sub-envs took hundreds of page faults a step
-    (measured with ``ru_minflt``). The observations, rewards and flags that a caller keeps are
-    allocated on their own, so that keeping them keeps no more memory alive."""
-    block = np.empty(12 * n * 8 + n, dtype=np.uint8)
-    f8 = block[:12 * n * 8].view(np.float64)
-    y, costs, charge = f8[:6 * n].reshape(6, n), f8[6 * n:9 * n].reshape(3, n), f8[9 * n:10 * n]
-    counted, used = f8[10 * n:11 * n].view(np.int64), f8[11 * n:12 * n].view(np.int64)
-    done = block[12 * n * 8:].view(np.bool_)
-    return y, costs, charge, counted, used, done
+def _outputs(n: int) -> tuple[Any, ...]:
+    """The compiled step's outputs but the observation, and their views as a
+    :data:`StepResult` holds them. ``out`` (11, n): states, costs, reward, charge; ``counts``
+    (2, n): step counts, draws used; ``flags`` (3, n): terminated, truncated, done; the last two
+    in one allocation. Few allocations of the memory that every step takes afresh: with many
+    separate arrays, malloc handed part of it back to the system between steps and faulted it
+    in again, which at 65536 sub-envs took hundreds of page faults a step (measured with
+    ``ru_minflt``). Made once, the views are reused by every step of a :class:`Columns` with
+    ``reuse`` (at n = 1 making them cost as much as the step)."""
+    out = np.empty((11, n))
+    ints = np.empty(19 * n, dtype=np.uint8)
+    counts = ints[:16 * n].view(np.int64).reshape(2, n)
+    flags = ints[16 * n:].view(np.bool_).reshape(3, n)
+    views = (out[:6], counts[0], counts[1], (out[6], out[7], out[8]), out[9], out[10],
+             flags[0], flags[1], flags[2])
+    return out, counts, flags, views
 
 
 class VariantTask:
@@ -372,8 +387,8 @@ class VariantTask:
         reward, charge = _reward(self.config, costs, terminated, truncated, index, batch.steps)
         if index.size:  # into the states of this step, which nobody holds yet
             batch.reset(index, draws.take(index), None, copy_states=False)
-        return StepResult(batch.x, batch.steps, batch.observation(), costs, reward, charge,
-                          terminated, truncated, terminated | truncated)
+        return (batch.x, batch.steps, batch.observation(), costs, reward, charge, terminated,
+                truncated, terminated | truncated)
 
     def info(self) -> dict[str, Any]:
         return self.batch.info()

@@ -9,11 +9,14 @@
 #include "../../plant/_kernel_args.h"
 #include "task_core.h"
 
-/* task_step(constants, x, actions, restart, draws, used, used_out, steps, steps_out, limit, out,
- *           obs, costs, reward, charge, terminated, truncated, done, n) -> 0 or
- * TASK_NOW_SPENT (done), TASK_BAD_ACTION or TASK_SPENT: for these two the outputs, steps_out
- * and used_out included, are garbage and must be dropped. draws: (n, block) float64, used:
- * (n,) int64. */
+/* task_step(constants, x, actions, restart, draws, used, steps, limit, out, counts, flags, obs,
+ *           n) -> 0 or TASK_NOW_SPENT (done), TASK_BAD_ACTION or TASK_SPENT: for these two the
+ * outputs are garbage and must be dropped. draws: (n, block) float64, used and steps: (n,)
+ * int64. The outputs come in one array per type, each a C-contiguous stack of rows of n:
+ * out (11, n) float64: the new states (6 rows), the costs (3), the reward, the termination
+ * charge; counts (2, n) int64: the step counts and the draws used after the step; flags (3, n)
+ * bytes: terminated, truncated, done; obs (6, n) float32. Four buffers rather than fourteen:
+ * at n = 1 (the single env) getting each buffer costs more than stepping. */
 typedef struct {
     const void *a;
     int f32;
@@ -41,11 +44,10 @@ static int task_run(const TaskArgs *t)
 
 static PyObject *py_task_step(PyObject *self, PyObject *args)
 {
-    PyObject *po, *xo, *ao, *ro, *dro, *uo, *uo2, *ko, *ko2, *yo, *oo, *co, *wo, *cho, *to, *tro,
-        *dno;
+    PyObject *po, *xo, *ao, *ro, *dro, *uo, *ko, *yo, *cto, *flo, *oo;
     Py_ssize_t n, limit;
-    if (!PyArg_ParseTuple(args, "OOOOOOOOOnOOOOOOOOn", &po, &xo, &ao, &ro, &dro, &uo, &uo2,
-                          &ko, &ko2, &limit, &yo, &oo, &co, &wo, &cho, &to, &tro, &dno, &n))
+    if (!PyArg_ParseTuple(args, "OOOOOOOnOOOOn", &po, &xo, &ao, &ro, &dro, &uo, &ko, &limit,
+                          &yo, &cto, &flo, &oo, &n))
         return NULL;
     Buffers b = {.count = 0};
     TaskArgs t = {.limit = limit, .n = n};
@@ -69,21 +71,18 @@ static PyObject *py_task_step(PyObject *self, PyObject *args)
         }
     }
     t.used = t.draws ? get(&b, uo, n, 8, 0, "used") : NULL;
-    t.used_out = t.used ? get(&b, uo2, n, 8, 1, "used_out") : NULL;
-    t.steps = t.used_out ? get(&b, ko, n, 8, 0, "steps") : NULL;
-    t.steps_out = t.steps ? get(&b, ko2, n, 8, 1, "steps_out") : NULL;
-    t.y = t.steps_out ? get(&b, yo, 6 * n, 8, 1, "out") : NULL;
-    t.obs = t.y ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
-    t.costs = t.obs ? get(&b, co, 3 * n, 8, 1, "costs") : NULL;
-    t.reward = t.costs ? get(&b, wo, n, 8, 1, "reward") : NULL;
-    t.charge = t.reward ? get(&b, cho, n, 8, 1, "charge") : NULL;
-    t.term = t.charge ? get(&b, to, n, 1, 1, "terminated") : NULL;
-    t.trunc = t.term ? get(&b, tro, n, 1, 1, "truncated") : NULL;
-    t.done = t.trunc ? get(&b, dno, n, 1, 1, "done") : NULL;
-    if (!t.done) {
+    t.steps = t.used ? get(&b, ko, n, 8, 0, "steps") : NULL;
+    t.y = t.steps ? get(&b, yo, 11 * n, 8, 1, "out") : NULL;
+    int64_t *counts = t.y ? get(&b, cto, 2 * n, 8, 1, "counts") : NULL;
+    unsigned char *flags = counts ? get(&b, flo, 3 * n, 1, 1, "flags") : NULL;
+    t.obs = flags ? get(&b, oo, 6 * n, 4, 1, "obs") : NULL;
+    if (!t.obs) {
         release(&b);
         return NULL;
     }
+    t.costs = t.y + 6 * n, t.reward = t.y + 9 * n, t.charge = t.y + 10 * n;
+    t.steps_out = counts, t.used_out = counts + n;
+    t.term = flags, t.trunc = flags + n, t.done = flags + 2 * n;
     t.f32 = av->itemsize == 4;
     int spent = 0, code = TASK_SPENT;
     for (long i = 0; i < n; i++)  /* a spent block cannot give a start: refill first */
@@ -151,9 +150,9 @@ static PyObject *py_reference_values(PyObject *self, PyObject *args)
 
 static PyMethodDef methods[] = {
     {"task_step", py_task_step, METH_VARARGS,
-     "task_step(constants, x, actions, restart, draws, used, used_out, steps, steps_out, limit, "
-     "out, obs, costs, reward, charge, terminated, truncated, done, n) -> int: the plain task's "
-     "step; 0, or 1 if an action is not finite, 2 if a restart's draws are spent."},
+     "task_step(constants, x, actions, restart, draws, used, steps, limit, out, counts, flags, "
+     "obs, n) -> int: the plain task's step; 0, or 1 if an action is not finite, 2 if a "
+     "restart's draws are spent."},
     {"reference_values", py_reference_values, METH_VARARGS,
      "reference_values(amplitudes, frequencies, phases, step_size, step_time, t, offset, rate, "
      "n, k): ReferenceSignal.offset_and_rate of n signals of k < 8 sinusoids into offset, rate."},
