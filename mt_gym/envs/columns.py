@@ -284,10 +284,13 @@ class CompiledTask:
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         del state["_module"]  # a module does not pickle; the copy loads it again
+        # a copy of a view is an array of its own: the copy makes its buffers and views anew
+        state["_buffers"] = state["_buffers"] is not None
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        self._buffers = [_outputs(self.n) for _ in range(2)] if state["_buffers"] else None
         module = compiled.kernel()
         if module is None:
             raise RuntimeError("this env was pickled with mt_gym's compiled kernel, which is not "
