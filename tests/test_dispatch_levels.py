@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mt_gym.envs import compiled as env_compiled
 from mt_gym.envs.vector import AgonistAntagonistVectorEnv
 from mt_gym.plant import compiled
 from mt_gym.speed import ALL_VARIANTS
@@ -51,22 +52,22 @@ def _kernel_flags() -> list[str]:
     return list(ast.literal_eval(match.group(1)))
 
 
-def _build(level: str, folder: Path):
-    """The kernel compiled for one instruction set only (no clones), loaded as a module."""
+def _build(level: str, folder: Path, name: str, source: Path):
+    """A compiled module built for one instruction set only (no clones), loaded."""
     suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
-    target = folder / f"_kernel{suffix}"
-    subprocess.run(["gcc", *_kernel_flags(), "-pthread", f"-march={level}", "-DMT_GYM_NO_CLONES",
+    target = folder / f"{name}{suffix}"
+    subprocess.run(["gcc", *_kernel_flags(), f"-march={level}", "-DMT_GYM_NO_CLONES",
                     "-shared", "-fPIC", "-I", sysconfig.get_paths()["include"],
-                    str(ROOT / "mt_gym" / "plant" / "_kernel.c"), "-o", str(target), "-lm"],
+                    str(source), "-o", str(target), "-lm"],
                    check=True, capture_output=True)
-    spec = importlib.util.spec_from_file_location("_kernel", target)
+    spec = importlib.util.spec_from_file_location(name, target)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-def _rollout(n: int = 16, steps: int = 100) -> list[np.ndarray]:
-    env = AgonistAntagonistVectorEnv(n, **ALL_VARIANTS)
+def _rollout(n: int = 16, steps: int = 100, **kwargs) -> list[np.ndarray]:
+    env = AgonistAntagonistVectorEnv(n, **kwargs)
     obs, info = env.reset(seed=3)
     rng = np.random.default_rng(3)
     out = [obs]
@@ -76,21 +77,26 @@ def _rollout(n: int = 16, steps: int = 100) -> list[np.ndarray]:
     return out
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None or compiled.kernel() is None,
-                    reason="needs gcc and the built kernel")
+@pytest.mark.skipif(shutil.which("gcc") is None or compiled.kernel() is None
+                    or env_compiled.kernel() is None, reason="needs gcc and the built kernels")
 def test_kernel_built_for_each_instruction_set_gives_the_same_bits(tmp_path, monkeypatch):
-    """Every ``target_clones`` variant the built kernel may pick that this CPU runs, built on its
-    own, steps the every-variant vector env to the same bits as the built kernel and as
-    the numpy step."""
+    """Every ``target_clones`` variant the built kernels (the plant's and the envs') may pick
+    that this CPU runs, built on its own, steps the vector env, plain and with every variant,
+    to the same bits as the built kernels and as the numpy step."""
     flags = cpu_flags()
-    built = _rollout()
+    built = [(kw, _rollout(**kw)) for kw in ({}, ALL_VARIANTS)]
     monkeypatch.setenv(compiled.ENV_VAR, "numpy")
-    assert all(np.array_equal(a, b) for a, b in zip(_rollout(), built, strict=True))
+    for kw, rollout in built:
+        assert all(np.array_equal(a, b) for a, b in zip(_rollout(**kw), rollout, strict=True))
     monkeypatch.delenv(compiled.ENV_VAR)
     runnable = [level for level, need in ISA_LEVELS.items() if need <= flags]
     for level in runnable:
         folder = tmp_path / level
         folder.mkdir()
-        monkeypatch.setattr(compiled, "_module", _build(level, folder))
-        got = _rollout()
-        assert all(np.array_equal(a, b) for a, b in zip(got, built, strict=True)), level
+        monkeypatch.setattr(compiled, "_module", _build(level, folder, "_kernel",
+                                                        ROOT / "mt_gym" / "plant" / "_kernel.c"))
+        monkeypatch.setattr(env_compiled, "_module", _build(
+            level, folder, "_task_kernel", ROOT / "mt_gym" / "envs" / "_kernel" / "task.c"))
+        for kw, rollout in built:
+            got = _rollout(**kw)
+            assert all(np.array_equal(a, b) for a, b in zip(got, rollout, strict=True)), level
