@@ -10,9 +10,8 @@ from numpy.typing import NDArray
 
 from ..plant import PlantParams
 from ..task import observation_scale
-from ..variants import Variants
 from .columns import Columns, NoDraws
-from .config import EnvConfig, EnvKwargs, check_render_mode, single_spaces
+from .config import env_settings, single_spaces
 from .rendering import Renderer
 
 __all__ = ["AgonistAntagonistEnv"]
@@ -172,10 +171,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def __init__(self, **kwargs: Any) -> None:
         """Keyword arguments: :class:`~mt_gym.envs.config.EnvKwargs` (the Arguments table)."""
-        kw = EnvKwargs.of(kwargs)
-        self.config = EnvConfig.create(kw)
-        self.render_mode = check_render_mode(kw.render_mode, self.metadata["render_modes"])
-        self.variants = Variants.create(kw)
+        self.config, self.variants, self.render_mode = env_settings(
+            kwargs, self.metadata["render_modes"])
         # the vector env's step with one column (mt_gym.envs.columns): the same bits
         self._columns = Columns(self.config, self.variants, 1, reuse=True)
         self._batch = self._columns.batch

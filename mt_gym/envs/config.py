@@ -16,9 +16,9 @@ from numpy.typing import NDArray
 from ..checks import require_finite, require_positive, require_real_array
 from ..plant import PlantParams
 from ..task import RewardWeights, TerminationLimits, observation_bounds, validate_state
-from ..variants import VariantKwargs
+from ..variants import VariantKwargs, Variants
 
-__all__ = ["EnvKwargs"]
+__all__ = ["EnvKwargs", "env_settings"]
 
 _RESET_OPTIONS = ("error", "state")
 _T = TypeVar("_T")
@@ -187,17 +187,6 @@ class EnvConfig:
         states[0] = -r + (r - -r) * uniforms
         return states
 
-    def check_action_pair(self, action: Any) -> tuple[float, float]:
-        """:meth:`check_action` for one action, returned as two Python floats."""
-        # The common case (a float array from a policy) without the general checks' cost.
-        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
-            u1, u2 = action.tolist()
-            if not (math.isfinite(u1) and math.isfinite(u2)):
-                raise ValueError(f"action must be finite, got {[u1, u2]}")
-            return min(max(u1, 0.0), 1.0), min(max(u2, 0.0), 1.0)
-        u1, u2 = self.check_action(action).tolist()
-        return u1, u2
-
     def check_action(self, action: Any, shape: tuple[int, ...] = (2,)) -> NDArray[np.float64]:
         """``action`` as a new float64 array clipped to [0, 1], or ValueError for a wrong shape,
         NaN/Inf, or entries that are not real numbers (booleans, complex numbers, strings,
@@ -252,6 +241,17 @@ def generator_from_state(state: Any) -> np.random.Generator:
     rng = np.random.default_rng()
     rng.bit_generator.state = state
     return rng
+
+
+def env_settings(kwargs: Mapping[str, Any], render_modes: list[str]
+                 ) -> tuple[EnvConfig, Variants, str | None]:
+    """An env's keyword arguments (:class:`EnvKwargs`), validated once, as what the env keeps:
+    the task's settings, the variants (which :class:`~mt_gym.envs.columns.Columns` turns into
+    the step) and the render mode, one of ``render_modes`` or None. A bad value raises
+    ValueError naming it."""
+    kw = EnvKwargs.of(kwargs)
+    config = EnvConfig.create(kw)
+    return config, Variants.create(kw), check_render_mode(kw.render_mode, render_modes)
 
 
 def check_render_mode(render_mode: str | None, allowed: list[str]) -> str | None:

@@ -13,11 +13,10 @@ from numpy.typing import NDArray
 from ..checks import require_positive_int
 from ..plant import PlantParams
 from ..task import observation_scale
-from ..variants import Variants
 from ..variants.blocks import next_in_blocks, refill_spent
 from .agonist_antagonist import AgonistAntagonistEnv
 from .columns import Columns
-from .config import EnvConfig, EnvKwargs, check_render_mode, generator_from_state, single_spaces
+from .config import env_settings, generator_from_state, single_spaces
 from .rendering import Renderer
 
 __all__ = ["AgonistAntagonistVectorEnv"]
@@ -82,14 +81,12 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.num_threads = require_positive_int("num_threads", num_threads)
-        kw = EnvKwargs.of(kwargs)
-        self.config = EnvConfig.create(kw)
+        self.config, self.variants, self.render_mode = env_settings(
+            kwargs, self.metadata["render_modes"])
         max_episode_steps = self.config.check_time_limit(max_episode_steps)
-        self.render_mode = check_render_mode(kw.render_mode, self.metadata["render_modes"])
         self.num_envs = int(num_envs)
         self.max_episode_steps = int(max_episode_steps)
         self.obs_scale = observation_scale(self.config.params)
-        self.variants = Variants.create(kw)
         self._columns = Columns(self.config, self.variants, self.num_envs)
         self._batch = self._columns.batch
         self.single_observation_space = self._columns.stepper.observation_space
