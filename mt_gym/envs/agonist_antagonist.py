@@ -252,7 +252,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         columns = self._columns
         a = columns.stepper.actions(action, (2,))
         obs, reward, terminated, _, _, info = columns.step(a, _NO_RESTART, self._draws)
-        self._action = a
+        self._action = a.copy() if a is action else a  # the caller may reuse its array
         # entry 0 of the vector env's info; the env itself never truncates (HorizonLimit does)
         info = {key: _first(value) if key == "params" else value[0].copy() if key == "state"
                 else float(value.item()) for key, value in info.items()}
