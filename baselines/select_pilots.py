@@ -28,7 +28,7 @@ Pick hyperparameters and families here; report them on the benchmark (``mt-gym b
 Run::
 
     python baselines/select_pilots.py --agents-dir /tmp/pilot/agents --algos ppo
-    python baselines/select_pilots.py --seeds 31 32 33 --algos ppo   # the shipped ppo-track
+    python baselines/select_pilots.py --seeds 31 32 33 --algos ppo   # the shipped ppo-residual-track
     python baselines/select_pilots.py --agents-dir '' --conditions nominal delay f0m1-x0.5
 
 Outputs ``selection.json`` and ``selection.md`` in ``--out-dir`` (written atomically); the
@@ -46,14 +46,13 @@ from typing import Any
 
 import numpy as np
 
-from mt_gym.benchmark.agents import SHIPPED_AGENTS, agent_control_dt, plant_family
 from mt_gym.benchmark.cases import selection_cases
 from mt_gym.benchmark.config import check_algos
-from mt_gym.benchmark.episodes import ENV_ID, ControllerRun, run_agent, run_optimal, run_policy
+from mt_gym.benchmark.episodes import ControllerRun, run_agent, run_optimal, run_policy
+from mt_gym.benchmark.learned import SHIPPED_AGENTS, agent_control_dt, plant_family
 from mt_gym.benchmark.report import summarise
 from mt_gym.benchmark.robustness.conditions import (
     CONDITIONS,
-    RANDOMIZED_ENV_ID,
     base_observation,
 )
 from mt_gym.checks import require_non_negative_int
@@ -67,7 +66,8 @@ from mt_gym.controllers import (
     TrackingLQR,
 )
 from mt_gym.cost import BenchmarkCost
-from mt_gym.files import RESULTS_ROOT, write_json_and_markdown, write_text_atomic
+from mt_gym.ids import ENV_ID, RANDOMIZED_ENV_ID
+from mt_gym.outputs import RESULTS_ROOT, OutputOptions, write_json_and_markdown, write_text_atomic
 from mt_gym.record_paths import recorded_path
 from mt_gym.variants.reference import SineReference
 
@@ -77,7 +77,7 @@ TRACKING_STARTS = 0.09
 
 
 @dataclass
-class Args:
+class Args(OutputOptions):
     """Flags of ``baselines/select_pilots.py``."""
 
     agents_dir: str = SHIPPED_AGENTS
@@ -126,12 +126,13 @@ def _column(run: ControllerRun, key: str) -> np.ndarray:
 
 
 def main(args: Args) -> dict[str, Any]:
-    from mt_gym.rl.agent import load_agents
+    from mt_gym.rl.loading import load_agents
 
     if args.report_only:
         result = json.loads((Path(args.out_dir) / "selection.json").read_text())
         write_text_atomic(Path(args.out_dir) / "selection.md", _markdown(result))
         return result
+    args.refuse_existing(("selection.json", "selection.md"))
     start = time.perf_counter()
     cost, cases = BenchmarkCost(), selection_cases(args.n_random)
     select = (lambda algo, seed: seed in args.seeds) if args.seeds else None
@@ -181,7 +182,7 @@ def main(args: Args) -> dict[str, Any]:
 
 def _conditions(names: tuple[str, ...], cases: list, cost: BenchmarkCost,
                 agents: list) -> list[dict[str, Any]]:
-    """Success of the references and the agents under each named robustness condition (none
+    """Success of the analytic controllers and the agents under each named robustness condition (none
     without names)."""
     if not names:
         return []

@@ -1,4 +1,5 @@
 import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -32,12 +33,13 @@ def test_demo_shows_the_paper_case_side_by_side_and_writes_its_outputs(tmp_path,
     cache = ROOT / "results" / "benchmark" / "optimal_cache"
     before = sorted((p.name, p.stat().st_mtime_ns) for p in cache.iterdir())
     out_dir = tmp_path / "demo"
-    assert main(["demo", "--out", str(out_dir), "--horizon", "5", "--no-gif",
+    assert main(["demo", "--out-dir", str(out_dir), "--horizon", "5", "--no-gif",
                  "--optimal-cache", str(cache)]) == 0
     out = capsys.readouterr().out
     table = _table(out)
     has_rl = importlib.util.find_spec("stable_baselines3") is not None
-    assert list(table) == ["pd-1ms", "lqr", *(["ppo-1"] if has_rl else []), "optimal"]
+    assert list(table) == ["pd-1ms", "lqr", *(["ppo-residual-track-31"] if has_rl else []),
+                           "optimal"]
     assert has_rl or "no agent row" in out
     # columns: J, J / J*, settling, final |x~1| [mm], success
     assert table["optimal"][1] == "1" and table["optimal"][4] == "yes"
@@ -55,8 +57,19 @@ def test_demo_shows_the_paper_case_side_by_side_and_writes_its_outputs(tmp_path,
     assert sorted((p.name, p.stat().st_mtime_ns) for p in cache.iterdir()) == before
 
 
+def test_demo_shows_the_best_shipped_agent_of_the_committed_benchmark():
+    from mt_gym.benchmark.report import best_agent
+    from mt_gym.cli.demo import DemoConfig
+
+    summary = json.loads((ROOT / "results" / "benchmark" / "summary.json").read_text())
+    algo, folder = DemoConfig().agent.split("/")
+    best = best_agent(summary)
+    assert best is not None and best["name"].startswith(algo)
+    assert folder == f"AgonistAntagonist-v0_{best['seed']}"
+
+
 def test_demo_without_jstar_or_agent_says_so_and_animates_the_rest(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path / "d"), "--horizon", "1", "--agent", "",
+    assert main(["demo", "--out-dir", str(tmp_path / "d"), "--horizon", "1", "--agent", "",
                  "--optimal-cache", str(tmp_path / "no-cache")]) == 0
     out = capsys.readouterr().out
     table = _table(out)
@@ -71,7 +84,7 @@ def test_demo_without_jstar_or_agent_says_so_and_animates_the_rest(tmp_path, cap
 
 
 def test_demo_refuses_an_unknown_agent_in_one_line(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--agent", "ppo/nope"]) == 2
+    assert main(["demo", "--out-dir", str(tmp_path), "--agent", "ppo/nope"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "agent: no agent folder" in err and "--agent ''" in err
     assert not any(tmp_path.iterdir())

@@ -129,7 +129,7 @@ def _assert_relative(tree, where):
 
 def test_a_training_run_records_relative_paths_and_resumes_from_them(tmp_path, monkeypatch):
     pytest.importorskip("stable_baselines3")
-    from mt_gym.rl.agent import load_agent
+    from mt_gym.rl.loading import load_agent
     from mt_gym.rl.training import TrainConfig, train
     from mt_gym.rl.zoo import agent_files, run_files
     from mt_gym.rl.zoo_format import load_zoo_yaml
@@ -140,9 +140,9 @@ def test_a_training_run_records_relative_paths_and_resumes_from_them(tmp_path, m
     monkeypatch.chdir(work)
     runs, agents = tmp_path / "elsewhere" / "runs", work / "agents"  # runs outside, agents in
     args = TrainConfig(algo="ppo", seed=4, hyperparams=str(hp), runs_dir=str(runs),
-                       save_dir=str(agents), eval_freq=128, checkpoint_freq=128,
+                       out_dir=str(agents), eval_freq=128, checkpoint_freq=128,
                        n_validation=1, progress=False, tensorboard=False)
-    command = f"mt-gym train --hyperparams {hp} --runs-dir {runs} --save-dir {agents}"
+    command = f"mt-gym train --hyperparams {hp} --runs-dir {runs} --out-dir {agents}"
     run = train(args, command=command)
     config = yaml.safe_load(run_files(run)["config"].read_text())
     files = agent_files(agents / "ppo" / f"{ENV}_4", ENV)
@@ -150,10 +150,10 @@ def test_a_training_run_records_relative_paths_and_resumes_from_them(tmp_path, m
     for rec in (config, record):
         assert rec["hyperparams_file"] == "hp/ppo.yml" and rec["args"]["hyperparams"] == "hp/ppo.yml"
         assert rec["args"]["runs_dir"] == f"{OUTSIDE}/runs"
-        assert rec["args"]["save_dir"] == "agents"
+        assert rec["args"]["out_dir"] == "agents"
         assert rec["run_dir"] == f"{OUTSIDE}/{run.name}"
         assert rec["command"] == f"mt-gym train --hyperparams hp/ppo.yml --runs-dir {OUTSIDE}/runs " \
-                                 "--save-dir agents"
+                                 "--out-dir agents"
         _assert_relative(rec, "record")
     zoo_args = load_zoo_yaml(files["args"])
     assert zoo_args["conf_file"] == "hp/ppo.yml" and zoo_args["log_folder"] == "agents"
@@ -161,7 +161,7 @@ def test_a_training_run_records_relative_paths_and_resumes_from_them(tmp_path, m
     assert files["command"].read_text() == record["command"] + "\n"
     assert load_agent(files["model"].parent, ENV).name == "ppo-4"
     # the record's paths are not what a resume reads: the command line's folder is
-    again = TrainConfig(**{**vars(args), "n_timesteps": 384, "resume": "latest", "force": True})
+    again = TrainConfig(**{**vars(args), "n_timesteps": 384, "resume": "latest", "overwrite": True})
     assert train(again, command=command) == run
     resumed = yaml.safe_load(run_files(run)["config"].read_text())
     assert resumed["resumed_from_timesteps"] == config["trained_timesteps"]
@@ -177,7 +177,7 @@ def _sha256(path: Path) -> str:
 def test_relativising_an_agent_folder_changes_only_its_path_fields(tmp_path):
     """A shipped agent's records with its paths made absolute again come back, relativised,
     byte for byte as committed; the model and its statistics are not touched."""
-    from mt_gym.files import write_text_atomic
+    from mt_gym.outputs import write_text_atomic
     from mt_gym.rl.zoo import relativise_agent_folder
     from mt_gym.rl.zoo_format import dump_zoo_yaml, load_zoo_yaml
 
@@ -236,7 +236,7 @@ def test_a_sweep_trial_records_paths_from_the_sweep_command_not_its_worker(tmp_p
     from tests.test_sweep import ENV, tiny_data
 
     data = tiny_data(algos=["ppo"], seeds=[1], n_timesteps=256,
-                     evaluation={"max_cases": 1, "references": False},
+                     evaluation={"max_cases": 1, "analytic": False},
                      search={"num_samples": 1,
                              "space": {"ppo": {"learning_rate": {"loguniform": [1e-4, 1e-3]}}}})
     monkeypatch.chdir(tmp_path)

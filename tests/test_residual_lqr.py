@@ -124,7 +124,7 @@ def test_native_residual_stack_equals_the_dummy_stack():
 def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_path):
     from stable_baselines3 import PPO
 
-    from mt_gym.rl.agent import agent_env, load_agent
+    from mt_gym.rl.loading import agent_env, load_agent
     from mt_gym.rl.training import TrainConfig, train
     from mt_gym.rl.zoo import agent_files
     from mt_gym.rl.zoo_format import load_zoo_yaml
@@ -134,7 +134,7 @@ def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_
     hp = tmp_path / "ppo.yml"
     hp.write_text(yaml.safe_dump({ENV: section}))
     train(TrainConfig(algo="ppo", seed=3, n_timesteps=256, hyperparams=str(hp),
-                      runs_dir=str(tmp_path / "runs"), save_dir=str(tmp_path / "agents"),
+                      runs_dir=str(tmp_path / "runs"), out_dir=str(tmp_path / "agents"),
                       eval_freq=0, n_validation=1, progress=False, tensorboard=False))
     folder = tmp_path / "agents" / "ppo" / f"{ENV}_3"
     files = agent_files(folder, ENV)
@@ -161,7 +161,7 @@ def test_trained_residual_agent_loads_in_mt_gym_plain_sb3_and_the_zoo_files(tmp_
 
 # -- the tracking residual, faded out far from the target--------------------------------------------------
 
-TRACK_FILE = ROOT / "agents" / "hyperparams" / "ppo-track.yml"
+TRACK_FILE = ROOT / "agents" / "hyperparams" / "ppo-residual-track.yml"
 
 
 def test_tracking_residual_is_the_tracking_lqr_plus_the_whole_residual():
@@ -205,7 +205,7 @@ def test_the_tracking_residuals_fade_is_an_argument_that_every_path_honours():
     the default's 8 cm) the residual acts, partly."""
     from stable_baselines3 import PPO
 
-    from mt_gym.rl.agent import TrainedAgent
+    from mt_gym.rl.loading import TrainedAgent
     from mt_gym.rl.wrappers import ResidualTrackingLQR
 
     wide = {"outer_error": (0.09, 0.115)}
@@ -328,7 +328,7 @@ def test_a_tracking_agent_sees_a_target_at_rest_where_there_is_no_reference():
     excitations as on the 8-entry observation with zeros."""
     from stable_baselines3 import PPO
 
-    from mt_gym.rl.agent import TrainedAgent
+    from mt_gym.rl.loading import TrainedAgent
 
     env = gym.make("AgonistAntagonistTracking-v0")
     model = PPO("MlpPolicy", env, seed=0, device="cpu")
@@ -350,7 +350,7 @@ def test_last_excitation_with_the_tracking_residual_needs_a_reference(tmp_path):
                               "mt_gym.rl.wrappers.ResidualTrackingLQR"]
     path = tmp_path / "ppo.yml"
     path.write_text(yaml.safe_dump({ENV: section}))
-    load_hyperparams(path, ENV, "ppo")  # ppo-track's env_kwargs have a random reference
+    load_hyperparams(path, ENV, "ppo")  # ppo-residual-track's env_kwargs have a random reference
     del section["env_kwargs"]["reference"]
     section["env_kwargs"]["reset_error"] = 0.05
     path.write_text(yaml.safe_dump({ENV: section, "AgonistAntagonistTracking-v0": section}))

@@ -18,11 +18,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..controllers import CoarseControlPeriodWarning, Policy
+from ..controllers import CoarseControlPeriodWarning, Predictor
 from ..cost import BenchmarkCost
 from ..evaluation import Trajectory, rollout
-from .agents import ScoredAgent, agent_control_dt, agent_family
+from ..ids import ENV_ID
 from .cases import BenchmarkCase
+from .learned import ScoredAgent, agent_control_dt, agent_family
 from .metrics import METRIC_NAMES, episode_metrics
 
 __all__ = ["ControllerRun", "make_scoring_env", "run_agent", "run_policy", "run_optimal"]
@@ -41,10 +42,6 @@ class ProgressLog:
     def __call__(self, text: str) -> None:
         if self.enabled:
             print(f"[{self.elapsed():6.1f} s] {text}", flush=True)
-
-#: The env every controller is scored on unless a condition says otherwise.
-ENV_ID = "AgonistAntagonist-v0"
-
 
 @dataclass
 class ControllerRun:
@@ -92,7 +89,7 @@ def _row(case: BenchmarkCase, status: str, control_dt: float,
     return row
 
 
-def run_policy(name: str, family: str, policy: Policy, control_dt: float,
+def run_policy(name: str, family: str, policy: Predictor, control_dt: float,
                cases: list[BenchmarkCase], cost: BenchmarkCost,
                seed: int | None = None, *, env_id: str = ENV_ID,
                env_kwargs: Mapping[str, Any] | None = None,
@@ -134,7 +131,7 @@ def run_agent(agent: ScoredAgent, cases: list[BenchmarkCase], cost: BenchmarkCos
               family: str | None = None) -> ControllerRun:
     """:func:`run_policy` of a handed-over agent at the control period it was trained at,
     labelled by its name, its family (``family``, default
-    :func:`~mt_gym.benchmark.agents.agent_family`) and its training seed."""
+    :func:`~mt_gym.benchmark.learned.agent_family`) and its training seed."""
     cfg = agent.config or {}
     return run_policy(agent.name, family or agent_family(cfg), agent, agent_control_dt(agent),
                       cases, cost, seed=int(cfg["seed"]))
@@ -184,7 +181,7 @@ def run_optimal(cases: list[BenchmarkCase], cost: BenchmarkCost, cache_dir: str 
     return run
 
 
-def score_states(policy: Policy, states: np.ndarray, env: gym.Env,
+def score_states(policy: Predictor, states: np.ndarray, env: gym.Env,
                  cost: BenchmarkCost) -> dict[str, np.ndarray]:
     """Roll ``policy`` out in ``env`` from each state: return, length, ``J``, success (the
     training validation's scores, ``evaluations.npz``)."""

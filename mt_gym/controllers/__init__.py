@@ -1,7 +1,9 @@
-"""Reference controllers (numpy only), all behind the ``predict()`` policy interface."""
+"""The analytic controllers (numpy only), all :class:`Policy` subclasses: ``act`` and ``reset``, and
+SB3's ``predict()`` derived from them."""
 
 from .activation import ActivationCompensated
-from .base import ControlPeriodMismatchWarning, Policy, StateFeedback
+from .base import ControlPeriodMismatchWarning, LQRBased, Policy, Predictor, StateFeedback, split_signed
+from .integral import IntegralTrackingLQR, PredictedObservation
 from .lqr import LQRWeights, SwitchedLQR
 from .mlp import MLPPolicy
 from .pd import CoarseControlPeriodWarning, SwitchedTanhPD
@@ -9,5 +11,7 @@ from .predictor import DelayCompensatedLQR
 from .tracking import AccelerationTrackingLQR, JerkTrackingLQR, TrackingLQR
 
 __all__ = ["AccelerationTrackingLQR", "ActivationCompensated", "CoarseControlPeriodWarning",
-           "ControlPeriodMismatchWarning", "DelayCompensatedLQR", "JerkTrackingLQR", "LQRWeights",
-           "MLPPolicy", "Policy", "StateFeedback", "SwitchedLQR", "SwitchedTanhPD", "TrackingLQR"]
+           "ControlPeriodMismatchWarning", "DelayCompensatedLQR", "IntegralTrackingLQR",
+           "JerkTrackingLQR", "LQRBased", "LQRWeights", "MLPPolicy", "Policy",
+           "PredictedObservation", "Predictor", "split_signed", "StateFeedback", "SwitchedLQR",
+           "SwitchedTanhPD", "TrackingLQR"]

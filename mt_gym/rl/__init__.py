@@ -1,6 +1,6 @@
 """Reinforcement-learning baselines (extra ``rl``): training, the shipped agents and their
 folders. Scoring and reporting live in :mod:`mt_gym.benchmark`, which takes the agents through
-its hook (:func:`mt_gym.rl.agent.load_agents`).
+its hook (:func:`mt_gym.rl.loading.load_agents`).
 
 ``import mt_gym`` never imports this package, and only the modules that need them import
 torch and stable-baselines3 (``agent`` when loading, ``training``, ``callbacks``,
@@ -22,7 +22,5 @@ safe_load    SB3 model zips and normalisation statistics without unpickling
 callbacks    validation on the fixed validation set, checkpoints for ``--resume``
 training     :func:`mt_gym.rl.training.train` (``mt-gym train``)
 """
-
-ENV_ID = "AgonistAntagonist-v0"
 
 __all__: list[str] = []

@@ -16,11 +16,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from ..benchmark.episodes import score_states
 from ..cost import BenchmarkCost
-from ..files import atomic_path, file_digest, write_text_atomic
-from . import ENV_ID
-from .agent import TrainedAgent
+from ..ids import ENV_ID
+from ..outputs import atomic_path, file_digest, write_text_atomic
 from .checkpoint import save_checkpoint
 from .env_factory import make_eval_env
+from .loading import TrainedAgent
 from .wrappers import action_kwargs
 from .zoo import run_files
 
@@ -97,7 +97,7 @@ class ValidationCallback(BaseCallback):
     cost : BenchmarkCost
     env_wrapper : sequence of (str, dict)
         The training env's wrappers, names and arguments (their action map turns the policy's
-        actions into excitations, :class:`mt_gym.rl.agent.TrainedAgent`).
+        actions into excitations, :class:`mt_gym.rl.loading.TrainedAgent`).
     env_id : str
         The training env id: its validation env (:func:`evaluate_agent`).
     plants : str

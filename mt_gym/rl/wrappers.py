@@ -4,7 +4,7 @@ The action wrappers map a policy's action in ``[-1, 1]^k`` (the range SB3's Gaus
 and squashed-Gaussian (SAC) policies are built for) onto the env's excitations in ``[0, 1]²``,
 each on its own, over the plain env: a hyperparameter file lists the one it wants in
 ``env_wrapper`` and nothing is added implicitly, so rl-baselines3-zoo, plain SB3
-(:func:`mt_gym.rl.agent.agent_env`) and :class:`mt_gym.rl.agent.TrainedAgent` (through
+(:func:`mt_gym.rl.loading.agent_env`) and :class:`mt_gym.rl.loading.TrainedAgent` (through
 :func:`action_map`) build the same env from the same list.
 
 * :class:`SymmetricExcitation`: ``a ∈ [-1, 1]²`` -> ``u = (a + 1) / 2``, Gymnasium's
@@ -53,6 +53,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
+from ..checks import is_real, require_non_negative, require_number, require_positive
+from ..controllers.base import split_signed
+
 __all__ = ["LastExcitation", "MovingStarts", "PrecisionReward", "PrecisionShaping", "ResidualLQR",
            "ResidualTrackingLQR", "SignedExcitation", "StartDraws", "SymmetricExcitation", "action_kwargs",
            "action_map"]
@@ -86,11 +89,22 @@ class SignedExcitation(gym.ActionWrapper):
     def excitations(w: Any) -> np.ndarray:
         """``(u1, u2) = (clip(w, 0, 1), clip(-w, 0, 1))`` in float32, batched over leading
         axes."""
-        w = np.asarray(w, dtype=np.float64)[..., 0]
-        return np.stack((np.clip(w, 0.0, 1.0), np.clip(-w, 0.0, 1.0)), axis=-1).astype(np.float32)
+        return split_signed(np.asarray(w, dtype=np.float64)[..., 0]).astype(np.float32)
 
     def action(self, action: Any) -> np.ndarray:
         return self.excitations(action)
+
+
+def _real_pair(value: Any) -> tuple[float, float] | None:
+    """``value`` as two floats if it is a sequence of two real numbers (the checks' rule: no
+    booleans, no strings), else ``None``."""
+    try:
+        items = list(value)
+    except TypeError:
+        return None
+    if len(items) != 2 or not all(is_real(v) for v in items):
+        return None
+    return float(items[0]), float(items[1])
 
 
 @lru_cache(maxsize=1)
@@ -136,7 +150,7 @@ class ResidualLQR(gym.Wrapper):
     The wrapper keeps the last observation, so it
     sits directly over the env (or over reward wrappers, which pass observations through);
     :meth:`excitations` is the same map on arrays, used by
-    :class:`mt_gym.rl.agent.TrainedAgent` and the native-vector-env path.
+    :class:`mt_gym.rl.loading.TrainedAgent` and the native-vector-env path.
     """
 
     #: ``δ_e`` [m] and ``δ_v`` [m/s] of the gate (class docstring).
@@ -276,24 +290,19 @@ class ResidualTrackingLQR(ResidualLQR):
         widths = (cls.GATE_ERROR, cls.GATE_SPEED) if near is True else None if near is False \
             else near
         if widths is not None:
-            try:
-                widths = tuple(float(v) for v in widths)
-                valid = len(widths) == 2 and all(0.0 < v < math.inf for v in widths)
-            except (TypeError, ValueError):
-                valid = False
+            pair = _real_pair(widths)
+            valid = pair is not None and all(0.0 < v < math.inf for v in pair)
+            widths = pair
             if not valid:
                 raise ValueError(f"{cls.__name__}.near_gate must be false, true or two widths "
                                  f"[m, m/s] > 0, e.g. [0.02, 0.2]; got {near!r}")
         value = kwargs.get("outer_error", cls.OUTER_ERROR)
-        try:
-            inner, outer = (float(v) for v in value)
-            valid = 0.0 < inner < outer < math.inf
-        except (TypeError, ValueError):
-            valid = False
+        pair = _real_pair(value)
+        valid = pair is not None and 0.0 < pair[0] < pair[1] < math.inf
         if not valid:
             raise ValueError(f"{cls.__name__}.outer_error must be two errors 0 < E_0 < E_1 [m], "
                              f"e.g. [0.06, 0.08]; got {value!r}")
-        return {"outer_error": (inner, outer), "near_gate": widths}
+        return {"outer_error": pair, "near_gate": widths}
 
     @staticmethod
     def _reference(observation: np.ndarray) -> np.ndarray | None:
@@ -348,12 +357,9 @@ class PrecisionShaping:
     abs_weight: float = 0.0
 
     def __post_init__(self) -> None:
-        for name, positive in (("band", True), ("band_bonus", False), ("abs_weight", False)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or value < 0 or (positive and value == 0):
-                kind = "positive" if positive else "non-negative"
-                raise ValueError(f"PrecisionReward.{name} must be {kind} and finite, got {value!r}")
+        require_positive("PrecisionReward.band", self.band)
+        for name in ("band_bonus", "abs_weight"):
+            require_non_negative(f"PrecisionReward.{name}", getattr(self, name))
 
     def __call__(self, error: Any, terminated: Any, error_scale: float) -> Any:
         """The added reward for errors ``x̃1`` [m] after a step; floats or arrays, so that the
@@ -406,13 +412,9 @@ class StartDraws:
     activation: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in ("fraction", "error", "speed", "activation"):
-            value = getattr(self, name)
-            number = (not isinstance(value, bool) and isinstance(value, (int, float))
-                      and math.isfinite(value))
-            if not (number and (0 <= value <= 1 if name == "fraction" else value > 0)):
-                rule = "in [0, 1]" if name == "fraction" else "positive and finite"
-                raise ValueError(f"MovingStarts.{name} must be {rule}, got {value!r}")
+        require_number("MovingStarts.fraction", self.fraction, 0, 1)
+        for name in ("error", "speed", "activation"):
+            require_positive(f"MovingStarts.{name}", getattr(self, name))
 
     def draw(self, rng: np.random.Generator, params: Any) -> np.ndarray | None:
         """A moving start state (6,), or ``None`` for the env's own start: one uniform draw,
@@ -433,7 +435,7 @@ class LastExcitation(gym.ObservationWrapper):
     periods ago, and the actions applied since are what moves it to the present one; a
     memoryless policy cannot know them. It sits over the env (after :class:`MovingStarts`,
     whose reset it sees) and under the action wrapper, which reads only the first 6 entries
-    (:class:`ResidualLQR`) or none. :class:`mt_gym.rl.agent.TrainedAgent` keeps its own last
+    (:class:`ResidualLQR`) or none. :class:`mt_gym.rl.loading.TrainedAgent` keeps its own last
     excitations to rebuild the entries outside training.
     """
 

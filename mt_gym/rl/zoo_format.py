@@ -28,7 +28,7 @@ ACTIVATION_CLASSES = ("Tanh", "ReLU", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmo
 #: Lower-case names a plain-mapping ``policy_kwargs.activation_fn`` may give -> the class name.
 ACTIVATIONS = {**{c.lower(): c for c in ACTIVATION_CLASSES}, "leaky_relu": "LeakyReLU"}
 #: The arguments of rl-baselines3-zoo 2.9's ``train.py`` with their defaults, as its
-#: ``args.yml`` lists them (``tests/test_zoo.py`` checks the key set against a real zoo run).
+#: ``args.yml`` lists them (``tests/test_rl_zoo3_and_sb3.py`` checks the key set against a real zoo run).
 ZOO_TRAIN_ARGS: dict[str, Any] = {
     "algo": "ppo", "conf_file": None, "device": "auto", "env": "CartPole-v1",
     "env_kwargs": None, "eval_env_kwargs": None, "eval_episodes": 5, "eval_freq": 25000,
@@ -79,7 +79,7 @@ def load_zoo_yaml(path: str | Path) -> Any:
 def dump_zoo_yaml(data: dict[str, Any], path: str | Path) -> None:
     """Write ``data`` as the zoo does: an ``OrderedDict`` with sorted keys (its
     ``ExperimentManager._save_config``), so that ``rl_zoo3.enjoy`` reads it."""
-    from ..files import write_text_atomic
+    from ..outputs import write_text_atomic
 
     ordered = OrderedDict((key, data[key]) for key in sorted(data))
     write_text_atomic(path, yaml.dump(ordered))

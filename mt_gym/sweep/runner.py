@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import os
 import platform
+import shutil
 import time
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from ..files import make_unique_dir, write_text_atomic
+from ..checks import require_non_negative_int
+from ..outputs import make_unique_dir, write_text_atomic
 from ..record_paths import recorded_command
 from .config import SweepConfig
 from .progress import ProgressState, make_progress
@@ -209,7 +211,8 @@ def _init_ray(address: str | None, num_cpus: int, dashboard: bool) -> bool:
 
 def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: int = 0,
               resume: bool = False, num_cpus: int = 0, dashboard: bool = True,
-              readme: str | Path | None = None, command: str = "") -> dict[str, Any]:
+              readme: str | Path | None = None, command: str = "",
+              overwrite: bool = False) -> dict[str, Any]:
     """Run every trial of ``config`` not yet finished, then write the tables.
 
     Parameters
@@ -229,6 +232,9 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
         README whose ``sweep`` block is regenerated from the results.
     command : str
         The command line, recorded in ``sweep.md``.
+    overwrite : bool
+        Start the sweep of the results folder over: the records of its finished trials
+        (``trials/``) are deleted first.
 
     Returns
     -------
@@ -249,12 +255,14 @@ def run_sweep(config: SweepConfig, address: str | None = None, max_concurrent: i
 
     from .aggregate import aggregate
 
-    for name, value in (("max_concurrent", max_concurrent), ("num_cpus", num_cpus)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+    max_concurrent = require_non_negative_int("max_concurrent", max_concurrent)
+    num_cpus = require_non_negative_int("num_cpus", num_cpus)
     if load_records(config.results_dir) and not resume:
-        raise ValueError(f"results_dir {config.results_dir} holds the trials of a sweep: pass "
-                         "--resume to continue it, or choose another results folder")
+        if not overwrite:
+            raise ValueError(f"out_dir {config.results_dir} holds the trials of a sweep: pass "
+                             "--resume to continue it, --overwrite to start it over, or "
+                             "another --out-dir")
+        shutil.rmtree(config.results_dir / "trials")
     config.results_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(config.results_dir / "sweep.yml", yaml.safe_dump(config.raw, sort_keys=False))
     t0 = time.perf_counter()

@@ -12,22 +12,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
-from ..agents import AGENT_FAMILY_LABELS, RANDOMIZED_SUFFIX
+from ..learned import AGENT_FAMILIES, RANDOMIZED_SUFFIX
 
 __all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
 
-RANDOMIZED_ENV_ID = "AgonistAntagonistRandomized-v0"
-#: The benchmark's references run here (the PD at 10 ms diverges on the nominal task already).
-ROBUSTNESS_REFERENCES = ("pd-1ms", "lqr")
+#: The benchmark's analytic controllers run here (the PD at 10 ms diverges on the nominal task already).
+ROBUSTNESS_ANALYTIC = ("pd-1ms", "lqr")
 #: The LQR given what a condition adds (:func:`mt_gym.benchmark.robustness.run.informed_specs`):
 #: a predictor over the condition's observation delay, and the reference's feed-forward (of
 #: the observed ``(r, ṙ)``, and also of the acceleration their last increment shows, and of the
-#: acceleration and jerk their last two show; that one with the activation compensated).
-INFORMED_REFERENCES = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-jerk",
-                       "lqr-track-act")
+#: acceleration and jerk their last two show; that one with the activation compensated; the
+#: ramp tracker behind the predictor; that one with integral action).
+INFORMED_CONTROLLERS = ("lqr-delay", "lqr-track", "lqr-track-accel", "lqr-track-jerk",
+                        "lqr-track-act", "lqr-track-pred", "lqr-track-int")
 #: Every analytic family (none of them is trained).
-ANALYTIC_FAMILIES = (*ROBUSTNESS_REFERENCES, *INFORMED_REFERENCES)
-_SUFFIX, _ADDED = RANDOMIZED_SUFFIX
+ANALYTIC_FAMILIES = (*ROBUSTNESS_ANALYTIC, *INFORMED_CONTROLLERS)
+_SUFFIX, _ADDED, _LABEL_ADDED = RANDOMIZED_SUFFIX
 #: What each family is, listed under the tables. The informed LQRs act as the plain LQR where
 #: the condition gives them nothing to use (no delay, no reference); the report says so once.
 DEFINITIONS = {
@@ -44,8 +44,14 @@ DEFINITIONS = {
     "lqr-track-act": "`lqr-track-jerk` with the activation's bilinear term undone (its "
                      "excitations scaled by c3 / (c3 - c2 a) at the observed activations); "
                      "where there is no reference, the LQR so compensated",
-    **{name: text for family, label in AGENT_FAMILY_LABELS.items()
-       for name, text in ((family, label), (family + _SUFFIX, label + _ADDED))},
+    "lqr-track-pred": "`lqr-track` behind a predictor over the condition's observation delay "
+                      "(the plant replayed through the exact step, the reference moved on as a "
+                      "ramp at its observed rate)",
+    "lqr-track-int": "`lqr-track-pred` with integral action on the error (anti-windup: no "
+                     "integration while saturated deeper, nor beyond 2 mm of error); where there "
+                     "is no reference, the LQR with that integral action",
+    **{name: text for family, (_, definition) in AGENT_FAMILIES.items()
+       for name, text in ((family, definition), (family + _SUFFIX, definition + _ADDED))},
     "ppo": "PPO (stable-baselines3) on the plain observation",
     "ppo-rand": "PPO (stable-baselines3) on the plain observation, randomised plant",
     "sac": "SAC (stable-baselines3) on the plain observation",
@@ -56,13 +62,12 @@ _SHORT = {"pd-1ms": "tanh-PD, mt_gym gains, 1 ms", "lqr": "switched LQR",
           "lqr-track-accel": "tracking LQR, acceleration FF",
           "lqr-track-jerk": "tracking LQR, jerk FF",
           "lqr-track-act": "tracking LQR, activation comp.",
-          "ppo": "PPO", "ppo-residual": "PPO residual on the LQR",
-          "ppo-residual-history": "PPO residual, excitations seen",
-          "ppo-track": "PPO residual, tracking LQR",
-          "ppo-track-history": "PPO res., tracking, history", "sac": "SAC"}
+          "lqr-track-pred": "tracking LQR + delay predictor",
+          "lqr-track-int": "tracking LQR + integral, pred.",
+          **{family: label for family, (label, _) in AGENT_FAMILIES.items()}}
 #: Display labels (at most about 30 characters, and a suffix for the randomised plant).
 LABELS = {name: label for family, label in _SHORT.items()
-          for name, label in ((family, label), (family + _SUFFIX, label + ", rand."))
+          for name, label in ((family, label), (family + _SUFFIX, label + _LABEL_ADDED))
           if name in DEFINITIONS}
 #: Table order: the analytic families, then each trained family and its randomised-plant one.
 FAMILY_ORDER = tuple(LABELS)
@@ -150,6 +155,12 @@ CONDITION_NAMES: tuple[str, ...] = tuple(CONDITIONS)
 MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")
 #: Joins the conditions of a combined one: ``tracking+f0m1-x0.5``.
 COMBINE = "+"
+#: The moving target together with each mismatch, the noise and the delay: tracking where the
+#: model is wrong or the sensing imperfect (a table of their own in the report).
+TRACKING_COMBINED = tuple(f"tracking{COMBINE}{c}" for c in
+                          ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5", "noise", "delay"))
+#: The conditions of a default run: the table's, then :data:`TRACKING_COMBINED`.
+DEFAULT_CONDITIONS = (*CONDITION_NAMES, *TRACKING_COMBINED)
 
 
 def condition(name: str) -> Condition:

@@ -15,15 +15,17 @@ from typing import Any
 import numpy as np
 
 from ...cost import BenchmarkCost
-from ...files import locked, replace_marked_block, save_figure, write_text_atomic
+from ...outputs import locked, replace_marked_block, save_figure, write_text_atomic
+from ...record_paths import current_flags
 from ..cases import BenchmarkCase
 from ..metrics import METRIC_NAMES
 from ..tables import format_number, json_safe, relative_link
 from .conditions import (
     ANALYTIC_FAMILIES,
+    COMBINE,
     DEFINITIONS,
     FAMILY_ORDER,
-    INFORMED_REFERENCES,
+    INFORMED_CONTROLLERS,
     LABELS,
     MISMATCH_CONDITIONS,
     Condition,
@@ -260,13 +262,23 @@ def _cell(stats: dict[str, Any]) -> str:
     return f"{100 * stats['success_rate']:.0f} % · {format_number(stats['J_mean'])}"
 
 
-def family_table(summary: dict[str, Any]) -> str:
-    """Markdown: one row per family, ``success % · mean J [s]`` per condition."""
-    names = list(summary["conditions"])
+def _columns(summary: dict[str, Any], combined: bool) -> list[str]:
+    """The single conditions, or those that combine several (``tracking+...``)."""
+    return [c for c in summary["conditions"] if (COMBINE in c) == combined]
+
+
+def family_table(summary: dict[str, Any], combined: bool = False) -> str:
+    """Markdown: one row per family, ``success % · mean J [s]`` per single condition (or per
+    combined one); empty without such conditions."""
+    names = _columns(summary, combined)
+    if not names:
+        return ""
     lines = ["| id | controller | seeds | " + " | ".join(f"`{c}`" for c in names) + " |",
              "|---|---|---|" + "---|" * len(names)]
     for fam_id, fam in summary["families"].items():
-        cells = [_cell(fam["conditions"][c]) for c in names]
+        cells = [_cell(fam["conditions"].get(c, {})) for c in names]
+        if set(cells) == {"–"}:
+            continue  # not run under these (combined conditions whose reference it cannot see)
         lines.append(f"| `{fam_id}` | {fam['label']} | {fam['n_seeds']} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -277,7 +289,7 @@ def family_definitions(summary: dict[str, Any]) -> list[str]:
     LQRs do where a condition gives them nothing to use."""
     ids = list(summary["families"])
     lines = [f"* `{fam}`: {DEFINITIONS[fam]}." for fam in ids]
-    informed = [f"`{fam}`" for fam in ids if fam in INFORMED_REFERENCES]
+    informed = [f"`{fam}`" for fam in ids if fam in INFORMED_CONTROLLERS]
     if informed:
         lines.append(f"* Where a condition has no delay (for `lqr-delay`) or no moving reference "
                      f"(for the tracking LQRs), {', '.join(informed)} act as the switched LQR "
@@ -285,13 +297,18 @@ def family_definitions(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
-def controller_table(summary: dict[str, Any]) -> str:
-    """Markdown: one row per controller (each seed), ``success % · mean J [s]`` per condition."""
-    names = list(summary["conditions"])
+def controller_table(summary: dict[str, Any], combined: bool = False) -> str:
+    """Markdown: one row per controller (each seed), ``success % · mean J [s]`` per single
+    condition (or per combined one); empty without such conditions."""
+    names = _columns(summary, combined)
+    if not names:
+        return ""
     lines = ["| controller | dt [ms] | " + " | ".join(f"`{c}`" for c in names) + " |",
              "|---|---|" + "---|" * len(names)]
     for name, c in summary["controllers"].items():
         cells = [_cell(c["conditions"].get(k, {})) for k in names]
+        if set(cells) == {"–"}:
+            continue
         lines.append(f"| {name} | {1e3 * c['control_dt']:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -320,6 +337,17 @@ def _bullets(summary: dict[str, Any]) -> list[str]:
     return ["", *(f"* {n}" for n in notes)] if notes else []
 
 
+def _blank_then(text: str) -> list[str]:
+    return ["", text] if text else []
+
+
+def _combined_section(summary: dict[str, Any], title: str) -> list[str]:
+    """The family table of the combined conditions under ``title``, then a blank line (nothing
+    without them)."""
+    table = family_table(summary, combined=True)
+    return [title, "", table, ""] if table else []
+
+
 def _markdown(summary: dict[str, Any], n_cases: int, cost: BenchmarkCost, agents_dir: str,
               image: str | None) -> str:
     lines = ["## Robustness", "", _intro(n_cases, cost), "", "### Conditions", "",
@@ -327,8 +355,9 @@ def _markdown(summary: dict[str, Any], n_cases: int, cost: BenchmarkCost, agents
              *family_definitions(summary), "",
              _comparison_sentence(summary, agents_dir), "", _worst_sentence(summary),
              *_bullets(summary), "",
+             *_combined_section(summary, "### Tracking under mismatch, noise and delay"),
              "### Per controller", "",
-             controller_table(summary)]
+             controller_table(summary), *_blank_then(controller_table(summary, combined=True))]
     tracking = tracking_table(summary)
     if tracking:
         lines += ["", "### Tracking", "",
@@ -453,7 +482,7 @@ def randomized_agents_table(summary: dict[str, Any],
             f"{100 * best.get('success_rate', math.nan):.0f} %, {format_number(best.get('mean_J'))} | "
             f"{100 * nominal:.0f} % | {100 * np.mean(succ) if succ else math.nan:.0f} % | "
             f"{format_number(float(np.mean(cost))) if cost else '–'} |")
-        commands.append(f"* `{name}`: `{cfg.get('command', '?')}`")
+        commands.append(f"* `{name}`: `{current_flags(cfg.get('command', '?'))}`")
         curves.append(f"* `{name}`: {validation_curve(folder)}")
     if not commands:
         return "No agent trained on the randomised plant was found.\n"
@@ -499,12 +528,13 @@ def _write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions
         block = "\n".join([
             "## Robustness: mismatch, noise, delay, a push, tracking", "",
             _intro(len(cases), cost), "", family_table(summary), "",
+            *_combined_section(summary, "Tracking under mismatch, noise and delay:"),
             *family_definitions(summary), "",
             _comparison_sentence(summary, config.agents_dir), "", _worst_sentence(summary),
             *_bullets(summary), "",
             f"![robustness]({relative_link(png, readme.parent)})", "",
             f"Conditions, per-seed table: [{md}]({md}). Reproduce: `mt-gym robustness --out-dir "
-            "results/robustness --update-readme README.md` (the rollouts took "
+            "results/robustness --overwrite --update-readme README.md` (the rollouts took "
             f"{summary['compute_time_s']:.0f} s in all{rerun}; `--resume` reuses finished "
             "results)."])
         replace_marked_block(readme, "robustness", block)

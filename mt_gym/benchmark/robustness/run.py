@@ -25,28 +25,31 @@ from ...controllers import (
     AccelerationTrackingLQR,
     ActivationCompensated,
     DelayCompensatedLQR,
+    IntegralTrackingLQR,
     JerkTrackingLQR,
+    PredictedObservation,
     SwitchedLQR,
     TrackingLQR,
 )
 from ...cost import BenchmarkCost
-from ...files import write_text_atomic
-from ..agents import ScoredAgent, agent_control_dt, agent_folder, plant_family
+from ...ids import ENV_ID, RANDOMIZED_ENV_ID
+from ...outputs import write_text_atomic
+from ..analytic import analytic_controllers
 from ..cases import BenchmarkCase, first_cases
-from ..episodes import ENV_ID, ProgressLog, run_policy
-from ..references import reference_controllers
+from ..episodes import ProgressLog, run_policy
+from ..learned import ScoredAgent, agent_control_dt, agent_folder, plant_family
 from ..tables import format_number
 from .conditions import (
+    COMBINE,
     CONDITION_NAMES,
     CONDITIONS,
     FAMILY_ORDER,
-    RANDOMIZED_ENV_ID,
-    ROBUSTNESS_REFERENCES,
+    ROBUSTNESS_ANALYTIC,
     Condition,
     base_observation,
     condition,
 )
-from .config import ControllerSpec, Result, RobustnessConfig
+from .config import OUTPUTS, ControllerSpec, Result, RobustnessConfig
 from .report import unit_stats, write_outputs
 
 __all__ = ["run_robustness"]
@@ -84,11 +87,11 @@ def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
                           folder=agent_folder(agent))
 
 
-def reference_specs(config: RobustnessConfig) -> list[ControllerSpec]:
-    """The analytic references of the module docstring that ``config`` selects."""
+def analytic_specs(config: RobustnessConfig) -> list[ControllerSpec]:
+    """The analytic controllers of the module docstring that ``config`` selects."""
     specs = [ControllerSpec(name, name, dt, lambda policy=policy: policy,
                             fingerprint=_digest(repr(policy)))
-             for name, policy, dt in reference_controllers() if name in ROBUSTNESS_REFERENCES]
+             for name, policy, dt in analytic_controllers() if name in ROBUSTNESS_ANALYTIC]
     return [s for s in specs if config.selects(s.name, s.family)]
 
 
@@ -107,7 +110,10 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
       jerk of the last three observed rates (a controller that remembers its last two
       observations has them);
     * ``lqr-track-act``: that one behind :class:`ActivationCompensated` (the activation's
-      bilinear term undone), so the compensated LQR where there is no reference.
+      bilinear term undone), so the compensated LQR where there is no reference;
+    * ``lqr-track-pred``: ``lqr-track`` behind :class:`PredictedObservation` over the
+      condition's ``observation_delay`` (``lqr-track`` itself where there is none);
+    * ``lqr-track-int``: :class:`IntegralTrackingLQR` behind it the same way.
 
     The cache key's condition kwargs hold the delay; the fingerprints the LQR's design.
     """
@@ -130,6 +136,20 @@ def informed_specs(config: RobustnessConfig) -> list[ControllerSpec]:
                        fingerprint=_digest(repr(jerk)), full_observation=True),
         ControllerSpec("lqr-track-act", "lqr-track-act", act.control_dt, lambda: act,
                        fingerprint=_digest(repr(act)), full_observation=True),
+        ControllerSpec("lqr-track-pred", "lqr-track-pred", track.control_dt,
+                       lambda: PredictedObservation(TrackingLQR(lqr=lqr), delay=0),
+                       fingerprint=_digest("PredictedObservation(delay=observation_delay)",
+                                           repr(track)),
+                       full_observation=True,
+                       for_condition=lambda cond: PredictedObservation(
+                           TrackingLQR(lqr=lqr), cond.observation_delay)),
+        ControllerSpec("lqr-track-int", "lqr-track-int", track.control_dt,
+                       lambda: PredictedObservation(IntegralTrackingLQR(lqr=lqr), delay=0),
+                       fingerprint=_digest("PredictedObservation(delay=observation_delay)",
+                                           repr(IntegralTrackingLQR(lqr=lqr))),
+                       full_observation=True,
+                       for_condition=lambda cond: PredictedObservation(
+                           IntegralTrackingLQR(lqr=lqr), cond.observation_delay)),
     ]
     return [s for s in specs if config.selects(s.name, s.family)]
 
@@ -138,7 +158,7 @@ def controller_specs(config: RobustnessConfig,
                      agents: Mapping[str, Sequence[ScoredAgent]] | None = None,
                      ) -> list[ControllerSpec]:
     """The controllers of the module docstring that ``config`` selects, in table order:
-    the references, the informed LQRs (:func:`informed_specs`), then the ``agents`` given per
+    the analytic controllers, the informed LQRs (:func:`informed_specs`), then the ``agents`` given per
     env id (``AgonistAntagonist-v0`` and ``AgonistAntagonistRandomized-v0``), by family then
     seed."""
     agent_specs = [_agent_spec(agent, env_id) for env_id, group in (agents or {}).items()
@@ -146,7 +166,7 @@ def controller_specs(config: RobustnessConfig,
     agent_specs = [s for s in agent_specs if config.selects(s.name, s.family)]
     order = {f: i for i, f in enumerate(FAMILY_ORDER)}
     agent_specs.sort(key=lambda s: (order.get(s.family, len(order)), s.seed or 0))
-    specs = reference_specs(config) + informed_specs(config) + agent_specs
+    specs = analytic_specs(config) + informed_specs(config) + agent_specs
     unmatched = [c for c in config.controllers
                  if not any(c in (s.name, s.family) for s in specs)]
     if unmatched:
@@ -233,6 +253,14 @@ def _run_unit(spec: ControllerSpec, cond: Condition, cases: list[BenchmarkCase],
 
 # -- entry points --------------------------------------------------------------------------------
 
+def runs_under(spec: ControllerSpec, cond: Condition) -> bool:
+    """Whether ``spec`` runs under ``cond``: every controller under every single condition;
+    under a combined condition with a moving target, only those that observe the reference
+    (blind to it, the others already fail to track under ``tracking`` alone)."""
+    return not (COMBINE in cond.name and "reference" in cond.env_kwargs
+                and not spec.full_observation)
+
+
 def run_robustness(config: RobustnessConfig,
                    agents: Mapping[str, Sequence[ScoredAgent]] | None = None) -> dict[str, Any]:
     """Run every selected controller under every selected condition and write the outputs.
@@ -241,7 +269,7 @@ def run_robustness(config: RobustnessConfig,
     ----------
     config : RobustnessConfig
     agents : mapping, optional
-        Env id -> its trained agents (:func:`mt_gym.rl.agent.robustness_agents`), as in
+        Env id -> its trained agents (:func:`mt_gym.rl.loading.robustness_agents`), as in
         :func:`mt_gym.benchmark.run_benchmark`.
 
     Returns
@@ -249,6 +277,8 @@ def run_robustness(config: RobustnessConfig,
     dict
         The summary (also ``summary.json``).
     """
+    if not config.resume:
+        config.refuse_existing(OUTPUTS)
     cost, log = BenchmarkCost(), ProgressLog(config.progress)
     cases = first_cases(config.n_random, config.seed, config.max_cases)
     # the table's in its order, then the combined ones in the order given
@@ -261,6 +291,8 @@ def run_robustness(config: RobustnessConfig,
     results: list[Result] = []
     for spec in specs:
         for cond in conditions:
+            if not runs_under(spec, cond):
+                continue
             key = _cache_key(spec, cond, cases, cost)
             path = _cache_path(out, spec, cond)
             entry = _load_cached(path, key) if config.resume else None
