@@ -36,8 +36,8 @@ from .variant_batch import VariantBatch
 __all__ = ["ColumnStepper", "Columns", "CompiledTask", "NumpyTask", "StepResult", "VariantTask"]
 
 _FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))
-#: task_step's answers (task.c, TASK_*): an action is not finite; a restart met a spent block
-#: of draws (nothing computed); done, and some block is spent now
+#: task_step's answers (task.c, TASK_*): an action is not finite; a restart found its block spent
+#: (nothing computed); done, and some block is spent now
 _BAD_ACTION, _SPENT, _NOW_SPENT = 1, 2, 4
 
 
@@ -138,8 +138,8 @@ class Columns:
         return obs, reward, terminated, truncated, done, info
 
     def state_view(self) -> NDArray[np.float64]:
-        # Read-only (n, 6) view: every step writes a new state array, so the view handed out
-        # stays valid, and nobody can change the env's state through it.
+        # Read-only (n, 6) view: without reuse every step writes a new state array, so the view
+        # handed out stays valid, and nobody can change the env's state through it.
         view = self.x.T
         view.flags.writeable = False
         return view

@@ -198,8 +198,8 @@ KERNEL_INLINE int task_block(const double *restrict P, const double *restrict x,
 }
 
 /* What a task step answers (task_step): an action that is not finite (the outputs are garbage);
- * a restart that met a spent block of draws (nothing computed: refill it and call again); done,
- * with some block now spent (refill those before the next step, so that it need not call
+ * a restart that found its block of draws spent (nothing computed: refill it and call again);
+ * done, with some block now spent (refill those before the next step, so that it need not call
  * twice). */
 enum { TASK_BAD_ACTION = 1, TASK_SPENT = 2, TASK_NOW_SPENT = 4 };
 
