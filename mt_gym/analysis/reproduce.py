@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,7 +38,7 @@ from .sampled import SampledResponse, max_stable_period, past_the_limit, sampled
 from .simulate import SwitchedTrajectory, simulate_linear, simulate_nonlinear
 from .stability import PDGains, closed_loop_matrices, decay_rate, difference_form, is_hurwitz, slow_poles
 
-__all__ = ["Reproduction", "reproduce", "RESOLVE_PERTURBATION", "N_RESOLVES"]
+__all__ = ["Reproduction", "reproduce", "RESOLVE_PERTURBATION"]
 
 #: Relative size of the perturbations of A1, A2 in the re-solves of the LMI: far above the
 #: double rounding that makes one CPU differ from another (1e-16), so that the spread of the
@@ -199,14 +200,14 @@ def _reproduce(quick: bool) -> Reproduction:
     n = 501 if quick else 3001
     nl = simulate_nonlinear(params, gains, t_final=t_final, n_samples=n)
     lin = simulate_linear(params, gains, t_final=t_final, n_samples=n)
-    roa = estimate_region_of_attraction(params, gains, cert,
-                                        **({"n_directions": 200, "n_refine": 1, "n_bisect": 2}
-                                           if quick else {}))
+    roa_quick: dict[str, Any] = {"n_directions": 200, "n_refine": 1, "n_bisect": 2}
+    roa = estimate_region_of_attraction(params, gains, cert, **(roa_quick if quick else {}))
     rng = np.random.default_rng(0)
     resolves = [common_lyapunov([A * (1.0 + RESOLVE_PERTURBATION * rng.standard_normal(A.shape))
                                  for A in (A1, A2)]) for _ in range(N_RESOLVES)]
-    sim = check_by_simulation(params, gains, cert, roa, **(
-        {"n_inside": 1, "t_final": 3.0} if quick else {"n_inside": 3, "t_final": 30.0}))
+    sim_sizes: dict[str, Any] = ({"n_inside": 1, "t_final": 3.0} if quick else
+                                 {"n_inside": 3, "t_final": 30.0})
+    sim = check_by_simulation(params, gains, cert, roa, **sim_sizes)
     return Reproduction(
         quick=quick, params=params, pd=pd, gains=gains, design=design, A1=A1, A2=A2,
         hurwitz=is_hurwitz([A1, A2]), decay=decay_rate([A1, A2]), cert=cert, paper=paper,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -41,12 +41,17 @@ DIFFERENCE_SUM_MAP = np.array(
 
 class GainsLike(Protocol):
     """Anything carrying the four gains of eqs. (15)-(17), e.g. :class:`PDGains` or
-    :class:`mt_gym.controllers.SwitchedTanhPD`."""
+    :class:`mt_gym.controllers.SwitchedTanhPD`. The gains are only read (read-only
+    members), so frozen dataclasses qualify."""
 
-    kp: float
-    kv: float
-    mu1: float
-    mu2: float
+    @property
+    def kp(self) -> float: ...
+    @property
+    def kv(self) -> float: ...
+    @property
+    def mu1(self) -> float: ...
+    @property
+    def mu2(self) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -203,8 +208,10 @@ def reduced_model(params: PlantParams) -> tuple[NDArray[np.float64], NDArray[np.
     return full[:4, :4], (T @ Ju[:, 0])[:4]
 
 
-def slow_poles(params: PlantParams, gains: GainsLike) -> NDArray[np.complex128]:
-    """The three eigenvalues of ``A1`` nearest the imaginary axis [1/s], sorted by real part.
+def slow_poles(params: PlantParams, gains: GainsLike
+               ) -> NDArray[np.floating[Any] | np.complexfloating[Any, Any]]:
+    """The three eigenvalues of ``A1`` nearest the imaginary axis [1/s], sorted by real part
+    (a real array when all six are real, as :func:`numpy.linalg.eigvals`).
 
     The other three are fast (about ``-20``, ``-1342.6`` and ``-1362``) and nearly gain-free:
     ``trace A1`` does not depend on the gains, so the slow poles sum to nearly the same number

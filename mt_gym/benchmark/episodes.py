@@ -13,7 +13,7 @@ import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -26,7 +26,11 @@ from .cases import BenchmarkCase
 from .learned import ScoredAgent, agent_control_dt, agent_family
 from .metrics import METRIC_NAMES, episode_metrics
 
-__all__ = ["ControllerRun", "make_scoring_env", "run_agent", "run_policy", "run_optimal"]
+if TYPE_CHECKING:  # casadi, the opt extra, is imported only when solving
+    from ..optimal.result import OptimalResult
+
+__all__ = ["ControllerRun", "make_scoring_env", "run_agent", "run_policy", "run_optimal",
+           "score_states"]
 
 
 class ProgressLog:
@@ -152,6 +156,7 @@ def run_optimal(cases: list[BenchmarkCase], cost: BenchmarkCost, cache_dir: str 
     """
     run = ControllerRun("optimal", "optimal")
     start = time.perf_counter()
+    results: Sequence[OptimalResult | None]
     try:
         from ..optimal import OptimalControlProblem, load_cached, solve_batch
 

@@ -13,9 +13,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["AGENT_FAMILIES", "FAMILY_WRAPPERS", "RANDOMIZED_SUFFIX", "SHIPPED_AGENTS",
-           "ScoredAgent", "agent_control_dt", "agent_family", "agent_label", "algo_families",
-           "plant_family", "require_agents_dir"]
+__all__ = ["SHIPPED_AGENTS", "ScoredAgent", "agent_control_dt", "agent_family", "agent_label",
+           "algo_families", "plant_family", "require_agents_dir"]
 
 #: The ``agents_dir`` that names the agents installed with mt_gym (the package data
 #: ``mt_gym.agents``, the repository's ``agents/`` in a checkout): the commands' default, so
@@ -56,6 +55,17 @@ AGENT_FAMILIES = {
                                    "PPO residual on the tracking LQR, reference and last "
                                    "excitations observed"),
     "sac": ("SAC", "SAC (stable-baselines3) on the plain observation"),
+    # exported policies (mt_gym.benchmark.exported: {family}_{seed}.npz, scored in numpy)
+    "jax-ppo": ("PPO in JAX (mt_gym.jax.ppo)",
+                "PPO written in JAX (`mt_gym.jax.ppo`, `baselines/jax_ppo.py`) on the JAX twin "
+                "of the env, its deterministic policy exported to numpy (`MLPPolicy`), 10 ms; "
+                "its seeds train together in one `jit`ted run, so their training time is that "
+                "run's wall time (compilation included)"),
+    "jax-bptt": ("gradient-trained (BPTT), JAX",
+                 "an MLP with a linear skip trained by backpropagation through the exact plant "
+                 "(`mt_gym.jax.bptt`, `baselines/jax_bptt.py`), exported to numpy "
+                 "(`MLPPolicy`), 10 ms; training time: the script's wall time (compilation "
+                 "included)"),
 }
 #: The family suffix, the definition's addition and the label's for agents of
 #: ``AgonistAntagonistRandomized-v0``.
@@ -107,8 +117,12 @@ class AgentFiles(Protocol):
     """
 
     name: str
-    config: Mapping[str, Any] | None
-    files: Mapping[str, Path]
+    # read-only members: an agent's own attributes may be a dict (a settable Mapping member
+    # would reject a field typed dict)
+    @property
+    def config(self) -> Mapping[str, Any] | None: ...
+    @property
+    def files(self) -> Mapping[str, Path]: ...
 
 
 @runtime_checkable

@@ -30,6 +30,7 @@ one matrix product.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,7 +41,8 @@ from ..plant import PlantParams
 from ..task import observation_scale
 from .base import ControlPeriodMismatchWarning, StateFeedback, split_signed, warn_unless_period
 
-__all__ = ["ControlPeriodMismatchWarning", "LQRWeights", "SwitchedLQR", "lqr_gain"]
+__all__ = ["ControlPeriodMismatchWarning", "DIFFERENCE_MAP", "LQRWeights", "SwitchedLQR",
+           "difference_model", "lqr_gain"]
 
 #: Rows map ``(x̃1, x2, F1, F2, a1, a2)`` to ``z = (x̃1, x2, F1 - F2, a1 - a2)``.
 DIFFERENCE_MAP = np.array(
@@ -247,8 +249,9 @@ class SwitchedLQR(StateFeedback):
         """``(clip(w, 0, 1), clip(-w, 0, 1))`` for physical states, batched: (..., 6) -> (..., 2)."""
         return split_signed(self.signed_excitation(state))
 
-    def closed_loop_eigenvalues(self) -> NDArray[np.complex128]:
-        """Eigenvalues of ``Ad - Bd K`` (discrete time, unsaturated) of the difference model."""
+    def closed_loop_eigenvalues(self) -> NDArray[np.floating[Any] | np.complexfloating[Any, Any]]:
+        """Eigenvalues of ``Ad - Bd K`` (discrete time, unsaturated) of the difference model (a
+        real array when all are real, as :func:`numpy.linalg.eigvals`)."""
         Ad, Bd = difference_model(self.params, self.control_dt)
         return np.linalg.eigvals(Ad - Bd @ self.gain)
 

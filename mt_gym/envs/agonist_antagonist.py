@@ -10,11 +10,11 @@ from numpy.typing import NDArray
 
 from ..plant import PlantParams
 from ..task import observation_scale
-from .columns import Columns, NoDraws
+from .columns import Columns, NoDraws, entry_zero
 from .config import env_settings, single_spaces
 from .rendering import Renderer
 
-__all__ = ["AgonistAntagonistEnv"]
+__all__ = ["AgonistAntagonistEnv", "plant_env"]
 
 #: The single env never restarts a column: it resets itself, from its own generator.
 _NO_RESTART = np.zeros(1, dtype=bool)
@@ -168,13 +168,15 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    observation_space: gym.spaces.Box[np.float32]
+    action_space: gym.spaces.Box[np.float32]
 
     def __init__(self, **kwargs: Any) -> None:
         """Keyword arguments: :class:`~mt_gym.envs.config.EnvKwargs` (the Arguments table)."""
         self.config, self.variants, self.render_mode = env_settings(
             kwargs, self.metadata["render_modes"])
         # the vector env's step with one column (mt_gym.envs.columns): the same bits
-        self._columns = Columns(self.config, self.variants, 1, reuse=True)
+        self._columns = Columns(self.config, self.variants, 1, single=True)
         self._batch = self._columns.batch
         self.obs_scale = observation_scale(self.config.params)
         self.observation_space = self._columns.stepper.observation_space
@@ -252,13 +254,10 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         columns = self._columns
         a = columns.stepper.actions(action, (2,))
         obs, reward, terminated, _, _, info = columns.step(a, _NO_RESTART, self._draws)
-        self._action = a.copy() if a is action else a  # the caller may reuse its array
-        # entry 0 of the vector env's info; the env itself never truncates (HorizonLimit does)
-        info = {key: _first(value) if key == "params" else value[0].copy() if key == "state"
-                else float(value.item()) for key, value in info.items()}
+        self._action = a.tolist()  # not the array: the caller may reuse it
         if self.render_mode == "human":
             self.render()
-        return obs[0], reward.item(), terminated.item(), False, info
+        return obs, reward, terminated, False, info  # never truncated here: HorizonLimit does
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -272,7 +271,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self._renderer is None:
             self._renderer = Renderer(self.params, self.render_mode, self.metadata["render_fps"])
         offset = 0.0 if self._batch is None else float(self._batch.reference_offsets()[0])
-        return self._renderer.draw(self.state, tuple(self.last_action.tolist()), offset)
+        return self._renderer.draw(self._columns.x[:, 0].copy(), self.last_action, offset)
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -314,7 +313,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def _variant_info(self) -> dict[str, Any]:
         if self._batch is None:
             return {}
-        return {key: _first(value) for key, value in self._batch.info().items()}
+        return {key: entry_zero(value) for key, value in self._batch.info().items()}
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -322,8 +321,17 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return state
 
 
-def _first(value: Any) -> Any:
-    """Entry 0 of an ``info`` value of the vector env: a float, or a dict of floats."""
-    if isinstance(value, dict):
-        return {name: float(v[0]) for name, v in value.items()}
-    return float(value[0])
+def plant_env(env: gym.Env) -> AgonistAntagonistEnv:
+    """The :class:`AgonistAntagonistEnv` under ``env``'s wrappers (``env.unwrapped``), for the
+    wrappers and rollouts that read its plant (``control_dt``, ``last_action``, ``params``).
+
+    Raises
+    ------
+    TypeError
+        If ``env`` does not wrap an :class:`AgonistAntagonistEnv`.
+    """
+    base = env.unwrapped
+    if not isinstance(base, AgonistAntagonistEnv):
+        raise TypeError(f"expected an mt_gym AgonistAntagonistEnv (possibly wrapped), got "
+                        f"{type(base).__name__}")
+    return base

@@ -33,7 +33,7 @@ from . import compiled
 from .config import EnvConfig, single_spaces
 from .variant_batch import VariantBatch
 
-__all__ = ["ColumnStepper", "Columns", "CompiledTask", "NumpyTask", "StepResult", "VariantTask"]
+__all__ = ["Columns", "CompiledTask", "NumpyTask"]
 
 _FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))
 #: task_step's answers (task.c, TASK_*): an action is not finite; a restart found its block spent
@@ -92,27 +92,30 @@ class Columns:
     config : EnvConfig
     variants : Variants
     n : int
-    reuse : bool
-        The caller copies out what it keeps of a step (the single env, which hands out floats
-        and copies): the compiled stepper then writes every step into buffers of its own, the
-        states into two in turn, rather than allocating them afresh (at ``n = 1`` the
-        allocations cost more than the step).
+    single : bool
+        The single env (``n = 1``): :meth:`step` returns entry 0 of every value, as Python
+        floats and bools and copies of the arrays, so the compiled stepper writes every step
+        into buffers of its own, the states into two in turn, rather than allocating them
+        afresh (at ``n = 1`` the allocations cost more than the step).
 
     Attributes
     ----------
     x : ndarray, shape (6, n)
-        Physical states; without ``reuse`` every step makes a new array, so a view handed out
+        Physical states; unless ``single`` every step makes a new array, so a view handed out
         stays valid.
     steps : ndarray of int64, shape (n,)
         Control periods since each sub-env's reset.
     stepper : ColumnStepper
     """
 
-    def __init__(self, config: EnvConfig, variants: Variants, n: int, reuse: bool = False
+    def __init__(self, config: EnvConfig, variants: Variants, n: int, single: bool = False
                  ) -> None:
+        if single and n != 1:
+            raise ValueError(f"the single env has one sub-env, not {n}")
         self.config = config
         self.n = n
-        self.stepper = make_stepper(config, variants, n, reuse)
+        self.single = single
+        self.stepper = make_stepper(config, variants, n, reuse=single)
         self._variants = isinstance(self.stepper, VariantTask)
         self.limit = config.max_episode_steps
         self.x = np.zeros((6, n))
@@ -124,15 +127,21 @@ class Columns:
         return self.stepper.batch if isinstance(self.stepper, VariantTask) else None
 
     def step(self, actions: NDArray[np.floating], restart: NDArray[np.bool_], draws: Any
-             ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_],
-                        NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+             ) -> tuple[Any, Any, Any, Any, Any, dict[str, Any]]:
         """One period (:class:`ColumnStepper`); returns ``(obs, reward, terminated, truncated,
-        done, info)``, ``info`` with arrays over the sub-envs and ``state`` a read-only
-        (n, 6) view."""
+        done, info)``: arrays over the sub-envs, ``info["state"]`` a read-only (n, 6) view; or,
+        ``single``, entry 0 of each (``state`` a copy)."""
         self.x, self.steps, obs, costs, reward, charge, terminated, truncated, done = \
             self.stepper.step(self.x, self.steps, actions, restart, draws, self.limit)
-        info = {"cost_error": costs[0], "cost_velocity": costs[1], "cost_effort": costs[2],
-                "cost_termination": charge, "state": self.state_view()}
+        if self.single:
+            info = dict(zip(_COST_KEYS, (costs[0].item(), costs[1].item(), costs[2].item(),
+                                         charge.item()), strict=True))
+            info["state"] = self.x.flatten()
+            if self._variants:
+                info.update({key: entry_zero(value) for key, value in self.stepper.info().items()})
+            return obs[0], reward.item(), terminated.item(), truncated.item(), done.item(), info
+        info = dict(zip(_COST_KEYS, (costs[0], costs[1], costs[2], charge), strict=True))
+        info["state"] = self.state_view()
         if self._variants:
             info.update(self.stepper.info())
         return obs, reward, terminated, truncated, done, info
@@ -143,6 +152,17 @@ class Columns:
         view = self.x.T
         view.flags.writeable = False
         return view
+
+
+#: ``info``'s cost terms, in the order of a step's values
+_COST_KEYS = ("cost_error", "cost_velocity", "cost_effort", "cost_termination")
+
+
+def entry_zero(value: Any) -> Any:
+    """Entry 0 of a variant's ``info`` value: a float, or a dict of floats."""
+    if isinstance(value, dict):
+        return {name: float(v[0]) for name, v in value.items()}
+    return float(value[0])
 
 
 class NoDraws:
@@ -252,7 +272,7 @@ class CompiledTask:
     n : int
         Number of sub-envs.
     reuse : bool
-        Write every step into this stepper's own buffers (:class:`Columns`).
+        Write every step into this stepper's own buffers (:class:`Columns`' ``single``).
     """
 
     def __init__(self, config: EnvConfig, module: ModuleType, n: int, reuse: bool = False
@@ -265,8 +285,8 @@ class CompiledTask:
         # task_core.h, T_*: the factors exactly as cost_terms computes them
         task = np.concatenate((
             1.0 / scale[:4],
-            [region.error_low, region.error_high, region.max_speed, region.max_force1,
-             region.max_force2],
+            [float(region.error_low), float(region.error_high), float(region.max_speed),
+             float(region.max_force1), float(region.max_force2)],
             [w.error / error_scale**2, w.velocity / VELOCITY_SCALE**2, w.effort],
             observation_bounds(config.termination_limits),
             [w.error, error_scale],  # the termination charge's weight; a reset's divisor
@@ -310,7 +330,7 @@ class CompiledTask:
              actions: NDArray[np.floating], restart: NDArray[np.bool_], draws: Any,
              limit: int) -> StepResult:
         """:class:`ColumnStepper`. ``draws`` holds the start errors in blocks per sub-env (the
-        vector env's ``_BlockDraws``): ``buffer`` (n, block), ``used`` (n,), which this step
+        vector env's ``BlockDraws``): ``buffer`` (n, block), ``used`` (n,), which this step
         counts up in place for the restarts, and ``refill_spent(index)``, which refills the
         spent blocks of the sub-envs in ``index``. Blocks are refilled as soon as a step spends
         them (so that the next restarts find numbers), and a restart that still meets a spent

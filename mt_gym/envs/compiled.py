@@ -10,6 +10,7 @@ the same bits.
 
 from __future__ import annotations
 
+import importlib
 import warnings
 from types import ModuleType
 
@@ -21,11 +22,13 @@ from ..variants.reference import WAVE_FIELDS, ReferenceSignal
 
 __all__ = ["kernel", "offset_and_rate"]
 
-try:
-    from . import _task_kernel as _module
+_module: ModuleType | None
+_import_error: ImportError | None
+try:  # a C extension: imported by name, so that the type checker sees a module, not its source
+    _module = importlib.import_module("._task_kernel", __package__)
 except ImportError as error:  # not built: no compiler at install time, or the build failed
-    _module: ModuleType | None = None
-    _import_error: ImportError | None = error
+    _module = None
+    _import_error = error
 else:
     _import_error = None
 

@@ -18,7 +18,7 @@ from ..plant import PlantParams
 from ..task import RewardWeights, TerminationLimits, observation_bounds, validate_state
 from ..variants import VariantKwargs, Variants
 
-__all__ = ["EnvKwargs", "env_settings"]
+__all__ = ["EnvConfig", "EnvKwargs", "REFERENCE_BOUNDS", "episode_steps"]
 
 _RESET_OPTIONS = ("error", "state")
 _T = TypeVar("_T")
@@ -223,7 +223,8 @@ def as_dataclass(name: str, value: Any, cls: type[_T]) -> _T:
     return cls(**kwargs)
 
 
-def single_spaces(config: EnvConfig, tracking: bool = False) -> tuple[spaces.Box, spaces.Box]:
+def single_spaces(config: EnvConfig, tracking: bool = False,
+                  ) -> tuple[spaces.Box[np.float32], spaces.Box[np.float32]]:
     """Observation and action space of one env (or sub-env) with ``config``; ``tracking`` adds
     the reference offset and rate to the observation."""
     high = observation_bounds(config.termination_limits)

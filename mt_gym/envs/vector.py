@@ -19,7 +19,7 @@ from .columns import Columns
 from .config import env_settings, generator_from_state, single_spaces
 from .rendering import Renderer
 
-__all__ = ["AgonistAntagonistVectorEnv"]
+__all__ = ["AgonistAntagonistVectorEnv", "BlockDraws"]
 
 
 class AgonistAntagonistVectorEnv(VectorEnv):
@@ -93,12 +93,12 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         _, self.single_action_space = single_spaces(self.config)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.last_action = np.zeros((self.num_envs, 2))
+        self._last_action = np.zeros((self.num_envs, 2))  # what last_action returns
         self._pending_action: tuple[NDArray[np.floating], NDArray[np.bool_]] | None = None
         self.prev_done = np.zeros(self.num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = []
         # the plain task's start errors, or the uniform numbers of every reset with variants
-        self._draws = _BlockDraws(self.config.reset_error,
+        self._draws = BlockDraws(self.config.reset_error,
                                   None if self._batch is None else self._batch.draws)
         self._renderers: list[Renderer] | None = None
 
@@ -210,10 +210,12 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             fps = self.metadata["render_fps"]
             self._renderers = [Renderer(self.params, "rgb_array", fps) for _ in range(self.num_envs)]
         offsets = np.zeros(self.num_envs) if self._batch is None else self._batch.reference_offsets()
-        return tuple(
-            r.draw(s, a, float(o))
-            for r, s, a, o in zip(self._renderers, self._x.T, self.last_action, offsets, strict=True)
-        )
+        frames = []
+        for r, s, a, o in zip(self._renderers, self._x.T, self.last_action, offsets, strict=True):
+            frame = r.draw(s, a, float(o))
+            assert frame is not None  # an rgb_array renderer returns its frame
+            frames.append(frame)
+        return tuple(frames)
 
     def close_extras(self, **kwargs: Any) -> None:
         self._renderers = None
@@ -285,7 +287,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         return (self._x / self.obs_scale[:, None]).astype(np.float32).T
 
 
-class _BlockDraws:
+class BlockDraws:
     """Random numbers of every sub-env, drawn from its own generator in blocks: the plain
     task's start errors ``U(-reset_error, reset_error)`` (one number a reset), or with variants
     the :attr:`VariantBatch.draws <mt_gym.envs.variant_batch.VariantBatch.draws>` uniform

@@ -18,6 +18,7 @@ and the single env give the same bits on either path.
 
 from __future__ import annotations
 
+import importlib
 import os
 import warnings
 import weakref
@@ -29,17 +30,19 @@ from numpy.typing import NDArray
 from .stacked import StackedExactStep
 from .zoh import ExactStep
 
-__all__ = ["ENV_VAR", "advance_columns", "kernel", "numpy_forced", "pack", "status"]
+__all__ = ["ENV_VAR", "advance_columns", "kernel", "pack", "status"]
 
 #: Environment variable: ``numpy`` makes every env use the numpy step even where the kernel is
 #: built (the tests run the envs both ways).
 ENV_VAR = "MT_GYM_KERNEL"
 
-try:
-    from . import _kernel as _module
+_module: ModuleType | None
+_import_error: ImportError | None
+try:  # a C extension: imported by name, so that the type checker sees a module, not its source
+    _module = importlib.import_module("._kernel", __package__)
 except ImportError as error:  # not built: no compiler at install time, or the build failed
-    _module: ModuleType | None = None
-    _import_error: ImportError | None = error
+    _module = None
+    _import_error = error
 else:
     _import_error = None
 
@@ -47,7 +50,7 @@ _warned = False
 _packed: weakref.WeakKeyDictionary[ExactStep, NDArray[np.float64]] = weakref.WeakKeyDictionary()
 
 
-def numpy_forced() -> bool:
+def _numpy_forced() -> bool:
     """True where ``MT_GYM_KERNEL=numpy`` asks for the numpy step."""
     return os.environ.get(ENV_VAR, "").strip().lower() == "numpy"
 
@@ -56,7 +59,7 @@ def kernel() -> ModuleType | None:
     """The compiled module, or None where the numpy step is to be used: ``MT_GYM_KERNEL=numpy``,
     or the kernel is not built (then a ``RuntimeWarning`` says so, once per process)."""
     global _warned
-    if numpy_forced():
+    if _numpy_forced():
         return None
     if _module is None and not _warned:
         _warned = True
@@ -71,7 +74,7 @@ def kernel() -> ModuleType | None:
 
 def status() -> str:
     """One line saying which step the envs use and why (for reports and ``bench-env``)."""
-    if numpy_forced():
+    if _numpy_forced():
         return f"numpy step ({ENV_VAR}=numpy)"
     if _module is None:
         return f"numpy step (compiled kernel not built: {_import_error})"

@@ -24,7 +24,7 @@ from .loading import TrainedAgent
 from .wrappers import action_kwargs
 from .zoo import run_files
 
-__all__ = ["ValidationCallback", "CheckpointCallback"]
+__all__ = ["EVAL_SEED", "best_digests"]
 
 
 def save_model_atomic(model: Any, path: str | Path) -> None:
@@ -139,7 +139,8 @@ class ValidationCallback(BaseCallback):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.history = {k: list(v) for k, v in state["history"].items()}
-        self.best = tuple(state["best"])  # type: ignore[assignment]
+        low, high = state["best"]
+        self.best = (float(low), float(high))
         self._last = int(state["last"])
         self._updates = state.get("updates")
 
@@ -190,7 +191,8 @@ class ValidationCallback(BaseCallback):
 
         def write(tmp: str) -> None:
             with open(tmp, "wb") as f:
-                np.savez(f, **arrays)
+                # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+                np.savez(f, **arrays)  # type: ignore[arg-type]
 
         atomic_path(path, write)
 

@@ -40,7 +40,8 @@ from ..checks import (
     require_positive,
 )
 
-__all__ = ["Reference", "StepReference", "SineReference", "RandomReference"]
+__all__ = ["Reference", "StepReference", "SineReference", "RandomReference", "ReferenceSignal",
+           "WAVE_FIELDS", "as_reference"]
 
 
 @dataclass(frozen=True)

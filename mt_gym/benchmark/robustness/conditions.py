@@ -14,7 +14,8 @@ from numpy.typing import NDArray
 from ...variants import Disturbance, Fixed, ParameterRandomization, SineReference
 from ..learned import AGENT_FAMILIES, RANDOMIZED_SUFFIX
 
-__all__ = ["Condition", "CONDITIONS", "base_observation", "condition"]
+__all__ = ["Condition", "CONDITIONS", "base_observation", "condition", "BaseObservation",
+           "CONDITION_NAMES"]
 
 #: The benchmark's analytic controllers run here (the PD at 10 ms diverges on the nominal task already).
 ROBUSTNESS_ANALYTIC = ("pd-1ms", "lqr")
@@ -150,17 +151,17 @@ CONDITIONS: dict[str, Condition] = {c.name: c for c in (
     Condition("tracking", {"reference": SineReference(amplitude=0.02, frequency=0.25)},
               "tracking 0.02 sin(π t / 2) m"),
 )}
+#: The names of :data:`CONDITIONS`, in their order.
 CONDITION_NAMES: tuple[str, ...] = tuple(CONDITIONS)
 #: The conditions that change the plant, over which the randomised agents are summarised.
 MISMATCH_CONDITIONS = ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5")
 #: Joins the conditions of a combined one: ``tracking+f0m1-x0.5``.
 COMBINE = "+"
 #: The moving target together with each mismatch, the noise and the delay: tracking where the
-#: model is wrong or the sensing imperfect (a table of their own in the report).
+#: model is wrong or the sensing imperfect (a table of their own in the report; the committed
+#: study is ``results/robustness/tracking``).
 TRACKING_COMBINED = tuple(f"tracking{COMBINE}{c}" for c in
                           ("mass-x2", "f0m1-x0.5", "f0m-x0.5", "tau-x1.5", "noise", "delay"))
-#: The conditions of a default run: the table's, then :data:`TRACKING_COMBINED`.
-DEFAULT_CONDITIONS = (*CONDITION_NAMES, *TRACKING_COMBINED)
 
 
 def condition(name: str) -> Condition:

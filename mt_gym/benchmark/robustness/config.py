@@ -8,19 +8,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ...checks import require_non_negative_int
-from ...outputs import RESULTS_ROOT, ReportOptions, readme_option
-from ..cases import BENCHMARK_SEED
-from ..config import AGENT_ALGOS, check_algos
-from ..learned import SHIPPED_AGENTS
-from .conditions import DEFAULT_CONDITIONS, FAMILY_ORDER, Condition, condition
+from ...outputs import RESULTS_ROOT, readme_option
+from ..config import AGENT_ALGOS, ScoringOptions
+from ..exported import EXPORTED_FAMILIES
+from .conditions import CONDITION_NAMES, FAMILY_ORDER, Condition, condition
 
-__all__ = ["RobustnessConfig"]
+__all__ = ["OUTPUTS", "Result", "RobustnessConfig"]
 
-#: A family of the table, or one agent of an agent family (``ppo-rand-2``).
+#: A family of the table, or one agent of an agent family (``ppo-rand-2``) or one exported
+#: policy (``jax-ppo-1``).
 _CONTROLLER_NAME = re.compile("|".join(
     [re.escape(f) for f in FAMILY_ORDER]
-    + [re.escape(f) + r"-\d+" for f in FAMILY_ORDER if f.split("-")[0] in AGENT_ALGOS]))
+    + [re.escape(f) + r"-\d+" for f in FAMILY_ORDER
+       if f.split("-")[0] in AGENT_ALGOS or f in EXPORTED_FAMILIES]))
 
 
 @dataclass
@@ -79,49 +79,28 @@ OUTPUTS = ("robustness.csv", "robustness.md", "summary.json")
 
 
 @dataclass
-class RobustnessConfig(ReportOptions):
+class RobustnessConfig(ScoringOptions):
     """Settings of :func:`mt_gym.benchmark.robustness.run_robustness` (the flags of
     ``mt-gym robustness``)."""
 
-    agents_dir: str = SHIPPED_AGENTS
-    """folder with {algo}/{env}_{seed}/ agents: 'shipped' for those installed with mt_gym,
-    '' for none; it must hold at least one"""
-    algos: tuple[str, ...] = AGENT_ALGOS
-    """agent algorithms"""
     randomized: bool = True
     """also the agents trained on AgonistAntagonistRandomized-v0 ({algo}-rand-{seed})"""
     controllers: tuple[str, ...] = ()
     """only these controllers or families, e.g. pd-1ms lqr ppo-rand (none: all)"""
-    conditions: tuple[str, ...] = DEFAULT_CONDITIONS
-    """conditions to run (the table of mt_gym.benchmark.robustness, then tracking with each
-    mismatch, the noise and the delay); several joined by + run at once, e.g.
-    tracking+f0m1-x0.5"""
+    conditions: tuple[str, ...] = CONDITION_NAMES
+    """conditions to run (the table of mt_gym.benchmark.robustness); several joined by + run
+    at once, e.g. tracking+f0m1-x0.5"""
     out_dir: str = f"{RESULTS_ROOT}/robustness"
     """output folder (results/robustness holds the committed outputs)"""
     update_readme: str = readme_option()
     """README whose robustness block is rewritten, and then also {agents_dir}/README.md's
     randomized-agents table ('' to leave both alone)"""
-    n_random: int = 39
-    """random cases (besides the 21 fixed)"""
-    seed: int = BENCHMARK_SEED
-    """seed of the random cases"""
-    max_cases: int = 0
-    """use only the first N cases (0: all)"""
     resume: bool = False
     """reuse the (controller, condition) results of {out_dir}/cache/ whose key matches (and
     rewrite the report there without --overwrite)"""
-    progress: bool = True
-    """show progress"""
-    threads: int = 1
-    """torch CPU threads (for the agents)"""
-    trust_pickles: bool = False
-    """allow agents whose files need unpickling (only vecnormalize.pkl, no .npz, or a model
-    entry that only a pickle holds): pickles can run code, so only for folders you trust"""
 
     def __post_init__(self) -> None:
-        for name in ("n_random", "max_cases"):
-            require_non_negative_int(name, getattr(self, name))
-        check_algos(self.algos)
+        super().__post_init__()
         bogus = [c for c in self.controllers if not _CONTROLLER_NAME.fullmatch(c)]
         if bogus:
             raise ValueError(f"controllers: {bogus} name no controller; give families "

@@ -15,7 +15,7 @@ import hashlib
 import json
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +52,7 @@ from .conditions import (
 from .config import OUTPUTS, ControllerSpec, Result, RobustnessConfig
 from .report import unit_stats, write_outputs
 
-__all__ = ["run_robustness"]
+__all__ = ["analytic_specs", "controller_specs", "informed_specs", "run_policy", "run_robustness"]
 
 #: Part of every key: bumped when what a key's rows hold changes.
 CACHE_VERSION = 1
@@ -87,9 +87,14 @@ def _agent_spec(agent: ScoredAgent, env_id: str) -> ControllerSpec:
                           folder=agent_folder(agent))
 
 
+def _returning(value: Any) -> Callable[[], Any]:
+    """A factory of ``value``, bound now (a comprehension's lambda would bind late)."""
+    return lambda: value
+
+
 def analytic_specs(config: RobustnessConfig) -> list[ControllerSpec]:
     """The analytic controllers of the module docstring that ``config`` selects."""
-    specs = [ControllerSpec(name, name, dt, lambda policy=policy: policy,
+    specs = [ControllerSpec(name, name, dt, _returning(policy),
                             fingerprint=_digest(repr(policy)))
              for name, policy, dt in analytic_controllers() if name in ROBUSTNESS_ANALYTIC]
     return [s for s in specs if config.selects(s.name, s.family)]
@@ -228,6 +233,7 @@ def _load_cached(path: Path, key: dict[str, Any]) -> dict[str, Any] | None:
     """The sound entry at ``path`` for ``key``, or ``None``: absent, or bad (reported)."""
     if not path.exists():
         return None
+    entry: Any = None
     try:
         entry = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
