@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["cos", "dare", "dot", "eigh3", "exp", "exp_float", "expm", "expm1", "exprel", "inv", "log",
+__all__ = ["cos", "dare", "dot", "eigh3", "exp", "expm", "expm1", "exprel", "inv", "log",
            "matmul", "sin", "solve", "tanh"]
 
 _SHIFTER = float.fromhex("0x1.8p52")
