@@ -1,6 +1,6 @@
 """The measurement scripts behind the closing notes' figures run, and say what they measure:
 ``baselines/tracking_error_sources.py`` (the trackers' error, in the order their designs
-predict), ``baselines/profile_variants.py`` and ``baselines/kernel_harness.py`` (small sizes;
+predict), ``baselines/profile_variants.py`` and ``baselines/bench_kernel_flags.py`` (small sizes;
 no timing is asserted)."""
 
 from __future__ import annotations
@@ -43,9 +43,9 @@ def test_profile_variants_runs(capsys):
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
-def test_kernel_harness_builds_and_runs_both_flag_sets(capsys):
+def test_bench_kernel_flags_builds_and_runs_both_flag_sets(capsys):
     pytest.importorskip("mt_gym.plant._kernel")
-    module = _script("kernel_harness")
+    module = _script("bench_kernel_flags")
     assert "-ffp-contract=off" in module.kernel_flags()  # read from setup.py
     rates = module.main(module.Args(num_envs=256, repeats=5, rounds=1))
     assert set(rates) == {"kernel flags", "-march=native -ffast-math"}

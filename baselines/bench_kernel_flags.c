@@ -1,7 +1,7 @@
 /* The compiled loops alone, no Python: the exact step of N columns (plant_column,
  * mt_gym/plant/_kernel_core.h) and the whole task loop (task_block,
  * mt_gym/envs/_kernel/task_core.h), each run R times back to back, in millions of columns per
- * second. Built and run by baselines/kernel_harness.py with several compiler flag sets; the
+ * second. Built and run by baselines/bench_kernel_flags.py with several compiler flag sets; the
  * plant's and task's constants come from a file it writes (CompiledTask.constants). */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>

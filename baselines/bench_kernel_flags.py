@@ -1,7 +1,7 @@
 """How fast the compiled kernel's loops run alone, by compiler flags: the measurement behind the
 Speed section's limit.
 
-Builds ``baselines/kernel_harness.c`` (the loops of ``mt_gym/plant/_kernel_core.h`` and
+Builds ``baselines/bench_kernel_flags.c`` (the loops of ``mt_gym/plant/_kernel_core.h`` and
 ``mt_gym/envs/_kernel/task_core.h`` with no Python) with gcc for this machine's instruction set
 (``-march=native``; the built kernel picks its clone for it alike), once with the kernel's own
 flags (``_FLAGS`` of ``setup.py``) and once with ``-ffast-math``, and runs each ``--rounds``
@@ -10,7 +10,7 @@ times interleaved: the exact step of ``--num-envs`` columns alone, then the whol
 per second (median and range). Where ``objdump`` is found it also counts the instructions of the
 step's loop function and those that address the stack (register spills)::
 
-    python baselines/kernel_harness.py
+    python baselines/bench_kernel_flags.py
 
 Needs gcc; about 10 s. Builds in a temporary folder; nothing else is written.
 """
@@ -92,7 +92,7 @@ def main(args: Args) -> dict[str, dict[str, list[float]]]:
             binaries[name] = folder / f"harness{i}"
             subprocess.run(["gcc", *flags, f"-DN={args.num_envs}", "-I",
                             str(ROOT / "mt_gym" / "envs" / "_kernel"), str(ROOT / "baselines" /
-                            "kernel_harness.c"), "-o", str(binaries[name])], check=True)
+                            "bench_kernel_flags.c"), "-o", str(binaries[name])], check=True)
         for _ in range(args.rounds):
             for name, binary in binaries.items():
                 out = subprocess.run([str(binary), str(constants), str(args.repeats), str(limit)],
