@@ -134,8 +134,9 @@ class Columns:
         self.x, self.steps, obs, costs, reward, charge, terminated, truncated, done = \
             self.stepper.step(self.x, self.steps, actions, restart, draws, self.limit)
         if self.single:
-            info = dict(zip(_COST_KEYS, (costs[0].item(), costs[1].item(), costs[2].item(),
-                                         charge.item()), strict=True))
+            info: dict[str, Any] = dict(zip(_COST_KEYS, (costs[0].item(), costs[1].item(),
+                                                         costs[2].item(), charge.item()),
+                                            strict=True))
             info["state"] = self.x.flatten()
             if self._variants:
                 info.update({key: entry_zero(value) for key, value in self.stepper.info().items()})

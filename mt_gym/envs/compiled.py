@@ -10,7 +10,6 @@ the same bits.
 
 from __future__ import annotations
 
-import importlib
 import warnings
 from types import ModuleType
 
@@ -22,15 +21,7 @@ from ..variants.reference import WAVE_FIELDS, ReferenceSignal
 
 __all__ = ["kernel", "offset_and_rate"]
 
-_module: ModuleType | None
-_import_error: ImportError | None
-try:  # a C extension: imported by name, so that the type checker sees a module, not its source
-    _module = importlib.import_module("._task_kernel", __package__)
-except ImportError as error:  # not built: no compiler at install time, or the build failed
-    _module = None
-    _import_error = error
-else:
-    _import_error = None
+_module, _import_error = compiled.optional_extension("._task_kernel", __package__)
 
 _warned = False
 

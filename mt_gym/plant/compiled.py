@@ -30,21 +30,23 @@ from numpy.typing import NDArray
 from .stacked import StackedExactStep
 from .zoh import ExactStep
 
-__all__ = ["ENV_VAR", "advance_columns", "kernel", "pack", "status"]
+__all__ = ["ENV_VAR", "advance_columns", "kernel", "optional_extension", "pack", "status"]
 
 #: Environment variable: ``numpy`` makes every env use the numpy step even where the kernel is
 #: built (the tests run the envs both ways).
 ENV_VAR = "MT_GYM_KERNEL"
 
-_module: ModuleType | None
-_import_error: ImportError | None
-try:  # a C extension: imported by name, so that the type checker sees a module, not its source
-    _module = importlib.import_module("._kernel", __package__)
-except ImportError as error:  # not built: no compiler at install time, or the build failed
-    _module = None
-    _import_error = error
-else:
-    _import_error = None
+def optional_extension(name: str, package: str) -> tuple[ModuleType | None, ImportError | None]:
+    """The C extension ``name`` of ``package``, or ``None`` and why: not built where the
+    install had no compiler or the build failed. Imported by name, so that the type checker
+    sees a module, not its source."""
+    try:
+        return importlib.import_module(name, package), None
+    except ImportError as error:
+        return None, error
+
+
+_module, _import_error = optional_extension("._kernel", __package__)
 
 _warned = False
 _packed: weakref.WeakKeyDictionary[ExactStep, NDArray[np.float64]] = weakref.WeakKeyDictionary()
