@@ -8,6 +8,10 @@ import numpy as np
 import pytest
 from scipy.linalg import expm, solve_discrete_are
 
+#: Runs in a venv of its own with gymnax's gymnasium (tests/packaging/check_gymnax.sh), not here:
+#: the doctest collection must not import it.
+collect_ignore = ["packaging/check_gymnax.py"]
+
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 
