@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 
 import numpy as np
 import pytest
@@ -82,13 +83,16 @@ def kernel_mode(request, monkeypatch):
     return request.param
 
 
-#: Phrases by which a generated report would judge a result against a goal instead of stating it.
-_JUDGEMENTS = ("met)", "NOT met", "stretch goal", "at least 95 %", "no trained agents found")
+#: Wording by which a generated report would judge a result against a target instead of stating
+#: it: a verdict on a target ("... met", a goal), a success threshold read as a pass, or a line
+#: about a family that is absent.
+_JUDGEMENT = re.compile(r"\b(?:NOT )?met\b|\bgoals?\b|at least 95\s?%|\bno trained agents\b")
 
 
 def judgements(text: str) -> list[str]:
-    """The phrases of :data:`_JUDGEMENTS` that ``text`` holds: a report states figures only."""
-    return [p for p in _JUDGEMENTS if p in text]
+    """The judging wording of :data:`_JUDGEMENT` that ``text`` holds: a report states figures
+    only."""
+    return _JUDGEMENT.findall(text)
 
 
 def over_shipped_agents(env_id: str):
