@@ -11,8 +11,10 @@ relaxes exponentially, ``a(h) = a_∞ + (a_0 - a_∞) e^{-μ h}`` with ``μ = c1
     \qquad \psi_{ji} = h\, e^{\max(\lambda_i, -\mu_j) h}\,
                        \mathrm{exprel}(-|\lambda_i + \mu_j| h),
 
-the cancellation-free form of ``(e^{λ_i h} - e^{-μ_j h}) / (λ_i + μ_j)`` that
-:class:`~mt_gym.plant.StackedExactStep` uses. No ODE solver and no Euler step: the only
+where ``|λ_i + μ_j| h`` is small (below :data:`mt_gym.plant.zoh.SERIES_BELOW`), the divided
+difference ``(e^{λ_i h} - e^{-μ_j h}) / (λ_i + μ_j)`` elsewhere, as
+:meth:`mt_gym.plant.ExactStep.advance_columns` and the compiled kernel evaluate it: a step computes
+two exponentials, ``e^{-μ_j h}``. No ODE solver and no Euler step: the only
 approximations are float64 round-off.
 
 The constants ``[A_d | C_φ | W]``, ``λ``, ``e^{λh}`` and the activation rates depend on the
@@ -44,7 +46,7 @@ from typing_extensions import dataclass_transform  # typing's from 3.11; gymnasi
 
 from ..plant import PlantParams
 from ..plant.params import TENDON_STIFFNESS_FACTOR
-from ..plant.zoh import StepConstants
+from ..plant.zoh import EXPREL_SERIES, SERIES_BELOW, StepConstants
 
 __all__ = ["PlantArrays", "StepArrays", "constants_from_numpy", "exact_step", "exprel",
            "plant_arrays", "step_constants"]
@@ -247,15 +249,27 @@ def constants_from_numpy(params: PlantParams, dt: float) -> StepArrays:
 
 def exact_step(constants: StepArrays, x: Array, u: Array) -> Array:
     """Advance the state ``x`` (6,) [SI] by one period under excitations ``u`` (2,) in [0, 1]
-    held over it: the exact solution of eq. (14) (module docstring). Not clipped here."""
+    held over it: the exact solution of eq. (14) (module docstring). Not clipped here.
+
+    ``ψ`` is evaluated as :meth:`mt_gym.plant.ExactStep.advance_columns` does: the divided
+    difference ``(e^{λh} - e^{-μh}) / (λ + μ)`` from the two exponentials the step needs anyway, and, where
+    ``|λ + μ| h`` is below the same threshold (the difference would cancel), the series of
+    ``exprel``. So a step takes two exponentials, not ten; both branches are finite, so the
+    gradient is too."""
     h = constants.dt
     c1, c2, c3 = constants.rates
     mu = c1 + c2 * u
     a_inf = c3 * u / mu
     a_gap = x[4:] - a_inf
-    lam = constants.eigenvalues[None, :]
-    neg_mu = -mu[:, None]
-    psi = h * jnp.exp(jnp.maximum(lam, neg_mu) * h) * exprel(-jnp.abs(lam - neg_mu) * h)
-    z = jnp.concatenate((x[:4], a_inf, (a_gap[:, None] * psi).reshape(8)))
-    y = constants.affine_map @ z
-    return jnp.concatenate((y, a_inf + a_gap * jnp.exp(-h * mu)))
+    e_mu = jnp.exp(-h * mu)[:, None]
+    lam, e_lam = constants.eigenvalues[None, :], constants.exp_lam[None, :]
+    d = lam + mu[:, None]
+    z = -jnp.abs(d) * h
+    close = z > -SERIES_BELOW
+    series = EXPREL_SERIES[0]
+    for c in EXPREL_SERIES[1:]:
+        series = series * z + c
+    psi = jnp.where(close, h * jnp.where(lam > -mu[:, None], e_lam, e_mu) * series,
+                    (e_lam - e_mu) / jnp.where(close, 1.0, d))
+    y = constants.affine_map @ jnp.concatenate((x[:4], a_inf, (a_gap[:, None] * psi).reshape(8)))
+    return jnp.concatenate((y, a_inf + a_gap * e_mu[:, 0]))

@@ -59,7 +59,7 @@ from ..checks import require_positive
 from .dynamics import activation_rates, mechanical_matrices
 from .params import PlantParams
 
-__all__ = ["ExactStep", "StepConstants", "exact_step"]
+__all__ = ["EXPREL_SERIES", "SERIES_BELOW", "ExactStep", "StepConstants", "exact_step"]
 
 _MAX_EIGENVECTOR_CONDITION = 1e8
 #: Largest growth ``e^{λ_max h}`` of the unstable mode over one period: past it an error of one
@@ -71,10 +71,10 @@ _MAX_GROWTH_PER_PERIOD = 1e8
 _DIVIDED_DIFFERENCE_MARGIN = 1e-3
 #: ``|λ + μ| h`` below which the compiled kernel (and :func:`advance_columns`) evaluates ``ψ``
 #: by its series: the divided difference loses up to 1e-15 relative accuracy there.
-_KERNEL_CLOSE = 0.1
+SERIES_BELOW = 0.1
 #: 1/11!, 1/10!, ..., 1/2!, 1: ``exprel``'s Taylor coefficients, as the kernel writes them.
-_EXPREL_TAYLOR = (1.0 / 39916800.0, 1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0,
-                  1.0 / 5040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0)
+EXPREL_SERIES = (1.0 / 39916800.0, 1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0,
+                 1.0 / 5040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0)
 
 
 class StepConstants:
@@ -335,7 +335,7 @@ def advance_columns(h: float, lam: NDArray[np.float64], exp_lam: NDArray[np.floa
         g = x[4:] - ai
         forced = (elam - e[:, None]) * g[:, None] * inv_d  # (2, 4, n)
         z = np.where(d < 0.0, d, -d) * h
-        close = z > -_KERNEL_CLOSE
+        close = z > -SERIES_BELOW
         redo = np.flatnonzero(close.any(axis=(0, 1)))
         if redo.size:  # rare: the columns with close rates, as the kernel's second pass
             ai[:, redo] = (u[:, redo] * c3[:, redo if c3.shape[1] > 1 else [0]]) / mu[:, redo]
@@ -344,8 +344,8 @@ def advance_columns(h: float, lam: NDArray[np.float64], exp_lam: NDArray[np.floa
             dr, zr = d[..., redo], z[..., redo]
             er = e[:, None, redo]
             elr = elam[..., redo if elam.shape[-1] > 1 else [0]]
-            p = np.full_like(zr, _EXPREL_TAYLOR[0])
-            for c in _EXPREL_TAYLOR[1:]:
+            p = np.full_like(zr, EXPREL_SERIES[0])
+            for c in EXPREL_SERIES[1:]:
                 p = p * zr + c
             lam_r = lam[None, :, redo if lam.shape[-1] > 1 else [0]]
             series = gr * (h * np.where(lam_r > -mu[:, None, redo], elr, er) * p)
