@@ -17,15 +17,22 @@ import argparse
 import csv
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import jax
 import numpy as np
 
-from mt_gym.benchmark.cases import benchmark_cases
-from mt_gym.benchmark.episodes import run_policy
+from mt_gym.benchmark.cases import benchmark_cases, selection_cases
+from mt_gym.benchmark.episodes import run_optimal, run_policy
 from mt_gym.controllers import MLPPolicy
 from mt_gym.cost import BenchmarkCost
+from mt_gym.jax.ppo import PPOConfig, export_policy, make_train
+from mt_gym.jax.starts import StartDistribution
+
+#: The committed ``J*`` of the selection set (``baselines/select_pilots.py`` solves them).
+SELECTION_CACHE = "results/selection/optimal_cache"
 
 
 def optimal_costs(path: Path) -> dict[str, float]:
@@ -39,6 +46,8 @@ def optimal_costs(path: Path) -> dict[str, float]:
 
 def add_scoring_arguments(parser: argparse.ArgumentParser, out: str) -> None:
     """The flags both JAX training scripts share: where the policies go, how they are scored."""
+    parser.add_argument("--seeds", type=int, default=1, help="seeds trained at once (vmap)")
+    parser.add_argument("--first-seed", type=int, default=0, help="the first seed")
     parser.add_argument("--max-cases", type=int, default=0,
                         help="score the first this many benchmark cases (0: all)")
     parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
@@ -52,6 +61,18 @@ def add_scoring_arguments(parser: argparse.ArgumentParser, out: str) -> None:
                              "scores in summary.json (no training)")
 
 
+def parse_run(parser: argparse.ArgumentParser, argv: list[str] | None, out: str
+              ) -> argparse.Namespace:
+    """The script's arguments with :func:`add_scoring_arguments`' (``out`` the default
+    ``--out-dir``), refused as :func:`refuse_existing` refuses them; JAX set to float64, which
+    the env computes in."""
+    add_scoring_arguments(parser, out)
+    args = parser.parse_args(argv)
+    refuse_existing(parser, args)
+    jax.config.update("jax_enable_x64", True)
+    return args
+
+
 def refuse_existing(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """A usage error, before any training, if a run would replace the outputs of another
     without ``--overwrite`` (as every mt-gym command refuses)."""
@@ -61,61 +82,102 @@ def refuse_existing(parser: argparse.ArgumentParser, args: argparse.Namespace) -
                      "replace it, or another --out-dir")
 
 
+def selection_optimal(cost: BenchmarkCost) -> tuple[list, dict[str, float]]:
+    """The selection set (:func:`mt_gym.benchmark.cases.selection_cases`, disjoint from the
+    benchmark's cases) and its ``J*`` from the committed cache (read only, nothing solved): the
+    set on which settings are chosen, the benchmark's cases staying held out."""
+    cases = selection_cases()
+    run = run_optimal(cases, cost, SELECTION_CACHE, progress=False, solve_missing=False)
+    return cases, {r["case"]: float(r["J"]) for r in run.rows if r["status"] == "ok"}
+
+
 def score(path: Path, family: str, seed: int, cases: list, cost: BenchmarkCost,
-          optimal: dict[str, float]) -> dict:
-    """The exported policy at ``path`` on ``cases``: success, mean J and J / J*."""
+          optimal: dict[str, float], selection: tuple[list, dict[str, float]] | None = None
+          ) -> dict:
+    """The exported policy at ``path`` on ``cases``: success, mean J and J / J*; with
+    ``selection`` (:func:`selection_optimal`) the same on the selection set, under
+    ``selection``."""
     policy = MLPPolicy.load(path)
     run = run_policy(f"{family}-{seed}", family, policy, 0.01, cases, cost, seed=seed,
                      keep_trajectories=False)
     success = np.array([r["success"] for r in run.rows])
     J = np.array([r["J"] for r in run.rows])
     ratios = np.array([r["J"] / optimal[r["case"]] for r in run.rows if r["case"] in optimal])
-    return {"cases": len(cases), "success": float(success.mean()), "mean_J": float(J.mean()),
-            "median_J_over_Jstar": float(np.median(ratios)) if ratios.size else None,
-            "worst_J_over_Jstar": float(ratios.max()) if ratios.size else None}
+    result: dict = {
+        "cases": len(cases), "success": float(success.mean()), "mean_J": float(J.mean()),
+        "median_J_over_Jstar": float(np.median(ratios)) if ratios.size else None,
+        "worst_J_over_Jstar": float(ratios.max()) if ratios.size else None}
+    if selection is not None:
+        result["selection"] = score(path, family, seed, selection[0], cost, selection[1])
+    return result
 
 
 def rescore(out: Path, reference_csv: Path, max_cases: int) -> dict:
-    """:func:`score` again for every policy of ``out/summary.json``, which is rewritten."""
+    """:func:`score` again for every policy of ``out/summary.json``, which is rewritten (on the
+    selection set too where its row has that score)."""
     summary = json.loads((out / "summary.json").read_text())
     cases = benchmark_cases()[:max_cases or None]
     optimal = optimal_costs(reference_csv)
+    family = summary.get("family", "jax-ppo")
+    selection = None
     for row in summary["rows"]:
-        row.update(score(out / f"jax-ppo_{row['seed']}.npz", "jax-ppo", row["seed"], cases,
-                         BenchmarkCost(), optimal))
+        if "selection" in row and selection is None:
+            selection = selection_optimal(BenchmarkCost())
+        row.update(score(out / f"{family}_{row['seed']}.npz", family, row["seed"], cases,
+                         BenchmarkCost(), optimal, selection if "selection" in row else None))
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 
 
+def train_seeds(train: Callable, first_seed: int, seeds: int) -> tuple[Any, float, float]:
+    """``jax.jit(jax.vmap(train))`` over seeds ``first_seed, ...`` (seed ``s`` is
+    ``jax.random.key(s)``, however many seeds train beside it): its outputs, the wall time to
+    them and the compilation's part of it [s]."""
+    keys = jax.vmap(jax.random.key)(np.arange(first_seed, first_seed + seeds))
+    start = time.perf_counter()
+    compiled = jax.jit(jax.vmap(train)).lower(keys).compile()
+    compile_s = time.perf_counter() - start
+    outputs = jax.block_until_ready(compiled(keys))
+    return outputs, time.perf_counter() - start, compile_s
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=1, help="seeds trained at once (vmap)")
-    parser.add_argument("--first-seed", type=int, default=0, help="the first seed")
     parser.add_argument("--timesteps", type=int, default=2_000_000, help="env steps per seed")
     parser.add_argument("--num-envs", type=int, default=64, help="envs per seed")
     parser.add_argument("--num-steps", type=int, default=64, help="rollout length")
     parser.add_argument("--epochs", type=int, default=10, help="epochs per update")
     parser.add_argument("--minibatches", type=int, default=16, help="minibatches per epoch")
-    add_scoring_arguments(parser, "mt_gym-results/jax_ppo")
-    args = parser.parse_args(argv)
-    refuse_existing(parser, args)
+    parser.add_argument("--learning-rate", type=float, default=3e-4, help="Adam's step size")
+    parser.add_argument("--log-std-init", type=float, default=-1.0,
+                        help="initial log standard deviation of the Gaussian on w")
+    parser.add_argument("--reset-error", type=float, default=0.13,
+                        help="half-width [m] of the start error")
+    parser.add_argument("--band-bonus", type=float, default=0.05,
+                        help="reward per step inside the 1 mm band")
+    parser.add_argument("--abs-weight", type=float, default=0.1,
+                        help="weight of |x1|/e_s in the shaping")
+    parser.add_argument("--moving-fraction", type=float, default=0.0,
+                        help="share of the episodes (after the first) that start moving, drawn "
+                             "as the benchmark's random cases are (from JAX keys)")
+    parser.add_argument("--residual", action="store_true",
+                        help="the policy corrects the switched LQR (PPOConfig.residual); family "
+                             "jax-ppo-residual")
+    args = parse_run(parser, argv, "mt_gym-results/jax_ppo")
     if args.rescore:
         return rescore(Path(args.out_dir), Path(args.reference_csv), args.max_cases)
-
-    jax.config.update("jax_enable_x64", True)
-    from mt_gym.jax.ppo import PPOConfig, export_policy, make_train
-
     config = PPOConfig(total_timesteps=args.timesteps, num_envs=args.num_envs,
                        num_steps=args.num_steps, update_epochs=args.epochs,
-                       num_minibatches=args.minibatches)
-    # seed s is jax.random.key(s), however many seeds train beside it
-    keys = jax.vmap(jax.random.key)(np.arange(args.first_seed, args.first_seed + args.seeds))
-    start = time.perf_counter()
-    train = jax.jit(jax.vmap(make_train(config)))
-    compiled = train.lower(keys).compile()
-    compile_s = time.perf_counter() - start
-    nets, stats, metrics = jax.block_until_ready(compiled(keys))
-    wall_s = time.perf_counter() - start
+                       num_minibatches=args.minibatches, learning_rate=args.learning_rate,
+                       log_std_init=args.log_std_init, reset_error=args.reset_error,
+                       band_bonus=args.band_bonus, abs_weight=args.abs_weight,
+                       residual=args.residual,
+                       starts=StartDistribution(rest_fraction=1.0 - args.moving_fraction,
+                                                rest_error=args.reset_error)
+                       if args.moving_fraction else None)
+    family = "jax-ppo-residual" if args.residual else "jax-ppo"
+    (nets, stats, metrics), wall_s, compile_s = train_seeds(make_train(config), args.first_seed,
+                                                            args.seeds)
     print(f"{args.seeds} seed(s) x {config.num_updates * config.num_envs * config.num_steps} "
           f"steps: {wall_s:.1f} s to the policies ({compile_s:.1f} s compiling)", flush=True)
 
@@ -125,18 +187,21 @@ def main(argv: list[str] | None = None) -> dict:
         cases = cases[:args.max_cases]
     cost = BenchmarkCost()
     optimal = optimal_costs(Path(args.reference_csv))
+    selection = selection_optimal(cost)
     rows = []
     for i in range(args.seeds):
         seed = args.first_seed + i
         net = jax.tree_util.tree_map(lambda a, i=i: a[i], nets)
-        path = export_policy(net, tuple(s[i] for s in stats), out / f"jax-ppo_{seed}.npz")
-        row = {"seed": seed, **score(path, "jax-ppo", seed, cases, cost, optimal),
+        path = export_policy(net, tuple(s[i] for s in stats), out / f"{family}_{seed}.npz",
+                             residual=args.residual)
+        row = {"seed": seed, **score(path, family, seed, cases, cost, optimal, selection),
                "final_return": float(metrics["return"][i, -1]),
                "final_terminated": float(metrics["terminated"][i, -1])}
         rows.append(row)
         print(json.dumps(row), flush=True)
-    summary = {"seeds": args.seeds, "timesteps_per_seed": config.num_updates * config.num_envs
-               * config.num_steps, "wall_s": wall_s, "compile_s": compile_s,
+    summary = {"family": family, "seeds": args.seeds,
+               "timesteps_per_seed": config.num_updates * config.num_envs * config.num_steps,
+               "wall_s": wall_s, "compile_s": compile_s,
                "config": vars(args), "rows": rows, "device": str(jax.devices()[0])}
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -16,9 +16,8 @@ arguments.
 
 from __future__ import annotations
 
-import dataclasses
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -93,9 +92,9 @@ def main(args: Args) -> dict:
     bench = rows[:-1]
     ok = [r for r in bench if r["optimal_success"]]
     result: dict = {
-        "args": recorded_paths(dataclasses.asdict(args), ("cache_dir", "out_dir", "update_readme")),
+        "args": recorded_paths(asdict(args), ("cache_dir", "out_dir", "update_readme")),
         "mt_gym_version": mt_gym.__version__,
-        "cost": dataclasses.asdict(cost),
+        "cost": asdict(cost),
         "rows": rows,
         "n_failed": sum(not r["optimal_success"] for r in rows),
         "mean_optimal_cost": float(np.mean([r["optimal_cost"] for r in ok])) if ok else None,

@@ -74,7 +74,7 @@ def test_jax_training_scripts_train_export_and_score(name, argv, tmp_path):
     pytest.importorskip("optax")
     module = _script(name)
     summary = module.main([*argv, "--out-dir", str(tmp_path)])
-    rows = summary["rows"] if name == "jax_ppo" else [summary]
+    rows = summary["rows"]
     assert all(r["cases"] == 2 and 0 <= r["success"] <= 1 for r in rows)
     assert rows[0]["median_J_over_Jstar"] >= 1.0  # J* (the committed bound) is never beaten
     assert sorted(p.suffix for p in tmp_path.iterdir()) == [".json"] + [".npz"] * len(rows)

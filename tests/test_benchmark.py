@@ -16,6 +16,7 @@ import pytest
 import mt_gym  # noqa: F401
 from mt_gym.benchmark import BenchmarkConfig, run_benchmark
 from mt_gym.benchmark.cases import benchmark_cases, selection_cases, validation_states
+from mt_gym.benchmark.exported import EXPORTED_FAMILIES
 from mt_gym.benchmark.metrics import METRIC_NAMES, episode_metrics
 from mt_gym.benchmark.report import QUICK_CASES
 from mt_gym.cost import BenchmarkCost
@@ -203,12 +204,18 @@ def test_benchmark_on_two_cases_writes_consistent_outputs(tmp_path, tiny_agents)
     assert labels and max(map(len, labels)) <= 30
     for doc in (text, full):
         assert not judgements(doc)
-    trained = [r for r in summary["runs"]
+    learned = [r for r in summary["runs"]
                if r["family"] in report.AGENT_FAMILIES and "success_rate" in r]
-    best = report.best_agent(summary)
-    assert best in trained and best["success_rate"] == max(r["success_rate"] for r in trained)
-    assert f"Best single agent (most successes, then the lowest J / J* median): `{best['name']}`" \
-        in text
+    shipped = [r for r in learned if r["family"] not in EXPORTED_FAMILIES]
+    bests = [report.best_agent(summary), report.best_agent(summary, exported=True)]
+    for runs, best in zip((shipped, learned), bests, strict=True):
+        assert best in runs and best["success_rate"] == max(r["success_rate"] for r in runs)
+        assert best["ratio_median"] == min(r["ratio_median"] for r in runs
+                                           if r["success_rate"] == best["success_rate"])
+    rule = "(most successes, then the lowest J / J* median)"
+    assert f"Best shipped agent {rule}: `{bests[0]['name']}`" in text
+    also = f"Best learned controller, exported policies included {rule}: `{bests[1]['name']}`"
+    assert (also in text) == (bests[1]["name"] != bests[0]["name"])
 
 
 def test_missing_optimal_bound_is_reported_not_invented(tmp_path, monkeypatch):

@@ -197,11 +197,15 @@ def test_jax_trained_controller_scores_as_its_summary(tmp_path):
     import shutil
 
     folder = tmp_path / "bptt"
-    shutil.copytree(RESULTS / "jax" / "bptt", folder)
-    committed = _json(folder / "summary.json")
-    again = _script("jax_bptt").main(["--rescore", "--out-dir", str(folder)])
+    folder.mkdir()
+    committed = _json(RESULTS / "jax" / "bptt" / "summary.json")
+    first = {k: v for k, v in committed["rows"][0].items() if k != "selection"}
+    shutil.copy(RESULTS / "jax" / "bptt" / f"jax-bptt_{first['seed']}.npz", folder)
+    # one seed, its benchmark score only (a row without "selection" is rescored without it)
+    (folder / "summary.json").write_text(json.dumps({**committed, "rows": [first]}))
+    again = _script("jax_bptt").main(["--rescore", "--out-dir", str(folder)])["rows"][0]
     for key in ("cases", "success", "mean_J", "median_J_over_Jstar", "worst_J_over_Jstar"):
-        assert again[key] == committed[key], key
+        assert again[key] == first[key], key
 
 
 def test_benchmark_rows_of_the_exported_policies_reproduce():
@@ -219,14 +223,18 @@ def test_benchmark_rows_of_the_exported_policies_reproduce():
     assert sorted({r["controller"] for r in rows}) == sorted(p.name for p in policies)
     committed = {(r["controller"], r["case"]): r for r in rows}
     cases = benchmark_cases()[:3]
-    for policy in (policies[1], policies[-1]):  # jax-ppo-1, jax-bptt-0
+    families = {p.config["algo"]: p for p in policies}
+    for policy in families.values():  # the last seed of each family
         run = run_agent(policy, cases, BenchmarkCost())
         for case, row in zip(cases, run.rows, strict=True):
             ref = committed[(policy.name, case.name)]
             assert row["J"] == float(ref["J"]), (policy.name, case.name)
             assert float(row["success"]) == float(ref["success"]), (policy.name, case.name)
-    recorded = {f"jax-ppo-{r['seed']}": r for r in _json(RESULTS / "jax" / "ppo" / "summary.json")["rows"]}
-    recorded["jax-bptt-0"] = _json(RESULTS / "jax" / "bptt" / "summary.json")
+    recorded = {f"{summary.get('family', 'jax-ppo')}-{r['seed']}": r
+                for summary in (_json(RESULTS / "jax" / folder / "summary.json")
+                                for folder in ("ppo", "ppo_residual", "bptt"))
+                for r in summary["rows"]}
+    assert sorted(recorded) == sorted(p.name for p in policies)
     for name, record in recorded.items():
         mine = [r for r in rows if r["controller"] == name]
         assert len(mine) == record["cases"] == 60, name

@@ -19,17 +19,25 @@ from mt_gym.cli.scoring import scored_policies, with_policies
 ROOT = Path(__file__).resolve().parents[1]
 JAX = ROOT / "results" / "jax"
 PATTERNS = tuple(str(ROOT / p) for p in COMMITTED_POLICIES)
+#: The committed exported policies, in the order load_policies gives them.
+SEEDS = {"jax-ppo": 4, "jax-ppo-residual": 16, "jax-bptt": 10}
+NAMES = [f"{family}-{seed}" for family, n in SEEDS.items() for seed in range(n)]
+
+
+def _summary(family: str) -> dict:
+    folder = {"jax-ppo": "ppo", "jax-ppo-residual": "ppo_residual", "jax-bptt": "bptt"}[family]
+    return json.loads((JAX / folder / "summary.json").read_text())
 
 
 def test_committed_policies_load_with_their_training_records():
     policies = load_policies(PATTERNS)
-    assert [p.name for p in policies] == ["jax-ppo-0", "jax-ppo-1", "jax-ppo-2", "jax-ppo-3",
-                                          "jax-bptt-0"]
+    assert [p.name for p in policies] == NAMES
     for p in policies:
         family = p.config["algo"]
-        summary = json.loads((JAX / family.removeprefix("jax-") / "summary.json").read_text())
-        assert p.config["wall_time_s"] == summary["wall_s"]
-        assert p.config["compile_s"] == summary["compile_s"]
+        summary = _summary(family)
+        # the seeds of a run share its time
+        assert p.config["wall_time_s"] == summary["wall_s"] / summary["seeds"]
+        assert p.config["compile_s"] == summary["compile_s"] / summary["seeds"]
         assert p.config["hyperparams"]["env_kwargs"]["control_dt"] == p.control_dt == 0.01
         assert p.files["model"].name == f"{family}_{p.config['seed']}.npz"
     # the same patterns twice, or a pattern that matches nothing, change nothing
@@ -70,14 +78,13 @@ def test_benchmark_scores_them_as_rows_with_their_training_time(tmp_path):
         agents_dir=str(agents_readme.parent), out_dir=str(out), max_cases=2, optimal=False,
         update_readme=str(readme), save_trajectories="none", progress=False), policies)
     fams = summary["families"]
-    assert fams["jax-ppo"]["n_seeds"] == 4 and fams["jax-bptt"]["n_seeds"] == 1
-    ppo = json.loads((JAX / "ppo" / "summary.json").read_text())
-    bptt = json.loads((JAX / "bptt" / "summary.json").read_text())
-    assert fams["jax-ppo"]["training_wall_s"] == ppo["wall_s"]
-    assert fams["jax-bptt"]["training_wall_s"] == bptt["wall_s"]
     rows = list(csv.DictReader((out / "benchmark.csv").open()))
-    assert {r["controller"] for r in rows if r["family"] == "jax-ppo"} == \
-        {f"jax-ppo-{s}" for s in range(4)}
+    for family, n in SEEDS.items():
+        record = _summary(family)
+        assert fams[family]["n_seeds"] == n == record["seeds"]
+        assert fams[family]["training_wall_s"] == pytest.approx(record["wall_s"] / n, rel=1e-12)
+        assert {r["controller"] for r in rows if r["family"] == family} == \
+            {f"{family}-{s}" for s in range(n)}
     assert all(r["control_dt"] == "0.01" and r["status"] == "ok" for r in rows
                if r["family"].startswith("jax-"))
     for doc in ((out / "benchmark.md").read_text(), readme.read_text()):
@@ -122,22 +129,21 @@ def test_robustness_and_certify_take_them_through_the_same_hook():
     from mt_gym.benchmark.certify import CertifyConfig
 
     agents = with_policies({}, PATTERNS)
-    assert [a.name for a in agents["AgonistAntagonist-v0"]] == [
-        "jax-ppo-0", "jax-ppo-1", "jax-ppo-2", "jax-ppo-3", "jax-bptt-0"]
-    config = RobustnessConfig(agents_dir="", controllers=("jax-bptt", "jax-ppo-1"))
+    assert [a.name for a in agents["AgonistAntagonist-v0"]] == NAMES
+    config = RobustnessConfig(agents_dir="", controllers=("jax-bptt-0", "jax-ppo-1"))
     specs = controller_specs(config, agents)
     assert [(s.name, s.family, s.control_dt) for s in specs] == [
         ("jax-ppo-1", "jax-ppo", 0.01), ("jax-bptt-0", "jax-bptt", 0.01)]
     certify = CertifyConfig(agents_dir="", controllers=("jax-bptt",), policies=PATTERNS)
     assert certify.robustness_config().policies == PATTERNS
     assert [s.name for s in controller_specs(certify.robustness_config(), agents)] == \
-        ["jax-bptt-0"]
+        [f"jax-bptt-{seed}" for seed in range(10)]
 
 
 def test_robustness_run_scores_one_on_a_condition(tmp_path):
     from mt_gym.benchmark.robustness import run_robustness
 
-    agents = with_policies({}, (str(JAX / "bptt" / "*.npz"),))
+    agents = with_policies({}, (str(JAX / "bptt" / "jax-bptt_0.npz"),))
     summary = run_robustness(RobustnessConfig(
         agents_dir="", controllers=("jax-bptt",), conditions=("mass-x2",), max_cases=2,
         out_dir=str(tmp_path), progress=False), agents)

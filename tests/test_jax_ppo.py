@@ -18,7 +18,7 @@ from mt_gym.benchmark.cases import benchmark_cases  # noqa: E402
 from mt_gym.benchmark.episodes import run_policy  # noqa: E402
 from mt_gym.controllers import MLPPolicy  # noqa: E402
 from mt_gym.cost import BenchmarkCost  # noqa: E402
-from mt_gym.jax import ppo  # noqa: E402
+from mt_gym.jax import bptt, ppo  # noqa: E402
 from mt_gym.task import observation_scale  # noqa: E402
 
 
@@ -59,6 +59,27 @@ def test_exported_policy_in_numpy_equals_the_jax_network(tmp_path):
         MLPPolicy.load(bad)
 
 
+def test_residual_policy_exported_acts_as_the_jax_one_and_rests_at_the_target(tmp_path):
+    """The residual PPO's mean ``o · s + f(o) - f(0)`` and its numpy export agree, and at the
+    target at rest both give ``w = 0``: the target stays an equilibrium whatever the network."""
+    net, _ = _network()
+    for i, layer in enumerate(net["actor"]):  # biases off zero, so that f(0) is not 0
+        layer["b"] = jax.random.normal(jax.random.key(10 + i), layer["b"].shape) * 0.3
+    skip = jnp.asarray(bptt.lqr_skip())
+    policy = MLPPolicy.load(ppo.export_policy(net, None, tmp_path / "r.npz", residual=True))
+    obs = np.random.default_rng(2).uniform(-1, 1, (500, 6)).astype(np.float32)
+    mean = np.asarray(jax.jit(lambda o: ppo.policy(net, o, skip)[0])(obs))[:, 0]
+    w = np.clip(mean, -1, 1)
+    assert 0 < np.mean(np.abs(w) == 1) < 1
+    np.testing.assert_allclose(policy.signed_excitation(obs), w, atol=1e-5)
+    assert abs(float(ppo.policy(net, jnp.zeros(6, jnp.float32), skip)[0][0])) < 1e-6
+    assert abs(float(policy.signed_excitation(np.zeros((1, 6)))[0])) < 1e-15
+    # uncentred, the same network rests off the target: a constant excitation at x = 0
+    assert abs(float(MLPPolicy.load(ppo.export_policy(net, (np.zeros(6), np.ones(6), 1.0),
+                                                      tmp_path / "u.npz")).signed_excitation(
+        np.zeros((1, 6)))[0])) > 1e-3
+
+
 def test_exported_policy_is_scored_by_the_benchmark_without_jax(tmp_path):
     net, stats = _network()
     path = ppo.export_policy(net, stats, tmp_path / "policy.npz")
@@ -95,7 +116,6 @@ def test_bptt_cost_at_its_start_is_the_switched_lqr_benchmark_cost(tmp_path):
     """Training starts from the switched LQR: its JAX cost is the numpy benchmark's J of the
     LQR, and its export acts as the LQR does."""
     from mt_gym.controllers import SwitchedLQR
-    from mt_gym.jax import bptt
 
     config = bptt.BPTTConfig()
     theta = bptt._init(jax.random.key(0), config)

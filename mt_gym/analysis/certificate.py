@@ -58,9 +58,14 @@ __all__ = ["Certificate", "certify"]
 class Certificate:
     """The stability certificate of one controller (module docstring), and why not if not.
 
+    What :func:`certify` returns: the checks that were reached, in order (an equilibrium,
+    its modes, a common Lyapunov function, a region of attraction), and :attr:`reason` at the
+    first that fails.
+
     Attributes
     ----------
     name : str
+        The controller's name in the report.
     control_dt : float
         Control period ``h`` [s] of the sampled loop.
     structure : str

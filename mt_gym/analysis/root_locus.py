@@ -30,6 +30,9 @@ __all__ = ["RootLocus", "root_locus"]
 class RootLocus:
     """Closed-loop poles of one subsystem of eq. (22) along a gain sweep.
 
+    One gain varies, the other is held (:func:`root_locus`): the root locus of the
+    characteristic equation (23) by which the paper chooses gains meeting condition (24).
+
     Attributes
     ----------
     region : int

@@ -24,6 +24,12 @@ from .stability import GainsLike, PDGains, closed_loop_matrices
 
 __all__ = ["SwitchedTrajectory", "simulate_nonlinear", "simulate_linear"]
 
+# the paper's case: ``x̃1(0) = 0.05 m`` at rest, no tendon force, no activation (Figs. 4-7).
+_PAPER_START = (0.05, 0.0, 0.0, 0.0, 0.0, 0.0)
+_DURATION = 60.0  # [s]
+_SAMPLES = 3001
+_MAX_SWITCHES = 10_000
+
 #: Absolute tolerances per state (m, m/s, N, N, -, -), far below the paper's 5 cm / ~1e-3 N /
 #: ~1e-4 activation scales.
 ATOL = np.array([1e-12, 1e-12, 1e-10, 1e-10, 1e-14, 1e-14])
@@ -119,11 +125,11 @@ def _simulate(
 def simulate_nonlinear(
     params: PlantParams,
     gains: GainsLike,
-    x0: ArrayLike = (0.05, 0.0, 0.0, 0.0, 0.0, 0.0),
-    t_final: float = 60.0,
+    x0: ArrayLike = _PAPER_START,
+    t_final: float = _DURATION,
     *,
-    n_samples: int = 3001,
-    max_switches: int = 10_000,
+    n_samples: int = _SAMPLES,
+    max_switches: int = _MAX_SWITCHES,
 ) -> SwitchedTrajectory:
     r"""Simulate the nonlinear switched closed loop (18): eq. (14) under the law (16)-(17).
 
@@ -186,15 +192,9 @@ def simulate_nonlinear(
                      n_samples, max_switches)
 
 
-def simulate_linear(
-    params: PlantParams,
-    gains: GainsLike,
-    x0: ArrayLike = (0.05, 0.0, 0.0, 0.0, 0.0, 0.0),
-    t_final: float = 60.0,
-    *,
-    n_samples: int = 3001,
-    max_switches: int = 10_000,
-) -> SwitchedTrajectory:
+def simulate_linear(params: PlantParams, gains: GainsLike, x0: ArrayLike = _PAPER_START,
+                    t_final: float = _DURATION, *, n_samples: int = _SAMPLES,
+                    max_switches: int = _MAX_SWITCHES) -> SwitchedTrajectory:
     r"""Simulate the linearised switched loop (22), ``ẋ = A_i x`` with ``i = 1`` iff ``PD >= 0``.
 
     Parameters are those of :func:`simulate_nonlinear`; the excitations reported are the

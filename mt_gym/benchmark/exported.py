@@ -21,16 +21,17 @@ from typing import Any
 
 from ..controllers.mlp import MLPPolicy
 
-__all__ = ["COMMITTED_POLICIES", "ExportedPolicy", "load_policies"]
+__all__ = ["COMMITTED_POLICIES", "EXPORTED_FAMILIES", "ExportedPolicy", "load_policies"]
 
 #: The commands' default ``--policies``: the committed exported policies, relative to the
 #: working directory (the repository's root; from another folder they match nothing and the
 #: command says so).
-COMMITTED_POLICIES = ("results/jax/ppo/*.npz", "results/jax/bptt/*.npz")
+COMMITTED_POLICIES = ("results/jax/ppo/*.npz", "results/jax/ppo_residual/*.npz",
+                      "results/jax/bptt/*.npz")
 
 #: Every family an exported policy can belong to (its file name's ``{family}``); their labels
 #: and definitions are in :data:`mt_gym.benchmark.learned.AGENT_FAMILIES` with the agents'.
-EXPORTED_FAMILIES = ("jax-ppo", "jax-bptt")
+EXPORTED_FAMILIES = ("jax-ppo", "jax-ppo-residual", "jax-bptt")
 
 
 class ExportedPolicy(MLPPolicy):
@@ -43,7 +44,8 @@ class ExportedPolicy(MLPPolicy):
         ``{family}-{seed}`` (``jax-ppo-0``).
     config : dict
         A record in the zoo agents' keys: ``algo`` (the family), ``seed``, ``wall_time_s`` (the
-        training run's, from the ``summary.json`` beside the file; absent without one),
+        training run's wall time over the seeds it trained together, from the ``summary.json``
+        beside the file; absent without one),
         ``hyperparams.env_kwargs.control_dt``, ``exported`` (the file).
     files : dict
         ``model`` (and ``vecnormalize``: the normalisation is in the same file) -> the
@@ -77,9 +79,12 @@ class ExportedPolicy(MLPPolicy):
         summary = path.parent / "summary.json"
         if summary.is_file():
             record = json.loads(summary.read_text(encoding="utf-8"))
+            # seeds trained together in one run share its time: each is given its part
+            seeds = record.get("seeds", 1)
+            seeds = seeds if isinstance(seeds, int) and seeds > 0 else 1
             for key, name in (("wall_s", "wall_time_s"), ("compile_s", "compile_s")):
                 if isinstance(record.get(key), (int, float)):
-                    policy.config[name] = float(record[key])
+                    policy.config[name] = float(record[key]) / seeds
         policy.files = {"model": path, "vecnormalize": path,
                         "evaluations": path.with_name(path.stem + ".evaluations.npz")}
         return policy

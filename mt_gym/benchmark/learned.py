@@ -59,13 +59,17 @@ AGENT_FAMILIES = {
     "jax-ppo": ("PPO in JAX (mt_gym.jax.ppo)",
                 "PPO written in JAX (`mt_gym.jax.ppo`, `baselines/jax_ppo.py`) on the JAX twin "
                 "of the env, its deterministic policy exported to numpy (`MLPPolicy`), 10 ms; "
-                "its seeds train together in one `jit`ted run, so their training time is that "
-                "run's wall time (compilation included)"),
+                "its seeds train together in one `jit`ted run, each given that run's wall time "
+                "(compilation included) over the number of seeds"),
+    "jax-ppo-residual": ("PPO in JAX, residual on LQR",
+                         "PPO in JAX as `jax-ppo`, its policy a centred MLP correcting the "
+                         "switched LQR (`PPOConfig.residual`: the target stays the "
+                         "equilibrium), half its episodes starting moving"),
     "jax-bptt": ("gradient-trained (BPTT), JAX",
-                 "an MLP with a linear skip trained by backpropagation through the exact plant "
-                 "(`mt_gym.jax.bptt`, `baselines/jax_bptt.py`), exported to numpy "
-                 "(`MLPPolicy`), 10 ms; training time: the script's wall time (compilation "
-                 "included)"),
+                 "a centred MLP correcting the switched LQR, trained by backpropagation "
+                 "through the exact plant (`mt_gym.jax.bptt`, `baselines/jax_bptt.py`), "
+                 "exported to numpy (`MLPPolicy`), 10 ms; its seeds train together in one "
+                 "`jit`ted run, timed as `jax-ppo`'s"),
 }
 #: The family suffix, the definition's addition and the label's for agents of
 #: ``AgonistAntagonistRandomized-v0``.

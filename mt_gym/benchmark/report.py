@@ -29,7 +29,7 @@ from ..outputs import atomic_path, locked, replace_marked_block, save_figure, wr
 from ..record_paths import current_flags
 from .cases import BenchmarkCase
 from .config import BenchmarkConfig
-from .exported import ExportedPolicy
+from .exported import EXPORTED_FAMILIES, ExportedPolicy
 from .intervals import interval_estimates, interval_markdown, plot_profiles, score_matrices
 from .learned import AGENT_FAMILIES, AgentFiles, agent_family, agent_folder, agent_label
 from .metrics import METRIC_NAMES
@@ -262,23 +262,33 @@ def _comparisons(summary: dict[str, Any]) -> list[str]:
             parts.append(f"J / J* median {format_number(f['ratio_median'], 3)}, worst "
                          f"{format_number(f['ratio_worst'], 3)}")
         out.append(f"* `{algo}`, mean over {f['n_seeds']} seeds: " + "; ".join(parts) + ".")
-    best = best_agent(summary)
-    if best is not None and "ratio_median" in best:
-        out.append(f"* Best single agent (most successes, then the lowest J / J* median): "
-                   f"`{best['name']}`, success {100 * best['success_rate']:.0f} %, J / J* median "
-                   f"{format_number(best['ratio_median'], 3)}, worst "
-                   f"{format_number(best['ratio_worst'], 3)}.")
-    elif best is not None:
-        out.append(f"* Best single agent (most successes, then the lowest mean J): "
-                   f"`{best['name']}`, success {100 * best['success_rate']:.0f} %, mean J "
-                   f"{format_number(best.get('J_mean', math.nan), 4)} s.")
+    shipped, learned = best_agent(summary), best_agent(summary, exported=True)
+    bests = [("Best shipped agent", shipped)]
+    if learned is not None and (shipped is None or learned["name"] != shipped["name"]):
+        bests.append(("Best learned controller, exported policies included", learned))
+    for label, best in bests:
+        if best is None:
+            continue
+        if "ratio_median" in best:
+            out.append(f"* {label} (most successes, then the lowest J / J* median): "
+                       f"`{best['name']}`, success {100 * best['success_rate']:.0f} %, J / J* "
+                       f"median {format_number(best['ratio_median'], 3)}, worst "
+                       f"{format_number(best['ratio_worst'], 3)}.")
+        else:
+            out.append(f"* {label} (most successes, then the lowest mean J): "
+                       f"`{best['name']}`, success {100 * best['success_rate']:.0f} %, mean J "
+                       f"{format_number(best.get('J_mean', math.nan), 4)} s.")
     return out
 
 
-def best_agent(summary: dict[str, Any]) -> dict[str, Any] | None:
+def best_agent(summary: dict[str, Any], exported: bool = False) -> dict[str, Any] | None:
     """The trained run with the highest success rate, then the lowest median J / J* (then
-    the lowest mean J where there is no J*): what a user who loads one agent gets at best."""
-    runs = [s for s in summary["runs"] if s["family"] in AGENT_FAMILIES and "success_rate" in s]
+    the lowest mean J where there is no J*): among the shipped agents (``mt_gym.agents``, what
+    a user who loads one agent gets at best, and what ``mt-gym demo`` shows), or with
+    ``exported`` among every learned controller, the exported policies
+    (:mod:`mt_gym.benchmark.exported`) included."""
+    runs = [s for s in summary["runs"] if s["family"] in AGENT_FAMILIES and "success_rate" in s
+            and (exported or s["family"] not in EXPORTED_FAMILIES)]
     if not runs:
         return None
     return min(runs, key=lambda s: (-s["success_rate"], s.get("ratio_median", math.inf),
@@ -380,7 +390,8 @@ def _save_trajectories(path: Path, runs: list[ControllerRun], which: str) -> Non
 COLORS = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
           "lqr": "tab:green", "ppo": "tab:orange", "ppo-residual": "tab:red",
           "ppo-residual-history": "tab:pink", "ppo-residual-track": "tab:brown", "sac": "tab:purple",
-          "jax-ppo": "tab:olive", "jax-bptt": "goldenrod", "optimal": "black"}
+          "jax-ppo": "tab:olive", "jax-ppo-residual": "darkolivegreen", "jax-bptt": "goldenrod",
+          "optimal": "black"}
 
 
 def plot_paper_case(runs: list[ControllerRun], path: Path) -> Path:

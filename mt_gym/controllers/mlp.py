@@ -61,16 +61,44 @@ class MLPPolicy(Policy):
                        data["obs_mean"], data["obs_var"], float(data["control_dt"]),
                        data["skip"] if "skip" in data.files else None)
 
-    def signed_excitation(self, observations: ArrayLike) -> NDArray[np.float64]:
-        """``w`` in [-1, 1] for a batch of observations (n, 6)."""
-        h = np.clip((np.asarray(observations, dtype=np.float64) - self.obs_mean)
-                    / np.sqrt(self.obs_var + 1e-8), -_OBS_CLIP, _OBS_CLIP)
+    def save(self, path: str | Path) -> Path:
+        """Write the ``.npz`` that :meth:`load` reads (its parent folder made if missing)."""
+        arrays = {f"w{i}": w for i, w in enumerate(self.weights)}
+        arrays.update({f"b{i}": b for i, b in enumerate(self.biases)})
+        arrays.update(obs_mean=self.obs_mean, obs_var=self.obs_var,
+                      control_dt=np.asarray(self.control_dt))
+        if self.skip is not None:
+            arrays["skip"] = self.skip
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
+        np.savez(path, **arrays)  # type: ignore[arg-type]
+        return path
+
+    def _normalised(self, observations: ArrayLike) -> NDArray[np.float64]:
+        return np.clip((np.asarray(observations, dtype=np.float64) - self.obs_mean)
+                       / np.sqrt(self.obs_var + 1e-8), -_OBS_CLIP, _OBS_CLIP)
+
+    def _network(self, h: NDArray[np.float64]) -> NDArray[np.float64]:
         # mt_gym.portable's products and tanh: BLAS and numpy's tanh round by the CPU
-        linear = 0.0 if self.skip is None else portable.dot(h, self.skip)
         for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
             h = portable.tanh(portable.matmul(h, w) + b)
-        out = portable.matmul(h, self.weights[-1]) + self.biases[-1]
-        return np.clip(out[..., 0] + linear, -1.0, 1.0)
+        return (portable.matmul(h, self.weights[-1]) + self.biases[-1])[..., 0]
+
+    def signed_excitation(self, observations: ArrayLike) -> NDArray[np.float64]:
+        """``w`` in [-1, 1] for a batch of observations (n, 6)."""
+        h = self._normalised(observations)
+        linear = 0.0 if self.skip is None else portable.dot(h, self.skip)
+        return np.clip(self._network(h) + linear, -1.0, 1.0)
+
+    def centred(self) -> MLPPolicy:
+        """This policy with its output bias moved so that ``f = 0`` at the target at rest
+        (observation 0), to round-off: there ``w = 0`` whatever the weights, so the target stays
+        an equilibrium of the closed loop, as it is of the state feedback ``s``."""
+        biases = [b.copy() for b in self.biases]
+        biases[-1] = biases[-1] - self._network(self._normalised(np.zeros((1, 6))))
+        return type(self)(self.weights, biases, self.obs_mean, self.obs_var, self.control_dt,
+                          self.skip)
 
     def check_control_period(self, control_dt: float) -> None:
         """Warn when run at another period than the one it was trained at."""

@@ -200,6 +200,7 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     @property
     def control_dt(self) -> float:
+        """Control period ``h`` [s]: each step holds its action over it (zero-order hold)."""
         return self.config.control_dt
 
     @property
@@ -281,13 +282,8 @@ class AgonistAntagonistEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def get_state(self) -> dict[str, Any]:
         """The env's complete state after the last step, as arrays and plain values (the
         generator as its bit-generator state): with :meth:`set_state` an episode continues
-        exactly as it would have (a checkpoint's env, :mod:`mt_gym.rl.checkpoint`).
-
-        Raises
-        ------
-        gymnasium.error.ResetNeeded
-            Before the first reset.
-        """
+        exactly as it would have (a checkpoint's env, :mod:`mt_gym.rl.checkpoint`). Before the
+        first reset there is none: ``gymnasium.error.ResetNeeded``."""
         if not self._started:
             raise gym.error.ResetNeeded("Call reset before get_state.")
         return {"x": self._columns.x[:, 0].copy(), "u": self.last_action,

@@ -20,7 +20,7 @@ either path.
 from __future__ import annotations
 
 from types import ModuleType
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,25 +53,29 @@ StepResult = tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float32],
                    NDArray[np.bool_]]
 
 
-class ColumnStepper(Protocol):
+class ColumnStepper:
     """One period of ``n`` sub-envs. The sub-envs where ``restart`` is set instead start again
     (NEXT_STEP autoreset) from their next numbers in ``draws``, with zero costs, reward and
-    flags; truncation comes at ``limit`` steps; ``steps`` may be updated in place."""
+    flags; truncation comes at ``limit`` steps; ``steps`` may be updated in place.
 
+    The base of the three steppers: the action check and the ``info`` of a task without
+    variants are theirs unless they override them."""
+
+    config: EnvConfig
     observation_space: Any
 
     def actions(self, action: Any, shape: tuple[int, ...]) -> NDArray[np.floating]:
         """``action`` of an env's action shape, checked, as :meth:`step` reads it."""
-        ...
+        return self.config.check_action(action, shape)
 
     def step(self, x: NDArray[np.float64], steps: NDArray[np.int64],
              actions: NDArray[np.floating], restart: NDArray[np.bool_], draws: Any,
              limit: int) -> StepResult:
-        ...
+        raise NotImplementedError
 
     def info(self) -> dict[str, Any]:
         """The stepper's own ``info`` entries after the step (arrays over the sub-envs)."""
-        ...
+        return {}
 
 
 def make_stepper(config: EnvConfig, variants: Variants, n: int, reuse: bool = False
@@ -201,7 +205,7 @@ def _reward(config: EnvConfig, costs: tuple[Any, Any, Any], terminated: NDArray[
     return reward, charge
 
 
-class NumpyTask:
+class NumpyTask(ColumnStepper):
     """The plain task's step in numpy: the compiled step's operations in its order
     (``task_column`` in ``mt_gym/envs/_kernel/task_core.h``), so the same bits."""
 
@@ -216,9 +220,6 @@ class NumpyTask:
         self._scale_column = scale[:, None]
         self._low = self.observation_space.low.astype(np.float64)[:, None]
         self._high = self.observation_space.high.astype(np.float64)[:, None]
-
-    def actions(self, action: Any, shape: tuple[int, ...]) -> NDArray[np.floating]:
-        return self.config.check_action(action, shape)
 
     def step(self, x: NDArray[np.float64], steps: NDArray[np.int64],
              actions: NDArray[np.floating], restart: NDArray[np.bool_], draws: Any,
@@ -252,11 +253,8 @@ class NumpyTask:
             np.clip(obs, self._low, self._high, out=obs)
         return obs.astype(np.float32).T
 
-    def info(self) -> dict[str, Any]:
-        return {}
 
-
-class CompiledTask:
+class CompiledTask(ColumnStepper):
     """The plain task's step of ``n`` sub-envs in the envs' compiled module: one loop over the
     sub-envs (``task_block`` in ``mt_gym/envs/_kernel/task_core.h``) clips the actions, takes the
     exact step, and evaluates termination, the cost terms of :func:`mt_gym.task.cost_terms`,
@@ -361,9 +359,6 @@ class CompiledTask:
             draws.refill_spent(np.flatnonzero(used >= draws.buffer.shape[1]))
         return y, steps, obs.T, costs, reward, charge, terminated, truncated, done
 
-    def info(self) -> dict[str, Any]:
-        return {}
-
 
 def _outputs(n: int) -> tuple[Any, ...]:
     """The compiled step's outputs but the observation, and their views as a
@@ -383,7 +378,7 @@ def _outputs(n: int) -> tuple[Any, ...]:
     return out, counts, flags, views
 
 
-class VariantTask:
+class VariantTask(ColumnStepper):
     """The step with task variants: the physics, termination, costs and observation of a
     :class:`~mt_gym.envs.variant_batch.VariantBatch`, with the reward, truncation and autoreset
     of :class:`NumpyTask`. The batch keeps the states and counts that :class:`Columns` hands
@@ -393,9 +388,6 @@ class VariantTask:
         self.batch = batch
         self.config = batch.config
         self.observation_space = batch.observation_space
-
-    def actions(self, action: Any, shape: tuple[int, ...]) -> NDArray[np.floating]:
-        return self.config.check_action(action, shape)
 
     def step(self, x: NDArray[np.float64], steps: NDArray[np.int64],
              actions: NDArray[np.floating], restart: NDArray[np.bool_], draws: Any,

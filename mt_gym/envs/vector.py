@@ -103,14 +103,6 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self._renderers: list[Renderer] | None = None
 
     @property
-    def _x(self) -> NDArray[np.float64]:
-        return self._columns.x
-
-    @_x.setter
-    def _x(self, value: NDArray[np.float64]) -> None:
-        self._columns.x = value
-
-    @property
     def steps(self) -> NDArray[np.int64]:
         """Control periods since each sub-env's reset."""
         return self._columns.steps
@@ -122,7 +114,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
     @property
     def state(self) -> NDArray[np.float64]:
         """Physical states, shape (num_envs, 6) (a copy)."""
-        return self._x.T.copy()
+        return self._columns.x.T.copy()
 
     @property
     def last_action(self) -> NDArray[np.float64]:
@@ -164,14 +156,14 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self._seed(seed)
         if self._batch is not None:
             return self._reset_variants(mask, options)
-        x = self._x.copy()
+        x = self._columns.x.copy()
         if options:  # explicit start states draw nothing, exactly as in the single env
             for i in np.flatnonzero(mask):
                 x[:, i] = self.config.initial_state(self._rngs[i], options)
         else:
             x[:, mask] = 0.0
             x[0, mask] = self._draws.take(np.flatnonzero(mask))
-        self._x = x
+        self._columns.x = x
         self.last_action[mask] = 0.0
         self.steps[mask] = 0
         self.prev_done[mask] = False
@@ -196,7 +188,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         assert batch is not None
         slots = np.flatnonzero(mask)
         batch.reset(slots, self._draws.take(slots), options or None)
-        self._x = batch.x
+        self._columns.x = batch.x
         self.steps = batch.steps
         self.last_action[mask] = 0.0
         self.prev_done[mask] = False
@@ -211,7 +203,8 @@ class AgonistAntagonistVectorEnv(VectorEnv):
             self._renderers = [Renderer(self.params, "rgb_array", fps) for _ in range(self.num_envs)]
         offsets = np.zeros(self.num_envs) if self._batch is None else self._batch.reference_offsets()
         frames = []
-        for r, s, a, o in zip(self._renderers, self._x.T, self.last_action, offsets, strict=True):
+        states = self._columns.x.T
+        for r, s, a, o in zip(self._renderers, states, self.last_action, offsets, strict=True):
             frame = r.draw(s, a, float(o))
             assert frame is not None  # an rgb_array renderer returns its frame
             frames.append(frame)
@@ -232,7 +225,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         """
         if not self._rngs:
             raise gym.error.ResetNeeded("Call reset before get_state.")
-        return {"x": self._x.copy(), "last_action": np.array(self.last_action),
+        return {"x": self._columns.x.copy(), "last_action": np.array(self.last_action),
                 "steps": self.steps.copy(), "prev_done": self.prev_done.copy(),
                 "rngs": [r.bit_generator.state for r in self._rngs],
                 "np_random": self.np_random.bit_generator.state,
@@ -259,10 +252,10 @@ class AgonistAntagonistVectorEnv(VectorEnv):
         self.last_action = np.array(state["last_action"], dtype=float)
         if self._batch is not None:
             self._batch.set_state(state["variants"])
-            self._x = self._batch.x
+            self._columns.x = self._batch.x
             self.steps = self._batch.steps
         else:
-            self._x = np.array(state["x"], dtype=float)
+            self._columns.x = np.array(state["x"], dtype=float)
 
     def _seed(self, seed: int | list[int | None] | None) -> None:
         if seed is None and self._rngs:
@@ -284,7 +277,7 @@ class AgonistAntagonistVectorEnv(VectorEnv):
     def _observation(self) -> NDArray[np.float32]:
         # A reset's observation, divided in float64 and cast, as the step's; returned
         # transposed (Fortran order, as CartPoleVectorEnv's observation).
-        return (self._x / self.obs_scale[:, None]).astype(np.float32).T
+        return (self._columns.x / self.obs_scale[:, None]).astype(np.float32).T
 
 
 class BlockDraws:

@@ -3,12 +3,15 @@ time over the whole 3 s episode).
 
 The policy is a state feedback that a small network corrects,
 
-.. math:: w = \mathrm{clip}\big(o \cdot s + f_\theta(o),\ -1,\ 1\big), \qquad
+.. math:: w = \mathrm{clip}\big(o \cdot s + f_\theta(o) - f_\theta(0),\ -1,\ 1\big), \qquad
           (u_1, u_2) = (\max(w, 0), \max(-w, 0)),
 
 on the observation ``o = x / obs_scale``, with ``s`` started at the switched LQR's gain
 (:class:`mt_gym.controllers.SwitchedLQR`) and the network's output layer at zero, so training
-starts from the LQR. The loss is the mean over a batch of start states of ``log J``, with ``J``
+starts from the LQR. The network enters as ``f_θ(o) - f_θ(0)``: at the target at rest it adds
+nothing, so the target stays the loop's equilibrium, as it is the LQR's, and the trained
+controller has no offset to rest at (an uncentred ``f_θ(0)`` is a constant excitation, which
+holds the mass off target). The loss is the mean over a batch of start states of ``log J``, with ``J``
 the benchmark cost (:class:`mt_gym.BenchmarkCost`: trapezoidal error, held effort, and the
 termination charge), computed by :meth:`mt_gym.jax.AgonistAntagonist.step_env` on the exact
 step of eq. (14); ``log`` weighs every start alike, whatever its scale, which is what the
@@ -34,14 +37,15 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ..controllers import SwitchedLQR
+from ..controllers import MLPPolicy, SwitchedLQR
 from ..controllers.lqr import DIFFERENCE_MAP
 from ..cost import BenchmarkCost
 from ..ids import ENV_ID
 from ..task import observation_scale
 from .env import make
+from .starts import StartDistribution
 
-__all__ = ["BPTTConfig", "export_controller", "make_train"]
+__all__ = ["BPTTConfig", "export_controller", "lqr_skip", "make_train"]
 
 Array = Any
 
@@ -58,18 +62,10 @@ class BPTTConfig:
     """Adam's step size (cosine-decayed)"""
     hidden: int = 32
     """units of each of the network's two tanh layers"""
-    rest_fraction: float = 0.5
-    """share of the starts at rest"""
-    rest_error: float = 0.13
-    """half-width [m] of the rest starts' uniform error (a log-uniform one, which draws small
-    errors more often, left the 130 mm cases terminating: the termination charge passes no
-    gradient, so only starts near the bound teach the policy to stay inside)"""
-    moving_error: float = 0.12
-    """half-width [m] of the moving starts' error"""
-    moving_speed: float = 0.3
-    """half-width [m/s] of the moving starts' velocity"""
-    moving_activation: float = 0.3
-    """largest activation of the moving starts"""
+    starts: StartDistribution = StartDistribution()
+    """the training's start states, drawn afresh every step (a log-uniform rest error, which
+    draws small errors more often, left the 130 mm cases terminating: the termination charge
+    passes no gradient, so only starts near the bound teach the policy to stay inside)"""
 
 
 def lqr_skip() -> np.ndarray:
@@ -89,13 +85,17 @@ def _init(key: Array, config: BPTTConfig) -> dict[str, Any]:
                        {"w": jnp.zeros((h, 1)), "b": jnp.zeros(1)}]}
 
 
-def signed_excitation(theta: dict[str, Any], obs: Array) -> Array:
-    """``w`` of the module docstring for one observation (6,)."""
+def _network(theta: dict[str, Any], obs: Array) -> Array:
     h = obs
     for layer in theta["layers"][:-1]:
         h = jnp.tanh(h @ layer["w"] + layer["b"])
-    out = h @ theta["layers"][-1]["w"] + theta["layers"][-1]["b"]
-    return jnp.clip(out[0] + obs @ theta["skip"], -1.0, 1.0)
+    return (h @ theta["layers"][-1]["w"] + theta["layers"][-1]["b"])[0]
+
+
+def signed_excitation(theta: dict[str, Any], obs: Array) -> Array:
+    """``w`` of the module docstring for one observation (6,)."""
+    correction = _network(theta, obs) - _network(theta, jnp.zeros_like(obs))
+    return jnp.clip(correction + obs @ theta["skip"], -1.0, 1.0)
 
 
 def make_train(config: BPTTConfig) -> tuple[Any, Any]:
@@ -128,20 +128,6 @@ def make_train(config: BPTTConfig) -> tuple[Any, Any]:
         _, stages = jax.lax.scan(body, (state, jnp.asarray(True)), None, length=steps)
         return jnp.sum(stages)
 
-    def starts(key: Array) -> Array:
-        k = jax.random.split(key, 6)
-        n = c.batch
-        rest = jnp.zeros((n, 6)).at[:, 0].set(
-            jax.random.uniform(k[0], (n,), minval=-c.rest_error, maxval=c.rest_error))
-        a = jax.random.uniform(k[1], (n, 2), maxval=c.moving_activation)
-        forces = f0 * a * (1.0 + jax.random.uniform(k[2], (n, 2), minval=-0.2, maxval=0.2))
-        moving = jnp.concatenate((
-            jax.random.uniform(k[3], (n, 1), minval=-c.moving_error, maxval=c.moving_error),
-            jax.random.uniform(k[4], (n, 1), minval=-c.moving_speed, maxval=c.moving_speed),
-            forces, a), axis=1)
-        at_rest = jax.random.uniform(k[5], (n, 1)) < c.rest_fraction
-        return jnp.where(at_rest, rest, moving)
-
     def loss(theta: dict[str, Any], x0: Array) -> Array:
         return jnp.mean(jnp.log(jax.vmap(cost, in_axes=(None, 0))(theta, x0)))
 
@@ -154,7 +140,7 @@ def make_train(config: BPTTConfig) -> tuple[Any, Any]:
 
         def iteration(carry: tuple[Any, ...], k: Array) -> tuple[tuple[Any, ...], Array]:
             theta, opt_state = carry
-            value, grads = jax.value_and_grad(loss)(theta, starts(k))
+            value, grads = jax.value_and_grad(loss)(theta, c.starts.sample(k, c.batch, f0))
             updates, opt_state = optimiser.update(grads, opt_state, theta)
             return (optax.apply_updates(theta, updates), opt_state), value
 
@@ -167,13 +153,11 @@ def make_train(config: BPTTConfig) -> tuple[Any, Any]:
 
 def export_controller(theta: dict[str, Any], path: str | Path, control_dt: float = 0.01) -> Path:
     """Write ``theta`` to an ``.npz`` that :class:`mt_gym.controllers.MLPPolicy` loads (the
-    observation used as it is: mean 0, variance 1)."""
-    arrays = {f"{name}{i}": np.asarray(layer[name], dtype=np.float64)
-              for i, layer in enumerate(theta["layers"]) for name in ("w", "b")}
-    arrays.update(skip=np.asarray(theta["skip"], dtype=np.float64), obs_mean=np.zeros(6),
-                  obs_var=np.full(6, 1.0 - 1e-8), control_dt=np.asarray(control_dt))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
-    np.savez(path, **arrays)  # type: ignore[arg-type]
-    return path
+    observation used as it is: mean 0, variance 1), its network centred
+    (:meth:`~mt_gym.controllers.MLPPolicy.centred`) as :func:`signed_excitation` centres it."""
+    layers = theta["layers"]
+    policy = MLPPolicy([np.asarray(layer["w"], dtype=np.float64) for layer in layers],
+                       [np.asarray(layer["b"], dtype=np.float64) for layer in layers],
+                       np.zeros(6), np.full(6, 1.0 - 1e-8), control_dt,
+                       np.asarray(theta["skip"], dtype=np.float64))
+    return policy.centred().save(path)

@@ -12,6 +12,10 @@ are normalised by running statistics (as ``VecNormalize``), and a truncated epis
 from the value of its last state (the state does not hold the time, so a truncation is not
 an end of the task).
 
+With :attr:`PPOConfig.residual` the policy is instead the switched LQR plus the actor's
+centred correction, ``w = o · s + f(o) - f(0)``, on the observation as the env gives it, so
+the target stays the loop's equilibrium; :attr:`PPOConfig.starts` lets episodes start moving.
+
 The network is plain JAX (a dict of arrays), and the trained policy is exported by
 :func:`export_policy` to an ``.npz`` of weights and observation statistics that
 :class:`mt_gym.controllers.MLPPolicy` evaluates in numpy, without JAX.
@@ -28,8 +32,11 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ..controllers import MLPPolicy
 from ..ids import ENV_ID
+from .bptt import lqr_skip
 from .env import make
+from .starts import StartDistribution
 
 __all__ = ["PPOConfig", "export_policy", "init_network", "make_train", "policy"]
 
@@ -78,6 +85,14 @@ class PPOConfig:
     """weight of ``|x̃1|/e_s`` in the shaping"""
     env_id: str = ENV_ID
     """the task"""
+    starts: StartDistribution | None = None
+    """where episodes start after the first (``None``: the env's own rest starts within
+    :attr:`reset_error`); with moving starts the policy meets the states of the benchmark's
+    ``random-k`` cases from the first step of an episode"""
+    residual: bool = False
+    """the policy corrects the switched LQR: ``w = o · s + f(o) - f(0)`` on the observation as
+    the env gives it (not normalised), ``s`` the LQR's gain (:func:`mt_gym.jax.bptt.lqr_skip`)
+    and ``f`` the actor; the target at rest stays an equilibrium (no offset to rest at)"""
 
     @property
     def num_updates(self) -> int:
@@ -115,9 +130,14 @@ def _mlp(layers: list[dict[str, Array]], x: Array) -> Array:
     return x @ layers[-1]["w"] + layers[-1]["b"]
 
 
-def policy(net: dict[str, Any], obs: Array) -> tuple[Array, Array, Array]:
-    """``(mean, log_std, value)`` for normalised observations."""
-    return _mlp(net["actor"], obs), net["log_std"], _mlp(net["critic"], obs)[..., 0]
+def policy(net: dict[str, Any], obs: Array, skip: Array | None = None
+           ) -> tuple[Array, Array, Array]:
+    """``(mean, log_std, value)`` for normalised observations; with the LQR's ``skip`` (the
+    residual policy of :attr:`PPOConfig.residual`) the mean is ``o · s + f(o) - f(0)``."""
+    mean = _mlp(net["actor"], obs)
+    if skip is not None:
+        mean = mean - _mlp(net["actor"], jnp.zeros_like(obs)) + (obs @ skip)[..., None]
+    return mean, net["log_std"], _mlp(net["critic"], obs)[..., 0]
 
 
 def _log_prob(mean: Array, log_std: Array, w: Array) -> Array:
@@ -155,10 +175,23 @@ def make_train(config: PPOConfig) -> Any:
     n_obs = env.observation_space(params).shape[0]
     error_scale = params.obs_scale[0]
     c = config
+    skip = jnp.asarray(lqr_skip(), jnp.float32) if c.residual else None
+
+    def normalise(obs: Array, stats: tuple[Array, Array, Array]) -> Array:
+        # the residual's LQR acts on the observation itself: nothing to normalise
+        return obs.astype(jnp.float32) if c.residual else _normalise(obs, stats)
 
     def env_step(key: Array, state: Any, w: Array) -> tuple[Any, ...]:
         u = jnp.concatenate((jnp.clip(w, 0.0, 1.0), jnp.clip(-w, 0.0, 1.0)))
-        obs, state, reward, done, info = env.step(key, state, u, params)
+        if c.starts is None:
+            obs, state, reward, done, info = env.step(key, state, u, params)
+        else:  # the env's auto-reset, from a start of c.starts
+            k_step, k_draw, k_start = jax.random.split(key, 3)
+            obs, stepped, reward, done, info = env.step_env(k_step, state, u, params)
+            x0 = c.starts.sample(k_draw, 1, params.plant.max_isometric_force)[0]
+            obs_start, started = env.start(k_start, x0, params)
+            state = jax.tree_util.tree_map(lambda a, b: jnp.where(done, a, b), started, stepped)
+            obs = jnp.where(done, obs_start, obs)
         error = jnp.abs(info["state"][0])
         reward = reward - c.abs_weight * error / error_scale + c.band_bonus * (
             (error < c.band) & ~info["terminated"])
@@ -189,8 +222,8 @@ def make_train(config: PPOConfig) -> Any:
             def rollout_step(carry: tuple[Any, ...], _: Any) -> tuple[tuple[Any, ...], Any]:
                 env_state, obs, returns, episode_return, key = carry
                 key, k_act, k_env = jax.random.split(key, 3)
-                x = _normalise(obs, obs_stats)
-                mean, log_std, value = policy(net, x)
+                x = normalise(obs, obs_stats)
+                mean, log_std, value = policy(net, x, skip)
                 w = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape, jnp.float32)
                 log_prob = _log_prob(mean, log_std, w)
                 obs_next, env_state, reward, done, terminated, truncated, final = jax.vmap(
@@ -200,7 +233,7 @@ def make_train(config: PPOConfig) -> Any:
                 finished = (done, terminated, episode_return)
                 episode_return = jnp.where(done, 0.0, episode_return)
                 record = (obs, x, w, log_prob, value, reward, done, truncated & ~terminated,
-                          _normalise(final, obs_stats), returns, finished)
+                          normalise(final, obs_stats), returns, finished)
                 returns = jnp.where(done, 0.0, returns)
                 return (env_state, obs_next, returns, episode_return, key), record
 
@@ -214,8 +247,8 @@ def make_train(config: PPOConfig) -> Any:
             scale = (1.0 / jnp.sqrt(ret_stats[1] + 1e-8)).astype(jnp.float32)
             reward = jnp.clip(reward * scale, -10.0, 10.0)
             # a truncated episode goes on beyond the horizon: bootstrap from its last state
-            reward = reward + c.gamma * cut * policy(net, final)[2]
-            last_value = policy(net, _normalise(obs_next, obs_stats))[2]
+            reward = reward + c.gamma * cut * policy(net, final, skip)[2]
+            last_value = policy(net, normalise(obs_next, obs_stats), skip)[2]
 
             def gae(carry: tuple[Array, Array], step: tuple[Array, ...]
                     ) -> tuple[tuple[Array, Array], Array]:
@@ -246,7 +279,7 @@ def make_train(config: PPOConfig) -> Any:
 
                     def loss(net: dict[str, Any]) -> Array:
                         xb, wb, lp_old, v_old, adv, tgt = mb
-                        mean, log_std, v = policy(net, xb)
+                        mean, log_std, v = policy(net, xb, skip)
                         ratio = jnp.exp(_log_prob(mean, log_std, wb) - lp_old)
                         adv = (adv - adv.mean()) / (adv.std() + 1e-8)
                         actor = -jnp.minimum(ratio * adv, jnp.clip(
@@ -280,19 +313,18 @@ def make_train(config: PPOConfig) -> Any:
 
 
 def export_policy(net: dict[str, Any], obs_stats: tuple[Array, Array, Array], path: str | Path,
-                  control_dt: float = 0.01) -> Path:
+                  control_dt: float = 0.01, residual: bool = False) -> Path:
     """Write the deterministic policy (the Gaussian's mean, clipped to [-1, 1], mapped onto the
     excitations) to an ``.npz`` that :class:`mt_gym.controllers.MLPPolicy` loads: the actor's
-    layers ``w0, b0, w1, b1, ...``, the observation statistics and the control period."""
-    arrays: dict[str, np.ndarray] = {}
-    for i, layer in enumerate(net["actor"]):
-        arrays[f"w{i}"] = np.asarray(layer["w"], dtype=np.float64)
-        arrays[f"b{i}"] = np.asarray(layer["b"], dtype=np.float64)
-    arrays["obs_mean"] = np.asarray(obs_stats[0], dtype=np.float64)
-    arrays["obs_var"] = np.asarray(obs_stats[1], dtype=np.float64)
-    arrays["control_dt"] = np.asarray(control_dt, dtype=np.float64)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # numpy's stub: mypy matches **arrays against allow_pickle: bool as well
-    np.savez(path, **arrays)  # type: ignore[arg-type]
-    return path
+    layers, the observation statistics and the control period; for a ``residual`` policy
+    (:attr:`PPOConfig.residual`) the LQR's gain as the skip, no normalisation, and the network
+    centred (:meth:`~mt_gym.controllers.MLPPolicy.centred`) as :func:`policy` centres it."""
+    layers = net["actor"]
+    weights = [np.asarray(layer["w"], dtype=np.float64) for layer in layers]
+    biases = [np.asarray(layer["b"], dtype=np.float64) for layer in layers]
+    if not residual:
+        return MLPPolicy(weights, biases, np.asarray(obs_stats[0], dtype=np.float64),
+                         np.asarray(obs_stats[1], dtype=np.float64), control_dt).save(path)
+    n_obs = weights[0].shape[0]
+    return MLPPolicy(weights, biases, np.zeros(n_obs), np.full(n_obs, 1.0 - 1e-8), control_dt,
+                     lqr_skip()).centred().save(path)

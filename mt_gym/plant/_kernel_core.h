@@ -55,6 +55,12 @@ enum {
 };
 
 #ifndef KERNEL_EXP
+/* 1/13!, 1/12!, ..., 1/2!, 1, 1: e^r's Taylor coefficients, highest first, for Horner's rule */
+static const double EXP_SERIES[14] = {
+    1.0 / 6227020800.0, 1.0 / 479001600.0, 1.0 / 39916800.0, 1.0 / 3628800.0, 1.0 / 362880.0,
+    1.0 / 40320.0, 1.0 / 5040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0,
+};
+
 /* e^x for x in [-708, 708] (clamped there: beyond, e^x is below 3.4e-308 or overflows), to
  * about 1 ulp: x = k ln2 + r with |r| <= ln2/2 (Cody and Waite's two-part ln2, exact
  * products), e^r by its Taylor series to r^13 (truncation below 5e-18 relative), times 2^k
@@ -67,20 +73,9 @@ KERNEL_INLINE double kernel_exp(double x)
     double t = x * 0x1.71547652b82fep0 + shifter;   /* round(x / ln2) in the low bits */
     double k = t - shifter;
     double r = (x - k * 0x1.62e42fee00000p-1) - k * 0x1.a39ef35793c76p-33;
-    double p = 1.0 / 6227020800.0;                   /* 1/13! */
-    p = p * r + 1.0 / 479001600.0;
-    p = p * r + 1.0 / 39916800.0;
-    p = p * r + 1.0 / 3628800.0;
-    p = p * r + 1.0 / 362880.0;
-    p = p * r + 1.0 / 40320.0;
-    p = p * r + 1.0 / 5040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
+    double p = EXP_SERIES[0];
+    for (int i = 1; i < 14; i++)
+        p = p * r + EXP_SERIES[i];
     int64_t bits;
     memcpy(&bits, &t, sizeof bits);
     bits = (bits - 0x4338000000000000LL + 1023) << 52;   /* k + 1023 in the exponent field */
@@ -90,6 +85,25 @@ KERNEL_INLINE double kernel_exp(double x)
 }
 #define KERNEL_EXP kernel_exp
 #endif
+
+/* inv[k] = 1 / (λ_k + μ), k < 4, and inv[4] = 1 / μ, from one division: the products of the
+ * other four factors times the inverse of all five */
+KERNEL_INLINE void rate_inverses(const double *lam, double mu, double *inv)
+{
+    double d[4];
+    for (int k = 0; k < 4; k++)
+        d[k] = lam[k] + mu;
+    double p01 = d[0] * d[1], p23 = d[2] * d[3], q = 1.0 / (p01 * p23 * mu);
+    inv[4] = p01 * p23 * q, q *= mu;
+    inv[0] = d[1] * p23 * q, inv[1] = d[0] * p23 * q;
+    inv[2] = p01 * d[3] * q, inv[3] = p01 * d[2] * q;
+}
+
+/* 1/11!, 1/10!, ..., 1/2!, 1: the Taylor coefficients of exprel (mt_gym.plant.zoh.EXPREL_SERIES) */
+static const double EXPREL_SERIES[11] = {
+    1.0 / 39916800.0, 1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0, 1.0 / 5040.0,
+    1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0,
+};
 
 /* g_j ψ_ji, with ψ_ji = ∫_0^h e^{λ_i (h - s)} e^{-μ_j s} ds = (e^{λ h} - e^{-μ h}) / (λ + μ),
  * given both exponentials: the quotient as ExactStep.advance_columns evaluates it. Where
@@ -108,17 +122,9 @@ KERNEL_INLINE double gap_psi(double h, double lam, double elam, double mu, doubl
     *near += close ? 1 : 0;  /* a sum: AVX-512 gcc reduces ints, not its mask bits */
     if (!stable)
         return quotient;
-    double p = 1.0 / 39916800.0;                    /* 1/11! */
-    p = p * z + 1.0 / 3628800.0;
-    p = p * z + 1.0 / 362880.0;
-    p = p * z + 1.0 / 40320.0;
-    p = p * z + 1.0 / 5040.0;
-    p = p * z + 1.0 / 720.0;
-    p = p * z + 1.0 / 120.0;
-    p = p * z + 1.0 / 24.0;
-    p = p * z + 1.0 / 6.0;
-    p = p * z + 0.5;
-    p = p * z + 1.0;
+    double p = EXPREL_SERIES[0];
+    for (int i = 1; i < 11; i++)
+        p = p * z + EXPREL_SERIES[i];
     double series = g * (h * (lam > -mu ? elam : emu) * p);
     return close ? series : quotient;
 }
@@ -171,19 +177,8 @@ KERNEL_INLINE void plant_column(const double *restrict P, const double *restrict
     double mu2 = u2 * c2[1] + c1[1];
     double inv1[5], inv2[5];  /* 1 / (λ_k + μ_j), k < 4, and 1 / μ_j */
     if (!stable) {  /* ten quotients from two divisions: divisions are the loop's slowest step */
-        double d[4], p01, p23, q;
-        for (int k = 0; k < 4; k++)
-            d[k] = l[k] + mu1;
-        p01 = d[0] * d[1], p23 = d[2] * d[3], q = 1.0 / (p01 * p23 * mu1);
-        inv1[4] = p01 * p23 * q, q *= mu1;
-        inv1[0] = d[1] * p23 * q, inv1[1] = d[0] * p23 * q;
-        inv1[2] = p01 * d[3] * q, inv1[3] = p01 * d[2] * q;
-        for (int k = 0; k < 4; k++)
-            d[k] = l[k] + mu2;
-        p01 = d[0] * d[1], p23 = d[2] * d[3], q = 1.0 / (p01 * p23 * mu2);
-        inv2[4] = p01 * p23 * q, q *= mu2;
-        inv2[0] = d[1] * p23 * q, inv2[1] = d[0] * p23 * q;
-        inv2[2] = p01 * d[3] * q, inv2[3] = p01 * d[2] * q;
+        rate_inverses(l, mu1, inv1);
+        rate_inverses(l, mu2, inv2);
     } else {
         for (int k = 0; k < 5; k++)
             inv1[k] = inv2[k] = 0.0;  /* unused: true divisions */

@@ -114,14 +114,10 @@ def _row(name: str, family: str, cert: Any, seconds: float,
 
 def run_certify(config: CertifyConfig,
                 agents: Mapping[str, Sequence[ScoredAgent]] | None = None) -> dict[str, Any]:
-    """Certify every controller and write the outputs of the module docstring.
-
-    Parameters
-    ----------
-    config : CertifyConfig
-    agents : mapping, optional
-        Env id -> its trained agents (:func:`mt_gym.rl.loading.robustness_agents`), as in
-        :func:`mt_gym.benchmark.robustness.run_robustness`.
+    """Certify every controller and write the outputs of the module docstring: those of
+    ``config``, and the trained ``agents`` as :func:`mt_gym.benchmark.robustness.run_robustness`
+    takes them (env id -> its agents, which ``mt-gym certify`` loads from ``config.agents_dir``;
+    none by default).
 
     Raises
     ------

@@ -8,6 +8,7 @@ import csv
 import io
 import json
 import math
+import shlex
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ from ...cost import BenchmarkCost
 from ...outputs import locked, replace_marked_block, save_figure, write_text_atomic
 from ...record_paths import current_flags
 from ..cases import BenchmarkCase
+from ..exported import COMMITTED_POLICIES
 from ..metrics import METRIC_NAMES
 from ..tables import format_number, json_safe, relative_link
 from .conditions import (
@@ -492,6 +494,13 @@ def randomized_agents_table(summary: dict[str, Any],
                         "spaced, the first and the last among them):", ""] + curves) + "\n"
 
 
+def _policies_flag(config: RobustnessConfig) -> str:
+    """`` --policies ...`` where the run scored other exported policies than the default's."""
+    if tuple(config.policies) == COMMITTED_POLICIES:
+        return ""
+    return " --policies" + "".join(f" {shlex.quote(p)}" for p in config.policies)
+
+
 def write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions: list[Condition],
                   cost: BenchmarkCost, config: RobustnessConfig, wall_time: float,
                   ) -> dict[str, Any]:
@@ -534,7 +543,8 @@ def _write_outputs(results: list[Result], cases: list[BenchmarkCase], conditions
             *_bullets(summary), "",
             f"![robustness]({relative_link(png, readme.parent)})", "",
             f"Conditions, per-seed table: [{md}]({md}). Reproduce: `mt-gym robustness --out-dir "
-            "results/robustness --overwrite --update-readme README.md` (the rollouts took "
+            f"results/robustness --overwrite --update-readme README.md{_policies_flag(config)}` "
+            "(the rollouts took "
             f"{summary['compute_time_s']:.0f} s in all{rerun}; `--resume` reuses finished "
             "results)."])
         replace_marked_block(readme, "robustness", block)

@@ -23,6 +23,20 @@ enum {
 };
 
 
+/* sin's Taylor coefficients -1/23!, 1/21!, ..., -1/3! and cos's -1/22!, 1/20!, ..., -1/2! in
+ * r^2, highest first, for Horner's rule (sin r = r + r r^2 p_s(r^2), cos r = 1 + r^2 p_c(r^2)) */
+static const double SIN_SERIES[11] = {
+    -1.0 / 25852016738884976640000.0, 1.0 / 51090942171709440000.0,
+    -1.0 / 121645100408832000.0, 1.0 / 355687428096000.0, -1.0 / 1307674368000.0,
+    1.0 / 6227020800.0, -1.0 / 39916800.0, 1.0 / 362880.0, -1.0 / 5040.0, 1.0 / 120.0,
+    -1.0 / 6.0,
+};
+static const double COS_SERIES[11] = {
+    -1.0 / 1124000727777607680000.0, 1.0 / 2432902008176640000.0, -1.0 / 6402373705728000.0,
+    1.0 / 20922789888000.0, -1.0 / 87178291200.0, 1.0 / 479001600.0, -1.0 / 3628800.0,
+    1.0 / 40320.0, -1.0 / 720.0, 1.0 / 24.0, -1.0 / 2.0,
+};
+
 /* sin x and cos x as mt_gym.portable.sin and cos, operation for operation: x = k pi/2 + r
  * (Cody and Waite, pi/2 in three parts of 33 bits: exact products for |k| < 2^20), then the
  * Taylor series of sin r to r^23 and cos r to r^22 on |r| <= pi/4 (truncation below 2e-25),
@@ -36,28 +50,11 @@ KERNEL_INLINE void kernel_sincos(double x, double *sin_x, double *cos_x)
     double r = ((x - k * 1.57079632673412561417e+00) - k * 6.07710050630396597660e-11)
                - k * 2.02226624871116645580e-21;
     double r2 = r * r;
-    double ps = -1.0 / 25852016738884976640000.0;   /* -1/23! */
-    double pc = -1.0 / 1124000727777607680000.0;    /* -1/22! */
-    ps = ps * r2 + 1.0 / 51090942171709440000.0;    /* 1/21!, 1/20! */
-    pc = pc * r2 + 1.0 / 2432902008176640000.0;
-    ps = ps * r2 + -1.0 / 121645100408832000.0;
-    pc = pc * r2 + -1.0 / 6402373705728000.0;
-    ps = ps * r2 + 1.0 / 355687428096000.0;
-    pc = pc * r2 + 1.0 / 20922789888000.0;
-    ps = ps * r2 + -1.0 / 1307674368000.0;
-    pc = pc * r2 + -1.0 / 87178291200.0;
-    ps = ps * r2 + 1.0 / 6227020800.0;
-    pc = pc * r2 + 1.0 / 479001600.0;
-    ps = ps * r2 + -1.0 / 39916800.0;
-    pc = pc * r2 + -1.0 / 3628800.0;
-    ps = ps * r2 + 1.0 / 362880.0;
-    pc = pc * r2 + 1.0 / 40320.0;
-    ps = ps * r2 + -1.0 / 5040.0;
-    pc = pc * r2 + -1.0 / 720.0;
-    ps = ps * r2 + 1.0 / 120.0;
-    pc = pc * r2 + 1.0 / 24.0;
-    ps = ps * r2 + -1.0 / 6.0;
-    pc = pc * r2 + -1.0 / 2.0;
+    double ps = SIN_SERIES[0], pc = COS_SERIES[0];
+    for (int i = 1; i < 11; i++) {
+        ps = ps * r2 + SIN_SERIES[i];
+        pc = pc * r2 + COS_SERIES[i];
+    }
     double s = r + r * (r2 * ps), c = 1.0 + r2 * pc;
     switch ((int)((int64_t)k & 3)) {
     case 0: *sin_x = s, *cos_x = c; break;
