@@ -85,17 +85,21 @@ def _init(key: Array, config: BPTTConfig) -> dict[str, Any]:
                        {"w": jnp.zeros((h, 1)), "b": jnp.zeros(1)}]}
 
 
-def _network(theta: dict[str, Any], obs: Array) -> Array:
-    h = obs
-    for layer in theta["layers"][:-1]:
-        h = jnp.tanh(h @ layer["w"] + layer["b"])
-    return (h @ theta["layers"][-1]["w"] + theta["layers"][-1]["b"])[0]
+def mlp(layers: list[dict[str, Array]], x: Array) -> Array:
+    """Tanh layers and a linear output (``{"w", "b"}`` each): the network of both trainers."""
+    for layer in layers[:-1]:
+        x = jnp.tanh(x @ layer["w"] + layer["b"])
+    return x @ layers[-1]["w"] + layers[-1]["b"]
+
+
+def centred(layers: list[dict[str, Array]], x: Array) -> Array:
+    """``f(x) - f(0)`` of :func:`mlp`: a correction that adds nothing at the target at rest."""
+    return mlp(layers, x) - mlp(layers, jnp.zeros_like(x))
 
 
 def signed_excitation(theta: dict[str, Any], obs: Array) -> Array:
     """``w`` of the module docstring for one observation (6,)."""
-    correction = _network(theta, obs) - _network(theta, jnp.zeros_like(obs))
-    return jnp.clip(correction + obs @ theta["skip"], -1.0, 1.0)
+    return jnp.clip(centred(theta["layers"], obs)[0] + obs @ theta["skip"], -1.0, 1.0)
 
 
 def make_train(config: BPTTConfig) -> tuple[Any, Any]:

@@ -34,7 +34,7 @@ import optax
 
 from ..controllers import MLPPolicy
 from ..ids import ENV_ID
-from .bptt import lqr_skip
+from .bptt import centred, lqr_skip, mlp
 from .env import make
 from .starts import StartDistribution
 
@@ -124,20 +124,15 @@ def init_network(key: Array, n_obs: int, config: PPOConfig) -> dict[str, Any]:
     }
 
 
-def _mlp(layers: list[dict[str, Array]], x: Array) -> Array:
-    for layer in layers[:-1]:
-        x = jnp.tanh(x @ layer["w"] + layer["b"])
-    return x @ layers[-1]["w"] + layers[-1]["b"]
-
-
 def policy(net: dict[str, Any], obs: Array, skip: Array | None = None
            ) -> tuple[Array, Array, Array]:
     """``(mean, log_std, value)`` for normalised observations; with the LQR's ``skip`` (the
     residual policy of :attr:`PPOConfig.residual`) the mean is ``o · s + f(o) - f(0)``."""
-    mean = _mlp(net["actor"], obs)
-    if skip is not None:
-        mean = mean - _mlp(net["actor"], jnp.zeros_like(obs)) + (obs @ skip)[..., None]
-    return mean, net["log_std"], _mlp(net["critic"], obs)[..., 0]
+    if skip is None:
+        mean = mlp(net["actor"], obs)
+    else:
+        mean = centred(net["actor"], obs) + (obs @ skip)[..., None]
+    return mean, net["log_std"], mlp(net["critic"], obs)[..., 0]
 
 
 def _log_prob(mean: Array, log_std: Array, w: Array) -> Array:
