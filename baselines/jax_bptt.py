@@ -8,7 +8,7 @@ time (compilation included, and apart), each export to an ``.npz`` loaded back a
 (:func:`mt_gym.benchmark.episodes.run_policy`) on the cases, with ``J / J*`` against the
 optimal-control reference of ``--reference-csv``.
 
-    python baselines/jax_bptt.py --seeds 10 --out-dir mt_gym-results/jax_bptt
+    python baselines/jax_bptt.py --linear-weight 10 --seeds 10 --out-dir mt_gym-results/jax_bptt
 """
 
 from __future__ import annotations
@@ -44,12 +44,20 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--hidden", type=int, default=32, help="units of each tanh layer")
     parser.add_argument("--rest-error", type=float, default=0.13,
                         help="half-width [m] of the rest starts' uniform error")
+    parser.add_argument("--linear-weight", type=float, default=0.0,
+                        help="weight of the penalty on the network's bend from its linear "
+                             "part near the target (mt_gym.jax.bptt.nonlinearity); 0: none")
+    parser.add_argument("--linear-extent", type=float, nargs=6,
+                        default=list(BPTTConfig.linear_extent),
+                        help="half-widths (observation units) of the box where it is sampled")
     args = parse_run(parser, argv, "mt_gym-results/jax_bptt")
     if args.rescore:
         return rescore(Path(args.out_dir), Path(args.reference_csv), args.max_cases)
     config = BPTTConfig(iterations=args.iterations, batch=args.batch,
                         learning_rate=args.learning_rate, hidden=args.hidden,
-                        starts=StartDistribution(rest_error=args.rest_error))
+                        starts=StartDistribution(rest_error=args.rest_error),
+                        linear_weight=args.linear_weight,
+                        linear_extent=tuple(args.linear_extent))
     train, _ = make_train(config)
     (thetas, losses), wall_s, compile_s = train_seeds(train, args.first_seed, args.seeds)
     print(f"{args.seeds} seed(s) x {args.iterations} iterations x {args.batch} episodes: "

@@ -135,3 +135,27 @@ def test_bptt_cost_at_its_start_is_the_switched_lqr_benchmark_cost(tmp_path):
     obs[:, 4:] = np.abs(obs[:, 4:])
     u, _ = policy.predict(obs)
     np.testing.assert_allclose(u, lqr.predict(obs)[0], atol=1e-6)
+
+
+def test_bptt_nonlinearity_is_the_bend_of_the_correction_from_its_linear_part():
+    """The linearity penalty is zero at the LQR start (output layer zero) and for any linear
+    gain the correction has at the target, and positive where the network bends."""
+    config = bptt.BPTTConfig()
+    theta = bptt._init(jax.random.key(0), config)
+    obs = jax.random.uniform(jax.random.key(1), (64, 6), minval=-0.5, maxval=0.5)
+    assert float(bptt.nonlinearity(theta["layers"], obs)) == 0.0
+    layers = [dict(layer) for layer in theta["layers"]]
+    layers[-1] = {"w": jnp.full((config.hidden, 1), 0.3), "b": jnp.ones(1)}
+    bend = float(bptt.nonlinearity(layers, obs))
+    assert bend > 0.0
+    # tiny observations: tanh is linear there, so the bend vanishes faster than the gain term
+    assert float(bptt.nonlinearity(layers, 1e-3 * obs)) < 1e-9 * bend
+
+
+@pytest.mark.slow
+def test_bptt_tiny_training_with_the_linearity_penalty_runs():
+    config = bptt.BPTTConfig(iterations=2, batch=2, linear_weight=10.0, linear_samples=8)
+    train, _ = bptt.make_train(config)
+    theta, losses = jax.jit(train)(jax.random.key(0))
+    assert losses.shape == (2,) and np.all(np.isfinite(np.asarray(losses)))
+    assert not np.allclose(np.asarray(theta["layers"][-1]["w"]), 0.0)

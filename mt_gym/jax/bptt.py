@@ -15,9 +15,13 @@ holds the mass off target). The loss is the mean over a batch of start states of
 the benchmark cost (:class:`mt_gym.BenchmarkCost`: trapezoidal error, held effort, and the
 termination charge), computed by :meth:`mt_gym.jax.AgonistAntagonist.step_env` on the exact
 step of eq. (14); ``log`` weighs every start alike, whatever its scale, which is what the
-median of ``J / J*`` asks. The start states are drawn every iteration with JAX keys, never the
-benchmark's own cases: rest starts with a uniform error within 130 mm, and moving starts from
-the distribution of the benchmark's ``random-k`` cases.
+median of ``J / J*`` asks. With :attr:`BPTTConfig.linear_weight` the loss also charges the
+network's bend from its own linearisation at the target (:func:`nonlinearity`), on
+observations drawn in a box about the target: the linear gain stays free, and the
+certificate's quadratic ``V``, which comes from that linearisation, keeps decreasing along the
+loop on a wider region (``mt-gym certify``). The start states are drawn every iteration with
+JAX keys, never the benchmark's own cases: rest starts with a uniform error within 130 mm, and
+moving starts from the distribution of the benchmark's ``random-k`` cases.
 
 The excitation clip is kept as it is, in the forward pass and in the gradient: where the
 excitation saturates the gradient through it is zero (no straight-through estimate), and a
@@ -45,7 +49,7 @@ from ..task import observation_scale
 from .env import make
 from .starts import StartDistribution
 
-__all__ = ["BPTTConfig", "export_controller", "lqr_skip", "make_train"]
+__all__ = ["BPTTConfig", "export_controller", "lqr_skip", "make_train", "nonlinearity"]
 
 Array = Any
 
@@ -66,6 +70,14 @@ class BPTTConfig:
     """the training's start states, drawn afresh every step (a log-uniform rest error, which
     draws small errors more often, left the 130 mm cases terminating: the termination charge
     passes no gradient, so only starts near the bound teach the policy to stay inside)"""
+    linear_weight: float = 0.0
+    """weight of the linearity penalty (:func:`nonlinearity`) added to the loss (the losses
+    returned include it); 0: none, and the starts' keys are those of a run without it"""
+    linear_extent: tuple[float, ...] = (0.2, 0.3, 0.6, 0.6, 0.5, 0.5)
+    """half-widths, in observation units, of the box about the target where that penalty is
+    sampled (activations drawn in ``[0, extent]``, the physical ones)"""
+    linear_samples: int = 256
+    """observations drawn in that box every step"""
 
 
 def lqr_skip() -> np.ndarray:
@@ -95,6 +107,24 @@ def mlp(layers: list[dict[str, Array]], x: Array) -> Array:
 def centred(layers: list[dict[str, Array]], x: Array) -> Array:
     """``f(x) - f(0)`` of :func:`mlp`: a correction that adds nothing at the target at rest."""
     return mlp(layers, x) - mlp(layers, jnp.zeros_like(x))
+
+
+def nonlinearity(layers: list[dict[str, Array]], obs: Array) -> Array:
+    """Mean square of the correction's departure from its own linearisation at the target,
+    ``f(o) - f(0) - ∂f/∂o(0) · o``, over observations ``obs`` (n, 6).
+
+    The certificate (:mod:`mt_gym.analysis.certificate`) proves stability for the linearisation
+    at the target and then grows the level set of its quadratic ``V`` as long as the nonlinear
+    loop decreases ``V``. Without this penalty the trained networks' counterexamples lay a few
+    millimetres off target, unsaturated, where the excitation was far from its linearisation's
+    (twice it, or of the other sign): the bend, not the plant or the clip, ended the region.
+    Penalising the bend near the target, never the linear gain that the small errors' cost
+    asks for, keeps the linear ``V`` valid farther out.
+    """
+    zero = jnp.zeros(obs.shape[-1])
+    gain = jax.jacfwd(lambda o: centred(layers, o)[0])(zero)
+    bend = jax.vmap(lambda o: centred(layers, o)[0])(obs) - obs @ gain
+    return jnp.mean(bend**2)
 
 
 def signed_excitation(theta: dict[str, Any], obs: Array) -> Array:
@@ -132,8 +162,14 @@ def make_train(config: BPTTConfig) -> tuple[Any, Any]:
         _, stages = jax.lax.scan(body, (state, jnp.asarray(True)), None, length=steps)
         return jnp.sum(stages)
 
-    def loss(theta: dict[str, Any], x0: Array) -> Array:
-        return jnp.mean(jnp.log(jax.vmap(cost, in_axes=(None, 0))(theta, x0)))
+    extent = jnp.asarray(c.linear_extent)
+    lower = jnp.where(jnp.arange(6) >= 4, 0.0, -extent)  # activations are non-negative
+
+    def loss(theta: dict[str, Any], x0: Array, near: Array) -> Array:
+        value = jnp.mean(jnp.log(jax.vmap(cost, in_axes=(None, 0))(theta, x0)))
+        if c.linear_weight > 0.0:
+            value = value + c.linear_weight * nonlinearity(theta["layers"], near)
+        return value
 
     schedule = optax.cosine_decay_schedule(c.learning_rate, c.iterations)
     optimiser = optax.chain(optax.clip_by_global_norm(1.0), optax.adam(schedule))
@@ -144,7 +180,13 @@ def make_train(config: BPTTConfig) -> tuple[Any, Any]:
 
         def iteration(carry: tuple[Any, ...], k: Array) -> tuple[tuple[Any, ...], Array]:
             theta, opt_state = carry
-            value, grads = jax.value_and_grad(loss)(theta, c.starts.sample(k, c.batch, f0))
+            k_starts, near = k, jnp.zeros((0, 6))
+            if c.linear_weight > 0.0:  # without the penalty the starts' keys stay as they were
+                k_starts, k_near = jax.random.split(k)
+                near = jax.random.uniform(k_near, (c.linear_samples, 6), minval=lower,
+                                          maxval=extent)
+            value, grads = jax.value_and_grad(loss)(theta, c.starts.sample(k_starts, c.batch, f0),
+                                                    near)
             updates, opt_state = optimiser.update(grads, opt_state, theta)
             return (optax.apply_updates(theta, updates), opt_state), value
 
