@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml setup.py constraints-ci.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -c constraints-ci.txt -e ".[analysis,rl,zoo,opt,render,dev,distributed,docs,jax]"
+	$(PY) -m pip install --quiet -c constraints-ci.txt -e ".[analysis,rl,zoo,opt,render,dev,distributed,docs,jax,imitation]"
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -77,6 +77,7 @@ nav:
       - A robustness study: tutorials/robustness.md
       - Sweeps on Ray: tutorials/sweep.md
       - Train in seconds with JAX: tutorials/jax.md
+      - Imitate the optimum: tutorials/imitation.md
   - The paper:
       - The model: paper/model.md
       - The reproduction: paper/reproduction.md

@@ -78,3 +78,23 @@ def test_jax_training_scripts_train_export_and_score(name, argv, tmp_path):
     assert all(r["cases"] == 2 and 0 <= r["success"] <= 1 for r in rows)
     assert rows[0]["median_J_over_Jstar"] >= 1.0  # J* (the committed bound) is never beaten
     assert sorted(p.suffix for p in tmp_path.iterdir()) == [".json"] + [".npz"] * len(rows)
+
+
+def test_imitation_script_clones_continues_with_dagger_and_scores(tmp_path):
+    pytest.importorskip("casadi")
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("minari")
+    module = _script("imitation")
+    summaries = module.main(["--starts", "2", "--iterations", "1", "--episodes", "1",
+                             "--epochs", "1", "--refit-epochs", "1", "--max-cases", "1",
+                             "--minari-dir", str(tmp_path / "minari"),
+                             "--out-dir", str(tmp_path / "out")])
+    bc, dagger = summaries["bc"]["rows"][0], summaries["dagger"]["rows"][0]
+    assert (bc["round"], dagger["round"]) == (0, 1) and dagger["pairs"] > bc["pairs"]
+    assert bc["cases"] == 1 and bc["selection"]["cases"] == 64
+    out = tmp_path / "out"
+    assert sorted(p.name for p in (out / "dagger").iterdir()) == \
+        ["dagger_0.npz", "dagger_0.zip", "summary.json"]
+    assert (out / "bc" / "bc_0.npz").is_file() and any((tmp_path / "minari").rglob("*.hdf5"))
+    with pytest.raises(SystemExit):  # a second run into the same folder is refused
+        module.main(["--out-dir", str(out)])

@@ -265,6 +265,23 @@ def test_shipped_ppo_agent_certificate():
         assert _is_violation(F, cert.equilibrium, cert.lyapunov.P, region.counterexample)
 
 
+def test_an_agent_that_remembers_its_excitations_gets_no_certificate():
+    """Its loop's state holds the last excitations too: a map of the plant's state alone would
+    certify another loop, so there is none, and the reason says so."""
+    pytest.importorskip("torch")
+    pytest.importorskip("stable_baselines3")
+    from mt_gym.rl.loading import load_agent
+
+    folder = ROOT / "agents/ppo/AgonistAntagonistRandomized-v0_41"
+    if not folder.is_dir():
+        pytest.skip("no shipped agent with history")
+    agent = load_agent(folder, "AgonistAntagonistRandomized-v0")
+    assert agent.remembers
+    cert = certify(agent, control_dt=0.01, name=agent.name)
+    assert not cert.certified and "excitations it applied last" in cert.reason
+    assert not load_agent(ROOT / "agents/ppo/AgonistAntagonist-v0_1").remembers
+
+
 def test_certify_command_refuses_to_overwrite_and_bad_flags(tmp_path, capsys):
     from mt_gym.benchmark.certify import CertifyConfig
     from mt_gym.cli import main

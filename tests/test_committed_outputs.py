@@ -209,16 +209,16 @@ def test_jax_trained_controller_scores_as_its_summary(tmp_path):
 
 
 def test_benchmark_rows_of_the_exported_policies_reproduce():
-    """The exported JAX policies' rows of benchmark.csv (``--policies``, results/jax), scored
-    again on the first cases, bit for bit; over the 60 cases their success and mean J are those
-    the training scripts recorded in results/jax/*/summary.json."""
+    """The exported policies' rows of benchmark.csv (``--policies``: results/jax,
+    results/imitation), scored again on the first cases, bit for bit; over the 60 cases their
+    success and mean J are those the training scripts recorded in their summary.json."""
     from mt_gym.benchmark.cases import benchmark_cases
     from mt_gym.benchmark.episodes import run_agent
-    from mt_gym.benchmark.exported import COMMITTED_POLICIES, load_policies
+    from mt_gym.benchmark.exported import COMMITTED_POLICIES, EXPORTED_FAMILIES, load_policies
     from mt_gym.cost import BenchmarkCost
 
     with open(RESULTS / "benchmark" / "benchmark.csv", newline="") as f:
-        rows = [r for r in csv.DictReader(f) if r["family"].startswith("jax-")]
+        rows = [r for r in csv.DictReader(f) if r["family"] in EXPORTED_FAMILIES]
     policies = load_policies(tuple(str(ROOT / p) for p in COMMITTED_POLICIES))
     assert sorted({r["controller"] for r in rows}) == sorted(p.name for p in policies)
     committed = {(r["controller"], r["case"]): r for r in rows}
@@ -231,8 +231,9 @@ def test_benchmark_rows_of_the_exported_policies_reproduce():
             assert row["J"] == float(ref["J"]), (policy.name, case.name)
             assert float(row["success"]) == float(ref["success"]), (policy.name, case.name)
     recorded = {f"{summary.get('family', 'jax-ppo')}-{r['seed']}": r
-                for summary in (_json(RESULTS / "jax" / folder / "summary.json")
-                                for folder in ("ppo", "ppo_residual", "bptt"))
+                for summary in (_json(RESULTS / folder / "summary.json")
+                                for folder in ("jax/ppo", "jax/ppo_residual", "jax/bptt",
+                                               "imitation/bc", "imitation/dagger"))
                 for r in summary["rows"]}
     assert sorted(recorded) == sorted(p.name for p in policies)
     for name, record in recorded.items():

@@ -1,6 +1,7 @@
-"""Exported policies (``results/jax``: the JAX-trained PPO and the gradient-trained controller)
-as rows of the benchmark, and as controllers of the robustness run and the certification,
-through one hook (:mod:`mt_gym.benchmark.exported`, ``--policies``); numpy only, no JAX."""
+"""Exported policies (``results/jax``: the JAX-trained PPO and the gradient-trained controller;
+``results/imitation``: behaviour cloning and DAgger from the optimum) as rows of the benchmark,
+and as controllers of the robustness run and the certification, through one hook
+(:mod:`mt_gym.benchmark.exported`, ``--policies``); numpy only, no JAX."""
 
 from __future__ import annotations
 
@@ -20,13 +21,16 @@ ROOT = Path(__file__).resolve().parents[1]
 JAX = ROOT / "results" / "jax"
 PATTERNS = tuple(str(ROOT / p) for p in COMMITTED_POLICIES)
 #: The committed exported policies, in the order load_policies gives them.
-SEEDS = {"jax-ppo": 4, "jax-ppo-residual": 16, "jax-bptt": 10}
+SEEDS = {"jax-ppo": 4, "jax-ppo-residual": 16, "jax-bptt": 10, "bc": 10, "dagger": 10}
+#: The folder of each family's files and summary.json.
+FOLDERS = {"jax-ppo": JAX / "ppo", "jax-ppo-residual": JAX / "ppo_residual",
+           "jax-bptt": JAX / "bptt", "bc": ROOT / "results" / "imitation" / "bc",
+           "dagger": ROOT / "results" / "imitation" / "dagger"}
 NAMES = [f"{family}-{seed}" for family, n in SEEDS.items() for seed in range(n)]
 
 
 def _summary(family: str) -> dict:
-    folder = {"jax-ppo": "ppo", "jax-ppo-residual": "ppo_residual", "jax-bptt": "bptt"}[family]
-    return json.loads((JAX / folder / "summary.json").read_text())
+    return json.loads((FOLDERS[family] / "summary.json").read_text())
 
 
 def test_committed_policies_load_with_their_training_records():
@@ -37,7 +41,10 @@ def test_committed_policies_load_with_their_training_records():
         summary = _summary(family)
         # the seeds of a run share its time
         assert p.config["wall_time_s"] == summary["wall_s"] / summary["seeds"]
-        assert p.config["compile_s"] == summary["compile_s"] / summary["seeds"]
+        if family.startswith("jax-"):  # the imitation scripts compile nothing
+            assert p.config["compile_s"] == summary["compile_s"] / summary["seeds"]
+        else:
+            assert "compile_s" not in p.config
         assert p.config["hyperparams"]["env_kwargs"]["control_dt"] == p.control_dt == 0.01
         assert p.files["model"].name == f"{family}_{p.config['seed']}.npz"
     # the same patterns twice, or a pattern that matches nothing, change nothing
@@ -86,10 +93,11 @@ def test_benchmark_scores_them_as_rows_with_their_training_time(tmp_path):
         assert {r["controller"] for r in rows if r["family"] == family} == \
             {f"{family}-{s}" for s in range(n)}
     assert all(r["control_dt"] == "0.01" and r["status"] == "ok" for r in rows
-               if r["family"].startswith("jax-"))
+               if r["family"] in SEEDS)
     for doc in ((out / "benchmark.md").read_text(), readme.read_text()):
         assert "| `jax-ppo` |" in doc and "* `jax-ppo` (PPO in JAX (mt_gym.jax.ppo)): " in doc
         assert "| `jax-bptt` |" in doc and "* `jax-bptt` (gradient-trained (BPTT), JAX): " in doc
+        assert "| `dagger` |" in doc and "* `dagger` (DAgger from J*): " in doc
     assert "<!-- agents:start -->\nold\n" in agents_readme.read_text()  # max_cases: untouched
 
 
@@ -104,7 +112,7 @@ def test_benchmark_cli_takes_policies_and_none(tmp_path, monkeypatch, capsys):
     assert "jax-bptt" in json.loads((tmp_path / "a" / "summary.json").read_text())["families"]
     assert main([*args, "--out-dir", "b", "--policies"]) == 0
     families = json.loads((tmp_path / "b" / "summary.json").read_text())["families"]
-    assert not any(f.startswith("jax-") for f in families)
+    assert not set(families) & set(SEEDS)
     capsys.readouterr()
     # the default patterns from another folder than the repository's root: none, said so
     assert scored_policies(COMMITTED_POLICIES) == []

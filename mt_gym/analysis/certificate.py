@@ -203,6 +203,8 @@ def certify(
     ----------
     controller : object with ``predict``
         Maps env observations (batched, float32) to excitations in [0, 1]² (SB3's protocol).
+        One whose ``remembers`` is true (an agent that observes its last excitations) gets
+        no certificate: its reason says why.
     control_dt : float, optional
         Control period [s]; by default ``controller.control_dt``.
     params : PlantParams, optional
@@ -244,6 +246,16 @@ def certify(
             raise ValueError("certify: control_dt is required for a controller without a "
                              "control_dt attribute (pass control_dt=seconds)")
     control_dt = require_positive("certify: control_dt", control_dt)
+    if getattr(controller, "remembers", False):
+        # its excitation depends on the one it applied last: the loop's state is (x, u_prev),
+        # 8 entries, and a map F(x) of the plant's 6 would certify some other loop
+        nothing = (math.nan, math.nan)
+        return Certificate(name=name, control_dt=control_dt, structure="", signal=math.nan,
+                           equilibrium=np.full(6, math.nan), equilibrium_residual=math.nan,
+                           settled=nothing,
+                           reason="the policy observes the excitations it applied last (a "
+                                  "memory): its closed loop is not a map of the plant's state "
+                                  "alone, which is what this certificate covers")
     params = params or getattr(controller, "params", None) or PlantParams()
     limits = limits or TerminationLimits()
     scale = observation_scale(params)

@@ -27,11 +27,12 @@ __all__ = ["COMMITTED_POLICIES", "EXPORTED_FAMILIES", "ExportedPolicy", "load_po
 #: working directory (the repository's root; from another folder they match nothing and the
 #: command says so).
 COMMITTED_POLICIES = ("results/jax/ppo/*.npz", "results/jax/ppo_residual/*.npz",
-                      "results/jax/bptt/*.npz")
+                      "results/jax/bptt/*.npz", "results/imitation/bc/*.npz",
+                      "results/imitation/dagger/*.npz")
 
 #: Every family an exported policy can belong to (its file name's ``{family}``); their labels
 #: and definitions are in :data:`mt_gym.benchmark.learned.AGENT_FAMILIES` with the agents'.
-EXPORTED_FAMILIES = ("jax-ppo", "jax-ppo-residual", "jax-bptt")
+EXPORTED_FAMILIES = ("jax-ppo", "jax-ppo-residual", "jax-bptt", "bc", "dagger")
 
 
 class ExportedPolicy(MLPPolicy):

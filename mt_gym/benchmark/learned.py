@@ -70,6 +70,14 @@ AGENT_FAMILIES = {
                  "through the exact plant (`mt_gym.jax.bptt`, `baselines/jax_bptt.py`), "
                  "exported to numpy (`MLPPolicy`), 10 ms; its seeds train together in one "
                  "`jit`ted run, timed as `jax-ppo`'s"),
+    "bc": ("behaviour cloning of J*",
+           "an SB3 policy fitted to the optimal-control solutions from 64 training starts "
+           "(`mt_gym.rl.imitation`, `baselines/imitation.py`), centred on the target, exported "
+           "to numpy (`MLPPolicy`), 10 ms"),
+    "dagger": ("DAgger from J*",
+               "`bc` continued by DAgger rounds: the optimum solved from states the student "
+               "visited, those labels added and the policy fitted again; its SB3 model beside "
+               "the export"),
 }
 #: The family suffix, the definition's addition and the label's for agents of
 #: ``AgonistAntagonistRandomized-v0``.

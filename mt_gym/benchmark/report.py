@@ -391,6 +391,7 @@ COLORS = {"pd-1ms": "tab:blue", "pd-p26-1ms": "tab:cyan", "pd-10ms": "tab:gray",
           "lqr": "tab:green", "ppo": "tab:orange", "ppo-residual": "tab:red",
           "ppo-residual-history": "tab:pink", "ppo-residual-track": "tab:brown", "sac": "tab:purple",
           "jax-ppo": "tab:olive", "jax-ppo-residual": "darkolivegreen", "jax-bptt": "goldenrod",
+          "bc": "lightseagreen", "dagger": "teal",
           "optimal": "black"}
 
 
@@ -575,7 +576,7 @@ def _write_outputs(runs: list[ControllerRun], cases: list[BenchmarkCase], cost: 
         iv = relative_link(out / "intervals.md", readme.parent)
         block += ("\nReproduce: `mt-gym benchmark --out-dir results/benchmark --overwrite "
                   "--optimal-cache results/benchmark/optimal_cache --update-readme README.md` "
-                  "(shipped agents, the exported policies of results/jax, "
+                  "(shipped agents, the exported policies of results/jax and results/imitation, "
                   "cached optima; "
                   f"this run took {wall_time:.0f} s). Full table, with ISE, IAE, settling, "
                   f"overshoot, effort and co-activation: [{md}]({md}); over the seeds "

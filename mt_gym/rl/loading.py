@@ -71,6 +71,9 @@ class TrainedAgent:
     action_kwargs : dict
         That action wrapper's arguments in ``env_wrapper`` (as
         :func:`mt_gym.rl.wrappers.action_kwargs` reads them).
+    remembers : bool
+        Set from ``env_wrapper``: the policy observes the excitations it applied over the last
+        step (:class:`~mt_gym.rl.wrappers.LastExcitation`), which :meth:`predict` keeps per row.
     """
 
     model: Any
@@ -105,7 +108,7 @@ class TrainedAgent:
         self._action_map = action_map(self.env_wrapper, self.action_kwargs)
         # LastExcitation in training: the policy also observes the excitations it applied
         # over the last step, which the agent keeps (zeros at an episode start)
-        self._remembers = "mt_gym.rl.wrappers.LastExcitation" in self.env_wrapper
+        self.remembers = "mt_gym.rl.wrappers.LastExcitation" in self.env_wrapper
         self._last: NDArray[np.float32] | None = None
 
     @property
@@ -126,7 +129,7 @@ class TrainedAgent:
         """Entries of the env observations the policy was trained on: 6, or 8 for an agent of
         the tracking task (the reference's ``(r, ṙ)`` appended); without the two last
         excitations of :class:`~mt_gym.rl.wrappers.LastExcitation`, which the agent adds."""
-        return int(self.model.observation_space.shape[-1]) - (2 if self._remembers else 0)
+        return int(self.model.observation_space.shape[-1]) - (2 if self.remembers else 0)
 
     def fit_observation(self, observation: ArrayLike) -> NDArray[np.float64]:
         """An env observation as the policy takes it: an agent of the tracking task given a
@@ -142,11 +145,11 @@ class TrainedAgent:
         """Excitations in ``[0, 1]²`` for env observations (one or a batch), SB3's signature;
         observations are fitted to the policy first (:meth:`fit_observation`)."""
         obs = self.fit_observation(observation)
-        if self._remembers:
+        if self.remembers:
             obs = np.concatenate((obs, self._last_excitations(obs, episode_start)), axis=-1)
         action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         u = np.asarray(self._action_map(action, obs), dtype=np.float32)
-        if self._remembers:
+        if self.remembers:
             self._last = np.clip(u, 0.0, 1.0).reshape(-1, 2)
         return u, None
 
