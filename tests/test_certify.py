@@ -18,7 +18,7 @@ from mt_gym.analysis.attraction_discrete import (  # noqa: E402
     monte_carlo_region,
 )
 from mt_gym.analysis.certificate import certify  # noqa: E402
-from mt_gym.analysis.equilibrium import closed_loop_map  # noqa: E402
+from mt_gym.analysis.equilibrium import MEMORY_REASON, closed_loop_map  # noqa: E402
 from mt_gym.analysis.lyapunov import common_discrete_lyapunov  # noqa: E402
 from mt_gym.analysis.sampled import discretized_closed_loop, sampled_spectral_radius  # noqa: E402
 from mt_gym.analysis.stability import closed_loop_matrices, decay_rate  # noqa: E402
@@ -278,7 +278,7 @@ def test_an_agent_that_remembers_its_excitations_gets_no_certificate():
     agent = load_agent(folder, "AgonistAntagonistRandomized-v0")
     assert agent.remembers
     cert = certify(agent, control_dt=0.01, name=agent.name)
-    assert not cert.certified and "excitations it applied last" in cert.reason
+    assert not cert.certified and cert.reason.startswith(MEMORY_REASON)
     assert not load_agent(ROOT / "agents/ppo/AgonistAntagonist-v0_1").remembers
 
 

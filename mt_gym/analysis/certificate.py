@@ -37,6 +37,7 @@ from .attraction_discrete import MonteCarloRegion, monte_carlo_region
 from .equilibrium import (
     EQUILIBRIUM_TOLERANCE,
     GRADIENT_AGREEMENT,
+    MEMORY_REASON,
     SETTLE_FROM,
     SETTLE_TIME,
     SMOOTH,
@@ -246,16 +247,14 @@ def certify(
             raise ValueError("certify: control_dt is required for a controller without a "
                              "control_dt attribute (pass control_dt=seconds)")
     control_dt = require_positive("certify: control_dt", control_dt)
-    if getattr(controller, "remembers", False):
-        # its excitation depends on the one it applied last: the loop's state is (x, u_prev),
-        # 8 entries, and a map F(x) of the plant's 6 would certify some other loop
+    if getattr(controller, "remembers", False):  # MEMORY_REASON
         nothing = (math.nan, math.nan)
         return Certificate(name=name, control_dt=control_dt, structure="", signal=math.nan,
                            equilibrium=np.full(6, math.nan), equilibrium_residual=math.nan,
                            settled=nothing,
-                           reason="the policy observes the excitations it applied last (a "
-                                  "memory): its closed loop is not a map of the plant's state "
-                                  "alone, which is what this certificate covers")
+                           reason=f"{MEMORY_REASON} (a memory): its closed loop is not a map "
+                                  "of the plant's state alone, which is what this "
+                                  "certificate covers")
     params = params or getattr(controller, "params", None) or PlantParams()
     limits = limits or TerminationLimits()
     scale = observation_scale(params)

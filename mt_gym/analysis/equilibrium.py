@@ -45,7 +45,7 @@ from ..task import (
     to_observation,
 )
 
-__all__ = ["GRADIENT_AGREEMENT", "SETTLE_FROM", "SETTLE_TIME", "closed_loop_map"]
+__all__ = ["GRADIENT_AGREEMENT", "MEMORY_REASON", "SETTLE_FROM", "SETTLE_TIME", "closed_loop_map"]
 
 
 #: Switching structures: ``signed`` (two modes, one per side of ``w = u1 - u2 = 0``) and
@@ -70,6 +70,11 @@ EQUILIBRIUM_TOLERANCE = 1e-5
 #: ``±h`` of ``x*`` (a ReLU kink) or that the supplied gradient is wrong; in either case the
 #: modes are not those of the loop.
 GRADIENT_AGREEMENT = 1e-4
+
+#: The start of the reason a controller with memory (``remembers``: an agent that observes
+#: the excitations it applied last) gets no certificate: its loop's state is ``(x, u_prev)``,
+#: and a map ``F(x)`` of the plant's state alone would certify another loop.
+MEMORY_REASON = "the policy observes the excitations it applied last"
 
 Array = NDArray[np.float64]
 GradientFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]

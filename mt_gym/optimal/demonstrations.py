@@ -35,7 +35,7 @@ from ..plant import PlantParams
 from ..task import TerminationLimits, observation_bounds, observation_scale, to_observation
 from .result import OptimalResult
 
-__all__ = ["DATASET_ID", "load_dataset", "random_returns", "write_dataset"]
+__all__ = ["DATASET_ID", "load_dataset", "write_dataset"]
 
 #: The dataset's id (Minari's ``namespace/env/name-vN``).
 DATASET_ID = "mt_gym/agonist-antagonist/optimal-v0"

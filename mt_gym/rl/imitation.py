@@ -44,7 +44,7 @@ from ..plant import PlantParams
 from ..task import TerminationLimits, observation_bounds, observation_scale, to_observation
 from .wrappers import SignedExcitation
 
-__all__ = ["IMITATION_SEED", "DAggerConfig", "OptimalExpert", "dagger", "demonstration_pairs",
+__all__ = ["IMITATION_SEED", "DAggerConfig", "OptimalExpert", "clipped_loss", "dagger", "demonstration_pairs",
            "export_student", "fit_student", "make_student", "training_starts"]
 
 #: Seed of :func:`training_starts` (the benchmark's is 20260, the selection set's 778).
