@@ -71,9 +71,10 @@ AGENT_FAMILIES = {
                  "exported to numpy (`MLPPolicy`), 10 ms; its seeds train together in one "
                  "`jit`ted run, timed as `jax-ppo`'s"),
     "bc": ("behaviour cloning of J*",
-           "an SB3 policy fitted to the optimal-control solutions from 64 training starts "
-           "(`mt_gym.rl.imitation`, `baselines/imitation.py`), centred on the target, exported "
-           "to numpy (`MLPPolicy`), 10 ms"),
+           "an SB3 policy fitted to the optimal-control solutions from training starts of "
+           "their own seed (`mt_gym.rl.imitation`, `baselines/imitation.py`; its settings in "
+           "`results/imitation/README.md`), centred on the target, exported to numpy "
+           "(`MLPPolicy`), 10 ms"),
     "dagger": ("DAgger from J*",
                "`bc` continued by DAgger rounds: the optimum solved from states the student "
                "visited, those labels added and the policy fitted again; its SB3 model beside "
