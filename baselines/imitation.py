@@ -34,8 +34,8 @@ from mt_gym.rl.imitation import (
     training_starts,
 )
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # the JAX scripts' scoring
-from jax_ppo import optimal_costs, score, selection_optimal  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the scoring beside this script
+from policy_scores import add_output_arguments, optimal_costs, score, selection_optimal  # noqa: E402
 
 FAMILIES = ("bc", "dagger")
 
@@ -60,16 +60,9 @@ def main(argv: list[str] | None = None) -> dict:
                         help="epochs of behaviour cloning")
     parser.add_argument("--refit-epochs", type=int, default=DAggerConfig.refit_epochs,
                         help="epochs of each round's fit")
-    parser.add_argument("--max-cases", type=int, default=0,
-                        help="score the first this many benchmark cases (0: all)")
-    parser.add_argument("--reference-csv", default="results/benchmark/benchmark.csv",
-                        help="benchmark csv whose optimal rows give J*")
-    parser.add_argument("--out-dir", default="mt_gym-results/imitation", help="output folder")
+    add_output_arguments(parser, "mt_gym-results/imitation")
     parser.add_argument("--label-cache", default="",
                         help="cache of the expert's labels (default: OUT_DIR/expert_cache)")
-    parser.add_argument("--overwrite", action="store_true",
-                        help="replace the policies and summaries --out-dir holds (refused "
-                             "without it)")
     args = parser.parse_args(argv)
     import torch
 

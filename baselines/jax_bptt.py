@@ -25,15 +25,9 @@ from mt_gym.cost import BenchmarkCost
 from mt_gym.jax.bptt import BPTTConfig, export_controller, make_train
 from mt_gym.jax.starts import StartDistribution
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # the PPO script beside this one
-from jax_ppo import (  # noqa: E402
-    optimal_costs,
-    parse_run,
-    rescore,
-    score,
-    selection_optimal,
-    train_seeds,
-)
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the scripts beside this one
+from jax_ppo import parse_run, train_seeds  # noqa: E402
+from policy_scores import optimal_costs, rescore, score, selection_optimal  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> dict:

@@ -247,7 +247,7 @@ def certify(
             raise ValueError("certify: control_dt is required for a controller without a "
                              "control_dt attribute (pass control_dt=seconds)")
     control_dt = require_positive("certify: control_dt", control_dt)
-    if getattr(controller, "remembers", False):  # MEMORY_REASON
+    if getattr(controller, "remembers", False):
         nothing = (math.nan, math.nan)
         return Certificate(name=name, control_dt=control_dt, structure="", signal=math.nan,
                            equilibrium=np.full(6, math.nan), equilibrium_residual=math.nan,

@@ -52,6 +52,15 @@ class MLPPolicy(Policy):
         self.skip = None if skip is None else np.asarray(skip, dtype=np.float64)
 
     @classmethod
+    def on_observations(cls, weights: list[NDArray[np.float64]],
+                        biases: list[NDArray[np.float64]], control_dt: float,
+                        skip: NDArray[np.float64] | None = None) -> MLPPolicy:
+        """A network trained on the observation as the env gives it, unnormalised: mean 0 and
+        a variance that makes the normalisation's divisor ``sqrt(var + 1e-8)`` one."""
+        n = np.shape(weights[0])[0]
+        return cls(weights, biases, np.zeros(n), np.full(n, 1.0 - 1e-8), control_dt, skip)
+
+    @classmethod
     def load(cls, path: str | Path) -> MLPPolicy:
         """The policy an ``.npz`` holds (``w0, b0, w1, b1, ...``, ``obs_mean``, ``obs_var``,
         ``control_dt``, optionally ``skip``), read without pickle."""

@@ -199,11 +199,12 @@ def make_train(config: BPTTConfig) -> tuple[Any, Any]:
 
 def export_controller(theta: dict[str, Any], path: str | Path, control_dt: float = 0.01) -> Path:
     """Write ``theta`` to an ``.npz`` that :class:`mt_gym.controllers.MLPPolicy` loads (the
-    observation used as it is: mean 0, variance 1), its network centred
-    (:meth:`~mt_gym.controllers.MLPPolicy.centred`) as :func:`signed_excitation` centres it."""
+    observation used as it is, :meth:`~mt_gym.controllers.MLPPolicy.on_observations`), its
+    network centred (:meth:`~mt_gym.controllers.MLPPolicy.centred`) as
+    :func:`signed_excitation` centres it."""
     layers = theta["layers"]
-    policy = MLPPolicy([np.asarray(layer["w"], dtype=np.float64) for layer in layers],
-                       [np.asarray(layer["b"], dtype=np.float64) for layer in layers],
-                       np.zeros(6), np.full(6, 1.0 - 1e-8), control_dt,
-                       np.asarray(theta["skip"], dtype=np.float64))
+    policy = MLPPolicy.on_observations(
+        [np.asarray(layer["w"], dtype=np.float64) for layer in layers],
+        [np.asarray(layer["b"], dtype=np.float64) for layer in layers], control_dt,
+        np.asarray(theta["skip"], dtype=np.float64))
     return policy.centred().save(path)

@@ -320,6 +320,4 @@ def export_policy(net: dict[str, Any], obs_stats: tuple[Array, Array, Array], pa
     if not residual:
         return MLPPolicy(weights, biases, np.asarray(obs_stats[0], dtype=np.float64),
                          np.asarray(obs_stats[1], dtype=np.float64), control_dt).save(path)
-    n_obs = weights[0].shape[0]
-    return MLPPolicy(weights, biases, np.zeros(n_obs), np.full(n_obs, 1.0 - 1e-8), control_dt,
-                     lqr_skip()).centred().save(path)
+    return MLPPolicy.on_observations(weights, biases, control_dt, lqr_skip()).centred().save(path)

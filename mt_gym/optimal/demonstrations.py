@@ -30,6 +30,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..cost import BenchmarkCost
+from ..evaluation import rollout
 from ..ids import ENV_ID
 from ..plant import PlantParams
 from ..task import TerminationLimits, observation_bounds, observation_scale, to_observation
@@ -56,24 +57,29 @@ def _datasets_root(root: str | Path) -> Iterator[None]:
             os.environ["MINARI_DATASETS_PATH"] = old
 
 
+class _Uniform:
+    """Uniformly random excitations from a seeded action space, behind SB3's ``predict``."""
+
+    def __init__(self, space: gym.spaces.Space, seed: int) -> None:
+        self.space = space
+        space.seed(seed)
+
+    def predict(self, observation: np.ndarray, state: tuple[np.ndarray, ...] | None = None,
+                episode_start: np.ndarray | None = None, deterministic: bool = True
+                ) -> tuple[np.ndarray, None]:
+        return np.asarray(self.space.sample()), None
+
+
 def random_returns(starts: np.ndarray, seed: int, cost: BenchmarkCost | None = None
                    ) -> np.ndarray:
     """The return ``-J`` of uniformly random excitations from each start (episode ``k``'s
     action space seeded with ``seed + k``), on the plain env at 10 ms, scored by ``cost`` as
-    the benchmark scores an episode (:meth:`BenchmarkCost.evaluate`)."""
+    the benchmark scores an episode (:meth:`BenchmarkCost.of_trajectory`)."""
     cost = BenchmarkCost() if cost is None else cost
     env = gym.make(ENV_ID)
-    returns = []
-    for k, x0 in enumerate(starts):
-        _, info = env.reset(options={"state": x0})
-        env.action_space.seed(seed + k)
-        states, actions, terminated, truncated = [info["state"]], [], False, False
-        while not (terminated or truncated):
-            action = env.action_space.sample()
-            _, _, terminated, truncated, info = env.step(action)
-            states.append(info["state"])
-            actions.append(action)
-        returns.append(-cost.evaluate(np.array(states), np.array(actions), 0.01, terminated))
+    returns = [-cost.of_trajectory(rollout(env, _Uniform(env.action_space, seed + k),
+                                           options={"state": x0}))
+               for k, x0 in enumerate(starts)]
     env.close()
     return np.array(returns)
 

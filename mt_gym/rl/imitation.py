@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from ..benchmark.cases import random_states
 from ..controllers.mlp import MLPPolicy
+from ..evaluation import rollout
 from ..ids import ENV_ID
 from ..optimal import OptimalControlProblem, OptimalResult, solve_batch
 from ..plant import PlantParams
@@ -173,14 +174,12 @@ def fit_student(model: Any, observations: NDArray[np.float32], labels: NDArray[n
 
 def export_student(model: Any, control_dt: float = 0.01) -> MLPPolicy:
     """The student's deterministic action as an :class:`MLPPolicy`: the same layers in numpy
-    (float64), on the observation as it comes (mean 0; a variance that makes the normalisation's
-    divisor 1)."""
+    (float64), on the observation as it comes (:meth:`MLPPolicy.on_observations`)."""
     layers = [m for m in model.policy.mlp_extractor.policy_net if hasattr(m, "weight")]
     layers.append(model.policy.action_net)
     weights = [m.weight.detach().double().numpy().T.copy() for m in layers]
     biases = [m.bias.detach().double().numpy().copy() for m in layers]
-    n = weights[0].shape[0]
-    return MLPPolicy(weights, biases, np.zeros(n), np.full(n, 1.0 - 1e-8), control_dt)
+    return MLPPolicy.on_observations(weights, biases, control_dt)
 
 
 @dataclass(frozen=True)
@@ -216,19 +215,12 @@ class DAggerConfig:
 def _visited(policy: MLPPolicy, starts: NDArray[np.float64], steps: tuple[int, ...]
              ) -> NDArray[np.float64]:
     """The physical states the policy visits at ``steps`` of its roll-outs on the plain env
-    from ``starts`` (those reached before the episode ends)."""
+    from ``starts`` (those it acts at before the episode ends)."""
     env = gym.make(ENV_ID)
-    wanted, last = set(steps), max(steps)
     visited = []
     for x0 in starts:
-        obs, info = env.reset(options={"state": x0})
-        for k in range(last + 1):
-            if k in wanted:
-                visited.append(np.asarray(info["state"], dtype=np.float64))
-            action, _ = policy.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            if terminated or truncated:
-                break
+        traj = rollout(env, policy, options={"state": x0}, max_steps=max(steps) + 1)
+        visited += [traj.states[k] for k in steps if k < len(traj.actions)]
     env.close()
     return np.array(visited).reshape(-1, 6)
 
